@@ -1,0 +1,35 @@
+#!/usr/bin/env python3
+"""Build the four component FMUs: components/ -> fmus/.
+
+    python build_fmus.py [--out DIR] [--force] [--check]
+
+Up-to-date FMUs are skipped (their module name carries a hash of their
+sources); --check validates every FMU with fmpy and fails on any problem.
+"""
+import argparse
+import sys
+
+from weldcosim.build import DEFAULT_OUT, build_all, validate
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    ap.add_argument("--out", default=DEFAULT_OUT, help="output directory (default: fmus/)")
+    ap.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    ap.add_argument("--check", action="store_true", help="validate the FMUs with fmpy")
+    args = ap.parse_args(argv)
+    paths = build_all(args.out, force=args.force)
+    if args.check:
+        bad = 0
+        for path in paths.values():
+            problems = validate(path)
+            print(f"{'valid   ' if not problems else 'INVALID '} {path}")
+            for p in problems:
+                print(f"    {p}")
+            bad += bool(problems)
+        return 1 if bad else 0
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

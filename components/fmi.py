@@ -1,0 +1,229 @@
+"""The FMI glue shared by every component FMU (written once).
+
+A component subclasses :class:`Component`, names its role in the contract,
+and implements ``configure`` (check parameters), ``compute_outputs`` (the
+equations) and, if it has states, ``initialize`` and ``advance``.  Everything
+FMI — variables with units, ModelStructure, lazy output evaluation, input
+checks, FMU state, logging — lives here.
+"""
+from __future__ import annotations
+
+import math
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial
+from pythonfmu.enums import Fmi2Status
+from pythonfmu import Real, Integer, Boolean, String
+from pythonfmu.default_experiment import DefaultExperiment
+
+from .contract import ROLES, UNITS
+
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
+
+
+class ConfigError(ValueError):
+    """A parameter is invalid; the message names it and says what was expected."""
+
+
+class Component(Fmi2Slave):
+    """Base class of the component FMUs.
+
+    Outputs are evaluated lazily: setting an input or a parameter marks them
+    stale, and reading a stale output recomputes all outputs from the current
+    inputs, parameters, states and time.  So direct-feedthrough outputs are
+    right in initialization mode and after a set without a step, and the
+    step loop (set inputs, doStep, get outputs) computes them exactly once.
+    """
+
+    role: str = ""
+    extra_state: tuple = ()          # attributes beyond the FMI variables that a state must hold
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=140.0, step_size=0.01)
+    author = "weldcosim"
+    license = "MIT"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.spec = ROLES[self.role]
+        self.description = self.spec.description
+        self._time = 0.0
+        self._stale = True
+        self._configured = False
+        self._initialized = False
+        self._inputs = [v.name for v in self.spec.by_causality("input")]
+        self._outputs = [v.name for v in self.spec.by_causality("output") if v.type == "Real"]
+        for v in self.spec.variables:
+            setattr(self, v.name, v.start if v.start is not None else _EMPTY[v.type])
+            self.register_variable(self._variable(v))
+
+    # --- variables -------------------------------------------------------------
+    def _variable(self, v):
+        name = v.name
+        kind = _TYPES[v.type]
+        discrete = v.type != "Real"
+        if v.causality == "parameter":
+            extra = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                         initial=Fmi2Initial.exact, setter=self._param_setter(name))
+        elif v.causality == "input":
+            extra = dict(causality=Fmi2Causality.input,
+                         variability=Fmi2Variability.discrete if discrete else Fmi2Variability.continuous,
+                         setter=self._input_setter(name))
+        else:
+            extra = dict(causality=Fmi2Causality.output,
+                         variability=Fmi2Variability.discrete if discrete else Fmi2Variability.continuous,
+                         initial=Fmi2Initial.calculated, getter=self._output_getter(name),
+                         setter=lambda value: setattr(self, name, value))
+        return kind(name, description=v.description, **extra)
+
+    def _param_setter(self, name):
+        def set_(value):
+            setattr(self, name, value)
+            self._configured = False
+            self._stale = True
+        return set_
+
+    def _input_setter(self, name):
+        def set_(value):
+            setattr(self, name, value)
+            self._stale = True
+        return set_
+
+    def _output_getter(self, name):
+        def get():
+            if self._stale:
+                self._refresh()
+            return getattr(self, name)
+        return get
+
+    # --- hooks for the components ------------------------------------------------
+    def configure(self):
+        """Check the parameters and derive what the equations need (raise ConfigError)."""
+
+    def initialize(self):
+        """Set the states from the parameters (called until initialization ends)."""
+
+    def advance(self, t, h):
+        """Integrate the states from t to t + h with the inputs held."""
+
+    def compute_outputs(self, t):
+        """Compute every output at time t from inputs, parameters and states."""
+        raise NotImplementedError
+
+    # --- parameter checks -------------------------------------------------------
+    def require(self, name, ok, expected):
+        """Raise ConfigError naming parameter ``name`` unless ``ok``."""
+        if not ok:
+            raise ConfigError(f"parameter {name} = {getattr(self, name)!r}: expected {expected}")
+
+    def require_positive(self, *names):
+        for n in names:
+            val = getattr(self, n)
+            self.require(n, isinstance(val, (int, float)) and math.isfinite(val) and val > 0, "a finite value > 0")
+
+    def require_finite(self, *names):
+        for n in names:
+            val = getattr(self, n)
+            self.require(n, isinstance(val, (int, float)) and math.isfinite(val), "a finite value")
+
+    # --- FMI life cycle ---------------------------------------------------------
+    def _refresh(self):
+        if not self._configured:
+            self.configure()
+            self._configured = True
+        if not self._initialized:
+            self.initialize()
+        self.compute_outputs(self._time)
+        self._stale = False
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self._time = float(start_time)
+        self._stale = True
+
+    def exit_initialization_mode(self):
+        try:
+            self._refresh()
+        except ConfigError as exc:
+            self.log(f"{self.instance_name}: {exc}", Fmi2Status.error)
+            raise
+        self._initialized = True
+
+    def do_step(self, current_time, step_size):
+        for name in self._inputs:
+            value = getattr(self, name)
+            if isinstance(value, float) and not math.isfinite(value):
+                self.log(f"{self.instance_name}: input {name} = {value} at t = {current_time:g} s is not finite",
+                         Fmi2Status.discard)
+                return False
+        try:
+            if not self._configured:
+                self.configure()
+                self._configured = True
+            self.advance(current_time, step_size)
+            self._time = current_time + step_size
+            self.compute_outputs(self._time)
+        except (ConfigError, ValueError, ArithmeticError) as exc:
+            self.log(f"{self.instance_name}: t = {self._time:g} s: {exc}", Fmi2Status.discard)
+            return False
+        self._stale = False
+        for name in self._outputs:
+            if not math.isfinite(getattr(self, name)):
+                self.log(f"{self.instance_name}: output {name} became {getattr(self, name)} "
+                         f"at t = {self._time:g} s", Fmi2Status.discard)
+                return False
+        return True
+
+    def stop(self, message):
+        """Refuse the step with a message (the law detected an unrecoverable condition)."""
+        raise ValueError(message)
+
+    # --- FMU state: the variables plus what the equations keep besides ----------------
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        for k in ("_time", "_initialized", *self.extra_state):
+            state[k] = getattr(self, k)
+        return state
+
+    def _set_fmu_state(self, state):
+        super()._set_fmu_state(state)
+        self.configure()
+        self._configured = True
+        self._stale = False          # outputs were restored as they were
+
+    # --- model description --------------------------------------------------------
+    def to_xml(self, model_options=dict()):
+        options = dict(model_options)
+        options.update(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
+                       canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        root = super().to_xml(options)
+        cs = root.find("CoSimulation")
+        for key, value in options.items():
+            cs.set(key, str(value).lower())
+        # UnitDefinitions must come before LogCategories (FMI 2.0 schema order)
+        units = Element("UnitDefinitions")
+        for uname, exps in UNITS.items():
+            u = SubElement(units, "Unit", name=uname)
+            SubElement(u, "BaseUnit", {k: str(e) for k, e in exps.items()})
+        root.insert(list(root).index(cs) + 1, units)
+        index = {}
+        for i, sv in enumerate(root.find("ModelVariables"), start=1):
+            v = self.spec.variable(sv.get("name"))
+            index[v.name] = i
+            if v.unit is not None:
+                sv.find("Real").set("unit", v.unit)
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        outputs = self.spec.by_causality("output")
+        params = [index[p.name] for p in self.spec.by_causality("parameter")]
+        if outputs:
+            node = SubElement(structure, "Outputs")
+            for v in outputs:
+                deps = [index[d] for d in v.depends]
+                SubElement(node, "Unknown", index=str(index[v.name]), dependencies=" ".join(map(str, deps)),
+                           dependenciesKind=" ".join("dependent" for _ in deps))
+            node = SubElement(structure, "InitialUnknowns")
+            for v in outputs:
+                deps = sorted([index[d] for d in v.depends] + params)
+                SubElement(node, "Unknown", index=str(index[v.name]), dependencies=" ".join(map(str, deps)),
+                           dependenciesKind=" ".join("dependent" for _ in deps))
+        return root

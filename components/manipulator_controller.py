@@ -1,0 +1,29 @@
+"""Manipulator controller FMU: tracking law (13, 14) and joint rates (17, 18)."""
+from pythonfmu.enums import Fmi2Status
+
+from .fmi import Component
+from .laws import tracking
+
+
+class ManipulatorController(Component):
+    role = "manipulator_controller"
+    extra_state = ("_damped",)
+    _damped = False            # inside the damped least-squares region
+
+    def configure(self):
+        self.require_positive("k_1", "k_3", "l_1", "l_2", "l_3", "det_J_min")
+        self.require("lambda_max", self.lambda_max >= 0.0, "a value >= 0 m")
+
+    def compute_outputs(self, t):
+        (self.dtheta_1, self.dtheta_2, self.dtheta_3, self.v_E, self.omega_E, damped) = tracking.manipulator_law(
+            self.e_1, self.e_2, self.e_3, self.v_R, self.omega_R, self.theta_1, self.theta_2, self.theta_3,
+            self.v_P, self.omega_P, self.k_1, self.k_3, self.l_1, self.l_2, self.l_3,
+            self.det_J_min, self.lambda_max)
+        if damped != self._damped:        # log the transitions, not every step
+            self._damped = damped
+            if damped:
+                self.log(f"{self.instance_name}: t = {t:g} s: |det J| < det_J_min = {self.det_J_min:g} m2 "
+                         f"(theta_2 = {self.theta_2:.4f} rad): near the singularity, using damped least squares",
+                         Fmi2Status.warning)
+            else:
+                self.log(f"{self.instance_name}: t = {t:g} s: left the singularity region", Fmi2Status.ok)

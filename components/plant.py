@@ -1,0 +1,35 @@
+"""Plant FMU: the platform (exact unicycle) and the arm (integrated joint rates)."""
+import math
+
+from .fmi import Component
+from .laws import arm, platform
+
+
+class Plant(Component):
+    role = "plant"
+
+    def configure(self):
+        self.require_positive("l_1", "l_2", "l_3", "b", "r")
+        self.require_finite("x_P0", "y_P0", "phi_P0", "theta_1_0", "theta_2_0", "theta_3_0")
+
+    def initialize(self):
+        self.x_P, self.y_P, self.phi_P = self.x_P0, self.y_P0, self.phi_P0
+        self.theta_1, self.theta_2, self.theta_3 = self.theta_1_0, self.theta_2_0, self.theta_3_0
+        self.v_P = self.omega_P = 0.0
+
+    def advance(self, t, h):
+        # inputs are held over the step, so both integrations are exact
+        self.v_P, self.omega_P = platform.twist(self.omega_rW, self.omega_lW, self.b, self.r)
+        self.x_P, self.y_P, self.phi_P = platform.unicycle_step(
+            self.x_P, self.y_P, self.phi_P, self.v_P, self.omega_P, h)
+        self.theta_1 += self.dtheta_1 * h
+        self.theta_2 += self.dtheta_2 * h
+        self.theta_3 += self.dtheta_3 * h
+
+    def compute_outputs(self, t):
+        x, y, psi = arm.forward(self.theta_1, self.theta_2, self.theta_3, self.l_1, self.l_2, self.l_3)
+        c, s = math.cos(self.phi_P), math.sin(self.phi_P)
+        self.x_E = self.x_P + c * x - s * y
+        self.y_E = self.y_P + s * x + c * y
+        self.phi_E = self.phi_P + psi - 0.5 * math.pi
+        self.det_J = arm.det_jacobian(self.theta_2, self.l_1, self.l_2)

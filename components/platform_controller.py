@@ -1,0 +1,34 @@
+"""Platform controller FMU: Table 1 schedule or the singularity-avoiding law, then eq. (6)."""
+import math
+
+from .fmi import Component
+from .laws import avoidance, platform
+from .laws.schedule import Schedule, ScheduleError
+
+MODES = ("schedule", "singularity_avoidance")
+
+
+class PlatformController(Component):
+    role = "platform_controller"
+
+    def configure(self):
+        self.require("mode", self.mode in MODES, f"one of {MODES}")
+        try:
+            self._schedule = Schedule.from_json(self.schedule)
+        except ScheduleError as exc:
+            self.require("schedule", False, f"a valid schedule ({exc})")
+        self.require_positive("b", "r", "l_1", "l_2", "k_phi")
+        self.require("theta_saf", 0.0 <= self.theta_saf < 0.5 * math.pi, "a value in [0, pi/2) rad")
+        self.require("v_comp_in", self.v_comp_in >= 0.0, "a value >= 0 m/s")
+        self.require("v_comp_out", self.v_comp_out >= 0.0, "a value >= 0 m/s")
+        self.require("delta", 0.0 <= self.delta < 0.5 * math.pi, "a value in [0, pi/2) rad")
+
+    def compute_outputs(self, t):
+        if self.mode == "schedule":
+            v, w = self._schedule.at(t)
+        else:
+            v, w = avoidance.platform_twist(
+                self.theta_1, self.theta_2, self.dtheta_1, self.dtheta_2, self.v_P, self.omega_P,
+                self.l_1, self.l_2, self.theta_saf, self.v_comp_in, self.v_comp_out, self.k_phi, self.delta)
+        self.v_P_cmd, self.omega_P_cmd = v, w
+        self.omega_rW, self.omega_lW = platform.wheel_speeds(v, w, self.b, self.r)

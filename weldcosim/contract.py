@@ -1,0 +1,230 @@
+"""The interface contract of the four component FMUs.
+
+This is the single source of the variables each role has (name, causality,
+type, unit, description, default) and of the default wiring between roles.
+The component FMUs are generated from it, ``docs/interfaces.md`` documents
+it, and the master checks a replacement FMU against it.  Pure data: it is
+copied into every FMU beside the laws.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .laws import arm
+from .laws.schedule import Schedule, TABLE_1
+from .laws.seam import PAPER_SEAM, Seam
+
+# Table 2 and ERRATA section 9
+L_1, L_2, L_3 = 0.250, 0.150, 0.070
+B, R_WHEEL = 0.105, 0.025
+THETA_0 = tuple(math.radians(a) for a in (55.58, 111.57, -62.45))
+PHI_P0 = math.radians(15.0) - sum(THETA_0) + 0.5 * math.pi      # = 0.30 deg
+E_0 = (0.275, 0.395)
+
+
+def _platform_start():
+    x, y, _ = arm.forward(*THETA_0, L_1, L_2, L_3)
+    c, s = math.cos(PHI_P0), math.sin(PHI_P0)
+    return E_0[0] - (c * x - s * y), E_0[1] - (s * x + c * y)
+
+
+X_P0, Y_P0 = _platform_start()
+
+UNITS = {
+    # name: SI base-unit exponents (FMI 2.0 BaseUnit attributes)
+    "m": {"m": 1},
+    "m2": {"m": 2},
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+    "m/s": {"m": 1, "s": -1},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMI variable of a role.
+
+    ``depends`` lists, for an output, the inputs it depends on directly within
+    a communication step (FMI ModelStructure); () means none.
+    """
+    name: str
+    causality: str          # "input" | "output" | "parameter"
+    type: str               # "Real" | "Integer" | "Boolean" | "String"
+    unit: str | None
+    description: str
+    start: object = None
+    depends: tuple = ()
+
+
+@dataclass(frozen=True)
+class Role:
+    name: str               # instance name in the default system
+    model_name: str         # FMU model identifier
+    description: str
+    variables: tuple = field(default_factory=tuple)
+
+    def by_causality(self, causality):
+        return [v for v in self.variables if v.causality == causality]
+
+    def variable(self, name):
+        for v in self.variables:
+            if v.name == name:
+                return v
+        raise KeyError(name)
+
+
+def _in(name, unit, desc):
+    return Variable(name, "input", "Real", unit, desc, 0.0)
+
+
+def _out(name, unit, desc, depends=(), type="Real"):
+    return Variable(name, "output", type, unit, desc, None, tuple(depends))
+
+
+def _par(name, unit, desc, start, type="Real"):
+    return Variable(name, "parameter", type, unit, desc, start)
+
+
+_ARM_PARAMS = (
+    _par("l_1", "m", "Length of link 1 (joint 1 to joint 2)", L_1),
+    _par("l_2", "m", "Length of link 2 (joint 2 to joint 3, the wrist)", L_2),
+    _par("l_3", "m", "Length of link 3 (wrist to torch tip)", L_3),
+)
+_WHEEL_PARAMS = (
+    _par("b", "m", "Half track: platform centre to each driving wheel", B),
+    _par("r", "m", "Driving wheel radius (not in the paper; ERRATA section 2)", R_WHEEL),
+)
+_THETA_IN = tuple(_in(f"theta_{i}", "rad", f"Joint {i} angle{' (from the platform heading)' if i == 1 else ' (relative)'}")
+                  for i in (1, 2, 3))
+_DTHETA_IN = tuple(_in(f"dtheta_{i}", "rad/s", f"Joint {i} rate") for i in (1, 2, 3))
+_ERRORS = ("e_1", "e_2", "e_3")
+_REF = ("v_R", "omega_R")
+
+PLANT = Role("plant", "Plant",
+             "Kinematic plant: differential-drive platform (exact unicycle) carrying a planar 3R arm; "
+             "inputs held over the step, outputs are states",
+             (
+                 _in("omega_rW", "rad/s", "Right wheel angular speed"),
+                 _in("omega_lW", "rad/s", "Left wheel angular speed"),
+                 *_DTHETA_IN,
+                 _out("x_P", "m", "Platform centre x (world)"),
+                 _out("y_P", "m", "Platform centre y (world)"),
+                 _out("phi_P", "rad", "Platform heading (world)"),
+                 _out("v_P", "m/s", "Platform forward speed realised by the wheels over the last step"),
+                 _out("omega_P", "rad/s", "Platform yaw rate realised by the wheels over the last step"),
+                 _out("theta_1", "rad", "Joint 1 angle (from the platform heading)"),
+                 _out("theta_2", "rad", "Joint 2 angle (relative)"),
+                 _out("theta_3", "rad", "Joint 3 angle (relative)"),
+                 _out("x_E", "m", "Torch tip x (world)"),
+                 _out("y_E", "m", "Torch tip y (world)"),
+                 _out("phi_E", "rad", "Heading of the virtual unicycle E = phi_P + theta_1+theta_2+theta_3 - pi/2"),
+                 _out("det_J", "m2", "Arm Jacobian determinant l_1 l_2 sin(theta_2)"),
+                 *_ARM_PARAMS, *_WHEEL_PARAMS,
+                 _par("x_P0", "m", "Initial platform centre x", X_P0),
+                 _par("y_P0", "m", "Initial platform centre y", Y_P0),
+                 _par("phi_P0", "rad", "Initial platform heading", PHI_P0),
+                 _par("theta_1_0", "rad", "Initial joint 1 angle", THETA_0[0]),
+                 _par("theta_2_0", "rad", "Initial joint 2 angle", THETA_0[1]),
+                 _par("theta_3_0", "rad", "Initial joint 3 angle", THETA_0[2]),
+             ))
+
+_POSE_E = ("x_E", "y_E", "phi_E")
+SENSOR = Role("sensor", "Sensor",
+              "Seam sensor: reference point R moving along the seam at v_weld, tracking errors in the "
+              "torch frame E (eq. 8) and the reference twist for feed-forward",
+              (
+                  _in("x_E", "m", "Torch tip x (world)"),
+                  _in("y_E", "m", "Torch tip y (world)"),
+                  _in("phi_E", "rad", "Heading of E (world)"),
+                  _out("e_1", "m", "Tracking error along the welding direction (E frame)", _POSE_E),
+                  _out("e_2", "m", "Tracking error across the welding direction (E frame)", _POSE_E),
+                  _out("e_3", "rad", "Heading error phi_R - phi_E, wrapped to (-pi, pi]", ("phi_E",)),
+                  _out("v_R", "m/s", "Reference speed along the seam (0 after the seam end)"),
+                  _out("omega_R", "rad/s", "Reference yaw rate v_R * curvature"),
+                  _out("x_R", "m", "Reference point x (world)"),
+                  _out("y_R", "m", "Reference point y (world)"),
+                  _out("phi_R", "rad", "Seam heading at the reference point"),
+                  _out("s_R", "m", "Arc length of the reference point along the seam"),
+                  _out("seam_end", None, "True once the reference point has reached the seam end", type="Boolean"),
+                  _par("seam", None, "Seam description as JSON: x0, y0, phi0 and segments (see docs/interfaces.md)",
+                       Seam(PAPER_SEAM).to_json(), type="String"),
+                  _par("v_weld", "m/s", "Welding speed along the seam", 0.0075),
+                  _par("s_0", "m", "Arc length of the reference point at the start time", 0.0),
+                  _par("range_max", "m", "Measuring range: |(e_1, e_2)| beyond it means the seam is lost", 0.05),
+              ))
+
+_MANIP_IN = (*_ERRORS, *_REF, "theta_1", "theta_2", "theta_3", "v_P", "omega_P")
+MANIPULATOR_CONTROLLER = Role(
+    "manipulator_controller", "ManipulatorController",
+    "Manipulator controller: Lyapunov tracking law (eqs. 13, 14) and joint rates from the "
+    "relative torch twist (corrected eqs. 17, 18), damped least squares near the singularity",
+    (
+        _in("e_1", "m", "Tracking error along the welding direction"),
+        _in("e_2", "m", "Tracking error across the welding direction"),
+        _in("e_3", "rad", "Heading error"),
+        _in("v_R", "m/s", "Reference speed"),
+        _in("omega_R", "rad/s", "Reference yaw rate"),
+        *_THETA_IN,
+        _in("v_P", "m/s", "Platform forward speed the platform applies over the coming step (its command)"),
+        _in("omega_P", "rad/s", "Platform yaw rate the platform applies over the coming step (its command)"),
+        *(_out(f"dtheta_{i}", "rad/s", f"Commanded joint {i} rate", _MANIP_IN) for i in (1, 2, 3)),
+        _out("v_E", "m/s", "Commanded torch speed (eq. 13)", ("e_1", "e_3", "v_R")),
+        _out("omega_E", "rad/s", "Commanded torch yaw rate (eq. 14)", ("e_2", "e_3", "v_R", "omega_R")),
+        _par("k_1", "1/s", "Gain on e_1 (eq. 13)", 4.8),
+        _par("k_3", "1/s", "Gain on e_3 (eq. 14; Table 2's 'k_2')", 0.521),
+        *_ARM_PARAMS,
+        _par("det_J_min", "m2", "Below this |det J| the joint rates use damped least squares", 1e-3),
+        _par("lambda_max", "m", "Damping of the least-squares inverse at det J = 0", 0.02),
+    ))
+
+_PLATFORM_IN = ("theta_1", "theta_2", "theta_3", "v_P", "omega_P", "dtheta_1", "dtheta_2", "dtheta_3")
+PLATFORM_CONTROLLER = Role(
+    "platform_controller", "PlatformController",
+    "Platform controller: Table 1 schedule (Case 1) or the singularity-avoiding law (Case 2, "
+    "ERRATA section 5, with a boundary layer), converted to wheel speeds (eq. 6)",
+    (
+        *_THETA_IN,
+        _in("v_P", "m/s", "Platform forward speed realised over the last step (plant)"),
+        _in("omega_P", "rad/s", "Platform yaw rate realised over the last step (plant)"),
+        *(_in(f"dtheta_{i}", "rad/s", f"Joint {i} rate commanded for the last step (manipulator controller)")
+          for i in (1, 2, 3)),
+        _out("omega_rW", "rad/s", "Right wheel speed command (eq. 6)", _PLATFORM_IN),
+        _out("omega_lW", "rad/s", "Left wheel speed command (eq. 6)", _PLATFORM_IN),
+        _out("v_P_cmd", "m/s", "Commanded platform forward speed for the coming step", _PLATFORM_IN),
+        _out("omega_P_cmd", "rad/s", "Commanded platform yaw rate for the coming step", _PLATFORM_IN),
+        _par("mode", None, "'schedule' (Case 1, Table 1) or 'singularity_avoidance' (Case 2)",
+             "schedule", type="String"),
+        _par("schedule", None, "Twist schedule as JSON rows [t_start s, t_end s, v_P m/s, omega_P rad/s]",
+             Schedule(TABLE_1).to_json(), type="String"),
+        _par("theta_saf", "rad", "Safe band of theta_2 is [theta_saf, pi - theta_saf]", math.pi / 6),
+        _par("v_comp_in", "m/s", "Compensation speed inside the safe band", 0.005),
+        _par("v_comp_out", "m/s", "Compensation speed outside the safe band", 0.010),
+        _par("k_phi", "1/s", "Heading gain toward the desired platform velocity (a choice, not from the paper)", 0.5),
+        _par("delta", "rad", "Half-width of the boundary layer of the sign rule around pi/2 (0: relay)",
+             math.radians(5.0)),
+        *_WHEEL_PARAMS,
+        _par("l_1", "m", "Length of link 1", L_1),
+        _par("l_2", "m", "Length of link 2", L_2),
+    ))
+
+ROLES = {r.name: r for r in (PLANT, SENSOR, MANIPULATOR_CONTROLLER, PLATFORM_CONTROLLER)}
+
+# Default wiring (src instance, src variable, dst instance, dst variable, delayed).
+# Why this wiring: ERRATA section 10 and docs/interfaces.md.
+DEFAULT_CONNECTIONS = (
+    *[("plant", v, "sensor", v, False) for v in _POSE_E],
+    *[("sensor", v, "manipulator_controller", v, False) for v in (*_ERRORS, *_REF)],
+    *[("plant", f"theta_{i}", "manipulator_controller", f"theta_{i}", False) for i in (1, 2, 3)],
+    ("platform_controller", "v_P_cmd", "manipulator_controller", "v_P", False),
+    ("platform_controller", "omega_P_cmd", "manipulator_controller", "omega_P", False),
+    *[("plant", f"theta_{i}", "platform_controller", f"theta_{i}", False) for i in (1, 2, 3)],
+    ("plant", "v_P", "platform_controller", "v_P", False),
+    ("plant", "omega_P", "platform_controller", "omega_P", False),
+    *[("manipulator_controller", f"dtheta_{i}", "platform_controller", f"dtheta_{i}", True) for i in (1, 2, 3)],
+    ("platform_controller", "omega_rW", "plant", "omega_rW", False),
+    ("platform_controller", "omega_lW", "plant", "omega_lW", False),
+    *[("manipulator_controller", f"dtheta_{i}", "plant", f"dtheta_{i}", False) for i in (1, 2, 3)],
+)

@@ -1,0 +1,210 @@
+"""Seam geometry: a start pose plus tangentially joined segments, by arc length.
+
+Every segment has a length L and a curvature that varies linearly from
+kappa_start to kappa_end over it (a line: both 0; an arc: both 1/radius with
+the sign of the turn; a clothoid: anything).  Segments start where the
+previous one ends, with its heading, so a seam is C1 by construction; its
+curvature is continuous inside segments and may jump at junctions.
+
+Seam descriptions are plain dicts (the JSON string the sensor FMU takes):
+
+    {"x0": 0.28, "y0": 0.40, "phi0": 0.0,
+     "segments": [{"type": "line", "length": 0.15},
+                  {"type": "arc", "length": 0.3, "radius": 0.19099, "turn": "left"},
+                  {"type": "arc", "radius": 0.2, "angle_deg": -90},
+                  {"type": "clothoid", "length": 0.1, "kappa_start": 0, "kappa_end": 5}]}
+
+Lengths in m, angles in rad unless the key ends in ``_deg``, curvature in 1/m.
+"""
+from __future__ import annotations
+
+import bisect
+import json
+import math
+
+from .platform import unicycle_step
+
+
+class SeamError(ValueError):
+    """A seam description is malformed; the message names the offending key."""
+
+
+# 8-point Gauss-Legendre nodes and weights on [0, 1]
+_GL_X = (0.019855071751231856, 0.10166676129318664, 0.2372337950418355,
+         0.4082826787521751, 0.5917173212478249, 0.7627662049581645,
+         0.8983332387068134, 0.9801449282487681)
+_GL_W = (0.05061426814518813, 0.11119051722668724, 0.15685332293894363,
+         0.18134189168918100, 0.18134189168918100, 0.15685332293894363,
+         0.11119051722668724, 0.05061426814518813)
+_MAX_CLOTHOID_TURN = 0.05   # rad of heading change per internal piece
+
+PAPER_SEAM = {
+    "x0": 0.280, "y0": 0.400, "phi0": 0.0,
+    "segments": [
+        {"type": "line", "length": 0.150},
+        {"type": "arc", "length": 0.300, "radius": 0.300 / (math.pi / 2), "turn": "left"},
+        {"type": "arc", "length": 0.450, "radius": 0.450 / (math.pi / 2), "turn": "right"},
+        {"type": "line", "length": 0.150},
+    ],
+}
+"""The reconstructed seam of the paper's simulation (ERRATA section 8)."""
+
+
+def _number(seg, key, where, positive=False):
+    if key not in seg:
+        raise SeamError(f"{where}: missing key '{key}'")
+    val = seg[key]
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+        raise SeamError(f"{where}.{key}: expected a finite number, found {val!r}")
+    if positive and val <= 0.0:
+        raise SeamError(f"{where}.{key}: expected a positive number, found {val!r}")
+    return float(val)
+
+
+def _angle(d, key, where):
+    """Read ``key`` [rad] or ``key_deg`` [deg]; exactly one must be given."""
+    has_rad, has_deg = key in d, f"{key}_deg" in d
+    if has_rad and has_deg:
+        raise SeamError(f"{where}: give either '{key}' or '{key}_deg', not both")
+    if has_deg:
+        return math.radians(_number(d, f"{key}_deg", where))
+    return _number(d, key, where)
+
+
+_KEYS = {
+    "line": {"type", "length"},
+    "arc": {"type", "length", "radius", "turn", "angle", "angle_deg"},
+    "clothoid": {"type", "length", "kappa_start", "kappa_end"},
+}
+
+
+def _segment_curvatures(seg, where):
+    """(length, kappa_start, kappa_end) of one segment description."""
+    if not isinstance(seg, dict):
+        raise SeamError(f"{where}: expected a table with a 'type', found {seg!r}")
+    kind = seg.get("type")
+    if kind not in _KEYS:
+        raise SeamError(f"{where}.type: expected one of {sorted(_KEYS)}, found {kind!r}")
+    unknown = set(seg) - _KEYS[kind]
+    if unknown:
+        raise SeamError(f"{where}: unknown key(s) {sorted(unknown)} for a {kind}; "
+                        f"allowed: {sorted(_KEYS[kind])}")
+    if kind == "line":
+        return _number(seg, "length", where, positive=True), 0.0, 0.0
+    if kind == "clothoid":
+        return (_number(seg, "length", where, positive=True),
+                _number(seg, "kappa_start", where), _number(seg, "kappa_end", where))
+    radius = _number(seg, "radius", where, positive=True)
+    if "angle" in seg or "angle_deg" in seg:
+        if "length" in seg or "turn" in seg:
+            raise SeamError(f"{where}: an arc takes either 'angle'/'angle_deg' (signed, "
+                            f"+ = left) or 'length' and 'turn', not both")
+        angle = _angle(seg, "angle", where)
+        if angle == 0.0:
+            raise SeamError(f"{where}.angle: expected a non-zero turn angle")
+        return radius * abs(angle), math.copysign(1.0 / radius, angle), math.copysign(1.0 / radius, angle)
+    length = _number(seg, "length", where, positive=True)
+    turn = seg.get("turn")
+    if turn not in ("left", "right"):
+        raise SeamError(f"{where}.turn: expected 'left' or 'right', found {turn!r}")
+    kappa = (1.0 if turn == "left" else -1.0) / radius
+    return length, kappa, kappa
+
+
+class Seam:
+    """A C1 planar curve parametrised by arc length s [m].
+
+    Parameters
+    ----------
+    spec : dict
+        Seam description (see the module docstring).
+    """
+
+    def __init__(self, spec):
+        if isinstance(spec, Seam):
+            spec = spec.spec
+        if not isinstance(spec, dict):
+            raise SeamError(f"seam: expected a table with x0, y0, phi0, segments; found {type(spec).__name__}")
+        unknown = set(spec) - {"x0", "y0", "phi0", "phi0_deg", "segments"}
+        if unknown:
+            raise SeamError(f"seam: unknown key(s) {sorted(unknown)}; allowed: x0, y0, phi0 (or phi0_deg), segments")
+        x = _number(spec, "x0", "seam")
+        y = _number(spec, "y0", "seam")
+        phi = _angle(spec, "phi0", "seam")
+        segs = spec.get("segments")
+        if not isinstance(segs, list) or not segs:
+            raise SeamError("seam.segments: expected a non-empty list of segments")
+        self.spec = spec
+        self.segments = []          # (length, kappa_start, kappa_end)
+        self.junctions = [0.0]      # arc length at segment starts and the end
+        self._s, self._pieces = [], []
+        s = 0.0
+        for i, seg in enumerate(segs):
+            length, k0, k1 = _segment_curvatures(seg, f"seam.segments[{i}]")
+            self.segments.append((length, k0, k1))
+            sigma = (k1 - k0) / length
+            turn = abs(k0) * length + 0.5 * abs(sigma) * length * length
+            n = 1 if sigma == 0.0 else max(1, math.ceil(turn / _MAX_CLOTHOID_TURN))
+            for j in range(n):
+                piece = (length / n, k0 + sigma * length * j / n, sigma, x, y, phi)
+                self._s.append(s)
+                self._pieces.append(piece)
+                x, y, phi = self._along(piece, piece[0])
+                s += piece[0]
+            self.junctions.append(s)
+        self.length = s
+        self.end = (x, y, phi)
+
+    @staticmethod
+    def _along(piece, u):
+        _, k0, sigma, x0, y0, phi0 = piece
+        phi = phi0 + k0 * u + 0.5 * sigma * u * u
+        if sigma == 0.0:
+            return unicycle_step(x0, y0, phi0, 1.0, k0, u)
+        cx = cy = 0.0
+        for g, w in zip(_GL_X, _GL_W):
+            t = g * u
+            a = phi0 + k0 * t + 0.5 * sigma * t * t
+            cx += w * math.cos(a)
+            cy += w * math.sin(a)
+        return x0 + u * cx, y0 + u * cy, phi
+
+    def at(self, s):
+        """Point, heading and curvature at arc length s.
+
+        Beyond the ends the seam is extended along its end tangents.
+
+        Returns
+        -------
+        (x, y, phi, kappa) : tuple of float
+            Position [m], heading [rad] and curvature [1/m].
+        """
+        if s < 0.0:
+            x, y, phi = self._pieces[0][3:]
+            return x + s * math.cos(phi), y + s * math.sin(phi), phi, 0.0
+        if s >= self.length:
+            x, y, phi = self.end
+            d = s - self.length
+            return x + d * math.cos(phi), y + d * math.sin(phi), phi, (0.0 if d > 0 else self.segments[-1][2])
+        i = bisect.bisect_right(self._s, s) - 1
+        piece = self._pieces[i]
+        u = s - self._s[i]
+        x, y, phi = self._along(piece, u)
+        return x, y, phi, piece[1] + piece[2] * u
+
+    def sample(self, n=500):
+        """Arrays-free sampling: list of (s, x, y, phi, kappa) at n+1 points."""
+        return [(s, *self.at(s)) for s in (self.length * k / n for k in range(n + 1))]
+
+    def to_json(self):
+        """The seam description as a compact JSON string (the sensor's ``seam`` parameter)."""
+        return json.dumps(self.spec, separators=(",", ":"))
+
+    @classmethod
+    def from_json(cls, text):
+        """Parse a seam from its JSON description (raises SeamError)."""
+        try:
+            spec = json.loads(text)
+        except (TypeError, json.JSONDecodeError) as exc:
+            raise SeamError(f"seam: not valid JSON ({exc})") from None
+        return cls(spec)
