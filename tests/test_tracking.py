@@ -1,0 +1,270 @@
+"""Tests of weldcosim.laws.tracking (eqs. 8, 10-14, corrected 16-18; ERRATA sections 3, 4)."""
+import math
+
+import numpy as np
+import pytest
+
+from weldcosim.laws import arm, tracking
+from weldcosim.laws.platform import unicycle_step
+from weldcosim.laws.tracking import (error_rates, errors, lyapunov, manipulator_law,
+                                     relative_twist, torch_twist, wrap)
+
+L = (0.250, 0.150, 0.070)
+K1, K3 = 4.8, 0.521
+V_R = 0.0075
+
+
+def _floats(a):
+    return [float(v) for v in a]
+
+
+# ---------------------------------------------------------------- wrap
+
+def test_wrap_range_and_congruence():
+    rng = np.random.default_rng(0)
+    angles = list(rng.uniform(-50, 50, size=2000)) + [k * math.pi for k in range(-9, 10)]
+    for a in angles:
+        w = wrap(float(a))
+        assert -math.pi < w <= math.pi
+        k = (a - w) / (2 * math.pi)
+        assert abs(k - round(k)) < 1e-12
+
+
+@pytest.mark.parametrize("a,expected", [
+    (0.0, 0.0), (math.pi, math.pi), (-math.pi, math.pi), (3 * math.pi, math.pi),
+    (-3 * math.pi, math.pi), (2 * math.pi, 0.0), (1.5 * math.pi, -0.5 * math.pi),
+    (-1.5 * math.pi, 0.5 * math.pi), (0.3, 0.3), (-0.3, -0.3),
+])
+def test_wrap_values(a, expected):
+    assert wrap(a) == pytest.approx(expected, abs=1e-12)
+
+
+# ---------------------------------------------------------------- errors (eq. 8)
+
+def test_errors_hand_constructed_geometry():
+    # E heading north; R 0.3 m ahead -> e1 = 0.3, e2 = 0
+    assert errors(1.0, 2.3, 0.5 * math.pi, 1.0, 2.0, 0.5 * math.pi) == pytest.approx((0.3, 0.0, 0.0), abs=1e-15)
+    # E heading north; R 0.2 m to the west = to the left of E -> e2 = +0.2
+    assert errors(0.8, 2.0, 0.5 * math.pi, 1.0, 2.0, 0.5 * math.pi) == pytest.approx((0.0, 0.2, 0.0), abs=1e-15)
+    # E heading east; R behind and to the right -> e1 < 0, e2 < 0
+    assert errors(-0.1, -0.4, 0.0, 0.0, 0.0, 0.0) == pytest.approx((-0.1, -0.4, 0.0), abs=1e-15)
+    # heading error is wrapped: phi_R - phi_E = 3pi/2 -> -pi/2
+    e = errors(0.0, 0.0, 1.5 * math.pi, 0.0, 0.0, 0.0)
+    assert e[2] == pytest.approx(-0.5 * math.pi)
+    e = errors(0.0, 0.0, 0.0, 0.0, 0.0, 2 * math.pi + 0.1)
+    assert e[2] == pytest.approx(-0.1)
+
+
+def test_errors_of_table_2_initial_state():
+    # ERRATA section 9: R0 - E0 = (5, 5) mm, phi_E = 15 deg, seam heading 0
+    e1, e2, e3 = errors(0.280, 0.400, 0.0, 0.275, 0.395, math.radians(15.0))
+    assert e1 * 1e3 == pytest.approx(6.124, abs=5e-4)
+    assert e2 * 1e3 == pytest.approx(3.536, abs=5e-4)
+    assert math.degrees(e3) == pytest.approx(-15.0, abs=1e-12)
+
+
+def test_errors_preserve_distance_and_are_frame_invariant():
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        xR, yR, pR, xE, yE, pE = _floats(rng.uniform(-3, 3, size=6))
+        e1, e2, e3 = errors(xR, yR, pR, xE, yE, pE)
+        assert math.hypot(e1, e2) == pytest.approx(math.hypot(xR - xE, yR - yE), rel=1e-12)
+        # rotate + translate the whole world: errors unchanged
+        a, tx, ty = _floats(rng.uniform(-3, 3, size=3))
+        c, s = math.cos(a), math.sin(a)
+        moved = errors(c * xR - s * yR + tx, s * xR + c * yR + ty, pR + a,
+                       c * xE - s * yE + tx, s * xE + c * yE + ty, pE + a)
+        assert moved[0] == pytest.approx(e1, abs=1e-12)
+        assert moved[1] == pytest.approx(e2, abs=1e-12)
+        assert abs(math.remainder(moved[2] - e3, 2 * math.pi)) < 1e-12
+
+
+# ---------------------------------------------------------------- Lyapunov design
+
+def test_lyapunov_value():
+    assert lyapunov(0.0, 0.0, 0.0) == 0.0
+    assert lyapunov(3.0, -4.0, 0.0) == pytest.approx(12.5)
+    assert lyapunov(0.0, 0.0, -2.0) == pytest.approx(2.0)
+
+
+def test_dV_dt_is_minus_k1_e1_sq_minus_k3_e3_sq_by_chain_rule():
+    rng = np.random.default_rng(2)
+    for _ in range(500):
+        e = _floats(rng.normal(size=3) * (0.02, 0.02, 1.0))
+        e[2] = wrap(e[2])
+        v_R, w_R = float(rng.uniform(-0.02, 0.02)), float(rng.uniform(-0.1, 0.1))
+        k1, k3 = float(rng.uniform(0.1, 10)), float(rng.uniform(0.1, 2))
+        v_E, w_E = torch_twist(*e, v_R, w_R, k1, k3)
+        de = error_rates(*e, v_R, w_R, v_E, w_E)
+        dV = sum(a * b for a, b in zip(e, de))
+        assert dV == pytest.approx(-k1 * e[0] ** 2 - k3 * e[2] ** 2, abs=1e-14)
+
+
+def _rk4_errors(e0, v_R, w_R, h, n):
+    def f(e):
+        v_E, w_E = torch_twist(*e, v_R, w_R, K1, K3)
+        return np.array(error_rates(*e, v_R, w_R, v_E, w_E))
+    traj = [np.array(e0, dtype=float)]
+    e = traj[0]
+    for _ in range(n):
+        k1 = f(e)
+        k2 = f(e + 0.5 * h * k1)
+        k3 = f(e + 0.5 * h * k2)
+        k4 = f(e + h * k3)
+        e = e + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        traj.append(e)
+    return np.array(traj)
+
+
+@pytest.mark.parametrize("e0,v_R,w_R", [
+    ((0.006124, 0.003536, math.radians(-15.0)), V_R, 0.0),   # Table 2
+    ((-0.02, 0.01, 0.8), V_R, V_R / 0.19099),
+    ((0.01, -0.03, -2.5), V_R, -V_R / 0.28648),
+    ((0.0, 0.0, 1.0), 0.02, 0.05),
+    ((0.03, 0.0, 0.0), 0.0, 0.0),
+])
+def test_lyapunov_decreases_along_closed_loop(e0, v_R, w_R):
+    h, n = 2e-3, 2500
+    traj = _rk4_errors(e0, v_R, w_R, h, n)
+    V = np.array([lyapunov(*e) for e in traj])
+    assert np.all(np.diff(V) <= 1e-15 * V[:-1] + 1e-18)
+    # numerical dV/dt along the trajectory vs -k1 e1^2 - k3 e3^2
+    dV_num = (V[2:] - V[:-2]) / (2 * h)
+    mid = traj[1:-1]
+    dV_law = -K1 * mid[:, 0] ** 2 - K3 * mid[:, 2] ** 2
+    np.testing.assert_allclose(dV_num, dV_law, atol=1e-4 * max(abs(dV_law[0]), 1e-9), rtol=1e-3)
+    # V falls substantially; e3 decays at about exp(-k3 t) (0.074 after 5 s)
+    assert V[-1] < 0.02 * V[0]
+    assert abs(traj[-1][2]) <= 0.1 * abs(e0[2]) + 1e-12
+
+
+# ---------------------------------------------------------------- torch twist (eqs. 13, 14)
+
+def test_torch_twist_eqs_13_14():
+    v_E, w_E = torch_twist(0.01, 0.002, 0.3, V_R, 0.04, K1, K3)
+    assert v_E == pytest.approx(V_R * math.cos(0.3) + K1 * 0.01, rel=1e-14)
+    assert w_E == pytest.approx(V_R * 0.002 * math.sin(0.3) / 0.3 + 0.04 + K3 * 0.3, rel=1e-14)
+    # zero error: pure feed-forward of the reference twist
+    assert torch_twist(0.0, 0.0, 0.0, V_R, 0.04, K1, K3) == (pytest.approx(V_R), pytest.approx(0.04))
+
+
+def test_torch_twist_sinc_branch_continuous_at_e3_zero():
+    e1, e2, w_R = 0.004, 0.02, 0.01
+    v0, w0 = torch_twist(e1, e2, 0.0, 0.5, w_R, K1, K3)
+    assert math.isfinite(v0) and math.isfinite(w0)
+    assert w0 == pytest.approx(0.5 * e2 + w_R, abs=1e-17)
+    for e3 in (1e-12, -1e-12, 1e-8, -5e-5, 1e-4 * (1 - 1e-9), 1e-4 * (1 + 1e-9), 1e-3):
+        v, w = torch_twist(e1, e2, e3, 0.5, w_R, K1, K3)
+        exact = 0.5 * e2 * (1 - e3 ** 2 / 6 + e3 ** 4 / 120) + w_R + K3 * e3
+        assert w == pytest.approx(exact, abs=1e-16)
+        assert abs(w - w0) <= (K3 + 1e-3) * abs(e3) + 1e-17
+        assert abs(v - v0) <= 0.5 * e3 ** 2 + 1e-17
+
+
+# ---------------------------------------------------------------- relative twist (eq. 17)
+
+def _frame1_torch(pose_P, pose_E):
+    """Torch position and psi in frame 1 from world poses of P and E."""
+    xP, yP, pP = pose_P
+    xE, yE, pE = pose_E
+    c, s = math.cos(pP), math.sin(pP)
+    dx, dy = xE - xP, yE - yP
+    return np.array([c * dx + s * dy, -s * dx + c * dy, pE - pP + 0.5 * math.pi])
+
+
+def _random_arm(rng):
+    while True:
+        th = _floats(rng.uniform(-math.pi, math.pi, size=3))
+        if abs(math.sin(th[1])) > 0.1:
+            return th
+
+
+def test_relative_twist_matches_finite_difference_in_frame_1():
+    rng = np.random.default_rng(3)
+    dt = 1e-5
+    for k in range(200):
+        th = _random_arm(rng)
+        xP, yP, pP = _floats(rng.uniform(-1, 1, size=3))
+        v_P, w_P = float(rng.normal(0, 0.05)), float(rng.normal(0, 0.3))
+        v_E, w_E = float(rng.normal(0, 0.05)), float(rng.normal(0, 0.3))
+        x1, y1, psi = arm.forward(*th, *L)
+        c, s = math.cos(pP), math.sin(pP)
+        pose_E0 = (xP + c * x1 - s * y1, yP + s * x1 + c * y1, pP + psi - 0.5 * math.pi)
+        pts = []
+        for t in (-dt, dt):
+            pose_P = unicycle_step(xP, yP, pP, v_P, w_P, t)
+            pose_E = unicycle_step(*pose_E0, v_E, w_E, t)
+            pts.append(_frame1_torch(pose_P, pose_E))
+        fd = (pts[1] - pts[0]) / (2 * dt)
+        got = relative_twist(*th, v_E, w_E, v_P, w_P, *L)
+        np.testing.assert_allclose(got, fd, atol=1e-9)
+        # the paper's printed (17) subtracts the E term: it must not agree in general
+        if abs(v_E) > 1e-3:
+            beta = psi - 0.5 * math.pi
+            paper_x = -v_P + w_P * y1 - v_E * math.cos(beta)
+            paper_y = -w_P * x1 - v_E * math.sin(beta)
+            assert math.hypot(paper_x - fd[0], paper_y - fd[1]) > 1e-4
+
+
+def test_relative_twist_zero_when_torch_rides_with_platform():
+    # if E's world twist equals the platform's transport at E, the arm must not move
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        th = _random_arm(rng)
+        x1, y1, psi = arm.forward(*th, *L)
+        v_P, w_P = float(rng.normal(0, 0.05)), float(rng.normal(0, 0.3))
+        # transport velocity of E in frame 1: (v_P - w_P y1, w_P x1)
+        vx, vy = v_P - w_P * y1, w_P * x1
+        beta = psi - 0.5 * math.pi
+        # choose v_E along phi_E only if transport is along phi_E: project and check the component
+        v_E = vx * math.cos(beta) + vy * math.sin(beta)
+        lateral = -vx * math.sin(beta) + vy * math.cos(beta)
+        rx, ry, rw = relative_twist(*th, v_E, w_P, v_P, w_P, *L)
+        assert rw == pytest.approx(0.0, abs=1e-15)
+        # the remaining relative velocity is exactly minus the lateral transport
+        assert rx == pytest.approx(lateral * math.sin(beta), abs=1e-13)
+        assert ry == pytest.approx(-lateral * math.cos(beta), abs=1e-13)
+
+
+# ---------------------------------------------------------------- manipulator law (eqs. 13-18)
+
+def test_manipulator_law_moves_world_torch_like_unicycle():
+    rng = np.random.default_rng(5)
+    dt = 1e-5
+    for _ in range(200):
+        th = np.array(_random_arm(rng))
+        e = _floats(rng.normal(size=3) * (0.01, 0.01, 0.3))
+        v_R, w_R = float(rng.uniform(0, 0.02)), float(rng.normal(0, 0.05))
+        xP, yP, pP = _floats(rng.uniform(-1, 1, size=3))
+        v_P, w_P = float(rng.normal(0, 0.05)), float(rng.normal(0, 0.3))
+        d1, d2, d3, v_E, w_E, damped = manipulator_law(*e, v_R, w_R, *th, v_P, w_P, K1, K3, *L,
+                                                       det_J_min=1e-4, lambda_max=0.02)
+        assert damped is False
+        assert (v_E, w_E) == pytest.approx(torch_twist(*e, v_R, w_R, K1, K3), rel=1e-15)
+        dth = np.array([d1, d2, d3])
+        poses = []
+        for t in (-dt, dt):
+            x, y, p = unicycle_step(xP, yP, pP, v_P, w_P, t)
+            x1, y1, psi = arm.forward(*(th + dth * t), *L)
+            c, s = math.cos(p), math.sin(p)
+            poses.append(np.array([x + c * x1 - s * y1, y + s * x1 + c * y1, p + psi - 0.5 * math.pi]))
+        vel = (poses[1] - poses[0]) / (2 * dt)
+        phi_E = pP + sum(th) - 0.5 * math.pi
+        assert vel[0] == pytest.approx(v_E * math.cos(phi_E), abs=1e-9)
+        assert vel[1] == pytest.approx(v_E * math.sin(phi_E), abs=1e-9)
+        assert vel[2] == pytest.approx(w_E, abs=1e-9)
+
+
+def test_manipulator_law_damped_flag_near_singularity():
+    out = manipulator_law(0.001, 0.0, 0.0, V_R, 0.0, 0.3, 0.0, 0.2, 0.01, 0.02, K1, K3, *L,
+                          det_J_min=1e-3, lambda_max=0.02)
+    assert out[5] is True
+    assert all(math.isfinite(v) for v in out[:5])
+
+
+def test_module_uses_shared_sinc():
+    # torch_twist must agree with the platform sinc (one definition of sin(e3)/e3)
+    from weldcosim.laws.platform import sinc
+    for e3 in (0.0, 5e-5, 0.2, -1.3):
+        _, w = tracking.torch_twist(0.0, 1.0, e3, 1.0, 0.0, K1, 0.0)
+        assert w == pytest.approx(sinc(e3), abs=1e-16)
