@@ -47,6 +47,7 @@ class Single:
         for k, v in (parameters or {}).items():
             self.set(k, v)
         self.t = 0.0
+        self.fatal = False
 
     def set(self, name, value):
         kind = self.types[name]
@@ -60,7 +61,11 @@ class Single:
         self.fmu.enterInitializationMode()
         for k, v in inputs.items():
             self.set(k, v)
-        self.fmu.exitInitializationMode()
+        try:
+            self.fmu.exitInitializationMode()
+        except Exception as exc:
+            self.fatal = "fatal" in str(exc)
+            raise
         return self
 
     def step(self, h, **inputs):
@@ -73,6 +78,8 @@ class Single:
         return {v.name: self.get(v.name) for v in self.md.modelVariables if v.causality == "output"}
 
     def close(self):
+        if self.fatal:      # FMI 2.0: no call after fmi2Fatal (pythonfmu has freed the instance)
+            return
         try:
             self.fmu.terminate()
         except Exception:

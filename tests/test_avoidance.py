@@ -179,3 +179,15 @@ def test_platform_twist_alpha_stays_in_half_open_interval():
         vdx, vdy = vjx + g * x, vjy + g * y
         assert v == pytest.approx(vdx, abs=1e-15)
         assert abs(math.sin(alpha) * vdx - math.cos(alpha) * vdy) < 1e-12   # parallel
+
+
+@pytest.mark.parametrize("w_P", [0.2, -0.2])
+def test_platform_twist_sideways_desired_velocity_maps_to_plus_half_pi(w_P):
+    # arm at rest, no compensation: V_d = (v_P - w_P y_J3, w_P x_J3); choose v_P so V_d,x = 0
+    t1, t2 = 0.3, 1.9
+    x, y = arm.wrist(t1, t2, L1, L2)
+    assert x > 0
+    v, w = platform_twist(t1, t2, 0.0, 0.0, w_P * y, w_P, L1, L2, SAF, 0.0, 0.0, 0.5, DELTA)
+    assert v == 0.0
+    # alpha = +-pi/2 are the same line; the interval (-pi/2, pi/2] keeps +pi/2
+    assert w == pytest.approx(0.5 * math.pi / 2, abs=1e-15)

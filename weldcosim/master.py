@@ -226,7 +226,8 @@ class _Running:
             addLoggerProxy(ctypes.byref(self.callbacks))
         except Exception:   # formatting of variadic messages only; plain messages still arrive
             pass
-        self.failed = False
+        self.failed = False       # a call failed: do not terminate
+        self.fatal = False        # fmi2Fatal: FMI allows no further call, not even freeInstance
         self.instantiated = False
         outs = [v for v in md.modelVariables if v.causality == "output"]
         self.real_out = [v.name for v in outs if v.type == "Real"]
@@ -288,7 +289,7 @@ class _Running:
 
     def close(self):
         try:
-            if self.instantiated:
+            if self.instantiated and not self.fatal:
                 if not self.failed:
                     try:
                         self.fmu.terminate()
@@ -445,8 +446,11 @@ class Master:
         except FMICallException as exc:
             if current is not None:
                 current.failed = True
+                current.fatal = exc.status >= 4
             name = current.inst.name if current else "?"
             why = [m for (i, s, _, m) in self.messages if i == name and s in ("discard", "error", "fatal")]
+            # pythonfmu's own "Fatal py exception" line says less than the FMU's message before it
+            why = [m for m in why if not m.startswith("Fatal py exception")] or why
             detail = f": {why[-1]}" if why else ""
             results = self._frame(records, cols, k_rec)
             raise SimulationError(f"{name} failed at t = {t:.6g} s ({exc}){detail}", results, t, name) from None

@@ -70,6 +70,8 @@ def inverse(x, y, psi, l_1, l_2, l_3):
     x_w = x - l_3 * math.cos(psi)
     y_w = y - l_3 * math.sin(psi)
     c2 = (x_w * x_w + y_w * y_w - l_1 * l_1 - l_2 * l_2) / (2.0 * l_1 * l_2)
+    if 1.0 < abs(c2) <= 1.0 + 1e-12:       # on the annulus' edge up to rounding
+        c2 = math.copysign(1.0, c2)
     if not -1.0 <= c2 <= 1.0:
         raise UnreachableError(
             f"wrist point ({x_w:.4f}, {y_w:.4f}) m is {math.hypot(x_w, y_w):.4f} m from "
