@@ -1,0 +1,304 @@
+"""Figures of one co-simulation run, laid out like the paper's Figs. 8-20.
+
+``make_figures(df, out_dir)`` takes the DataFrame returned by
+``Master.run`` (column ``time`` [s] plus ``<instance>.<variable>`` columns in
+SI units) and writes one PNG per figure.  A figure, or one line or layer of
+it, whose columns are absent is left out, so a run that recorded only a
+subset of the outputs still gives whatever can be drawn.
+
+The module selects matplotlib's Agg backend when it is the first to import
+pyplot. If pyplot is already loaded, the backend is not changed, because
+switching it would close the caller's open figures.  Every figure is closed
+right after it is saved.
+"""
+from __future__ import annotations
+
+import math
+import pathlib
+import sys
+from dataclasses import dataclass, field
+from typing import Callable
+
+import matplotlib
+
+if "matplotlib.pyplot" not in sys.modules:
+    matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .laws import arm  # noqa: E402
+
+DPI = 110
+SIZE = (8.0, 6.0)
+ZOOM = 5.0                      # s, the window of the paper's Fig. 10
+ERRORS_ZOOM = 10.0              # s, the paper: "the errors go to nearly zero after about 8 s"
+SAFE_THETA_2 = (30.0, 150.0)    # deg, the band drawn on the joint-angle figure
+MM, DEG = 1e3, 180.0 / math.pi
+
+P, S, C = "plant.", "sensor.", "platform_controller."
+M = "manipulator_controller."
+
+
+@dataclass(frozen=True)
+class Line:
+    """One curve of a panel: ``fn(df)`` drawn when every column of ``needs`` exists."""
+    label: str
+    needs: tuple
+    fn: Callable
+    style: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One axes of a stacked time-series figure.
+
+    ``log`` gives a log y axis. ``band`` is a (low, high, label) to shade. ``at``
+    lists times whose values are marked and written on the plot.
+    """
+    ylabel: str
+    lines: tuple
+    log: bool = False
+    band: tuple | None = None
+    at: tuple = ()
+
+
+def col(name, label, scale=1.0, **style):
+    """A Line plotting column ``name`` times ``scale``."""
+    return Line(label, (name,), lambda df: df[name].to_numpy() * scale, style)
+
+
+def _distance(df):
+    """|R - E| [mm]."""
+    return np.hypot(df[S + "x_R"] - df[P + "x_E"], df[S + "y_R"] - df[P + "y_E"]).to_numpy() * MM
+
+
+def _suptitle(fig, caption, title):
+    fig.suptitle(f"{title} — {caption}" if title else caption)
+
+
+def _save(fig, path):
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def stacked(df, path, caption, title, panels, zoom=None, marks=()):
+    """Write panels of time series stacked over a shared time axis.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run; needs ``time``.
+    path : pathlib.Path
+        PNG to write.
+    caption, title : str
+        The suptitle is ``"<title> — <caption>"``.
+    panels : sequence of Panel
+        Lines whose columns are missing are dropped, then panels left with
+        no line.
+    zoom : float, optional
+        If given, a second column repeats every panel over the first
+        ``zoom`` seconds.
+    marks : sequence of float
+        Times [s] drawn as faint vertical lines (the seam's segment joints).
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``path``, or None when nothing could be drawn (nothing is written then).
+    """
+    if "time" not in df:
+        return None
+    rows = [(p, [ln for ln in p.lines if all(c in df for c in ln.needs)]) for p in panels]
+    rows = [(p, lines) for p, lines in rows if lines]
+    if not rows:
+        return None
+    t = df["time"].to_numpy()
+    windows = [np.ones_like(t, bool)] + ([t <= zoom] if zoom else [])
+    fig, axes = plt.subplots(len(rows), len(windows), sharex="col", squeeze=False,
+                             figsize=SIZE, layout="constrained")
+    for i, (panel, lines) in enumerate(rows):
+        for j, w in enumerate(windows):
+            ax = axes[i, j]
+            if panel.band:
+                ax.axhspan(panel.band[0], panel.band[1], color="tab:green", alpha=0.12,
+                           lw=0, label=panel.band[2])
+            for ln in lines:
+                y = ln.fn(df)
+                ax.plot(t[w], y[w], label=ln.label, **{"lw": 1.2, **ln.style})
+                for ta in panel.at:
+                    if t[w][0] <= ta <= t[w][-1]:
+                        k = int(np.argmin(np.abs(t - ta)))
+                        ax.plot(t[k], y[k], "o", ms=4, color="k")
+                        ax.annotate(f"{y[k]:.2f} at {t[k]:g} s", (t[k], y[k]), xytext=(6, 4),
+                                    textcoords="offset points", fontsize=8)
+            for k, tm in enumerate(m for m in marks if t[w][0] <= m <= t[w][-1]):
+                ax.axvline(tm, color="0.6", ls=":", lw=0.8,
+                           label="seam segment joint" if k == 0 and i == 0 else None)
+            if panel.log:
+                ax.set_yscale("log")
+            ax.grid(True, alpha=0.3, which="both" if panel.log else "major")
+            ax.set_ylabel(panel.ylabel if j == 0 else "")
+        handles, _ = axes[i, 0].get_legend_handles_labels()
+        if len(handles) > 1:            # outside, right of the last column: never over the data
+            axes[i, -1].legend(*axes[i, 0].get_legend_handles_labels(), fontsize=8,
+                               loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+        if zoom:
+            axes[0, 0].set_title("whole run", fontsize=9)
+            axes[0, 1].set_title(f"first {zoom:g} s", fontsize=9)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    _suptitle(fig, caption, title)
+    return _save(fig, path)
+
+
+def _junction_times(df, seam):
+    """Times [s] at which the reference point R passes the seam's internal joints."""
+    if seam is None or "time" not in df or S + "s_R" not in df:
+        return ()
+    s, t = df[S + "s_R"].to_numpy(), df["time"].to_numpy()
+    idx = [int(np.searchsorted(s, sj)) for sj in seam.junctions[1:-1]]
+    return tuple(t[k] for k in idx if 0 < k < len(t))
+
+
+def path_figure(df, path, caption, title, seam, l, b, arm_every):
+    """Write the top view (Figs. 8/16); layers whose columns are missing are left out.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``path``, or None when not even the seam or torch path could be drawn.
+    """
+    have = lambda *names: all(n in df for n in names)      # noqa: E731
+    fig, ax = plt.subplots(figsize=SIZE, layout="constrained")
+    drawn = False
+    if seam is not None:
+        xy = np.array([seam.at(s)[:2] for s in np.linspace(0.0, seam.length, 800)])
+        ax.plot(*xy.T, color="0.5", lw=4, alpha=0.45, label="seam", solid_capstyle="round")
+        jx = np.array([seam.at(s)[:2] for s in seam.junctions])
+        ax.plot(*jx.T, "|", color="0.3", ms=9, mew=1.5, label="seam segment joints")
+        drawn = True
+    elif have(S + "x_R", S + "y_R"):
+        ax.plot(df[S + "x_R"], df[S + "y_R"], color="0.5", lw=4, alpha=0.45, label="seam (reference R)")
+        drawn = True
+    if have(P + "x_E", P + "y_E"):
+        ax.plot(df[P + "x_E"], df[P + "y_E"], color="tab:red", lw=1.2, label="torch E")
+        drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    if have(P + "x_P", P + "y_P"):
+        x, y = df[P + "x_P"].to_numpy(), df[P + "y_P"].to_numpy()
+        ax.plot(x, y, color="tab:blue", lw=1.2, label="platform centre P")
+        if have(P + "phi_P"):
+            nx, ny = -np.sin(df[P + "phi_P"].to_numpy()), np.cos(df[P + "phi_P"].to_numpy())
+            ax.plot(x + b * nx, y + b * ny, color="tab:green", ls="--", lw=1, label="left wheel")
+            ax.plot(x - b * nx, y - b * ny, color="tab:purple", ls=":", lw=1.3, label="right wheel")
+    arm_cols = ("time", P + "x_P", P + "y_P", P + "phi_P", P + "theta_1", P + "theta_2", P + "theta_3")
+    if arm_every and arm_every > 0 and have(*arm_cols):
+        t = df["time"].to_numpy()
+        times = np.arange(t[0], t[-1] + 1e-9, arm_every)
+        labelled = []
+        for n, k in enumerate(sorted({int(np.argmin(np.abs(t - tk))) for tk in times})):
+            row = df.iloc[k]
+            th1, th2, th3 = (row[P + f"theta_{i}"] for i in (1, 2, 3))
+            local = np.array([(0.0, 0.0), (l[0] * math.cos(th1), l[0] * math.sin(th1)),
+                              arm.wrist(th1, th2, l[0], l[1]),
+                              arm.forward(th1, th2, th3, *l)[:2]])
+            phi, c, s = row[P + "phi_P"], math.cos(row[P + "phi_P"]), math.sin(row[P + "phi_P"])
+            world = local @ np.array([[c, s], [-s, c]]) + (row[P + "x_P"], row[P + "y_P"])
+            ax.plot(*world.T, "-o", color="k", lw=0.9, ms=2.5, alpha=0.75,
+                    label=f"arm P–J2–J3–E every {arm_every:g} s" if n == 0 else None)
+            axle = world[0] + b * np.outer((1, -1), (-s, c))       # left wheel, right wheel
+            head = world[0] + np.outer((0, 0.6), (c, s)) * b
+            ax.plot(*axle.T, color="tab:blue", lw=2.5, alpha=0.45, solid_capstyle="butt",
+                    label="platform axle and heading" if n == 0 else None)
+            ax.plot(*head.T, color="tab:blue", lw=1.5, alpha=0.6)
+            if all(math.dist(world[0], q) > 0.6 * b for q in labelled):   # no pile-up when parked
+                labelled.append(world[0])
+                ax.annotate(f"{t[k]:g} s", world[0], xytext=(-4, -9), textcoords="offset points",
+                            fontsize=6.5, color="0.3", ha="right")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    _suptitle(fig, caption, title)
+    return _save(fig, path)
+
+
+def make_figures(df, out_dir, seam=None, l=(0.25, 0.15, 0.07), b=0.105, title="", arm_every=10.0):
+    """Write the paper's figures (Figs. 8-20) of one run as PNG files.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run, as returned by ``Master.run``: column ``time`` [s] and
+        ``plant.*``, ``sensor.*``, ``manipulator_controller.*`` and
+        ``platform_controller.*`` columns in SI units.  Missing columns are
+        tolerated.
+    out_dir : str or pathlib.Path
+        Directory for the PNGs; created if needed.
+    seam : weldcosim.laws.seam.Seam, optional
+        Seam to draw in the path figure and whose segment joints are marked on
+        the time axes.  Without it the seam is drawn from ``sensor.x_R/y_R``.
+    l : (float, float, float)
+        Link lengths l1, l2, l3 [m].
+    b : float
+        Half track, i.e. the distance from the platform centre to each wheel [m].
+    title : str
+        Run title, put in every figure's suptitle.
+    arm_every : float
+        Interval [s] between the arm snapshots in the path figure; 0 or None
+        draws none.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in this order when present: ``path.png`` (Figs. 8/16),
+        ``errors.png`` (Fig. 9), ``velocities.png`` (Figs. 10-11),
+        ``platform_twist.png`` (Figs. 12/17), ``wheel_speeds.png`` (Figs. 13/20),
+        ``joint_rates.png`` (Figs. 14/19), ``joint_angles.png`` (Figs. 15/18).
+
+    Notes
+    -----
+    A figure is skipped when none of its lines can be drawn, and a line or
+    layer is dropped when one of its columns is absent.  For example, the path
+    figure draws the wheel tracks only with ``plant.phi_P``, and the arm only with
+    ``time``, the platform pose and the three joint angles.
+    """
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    marks = _junction_times(df, seam)
+    ts = lambda name, caption, panels, **kw: stacked(      # noqa: E731
+        df, out / name, caption, title, panels, marks=marks, **kw)
+    dashed = {"ls": "--", "lw": 1.0}
+    written = [
+        path_figure(df, out / "path.png", "tracking along the welding path", title, seam, l, b, arm_every),
+        ts("errors.png", "tracking errors", [
+            Panel("e1 [mm]", (col(S + "e_1", "e1", MM),)),
+            Panel("e2 [mm]", (col(S + "e_2", "e2", MM),)),
+            Panel("e3 [deg]", (col(S + "e_3", "e3", DEG),))], zoom=ERRORS_ZOOM),
+        ts("velocities.png", "velocities of the welding point R and the torch E", [
+            Panel("speed [mm/s]", (col(M + "v_E", "torch v_E", MM),
+                                   col(S + "v_R", "reference v_R", MM, **dashed))),
+            Panel("angular velocity [rad/s]", (col(M + "omega_E", "torch ω_E"),
+                                               col(S + "omega_R", "reference ω_R", **dashed)))],
+           zoom=ZOOM),
+        ts("platform_twist.png", "velocities of the platform centre P", [
+            Panel("v_P [mm/s]", (col(P + "v_P", "realised v_P", MM),
+                                 col(C + "v_P_cmd", "commanded v_P", MM, **dashed))),
+            Panel("ω_P [rad/s]", (col(P + "omega_P", "realised ω_P"),
+                                  col(C + "omega_P_cmd", "commanded ω_P", **dashed)))]),
+        ts("wheel_speeds.png", "angular velocities of the wheels", [
+            Panel("wheel speed [rad/s]", (col(C + "omega_rW", "right wheel ω_rW"),
+                                          col(C + "omega_lW", "left wheel ω_lW", **dashed)))]),
+        ts("joint_rates.png", "joint rates", [
+            Panel(f"dθ{i}/dt [rad/s]", (col(M + f"dtheta_{i}", f"dθ{i}/dt"),)) for i in (1, 2, 3)]),
+        ts("joint_angles.png", "joint angles and tracking distance", [
+            Panel("joint angle [deg]", tuple(col(P + f"theta_{i}", f"θ{i}", DEG) for i in (1, 2, 3)),
+                  band=(*SAFE_THETA_2, "θ2 safe band")),
+            Panel("|R − E| [mm]", (Line("|R − E|", (S + "x_R", S + "y_R", P + "x_E", P + "y_E"),
+                                        _distance),), log=True, at=(2.0, 4.0))]),
+    ]
+    return [p for p in written if p is not None]

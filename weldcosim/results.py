@@ -1,0 +1,139 @@
+"""What a run's results say: tracking distance, joint range, wheel speeds and
+the wheels' clearance to the seam.
+
+Works on the DataFrame the master returns (columns ``time`` and
+``<instance>.<variable>``, SI units).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+SAMPLE_TIMES = (2.0, 4.0, 8.0)     # s: the paper's convergence claims (1.2 mm at 2 s, 0.4 mm at 4 s)
+SETTLED_AFTER = 10.0               # s
+
+
+def tracking_distance(df):
+    """|R - E| [m] per row."""
+    return np.hypot(df["sensor.x_R"].to_numpy() - df["plant.x_E"].to_numpy(),
+                    df["sensor.y_R"].to_numpy() - df["plant.y_E"].to_numpy())
+
+
+def value_at(df, column_or_values, t):
+    """Value at the row nearest to time t (None beyond the run)."""
+    time = df["time"].to_numpy()
+    if t > time[-1] + 1e-9:
+        return None
+    vals = df[column_or_values].to_numpy() if isinstance(column_or_values, str) else column_or_values
+    return float(vals[int(np.argmin(np.abs(time - t)))])
+
+
+def wheel_contacts(df, b):
+    """World positions of the right and left wheel contact points, each (n, 2) [m]."""
+    x, y, phi = (df[f"plant.{k}"].to_numpy() for k in ("x_P", "y_P", "phi_P"))
+    nx, ny = -np.sin(phi), np.cos(phi)            # platform's left
+    return np.column_stack([x - b * nx, y - b * ny]), np.column_stack([x + b * nx, y + b * ny])
+
+
+def seam_clearance(points, seam, spacing=0.0005):
+    """Signed distance [m] of points to the seam, positive on the seam's right
+    (the platform's side, ERRATA section 0), negative across the seam line."""
+    from scipy.spatial import cKDTree
+
+    n = max(2, int(math.ceil(seam.length / spacing)))
+    samples = np.array([seam.at(seam.length * k / n)[:3] for k in range(n + 1)])
+    tree = cKDTree(samples[:, :2])
+    _, idx = tree.query(points)
+    sx, sy, sphi = samples[idx].T
+    # lateral offset from the tangent line at the nearest sample: right of the seam is positive
+    return -(-(points[:, 0] - sx) * np.sin(sphi) + (points[:, 1] - sy) * np.cos(sphi))
+
+
+def summarize(df, seam=None, b=None, wall_time=None, steps=None, curvature_jumps=()):
+    """The run's key figures as a JSON-ready dict (lengths in m, angles in deg)."""
+    out = {}
+    t = df["time"].to_numpy()
+    out["duration_s"] = float(t[-1] - t[0])
+    if {"sensor.x_R", "plant.x_E"} <= set(df.columns):
+        d = tracking_distance(df)
+        out["distance_R_E_m"] = {f"{ts:g}s": value_at(df, d, ts) for ts in (0.0, *SAMPLE_TIMES)}
+        late = t >= SETTLED_AFTER
+        out["distance_R_E_after_10s_m"] = ({"max": float(d[late].max()), "rms": float(np.sqrt(np.mean(d[late] ** 2)))}
+                                           if late.any() else None)
+    if "plant.theta_2" in df:
+        th2 = np.degrees(df["plant.theta_2"].to_numpy())
+        out["theta_2_deg"] = {"min": float(th2.min()), "max": float(th2.max())}
+    if "plant.det_J" in df:
+        out["det_J_min_abs_m2"] = float(np.abs(df["plant.det_J"].to_numpy()).min())
+    wheels = {}
+    for side, col in (("right", "platform_controller.omega_rW"), ("left", "platform_controller.omega_lW")):
+        if col in df:
+            w = df[col].to_numpy()
+            wheels[side] = {"min": float(w.min()), "max": float(w.max()), "peak_abs": float(np.abs(w).max())}
+    if wheels:
+        out["wheel_speed_rad_s"] = wheels
+        out["wheel_speed_max_change_per_step_rad_s"] = wheel_speed_jumps(df, curvature_jumps)
+    if seam is not None and b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
+        clear = {}
+        for side, pts in zip(("right", "left"), wheel_contacts(df, b)):
+            c = seam_clearance(pts, seam)
+            i = int(np.argmin(c))
+            clear[side] = {"min_m": float(c[i]), "time_s": float(t[i])}
+        out["wheel_clearance_to_seam"] = clear
+        out["wheel_crossed_seam"] = any(v["min_m"] < 0 for v in clear.values())
+    if "sensor.s_R" in df and seam is not None:
+        out["seam_end_reached"] = bool(df["sensor.s_R"].iloc[-1] >= seam.length - 1e-9)
+    if wall_time is not None:
+        out["wall_time_s"] = float(wall_time)
+        if steps:
+            out["macro_steps"] = int(steps)
+            out["macro_steps_per_s"] = float(steps / wall_time) if wall_time > 0 else None
+    return out
+
+
+def wheel_speed_jumps(df, curvature_jumps=(), after=SETTLED_AFTER, guard=0.03):
+    """Largest change of a wheel speed between consecutive rows after ``after`` s,
+    leaving out ``guard`` s after each time the seam's curvature jumps (where even
+    the exact solution steps, ERRATA section 10).  A chatter measure [rad/s]."""
+    t = df["time"].to_numpy()
+    keep = t[1:] > after
+    for tj in curvature_jumps:
+        keep &= ~((t[1:] >= tj - 1e-9) & (t[1:] <= tj + guard + 1e-9))
+    worst = 0.0
+    for col in ("platform_controller.omega_rW", "platform_controller.omega_lW"):
+        if col in df and keep.any():
+            worst = max(worst, float(np.abs(np.diff(df[col].to_numpy()))[keep].max()))
+    return worst
+
+
+def format_summary(name, s):
+    """A short table for the terminal."""
+    mm = lambda v: "-" if v is None else f"{1e3 * v:.3f} mm"
+    lines = [f"== {name} =="]
+    if "distance_R_E_m" in s:
+        lines.append("|R-E|            " + "  ".join(f"{k}: {mm(v)}" for k, v in s["distance_R_E_m"].items()))
+        late = s.get("distance_R_E_after_10s_m")
+        if late:
+            lines.append(f"|R-E| after 10 s max {mm(late['max'])}  rms {mm(late['rms'])}")
+    if "theta_2_deg" in s:
+        lines.append(f"theta_2          {s['theta_2_deg']['min']:.2f} .. {s['theta_2_deg']['max']:.2f} deg"
+                     f"   min |det J| {s.get('det_J_min_abs_m2', float('nan')):.3g} m2")
+    if "wheel_speed_rad_s" in s:
+        w = s["wheel_speed_rad_s"]
+        lines.append("wheel speeds     " + "  ".join(f"{k}: {v['min']:.3f} .. {v['max']:.3f} rad/s" for k, v in w.items()))
+    if "wheel_clearance_to_seam" in s:
+        c = s["wheel_clearance_to_seam"]
+        lines.append("wheel clearance  " + "  ".join(f"{k}: {1e3 * v['min_m']:.1f} mm at {v['time_s']:.1f} s"
+                                                     for k, v in c.items()))
+        if s.get("wheel_crossed_seam"):
+            lines.append("WARNING: a wheel crossed the seam line (negative clearance): the platform drove over "
+                         "the workpiece line. The singularity-avoiding law controls only the distance to the "
+                         "wrist, not the direction (docs/model.md).")
+    if "seam_end_reached" in s:
+        lines.append(f"seam end reached {'yes' if s['seam_end_reached'] else 'NO'}")
+    if "wall_time_s" in s:
+        rate = s.get("macro_steps_per_s")
+        lines.append(f"wall time        {s['wall_time_s']:.2f} s"
+                     + (f"  ({s['macro_steps']} macro steps, {rate:.0f} steps/s)" if rate else ""))
+    return "\n".join(lines)

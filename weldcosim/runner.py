@@ -1,0 +1,96 @@
+"""Run a scenario: build what is missing, co-simulate, summarize, write files."""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from .build import DEFAULT_OUT, build_all
+from .master import Master, SimulationError
+from .results import summarize
+
+DEFAULT_RECORD_INTERVAL = 0.01     # s
+
+
+def record_interval(scenario):
+    """The scenario's output interval, else 10 ms (or every step if the step is longer)."""
+    if scenario.output_interval is not None:
+        return scenario.output_interval
+    every = max(1, round(DEFAULT_RECORD_INTERVAL / scenario.step))
+    return every * scenario.step
+
+
+def run_scenario(scenario, out_dir=None, fmu_dir=None, figures=True, progress=None, log=None):
+    """Co-simulate ``scenario``; returns (results DataFrame, summary dict).
+
+    With ``out_dir``, writes ``results.csv``, ``summary.json`` and the figures
+    there — also when the run stops early (then the summary says why, and
+    :class:`~weldcosim.master.SimulationError` is raised after writing).
+    """
+    fmu_dir = Path(fmu_dir or DEFAULT_OUT)
+    roles = [r for r, c in scenario.components.items() if c.fmu is None]
+    build_all(fmu_dir, roles=roles, log=None)
+    system = scenario.system(fmu_dir)
+    master = Master(system, scenario.step, scheme=scenario.scheme, outputs=scenario.outputs,
+                    output_interval=record_interval(scenario), log=log)
+    t0 = time.perf_counter()
+    error = None
+    try:
+        df = master.run(scenario.stop, progress=progress)
+    except SimulationError as exc:
+        error, df = exc, exc.results
+    wall = time.perf_counter() - t0
+    steps = master.steps if error is None else int(round((error.time or 0.0) / scenario.step))
+    summary = {"scenario": scenario.name, "file": str(scenario.path), "step_s": scenario.step,
+               "scheme": scenario.scheme, "stop_s": scenario.stop}
+    if df is not None and len(df):
+        summary.update(summarize(df, scenario.seam, scenario.robot["b"], wall, steps,
+                                 scenario.curvature_jump_times()))
+    if scenario.seam_fit:
+        summary["seam_fit"] = scenario.seam_fit
+    summary["completed"] = error is None
+    if error is not None:
+        summary["stopped"] = {"time_s": error.time, "instance": error.instance, "reason": str(error)}
+    warnings = [f"{i}: {m}" for (i, s, _, m) in master.messages if s in ("warning", "discard", "error", "fatal")]
+    if warnings:
+        summary["fmu_messages"] = warnings[:50]
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        if df is not None:
+            df.to_csv(out / "results.csv", index=False, float_format="%.10g")
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        if figures and df is not None and len(df) > 1:
+            from .plots import make_figures
+            summary["figures"] = [str(p) for p in make_figures(
+                df, out, seam=scenario.seam, l=(scenario.robot["l_1"], scenario.robot["l_2"], scenario.robot["l_3"]),
+                b=scenario.robot["b"], title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})")]
+            (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if error is not None:
+        raise error
+    return df, summary
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr (only when it is a terminal)."""
+
+    def __init__(self, label, stream=sys.stderr, width=30):
+        self.label, self.stream, self.width = label, stream, width
+        self.active = stream.isatty()
+        self.t0 = time.perf_counter()
+
+    def __call__(self, t, stop):
+        if not self.active:
+            return
+        frac = min(1.0, t / stop) if stop else 1.0
+        n = int(frac * self.width)
+        el = time.perf_counter() - self.t0
+        eta = el / frac - el if frac > 0 else 0.0
+        self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {t:7.2f}/{stop:.2f} s  "
+                          f"{el:5.1f} s elapsed, {eta:5.1f} s left ")
+        self.stream.flush()
+
+    def close(self):
+        if self.active:
+            self.stream.write("\n")

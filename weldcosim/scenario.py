@@ -1,0 +1,415 @@
+"""Scenario files: one TOML file says everything about a run.
+
+A scenario names the seam, the welding speed, the start of the robot, which
+FMU plays each role and with which parameters, extra connections, and the
+run settings.  :func:`load` checks it all and returns a :class:`Scenario`;
+every error names the file, the key, what was expected and what was found.
+See ``docs/scenarios.md`` for the format.
+"""
+from __future__ import annotations
+
+import csv
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import contract
+from .laws import arm
+from .laws.seam import Seam, SeamError
+from .master import SCHEMES, MasterError, System
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+DEFAULT_SCENARIO = SCENARIO_DIR / "paper_case1.toml"
+
+ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r")
+
+
+class ScenarioError(ValueError):
+    """A scenario file is wrong; the message names the file and the key."""
+
+
+@dataclass
+class Component:
+    role: str
+    fmu: Path | None            # None: the built-in FMU of the role
+    parameters: dict = field(default_factory=dict)
+
+
+@dataclass
+class Scenario:
+    name: str
+    path: Path
+    description: str
+    seam: Seam
+    v_weld: float
+    s_0: float
+    robot: dict
+    start: dict                 # x_P, y_P, phi_P [m, rad], theta (3 rad)
+    components: dict            # role -> Component
+    connections: list           # (src 'inst.var', dst 'inst.var', delayed)
+    step: float
+    stop: float
+    scheme: str
+    output_interval: float | None
+    outputs: list | None
+    seam_fit: dict | None = None   # for measured seams: how well the curve fits the points
+
+    def curvature_jump_times(self):
+        """Times [s] at which the reference point passes a jump of the seam's curvature."""
+        times = []
+        for (_, _, k_end), (_, k_start, _), s in zip(self.seam.segments, self.seam.segments[1:],
+                                                      self.seam.junctions[1:]):
+            if abs(k_end - k_start) > 1e-9 and s > self.s_0:
+                times.append((s - self.s_0) / self.v_weld)
+        return times
+
+    def parameters(self, role):
+        """FMU parameters of ``role``: derived ones (seam, start, robot) then the scenario's own."""
+        spec = contract.ROLES[role]
+        names = {v.name for v in spec.by_causality("parameter")}
+        p = {k: v for k, v in self.robot.items() if k in names}
+        if role == "plant":
+            p.update(x_P0=self.start["x_P"], y_P0=self.start["y_P"], phi_P0=self.start["phi_P"],
+                     theta_1_0=self.start["theta"][0], theta_2_0=self.start["theta"][1],
+                     theta_3_0=self.start["theta"][2])
+        elif role == "sensor":
+            p.update(seam=self.seam.to_json(), v_weld=self.v_weld, s_0=self.s_0)
+        comp = self.components[role]
+        if comp.fmu is not None:      # a replacement FMU gets only the parameters it declares
+            p = {k: v for k, v in p.items() if k in names}
+        p.update(comp.parameters)
+        return p
+
+    def system(self, fmu_dir=None):
+        """The connected :class:`~weldcosim.master.System` of this scenario."""
+        from .build import DEFAULT_OUT, fmu_path
+        system = System()
+        for role, comp in self.components.items():
+            path = comp.fmu or fmu_path(role, fmu_dir or DEFAULT_OUT)
+            try:
+                inst = system.add(role, path)
+                if comp.fmu is not None:
+                    check_contract(inst, role, self.path)
+                for k, v in self.parameters(role).items():
+                    inst.set_parameter(k, v)
+            except MasterError as exc:
+                raise ScenarioError(f"{self.path}: [components.{role}]: {exc}") from None
+        try:
+            for a, av, b, bv, delayed in contract.DEFAULT_CONNECTIONS:
+                system.connect(f"{a}.{av}", f"{b}.{bv}", delayed)
+            for src, dst, delayed in self.connections:
+                system.connect(src, dst, delayed)
+            system.order()
+        except MasterError as exc:
+            raise ScenarioError(f"{self.path}: [[connections]]: {exc}") from None
+        return system
+
+
+def check_contract(inst, role, where=""):
+    """Check that FMU instance ``inst`` can play ``role``: every contract input and
+    output exists with the contract's causality, type and unit."""
+    spec = contract.ROLES[role]
+    problems = []
+    for v in spec.variables:
+        if v.causality == "parameter":
+            continue
+        got = inst.variables.get(v.name)
+        if got is None:
+            problems.append(f"missing {v.causality} {v.name} [{v.unit or '-'}]")
+        elif got.causality != v.causality:
+            problems.append(f"{v.name} is a {got.causality}, the contract needs an {v.causality}")
+        elif got.type != v.type:
+            problems.append(f"{v.name} is {got.type}, the contract needs {v.type}")
+        elif (got.unit or None) != v.unit:
+            problems.append(f"{v.name} has unit {got.unit!r}, the contract needs {v.unit!r}")
+    if problems:
+        raise MasterError(f"{inst.path} cannot play the role '{role}' (see docs/interfaces.md): " + "; ".join(problems))
+
+
+# --- reading ---------------------------------------------------------------------------
+class _Reader:
+    """Typed access to a TOML table with errors that say file, key, expected, found."""
+
+    def __init__(self, path, table, prefix=""):
+        self.path, self.table, self.prefix = path, table, prefix
+
+    def err(self, key, msg):
+        where = f"{self.prefix}.{key}" if self.prefix and key else (key or self.prefix)
+        return ScenarioError(f"{self.path}: {where}: {msg}")
+
+    def check_keys(self, allowed):
+        for k in self.table:
+            if k not in allowed:
+                close = difflib.get_close_matches(k, allowed, n=1)
+                hint = f" (did you mean '{close[0]}'?)" if close else f"; allowed: {', '.join(allowed)}"
+                raise self.err(k, f"unknown key{hint}")
+
+    def number(self, key, default=None, positive=False, nonneg=False):
+        if key not in self.table:
+            if default is None:
+                raise self.err(key, "missing; expected a number")
+            return default
+        v = self.table[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise self.err(key, f"expected a finite number, found {v!r}")
+        if positive and v <= 0:
+            raise self.err(key, f"expected a number > 0, found {v!r}")
+        if nonneg and v < 0:
+            raise self.err(key, f"expected a number >= 0, found {v!r}")
+        return float(v)
+
+    def angle(self, key, default=None):
+        """``key`` [rad] or ``key_deg`` [deg]."""
+        if key in self.table and f"{key}_deg" in self.table:
+            raise self.err(key, f"give either {key} [rad] or {key}_deg [deg], not both")
+        if f"{key}_deg" in self.table:
+            return math.radians(self.number(f"{key}_deg"))
+        return self.number(key, default)
+
+    def string(self, key, default=None, choices=None):
+        if key not in self.table:
+            if default is None:
+                raise self.err(key, "missing; expected a string")
+            return default
+        v = self.table[key]
+        if not isinstance(v, str):
+            raise self.err(key, f"expected a string, found {v!r}")
+        if choices and v not in choices:
+            close = difflib.get_close_matches(v, choices, n=1)
+            raise self.err(key, f"expected one of {', '.join(choices)}, found {v!r}"
+                                + (f" (did you mean '{close[0]}'?)" if close else ""))
+        return v
+
+    def sub(self, key, required=False):
+        if key not in self.table:
+            if required:
+                raise self.err(key, "missing table")
+            return None
+        v = self.table[key]
+        if not isinstance(v, dict):
+            raise self.err(key, f"expected a table, found {v!r}")
+        return _Reader(self.path, v, f"{self.prefix}.{key}" if self.prefix else key)
+
+    def file(self, key):
+        p = Path(self.string(key))
+        p = p if p.is_absolute() else self.path.parent / p
+        if not p.is_file():
+            raise self.err(key, f"file {p} not found")
+        return p
+
+
+def load(path):
+    """Read and check a scenario file; returns a :class:`Scenario`."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: scenario file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    top = _Reader(path, data)
+    top.check_keys(["name", "description", "seam", "weld", "start", "robot", "components", "connections", "run"])
+    name = top.string("name", path.stem)
+    description = top.string("description", "")
+
+    seam_r = top.sub("seam", required=True)
+    seam, fit = _seam(seam_r)
+
+    weld = top.sub("weld") or _Reader(path, {}, "weld")
+    weld.check_keys(["speed", "s0"])
+    v_weld = weld.number("speed", 0.0075, positive=True)
+    s_0 = weld.number("s0", 0.0, nonneg=True)
+    if s_0 >= seam.length:
+        raise weld.err("s0", f"expected an arc length before the seam end ({seam.length:.4f} m), found {s_0}")
+
+    robot_r = top.sub("robot") or _Reader(path, {}, "robot")
+    robot_r.check_keys(list(ROBOT_KEYS))
+    defaults = {"l_1": contract.L_1, "l_2": contract.L_2, "l_3": contract.L_3, "b": contract.B, "r": contract.R_WHEEL}
+    robot = {k: robot_r.number(k, defaults[k], positive=True) for k in ROBOT_KEYS}
+
+    start = _start(top.sub("start", required=True), seam, s_0, robot)
+
+    components = {role: Component(role, None) for role in contract.ROLES}
+    comps_r = top.sub("components")
+    if comps_r is not None:
+        comps_r.check_keys(list(contract.ROLES))
+        for role in comps_r.table:
+            c = comps_r.sub(role)
+            c.check_keys(["fmu", "parameters"])
+            fmu = c.file("fmu") if "fmu" in c.table else None
+            params = c.sub("parameters")
+            components[role] = Component(role, fmu, dict(params.table) if params else {})
+
+    connections = []
+    conns = data.get("connections", [])
+    if not isinstance(conns, list):
+        raise top.err("connections", "expected an array of tables [[connections]] with from, to, delayed")
+    for i, c in enumerate(conns):
+        if not isinstance(c, dict):
+            raise top.err(f"connections[{i}]", f"expected a table, found {c!r}")
+        r = _Reader(path, c, f"connections[{i}]")
+        r.check_keys(["from", "to", "delayed"])
+        delayed = c.get("delayed", False)
+        if not isinstance(delayed, bool):
+            raise r.err("delayed", f"expected true or false, found {delayed!r}")
+        connections.append((r.string("from"), r.string("to"), delayed))
+
+    run = top.sub("run") or _Reader(path, {}, "run")
+    run.check_keys(["step", "stop", "scheme", "output_interval", "outputs"])
+    step = run.number("step", 0.01, positive=True)
+    stop = run.number("stop", (seam.length - s_0) / v_weld, positive=True)
+    scheme = run.string("scheme", "gauss-seidel", SCHEMES)
+    interval = run.number("output_interval", None, positive=True) if "output_interval" in run.table else None
+    outputs = run.table.get("outputs")
+    if outputs is not None and (not isinstance(outputs, list) or not all(isinstance(o, str) for o in outputs)):
+        raise run.err("outputs", f"expected a list of 'instance.variable' strings, found {outputs!r}")
+    sc = Scenario(name, path, description, seam, v_weld, s_0, robot, start, components, connections,
+                  step, stop, scheme, interval, outputs, fit)
+    for role, comp in components.items():
+        if comp.fmu is None:
+            _check_builtin_parameters(path, role, comp.parameters)
+    return sc
+
+
+def _check_builtin_parameters(path, role, params):
+    spec = contract.ROLES[role]
+    names = [v.name for v in spec.by_causality("parameter")]
+    for k, v in params.items():
+        if k not in names:
+            close = difflib.get_close_matches(k, names, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else f"; parameters: {', '.join(names)}"
+            raise ScenarioError(f"{path}: components.{role}.parameters.{k}: unknown parameter{hint}")
+        want = spec.variable(k)
+        ok = isinstance(v, str) if want.type == "String" else (
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v))
+        if not ok:
+            raise ScenarioError(f"{path}: components.{role}.parameters.{k}: expected a "
+                                f"{'string' if want.type == 'String' else 'finite number'}"
+                                f"{' [' + want.unit + ']' if want.unit else ''}, found {v!r}")
+
+
+def _seam(r):
+    if "file" in r.table:
+        r.check_keys(["file"])
+        p = r.file("file")
+        try:
+            data = tomllib.loads(p.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
+        return _seam(_Reader(p, data.get("seam", data), "seam"))
+    if "csv" in r.table:
+        r.check_keys(["csv", "smoothing", "spacing"])
+        return measured_seam(r.file("csv"), r.number("smoothing", 1e-7, nonneg=True),
+                             r.number("spacing", 0.005, positive=True), r)
+    try:
+        return Seam(r.table), None
+    except SeamError as exc:
+        raise ScenarioError(f"{r.path}: {exc}") from None
+
+
+def measured_seam(csv_path, smoothing=1e-7, spacing=0.005, reader=None):
+    """A seam from measured points (CSV with columns x, y in m).
+
+    A smoothing parametric spline (scipy) is fitted through the points, and
+    its curvature, sampled every ``spacing`` m of arc length, becomes a chain
+    of clothoids: curvature piecewise linear and continuous, heading
+    continuous.  ``smoothing`` is the spline's mean squared residual per
+    point [m^2].  Returns (Seam, fit) where fit gives the largest and RMS
+    distance from the points to the seam.
+    """
+    import numpy as np
+    from scipy.interpolate import make_splprep
+
+    where = f"{csv_path}"
+    try:
+        with open(csv_path, newline="") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise ScenarioError(f"{where}: cannot read: {exc}") from None
+    if not rows or [c.strip() for c in rows[0][:2]] != ["x", "y"]:
+        raise ScenarioError(f"{where}: expected a header line 'x,y' (metres), found {rows[0] if rows else 'nothing'}")
+    pts = []
+    for i, row in enumerate(rows[1:], start=2):
+        try:
+            x, y = float(row[0]), float(row[1])
+        except (ValueError, IndexError):
+            raise ScenarioError(f"{where}: line {i}: expected two numbers x,y, found {row!r}") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ScenarioError(f"{where}: line {i}: non-finite value {row!r}")
+        pts.append((x, y))
+    pts = np.array(pts)
+    if len(pts) < 6:
+        raise ScenarioError(f"{where}: expected at least 6 points, found {len(pts)}")
+    d = np.hypot(*np.diff(pts, axis=0).T)
+    if np.any(d == 0):
+        raise ScenarioError(f"{where}: line {int(np.argmin(d)) + 3}: repeated point")
+    u = np.concatenate([[0], np.cumsum(d)])
+    spl, _ = make_splprep(pts.T, u=u, k=5, s=smoothing * len(pts))
+    # arc length of the spline, then curvature at equal arc-length spacing
+    uu = np.linspace(0, u[-1], 20 * len(pts) + 1)
+    dx, dy = spl(uu, 1)
+    speed = np.hypot(dx, dy)
+    s_of_u = np.concatenate([[0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(uu))])
+    n = max(2, int(round(s_of_u[-1] / spacing)))
+    s_k = np.linspace(0, s_of_u[-1], n + 1)
+    u_k = np.interp(s_k, s_of_u, uu)
+    (dx, dy), (ddx, ddy) = spl(u_k, 1), spl(u_k, 2)
+    kappa = (dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3
+    x0, y0 = spl(0.0)
+    spec = {"x0": float(x0), "y0": float(y0), "phi0": float(math.atan2(dy[0], dx[0])),
+            "segments": [{"type": "clothoid", "length": float(s_k[i + 1] - s_k[i]),
+                          "kappa_start": float(kappa[i]), "kappa_end": float(kappa[i + 1])} for i in range(n)]}
+    seam = Seam(spec)
+    # how far the points are from the seam built this way
+    samples = np.array([seam.at(s)[:2] for s in np.linspace(0, seam.length, 20 * n + 1)])
+    dist = np.min(np.hypot(pts[:, None, 0] - samples[None, :, 0], pts[:, None, 1] - samples[None, :, 1]), axis=1)
+    fit = {"points": int(len(pts)), "max_deviation_m": float(dist.max()), "rms_deviation_m": float(np.sqrt(np.mean(dist ** 2)))}
+    if fit["max_deviation_m"] > 0.002:
+        msg = (f"the smoothed seam passes {1e3 * fit['max_deviation_m']:.2f} mm from a measured point "
+               f"(more than 2 mm): lower 'smoothing' or check the points")
+        raise (reader.err("smoothing", msg) if reader else ScenarioError(f"{where}: {msg}"))
+    return seam, fit
+
+
+def _start(r, seam, s_0, robot):
+    l1, l2, l3 = robot["l_1"], robot["l_2"], robot["l_3"]
+    if "on_seam" in r.table:
+        r.check_keys(["on_seam"])
+        o = r.sub("on_seam")
+        o.check_keys(["offset", "torch_angle", "torch_angle_deg", "platform_heading", "platform_heading_deg",
+                      "torch_in_platform"])
+        off = o.table.get("offset", [0.0, 0.0])
+        tip = o.table.get("torch_in_platform", list(arm.forward(*contract.THETA_0, l1, l2, l3)[:2]))
+        for key, val in (("offset", off), ("torch_in_platform", tip)):
+            if (not isinstance(val, list) or len(val) != 2
+                    or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in val)):
+                raise o.err(key, f"expected [x, y] in m, found {val!r}")
+        torch_angle = o.angle("torch_angle", 0.5 * math.pi)
+        heading = o.angle("platform_heading", 0.0)
+        x_R, y_R, phi_R, _ = seam.at(s_0)
+        c, s = math.cos(phi_R), math.sin(phi_R)
+        # torch tip: R + offset (along, left) in the seam frame
+        x_E, y_E = x_R + c * off[0] - s * off[1], y_R + s * off[0] + c * off[1]
+        phi_P = phi_R + heading
+        psi = phi_R + torch_angle - phi_P           # torch direction in frame 1
+        try:
+            theta = arm.inverse(tip[0], tip[1], psi, l1, l2, l3)
+        except arm.UnreachableError as exc:
+            raise o.err("torch_in_platform", f"the arm cannot put the torch there: {exc}") from None
+        cp, sp = math.cos(phi_P), math.sin(phi_P)
+        x_P, y_P = x_E - (cp * tip[0] - sp * tip[1]), y_E - (sp * tip[0] + cp * tip[1])
+    else:
+        r.check_keys(["x_P", "y_P", "phi_P", "phi_P_deg", "theta", "theta_deg"])
+        x_P, y_P, phi_P = r.number("x_P"), r.number("y_P"), r.angle("phi_P")
+        key = "theta_deg" if "theta_deg" in r.table else "theta"
+        th = r.table.get(key)
+        if (not isinstance(th, list) or len(th) != 3
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in th)):
+            raise r.err(key, f"expected three joint angles [theta_1, theta_2, theta_3], found {th!r}")
+        theta = tuple(math.radians(x) if key == "theta_deg" else float(x) for x in th)
+    if not 0.0 < theta[1] < math.pi:
+        raise r.err("", f"theta_2 = {math.degrees(theta[1]):.2f} deg: the arm starts at or beyond the "
+                        f"singularity (expected 0 < theta_2 < 180 deg)")
+    return {"x_P": x_P, "y_P": y_P, "phi_P": phi_P, "theta": tuple(theta)}
