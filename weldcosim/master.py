@@ -349,7 +349,8 @@ class Master:
         Columns: ``time`` [s] and ``<instance>.<variable>``.  On failure raises
         :class:`SimulationError` carrying the results recorded so far.
         """
-        n_steps = int(round((stop_time - start_time) / self.step))
+        # enough steps to reach stop_time (a step more rather than stopping short of it)
+        n_steps = int(math.ceil((stop_time - start_time) / self.step - 1e-9))
         if n_steps < 1:
             raise MasterError(f"stop time {stop_time} s: expected at least one step after the start {start_time} s")
         system, h = self.system, self.step

@@ -107,7 +107,7 @@ def stacked(df, path, caption, title, panels, zoom=None, marks=()):
     pathlib.Path or None
         ``path``, or None when nothing could be drawn (nothing is written then).
     """
-    if "time" not in df:
+    if "time" not in df or df.empty:
         return None
     rows = [(p, [ln for ln in p.lines if all(c in df for c in ln.needs)]) for p in panels]
     rows = [(p, lines) for p, lines in rows if lines]
@@ -139,13 +139,13 @@ def stacked(df, path, caption, title, panels, zoom=None, marks=()):
                 ax.set_yscale("log")
             ax.grid(True, alpha=0.3, which="both" if panel.log else "major")
             ax.set_ylabel(panel.ylabel if j == 0 else "")
-        handles, _ = axes[i, 0].get_legend_handles_labels()
+        handles, labels = axes[i, 0].get_legend_handles_labels()
         if len(handles) > 1:            # outside, right of the last column: never over the data
-            axes[i, -1].legend(*axes[i, 0].get_legend_handles_labels(), fontsize=8,
-                               loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
-        if zoom:
-            axes[0, 0].set_title("whole run", fontsize=9)
-            axes[0, 1].set_title(f"first {zoom:g} s", fontsize=9)
+            axes[i, -1].legend(handles, labels, fontsize=8, loc="upper left",
+                               bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+    if zoom:
+        axes[0, 0].set_title("whole run", fontsize=9)
+        axes[0, 1].set_title(f"first {zoom:g} s", fontsize=9)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     _suptitle(fig, caption, title)
@@ -195,7 +195,7 @@ def path_figure(df, path, caption, title, seam, l, b, arm_every):
             ax.plot(x + b * nx, y + b * ny, color="tab:green", ls="--", lw=1, label="left wheel")
             ax.plot(x - b * nx, y - b * ny, color="tab:purple", ls=":", lw=1.3, label="right wheel")
     arm_cols = ("time", P + "x_P", P + "y_P", P + "phi_P", P + "theta_1", P + "theta_2", P + "theta_3")
-    if arm_every and arm_every > 0 and have(*arm_cols):
+    if arm_every and arm_every > 0 and have(*arm_cols) and not df.empty:
         t = df["time"].to_numpy()
         times = np.arange(t[0], t[-1] + 1e-9, arm_every)
         labelled = []
@@ -222,7 +222,7 @@ def path_figure(df, path, caption, title, seam, l, b, arm_every):
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
     _suptitle(fig, caption, title)
     return _save(fig, path)
 
