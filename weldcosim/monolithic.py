@@ -1,0 +1,84 @@
+"""A monolithic simulation of the same laws: pure modules, one loop, no FMI.
+
+The reference the co-simulation is checked against.  Each step of length h
+does what one Gauss-Seidel macro step does (ERRATA section 10): the sensor
+reads the torch pose, the platform controller pairs the realised twist with
+the previous step's joint rates, the manipulator controller feeds forward the
+twist the platform will apply, and the plant integrates exactly with those
+commands held.  As h -> 0 this converges to the continuous closed loop, so a
+small h gives the reference solution.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from . import contract
+from .laws import arm, avoidance, platform, tracking
+from .laws.schedule import Schedule
+
+COLUMNS = ("plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.theta_2", "plant.theta_3",
+           "plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R", "sensor.e_1", "sensor.e_2", "sensor.e_3",
+           "platform_controller.omega_rW", "platform_controller.omega_lW")
+
+
+def _params(scenario, role):
+    p = {v.name: v.start for v in contract.ROLES[role].by_causality("parameter")}
+    p.update(scenario.parameters(role))
+    return p
+
+
+def simulate(scenario, h, stop=None, record_interval=0.01):
+    """Simulate ``scenario`` with step ``h`` [s]; returns a DataFrame with the
+    master's column names (a subset: see ``COLUMNS``)."""
+    stop = scenario.stop if stop is None else stop
+    pp, ps = _params(scenario, "plant"), _params(scenario, "sensor")
+    pm, pc = _params(scenario, "manipulator_controller"), _params(scenario, "platform_controller")
+    l1, l2, l3, b, r = pp["l_1"], pp["l_2"], pp["l_3"], pp["b"], pp["r"]
+    seam, v_weld, s_0 = scenario.seam, ps["v_weld"], ps["s_0"]
+    schedule = Schedule.from_json(pc["schedule"]) if pc["mode"] == "schedule" else None
+    x, y, phi = pp["x_P0"], pp["y_P0"], pp["phi_P0"]
+    th1, th2, th3 = pp["theta_1_0"], pp["theta_2_0"], pp["theta_3_0"]
+    v_real = w_real = 0.0                   # twist realised over the last step
+    d_prev = (0.0, 0.0, 0.0)                # joint rates of the last step
+    n = int(math.ceil(stop / h - 1e-9))
+    every = max(1, int(round(record_interval / h)))
+    rec = np.empty((n // every + 1, len(COLUMNS) + 1))
+    k_rec = 0
+    for k in range(n + 1):
+        t = k * h
+        # plant outputs
+        xe, ye, psi = arm.forward(th1, th2, th3, l1, l2, l3)
+        c, s = math.cos(phi), math.sin(phi)
+        x_E, y_E, phi_E = x + c * xe - s * ye, y + s * xe + c * ye, phi + psi - 0.5 * math.pi
+        # sensor
+        s_R = s_0 + v_weld * t
+        v_R = v_weld
+        if s_R >= seam.length:
+            s_R, v_R = seam.length, 0.0
+        x_R, y_R, phi_R, kappa = seam.at(s_R)
+        e1, e2, e3 = tracking.errors(x_R, y_R, phi_R, x_E, y_E, phi_E)
+        # platform controller, then the manipulator controller with its command
+        if schedule is not None:
+            v_cmd, w_cmd = schedule.at(t)
+        else:
+            v_cmd, w_cmd = avoidance.platform_twist(th1, th2, d_prev[0], d_prev[1], v_real, w_real, l1, l2,
+                                                    pc["theta_saf"], pc["v_comp_in"], pc["v_comp_out"],
+                                                    pc["k_phi"], pc["delta"])
+        w_r, w_l = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"])
+        d1, d2, d3, _, _, _ = tracking.manipulator_law(e1, e2, e3, v_R, v_R * kappa, th1, th2, th3, v_cmd, w_cmd,
+                                                       pm["k_1"], pm["k_3"], l1, l2, l3,
+                                                       pm["det_J_min"], pm["lambda_max"])
+        if k % every == 0:
+            rec[k_rec] = (t, x, y, phi, th1, th2, th3, x_E, y_E, x_R, y_R, e1, e2, e3, w_r, w_l)
+            k_rec += 1
+        if k == n:
+            break
+        # plant step with the commands held
+        v_real, w_real = platform.twist(w_r, w_l, b, r)
+        x, y, phi = platform.unicycle_step(x, y, phi, v_real, w_real, h)
+        th1, th2, th3 = th1 + d1 * h, th2 + d2 * h, th3 + d3 * h
+        d_prev = (d1, d2, d3)
+    return pd.DataFrame(rec[:k_rec], columns=("time",) + COLUMNS)
