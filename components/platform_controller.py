@@ -10,6 +10,9 @@ MODES = ("schedule", "singularity_avoidance")
 
 class PlatformController(Component):
     role = "platform_controller"
+    extra_state = ("_jumps", "_last")
+    _jumps = ()                # times of recent wheel speed jumps [s]
+    _last = None               # (t, omega_rW, omega_lW) of the last step
 
     def configure(self):
         self.require("mode", self.mode in MODES, f"one of {MODES}")
@@ -22,6 +25,8 @@ class PlatformController(Component):
         self.require("v_comp_in", self.v_comp_in >= 0.0, "a value >= 0 m/s")
         self.require("v_comp_out", self.v_comp_out >= 0.0, "a value >= 0 m/s")
         self.require("delta", 0.0 <= self.delta < 0.5 * math.pi, "a value in [0, pi/2) rad")
+        self.require_positive("jump_max", "jump_window")
+        self.require("jump_count", self.jump_count >= 0, "an integer >= 0")
 
     def compute_outputs(self, t):
         if self.mode == "schedule":
@@ -32,3 +37,21 @@ class PlatformController(Component):
                 self.l_1, self.l_2, self.theta_saf, self.v_comp_in, self.v_comp_out, self.k_phi, self.delta)
         self.v_P_cmd, self.omega_P_cmd = v, w
         self.omega_rW, self.omega_lW = platform.wheel_speeds(v, w, self.b, self.r)
+        if self._initialized and self.jump_count > 0:
+            self._watch(t)
+
+    def _watch(self, t):
+        """Stop when the wheel commands jump back and forth: the closed loop oscillates
+        (no drive can follow such steps, and results would be meaningless)."""
+        last, self._last = self._last, (t, self.omega_rW, self.omega_lW)
+        if last is None or t <= last[0]:
+            return
+        jump = max(abs(self.omega_rW - last[1]), abs(self.omega_lW - last[2]))
+        jumps = [tj for tj in self._jumps if tj > t - self.jump_window]
+        if jump > self.jump_max:
+            jumps.append(t)
+        self._jumps = jumps
+        if len(jumps) > self.jump_count:
+            self.stop(f"wheel speed commands oscillate: {len(jumps)} jumps of more than {self.jump_max:g} rad/s "
+                      f"within {self.jump_window:g} s (last {jump:.2f} rad/s). The closed loop is unstable with "
+                      f"this coupling and step (Jacobi coupling, or too large a step: docs/model.md)")

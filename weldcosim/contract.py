@@ -205,6 +205,11 @@ PLATFORM_CONTROLLER = Role(
         _par("k_phi", "1/s", "Heading gain toward the desired platform velocity (a choice, not from the paper)", 0.5),
         _par("delta", "rad", "Half-width of the boundary layer of the sign rule around pi/2 (0: relay)",
              math.radians(5.0)),
+        _par("jump_max", "rad/s", "Watchdog: a wheel speed command changing by more than this in one step "
+             "counts as a jump", 1.0),
+        _par("jump_window", "s", "Watchdog: window in which jumps are counted", 1.0),
+        _par("jump_count", None, "Watchdog: more jumps than this within jump_window stop the run "
+             "(the loop oscillates); 0 disables the watchdog", 3, type="Integer"),
         *_WHEEL_PARAMS,
         _par("l_1", "m", "Length of link 1", L_1),
         _par("l_2", "m", "Length of link 2", L_2),

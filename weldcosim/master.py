@@ -350,7 +350,7 @@ class Master:
         :class:`SimulationError` carrying the results recorded so far.
         """
         # enough steps to reach stop_time (a step more rather than stopping short of it)
-        n_steps = int(math.ceil((stop_time - start_time) / self.step - 1e-9))
+        n_steps = int(math.ceil((stop_time - start_time) / self.step - 1e-6))
         if n_steps < 1:
             raise MasterError(f"stop time {stop_time} s: expected at least one step after the start {start_time} s")
         system, h = self.system, self.step

@@ -43,7 +43,7 @@ def simulate(scenario, h, stop=None, record_interval=0.01):
     th1, th2, th3 = pp["theta_1_0"], pp["theta_2_0"], pp["theta_3_0"]
     v_real = w_real = 0.0                   # twist realised over the last step
     d_prev = (0.0, 0.0, 0.0)                # joint rates of the last step
-    n = int(math.ceil(stop / h - 1e-9))
+    n = int(math.ceil(stop / h - 1e-6))
     every = max(1, int(round(record_interval / h)))
     rec = np.empty((n // every + 1, len(COLUMNS) + 1))
     k_rec = 0
