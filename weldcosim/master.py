@@ -80,7 +80,9 @@ def _split(ref):
 
 
 def _suggest(name, names):
-    close = difflib.get_close_matches(name, list(names), n=1)
+    names = list(names)
+    same = [n for n in names if n.lower() == name.lower()]
+    close = same or difflib.get_close_matches(name, names, n=1)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 

@@ -345,6 +345,15 @@ def measured_seam(csv_path, smoothing=1e-7, spacing=0.005, reader=None):
     d = np.hypot(*np.diff(pts, axis=0).T)
     if np.any(d == 0):
         raise ScenarioError(f"{where}: line {int(np.argmin(d)) + 3}: repeated point")
+    gap = int(np.argmax(d))
+    if d[gap] > 5.0 * np.median(d):
+        raise ScenarioError(f"{where}: the points are not continuous: a gap of {1e3 * d[gap]:.1f} mm between "
+                            f"lines {gap + 2} and {gap + 3} (median spacing {1e3 * np.median(d):.1f} mm)")
+    turn = np.abs(np.diff(np.unwrap(np.arctan2(*np.diff(pts, axis=0).T[::-1]))))
+    if turn.size and turn.max() > math.radians(60):
+        k = int(np.argmax(turn))
+        raise ScenarioError(f"{where}: line {k + 3}: the seam turns by {math.degrees(turn[k]):.0f} deg between "
+                            f"neighbouring points: a kink, not a smooth seam")
     u = np.concatenate([[0], np.cumsum(d)])
     spl, _ = make_splprep(pts.T, u=u, k=5, s=smoothing * len(pts))
     # arc length of the spline, then curvature at equal arc-length spacing

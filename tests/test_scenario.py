@@ -1,0 +1,140 @@
+"""Scenario files: loading, validation messages, start on the seam, replacement FMUs."""
+import math
+import shutil
+from pathlib import Path
+
+import pytest
+
+from weldcosim import scenario as sc
+from weldcosim.master import Master
+
+SHIPPED = sorted(sc.SCENARIO_DIR.glob("*.toml"))
+
+BASE = """
+[seam]
+x0 = 0.0
+y0 = 0.0
+phi0_deg = 0.0
+segments = [{ type = "line", length = 0.3 }]
+
+[start.on_seam]
+"""
+
+
+def write(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_shipped_scenarios_load_and_say_what_they_show():
+    assert {p.stem for p in SHIPPED} >= {"paper_case1", "paper_case2", "straight", "corner", "s_curve",
+                                         "circle", "measured"}
+    for p in SHIPPED:
+        s = sc.load(p)
+        assert len(s.description) > 80, p
+        assert 0 < s.start["theta"][1] < math.pi
+
+
+def test_stop_defaults_to_seam_length_over_speed(tmp_path):
+    s = sc.load(write(tmp_path, BASE + "[weld]\nspeed = 0.01\n"))
+    assert s.stop == pytest.approx(30.0)
+    assert s.step == 0.01 and s.scheme == "gauss-seidel"
+
+
+def test_start_on_seam_reproduces_the_paper_start():
+    explicit = sc.load(sc.SCENARIO_DIR / "paper_case1.toml")
+    text = (sc.SCENARIO_DIR / "paper_case1.toml").read_text()
+    head, _, tail = text.partition("[start]")
+    tail = tail[tail.index("[components"):]
+    on_seam = head + """[start.on_seam]
+offset = [-0.005, -0.005]
+torch_angle_deg = 105
+platform_heading_deg = 0.30
+""" + tail
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        derived = sc.load(write(Path(d), on_seam))
+    for k in ("x_P", "y_P", "phi_P"):
+        assert derived.start[k] == pytest.approx(explicit.start[k], abs=1e-9)
+    assert derived.start["theta"] == pytest.approx(explicit.start["theta"], abs=1e-9)
+
+
+@pytest.mark.parametrize("extra,match", [
+    ("[run]\nsetp = 0.01\n", r"run.setp: unknown key \(did you mean 'step'\?\)"),
+    ("[run]\nstep = 'fast'\n", r"run.step: expected a finite number, found 'fast'"),
+    ("[run]\nstep = -0.01\n", r"run.step: expected a number > 0"),
+    ("[run]\nscheme = 'jacoby'\n", r"run.scheme: expected one of .* \(did you mean 'jacobi'\?\)"),
+    ("[weld]\nspeed = 0\n", r"weld.speed: expected a number > 0"),
+    ("[weld]\ns0 = 0.5\n", r"weld.s0: expected an arc length before the seam end"),
+    ("[robot]\nl_2 = -0.15\n", r"robot.l_2: expected a number > 0"),
+    ("[components.sensor]\nfmu = 'missing.fmu'\n", r"components.sensor.fmu: file .*missing.fmu not found"),
+    ("[components.platform_controller.parameters]\nmod = 'schedule'\n", r"did you mean 'mode'"),
+    ("[components.platform_controller.parameters]\nk_phi = 'high'\n", r"k_phi: expected a finite number \[1/s\]"),
+    ("[components.welder]\n", r"components.welder: unknown key"),
+    ("[[connections]]\nfrom = 'plant.x_E'\n", r"connections\[0\].to: missing"),
+])
+def test_errors_name_the_file_key_and_expectation(tmp_path, extra, match):
+    p = write(tmp_path, BASE + extra)
+    with pytest.raises(sc.ScenarioError, match=match) as exc:
+        sc.load(p)
+    assert str(p) in str(exc.value)
+
+
+def test_top_level_typo_and_bad_toml(tmp_path):
+    with pytest.raises(sc.ScenarioError, match=r"sean: unknown key \(did you mean 'seam'\?\)"):
+        sc.load(write(tmp_path, BASE + "[sean]\n"))
+    with pytest.raises(sc.ScenarioError, match="not valid TOML"):
+        sc.load(write(tmp_path, "[seam\n"))
+    with pytest.raises(sc.ScenarioError, match="segments\\[0\\].length: expected a positive number"):
+        sc.load(write(tmp_path, BASE.replace("length = 0.3", "length = -0.3")))
+
+
+def test_unreachable_or_singular_start_is_rejected(tmp_path):
+    with pytest.raises(sc.ScenarioError, match="start.on_seam.torch_in_platform: the arm cannot put the torch"):
+        sc.load(write(tmp_path, BASE + "torch_in_platform = [0.6, 0.0]\n"))
+    explicit = BASE.replace("[start.on_seam]\n", "[start]\nx_P = 0\ny_P = -0.3\nphi_P = 0\ntheta_deg = [90, 0, 0]\n")
+    with pytest.raises(sc.ScenarioError, match="singularity"):
+        sc.load(write(tmp_path, explicit))
+
+
+def test_measured_seam_is_smoothed_and_checked(tmp_path):
+    s = sc.load(sc.SCENARIO_DIR / "measured.toml")
+    assert s.seam_fit["max_deviation_m"] < 0.5e-3
+    # continuous heading and curvature along the whole clothoid chain
+    kappas = [s.seam.at(x)[3] for x in (i * s.seam.length / 400 for i in range(401))]
+    assert max(abs(a - b) for a, b in zip(kappas, kappas[1:])) < 0.5
+    gap = tmp_path / "gap.csv"
+    gap.write_text("x,y\n" + "".join(f"{0.01 * i},0\n" for i in range(10)) + "".join(
+        f"{0.5 + 0.01 * i},0\n" for i in range(10)))
+    with pytest.raises(sc.ScenarioError, match="not continuous: a gap of"):
+        sc.measured_seam(gap)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y\n0,0\n0.1,zero\n")
+    with pytest.raises(sc.ScenarioError, match="line 3: expected two numbers"):
+        sc.measured_seam(bad)
+
+
+def test_a_replacement_fmu_is_one_line_and_is_checked_against_the_contract(tmp_path, fmus):
+    mine = tmp_path / "MySensor.fmu"
+    shutil.copy(fmus["sensor"], mine)
+    s = sc.load(write(tmp_path, BASE + f"[components.sensor]\nfmu = '{mine}'\n[run]\nstop = 1.0\n"))
+    system = s.system(fmus["plant"].parent)
+    assert system.instances["sensor"].path == mine
+    df = Master(system, 0.01).run(s.stop)
+    assert df["sensor.s_R"].iloc[-1] == pytest.approx(0.0075)
+    wrong = sc.load(write(tmp_path, BASE + f"[components.sensor]\nfmu = '{fmus['plant']}'\n"))
+    with pytest.raises(sc.ScenarioError, match="cannot play the role 'sensor'.*missing output e_1 \\[m\\]"):
+        wrong.system(fmus["plant"].parent)
+
+
+def test_extra_connection_replaces_the_default_one(tmp_path, fmus):
+    text = BASE + """
+[[connections]]
+from = "plant.v_P"
+to = "manipulator_controller.v_P"
+"""
+    s = sc.load(write(tmp_path, text))
+    system = s.system(fmus["plant"].parent)
+    into = [c for c in system.connections if (c.dst, c.dst_var) == ("manipulator_controller", "v_P")]
+    assert len(into) == 1 and into[0].src == "plant"
