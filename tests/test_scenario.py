@@ -61,7 +61,7 @@ platform_heading_deg = 0.30
 
 
 @pytest.mark.parametrize("extra,match", [
-    ("[run]\nsetp = 0.01\n", r"run.setp: unknown key \(did you mean 'step'\?\)"),
+    ("[run]\nsteps = 0.01\n", r"run.steps: unknown key \(did you mean 'step'\?\)"),
     ("[run]\nstep = 'fast'\n", r"run.step: expected a finite number, found 'fast'"),
     ("[run]\nstep = -0.01\n", r"run.step: expected a number > 0"),
     ("[run]\nscheme = 'jacoby'\n", r"run.scheme: expected one of .* \(did you mean 'jacobi'\?\)"),
