@@ -75,9 +75,9 @@ def run_scenario(scenario, out_dir=None, fmu_dir=None, figures=True, progress=No
 class ProgressBar:
     """A one-line progress bar on stderr (only when it is a terminal)."""
 
-    def __init__(self, label, stream=sys.stderr, width=30):
-        self.label, self.stream, self.width = label, stream, width
-        self.active = stream.isatty()
+    def __init__(self, label, stream=None, width=30):
+        self.label, self.stream, self.width = label, stream or sys.stderr, width
+        self.active = self.stream.isatty()
         self.t0 = time.perf_counter()
 
     def __call__(self, t, stop):

@@ -1,0 +1,82 @@
+"""The paper's numbers and the shipped scenarios, run through the FMUs."""
+import dataclasses
+import math
+
+import pytest
+
+from weldcosim import scenario
+from weldcosim.master import SimulationError
+from weldcosim.runner import run_scenario
+
+MM = 1e-3
+
+
+def run(name, fmus, **changes):
+    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
+    if "step" in changes and s.output_interval is not None:
+        changes.setdefault("output_interval", max(changes["step"], 0.01))
+    s = dataclasses.replace(s, **changes)
+    return run_scenario(s, fmu_dir=fmus["plant"].parent, figures=False, log=lambda *a: None)[1]
+
+
+@pytest.fixture(scope="module")
+def case1(fmus):
+    return run("paper_case1", fmus)
+
+
+def test_case1_reproduces_the_paper_convergence(case1):
+    d = case1["distance_R_E_m"]
+    assert d["2s"] == pytest.approx(1.26 * MM, abs=0.15 * MM)       # paper: 1.2 mm
+    assert d["4s"] == pytest.approx(0.40 * MM, abs=0.10 * MM)       # paper: 0.4 mm
+    assert case1["distance_R_E_after_10s_m"]["max"] <= 0.15 * MM
+    assert 105.0 <= case1["theta_2_deg"]["min"] and case1["theta_2_deg"]["max"] <= 125.0
+    assert case1["seam_end_reached"] and case1["completed"]
+
+
+@pytest.mark.parametrize("H,limit", [(0.01, 0.15), (0.1, 0.3)])
+def test_case1_larger_steps(fmus, H, limit):
+    s = run("paper_case1", fmus, step=H)
+    assert s["distance_R_E_after_10s_m"]["max"] <= limit * MM
+
+
+def test_case2_stays_away_from_the_singularity_without_chatter(fmus):
+    s = run("paper_case2", fmus)                     # H = 10 ms
+    assert 30.0 <= s["theta_2_deg"]["min"] and s["theta_2_deg"]["max"] <= 150.0
+    assert s["distance_R_E_after_10s_m"]["max"] <= 0.15 * MM
+    assert s["wheel_speed_max_change_per_step_rad_s"] <= 0.05
+    assert s["seam_end_reached"]
+
+
+def test_case2_at_50ms(fmus):
+    assert run("paper_case2", fmus, step=0.05)["distance_R_E_after_10s_m"]["max"] <= 0.3 * MM
+
+
+@pytest.mark.parametrize("name", ["straight", "corner", "s_curve", "circle", "measured"])
+def test_shipped_scenarios_reach_the_seam_end_safely(fmus, name):
+    s = run(name, fmus)
+    assert s["completed"] and s["seam_end_reached"]
+    assert 30.0 <= s["theta_2_deg"]["min"] and s["theta_2_deg"]["max"] <= 150.0
+    assert s["distance_R_E_after_10s_m"]["max"] <= 0.5 * MM
+    assert "wheel_clearance_to_seam" in s
+
+
+def test_circle_shows_the_known_limit(fmus):
+    """The law keeps |P J3|, not its direction: on the full circle a wheel crosses the seam line."""
+    s = run("circle", fmus)
+    assert s["wheel_crossed_seam"] and min(v["min_m"] for v in s["wheel_clearance_to_seam"].values()) < 0
+
+
+def test_jacobi_case1_is_stable(fmus):
+    s = run("paper_case1", fmus, step=0.01, scheme="jacobi")
+    assert s["completed"] and s["distance_R_E_after_10s_m"]["max"] <= 0.3 * MM
+
+
+def test_jacobi_case2_stops_with_a_clear_message(fmus, tmp_path):
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml")
+    s = dataclasses.replace(s, scheme="jacobi")
+    with pytest.raises(SimulationError, match="wheel speed commands oscillate") as exc:
+        run_scenario(s, tmp_path, fmu_dir=fmus["plant"].parent, figures=False, log=lambda *a: None)
+    assert exc.value.instance == "platform_controller" and exc.value.time < 2.0
+    summary = (tmp_path / "summary.json").read_text()
+    assert '"completed": false' in summary and "oscillate" in summary
+    assert (tmp_path / "results.csv").stat().st_size > 0

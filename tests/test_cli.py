@@ -1,0 +1,57 @@
+"""The weldcosim command line."""
+import json
+import subprocess
+import sys
+
+from weldcosim import scenario
+from weldcosim.cli import main
+
+
+def test_help_lists_the_commands():
+    out = subprocess.run([sys.executable, "-m", "weldcosim", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0
+    assert "run" in out.stdout and "validate" in out.stdout
+
+
+def test_run_writes_results_summary_and_figures(tmp_path, capsys):
+    out = tmp_path / "case2"
+    rc = main(["run", str(scenario.SCENARIO_DIR / "paper_case2.toml"), "--out", str(out), "--stop", "6",
+               "--step", "0.02"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "|R-E|" in text and "theta_2" in text and "wheel clearance" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["step_s"] == 0.02 and summary["stop_s"] == 6 and summary["completed"]
+    assert summary["distance_R_E_m"]["2s"] > 0
+    head = (out / "results.csv").read_text().splitlines()[0].split(",")
+    assert head[0] == "time" and "plant.x_E" in head and "sensor.e_1" in head
+    for name in ("path", "errors", "velocities", "platform_twist", "wheel_speeds", "joint_rates", "joint_angles"):
+        assert (out / f"{name}.png").stat().st_size > 5000
+
+
+def test_default_output_directory_is_runs_slash_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--stop", "0.5"]) == 0      # no scenario: the paper's Case 1
+    assert (tmp_path / "runs" / "paper_case1" / "summary.json").is_file()
+
+
+def test_validate_checks_without_running(capsys):
+    assert main(["validate", str(scenario.SCENARIO_DIR / "corner.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "plant -> sensor -> platform_controller -> manipulator_controller" in out and "valid" in out
+
+
+def test_bad_scenario_gives_a_clear_error_and_exit_code_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[seam]\nx0 = 0\ny0 = 0\nphi0 = 0\nsegments = []\n[start.on_seam]\n")
+    assert main(["run", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "bad.toml" in err and "segments" in err and "Traceback" not in err
+
+
+def test_run_that_stops_early_says_why_and_keeps_results(tmp_path, capsys):
+    out = tmp_path / "j"
+    rc = main(["run", str(scenario.SCENARIO_DIR / "paper_case2.toml"), "--scheme", "jacobi", "--out", str(out)])
+    assert rc == 1
+    assert "oscillate" in capsys.readouterr().err
+    assert json.loads((out / "summary.json").read_text())["completed"] is False

@@ -1,0 +1,46 @@
+"""Co-simulation against a monolithic simulation of the same laws (no FMI)."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from weldcosim import monolithic, scenario
+from weldcosim.master import Master
+
+T = 25.0          # s: includes the curvature jump at 20 s
+
+
+@pytest.fixture(scope="module", params=["paper_case1", "paper_case2"])
+def case(request):
+    s = scenario.load(scenario.SCENARIO_DIR / f"{request.param}.toml")
+    ref = monolithic.simulate(s, 1e-4, stop=T, record_interval=0.02)
+    return s, ref
+
+
+def cosim(s, fmu_dir, H):
+    s = dataclasses.replace(s, step=H)
+    return Master(s.system(fmu_dir), H, output_interval=0.02).run(T)
+
+
+def path_difference(a, b):
+    return np.hypot(a["plant.x_E"].to_numpy() - b["plant.x_E"].to_numpy(),
+                    a["plant.y_E"].to_numpy() - b["plant.y_E"].to_numpy()).max()
+
+
+def test_cosimulation_converges_linearly_to_the_monolithic_solution(case, fmus):
+    s, ref = case
+    fmu_dir = fmus["plant"].parent
+    diffs = {H: path_difference(cosim(s, fmu_dir, H), ref) for H in (0.004, 0.002, 0.001)}
+    assert diffs[0.001] <= 0.02e-3
+    # first order: halving H halves the difference
+    for big, small in ((0.004, 0.002), (0.002, 0.001)):
+        assert 1.7 < diffs[big] / diffs[small] < 2.3, diffs
+
+
+def test_cosimulation_equals_the_same_scheme_without_fmi(case, fmus):
+    """At equal step the FMUs and the master reproduce the monolithic loop to rounding."""
+    s, _ = case
+    df = cosim(s, fmus["plant"].parent, 0.004)
+    mono = monolithic.simulate(s, 0.004, stop=T, record_interval=0.02)
+    for col in ("plant.x_E", "plant.y_E", "plant.theta_2", "sensor.e_2", "platform_controller.omega_rW"):
+        assert np.abs(df[col].to_numpy() - mono[col].to_numpy()).max() < 1e-12, col
