@@ -82,7 +82,8 @@ def _inputs(role, rnd):
 
 @pytest.mark.parametrize("role", ROLE_NAMES)
 def test_state_round_trip_is_bit_identical(single, role):
-    params = {"mode": "singularity_avoidance"} if role == "platform_controller" else {}
+    # the watchdog runs (its memory is part of the state) but random inputs must not trip it
+    params = {"mode": "singularity_avoidance", "jump_max": 1e3} if role == "platform_controller" else {}
     f = single(role, parameters=params).init()
     rnd = random.Random(1)
     for _ in range(5):
@@ -230,7 +231,7 @@ def test_platform_controller_schedule_and_avoidance_equal_the_pure_laws(single):
         v, w = sched.at(t_end)
         assert (f.get("v_P_cmd"), f.get("omega_P_cmd")) == (v, w)
         assert (f.get("omega_rW"), f.get("omega_lW")) == platform.wheel_speeds(v, w, 0.105, 0.025)
-    g = single("platform_controller", parameters={"mode": "singularity_avoidance"}).init()
+    g = single("platform_controller", parameters={"mode": "singularity_avoidance", "jump_count": 0}).init()
     rnd = random.Random(3)
     for _ in range(20):
         inp = _inputs("platform_controller", rnd)
@@ -266,3 +267,22 @@ def test_fmus_from_two_law_versions_run_side_by_side(tmp_path, fmus, single):
             assert b.get("v_E") == pytest.approx(2 * v_E, rel=1e-15)
     finally:
         b.close()
+
+
+def test_interfaces_doc_is_generated_from_the_contract():
+    from weldcosim.docs import DOC, interfaces_markdown
+    assert DOC.read_text() == interfaces_markdown(), "run: python -m weldcosim.docs"
+    for role in ROLES.values():
+        for v in role.variables:
+            assert f"| `{v.name}` |" in DOC.read_text()
+
+
+def test_platform_watchdog_stops_oscillating_commands(single):
+    f = single("platform_controller", parameters={"mode": "singularity_avoidance"}).init()
+    th = dict(theta_1=1.0, theta_2=1.9, theta_3=-1.1)
+    f.step(0.01, v_P=0.0, omega_P=0.0, **th)
+    with pytest.raises(FMICallException):
+        for k in range(10):                 # joint rates flipping sign every step
+            f.step(0.01, v_P=0.0, omega_P=0.0, dtheta_1=0.5 * (-1) ** k, dtheta_2=0.0, **th)
+    assert 3 <= k <= 5
+    assert any("oscillate" in msg for _, msg in f.log)

@@ -1,0 +1,149 @@
+"""Generate ``docs/interfaces.md`` from the contract, so the document cannot
+drift from the FMUs.  ``python -m weldcosim.docs`` rewrites it; a test checks
+that the committed file is what this module produces."""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from . import contract
+
+DOC = Path(__file__).resolve().parent.parent / "docs" / "interfaces.md"
+
+INTRO = """# Interfaces of the component FMUs
+
+This is the contract a replacement FMU must satisfy (generated from
+`weldcosim/contract.py` by `python -m weldcosim.docs`; do not edit by hand).
+Each FMU is an FMI 2.0 co-simulation FMU. A replacement for a role must have
+every input and output listed for it, with the same name, causality, type and
+unit (the scenario loader checks this when a scenario names the FMU, see
+`weldcosim.scenario.check_contract`). It may have more variables. Parameters
+are optional for a replacement: those it declares are set from the scenario,
+the others are left out.
+
+All quantities are SI: m, rad, s, m/s, rad/s, m2 (= m²), 1/s. Angles are
+counter-clockwise in the world frame; frame 1 is the platform frame, with
+x₁ along the platform heading and its origin at joint 1 (ERRATA section 0).
+
+## Timing: what a value means after `doStep(t, h)`
+
+- Outputs are values at the end of the step, t + h.
+- The **plant** integrates from t to t + h with its inputs held (zero-order
+  hold). Its outputs depend on no input: they are states, and `v_P`, `omega_P`
+  are the twist the wheels realised over the step just taken. Its integration
+  is exact for any h (closed-form unicycle), so its accuracy does not depend
+  on the master's step.
+- The **sensor** and the two **controllers** are algebraic: their outputs at
+  t + h are computed from the inputs set before the step (and, for the sensor
+  and the schedule, the time t + h). They are also consistent after a set
+  without a step, and in initialization mode (lazy evaluation).
+- `ModelStructure/Outputs` lists, for each output, exactly the inputs it
+  depends on within a step; a master orders the FMUs from it.
+
+## The default wiring and why (ERRATA section 10)
+
+Per macro step the order is **plant → sensor → platform controller →
+manipulator controller**, then the plant steps at the next macro step with
+the commands just computed. The master derives this order from the
+ModelStructure: the plant's outputs depend on no input, and every other FMU
+steps after the FMUs that drive its direct-feedthrough inputs.
+
+- The manipulator controller receives `v_P_cmd`, `omega_P_cmd` — the twist the
+  platform will apply over the coming step. Eq. (17) cancels the platform's
+  motion exactly only then. Feeding it the plant's realised twist (one step
+  old) instead makes Case 2 oscillate from H ≈ 9 ms up.
+- The platform controller receives the plant's angles and realised twist,
+  and the joint rates of the **previous** step (the one **delayed**
+  connection). Those joint rates were computed for exactly the twist the
+  plant reports as realised, so together they rebuild the wrist's commanded
+  velocity consistently. This delay breaks the loop manipulator controller ⇄
+  platform controller; without it the master reports an algebraic loop.
+
+| from | to | delayed |
+|---|---|---|
+"""
+
+ROLE_NOTES = {
+    "plant": "The platform centre moves like a unicycle: ẋ_P = v_P cos φ_P, ẏ_P = v_P sin φ_P, φ̇_P = ω_P, "
+             "with (v_P, ω_P) from the wheel speeds (inverse of eq. 6). The joints integrate θ̇. "
+             "x_E, y_E, φ_E follow from forward kinematics (corrected eq. 1).",
+    "sensor": "R moves along the seam at s = s_0 + v_weld·t and stops at the seam end (then v_R = 0 and "
+              "seam_end = true). e = Rot(−φ_E)·(R − E) (eq. 8), e_3 wrapped to (−π, π]. A torch farther "
+              "than range_max from R refuses the step (fmi2Discard): the seam is lost. The seam string is "
+              "JSON: `{\"x0\": m, \"y0\": m, \"phi0\": rad (or \"phi0_deg\"), \"segments\": [...]}` with "
+              "segments `{\"type\": \"line\", \"length\"}`, `{\"type\": \"arc\", \"radius\", \"angle_deg\" "
+              "(signed, + = left)}` or `{\"type\": \"arc\", \"length\", \"radius\", \"turn\": \"left\"|\"right\"}`, "
+              "and `{\"type\": \"clothoid\", \"length\", \"kappa_start\", \"kappa_end\"}` (1/m).",
+    "manipulator_controller": "v_E, ω_E from eqs. (13), (14); the torch twist relative to the platform "
+                              "from corrected eq. (17) with the platform's commanded twist; θ̇ = J⁻¹·(that) "
+                              "(eq. 18). Below det_J_min a damped least-squares inverse keeps θ̇ finite and "
+                              "a warning is logged.",
+    "platform_controller": "mode = \"schedule\": (v_P, ω_P) from the schedule at the time the command starts "
+                           "to apply (Table 1 by default; JSON rows `[t_start, t_end, v_P, omega_P]`). "
+                           "mode = \"singularity_avoidance\": the corrected Case 2 law (ERRATA section 5, "
+                           "docs/model.md). Wheel speeds from eq. (6). A watchdog refuses the step when the "
+                           "wheel commands jump by more than jump_max more than jump_count times within "
+                           "jump_window: the loop oscillates.",
+}
+
+
+def _fmt(v):
+    if v.start is None:
+        return "(calculated)"
+    if v.type == "String":
+        text = str(v.start)
+        return f"`{text}`" if len(text) <= 40 else f"`{text[:37]}...` (see below)"
+    if v.type == "Real":
+        deg = f" (= {math.degrees(v.start):.4g}°)" if v.unit == "rad" and v.start else ""
+        return f"{v.start:.10g}{deg}"
+    return str(v.start)
+
+
+def interfaces_markdown():
+    lines = [INTRO.rstrip("\n")]
+    for a, av, b, bv, d in contract.DEFAULT_CONNECTIONS:
+        lines.append(f"| {a}.{av} | {b}.{bv} | {'**yes**' if d else ''} |")
+    for role in contract.ROLES.values():
+        lines += ["", f"## {role.model_name} (instance `{role.name}`)", "", role.description + ".", "",
+                  ROLE_NOTES[role.name], "",
+                  "| name | causality | type | unit | default | depends on (within a step) | meaning |",
+                  "|---|---|---|---|---|---|---|"]
+        for v in role.variables:
+            deps = ("—" if v.causality != "output" else (", ".join(v.depends) if v.depends else "nothing"))
+            lines.append(f"| `{v.name}` | {v.causality} | {v.type} | {v.unit or ''} | {_fmt(v)} | {deps} | "
+                         f"{v.description} |")
+        long = [v for v in role.variables if v.type == "String" and len(str(v.start)) > 40]
+        for v in long:
+            lines += ["", f"Default `{v.name}`:", "", "```json", str(v.start), "```"]
+    lines += ["", "## FMI details common to all four", "",
+              "- `needsExecutionTool=\"false\"`, `canHandleVariableCommunicationStepSize=\"true\"`, "
+              "`canGetAndSetFMUstate=\"true\"`, `canSerializeFMUstate=\"true\"`; a DefaultExperiment "
+              "(0 … 140 s, step 0.01 s).",
+              "- UnitDefinitions for every unit used; every Real variable has a unit.",
+              "- Parameters: variability fixed, initial exact. Inputs: continuous (Real). Outputs: "
+              "initial calculated, listed in InitialUnknowns.",
+              "- An FMU state holds every variable plus the time and the component's internal memory "
+              "(e.g. the watchdog's jumps), so get/set state and serialize/deserialize restore everything: "
+              "the continuation is bit-identical (tests/test_fmus.py).",
+              "- A non-finite input makes doStep return fmi2Discard with a log message naming the input. "
+              "An invalid parameter fails initialization (exitInitializationMode) with a message naming "
+              "the parameter and what was expected.",
+              "- The Python code of each FMU lives in a package named after the role and a hash of the "
+              "code (`wcs_<role>_<hash>`), so FMUs built from different versions run side by side in one "
+              "process.",
+              "- Hosts that are not Python processes (libcosim's `cosim`, OMSimulator) must preload "
+              "libpython (`LD_PRELOAD`) to load pythonfmu binaries. The FMUs' code needs only the Python "
+              "standard library (pythonfmu itself is bundled in each FMU).", ""]
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    DOC.parent.mkdir(exist_ok=True)
+    DOC.write_text(interfaces_markdown())
+    print(f"wrote {DOC}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
