@@ -1,0 +1,46 @@
+#!/usr/bin/env python3
+"""Macro steps per second of the co-simulation: the paper's Case 1 at H = 1 ms.
+
+    python benchmarks/bench_run.py [--stop T] [--repeat N]
+
+Prints figures; asserts nothing (speed is measured here, never in tests).
+"""
+import argparse
+import dataclasses
+import platform
+import resource
+import time
+
+from weldcosim import monolithic, scenario
+from weldcosim.build import build_all
+from weldcosim.master import Master
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--stop", type=float, default=140.0, help="simulated time [s] (default: the whole seam)")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    build_all(log=None)
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case1.toml")
+    s = dataclasses.replace(s, step=0.001)
+    print(f"Case 1, H = 1 ms, {args.stop:g} s simulated, Python {platform.python_version()}, {platform.machine()}")
+    for interval, label in ((0.01, "record every 10 ms"), (0.001, "record every step")):
+        rates = []
+        for _ in range(args.repeat):
+            m = Master(s.system(), 0.001, output_interval=interval)
+            t0 = time.perf_counter()
+            m.run(args.stop)
+            wall = time.perf_counter() - t0
+            rates.append(m.steps / wall)
+        print(f"  co-simulation, {label:18s}: {max(rates):8.0f} macro steps/s (best of {args.repeat}; "
+              f"median {sorted(rates)[len(rates) // 2]:.0f}), {m.steps / max(rates):.2f} s per run")
+    t0 = time.perf_counter()
+    monolithic.simulate(s, 0.001, stop=args.stop)
+    wall = time.perf_counter() - t0
+    print(f"  monolithic (no FMI)              : {args.stop / 0.001 / wall:8.0f} steps/s")
+    print(f"  peak RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+
+
+if __name__ == "__main__":
+    main()
