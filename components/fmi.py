@@ -143,7 +143,7 @@ class Component(Fmi2Slave):
         try:
             self._refresh()
         except ConfigError as exc:
-            self.log(f"{self.instance_name}: {exc}", Fmi2Status.error)
+            self.log(f"{exc}", Fmi2Status.error)
             raise
         self._initialized = True
 
@@ -151,7 +151,7 @@ class Component(Fmi2Slave):
         for name in self._inputs:
             value = getattr(self, name)
             if isinstance(value, float) and not math.isfinite(value):
-                self.log(f"{self.instance_name}: input {name} = {value} at t = {current_time:g} s is not finite",
+                self.log(f"input {name} = {value} at t = {current_time:g} s is not finite",
                          Fmi2Status.discard)
                 return False
         try:
@@ -162,12 +162,12 @@ class Component(Fmi2Slave):
             self._time = current_time + step_size
             self.compute_outputs(self._time)
         except (ConfigError, ValueError, ArithmeticError) as exc:
-            self.log(f"{self.instance_name}: t = {self._time:g} s: {exc}", Fmi2Status.discard)
+            self.log(f"t = {self._time:g} s: {exc}", Fmi2Status.discard)
             return False
         self._stale = False
         for name in self._outputs:
             if not math.isfinite(getattr(self, name)):
-                self.log(f"{self.instance_name}: output {name} became {getattr(self, name)} "
+                self.log(f"output {name} became {getattr(self, name)} "
                          f"at t = {self._time:g} s", Fmi2Status.discard)
                 return False
         return True

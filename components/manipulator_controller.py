@@ -22,8 +22,8 @@ class ManipulatorController(Component):
         if damped != self._damped:        # log the transitions, not every step
             self._damped = damped
             if damped:
-                self.log(f"{self.instance_name}: t = {t:g} s: |det J| < det_J_min = {self.det_J_min:g} m2 "
+                self.log(f"t = {t:g} s: |det J| < det_J_min = {self.det_J_min:g} m2 "
                          f"(theta_2 = {self.theta_2:.4f} rad): near the singularity, using damped least squares",
                          Fmi2Status.warning)
             else:
-                self.log(f"{self.instance_name}: t = {t:g} s: left the singularity region", Fmi2Status.ok)
+                self.log(f"t = {t:g} s: left the singularity region", Fmi2Status.ok)
