@@ -97,8 +97,11 @@ _WHEEL_PARAMS = (
     _par("b", "m", "Half track: platform centre to each driving wheel", B),
     _par("r", "m", "Driving wheel radius (not in the paper; ERRATA section 2)", R_WHEEL),
 )
-_THETA_IN = tuple(_in(f"theta_{i}", "rad", f"Joint {i} angle{' (from the platform heading)' if i == 1 else ' (relative)'}")
-                  for i in (1, 2, 3))
+# start values of the angle inputs: the Table 2 pose, so that a host evaluating outputs before it
+# propagates connections does not start at the singularity theta_2 = 0
+_THETA_IN = tuple(Variable(f"theta_{i}", "input", "Real", "rad",
+                           f"Joint {i} angle{' (from the platform heading)' if i == 1 else ' (relative)'}",
+                           THETA_0[i - 1]) for i in (1, 2, 3))
 _DTHETA_IN = tuple(_in(f"dtheta_{i}", "rad/s", f"Joint {i} rate") for i in (1, 2, 3))
 _ERRORS = ("e_1", "e_2", "e_3")
 _REF = ("v_R", "omega_R")
