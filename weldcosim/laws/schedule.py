@@ -7,8 +7,9 @@ platform stands still.
 from __future__ import annotations
 
 import bisect
-import json
 import math
+
+from . import jsontext
 
 TABLE_1 = [
     [0.0, 20.0, 0.00659, 0.0],
@@ -59,12 +60,8 @@ class Schedule:
         return self.rows[i][2], self.rows[i][3]
 
     def to_json(self):
-        return json.dumps(self.rows, separators=(",", ":"))
+        return jsontext.dumps(self.rows)
 
     @classmethod
     def from_json(cls, text):
-        try:
-            rows = json.loads(text)
-        except (TypeError, json.JSONDecodeError) as exc:
-            raise ScheduleError(f"schedule: not valid JSON ({exc})") from None
-        return cls(rows)
+        return cls(jsontext.loads(text, ScheduleError, "schedule"))

@@ -19,9 +19,9 @@ Lengths in m, angles in rad unless the key ends in ``_deg``, curvature in 1/m.
 from __future__ import annotations
 
 import bisect
-import json
 import math
 
+from . import jsontext
 from .platform import unicycle_step
 
 
@@ -193,18 +193,14 @@ class Seam:
         return x, y, phi, piece[1] + piece[2] * u
 
     def sample(self, n=500):
-        """Arrays-free sampling: list of (s, x, y, phi, kappa) at n+1 points."""
+        """(s, x, y, phi, kappa) at n + 1 equally spaced arc lengths."""
         return [(s, *self.at(s)) for s in (self.length * k / n for k in range(n + 1))]
 
     def to_json(self):
         """The seam description as a compact JSON string (the sensor's ``seam`` parameter)."""
-        return json.dumps(self.spec, separators=(",", ":"))
+        return jsontext.dumps(self.spec)
 
     @classmethod
     def from_json(cls, text):
         """Parse a seam from its JSON description (raises SeamError)."""
-        try:
-            spec = json.loads(text)
-        except (TypeError, json.JSONDecodeError) as exc:
-            raise SeamError(f"seam: not valid JSON ({exc})") from None
-        return cls(spec)
+        return cls(jsontext.loads(text, SeamError, "seam"))

@@ -1,0 +1,28 @@
+"""build_fmus.py: builds, skips what is up to date, validates, detects stale FMUs."""
+import shutil
+import subprocess
+import sys
+
+from weldcosim.build import PACKAGE_DIR, ROOT, is_up_to_date, source_hash
+
+
+def test_build_script_builds_validates_and_skips(tmp_path):
+    cmd = [sys.executable, str(ROOT / "build_fmus.py"), "--out", str(tmp_path), "--check"]
+    first = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.count("built") == 4 and first.stdout.count("valid ") == 4
+    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == [
+        "ManipulatorController.fmu", "Plant.fmu", "PlatformController.fmu", "Sensor.fmu"]
+    second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert second.stdout.count("up to date") == 4
+
+
+def test_a_changed_law_makes_the_fmus_stale(tmp_path, fmus):
+    out = fmus["plant"].parent
+    assert is_up_to_date("plant", out)
+    laws = tmp_path / "laws"
+    shutil.copytree(PACKAGE_DIR / "laws", laws)
+    assert source_hash("plant", laws) == source_hash("plant")
+    (laws / "platform.py").write_text((laws / "platform.py").read_text() + "\n# a change\n")
+    assert source_hash("plant", laws) != source_hash("plant")
+    assert not is_up_to_date("plant", out, laws_dir=laws)
