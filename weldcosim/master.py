@@ -87,7 +87,7 @@ def _suggest(name, names):
 
 
 class Instance:
-    """One FMU in a system: its model description and, when running, its FMU2Slave."""
+    """One FMU in a system: its model description, parameters and direct feedthrough."""
 
     def __init__(self, name, path, parameters=None):
         self.name = name
@@ -104,7 +104,6 @@ class Instance:
         self.parameters = {}
         for k, v in (parameters or {}).items():
             self.set_parameter(k, v)
-        index = {i + 1: v for i, v in enumerate(self.md.modelVariables)}
         # direct feedthrough: for each output, the inputs it depends on
         self.feedthrough = {}
         for unknown in self.md.outputs:
@@ -113,7 +112,6 @@ class Instance:
                 deps = [v for v in self.md.modelVariables if v.causality == "input"]
             self.feedthrough[unknown.variable.name] = {d.name for d in deps if d.causality == "input"}
         self.feedthrough_inputs = set().union(*self.feedthrough.values()) if self.feedthrough else set()
-        del index
 
     def variable(self, name, causality=None):
         v = self.variables.get(name)
@@ -251,7 +249,15 @@ class _Running:
     def wire_inputs(self, conns, running):
         """Prepare the copy of connected Real inputs; others go the slow way."""
         real = [c for c in conns if self.inst.variables[c.dst_var].type == "Real"]
-        self.other_in = [c for c in conns if self.inst.variables[c.dst_var].type != "Real"]
+        # Integer, Boolean, String connections: rare, through fmpy's typed calls
+        self.other_in = []
+        for c in conns:
+            kind = self.inst.variables[c.dst_var].type
+            if kind != "Real":
+                src = running[c.src]
+                self.other_in.append((src, src.inst.variables[c.src_var].valueReference,
+                                      self.inst.variables[c.dst_var].valueReference, kind, c.delayed))
+        self.other_prev = [None] * len(self.other_in)
         n = len(real)
         self.in_vr = (ctypes.c_uint * n)(*[self.inst.variables[c.dst_var].valueReference for c in real])
         self.in_vals = (ctypes.c_double * n)()
@@ -259,6 +265,12 @@ class _Running:
         self.in_n = n
         self.in_conns = real
         self.in_src = [(running[c.src], running[c.src].index[c.src_var], c.delayed) for c in real]
+
+    def snapshot_other(self, jacobi):
+        """Keep the start-of-step values of delayed (or, under Jacobi, all) non-Real inputs."""
+        for j, (src, s_vr, _, kind, delayed) in enumerate(self.other_in):
+            if delayed or jacobi:
+                self.other_prev[j] = getattr(src.fmu, f"get{kind}")([s_vr])
 
     def gather(self, jacobi):
         vals = self.in_vals
@@ -270,13 +282,11 @@ class _Running:
             st = self._set_real(self.c, self.in_vr, self.in_n, self.in_vals)
             if st > 1:
                 raise FMICallException("fmi2SetReal", st)
-        for c in self.other_in:   # Integer, Boolean, String connections: rare, slow path
-            src = c.src_running
-            vr = [self.inst.variables[c.dst_var].valueReference]
-            getter, setter = {"Integer": ("getInteger", "setInteger"), "Boolean": ("getBoolean", "setBoolean"),
-                              "String": ("getString", "setString")}[self.inst.variables[c.dst_var].type]
-            value = getattr(src.fmu, getter)([src.inst.variables[c.src_var].valueReference])
-            getattr(self.fmu, setter)(vr, value)
+        for j, (src, s_vr, d_vr, kind, _) in enumerate(self.other_in):
+            value = self.other_prev[j]
+            if value is None:
+                value = getattr(src.fmu, f"get{kind}")([s_vr])
+            getattr(self.fmu, f"set{kind}")([d_vr], value)
 
     def step(self, t, h):
         st = self._do_step(self.c, t, h, fmi2True)
@@ -367,7 +377,6 @@ class Master:
             by_dst = {n: [] for n in running}
             for c in system.connections:
                 by_dst[c.dst].append(c)
-                c.src_running = running[c.src]
             for name, r in running.items():
                 r.wire_inputs(by_dst[name], running)
             seq = [running[n] for n in self.order]
@@ -428,12 +437,15 @@ class Master:
             k_rec = 1
             jacobi = self.scheme == "jacobi"
             delayed_srcs = {src for r in seq for (src, _, d) in r.in_src if d or jacobi}
+            with_other = [r for r in seq if any(d or jacobi for *_, d in r.other_in)]
             report = max(1, n_steps // 200)
             every = self.every
             for k in range(n_steps):
                 t = start_time + k * h
                 for src in delayed_srcs:
                     src.prev_np[:] = src.out_np
+                for r in with_other:
+                    r.snapshot_other(jacobi)
                 for r in seq:
                     current = r
                     r.gather(jacobi)

@@ -1,0 +1,89 @@
+"""The master is domain-agnostic: two toy FMUs, Real and Boolean signals,
+feedthrough ordering and delayed connections."""
+import textwrap
+
+import pytest
+from pythonfmu import FmuBuilder
+
+from weldcosim.master import Master, System
+
+SOURCE = '''
+from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real, Boolean
+
+
+class ToySource(Fmi2Slave):
+    """Outputs y = end time of the last step and flag = the parity of the step count."""
+
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        self.y, self.flag, self.n = 0.0, False, 0
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.exact, start=0.0))
+        self.register_variable(Boolean("flag", causality=Fmi2Causality.output,
+                                       variability=Fmi2Variability.discrete, initial=Fmi2Initial.exact, start=False))
+
+    def do_step(self, t, h):
+        self.n += 1
+        self.y, self.flag = t + h, self.n % 2 == 1
+        return True
+'''
+
+SINK = '''
+from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real, Boolean
+
+
+class ToySink(Fmi2Slave):
+    """Copies its inputs to its outputs within the step (direct feedthrough)."""
+
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        self.u, self.b, self.u_copy, self.b_copy = 0.0, False, 0.0, False
+        self.register_variable(Real("u", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                                    start=0.0))
+        self.register_variable(Boolean("b", causality=Fmi2Causality.input, variability=Fmi2Variability.discrete,
+                                       start=False))
+        self.register_variable(Real("u_copy", causality=Fmi2Causality.output,
+                                    variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact, start=0.0))
+        self.register_variable(Boolean("b_copy", causality=Fmi2Causality.output,
+                                       variability=Fmi2Variability.discrete, initial=Fmi2Initial.exact, start=False))
+
+    def do_step(self, t, h):
+        self.u_copy, self.b_copy = self.u, self.b
+        return True
+'''
+
+
+@pytest.fixture(scope="module")
+def toys(tmp_path_factory):
+    d = tmp_path_factory.mktemp("toys")
+    paths = {}
+    for name, code in (("toy_source_fmu", SOURCE), ("toy_sink_fmu", SINK)):
+        script = d / f"{name}.py"
+        script.write_text(textwrap.dedent(code))
+        paths[name] = FmuBuilder.build_FMU(script, dest=d, needsExecutionTool=False)
+    return paths["toy_source_fmu"], paths["toy_sink_fmu"]
+
+
+def make(toys, delayed):
+    s = System()
+    s.add("sink", toys[1])          # declared first: the order must still put the source first
+    s.add("source", toys[0])
+    s.connect("source.y", "sink.u", delayed=delayed)
+    s.connect("source.flag", "sink.b", delayed=delayed)
+    return s
+
+
+def test_feedthrough_orders_the_source_first_and_passes_both_types(toys):
+    s = make(toys, delayed=False)
+    assert s.order() == ["source", "sink"]
+    df = Master(s, 0.1).run(0.5)
+    assert df["sink.u_copy"].iloc[1:].tolist() == pytest.approx(df["time"].iloc[1:].tolist())
+    assert df["sink.b_copy"].iloc[1:].tolist() == [1.0, 0.0, 1.0, 0.0, 1.0]
+
+
+@pytest.mark.parametrize("delayed,scheme", [(True, "gauss-seidel"), (False, "jacobi")])
+def test_delayed_and_jacobi_deliver_the_previous_step(toys, delayed, scheme):
+    df = Master(make(toys, delayed), 0.1, scheme=scheme).run(0.5)
+    # one step late: at t_k the sink holds the source's value of t_(k-1)
+    assert df["sink.u_copy"].iloc[1:].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
+    assert df["sink.b_copy"].iloc[1:].tolist() == [0.0, 1.0, 0.0, 1.0, 0.0]
