@@ -17,13 +17,11 @@ from pythonfmu import Real, Integer, Boolean, String
 from pythonfmu.default_experiment import DefaultExperiment
 
 from .contract import ROLES, UNITS
+from .laws import parameters
+from .laws.parameters import ParameterError as ConfigError
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
-
-
-class ConfigError(ValueError):
-    """A parameter is invalid; the message names it and says what was expected."""
 
 
 class Component(Fmi2Slave):
@@ -37,6 +35,7 @@ class Component(Fmi2Slave):
     """
 
     role: str = ""
+    states: tuple = ()               # variables advance() changes: restored when a step is refused
     extra_state: tuple = ()          # attributes beyond the FMI variables that a state must hold
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=140.0, step_size=0.01)
     author = "weldcosim"
@@ -91,13 +90,20 @@ class Component(Fmi2Slave):
     def _output_getter(self, name):
         def get():
             if self._stale:
-                self._refresh()
+                try:
+                    self._refresh()
+                except ConfigError as exc:     # say why before pythonfmu reports a fatal error
+                    self.log(str(exc), Fmi2Status.error)
+                    raise
             return getattr(self, name)
         return get
 
     # --- hooks for the components ------------------------------------------------
     def configure(self):
-        """Check the parameters and derive what the equations need (raise ConfigError)."""
+        """Check the parameters (laws/parameters.py, shared with the scenario loader) and keep
+        what the equations derive from them in ``self.derived``."""
+        self.derived = parameters.check(self.role, {v.name: getattr(self, v.name)
+                                                    for v in self.spec.by_causality("parameter")})
 
     def initialize(self):
         """Set the states from the parameters (called until initialization ends)."""
@@ -108,22 +114,6 @@ class Component(Fmi2Slave):
     def compute_outputs(self, t):
         """Compute every output at time t from inputs, parameters and states."""
         raise NotImplementedError
-
-    # --- parameter checks -------------------------------------------------------
-    def require(self, name, ok, expected):
-        """Raise ConfigError naming parameter ``name`` unless ``ok``."""
-        if not ok:
-            raise ConfigError(f"parameter {name} = {getattr(self, name)!r}: expected {expected}")
-
-    def require_positive(self, *names):
-        for n in names:
-            val = getattr(self, n)
-            self.require(n, isinstance(val, (int, float)) and math.isfinite(val) and val > 0, "a finite value > 0")
-
-    def require_finite(self, *names):
-        for n in names:
-            val = getattr(self, n)
-            self.require(n, isinstance(val, (int, float)) and math.isfinite(val), "a finite value")
 
     # --- FMI life cycle ---------------------------------------------------------
     def _refresh(self):
@@ -154,22 +144,26 @@ class Component(Fmi2Slave):
                 self.log(f"input {name} = {value} at t = {current_time:g} s is not finite",
                          Fmi2Status.discard)
                 return False
+        before = [getattr(self, n) for n in self.states]
+        t_end = current_time + step_size
         try:
             if not self._configured:
                 self.configure()
                 self._configured = True
             self.advance(current_time, step_size)
-            self._time = current_time + step_size
-            self.compute_outputs(self._time)
-        except (ConfigError, ValueError, ArithmeticError) as exc:
-            self.log(f"t = {self._time:g} s: {exc}", Fmi2Status.discard)
+            self.compute_outputs(t_end)
+            bad = next((n for n in self._outputs if not math.isfinite(getattr(self, n))), None)
+            if bad is not None:
+                raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
+        except (ValueError, ArithmeticError) as exc:
+            # a refused step leaves the FMU where it was
+            for n, v in zip(self.states, before):
+                setattr(self, n, v)
+            self._stale = True
+            self.log(f"t = {t_end:g} s: {exc}", Fmi2Status.discard)
             return False
+        self._time = t_end
         self._stale = False
-        for name in self._outputs:
-            if not math.isfinite(getattr(self, name)):
-                self.log(f"output {name} became {getattr(self, name)} "
-                         f"at t = {self._time:g} s", Fmi2Status.discard)
-                return False
         return True
 
     def stop(self, message):

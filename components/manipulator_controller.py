@@ -10,10 +10,6 @@ class ManipulatorController(Component):
     extra_state = ("_damped",)
     _damped = False            # inside the damped least-squares region
 
-    def configure(self):
-        self.require_positive("k_1", "k_3", "l_1", "l_2", "l_3", "det_J_min")
-        self.require("lambda_max", self.lambda_max >= 0.0, "a value >= 0 m")
-
     def compute_outputs(self, t):
         (self.dtheta_1, self.dtheta_2, self.dtheta_3, self.v_E, self.omega_E, damped) = tracking.manipulator_law(
             self.e_1, self.e_2, self.e_3, self.v_R, self.omega_R, self.theta_1, self.theta_2, self.theta_3,

@@ -1,16 +1,11 @@
 """Plant FMU: the platform (exact unicycle) and the arm (integrated joint rates)."""
-import math
-
 from .fmi import Component
 from .laws import arm, platform
 
 
 class Plant(Component):
     role = "plant"
-
-    def configure(self):
-        self.require_positive("l_1", "l_2", "l_3", "b", "r")
-        self.require_finite("x_P0", "y_P0", "phi_P0", "theta_1_0", "theta_2_0", "theta_3_0")
+    states = ("x_P", "y_P", "phi_P", "theta_1", "theta_2", "theta_3", "v_P", "omega_P")
 
     def initialize(self):
         self.x_P, self.y_P, self.phi_P = self.x_P0, self.y_P0, self.phi_P0
@@ -27,9 +22,6 @@ class Plant(Component):
         self.theta_3 += self.dtheta_3 * h
 
     def compute_outputs(self, t):
-        x, y, psi = arm.forward(self.theta_1, self.theta_2, self.theta_3, self.l_1, self.l_2, self.l_3)
-        c, s = math.cos(self.phi_P), math.sin(self.phi_P)
-        self.x_E = self.x_P + c * x - s * y
-        self.y_E = self.y_P + s * x + c * y
-        self.phi_E = self.phi_P + psi - 0.5 * math.pi
+        self.x_E, self.y_E, self.phi_E = arm.world_torch(self.x_P, self.y_P, self.phi_P, self.theta_1,
+                                                         self.theta_2, self.theta_3, self.l_1, self.l_2, self.l_3)
         self.det_J = arm.det_jacobian(self.theta_2, self.l_1, self.l_2)

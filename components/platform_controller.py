@@ -3,9 +3,6 @@ import math
 
 from .fmi import Component
 from .laws import avoidance, platform
-from .laws.schedule import Schedule, ScheduleError
-
-MODES = ("schedule", "singularity_avoidance")
 
 
 class PlatformController(Component):
@@ -14,23 +11,9 @@ class PlatformController(Component):
     _jumps = ()                # times of recent wheel speed jumps [s]
     _last = None               # (t, omega_rW, omega_lW) of the last step
 
-    def configure(self):
-        self.require("mode", self.mode in MODES, f"one of {MODES}")
-        try:
-            self._schedule = Schedule.from_json(self.schedule)
-        except ScheduleError as exc:
-            self.require("schedule", False, f"a valid schedule ({exc})")
-        self.require_positive("b", "r", "l_1", "l_2", "k_phi")
-        self.require("theta_saf", 0.0 <= self.theta_saf < 0.5 * math.pi, "a value in [0, pi/2) rad")
-        self.require("v_comp_in", self.v_comp_in >= 0.0, "a value >= 0 m/s")
-        self.require("v_comp_out", self.v_comp_out >= 0.0, "a value >= 0 m/s")
-        self.require("delta", 0.0 <= self.delta < 0.5 * math.pi, "a value in [0, pi/2) rad")
-        self.require_positive("jump_max", "jump_window")
-        self.require("jump_count", self.jump_count >= 0, "an integer >= 0")
-
     def compute_outputs(self, t):
         if self.mode == "schedule":
-            v, w = self._schedule.at(t)
+            v, w = self.derived["schedule"].at(t)
         else:
             v, w = avoidance.platform_twist(
                 self.theta_1, self.theta_2, self.dtheta_1, self.dtheta_2, self.v_P, self.omega_P,

@@ -49,16 +49,9 @@ def simulate(scenario, h, stop=None, record_interval=0.01):
     k_rec = 0
     for k in range(n + 1):
         t = k * h
-        # plant outputs
-        xe, ye, psi = arm.forward(th1, th2, th3, l1, l2, l3)
-        c, s = math.cos(phi), math.sin(phi)
-        x_E, y_E, phi_E = x + c * xe - s * ye, y + s * xe + c * ye, phi + psi - 0.5 * math.pi
-        # sensor
-        s_R = s_0 + v_weld * t
-        v_R = v_weld
-        if s_R >= seam.length:
-            s_R, v_R = seam.length, 0.0
-        x_R, y_R, phi_R, kappa = seam.at(s_R)
+        # plant outputs, then the sensor
+        x_E, y_E, phi_E = arm.world_torch(x, y, phi, th1, th2, th3, l1, l2, l3)
+        x_R, y_R, phi_R, _, v_R, omega_R, _ = seam.reference(s_0, v_weld, t)
         e1, e2, e3 = tracking.errors(x_R, y_R, phi_R, x_E, y_E, phi_E)
         # platform controller, then the manipulator controller with its command
         if schedule is not None:
@@ -68,7 +61,7 @@ def simulate(scenario, h, stop=None, record_interval=0.01):
                                                     pc["theta_saf"], pc["v_comp_in"], pc["v_comp_out"],
                                                     pc["k_phi"], pc["delta"])
         w_r, w_l = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"])
-        d1, d2, d3, _, _, _ = tracking.manipulator_law(e1, e2, e3, v_R, v_R * kappa, th1, th2, th3, v_cmd, w_cmd,
+        d1, d2, d3, _, _, _ = tracking.manipulator_law(e1, e2, e3, v_R, omega_R, th1, th2, th3, v_cmd, w_cmd,
                                                        pm["k_1"], pm["k_3"], l1, l2, l3,
                                                        pm["det_J_min"], pm["lambda_max"])
         if k % every == 0:

@@ -30,6 +30,14 @@ def forward(theta_1, theta_2, theta_3, l_1, l_2, l_3):
     return x, y, psi
 
 
+def world_torch(x_P, y_P, phi_P, theta_1, theta_2, theta_3, l_1, l_2, l_3):
+    """Torch tip (x_E, y_E) [m] in the world and the heading phi_E [rad] of the
+    virtual unicycle E = phi_P + psi - pi/2 (ERRATA section 0)."""
+    x, y, psi = forward(theta_1, theta_2, theta_3, l_1, l_2, l_3)
+    c, s = math.cos(phi_P), math.sin(phi_P)
+    return x_P + c * x - s * y, y_P + s * x + c * y, phi_P + psi - 0.5 * math.pi
+
+
 def wrist(theta_1, theta_2, l_1, l_2):
     """Position of joint J3 (the wrist) in frame 1 (eq. 22) [m]."""
     a12 = theta_1 + theta_2

@@ -192,6 +192,23 @@ class Seam:
         x, y, phi = self._along(piece, u)
         return x, y, phi, piece[1] + piece[2] * u
 
+    def reference(self, s_0, v_weld, t):
+        """The reference point R moving along the seam at v_weld from s_0 (eq. 7);
+        it stops at the seam end.
+
+        Returns
+        -------
+        (x_R, y_R, phi_R, s_R, v_R, omega_R, end) : tuple
+            Pose [m, rad], arc length [m], speed [m/s], yaw rate [rad/s] and
+            whether the seam end has been reached.
+        """
+        s = s_0 + v_weld * t
+        end = s >= self.length
+        if end:
+            s, v_weld = self.length, 0.0
+        x, y, phi, kappa = self.at(s)
+        return x, y, phi, s, v_weld, v_weld * kappa, end
+
     def sample(self, n=500):
         """(s, x, y, phi, kappa) at n + 1 equally spaced arc lengths."""
         return [(s, *self.at(s)) for s in (self.length * k / n for k in range(n + 1))]

@@ -1,0 +1,104 @@
+"""What parameter values the laws accept, per FMU role — checked in one place.
+
+The component FMUs call :func:`check` when they configure, and the scenario
+loader calls it before any FMU runs, so a bad value is reported the same way
+in both, naming the parameter and what was expected.
+"""
+from __future__ import annotations
+
+import math
+
+from .schedule import Schedule, ScheduleError
+from .seam import Seam, SeamError
+
+MODES = ("schedule", "singularity_avoidance")
+
+
+class ParameterError(ValueError):
+    """A parameter value is invalid; ``name`` is the parameter."""
+
+    def __init__(self, name, value, expected):
+        shown = value if not isinstance(value, str) or len(value) < 60 else value[:57] + "..."
+        super().__init__(f"parameter {name} = {shown!r}: expected {expected}")
+        self.name, self.expected = name, expected
+
+
+def _real(p, name):
+    v = p[name]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ParameterError(name, v, "a finite number")
+    return v
+
+
+def _positive(p, *names):
+    for n in names:
+        if _real(p, n) <= 0:
+            raise ParameterError(n, p[n], "a finite value > 0")
+
+
+def _at_least_zero(p, *names):
+    for n in names:
+        if _real(p, n) < 0:
+            raise ParameterError(n, p[n], "a value >= 0")
+
+
+def _angle_below_right(p, *names):
+    for n in names:
+        if not 0.0 <= _real(p, n) < 0.5 * math.pi:
+            raise ParameterError(n, p[n], "an angle in [0, pi/2) rad")
+
+
+def _plant(p):
+    _positive(p, "l_1", "l_2", "l_3", "b", "r")
+    for n in ("x_P0", "y_P0", "phi_P0", "theta_1_0", "theta_2_0", "theta_3_0"):
+        _real(p, n)
+    return {}
+
+
+def _sensor(p):
+    try:
+        seam = Seam.from_json(p["seam"])
+    except SeamError as exc:
+        raise ParameterError("seam", p["seam"], f"a valid seam description ({exc})") from None
+    _positive(p, "v_weld", "range_max")
+    if not 0.0 <= _real(p, "s_0") <= seam.length:
+        raise ParameterError("s_0", p["s_0"], f"an arc length within the seam, 0..{seam.length:.6g} m")
+    return {"seam": seam}
+
+
+def _manipulator(p):
+    _positive(p, "k_1", "k_3", "l_1", "l_2", "l_3", "det_J_min")
+    _at_least_zero(p, "lambda_max")
+    return {}
+
+
+def _platform(p):
+    if p["mode"] not in MODES:
+        raise ParameterError("mode", p["mode"], f"one of {', '.join(MODES)}")
+    try:
+        schedule = Schedule.from_json(p["schedule"])
+    except ScheduleError as exc:
+        raise ParameterError("schedule", p["schedule"], f"a valid schedule ({exc})") from None
+    _positive(p, "b", "r", "l_1", "l_2", "k_phi", "jump_max", "jump_window")
+    _at_least_zero(p, "v_comp_in", "v_comp_out")
+    _angle_below_right(p, "theta_saf", "delta")
+    if isinstance(p["jump_count"], bool) or not isinstance(p["jump_count"], int) or p["jump_count"] < 0:
+        raise ParameterError("jump_count", p["jump_count"], "an integer >= 0")
+    return {"schedule": schedule}
+
+
+_CHECKS = {"plant": _plant, "sensor": _sensor, "manipulator_controller": _manipulator,
+           "platform_controller": _platform}
+
+
+def check(role, values):
+    """Check the parameters of ``role`` (a dict of every parameter's value).
+
+    Returns what the laws derive from them (the parsed seam or schedule).
+
+    Raises
+    ------
+    ParameterError
+        Naming the first invalid parameter and what was expected.
+    """
+    return _CHECKS[role](values)
