@@ -56,17 +56,20 @@ def test_records_a_subset_at_an_interval(fmus):
         Master(system(fmus), 0.01, output_interval=0.015)
 
 
-def test_gauss_seidel_and_jacobi_differ_and_jacobi_lags(fmus):
+def _e1(R, E):
+    return (math.cos(E["plant.phi_E"]) * (R["sensor.x_R"] - E["plant.x_E"])
+            + math.sin(E["plant.phi_E"]) * (R["sensor.y_R"] - E["plant.y_E"]))
+
+
+def test_gauss_seidel_sees_this_step_and_jacobi_the_previous_one(fmus):
     gs = Master(system(fmus), 0.01).run(3.0)
     ja = Master(system(fmus), 0.01, scheme="jacobi").run(3.0)
-    d_gs = np.hypot(gs["sensor.x_R"] - gs["plant.x_E"], gs["sensor.y_R"] - gs["plant.y_E"])
-    d_ja = np.hypot(ja["sensor.x_R"] - ja["plant.x_E"], ja["sensor.y_R"] - ja["plant.y_E"])
-    assert d_ja.iloc[-1] != d_gs.iloc[-1]
-    # Gauss-Seidel: the sensor sees this step's torch pose; Jacobi: the previous one
-    row = gs.iloc[100]
-    assert row["sensor.e_1"] == pytest.approx(
-        math.cos(row["plant.phi_E"]) * (row["sensor.x_R"] - row["plant.x_E"])
-        + math.sin(row["plant.phi_E"]) * (row["sensor.y_R"] - row["plant.y_E"]), abs=1e-12)
+    for k in (50, 100, 250):
+        # Gauss-Seidel: the sensor steps after the plant and sees the torch pose of the same time
+        assert gs.iloc[k]["sensor.e_1"] == pytest.approx(_e1(gs.iloc[k], gs.iloc[k]), abs=1e-12)
+        # Jacobi: it sees the pose of the previous macro step
+        assert ja.iloc[k]["sensor.e_1"] == pytest.approx(_e1(ja.iloc[k], ja.iloc[k - 1]), abs=1e-12)
+        assert ja.iloc[k]["sensor.e_1"] != pytest.approx(_e1(ja.iloc[k], ja.iloc[k]), abs=1e-9)
 
 
 def test_failure_mid_run_keeps_results_and_frees_everything(fmus):

@@ -5,7 +5,7 @@ import textwrap
 import pytest
 from pythonfmu import FmuBuilder
 
-from weldcosim.master import Master, System
+from weldcosim.master import Master, MasterError, System
 
 SOURCE = '''
 from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real, Boolean
@@ -87,3 +87,32 @@ def test_delayed_and_jacobi_deliver_the_previous_step(toys, delayed, scheme):
     # one step late: at t_k the sink holds the source's value of t_(k-1)
     assert df["sink.u_copy"].iloc[1:].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
     assert df["sink.b_copy"].iloc[1:].tolist() == [0.0, 1.0, 0.0, 1.0, 0.0]
+
+
+def test_a_loop_downstream_of_other_fmus_is_named(toys):
+    s = System()
+    for name in ("a", "b", "c"):        # three feedthrough sinks: b <-> c is a loop, b -> a hangs off it
+        s.add(name, toys[1])
+    s.connect("b.u_copy", "c.u")
+    s.connect("c.u_copy", "b.u")
+    s.connect("b.u_copy", "a.u")
+    with pytest.raises(MasterError, match=r"algebraic loop: .*(b.u_copy => c.u|c.u_copy => b.u)") as exc:
+        s.order()
+    assert "a.u" not in str(exc.value)
+
+
+def test_the_last_step_is_recorded_even_between_intervals(toys):
+    df = Master(make(toys, False), 0.01, output_interval=0.03).run(0.1)
+    assert df["time"].tolist() == pytest.approx([0.0, 0.03, 0.06, 0.09, 0.1])
+    assert df["sink.u_copy"].iloc[-1] == pytest.approx(0.1)
+
+
+def test_an_fmu_without_a_binary_for_this_platform_is_refused(toys, tmp_path):
+    import zipfile
+    stripped = tmp_path / "NoBinary.fmu"
+    with zipfile.ZipFile(toys[0]) as src, zipfile.ZipFile(stripped, "w") as dst:
+        for item in src.infolist():
+            if not item.filename.startswith("binaries/"):
+                dst.writestr(item, src.read(item))
+    with pytest.raises(MasterError, match="has no binary for this platform"):
+        System().add("x", stripped)

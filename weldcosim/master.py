@@ -31,9 +31,11 @@ import difflib
 import math
 import shutil
 import time as _time
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import fmpy
 import numpy as np
 import pandas as pd
 from fmpy import extract, read_model_description
@@ -100,6 +102,10 @@ class Instance:
             raise MasterError(f"instance '{name}': cannot read {self.path}: {exc}") from None
         if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
             raise MasterError(f"instance '{name}': {self.path} is not an FMI 2.0 co-simulation FMU")
+        binary = f"binaries/{fmpy.platform}/{self.md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
+        with zipfile.ZipFile(self.path) as z:
+            if binary not in z.namelist():
+                raise MasterError(f"instance '{name}': {self.path} has no binary for this platform ({binary})")
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.parameters = {}
         for k, v in (parameters or {}).items():
@@ -197,15 +203,30 @@ class System:
 
     @staticmethod
     def _cycle(edges, nodes):
-        # walk inside the remaining nodes until a node repeats
-        start = sorted(nodes)[0]
-        path, seen, n = [], {}, start
-        while n not in seen:
-            seen[n] = len(path)
-            d, c = next((d, c) for d, c in edges[n] if d in nodes)
-            path.append(c)
-            n = d
-        return " -> ".join(f"{c.src}.{c.src_var} => {c.dst}.{c.dst_var}" for c in path[seen[n]:])
+        """One cycle among ``nodes`` (those Kahn's algorithm could not order), as text."""
+        # nodes left over either lie on a cycle or downstream of one: follow edges from
+        # each until a node on the current path repeats
+        for start in sorted(nodes):
+            path, on_path = [], {}
+            stack = [(start, iter([(d, c) for d, c in edges[start] if d in nodes]))]
+            on_path[start] = 0
+            while stack:
+                n, it = stack[-1]
+                nxt = next(it, None)
+                if nxt is None:
+                    stack.pop()
+                    on_path.pop(n, None)
+                    if path:
+                        path.pop()
+                    continue
+                d, c = nxt
+                if d in on_path:
+                    cyc = path[on_path[d]:] + [c]
+                    return " -> ".join(f"{x.src}.{x.src_var} => {x.dst}.{x.dst_var}" for x in cyc)
+                on_path[d] = len(path) + 1
+                path.append(c)
+                stack.append((d, iter([(e, k) for e, k in edges[d] if e in nodes])))
+        return ", ".join(sorted(nodes))
 
 
 class _Running:
@@ -229,6 +250,7 @@ class _Running:
         self.failed = False       # a call failed: do not terminate
         self.fatal = False        # fmi2Fatal: FMI allows no further call, not even freeInstance
         self.instantiated = False
+        self.initialized = False  # left initialization mode: terminate is allowed
         outs = [v for v in md.modelVariables if v.causality == "output"]
         self.real_out = [v.name for v in outs if v.type == "Real"]
         self.other_out = [v for v in outs if v.type != "Real"]
@@ -302,7 +324,7 @@ class _Running:
     def close(self):
         try:
             if self.instantiated and not self.fatal:
-                if not self.failed:
+                if self.initialized and not self.failed:
                     try:
                         self.fmu.terminate()
                     except Exception:
@@ -361,18 +383,23 @@ class Master:
         Columns: ``time`` [s] and ``<instance>.<variable>``.  On failure raises
         :class:`SimulationError` carrying the results recorded so far.
         """
-        # enough steps to reach stop_time (a step more rather than stopping short of it)
-        n_steps = int(math.ceil((stop_time - start_time) / self.step - 1e-6))
+        if not (math.isfinite(stop_time) and math.isfinite(start_time)):
+            raise MasterError(f"stop time {stop_time} s, start time {start_time} s: expected finite times")
+        # enough steps to reach stop_time (a step more rather than stopping short of it), but
+        # a stop within 1e-4 of a step of a step boundary is that boundary
+        n_steps = int(math.ceil((stop_time - start_time) / self.step - 1e-4))
         if n_steps < 1:
             raise MasterError(f"stop time {stop_time} s: expected at least one step after the start {start_time} s")
         system, h = self.system, self.step
         running = {}
-        t = start_time
+        t = t_fail = start_time
         records, k_rec = None, 0
         cols = []
         t_wall = _time.perf_counter()
+        current, creating = None, None
         try:
             for name in self.order:
+                creating = name
                 running[name] = _Running(system.instances[name], self._logger)
             by_dst = {n: [] for n in running}
             for c in system.connections:
@@ -382,15 +409,16 @@ class Master:
             seq = [running[n] for n in self.order]
             # recorded columns: (running, indices into out_np) and their names
             rec_plan, bool_plan = [], []
-            wanted = set(self.outputs) if self.outputs else None
+            wanted = set(self.outputs) if self.outputs is not None else None
             for r in seq:
                 idx = [i for i, v in enumerate(r.real_out) if wanted is None or f"{r.inst.name}.{v}" in wanted]
                 rec_plan.append((r, np.array(idx, dtype=int)))
                 cols += [f"{r.inst.name}.{r.real_out[i]}" for i in idx]
-                for v in r.other_out:
-                    if v.type == "Boolean" and (wanted is None or f"{r.inst.name}.{v.name}" in wanted):
+                for v in r.other_out:       # Boolean and Integer as numbers (String: not recorded)
+                    if v.type in ("Boolean", "Integer") and (wanted is None or f"{r.inst.name}.{v.name}" in wanted):
                         bool_plan.append((r, v))
-            n_rec = n_steps // self.every + 1
+            # every self.every steps, and the last step in any case
+            n_rec = -(-n_steps // self.every) + 1
             records = np.full((n_rec, 1 + len(cols) + len(bool_plan)), np.nan)
             cols = ["time"] + cols + [f"{r.inst.name}.{v.name}" for r, v in bool_plan]
 
@@ -420,6 +448,7 @@ class Master:
             for r in seq:
                 current = r
                 r.fmu.exitInitializationMode()
+                r.initialized = True
                 r.pull()
 
             def record(k, t):
@@ -430,7 +459,7 @@ class Master:
                     row[c:c + len(idx)] = r.out_np[idx]
                     c += len(idx)
                 for r, v in bool_plan:
-                    row[c] = float(r.fmu.getBoolean([r.inst.variables[v.name].valueReference])[0])
+                    row[c] = float(getattr(r.fmu, f"get{v.type}")([r.inst.variables[v.name].valueReference])[0])
                     c += 1
 
             record(0, start_time)
@@ -442,6 +471,7 @@ class Master:
             every = self.every
             for k in range(n_steps):
                 t = start_time + k * h
+                t_fail = t + h
                 for src in delayed_srcs:
                     src.prev_np[:] = src.out_np
                 for r in with_other:
@@ -452,7 +482,7 @@ class Master:
                     r.push()
                     r.step(t, h)
                     r.pull()
-                if (k + 1) % every == 0:
+                if (k + 1) % every == 0 or k + 1 == n_steps:
                     record(k_rec, start_time + (k + 1) * h)
                     k_rec += 1
                 if progress and (k + 1) % report == 0:
@@ -468,7 +498,17 @@ class Master:
             why = [m for m in why if not m.startswith("Fatal py exception")] or why
             detail = f": {why[-1]}" if why else ""
             results = self._frame(records, cols, k_rec)
-            raise SimulationError(f"{name} failed at t = {t:.6g} s ({exc}){detail}", results, t, name) from None
+            raise SimulationError(f"{name} failed at t = {t_fail:.6g} s ({exc}){detail}", results, t_fail,
+                                  name) from None
+        except KeyboardInterrupt:
+            raise SimulationError(f"interrupted at t = {t:.6g} s", self._frame(records, cols, k_rec), t,
+                                  None) from None
+        except MasterError:
+            raise
+        except Exception as exc:     # an FMU that cannot be loaded or instantiated
+            name = current.inst.name if current else creating
+            raise SimulationError(f"{name}: {type(exc).__name__}: {exc}", self._frame(records, cols, k_rec),
+                                  t, name) from None
         finally:
             for r in running.values():
                 try:
