@@ -55,3 +55,20 @@ def test_run_that_stops_early_says_why_and_keeps_results(tmp_path, capsys):
     assert rc == 1
     assert "oscillate" in capsys.readouterr().err
     assert json.loads((out / "summary.json").read_text())["completed"] is False
+
+
+def test_bad_fmu_parameter_and_bad_options_are_scenario_errors(tmp_path, capsys):
+    bad = tmp_path / "bad_mode.toml"
+    bad.write_text((scenario.SCENARIO_DIR / "paper_case2.toml").read_text()
+                   .replace('mode = "singularity_avoidance"', 'mode = "turbo"'))
+    assert main(["validate", str(bad)]) == 2
+    assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "components.platform_controller.parameters.mode" in err and "Traceback" not in err
+    assert not (tmp_path / "o" / "results.csv").exists()
+    for opts in (["--stop", "nan"], ["--step", "inf"], ["--stop", "0"]):
+        assert main(["run", str(scenario.SCENARIO_DIR / "straight.toml"), *opts]) == 2
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    assert main(["run", str(scenario.SCENARIO_DIR / "straight.toml"), "--out", str(afile), "--stop", "1"]) == 2
+    assert "not a directory" in capsys.readouterr().err

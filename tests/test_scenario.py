@@ -70,15 +70,28 @@ platform_heading_deg = 0.30
     ("[robot]\nl_2 = -0.15\n", r"robot.l_2: expected a number > 0"),
     ("[components.sensor]\nfmu = 'missing.fmu'\n", r"components.sensor.fmu: file .*missing.fmu not found"),
     ("[components.platform_controller.parameters]\nmod = 'schedule'\n", r"did you mean 'mode'"),
-    ("[components.platform_controller.parameters]\nk_phi = 'high'\n", r"k_phi: expected a finite number \[1/s\]"),
+    ("[components.platform_controller.parameters]\nk_phi = 'high'\n", r"k_phi: expected a number \[1/s\], found 'high'"),
     ("[components.welder]\n", r"components.welder: unknown key"),
     ("[[connections]]\nfrom = 'plant.x_E'\n", r"connections\[0\].to: missing"),
+    # the checks the FMUs apply, before any FMU runs
+    ("[components.platform_controller.parameters]\nmode = 'foo'\n",
+     r"components.platform_controller.parameters.mode: parameter mode = 'foo': expected one of schedule"),
+    ("[components.manipulator_controller.parameters]\nk_1 = -1\n",
+     r"components.manipulator_controller.parameters.k_1: .*expected a finite value > 0"),
+    ("[components.platform_controller.parameters]\nschedule = 'garbage'\n", r"schedule.*not valid JSON"),
+    ("[components.platform_controller.parameters]\njump_count = 2.5\n", r"jump_count: expected an integer"),
+    ("[run]\noutput_interval = 0.015\n", r"run.output_interval: expected a multiple of the step 0.01 s"),
 ])
 def test_errors_name_the_file_key_and_expectation(tmp_path, extra, match):
     p = write(tmp_path, BASE + extra)
     with pytest.raises(sc.ScenarioError, match=match) as exc:
         sc.load(p)
     assert str(p) in str(exc.value)
+
+
+def test_name_must_be_a_plain_directory_name(tmp_path):
+    with pytest.raises(sc.ScenarioError, match="name: expected letters"):
+        sc.load(write(tmp_path, "name = '../up'\n" + BASE))
 
 
 def test_top_level_typo_and_bad_toml(tmp_path):
@@ -88,6 +101,24 @@ def test_top_level_typo_and_bad_toml(tmp_path):
         sc.load(write(tmp_path, "[seam\n"))
     with pytest.raises(sc.ScenarioError, match="segments\\[0\\].length: expected a positive number"):
         sc.load(write(tmp_path, BASE.replace("length = 0.3", "length = -0.3")))
+
+
+def test_start_beyond_the_measuring_range_is_rejected(tmp_path):
+    far = BASE.replace("[start.on_seam]\n", "[start.on_seam]\noffset = [0.0, 0.06]\n")
+    with pytest.raises(sc.ScenarioError, match=r"start: the torch starts 60.0 mm from .*range_max = 50 mm"):
+        sc.load(write(tmp_path, far))
+    ok = far + "[components.sensor.parameters]\nrange_max = 0.1\n"
+    assert sc.load(write(tmp_path, ok)).start["theta"][1] > 0
+
+
+def test_explicit_start_lists_are_checked(tmp_path):
+    both = BASE.replace("[start.on_seam]\n", "[start]\nx_P = 0\ny_P = -0.3\nphi_P = 0\n"
+                                              "theta = [1, 2, -1]\ntheta_deg = [55, 110, -60]\n")
+    with pytest.raises(sc.ScenarioError, match="start.theta: give either theta"):
+        sc.load(write(tmp_path, both))
+    nan = BASE.replace("[start.on_seam]\n", "[start]\nx_P = 0\ny_P = -0.3\nphi_P = 0\ntheta = [1, nan, -1]\n")
+    with pytest.raises(sc.ScenarioError, match="start.theta: expected three finite joint angles"):
+        sc.load(write(tmp_path, nan))
 
 
 def test_unreachable_or_singular_start_is_rejected(tmp_path):
@@ -109,6 +140,15 @@ def test_measured_seam_is_smoothed_and_checked(tmp_path):
         f"{0.5 + 0.01 * i},0\n" for i in range(10)))
     with pytest.raises(sc.ScenarioError, match="not continuous: a gap of"):
         sc.measured_seam(gap)
+    friendly = tmp_path / "friendly.csv"
+    pts = "".join(f"{0.01 * i:.3f},{0.01 * math.sin(10 * 0.01 * i):.6f}\n" for i in range(30))
+    friendly.write_bytes(("\ufeffX,Y\n" + pts + "\n\n").encode("utf-8"))     # BOM, capitals, blank lines
+    seam, fit = sc.measured_seam(friendly, smoothing=1e-6)
+    assert seam.length == pytest.approx(0.29, rel=0.05)
+    mm = tmp_path / "mm.csv"
+    mm.write_text("x,y\n" + "".join(f"{10.0 * i},0\n" for i in range(30)))
+    with pytest.raises(sc.ScenarioError, match="expected metres"):
+        sc.measured_seam(mm)
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y\n0,0\n0.1,zero\n")
     with pytest.raises(sc.ScenarioError, match="line 3: expected two numbers"):
@@ -126,6 +166,31 @@ def test_a_replacement_fmu_is_one_line_and_is_checked_against_the_contract(tmp_p
     wrong = sc.load(write(tmp_path, BASE + f"[components.sensor]\nfmu = '{fmus['plant']}'\n"))
     with pytest.raises(sc.ScenarioError, match="cannot play the role 'sensor'.*missing output e_1 \\[m\\]"):
         wrong.system(fmus["plant"].parent)
+
+
+def test_a_replacement_with_fewer_parameters_gets_only_those(tmp_path, fmus):
+    """A sensor FMU without s_0 and range_max: the derived s_0 is left out, not an error."""
+    import zipfile
+    mine = tmp_path / "LeanSensor.fmu"
+    with zipfile.ZipFile(fmus["sensor"]) as src, zipfile.ZipFile(mine, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'name="s_0"', b'name="s_start"').replace(b'name="range_max"', b'name="reach"')
+            dst.writestr(item, data)
+    s = sc.load(write(tmp_path, BASE + f"[components.sensor]\nfmu = '{mine}'\n"))
+    system = s.system(fmus["plant"].parent)
+    assert "s_0" not in system.instances["sensor"].parameters
+    assert system.instances["sensor"].parameters["v_weld"] == 0.0075
+    wrong = sc.load(write(tmp_path, BASE + f"[components.sensor]\nfmu = '{mine}'\nparameters = {{ s_0 = 0.1 }}\n"))
+    with pytest.raises(sc.ScenarioError, match="components.sensor: .*no variable 's_0'"):
+        wrong.system(fmus["plant"].parent)
+
+
+def test_unknown_recorded_output_names_run_outputs(tmp_path, fmus):
+    s = sc.load(write(tmp_path, BASE + "[run]\noutputs = ['plant.x_Q']\n"))
+    with pytest.raises(sc.ScenarioError, match=r"run.outputs: 'plant.x_Q': .*no variable 'x_Q'"):
+        s.system(fmus["plant"].parent)
 
 
 def test_extra_connection_replaces_the_default_one(tmp_path, fmus):

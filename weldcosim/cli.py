@@ -21,7 +21,7 @@ def _load(path, args=None):
     if args is not None:
         changes = {}
         if args.step is not None:
-            if args.step <= 0:
+            if not math.isfinite(args.step) or args.step <= 0:
                 raise sc.ScenarioError(f"--step: expected a positive number of seconds, found {args.step}")
             changes["step"] = args.step
             if s.output_interval is not None and s.output_interval < args.step:
@@ -32,7 +32,7 @@ def _load(path, args=None):
         if args.scheme is not None:
             changes["scheme"] = args.scheme
         if args.stop is not None:
-            if args.stop <= 0:
+            if not math.isfinite(args.stop) or args.stop <= 0:
                 raise sc.ScenarioError(f"--stop: expected a positive number of seconds, found {args.stop}")
             changes["stop"] = args.stop
         s = dataclasses.replace(s, **changes)

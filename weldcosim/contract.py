@@ -183,7 +183,9 @@ MANIPULATOR_CONTROLLER = Role(
         _par("lambda_max", "m", "Damping of the least-squares inverse at det J = 0", 0.02),
     ))
 
-_PLATFORM_IN = ("theta_1", "theta_2", "theta_3", "v_P", "omega_P", "dtheta_1", "dtheta_2", "dtheta_3")
+# what the Case 2 law reads (the schedule reads no input); theta_3, dtheta_3 are inputs for
+# replacement laws that need them
+_PLATFORM_IN = ("theta_1", "theta_2", "v_P", "omega_P", "dtheta_1", "dtheta_2")
 PLATFORM_CONTROLLER = Role(
     "platform_controller", "PlatformController",
     "Platform controller: Table 1 schedule (Case 1) or the singularity-avoiding law (Case 2, "

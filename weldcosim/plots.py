@@ -27,6 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .laws import arm  # noqa: E402
+from .results import tracking_distance, wheel_contacts  # noqa: E402
 
 DPI = 110
 SIZE = (8.0, 6.0)
@@ -69,7 +70,7 @@ def col(name, label, scale=1.0, **style):
 
 def _distance(df):
     """|R - E| [mm]."""
-    return np.hypot(df[S + "x_R"] - df[P + "x_E"], df[S + "y_R"] - df[P + "y_E"]).to_numpy() * MM
+    return tracking_distance(df) * MM
 
 
 def _suptitle(fig, caption, title):
@@ -191,9 +192,9 @@ def path_figure(df, path, caption, title, seam, l, b, arm_every):
         x, y = df[P + "x_P"].to_numpy(), df[P + "y_P"].to_numpy()
         ax.plot(x, y, color="tab:blue", lw=1.2, label="platform centre P")
         if have(P + "phi_P"):
-            nx, ny = -np.sin(df[P + "phi_P"].to_numpy()), np.cos(df[P + "phi_P"].to_numpy())
-            ax.plot(x + b * nx, y + b * ny, color="tab:green", ls="--", lw=1, label="left wheel")
-            ax.plot(x - b * nx, y - b * ny, color="tab:purple", ls=":", lw=1.3, label="right wheel")
+            right, left = wheel_contacts(df, b)
+            ax.plot(*left.T, color="tab:green", ls="--", lw=1, label="left wheel")
+            ax.plot(*right.T, color="tab:purple", ls=":", lw=1.3, label="right wheel")
     arm_cols = ("time", P + "x_P", P + "y_P", P + "phi_P", P + "theta_1", P + "theta_2", P + "theta_3")
     if arm_every and arm_every > 0 and have(*arm_cols) and not df.empty:
         t = df["time"].to_numpy()

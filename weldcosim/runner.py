@@ -11,6 +11,20 @@ from .master import Master, SimulationError
 from .results import summarize
 
 DEFAULT_RECORD_INTERVAL = 0.01     # s
+SUMMARY_COLUMNS = ("plant.x_E", "plant.y_E", "plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_2",
+                   "plant.det_J", "sensor.x_R", "sensor.y_R", "sensor.s_R",
+                   "platform_controller.omega_rW", "platform_controller.omega_lW")
+
+
+def _make_dir(path):
+    from .scenario import ScenarioError
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ScenarioError(f"output directory {path}: exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ScenarioError(f"output directory {path}: cannot create it ({exc})") from None
 
 
 def record_interval(scenario):
@@ -32,7 +46,13 @@ def run_scenario(scenario, out_dir=None, fmu_dir=None, figures=True, progress=No
     roles = [r for r, c in scenario.components.items() if c.fmu is None]
     build_all(fmu_dir, roles=roles, log=None)
     system = scenario.system(fmu_dir)
-    master = Master(system, scenario.step, scheme=scenario.scheme, outputs=scenario.outputs,
+    outputs = scenario.outputs
+    if outputs is not None:      # the summary needs these, whatever else is recorded
+        outputs = list(dict.fromkeys(outputs + [f"{i}.{v}" for i, v in (r.split(".") for r in SUMMARY_COLUMNS)
+                                                if i in system.instances and v in system.instances[i].variables]))
+    if out_dir is not None:
+        _make_dir(out_dir)
+    master = Master(system, scenario.step, scheme=scenario.scheme, outputs=outputs,
                     output_interval=record_interval(scenario), log=log)
     t0 = time.perf_counter()
     error = None
@@ -57,7 +77,6 @@ def run_scenario(scenario, out_dir=None, fmu_dir=None, figures=True, progress=No
         summary["fmu_messages"] = warnings[:50]
     if out_dir is not None:
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
         if df is not None:
             df.to_csv(out / "results.csv", index=False, float_format="%.10g")
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import csv
 import difflib
+import re
 import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import contract
-from .laws import arm
+from .laws import arm, parameters
 from .laws.seam import Seam, SeamError
 from .master import SCHEMES, MasterError, System
 
@@ -65,21 +66,22 @@ class Scenario:
                 times.append((s - self.s_0) / self.v_weld)
         return times
 
-    def parameters(self, role):
-        """FMU parameters of ``role``: derived ones (seam, start, robot) then the scenario's own."""
-        spec = contract.ROLES[role]
-        names = {v.name for v in spec.by_causality("parameter")}
-        p = {k: v for k, v in self.robot.items() if k in names}
+    def parameters(self, role, declared=None):
+        """FMU parameters of ``role``: derived ones (seam, start, robot), then the scenario's own.
+
+        ``declared``: the parameter names a replacement FMU has; derived parameters it
+        lacks are left out (the scenario's own are always passed, and must exist).
+        """
+        names = declared if declared is not None else {v.name for v in contract.ROLES[role].by_causality("parameter")}
+        p = dict(self.robot)
         if role == "plant":
             p.update(x_P0=self.start["x_P"], y_P0=self.start["y_P"], phi_P0=self.start["phi_P"],
                      theta_1_0=self.start["theta"][0], theta_2_0=self.start["theta"][1],
                      theta_3_0=self.start["theta"][2])
         elif role == "sensor":
             p.update(seam=self.seam.to_json(), v_weld=self.v_weld, s_0=self.s_0)
-        comp = self.components[role]
-        if comp.fmu is not None:      # a replacement FMU gets only the parameters it declares
-            p = {k: v for k, v in p.items() if k in names}
-        p.update(comp.parameters)
+        p = {k: v for k, v in p.items() if k in names}
+        p.update(self.components[role].parameters)
         return p
 
     def system(self, fmu_dir=None):
@@ -90,12 +92,14 @@ class Scenario:
             path = comp.fmu or fmu_path(role, fmu_dir or DEFAULT_OUT)
             try:
                 inst = system.add(role, path)
+                declared = None
                 if comp.fmu is not None:
                     check_contract(inst, role, self.path)
-                for k, v in self.parameters(role).items():
+                    declared = {n for n, v in inst.variables.items() if v.causality == "parameter"}
+                for k, v in self.parameters(role, declared).items():
                     inst.set_parameter(k, v)
             except MasterError as exc:
-                raise ScenarioError(f"{self.path}: [components.{role}]: {exc}") from None
+                raise ScenarioError(f"{self.path}: components.{role}: {exc}") from None
         try:
             for a, av, b, bv, delayed in contract.DEFAULT_CONNECTIONS:
                 system.connect(f"{a}.{av}", f"{b}.{bv}", delayed)
@@ -103,7 +107,14 @@ class Scenario:
                 system.connect(src, dst, delayed)
             system.order()
         except MasterError as exc:
-            raise ScenarioError(f"{self.path}: [[connections]]: {exc}") from None
+            raise ScenarioError(f"{self.path}: connections: {exc}") from None
+        for ref in self.outputs or []:
+            try:
+                inst, var = ref.split(".", 1)
+                system.instance(inst).variable(var, ("output",))
+            except (ValueError, MasterError) as exc:
+                raise ScenarioError(f"{self.path}: run.outputs: '{ref}': "
+                                    f"{exc if isinstance(exc, MasterError) else 'expected instance.variable'}") from None
         return system
 
 
@@ -212,6 +223,9 @@ def load(path):
     top = _Reader(path, data)
     top.check_keys(["name", "description", "seam", "weld", "start", "robot", "components", "connections", "run"])
     name = top.string("name", path.stem)
+    if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*", name):
+        raise top.err("name", f"expected letters, digits, '_', '-' or '.' (it names the output "
+                              f"directory), found {name!r}")
     description = top.string("description", "")
 
     seam_r = top.sub("seam", required=True)
@@ -265,40 +279,72 @@ def load(path):
     outputs = run.table.get("outputs")
     if outputs is not None and (not isinstance(outputs, list) or not all(isinstance(o, str) for o in outputs)):
         raise run.err("outputs", f"expected a list of 'instance.variable' strings, found {outputs!r}")
+    if interval is not None:
+        ratio = interval / step
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise run.err("output_interval", f"expected a multiple of the step {step:g} s, found {interval:g} s")
     sc = Scenario(name, path, description, seam, v_weld, s_0, robot, start, components, connections,
                   step, stop, scheme, interval, outputs, fit)
     for role, comp in components.items():
         if comp.fmu is None:
-            _check_builtin_parameters(path, role, comp.parameters)
+            _check_builtin_parameters(sc, role)
+    _check_start_in_range(sc)
     return sc
 
 
-def _check_builtin_parameters(path, role, params):
+def _defaults(role):
+    return {v.name: v.start for v in contract.ROLES[role].by_causality("parameter")}
+
+
+def _check_builtin_parameters(sc, role):
+    """The built-in FMU's parameters, with the checks the FMU itself applies (laws/parameters.py)."""
     spec = contract.ROLES[role]
     names = [v.name for v in spec.by_causality("parameter")]
-    for k, v in params.items():
+    own = sc.components[role].parameters
+    for k, v in own.items():
+        key = f"components.{role}.parameters.{k}"
         if k not in names:
             close = difflib.get_close_matches(k, names, n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else f"; parameters: {', '.join(names)}"
-            raise ScenarioError(f"{path}: components.{role}.parameters.{k}: unknown parameter{hint}")
+            raise ScenarioError(f"{sc.path}: {key}: unknown parameter{hint}")
         want = spec.variable(k)
-        ok = isinstance(v, str) if want.type == "String" else (
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v))
-        if not ok:
-            raise ScenarioError(f"{path}: components.{role}.parameters.{k}: expected a "
-                                f"{'string' if want.type == 'String' else 'finite number'}"
+        kinds = {"String": (str,), "Integer": (int,), "Real": (int, float), "Boolean": (bool,)}[want.type]
+        if not isinstance(v, kinds) or (want.type != "Boolean" and isinstance(v, bool)):
+            raise ScenarioError(f"{sc.path}: {key}: expected {'an integer' if want.type == 'Integer' else 'a ' + ('string' if want.type == 'String' else 'number')}"
                                 f"{' [' + want.unit + ']' if want.unit else ''}, found {v!r}")
+    try:
+        parameters.check(role, {**_defaults(role), **sc.parameters(role)})
+    except parameters.ParameterError as exc:
+        where = f"components.{role}.parameters.{exc.name}" if exc.name in own else \
+            f"the {role}'s parameter {exc.name} (derived from [seam], [weld], [start] or [robot])"
+        raise ScenarioError(f"{sc.path}: {where}: {exc}") from None
 
 
-def _seam(r):
+def _check_start_in_range(sc):
+    """The torch must start within the sensor's measuring range of R(s0)."""
+    sensor = sc.components["sensor"]
+    range_max = sensor.parameters.get("range_max", _defaults("sensor")["range_max"])
+    st, rb = sc.start, sc.robot
+    x_E, y_E, _ = arm.world_torch(st["x_P"], st["y_P"], st["phi_P"], *st["theta"], rb["l_1"], rb["l_2"], rb["l_3"])
+    x_R, y_R, _, _ = sc.seam.at(sc.s_0)
+    d = math.hypot(x_R - x_E, y_R - y_E)
+    if d > range_max:
+        raise ScenarioError(f"{sc.path}: start: the torch starts {1e3 * d:.1f} mm from the seam point R(s0) = "
+                            f"({x_R:.4f}, {y_R:.4f}) m, beyond the sensor's measuring range range_max = "
+                            f"{1e3 * range_max:g} mm (components.sensor.parameters.range_max)")
+
+
+def _seam(r, depth=0):
     if "file" in r.table:
         r.check_keys(["file"])
         p = r.file("file")
+        if depth > 8:
+            raise r.err("file", f"seam files refer to each other more than 8 deep (a cycle?) at {p}")
         try:
             data = tomllib.loads(p.read_text())
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
-        return _seam(_Reader(p, data.get("seam", data), "seam"))
+        return _seam(_Reader(p, data.get("seam", data), "seam"), depth + 1)
     if "csv" in r.table:
         r.check_keys(["csv", "smoothing", "spacing"])
         return measured_seam(r.file("csv"), r.number("smoothing", 1e-7, nonneg=True),
@@ -324,14 +370,14 @@ def measured_seam(csv_path, smoothing=1e-7, spacing=0.005, reader=None):
 
     where = f"{csv_path}"
     try:
-        with open(csv_path, newline="") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as exc:
+        with open(csv_path, newline="", encoding="utf-8-sig") as fh:
+            rows = [(i, row) for i, row in enumerate(csv.reader(fh), start=1) if any(c.strip() for c in row)]
+    except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{where}: cannot read: {exc}") from None
-    if not rows or [c.strip() for c in rows[0][:2]] != ["x", "y"]:
-        raise ScenarioError(f"{where}: expected a header line 'x,y' (metres), found {rows[0] if rows else 'nothing'}")
+    if not rows or [c.strip().lower() for c in rows[0][1][:2]] != ["x", "y"]:
+        raise ScenarioError(f"{where}: expected a header line 'x,y' (metres), found {rows[0][1] if rows else 'nothing'}")
     pts = []
-    for i, row in enumerate(rows[1:], start=2):
+    for i, row in rows[1:]:
         try:
             x, y = float(row[0]), float(row[1])
         except (ValueError, IndexError):
@@ -340,6 +386,8 @@ def measured_seam(csv_path, smoothing=1e-7, spacing=0.005, reader=None):
             raise ScenarioError(f"{where}: line {i}: non-finite value {row!r}")
         pts.append((x, y))
     pts = np.array(pts)
+    if len(pts) and np.abs(pts).max() > 50.0:
+        raise ScenarioError(f"{where}: coordinates up to {np.abs(pts).max():g}: expected metres (is the file in mm?)")
     if len(pts) < 6:
         raise ScenarioError(f"{where}: expected at least 6 points, found {len(pts)}")
     d = np.hypot(*np.diff(pts, axis=0).T)
@@ -382,6 +430,11 @@ def measured_seam(csv_path, smoothing=1e-7, spacing=0.005, reader=None):
     return seam, fit
 
 
+def _numbers(val, n):
+    return (isinstance(val, list) and len(val) == n
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in val))
+
+
 def _start(r, seam, s_0, robot):
     l1, l2, l3 = robot["l_1"], robot["l_2"], robot["l_3"]
     if "on_seam" in r.table:
@@ -392,9 +445,8 @@ def _start(r, seam, s_0, robot):
         off = o.table.get("offset", [0.0, 0.0])
         tip = o.table.get("torch_in_platform", list(arm.forward(*contract.THETA_0, l1, l2, l3)[:2]))
         for key, val in (("offset", off), ("torch_in_platform", tip)):
-            if (not isinstance(val, list) or len(val) != 2
-                    or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in val)):
-                raise o.err(key, f"expected [x, y] in m, found {val!r}")
+            if not _numbers(val, 2):
+                raise o.err(key, f"expected [x, y] in m (finite numbers), found {val!r}")
         torch_angle = o.angle("torch_angle", 0.5 * math.pi)
         heading = o.angle("platform_heading", 0.0)
         x_R, y_R, phi_R, _ = seam.at(s_0)
@@ -412,11 +464,12 @@ def _start(r, seam, s_0, robot):
     else:
         r.check_keys(["x_P", "y_P", "phi_P", "phi_P_deg", "theta", "theta_deg"])
         x_P, y_P, phi_P = r.number("x_P"), r.number("y_P"), r.angle("phi_P")
+        if "theta" in r.table and "theta_deg" in r.table:
+            raise r.err("theta", "give either theta [rad] or theta_deg [deg], not both")
         key = "theta_deg" if "theta_deg" in r.table else "theta"
         th = r.table.get(key)
-        if (not isinstance(th, list) or len(th) != 3
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in th)):
-            raise r.err(key, f"expected three joint angles [theta_1, theta_2, theta_3], found {th!r}")
+        if not _numbers(th, 3):
+            raise r.err(key, f"expected three finite joint angles [theta_1, theta_2, theta_3], found {th!r}")
         theta = tuple(math.radians(x) if key == "theta_deg" else float(x) for x in th)
     if not 0.0 < theta[1] < math.pi:
         raise r.err("", f"theta_2 = {math.degrees(theta[1]):.2f} deg: the arm starts at or beyond the "

@@ -37,6 +37,7 @@ _GL_W = (0.05061426814518813, 0.11119051722668724, 0.15685332293894363,
          0.18134189168918100, 0.18134189168918100, 0.15685332293894363,
          0.11119051722668724, 0.05061426814518813)
 _MAX_CLOTHOID_TURN = 0.05   # rad of heading change per internal piece
+MAX_CURVATURE = 1000.0      # 1/m: a 1 mm radius; beyond it a seam is not a weld path
 
 PAPER_SEAM = {
     "x0": 0.280, "y0": 0.400, "phi0": 0.0,
@@ -141,6 +142,9 @@ class Seam:
         s = 0.0
         for i, seg in enumerate(segs):
             length, k0, k1 = _segment_curvatures(seg, f"seam.segments[{i}]")
+            if max(abs(k0), abs(k1)) > MAX_CURVATURE:
+                raise SeamError(f"seam.segments[{i}]: curvature {max(abs(k0), abs(k1)):g} 1/m: expected at most "
+                                f"{MAX_CURVATURE:g} 1/m (a radius of at least {1e3 / MAX_CURVATURE:g} mm)")
             self.segments.append((length, k0, k1))
             sigma = (k1 - k0) / length
             turn = abs(k0) * length + 0.5 * abs(sigma) * length * length
