@@ -286,3 +286,18 @@ def test_platform_watchdog_stops_oscillating_commands(single):
             f.step(0.01, v_P=0.0, omega_P=0.0, dtheta_1=0.5 * (-1) ** k, dtheta_2=0.0, **th)
     assert 3 <= k <= 5
     assert any("oscillate" in msg for _, msg in f.log)
+
+
+def test_plant_runs_in_fmpy_simulate_fmu_with_input_signals(fmus):
+    """fmpy's own simulation loop as the host: constant wheel speeds give the expected circle."""
+    import numpy as np
+    from fmpy import simulate_fmu
+    signals = np.array([(0.0, 1.0, 0.6), (30.0, 1.0, 0.6)],
+                       dtype=[("time", np.float64), ("omega_rW", np.float64), ("omega_lW", np.float64)])
+    res = simulate_fmu(str(fmus["plant"]), stop_time=30.0, output_interval=0.05, input=signals,
+                       start_values={"x_P0": 0.0, "y_P0": 0.0, "phi_P0": 0.0}, output=["x_P", "y_P", "phi_P"])
+    b, r = 0.105, 0.025
+    v, w = r * 1.6 / 2, r * 0.4 / (2 * b)
+    radius = v / w
+    assert np.hypot(res["x_P"], res["y_P"] - radius) == pytest.approx(np.full(len(res), radius), abs=1e-9)
+    assert res["phi_P"][-1] == pytest.approx(w * 30.0, abs=1e-9)

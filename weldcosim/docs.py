@@ -133,8 +133,14 @@ def interfaces_markdown():
               "code (`wcs_<role>_<hash>`), so FMUs built from different versions run side by side in one "
               "process.",
               "- Hosts that are not Python processes (libcosim's `cosim`, OMSimulator) must preload "
-              "libpython (`LD_PRELOAD`) to load pythonfmu binaries. The FMUs' code needs only the Python "
-              "standard library (pythonfmu itself is bundled in each FMU).", ""]
+              "libpython to load pythonfmu binaries (else: `undefined symbol: _Py_NoneStruct`):", "",
+              "  ```bash",
+              "  export LD_PRELOAD=$(python3 -c \"import sysconfig, os; print(os.path.join("
+              "sysconfig.get_config_var('LIBDIR'), sysconfig.get_config_var('INSTSONAME')))\")",
+              "  ```", "",
+              "  The FMUs' code needs only the Python standard library (pythonfmu itself is bundled in each "
+              "FMU). Python hosts (fmpy, libcosimpy) load them as they are; the tests run them under "
+              "fmpy's FMU2Slave, fmpy's `simulate_fmu` and libcosim.", ""]
     return "\n".join(lines)
 
 
