@@ -127,8 +127,9 @@ def interfaces_markdown():
               "(e.g. the watchdog's jumps), so get/set state and serialize/deserialize restore everything: "
               "the continuation is bit-identical (tests/test_fmus.py).",
               "- A non-finite input makes doStep return fmi2Discard with a log message naming the input. "
-              "An invalid parameter fails initialization (exitInitializationMode) with a message naming "
-              "the parameter and what was expected.",
+              "An invalid parameter fails initialization with a log message naming the parameter and what "
+              "was expected (pythonfmu can only report this as fmi2Fatal; the scenario loader applies the "
+              "same checks, laws/parameters.py, before any FMU runs).",
               "- The Python code of each FMU lives in a package named after the role and a hash of the "
               "code (`wcs_<role>_<hash>`), so FMUs built from different versions run side by side in one "
               "process.",

@@ -92,24 +92,27 @@ def run_scenario(scenario, out_dir=None, fmu_dir=None, figures=True, progress=No
 
 
 class ProgressBar:
-    """A one-line progress bar on stderr (only when it is a terminal)."""
+    """Progress on stderr: a one-line bar on a terminal, a line per quarter otherwise."""
 
     def __init__(self, label, stream=None, width=30):
         self.label, self.stream, self.width = label, stream or sys.stderr, width
-        self.active = self.stream.isatty()
+        self.tty = self.stream.isatty()
         self.t0 = time.perf_counter()
+        self.quarter = 0
 
     def __call__(self, t, stop):
-        if not self.active:
-            return
         frac = min(1.0, t / stop) if stop else 1.0
-        n = int(frac * self.width)
         el = time.perf_counter() - self.t0
-        eta = el / frac - el if frac > 0 else 0.0
-        self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {t:7.2f}/{stop:.2f} s  "
-                          f"{el:5.1f} s elapsed, {eta:5.1f} s left ")
+        if self.tty:
+            n = int(frac * self.width)
+            eta = el / frac - el if frac > 0 else 0.0
+            self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {t:7.2f}/{stop:.2f} s  "
+                              f"{el:5.1f} s elapsed, {eta:5.1f} s left ")
+        elif frac >= (self.quarter + 1) / 4 and frac < 1.0:
+            self.quarter = int(frac * 4)
+            self.stream.write(f"{self.label}: {100 * frac:3.0f}%  ({t:.2f} of {stop:.2f} s, {el:.1f} s elapsed)\n")
         self.stream.flush()
 
     def close(self):
-        if self.active:
+        if self.tty:
             self.stream.write("\n")
