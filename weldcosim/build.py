@@ -9,6 +9,7 @@ all FMUs into the host's interpreter, keyed by module name).
 from __future__ import annotations
 
 import hashlib
+import os
 import re
 import shutil
 import sys
@@ -97,7 +98,11 @@ def build_fmu(role, out=DEFAULT_OUT, laws_dir=None, components_dir=None, force=F
         code = component[1].read_text()
         script.write_text(re.sub(r"^from \.", f"from {name}.", code, flags=re.M))
         try:
-            FmuBuilder.build_FMU(script, dest=dest, project_files=[pkg])
+            # build beside the destination, then rename: processes building at the same time
+            # (parallel runs) never see a half-written FMU
+            partial = out / f".{cls}.{os.getpid()}.fmu"
+            FmuBuilder.build_FMU(script, dest=partial, project_files=[pkg])
+            os.replace(partial, dest)
         finally:
             # the builder imported the staged package: forget it, it is about to vanish
             for mod in [m for m in sys.modules if m.startswith(name)]:
