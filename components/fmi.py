@@ -35,7 +35,7 @@ class Component(Fmi2Slave):
     """
 
     role: str = ""
-    states: tuple = ()               # variables advance() changes: restored when a step is refused
+    states: tuple = ()               # what a step changes (besides outputs): restored when it is refused
     extra_state: tuple = ()          # attributes beyond the FMI variables that a state must hold
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=140.0, step_size=0.01)
     author = "weldcosim"
@@ -133,7 +133,7 @@ class Component(Fmi2Slave):
         try:
             self._refresh()
         except ConfigError as exc:
-            self.log(f"{exc}", Fmi2Status.error)
+            self.log(str(exc), Fmi2Status.error)
             raise
         self._initialized = True
 

@@ -7,7 +7,7 @@ from .laws import tracking
 
 class ManipulatorController(Component):
     role = "manipulator_controller"
-    extra_state = ("_damped",)
+    extra_state = states = ("_damped",)
     _damped = False            # inside the damped least-squares region
 
     def compute_outputs(self, t):

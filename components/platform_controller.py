@@ -7,7 +7,7 @@ from .laws import avoidance, platform
 
 class PlatformController(Component):
     role = "platform_controller"
-    extra_state = ("_jumps", "_last")
+    extra_state = states = ("_jumps", "_last")
     _jumps = ()                # times of recent wheel speed jumps [s]
     _last = None               # (t, omega_rW, omega_lW) of the last step
 
