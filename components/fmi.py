@@ -112,8 +112,12 @@ class Component(Fmi2Slave):
         """Integrate the states from t to t + h with the inputs held."""
 
     def compute_outputs(self, t):
-        """Compute every output at time t from inputs, parameters and states."""
+        """Compute every output at time t from inputs, parameters and states (no side effects:
+        outputs are also computed when a host reads them without stepping)."""
         raise NotImplementedError
+
+    def check_step(self, t):
+        """After a step's outputs: refuse the step (``self.stop``) if the law cannot go on."""
 
     # --- FMI life cycle ---------------------------------------------------------
     def _refresh(self):
@@ -155,6 +159,7 @@ class Component(Fmi2Slave):
             bad = next((n for n in self._outputs if not math.isfinite(getattr(self, n))), None)
             if bad is not None:
                 raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
+            self.check_step(t_end)
         except (ValueError, ArithmeticError) as exc:
             # a refused step leaves the FMU where it was
             for n, v in zip(self.states, before):

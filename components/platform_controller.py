@@ -20,14 +20,14 @@ class PlatformController(Component):
                 self.l_1, self.l_2, self.theta_saf, self.v_comp_in, self.v_comp_out, self.k_phi, self.delta)
         self.v_P_cmd, self.omega_P_cmd = v, w
         self.omega_rW, self.omega_lW = platform.wheel_speeds(v, w, self.b, self.r)
-        if self._initialized and self.jump_count > 0:
-            self._watch(t)
 
-    def _watch(self, t):
-        """Stop when the wheel commands jump back and forth: the closed loop oscillates
-        (no drive can follow such steps, and results would be meaningless)."""
+    def check_step(self, t):
+        """Watchdog: stop when the wheel commands jump back and forth, i.e. the closed loop
+        oscillates (no drive can follow such steps, and results would be meaningless)."""
+        if self.jump_count <= 0:
+            return
         last, self._last = self._last, (t, self.omega_rW, self.omega_lW)
-        if last is None or t <= last[0]:
+        if last is None:
             return
         jump = max(abs(self.omega_rW - last[1]), abs(self.omega_lW - last[2]))
         jumps = [tj for tj in self._jumps if tj > t - self.jump_window]

@@ -13,6 +13,8 @@ class Sensor(Component):
          self.seam_end) = self.derived["seam"].reference(self.s_0, self.v_weld, t)
         self.e_1, self.e_2, self.e_3 = tracking.errors(self.x_R, self.y_R, self.phi_R,
                                                        self.x_E, self.y_E, self.phi_E)
-        if self._initialized and math.hypot(self.e_1, self.e_2) > self.range_max:
+
+    def check_step(self, t):
+        if math.hypot(self.e_1, self.e_2) > self.range_max:
             self.stop(f"seam lost: the torch is {1e3 * math.hypot(self.e_1, self.e_2):.1f} mm from the "
                       f"reference point, beyond the measuring range range_max = {1e3 * self.range_max:g} mm")

@@ -301,3 +301,13 @@ def test_plant_runs_in_fmpy_simulate_fmu_with_input_signals(fmus):
     radius = v / w
     assert np.hypot(res["x_P"], res["y_P"] - radius) == pytest.approx(np.full(len(res), radius), abs=1e-9)
     assert res["phi_P"][-1] == pytest.approx(w * 30.0, abs=1e-9)
+
+
+def test_outputs_stay_readable_after_a_refused_step(single):
+    f = single("sensor").init(x_E=0.28, y_E=0.4, phi_E=0.0)
+    f.step(0.01, x_E=0.28, y_E=0.4, phi_E=0.0)
+    s_R = f.get("s_R")
+    with pytest.raises(FMICallException, match="discard"):
+        f.step(0.01, x_E=0.9, y_E=0.4, phi_E=0.0)          # seam lost: refused
+    assert f.get("s_R") == s_R                           # still at the last accepted time
+    assert f.get("e_1") == pytest.approx(0.28 + 0.0075 * 0.01 - 0.9)    # and consistent with the inputs

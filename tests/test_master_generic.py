@@ -116,3 +116,16 @@ def test_an_fmu_without_a_binary_for_this_platform_is_refused(toys, tmp_path):
                 dst.writestr(item, src.read(item))
     with pytest.raises(MasterError, match="has no binary for this platform"):
         System().add("x", stripped)
+
+
+def test_a_stop_between_steps_ends_with_a_shorter_step(toys):
+    df = Master(make(toys, False), 0.01).run(0.015)
+    assert df["time"].tolist() == pytest.approx([0.0, 0.01, 0.015])
+    assert df["sink.u_copy"].iloc[-1] == pytest.approx(0.015)
+
+
+def test_absurd_runs_are_refused_before_they_start(toys):
+    with pytest.raises(MasterError, match="macro steps"):
+        Master(make(toys, False), 1e-300).run(1.0)
+    with pytest.raises(MasterError, match="GiB"):
+        Master(make(toys, False), 1e-4).run(5e4)       # 5e8 steps x 5 columns: 20 GiB

@@ -115,7 +115,7 @@ def build_fmu(role, out=DEFAULT_OUT, laws_dir=None, components_dir=None, force=F
 def build_all(out=DEFAULT_OUT, force=False, roles=None, log=print):
     """Build every (or the named) component FMU that is missing or stale."""
     paths = {}
-    for role in roles or ROLES:
+    for role in ROLES if roles is None else roles:
         path, built = build_fmu(role, out, force=force)
         if log:
             log(f"{'built     ' if built else 'up to date'} {path}")

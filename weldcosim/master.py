@@ -45,6 +45,8 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
 from fmpy import calloc, free
 
 SCHEMES = ("gauss-seidel", "jacobi")
+MAX_STEPS = 10**9                  # beyond this a run is a typo in step or stop time
+MAX_RECORD_BYTES = 8 * 2**30       # recorded results are kept in memory
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
 
@@ -72,6 +74,11 @@ class Connection:
 
     def __str__(self):
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}{' (delayed)' if self.delayed else ''}"
+
+
+def unit_of(v):
+    """A variable's unit: its own, else its declared type's (FMI 2.0)."""
+    return v.unit or (v.declaredType.unit if v.declaredType is not None else None)
 
 
 def _split(ref):
@@ -137,6 +144,8 @@ class Instance:
             value = float(value)
             if not math.isfinite(value):
                 raise MasterError(f"{self.name}.{name}: expected a finite number, found {value!r}")
+        if v.type == "Integer" and not -2**31 <= value < 2**31:
+            raise MasterError(f"{self.name}.{name}: {value} is beyond the 32-bit range of an FMI Integer")
         self.parameters[name] = value
 
 
@@ -166,8 +175,9 @@ class System:
         dv = self.instance(d_inst).variable(d_var, ("input",))
         if sv.type != dv.type:
             raise MasterError(f"cannot connect {src} ({sv.type}) to {dst} ({dv.type})")
-        if sv.unit != dv.unit and sv.unit and dv.unit:
-            raise MasterError(f"cannot connect {src} [{sv.unit}] to {dst} [{dv.unit}]: units differ")
+        su, du = unit_of(sv), unit_of(dv)
+        if su != du and su and du:
+            raise MasterError(f"cannot connect {src} [{su}] to {dst} [{du}]: units differ")
         self.disconnect(dst)
         self.connections.append(Connection(s_inst, s_var, d_inst, d_var, delayed))
 
@@ -390,6 +400,15 @@ class Master:
         n_steps = int(math.ceil((stop_time - start_time) / self.step - 1e-4))
         if n_steps < 1:
             raise MasterError(f"stop time {stop_time} s: expected at least one step after the start {start_time} s")
+        short = stop_time - start_time - (n_steps - 1) * self.step < self.step * (1 - 1e-4)
+        rigid = [n for n, i in self.system.instances.items()
+                 if short and not i.md.coSimulation.canHandleVariableCommunicationStepSize]
+        if rigid:
+            raise MasterError(f"stop time {stop_time:g} s is not a multiple of the step {self.step:g} s, and "
+                              f"{', '.join(rigid)} cannot take a shorter last step")
+        if n_steps > MAX_STEPS:
+            raise MasterError(f"{n_steps:.3g} macro steps of {self.step:g} s to reach {stop_time:g} s: expected at "
+                              f"most {MAX_STEPS:.0e}; check the step and the stop time")
         system, h = self.system, self.step
         running = {}
         t = t_fail = start_time
@@ -401,6 +420,7 @@ class Master:
             for name in self.order:
                 creating = name
                 running[name] = _Running(system.instances[name], self._logger)
+            creating = None
             by_dst = {n: [] for n in running}
             for c in system.connections:
                 by_dst[c.dst].append(c)
@@ -419,6 +439,11 @@ class Master:
                         bool_plan.append((r, v))
             # every self.every steps, and the last step in any case
             n_rec = -(-n_steps // self.every) + 1
+            size = n_rec * (1 + len(cols) + len(bool_plan)) * 8
+            if size > MAX_RECORD_BYTES:
+                raise MasterError(f"recording {n_rec} rows of {1 + len(cols) + len(bool_plan)} columns would take "
+                                  f"{size / 2**30:.1f} GiB: raise the output interval, record fewer outputs or "
+                                  f"shorten the run")
             records = np.full((n_rec, 1 + len(cols) + len(bool_plan)), np.nan)
             cols = ["time"] + cols + [f"{r.inst.name}.{v.name}" for r, v in bool_plan]
 
@@ -471,7 +496,9 @@ class Master:
             every = self.every
             for k in range(n_steps):
                 t = start_time + k * h
-                t_fail = t + h
+                # the last step ends exactly at stop_time (the FMUs take a variable step)
+                hk = h if k + 1 < n_steps else max(stop_time - t, 1e-4 * h)
+                t_fail = t + hk
                 for src in delayed_srcs:
                     src.prev_np[:] = src.out_np
                 for r in with_other:
@@ -480,10 +507,10 @@ class Master:
                     current = r
                     r.gather(jacobi)
                     r.push()
-                    r.step(t, h)
+                    r.step(t, hk)
                     r.pull()
                 if (k + 1) % every == 0 or k + 1 == n_steps:
-                    record(k_rec, start_time + (k + 1) * h)
+                    record(k_rec, t + hk)
                     k_rec += 1
                 if progress and (k + 1) % report == 0:
                     progress(start_time + (k + 1) * h, stop_time)

@@ -19,7 +19,7 @@ from pathlib import Path
 from . import contract
 from .laws import arm, parameters
 from .laws.seam import Seam, SeamError
-from .master import SCHEMES, MasterError, System
+from .master import SCHEMES, MasterError, System, unit_of
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper_case1.toml"
@@ -133,8 +133,8 @@ def check_contract(inst, role, where=""):
             problems.append(f"{v.name} is a {got.causality}, the contract needs an {v.causality}")
         elif got.type != v.type:
             problems.append(f"{v.name} is {got.type}, the contract needs {v.type}")
-        elif (got.unit or None) != v.unit:
-            problems.append(f"{v.name} has unit {got.unit!r}, the contract needs {v.unit!r}")
+        elif unit_of(got) != v.unit:
+            problems.append(f"{v.name} has unit {unit_of(got)!r}, the contract needs {v.unit!r}")
     if problems:
         raise MasterError(f"{inst.path} cannot play the role '{role}' (see docs/interfaces.md): " + "; ".join(problems))
 
@@ -268,7 +268,10 @@ def load(path):
         delayed = c.get("delayed", False)
         if not isinstance(delayed, bool):
             raise r.err("delayed", f"expected true or false, found {delayed!r}")
-        connections.append((r.string("from"), r.string("to"), delayed))
+        to = r.string("to")
+        if any(c[1] == to for c in connections):
+            raise r.err("to", f"a second connection into {to}: an input takes one connection")
+        connections.append((r.string("from"), to, delayed))
 
     run = top.sub("run") or _Reader(path, {}, "run")
     run.check_keys(["step", "stop", "scheme", "output_interval", "outputs"])
@@ -285,6 +288,7 @@ def load(path):
             raise run.err("output_interval", f"expected a multiple of the step {step:g} s, found {interval:g} s")
     sc = Scenario(name, path, description, seam, v_weld, s_0, robot, start, components, connections,
                   step, stop, scheme, interval, outputs, fit)
+    _check_no_derived_overrides(sc)
     for role, comp in components.items():
         if comp.fmu is None:
             _check_builtin_parameters(sc, role)
@@ -296,6 +300,20 @@ def _defaults(role):
     return {v.name: v.start for v in contract.ROLES[role].by_causality("parameter")}
 
 
+DERIVED = {"x_P0": "start", "y_P0": "start", "phi_P0": "start", "theta_1_0": "start", "theta_2_0": "start",
+           "theta_3_0": "start", "seam": "seam", "v_weld": "weld", "s_0": "weld",
+           **{k: "robot" for k in ROBOT_KEYS}}
+"""Parameters the scenario derives from its tables: set there, once for every FMU."""
+
+
+def _check_no_derived_overrides(sc):
+    for role, comp in sc.components.items():
+        for k in comp.parameters:
+            if k in DERIVED:
+                raise ScenarioError(f"{sc.path}: components.{role}.parameters.{k}: set by the scenario's "
+                                    f"[{DERIVED[k]}] table (for every FMU that has it); change it there")
+
+
 def _check_builtin_parameters(sc, role):
     """The built-in FMU's parameters, with the checks the FMU itself applies (laws/parameters.py)."""
     spec = contract.ROLES[role]
@@ -303,6 +321,8 @@ def _check_builtin_parameters(sc, role):
     own = sc.components[role].parameters
     for k, v in own.items():
         key = f"components.{role}.parameters.{k}"
+        if isinstance(v, int) and not isinstance(v, bool) and not -2**31 <= v < 2**31:
+            raise ScenarioError(f"{sc.path}: {key}: {v} is beyond the 32-bit range of an FMI Integer")
         if k not in names:
             close = difflib.get_close_matches(k, names, n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else f"; parameters: {', '.join(names)}"
@@ -323,6 +343,8 @@ def _check_builtin_parameters(sc, role):
 def _check_start_in_range(sc):
     """The torch must start within the sensor's measuring range of R(s0)."""
     sensor = sc.components["sensor"]
+    if sensor.fmu is not None:        # a replacement sensor has its own idea of its range
+        return
     range_max = sensor.parameters.get("range_max", _defaults("sensor")["range_max"])
     st, rb = sc.start, sc.robot
     x_E, y_E, _ = arm.world_torch(st["x_P"], st["y_P"], st["phi_P"], *st["theta"], rb["l_1"], rb["l_2"], rb["l_3"])
@@ -376,7 +398,7 @@ def measured_seam(csv_path, smoothing=1e-7, spacing=0.005, reader=None):
         raise ScenarioError(f"{where}: cannot read: {exc}") from None
     if not rows or [c.strip().lower() for c in rows[0][1][:2]] != ["x", "y"]:
         raise ScenarioError(f"{where}: expected a header line 'x,y' (metres), found {rows[0][1] if rows else 'nothing'}")
-    pts = []
+    pts, lines = [], [i for i, _ in rows[1:]]
     for i, row in rows[1:]:
         try:
             x, y = float(row[0]), float(row[1])
@@ -392,16 +414,11 @@ def measured_seam(csv_path, smoothing=1e-7, spacing=0.005, reader=None):
         raise ScenarioError(f"{where}: expected at least 6 points, found {len(pts)}")
     d = np.hypot(*np.diff(pts, axis=0).T)
     if np.any(d == 0):
-        raise ScenarioError(f"{where}: line {int(np.argmin(d)) + 3}: repeated point")
+        raise ScenarioError(f"{where}: line {lines[int(np.argmin(d)) + 1]}: repeated point")
     gap = int(np.argmax(d))
     if d[gap] > 5.0 * np.median(d):
         raise ScenarioError(f"{where}: the points are not continuous: a gap of {1e3 * d[gap]:.1f} mm between "
-                            f"lines {gap + 2} and {gap + 3} (median spacing {1e3 * np.median(d):.1f} mm)")
-    turn = np.abs(np.diff(np.unwrap(np.arctan2(*np.diff(pts, axis=0).T[::-1]))))
-    if turn.size and turn.max() > math.radians(60):
-        k = int(np.argmax(turn))
-        raise ScenarioError(f"{where}: line {k + 3}: the seam turns by {math.degrees(turn[k]):.0f} deg between "
-                            f"neighbouring points: a kink, not a smooth seam")
+                            f"lines {lines[gap]} and {lines[gap + 1]} (median spacing {1e3 * np.median(d):.1f} mm)")
     u = np.concatenate([[0], np.cumsum(d)])
     spl, _ = make_splprep(pts.T, u=u, k=5, s=smoothing * len(pts))
     # arc length of the spline, then curvature at equal arc-length spacing
@@ -418,14 +435,20 @@ def measured_seam(csv_path, smoothing=1e-7, spacing=0.005, reader=None):
     spec = {"x0": float(x0), "y0": float(y0), "phi0": float(math.atan2(dy[0], dx[0])),
             "segments": [{"type": "clothoid", "length": float(s_k[i + 1] - s_k[i]),
                           "kappa_start": float(kappa[i]), "kappa_end": float(kappa[i + 1])} for i in range(n)]}
-    seam = Seam(spec)
+    try:
+        seam = Seam(spec)
+    except SeamError as exc:
+        msg = (f"the smoothed curve is too tight ({exc}): raise 'smoothing' (noisy points) or check the "
+               f"points for a kink")
+        raise (reader.err("smoothing", msg) if reader else ScenarioError(f"{where}: {msg}")) from None
     # how far the points are from the seam built this way
     samples = np.array([seam.at(s)[:2] for s in np.linspace(0, seam.length, 20 * n + 1)])
     dist = np.min(np.hypot(pts[:, None, 0] - samples[None, :, 0], pts[:, None, 1] - samples[None, :, 1]), axis=1)
     fit = {"points": int(len(pts)), "max_deviation_m": float(dist.max()), "rms_deviation_m": float(np.sqrt(np.mean(dist ** 2)))}
     if fit["max_deviation_m"] > 0.002:
         msg = (f"the smoothed seam passes {1e3 * fit['max_deviation_m']:.2f} mm from a measured point "
-               f"(more than 2 mm): lower 'smoothing' or check the points")
+               f"(more than 2 mm): adjust 'smoothing' (larger smooths noise, smaller follows the points) or "
+               f"'spacing', or check the points")
         raise (reader.err("smoothing", msg) if reader else ScenarioError(f"{where}: {msg}"))
     return seam, fit
 
