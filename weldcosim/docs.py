@@ -126,6 +126,8 @@ def interfaces_markdown():
               "- An FMU state holds every variable plus the time and the component's internal memory "
               "(e.g. the watchdog's jumps), so get/set state and serialize/deserialize restore everything: "
               "the continuation is bit-identical (tests/test_fmus.py).",
+              "- A refused step (fmi2Discard: a non-finite input or output, the seam lost, the watchdog) "
+              "leaves the FMU at its last accepted time and state, and its outputs stay readable.",
               "- A non-finite input makes doStep return fmi2Discard with a log message naming the input. "
               "An invalid parameter fails initialization with a log message naming the parameter and what "
               "was expected (pythonfmu can only report this as fmi2Fatal; the scenario loader applies the "
