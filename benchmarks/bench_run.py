@@ -6,7 +6,6 @@
 Prints figures; asserts nothing (speed is measured here, never in tests).
 """
 import argparse
-import dataclasses
 import platform
 import resource
 import time
@@ -23,18 +22,18 @@ def main():
     args = ap.parse_args()
     build_all(log=None)
     s = scenario.load(scenario.SCENARIO_DIR / "paper_case1.toml")
-    s = dataclasses.replace(s, step=0.001)
+    s = s.with_overrides({"run.step": 0.001})
     print(f"Case 1, H = 1 ms, {args.stop:g} s simulated, Python {platform.python_version()}, {platform.machine()}")
     for interval, label in ((0.01, "record every 10 ms"), (0.001, "record every step")):
-        rates = []
+        rates, whole = [], []
         for _ in range(args.repeat):
             m = Master(s.system(), 0.001, output_interval=interval)
-            t0 = time.perf_counter()
-            m.run(args.stop)
-            wall = time.perf_counter() - t0
-            rates.append(m.steps / wall)
+            res = m.run(args.stop).raise_for_status()
+            rates.append(res.steps / res.timings.loop)
+            whole.append(res.steps / res.timings.total)
         print(f"  co-simulation, {label:18s}: {max(rates):8.0f} macro steps/s (best of {args.repeat}; "
-              f"median {sorted(rates)[len(rates) // 2]:.0f}), {m.steps / max(rates):.2f} s per run")
+              f"median {sorted(rates)[len(rates) // 2]:.0f}), loop {res.steps / max(rates):.2f} s, "
+              f"whole run {res.timings.total:.2f} s ({max(whole):.0f} steps/s counting load and initialization)")
     t0 = time.perf_counter()
     monolithic.simulate(s, 0.001, stop=args.stop)
     wall = time.perf_counter() - t0

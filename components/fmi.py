@@ -17,7 +17,6 @@ from pythonfmu import Real, Integer, Boolean, String
 from pythonfmu.default_experiment import DefaultExperiment
 
 from .contract import ROLES, UNITS
-from .laws import parameters
 from .laws.parameters import ParameterError as ConfigError
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
@@ -37,6 +36,8 @@ class Component(Fmi2Slave):
     role: str = ""
     states: tuple = ()               # what a step changes (besides outputs): restored when it is refused
     extra_state: tuple = ()          # attributes beyond the FMI variables that a state must hold
+    params: dict = {}                # every parameter's value, as of the last configure
+    derived: dict = {}               # what the role's parameter check derived from them
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=140.0, step_size=0.01)
     author = "weldcosim"
     license = "MIT"
@@ -102,8 +103,8 @@ class Component(Fmi2Slave):
     def configure(self):
         """Check the parameters (laws/parameters.py, shared with the scenario loader) and keep
         what the equations derive from them in ``self.derived``."""
-        self.derived = parameters.check(self.role, {v.name: getattr(self, v.name)
-                                                    for v in self.spec.by_causality("parameter")})
+        self.params = {v.name: getattr(self, v.name) for v in self.spec.by_causality("parameter")}
+        self.derived = self.spec.check(self.params)
 
     def initialize(self):
         """Set the states from the parameters (called until initialization ends)."""

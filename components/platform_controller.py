@@ -2,7 +2,8 @@
 import math
 
 from .fmi import Component
-from .laws import avoidance, platform
+from .laws import platform
+from .laws.platform_modes import MODES, PlatformInputs
 
 
 class PlatformController(Component):
@@ -12,12 +13,9 @@ class PlatformController(Component):
     _last = None               # (t, omega_rW, omega_lW) of the last step
 
     def compute_outputs(self, t):
-        if self.mode == "schedule":
-            v, w = self.derived["schedule"].at(t)
-        else:
-            v, w = avoidance.platform_twist(
-                self.theta_1, self.theta_2, self.dtheta_1, self.dtheta_2, self.v_P, self.omega_P,
-                self.l_1, self.l_2, self.theta_saf, self.v_comp_in, self.v_comp_out, self.k_phi, self.delta)
+        # the mode was checked when the parameters were configured (laws/parameters.py)
+        inputs = PlatformInputs(self.theta_1, self.theta_2, self.dtheta_1, self.dtheta_2, self.v_P, self.omega_P)
+        v, w = MODES[self.mode].law(t, inputs, self.params, self.derived)
         self.v_P_cmd, self.omega_P_cmd = v, w
         self.omega_rW, self.omega_lW = platform.wheel_speeds(v, w, self.b, self.r)
 

@@ -1,22 +1,22 @@
 """The paper's numbers and the shipped scenarios, run through the FMUs."""
-import dataclasses
 import math
 
 import pytest
 
 from weldcosim import scenario
-from weldcosim.master import SimulationError
 from weldcosim.runner import run_scenario
 
 MM = 1e-3
 
 
 def run(name, fmus, **changes):
+    """The summary of a shipped scenario with ``run.<key>`` overrides."""
     s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
+    overrides = {f"run.{k}": v for k, v in changes.items()}
     if "step" in changes and s.output_interval is not None:
-        changes.setdefault("output_interval", max(changes["step"], 0.01))
-    s = dataclasses.replace(s, **changes)
-    return run_scenario(s, fmu_dir=fmus["plant"].parent, figures=False, log=lambda *a: None)[1]
+        overrides["run.output_interval"] = max(changes["step"], 0.01)
+    s = s.with_overrides(overrides)
+    return run_scenario(s, fmu_dir=fmus["plant"].parent, figures=False, log=lambda *a: None).summary
 
 
 @pytest.fixture(scope="module")
@@ -72,11 +72,10 @@ def test_jacobi_case1_is_stable(fmus):
 
 
 def test_jacobi_case2_stops_with_a_clear_message(fmus, tmp_path):
-    s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml")
-    s = dataclasses.replace(s, scheme="jacobi")
-    with pytest.raises(SimulationError, match="wheel speed commands oscillate") as exc:
-        run_scenario(s, tmp_path, fmu_dir=fmus["plant"].parent, figures=False, log=lambda *a: None)
-    assert exc.value.instance == "platform_controller" and exc.value.time < 2.0
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml").with_overrides({"run.scheme": "jacobi"})
+    res = run_scenario(s, tmp_path, fmu_dir=fmus["plant"].parent, figures=False, log=lambda *a: None)
+    assert not res.completed and "wheel speed commands oscillate" in res.run.reason
+    assert res.run.instance == "platform_controller" and res.run.time < 2.0
     summary = (tmp_path / "summary.json").read_text()
     assert '"completed": false' in summary and "oscillate" in summary
     assert (tmp_path / "results.csv").stat().st_size > 0

@@ -77,7 +77,9 @@ def _inputs(role, rnd):
     if role == "manipulator_controller":
         return dict(e_1=rnd.uniform(-.005, .005), e_2=rnd.uniform(-.005, .005), e_3=rnd.uniform(-.2, .2),
                     v_R=0.0075, omega_R=0.01, v_P=0.01, omega_P=0.02, **th)
-    return dict(v_P=0.01, omega_P=0.01, dtheta_1=0.01, dtheta_2=rnd.uniform(-.05, .05), dtheta_3=0.0, **th)
+    if role == "platform_controller":
+        return dict(v_P=0.01, omega_P=0.01, dtheta_1=0.01, dtheta_2=rnd.uniform(-.05, .05), dtheta_3=0.0, **th)
+    raise KeyError(f"no plausible inputs for role {role!r}: add them here")
 
 
 @pytest.mark.parametrize("role", ROLE_NAMES)

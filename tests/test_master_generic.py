@@ -76,14 +76,14 @@ def make(toys, delayed):
 def test_feedthrough_orders_the_source_first_and_passes_both_types(toys):
     s = make(toys, delayed=False)
     assert s.order() == ["source", "sink"]
-    df = Master(s, 0.1).run(0.5)
+    df = Master(s, 0.1).run(0.5).raise_for_status().data
     assert df["sink.u_copy"].iloc[1:].tolist() == pytest.approx(df["time"].iloc[1:].tolist())
     assert df["sink.b_copy"].iloc[1:].tolist() == [1.0, 0.0, 1.0, 0.0, 1.0]
 
 
 @pytest.mark.parametrize("delayed,scheme", [(True, "gauss-seidel"), (False, "jacobi")])
 def test_delayed_and_jacobi_deliver_the_previous_step(toys, delayed, scheme):
-    df = Master(make(toys, delayed), 0.1, scheme=scheme).run(0.5)
+    df = Master(make(toys, delayed), 0.1, scheme=scheme).run(0.5).raise_for_status().data
     # one step late: at t_k the sink holds the source's value of t_(k-1)
     assert df["sink.u_copy"].iloc[1:].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
     assert df["sink.b_copy"].iloc[1:].tolist() == [0.0, 1.0, 0.0, 1.0, 0.0]
@@ -102,7 +102,7 @@ def test_a_loop_downstream_of_other_fmus_is_named(toys):
 
 
 def test_the_last_step_is_recorded_even_between_intervals(toys):
-    df = Master(make(toys, False), 0.01, output_interval=0.03).run(0.1)
+    df = Master(make(toys, False), 0.01, output_interval=0.03).run(0.1).raise_for_status().data
     assert df["time"].tolist() == pytest.approx([0.0, 0.03, 0.06, 0.09, 0.1])
     assert df["sink.u_copy"].iloc[-1] == pytest.approx(0.1)
 
@@ -119,7 +119,7 @@ def test_an_fmu_without_a_binary_for_this_platform_is_refused(toys, tmp_path):
 
 
 def test_a_stop_between_steps_ends_with_a_shorter_step(toys):
-    df = Master(make(toys, False), 0.01).run(0.015)
+    df = Master(make(toys, False), 0.01).run(0.015).raise_for_status().data
     assert df["time"].tolist() == pytest.approx([0.0, 0.01, 0.015])
     assert df["sink.u_copy"].iloc[-1] == pytest.approx(0.015)
 

@@ -1,6 +1,4 @@
 """Co-simulation against a monolithic simulation of the same laws (no FMI)."""
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -18,8 +16,8 @@ def case(request):
 
 
 def cosim(s, fmu_dir, H):
-    s = dataclasses.replace(s, step=H)
-    return Master(s.system(fmu_dir), H, output_interval=0.02).run(T)
+    s = s.with_overrides({"run.step": H, "run.output_interval": None})
+    return Master(s.system(fmu_dir), H, output_interval=0.02).run(T).raise_for_status().data
 
 
 def path_difference(a, b):

@@ -22,7 +22,7 @@ def df(fmus):
         s.add(role, fmus[role], {"mode": "singularity_avoidance"} if role == "platform_controller" else {})
     for a, av, b, bv, d in DEFAULT_CONNECTIONS:
         s.connect(f"{a}.{av}", f"{b}.{bv}", delayed=d)
-    return Master(s, 0.01).run(12.0)
+    return Master(s, 0.01).run(12.0).raise_for_status().data
 
 
 def assert_valid_png(path):

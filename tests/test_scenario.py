@@ -161,7 +161,7 @@ def test_a_replacement_fmu_is_one_line_and_is_checked_against_the_contract(tmp_p
     s = sc.load(write(tmp_path, BASE + f"[components.sensor]\nfmu = '{mine}'\n[run]\nstop = 1.0\n"))
     system = s.system(fmus["plant"].parent)
     assert system.instances["sensor"].path == mine
-    df = Master(system, 0.01).run(s.stop)
+    df = Master(system, 0.01).run(s.stop).raise_for_status().data
     assert df["sensor.s_R"].iloc[-1] == pytest.approx(0.0075)
     wrong = sc.load(write(tmp_path, BASE + f"[components.sensor]\nfmu = '{fmus['plant']}'\n"))
     with pytest.raises(sc.ScenarioError, match="cannot play the role 'sensor'.*missing output e_1 \\[m\\]"):

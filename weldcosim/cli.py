@@ -1,70 +1,107 @@
 """``weldcosim``: run and check scenarios of the welding mobile manipulator.
 
-    weldcosim run [SCENARIO] [--out DIR] [--step H] [--scheme S] [--stop T]
+    weldcosim run [SCENARIO] [--out DIR] [--step H] [--scheme S] [--stop T] [--set KEY=VALUE ...]
     weldcosim validate SCENARIO
     weldcosim build [--out DIR] [--force]
+
+Exit status: 0 done, 1 the run stopped early (results until then are
+written), 2 a wrong scenario, option or FMU.
 """
 from __future__ import annotations
 
 import argparse
 import math
-import dataclasses
 import sys
+import time
+import tomllib
 from pathlib import Path
+from typing import Sequence
 
+from . import __version__
 from . import scenario as sc
-from .master import MasterError, SimulationError
+from .master import MasterError
+from .observers import interval_steps
+from .schemes import SCHEMES
+
+__all__ = ["main", "parse_set"]
 
 
-def _load(path, args=None):
+def parse_set(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` of ``--set``: the value is read as a TOML value, else taken as a string.
+
+    Parameters
+    ----------
+    text : str
+        ``"run.step=0.001"``, ``"components.platform_controller.parameters.mode=singularity_avoidance"``.
+    """
+    key, eq, value = text.partition("=")
+    key = key.strip()
+    if not eq or not key:
+        raise sc.ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. run.step=0.001")
+    try:
+        return key, tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key, value.strip()
+
+
+def _positive(option: str, value: float | None) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise sc.ScenarioError(f"{option}: expected a positive number of seconds, found {value}")
+
+
+def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
+    """The scenario with the command line's overrides applied (checked like the file)."""
     s = sc.load(path)
-    if args is not None:
-        changes = {}
-        if args.step is not None:
-            if not math.isfinite(args.step) or args.step <= 0:
-                raise sc.ScenarioError(f"--step: expected a positive number of seconds, found {args.step}")
-            changes["step"] = args.step
-            if s.output_interval is not None and s.output_interval < args.step:
-                changes["output_interval"] = None
-            elif s.output_interval is not None:
-                every = max(1, round(s.output_interval / args.step))
-                changes["output_interval"] = every * args.step
-        if args.scheme is not None:
-            changes["scheme"] = args.scheme
-        if args.stop is not None:
-            if not math.isfinite(args.stop) or args.stop <= 0:
-                raise sc.ScenarioError(f"--stop: expected a positive number of seconds, found {args.stop}")
-            changes["stop"] = args.stop
-        s = dataclasses.replace(s, **changes)
-    return s
+    if args is None:
+        return s
+    changes: dict[str, object] = dict(parse_set(t) for t in (args.set or []))
+    _positive("--step", args.step)
+    _positive("--stop", args.stop)
+    if args.step is not None:
+        changes["run.step"] = args.step
+        interval = s.output_interval
+        if interval is not None and "run.output_interval" not in changes:
+            try:
+                interval_steps(interval, args.step)
+            except ValueError:      # the file's interval does not fit the new step: the default applies
+                changes["run.output_interval"] = None
+    if args.scheme is not None:
+        changes["run.scheme"] = args.scheme
+    if args.stop is not None:
+        changes["run.stop"] = args.stop
+    return s.with_overrides(changes) if changes else s
 
 
-def cmd_run(args):
+def cmd_run(args: argparse.Namespace) -> int:
     from .results import format_summary
     from .runner import ProgressBar, run_scenario
+    t0 = time.perf_counter()
     s = _load(args.scenario, args)
     out = Path(args.out) if args.out else Path.cwd() / "runs" / s.name
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}")
-    bar = ProgressBar(s.name)
-    try:
-        _, summary = run_scenario(s, out, progress=bar)
-    except SimulationError as exc:
-        bar.close()
-        print(f"error: the run stopped early: {exc}", file=sys.stderr)
+    res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name)])
+    total = time.perf_counter() - t0
+    loop = res.run.timings.loop
+    timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
+              f"{res.run.steps} macro steps, {res.run.steps / loop if loop > 0 else 0:.0f} steps/s)")
+    if not res.completed:
+        print(f"error: the run stopped early: {res.run.reason}", file=sys.stderr)
         print(f"results until then are in {out}", file=sys.stderr)
+        print(timing, file=sys.stderr)
         return 1
-    bar.close()
-    print(format_summary(s.name, summary))
+    print(format_summary(s.name, {k: v for k, v in res.summary.items() if k != "wall_time_s"}))
+    print(timing)
     print(f"results, summary and figures: {out}")
     return 0
 
 
-def cmd_validate(args):
+def cmd_validate(args: argparse.Namespace) -> int:
     from .build import DEFAULT_OUT, build_all, validate
     s = _load(args.scenario)
+    fmu_dir = args.fmu_dir or DEFAULT_OUT
     roles = [r for r, c in s.components.items() if c.fmu is None]
-    build_all(DEFAULT_OUT, roles=roles, log=None)
-    system = s.system()
+    build_all(fmu_dir, roles=roles, log=None)
+    system = s.system(fmu_dir)
     problems = 0
     for name, inst in system.instances.items():
         found = validate(inst.path)
@@ -83,31 +120,64 @@ def cmd_validate(args):
     return 0 if not problems else 1
 
 
-def cmd_build(args):
+def cmd_build(args: argparse.Namespace) -> int:
     from .build import DEFAULT_OUT, build_all
     build_all(args.out or DEFAULT_OUT, force=args.force)
     return 0
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="weldcosim", description="Co-simulation of the decentralized control of a "
-                                 "welding mobile manipulator (four FMI 2.0 FMUs).")
-    sub = ap.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="run a scenario (default: the paper's Case 1)")
-    r.add_argument("scenario", nargs="?", default=str(sc.DEFAULT_SCENARIO), help="scenario TOML file")
-    r.add_argument("--out", help="output directory (default: runs/<scenario name>/)")
-    r.add_argument("--step", type=float, help="communication step H [s]")
-    r.add_argument("--scheme", choices=["gauss-seidel", "jacobi"], help="coupling scheme")
-    r.add_argument("--stop", type=float, help="stop time [s] (default: seam length / welding speed)")
+def parser() -> argparse.ArgumentParser:
+    """The command line's argument parser."""
+    ap = argparse.ArgumentParser(
+        prog="weldcosim",
+        description="Co-simulation of the decentralized control of a welding mobile manipulator "
+                    "(four FMI 2.0 FMUs: plant, sensor, manipulator controller, platform controller).",
+        epilog="Exit status: 0 done; 1 the run stopped early (results until then are written); "
+               "2 a wrong scenario file, option or FMU.")
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    default = sc.DEFAULT_SCENARIO
+    r = sub.add_parser("run", help="run a scenario (default: the paper's Case 1)",
+                       description="Co-simulate a scenario and write results.csv, summary.json and the "
+                                   "figures. FMUs that are missing or older than their sources are built first.")
+    r.add_argument("scenario", nargs="?", default=str(default),
+                   help=f"scenario TOML file (default: the paper's Case 1, {default.name})")
+    r.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>/ under the "
+                                                "current directory)")
+    r.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
+    r.add_argument("--scheme", choices=list(SCHEMES), help="coupling scheme (run.scheme; default gauss-seidel)")
+    r.add_argument("--stop", type=float, metavar="T", help="stop time [s] (run.stop; default: seam length / "
+                                                           "welding speed)")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a key of the scenario, e.g. --set components.platform_controller.parameters."
+                        "k_phi=0.4 (VALUE is read as a TOML value; repeatable)")
+    r.add_argument("--fmu-dir", metavar="DIR", help="where the built-in FMUs are built and looked up "
+                                                    "(default: fmus/ of the checkout)")
     r.set_defaults(func=cmd_run)
-    v = sub.add_parser("validate", help="check a scenario and its FMUs without running")
-    v.add_argument("scenario")
+    v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
+                       description="Check the scenario file and validate every FMU with fmpy; print the step "
+                                   "order, the connections and the start pose.")
+    v.add_argument("scenario", help="scenario TOML file")
+    v.add_argument("--fmu-dir", metavar="DIR", help="where the built-in FMUs are built and looked up")
     v.set_defaults(func=cmd_validate)
-    b = sub.add_parser("build", help="build the component FMUs into fmus/")
-    b.add_argument("--out")
-    b.add_argument("--force", action="store_true")
+    b = sub.add_parser("build", help="build the component FMUs",
+                       description="Build the four component FMUs from components/ with pythonfmu "
+                                   "(those up to date are skipped).")
+    b.add_argument("--out", metavar="DIR", help="output directory (default: fmus/ of the checkout)")
+    b.add_argument("--force", action="store_true", help="rebuild even the FMUs that are up to date")
     b.set_defaults(func=cmd_build)
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments (default: ``sys.argv[1:]``).
+    """
+    args = parser().parse_args(argv)
     try:
         return args.func(args)
     except (sc.ScenarioError, MasterError) as exc:

@@ -11,9 +11,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .laws import arm
+from typing import Callable
+
+from .laws import arm, parameters
+from .laws.platform_modes import MODES
 from .laws.schedule import Schedule, TABLE_1
 from .laws.seam import PAPER_SEAM, Seam
+
+__all__ = ["Variable", "Role", "ROLES", "DEFAULT_CONNECTIONS", "DERIVED_SOURCES", "UNITS",
+           "L_1", "L_2", "L_3", "B", "R_WHEEL", "THETA_0", "PHI_P0", "E_0", "X_P0", "Y_P0"]
 
 # Table 2 and ERRATA section 9
 L_1, L_2, L_3 = 0.250, 0.150, 0.070
@@ -48,7 +54,10 @@ class Variable:
     """One FMI variable of a role.
 
     ``depends`` lists, for an output, the inputs it depends on directly within
-    a communication step (FMI ModelStructure); () means none.
+    a communication step (FMI ModelStructure); () means none.  ``source``, for
+    a parameter the scenario derives from its own tables, is the scenario
+    value that sets it (``"robot.l_1"``, ``"start.x_P"``, ``"seam"``): set
+    there once for every FMU that has a parameter of that name.
     """
     name: str
     causality: str          # "input" | "output" | "parameter"
@@ -57,6 +66,7 @@ class Variable:
     description: str
     start: object = None
     depends: tuple = ()
+    source: str | None = None
 
 
 @dataclass(frozen=True)
@@ -65,15 +75,25 @@ class Role:
     model_name: str         # FMU model identifier
     description: str
     variables: tuple = field(default_factory=tuple)
+    check: Callable[[dict], dict] = parameters.check_plant
+    """Checks every parameter's value (laws/parameters.py); returns what the laws derive."""
+    notes: str = ""
+    """What the FMU computes, for docs/interfaces.md."""
 
-    def by_causality(self, causality):
+    def by_causality(self, causality: str) -> list[Variable]:
+        """The role's variables of one causality, in declaration order."""
         return [v for v in self.variables if v.causality == causality]
 
-    def variable(self, name):
+    def variable(self, name: str) -> Variable:
+        """The variable ``name`` (KeyError if the role has none)."""
         for v in self.variables:
             if v.name == name:
                 return v
         raise KeyError(name)
+
+    def defaults(self) -> dict:
+        """Every parameter's default value."""
+        return {v.name: v.start for v in self.by_causality("parameter")}
 
 
 def _in(name, unit, desc):
@@ -84,18 +104,18 @@ def _out(name, unit, desc, depends=(), type="Real"):
     return Variable(name, "output", type, unit, desc, None, tuple(depends))
 
 
-def _par(name, unit, desc, start, type="Real"):
-    return Variable(name, "parameter", type, unit, desc, start)
+def _par(name, unit, desc, start, type="Real", source=None):
+    return Variable(name, "parameter", type, unit, desc, start, source=source)
 
 
 _ARM_PARAMS = (
-    _par("l_1", "m", "Length of link 1 (joint 1 to joint 2)", L_1),
-    _par("l_2", "m", "Length of link 2 (joint 2 to joint 3, the wrist)", L_2),
-    _par("l_3", "m", "Length of link 3 (wrist to torch tip)", L_3),
+    _par("l_1", "m", "Length of link 1 (joint 1 to joint 2)", L_1, source="robot.l_1"),
+    _par("l_2", "m", "Length of link 2 (joint 2 to joint 3, the wrist)", L_2, source="robot.l_2"),
+    _par("l_3", "m", "Length of link 3 (wrist to torch tip)", L_3, source="robot.l_3"),
 )
 _WHEEL_PARAMS = (
-    _par("b", "m", "Half track: platform centre to each driving wheel", B),
-    _par("r", "m", "Driving wheel radius (not in the paper; ERRATA section 2)", R_WHEEL),
+    _par("b", "m", "Half track: platform centre to each driving wheel", B, source="robot.b"),
+    _par("r", "m", "Driving wheel radius (not in the paper; ERRATA section 2)", R_WHEEL, source="robot.r"),
 )
 # start values of the angle inputs: the Table 2 pose, so that a host evaluating outputs before it
 # propagates connections does not start at the singularity theta_2 = 0
@@ -126,13 +146,13 @@ PLANT = Role("plant", "Plant",
                  _out("phi_E", "rad", "Heading of the virtual unicycle E = phi_P + theta_1+theta_2+theta_3 - pi/2"),
                  _out("det_J", "m2", "Arm Jacobian determinant l_1 l_2 sin(theta_2)"),
                  *_ARM_PARAMS, *_WHEEL_PARAMS,
-                 _par("x_P0", "m", "Initial platform centre x", X_P0),
-                 _par("y_P0", "m", "Initial platform centre y", Y_P0),
-                 _par("phi_P0", "rad", "Initial platform heading", PHI_P0),
-                 _par("theta_1_0", "rad", "Initial joint 1 angle", THETA_0[0]),
-                 _par("theta_2_0", "rad", "Initial joint 2 angle", THETA_0[1]),
-                 _par("theta_3_0", "rad", "Initial joint 3 angle", THETA_0[2]),
-             ))
+                 _par("x_P0", "m", "Initial platform centre x", X_P0, source="start.x_P"),
+                 _par("y_P0", "m", "Initial platform centre y", Y_P0, source="start.y_P"),
+                 _par("phi_P0", "rad", "Initial platform heading", PHI_P0, source="start.phi_P"),
+                 _par("theta_1_0", "rad", "Initial joint 1 angle", THETA_0[0], source="start.theta_1"),
+                 _par("theta_2_0", "rad", "Initial joint 2 angle", THETA_0[1], source="start.theta_2"),
+                 _par("theta_3_0", "rad", "Initial joint 3 angle", THETA_0[2], source="start.theta_3"),
+             ), check=parameters.check_plant)
 
 _POSE_E = ("x_E", "y_E", "phi_E")
 SENSOR = Role("sensor", "Sensor",
@@ -153,11 +173,11 @@ SENSOR = Role("sensor", "Sensor",
                   _out("s_R", "m", "Arc length of the reference point along the seam"),
                   _out("seam_end", None, "True once the reference point has reached the seam end", type="Boolean"),
                   _par("seam", None, "Seam description as JSON: x0, y0, phi0 and segments (see docs/interfaces.md)",
-                       Seam(PAPER_SEAM).to_json(), type="String"),
-                  _par("v_weld", "m/s", "Welding speed along the seam", 0.0075),
-                  _par("s_0", "m", "Arc length of the reference point at the start time", 0.0),
+                       Seam(PAPER_SEAM).to_json(), type="String", source="seam"),
+                  _par("v_weld", "m/s", "Welding speed along the seam", 0.0075, source="weld.speed"),
+                  _par("s_0", "m", "Arc length of the reference point at the start time", 0.0, source="weld.s0"),
                   _par("range_max", "m", "Measuring range: |(e_1, e_2)| beyond it means the seam is lost", 0.05),
-              ))
+              ), check=parameters.check_sensor)
 
 _MANIP_IN = (*_ERRORS, *_REF, "theta_1", "theta_2", "theta_3", "v_P", "omega_P")
 MANIPULATOR_CONTROLLER = Role(
@@ -181,7 +201,7 @@ MANIPULATOR_CONTROLLER = Role(
         *_ARM_PARAMS,
         _par("det_J_min", "m2", "Below this |det J| the joint rates use damped least squares", 1e-3),
         _par("lambda_max", "m", "Damping of the least-squares inverse at det J = 0", 0.02),
-    ))
+    ), check=parameters.check_manipulator_controller)
 
 # what the Case 2 law reads (the schedule reads no input); theta_3, dtheta_3 are inputs for
 # replacement laws that need them
@@ -200,7 +220,7 @@ PLATFORM_CONTROLLER = Role(
         _out("omega_lW", "rad/s", "Left wheel speed command (eq. 6)", _PLATFORM_IN),
         _out("v_P_cmd", "m/s", "Commanded platform forward speed for the coming step", _PLATFORM_IN),
         _out("omega_P_cmd", "rad/s", "Commanded platform yaw rate for the coming step", _PLATFORM_IN),
-        _par("mode", None, "'schedule' (Case 1, Table 1) or 'singularity_avoidance' (Case 2)",
+        _par("mode", None, "Platform law: " + "; ".join(f"'{k}' ({m.description})" for k, m in MODES.items()),
              "schedule", type="String"),
         _par("schedule", None, "Twist schedule as JSON rows [t_start s, t_end s, v_P m/s, omega_P rad/s]",
              Schedule(TABLE_1).to_json(), type="String"),
@@ -216,11 +236,14 @@ PLATFORM_CONTROLLER = Role(
         _par("jump_count", None, "Watchdog: more jumps than this within jump_window stop the run "
              "(the loop oscillates); 0 disables the watchdog", 3, type="Integer"),
         *_WHEEL_PARAMS,
-        _par("l_1", "m", "Length of link 1", L_1),
-        _par("l_2", "m", "Length of link 2", L_2),
-    ))
+        _par("l_1", "m", "Length of link 1", L_1, source="robot.l_1"),
+        _par("l_2", "m", "Length of link 2", L_2, source="robot.l_2"),
+    ), check=parameters.check_platform_controller)
 
 ROLES = {r.name: r for r in (PLANT, SENSOR, MANIPULATOR_CONTROLLER, PLATFORM_CONTROLLER)}
+
+DERIVED_SOURCES = {v.name: v.source for r in ROLES.values() for v in r.variables if v.source}
+"""Parameter name -> the scenario value that sets it, for every FMU that has that parameter."""
 
 # Default wiring (src instance, src variable, dst instance, dst variable, delayed).
 # Why this wiring: ERRATA section 10 and docs/interfaces.md.

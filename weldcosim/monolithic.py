@@ -16,8 +16,8 @@ import numpy as np
 import pandas as pd
 
 from . import contract
-from .laws import arm, avoidance, platform, tracking
-from .laws.schedule import Schedule
+from .laws import arm, platform, tracking
+from .laws.platform_modes import MODES, PlatformInputs
 
 COLUMNS = ("plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.theta_2", "plant.theta_3",
            "plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R", "sensor.e_1", "sensor.e_2", "sensor.e_3",
@@ -25,9 +25,7 @@ COLUMNS = ("plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.thet
 
 
 def _params(scenario, role):
-    p = {v.name: v.start for v in contract.ROLES[role].by_causality("parameter")}
-    p.update(scenario.parameters(role))
-    return p
+    return {**contract.ROLES[role].defaults(), **scenario.parameters(role)}
 
 
 def simulate(scenario, h, stop=None, record_interval=0.01):
@@ -38,7 +36,8 @@ def simulate(scenario, h, stop=None, record_interval=0.01):
     pm, pc = _params(scenario, "manipulator_controller"), _params(scenario, "platform_controller")
     l1, l2, l3, b, r = pp["l_1"], pp["l_2"], pp["l_3"], pp["b"], pp["r"]
     seam, v_weld, s_0 = scenario.seam, ps["v_weld"], ps["s_0"]
-    schedule = Schedule.from_json(pc["schedule"]) if pc["mode"] == "schedule" else None
+    derived = contract.ROLES["platform_controller"].check(pc)
+    platform_law = MODES[pc["mode"]].law
     x, y, phi = pp["x_P0"], pp["y_P0"], pp["phi_P0"]
     th1, th2, th3 = pp["theta_1_0"], pp["theta_2_0"], pp["theta_3_0"]
     v_real = w_real = 0.0                   # twist realised over the last step
@@ -54,12 +53,7 @@ def simulate(scenario, h, stop=None, record_interval=0.01):
         x_R, y_R, phi_R, _, v_R, omega_R, _ = seam.reference(s_0, v_weld, t)
         e1, e2, e3 = tracking.errors(x_R, y_R, phi_R, x_E, y_E, phi_E)
         # platform controller, then the manipulator controller with its command
-        if schedule is not None:
-            v_cmd, w_cmd = schedule.at(t)
-        else:
-            v_cmd, w_cmd = avoidance.platform_twist(th1, th2, d_prev[0], d_prev[1], v_real, w_real, l1, l2,
-                                                    pc["theta_saf"], pc["v_comp_in"], pc["v_comp_out"],
-                                                    pc["k_phi"], pc["delta"])
+        v_cmd, w_cmd = platform_law(t, PlatformInputs(th1, th2, d_prev[0], d_prev[1], v_real, w_real), pc, derived)
         w_r, w_l = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"])
         d1, d2, d3, _, _, _ = tracking.manipulator_law(e1, e2, e3, v_R, omega_R, th1, th2, th3, v_cmd, w_cmd,
                                                        pm["k_1"], pm["k_3"], l1, l2, l3,

@@ -6,9 +6,20 @@ import sys
 import time
 from pathlib import Path
 
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Sequence, TextIO
+
+import pandas as pd
+
 from .build import DEFAULT_OUT, build_all
-from .master import Master, SimulationError
+from .master import Execution, LogFunction, Master, RunResult
+from .observers import Observer
 from .results import summarize
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+__all__ = ["run_scenario", "ScenarioResult", "ProgressBar", "record_interval", "SUMMARY_COLUMNS"]
 
 DEFAULT_RECORD_INTERVAL = 0.01     # s
 SUMMARY_COLUMNS = ("plant.x_E", "plant.y_E", "plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_2",
@@ -35,12 +46,58 @@ def record_interval(scenario):
     return every * scenario.step
 
 
-def run_scenario(scenario, out_dir=None, fmu_dir=None, figures=True, progress=None, log=None):
-    """Co-simulate ``scenario``; returns (results DataFrame, summary dict).
+@dataclass
+class ScenarioResult:
+    """What :func:`run_scenario` produced.
 
-    With ``out_dir``, writes ``results.csv``, ``summary.json`` and the figures
-    there — also when the run stops early (then the summary says why, and
-    :class:`~weldcosim.master.SimulationError` is raised after writing).
+    Attributes
+    ----------
+    run : RunResult
+        The master's result: status, data, stop reason, timings, FMU messages.
+    summary : dict
+        The key figures (``summary.json``).
+    out_dir : Path or None
+        Where the files were written.
+    """
+    run: RunResult
+    summary: dict
+    out_dir: Path | None = None
+
+    @property
+    def data(self) -> pd.DataFrame | None:
+        """The recorded results (columns ``time`` and ``<instance>.<variable>``)."""
+        return self.run.data
+
+    @property
+    def completed(self) -> bool:
+        """True if the run reached its stop time."""
+        return self.run.completed
+
+
+def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
+                 figures: bool = True, observers: Sequence[Observer] = (),
+                 log: LogFunction | None = None) -> ScenarioResult:
+    """Co-simulate ``scenario``, summarize it and (with ``out_dir``) write its files.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    out_dir : str or Path, optional
+        Where ``results.csv``, ``summary.json`` and the figures go — also
+        when the run stops early (then the summary says why).
+    fmu_dir : str or Path, optional
+        Where the built-in FMUs are built and looked up (default: ``fmus/``).
+    figures : bool
+        Draw the figures (with ``out_dir``).
+    observers : sequence of Observer
+        Attached to the run besides the recorder (a progress bar, a writer).
+    log : callable(instance, status, category, message), optional
+        Receives the FMUs' log messages.
+
+    Returns
+    -------
+    ScenarioResult
+        Check ``.completed``; ``.run.reason`` says why a run stopped early.
     """
     fmu_dir = Path(fmu_dir or DEFAULT_OUT)
     roles = [r for r, c in scenario.components.items() if c.fmu is None]
@@ -54,25 +111,21 @@ def run_scenario(scenario, out_dir=None, fmu_dir=None, figures=True, progress=No
         _make_dir(out_dir)
     master = Master(system, scenario.step, scheme=scenario.scheme, outputs=outputs,
                     output_interval=record_interval(scenario), log=log)
-    t0 = time.perf_counter()
-    error = None
-    try:
-        df = master.run(scenario.stop, progress=progress)
-    except SimulationError as exc:
-        error, df = exc, exc.results
-    wall = time.perf_counter() - t0
-    steps = master.steps if error is None else int(round((error.time or 0.0) / scenario.step))
+    result = master.run(scenario.stop, observers=observers)
+    df = result.data
     summary = {"scenario": scenario.name, "file": str(scenario.path), "step_s": scenario.step,
                "scheme": scenario.scheme, "stop_s": scenario.stop}
     if df is not None and len(df):
-        summary.update(summarize(df, scenario.seam, scenario.robot["b"], wall, steps,
+        summary.update(summarize(df, scenario.seam, scenario.robot["b"], result.timings.loop, result.steps,
                                  scenario.curvature_jump_times()))
     if scenario.seam_fit:
         summary["seam_fit"] = scenario.seam_fit
-    summary["completed"] = error is None
-    if error is not None:
-        summary["stopped"] = {"time_s": error.time, "instance": error.instance, "reason": str(error)}
-    warnings = [f"{i}: {m}" for (i, s, _, m) in master.messages if s in ("warning", "discard", "error", "fatal")]
+    summary["completed"] = result.completed
+    if not result.completed:
+        summary["stopped"] = {"status": result.status, "time_s": result.time, "instance": result.instance,
+                              "reason": result.reason}
+    summary["timings_s"] = {k: round(v, 4) for k, v in asdict(result.timings).items()}
+    warnings = [f"{i}: {m}" for (i, s, _, m) in result.messages if s in ("warning", "discard", "error", "fatal")]
     if warnings:
         summary["fmu_messages"] = warnings[:50]
     if out_dir is not None:
@@ -82,25 +135,48 @@ def run_scenario(scenario, out_dir=None, fmu_dir=None, figures=True, progress=No
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         if figures and df is not None and len(df) > 1:
             from .plots import make_figures
+            t_fig = time.perf_counter()
             summary["figures"] = [str(p) for p in make_figures(
                 df, out, seam=scenario.seam, l=(scenario.robot["l_1"], scenario.robot["l_2"], scenario.robot["l_3"]),
                 b=scenario.robot["b"], title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})")]
+            summary["timings_s"]["figures"] = round(time.perf_counter() - t_fig, 4)
             (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if error is not None:
-        raise error
-    return df, summary
+    return ScenarioResult(result, summary, Path(out_dir) if out_dir is not None else None)
 
 
-class ProgressBar:
-    """Progress on stderr: a one-line bar on a terminal, a line per quarter otherwise."""
+class ProgressBar(Observer):
+    """Progress on stderr: a one-line bar on a terminal, a line per quarter otherwise.
 
-    def __init__(self, label, stream=None, width=30):
+    Parameters
+    ----------
+    label : str
+        Printed before the bar (the scenario name).
+    stream : file, optional
+        Default: ``sys.stderr``.
+    width : int
+        Characters of the bar.
+    """
+
+    def __init__(self, label: str, stream: TextIO | None = None, width: int = 30) -> None:
         self.label, self.stream, self.width = label, stream or sys.stderr, width
         self.tty = self.stream.isatty()
         self.t0 = time.perf_counter()
         self.quarter = 0
+        self.every = 1
 
-    def __call__(self, t, stop):
+    def started(self, execution: Execution) -> None:
+        self.t0 = time.perf_counter()
+        self.every = max(1, execution.n_steps // 200)
+
+    def stepped(self, execution: Execution, step: int, time_s: float) -> None:
+        if step % self.every == 0:
+            self.show(time_s, execution.stop_time)
+
+    def finished(self, execution: Execution, result: RunResult) -> None:
+        self.close()
+
+    def show(self, t: float, stop: float) -> None:
+        """Show simulated time ``t`` of ``stop`` [s]."""
         frac = min(1.0, t / stop) if stop else 1.0
         el = time.perf_counter() - self.t0
         if self.tty:
@@ -113,6 +189,7 @@ class ProgressBar:
             self.stream.write(f"{self.label}: {100 * frac:3.0f}%  ({t:.2f} of {stop:.2f} s, {el:.1f} s elapsed)\n")
         self.stream.flush()
 
-    def close(self):
-        if self.tty:
+    def close(self) -> None:
+        """End the bar's line (on a terminal)."""
+        if self.tty and self.stream is not None:
             self.stream.write("\n")

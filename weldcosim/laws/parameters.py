@@ -1,17 +1,22 @@
 """What parameter values the laws accept, per FMU role — checked in one place.
 
-The component FMUs call :func:`check` when they configure, and the scenario
-loader calls it before any FMU runs, so a bad value is reported the same way
-in both, naming the parameter and what was expected.
+Each role of the contract (``weldcosim/contract.py``) names its check here
+(``Role.check``).  The component FMUs call it when they configure, and the
+scenario loader calls it before any FMU runs, so a bad value is reported the
+same way in both, naming the parameter and what was expected.  A check takes
+a dict of every parameter's value and returns what the laws derive from them
+(the parsed seam or schedule).
 """
 from __future__ import annotations
 
 import math
 
+from .platform_modes import MODES
 from .schedule import Schedule, ScheduleError
 from .seam import Seam, SeamError
 
-MODES = ("schedule", "singularity_avoidance")
+__all__ = ["ParameterError", "check_plant", "check_sensor", "check_manipulator_controller",
+           "check_platform_controller"]
 
 
 class ParameterError(ValueError):
@@ -48,14 +53,16 @@ def _angle_below_right(p, *names):
             raise ParameterError(n, p[n], "an angle in [0, pi/2) rad")
 
 
-def _plant(p):
+def check_plant(p: dict) -> dict:
+    """Plant: positive lengths, finite start pose."""
     _positive(p, "l_1", "l_2", "l_3", "b", "r")
     for n in ("x_P0", "y_P0", "phi_P0", "theta_1_0", "theta_2_0", "theta_3_0"):
         _real(p, n)
     return {}
 
 
-def _sensor(p):
+def check_sensor(p: dict) -> dict:
+    """Sensor: a valid seam, positive speed and range, s_0 within the seam; derives ``seam``."""
     try:
         seam = Seam.from_json(p["seam"])
     except SeamError as exc:
@@ -66,13 +73,15 @@ def _sensor(p):
     return {"seam": seam}
 
 
-def _manipulator(p):
+def check_manipulator_controller(p: dict) -> dict:
+    """Manipulator controller: positive gains and lengths, damping >= 0."""
     _positive(p, "k_1", "k_3", "l_1", "l_2", "l_3", "det_J_min")
     _at_least_zero(p, "lambda_max")
     return {}
 
 
-def _platform(p):
+def check_platform_controller(p: dict) -> dict:
+    """Platform controller: a known mode, a valid schedule, positive gains; derives ``schedule``."""
     if p["mode"] not in MODES:
         raise ParameterError("mode", p["mode"], f"one of {', '.join(MODES)}")
     try:
@@ -87,18 +96,3 @@ def _platform(p):
     return {"schedule": schedule}
 
 
-_CHECKS = {"plant": _plant, "sensor": _sensor, "manipulator_controller": _manipulator,
-           "platform_controller": _platform}
-
-
-def check(role, values):
-    """Check the parameters of ``role`` (a dict of every parameter's value).
-
-    Returns what the laws derive from them (the parsed seam or schedule).
-
-    Raises
-    ------
-    ParameterError
-        Naming the first invalid parameter and what was expected.
-    """
-    return _CHECKS[role](values)

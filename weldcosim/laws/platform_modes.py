@@ -1,0 +1,56 @@
+"""The platform controller's modes — one table, shared by the FMU and the monolithic reference.
+
+Each mode maps (time, the controller's inputs, its parameters, what
+``parameters.check_platform_controller`` derived from them) to the commanded platform
+twist (v_P [m/s], omega_P [rad/s]).  A new mode is a function and a row of
+:data:`MODES`; the FMU, the monolithic simulation, the parameter check and
+the interface documentation all read this table, so an unknown mode is an
+error everywhere.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Mapping, NamedTuple
+
+from . import avoidance
+
+__all__ = ["PlatformInputs", "Mode", "MODES"]
+
+
+class PlatformInputs(NamedTuple):
+    """What a platform law reads (SI units)."""
+    theta_1: float          # rad
+    theta_2: float          # rad
+    dtheta_1: float         # rad/s, the joint rates applied over the last step
+    dtheta_2: float         # rad/s
+    v_P: float              # m/s, the twist the platform realised over the last step
+    omega_P: float          # rad/s
+
+
+TwistLaw = Callable[[float, PlatformInputs, Mapping[str, object], Mapping[str, object]], tuple[float, float]]
+
+
+@dataclass(frozen=True)
+class Mode:
+    """A platform law and a line saying what it is (for the documentation)."""
+    law: TwistLaw
+    description: str
+
+
+def _schedule(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
+    # the command applies from t on: the schedule row at t (docs/model.md §6)
+    return derived["schedule"].at(t)
+
+
+def _singularity_avoidance(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
+    return avoidance.platform_twist(u.theta_1, u.theta_2, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
+                                    p["l_1"], p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"],
+                                    p["k_phi"], p["delta"])
+
+
+MODES: dict[str, Mode] = {
+    "schedule": Mode(_schedule, "Case 1: the twist schedule planned off-line (Table 1 by default)"),
+    "singularity_avoidance": Mode(_singularity_avoidance,
+                                  "Case 2: follow the wrist J3 and drive theta_2 toward 90 deg"),
+}
+"""The modes by name; the parameter ``mode`` takes one of these keys."""

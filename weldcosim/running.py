@@ -1,0 +1,183 @@
+"""An instantiated FMU as the master's step loop sees it.
+
+Preallocated ctypes buffers for its Real inputs and outputs, and direct
+calls of ``fmi2SetReal`` / ``fmi2DoStep`` / ``fmi2GetReal`` through the
+shared library (fmpy's typed wrappers cost about twice as much per call).
+Every failed FMI call raises :class:`UnitCallError`, which names the unit, so
+the master knows who failed without tracking it in the hot loop.
+"""
+from __future__ import annotations
+
+import ctypes
+import shutil
+from typing import Callable, Sequence
+
+import numpy as np
+from fmpy import calloc, extract, free
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True)
+
+from .system import Connection, Instance
+
+__all__ = ["RunningFMU", "UnitCallError", "FMI_STATUS"]
+
+FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+class UnitCallError(Exception):
+    """An FMI call of ``unit`` returned ``status`` (discard or worse)."""
+
+    def __init__(self, unit: "RunningFMU", function: str, status: int) -> None:
+        name = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status)
+        super().__init__(f"{function} returned {name}")
+        self.unit, self.function, self.status = unit, function, status
+
+
+class RunningFMU:
+    """One instance of a :class:`~weldcosim.system.Instance`, extracted and loaded.
+
+    Parameters
+    ----------
+    inst : Instance
+    log : callable
+        The FMI logger callback ``(env, instance, status, category, message)``.
+    """
+
+    def __init__(self, inst: Instance, log: Callable) -> None:
+        self.inst = inst
+        self.name = inst.name
+        self.unzip = extract(str(inst.path))
+        md = inst.md
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzip,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst.name)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(log)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(self.callbacks))
+        except Exception:   # formatting of variadic messages only; plain messages still arrive
+            pass
+        self.failed = False       # a call failed: do not terminate
+        self.fatal = False        # fmi2Fatal: FMI allows no further call, not even freeInstance
+        self.instantiated = False
+        self.initialized = False  # left initialization mode: terminate is allowed
+        outs = [v for v in md.modelVariables if v.causality == "output"]
+        self.real_out = [v.name for v in outs if v.type == "Real"]
+        self.other_out = [v for v in outs if v.type != "Real"]
+        n = len(self.real_out)
+        self.out_vr = (ctypes.c_uint * n)(*[inst.variables[v].valueReference for v in self.real_out])
+        self.out_n = n
+        self.out_vals = (ctypes.c_double * n)()
+        self.out_np = np.ctypeslib.as_array(self.out_vals) if n else np.zeros(0)
+        self.prev_np = np.zeros(n)                  # outputs at the start of the macro step
+        self.index = {name: i for i, name in enumerate(self.real_out)}
+        self.read_previously = False                # some input reads prev_np
+
+    # --- set-up -------------------------------------------------------------------
+    def instantiate(self) -> None:
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
+        self.instantiated = True
+        dll = self.fmu.dll
+        self.c = self.fmu.component
+        self._set_real, self._get_real, self._do_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
+
+    def set_parameters(self) -> None:
+        """Set the instance's parameter values (fmpy's typed calls; once per run)."""
+        for name, value in self.inst.parameters.items():
+            v = self.inst.variables[name]
+            getattr(self.fmu, f"set{v.type}")([v.valueReference], [value])
+
+    def wire_inputs(self, conns: Sequence[Connection], running: dict[str, "RunningFMU"],
+                    reads_previous: Callable[[Connection], bool]) -> None:
+        """Prepare the copy of connected inputs; ``reads_previous(c)``: c delivers
+        the start-of-step value."""
+        variables = self.inst.variables
+        real = [c for c in conns if variables[c.dst_var].type == "Real"]
+        # Integer, Boolean, String connections: rare, through fmpy's typed calls
+        self.other_in = []
+        for c in conns:
+            kind = variables[c.dst_var].type
+            if kind != "Real":
+                src = running[c.src]
+                self.other_in.append((src, src.inst.variables[c.src_var].valueReference,
+                                      variables[c.dst_var].valueReference, kind, reads_previous(c)))
+        self.other_prev = [None] * len(self.other_in)
+        n = len(real)
+        self.in_vr = (ctypes.c_uint * n)(*[variables[c.dst_var].valueReference for c in real])
+        self.in_vals = (ctypes.c_double * n)()
+        self.in_n = n
+        self.in_conns = real
+        self.in_src = []
+        for c in real:
+            src, prev = running[c.src], reads_previous(c)
+            src.read_previously |= prev
+            self.in_src.append((src, src.index[c.src_var], prev))
+        self.has_previous_other = any(prev for *_, prev in self.other_in)
+
+    # --- the hot loop ---------------------------------------------------------------
+    def keep_previous(self) -> None:
+        """Keep the outputs at the start of the macro step (for inputs that read them)."""
+        self.prev_np[:] = self.out_np
+
+    def snapshot_other(self) -> None:
+        """Keep the start-of-step values of non-Real inputs that read the previous step."""
+        for j, (src, s_vr, _, kind, prev) in enumerate(self.other_in):
+            if prev:
+                self.other_prev[j] = src._get(kind, s_vr)
+
+    def gather(self) -> None:
+        vals = self.in_vals
+        for j, (src, i, prev) in enumerate(self.in_src):
+            vals[j] = src.prev_np[i] if prev else src.out_vals[i]
+
+    def push(self) -> None:
+        if self.in_n:
+            st = self._set_real(self.c, self.in_vr, self.in_n, self.in_vals)
+            if st > 1:
+                raise UnitCallError(self, "fmi2SetReal", st)
+        for j, (src, s_vr, d_vr, kind, prev) in enumerate(self.other_in):
+            value = self.other_prev[j] if prev else None
+            if value is None:           # not read at the start of a step (initialization): as it is now
+                value = src._get(kind, s_vr)
+            try:
+                getattr(self.fmu, f"set{kind}")([d_vr], value)
+            except FMICallException as exc:
+                raise UnitCallError(self, f"fmi2Set{kind}", exc.status) from None
+
+    def step(self, t: float, h: float) -> None:
+        st = self._do_step(self.c, t, h, fmi2True)
+        if st > 1:
+            raise UnitCallError(self, "fmi2DoStep", st)
+
+    def pull(self) -> None:
+        if self.out_n:
+            st = self._get_real(self.c, self.out_vr, self.out_n, self.out_vals)
+            if st > 1:
+                raise UnitCallError(self, "fmi2GetReal", st)
+
+    def _get(self, kind: str, vr: int) -> list:
+        try:
+            return getattr(self.fmu, f"get{kind}")([vr])
+        except FMICallException as exc:
+            raise UnitCallError(self, f"fmi2Get{kind}", exc.status) from None
+
+    def get_number(self, v) -> float:
+        """A Boolean or Integer output as a float (for recording)."""
+        return float(self._get(v.type, v.valueReference)[0])
+
+    # --- tear-down ------------------------------------------------------------------
+    def close(self) -> None:
+        """Terminate (if allowed) and free the instance, and remove the extracted files."""
+        try:
+            if self.instantiated and not self.fatal:
+                if self.initialized and not self.failed:
+                    try:
+                        self.fmu.terminate()
+                    except Exception:
+                        pass
+                self.fmu.freeInstance()
+        finally:
+            shutil.rmtree(self.unzip, ignore_errors=True)

@@ -1,0 +1,334 @@
+"""Loading a scenario: the file's tables checked and assembled into a :class:`Scenario`.
+
+:func:`load` reads a TOML file; :meth:`Scenario.with_overrides` changes
+dotted keys of the same tables (``"run.step"``,
+``"components.platform_controller.parameters.k_phi"``) and checks the result
+exactly as a file, with the same messages.  The command line's ``--step``,
+``--stop``, ``--scheme`` and ``--set KEY=VALUE``, the benchmarks and the
+tests all override scenarios this way.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from .. import contract
+from ..laws.seam import Seam
+from ..observers import interval_steps
+from ..schemes import SCHEMES
+from ..system import System
+from .errors import Reader, ScenarioError
+from .seams import read_seam
+from .start import check_start_in_range, read_start
+from .wiring import Component, build_system, check_parameters, role_parameters
+
+__all__ = ["Scenario", "load", "from_data", "TOP_KEYS", "ROBOT_KEYS"]
+
+TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run")
+ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r")
+_ROBOT_DEFAULTS = {"l_1": contract.L_1, "l_2": contract.L_2, "l_3": contract.L_3, "b": contract.B,
+                   "r": contract.R_WHEEL}
+
+
+@dataclass
+class Scenario:
+    """Everything about a run, checked.
+
+    Attributes
+    ----------
+    name : str
+        Names the output directory.
+    path : Path
+        The scenario file (relative files in it are resolved against its folder).
+    description : str
+    seam : Seam
+    v_weld : float
+        Welding speed [m/s].
+    s_0 : float
+        Arc length of the reference point at t = 0 [m].
+    robot : dict
+        l_1, l_2, l_3, b, r [m].
+    start : dict
+        x_P, y_P [m], phi_P [rad], theta (3 joint angles [rad]).
+    components : dict
+        role -> :class:`~weldcosim.scenario.wiring.Component`.
+    connections : list
+        Extra connections (src 'inst.var', dst 'inst.var', delayed).
+    step, stop : float
+        Communication step H and stop time [s].
+    scheme : str
+        A name in :data:`weldcosim.schemes.SCHEMES`.
+    output_interval : float or None
+        Recording interval [s] (None: the runner's default).
+    outputs : list or None
+        Outputs to record (None: all).
+    seam_fit : dict or None
+        For measured seams: how well the curve fits the points.
+    data : dict
+        The tables as read (what :meth:`with_overrides` changes).
+    overrides : dict
+        The dotted keys changed since the file was read.
+    """
+    name: str
+    path: Path
+    description: str
+    seam: Seam
+    v_weld: float
+    s_0: float
+    robot: dict
+    start: dict
+    components: dict
+    connections: list
+    step: float
+    stop: float
+    scheme: str
+    output_interval: float | None
+    outputs: list | None
+    seam_fit: dict | None = None
+    data: dict = field(default_factory=dict, repr=False)
+    overrides: dict = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        """How messages name this scenario: the file, and the keys overridden."""
+        if not self.overrides:
+            return str(self.path)
+        return f"{self.path} (overridden: {', '.join(self.overrides)})"
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> "Scenario":
+        """A new scenario with dotted keys of its tables changed, checked like a file.
+
+        Parameters
+        ----------
+        overrides : mapping of str to value
+            ``{"run.step": 0.001, "components.platform_controller.parameters.k_phi": 0.4,
+            "seam.segments[1].radius": 0.05}``; a value None removes the key
+            (its default applies).  Values have the types a TOML file would give.
+
+        Returns
+        -------
+        Scenario
+
+        Raises
+        ------
+        ScenarioError
+            Naming the file, the overridden keys, and what is wrong — the
+            same message the file itself would give.
+        """
+        data = copy.deepcopy(self.data)
+        done = dict(self.overrides)
+        for key, value in overrides.items():
+            _set_dotted(data, key, value, self.path)
+            done[key] = value
+        return from_data(data, self.path, done)
+
+    def curvature_jump_times(self) -> list[float]:
+        """Times [s] at which the reference point passes a jump of the seam's curvature."""
+        times = []
+        for (_, _, k_end), (_, k_start, _), s in zip(self.seam.segments, self.seam.segments[1:],
+                                                      self.seam.junctions[1:]):
+            if abs(k_end - k_start) > 1e-9 and s > self.s_0:
+                times.append((s - self.s_0) / self.v_weld)
+        return times
+
+    def derived_values(self) -> dict:
+        """The values the contract's derived parameters take (``Variable.source`` -> value)."""
+        th = self.start["theta"]
+        values = {f"robot.{k}": v for k, v in self.robot.items()}
+        values.update({"start.x_P": self.start["x_P"], "start.y_P": self.start["y_P"],
+                       "start.phi_P": self.start["phi_P"], "start.theta_1": th[0], "start.theta_2": th[1],
+                       "start.theta_3": th[2], "seam": self.seam.to_json(), "weld.speed": self.v_weld,
+                       "weld.s0": self.s_0})
+        return values
+
+    def parameters(self, role: str, declared: set[str] | None = None) -> dict:
+        """FMU parameters of ``role`` (see :func:`~weldcosim.scenario.wiring.role_parameters`).
+
+        Parameters
+        ----------
+        role : str
+        declared : set of str, optional
+            The parameters a replacement FMU declares.
+        """
+        return role_parameters(self, role, declared)
+
+    def system(self, fmu_dir: str | Path | None = None) -> System:
+        """The connected :class:`~weldcosim.system.System` of this scenario.
+
+        Parameters
+        ----------
+        fmu_dir : str or Path, optional
+            Where the built-in FMUs are.
+        """
+        return build_system(self, fmu_dir)
+
+
+_PART = re.compile(r"^([A-Za-z0-9_\-]+)((?:\[\d+\])*)$")
+
+
+def _set_dotted(data: dict, key: str, value: Any, path: Path) -> None:
+    """Set ``data[a][b][i]...`` for the dotted key ``a.b[i]``; None removes it."""
+    if not isinstance(key, str) or not key:
+        raise ScenarioError(f"{path}: override {key!r}: expected a dotted key such as 'run.step'")
+    steps: list[str | int] = []
+    for part in key.split("."):
+        m = _PART.match(part)
+        if not m:
+            raise ScenarioError(f"{path}: override '{key}': '{part}' is not a key (expected names and [index])")
+        steps.append(m.group(1))
+        steps += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
+    node: Any = data
+    for i, step in enumerate(steps[:-1]):
+        where = key if i == len(steps) - 2 else ".".join(str(s) for s in steps[:i + 1])
+        if isinstance(step, int):
+            if not isinstance(node, list) or step >= len(node):
+                raise ScenarioError(f"{path}: override '{key}': no element [{step}] "
+                                    f"({'not a list' if not isinstance(node, list) else f'{len(node)} elements'})")
+            node = node[step]
+        else:
+            if not isinstance(node, dict):
+                raise ScenarioError(f"{path}: override '{key}': {where} is not a table")
+            node = node.setdefault(step, {}) if not isinstance(steps[i + 1], int) else node.get(step)
+            if node is None:
+                raise ScenarioError(f"{path}: override '{key}': {step} is not set, so it has no elements")
+    last = steps[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            raise ScenarioError(f"{path}: override '{key}': no element [{last}]")
+        node[last] = value
+    elif not isinstance(node, dict):
+        raise ScenarioError(f"{path}: override '{key}': its parent is not a table")
+    elif value is None:
+        node.pop(last, None)
+    else:
+        node[last] = value
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and check a scenario file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file (format: ``docs/scenarios.md``).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, the key, what was expected and what was found.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: scenario file not found")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); "
+                            f"expected a TOML scenario") from None
+    return from_data(data, path)
+
+
+def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """Check the tables of a scenario (as :func:`load` reads them) and assemble it.
+
+    Parameters
+    ----------
+    data : dict
+        The TOML tables.
+    path : str or Path
+        The file they come from (messages name it; relative files are resolved against its folder).
+    overrides : mapping, optional
+        The dotted keys changed from the file (named in messages).
+    """
+    path = Path(path)
+    overrides = dict(overrides or {})
+    label = f"{path} (overridden: {', '.join(overrides)})" if overrides else str(path)
+    top = Reader(path, data, label=label)
+    top.check_keys(TOP_KEYS)
+    name = top.string("name", path.stem)
+    if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*", name):
+        raise top.err("name", f"expected letters, digits, '_', '-' or '.' (it names the output "
+                              f"directory), found {name!r}")
+    description = top.string("description", "")
+
+    seam, fit = read_seam(top.sub("seam", required=True))
+
+    weld = top.sub_or_empty("weld")
+    weld.check_keys(["speed", "s0"])
+    v_weld = weld.number("speed", 0.0075, positive=True)
+    s_0 = weld.number("s0", 0.0, nonneg=True)
+    if s_0 >= seam.length:
+        raise weld.err("s0", f"expected an arc length before the seam end ({seam.length:.4f} m), found {s_0}")
+
+    robot_r = top.sub_or_empty("robot")
+    robot_r.check_keys(list(ROBOT_KEYS))
+    robot = {k: robot_r.number(k, _ROBOT_DEFAULTS[k], positive=True) for k in ROBOT_KEYS}
+
+    start = read_start(top.sub("start", required=True), seam, s_0, robot)
+    components = _components(top)
+    connections = _connections(top, data)
+
+    run = top.sub_or_empty("run")
+    run.check_keys(["step", "stop", "scheme", "output_interval", "outputs"])
+    step = run.number("step", 0.01, positive=True)
+    stop = run.number("stop", (seam.length - s_0) / v_weld, positive=True)
+    scheme = run.string("scheme", "gauss-seidel", list(SCHEMES))
+    interval = run.number("output_interval", None, positive=True) if "output_interval" in run.table else None
+    outputs = run.table.get("outputs")
+    if outputs is not None and (not isinstance(outputs, list) or not all(isinstance(o, str) for o in outputs)):
+        raise run.err("outputs", f"expected a list of 'instance.variable' strings, found {outputs!r}")
+    if interval is not None:
+        try:
+            interval_steps(interval, step)
+        except ValueError as exc:
+            raise run.err("output_interval", str(exc)) from None
+    sc = Scenario(name, path, description, seam, v_weld, s_0, robot, start, components, connections,
+                  step, stop, scheme, interval, outputs, fit, data, overrides)
+    check_parameters(sc)
+    check_start_in_range(sc)
+    return sc
+
+
+def _components(top: Reader) -> dict:
+    components = {role: Component(role, None) for role in contract.ROLES}
+    comps_r = top.sub("components")
+    if comps_r is not None:
+        comps_r.check_keys(list(contract.ROLES))
+        for role in comps_r.table:
+            c = comps_r.sub(role)
+            c.check_keys(["fmu", "parameters"])
+            fmu = c.file("fmu") if "fmu" in c.table else None
+            params = c.sub("parameters")
+            components[role] = Component(role, fmu, dict(params.table) if params else {})
+    return components
+
+
+def _connections(top: Reader, data: dict) -> list:
+    connections = []
+    conns = data.get("connections", [])
+    if not isinstance(conns, list):
+        raise top.err("connections", "expected an array of tables [[connections]] with from, to, delayed")
+    for i, c in enumerate(conns):
+        if not isinstance(c, dict):
+            raise top.err(f"connections[{i}]", f"expected a table, found {c!r}")
+        r = Reader(top.path, c, f"connections[{i}]", top.label)
+        r.check_keys(["from", "to", "delayed"])
+        delayed = c.get("delayed", False)
+        if not isinstance(delayed, bool):
+            raise r.err("delayed", f"expected true or false, found {delayed!r}")
+        to = r.string("to")
+        if any(existing[1] == to for existing in connections):
+            raise r.err("to", f"a second connection into {to}: an input takes one connection")
+        connections.append((r.string("from"), to, delayed))
+    return connections

@@ -1,0 +1,82 @@
+"""Where the robot starts: an explicit pose, or on the seam by inverse kinematics."""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from .. import contract
+from ..laws import arm
+from ..laws.seam import Seam
+from .errors import Reader, ScenarioError
+
+if TYPE_CHECKING:
+    from .loading import Scenario
+
+__all__ = ["read_start", "check_start_in_range"]
+
+
+def _numbers(val: object, n: int) -> bool:
+    return (isinstance(val, list) and len(val) == n
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in val))
+
+
+def read_start(r: Reader, seam: Seam, s_0: float, robot: dict) -> dict:
+    """The ``[start]`` table: an explicit pose, or ``[start.on_seam]`` placed by inverse kinematics.
+
+    Returns ``{"x_P", "y_P", "phi_P": m, m, rad, "theta": (3 joint angles, rad)}``.
+    """
+    l1, l2, l3 = robot["l_1"], robot["l_2"], robot["l_3"]
+    if "on_seam" in r.table:
+        r.check_keys(["on_seam"])
+        o = r.sub("on_seam")
+        o.check_keys(["offset", "torch_angle", "torch_angle_deg", "platform_heading", "platform_heading_deg",
+                      "torch_in_platform"])
+        off = o.table.get("offset", [0.0, 0.0])
+        tip = o.table.get("torch_in_platform", list(arm.forward(*contract.THETA_0, l1, l2, l3)[:2]))
+        for key, val in (("offset", off), ("torch_in_platform", tip)):
+            if not _numbers(val, 2):
+                raise o.err(key, f"expected [x, y] in m (finite numbers), found {val!r}")
+        torch_angle = o.angle("torch_angle", 0.5 * math.pi)
+        heading = o.angle("platform_heading", 0.0)
+        x_R, y_R, phi_R, _ = seam.at(s_0)
+        c, s = math.cos(phi_R), math.sin(phi_R)
+        # torch tip: R + offset (along, left) in the seam frame
+        x_E, y_E = x_R + c * off[0] - s * off[1], y_R + s * off[0] + c * off[1]
+        phi_P = phi_R + heading
+        psi = phi_R + torch_angle - phi_P           # torch direction in frame 1
+        try:
+            theta = arm.inverse(tip[0], tip[1], psi, l1, l2, l3)
+        except arm.UnreachableError as exc:
+            raise o.err("torch_in_platform", f"the arm cannot put the torch there: {exc}") from None
+        cp, sp = math.cos(phi_P), math.sin(phi_P)
+        x_P, y_P = x_E - (cp * tip[0] - sp * tip[1]), y_E - (sp * tip[0] + cp * tip[1])
+    else:
+        r.check_keys(["x_P", "y_P", "phi_P", "phi_P_deg", "theta", "theta_deg"])
+        x_P, y_P, phi_P = r.number("x_P"), r.number("y_P"), r.angle("phi_P")
+        if "theta" in r.table and "theta_deg" in r.table:
+            raise r.err("theta", "give either theta [rad] or theta_deg [deg], not both")
+        key = "theta_deg" if "theta_deg" in r.table else "theta"
+        th = r.table.get(key)
+        if not _numbers(th, 3):
+            raise r.err(key, f"expected three finite joint angles [theta_1, theta_2, theta_3], found {th!r}")
+        theta = tuple(math.radians(x) if key == "theta_deg" else float(x) for x in th)
+    if not 0.0 < theta[1] < math.pi:
+        raise r.err("", f"theta_2 = {math.degrees(theta[1]):.2f} deg: the arm starts at or beyond the "
+                        f"singularity (expected 0 < theta_2 < 180 deg)")
+    return {"x_P": x_P, "y_P": y_P, "phi_P": phi_P, "theta": tuple(theta)}
+
+
+def check_start_in_range(sc: "Scenario") -> None:
+    """The torch must start within the sensor's measuring range of R(s0)."""
+    sensor = sc.components["sensor"]
+    if sensor.fmu is not None:        # a replacement sensor has its own idea of its range
+        return
+    range_max = sensor.parameters.get("range_max", contract.ROLES["sensor"].defaults()["range_max"])
+    st, rb = sc.start, sc.robot
+    x_E, y_E, _ = arm.world_torch(st["x_P"], st["y_P"], st["phi_P"], *st["theta"], rb["l_1"], rb["l_2"], rb["l_3"])
+    x_R, y_R, _, _ = sc.seam.at(sc.s_0)
+    d = math.hypot(x_R - x_E, y_R - y_E)
+    if d > range_max:
+        raise ScenarioError(f"{sc.path}: start: the torch starts {1e3 * d:.1f} mm from the seam point R(s0) = "
+                            f"({x_R:.4f}, {y_R:.4f}) m, beyond the sensor's measuring range range_max = "
+                            f"{1e3 * range_max:g} mm (components.sensor.parameters.range_max)")

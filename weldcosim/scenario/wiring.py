@@ -1,0 +1,168 @@
+"""Components and wiring: which FMU plays each role, its parameters, the connections.
+
+The contract (``weldcosim/contract.py``) says what each role has and which
+parameters the scenario derives from its own tables (``Variable.source``);
+this module routes the scenario's values into the FMUs, checks a
+replacement FMU against its role, and builds the connected
+:class:`~weldcosim.system.System`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .. import contract
+from ..fmitypes import check_value
+from ..laws.parameters import ParameterError
+from ..system import Instance, MasterError, System, unit_of
+from .errors import ScenarioError, suggestion
+
+if TYPE_CHECKING:
+    from .loading import Scenario
+
+__all__ = ["Component", "check_contract", "role_parameters", "check_parameters", "build_system"]
+
+
+@dataclass
+class Component:
+    """The FMU that plays ``role``: the built-in one (``fmu`` None) or a replacement."""
+    role: str
+    fmu: Path | None            # None: the built-in FMU of the role
+    parameters: dict = field(default_factory=dict)
+
+
+def check_contract(inst: Instance, role: str, where: str | Path = "") -> None:
+    """Check that FMU instance ``inst`` can play ``role``.
+
+    Every contract input and output must exist with the contract's
+    causality, type and unit (parameters are optional for a replacement).
+
+    Parameters
+    ----------
+    inst : Instance
+    role : str
+    where : str or Path
+        The scenario file, for the message.
+
+    Raises
+    ------
+    MasterError
+        Listing every problem.
+    """
+    spec = contract.ROLES[role]
+    problems = []
+    for v in spec.variables:
+        if v.causality == "parameter":
+            continue
+        got = inst.variables.get(v.name)
+        if got is None:
+            problems.append(f"missing {v.causality} {v.name} [{v.unit or '-'}]")
+        elif got.causality != v.causality:
+            problems.append(f"{v.name} is a {got.causality}, the contract needs an {v.causality}")
+        elif got.type != v.type:
+            problems.append(f"{v.name} is {got.type}, the contract needs {v.type}")
+        elif unit_of(got) != v.unit:
+            problems.append(f"{v.name} has unit {unit_of(got)!r}, the contract needs {v.unit!r}")
+    if problems:
+        raise MasterError(f"{inst.path} cannot play the role '{role}' (see docs/interfaces.md): " + "; ".join(problems))
+
+
+def role_parameters(sc: "Scenario", role: str, declared: set[str] | None = None) -> dict:
+    """FMU parameters of ``role``: those derived from the scenario's tables, then its own.
+
+    Parameters
+    ----------
+    sc : Scenario
+    role : str
+    declared : set of str, optional
+        The parameter names a replacement FMU has: derived parameters it
+        lacks are left out (the scenario's own are always passed, and must exist).
+        Default: the contract's parameters of the role.
+    """
+    names = declared if declared is not None else {v.name for v in contract.ROLES[role].by_causality("parameter")}
+    values = sc.derived_values()
+    p = {name: values[source] for name, source in contract.DERIVED_SOURCES.items() if name in names}
+    p.update(sc.components[role].parameters)
+    return p
+
+
+def check_parameters(sc: "Scenario") -> None:
+    """Check every component's own parameters before any FMU runs.
+
+    No component sets a parameter the scenario derives ([seam], [weld],
+    [start], [robot]); a built-in FMU's parameters exist, have the FMI type
+    of the contract (:func:`~weldcosim.fmitypes.check_value`) and pass the
+    role's own check (``Role.check``, the one the FMU applies).
+    """
+    for role, comp in sc.components.items():
+        for k in comp.parameters:
+            if k in contract.DERIVED_SOURCES:
+                table = contract.DERIVED_SOURCES[k].split(".")[0]
+                raise ScenarioError(f"{sc.label}: components.{role}.parameters.{k}: set by the scenario's "
+                                    f"[{table}] table (for every FMU that has it); change it there")
+        if comp.fmu is None:
+            _check_builtin(sc, role)
+
+
+def _check_builtin(sc: "Scenario", role: str) -> None:
+    spec = contract.ROLES[role]
+    names = [v.name for v in spec.by_causality("parameter")]
+    own = sc.components[role].parameters
+    for k, v in own.items():
+        key = f"components.{role}.parameters.{k}"
+        if k not in names:
+            hint = suggestion(k, names) or f"; parameters: {', '.join(names)}"
+            raise ScenarioError(f"{sc.label}: {key}: unknown parameter{hint}")
+        want = spec.variable(k)
+        try:
+            check_value(want.type, v, want.unit)
+        except ValueError as exc:
+            raise ScenarioError(f"{sc.label}: {key}: {exc}") from None
+    try:
+        spec.check({**spec.defaults(), **role_parameters(sc, role)})
+    except ParameterError as exc:
+        where = f"components.{role}.parameters.{exc.name}" if exc.name in own else \
+            f"the {role}'s parameter {exc.name} (derived from [seam], [weld], [start] or [robot])"
+        raise ScenarioError(f"{sc.label}: {where}: {exc}") from None
+
+
+def build_system(sc: "Scenario", fmu_dir: str | Path | None = None) -> System:
+    """The connected :class:`~weldcosim.system.System` of scenario ``sc``.
+
+    Parameters
+    ----------
+    sc : Scenario
+    fmu_dir : str or Path, optional
+        Where the built-in FMUs are (default: ``weldcosim.build.DEFAULT_OUT``).
+    """
+    from ..build import DEFAULT_OUT, fmu_path
+    system = System()
+    for role, comp in sc.components.items():
+        path = comp.fmu or fmu_path(role, fmu_dir or DEFAULT_OUT)
+        try:
+            inst = system.add(role, path)
+            declared = None
+            if comp.fmu is not None:
+                check_contract(inst, role, sc.path)
+                declared = {n for n, v in inst.variables.items() if v.causality == "parameter"}
+            for k, v in role_parameters(sc, role, declared).items():
+                inst.set_parameter(k, v)
+        except MasterError as exc:
+            raise ScenarioError(f"{sc.label}: components.{role}: {exc}") from None
+    try:
+        for a, av, b, bv, delayed in contract.DEFAULT_CONNECTIONS:
+            system.connect(f"{a}.{av}", f"{b}.{bv}", delayed)
+        for src, dst, delayed in sc.connections:
+            system.connect(src, dst, delayed)
+        system.order()
+    except MasterError as exc:
+        raise ScenarioError(f"{sc.label}: connections: {exc}") from None
+    for ref in sc.outputs or []:
+        try:
+            inst_name, var = ref.split(".", 1)
+            system.instance(inst_name).variable(var, ("output",))
+        except (ValueError, MasterError) as exc:
+            raise ScenarioError(f"{sc.label}: run.outputs: '{ref}': "
+                                f"{exc if isinstance(exc, MasterError) else 'expected instance.variable'}") from None
+    return system

@@ -1,0 +1,274 @@
+"""A co-simulation system: FMU instances and the connections between them.
+
+Domain-agnostic: it knows FMUs, variables and connections, nothing of
+welding.  A :class:`System` is built once and checked as it is built (every
+variable exists with the right causality, type and unit; an input takes one
+connection); :meth:`System.order` gives the Gauss–Seidel order from the
+FMUs' ModelStructure and names an algebraic loop.  The
+:class:`~weldcosim.master.Master` runs it.
+"""
+from __future__ import annotations
+
+import difflib
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+import fmpy
+from fmpy import read_model_description
+
+from .fmitypes import check_value
+
+__all__ = ["MasterError", "Connection", "Instance", "System", "unit_of", "split_ref"]
+
+
+class MasterError(Exception):
+    """A system cannot be built or run; the message says where and why."""
+
+
+@dataclass
+class Connection:
+    """Output ``src.src_var`` drives input ``dst.dst_var``.
+
+    ``delayed``: the input reads the value of the previous macro step (it
+    breaks an algebraic loop and imposes no step order).
+    """
+    src: str
+    src_var: str
+    dst: str
+    dst_var: str
+    delayed: bool = False
+
+    def __str__(self) -> str:
+        return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}{' (delayed)' if self.delayed else ''}"
+
+
+def unit_of(v) -> str | None:
+    """A variable's unit: its own, else its declared type's (FMI 2.0).
+
+    Parameters
+    ----------
+    v : fmpy.model_description.ScalarVariable
+    """
+    return v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+
+
+def split_ref(ref: str) -> tuple[str, str]:
+    """Split ``'<instance>.<variable>'``; raises :class:`MasterError` otherwise.
+
+    Parameters
+    ----------
+    ref : str
+    """
+    inst, dot, var = ref.partition(".")
+    if not dot or not inst or not var:
+        raise MasterError(f"'{ref}': expected '<instance>.<variable>'")
+    return inst, var
+
+
+def _suggest(name: str, names: Iterable[str]) -> str:
+    names = list(names)
+    same = [n for n in names if n.lower() == name.lower()]
+    close = same or difflib.get_close_matches(name, names, n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+class Instance:
+    """One FMU in a system: its model description, parameters and direct feedthrough.
+
+    Parameters
+    ----------
+    name : str
+        Instance name, unique in its system.
+    path : str or Path
+        The ``.fmu`` file (FMI 2.0 co-simulation, with a binary for this platform).
+    parameters : dict, optional
+        Parameter (or input start) values set before initialization.
+    """
+
+    def __init__(self, name: str, path: str | Path, parameters: dict | None = None) -> None:
+        self.name = name
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise MasterError(f"instance '{name}': FMU file {self.path} not found")
+        try:
+            self.md = read_model_description(str(self.path))
+        except Exception as exc:
+            raise MasterError(f"instance '{name}': cannot read {self.path}: {exc}") from None
+        if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
+            raise MasterError(f"instance '{name}': {self.path} is not an FMI 2.0 co-simulation FMU")
+        binary = f"binaries/{fmpy.platform}/{self.md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
+        with zipfile.ZipFile(self.path) as z:
+            if binary not in z.namelist():
+                raise MasterError(f"instance '{name}': {self.path} has no binary for this platform ({binary})")
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.parameters: dict[str, object] = {}
+        for k, v in (parameters or {}).items():
+            self.set_parameter(k, v)
+        # direct feedthrough: for each output, the inputs it depends on
+        self.feedthrough: dict[str, set[str]] = {}
+        for unknown in self.md.outputs:
+            deps = unknown.dependencies
+            if deps is None:         # no attribute: depends on every input
+                deps = [v for v in self.md.modelVariables if v.causality == "input"]
+            self.feedthrough[unknown.variable.name] = {d.name for d in deps if d.causality == "input"}
+        self.feedthrough_inputs = set().union(*self.feedthrough.values()) if self.feedthrough else set()
+
+    def variable(self, name: str, causality: tuple[str, ...] | None = None):
+        """The model variable ``name``, checked to have one of ``causality``.
+
+        Parameters
+        ----------
+        name : str
+        causality : tuple of str, optional
+            Accepted causalities (``("output",)``); any when omitted.
+        """
+        v = self.variables.get(name)
+        if v is None:
+            raise MasterError(f"instance '{self.name}' ({self.path.name}) has no variable '{name}'"
+                              f"{_suggest(name, self.variables)}")
+        if causality and v.causality not in causality:
+            article = "an" if v.causality[0] in "aeiou" else "a"
+            raise MasterError(f"{self.name}.{name} is {article} {v.causality}, expected {' or '.join(causality)}")
+        return v
+
+    def set_parameter(self, name: str, value: object) -> None:
+        """Set a parameter or input start value (checked by :func:`~weldcosim.fmitypes.check_value`).
+
+        Parameters
+        ----------
+        name : str
+        value : float, int, bool or str
+        """
+        v = self.variable(name, ("parameter", "input"))
+        try:
+            self.parameters[name] = check_value(v.type, value, unit_of(v))
+        except ValueError as exc:
+            raise MasterError(f"{self.name}.{name}: {exc}") from None
+
+
+@dataclass
+class System:
+    """FMU instances and the connections between them."""
+    instances: dict[str, Instance] = field(default_factory=dict)
+    connections: list[Connection] = field(default_factory=list)
+
+    def add(self, name: str, path: str | Path, parameters: dict | None = None) -> Instance:
+        """Add an FMU as instance ``name``; returns the :class:`Instance`.
+
+        Parameters
+        ----------
+        name : str
+        path : str or Path
+            The ``.fmu`` file.
+        parameters : dict, optional
+            Parameter values.
+        """
+        if name in self.instances:
+            raise MasterError(f"instance '{name}' is defined twice")
+        self.instances[name] = Instance(name, path, parameters)
+        return self.instances[name]
+
+    def instance(self, name: str) -> Instance:
+        """The instance ``name`` (an error suggests the nearest name).
+
+        Parameters
+        ----------
+        name : str
+        """
+        if name not in self.instances:
+            raise MasterError(f"no instance '{name}'{_suggest(name, self.instances)}; "
+                              f"instances: {', '.join(self.instances)}")
+        return self.instances[name]
+
+    def connect(self, src: str, dst: str, delayed: bool = False) -> None:
+        """Connect output ``'inst.var'`` to input ``'inst.var'``; replaces an earlier connection to dst.
+
+        Parameters
+        ----------
+        src : str
+            ``'<instance>.<output>'``.
+        dst : str
+            ``'<instance>.<input>'``.
+        delayed : bool
+            The input reads the previous macro step's value.
+        """
+        s_inst, s_var = split_ref(src)
+        d_inst, d_var = split_ref(dst)
+        sv = self.instance(s_inst).variable(s_var, ("output",))
+        dv = self.instance(d_inst).variable(d_var, ("input",))
+        if sv.type != dv.type:
+            raise MasterError(f"cannot connect {src} ({sv.type}) to {dst} ({dv.type})")
+        su, du = unit_of(sv), unit_of(dv)
+        if su != du and su and du:
+            raise MasterError(f"cannot connect {src} [{su}] to {dst} [{du}]: units differ")
+        self.disconnect(dst)
+        self.connections.append(Connection(s_inst, s_var, d_inst, d_var, delayed))
+
+    def disconnect(self, dst: str) -> None:
+        """Remove the connection into input ``'inst.var'`` (if any).
+
+        Parameters
+        ----------
+        dst : str
+        """
+        d_inst, d_var = split_ref(dst)
+        self.connections = [c for c in self.connections if (c.dst, c.dst_var) != (d_inst, d_var)]
+
+    def order(self) -> list[str]:
+        """Gauss-Seidel order of the instances (raises MasterError on an algebraic loop).
+
+        An FMU steps after the FMUs that drive its direct-feedthrough inputs
+        through connections that are not delayed; FMUs whose outputs depend on
+        no input come first, ties in declaration order.
+        """
+        edges: dict[str, list] = {n: [] for n in self.instances}          # src -> [(dst, connection)]
+        indeg = {n: 0 for n in self.instances}
+        for c in self.connections:
+            if not c.delayed and c.dst_var in self.instances[c.dst].feedthrough_inputs:
+                edges[c.src].append((c.dst, c))
+                indeg[c.dst] += 1
+        names = list(self.instances)
+        rank = {n: (bool(self.instances[n].feedthrough_inputs), i) for i, n in enumerate(names)}
+        ready = sorted((n for n in names if indeg[n] == 0), key=rank.get)
+        order = []
+        while ready:
+            n = ready.pop(0)
+            order.append(n)
+            for d, _ in edges[n]:
+                indeg[d] -= 1
+                if indeg[d] == 0:
+                    ready.append(d)
+            ready.sort(key=rank.get)
+        if len(order) < len(names):
+            raise MasterError("algebraic loop: " + self._cycle(edges, set(names) - set(order)) +
+                              "; declare one of these connections delayed")
+        return order
+
+    @staticmethod
+    def _cycle(edges: dict, nodes: set) -> str:
+        """One cycle among ``nodes`` (those Kahn's algorithm could not order), as text."""
+        # nodes left over either lie on a cycle or downstream of one: follow edges from
+        # each until a node on the current path repeats
+        for start in sorted(nodes):
+            path, on_path = [], {}
+            stack = [(start, iter([(d, c) for d, c in edges[start] if d in nodes]))]
+            on_path[start] = 0
+            while stack:
+                n, it = stack[-1]
+                nxt = next(it, None)
+                if nxt is None:
+                    stack.pop()
+                    on_path.pop(n, None)
+                    if path:
+                        path.pop()
+                    continue
+                d, c = nxt
+                if d in on_path:
+                    cyc = path[on_path[d]:] + [c]
+                    return " -> ".join(f"{x.src}.{x.src_var} => {x.dst}.{x.dst_var}" for x in cyc)
+                on_path[d] = len(path) + 1
+                path.append(c)
+                stack.append((d, iter([(e, k) for e, k in edges[d] if e in nodes])))
+        return ", ".join(sorted(nodes))
