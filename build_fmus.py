@@ -1,20 +1,26 @@
 #!/usr/bin/env python3
-"""Build the four component FMUs: components/ -> fmus/.
+"""Build the four component FMUs: components/ -> fmus/ (of this checkout).
 
     python build_fmus.py [--out DIR] [--force] [--check]
+
+(``weldcosim build`` does the same from anywhere, by default into
+:func:`weldcosim.paths.default_fmu_dir`.)
 
 Up-to-date FMUs are skipped (their module name carries a hash of their
 sources); --check validates every FMU with fmpy and fails on any problem.
 """
 import argparse
 import sys
+from pathlib import Path
 
-from weldcosim.build import DEFAULT_OUT, build_all, validate
+from weldcosim.build import build_all, validate
+
+DEFAULT_OUT = Path(__file__).resolve().parent / "fmus"
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    ap.add_argument("--out", default=DEFAULT_OUT, help="output directory (default: fmus/)")
+    ap.add_argument("--out", default=DEFAULT_OUT, help=f"output directory (default: {DEFAULT_OUT})")
     ap.add_argument("--force", action="store_true", help="rebuild even if up to date")
     ap.add_argument("--check", action="store_true", help="validate the FMUs with fmpy")
     args = ap.parse_args(argv)

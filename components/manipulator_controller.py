@@ -1,8 +1,8 @@
 """Manipulator controller FMU: tracking law (13, 14) and joint rates (17, 18)."""
 from pythonfmu.enums import Fmi2Status
 
-from .fmi import Component
-from .laws import tracking
+from weldcosim.fmu import Component
+from weldcosim.laws import tracking
 
 
 class ManipulatorController(Component):

@@ -1,6 +1,6 @@
 """Plant FMU: the platform (exact unicycle) and the arm (integrated joint rates)."""
-from .fmi import Component
-from .laws import arm, platform
+from weldcosim.fmu import Component
+from weldcosim.laws import arm, platform
 
 
 class Plant(Component):

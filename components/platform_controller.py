@@ -1,8 +1,8 @@
 """Platform controller FMU: Table 1 schedule or the singularity-avoiding law, then eq. (6)."""
 import math
 
-from .fmi import Component
-from .laws import avoidance, platform
+from weldcosim.fmu import Component
+from weldcosim.laws import avoidance, platform
 
 
 class PlatformController(Component):

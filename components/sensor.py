@@ -1,8 +1,8 @@
 """Sensor FMU: the reference point R on the seam and the tracking errors (eq. 8)."""
 import math
 
-from .fmi import Component
-from .laws import tracking
+from weldcosim.fmu import Component
+from weldcosim.laws import tracking
 
 
 class Sensor(Component):

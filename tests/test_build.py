@@ -2,8 +2,11 @@
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
-from weldcosim.build import PACKAGE_DIR, ROOT, is_up_to_date, source_hash
+from weldcosim.build import PACKAGE_DIR, is_up_to_date, source_hash
+
+ROOT = Path(__file__).resolve().parent.parent     # the checkout these tests belong to
 
 
 def test_build_script_builds_validates_and_skips(tmp_path):

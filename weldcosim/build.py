@@ -1,13 +1,18 @@
-"""Build the component FMUs from ``components/`` with pythonfmu.
+"""Build the component FMUs from ``components/`` (``weldcosim.components``) with pythonfmu.
 
 Each FMU gets its own Python package, ``wcs_<role>_<hash>``, holding its
-component module, the shared FMI glue, the contract and a copy of the laws;
-the hash covers every source file that goes in, so FMUs from different
-versions of the code never share a module in one process (pythonfmu loads
-all FMUs into the host's interpreter, keyed by module name).
+component module, the shared FMI glue (``weldcosim/fmu.py``), the contract
+and a copy of the laws; the hash covers every source file that goes in, the
+pythonfmu version and this builder, so FMUs from different versions of the
+code never share a module in one process (pythonfmu loads all FMUs into the
+host's interpreter, keyed by module name).  The component module imports
+absolutely (``from weldcosim.fmu import Component``); in the FMU those
+imports point into its own package.  Where the sources are and where FMUs go
+by default: :mod:`weldcosim.paths`.
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import os
 import re
@@ -21,20 +26,84 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
 from .contract import ROLES
+from .paths import COMPONENTS_DIR, PACKAGE_DIR, default_fmu_dir
 
-PACKAGE_DIR = Path(__file__).resolve().parent
-ROOT = PACKAGE_DIR.parent
-COMPONENTS_DIR = ROOT / "components"
-DEFAULT_OUT = ROOT / "fmus"
+# what of weldcosim an FMU carries, and so what a component module may import from it
+SHIPPED_MODULES = ("fmu", "contract", "laws")
+
+
+class BuildError(RuntimeError):
+    """A component cannot be built into an FMU (e.g. it imports what the FMU does not carry)."""
+
+
+def __getattr__(name):
+    # DEFAULT_OUT was a constant; it now follows WELDCOSIM_FMU_DIR (paths.default_fmu_dir)
+    if name == "DEFAULT_OUT":
+        return default_fmu_dir()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _sources(role, laws_dir, components_dir):
     """(path inside the package, file) of everything FMU ``role`` contains."""
     files = [(f"{role}.py", components_dir / f"{role}.py"),     # becomes the slave module
-             ("fmi.py", components_dir / "fmi.py"),
+             ("fmu.py", PACKAGE_DIR / "fmu.py"),
              ("contract.py", PACKAGE_DIR / "contract.py")]
     files += [(f"laws/{p.name}", p) for p in sorted(Path(laws_dir).glob("*.py"))]
     return files
+
+
+def _weldcosim_imports(tree):
+    """(node, module, names) of every import of weldcosim (or a relative one) in a parsed module."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level or (node.module or "").split(".")[0] == "weldcosim":
+                yield node, "." * node.level + (node.module or ""), [a.name for a in node.names]
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.split(".")[0] == "weldcosim":
+                    yield node, a.name, None
+
+
+def rewrite_imports(path, package):
+    """The code of component module ``path`` with its ``from weldcosim... import`` pointing to ``package``.
+
+    Only ``from weldcosim.<m> import ...`` / ``from weldcosim import <m>`` with ``<m>`` one of
+    :data:`SHIPPED_MODULES` can work inside an FMU; anything else (``import weldcosim``, a
+    relative import, another module of weldcosim) is refused here rather than failing when
+    the FMU is instantiated, or silently running the host's copy of weldcosim.
+    """
+    path = Path(path)
+    code = path.read_bytes()
+    lines = code.splitlines(keepends=True)
+    starts = [0]
+    for line in lines:
+        starts.append(starts[-1] + len(line))
+    edits = []
+    for node, module, names in _weldcosim_imports(ast.parse(code, str(path))):
+        where = f"{path}:{node.lineno}"
+        if module.startswith("."):
+            raise BuildError(f"{where}: relative import 'from {module} import ...': a component imports "
+                             f"absolutely, e.g. 'from weldcosim.fmu import Component'")
+        if names is None:
+            raise BuildError(f"{where}: 'import {module}' in a component: write 'from weldcosim.<module> "
+                             f"import ...' (the FMU carries its own copy of weldcosim's "
+                             f"{', '.join(SHIPPED_MODULES)})")
+        parts = module.split(".")
+        if len(parts) == 1 and "*" in names:
+            raise BuildError(f"{where}: 'from weldcosim import *' is not supported in a component")
+        for sub in [parts[1]] if len(parts) > 1 else names:
+            if sub not in SHIPPED_MODULES:
+                raise BuildError(f"{where}: imports weldcosim.{sub}, which an FMU does not carry "
+                                 f"(only weldcosim.{', weldcosim.'.join(SHIPPED_MODULES)})")
+        # ast offsets are in UTF-8 bytes
+        m = re.compile(rb"from\s+(weldcosim)\b").match(code, starts[node.lineno - 1] + node.col_offset)
+        if m is None:
+            raise BuildError(f"{where}: cannot rewrite this import; write it on one line as "
+                             f"'from {module} import ...'")
+        edits.append(m.span(1))
+    for a, b in sorted(edits, reverse=True):
+        code = code[:a] + package.encode() + code[b:]
+    return code.decode("utf-8")
 
 
 def source_hash(role, laws_dir=None, components_dir=None):
@@ -53,8 +122,9 @@ def module_name(role, digest):
     return f"wcs_{role}_{digest}"
 
 
-def fmu_path(role, out=DEFAULT_OUT):
-    return Path(out) / f"{ROLES[role].model_name}.fmu"
+def fmu_path(role, out=None):
+    """Where FMU ``role`` is (or goes) in ``out`` (default: :func:`weldcosim.paths.default_fmu_dir`)."""
+    return Path(out if out is not None else default_fmu_dir()) / f"{ROLES[role].model_name}.fmu"
 
 
 def built_module(path):
@@ -66,15 +136,15 @@ def built_module(path):
         return None
 
 
-def is_up_to_date(role, out=DEFAULT_OUT, laws_dir=None, components_dir=None):
+def is_up_to_date(role, out=None, laws_dir=None, components_dir=None):
     return built_module(fmu_path(role, out)) == module_name(role, source_hash(role, laws_dir, components_dir)) + "_fmu"
 
 
-def build_fmu(role, out=DEFAULT_OUT, laws_dir=None, components_dir=None, force=False):
+def build_fmu(role, out=None, laws_dir=None, components_dir=None, force=False):
     """Build one component FMU; returns (path, built) where built is False if it was up to date."""
     laws_dir = Path(laws_dir or PACKAGE_DIR / "laws")
     components_dir = Path(components_dir or COMPONENTS_DIR)
-    out = Path(out)
+    out = Path(out if out is not None else default_fmu_dir())
     dest = fmu_path(role, out)
     digest = source_hash(role, laws_dir, components_dir)
     name = module_name(role, digest)
@@ -93,10 +163,9 @@ def build_fmu(role, out=DEFAULT_OUT, laws_dir=None, components_dir=None, force=F
         # pythonfmu's loader only handles a slave class defined in the slave module
         # itself (a re-exported class corrupts the interpreter on the second
         # instantiation), so the component module becomes the slave module, its
-        # relative imports pointing into the package.
+        # weldcosim imports pointing into the package.
         script = stage / f"{name}_fmu.py"
-        code = component[1].read_text()
-        script.write_text(re.sub(r"^from \.", f"from {name}.", code, flags=re.M))
+        script.write_text(rewrite_imports(component[1], name))
         try:
             # build beside the destination, then rename: processes building at the same time
             # (parallel runs) never see a half-written FMU
@@ -112,8 +181,9 @@ def build_fmu(role, out=DEFAULT_OUT, laws_dir=None, components_dir=None, force=F
     return dest, True
 
 
-def build_all(out=DEFAULT_OUT, force=False, roles=None, log=print):
+def build_all(out=None, force=False, roles=None, log=print):
     """Build every (or the named) component FMU that is missing or stale."""
+    out = Path(out if out is not None else default_fmu_dir())
     paths = {}
     for role in ROLES if roles is None else roles:
         path, built = build_fmu(role, out, force=force)

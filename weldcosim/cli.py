@@ -1,8 +1,10 @@
 """``weldcosim``: run and check scenarios of the welding mobile manipulator.
 
-    weldcosim run [SCENARIO] [--out DIR] [--step H] [--scheme S] [--stop T]
-    weldcosim validate SCENARIO
+    weldcosim run [SCENARIO] [--out DIR] [--fmu-dir DIR] [--step H] [--scheme S] [--stop T]
+    weldcosim validate SCENARIO [--fmu-dir DIR]
     weldcosim build [--out DIR] [--force]
+
+Where the FMUs go by default: :func:`weldcosim.paths.default_fmu_dir`.
 """
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from . import paths
 from . import scenario as sc
 from .master import MasterError, SimulationError
 
@@ -47,7 +50,7 @@ def cmd_run(args):
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}")
     bar = ProgressBar(s.name)
     try:
-        _, summary = run_scenario(s, out, progress=bar)
+        _, summary = run_scenario(s, out, fmu_dir=args.fmu_dir, progress=bar)
     except SimulationError as exc:
         bar.close()
         print(f"error: the run stopped early: {exc}", file=sys.stderr)
@@ -60,11 +63,12 @@ def cmd_run(args):
 
 
 def cmd_validate(args):
-    from .build import DEFAULT_OUT, build_all, validate
+    from .build import build_all, validate
     s = _load(args.scenario)
+    fmu_dir = Path(args.fmu_dir or paths.default_fmu_dir())
     roles = [r for r, c in s.components.items() if c.fmu is None]
-    build_all(DEFAULT_OUT, roles=roles, log=None)
-    system = s.system()
+    build_all(fmu_dir, roles=roles, log=None)
+    system = s.system(fmu_dir)
     problems = 0
     for name, inst in system.instances.items():
         found = validate(inst.path)
@@ -84,8 +88,8 @@ def cmd_validate(args):
 
 
 def cmd_build(args):
-    from .build import DEFAULT_OUT, build_all
-    build_all(args.out or DEFAULT_OUT, force=args.force)
+    from .build import build_all
+    build_all(args.out or paths.default_fmu_dir(), force=args.force)
     return 0
 
 
@@ -94,18 +98,25 @@ def main(argv=None):
                                  "welding mobile manipulator (four FMI 2.0 FMUs).")
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scenario (default: the paper's Case 1)")
-    r.add_argument("scenario", nargs="?", default=str(sc.DEFAULT_SCENARIO), help="scenario TOML file")
-    r.add_argument("--out", help="output directory (default: runs/<scenario name>/)")
+    default_fmus = (f"(default: ${paths.FMU_DIR_ENV} if set, else the checkout's fmus/ when running from a "
+                    f"source checkout, else $XDG_CACHE_HOME/weldcosim/fmus-<version>, ~/.cache if unset; "
+                    f"here: {paths.default_fmu_dir()})").replace("%", "%%")
+    fmu_help = f"directory of the built-in FMUs: missing or stale ones are built there first {default_fmus}"
+    r.add_argument("scenario", nargs="?", default=str(sc.DEFAULT_SCENARIO),
+                   help="scenario TOML file (default: the shipped paper_case1.toml)")
+    r.add_argument("--out", help="output directory (default: runs/<scenario name>/ under the current directory)")
+    r.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     r.add_argument("--step", type=float, help="communication step H [s]")
     r.add_argument("--scheme", choices=["gauss-seidel", "jacobi"], help="coupling scheme")
     r.add_argument("--stop", type=float, help="stop time [s] (default: seam length / welding speed)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running")
-    v.add_argument("scenario")
+    v.add_argument("scenario", help="scenario TOML file")
+    v.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     v.set_defaults(func=cmd_validate)
-    b = sub.add_parser("build", help="build the component FMUs into fmus/")
-    b.add_argument("--out")
-    b.add_argument("--force", action="store_true")
+    b = sub.add_parser("build", help="build the four component FMUs (those missing or stale)")
+    b.add_argument("--out", metavar="DIR", help=f"output directory {default_fmus}")
+    b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.set_defaults(func=cmd_build)
     args = ap.parse_args(argv)
     try:

@@ -6,8 +6,9 @@ import sys
 import time
 from pathlib import Path
 
-from .build import DEFAULT_OUT, build_all
+from .build import build_all
 from .master import Master, SimulationError
+from .paths import default_fmu_dir
 from .results import summarize
 
 DEFAULT_RECORD_INTERVAL = 0.01     # s
@@ -41,8 +42,10 @@ def run_scenario(scenario, out_dir=None, fmu_dir=None, figures=True, progress=No
     With ``out_dir``, writes ``results.csv``, ``summary.json`` and the figures
     there — also when the run stops early (then the summary says why, and
     :class:`~weldcosim.master.SimulationError` is raised after writing).
+    The built-in FMUs are built (if stale) and looked up in ``fmu_dir``, by default
+    :func:`weldcosim.paths.default_fmu_dir`.
     """
-    fmu_dir = Path(fmu_dir or DEFAULT_OUT)
+    fmu_dir = Path(fmu_dir or default_fmu_dir())
     roles = [r for r, c in scenario.components.items() if c.fmu is None]
     build_all(fmu_dir, roles=roles, log=None)
     system = scenario.system(fmu_dir)

@@ -21,8 +21,7 @@ from .laws import arm, parameters
 from .laws.seam import Seam, SeamError
 from .master import SCHEMES, MasterError, System, unit_of
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
-DEFAULT_SCENARIO = SCENARIO_DIR / "paper_case1.toml"
+from .paths import DEFAULT_SCENARIO, SCENARIO_DIR
 
 ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r")
 

@@ -5,6 +5,11 @@ and implements ``configure`` (check parameters), ``compute_outputs`` (the
 equations) and, if it has states, ``initialize`` and ``advance``.  Everything
 FMI — variables with units, ModelStructure, lazy output evaluation, input
 checks, FMU state, logging — lives here.
+
+A component module imports it as ``from weldcosim.fmu import Component``.
+The FMU builder copies this file, ``contract.py`` and ``laws/`` into each
+FMU's own package, so their imports of each other stay relative
+(``from .contract import ...``, ``from .laws import ...``).
 """
 from __future__ import annotations
 

@@ -1,0 +1,100 @@
+"""Where weldcosim finds its files and puts its FMUs (the one place that knows).
+
+The repository keeps ``components/`` (the FMU sources) and ``scenarios/``
+(the shipped scenario files, measured seams in ``scenarios/seams/``) at its
+top level.  ``pyproject.toml`` maps them into the package as
+``weldcosim.components`` and ``weldcosim.scenarios``, so a wheel or
+``pip install .`` carries them inside ``site-packages/weldcosim/``.
+
+Files:
+
+- ``COMPONENTS_DIR``, ``SCENARIO_DIR``: when the running ``weldcosim``
+  package was imported from a source checkout (its directory sits beside the
+  checkout's ``pyproject.toml``, ``components/`` and ``scenarios/``: an
+  editable install, or running from the repository with the checkout on
+  ``sys.path``), the checkout's own directories — whatever else is installed
+  in the environment; otherwise the installed packages
+  ``weldcosim.components`` / ``weldcosim.scenarios``, found with
+  :mod:`importlib.resources`.
+- ``DEFAULT_SCENARIO``: ``SCENARIO_DIR / "paper_case1.toml"``.
+
+FMUs (:func:`default_fmu_dir`, where ``weldcosim run``, ``validate`` and
+``build`` build and look up the four FMUs unless ``--fmu-dir`` / ``--out``
+says otherwise), the first that applies:
+
+1. ``$WELDCOSIM_FMU_DIR``, if set and not empty;
+2. the checkout's ``fmus/``, when running from a source checkout whose
+   ``fmus/`` is (or can be created) writable;
+3. a per-user cache: ``$XDG_CACHE_HOME/weldcosim/fmus-<version>``, else
+   ``~/.cache/weldcosim/fmus-<version>`` (on Windows
+   ``%LOCALAPPDATA%\\weldcosim\\fmus-<version>``), so an installed package
+   never writes into ``site-packages``.
+
+Stale FMUs are rebuilt whichever directory it is: their module name carries a
+hash of their sources (:mod:`weldcosim.build`).
+"""
+from __future__ import annotations
+
+import importlib.resources
+import os
+from pathlib import Path
+
+from . import __version__
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+FMU_DIR_ENV = "WELDCOSIM_FMU_DIR"
+
+
+def _source_checkout():
+    """The source tree this package was imported from, or None (an installed copy)."""
+    root = PACKAGE_DIR.parent
+    try:
+        project = (root / "pyproject.toml").read_text(encoding="utf-8")
+    except OSError:
+        return None
+    if ('name = "weldcosim"' not in project or not (root / "components" / "__init__.py").is_file()
+            or not (root / "scenarios").is_dir()):
+        return None
+    return root
+
+
+CHECKOUT = _source_checkout()    # None when installed from a wheel / `pip install .`
+
+
+def _shipped(package, subdir):
+    if CHECKOUT is not None:
+        return CHECKOUT / subdir
+    # wheels install unpacked, so the package is a real directory
+    return Path(str(importlib.resources.files(package)))
+
+
+COMPONENTS_DIR = _shipped("weldcosim.components", "components")
+SCENARIO_DIR = _shipped("weldcosim.scenarios", "scenarios")
+DEFAULT_SCENARIO = SCENARIO_DIR / "paper_case1.toml"
+
+
+def user_cache_dir():
+    """The per-user cache directory of weldcosim (not created)."""
+    if os.name == "nt":
+        base = os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local"
+    else:
+        base = os.environ.get("XDG_CACHE_HOME", "")
+        if not os.path.isabs(base):          # the XDG spec: relative values are ignored
+            base = Path.home() / ".cache"
+    return Path(base) / "weldcosim"
+
+
+def _writable(path):
+    while not path.exists():                 # can it be created?
+        path = path.parent
+    return path.is_dir() and os.access(path, os.W_OK | os.X_OK)
+
+
+def default_fmu_dir():
+    """Where the FMUs are built and looked up by default (the rule: this module's docstring)."""
+    env = os.environ.get(FMU_DIR_ENV)
+    if env:
+        return Path(env).expanduser()
+    if CHECKOUT is not None and _writable(CHECKOUT / "fmus"):
+        return CHECKOUT / "fmus"
+    return user_cache_dir() / f"fmus-{__version__}"
