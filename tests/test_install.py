@@ -17,7 +17,7 @@ def _snapshot(root):
     """Every file of the checkout (outside .git and caches) with its size and mtime."""
     out = {}
     for dirpath, dirnames, filenames in os.walk(root):
-        dirnames[:] = [d for d in dirnames if d not in (".git", "__pycache__", ".pytest_cache")]
+        dirnames[:] = [d for d in dirnames if d not in (".git", ".venv", "__pycache__", ".pytest_cache")]
         for f in filenames:
             p = Path(dirpath, f)
             st = p.stat()

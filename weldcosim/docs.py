@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
 
-from . import contract
+from . import contract, paths
 
-DOC = Path(__file__).resolve().parent.parent / "docs" / "interfaces.md"
+DOC = paths.DOCS_DIR / "interfaces.md" if paths.DOCS_DIR is not None else None
 
 INTRO = """# Interfaces of the component FMUs
 
@@ -148,6 +147,9 @@ def interfaces_markdown():
 
 
 def main(argv=None):
+    if DOC is None:
+        print("error: docs/interfaces.md belongs to a source checkout; run this from one", file=sys.stderr)
+        return 2
     DOC.parent.mkdir(exist_ok=True)
     DOC.write_text(interfaces_markdown())
     print(f"wrote {DOC}")

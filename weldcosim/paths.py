@@ -17,6 +17,7 @@ Files:
   ``weldcosim.components`` / ``weldcosim.scenarios``, found with
   :mod:`importlib.resources`.
 - ``DEFAULT_SCENARIO``: ``SCENARIO_DIR / "paper_case1.toml"``.
+- ``DOCS_DIR``: the checkout's ``docs/`` (None when installed: not shipped).
 
 FMUs (:func:`default_fmu_dir`, where ``weldcosim run``, ``validate`` and
 ``build`` build and look up the four FMUs unless ``--fmu-dir`` / ``--out``
@@ -71,6 +72,7 @@ def _shipped(package, subdir):
 COMPONENTS_DIR = _shipped("weldcosim.components", "components")
 SCENARIO_DIR = _shipped("weldcosim.scenarios", "scenarios")
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper_case1.toml"
+DOCS_DIR = CHECKOUT / "docs" if CHECKOUT is not None else None   # docs/ is not installed
 
 
 def user_cache_dir():
