@@ -1,9 +1,9 @@
 """Platform controller FMU: Table 1 schedule or the singularity-avoiding law, then eq. (6)."""
 import math
 
-from .fmi import Component
-from .laws import platform
-from .laws.platform_modes import MODES, PlatformInputs
+from weldcosim.fmu import Component
+from weldcosim.laws import platform
+from weldcosim.laws.platform_modes import MODES, PlatformInputs
 
 
 class PlatformController(Component):

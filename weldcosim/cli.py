@@ -1,8 +1,10 @@
 """``weldcosim``: run and check scenarios of the welding mobile manipulator.
 
-    weldcosim run [SCENARIO] [--out DIR] [--step H] [--scheme S] [--stop T] [--set KEY=VALUE ...]
-    weldcosim validate SCENARIO
+    weldcosim run [SCENARIO] [--out DIR] [--fmu-dir DIR] [--step H] [--scheme S] [--stop T] [--set KEY=VALUE ...]
+    weldcosim validate SCENARIO [--fmu-dir DIR]
     weldcosim build [--out DIR] [--force]
+
+Where the FMUs go by default: :func:`weldcosim.paths.default_fmu_dir`.
 
 Exit status: 0 done, 1 the run stopped early (results until then are
 written), 2 a wrong scenario, option or FMU.
@@ -17,7 +19,7 @@ import tomllib
 from pathlib import Path
 from typing import Sequence
 
-from . import __version__
+from . import __version__, paths
 from . import scenario as sc
 from .master import MasterError
 from .observers import interval_steps
@@ -96,9 +98,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from .build import DEFAULT_OUT, build_all, validate
+    from .build import build_all, validate
     s = _load(args.scenario)
-    fmu_dir = args.fmu_dir or DEFAULT_OUT
+    fmu_dir = Path(args.fmu_dir or paths.default_fmu_dir())
     roles = [r for r, c in s.components.items() if c.fmu is None]
     build_all(fmu_dir, roles=roles, log=None)
     system = s.system(fmu_dir)
@@ -121,8 +123,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    from .build import DEFAULT_OUT, build_all
-    build_all(args.out or DEFAULT_OUT, force=args.force)
+    from .build import build_all
+    build_all(args.out or paths.default_fmu_dir(), force=args.force)
     return 0
 
 
@@ -137,6 +139,10 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     default = sc.DEFAULT_SCENARIO
+    default_fmus = (f"(default: ${paths.FMU_DIR_ENV} if set, else the checkout's fmus/ when running from a "
+                    f"source checkout, else $XDG_CACHE_HOME/weldcosim/fmus-<version>, ~/.cache if unset; "
+                    f"here: {paths.default_fmu_dir()})").replace("%", "%%")
+    fmu_help = f"directory of the built-in FMUs: missing or stale ones are built there first {default_fmus}"
     r = sub.add_parser("run", help="run a scenario (default: the paper's Case 1)",
                        description="Co-simulate a scenario and write results.csv, summary.json and the "
                                    "figures. FMUs that are missing or older than their sources are built first.")
@@ -151,19 +157,18 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of the scenario, e.g. --set components.platform_controller.parameters."
                         "k_phi=0.4 (VALUE is read as a TOML value; repeatable)")
-    r.add_argument("--fmu-dir", metavar="DIR", help="where the built-in FMUs are built and looked up "
-                                                    "(default: fmus/ of the checkout)")
+    r.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
                        description="Check the scenario file and validate every FMU with fmpy; print the step "
                                    "order, the connections and the start pose.")
     v.add_argument("scenario", help="scenario TOML file")
-    v.add_argument("--fmu-dir", metavar="DIR", help="where the built-in FMUs are built and looked up")
+    v.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     v.set_defaults(func=cmd_validate)
     b = sub.add_parser("build", help="build the component FMUs",
                        description="Build the four component FMUs from components/ with pythonfmu "
                                    "(those up to date are skipped).")
-    b.add_argument("--out", metavar="DIR", help="output directory (default: fmus/ of the checkout)")
+    b.add_argument("--out", metavar="DIR", help=f"output directory {default_fmus}")
     b.add_argument("--force", action="store_true", help="rebuild even the FMUs that are up to date")
     b.set_defaults(func=cmd_build)
     return ap

@@ -11,9 +11,10 @@ from typing import TYPE_CHECKING, Sequence, TextIO
 
 import pandas as pd
 
-from .build import DEFAULT_OUT, build_all
+from .build import build_all
 from .master import Execution, LogFunction, Master, RunResult
 from .observers import Observer
+from .paths import default_fmu_dir
 from .results import summarize
 
 if TYPE_CHECKING:
@@ -86,7 +87,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         Where ``results.csv``, ``summary.json`` and the figures go — also
         when the run stops early (then the summary says why).
     fmu_dir : str or Path, optional
-        Where the built-in FMUs are built and looked up (default: ``fmus/``).
+        Where the built-in FMUs are built and looked up (default:
+        :func:`weldcosim.paths.default_fmu_dir`).
     figures : bool
         Draw the figures (with ``out_dir``).
     observers : sequence of Observer
@@ -99,7 +101,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     ScenarioResult
         Check ``.completed``; ``.run.reason`` says why a run stopped early.
     """
-    fmu_dir = Path(fmu_dir or DEFAULT_OUT)
+    fmu_dir = Path(fmu_dir or default_fmu_dir())
     roles = [r for r, c in scenario.components.items() if c.fmu is None]
     build_all(fmu_dir, roles=roles, log=None)
     system = scenario.system(fmu_dir)

@@ -13,8 +13,7 @@ placement), :mod:`.wiring` (components, parameters, connections) and
 """
 from __future__ import annotations
 
-from pathlib import Path
-
+from ..paths import DEFAULT_SCENARIO, SCENARIO_DIR
 from .errors import ScenarioError
 from .loading import ROBOT_KEYS, Scenario, from_data, load
 from .seams import measured_seam
@@ -22,6 +21,3 @@ from .wiring import Component, check_contract
 
 __all__ = ["Scenario", "ScenarioError", "Component", "load", "from_data", "measured_seam", "check_contract",
            "ROBOT_KEYS", "SCENARIO_DIR", "DEFAULT_SCENARIO"]
-
-SCENARIO_DIR = Path(__file__).resolve().parent.parent.parent / "scenarios"
-DEFAULT_SCENARIO = SCENARIO_DIR / "paper_case1.toml"

@@ -134,12 +134,12 @@ def build_system(sc: "Scenario", fmu_dir: str | Path | None = None) -> System:
     ----------
     sc : Scenario
     fmu_dir : str or Path, optional
-        Where the built-in FMUs are (default: ``weldcosim.build.DEFAULT_OUT``).
+        Where the built-in FMUs are (default: :func:`weldcosim.paths.default_fmu_dir`).
     """
-    from ..build import DEFAULT_OUT, fmu_path
+    from ..build import fmu_path
     system = System()
     for role, comp in sc.components.items():
-        path = comp.fmu or fmu_path(role, fmu_dir or DEFAULT_OUT)
+        path = comp.fmu or fmu_path(role, fmu_dir)
         try:
             inst = system.add(role, path)
             declared = None
