@@ -1,4 +1,4 @@
-"""Tests of weldcosim.laws.arm (corrected eqs. 1-5, ERRATA sections 1 and 9)."""
+"""Tests of weldcosim.laws.arm (corrected eqs. 1-5, docs/model.md §5.3 and §1.2)."""
 import math
 
 import numpy as np
@@ -96,7 +96,7 @@ def test_wrist_is_torch_minus_link_3_along_psi():
         assert yw == pytest.approx(y - L[2] * math.sin(psi), abs=1e-14)
 
 
-def test_table_2_angles_give_torch_and_wrist_of_errata_section_9():
+def test_table_2_angles_give_the_start_torch_and_wrist():
     x, y, psi = arm.forward(*THETA_TABLE2, *L)
     assert x * 1e3 == pytest.approx(-22.69, abs=0.006)
     assert y * 1e3 == pytest.approx(307.30, abs=0.006)

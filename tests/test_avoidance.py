@@ -1,4 +1,4 @@
-"""Tests of weldcosim.laws.avoidance (Case 2 platform law, ERRATA section 5)."""
+"""Tests of weldcosim.laws.avoidance (Case 2 platform law, docs/model.md §6.2)."""
 import math
 
 import numpy as np
@@ -100,7 +100,7 @@ def test_wrist_absolute_velocity_matches_finite_difference():
 # ---------------------------------------------------------------- platform twist
 
 def _expected_s_vcomp(t2, delta):
-    """Spec of ERRATA section 5, written out independently of the module."""
+    """Spec of docs/model.md §6.2, written out independently of the module."""
     u = (math.pi / 2 - t2)
     s = math.copysign(1.0, u) if delta == 0 else max(-1.0, min(1.0, u / delta))
     v = V_IN if SAF <= t2 <= math.pi - SAF else V_OUT

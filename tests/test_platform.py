@@ -1,4 +1,4 @@
-"""Tests of weldcosim.laws.platform (eq. 6 and the exact unicycle, ERRATA section 2)."""
+"""Tests of weldcosim.laws.platform (eq. 6 and the exact unicycle, docs/model.md §2.1)."""
 import math
 
 import numpy as np

@@ -47,7 +47,7 @@ def test_zero_outside_schedule(table, t):
 
 
 def test_table_1_net_heading_change_is_about_zero():
-    # ERRATA section 7: +90 deg over 20-60 s, -90 deg over 60-120 s (rounded values)
+    # docs/model.md §10: +90 deg over 20-60 s, -90 deg over 60-120 s (rounded values)
     dt = 0.01
     turn = sum(Schedule(TABLE_1).at(k * dt)[1] * dt for k in range(int(150 / dt)))
     assert abs(turn) < 1e-3

@@ -1,4 +1,4 @@
-"""Tests of weldcosim.laws.seam (seam geometry, ERRATA section 8)."""
+"""Tests of weldcosim.laws.seam (seam geometry, docs/model.md §7.1)."""
 import copy
 import json
 import math

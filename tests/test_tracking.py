@@ -1,4 +1,4 @@
-"""Tests of weldcosim.laws.tracking (eqs. 8, 10-14, corrected 16-18; ERRATA sections 3, 4)."""
+"""Tests of weldcosim.laws.tracking (eqs. 8, 10-14, corrected 16-18; docs/model.md §4 and §5.1)."""
 import math
 
 import numpy as np
@@ -56,7 +56,7 @@ def test_errors_hand_constructed_geometry():
 
 
 def test_errors_of_table_2_initial_state():
-    # ERRATA section 9: R0 - E0 = (5, 5) mm, phi_E = 15 deg, seam heading 0
+    # docs/model.md §1.2: R0 - E0 = (5, 5) mm, phi_E = 15 deg, seam heading 0
     e1, e2, e3 = errors(0.280, 0.400, 0.0, 0.275, 0.395, math.radians(15.0))
     assert e1 * 1e3 == pytest.approx(6.124, abs=5e-4)
     assert e2 * 1e3 == pytest.approx(3.536, abs=5e-4)

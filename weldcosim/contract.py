@@ -15,7 +15,7 @@ from .laws import arm
 from .laws.schedule import Schedule, TABLE_1
 from .laws.seam import PAPER_SEAM, Seam
 
-# Table 2 and ERRATA section 9
+# Table 2 and docs/model.md §1.2
 L_1, L_2, L_3 = 0.250, 0.150, 0.070
 B, R_WHEEL = 0.105, 0.025
 THETA_0 = tuple(math.radians(a) for a in (55.58, 111.57, -62.45))
@@ -95,7 +95,7 @@ _ARM_PARAMS = (
 )
 _WHEEL_PARAMS = (
     _par("b", "m", "Half track: platform centre to each driving wheel", B),
-    _par("r", "m", "Driving wheel radius (not in the paper; ERRATA section 2)", R_WHEEL),
+    _par("r", "m", "Driving wheel radius (not in the paper; docs/model.md §2.1)", R_WHEEL),
 )
 # start values of the angle inputs: the Table 2 pose, so that a host evaluating outputs before it
 # propagates connections does not start at the singularity theta_2 = 0
@@ -189,7 +189,7 @@ _PLATFORM_IN = ("theta_1", "theta_2", "v_P", "omega_P", "dtheta_1", "dtheta_2")
 PLATFORM_CONTROLLER = Role(
     "platform_controller", "PlatformController",
     "Platform controller: Table 1 schedule (Case 1) or the singularity-avoiding law (Case 2, "
-    "ERRATA section 5, with a boundary layer), converted to wheel speeds (eq. 6)",
+    "docs/model.md §6.2, with a boundary layer), converted to wheel speeds (eq. 6)",
     (
         *_THETA_IN,
         _in("v_P", "m/s", "Platform forward speed realised over the last step (plant)"),
@@ -223,7 +223,7 @@ PLATFORM_CONTROLLER = Role(
 ROLES = {r.name: r for r in (PLANT, SENSOR, MANIPULATOR_CONTROLLER, PLATFORM_CONTROLLER)}
 
 # Default wiring (src instance, src variable, dst instance, dst variable, delayed).
-# Why this wiring: ERRATA section 10 and docs/interfaces.md.
+# Why this wiring: docs/model.md §8.2 and docs/interfaces.md.
 DEFAULT_CONNECTIONS = (
     *[("plant", v, "sensor", v, False) for v in _POSE_E],
     *[("sensor", v, "manipulator_controller", v, False) for v in (*_ERRORS, *_REF)],

@@ -24,7 +24,7 @@ the others are left out.
 
 All quantities are SI: m, rad, s, m/s, rad/s, m2 (= m²), 1/s. Angles are
 counter-clockwise in the world frame; frame 1 is the platform frame, with
-x₁ along the platform heading and its origin at joint 1 (ERRATA section 0).
+x₁ along the platform heading and its origin at joint 1 (docs/model.md §1).
 
 ## Timing: what a value means after `doStep(t, h)`
 
@@ -41,7 +41,7 @@ x₁ along the platform heading and its origin at joint 1 (ERRATA section 0).
 - `ModelStructure/Outputs` lists, for each output, exactly the inputs it
   depends on within a step; a master orders the FMUs from it.
 
-## The default wiring and why (ERRATA section 10)
+## The default wiring and why (docs/model.md §8.2)
 
 Per macro step the order is **plant → sensor → platform controller →
 manipulator controller**, then the plant steps at the next macro step with
@@ -81,8 +81,8 @@ ROLE_NOTES = {
                               "a warning is logged.",
     "platform_controller": "mode = \"schedule\": (v_P, ω_P) from the schedule at the time the command starts "
                            "to apply (Table 1 by default; JSON rows `[t_start, t_end, v_P, omega_P]`). "
-                           "mode = \"singularity_avoidance\": the corrected Case 2 law (ERRATA section 5, "
-                           "docs/model.md). Wheel speeds from eq. (6). A watchdog refuses the step when the "
+                           "mode = \"singularity_avoidance\": the corrected Case 2 law (docs/model.md §6.2). "
+                           "Wheel speeds from eq. (6). A watchdog refuses the step when the "
                            "wheel commands jump by more than jump_max more than jump_count times within "
                            "jump_window: the loop oscillates.",
 }

@@ -1,7 +1,7 @@
 """A monolithic simulation of the same laws: pure modules, one loop, no FMI.
 
 The reference the co-simulation is checked against.  Each step of length h
-does what one Gauss-Seidel macro step does (ERRATA section 10): the sensor
+does what one Gauss-Seidel macro step does (docs/model.md §8.1): the sensor
 reads the torch pose, the platform controller pairs the realised twist with
 the previous step's joint rates, the manipulator controller feeds forward the
 twist the platform will apply, and the plant integrates exactly with those

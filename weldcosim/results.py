@@ -38,7 +38,7 @@ def wheel_contacts(df, b):
 
 def seam_clearance(points, seam, spacing=0.0005):
     """Signed distance [m] of points to the seam, positive on the seam's right
-    (the platform's side, ERRATA section 0), negative across the seam line."""
+    (the platform's side, docs/model.md §1.1), negative across the seam line."""
     from scipy.spatial import cKDTree
 
     n = max(2, int(math.ceil(seam.length / spacing)))
@@ -95,7 +95,7 @@ def summarize(df, seam=None, b=None, wall_time=None, steps=None, curvature_jumps
 def wheel_speed_jumps(df, curvature_jumps=(), after=SETTLED_AFTER, guard=0.03):
     """Largest change of a wheel speed between consecutive rows after ``after`` s,
     leaving out ``guard`` s after each time the seam's curvature jumps (where even
-    the exact solution steps, ERRATA section 10).  A chatter measure [rad/s]."""
+    the exact solution steps, docs/model.md §8.3).  A chatter measure [rad/s]."""
     t = df["time"].to_numpy()
     keep = t[1:] > after
     for tj in curvature_jumps:

@@ -1,6 +1,6 @@
 """Kinematics of the planar three-link arm (paper eqs. 1-5, corrected).
 
-Conventions (ERRATA section 0): frame 1 sits at joint 1 = platform centre,
+Conventions (docs/model.md §1): frame 1 sits at joint 1 = platform centre,
 x1 along the platform heading; theta_1 is measured from x1, theta_2 and
 theta_3 are relative; the torch points along psi = theta_1+theta_2+theta_3.
 All lengths in m, angles in rad.
@@ -32,7 +32,7 @@ def forward(theta_1, theta_2, theta_3, l_1, l_2, l_3):
 
 def world_torch(x_P, y_P, phi_P, theta_1, theta_2, theta_3, l_1, l_2, l_3):
     """Torch tip (x_E, y_E) [m] in the world and the heading phi_E [rad] of the
-    virtual unicycle E = phi_P + psi - pi/2 (ERRATA section 0)."""
+    virtual unicycle E = phi_P + psi - pi/2 (docs/model.md §1.1)."""
     x, y, psi = forward(theta_1, theta_2, theta_3, l_1, l_2, l_3)
     c, s = math.cos(phi_P), math.sin(phi_P)
     return x_P + c * x - s * y, y_P + s * x + c * y, phi_P + psi - 0.5 * math.pi

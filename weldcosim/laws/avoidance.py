@@ -1,4 +1,4 @@
-"""Case 2 platform law: keep the arm away from the singularity (ERRATA section 5).
+"""Case 2 platform law: keep the arm away from the singularity (docs/model.md §6.2).
 
 The paper's eqs. (23)/(24) are ill-posed (an algebraic loop with gain -1);
 the corrected law follows the absolute velocity of the wrist J3 plus a

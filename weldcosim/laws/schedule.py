@@ -17,7 +17,7 @@ TABLE_1 = [
     [60.0, 120.0, 0.0, -0.0262],
     [120.0, 140.0, 0.00413, 0.0],
 ]
-"""Table 1 of the paper, as printed (rounded omega_P values kept; ERRATA section 7)."""
+"""Table 1 of the paper, as printed (rounded omega_P values kept; docs/model.md §10)."""
 
 _EPS = 1e-9   # s; a command starting at 20 s applies from 20 s even with rounding in t
 

@@ -48,7 +48,7 @@ PAPER_SEAM = {
         {"type": "line", "length": 0.150},
     ],
 }
-"""The reconstructed seam of the paper's simulation (ERRATA section 8)."""
+"""The reconstructed seam of the paper's simulation (docs/model.md §7.1)."""
 
 
 def _number(seg, key, where, positive=False):

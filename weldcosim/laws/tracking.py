@@ -42,7 +42,7 @@ def torch_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_3):
 
 
 def error_rates(e_1, e_2, e_3, v_R, omega_R, v_E, omega_E):
-    """Error dynamics of a unicycle-like E (ERRATA section 3)."""
+    """Error dynamics of a unicycle-like E (docs/model.md §4.1)."""
     return (omega_E * e_2 - v_E + v_R * math.cos(e_3),
             -omega_E * e_1 + v_R * math.sin(e_3),
             omega_R - omega_E)
