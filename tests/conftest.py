@@ -1,7 +1,11 @@
-"""Shared fixtures: the four FMUs built once per test session, and a small
-driver for one FMU under fmpy."""
-import math
+"""Shared fixtures: the four FMUs built once per test session into a temporary
+directory, simulations shared by several tests computed once, a small driver
+for one FMU under fmpy, and a guard that no test writes into the checkout."""
+import os
 import shutil
+import subprocess
+import tempfile
+from pathlib import Path
 
 import pytest
 from fmpy import extract, read_model_description
@@ -9,18 +13,76 @@ from fmpy.fmi2 import FMU2Slave
 
 from weldcosim.build import build_all, fmu_path
 from weldcosim.contract import ROLES
+from weldcosim.paths import FMU_DIR_ENV
+
+ROOT = Path(__file__).resolve().parent.parent
+_SESSION_FMUS = Path(tempfile.mkdtemp(prefix="weldcosim_test_fmus_"))
+_IGNORED = ("__pycache__", ".pytest_cache", ".egg-info", ".venv/")
+
+
+def _untracked():
+    """Files git does not track in the checkout (ignored ones included), or None outside git."""
+    try:
+        out = subprocess.run(["git", "status", "--porcelain", "--ignored", "--untracked-files=all"], cwd=ROOT,
+                             capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if out.returncode != 0:
+        return None
+    return {line[3:] for line in out.stdout.splitlines()
+            if line[:2] in ("??", "!!") and not any(p in line for p in _IGNORED)}
+
+
+def pytest_configure(config):
+    # every FMU a test or a command it starts builds goes here, never into the checkout's fmus/
+    os.environ[FMU_DIR_ENV] = str(_SESSION_FMUS)
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    config._weldcosim_untracked = _untracked()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    before = getattr(session.config, "_weldcosim_untracked", None)
+    after = _untracked()
+    shutil.rmtree(_SESSION_FMUS, ignore_errors=True)
+    if before is None or after is None:
+        return
+    new = sorted(after - before)
+    if new:
+        session.config.pluginmanager.get_plugin("terminalreporter").write_line(
+            "FAILED: tests wrote into the checkout: " + ", ".join(new[:20]), red=True)
+        session.exitstatus = 1
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("fmus")
-    build_all(out, log=None)
-    return out
+def fmu_dir():
+    build_all(_SESSION_FMUS, log=None)
+    return _SESSION_FMUS
 
 
 @pytest.fixture(scope="session")
 def fmus(fmu_dir):
     return {role: fmu_path(role, fmu_dir) for role in ROLES}
+
+
+@pytest.fixture(scope="session")
+def shipped_run(fmu_dir):
+    """``shipped_run(name, **run_keys)``: the ScenarioResult of a shipped scenario with
+    ``run.<key>`` overrides, simulated once per session (no files written)."""
+    from weldcosim import scenario
+    from weldcosim.runner import run_scenario
+    cache = {}
+
+    def run(name, **changes):
+        key = (name, tuple(sorted(changes.items())))
+        if key not in cache:
+            s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
+            overrides = {f"run.{k}": v for k, v in changes.items()}
+            if "step" in changes and s.output_interval is not None:
+                overrides["run.output_interval"] = max(changes["step"], 0.01)
+            cache[key] = run_scenario(s.with_overrides(overrides), fmu_dir=fmu_dir, figures=False,
+                                      log=lambda *a: None)
+        return cache[key]
+    return run
 
 
 class Single:

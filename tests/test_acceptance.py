@@ -8,20 +8,19 @@ from weldcosim.runner import run_scenario
 
 MM = 1e-3
 
-
-def run(name, fmus, **changes):
-    """The summary of a shipped scenario with ``run.<key>`` overrides."""
-    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
-    overrides = {f"run.{k}": v for k, v in changes.items()}
-    if "step" in changes and s.output_interval is not None:
-        overrides["run.output_interval"] = max(changes["step"], 0.01)
-    s = s.with_overrides(overrides)
-    return run_scenario(s, fmu_dir=fmus["plant"].parent, figures=False, log=lambda *a: None).summary
+# whole seams at the shipped steps: the fast subset (pytest -m "not slow") leaves them out
+pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module")
-def case1(fmus):
-    return run("paper_case1", fmus)
+@pytest.fixture
+def run(shipped_run):
+    """The summary of a shipped scenario with ``run.<key>`` overrides (computed once per session)."""
+    return lambda name, **changes: shipped_run(name, **changes).summary
+
+
+@pytest.fixture
+def case1(run):
+    return run("paper_case1")
 
 
 def test_case1_reproduces_the_paper_convergence(case1):
@@ -34,46 +33,46 @@ def test_case1_reproduces_the_paper_convergence(case1):
 
 
 @pytest.mark.parametrize("H,limit", [(0.01, 0.15), (0.1, 0.3)])
-def test_case1_larger_steps(fmus, H, limit):
-    s = run("paper_case1", fmus, step=H)
+def test_case1_larger_steps(run, H, limit):
+    s = run("paper_case1", step=H)
     assert s["distance_R_E_after_10s_m"]["max"] <= limit * MM
 
 
-def test_case2_stays_away_from_the_singularity_without_chatter(fmus):
-    s = run("paper_case2", fmus)                     # H = 10 ms
+def test_case2_stays_away_from_the_singularity_without_chatter(run):
+    s = run("paper_case2")                     # H = 10 ms
     assert 30.0 <= s["theta_2_deg"]["min"] and s["theta_2_deg"]["max"] <= 150.0
     assert s["distance_R_E_after_10s_m"]["max"] <= 0.15 * MM
     assert s["wheel_speed_max_change_per_step_rad_s"] <= 0.05
     assert s["seam_end_reached"]
 
 
-def test_case2_at_50ms(fmus):
-    assert run("paper_case2", fmus, step=0.05)["distance_R_E_after_10s_m"]["max"] <= 0.3 * MM
+def test_case2_at_50ms(run):
+    assert run("paper_case2", step=0.05)["distance_R_E_after_10s_m"]["max"] <= 0.3 * MM
 
 
 @pytest.mark.parametrize("name", ["straight", "corner", "s_curve", "circle", "measured"])
-def test_shipped_scenarios_reach_the_seam_end_safely(fmus, name):
-    s = run(name, fmus)
+def test_shipped_scenarios_reach_the_seam_end_safely(run, name):
+    s = run(name)
     assert s["completed"] and s["seam_end_reached"]
     assert 30.0 <= s["theta_2_deg"]["min"] and s["theta_2_deg"]["max"] <= 150.0
     assert s["distance_R_E_after_10s_m"]["max"] <= 0.5 * MM
     assert "wheel_clearance_to_seam" in s
 
 
-def test_circle_shows_the_known_limit(fmus):
+def test_circle_shows_the_known_limit(run):
     """The law keeps |P J3|, not its direction: on the full circle a wheel crosses the seam line."""
-    s = run("circle", fmus)
+    s = run("circle")
     assert s["wheel_crossed_seam"] and min(v["min_m"] for v in s["wheel_clearance_to_seam"].values()) < 0
 
 
-def test_jacobi_case1_is_stable(fmus):
-    s = run("paper_case1", fmus, step=0.01, scheme="jacobi")
+def test_jacobi_case1_is_stable(run):
+    s = run("paper_case1", step=0.01, scheme="jacobi")
     assert s["completed"] and s["distance_R_E_after_10s_m"]["max"] <= 0.3 * MM
 
 
-def test_jacobi_case2_stops_with_a_clear_message(fmus, tmp_path):
+def test_jacobi_case2_stops_with_a_clear_message(fmu_dir, tmp_path):
     s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml").with_overrides({"run.scheme": "jacobi"})
-    res = run_scenario(s, tmp_path, fmu_dir=fmus["plant"].parent, figures=False, log=lambda *a: None)
+    res = run_scenario(s, tmp_path, fmu_dir=fmu_dir, figures=False, log=lambda *a: None)
     assert not res.completed and "wheel speed commands oscillate" in res.run.reason
     assert res.run.instance == "platform_controller" and res.run.time < 2.0
     summary = (tmp_path / "summary.json").read_text()

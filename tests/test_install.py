@@ -1,5 +1,7 @@
 """The package installs like one: a wheel in a fresh virtual environment runs from anywhere."""
+import json
 import os
+import tomllib
 import shutil
 import subprocess
 import sys
@@ -94,10 +96,15 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
         "ManipulatorController.fmu", "Plant.fmu", "PlatformController.fmu", "Sensor.fmu"]
     assert not list(venv.rglob("*.fmu")), "FMUs were built into the virtual environment"
 
-    # every shipped scenario validates (seams/*.csv came along: measured.toml reads one)
+    # every shipped scenario validates and runs (seams/*.csv came along: measured.toml reads one)
     for name in shipped:
         out = _run([exe, "validate", pkg / "scenarios" / name], cwd=empty, env=env).stdout
         assert out.rstrip().endswith("valid"), out
+        scenario_name = tomllib.loads((pkg / "scenarios" / name).read_text()).get("name", Path(name).stem)
+        _run([exe, "run", pkg / "scenarios" / name, "--stop", "1", "--step", "0.01"], cwd=empty, env=env)
+        summary = json.loads((empty / "runs" / scenario_name / "summary.json").read_text())
+        assert summary["completed"] and summary["stop_s"] == 1, (name, summary)
+        assert (empty / "runs" / scenario_name / "path.png").is_file(), name
     # --fmu-dir chooses another directory
     other = tmp_path / "other_fmus"
     _run([exe, "validate", pkg / "scenarios" / "corner.toml", "--fmu-dir", other], cwd=empty, env=env)

@@ -11,6 +11,7 @@ from weldcosim import scenario
 from weldcosim.master import Master
 
 
+@pytest.mark.slow
 def test_libcosim_runs_the_four_fmus_like_our_jacobi_master(fmus):
     H, T = 0.001, 4.0
     fmu_dir = fmus["plant"].parent

@@ -15,7 +15,18 @@ def case(request):
     return s, ref
 
 
+_COSIM = {}
+
+
 def cosim(s, fmu_dir, H):
+    """The co-simulation of ``s`` at step H over T (each computed once per session)."""
+    key = (s.name, H)
+    if key not in _COSIM:
+        _COSIM[key] = _cosim(s, fmu_dir, H)
+    return _COSIM[key]
+
+
+def _cosim(s, fmu_dir, H):
     s = s.with_overrides({"run.step": H, "run.output_interval": None})
     return Master(s.system(fmu_dir), H, output_interval=0.02).run(T).raise_for_status().data
 
@@ -25,6 +36,7 @@ def path_difference(a, b):
                     a["plant.y_E"].to_numpy() - b["plant.y_E"].to_numpy()).max()
 
 
+@pytest.mark.slow
 def test_cosimulation_converges_linearly_to_the_monolithic_solution(case, fmus):
     s, ref = case
     fmu_dir = fmus["plant"].parent

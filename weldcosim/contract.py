@@ -152,7 +152,11 @@ PLANT = Role("plant", "Plant",
                  _par("theta_1_0", "rad", "Initial joint 1 angle", THETA_0[0], source="start.theta_1"),
                  _par("theta_2_0", "rad", "Initial joint 2 angle", THETA_0[1], source="start.theta_2"),
                  _par("theta_3_0", "rad", "Initial joint 3 angle", THETA_0[2], source="start.theta_3"),
-             ), check=parameters.check_plant)
+             ), check=parameters.check_plant,
+    notes=(
+             'The platform centre moves like a unicycle: ẋ_P = v_P cos φ_P, ẏ_P = v_P sin φ_P, φ̇_P = '
+             'ω_P, with (v_P, ω_P) from the wheel speeds (inverse of eq. 6). The joints integrate θ̇. '
+             'x_E, y_E, φ_E follow from forward kinematics (corrected eq. 1).'))
 
 _POSE_E = ("x_E", "y_E", "phi_E")
 SENSOR = Role("sensor", "Sensor",
@@ -177,7 +181,16 @@ SENSOR = Role("sensor", "Sensor",
                   _par("v_weld", "m/s", "Welding speed along the seam", 0.0075, source="weld.speed"),
                   _par("s_0", "m", "Arc length of the reference point at the start time", 0.0, source="weld.s0"),
                   _par("range_max", "m", "Measuring range: |(e_1, e_2)| beyond it means the seam is lost", 0.05),
-              ), check=parameters.check_sensor)
+              ), check=parameters.check_sensor,
+    notes=(
+             'R moves along the seam at s = s_0 + v_weld·t and stops at the seam end (then v_R = 0 '
+             'and seam_end = true). e = Rot(−φ_E)·(R − E) (eq. 8), e_3 wrapped to (−π, π]. A torch '
+             'farther than range_max from R refuses the step (fmi2Discard): the seam is lost. The '
+             'seam string is JSON: `{"x0": m, "y0": m, "phi0": rad (or "phi0_deg"), "segments": '
+             '[...]}` with segments `{"type": "line", "length"}`, `{"type": "arc", "radius", '
+             '"angle_deg" (signed, + = left)}` or `{"type": "arc", "length", "radius", "turn": '
+             '"left"|"right"}`, and `{"type": "clothoid", "length", "kappa_start", "kappa_end"}` '
+             '(1/m).'))
 
 _MANIP_IN = (*_ERRORS, *_REF, "theta_1", "theta_2", "theta_3", "v_P", "omega_P")
 MANIPULATOR_CONTROLLER = Role(
@@ -201,7 +214,11 @@ MANIPULATOR_CONTROLLER = Role(
         *_ARM_PARAMS,
         _par("det_J_min", "m2", "Below this |det J| the joint rates use damped least squares", 1e-3),
         _par("lambda_max", "m", "Damping of the least-squares inverse at det J = 0", 0.02),
-    ), check=parameters.check_manipulator_controller)
+    ), check=parameters.check_manipulator_controller,
+    notes=(
+             'v_E, ω_E from eqs. (13), (14); the torch twist relative to the platform from corrected '
+             "eq. (17) with the platform's commanded twist; θ̇ = J⁻¹·(that) (eq. 18). Below det_J_min "
+             'a damped least-squares inverse keeps θ̇ finite and a warning is logged.'))
 
 # what the Case 2 law reads (the schedule reads no input); theta_3, dtheta_3 are inputs for
 # replacement laws that need them
@@ -238,7 +255,13 @@ PLATFORM_CONTROLLER = Role(
         *_WHEEL_PARAMS,
         _par("l_1", "m", "Length of link 1", L_1, source="robot.l_1"),
         _par("l_2", "m", "Length of link 2", L_2, source="robot.l_2"),
-    ), check=parameters.check_platform_controller)
+    ), check=parameters.check_platform_controller,
+    notes=(
+             'mode = "schedule": (v_P, ω_P) from the schedule at the time the command starts to apply '
+             '(Table 1 by default; JSON rows `[t_start, t_end, v_P, omega_P]`). mode = '
+             '"singularity_avoidance": the corrected Case 2 law (docs/model.md §6.2). Wheel speeds '
+             'from eq. (6). A watchdog refuses the step when the wheel commands jump by more than '
+             'jump_max more than jump_count times within jump_window: the loop oscillates.'))
 
 ROLES = {r.name: r for r in (PLANT, SENSOR, MANIPULATOR_CONTROLLER, PLATFORM_CONTROLLER)}
 

@@ -63,30 +63,6 @@ steps after the FMUs that drive its direct-feedthrough inputs.
 |---|---|---|
 """
 
-ROLE_NOTES = {
-    "plant": "The platform centre moves like a unicycle: ẋ_P = v_P cos φ_P, ẏ_P = v_P sin φ_P, φ̇_P = ω_P, "
-             "with (v_P, ω_P) from the wheel speeds (inverse of eq. 6). The joints integrate θ̇. "
-             "x_E, y_E, φ_E follow from forward kinematics (corrected eq. 1).",
-    "sensor": "R moves along the seam at s = s_0 + v_weld·t and stops at the seam end (then v_R = 0 and "
-              "seam_end = true). e = Rot(−φ_E)·(R − E) (eq. 8), e_3 wrapped to (−π, π]. A torch farther "
-              "than range_max from R refuses the step (fmi2Discard): the seam is lost. The seam string is "
-              "JSON: `{\"x0\": m, \"y0\": m, \"phi0\": rad (or \"phi0_deg\"), \"segments\": [...]}` with "
-              "segments `{\"type\": \"line\", \"length\"}`, `{\"type\": \"arc\", \"radius\", \"angle_deg\" "
-              "(signed, + = left)}` or `{\"type\": \"arc\", \"length\", \"radius\", \"turn\": \"left\"|\"right\"}`, "
-              "and `{\"type\": \"clothoid\", \"length\", \"kappa_start\", \"kappa_end\"}` (1/m).",
-    "manipulator_controller": "v_E, ω_E from eqs. (13), (14); the torch twist relative to the platform "
-                              "from corrected eq. (17) with the platform's commanded twist; θ̇ = J⁻¹·(that) "
-                              "(eq. 18). Below det_J_min a damped least-squares inverse keeps θ̇ finite and "
-                              "a warning is logged.",
-    "platform_controller": "mode = \"schedule\": (v_P, ω_P) from the schedule at the time the command starts "
-                           "to apply (Table 1 by default; JSON rows `[t_start, t_end, v_P, omega_P]`). "
-                           "mode = \"singularity_avoidance\": the corrected Case 2 law (docs/model.md §6.2). "
-                           "Wheel speeds from eq. (6). A watchdog refuses the step when the "
-                           "wheel commands jump by more than jump_max more than jump_count times within "
-                           "jump_window: the loop oscillates.",
-}
-
-
 def _fmt(v):
     if v.start is None:
         return "(calculated)"
@@ -105,7 +81,7 @@ def interfaces_markdown():
         lines.append(f"| {a}.{av} | {b}.{bv} | {'**yes**' if d else ''} |")
     for role in contract.ROLES.values():
         lines += ["", f"## {role.model_name} (instance `{role.name}`)", "", role.description + ".", "",
-                  ROLE_NOTES[role.name], "",
+                  role.notes, "",
                   "| name | causality | type | unit | default | depends on (within a step) | meaning |",
                   "|---|---|---|---|---|---|---|"]
         for v in role.variables:
