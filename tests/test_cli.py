@@ -72,3 +72,42 @@ def test_bad_fmu_parameter_and_bad_options_are_scenario_errors(tmp_path, capsys)
     afile.write_text("")
     assert main(["run", str(scenario.SCENARIO_DIR / "straight.toml"), "--out", str(afile), "--stop", "1"]) == 2
     assert "not a directory" in capsys.readouterr().err
+
+
+def test_version_and_every_option_is_described(capsys):
+    import argparse
+
+    import pytest
+
+    from weldcosim import __version__
+    from weldcosim.cli import parser
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"weldcosim {__version__}"
+    ap = parser()
+    subs = next(a for a in ap._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(subs.choices) == {"run", "validate", "build"}
+    for name, sub in subs.choices.items():
+        assert sub.description, name
+        for action in sub._actions:
+            if not isinstance(action, argparse._HelpAction):
+                assert action.help and len(action.help) > 10, (name, action.dest)
+    assert "paper_case1.toml" in subs.choices["run"].format_help()
+
+
+def test_set_overrides_any_key_and_is_checked_like_the_file(tmp_path, capsys):
+    out = tmp_path / "o"
+    rc = main(["run", str(scenario.SCENARIO_DIR / "paper_case2.toml"), "--out", str(out), "--stop", "0.5",
+               "--set", "run.step=0.05", "--set", "components.platform_controller.parameters.k_phi=0.4"])
+    assert rc == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["step_s"] == 0.05 and summary["stop_s"] == 0.5
+    text = capsys.readouterr().out
+    assert "wall time" in text and "in all" in text and "co-simulation loop" in text
+    rc = main(["run", str(scenario.SCENARIO_DIR / "paper_case2.toml"), "--out", str(out),
+               "--set", "components.platform_controller.parameters.k_phi=fast"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "overridden: components.platform_controller.parameters.k_phi" in err
+    assert "expected a number [1/s], found 'fast'" in err
+    assert main(["run", str(scenario.SCENARIO_DIR / "paper_case2.toml"), "--set", "run.stpe=1"]) == 2
+    assert "did you mean" in capsys.readouterr().err

@@ -206,3 +206,34 @@ to = "manipulator_controller.v_P"
     system = s.system(fmus["plant"].parent)
     into = [c for c in system.connections if (c.dst, c.dst_var) == ("manipulator_controller", "v_P")]
     assert len(into) == 1 and into[0].src == "plant"
+
+
+def test_overrides_use_dotted_keys_and_the_checks_of_the_file():
+    s = sc.load(sc.SCENARIO_DIR / "paper_case1.toml")
+    o = s.with_overrides({"run.step": 0.002, "components.platform_controller.parameters.k_phi": 0.4,
+                          "seam.segments[1].radius": 0.25, "run.output_interval": None})
+    assert o.step == 0.002 and o.output_interval is None
+    assert o.components["platform_controller"].parameters["k_phi"] == 0.4
+    assert o.seam.length != s.seam.length and o.seam.segments[1] != s.seam.segments[1]
+    assert s.step == 0.001 and s.output_interval == 0.01          # the original is unchanged
+    assert list(o.overrides) == ["run.step", "components.platform_controller.parameters.k_phi",
+                                 "seam.segments[1].radius", "run.output_interval"]
+    # the same messages as a file, naming the overridden keys
+    with pytest.raises(sc.ScenarioError, match=r"paper_case1.toml \(overridden: run.step\): run.output_interval: "
+                                               r"expected a multiple of the step 0.003 s"):
+        s.with_overrides({"run.step": 0.003})
+    with pytest.raises(sc.ScenarioError, match=r"run.step: expected a number > 0, found -1"):
+        s.with_overrides({"run.step": -1})
+    with pytest.raises(sc.ScenarioError, match=r"components.platform_controller.parameters.jump_count: "
+                                               r"expected an integer"):
+        s.with_overrides({"components.platform_controller.parameters.jump_count": 2.5})
+    with pytest.raises(sc.ScenarioError, match=r"set by the scenario's \[robot\] table"):
+        s.with_overrides({"components.plant.parameters.l_1": 0.3})
+    with pytest.raises(sc.ScenarioError, match=r"no element \[9\]"):
+        s.with_overrides({"seam.segments[9].radius": 0.3})
+    with pytest.raises(sc.ScenarioError, match=r"unknown key \(did you mean 'weld'\?\)"):
+        s.with_overrides({"wled.speed": 0.01})
+    # robot keys reach every FMU that has the parameter
+    r = s.with_overrides({"robot.l_1": 0.26, "start": {"on_seam": {}}})
+    assert r.parameters("plant")["l_1"] == r.parameters("platform_controller")["l_1"] == 0.26
+    assert r.parameters("sensor").keys() >= {"seam", "v_weld", "s_0"} and "l_1" not in r.parameters("sensor")

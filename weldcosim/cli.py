@@ -46,19 +46,12 @@ def parse_set(text: str) -> tuple[str, object]:
         return key, value.strip()
 
 
-def _positive(option: str, value: float | None) -> None:
-    if value is not None and not (math.isfinite(value) and value > 0):
-        raise sc.ScenarioError(f"{option}: expected a positive number of seconds, found {value}")
-
-
 def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
     """The scenario with the command line's overrides applied (checked like the file)."""
     s = sc.load(path)
     if args is None:
         return s
     changes: dict[str, object] = dict(parse_set(t) for t in (args.set or []))
-    _positive("--step", args.step)
-    _positive("--stop", args.stop)
     if args.step is not None:
         changes["run.step"] = args.step
         interval = s.output_interval
