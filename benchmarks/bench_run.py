@@ -31,9 +31,11 @@ def main():
             res = m.run(args.stop).raise_for_status()
             rates.append(res.steps / res.timings.loop)
             whole.append(res.steps / res.timings.total)
+            steps, total = res.steps, res.timings.total
+            del res                  # one run's results in memory at a time (peak RSS)
         print(f"  co-simulation, {label:18s}: {max(rates):8.0f} macro steps/s (best of {args.repeat}; "
-              f"median {sorted(rates)[len(rates) // 2]:.0f}), loop {res.steps / max(rates):.2f} s, "
-              f"whole run {res.timings.total:.2f} s ({max(whole):.0f} steps/s counting load and initialization)")
+              f"median {sorted(rates)[len(rates) // 2]:.0f}), loop {steps / max(rates):.2f} s, "
+              f"whole run {total:.2f} s ({max(whole):.0f} steps/s counting load and initialization)")
     t0 = time.perf_counter()
     monolithic.simulate(s, 0.001, stop=args.stop)
     wall = time.perf_counter() - t0

@@ -11,10 +11,13 @@ written), 2 a wrong scenario, option or FMU.
 """
 from __future__ import annotations
 
+import time
+
+_IMPORTED = time.perf_counter()       # the command's wall time counts its imports too
+
 import argparse
 import math
 import sys
-import time
 import tomllib
 from pathlib import Path
 from typing import Sequence
@@ -70,7 +73,7 @@ def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
 def cmd_run(args: argparse.Namespace) -> int:
     from .results import format_summary
     from .runner import ProgressBar, run_scenario
-    t0 = time.perf_counter()
+    t0 = args.started
     s = _load(args.scenario, args)
     out = Path(args.out) if args.out else Path.cwd() / "runs" / s.name
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}")
@@ -175,7 +178,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv : sequence of str, optional
         Arguments (default: ``sys.argv[1:]``).
     """
+    global _IMPORTED
+    started, _IMPORTED = (_IMPORTED if _IMPORTED is not None else time.perf_counter()), None
     args = parser().parse_args(argv)
+    args.started = started
     try:
         return args.func(args)
     except (sc.ScenarioError, MasterError) as exc:
