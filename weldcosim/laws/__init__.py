@@ -5,3 +5,6 @@ imports among its siblings and works on plain floats: the FMU builder copies
 this package into each FMU under a name unique to the build, and the
 monolithic reference simulation calls the same functions.
 """
+
+__all__ = ["arm", "avoidance", "jsontext", "parameters", "platform", "platform_modes", "schedule", "seam",
+           "tracking"]

@@ -9,13 +9,26 @@ from __future__ import annotations
 
 import math
 
+__all__ = ["UnreachableError", "forward", "world_torch", "wrist", "jacobian", "det_jacobian", "inverse",
+           "joint_rates", "wrist_velocity"]
+
 
 class UnreachableError(ValueError):
     """Raised when inverse kinematics has no solution."""
 
 
-def forward(theta_1, theta_2, theta_3, l_1, l_2, l_3):
-    """Torch pose in frame 1.
+def forward(theta_1: float, theta_2: float, theta_3: float,
+            l_1: float, l_2: float, l_3: float) -> tuple[float, float, float]:
+    """Torch pose in frame 1 (eq. 1).
+
+    Parameters
+    ----------
+    theta_1 : float
+        Joint 1 angle, from the platform heading x1 [rad].
+    theta_2, theta_3 : float
+        Joint 2 and joint 3 angles, relative [rad].
+    l_1, l_2, l_3 : float
+        Link lengths [m].
 
     Returns
     -------
@@ -30,23 +43,69 @@ def forward(theta_1, theta_2, theta_3, l_1, l_2, l_3):
     return x, y, psi
 
 
-def world_torch(x_P, y_P, phi_P, theta_1, theta_2, theta_3, l_1, l_2, l_3):
-    """Torch tip (x_E, y_E) [m] in the world and the heading phi_E [rad] of the
-    virtual unicycle E = phi_P + psi - pi/2 (ERRATA section 0)."""
+def world_torch(x_P: float, y_P: float, phi_P: float, theta_1: float, theta_2: float, theta_3: float,
+                l_1: float, l_2: float, l_3: float) -> tuple[float, float, float]:
+    """Torch tip and heading of the virtual unicycle E in the world (ERRATA section 0).
+
+    Parameters
+    ----------
+    x_P, y_P : float
+        Platform centre (joint 1) in the world [m].
+    phi_P : float
+        Platform heading [rad].
+    theta_1, theta_2, theta_3 : float
+        Joint angles (theta_1 from the platform heading, the others relative) [rad].
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    (x_E, y_E, phi_E) : tuple of float
+        Torch tip [m] and heading phi_E = phi_P + psi - pi/2 [rad].
+    """
     x, y, psi = forward(theta_1, theta_2, theta_3, l_1, l_2, l_3)
     c, s = math.cos(phi_P), math.sin(phi_P)
     return x_P + c * x - s * y, y_P + s * x + c * y, phi_P + psi - 0.5 * math.pi
 
 
-def wrist(theta_1, theta_2, l_1, l_2):
-    """Position of joint J3 (the wrist) in frame 1 (eq. 22) [m]."""
+def wrist(theta_1: float, theta_2: float, l_1: float, l_2: float) -> tuple[float, float]:
+    """Position of joint J3 (the wrist) in frame 1 (eq. 22).
+
+    Parameters
+    ----------
+    theta_1 : float
+        Joint 1 angle [rad].
+    theta_2 : float
+        Joint 2 angle (relative) [rad].
+    l_1, l_2 : float
+        Lengths of links 1 and 2 [m].
+
+    Returns
+    -------
+    (x, y) : tuple of float
+        Wrist position in frame 1 [m].
+    """
     a12 = theta_1 + theta_2
     return (l_1 * math.cos(theta_1) + l_2 * math.cos(a12),
             l_1 * math.sin(theta_1) + l_2 * math.sin(a12))
 
 
-def jacobian(theta_1, theta_2, theta_3, l_1, l_2, l_3):
-    """Jacobian d(x, y, psi)/d(theta) as a 3x3 tuple of rows (paper's J)."""
+def jacobian(theta_1: float, theta_2: float, theta_3: float, l_1: float, l_2: float,
+             l_3: float) -> tuple[tuple[float, float, float], ...]:
+    """Jacobian d(x, y, psi)/d(theta) of the torch pose (the paper's J).
+
+    Parameters
+    ----------
+    theta_1, theta_2, theta_3 : float
+        Joint angles [rad].
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    tuple of 3 tuples of float
+        The rows of J: d x / d theta [m/rad], d y / d theta [m/rad], d psi / d theta (ones).
+    """
     a1 = theta_1
     a12 = a1 + theta_2
     a123 = a12 + theta_3
@@ -59,16 +118,44 @@ def jacobian(theta_1, theta_2, theta_3, l_1, l_2, l_3):
     )
 
 
-def det_jacobian(theta_2, l_1, l_2):
-    """det J = l_1 l_2 sin(theta_2) [m^2]; zero at the singularity theta_2 in {0, pi}."""
+def det_jacobian(theta_2: float, l_1: float, l_2: float) -> float:
+    """det J = l_1 l_2 sin(theta_2); zero at the singularity theta_2 in {0, pi}.
+
+    Parameters
+    ----------
+    theta_2 : float
+        Joint 2 angle [rad].
+    l_1, l_2 : float
+        Lengths of links 1 and 2 [m].
+
+    Returns
+    -------
+    float
+        det J [m^2].
+    """
     return l_1 * l_2 * math.sin(theta_2)
 
 
-def inverse(x, y, psi, l_1, l_2, l_3):
+def inverse(x: float, y: float, psi: float, l_1: float, l_2: float,
+            l_3: float) -> tuple[float, float, float]:
     """Joint angles putting the torch at (x, y) with direction psi (frame 1).
 
     Corrected eqs. (2)-(4): the law of cosines is applied to the wrist J3, and
     the elbow branch theta_2 in [0, pi] (the branch of Table 2) is returned.
+
+    Parameters
+    ----------
+    x, y : float
+        Torch tip in frame 1 [m].
+    psi : float
+        Torch direction in frame 1 [rad].
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    (theta_1, theta_2, theta_3) : tuple of float
+        Joint angles [rad], theta_2 in [0, pi].
 
     Raises
     ------
@@ -91,8 +178,9 @@ def inverse(x, y, psi, l_1, l_2, l_3):
     return theta_1, theta_2, theta_3
 
 
-def joint_rates(theta_1, theta_2, theta_3, v_x, v_y, omega, l_1, l_2, l_3,
-                det_J_min=0.0, lambda_max=0.0):
+def joint_rates(theta_1: float, theta_2: float, theta_3: float, v_x: float, v_y: float, omega: float,
+                l_1: float, l_2: float, l_3: float, det_J_min: float = 0.0,
+                lambda_max: float = 0.0) -> tuple[float, float, float, bool]:
     """Joint rates for a torch twist relative to the platform (eqs. 5, 18).
 
     Solves J dtheta = (v_x, v_y, omega) in closed form through the wrist: the
@@ -101,6 +189,21 @@ def joint_rates(theta_1, theta_2, theta_3, v_x, v_y, omega, l_1, l_2, l_3,
     ``det_J_min`` the two-link inverse is replaced by a damped least-squares
     inverse with damping lambda^2 = lambda_max^2 (1 - (det/det_J_min)^2), which
     stays finite at the singularity.
+
+    Parameters
+    ----------
+    theta_1, theta_2, theta_3 : float
+        Joint angles [rad].
+    v_x, v_y : float
+        Torch velocity relative to the platform, in frame 1 [m/s].
+    omega : float
+        Torch yaw rate relative to the platform [rad/s].
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+    det_J_min : float
+        Below this |det J| [m^2] the damped inverse is used (0: never).
+    lambda_max : float
+        Damping at det J = 0 [m].
 
     Returns
     -------
@@ -140,8 +243,24 @@ def joint_rates(theta_1, theta_2, theta_3, v_x, v_y, omega, l_1, l_2, l_3,
     return dth1, dth2, omega - dth1 - dth2, damped
 
 
-def wrist_velocity(theta_1, theta_2, dtheta_1, dtheta_2, l_1, l_2):
-    """Velocity of J3 relative to the platform, in frame 1 (eq. 25, reduced) [m/s]."""
+def wrist_velocity(theta_1: float, theta_2: float, dtheta_1: float, dtheta_2: float,
+                   l_1: float, l_2: float) -> tuple[float, float]:
+    """Velocity of J3 relative to the platform, in frame 1 (eq. 25, reduced).
+
+    Parameters
+    ----------
+    theta_1, theta_2 : float
+        Joint 1 and joint 2 angles [rad].
+    dtheta_1, dtheta_2 : float
+        Joint 1 and joint 2 rates [rad/s].
+    l_1, l_2 : float
+        Lengths of links 1 and 2 [m].
+
+    Returns
+    -------
+    (v_x, v_y) : tuple of float
+        Wrist velocity in frame 1 [m/s].
+    """
     a12 = theta_1 + theta_2
     s1, c1 = math.sin(theta_1), math.cos(theta_1)
     s12, c12 = math.sin(a12), math.cos(a12)

@@ -16,37 +16,115 @@ import math
 
 from . import arm
 
+__all__ = ["compensation_speed", "switch", "wrist_absolute_velocity", "platform_twist", "reach"]
 
-def compensation_speed(theta_2, theta_saf, v_comp_in, v_comp_out):
-    """v_Comp [m/s]: v_comp_in inside [theta_saf, pi - theta_saf], v_comp_out outside."""
+
+def compensation_speed(theta_2: float, theta_saf: float, v_comp_in: float, v_comp_out: float) -> float:
+    """The compensation speed v_Comp: v_comp_in inside [theta_saf, pi - theta_saf], v_comp_out outside.
+
+    Parameters
+    ----------
+    theta_2 : float
+        Joint 2 angle [rad].
+    theta_saf : float
+        Half-width of the unsafe bands at 0 and pi [rad].
+    v_comp_in, v_comp_out : float
+        Compensation speed inside and outside the safe band [m/s].
+
+    Returns
+    -------
+    float
+        v_Comp [m/s].
+    """
     if theta_saf <= theta_2 <= math.pi - theta_saf:
         return v_comp_in
     return v_comp_out
 
 
-def switch(theta_2, delta):
-    """Sign rule s(theta_2): +1 stretched (theta_2 < pi/2), -1 folded; linear in a
-    boundary layer of half-width delta [rad] around pi/2."""
+def switch(theta_2: float, delta: float) -> float:
+    """Sign rule s(theta_2): +1 stretched (theta_2 < pi/2), -1 folded, linear in a boundary layer.
+
+    Parameters
+    ----------
+    theta_2 : float
+        Joint 2 angle [rad].
+    delta : float
+        Half-width of the boundary layer around pi/2 [rad]; 0 or less gives the relay.
+
+    Returns
+    -------
+    float
+        s in [-1, 1] (an int -1, 0 or 1 for the relay).
+    """
     u = 0.5 * math.pi - theta_2
     if delta <= 0.0:
         return (u > 0.0) - (u < 0.0)
     return max(-1.0, min(1.0, u / delta))
 
 
-def wrist_absolute_velocity(theta_1, theta_2, dtheta_1, dtheta_2, v_P, omega_P, l_1, l_2):
-    """Absolute velocity of J3 expressed in frame 1 [m/s]: platform transport
-    (v_P along x_1 plus omega_P x 1P_J3) plus the arm's relative velocity."""
+def wrist_absolute_velocity(theta_1: float, theta_2: float, dtheta_1: float, dtheta_2: float,
+                            v_P: float, omega_P: float, l_1: float, l_2: float) -> tuple[float, float]:
+    """Absolute velocity of J3 expressed in frame 1.
+
+    The platform transport (v_P along x_1 plus omega_P x 1P_J3) plus the arm's
+    relative velocity.
+
+    Parameters
+    ----------
+    theta_1, theta_2 : float
+        Joint 1 and joint 2 angles [rad].
+    dtheta_1, dtheta_2 : float
+        Joint 1 and joint 2 rates [rad/s].
+    v_P : float
+        Platform forward speed [m/s].
+    omega_P : float
+        Platform yaw rate [rad/s].
+    l_1, l_2 : float
+        Lengths of links 1 and 2 [m].
+
+    Returns
+    -------
+    (v_x, v_y) : tuple of float
+        Absolute wrist velocity in frame 1 [m/s].
+    """
     x, y = arm.wrist(theta_1, theta_2, l_1, l_2)
     vx, vy = arm.wrist_velocity(theta_1, theta_2, dtheta_1, dtheta_2, l_1, l_2)
     return v_P - omega_P * y + vx, omega_P * x + vy
 
 
-def platform_twist(theta_1, theta_2, dtheta_1, dtheta_2, v_P, omega_P,
-                   l_1, l_2, theta_saf, v_comp_in, v_comp_out, k_phi, delta):
-    """Commanded platform twist (v_P [m/s], omega_P [rad/s]) of the Case 2 law.
+def platform_twist(theta_1: float, theta_2: float, dtheta_1: float, dtheta_2: float, v_P: float,
+                   omega_P: float, l_1: float, l_2: float, theta_saf: float, v_comp_in: float,
+                   v_comp_out: float, k_phi: float, delta: float) -> tuple[float, float]:
+    """Commanded platform twist of the Case 2 law.
 
     ``v_P, omega_P`` are the twist the platform realised while the arm moved
     with ``dtheta``: together they give J3's absolute velocity.
+
+    Parameters
+    ----------
+    theta_1, theta_2 : float
+        Joint 1 and joint 2 angles [rad].
+    dtheta_1, dtheta_2 : float
+        Joint 1 and joint 2 rates applied over the last step [rad/s].
+    v_P : float
+        Platform forward speed realised over the last step [m/s].
+    omega_P : float
+        Platform yaw rate realised over the last step [rad/s].
+    l_1, l_2 : float
+        Lengths of links 1 and 2 [m].
+    theta_saf : float
+        The safe band of theta_2 is [theta_saf, pi - theta_saf] [rad].
+    v_comp_in, v_comp_out : float
+        Compensation speed inside and outside the safe band [m/s].
+    k_phi : float
+        Heading gain [1/s].
+    delta : float
+        Half-width of the sign rule's boundary layer [rad].
+
+    Returns
+    -------
+    (v_P, omega_P) : tuple of float
+        Commanded forward speed [m/s] and yaw rate [rad/s].
     """
     vjx, vjy = wrist_absolute_velocity(theta_1, theta_2, dtheta_1, dtheta_2,
                                        v_P, omega_P, l_1, l_2)
@@ -66,6 +144,19 @@ def platform_twist(theta_1, theta_2, dtheta_1, dtheta_2, v_P, omega_P,
     return vdx, k_phi * alpha
 
 
-def reach(theta_2, l_1, l_2):
-    """R = |J1 J3| (eq. 19) [m]."""
+def reach(theta_2: float, l_1: float, l_2: float) -> float:
+    """Distance R = |J1 J3| from joint 1 to the wrist (eq. 19).
+
+    Parameters
+    ----------
+    theta_2 : float
+        Joint 2 angle [rad].
+    l_1, l_2 : float
+        Lengths of links 1 and 2 [m].
+
+    Returns
+    -------
+    float
+        R [m].
+    """
     return math.sqrt(l_1 * l_1 + l_2 * l_2 + 2.0 * l_1 * l_2 * math.cos(theta_2))

@@ -20,9 +20,19 @@ __all__ = ["ParameterError", "check_plant", "check_sensor", "check_manipulator_c
 
 
 class ParameterError(ValueError):
-    """A parameter value is invalid; ``name`` is the parameter."""
+    """A parameter value is invalid; ``name`` is the parameter.
 
-    def __init__(self, name, value, expected):
+    Parameters
+    ----------
+    name : str
+        The parameter.
+    value : object
+        Its value (long strings are shortened in the message).
+    expected : str
+        What was expected, in words (``"a finite value > 0"``).
+    """
+
+    def __init__(self, name: str, value: object, expected: str) -> None:
         shown = value if not isinstance(value, str) or len(value) < 60 else value[:57] + "..."
         super().__init__(f"parameter {name} = {shown!r}: expected {expected}")
         self.name, self.expected = name, expected
@@ -54,7 +64,23 @@ def _angle_below_right(p, *names):
 
 
 def check_plant(p: dict) -> dict:
-    """Plant: positive lengths, finite start pose."""
+    """Check the plant's parameters: positive lengths, a finite start pose.
+
+    Parameters
+    ----------
+    p : dict
+        Every parameter's value by name (SI units).
+
+    Returns
+    -------
+    dict
+        Empty: nothing derived.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first invalid parameter and what was expected.
+    """
     _positive(p, "l_1", "l_2", "l_3", "b", "r")
     for n in ("x_P0", "y_P0", "phi_P0", "theta_1_0", "theta_2_0", "theta_3_0"):
         _real(p, n)
@@ -62,7 +88,23 @@ def check_plant(p: dict) -> dict:
 
 
 def check_sensor(p: dict) -> dict:
-    """Sensor: a valid seam, positive speed and range, s_0 within the seam; derives ``seam``."""
+    """Check the sensor's parameters: a valid seam, positive speed and range, s_0 within the seam.
+
+    Parameters
+    ----------
+    p : dict
+        Every parameter's value by name (SI units).
+
+    Returns
+    -------
+    dict
+        ``{"seam": Seam}``: the parsed seam.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first invalid parameter and what was expected.
+    """
     try:
         seam = Seam.from_json(p["seam"])
     except SeamError as exc:
@@ -74,14 +116,46 @@ def check_sensor(p: dict) -> dict:
 
 
 def check_manipulator_controller(p: dict) -> dict:
-    """Manipulator controller: positive gains and lengths, damping >= 0."""
+    """Check the manipulator controller's parameters: positive gains and lengths, damping >= 0.
+
+    Parameters
+    ----------
+    p : dict
+        Every parameter's value by name (SI units).
+
+    Returns
+    -------
+    dict
+        Empty: nothing derived.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first invalid parameter and what was expected.
+    """
     _positive(p, "k_1", "k_3", "l_1", "l_2", "l_3", "det_J_min")
     _at_least_zero(p, "lambda_max")
     return {}
 
 
 def check_platform_controller(p: dict) -> dict:
-    """Platform controller: a known mode, a valid schedule, positive gains; derives ``schedule``."""
+    """Check the platform controller's parameters: a known mode, a valid schedule, positive gains.
+
+    Parameters
+    ----------
+    p : dict
+        Every parameter's value by name (SI units).
+
+    Returns
+    -------
+    dict
+        ``{"schedule": Schedule}``: the parsed schedule.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first invalid parameter and what was expected.
+    """
     if p["mode"] not in MODES:
         raise ParameterError("mode", p["mode"], f"one of {', '.join(MODES)}")
     try:

@@ -14,7 +14,7 @@ from typing import Callable, Mapping, NamedTuple
 
 from . import avoidance
 
-__all__ = ["PlatformInputs", "Mode", "MODES"]
+__all__ = ["PlatformInputs", "Mode", "MODES", "TwistLaw"]
 
 
 class PlatformInputs(NamedTuple):
@@ -28,11 +28,20 @@ class PlatformInputs(NamedTuple):
 
 
 TwistLaw = Callable[[float, PlatformInputs, Mapping[str, object], Mapping[str, object]], tuple[float, float]]
+"""A platform law: (t [s], inputs, parameters, derived) -> (v_P [m/s], omega_P [rad/s])."""
 
 
 @dataclass(frozen=True)
 class Mode:
-    """A platform law and a line saying what it is (for the documentation)."""
+    """A platform law and a line saying what it is (for the documentation).
+
+    Attributes
+    ----------
+    law : TwistLaw
+        ``law(t, inputs, parameters, derived) -> (v_P [m/s], omega_P [rad/s])``.
+    description : str
+        One line for the parameter's description and docs/interfaces.md.
+    """
     law: TwistLaw
     description: str
 

@@ -11,6 +11,8 @@ import math
 
 from . import jsontext
 
+__all__ = ["Schedule", "ScheduleError", "TABLE_1"]
+
 TABLE_1 = [
     [0.0, 20.0, 0.00659, 0.0],
     [20.0, 60.0, 0.01973, 0.0393],
@@ -32,9 +34,16 @@ class Schedule:
     Parameters
     ----------
     rows : list of [t_start, t_end, v_P, omega_P]
+        Rows in s, s, m/s, rad/s, contiguous in time (each row starts where
+        the previous one ends).
+
+    Raises
+    ------
+    ScheduleError
+        Naming the first malformed row.
     """
 
-    def __init__(self, rows):
+    def __init__(self, rows: list[list[float]]) -> None:
         if not isinstance(rows, list) or not rows:
             raise ScheduleError("schedule: expected a non-empty list of rows [t_start, t_end, v_P, omega_P]")
         prev_end = None
@@ -52,16 +61,49 @@ class Schedule:
         self.rows = [list(map(float, r)) for r in rows]
         self._starts = [r[0] for r in self.rows]
 
-    def at(self, t):
-        """Commanded twist (v_P [m/s], omega_P [rad/s]) at time t [s]."""
+    def at(self, t: float) -> tuple[float, float]:
+        """Commanded twist at time t (zero before the first and after the last row).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        (v_P, omega_P) : tuple of float
+            Forward speed [m/s] and yaw rate [rad/s].
+        """
         i = bisect.bisect_right(self._starts, t + _EPS) - 1
         if i < 0 or t + _EPS >= self.rows[i][1]:
             return 0.0, 0.0
         return self.rows[i][2], self.rows[i][3]
 
-    def to_json(self):
+    def to_json(self) -> str:
+        """The rows as a compact JSON string (the platform controller's ``schedule`` parameter).
+
+        Returns
+        -------
+        str
+        """
         return jsontext.dumps(self.rows)
 
     @classmethod
-    def from_json(cls, text):
+    def from_json(cls, text: str) -> Schedule:
+        """Parse a schedule from its JSON rows.
+
+        Parameters
+        ----------
+        text : str
+            JSON ``[[t_start, t_end, v_P, omega_P], ...]``.
+
+        Returns
+        -------
+        Schedule
+
+        Raises
+        ------
+        ScheduleError
+            If ``text`` is not valid JSON or the rows are malformed.
+        """
         return cls(jsontext.loads(text, ScheduleError, "schedule"))

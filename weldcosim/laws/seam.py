@@ -24,6 +24,8 @@ import math
 from . import jsontext
 from .platform import unicycle_step
 
+__all__ = ["Seam", "SeamError", "PAPER_SEAM", "MAX_CURVATURE"]
+
 
 class SeamError(ValueError):
     """A seam description is malformed; the message names the offending key."""
@@ -117,11 +119,27 @@ class Seam:
 
     Parameters
     ----------
-    spec : dict
-        Seam description (see the module docstring).
+    spec : dict or Seam
+        Seam description (see the module docstring), or a seam to copy.
+
+    Attributes
+    ----------
+    length : float
+        Arc length of the seam [m].
+    segments : list of (length, kappa_start, kappa_end)
+        The segments [m, 1/m, 1/m].
+    junctions : list of float
+        Arc length at each segment start and at the end [m].
+    end : (x, y, phi)
+        The end pose [m, m, rad].
+
+    Raises
+    ------
+    SeamError
+        Naming the offending key.
     """
 
-    def __init__(self, spec):
+    def __init__(self, spec: dict | Seam) -> None:
         if isinstance(spec, Seam):
             spec = spec.spec
         if not isinstance(spec, dict):
@@ -173,10 +191,15 @@ class Seam:
             cy += w * math.sin(a)
         return x0 + u * cx, y0 + u * cy, phi
 
-    def at(self, s):
+    def at(self, s: float) -> tuple[float, float, float, float]:
         """Point, heading and curvature at arc length s.
 
         Beyond the ends the seam is extended along its end tangents.
+
+        Parameters
+        ----------
+        s : float
+            Arc length [m].
 
         Returns
         -------
@@ -196,9 +219,20 @@ class Seam:
         x, y, phi = self._along(piece, u)
         return x, y, phi, piece[1] + piece[2] * u
 
-    def reference(self, s_0, v_weld, t):
-        """The reference point R moving along the seam at v_weld from s_0 (eq. 7);
-        it stops at the seam end.
+    def reference(self, s_0: float, v_weld: float,
+                  t: float) -> tuple[float, float, float, float, float, float, bool]:
+        """The reference point R moving along the seam at v_weld from s_0 (eq. 7).
+
+        It stops at the seam end.
+
+        Parameters
+        ----------
+        s_0 : float
+            Arc length at t = 0 [m].
+        v_weld : float
+            Welding speed [m/s].
+        t : float
+            Time [s].
 
         Returns
         -------
@@ -213,15 +247,46 @@ class Seam:
         x, y, phi, kappa = self.at(s)
         return x, y, phi, s, v_weld, v_weld * kappa, end
 
-    def sample(self, n=500):
-        """(s, x, y, phi, kappa) at n + 1 equally spaced arc lengths."""
+    def sample(self, n: int = 500) -> list[tuple[float, float, float, float, float]]:
+        """The seam at n + 1 equally spaced arc lengths.
+
+        Parameters
+        ----------
+        n : int
+            Number of intervals.
+
+        Returns
+        -------
+        list of (s, x, y, phi, kappa)
+            Arc length [m], position [m], heading [rad], curvature [1/m].
+        """
         return [(s, *self.at(s)) for s in (self.length * k / n for k in range(n + 1))]
 
-    def to_json(self):
-        """The seam description as a compact JSON string (the sensor's ``seam`` parameter)."""
+    def to_json(self) -> str:
+        """The seam description as a compact JSON string (the sensor's ``seam`` parameter).
+
+        Returns
+        -------
+        str
+        """
         return jsontext.dumps(self.spec)
 
     @classmethod
-    def from_json(cls, text):
-        """Parse a seam from its JSON description (raises SeamError)."""
+    def from_json(cls, text: str) -> Seam:
+        """Parse a seam from its JSON description.
+
+        Parameters
+        ----------
+        text : str
+            JSON seam description (see the module docstring).
+
+        Returns
+        -------
+        Seam
+
+        Raises
+        ------
+        SeamError
+            If ``text`` is not valid JSON or not a valid seam.
+        """
         return cls(jsontext.loads(text, SeamError, "seam"))
