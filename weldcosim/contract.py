@@ -47,6 +47,7 @@ UNITS = {
     "rad": {"rad": 1},
     "rad/s": {"rad": 1, "s": -1},
 }
+"""The units the FMUs declare: name -> SI base-unit exponents (FMI 2.0 BaseUnit attributes)."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,23 @@ class Variable:
 
 @dataclass(frozen=True)
 class Role:
+    """One of the four component FMUs: its variables, parameter check and documentation.
+
+    Attributes
+    ----------
+    name : str
+        Instance name in the default system (``"plant"``).
+    model_name : str
+        FMU model identifier (``"Plant"``).
+    description : str
+        One line: what the FMU is.
+    variables : tuple of Variable
+        In declaration order.
+    check : callable(dict) -> dict
+        Checks every parameter's value (laws/parameters.py); returns what the laws derive.
+    notes : str
+        What the FMU computes, for docs/interfaces.md.
+    """
     name: str               # instance name in the default system
     model_name: str         # FMU model identifier
     description: str
@@ -81,18 +99,49 @@ class Role:
     """What the FMU computes, for docs/interfaces.md."""
 
     def by_causality(self, causality: str) -> list[Variable]:
-        """The role's variables of one causality, in declaration order."""
+        """The role's variables of one causality, in declaration order.
+
+        Parameters
+        ----------
+        causality : str
+            ``"input"``, ``"output"`` or ``"parameter"``.
+
+        Returns
+        -------
+        list of Variable
+        """
         return [v for v in self.variables if v.causality == causality]
 
     def variable(self, name: str) -> Variable:
-        """The variable ``name`` (KeyError if the role has none)."""
+        """The variable ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Variable name.
+
+        Returns
+        -------
+        Variable
+
+        Raises
+        ------
+        KeyError
+            If the role has no such variable.
+        """
         for v in self.variables:
             if v.name == name:
                 return v
         raise KeyError(name)
 
     def defaults(self) -> dict:
-        """Every parameter's default value."""
+        """Every parameter's default value.
+
+        Returns
+        -------
+        dict
+            Parameter name -> its contract default (SI units).
+        """
         return {v.name: v.start for v in self.by_causality("parameter")}
 
 
@@ -241,6 +290,7 @@ PLATFORM_CONTROLLER = Role(
     ), check=parameters.check_platform_controller)
 
 ROLES = {r.name: r for r in (PLANT, SENSOR, MANIPULATOR_CONTROLLER, PLATFORM_CONTROLLER)}
+"""The four roles by instance name, in the default system's declaration order."""
 
 DERIVED_SOURCES = {v.name: v.source for r in ROLES.values() for v in r.variables if v.source}
 """Parameter name -> the scenario value that sets it, for every FMU that has that parameter."""

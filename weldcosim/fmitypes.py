@@ -34,6 +34,10 @@ def expected_text(fmi_type: str, unit: str | None = None) -> str:
         ``"Real"``, ``"Integer"``, ``"Boolean"`` or ``"String"``.
     unit : str, optional
         Unit appended in brackets.
+
+    Returns
+    -------
+    str
     """
     return _NOUNS[fmi_type] + (f" [{unit}]" if unit else "")
 

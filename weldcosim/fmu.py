@@ -14,6 +14,7 @@ FMU's own package, so their imports of each other stay relative
 from __future__ import annotations
 
 import math
+from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial
@@ -23,6 +24,8 @@ from pythonfmu.default_experiment import DefaultExperiment
 
 from .contract import ROLES, UNITS
 from .laws.parameters import ParameterError as ConfigError
+
+__all__ = ["Component"]
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
@@ -36,6 +39,12 @@ class Component(Fmi2Slave):
     inputs, parameters, states and time.  So direct-feedthrough outputs are
     right in initialization mode and after a set without a step, and the
     step loop (set inputs, doStep, get outputs) computes them exactly once.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`pythonfmu.Fmi2Slave` (``instance_name``,
+        ``resources``, ``visible``, ``logger``, ...).
     """
 
     role: str = ""
@@ -47,7 +56,7 @@ class Component(Fmi2Slave):
     author = "weldcosim"
     license = "MIT"
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.spec = ROLES[self.role]
         self.description = self.spec.description
@@ -105,25 +114,53 @@ class Component(Fmi2Slave):
         return get
 
     # --- hooks for the components ------------------------------------------------
-    def configure(self):
+    def configure(self) -> None:
         """Check the parameters (laws/parameters.py, shared with the scenario loader) and keep
-        what the equations derive from them in ``self.derived``."""
+        what the equations derive from them in ``self.derived``.
+
+        Raises
+        ------
+        ParameterError
+            Naming the invalid parameter and what was expected.
+        """
         self.params = {v.name: getattr(self, v.name) for v in self.spec.by_causality("parameter")}
         self.derived = self.spec.check(self.params)
 
-    def initialize(self):
+    def initialize(self) -> None:
         """Set the states from the parameters (called until initialization ends)."""
 
-    def advance(self, t, h):
-        """Integrate the states from t to t + h with the inputs held."""
+    def advance(self, t: float, h: float) -> None:
+        """Integrate the states from t to t + h with the inputs held.
 
-    def compute_outputs(self, t):
-        """Compute every output at time t from inputs, parameters and states (no side effects:
-        outputs are also computed when a host reads them without stepping)."""
+        Parameters
+        ----------
+        t : float
+            Start of the step [s].
+        h : float
+            Step size [s].
+        """
+
+    def compute_outputs(self, t: float) -> None:
+        """Compute every output at time t from inputs, parameters and states.
+
+        No side effects: outputs are also computed when a host reads them
+        without stepping.
+
+        Parameters
+        ----------
+        t : float
+            Time the outputs are for [s].
+        """
         raise NotImplementedError
 
-    def check_step(self, t):
-        """After a step's outputs: refuse the step (``self.stop``) if the law cannot go on."""
+    def check_step(self, t: float) -> None:
+        """After a step's outputs: refuse the step (``self.stop``) if the law cannot go on.
+
+        Parameters
+        ----------
+        t : float
+            End of the step [s].
+        """
 
     # --- FMI life cycle ---------------------------------------------------------
     def _refresh(self):
@@ -135,11 +172,29 @@ class Component(Fmi2Slave):
         self.compute_outputs(self._time)
         self._stale = False
 
-    def setup_experiment(self, start_time, stop_time, tolerance):
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        """fmi2SetupExperiment: the FMU's time starts at ``start_time``.
+
+        Parameters
+        ----------
+        start_time : float
+            [s]
+        stop_time : float or None
+            [s] (not used).
+        tolerance : float or None
+            Not used.
+        """
         self._time = float(start_time)
         self._stale = True
 
-    def exit_initialization_mode(self):
+    def exit_initialization_mode(self) -> None:
+        """fmi2ExitInitializationMode: configure, initialize the states and compute the outputs.
+
+        Raises
+        ------
+        ParameterError
+            When a parameter is invalid (logged as an error first).
+        """
         try:
             self._refresh()
         except ConfigError as exc:
@@ -147,7 +202,25 @@ class Component(Fmi2Slave):
             raise
         self._initialized = True
 
-    def do_step(self, current_time, step_size):
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """fmi2DoStep: advance the states and compute the outputs at the end of the step.
+
+        A non-finite input, a non-finite output or a step the law refuses
+        (:meth:`stop`) leaves the FMU where it was and returns False
+        (fmi2Discard), with a log message saying why.
+
+        Parameters
+        ----------
+        current_time : float
+            Start of the step [s].
+        step_size : float
+            Communication step [s].
+
+        Returns
+        -------
+        bool
+            True if the step was taken.
+        """
         for name in self._inputs:
             value = getattr(self, name)
             if isinstance(value, float) and not math.isfinite(value):
@@ -177,8 +250,19 @@ class Component(Fmi2Slave):
         self._stale = False
         return True
 
-    def stop(self, message):
-        """Refuse the step with a message (the law detected an unrecoverable condition)."""
+    def stop(self, message: str) -> None:
+        """Refuse the step with a message (the law detected an unrecoverable condition).
+
+        Parameters
+        ----------
+        message : str
+            Logged with the refused step.
+
+        Raises
+        ------
+        ValueError
+            Always: :meth:`do_step` turns it into fmi2Discard.
+        """
         raise ValueError(message)
 
     # --- FMU state: the variables plus what the equations keep besides ----------------
@@ -195,7 +279,20 @@ class Component(Fmi2Slave):
         self._stale = False          # outputs were restored as they were
 
     # --- model description --------------------------------------------------------
-    def to_xml(self, model_options=dict()):
+    def to_xml(self, model_options: dict = dict()) -> Element:
+        """The modelDescription.xml: pythonfmu's, with units, capabilities and the contract's ModelStructure.
+
+        Parameters
+        ----------
+        model_options : dict
+            pythonfmu's model options (capability flags), overridden by this
+            FMU's capabilities.
+
+        Returns
+        -------
+        xml.etree.ElementTree.Element
+            The ``fmiModelDescription`` root.
+        """
         options = dict(model_options)
         options.update(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
                        canGetAndSetFMUstate=True, canSerializeFMUstate=True)

@@ -33,7 +33,7 @@ from .running import FMI_STATUS, RunningFMU, UnitCallError
 from .schemes import SCHEMES, GaussSeidel, Jacobi, Scheme, scheme as make_scheme
 from .system import Connection, Instance, MasterError, System, split_ref, unit_of
 
-__all__ = ["Master", "Execution", "RunResult", "Timings", "SimulationError", "MAX_STEPS",
+__all__ = ["Master", "Execution", "RunResult", "Timings", "SimulationError", "MAX_STEPS", "LogFunction",
            # the system and the schemes, for one import
            "System", "Instance", "Connection", "MasterError", "unit_of", "Scheme", "GaussSeidel", "Jacobi",
            "SCHEMES", "Observer", "Recorder"]
@@ -41,6 +41,7 @@ __all__ = ["Master", "Execution", "RunResult", "Timings", "SimulationError", "MA
 MAX_STEPS = 10**9                  # beyond this a run is a typo in step or stop time
 
 LogFunction = Callable[[str, str, str, str], None]
+"""Receives every FMU log message: ``log(instance, status, category, message)``."""
 
 
 class SimulationError(MasterError):
@@ -48,6 +49,13 @@ class SimulationError(MasterError):
 
     ``result`` is the :class:`RunResult`, ``results`` its data, ``time`` and
     ``instance`` where it stopped.
+
+    Parameters
+    ----------
+    message : str
+        Why the run stopped.
+    result : RunResult, optional
+        The run's result.
     """
 
     def __init__(self, message: str, result: "RunResult | None" = None) -> None:
@@ -60,7 +68,7 @@ class SimulationError(MasterError):
 
 @dataclass
 class Timings:
-    """Wall time of a run's phases [s]."""
+    """Wall time of a run's phases [s] (each field: see its comment)."""
     instantiate: float = 0.0       # extract, load and instantiate the FMUs, set parameters
     initialize: float = 0.0        # initialization mode
     loop: float = 0.0              # the macro steps
@@ -104,11 +112,27 @@ class RunResult:
 
     @property
     def completed(self) -> bool:
-        """True if the run reached its stop time."""
+        """True if the run reached its stop time.
+
+        Returns
+        -------
+        bool
+        """
         return self.status == "completed"
 
     def raise_for_status(self) -> "RunResult":
-        """Raise :class:`SimulationError` if the run did not complete; else return self."""
+        """Raise :class:`SimulationError` if the run did not complete; else return self.
+
+        Returns
+        -------
+        RunResult
+            ``self``, when it completed.
+
+        Raises
+        ------
+        SimulationError
+            With the reason and this result, when the run stopped early.
+        """
         if not self.completed:
             raise SimulationError(self.reason or self.status, self)
         return self
@@ -125,6 +149,7 @@ class Master:
     Parameters
     ----------
     system : System
+        The FMUs and their connections.
     step : float
         Communication step H [s].
     scheme : str or Scheme
@@ -137,6 +162,13 @@ class Master:
         Receives the FMUs' log messages (default: print warnings and worse).
     record : bool
         Attach the in-memory :class:`~weldcosim.observers.Recorder` (default True).
+
+    Raises
+    ------
+    MasterError
+        For a step that is not a positive number, an unknown scheme, an
+        output interval that is not a multiple of the step, an unknown
+        output, or an algebraic loop.
     """
 
     def __init__(self, system: System, step: float, scheme: str | Scheme = "gauss-seidel",
@@ -165,7 +197,7 @@ class Master:
         Parameters
         ----------
         stop_time, start_time : float
-            [s]; the last step is shortened to end exactly at ``stop_time``.
+            Stop and start time [s]; the last step is shortened to end exactly at ``stop_time``.
         observers : sequence of Observer
             Attached besides the built-in recorder.
 
@@ -194,9 +226,17 @@ class Execution:
     Parameters
     ----------
     master : Master
+        The master: system, step, scheme, order.
     start_time, stop_time : float
-        [s]
+        Start and stop time [s].
     observers : sequence of Observer
+        Everything that watches the run (the recorder included).
+
+    Raises
+    ------
+    MasterError
+        For non-finite times, no step or more than :data:`MAX_STEPS` steps
+        between them, or a shortened last step an FMU cannot take.
     """
 
     def __init__(self, master: Master, start_time: float, stop_time: float,
@@ -238,6 +278,12 @@ class Execution:
         outputs : sequence of str, optional
             ``'inst.var'`` outputs (default: every Real, Boolean and Integer output).
             Strings are not sampled.
+
+        Returns
+        -------
+        (columns, fill) : tuple
+            The column names (list of str) and ``fill(row)``, which writes the
+            current values into ``row[1:]`` (a float array of ``1 + len(columns)``).
         """
         wanted = set(outputs) if outputs is not None else None
         plan, others, cols, other_cols = [], [], [], []
@@ -262,7 +308,18 @@ class Execution:
 
     # --- the run --------------------------------------------------------------------
     def run(self) -> RunResult:
-        """instantiate → initialize → step loop → finish; returns the :class:`RunResult`."""
+        """instantiate → initialize → step loop → finish.
+
+        Returns
+        -------
+        RunResult
+            Its ``data`` is filled by :meth:`Master.run`.
+
+        Raises
+        ------
+        MasterError
+            When an observer refuses the run in its ``prepare``.
+        """
         from fmpy.fmi1 import FMICallException
         clock = _time.perf_counter
         t0 = mark = clock()

@@ -73,6 +73,7 @@ class Observer:
         Parameters
         ----------
         execution : Execution
+            The run.
         """
 
     def stepped(self, execution: "Execution", step: int, time: float) -> None:
@@ -81,8 +82,11 @@ class Observer:
         Parameters
         ----------
         execution : Execution
+            The run.
         step : int
+            Macro steps completed.
         time : float
+            Simulated time reached [s].
         """
 
     def finished(self, execution: "Execution", result: "RunResult") -> None:
@@ -91,6 +95,7 @@ class Observer:
         Parameters
         ----------
         execution : Execution
+            The run.
         result : RunResult
             Its ``data`` is not filled yet when observers are called.
         """
@@ -115,6 +120,19 @@ class Recorder(Observer):
         self.rows = 0
 
     def prepare(self, execution: "Execution") -> None:
+        """Check the interval and allocate every row the run will record.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run: its step, number of steps and sampler.
+
+        Raises
+        ------
+        MasterError
+            When the interval is not a multiple of the step, or the rows would
+            take more than :data:`MAX_RECORD_BYTES`.
+        """
         try:
             self.every = interval_steps(self.interval, execution.step) if self.interval is not None else 1
         except ValueError as exc:
@@ -138,14 +156,39 @@ class Recorder(Observer):
         self.rows += 1
 
     def started(self, execution: "Execution") -> None:
+        """Record the first row, at the start time.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        """
         self._record(execution.start_time)
 
     def stepped(self, execution: "Execution", step: int, time: float) -> None:
+        """Record a row every ``interval`` and after the last step.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        step : int
+            Macro steps completed.
+        time : float
+            Simulated time reached [s].
+        """
         if step % self.every == 0 or step == self.n_steps:
             self._record(time)
 
     def frame(self) -> pd.DataFrame | None:
-        """The recorded rows (None if the run never got as far as allocating them)."""
+        """The recorded rows as a DataFrame.
+
+        Returns
+        -------
+        pandas.DataFrame or None
+            Columns ``time`` [s] and ``<instance>.<variable>``; None if the run
+            never got as far as allocating the rows.
+        """
         if self.records is None:
             return None
         return pd.DataFrame(self.records[:self.rows], columns=self.columns)

@@ -15,6 +15,7 @@ from typing import Callable, Sequence
 import numpy as np
 from fmpy import calloc, extract, free
 from fmpy.fmi1 import FMICallException
+from fmpy.model_description import ScalarVariable
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True)
 
@@ -23,10 +24,21 @@ from .system import Connection, Instance
 __all__ = ["RunningFMU", "UnitCallError", "FMI_STATUS"]
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+"""The names of the FMI 2.0 status codes, by value."""
 
 
 class UnitCallError(Exception):
-    """An FMI call of ``unit`` returned ``status`` (discard or worse)."""
+    """An FMI call of ``unit`` returned ``status`` (discard or worse).
+
+    Parameters
+    ----------
+    unit : RunningFMU
+        The FMU that failed.
+    function : str
+        The FMI function (``"fmi2DoStep"``).
+    status : int
+        The status it returned (an index of :data:`FMI_STATUS`).
+    """
 
     def __init__(self, unit: "RunningFMU", function: str, status: int) -> None:
         name = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status)
@@ -40,6 +52,7 @@ class RunningFMU:
     Parameters
     ----------
     inst : Instance
+        The instance to load.
     log : callable
         The FMI logger callback ``(env, instance, status, category, message)``.
     """
@@ -78,6 +91,7 @@ class RunningFMU:
 
     # --- set-up -------------------------------------------------------------------
     def instantiate(self) -> None:
+        """fmi2Instantiate, with logging on, and bind the hot-loop functions of the library."""
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
         self.instantiated = True
         dll = self.fmu.dll
@@ -92,8 +106,17 @@ class RunningFMU:
 
     def wire_inputs(self, conns: Sequence[Connection], running: dict[str, "RunningFMU"],
                     reads_previous: Callable[[Connection], bool]) -> None:
-        """Prepare the copy of connected inputs; ``reads_previous(c)``: c delivers
-        the start-of-step value."""
+        """Prepare the copy of connected inputs.
+
+        Parameters
+        ----------
+        conns : sequence of Connection
+            The connections into this unit.
+        running : dict of str to RunningFMU
+            Every unit by name (the sources).
+        reads_previous : callable(Connection) -> bool
+            True if a connection delivers its source's start-of-step value.
+        """
         variables = self.inst.variables
         real = [c for c in conns if variables[c.dst_var].type == "Real"]
         # Integer, Boolean, String connections: rare, through fmpy's typed calls
@@ -129,11 +152,19 @@ class RunningFMU:
                 self.other_prev[j] = src._get(kind, s_vr)
 
     def gather(self) -> None:
+        """Copy the sources' Real outputs (newest or start-of-step) into the input buffer."""
         vals = self.in_vals
         for j, (src, i, prev) in enumerate(self.in_src):
             vals[j] = src.prev_np[i] if prev else src.out_vals[i]
 
     def push(self) -> None:
+        """Set the inputs (fmi2SetReal from the buffer, typed calls for the others).
+
+        Raises
+        ------
+        UnitCallError
+            When a set call returns discard or worse.
+        """
         if self.in_n:
             st = self._set_real(self.c, self.in_vr, self.in_n, self.in_vals)
             if st > 1:
@@ -148,11 +179,32 @@ class RunningFMU:
                 raise UnitCallError(self, f"fmi2Set{kind}", exc.status) from None
 
     def step(self, t: float, h: float) -> None:
+        """fmi2DoStep from t over h.
+
+        Parameters
+        ----------
+        t : float
+            Current communication point [s].
+        h : float
+            Communication step size [s].
+
+        Raises
+        ------
+        UnitCallError
+            When the FMU returns discard or worse.
+        """
         st = self._do_step(self.c, t, h, fmi2True)
         if st > 1:
             raise UnitCallError(self, "fmi2DoStep", st)
 
     def pull(self) -> None:
+        """Read the Real outputs into the output buffer (fmi2GetReal).
+
+        Raises
+        ------
+        UnitCallError
+            When the call returns discard or worse.
+        """
         if self.out_n:
             st = self._get_real(self.c, self.out_vr, self.out_n, self.out_vals)
             if st > 1:
@@ -164,8 +216,23 @@ class RunningFMU:
         except FMICallException as exc:
             raise UnitCallError(self, f"fmi2Get{kind}", exc.status) from None
 
-    def get_number(self, v) -> float:
-        """A Boolean or Integer output as a float (for recording)."""
+    def get_number(self, v: ScalarVariable) -> float:
+        """A Boolean or Integer output as a float (for recording).
+
+        Parameters
+        ----------
+        v : fmpy.model_description.ScalarVariable
+            The output.
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        UnitCallError
+            When the get call returns discard or worse.
+        """
         return float(self._get(v.type, v.valueReference)[0])
 
     # --- tear-down ------------------------------------------------------------------

@@ -37,11 +37,22 @@ class Scheme(ABC):
 
     @abstractmethod
     def order(self, system: System) -> list[str]:
-        """The order in which the instances step (raises MasterError if there is none).
+        """The order in which the instances step.
 
         Parameters
         ----------
         system : System
+            The system to run.
+
+        Returns
+        -------
+        list of str
+            Instance names.
+
+        Raises
+        ------
+        MasterError
+            If there is no order (an algebraic loop).
         """
 
     @abstractmethod
@@ -51,6 +62,11 @@ class Scheme(ABC):
         Parameters
         ----------
         connection : Connection
+            A connection of the system.
+
+        Returns
+        -------
+        bool
         """
 
     def stepper(self, units: Sequence[RunningFMU]) -> Callable[[float, float], None]:
@@ -60,6 +76,11 @@ class Scheme(ABC):
         ----------
         units : sequence of RunningFMU
             The running FMUs in this scheme's order, inputs wired.
+
+        Returns
+        -------
+        callable(t, h)
+            Advances every unit over [t, t + h] [s]; raises UnitCallError when an FMU fails.
         """
         keep = [u for u in units if u.read_previously]
         other = [u for u in units if u.has_previous_other]
@@ -86,9 +107,37 @@ class GaussSeidel(Scheme):
     name = "gauss-seidel"
 
     def order(self, system: System) -> list[str]:
+        """The ModelStructure order of :meth:`System.order <weldcosim.system.System.order>`.
+
+        Parameters
+        ----------
+        system : System
+            The system to run.
+
+        Returns
+        -------
+        list of str
+            Instance names.
+
+        Raises
+        ------
+        MasterError
+            On an algebraic loop.
+        """
         return system.order()
 
     def reads_previous(self, connection: Connection) -> bool:
+        """Only a ``delayed`` connection reads the previous step's value.
+
+        Parameters
+        ----------
+        connection : Connection
+            A connection of the system.
+
+        Returns
+        -------
+        bool
+        """
         return connection.delayed
 
 
@@ -97,9 +146,33 @@ class Jacobi(Scheme):
     name = "jacobi"
 
     def order(self, system: System) -> list[str]:
+        """Declaration order (it does not matter: every input reads the previous step).
+
+        Parameters
+        ----------
+        system : System
+            The system to run.
+
+        Returns
+        -------
+        list of str
+            Instance names.
+        """
         return list(system.instances)
 
     def reads_previous(self, connection: Connection) -> bool:
+        """Every connection reads the previous step's value.
+
+        Parameters
+        ----------
+        connection : Connection
+            A connection of the system.
+
+        Returns
+        -------
+        bool
+            Always True.
+        """
         return True
 
 
@@ -114,6 +187,16 @@ def scheme(value: str | Scheme) -> Scheme:
     ----------
     value : str or Scheme
         ``"gauss-seidel"``, ``"jacobi"`` or an instance.
+
+    Returns
+    -------
+    Scheme
+        A new instance for a name, else ``value`` itself.
+
+    Raises
+    ------
+    MasterError
+        For an unknown name.
     """
     if isinstance(value, Scheme):
         return value

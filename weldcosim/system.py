@@ -17,6 +17,7 @@ from typing import Iterable
 
 import fmpy
 from fmpy import read_model_description
+from fmpy.model_description import ScalarVariable
 
 from .fmitypes import check_value
 
@@ -31,8 +32,15 @@ class MasterError(Exception):
 class Connection:
     """Output ``src.src_var`` drives input ``dst.dst_var``.
 
-    ``delayed``: the input reads the value of the previous macro step (it
-    breaks an algebraic loop and imposes no step order).
+    Attributes
+    ----------
+    src, src_var : str
+        Source instance and its output.
+    dst, dst_var : str
+        Destination instance and its input.
+    delayed : bool
+        The input reads the value of the previous macro step (it breaks an
+        algebraic loop and imposes no step order).
     """
     src: str
     src_var: str
@@ -44,12 +52,18 @@ class Connection:
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}{' (delayed)' if self.delayed else ''}"
 
 
-def unit_of(v) -> str | None:
+def unit_of(v: ScalarVariable) -> str | None:
     """A variable's unit: its own, else its declared type's (FMI 2.0).
 
     Parameters
     ----------
     v : fmpy.model_description.ScalarVariable
+        A variable of a model description.
+
+    Returns
+    -------
+    str or None
+        The unit's name, None when it has none.
     """
     return v.unit or (v.declaredType.unit if v.declaredType is not None else None)
 
@@ -60,6 +74,16 @@ def split_ref(ref: str) -> tuple[str, str]:
     Parameters
     ----------
     ref : str
+        ``'<instance>.<variable>'``.
+
+    Returns
+    -------
+    (instance, variable) : tuple of str
+
+    Raises
+    ------
+    MasterError
+        When ``ref`` has no dot or an empty part.
     """
     inst, dot, var = ref.partition(".")
     if not dot or not inst or not var:
@@ -85,6 +109,12 @@ class Instance:
         The ``.fmu`` file (FMI 2.0 co-simulation, with a binary for this platform).
     parameters : dict, optional
         Parameter (or input start) values set before initialization.
+
+    Raises
+    ------
+    MasterError
+        When the file is missing, not an FMI 2.0 co-simulation FMU, has no
+        binary for this platform, or a parameter is unknown or has a wrong value.
     """
 
     def __init__(self, name: str, path: str | Path, parameters: dict | None = None) -> None:
@@ -115,14 +145,25 @@ class Instance:
             self.feedthrough[unknown.variable.name] = {d.name for d in deps if d.causality == "input"}
         self.feedthrough_inputs = set().union(*self.feedthrough.values()) if self.feedthrough else set()
 
-    def variable(self, name: str, causality: tuple[str, ...] | None = None):
+    def variable(self, name: str, causality: tuple[str, ...] | None = None) -> ScalarVariable:
         """The model variable ``name``, checked to have one of ``causality``.
 
         Parameters
         ----------
         name : str
+            Variable name.
         causality : tuple of str, optional
             Accepted causalities (``("output",)``); any when omitted.
+
+        Returns
+        -------
+        fmpy.model_description.ScalarVariable
+
+        Raises
+        ------
+        MasterError
+            When there is no such variable (suggesting the nearest name) or
+            its causality is not one of ``causality``.
         """
         v = self.variables.get(name)
         if v is None:
@@ -139,7 +180,14 @@ class Instance:
         Parameters
         ----------
         name : str
+            A parameter or input of the FMU.
         value : float, int, bool or str
+            Of the variable's FMI type.
+
+        Raises
+        ------
+        MasterError
+            When the variable is not a parameter or input, or the value does not fit its type.
         """
         v = self.variable(name, ("parameter", "input"))
         try:
@@ -150,7 +198,14 @@ class Instance:
 
 @dataclass
 class System:
-    """FMU instances and the connections between them."""
+    """FMU instances and the connections between them.
+
+    Attributes
+    ----------
+    instances : dict of str to Instance
+        By name, in declaration order.
+    connections : list of Connection
+    """
     instances: dict[str, Instance] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
 
@@ -160,10 +215,20 @@ class System:
         Parameters
         ----------
         name : str
+            Instance name, unique in the system.
         path : str or Path
             The ``.fmu`` file.
         parameters : dict, optional
             Parameter values.
+
+        Returns
+        -------
+        Instance
+
+        Raises
+        ------
+        MasterError
+            When the name is taken or the FMU cannot be used (see :class:`Instance`).
         """
         if name in self.instances:
             raise MasterError(f"instance '{name}' is defined twice")
@@ -176,6 +241,16 @@ class System:
         Parameters
         ----------
         name : str
+            Instance name.
+
+        Returns
+        -------
+        Instance
+
+        Raises
+        ------
+        MasterError
+            When there is no such instance.
         """
         if name not in self.instances:
             raise MasterError(f"no instance '{name}'{_suggest(name, self.instances)}; "
@@ -193,6 +268,11 @@ class System:
             ``'<instance>.<input>'``.
         delayed : bool
             The input reads the previous macro step's value.
+
+        Raises
+        ------
+        MasterError
+            When a variable is missing or has the wrong causality, or the types or units differ.
         """
         s_inst, s_var = split_ref(src)
         d_inst, d_var = split_ref(dst)
@@ -212,6 +292,7 @@ class System:
         Parameters
         ----------
         dst : str
+            ``'<instance>.<input>'``.
         """
         d_inst, d_var = split_ref(dst)
         self.connections = [c for c in self.connections if (c.dst, c.dst_var) != (d_inst, d_var)]
@@ -222,6 +303,16 @@ class System:
         An FMU steps after the FMUs that drive its direct-feedthrough inputs
         through connections that are not delayed; FMUs whose outputs depend on
         no input come first, ties in declaration order.
+
+        Returns
+        -------
+        list of str
+            Instance names in step order.
+
+        Raises
+        ------
+        MasterError
+            On an algebraic loop, naming one cycle of connections.
         """
         edges: dict[str, list] = {n: [] for n in self.instances}          # src -> [(dst, connection)]
         indeg = {n: 0 for n in self.instances}
