@@ -23,7 +23,13 @@ def suggestion(name: str, choices: Sequence[str]) -> str:
     Parameters
     ----------
     name : str
+        What was given.
     choices : sequence of str
+        What is allowed.
+
+    Returns
+    -------
+    str
     """
     close = difflib.get_close_matches(name, list(choices), n=1)
     return f" (did you mean '{close[0]}'?)" if close else ""
@@ -49,12 +55,36 @@ class Reader:
         self.label = label if label is not None else str(path)
 
     def err(self, key: str, msg: str) -> ScenarioError:
-        """A :class:`ScenarioError` for ``key`` of this table."""
+        """A :class:`ScenarioError` for ``key`` of this table (to raise).
+
+        Parameters
+        ----------
+        key : str
+            Key in this table (``""``: the table itself).
+        msg : str
+            What is wrong.
+
+        Returns
+        -------
+        ScenarioError
+            ``"<label>: <prefix>.<key>: <msg>"``.
+        """
         where = f"{self.prefix}.{key}" if self.prefix and key else (key or self.prefix)
         return ScenarioError(f"{self.label}: {where}: {msg}")
 
     def check_keys(self, allowed: Sequence[str]) -> None:
-        """Refuse a key that is not in ``allowed`` (suggesting the nearest)."""
+        """Refuse a key that is not in ``allowed`` (suggesting the nearest).
+
+        Parameters
+        ----------
+        allowed : sequence of str
+            The keys this table may have.
+
+        Raises
+        ------
+        ScenarioError
+            For the first unknown key.
+        """
         for k in self.table:
             if k not in allowed:
                 hint = suggestion(k, allowed) or f"; allowed: {', '.join(allowed)}"
@@ -62,7 +92,28 @@ class Reader:
 
     def number(self, key: str, default: float | None = None, positive: bool = False,
                nonneg: bool = False) -> float:
-        """A finite number (``default`` when absent; required when ``default`` is None)."""
+        """A finite number (``default`` when absent; required when ``default`` is None).
+
+        Parameters
+        ----------
+        key : str
+            Key in this table.
+        default : float, optional
+            Value when the key is absent; None makes it required.
+        positive : bool
+            Require a value > 0.
+        nonneg : bool
+            Require a value >= 0.
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        ScenarioError
+            When it is missing and required, not a finite number, or out of range.
+        """
         if key not in self.table:
             if default is None:
                 raise self.err(key, "missing; expected a number")
@@ -77,7 +128,25 @@ class Reader:
         return float(v)
 
     def angle(self, key: str, default: float | None = None) -> float:
-        """``key`` [rad] or ``key_deg`` [deg], in rad."""
+        """``key`` [rad] or ``key_deg`` [deg], in rad.
+
+        Parameters
+        ----------
+        key : str
+            Key in this table (without ``_deg``).
+        default : float, optional
+            Value [rad] when both are absent; None makes it required.
+
+        Returns
+        -------
+        float
+            The angle [rad].
+
+        Raises
+        ------
+        ScenarioError
+            When both keys are given, or the value is not a finite number.
+        """
         if key in self.table and f"{key}_deg" in self.table:
             raise self.err(key, f"give either {key} [rad] or {key}_deg [deg], not both")
         if f"{key}_deg" in self.table:
@@ -85,7 +154,26 @@ class Reader:
         return self.number(key, default)
 
     def string(self, key: str, default: str | None = None, choices: Sequence[str] | None = None) -> str:
-        """A string, optionally one of ``choices``."""
+        """A string, optionally one of ``choices``.
+
+        Parameters
+        ----------
+        key : str
+            Key in this table.
+        default : str, optional
+            Value when absent; None makes it required.
+        choices : sequence of str, optional
+            The values allowed.
+
+        Returns
+        -------
+        str
+
+        Raises
+        ------
+        ScenarioError
+            When it is missing and required, not a string, or not one of ``choices``.
+        """
         if key not in self.table:
             if default is None:
                 raise self.err(key, "missing; expected a string")
@@ -98,7 +186,25 @@ class Reader:
         return v
 
     def sub(self, key: str, required: bool = False) -> "Reader | None":
-        """The sub-table ``key`` as a Reader (None when absent and not required)."""
+        """The sub-table ``key`` as a Reader.
+
+        Parameters
+        ----------
+        key : str
+            Key in this table.
+        required : bool
+            Raise when it is absent.
+
+        Returns
+        -------
+        Reader or None
+            None when absent and not required.
+
+        Raises
+        ------
+        ScenarioError
+            When it is absent and required, or not a table.
+        """
         if key not in self.table:
             if required:
                 raise self.err(key, "missing table")
@@ -109,11 +215,41 @@ class Reader:
         return Reader(self.path, v, f"{self.prefix}.{key}" if self.prefix else key, self.label)
 
     def sub_or_empty(self, key: str) -> "Reader":
-        """The sub-table ``key``, or an empty one."""
+        """The sub-table ``key``, or an empty one.
+
+        Parameters
+        ----------
+        key : str
+            Key in this table.
+
+        Returns
+        -------
+        Reader
+
+        Raises
+        ------
+        ScenarioError
+            When it is not a table.
+        """
         return self.sub(key) or Reader(self.path, {}, f"{self.prefix}.{key}" if self.prefix else key, self.label)
 
     def file(self, key: str) -> Path:
-        """An existing file, relative to the scenario file's folder."""
+        """An existing file, relative to the scenario file's folder.
+
+        Parameters
+        ----------
+        key : str
+            Key in this table (a string: the file name).
+
+        Returns
+        -------
+        Path
+
+        Raises
+        ------
+        ScenarioError
+            When it is missing, not a string, or the file does not exist.
+        """
         p = Path(self.string(key))
         p = p if p.is_absolute() else self.path.parent / p
         if not p.is_file():

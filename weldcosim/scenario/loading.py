@@ -30,7 +30,9 @@ from .wiring import Component, build_system, check_parameters, role_parameters
 __all__ = ["Scenario", "load", "from_data", "TOP_KEYS", "ROBOT_KEYS"]
 
 TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run")
+"""The top-level keys a scenario file may have."""
 ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r")
+"""The keys of the ``[robot]`` table (lengths [m])."""
 _ROBOT_DEFAULTS = {"l_1": contract.L_1, "l_2": contract.L_2, "l_3": contract.L_3, "b": contract.B,
                    "r": contract.R_WHEEL}
 
@@ -95,7 +97,12 @@ class Scenario:
 
     @property
     def label(self) -> str:
-        """How messages name this scenario: the file, and the keys overridden."""
+        """How messages name this scenario: the file, and the keys overridden.
+
+        Returns
+        -------
+        str
+        """
         if not self.overrides:
             return str(self.path)
         return f"{self.path} (overridden: {', '.join(self.overrides)})"
@@ -128,7 +135,13 @@ class Scenario:
         return from_data(data, self.path, done)
 
     def curvature_jump_times(self) -> list[float]:
-        """Times [s] at which the reference point passes a jump of the seam's curvature."""
+        """Times at which the reference point passes a jump of the seam's curvature.
+
+        Returns
+        -------
+        list of float
+            [s], after the start.
+        """
         times = []
         for (_, _, k_end), (_, k_start, _), s in zip(self.seam.segments, self.seam.segments[1:],
                                                       self.seam.junctions[1:]):
@@ -137,7 +150,13 @@ class Scenario:
         return times
 
     def derived_values(self) -> dict:
-        """The values the contract's derived parameters take (``Variable.source`` -> value)."""
+        """The values the contract's derived parameters take.
+
+        Returns
+        -------
+        dict
+            ``Variable.source`` (``"robot.l_1"``, ``"start.x_P"``, ``"seam"``, ...) -> value.
+        """
         th = self.start["theta"]
         values = {f"robot.{k}": v for k, v in self.robot.items()}
         values.update({"start.x_P": self.start["x_P"], "start.y_P": self.start["y_P"],
@@ -152,8 +171,14 @@ class Scenario:
         Parameters
         ----------
         role : str
+            A role of the contract.
         declared : set of str, optional
             The parameters a replacement FMU declares.
+
+        Returns
+        -------
+        dict
+            Parameter name -> value.
         """
         return role_parameters(self, role, declared)
 
@@ -164,6 +189,15 @@ class Scenario:
         ----------
         fmu_dir : str or Path, optional
             Where the built-in FMUs are.
+
+        Returns
+        -------
+        System
+
+        Raises
+        ------
+        ScenarioError
+            See :func:`~weldcosim.scenario.wiring.build_system`.
         """
         return build_system(self, fmu_dir)
 
@@ -250,6 +284,15 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
         The file they come from (messages name it; relative files are resolved against its folder).
     overrides : mapping, optional
         The dotted keys changed from the file (named in messages).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, the key, what was expected and what was found.
     """
     path = Path(path)
     overrides = dict(overrides or {})

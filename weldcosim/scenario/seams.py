@@ -12,12 +12,28 @@ from .errors import Reader, ScenarioError
 __all__ = ["read_seam", "measured_seam", "MAX_FIT_DEVIATION"]
 
 MAX_FIT_DEVIATION = 0.002       # m: a measured point farther from the fitted seam rejects it
+"""A measured point farther than this from the fitted seam rejects the fit [m]."""
 
 
 def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
     """The ``[seam]`` table: segments, a ``file`` with a seam, or a measured ``csv``.
 
-    Returns (Seam, fit); fit says how well a measured seam fits its points (else None).
+    Parameters
+    ----------
+    r : Reader
+        The ``[seam]`` table.
+    depth : int
+        How many seam files led here (a chain longer than 8 is refused).
+
+    Returns
+    -------
+    (seam, fit) : tuple of (Seam, dict or None)
+        fit says how well a measured seam fits its points (None for other seams).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file and the key.
     """
     if "file" in r.table:
         r.check_keys(["file"])
@@ -46,9 +62,31 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
     A smoothing parametric spline (scipy) is fitted through the points, and
     its curvature, sampled every ``spacing`` m of arc length, becomes a chain
     of clothoids: curvature piecewise linear and continuous, heading
-    continuous.  ``smoothing`` is the spline's mean squared residual per
-    point [m^2].  Returns (Seam, fit) where fit gives the largest and RMS
-    distance from the points to the seam.
+    continuous.
+
+    Parameters
+    ----------
+    csv_path : str or Path
+        CSV file with a header ``x,y`` and one point per line [m].
+    smoothing : float
+        The spline's mean squared residual per point [m^2].
+    spacing : float
+        Arc length between curvature samples, i.e. the clothoids' length [m].
+    reader : Reader, optional
+        The scenario table the CSV comes from, for messages.
+
+    Returns
+    -------
+    (seam, fit) : tuple of (Seam, dict)
+        fit gives the number of points and the largest and RMS distance [m]
+        from the points to the seam.
+
+    Raises
+    ------
+    ScenarioError
+        When the file cannot be read, is malformed, has fewer than 6 points,
+        a gap or a repeated point, or the fitted seam is too tight or farther
+        than :data:`MAX_FIT_DEVIATION` from a point.
     """
     import numpy as np
     from scipy.interpolate import make_splprep

@@ -23,7 +23,27 @@ def _numbers(val: object, n: int) -> bool:
 def read_start(r: Reader, seam: Seam, s_0: float, robot: dict) -> dict:
     """The ``[start]`` table: an explicit pose, or ``[start.on_seam]`` placed by inverse kinematics.
 
-    Returns ``{"x_P", "y_P", "phi_P": m, m, rad, "theta": (3 joint angles, rad)}``.
+    Parameters
+    ----------
+    r : Reader
+        The ``[start]`` table.
+    seam : Seam
+        The scenario's seam.
+    s_0 : float
+        Arc length of the reference point at t = 0 [m].
+    robot : dict
+        Link lengths ``l_1``, ``l_2``, ``l_3`` [m] (and ``b``, ``r``).
+
+    Returns
+    -------
+    dict
+        ``x_P``, ``y_P`` [m], ``phi_P`` [rad] and ``theta`` (3 joint angles [rad]).
+
+    Raises
+    ------
+    ScenarioError
+        For a malformed table, a pose the arm cannot reach, or a start at or
+        beyond the singularity (theta_2 not in (0, pi)).
     """
     l1, l2, l3 = robot["l_1"], robot["l_2"], robot["l_3"]
     if "on_seam" in r.table:
@@ -67,7 +87,18 @@ def read_start(r: Reader, seam: Seam, s_0: float, robot: dict) -> dict:
 
 
 def check_start_in_range(sc: "Scenario") -> None:
-    """The torch must start within the sensor's measuring range of R(s0)."""
+    """Check that the torch starts within the sensor's measuring range of R(s0).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The assembled scenario (a replacement sensor is not checked).
+
+    Raises
+    ------
+    ScenarioError
+        When the torch starts farther than ``range_max`` from R(s0).
+    """
     sensor = sc.components["sensor"]
     if sensor.fmu is not None:        # a replacement sensor has its own idea of its range
         return

@@ -26,7 +26,17 @@ __all__ = ["Component", "check_contract", "role_parameters", "check_parameters",
 
 @dataclass
 class Component:
-    """The FMU that plays ``role``: the built-in one (``fmu`` None) or a replacement."""
+    """The FMU that plays ``role``: the built-in one (``fmu`` None) or a replacement.
+
+    Attributes
+    ----------
+    role : str
+        A role of the contract.
+    fmu : Path or None
+        A replacement FMU; None for the built-in one.
+    parameters : dict
+        The component's own parameter values from the scenario.
+    """
     role: str
     fmu: Path | None            # None: the built-in FMU of the role
     parameters: dict = field(default_factory=dict)
@@ -41,7 +51,9 @@ def check_contract(inst: Instance, role: str, where: str | Path = "") -> None:
     Parameters
     ----------
     inst : Instance
+        The loaded FMU.
     role : str
+        A role of the contract.
     where : str or Path
         The scenario file, for the message.
 
@@ -74,11 +86,18 @@ def role_parameters(sc: "Scenario", role: str, declared: set[str] | None = None)
     Parameters
     ----------
     sc : Scenario
+        The scenario.
     role : str
+        A role of the contract.
     declared : set of str, optional
         The parameter names a replacement FMU has: derived parameters it
         lacks are left out (the scenario's own are always passed, and must exist).
         Default: the contract's parameters of the role.
+
+    Returns
+    -------
+    dict
+        Parameter name -> value.
     """
     names = declared if declared is not None else {v.name for v in contract.ROLES[role].by_causality("parameter")}
     values = sc.derived_values()
@@ -94,6 +113,16 @@ def check_parameters(sc: "Scenario") -> None:
     [start], [robot]); a built-in FMU's parameters exist, have the FMI type
     of the contract (:func:`~weldcosim.fmitypes.check_value`) and pass the
     role's own check (``Role.check``, the one the FMU applies).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The assembled scenario.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the component, the parameter and what is wrong.
     """
     for role, comp in sc.components.items():
         for k in comp.parameters:
@@ -133,8 +162,20 @@ def build_system(sc: "Scenario", fmu_dir: str | Path | None = None) -> System:
     Parameters
     ----------
     sc : Scenario
+        The scenario.
     fmu_dir : str or Path, optional
         Where the built-in FMUs are (default: :func:`weldcosim.paths.default_fmu_dir`).
+
+    Returns
+    -------
+    System
+
+    Raises
+    ------
+    ScenarioError
+        When an FMU cannot be loaded or cannot play its role, a parameter
+        cannot be set, a connection is wrong (or closes an algebraic loop),
+        or a recorded output does not exist.
     """
     from ..build import fmu_path
     system = System()
