@@ -7,3 +7,5 @@ Public API: :func:`weldcosim.scenario.load`, :func:`weldcosim.runner.run_scenari
 :func:`weldcosim.build.build_all`, and the pure laws in :mod:`weldcosim.laws`.
 """
 __version__ = "0.1.0"
+
+__all__ = ["__version__"]

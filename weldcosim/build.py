@@ -21,6 +21,7 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
+from typing import Callable, Iterable
 
 import pythonfmu
 from pythonfmu.builder import FmuBuilder
@@ -28,8 +29,12 @@ from pythonfmu.builder import FmuBuilder
 from .contract import ROLES
 from .paths import COMPONENTS_DIR, PACKAGE_DIR, default_fmu_dir
 
+__all__ = ["BuildError", "SHIPPED_MODULES", "rewrite_imports", "source_hash", "module_name", "fmu_path",
+           "built_module", "is_up_to_date", "build_fmu", "build_all", "validate"]
+
 # what of weldcosim an FMU carries, and so what a component module may import from it
 SHIPPED_MODULES = ("fmu", "contract", "laws")
+"""The modules of weldcosim an FMU carries, and so what a component module may import."""
 
 
 class BuildError(RuntimeError):
@@ -57,13 +62,30 @@ def _weldcosim_imports(tree):
                     yield node, a.name, None
 
 
-def rewrite_imports(path, package):
+def rewrite_imports(path: str | Path, package: str) -> str:
     """The code of component module ``path`` with its ``from weldcosim... import`` pointing to ``package``.
 
     Only ``from weldcosim.<m> import ...`` / ``from weldcosim import <m>`` with ``<m>`` one of
     :data:`SHIPPED_MODULES` can work inside an FMU; anything else (``import weldcosim``, a
     relative import, another module of weldcosim) is refused here rather than failing when
     the FMU is instantiated, or silently running the host's copy of weldcosim.
+
+    Parameters
+    ----------
+    path : str or Path
+        The component module (``components/<role>.py``).
+    package : str
+        The FMU's package (``wcs_<role>_<hash>``) that replaces ``weldcosim``.
+
+    Returns
+    -------
+    str
+        The rewritten source code.
+
+    Raises
+    ------
+    BuildError
+        For an import an FMU cannot satisfy, naming the file and line.
     """
     path = Path(path)
     code = path.read_bytes()
@@ -99,8 +121,23 @@ def rewrite_imports(path, package):
     return code.decode("utf-8")
 
 
-def source_hash(role, laws_dir=None, components_dir=None):
-    """Hash of the sources, the pythonfmu version and this builder, for one FMU."""
+def source_hash(role: str, laws_dir: str | Path | None = None, components_dir: str | Path | None = None) -> str:
+    """Hash of the sources, the pythonfmu version and this builder, for one FMU.
+
+    Parameters
+    ----------
+    role : str
+        A role of the contract.
+    laws_dir : str or Path, optional
+        The laws package (default: ``weldcosim/laws``).
+    components_dir : str or Path, optional
+        The component modules (default: :data:`weldcosim.paths.COMPONENTS_DIR`).
+
+    Returns
+    -------
+    str
+        12 hexadecimal digits of a SHA-256.
+    """
     laws_dir = Path(laws_dir or PACKAGE_DIR / "laws")
     components_dir = Path(components_dir or COMPONENTS_DIR)
     # this file is hashed too: a change in how FMUs are assembled rebuilds them
@@ -110,18 +147,55 @@ def source_hash(role, laws_dir=None, components_dir=None):
     return h.hexdigest()[:12]
 
 
-def module_name(role, digest):
-    """Name of the package holding FMU ``role``'s code; pythonfmu loads ``<name>_fmu``."""
+def module_name(role: str, digest: str) -> str:
+    """Name of the package holding FMU ``role``'s code; pythonfmu loads ``<name>_fmu``.
+
+    Parameters
+    ----------
+    role : str
+        A role of the contract.
+    digest : str
+        Its :func:`source_hash`.
+
+    Returns
+    -------
+    str
+        ``wcs_<role>_<digest>``.
+    """
     return f"wcs_{role}_{digest}"
 
 
-def fmu_path(role, out=None):
-    """Where FMU ``role`` is (or goes) in ``out`` (default: :func:`weldcosim.paths.default_fmu_dir`)."""
+def fmu_path(role: str, out: str | Path | None = None) -> Path:
+    """Where FMU ``role`` is (or goes).
+
+    Parameters
+    ----------
+    role : str
+        A role of the contract.
+    out : str or Path, optional
+        The FMU directory (default: :func:`weldcosim.paths.default_fmu_dir`).
+
+    Returns
+    -------
+    Path
+        ``<out>/<ModelName>.fmu``.
+    """
     return Path(out if out is not None else default_fmu_dir()) / f"{ROLES[role].model_name}.fmu"
 
 
-def built_module(path):
-    """The Python module an FMU loads (``resources/slavemodule.txt``), or None."""
+def built_module(path: str | Path) -> str | None:
+    """The Python module an FMU loads (``resources/slavemodule.txt``).
+
+    Parameters
+    ----------
+    path : str or Path
+        An FMU file.
+
+    Returns
+    -------
+    str or None
+        None when the file is missing or is not a pythonfmu FMU.
+    """
     try:
         with zipfile.ZipFile(path) as z:
             return z.read("resources/slavemodule.txt").decode().strip()
@@ -129,12 +203,51 @@ def built_module(path):
         return None
 
 
-def is_up_to_date(role, out=None, laws_dir=None, components_dir=None):
+def is_up_to_date(role: str, out: str | Path | None = None, laws_dir: str | Path | None = None,
+                  components_dir: str | Path | None = None) -> bool:
+    """Whether FMU ``role`` in ``out`` was built from the current sources.
+
+    Parameters
+    ----------
+    role : str
+        A role of the contract.
+    out : str or Path, optional
+        The FMU directory (default: :func:`weldcosim.paths.default_fmu_dir`).
+    laws_dir, components_dir : str or Path, optional
+        The sources (see :func:`source_hash`).
+
+    Returns
+    -------
+    bool
+    """
     return built_module(fmu_path(role, out)) == module_name(role, source_hash(role, laws_dir, components_dir)) + "_fmu"
 
 
-def build_fmu(role, out=None, laws_dir=None, components_dir=None, force=False):
-    """Build one component FMU; returns (path, built) where built is False if it was up to date."""
+def build_fmu(role: str, out: str | Path | None = None, laws_dir: str | Path | None = None,
+              components_dir: str | Path | None = None, force: bool = False) -> tuple[Path, bool]:
+    """Build one component FMU (unless it is up to date).
+
+    Parameters
+    ----------
+    role : str
+        A role of the contract.
+    out : str or Path, optional
+        The FMU directory, created if needed (default: :func:`weldcosim.paths.default_fmu_dir`).
+    laws_dir, components_dir : str or Path, optional
+        The sources (see :func:`source_hash`).
+    force : bool
+        Build even when it is up to date.
+
+    Returns
+    -------
+    (path, built) : tuple of (Path, bool)
+        The FMU, and False if it was up to date.
+
+    Raises
+    ------
+    BuildError
+        When the component imports what an FMU does not carry.
+    """
     laws_dir = Path(laws_dir or PACKAGE_DIR / "laws")
     components_dir = Path(components_dir or COMPONENTS_DIR)
     out = Path(out if out is not None else default_fmu_dir())
@@ -174,8 +287,31 @@ def build_fmu(role, out=None, laws_dir=None, components_dir=None, force=False):
     return dest, True
 
 
-def build_all(out=None, force=False, roles=None, log=print):
-    """Build every (or the named) component FMU that is missing or stale."""
+def build_all(out: str | Path | None = None, force: bool = False, roles: Iterable[str] | None = None,
+              log: Callable[[str], object] | None = print) -> dict[str, Path]:
+    """Build every (or the named) component FMU that is missing or stale.
+
+    Parameters
+    ----------
+    out : str or Path, optional
+        The FMU directory (default: :func:`weldcosim.paths.default_fmu_dir`).
+    force : bool
+        Rebuild those that are up to date too.
+    roles : iterable of str, optional
+        The roles to build (default: all four).
+    log : callable(str), optional
+        Receives a line per FMU (``built`` or ``up to date``); None is silent.
+
+    Returns
+    -------
+    dict of str to Path
+        Role -> its FMU.
+
+    Raises
+    ------
+    BuildError
+        When a component cannot be built.
+    """
     out = Path(out if out is not None else default_fmu_dir())
     paths = {}
     for role in ROLES if roles is None else roles:
@@ -186,7 +322,18 @@ def build_all(out=None, force=False, roles=None, log=print):
     return paths
 
 
-def validate(path):
-    """Problems ``fmpy validate`` finds in an FMU (an empty list when it is clean)."""
+def validate(path: str | Path) -> list[str]:
+    """Problems ``fmpy validate`` finds in an FMU.
+
+    Parameters
+    ----------
+    path : str or Path
+        An FMU file.
+
+    Returns
+    -------
+    list of str
+        Empty when the FMU is clean.
+    """
     from fmpy.validation import validate_fmu
     return validate_fmu(str(path))

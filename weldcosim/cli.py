@@ -25,7 +25,7 @@ from .master import MasterError
 from .observers import interval_steps
 from .schemes import SCHEMES
 
-__all__ = ["main", "parse_set"]
+__all__ = ["main", "parse_set", "parser", "cmd_run", "cmd_validate", "cmd_build"]
 
 
 def parse_set(text: str) -> tuple[str, object]:
@@ -35,6 +35,16 @@ def parse_set(text: str) -> tuple[str, object]:
     ----------
     text : str
         ``"run.step=0.001"``, ``"components.platform_controller.parameters.mode=singularity_avoidance"``.
+
+    Returns
+    -------
+    (key, value) : tuple of (str, object)
+        The dotted key and the value (a string when VALUE is not TOML).
+
+    Raises
+    ------
+    ScenarioError
+        When there is no ``=`` or no key.
     """
     key, eq, value = text.partition("=")
     key = key.strip()
@@ -75,6 +85,23 @@ def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """``weldcosim run``: co-simulate a scenario, print the summary and write the files.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``run`` options.
+
+    Returns
+    -------
+    int
+        0 done, 1 the run stopped early.
+
+    Raises
+    ------
+    ScenarioError, MasterError
+        For a wrong scenario, option or FMU (:func:`main` prints them).
+    """
     from .results import format_summary
     from .runner import ProgressBar, run_scenario
     t0 = time.perf_counter()
@@ -98,6 +125,23 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    """``weldcosim validate``: check a scenario and validate its FMUs without running.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``validate`` options.
+
+    Returns
+    -------
+    int
+        0 valid, 1 an FMU has FMI problems.
+
+    Raises
+    ------
+    ScenarioError, MasterError
+        For a wrong scenario or FMU (:func:`main` prints them).
+    """
     from .build import build_all, validate
     s = _load(args.scenario)
     fmu_dir = Path(args.fmu_dir or paths.default_fmu_dir())
@@ -123,13 +167,31 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
+    """``weldcosim build``: build the component FMUs that are missing or stale.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``build`` options.
+
+    Returns
+    -------
+    int
+        0.
+    """
     from .build import build_all
     build_all(args.out or paths.default_fmu_dir(), force=args.force)
     return 0
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line's argument parser."""
+    """The command line's argument parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        With the subcommands ``run``, ``validate`` and ``build``.
+    """
     ap = argparse.ArgumentParser(
         prog="weldcosim",
         description="Co-simulation of the decentralized control of a welding mobile manipulator "
@@ -181,6 +243,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     ----------
     argv : sequence of str, optional
         Arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 done; 1 the run stopped early; 2 a wrong scenario file, option or FMU.
     """
     args = parser().parse_args(argv)
     try:

@@ -5,10 +5,14 @@ from __future__ import annotations
 
 import math
 import sys
+from typing import Sequence
 
 from . import contract, paths
 
+__all__ = ["DOC", "INTRO", "ROLE_NOTES", "interfaces_markdown", "main"]
+
 DOC = paths.DOCS_DIR / "interfaces.md" if paths.DOCS_DIR is not None else None
+"""The generated file (None when installed: docs/ is not shipped)."""
 
 INTRO = """# Interfaces of the component FMUs
 
@@ -99,7 +103,14 @@ def _fmt(v):
     return str(v.start)
 
 
-def interfaces_markdown():
+def interfaces_markdown() -> str:
+    """The text of ``docs/interfaces.md``, generated from the contract.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     lines = [INTRO.rstrip("\n")]
     for a, av, b, bv, d in contract.DEFAULT_CONNECTIONS:
         lines.append(f"| {a}.{av} | {b}.{bv} | {'**yes**' if d else ''} |")
@@ -146,7 +157,19 @@ def interfaces_markdown():
     return "\n".join(lines)
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
+    """Rewrite ``docs/interfaces.md`` (``python -m weldcosim.docs``).
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Not used (the command takes no arguments).
+
+    Returns
+    -------
+    int
+        0 written; 2 not running from a source checkout.
+    """
     if DOC is None:
         print("error: docs/interfaces.md belongs to a source checkout; run this from one", file=sys.stderr)
         return 2

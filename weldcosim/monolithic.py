@@ -11,6 +11,7 @@ small h gives the reference solution.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -19,18 +20,42 @@ from . import contract
 from .laws import arm, platform, tracking
 from .laws.platform_modes import MODES, PlatformInputs
 
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+__all__ = ["simulate", "COLUMNS"]
+
 COLUMNS = ("plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.theta_2", "plant.theta_3",
            "plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R", "sensor.e_1", "sensor.e_2", "sensor.e_3",
            "platform_controller.omega_rW", "platform_controller.omega_lW")
+"""The columns :func:`simulate` returns besides ``time`` (the master's names)."""
 
 
 def _params(scenario, role):
     return {**contract.ROLES[role].defaults(), **scenario.parameters(role)}
 
 
-def simulate(scenario, h, stop=None, record_interval=0.01):
-    """Simulate ``scenario`` with step ``h`` [s]; returns a DataFrame with the
-    master's column names (a subset: see ``COLUMNS``)."""
+def simulate(scenario: Scenario, h: float, stop: float | None = None,
+             record_interval: float = 0.01) -> pd.DataFrame:
+    """Simulate ``scenario`` with the same laws in one loop, no FMI.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its seam, start, robot and built-in components' parameters are used
+        (replacement FMUs are not).
+    h : float
+        Step [s].
+    stop : float, optional
+        Stop time [s] (default: the scenario's).
+    record_interval : float
+        Interval between recorded rows [s], rounded to a whole number of steps.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``time`` [s] and :data:`COLUMNS` (the master's column names), SI units.
+    """
     stop = scenario.stop if stop is None else stop
     pp, ps = _params(scenario, "plant"), _params(scenario, "sensor")
     pm, pc = _params(scenario, "manipulator_controller"), _params(scenario, "platform_controller")

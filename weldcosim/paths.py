@@ -42,11 +42,16 @@ from pathlib import Path
 
 from . import __version__
 
+__all__ = ["PACKAGE_DIR", "FMU_DIR_ENV", "CHECKOUT", "COMPONENTS_DIR", "SCENARIO_DIR", "DEFAULT_SCENARIO",
+           "DOCS_DIR", "user_cache_dir", "default_fmu_dir"]
+
 PACKAGE_DIR = Path(__file__).resolve().parent
+"""The directory of the running ``weldcosim`` package."""
 FMU_DIR_ENV = "WELDCOSIM_FMU_DIR"
+"""The environment variable that overrides :func:`default_fmu_dir`."""
 
 
-def _source_checkout():
+def _source_checkout() -> Path | None:
     """The source tree this package was imported from, or None (an installed copy)."""
     root = PACKAGE_DIR.parent
     try:
@@ -75,8 +80,15 @@ DEFAULT_SCENARIO = SCENARIO_DIR / "paper_case1.toml"
 DOCS_DIR = CHECKOUT / "docs" if CHECKOUT is not None else None   # docs/ is not installed
 
 
-def user_cache_dir():
-    """The per-user cache directory of weldcosim (not created)."""
+def user_cache_dir() -> Path:
+    """The per-user cache directory of weldcosim (not created).
+
+    Returns
+    -------
+    Path
+        ``$XDG_CACHE_HOME/weldcosim`` (else ``~/.cache/weldcosim``;
+        ``%LOCALAPPDATA%\\weldcosim`` on Windows).
+    """
     if os.name == "nt":
         base = os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local"
     else:
@@ -92,8 +104,14 @@ def _writable(path):
     return path.is_dir() and os.access(path, os.W_OK | os.X_OK)
 
 
-def default_fmu_dir():
-    """Where the FMUs are built and looked up by default (the rule: this module's docstring)."""
+def default_fmu_dir() -> Path:
+    """Where the FMUs are built and looked up by default (the rule: this module's docstring).
+
+    Returns
+    -------
+    Path
+        Not necessarily existing yet.
+    """
     env = os.environ.get(FMU_DIR_ENV)
     if env:
         return Path(env).expanduser()

@@ -17,7 +17,7 @@ import math
 import pathlib
 import sys
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import matplotlib
 
@@ -28,6 +28,14 @@ import numpy as np  # noqa: E402
 
 from .laws import arm  # noqa: E402
 from .results import tracking_distance, wheel_contacts  # noqa: E402
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .laws.seam import Seam
+
+__all__ = ["make_figures", "stacked", "path_figure", "Line", "Panel", "col", "DPI", "SIZE", "ZOOM",
+           "ERRORS_ZOOM", "SAFE_THETA_2"]
 
 DPI = 110
 SIZE = (8.0, 6.0)
@@ -42,7 +50,19 @@ M = "manipulator_controller."
 
 @dataclass(frozen=True)
 class Line:
-    """One curve of a panel: ``fn(df)`` drawn when every column of ``needs`` exists."""
+    """One curve of a panel: ``fn(df)`` drawn when every column of ``needs`` exists.
+
+    Attributes
+    ----------
+    label : str
+        Legend entry.
+    needs : tuple of str
+        The columns ``fn`` reads.
+    fn : callable(pandas.DataFrame) -> numpy.ndarray
+        The values per row.
+    style : dict
+        Keyword arguments of ``Axes.plot``.
+    """
     label: str
     needs: tuple
     fn: Callable
@@ -53,8 +73,17 @@ class Line:
 class Panel:
     """One axes of a stacked time-series figure.
 
-    ``log`` gives a log y axis. ``band`` is a (low, high, label) to shade. ``at``
-    lists times whose values are marked and written on the plot.
+    Attributes
+    ----------
+    ylabel : str
+        The y axis label, with its unit.
+    lines : tuple of Line
+    log : bool
+        A log y axis.
+    band : (low, high, label), optional
+        A band of y to shade.
+    at : tuple of float
+        Times [s] whose values are marked and written on the plot.
     """
     ylabel: str
     lines: tuple
@@ -63,8 +92,24 @@ class Panel:
     at: tuple = ()
 
 
-def col(name, label, scale=1.0, **style):
-    """A Line plotting column ``name`` times ``scale``."""
+def col(name: str, label: str, scale: float = 1.0, **style: Any) -> Line:
+    """A Line plotting column ``name`` times ``scale``.
+
+    Parameters
+    ----------
+    name : str
+        Column ``<instance>.<variable>``.
+    label : str
+        Legend entry.
+    scale : float
+        Factor from SI to the plotted unit (``MM``: m to mm).
+    **style
+        Keyword arguments of ``Axes.plot``.
+
+    Returns
+    -------
+    Line
+    """
     return Line(label, (name,), lambda df: df[name].to_numpy() * scale, style)
 
 
@@ -83,7 +128,8 @@ def _save(fig, path):
     return path
 
 
-def stacked(df, path, caption, title, panels, zoom=None, marks=()):
+def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, panels: Sequence[Panel],
+            zoom: float | None = None, marks: Sequence[float] = ()) -> pathlib.Path | None:
     """Write panels of time series stacked over a shared time axis.
 
     Parameters
@@ -162,8 +208,26 @@ def _junction_times(df, seam):
     return tuple(t[k] for k in idx if 0 < k < len(t))
 
 
-def path_figure(df, path, caption, title, seam, l, b, arm_every):
+def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, seam: Seam | None,
+                l: Sequence[float], b: float, arm_every: float | None) -> pathlib.Path | None:
     """Write the top view (Figs. 8/16); layers whose columns are missing are left out.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run (``plant.*`` and ``sensor.*`` columns, SI units).
+    path : pathlib.Path
+        PNG to write.
+    caption, title : str
+        The suptitle is ``"<title> — <caption>"``.
+    seam : Seam, optional
+        Drawn with its segment joints; without it the seam is drawn from ``sensor.x_R/y_R``.
+    l : (float, float, float)
+        Link lengths l1, l2, l3 [m].
+    b : float
+        Half track [m].
+    arm_every : float or None
+        Interval [s] between arm snapshots; 0 or None draws none.
 
     Returns
     -------
@@ -228,7 +292,9 @@ def path_figure(df, path, caption, title, seam, l, b, arm_every):
     return _save(fig, path)
 
 
-def make_figures(df, out_dir, seam=None, l=(0.25, 0.15, 0.07), b=0.105, title="", arm_every=10.0):
+def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, seam: Seam | None = None,
+                 l: Sequence[float] = (0.25, 0.15, 0.07), b: float = 0.105, title: str = "",
+                 arm_every: float | None = 10.0) -> list[pathlib.Path]:
     """Write the paper's figures (Figs. 8-20) of one run as PNG files.
 
     Parameters

@@ -7,21 +7,59 @@ Works on the DataFrame the master returns (columns ``time`` and
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .laws.seam import Seam
+
+__all__ = ["tracking_distance", "value_at", "wheel_contacts", "seam_clearance", "summarize", "wheel_speed_jumps",
+           "format_summary", "SAMPLE_TIMES", "SETTLED_AFTER"]
+
 SAMPLE_TIMES = (2.0, 4.0, 8.0)     # s: the paper's convergence claims (1.2 mm at 2 s, 0.4 mm at 4 s)
+"""Times [s] at which the summary reports the tracking distance (the paper's convergence claims)."""
 SETTLED_AFTER = 10.0               # s
+"""Time [s] after which the run counts as settled (late maxima, wheel-speed jumps)."""
 
 
-def tracking_distance(df):
-    """|R - E| [m] per row."""
+def tracking_distance(df: pd.DataFrame) -> np.ndarray:
+    """Distance |R - E| from the reference point to the torch tip, per row.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run (columns ``time`` [s] and ``<instance>.<variable>``, SI units).
+        Needs ``sensor.x_R``, ``sensor.y_R``, ``plant.x_E``, ``plant.y_E``.
+
+    Returns
+    -------
+    numpy.ndarray
+        [m]
+    """
     return np.hypot(df["sensor.x_R"].to_numpy() - df["plant.x_E"].to_numpy(),
                     df["sensor.y_R"].to_numpy() - df["plant.y_E"].to_numpy())
 
 
-def value_at(df, column_or_values, t):
-    """Value at the row nearest to time t (None beyond the run)."""
+def value_at(df: pd.DataFrame, column_or_values: str | np.ndarray, t: float) -> float | None:
+    """Value at the row nearest to time t.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run (columns ``time`` [s] and ``<instance>.<variable>``, SI units).
+    column_or_values : str or numpy.ndarray
+        A column name, or values per row.
+    t : float
+        Time [s].
+
+    Returns
+    -------
+    float or None
+        None beyond the end of the run.
+    """
     time = df["time"].to_numpy()
     if t > time[-1] + 1e-9:
         return None
@@ -29,16 +67,47 @@ def value_at(df, column_or_values, t):
     return float(vals[int(np.argmin(np.abs(time - t)))])
 
 
-def wheel_contacts(df, b):
-    """World positions of the right and left wheel contact points, each (n, 2) [m]."""
+def wheel_contacts(df: pd.DataFrame, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """World positions of the right and left wheel contact points.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run (columns ``time`` [s] and ``<instance>.<variable>``, SI units).
+        Needs ``plant.x_P``, ``plant.y_P``, ``plant.phi_P``.
+    b : float
+        Half track [m].
+
+    Returns
+    -------
+    (right, left) : tuple of numpy.ndarray
+        Each of shape (n, 2) [m].
+    """
     x, y, phi = (df[f"plant.{k}"].to_numpy() for k in ("x_P", "y_P", "phi_P"))
     nx, ny = -np.sin(phi), np.cos(phi)            # platform's left
     return np.column_stack([x - b * nx, y - b * ny]), np.column_stack([x + b * nx, y + b * ny])
 
 
-def seam_clearance(points, seam, spacing=0.0005):
-    """Signed distance [m] of points to the seam, positive on the seam's right
-    (the platform's side, ERRATA section 0), negative across the seam line."""
+def seam_clearance(points: np.ndarray, seam: Seam, spacing: float = 0.0005) -> np.ndarray:
+    """Signed distance of points to the seam.
+
+    Positive on the seam's right (the platform's side, ERRATA section 0),
+    negative across the seam line.
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        Shape (n, 2), world coordinates [m].
+    seam : Seam
+        The seam.
+    spacing : float
+        Arc length between the seam samples the distance is measured to [m].
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,) [m].
+    """
     from scipy.spatial import cKDTree
 
     n = max(2, int(math.ceil(seam.length / spacing)))
@@ -50,8 +119,33 @@ def seam_clearance(points, seam, spacing=0.0005):
     return -(-(points[:, 0] - sx) * np.sin(sphi) + (points[:, 1] - sy) * np.cos(sphi))
 
 
-def summarize(df, seam=None, b=None, wall_time=None, steps=None, curvature_jumps=()):
-    """The run's key figures as a JSON-ready dict (lengths in m, angles in deg)."""
+def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None,
+              wall_time: float | None = None, steps: int | None = None,
+              curvature_jumps: Sequence[float] = ()) -> dict:
+    """The run's key figures as a JSON-ready dict (lengths in m, angles in deg).
+
+    Figures whose columns are missing are left out.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run (columns ``time`` [s] and ``<instance>.<variable>``, SI units).
+    seam : Seam, optional
+        For the wheels' clearance and whether the seam end was reached.
+    b : float, optional
+        Half track [m], for the wheels' clearance.
+    wall_time : float, optional
+        Wall time of the loop [s].
+    steps : int, optional
+        Macro steps taken (with ``wall_time``: steps per second).
+    curvature_jumps : sequence of float
+        Times [s] at which the seam's curvature jumps (see :func:`wheel_speed_jumps`).
+
+    Returns
+    -------
+    dict
+        Keys ending in their unit (``distance_R_E_m``, ``theta_2_deg``, ``wall_time_s``, ...).
+    """
     out = {}
     t = df["time"].to_numpy()
     out["duration_s"] = float(t[-1] - t[0])
@@ -92,10 +186,27 @@ def summarize(df, seam=None, b=None, wall_time=None, steps=None, curvature_jumps
     return out
 
 
-def wheel_speed_jumps(df, curvature_jumps=(), after=SETTLED_AFTER, guard=0.03):
-    """Largest change of a wheel speed between consecutive rows after ``after`` s,
-    leaving out ``guard`` s after each time the seam's curvature jumps (where even
-    the exact solution steps, ERRATA section 10).  A chatter measure [rad/s]."""
+def wheel_speed_jumps(df: pd.DataFrame, curvature_jumps: Sequence[float] = (), after: float = SETTLED_AFTER,
+                      guard: float = 0.03) -> float:
+    """Largest change of a wheel speed between consecutive rows: a chatter measure.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run (columns ``time`` [s] and ``<instance>.<variable>``, SI units).
+    curvature_jumps : sequence of float
+        Times [s] at which the seam's curvature jumps: ``guard`` after each
+        is left out (even the exact solution steps there, ERRATA section 10).
+    after : float
+        Only rows after this time count [s].
+    guard : float
+        Time left out after each curvature jump [s].
+
+    Returns
+    -------
+    float
+        [rad/s]; 0 when no row counts.
+    """
     t = df["time"].to_numpy()
     keep = t[1:] > after
     for tj in curvature_jumps:
@@ -107,8 +218,21 @@ def wheel_speed_jumps(df, curvature_jumps=(), after=SETTLED_AFTER, guard=0.03):
     return worst
 
 
-def format_summary(name, s):
-    """A short table for the terminal."""
+def format_summary(name: str, s: dict) -> str:
+    """A short table for the terminal.
+
+    Parameters
+    ----------
+    name : str
+        The scenario's name (the heading).
+    s : dict
+        A :func:`summarize` result.
+
+    Returns
+    -------
+    str
+        Lines without a trailing newline.
+    """
     mm = lambda v: "-" if v is None else f"{1e3 * v:.3f} mm"
     lines = [f"== {name} =="]
     if "distance_R_E_m" in s:

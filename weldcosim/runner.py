@@ -20,12 +20,15 @@ from .results import summarize
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-__all__ = ["run_scenario", "ScenarioResult", "ProgressBar", "record_interval", "SUMMARY_COLUMNS"]
+__all__ = ["run_scenario", "ScenarioResult", "ProgressBar", "record_interval", "SUMMARY_COLUMNS",
+           "DEFAULT_RECORD_INTERVAL"]
 
 DEFAULT_RECORD_INTERVAL = 0.01     # s
+"""Recording interval [s] when the scenario sets none (see :func:`record_interval`)."""
 SUMMARY_COLUMNS = ("plant.x_E", "plant.y_E", "plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_2",
                    "plant.det_J", "sensor.x_R", "sensor.y_R", "sensor.s_R",
                    "platform_controller.omega_rW", "platform_controller.omega_lW")
+"""Outputs the summary needs: always recorded, whatever the scenario's ``run.outputs``."""
 
 
 def _make_dir(path):
@@ -39,8 +42,19 @@ def _make_dir(path):
         raise ScenarioError(f"output directory {path}: cannot create it ({exc})") from None
 
 
-def record_interval(scenario):
-    """The scenario's output interval, else 10 ms (or every step if the step is longer)."""
+def record_interval(scenario: Scenario) -> float:
+    """The scenario's output interval, else 10 ms (or every step if the step is longer).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its ``output_interval`` and ``step`` are used.
+
+    Returns
+    -------
+    float
+        [s], a multiple of the step.
+    """
     if scenario.output_interval is not None:
         return scenario.output_interval
     every = max(1, round(DEFAULT_RECORD_INTERVAL / scenario.step))
@@ -66,12 +80,22 @@ class ScenarioResult:
 
     @property
     def data(self) -> pd.DataFrame | None:
-        """The recorded results (columns ``time`` and ``<instance>.<variable>``)."""
+        """The recorded results (columns ``time`` and ``<instance>.<variable>``).
+
+        Returns
+        -------
+        pandas.DataFrame or None
+        """
         return self.run.data
 
     @property
     def completed(self) -> bool:
-        """True if the run reached its stop time."""
+        """True if the run reached its stop time.
+
+        Returns
+        -------
+        bool
+        """
         return self.run.completed
 
 
@@ -83,6 +107,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     Parameters
     ----------
     scenario : Scenario
+        The checked scenario.
     out_dir : str or Path, optional
         Where ``results.csv``, ``summary.json`` and the figures go — also
         when the run stops early (then the summary says why).
@@ -100,6 +125,15 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     -------
     ScenarioResult
         Check ``.completed``; ``.run.reason`` says why a run stopped early.
+
+    Raises
+    ------
+    ScenarioError
+        When the output directory cannot be created, or an FMU or connection is wrong.
+    MasterError
+        When the master refuses the run before any FMU steps.
+    BuildError
+        When a built-in FMU cannot be built.
     """
     fmu_dir = Path(fmu_dir or default_fmu_dir())
     roles = [r for r, c in scenario.components.items() if c.fmu is None]
@@ -167,18 +201,53 @@ class ProgressBar(Observer):
         self.every = 1
 
     def started(self, execution: Execution) -> None:
+        """Start the clock; the bar is redrawn about 200 times in the run.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        """
         self.t0 = time.perf_counter()
         self.every = max(1, execution.n_steps // 200)
 
     def stepped(self, execution: Execution, step: int, time_s: float) -> None:
+        """Redraw the bar every few steps.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        step : int
+            Macro steps completed.
+        time_s : float
+            Simulated time reached [s].
+        """
         if step % self.every == 0:
             self.show(time_s, execution.stop_time)
 
     def finished(self, execution: Execution, result: RunResult) -> None:
+        """End the bar's line.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        result : RunResult
+            Not used.
+        """
         self.close()
 
     def show(self, t: float, stop: float) -> None:
-        """Show simulated time ``t`` of ``stop`` [s]."""
+        """Show simulated time ``t`` of ``stop``.
+
+        Parameters
+        ----------
+        t : float
+            Simulated time reached [s].
+        stop : float
+            Stop time [s].
+        """
         frac = min(1.0, t / stop) if stop else 1.0
         el = time.perf_counter() - self.t0
         if self.tty:
