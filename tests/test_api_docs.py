@@ -221,3 +221,52 @@ def test_public_api_is_typed_and_documented() -> None:
 ])
 def test_documented_parameters(doc: str, expected: set[str]) -> None:
     assert documented_parameters(doc) == expected
+
+
+def test_checker_reports_what_is_missing() -> None:
+    import types
+    mod = types.ModuleType("fake")
+    exec('''
+__all__ = ["good", "bad", "Thing", "missing_name"]
+
+def good(x: float) -> float:
+    """Double.
+
+    Parameters
+    ----------
+    x : float
+        Length [m].
+
+    Returns
+    -------
+    float
+    """
+    return 2 * x
+
+def bad(x, y: int):
+    """No sections."""
+
+class Thing:
+    """A thing."""
+
+    def __init__(self, a: int) -> None:
+        pass
+
+    def method(self) -> int:
+        return 1
+
+def helper() -> None:
+    """Public, but not in __all__."""
+''', mod.__dict__)
+    for obj in (mod.good, mod.bad, mod.Thing, mod.helper):
+        obj.__module__ = "fake"
+    problems: list[str] = []
+    assert _check_module(mod, problems) == 4
+    assert set(problems) == {
+        "fake: __all__ names 'missing_name', which does not exist",
+        "fake: public helper is not in __all__",
+        "fake.bad: not annotated: x, return",
+        "fake.bad: not in the docstring's Parameters section: x, y",
+        "fake.Thing.__init__: not in the docstring's Parameters section: a",
+        "fake.Thing.method: no docstring",
+    }
