@@ -366,6 +366,11 @@ class Execution:
         result = RunResult(status, None, self.time, self.steps, reason, instance, self.timings, self.messages)
         for o in self.observers:
             o.finished(self, result)
+        # the units' FMI logger callbacks point back here: break the cycle so that the run's
+        # memory (extracted FMUs, observers' buffers) goes when the caller drops the result
+        self.units.clear()
+        self._by_name.clear()
+        self.observers = []
         return result
 
     _current: str | None = None          # the instance being set up (for error messages)
