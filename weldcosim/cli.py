@@ -6,8 +6,10 @@
 
 Where the FMUs go by default: :func:`weldcosim.paths.default_fmu_dir`.
 
-Exit status: 0 done, 1 the run stopped early (results until then are
-written), 2 a wrong scenario, option or FMU.
+Exit status: 0 done and within the scenario's tolerances, 1 the run stopped
+early (a failure, Ctrl-C, SIGTERM; results until then are written) or a file
+could not be written, 2 a wrong scenario, option or FMU, 3 done but out of
+tolerance (the weld verdict failed).
 """
 from __future__ import annotations
 
@@ -28,7 +30,13 @@ from .master import MasterError
 from .observers import interval_steps
 from .schemes import SCHEMES
 
-__all__ = ["main", "parse_set", "parser", "cmd_run", "cmd_validate", "cmd_build"]
+__all__ = ["main", "parse_set", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG"]
+
+EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances; 1 the run stopped early "
+          "(a failure, Ctrl-C, SIGTERM; results until then are written, marked completed: false) or a file "
+          "could not be written; 2 a wrong scenario file, option or FMU; 3 done but out of tolerance "
+          "(the weld verdict failed).")
+"""The exit statuses, as ``--help`` prints them."""
 
 
 def parse_set(text: str) -> tuple[str, object]:
@@ -81,7 +89,7 @@ def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    """``weldcosim run``: co-simulate a scenario, print the summary and write the files.
+    """``weldcosim run``: co-simulate a scenario, print the summary and the verdict, write the files.
 
     Parameters
     ----------
@@ -91,33 +99,48 @@ def cmd_run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 done, 1 the run stopped early.
+        0 done and within tolerance (or failing where the scenario expects it); 1 the run
+        stopped early (a failure, Ctrl-C, SIGTERM) or a file could not be written; 3 done but
+        out of tolerance.
 
     Raises
     ------
     ScenarioError, MasterError
         For a wrong scenario, option or FMU (:func:`main` prints them).
     """
+    from .interrupts import StopOnSignal
     from .results import format_summary
-    from .runner import ProgressBar, run_scenario
+    from .runner import ProgressBar, check_scale, run_scenario
+    from .verdict import format_verdict
     t0 = args.started
     s = _load(args.scenario, args)
+    check_scale(s, args.force)
     out = Path(args.out) if args.out else Path.cwd() / "runs" / s.name
-    print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}")
-    res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name)])
+    print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}",
+          flush=True)
+    with StopOnSignal("stopping after this macro step; the results are kept (again to quit at once)") as stop:
+        res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name), stop])
     total = time.perf_counter() - t0
     loop = res.run.timings.loop
     timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
               f"{res.run.steps} macro steps, {res.run.steps / loop if loop > 0 else 0:.0f} steps/s)")
+    for e in res.write_errors:
+        print(f"error: {e}", file=sys.stderr)
     if not res.completed:
-        print(f"error: the run stopped early: {res.run.reason}", file=sys.stderr)
-        print(f"results until then are in {out}", file=sys.stderr)
+        print(f"{'stopped' if res.run.status == 'interrupted' else 'error: the run stopped early'}: "
+              f"{res.run.reason}", file=sys.stderr)
+        print(f"results until then are in {out} (summary.json: completed false)", file=sys.stderr)
         print(timing, file=sys.stderr)
         return 1
     print(format_summary(s.name, {k: v for k, v in res.summary.items() if k != "wall_time_s"}))
     print(timing)
+    if "verdict" in res.summary:
+        print(format_verdict(res.summary["verdict"]))
+    if res.write_errors:
+        print(f"some files could not be written in {out}: see above", file=sys.stderr)
+        return 1
     print(f"results, summary and figures: {out}")
-    return 0
+    return 0 if res.passed is not False else 3
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -192,8 +215,7 @@ def parser() -> argparse.ArgumentParser:
         prog="weldcosim",
         description="Co-simulation of the decentralized control of a welding mobile manipulator "
                     "(four FMI 2.0 FMUs: plant, sensor, manipulator controller, platform controller).",
-        epilog="Exit status: 0 done; 1 the run stopped early (results until then are written); "
-               "2 a wrong scenario file, option or FMU.")
+        epilog=EPILOG)
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     default = sc.DEFAULT_SCENARIO
@@ -201,7 +223,7 @@ def parser() -> argparse.ArgumentParser:
                     f"source checkout, else $XDG_CACHE_HOME/weldcosim/fmus-<version>, ~/.cache if unset; "
                     f"here: {paths.default_fmu_dir()})").replace("%", "%%")
     fmu_help = f"directory of the built-in FMUs: missing or stale ones are built there first {default_fmus}"
-    r = sub.add_parser("run", help="run a scenario (default: the paper's Case 1)",
+    r = sub.add_parser("run", help="run a scenario (default: the paper's Case 1)", epilog=EPILOG,
                        description="Co-simulate a scenario and write results.csv, summary.json and the "
                                    "figures. FMUs that are missing or older than their sources are built first.")
     r.add_argument("scenario", nargs="?", default=str(default),
@@ -216,6 +238,9 @@ def parser() -> argparse.ArgumentParser:
                    help="override a key of the scenario, e.g. --set components.platform_controller.parameters."
                         "k_phi=0.4 (VALUE is read as a TOML value; repeatable)")
     r.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
+    r.add_argument("--force", action="store_true", help="run even when the step count or the memory is far "
+                                                         "beyond the scenario's scale (more than 10x the steps "
+                                                         "of H = 1 ms)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
                        description="Check the scenario file and validate every FMU with fmpy; print the step "
@@ -243,7 +268,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 done; 1 the run stopped early; 2 a wrong scenario file, option or FMU.
+        0 done; 1 the run stopped early; 2 a wrong scenario file, option or FMU; 3 out of tolerance.
     """
     global _IMPORTED
     started, _IMPORTED = (_IMPORTED if _IMPORTED is not None else time.perf_counter()), None

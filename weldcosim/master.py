@@ -351,8 +351,9 @@ class Execution:
         except UnitCallError as exc:
             status, instance = "stopped", exc.unit.name
             reason = self._failure(exc)
-        except KeyboardInterrupt:
-            status, reason = "interrupted", f"interrupted at t = {self.time:.6g} s"
+        except KeyboardInterrupt as exc:      # Ctrl-C, or a signal turned into a stop between steps
+            by = f" by {exc}" if str(exc) else ""
+            status, reason = "interrupted", f"interrupted{by} at t = {self.time:.6g} s"
         except MasterError:
             self.finish()
             raise

@@ -34,14 +34,19 @@ if TYPE_CHECKING:
 
     from .laws.seam import Seam
 
-__all__ = ["make_figures", "stacked", "path_figure", "Line", "Panel", "col", "DPI", "SIZE", "ZOOM",
+__all__ = ["make_figures", "stacked", "path_figure", "Line", "Panel", "col", "DPI", "SIZE", "ZOOM", "FIGURE_FILES",
            "ERRORS_ZOOM", "SAFE_THETA_2"]
 
+from .verdict import QUALITY_DEFAULTS   # noqa: E402
+
 DPI = 110
+FIGURE_FILES = ("path.png", "errors.png", "velocities.png", "platform_twist.png", "wheel_speeds.png",
+                "joint_rates.png", "joint_angles.png")
+"""The files :func:`make_figures` may write (a new run removes them first)."""
 SIZE = (8.0, 6.0)
 ZOOM = 5.0                      # s, the window of the paper's Fig. 10
 ERRORS_ZOOM = 10.0              # s, the paper: "the errors go to nearly zero after about 8 s"
-SAFE_THETA_2 = (30.0, 150.0)    # deg, the band drawn on the joint-angle figure
+SAFE_THETA_2 = tuple(QUALITY_DEFAULTS["theta_2_band_deg"])    # deg, the band drawn on the joint-angle figure
 MM, DEG = 1e3, 180.0 / math.pi
 
 P, S, C = "plant.", "sensor.", "platform_controller."
@@ -123,8 +128,11 @@ def _suptitle(fig, caption, title):
 
 
 def _save(fig, path):
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
+    from .writers import write_atomic
+    try:       # a temporary name, then renamed: a stopped run leaves no half-written figure
+        write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format="png"))
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -209,7 +217,8 @@ def _junction_times(df, seam):
 
 
 def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, seam: Seam | None,
-                l: Sequence[float], b: float, arm_every: float | None) -> pathlib.Path | None:
+                l: Sequence[float], b: float, arm_every: float | None,
+                points: Sequence[Sequence[float]] | None = None) -> pathlib.Path | None:
     """Write the top view (Figs. 8/16); layers whose columns are missing are left out.
 
     Parameters
@@ -228,6 +237,8 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
         Half track [m].
     arm_every : float or None
         Interval [s] between arm snapshots; 0 or None draws none.
+    points : sequence of (x, y), optional
+        Measured seam points [m], drawn as markers (a measured seam).
 
     Returns
     -------
@@ -242,6 +253,10 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
         ax.plot(*xy.T, color="0.5", lw=4, alpha=0.45, label="seam", solid_capstyle="round")
         jx = np.array([seam.at(s)[:2] for s in seam.junctions])
         ax.plot(*jx.T, "|", color="0.3", ms=9, mew=1.5, label="seam segment joints")
+    if points is not None and len(points):
+        ax.plot(*np.asarray(points, dtype=float).T, "x", color="tab:red", ms=4, mew=1.0,
+                label="measured seam points")
+        drawn = True
         drawn = True
     elif have(S + "x_R", S + "y_R"):
         ax.plot(df[S + "x_R"], df[S + "y_R"], color="0.5", lw=4, alpha=0.45, label="seam (reference R)")
@@ -294,7 +309,8 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
 
 def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, seam: Seam | None = None,
                  l: Sequence[float] = (0.25, 0.15, 0.07), b: float = 0.105, title: str = "",
-                 arm_every: float | None = 10.0) -> list[pathlib.Path]:
+                 arm_every: float | None = 10.0,
+                 points: Sequence[Sequence[float]] | None = None) -> list[pathlib.Path]:
     """Write the paper's figures (Figs. 8-20) of one run as PNG files.
 
     Parameters
@@ -318,6 +334,8 @@ def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, seam: Seam | Non
     arm_every : float
         Interval [s] between the arm snapshots in the path figure; 0 or None
         draws none.
+    points : sequence of (x, y), optional
+        Measured seam points [m], drawn on the path figure.
 
     Returns
     -------
@@ -341,7 +359,8 @@ def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, seam: Seam | Non
         df, out / name, caption, title, panels, marks=marks, **kw)
     dashed = {"ls": "--", "lw": 1.0}
     written = [
-        path_figure(df, out / "path.png", "tracking along the welding path", title, seam, l, b, arm_every),
+        path_figure(df, out / "path.png", "tracking along the welding path", title, seam, l, b, arm_every,
+                    points),
         ts("errors.png", "tracking errors", [
             Panel("e1 [mm]", (col(S + "e_1", "e1", MM),)),
             Panel("e2 [mm]", (col(S + "e_2", "e2", MM),)),

@@ -2,11 +2,12 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Sequence, TextIO
 
 import pandas as pd
@@ -21,7 +22,8 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 __all__ = ["run_scenario", "ScenarioResult", "ProgressBar", "record_interval", "SUMMARY_COLUMNS",
-           "DEFAULT_RECORD_INTERVAL"]
+           "DEFAULT_RECORD_INTERVAL", "OutputDir", "RUN_FILES", "LOCK_FILE", "check_scale", "MAX_SCALE",
+           "REFERENCE_STEP", "PROGRESS_EVERY_S"]
 
 DEFAULT_RECORD_INTERVAL = 0.01     # s
 """Recording interval [s] when the scenario sets none (see :func:`record_interval`)."""
@@ -73,10 +75,26 @@ class ScenarioResult:
         The key figures (``summary.json``).
     out_dir : Path or None
         Where the files were written.
+    write_errors : list of str
+        Files that could not be written, each with why (the run's data is still in ``run.data``).
     """
     run: RunResult
     summary: dict
     out_dir: Path | None = None
+    write_errors: list = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool | None:
+        """The verdict as the scenario expects it (None without a verdict).
+
+        Returns
+        -------
+        bool or None
+            True when the run met its tolerances, or failed them where the
+            scenario says it demonstrates a failure.
+        """
+        v = self.summary.get("verdict")
+        return None if v is None else bool(v["as_expected"])
 
     @property
     def data(self) -> pd.DataFrame | None:
@@ -99,10 +117,140 @@ class ScenarioResult:
         return self.run.completed
 
 
+MAX_SCALE = 10.0
+"""A run of more than this many times the macro steps at :data:`REFERENCE_STEP` needs ``force``."""
+REFERENCE_STEP = 0.001             # s: the paper's H, the finest step the scenarios need
+"""The step [s] a run's scale is measured against (:func:`check_scale`)."""
+MAX_RECORD_GIB = 1.0               # GiB of recorded rows in memory without ``force``
+PROGRESS_EVERY_S = 10.0            # s: at least one progress line this often when stderr is not a terminal
+"""Without a terminal, :class:`ProgressBar` prints a line at least this often [s]."""
+
+
+def check_scale(scenario: Scenario, force: bool = False) -> None:
+    """Refuse a run far beyond the scenario's scale (a units typo in the step) unless forced.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its step, stop time and recording interval.
+    force : bool
+        Run anyway.
+
+    Raises
+    ------
+    ScenarioError
+        When the run would take more than :data:`MAX_SCALE` times the macro
+        steps at H = :data:`REFERENCE_STEP`, or its recorded rows more than
+        1 GiB of memory, naming the step and what to do.
+    """
+    from .scenario import ScenarioError
+    if force:
+        return
+    n = scenario.stop / scenario.step
+    ref = scenario.stop / REFERENCE_STEP
+    if n > MAX_SCALE * ref:
+        raise ScenarioError(
+            f"{scenario.label}: run.step = {scenario.step:g} s gives {n:.3g} macro steps for {scenario.stop:g} s, "
+            f"more than {MAX_SCALE:g} times the {ref:.3g} of H = {1e3 * REFERENCE_STEP:g} ms (about "
+            f"{n / 15000 / 60:.0f} min at 15,000 steps/s): a units typo? Use --force to run it anyway")
+    rows = n / max(1.0, record_interval(scenario) / scenario.step)
+    gib = rows * 40 * 8 / 2**30
+    if gib > MAX_RECORD_GIB:
+        raise ScenarioError(f"{scenario.label}: recording {rows:.3g} rows would take about {gib:.1f} GiB of "
+                            f"memory: raise run.output_interval, or use --force")
+
+
+RUN_FILES = ("results.csv", "summary.json")
+"""The files a run writes besides the figures (:data:`weldcosim.plots.FIGURE_FILES`)."""
+LOCK_FILE = ".weldcosim.lock"
+"""Held (``flock``) by the run writing into an output directory."""
+
+
+class OutputDir:
+    """An output directory held by one run: locked, cleared of an earlier run's files.
+
+    Parameters
+    ----------
+    path : str or Path
+        The directory (created if needed).
+
+    Raises
+    ------
+    ScenarioError
+        When it cannot be created, is not a directory, or another run holds it.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        import fcntl
+        from .scenario import ScenarioError
+        self.path = Path(path)
+        _make_dir(self.path)
+        lock = self.path / LOCK_FILE
+        try:
+            self._fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise ScenarioError(f"output directory {self.path}: cannot create {LOCK_FILE} "
+                                f"({exc.strerror or exc})") from None
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            other = os.pread(self._fd, 32, 0).decode(errors="replace").strip() or "?"
+            os.close(self._fd)
+            raise ScenarioError(f"output directory {self.path}: another run (pid {other}) is writing there; "
+                                f"wait for it or choose another --out") from None
+        os.ftruncate(self._fd, 0)
+        os.pwrite(self._fd, f"{os.getpid()}\n".encode(), 0)
+
+    def clear(self) -> list[str]:
+        """Remove the files an earlier run wrote here (only those; a directory in the way stays).
+
+        Returns
+        -------
+        list of str
+            What could not be removed, with why.
+        """
+        from .plots import FIGURE_FILES
+        problems = []
+        for name in (*RUN_FILES, *FIGURE_FILES):
+            p = self.path / name
+            if p.is_symlink() or p.is_file():
+                try:
+                    p.unlink()
+                except OSError as exc:
+                    problems.append(f"{p}: cannot remove the earlier run's file ({exc.strerror or exc})")
+        return problems
+
+    def release(self) -> None:
+        """Release the lock (the lock file stays; it is empty then)."""
+        if self._fd is not None:
+            try:
+                os.ftruncate(self._fd, 0)
+            except OSError:
+                pass
+            os.close(self._fd)
+            self._fd = None
+
+
+def _write_json(path: Path, data: dict, errors: list[str]) -> None:
+    from .writers import write_atomic
+    try:
+        write_atomic(path, lambda tmp: tmp.write_text(json.dumps(data, indent=2) + "\n"))
+    except OSError as exc:
+        msg = f"{path}: cannot write ({exc.strerror or exc})"
+        if msg not in errors:
+            errors.append(msg)
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
                  figures: bool = True, observers: Sequence[Observer] = (),
                  log: LogFunction | None = None) -> ScenarioResult:
-    """Co-simulate ``scenario``, summarize it and (with ``out_dir``) write its files.
+    """Co-simulate ``scenario``, summarize it, judge it and (with ``out_dir``) write its files.
+
+    With ``out_dir``, the directory is locked against a second run, an
+    earlier run's files are removed, ``summary.json`` says
+    ``"completed": false`` from the start, and ``results.csv`` is streamed in
+    chunks as the run goes (:class:`~weldcosim.writers.CSVWriter`), so a
+    run killed at any point leaves a readable partial file marked incomplete.
 
     Parameters
     ----------
@@ -117,24 +265,28 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     figures : bool
         Draw the figures (with ``out_dir``).
     observers : sequence of Observer
-        Attached to the run besides the recorder (a progress bar, a writer).
+        Attached to the run after the recorder and the writer (a progress bar, a stop on signals).
     log : callable(instance, status, category, message), optional
         Receives the FMUs' log messages.
 
     Returns
     -------
     ScenarioResult
-        Check ``.completed``; ``.run.reason`` says why a run stopped early.
+        Check ``.completed``, ``.passed`` and ``.write_errors``; ``.run.reason``
+        says why a run stopped early.
 
     Raises
     ------
     ScenarioError
-        When the output directory cannot be created, or an FMU or connection is wrong.
+        When the output directory cannot be created or another run holds it,
+        or an FMU or connection is wrong.
     MasterError
         When the master refuses the run before any FMU steps.
     BuildError
         When a built-in FMU cannot be built.
     """
+    from .verdict import judge
+    from .writers import CSVWriter
     fmu_dir = Path(fmu_dir or default_fmu_dir())
     roles = [r for r, c in scenario.components.items() if c.fmu is None]
     build_all(fmu_dir, roles=roles, log=None)
@@ -143,45 +295,71 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     if outputs is not None:      # the summary needs these, whatever else is recorded
         outputs = list(dict.fromkeys(outputs + [f"{i}.{v}" for i, v in (r.split(".") for r in SUMMARY_COLUMNS)
                                                 if i in system.instances and v in system.instances[i].variables]))
-    if out_dir is not None:
-        _make_dir(out_dir)
     master = Master(system, scenario.step, scheme=scenario.scheme, outputs=outputs,
                     output_interval=record_interval(scenario), log=log)
-    result = master.run(scenario.stop, observers=observers)
-    df = result.data
-    summary = {"scenario": scenario.name, "file": str(scenario.path), "step_s": scenario.step,
-               "scheme": scenario.scheme, "stop_s": scenario.stop}
-    if df is not None and len(df):
-        summary.update(summarize(df, scenario.seam, scenario.robot["b"], result.timings.loop, result.steps,
-                                 scenario.curvature_jump_times()))
-    if scenario.seam_fit:
-        summary["seam_fit"] = scenario.seam_fit
-    summary["completed"] = result.completed
-    if not result.completed:
-        summary["stopped"] = {"status": result.status, "time_s": result.time, "instance": result.instance,
-                              "reason": result.reason}
-    summary["timings_s"] = {k: round(v, 4) for k, v in asdict(result.timings).items()}
-    warnings = [f"{i}: {m}" for (i, s, _, m) in result.messages if s in ("warning", "discard", "error", "fatal")]
-    if warnings:
-        summary["fmu_messages"] = warnings[:50]
-    if out_dir is not None:
-        out = Path(out_dir)
-        if df is not None:
-            df.to_csv(out / "results.csv", index=False, float_format="%.10g")
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        if figures and df is not None and len(df) > 1:
-            from .plots import make_figures
-            t_fig = time.perf_counter()
-            summary["figures"] = [str(p) for p in make_figures(
-                df, out, seam=scenario.seam, l=(scenario.robot["l_1"], scenario.robot["l_2"], scenario.robot["l_3"]),
-                b=scenario.robot["b"], title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})")]
-            summary["timings_s"]["figures"] = round(time.perf_counter() - t_fig, 4)
-            (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return ScenarioResult(result, summary, Path(out_dir) if out_dir is not None else None)
+    summary: dict = {"scenario": scenario.name, "file": str(scenario.path), "step_s": scenario.step,
+                     "scheme": scenario.scheme, "stop_s": scenario.stop}
+    errors: list[str] = []
+    held = OutputDir(out_dir) if out_dir is not None else None
+    try:
+        watchers = list(observers)
+        if held is not None:
+            errors += held.clear()
+            _write_json(held.path / "summary.json", {**summary, "completed": False, "status": "running",
+                                                     "pid": os.getpid()}, errors)
+            writer = CSVWriter(held.path / "results.csv", outputs, record_interval(scenario))
+            watchers.insert(0, writer)
+        result = master.run(scenario.stop, observers=watchers)
+        if held is not None and writer.error:
+            errors.append(writer.error)
+        df = result.data
+        if df is not None and len(df):
+            summary.update(summarize(df, scenario.seam, scenario.robot["b"], result.timings.loop, result.steps,
+                                     scenario.curvature_jump_times()))
+        if scenario.seam_fit:
+            summary["seam_fit"] = {k: v for k, v in scenario.seam_fit.items() if k != "points_xy"}
+        summary["completed"] = result.completed
+        if not result.completed:
+            summary["stopped"] = {"status": result.status, "time_s": result.time, "instance": result.instance,
+                                  "reason": result.reason}
+        if df is not None and len(df) and scenario.quality is not None:
+            summary["verdict"] = judge(df, scenario.quality, scenario.seam, scenario.robot["b"])
+            summary["verdict"]["tolerances"] = scenario.quality.as_dict()
+            if not result.completed:
+                summary["verdict"]["note"] = "the run stopped early: the verdict covers only the part that ran"
+        summary["timings_s"] = {k: round(v, 4) for k, v in asdict(result.timings).items()}
+        warnings = [f"{i}: {m}" for (i, s, _, m) in result.messages if s in ("warning", "discard", "error", "fatal")]
+        if warnings:
+            summary["fmu_messages"] = warnings[:50]
+        if held is not None:
+            out = held.path
+            if errors:
+                summary["write_errors"] = list(errors)
+            _write_json(out / "summary.json", summary, errors)
+            if figures and df is not None and len(df) > 1:
+                from .plots import make_figures
+                t_fig = time.perf_counter()
+                fit = scenario.seam_fit or {}
+                try:
+                    summary["figures"] = [str(p) for p in make_figures(
+                        df, out, seam=scenario.seam,
+                        l=(scenario.robot["l_1"], scenario.robot["l_2"], scenario.robot["l_3"]),
+                        b=scenario.robot["b"], points=fit.get("points_xy"),
+                        title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})")]
+                except OSError as exc:
+                    errors.append(f"{out}: cannot write the figures ({exc.strerror or exc})")
+                summary["timings_s"]["figures"] = round(time.perf_counter() - t_fig, 4)
+                if errors:
+                    summary["write_errors"] = list(errors)
+                _write_json(out / "summary.json", summary, errors)
+    finally:
+        if held is not None:
+            held.release()
+    return ScenarioResult(result, summary, held.path if held is not None else None, errors)
 
 
 class ProgressBar(Observer):
-    """Progress on stderr: a one-line bar on a terminal, a line per quarter otherwise.
+    """Progress on stderr: a one-line bar on a terminal, otherwise a line per quarter and at least every 10 s.
 
     Parameters
     ----------
@@ -199,6 +377,7 @@ class ProgressBar(Observer):
         self.t0 = time.perf_counter()
         self.quarter = 0
         self.every = 1
+        self.last = self.t0
 
     def started(self, execution: Execution) -> None:
         """Start the clock; the bar is redrawn about 200 times in the run.
@@ -208,8 +387,8 @@ class ProgressBar(Observer):
         execution : Execution
             The run.
         """
-        self.t0 = time.perf_counter()
-        self.every = max(1, execution.n_steps // 200)
+        self.t0 = self.last = time.perf_counter()
+        self.every = max(1, min(execution.n_steps // 200, 500))
 
     def stepped(self, execution: Execution, step: int, time_s: float) -> None:
         """Redraw the bar every few steps.
@@ -255,8 +434,9 @@ class ProgressBar(Observer):
             eta = el / frac - el if frac > 0 else 0.0
             self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {t:7.2f}/{stop:.2f} s  "
                               f"{el:5.1f} s elapsed, {eta:5.1f} s left ")
-        elif frac >= (self.quarter + 1) / 4 and frac < 1.0:
+        elif (frac >= (self.quarter + 1) / 4 or time.perf_counter() - self.last >= PROGRESS_EVERY_S) and frac < 1.0:
             self.quarter = int(frac * 4)
+            self.last = time.perf_counter()
             self.stream.write(f"{self.label}: {100 * frac:3.0f}%  ({t:.2f} of {stop:.2f} s, {el:.1f} s elapsed)\n")
         self.stream.flush()
 

@@ -29,7 +29,7 @@ from .wiring import Component, build_system, check_parameters, role_parameters
 
 __all__ = ["Scenario", "load", "from_data", "TOP_KEYS", "ROBOT_KEYS"]
 
-TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run")
+TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run", "quality")
 """The top-level keys a scenario file may have."""
 ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r")
 """The keys of the ``[robot]`` table (lengths [m])."""
@@ -71,6 +71,8 @@ class Scenario:
         Outputs to record (None: all).
     seam_fit : dict or None
         For measured seams: how well the curve fits the points.
+    quality : Quality or None
+        The weld tolerances (``[quality]``, :mod:`weldcosim.verdict`; None: the defaults).
     data : dict
         The tables as read (what :meth:`with_overrides` changes).
     overrides : dict
@@ -92,6 +94,7 @@ class Scenario:
     output_interval: float | None
     outputs: list | None
     seam_fit: dict | None = None
+    quality: Any = None
     data: dict = field(default_factory=dict, repr=False)
     overrides: dict = field(default_factory=dict)
 
@@ -264,12 +267,14 @@ def load(path: str | Path) -> Scenario:
     if not path.is_file():
         raise ScenarioError(f"{path}: scenario file not found")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))     # a BOM is accepted
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); "
                             f"expected a TOML scenario") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({exc.strerror or exc})") from None
     return from_data(data, path)
 
 
@@ -336,8 +341,10 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
             interval_steps(interval, step)
         except ValueError as exc:
             raise run.err("output_interval", str(exc)) from None
+    from ..verdict import read_quality
+    quality = read_quality(top.sub_or_empty("quality"))
     sc = Scenario(name, path, description, seam, v_weld, s_0, robot, start, components, connections,
-                  step, stop, scheme, interval, outputs, fit, data, overrides)
+                  step, stop, scheme, interval, outputs, fit, quality, data, overrides)
     check_parameters(sc)
     check_start_in_range(sc)
     return sc

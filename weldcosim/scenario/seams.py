@@ -9,10 +9,12 @@ from pathlib import Path
 from ..laws.seam import Seam, SeamError
 from .errors import Reader, ScenarioError
 
-__all__ = ["read_seam", "measured_seam", "MAX_FIT_DEVIATION"]
+__all__ = ["read_seam", "measured_seam", "MAX_FIT_DEVIATION", "MAX_KINK_DEG"]
 
 MAX_FIT_DEVIATION = 0.002       # m: a measured point farther from the fitted seam rejects it
-"""A measured point farther than this from the fitted seam rejects the fit [m]."""
+"""A measured point farther than this from the fitted seam, at its own arc length, rejects the fit [m]."""
+MAX_KINK_DEG = 60.0
+"""A turn of more than this between consecutive point-to-point directions rejects the points [deg]."""
 
 
 def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
@@ -41,9 +43,12 @@ def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
         if depth > 8:
             raise r.err("file", f"seam files refer to each other more than 8 deep (a cycle?) at {p}")
         try:
-            data = tomllib.loads(p.read_text())
+            data = tomllib.loads(p.read_text(encoding="utf-8-sig"))
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"{p}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); "
+                                f"expected a TOML seam") from None
         return read_seam(Reader(p, data.get("seam", data), "seam"), depth + 1)
     if "csv" in r.table:
         r.check_keys(["csv", "smoothing", "spacing"])
@@ -79,14 +84,19 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
     -------
     (seam, fit) : tuple of (Seam, dict)
         fit gives the number of points and the largest and RMS distance [m]
-        from the points to the seam.
+        from each point to the seam at that point's own arc length (its
+        chord length along the points mapped onto the curve), and the
+        distance from the last point to the seam's end.
 
     Raises
     ------
     ScenarioError
         When the file cannot be read, is malformed, has fewer than 6 points,
-        a gap or a repeated point, or the fitted seam is too tight or farther
-        than :data:`MAX_FIT_DEVIATION` from a point.
+        a gap, a repeated point or a kink of more than :data:`MAX_KINK_DEG`
+        (points that reverse), points whose nearest places on the curve do
+        not progress monotonically (points that revisit), or when the fitted
+        seam is too tight, or farther than :data:`MAX_FIT_DEVIATION` from a
+        point at its own arc length or from the last point at its end.
     """
     import numpy as np
     from scipy.interpolate import make_splprep
@@ -120,6 +130,14 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
     if d[gap] > 5.0 * np.median(d):
         raise ScenarioError(f"{where}: the points are not continuous: a gap of {1e3 * d[gap]:.1f} mm between "
                             f"lines {lines[gap]} and {lines[gap + 1]} (median spacing {1e3 * np.median(d):.1f} mm)")
+    seg = np.diff(pts, axis=0)
+    heading = np.arctan2(seg[:, 1], seg[:, 0])
+    turn = np.degrees(np.abs((np.diff(heading) + np.pi) % (2 * np.pi) - np.pi))
+    if len(turn) and turn.max() > MAX_KINK_DEG:
+        k = int(np.argmax(turn))
+        raise ScenarioError(f"{where}: line {lines[k + 1]}: the points turn by {turn[k]:.0f} deg there "
+                            f"(more than {MAX_KINK_DEG:g} deg between neighbours): a kink, or points that "
+                            f"double back; expected points in welding order along a smooth seam")
     u = np.concatenate([[0], np.cumsum(d)])
     spl, _ = make_splprep(pts.T, u=u, k=5, s=smoothing * len(pts))
     # arc length of the spline, then curvature at equal arc-length spacing
@@ -142,13 +160,36 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
         msg = (f"the smoothed curve is too tight ({exc}): raise 'smoothing' (noisy points) or check the "
                f"points for a kink")
         raise (reader.err("smoothing", msg) if reader else ScenarioError(f"{where}: {msg}")) from None
-    # how far the points are from the seam built this way
+    # honest fit: each point against the seam at its own arc length (its chord length mapped
+    # onto the curve), so points that double back or revisit cannot hide near another part
+    s_pt = np.interp(u, uu, s_of_u)
+    at_own = np.array([seam.at(min(si, seam.length))[:2] for si in s_pt])
+    dist = np.hypot(*(pts - at_own).T)
+    i_worst = int(np.argmax(dist))
+    end_gap = float(math.hypot(seam.end[0] - pts[-1, 0], seam.end[1] - pts[-1, 1]))
+    fit = {"points": int(len(pts)), "max_deviation_m": float(dist.max()),
+           "rms_deviation_m": float(np.sqrt(np.mean(dist ** 2))), "end_gap_m": end_gap}
+
+    def refuse(msg: str) -> ScenarioError:
+        return reader.err("csv", msg) if reader else ScenarioError(f"{where}: {msg}")
+    # monotone progress: the nearest place on the curve of each point moves forward
     samples = np.array([seam.at(s)[:2] for s in np.linspace(0, seam.length, 20 * n + 1)])
-    dist = np.min(np.hypot(pts[:, None, 0] - samples[None, :, 0], pts[:, None, 1] - samples[None, :, 1]), axis=1)
-    fit = {"points": int(len(pts)), "max_deviation_m": float(dist.max()), "rms_deviation_m": float(np.sqrt(np.mean(dist ** 2)))}
+    s_samples = np.linspace(0, seam.length, 20 * n + 1)
+    near = s_samples[np.argmin(np.hypot(pts[:, None, 0] - samples[None, :, 0],
+                                        pts[:, None, 1] - samples[None, :, 1]), axis=1)]
+    back = np.diff(near)
+    if len(back) and back.min() < -MAX_FIT_DEVIATION:
+        k = int(np.argmin(back))
+        raise refuse(f"line {lines[k + 1]}: the point lies {1e3 * -back[k]:.1f} mm of arc length behind the "
+                     f"one before it on the fitted seam: the points revisit or reverse; expected points in "
+                     f"welding order")
     if fit["max_deviation_m"] > MAX_FIT_DEVIATION:
-        msg = (f"the smoothed seam passes {1e3 * fit['max_deviation_m']:.2f} mm from a measured point "
-               f"(more than 2 mm): adjust 'smoothing' (larger smooths noise, smaller follows the points) or "
-               f"'spacing', or check the points")
-        raise (reader.err("smoothing", msg) if reader else ScenarioError(f"{where}: {msg}"))
+        raise refuse(f"line {lines[i_worst]}: the smoothed seam passes {1e3 * fit['max_deviation_m']:.2f} mm "
+                     f"from this point at its own arc length (more than {1e3 * MAX_FIT_DEVIATION:g} mm): "
+                     f"adjust 'smoothing' (larger smooths noise, smaller follows the points) or 'spacing', "
+                     f"or check the points")
+    if end_gap > MAX_FIT_DEVIATION:
+        raise refuse(f"the fitted seam ends {1e3 * end_gap:.2f} mm from the last point (line {lines[-1]}; more "
+                     f"than {1e3 * MAX_FIT_DEVIATION:g} mm): check the points")
+    fit["points_xy"] = pts.tolist()     # for the figures
     return seam, fit

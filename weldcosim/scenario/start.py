@@ -80,9 +80,13 @@ def read_start(r: Reader, seam: Seam, s_0: float, robot: dict) -> dict:
         if not _numbers(th, 3):
             raise r.err(key, f"expected three finite joint angles [theta_1, theta_2, theta_3], found {th!r}")
         theta = tuple(math.radians(x) if key == "theta_deg" else float(x) for x in th)
-    if not 0.0 < theta[1] < math.pi:
-        raise r.err("", f"theta_2 = {math.degrees(theta[1]):.2f} deg: the arm starts at or beyond the "
-                        f"singularity (expected 0 < theta_2 < 180 deg)")
+    from ..verdict import SINGULARITY_MARGIN_DEG
+    margin = math.radians(SINGULARITY_MARGIN_DEG)
+    if not margin < theta[1] < math.pi - margin:
+        raise r.err("", f"theta_2 = {math.degrees(theta[1]):.2f} deg: the arm starts at, beyond or within "
+                        f"{SINGULARITY_MARGIN_DEG:g} deg of the singularity, where it can flip to the other "
+                        f"elbow branch (expected {SINGULARITY_MARGIN_DEG:g} < theta_2 < "
+                        f"{180 - SINGULARITY_MARGIN_DEG:g} deg)")
     return {"x_P": x_P, "y_P": y_P, "phi_P": phi_P, "theta": tuple(theta)}
 
 

@@ -1,0 +1,204 @@
+"""The weld verdict: did a run stay within the scenario's ``[quality]`` tolerances?
+
+A run can complete (reach its stop time) and still be a defective weld: a
+tight corner leaves a lateral error, a turn takes θ2 out of its safe band,
+the arm flips to the other elbow branch, a wheel rolls across the seam.  The
+verdict measures each tolerance on the recorded results, with the worst value
+and when it happened; the command line exits 3 when a completed run is out
+of tolerance.  The defaults are written once, in :data:`QUALITY_DEFAULTS`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .results import SETTLED_AFTER, seam_clearance, tracking_distance, wheel_contacts
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .laws.seam import Seam
+    from .scenario.errors import Reader
+
+__all__ = ["QUALITY_DEFAULTS", "QUALITY_KEYS", "SINGULARITY_MARGIN_DEG", "Quality", "read_quality", "judge",
+           "format_verdict"]
+
+QUALITY_DEFAULTS: dict[str, Any] = {
+    "settle_s": SETTLED_AFTER,                 # s: tracking tolerances apply after this
+    "tracking_error_max_m": 0.0005,            # |R - E| after settling
+    "lateral_error_max_m": 0.0005,             # |e_2| after settling
+    "torch_angle_error_max_deg": 1.0,          # |e_3| after settling
+    "theta_1_limits_deg": [-170.0, 170.0],     # joint limits, the whole run
+    "theta_2_band_deg": [30.0, 150.0],         # away from the stretched and folded singularities
+    "theta_3_limits_deg": [-170.0, 170.0],
+    "wheel_clearance_min_m": 0.0,              # no wheel across the seam line
+    "expect": "pass",                          # "fail": the scenario demonstrates a failure
+}
+"""The ``[quality]`` keys and their defaults (lengths in m, angles in deg)."""
+QUALITY_KEYS = tuple(QUALITY_DEFAULTS)
+"""The keys a ``[quality]`` table may have."""
+SINGULARITY_MARGIN_DEG = 5.0
+"""A start with θ2 closer than this to 0 or 180 deg is refused [deg]."""
+
+
+@dataclass
+class Quality:
+    """The tolerances of a scenario (see :data:`QUALITY_DEFAULTS` for each field's meaning and unit)."""
+    settle_s: float
+    tracking_error_max_m: float
+    lateral_error_max_m: float
+    torch_angle_error_max_deg: float
+    theta_1_limits_deg: tuple[float, float]
+    theta_2_band_deg: tuple[float, float]
+    theta_3_limits_deg: tuple[float, float]
+    wheel_clearance_min_m: float
+    expect: str
+
+    def as_dict(self) -> dict:
+        """The tolerances as a JSON-ready dict.
+
+        Returns
+        -------
+        dict
+        """
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+
+
+def read_quality(r: "Reader") -> Quality:
+    """The ``[quality]`` table of a scenario, defaults filled in.
+
+    Parameters
+    ----------
+    r : Reader
+        The table (empty when the scenario has none).
+
+    Returns
+    -------
+    Quality
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key, what was expected and what was found.
+    """
+    r.check_keys(list(QUALITY_KEYS))
+    vals: dict[str, Any] = {}
+    for key, default in QUALITY_DEFAULTS.items():
+        if isinstance(default, list):
+            v = r.table.get(key, default)
+            ok = (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                             and math.isfinite(x) for x in v) and v[0] < v[1])
+            if not ok:
+                raise r.err(key, f"expected [low, high] in deg with low < high, found {v!r}")
+            vals[key] = (float(v[0]), float(v[1]))
+        elif isinstance(default, str):
+            vals[key] = r.string(key, default, ["pass", "fail"])
+        elif key == "wheel_clearance_min_m":
+            vals[key] = r.number(key, default)
+        else:
+            vals[key] = r.number(key, default, nonneg=True)
+    lo, hi = vals["theta_2_band_deg"]
+    if not 0.0 < lo < hi < 180.0:
+        raise r.err("theta_2_band_deg", f"expected a band inside (0, 180) deg, found {[lo, hi]}")
+    return Quality(**vals)
+
+
+def _worst(t: np.ndarray, excess: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    i = int(np.argmax(excess))
+    return float(values[i]), float(t[i])
+
+
+def judge(df: "pd.DataFrame", quality: Quality, seam: "Seam | None" = None, b: float | None = None) -> dict:
+    """Measure every tolerance on a run's results.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run (columns ``time`` [s] and ``<instance>.<variable>``, SI units).
+    quality : Quality
+        The tolerances.
+    seam : Seam, optional
+        For the wheels' clearance.
+    b : float, optional
+        Half track [m], for the wheels' clearance.
+
+    Returns
+    -------
+    dict
+        ``{"passed": bool, "expected": "pass"|"fail", "as_expected": bool, "failed": [names],
+        "items": [{"name", "limit", "worst", "time_s", "unit", "ok"}, ...]}``; an item whose
+        columns are missing is left out.
+    """
+    t = df["time"].to_numpy()
+    late = t >= quality.settle_s
+    items = []
+
+    def add(name: str, limit: Any, worst: float, when: float, unit: str, ok: bool) -> None:
+        items.append({"name": name, "limit": limit, "worst": worst, "time_s": when, "unit": unit, "ok": bool(ok)})
+
+    def maximum(name: str, values: np.ndarray, limit: float, unit: str) -> None:
+        if late.any():
+            w, when = _worst(t[late], values[late], values[late])
+            add(name, limit, w, when, unit, w <= limit)
+
+    if {"sensor.x_R", "plant.x_E"} <= set(df.columns):
+        maximum("tracking_error_m", tracking_distance(df), quality.tracking_error_max_m, "m")
+    if "sensor.e_2" in df:
+        maximum("lateral_error_m", np.abs(df["sensor.e_2"].to_numpy()), quality.lateral_error_max_m, "m")
+    if "sensor.e_3" in df:
+        maximum("torch_angle_error_deg", np.degrees(np.abs(df["sensor.e_3"].to_numpy())),
+                quality.torch_angle_error_max_deg, "deg")
+    for j, band in ((1, quality.theta_1_limits_deg), (2, quality.theta_2_band_deg), (3, quality.theta_3_limits_deg)):
+        col = f"plant.theta_{j}"
+        if col in df:
+            th = np.degrees(df[col].to_numpy())
+            lo, hi = band
+            excess = np.maximum(lo - th, th - hi)
+            w, when = _worst(t, excess, th)
+            add(f"theta_{j}_deg", list(band), w, when, "deg", excess.max() <= 0)
+    if "plant.theta_2" in df:
+        th2 = df["plant.theta_2"].to_numpy()
+        flip = np.flatnonzero(np.sign(th2) != np.sign(th2[0]))
+        add("elbow_branch", "theta_2 keeps its start sign", float(np.degrees(th2[flip[0]])) if flip.size else
+            float(np.degrees(th2[0])), float(t[flip[0]]) if flip.size else float(t[0]), "deg", flip.size == 0)
+    if seam is not None and b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
+        clear = np.minimum(*(seam_clearance(p, seam) for p in wheel_contacts(df, b)))
+        w, when = _worst(t, -clear, clear)
+        add("wheel_clearance_m", quality.wheel_clearance_min_m, w, when, "m", w >= quality.wheel_clearance_min_m)
+    failed = [it["name"] for it in items if not it["ok"]]
+    passed = not failed
+    return {"passed": passed, "expected": quality.expect, "as_expected": passed == (quality.expect == "pass"),
+            "failed": failed, "items": items}
+
+
+def format_verdict(v: dict) -> str:
+    """The verdict's lines for the terminal: PASS, or FAIL and each failed item.
+
+    Parameters
+    ----------
+    v : dict
+        A :func:`judge` result.
+
+    Returns
+    -------
+    str
+        Lines without a trailing newline.
+    """
+    def show(it: dict) -> str:
+        scale, unit = (1e3, "mm") if it["unit"] == "m" else (1.0, it["unit"])
+        lim = it["limit"]
+        lim_s = (f"{scale * lim:g} {unit}" if isinstance(lim, (int, float)) else
+                 f"[{lim[0]:g}, {lim[1]:g}] {unit}" if isinstance(lim, list) else str(lim))
+        return f"  {it['name']:24s} worst {scale * it['worst']:.3f} {unit} at {it['time_s']:.2f} s (limit {lim_s})"
+    if v["passed"]:
+        line = "verdict          PASS"
+        if v["expected"] == "fail":
+            line += "  (UNEXPECTED: this scenario is meant to demonstrate a failure)"
+        return line
+    lines = ["verdict          FAIL" + ("  (expected: this scenario demonstrates a failure)"
+                                        if v["expected"] == "fail" else "")]
+    lines += [show(it) for it in v["items"] if not it["ok"]]
+    return "\n".join(lines)

@@ -1,0 +1,219 @@
+"""Results that survive every stop: a streaming file writer and atomic file writes.
+
+:class:`CSVWriter` is an :class:`~weldcosim.observers.Observer` that writes
+the run's rows to a CSV file as the run goes, in chunks of ``chunk_rows``
+rows (and at least every ``flush_s`` seconds of wall time), so a run killed
+by SIGTERM, SIGINT, SIGKILL or a crash leaves a readable file up to the last
+chunk.  A write error (a full disk, a directory in the way) does not stop
+the run: the writer stops writing, keeps the error in :attr:`CSVWriter.error`
+and the caller reports it.  Usage::
+
+    writer = CSVWriter("runs/x/results.csv", interval=0.01)
+    result = Master(system, 0.001).run(10.0, observers=[writer])
+    if writer.error: ...
+
+:func:`write_atomic` writes a file under a temporary name and renames it,
+so a reader sees the old file or the new one, never half of one.
+"""
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable, Sequence
+
+import numpy as np
+
+from .observers import Observer, interval_steps
+from .system import MasterError
+
+if TYPE_CHECKING:
+    from .master import Execution, RunResult
+
+__all__ = ["CSVWriter", "write_atomic", "FLOAT_FORMAT"]
+
+FLOAT_FORMAT = "%.10g"
+"""How floats are written to CSV (ten significant digits)."""
+
+
+def write_atomic(path: str | Path, write: Callable[[Path], object]) -> Path:
+    """Write a file through a temporary name in the same directory, then rename it into place.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to (re)place.
+    write : callable(Path)
+        Writes the content to the temporary path it is given.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OSError
+        When the file cannot be written or renamed (the temporary file is removed).
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
+    return path
+
+
+class CSVWriter(Observer):
+    """Streams recorded rows to a CSV file: a row at the start, every ``interval``, and after the last step.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file (created or truncated when the run starts).
+    outputs : sequence of str, optional
+        ``'inst.var'`` outputs to write (default: every Real, Boolean and Integer output).
+    interval : float, optional
+        Row interval [s], a multiple of the step (default: every step).
+    chunk_rows : int
+        Rows buffered before they are written.
+    flush_s : float
+        Wall time [s] after which a partial chunk is written anyway.
+
+    Attributes
+    ----------
+    rows : int
+        Rows written so far.
+    error : str or None
+        The first write error (the writer stops writing then), naming the file.
+    """
+
+    def __init__(self, path: str | Path, outputs: Sequence[str] | None = None, interval: float | None = None,
+                 chunk_rows: int = 1000, flush_s: float = 2.0) -> None:
+        self.path = Path(path)
+        self.outputs = list(outputs) if outputs is not None else None
+        self.interval, self.chunk_rows, self.flush_s = interval, max(1, int(chunk_rows)), flush_s
+        self.rows = 0
+        self.error: str | None = None
+        self._fh = None
+        self._buf: np.ndarray | None = None
+        self._n = 0
+        self._last = 0.0
+
+    def prepare(self, execution: "Execution") -> None:
+        """Check the interval and open the file with its header.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run: its step, number of steps and sampler.
+
+        Raises
+        ------
+        MasterError
+            When the interval is not a multiple of the step.
+        """
+        try:
+            self.every = interval_steps(self.interval, execution.step) if self.interval is not None else 1
+        except ValueError as exc:
+            raise MasterError(f"output_interval: {exc}") from None
+        self.n_steps = execution.n_steps
+        cols, self._fill = execution.sampler(self.outputs)
+        self.columns = ["time", *cols]
+        self._buf = np.full((self.chunk_rows, len(self.columns)), np.nan)
+        self._n = self.rows = 0
+        self._guard(self._open)
+
+    def _open(self) -> None:
+        self._fh = open(self.path, "w", newline="", encoding="utf-8")
+        self._fh.write(",".join(self.columns) + "\n")
+        self._fh.flush()
+        self._last = time.monotonic()
+
+    def _guard(self, fn: Callable[[], object]) -> None:
+        if self.error is not None:
+            return
+        try:
+            fn()
+        except OSError as exc:
+            self.error = f"{self.path}: cannot write ({exc.strerror or exc})"
+            self._close()
+
+    def _close(self) -> None:
+        fh, self._fh = self._fh, None
+        if fh is not None:
+            try:
+                fh.close()
+            except OSError as exc:
+                if self.error is None:
+                    self.error = f"{self.path}: cannot write ({exc.strerror or exc})"
+
+    def _row(self, t: float) -> None:
+        if self._fh is None:
+            return
+        row = self._buf[self._n]
+        row[0] = t
+        self._fill(row)
+        self._n += 1
+        if self._n == self.chunk_rows or time.monotonic() - self._last > self.flush_s:
+            self._guard(self.flush)
+
+    def flush(self) -> None:
+        """Write the buffered rows and flush them to the operating system.
+
+        Raises
+        ------
+        OSError
+            When the file cannot be written (inside a run, :attr:`error` keeps it instead).
+        """
+        if self._fh is None or self._n == 0:
+            return
+        np.savetxt(self._fh, self._buf[:self._n], fmt=FLOAT_FORMAT, delimiter=",")
+        self._fh.flush()
+        self.rows += self._n
+        self._n = 0
+        self._last = time.monotonic()
+
+    def started(self, execution: "Execution") -> None:
+        """Write the first row, at the start time.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        """
+        self._row(execution.start_time)
+
+    def stepped(self, execution: "Execution", step: int, time: float) -> None:
+        """Buffer a row every ``interval`` and after the last step; write full chunks.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        step : int
+            Macro steps completed.
+        time : float
+            Simulated time reached [s].
+        """
+        if step % self.every == 0 or step == self.n_steps:
+            self._row(time)
+
+    def finished(self, execution: "Execution", result: "RunResult") -> None:
+        """Write what is buffered and close the file (also when the run stopped early).
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        result : RunResult
+            Not used.
+        """
+        self._guard(self.flush)
+        self._close()
