@@ -237,7 +237,18 @@ class RunningFMU:
 
     # --- tear-down ------------------------------------------------------------------
     def close(self) -> None:
-        """Terminate (if allowed) and free the instance, and remove the extracted files."""
+        """Terminate (if allowed) and free the instance, release pythonfmu's interpreter state, unload.
+
+        pythonfmu's binary keeps a global ``shared_ptr<PyState>`` that its
+        static destructor releases at exit and its ``finalizePythonInterpreter``
+        (an ELF destructor) releases again afterwards, on the destroyed pointer:
+        a double release that corrupts the heap at process exit ("corrupted
+        double-linked list", exit 134) whenever the library is still loaded
+        then — and glibc never unloads the first one (it defines
+        ``STB_GNU_UNIQUE`` symbols).  Releasing it here, while the library is
+        loaded and no instance of it is left, leaves both exit-time releases
+        with a null pointer.
+        """
         try:
             if self.instantiated and not self.fatal:
                 if self.initialized and not self.failed:
@@ -245,6 +256,13 @@ class RunningFMU:
                         self.fmu.terminate()
                     except Exception:
                         pass
-                self.fmu.freeInstance()
+                self.fmu.fmi2FreeInstance(self.fmu.component)
+                self.instantiated = False
+            release = getattr(self.fmu.dll, "finalizePythonInterpreter", None) if self.fmu.dll else None
+            if release is not None:
+                release.restype = None
+                release()
+            if not self.instantiated:       # a fatal instance is never freed, so its library stays
+                self.fmu.freeLibrary()
         finally:
             shutil.rmtree(self.unzip, ignore_errors=True)
