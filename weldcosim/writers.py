@@ -17,6 +17,7 @@ so a reader sees the old file or the new one, never half of one.
 """
 from __future__ import annotations
 
+import io
 import os
 import time
 from pathlib import Path
@@ -131,9 +132,8 @@ class CSVWriter(Observer):
         self._guard(self._open)
 
     def _open(self) -> None:
-        self._fh = open(self.path, "w", newline="", encoding="utf-8")
-        self._fh.write(",".join(self.columns) + "\n")
-        self._fh.flush()
+        self._fh = open(self.path, "wb", buffering=0)
+        self._fh.write((",".join(self.columns) + "\n").encode())
         self._last = time.monotonic()
 
     def _guard(self, fn: Callable[[], object]) -> None:
@@ -174,8 +174,13 @@ class CSVWriter(Observer):
         """
         if self._fh is None or self._n == 0:
             return
-        np.savetxt(self._fh, self._buf[:self._n], fmt=FLOAT_FORMAT, delimiter=",")
-        self._fh.flush()
+        text = io.StringIO()
+        np.savetxt(text, self._buf[:self._n], fmt=FLOAT_FORMAT, delimiter=",")
+        # whole lines in one write: a kill between chunks leaves only complete rows
+        data = text.getvalue().encode()
+        fd = self._fh.fileno()
+        while data:
+            data = data[os.write(fd, data):]
         self.rows += self._n
         self._n = 0
         self._last = time.monotonic()

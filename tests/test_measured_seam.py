@@ -1,0 +1,81 @@
+"""Measured seams: points that reverse, revisit or kink are refused; the fit is reported at each
+point's own arc length; the points are drawn on path.png."""
+import math
+
+import numpy as np
+import pytest
+
+from weldcosim import scenario as sc
+from weldcosim.scenario.seams import MAX_FIT_DEVIATION
+
+
+def _csv(path, pts):
+    path.write_text("x,y\n" + "".join(f"{x:.6f},{y:.6f}\n" for x, y in pts))
+    return path
+
+
+def test_points_that_double_back_are_refused(tmp_path):
+    out = [(0.005 * i, 0.0) for i in range(41)]
+    back = [(0.2 - 0.005 * i, 0.0005) for i in range(1, 21)]
+    with pytest.raises(sc.ScenarioError, match=r"line 42: the points turn by 17\d deg .*double back"):
+        sc.measured_seam(_csv(tmp_path / "back.csv", out + back))
+
+
+def test_a_kink_of_more_than_60_degrees_is_refused_and_a_gentle_turn_is_not(tmp_path):
+    line = [(0.005 * i, 0.0) for i in range(41)]
+    with pytest.raises(sc.ScenarioError, match="turn by 90 deg"):
+        sc.measured_seam(_csv(tmp_path / "kink.csv", line + [(0.2, 0.005 * i) for i in range(1, 21)]))
+    a = math.radians(20)
+    seam, fit = sc.measured_seam(_csv(tmp_path / "bend.csv", line + [(0.2 + 0.005 * i * math.cos(a),
+                                                                       0.005 * i * math.sin(a)) for i in range(1, 21)]),
+                                 smoothing=1e-7)
+    assert fit["max_deviation_m"] < MAX_FIT_DEVIATION
+
+
+def _hairpin():
+    pts = [(0.005 * i, 0.0) for i in range(41)]
+    pts += [(0.2 + 0.01 * math.sin(a), 0.01 - 0.01 * math.cos(a)) for a in np.linspace(0, math.pi, 12)[1:]]
+    return pts + [(0.2 - 0.005 * i, 0.02) for i in range(1, 30)]
+
+
+def test_points_that_revisit_cannot_hide_near_another_part_of_the_curve(tmp_path):
+    path = _csv(tmp_path / "hairpin.csv", _hairpin())
+    # followed closely, the hairpin is a legitimate seam
+    seam, fit = sc.measured_seam(path, smoothing=1e-8)
+    assert fit["max_deviation_m"] < 1e-3 and fit["end_gap_m"] < 1e-3
+    assert seam.length == pytest.approx(0.2 + math.pi * 0.01 + 0.145, rel=0.05)
+    # smoothed too much, the curve cuts it short: refused, naming the line
+    with pytest.raises(sc.ScenarioError, match=r"line \d+: the smoothed seam passes .* at its own arc length"):
+        sc.measured_seam(path, smoothing=1e-5)
+    with pytest.raises(sc.ScenarioError, match="revisit or reverse"):
+        sc.measured_seam(path, smoothing=1e-4)
+
+
+def test_the_fit_is_measured_at_each_points_own_arc_length(tmp_path):
+    s = sc.load(sc.SCENARIO_DIR / "measured.toml")
+    fit = s.seam_fit
+    pts = np.array(fit["points_xy"])
+    samples = np.array([s.seam.at(x)[:2] for x in np.linspace(0, s.seam.length, 20001)])
+    nearest = np.min(np.hypot(*(pts[:, None, :] - samples[None, :, :]).transpose(2, 0, 1)), axis=1)
+    # at its own arc length a point is never closer than to the nearest part of the curve
+    assert fit["max_deviation_m"] >= nearest.max() - 1e-7
+    assert fit["end_gap_m"] < MAX_FIT_DEVIATION and fit["points"] == len(pts) == 41
+
+
+def test_path_png_draws_the_measured_points(tmp_path, monkeypatch):
+    import matplotlib.axes
+    from weldcosim import plots
+    s = sc.load(sc.SCENARIO_DIR / "measured.toml")
+    import pandas as pd
+    df = pd.DataFrame({"time": [0.0, 1.0], "sensor.x_R": [0.1, 0.11], "sensor.y_R": [0.2, 0.21],
+                       "plant.x_E": [0.1, 0.11], "plant.y_E": [0.2, 0.21]})
+    labels = []
+    real = matplotlib.axes.Axes.plot
+
+    def spy(self, *a, **k):
+        labels.append(k.get("label"))
+        return real(self, *a, **k)
+    monkeypatch.setattr(matplotlib.axes.Axes, "plot", spy)
+    out = plots.path_figure(df, tmp_path / "path.png", "c", "t", s.seam, (0.25, 0.15, 0.07), 0.105, None,
+                            points=s.seam_fit["points_xy"])
+    assert out.stat().st_size > 5000 and "measured seam points" in labels
