@@ -137,7 +137,8 @@ def _save(fig, path):
 
 
 def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, panels: Sequence[Panel],
-            zoom: float | None = None, marks: Sequence[float] = ()) -> pathlib.Path | None:
+            zoom: float | None = None, marks: Sequence[float] = (),
+            events: Sequence[tuple[float, str]] = ()) -> pathlib.Path | None:
     """Write panels of time series stacked over a shared time axis.
 
     Parameters
@@ -156,6 +157,8 @@ def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, pane
         ``zoom`` seconds.
     marks : sequence of float
         Times [s] drawn as faint vertical lines (the seam's segment joints).
+    events : sequence of (float, str)
+        Times [s] of the run's events, drawn as red dashed lines (the first is labelled).
 
     Returns
     -------
@@ -190,6 +193,8 @@ def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, pane
             for k, tm in enumerate(m for m in marks if t[w][0] <= m <= t[w][-1]):
                 ax.axvline(tm, color="0.6", ls=":", lw=0.8,
                            label="seam segment joint" if k == 0 and i == 0 else None)
+            for k, (te, _) in enumerate(e for e in events if t[w][0] <= e[0] <= t[w][-1]):
+                ax.axvline(te, color="tab:red", ls="--", lw=0.9, label="event" if k == 0 and i == 0 else None)
             if panel.log:
                 ax.set_yscale("log")
             ax.grid(True, alpha=0.3, which="both" if panel.log else "major")
@@ -310,7 +315,8 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
 def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, seam: Seam | None = None,
                  l: Sequence[float] = (0.25, 0.15, 0.07), b: float = 0.105, title: str = "",
                  arm_every: float | None = 10.0,
-                 points: Sequence[Sequence[float]] | None = None) -> list[pathlib.Path]:
+                 points: Sequence[Sequence[float]] | None = None,
+                 events: Sequence[tuple[float, str]] = ()) -> list[pathlib.Path]:
     """Write the paper's figures (Figs. 8-20) of one run as PNG files.
 
     Parameters
@@ -336,6 +342,8 @@ def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, seam: Seam | Non
         draws none.
     points : sequence of (x, y), optional
         Measured seam points [m], drawn on the path figure.
+    events : sequence of (float, str)
+        Times [s] and descriptions of the run's events, marked on the time axes.
 
     Returns
     -------
@@ -356,7 +364,7 @@ def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, seam: Seam | Non
     out.mkdir(parents=True, exist_ok=True)
     marks = _junction_times(df, seam)
     ts = lambda name, caption, panels, **kw: stacked(      # noqa: E731
-        df, out / name, caption, title, panels, marks=marks, **kw)
+        df, out / name, caption, title, panels, marks=marks, events=events, **kw)
     dashed = {"ls": "--", "lw": 1.0}
     written = [
         path_figure(df, out / "path.png", "tracking along the welding path", title, seam, l, b, arm_every,

@@ -303,6 +303,11 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     held = OutputDir(out_dir) if out_dir is not None else None
     try:
         watchers = list(observers)
+        events = None
+        if scenario.events:
+            from .events import Events
+            events = Events(scenario.events)
+            watchers.insert(0, events)
         if held is not None:
             errors += held.clear()
             _write_json(held.path / "summary.json", {**summary, "completed": False, "status": "running",
@@ -318,6 +323,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
                                      scenario.curvature_jump_times()))
         if scenario.seam_fit:
             summary["seam_fit"] = {k: v for k, v in scenario.seam_fit.items() if k != "points_xy"}
+        if events is not None:
+            summary["events"] = [{"event": ev.describe(), "first_step_at_s": (scenario.step * steps[0] if steps
+                                                                               else None),
+                                  "steps": len(steps)} for ev, steps in zip(events.events, events.applied.values())]
         summary["completed"] = result.completed
         if not result.completed:
             summary["stopped"] = {"status": result.status, "time_s": result.time, "instance": result.instance,
@@ -345,6 +354,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
                         df, out, seam=scenario.seam,
                         l=(scenario.robot["l_1"], scenario.robot["l_2"], scenario.robot["l_3"]),
                         b=scenario.robot["b"], points=fit.get("points_xy"),
+                        events=[(ev.at, ev.describe()) for ev in scenario.events],
                         title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})")]
                 except OSError as exc:
                     errors.append(f"{out}: cannot write the figures ({exc.strerror or exc})")

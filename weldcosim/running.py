@@ -88,6 +88,7 @@ class RunningFMU:
         self.prev_np = np.zeros(n)                  # outputs at the start of the macro step
         self.index = {name: i for i, name in enumerate(self.real_out)}
         self.read_previously = False                # some input reads prev_np
+        self.adjust: list | None = None             # (input index, "set"|"bias"|"scale", value): events
 
     # --- set-up -------------------------------------------------------------------
     def instantiate(self) -> None:
@@ -156,6 +157,9 @@ class RunningFMU:
         vals = self.in_vals
         for j, (src, i, prev) in enumerate(self.in_src):
             vals[j] = src.prev_np[i] if prev else src.out_vals[i]
+        if self.adjust is not None:                 # events acting on this step (weldcosim.events)
+            for j, kind, value in self.adjust:
+                vals[j] = value if kind == "set" else vals[j] + value if kind == "bias" else vals[j] * value
 
     def push(self) -> None:
         """Set the inputs (fmi2SetReal from the buffer, typed calls for the others).

@@ -29,7 +29,8 @@ from .wiring import Component, build_system, check_parameters, role_parameters
 
 __all__ = ["Scenario", "load", "from_data", "TOP_KEYS", "ROBOT_KEYS"]
 
-TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run", "quality")
+TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run", "quality",
+            "events")
 """The top-level keys a scenario file may have."""
 ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r")
 """The keys of the ``[robot]`` table (lengths [m])."""
@@ -73,6 +74,8 @@ class Scenario:
         For measured seams: how well the curve fits the points.
     quality : Quality or None
         The weld tolerances (``[quality]``, :mod:`weldcosim.verdict`; None: the defaults).
+    events : list of Event
+        Faults and events during the run (``[[events]]``, :mod:`weldcosim.events`).
     data : dict
         The tables as read (what :meth:`with_overrides` changes).
     overrides : dict
@@ -95,6 +98,7 @@ class Scenario:
     outputs: list | None
     seam_fit: dict | None = None
     quality: Any = None
+    events: list = field(default_factory=list)
     data: dict = field(default_factory=dict, repr=False)
     overrides: dict = field(default_factory=dict)
 
@@ -343,8 +347,13 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
             raise run.err("output_interval", str(exc)) from None
     from ..verdict import read_quality
     quality = read_quality(top.sub_or_empty("quality"))
+    from ..events import read_events
+    events = read_events(top, data.get("events", []))
+    for i, ev in enumerate(events):
+        if ev.at >= stop:
+            raise top.err(f"events[{i}].at", f"expected a time before the stop time {stop:g} s, found {ev.at:g}")
     sc = Scenario(name, path, description, seam, v_weld, s_0, robot, start, components, connections,
-                  step, stop, scheme, interval, outputs, fit, quality, data, overrides)
+                  step, stop, scheme, interval, outputs, fit, quality, events, data, overrides)
     check_parameters(sc)
     check_start_in_range(sc)
     return sc
