@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Sequence
 
+from . import contract
 from .observers import Observer
 from .system import MasterError, split_ref
 
@@ -122,6 +123,15 @@ def read_events(r: "Reader", events: object) -> list[Event]:
         ref = er.string("input")
         if ref.count(".") != 1:
             raise er.err("input", f"expected 'instance.variable', found {ref!r}")
+        inst, var = ref.split(".")
+        role = contract.ROLES.get(inst)
+        if role is None:
+            raise er.err("input", f"expected an instance of {', '.join(contract.ROLES)}, found {inst!r}")
+        inputs = [v.name for v in role.by_causality("input") if v.type == "Real"]
+        if var not in inputs:
+            kind = next((f"a {v.type} {v.causality}" for v in role.variables if v.name == var), "no such variable")
+            raise er.err("input", f"expected a Real input of {inst} ({', '.join(inputs)}), found {kind} (FMU "
+                                  f"parameters are fixed during a run: events act on inputs)")
         action = er.string("action", None, list(ACTIONS))
         value = er.number("value")
         duration = er.number("duration", positive=True) if "duration" in e else None
