@@ -141,8 +141,13 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("name, files, args, code, message, kept", CASES, ids=[
-    c[0] if isinstance(c, tuple) else c.id for c in CASES])
+SLOW = {"results.csv in the way", "summary.json in the way", "a coupling that oscillates",
+        "a 2 mm corner fails the verdict"}           # whole runs with figures: in CI, not in the fast subset
+PARAMS = [c if type(c) is not tuple else
+          pytest.param(*c, id=c[0], marks=[pytest.mark.slow] if c[0] in SLOW else []) for c in CASES]
+
+
+@pytest.mark.parametrize("name, files, args, code, message, kept", PARAMS)
 def test_bad_input_or_fault(tmp_path, capsys, fmu_dir, name, files, args, code, message, kept):
     if isinstance(files, str):
         files = {"s.toml": files}
