@@ -118,5 +118,5 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
 
 
 def _version():
-    import tomllib
-    return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    import weldcosim
+    return weldcosim.__version__

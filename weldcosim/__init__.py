@@ -2,9 +2,13 @@
 four FMI 2.0 co-simulation FMUs (plant, sensor, manipulator controller,
 platform controller) and a co-simulation master on fmpy.
 
-Public API: :func:`weldcosim.scenario.load`, :func:`weldcosim.runner.run_scenario`,
-:class:`weldcosim.master.System` and :class:`weldcosim.master.Master`,
-:func:`weldcosim.build.build_all`, and the pure laws in :mod:`weldcosim.laws`.
+Public API: :func:`weldcosim.scenario.load` and
+:meth:`weldcosim.scenario.Scenario.with_overrides`,
+:func:`weldcosim.runner.run_scenario`, :class:`weldcosim.system.System`,
+:class:`weldcosim.master.Master` (returning a :class:`~weldcosim.master.RunResult`),
+the coupling schemes in :mod:`weldcosim.schemes`, the observers in
+:mod:`weldcosim.observers`, :func:`weldcosim.build.build_all`, the FMU base
+class :class:`weldcosim.fmu.Component`, and the pure laws in :mod:`weldcosim.laws`.
 """
 __version__ = "0.1.0"
 
