@@ -7,7 +7,9 @@ Public API: :func:`weldcosim.scenario.load` and
 :func:`weldcosim.runner.run_scenario`, :class:`weldcosim.system.System`,
 :class:`weldcosim.master.Master` (returning a :class:`~weldcosim.master.RunResult`),
 the coupling schemes in :mod:`weldcosim.schemes`, the observers in
-:mod:`weldcosim.observers`, :func:`weldcosim.build.build_all`, the FMU base
+:mod:`weldcosim.observers` (and :class:`weldcosim.writers.CSVWriter`,
+:class:`weldcosim.events.Events`, :class:`weldcosim.interrupts.StopOnSignal`),
+the weld verdict :func:`weldcosim.verdict.judge`, :func:`weldcosim.build.build_all`, the FMU base
 class :class:`weldcosim.fmu.Component`, and the pure laws in :mod:`weldcosim.laws`.
 """
 __version__ = "0.1.0"
