@@ -5,9 +5,10 @@ active (``with StopOnSignal() as stop: ... observers=[stop]``): the first
 signal only sets a flag, which the observer checks after each macro step and
 turns into a stop there (the master reports ``"interrupted at t = …"`` and
 keeps the results).  Nothing is raised while an FMU runs, so no FMU sees a
-``KeyboardInterrupt`` mid-call.  A second signal exits at once (status
-128 + the signal number, no traceback) — when the user does not want to wait
-for the figures.
+``KeyboardInterrupt`` mid-call.  A second signal, or any signal once the
+run is over and its figures are being drawn, exits at once (status 128 + the
+signal number, no traceback): results.csv and summary.json are written by
+then.
 """
 from __future__ import annotations
 
@@ -45,10 +46,11 @@ class StopOnSignal(Observer):
     def __init__(self, message: str = "stopping after this step (again to quit at once)") -> None:
         self.message = message
         self.signum: int | None = None
+        self.run_over = False            # after the run (figures): any signal quits at once
         self._old: dict[int, Any] = {}
 
     def _handle(self, signum: int, frame: FrameType | None) -> None:
-        if self.signum is not None:          # the second signal: quit now, without a traceback
+        if self.signum is not None or self.run_over:   # a second signal, or the figures: quit now
             try:
                 sys.stderr.write(f"\n{signal.Signals(signum).name}: quitting at once\n")
                 sys.stderr.flush()
@@ -87,6 +89,18 @@ class StopOnSignal(Observer):
     def _check(self) -> None:
         if self.signum is not None:
             raise KeyboardInterrupt(signal.Signals(self.signum).name)
+
+    def finished(self, execution: "Execution", result: object) -> None:
+        """The run is over (its results are written next): a signal from now on quits at once.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        result : RunResult
+            Not used.
+        """
+        self.run_over = True
 
     def started(self, execution: "Execution") -> None:
         """Stop before the first step if a signal came during setup.
