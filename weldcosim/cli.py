@@ -119,7 +119,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}",
           flush=True)
     with StopOnSignal("stopping after this macro step; the results are kept (again to quit at once)") as stop:
-        res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name), stop])
+        res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name), stop],
+                           checkpoint_every=args.checkpoint_every)
     total = time.perf_counter() - t0
     loop = res.run.timings.loop
     timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
@@ -241,7 +242,11 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="run even when the step count or the memory is far "
                                                          "beyond the scenario's scale (more than 10x the steps "
                                                          "of H = 1 ms)")
+    r.add_argument("--checkpoint-every", type=float, metavar="T", help="save every FMU's state and the "
+                   "master's to DIR/checkpoint.pkl every T s of simulated time (weldcosim resume continues)")
     r.set_defaults(func=cmd_run)
+    from .checkpoint import add_resume_parser
+    add_resume_parser(sub, fmu_help)
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
                        description="Check the scenario file and validate every FMU with fmpy; print the step "
                                    "order, the connections and the start pose.")

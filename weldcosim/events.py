@@ -207,7 +207,8 @@ class Events(Observer):
             if not js:
                 raise MasterError(f"events[{i}].input = '{self.events[i].input}': the input is not connected")
             self._slots.append((u, js[0]))
-        self._arm(execution, 0, execution.start_time)
+        k = execution.first_step       # 0, or a resumed run's step
+        self._arm(execution, k, execution.start_time + k * execution.step)
 
     def stepped(self, execution: "Execution", step: int, time: float) -> None:
         """Set up the adjustments of the step that starts now.

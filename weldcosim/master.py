@@ -266,6 +266,8 @@ class Execution:
         self.messages: list[tuple[str, str, str, str]] = []
         self.time = self.start_time                 # simulated time reached
         self.steps = 0                              # macro steps completed
+        self.first_step = 0                         # where the loop starts (a resumed run: later)
+        self.resumed_rows: np.ndarray | None = None  # a resumed run's rows before its first step
         self.timings = Timings()
         self._by_name: dict[str, RunningFMU] = {}
 
@@ -435,7 +437,7 @@ class Execution:
         step = self.scheme.stepper(self.units)
         observers = self.observers
         t0, h, stop, n = self.start_time, self.step, self.stop_time, self.n_steps
-        for k in range(n):
+        for k in range(self.first_step, n):
             t = t0 + k * h
             # the last step ends exactly at stop_time (the FMUs take a variable step)
             hk = h if k + 1 < n else max(stop - t, 1e-4 * h)

@@ -243,7 +243,8 @@ def _write_json(path: Path, data: dict, errors: list[str]) -> None:
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
                  figures: bool = True, observers: Sequence[Observer] = (),
-                 log: LogFunction | None = None) -> ScenarioResult:
+                 log: LogFunction | None = None, checkpoint_every: float | None = None,
+                 checkpoint: str | Path | None = None) -> ScenarioResult:
     """Co-simulate ``scenario``, summarize it, judge it and (with ``out_dir``) write its files.
 
     With ``out_dir``, the directory is locked against a second run, an
@@ -268,6 +269,11 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         Attached to the run after the recorder and the writer (a progress bar, a stop on signals).
     log : callable(instance, status, category, message), optional
         Receives the FMUs' log messages.
+    checkpoint_every : float, optional
+        Save a checkpoint every this many seconds of simulated time [s]
+        (:mod:`weldcosim.checkpoint`; to ``checkpoint``, else ``checkpoint.pkl`` in ``out_dir``).
+    checkpoint : str or Path, optional
+        The checkpoint file.
 
     Returns
     -------
@@ -302,18 +308,28 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     errors: list[str] = []
     held = OutputDir(out_dir) if out_dir is not None else None
     try:
-        watchers = list(observers)
+        from .checkpoint import Checkpointer, Resume
+        # a resume first: it sets the run back before the events and the writer start
+        watchers = [o for o in observers if isinstance(o, Resume)] + [o for o in observers
+                                                                       if not isinstance(o, Resume)]
+        if checkpoint_every is not None:
+            where = checkpoint or (held.path / "checkpoint.pkl" if held is not None else None)
+            if where is None:
+                raise ValueError("checkpoint_every needs a checkpoint file or an output directory")
+            watchers.append(Checkpointer(where, checkpoint_every, {"data": scenario.data, "path": str(scenario.path),
+                                                                   "overrides": scenario.overrides}))
         events = None
+        n_first = sum(isinstance(o, Resume) for o in watchers)
         if scenario.events:
             from .events import Events
             events = Events(scenario.events)
-            watchers.insert(0, events)
+            watchers.insert(n_first, events)
         if held is not None:
             errors += held.clear()
             _write_json(held.path / "summary.json", {**summary, "completed": False, "status": "running",
                                                      "pid": os.getpid()}, errors)
             writer = CSVWriter(held.path / "results.csv", outputs, record_interval(scenario))
-            watchers.insert(0, writer)
+            watchers.insert(n_first, writer)
         result = master.run(scenario.stop, observers=watchers)
         if held is not None and writer.error:
             errors.append(writer.error)

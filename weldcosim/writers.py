@@ -191,9 +191,19 @@ class CSVWriter(Observer):
         Parameters
         ----------
         execution : Execution
-            The run.
+            The run (a resumed one: its rows before the checkpoint are written instead).
         """
-        self._row(execution.start_time)
+        rows = execution.resumed_rows
+        if rows is None:
+            self._row(execution.start_time)
+            return
+        for r in rows:
+            if self._fh is None:
+                break
+            self._buf[self._n] = r
+            self._n += 1
+            if self._n == self.chunk_rows:
+                self._guard(self.flush)
 
     def stepped(self, execution: "Execution", step: int, time: float) -> None:
         """Buffer a row every ``interval`` and after the last step; write full chunks.
