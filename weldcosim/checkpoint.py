@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import pickle
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -248,14 +249,14 @@ def cmd_resume(args: argparse.Namespace) -> int:
     with StopOnSignal() as stop:
         res = resume(args.checkpoint, out, args.fmu_dir, observers=(ProgressBar(name), stop))
     if not res.completed:
-        print(f"stopped: {res.run.reason}", file=__import__("sys").stderr)
+        print(f"stopped: {res.run.reason}", file=sys.stderr)
         return 1
     from .results import format_summary
     from .verdict import format_verdict
     print(format_summary(name, {k: v for k, v in res.summary.items() if k != "wall_time_s"}))
     if "verdict" in res.summary:
         print(format_verdict(res.summary["verdict"]))
-    return 1 if res.write_errors else 0 if res.passed is not False else 3
+    return 1 if res.write_errors else res.exit_status
 
 
 def add_resume_parser(sub: Any, fmu_help: str) -> None:

@@ -141,7 +141,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"some files could not be written in {out}: see above", file=sys.stderr)
         return 1
     print(f"results, summary and figures: {out}")
-    return 0 if res.passed is not False else 3
+    return res.exit_status
 
 
 def cmd_validate(args: argparse.Namespace) -> int:

@@ -97,6 +97,20 @@ class ScenarioResult:
         return None if v is None else bool(v["as_expected"])
 
     @property
+    def exit_status(self) -> int:
+        """The command line's status for a completed run: 3 when out of tolerance, else 0.
+
+        Returns
+        -------
+        int
+            3 when the verdict failed where the scenario expects it to pass; 0 otherwise (a
+            scenario that demonstrates a failure passes when it fails, and an unexpected pass
+            is printed as such but is no defective weld).
+        """
+        v = self.summary.get("verdict")
+        return 3 if v is not None and not v["passed"] and v["expected"] == "pass" else 0
+
+    @property
     def data(self) -> pd.DataFrame | None:
         """The recorded results (columns ``time`` and ``<instance>.<variable>``).
 
