@@ -8,13 +8,19 @@ from weldcosim.laws.platform_modes import MODES, PlatformInputs
 
 class PlatformController(Component):
     role = "platform_controller"
-    extra_state = states = ("_jumps", "_last")
+    extra_state = states = ("_jumps", "_last", "_stepped")
     _jumps = ()                # times of recent wheel speed jumps [s]
     _last = None               # (t, omega_rW, omega_lW) of the last step
+    _stepped = False           # False until the first step: the arm was at rest before the start
+
+    def advance(self, t, h):
+        self._stepped = True
 
     def compute_outputs(self, t):
-        # the mode was checked when the parameters were configured (laws/parameters.py)
-        inputs = PlatformInputs(self.theta_1, self.theta_2, self.dtheta_1, self.dtheta_2, self.v_P, self.omega_P)
+        # the mode was checked when the parameters were configured (laws/parameters.py); before the
+        # first step the joint rates are 0, so initialization needs no loop (contract: initial_depends)
+        d_1, d_2 = (self.dtheta_1, self.dtheta_2) if self._stepped else (0.0, 0.0)
+        inputs = PlatformInputs(self.theta_1, self.theta_2, d_1, d_2, self.v_P, self.omega_P)
         v, w = MODES[self.mode].law(t, inputs, self.params, self.derived)
         self.v_P_cmd, self.omega_P_cmd = v, w
         self.omega_rW, self.omega_lW = platform.wheel_speeds(v, w, self.b, self.r)

@@ -59,6 +59,9 @@ class Variable:
     a parameter the scenario derives from its own tables, is the scenario
     value that sets it (``"robot.l_1"``, ``"start.x_P"``, ``"seam"``): set
     there once for every FMU that has a parameter of that name.
+    ``initial_depends``, for an output, the inputs it depends on in
+    initialization mode (FMI InitialUnknowns, besides the parameters); None:
+    the same as ``depends``.
     """
     name: str
     causality: str          # "input" | "output" | "parameter"
@@ -68,6 +71,7 @@ class Variable:
     start: object = None
     depends: tuple = ()
     source: str | None = None
+    initial_depends: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -149,8 +153,9 @@ def _in(name, unit, desc):
     return Variable(name, "input", "Real", unit, desc, 0.0)
 
 
-def _out(name, unit, desc, depends=(), type="Real"):
-    return Variable(name, "output", type, unit, desc, None, tuple(depends))
+def _out(name, unit, desc, depends=(), type="Real", initial_depends=None):
+    return Variable(name, "output", type, unit, desc, None, tuple(depends),
+                    initial_depends=None if initial_depends is None else tuple(initial_depends))
 
 
 def _par(name, unit, desc, start, type="Real", source=None):
@@ -272,6 +277,10 @@ MANIPULATOR_CONTROLLER = Role(
 # what the Case 2 law reads (the schedule reads no input); theta_3, dtheta_3 are inputs for
 # replacement laws that need them
 _PLATFORM_IN = ("theta_1", "theta_2", "v_P", "omega_P", "dtheta_1", "dtheta_2")
+# before its first step the law reads the joint rates as 0 (the arm at rest before the start, as the
+# plant's realised twist is): the loop with the manipulator controller is open at initialization, so
+# every host's initialization reaches the same state (docs/model.md §8.6)
+_PLATFORM_IN_INIT = ("theta_1", "theta_2", "v_P", "omega_P")
 PLATFORM_CONTROLLER = Role(
     "platform_controller", "PlatformController",
     "Platform controller: Table 1 schedule (Case 1) or the singularity-avoiding law (Case 2, "
@@ -282,10 +291,10 @@ PLATFORM_CONTROLLER = Role(
         _in("omega_P", "rad/s", "Platform yaw rate realised over the last step (plant)"),
         *(_in(f"dtheta_{i}", "rad/s", f"Joint {i} rate commanded for the last step (manipulator controller)")
           for i in (1, 2, 3)),
-        _out("omega_rW", "rad/s", "Right wheel speed command (eq. 6)", _PLATFORM_IN),
-        _out("omega_lW", "rad/s", "Left wheel speed command (eq. 6)", _PLATFORM_IN),
-        _out("v_P_cmd", "m/s", "Commanded platform forward speed for the coming step", _PLATFORM_IN),
-        _out("omega_P_cmd", "rad/s", "Commanded platform yaw rate for the coming step", _PLATFORM_IN),
+        _out("omega_rW", "rad/s", "Right wheel speed command (eq. 6)", _PLATFORM_IN, initial_depends=_PLATFORM_IN_INIT),
+        _out("omega_lW", "rad/s", "Left wheel speed command (eq. 6)", _PLATFORM_IN, initial_depends=_PLATFORM_IN_INIT),
+        _out("v_P_cmd", "m/s", "Commanded platform forward speed for the coming step", _PLATFORM_IN, initial_depends=_PLATFORM_IN_INIT),
+        _out("omega_P_cmd", "rad/s", "Commanded platform yaw rate for the coming step", _PLATFORM_IN, initial_depends=_PLATFORM_IN_INIT),
         _par("mode", None, "Platform law: " + "; ".join(f"'{k}' ({m.description})" for k, m in MODES.items()),
              "schedule", type="String"),
         _par("schedule", None, "Twist schedule as JSON rows [t_start s, t_end s, v_P m/s, omega_P rad/s]",

@@ -325,7 +325,8 @@ class Component(Fmi2Slave):
                            dependenciesKind=" ".join("dependent" for _ in deps))
             node = SubElement(structure, "InitialUnknowns")
             for v in outputs:
-                deps = sorted([index[d] for d in v.depends] + params)
+                initial = v.depends if v.initial_depends is None else v.initial_depends
+                deps = sorted([index[d] for d in initial] + params)
                 SubElement(node, "Unknown", index=str(index[v.name]), dependencies=" ".join(map(str, deps)),
                            dependenciesKind=" ".join("dependent" for _ in deps))
         return root

@@ -400,28 +400,13 @@ class Execution:
         self._current = None
 
     def initialize(self) -> None:
-        """Initialization mode, one pass in step order.
-
-        Each FMU's connected inputs take the outputs of the FMUs initialized
-        before it in this pass (over connections that are not delayed); the
-        others keep their start values.
-        """
+        """Initialization mode: the scheme gives the inputs their initial values
+        (:meth:`Scheme.initialize <weldcosim.schemes.Scheme.initialize>`), then every FMU leaves it."""
         for u in self.units:
             self._current = u.name
             self._call(u, u.fmu.enterInitializationMode, "fmi2EnterInitializationMode")
-        done = set()
-        for u in self.units:
-            self._current = u.name
-            for j, (src, i, _) in enumerate(u.in_src):
-                c = u.in_conns[j]
-                if not c.delayed and src.name in done:
-                    u.in_vals[j] = src.out_vals[i]
-                else:
-                    u.in_vals[j] = float(u.inst.variables[c.dst_var].start or 0.0)
-            if u.in_n:
-                u.push()
-            u.pull()
-            done.add(u.name)
+        self._current = None
+        self.scheme.initialize(self.units)
         for u in self.units:
             self._current = u.name
             self._call(u, u.fmu.exitInitializationMode, "fmi2ExitInitializationMode")

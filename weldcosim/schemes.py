@@ -9,7 +9,10 @@ extrapolating scheme) is a new class and the master's loop does not change:
   rather than the newest one;
 - :meth:`Scheme.stepper` — a function that advances every FMU over one macro
   step; the default sweeps the FMUs once in order, copying inputs as
-  :meth:`reads_previous` says.
+  :meth:`reads_previous` says;
+- :meth:`Scheme.initialize` — how the inputs get their values in
+  initialization mode: one pass in step order (Gauss–Seidel), or iterated
+  to the consistent fixed point (Jacobi, as libcosim and ecos do).
 
 ``gauss-seidel``: the FMUs step one after the other in the order derived
 from their ModelStructure (:meth:`~weldcosim.system.System.order`); an input
@@ -17,17 +20,44 @@ on a direct-feedthrough path sees the value at the end of the step, and a
 ``delayed`` connection delivers the previous step's value.
 
 ``jacobi``: every input reads the previous macro step's value and the FMUs
-step "in parallel" (in declaration order, which then does not matter).
+step "in parallel" (in declaration order, which then does not matter).  It
+initializes to the fixed point where every input, the delayed ones too,
+equals its source's output, so it starts where hosts that iterate their
+initialization (libcosim, ecos) start, whatever the start values and order.
 """
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+import math
 from typing import Callable, ClassVar, Sequence
 
 from .running import RunningFMU
 from .system import Connection, MasterError, System
 
-__all__ = ["Scheme", "GaussSeidel", "Jacobi", "SCHEMES", "scheme"]
+__all__ = ["Scheme", "GaussSeidel", "Jacobi", "SCHEMES", "scheme", "start_value", "MAX_INIT_SWEEPS"]
+
+MAX_INIT_SWEEPS = 200
+"""Sweeps of :meth:`Jacobi.initialize` before it gives up (the loops here settle in a few)."""
+
+
+def start_value(unit: RunningFMU, var: str) -> float:
+    """The start value of input ``var`` of ``unit``: as set on the instance, else its model description's.
+
+    Parameters
+    ----------
+    unit : RunningFMU
+        A running FMU.
+    var : str
+        One of its Real inputs.
+
+    Returns
+    -------
+    float
+        The start value (0.0 when the FMU declares none).
+    """
+    if var in unit.inst.parameters:
+        return float(unit.inst.parameters[var])
+    return float(unit.inst.variables[var].start or 0.0)
 
 
 class Scheme(ABC):
@@ -97,6 +127,34 @@ class Scheme(ABC):
                 u.step(t, h)
                 u.pull()
         return step
+
+    def initialize(self, units: Sequence[RunningFMU]) -> None:
+        """Give every connected input its initial value (the FMUs are in initialization mode).
+
+        One pass in step order: an input over a connection that is not
+        delayed takes the output of a unit already passed, else its start
+        value (:func:`start_value`); each unit's outputs are read after its
+        inputs are set.
+
+        Parameters
+        ----------
+        units : sequence of RunningFMU
+            The running FMUs in this scheme's order, inputs wired.
+
+        Raises
+        ------
+        UnitCallError
+            When an FMU refuses a set or get call.
+        """
+        done = set()
+        for u in units:
+            for j, (src, i, _) in enumerate(u.in_src):
+                c = u.in_conns[j]
+                u.in_vals[j] = src.out_vals[i] if not c.delayed and src.name in done else start_value(u, c.dst_var)
+            if u.in_n:
+                u.push()
+            u.pull()
+            done.add(u.name)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -174,6 +232,54 @@ class Jacobi(Scheme):
             Always True.
         """
         return True
+
+    def initialize(self, units: Sequence[RunningFMU]) -> None:
+        """Iterate to the consistent initial state: every input equals its source's output.
+
+        Starts from the inputs' start values, then sweeps (all inputs from
+        the outputs of the previous sweep, as a host that iterates its
+        initialization does) until no input changes by more than 1e-15
+        relative, at most :data:`MAX_INIT_SWEEPS` sweeps.
+
+        Parameters
+        ----------
+        units : sequence of RunningFMU
+            The running FMUs, inputs wired.
+
+        Raises
+        ------
+        UnitCallError
+            When an FMU refuses a set or get call.
+        MasterError
+            When the sweeps do not settle (an initialization loop with no fixed point).
+        """
+        for u in units:
+            for j, c in enumerate(u.in_conns):
+                u.in_vals[j] = start_value(u, c.dst_var)
+            if u.in_n:
+                u.push()
+            u.pull()
+        for sweep in range(MAX_INIT_SWEEPS):
+            new = [[src.out_vals[i] for src, i, _ in u.in_src] for u in units]
+            change = 0.0
+            for u, vals in zip(units, new):
+                for j, x in enumerate(vals):
+                    old = u.in_vals[j]
+                    if x != old:
+                        change = max(change, abs(x - old) / max(abs(x), abs(old), 1e-300))
+                    u.in_vals[j] = x
+            for u in units:
+                if u.in_n:
+                    u.push()
+            for u in units:
+                u.pull()
+            if change <= 1e-15 or not math.isfinite(change):
+                break
+        else:
+            raise MasterError(f"Jacobi initialization: the inputs still change by {change:.2g} (relative) "
+                              f"after {MAX_INIT_SWEEPS} sweeps; the initialization has no fixed point")
+        if not math.isfinite(change):
+            raise MasterError("Jacobi initialization: an input became non-finite while iterating to consistency")
 
 
 SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (GaussSeidel, Jacobi)}
