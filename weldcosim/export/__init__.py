@@ -1,0 +1,110 @@
+"""Export a scenario for other co-simulation hosts, and read an export back.
+
+:mod:`~weldcosim.export.ssp` writes and reads an SSP 1.0 archive
+(``SystemStructure.ssd``, the FMUs and the parameter sets);
+:mod:`~weldcosim.export.osp` writes libcosim's ``OspSystemStructure.xml``.
+Both carry every parameter of the scenario and every input's consistent
+initial value (:func:`consistent_inputs`), so that a host starts the closed
+loop where this project's master does, however it initializes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..system import System
+
+__all__ = ["ExportedSystem", "consistent_inputs", "export_system"]
+
+
+@dataclass
+class ExportedSystem:
+    """What an exporter writes: the system and how to run it.
+
+    Attributes
+    ----------
+    name : str
+        The scenario's name.
+    system : System
+        The connected FMUs with their parameters.
+    start, stop, step : float
+        Start and stop time and communication step H [s].
+    scheme : str
+        The coupling scheme of the scenario.
+    inputs : dict
+        ``(instance, input)`` -> consistent initial value of every Real input.
+    """
+    name: str
+    system: System
+    start: float
+    stop: float
+    step: float
+    scheme: str
+    inputs: dict
+
+
+def consistent_inputs(system: System, step: float) -> dict:
+    """Every Real input's value at the consistent initial state of ``system``.
+
+    The FMUs are instantiated and initialized by the Jacobi scheme's
+    fixed-point initialization (every input equal to its source's output,
+    :meth:`weldcosim.schemes.Jacobi.initialize`); unconnected inputs keep
+    their start values.
+
+    Parameters
+    ----------
+    system : System
+        The connected system.
+    step : float
+        Communication step [s] (for the master; no step is taken).
+
+    Returns
+    -------
+    dict
+        ``(instance, input)`` -> value [the input's unit].
+
+    Raises
+    ------
+    MasterError
+        When an FMU cannot be initialized.
+    """
+    from ..master import Execution, Master
+    from ..schemes import start_value
+    ex = Execution(Master(system, step, scheme="jacobi", record=False), 0.0, step, [])
+    values = {}
+    try:
+        ex.load()
+        ex.instantiate()
+        ex.initialize()
+        for u in ex.units:
+            for name, v in u.inst.variables.items():
+                if v.causality == "input" and v.type == "Real":
+                    values[(u.name, name)] = start_value(u, name)
+            for j, c in enumerate(u.in_conns):
+                values[(u.name, c.dst_var)] = float(u.in_vals[j])
+    finally:
+        ex.finish()
+    return values
+
+
+def export_system(scenario: "object", fmu_dir: str | Path | None = None) -> ExportedSystem:
+    """The system of a scenario as the exporters write it (FMUs built first if needed).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The checked scenario.
+    fmu_dir : str or Path, optional
+        Where the built-in FMUs are (default: :func:`weldcosim.paths.default_fmu_dir`).
+
+    Returns
+    -------
+    ExportedSystem
+    """
+    from ..build import build_all
+    from ..paths import default_fmu_dir
+    fmu_dir = Path(fmu_dir or default_fmu_dir())
+    build_all(fmu_dir, roles=[r for r, c in scenario.components.items() if c.fmu is None], log=None)
+    system = scenario.system(fmu_dir)
+    return ExportedSystem(scenario.name, system, 0.0, scenario.stop, scenario.step, scenario.scheme,
+                          consistent_inputs(system, scenario.step))

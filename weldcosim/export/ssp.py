@@ -1,0 +1,308 @@
+"""SSP 1.0 archives: write a scenario as one, read one back and run it.
+
+The archive holds ``SystemStructure.ssd`` at its root and the FMUs under
+``resources/``.  Each component gets a bound SSV parameter set
+(``ssv:ParameterSet`` inline in its ``ssd:ParameterBinding``) with every
+parameter — Strings included — and every Real input's consistent initial
+value (:func:`weldcosim.export.consistent_inputs`).  The DefaultExperiment
+holds the start and stop time; the step is in its annotations, both as
+libcosim reads it (``osp:FixedStepAlgorithm baseStepSize``) and in this
+project's namespace (:data:`NAMESPACE`), which also holds the coupling: the
+scheme, the Gauss–Seidel step order and the delayed connections (an input
+that reads its source's value of the previous macro step).
+"""
+from __future__ import annotations
+
+import shutil
+import tempfile
+import zipfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+from xml.etree import ElementTree as ET
+
+from ..system import MasterError, System
+from . import ExportedSystem
+
+__all__ = ["PARAMETER_SET", "NAMESPACE", "SSD", "SSC", "SSV", "OSP", "write_ssp", "ssd_text", "open_ssp", "parameter_values",
+           "format_value"]
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+NAMESPACE = "https://weldcosim.invalid/SSP/coupling/1"
+"""This project's annotation namespace (annotation type ``org.weldcosim.coupling``)."""
+_TYPE = "org.weldcosim.coupling"
+PARAMETER_SET = "initialValues"
+"""The name of every component's parameter set (ecos applies a parameter set by name at init)."""
+for _p, _u in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP), ("wc", NAMESPACE)):
+    ET.register_namespace(_p, _u)
+
+
+def format_value(kind: str, value: object) -> str:
+    """A value as SSP writes it (a Real keeps every bit: ``repr``).
+
+    Parameters
+    ----------
+    kind : str
+        FMI type: Real, Integer, Boolean or String.
+    value : object
+        The value.
+
+    Returns
+    -------
+    str
+    """
+    if kind == "Real":
+        return repr(float(value))
+    if kind == "Boolean":
+        return "true" if value else "false"
+    if kind == "Integer":
+        return str(int(value))
+    return str(value)
+
+
+def _parse_value(kind: str, text: str) -> object:
+    if kind == "Real":
+        return float(text)
+    if kind == "Integer":
+        return int(text)
+    if kind == "Boolean":
+        return text.strip().lower() in ("true", "1")
+    return text
+
+
+def _md_start(v) -> object:
+    return None if v.start is None else _parse_value(v.type, v.start)
+
+
+def parameter_values(exported: ExportedSystem, name: str) -> dict:
+    """Every parameter and Real input start value of instance ``name``, as the exports write them.
+
+    Parameters
+    ----------
+    exported : ExportedSystem
+        The exported system.
+    name : str
+        Instance name.
+
+    Returns
+    -------
+    dict
+        Variable name -> (FMI type, value): parameters as the scenario sets
+        them, else the FMU's start value; inputs at their consistent initial value.
+    """
+    inst = exported.system.instances[name]
+    out = {}
+    for vname, v in inst.variables.items():
+        if v.causality == "parameter":
+            value = inst.parameters.get(vname, _md_start(v))
+            if value is not None:
+                out[vname] = (v.type, value)
+        elif v.causality == "input" and (name, vname) in exported.inputs:
+            out[vname] = (v.type, exported.inputs[(name, vname)])
+    return out
+
+
+def _q(ns: str, tag: str) -> str:
+    return f"{{{ns}}}{tag}"
+
+
+def ssd_text(exported: ExportedSystem, sources: dict) -> bytes:
+    """The ``SystemStructure.ssd`` of an exported system.
+
+    Parameters
+    ----------
+    exported : ExportedSystem
+        The system, times, step and consistent inputs.
+    sources : dict
+        Instance name -> the FMU's path inside the archive (``resources/Plant.fmu``).
+
+    Returns
+    -------
+    bytes
+        UTF-8 XML.
+    """
+    system = exported.system
+    root = ET.Element(_q(SSD, "SystemStructureDescription"), name=exported.name, version="1.0")
+    sys_el = ET.SubElement(root, _q(SSD, "System"), name=exported.name)
+    elements = ET.SubElement(sys_el, _q(SSD, "Elements"))
+    for name, inst in system.instances.items():
+        comp = ET.SubElement(elements, _q(SSD, "Component"), name=name, source=sources[name],
+                             type="application/x-fmu-sharedlibrary")
+        conns = ET.SubElement(comp, _q(SSD, "Connectors"))
+        for vname, v in inst.variables.items():
+            if v.causality in ("input", "output", "parameter"):
+                c = ET.SubElement(conns, _q(SSD, "Connector"), name=vname, kind=v.causality)
+                ET.SubElement(c, _q(SSC, v.type))
+        values = parameter_values(exported, name)
+        if values:
+            bindings = ET.SubElement(comp, _q(SSD, "ParameterBindings"))
+            pv = ET.SubElement(ET.SubElement(bindings, _q(SSD, "ParameterBinding")), _q(SSD, "ParameterValues"))
+            pset = ET.SubElement(pv, _q(SSV, "ParameterSet"), version="1.0", name=PARAMETER_SET)
+            params = ET.SubElement(pset, _q(SSV, "Parameters"))
+            for vname, (kind, value) in values.items():
+                p = ET.SubElement(params, _q(SSV, "Parameter"), name=vname)
+                ET.SubElement(p, _q(SSV, kind), value=format_value(kind, value))
+    connections = ET.SubElement(sys_el, _q(SSD, "Connections"))
+    for c in system.connections:
+        ET.SubElement(connections, _q(SSD, "Connection"), startElement=c.src, startConnector=c.src_var,
+                      endElement=c.dst, endConnector=c.dst_var)
+    ann = ET.SubElement(ET.SubElement(sys_el, _q(SSD, "Annotations")), _q(SSC, "Annotation"), type=_TYPE)
+    coupling = ET.SubElement(ann, _q(NAMESPACE, "Coupling"), scheme=exported.scheme,
+                             stepSize=format_value("Real", exported.step))
+    order = ET.SubElement(coupling, _q(NAMESPACE, "GaussSeidelOrder"))
+    for n in system.order():
+        ET.SubElement(order, _q(NAMESPACE, "Component"), name=n)
+    for c in system.connections:
+        if c.delayed:
+            ET.SubElement(coupling, _q(NAMESPACE, "DelayedConnection"), startElement=c.src,
+                          startConnector=c.src_var, endElement=c.dst, endConnector=c.dst_var)
+    exp = ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime=format_value("Real", exported.start),
+                        stopTime=format_value("Real", exported.stop))
+    anns = ET.SubElement(exp, _q(SSD, "Annotations"))
+    osp = ET.SubElement(ET.SubElement(anns, _q(SSC, "Annotation"), type="com.opensimulationplatform"),
+                        _q(OSP, "Algorithm"))
+    ET.SubElement(osp, _q(OSP, "FixedStepAlgorithm"), baseStepSize=format_value("Real", exported.step))
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+
+def write_ssp(exported: ExportedSystem, path: str | Path) -> Path:
+    """Write ``exported`` as an SSP 1.0 archive at ``path``.
+
+    Parameters
+    ----------
+    exported : ExportedSystem
+        See :func:`weldcosim.export.export_system`.
+    path : str or Path
+        The ``.ssp`` file to write (replaced if it exists).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    MasterError
+        When two instances use different FMU files of the same name.
+    """
+    path = Path(path)
+    sources, files = {}, {}
+    for name, inst in exported.system.instances.items():
+        arc = f"resources/{inst.path.name}"
+        if files.setdefault(arc, inst.path.resolve()) != inst.path.resolve():
+            raise MasterError(f"{path}: two different FMUs named {inst.path.name} ({files[arc]}, {inst.path})")
+        sources[name] = arc
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", ssd_text(exported, sources))
+        for arc, src in files.items():
+            z.write(src, arc)
+    tmp.replace(path)
+    return path
+
+
+@contextmanager
+def open_ssp(path: str | Path) -> Iterator[ExportedSystem]:
+    """Read an SSP archive (written here or elsewhere) into a runnable system.
+
+    The archive is extracted to a temporary directory, removed when the
+    ``with`` block ends.  Components, their parameter sets (inline or in
+    ``.ssv`` files) and connections are read; the step, scheme and delayed
+    connections come from this project's annotation, else the libcosim
+    step annotation and Gauss–Seidel with no delayed connection.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.ssp`` file.
+
+    Yields
+    ------
+    ExportedSystem
+        ``inputs`` holds the Real input start values the archive sets.
+
+    Raises
+    ------
+    MasterError
+        Naming the file and what is wrong (not a zip, no SystemStructure.ssd,
+        a missing FMU, an unknown variable, no step size).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise MasterError(f"{path}: SSP file not found")
+    tmp = Path(tempfile.mkdtemp(prefix="weldcosim-ssp-"))
+    try:
+        try:
+            with zipfile.ZipFile(path) as z:
+                z.extractall(tmp)
+        except zipfile.BadZipFile:
+            raise MasterError(f"{path}: not an SSP archive (expected a zip with SystemStructure.ssd)") from None
+        yield _read(path, tmp)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _read(path: Path, tmp: Path) -> ExportedSystem:
+    ssd = tmp / "SystemStructure.ssd"
+    if not ssd.is_file():
+        raise MasterError(f"{path}: no SystemStructure.ssd at the root of the archive")
+    try:
+        root = ET.parse(ssd).getroot()
+    except ET.ParseError as exc:
+        raise MasterError(f"{path}: SystemStructure.ssd is not valid XML: {exc}") from None
+    sys_el = root.find(_q(SSD, "System"))
+    if sys_el is None:
+        raise MasterError(f"{path}: SystemStructure.ssd has no ssd:System")
+    system, inputs = System(), {}
+    for comp in sys_el.iterfind(f"{_q(SSD, 'Elements')}/{_q(SSD, 'Component')}"):
+        name, source = comp.get("name"), comp.get("source", "")
+        fmu = tmp / source
+        if not fmu.is_file():
+            raise MasterError(f"{path}: component '{name}': {source} is not in the archive")
+        inst = system.add(name, fmu)
+        for binding in comp.iterfind(f"{_q(SSD, 'ParameterBindings')}/{_q(SSD, 'ParameterBinding')}"):
+            pset = binding.find(f"{_q(SSD, 'ParameterValues')}/{_q(SSV, 'ParameterSet')}")
+            if pset is None and binding.get("source"):
+                ssv = tmp / binding.get("source")
+                if not ssv.is_file():
+                    raise MasterError(f"{path}: component '{name}': parameter set {binding.get('source')} "
+                                      f"is not in the archive")
+                pset = ET.parse(ssv).getroot()
+            if pset is None:
+                continue
+            for p in pset.iterfind(f"{_q(SSV, 'Parameters')}/{_q(SSV, 'Parameter')}"):
+                vname, typed = p.get("name"), next(iter(p), None)
+                if typed is None:
+                    raise MasterError(f"{path}: {name}.{vname}: parameter without a value")
+                v = inst.variable(vname, ("parameter", "input"))
+                value = _parse_value(v.type, typed.get("value", ""))
+                inst.set_parameter(vname, value)
+                if v.causality == "input" and v.type == "Real":
+                    inputs[(name, vname)] = value
+    coupling = sys_el.find(f"{_q(SSD, 'Annotations')}/{_q(SSC, 'Annotation')}/{_q(NAMESPACE, 'Coupling')}")
+    delayed = set()
+    if coupling is not None:
+        delayed = {(d.get("endElement"), d.get("endConnector"))
+                   for d in coupling.iterfind(_q(NAMESPACE, "DelayedConnection"))}
+    for c in sys_el.iterfind(f"{_q(SSD, 'Connections')}/{_q(SSD, 'Connection')}"):
+        dst = (c.get("endElement"), c.get("endConnector"))
+        system.connect(f"{c.get('startElement')}.{c.get('startConnector')}", f"{dst[0]}.{dst[1]}",
+                       dst in delayed)
+    exp = root.find(_q(SSD, "DefaultExperiment"))
+    start = float(exp.get("startTime", 0.0)) if exp is not None else 0.0
+    stop = float(exp.get("stopTime")) if exp is not None and exp.get("stopTime") else None
+    step = coupling.get("stepSize") if coupling is not None else None
+    if step is None and exp is not None:
+        fixed = exp.find(f".//{_q(OSP, 'FixedStepAlgorithm')}")
+        step = fixed.get("baseStepSize") if fixed is not None else None
+    if step is None:
+        raise MasterError(f"{path}: no step size (expected this project's or libcosim's step annotation)")
+    if stop is None:
+        raise MasterError(f"{path}: no stop time (expected ssd:DefaultExperiment stopTime)")
+    scheme = coupling.get("scheme", "gauss-seidel") if coupling is not None else "gauss-seidel"
+    return ExportedSystem(root.get("name", path.stem), system, start, stop, float(step), scheme, inputs)
