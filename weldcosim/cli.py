@@ -100,6 +100,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     """
     from .results import format_summary
     from .runner import ProgressBar, run_scenario
+    if args.scenario.endswith(".ssp"):
+        from .export.command import run_ssp
+        return run_ssp(args)
     t0 = args.started
     s = _load(args.scenario, args)
     out = Path(args.out) if args.out else Path.cwd() / "runs" / s.name
@@ -205,7 +208,8 @@ def parser() -> argparse.ArgumentParser:
                        description="Co-simulate a scenario and write results.csv, summary.json and the "
                                    "figures. FMUs that are missing or older than their sources are built first.")
     r.add_argument("scenario", nargs="?", default=str(default),
-                   help=f"scenario TOML file (default: the paper's Case 1, {default.name})")
+                   help=f"scenario TOML file (default: the paper's Case 1, {default.name}), or an SSP archive "
+                        f"written by weldcosim export")
     r.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>/ under the "
                                                 "current directory)")
     r.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
@@ -229,6 +233,10 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--out", metavar="DIR", help=f"output directory {default_fmus}")
     b.add_argument("--force", action="store_true", help="rebuild even the FMUs that are up to date")
     b.set_defaults(func=cmd_build)
+    from .export.command import add_parser as add_export
+    from .doctor import add_parser as add_doctor
+    add_export(sub, fmu_help)
+    add_doctor(sub, fmu_help)
     return ap
 
 

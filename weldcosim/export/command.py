@@ -1,0 +1,132 @@
+"""``weldcosim export`` and ``weldcosim run system.ssp``: the command-line side of the exports."""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from pathlib import Path
+
+from ..system import MasterError
+
+__all__ = ["FORMATS", "add_parser", "cmd_export", "run_ssp"]
+
+FORMATS = ("ssp", "osp")
+"""``--format`` choices: an SSP 1.0 archive, or libcosim's OspSystemStructure.xml with the FMUs."""
+
+
+def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
+    """Register ``export`` on the command line's subparsers.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of :func:`weldcosim.cli.parser`.
+    fmu_help : str
+        The help text of ``--fmu-dir``.
+    """
+    e = sub.add_parser("export", help="export a scenario for another co-simulation host (SSP or OSP)",
+                       description="Write a scenario as an SSP 1.0 archive (any SSP host; weldcosim run "
+                                   "system.ssp runs it back) or as libcosim's OspSystemStructure.xml beside "
+                                   "the FMUs, with every parameter and every input's consistent initial value. "
+                                   "See docs/hosts.md.")
+    e.add_argument("scenario", help="scenario TOML file")
+    e.add_argument("--format", choices=FORMATS, default="ssp", help="ssp: one .ssp archive (default); osp: a "
+                                                                     "directory with OspSystemStructure.xml and the FMUs")
+    e.add_argument("-o", "--out", metavar="PATH", required=True,
+                   help="the .ssp file (--format ssp) or the directory (--format osp) to write")
+    e.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
+    e.add_argument("--stop", type=float, metavar="T", help="stop time [s] (run.stop)")
+    e.add_argument("--scheme", choices=["gauss-seidel", "jacobi"], help="coupling scheme recorded in the "
+                                                                         "archive (run.scheme)")
+    e.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the scenario "
+                                                                       "(as for run; repeatable)")
+    e.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
+    e.set_defaults(func=cmd_export)
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """``weldcosim export``: write the scenario as SSP or OSP.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``export`` options.
+
+    Returns
+    -------
+    int
+        0.
+
+    Raises
+    ------
+    ScenarioError, MasterError
+        For a wrong scenario, option or FMU.
+    """
+    from ..cli import _load
+    from . import export_system
+    s = _load(args.scenario, args)
+    exported = export_system(s, args.fmu_dir)
+    if args.format == "ssp":
+        from .ssp import write_ssp
+        path = write_ssp(exported, args.out)
+    else:
+        from .osp import write_osp
+        path = write_osp(exported, args.out)
+    delayed = sum(c.delayed for c in exported.system.connections)
+    print(f"{s.name}: {len(exported.system.instances)} FMUs, {len(exported.system.connections)} connections "
+          f"({delayed} delayed), H = {exported.step:g} s, stop {exported.stop:g} s -> {path}")
+    return 0
+
+
+def run_ssp(args: argparse.Namespace) -> int:
+    """``weldcosim run system.ssp``: run an SSP archive with this project's master.
+
+    The step, scheme and stop time are the archive's unless ``--step``,
+    ``--scheme`` or ``--stop`` say otherwise; ``results.csv`` goes to
+    ``--out`` (default ``runs/<system name>/``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``run`` options (``--set`` is refused: an archive has no scenario keys).
+
+    Returns
+    -------
+    int
+        0 done, 1 the run stopped early (the results until then are written).
+
+    Raises
+    ------
+    MasterError
+        For a wrong archive or option.
+    """
+    import sys
+    from ..master import Master
+    from .ssp import open_ssp
+    if args.set:
+        raise MasterError(f"{args.scenario}: --set changes scenario keys; an SSP archive has none "
+                          f"(export the scenario again with --set)")
+    with open_ssp(args.scenario) as ex:
+        step = args.step or ex.step
+        stop = args.stop or ex.stop
+        scheme = args.scheme or ex.scheme
+        out = Path(args.out) if args.out else Path.cwd() / "runs" / ex.name
+        print(f"{ex.name} ({args.scenario}): {stop:g} s at H = {1e3 * step:g} ms ({scheme}) -> {out}")
+        t0 = time.perf_counter()
+        res = Master(ex.system, step, scheme=scheme).run(stop, ex.start)
+    out.mkdir(parents=True, exist_ok=True)
+    if res.data is not None:
+        res.data.to_csv(out / "results.csv", index=False)
+    d = res.data
+    if d is not None and len(d) and {"plant.x_E", "sensor.x_R"} <= set(d.columns):
+        last = d.iloc[-1]
+        print(f"|R-E| at {last['time']:g} s: "
+              f"{1e3 * math.hypot(last['sensor.x_R'] - last['plant.x_E'], last['sensor.y_R'] - last['plant.y_E']):.4f} mm")
+    loop = res.timings.loop
+    print(f"wall time        {time.perf_counter() - t0:.2f} s (the co-simulation loop {loop:.2f} s, {res.steps} "
+          f"macro steps, {res.steps / loop if loop > 0 else 0:.0f} steps/s)")
+    if not res.completed:
+        print(f"error: the run stopped early: {res.reason}", file=sys.stderr)
+        return 1
+    print(f"results: {out / 'results.csv'}")
+    return 0
