@@ -27,4 +27,5 @@ def test_libcosim_runs_the_four_fmus_like_our_jacobi_master(fmus):
     r = Master(s.system(fmu_dir), H, scheme="jacobi").run(T).raise_for_status().data.iloc[-1]
     ours = math.hypot(r["sensor.x_R"] - r["plant.x_E"], r["sensor.y_R"] - r["plant.y_E"])
     assert theirs == pytest.approx(0.40e-3, abs=0.1e-3)        # the paper's 0.4 mm at 4 s
-    assert abs(theirs - ours) < 5e-6                           # initialization differs slightly
+    # libcosim iterates its initialization; ours (Jacobi) reaches the same consistent state
+    assert abs(theirs - ours) < 1e-12

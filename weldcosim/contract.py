@@ -13,13 +13,14 @@ from dataclasses import dataclass, field
 
 from typing import Callable
 
-from .laws import arm, parameters
+from .laws import arm, parameters, platform, tracking
 from .laws.platform_modes import MODES
 from .laws.schedule import Schedule, TABLE_1
 from .laws.seam import PAPER_SEAM, Seam
 
 __all__ = ["Variable", "Role", "ROLES", "DEFAULT_CONNECTIONS", "DERIVED_SOURCES", "UNITS",
-           "L_1", "L_2", "L_3", "B", "R_WHEEL", "THETA_0", "PHI_P0", "E_0", "X_P0", "Y_P0"]
+           "L_1", "L_2", "L_3", "B", "R_WHEEL", "THETA_0", "PHI_P0", "E_0", "X_P0", "Y_P0", "PHI_E0",
+           "K_1", "K_3", "DET_J_MIN", "LAMBDA_MAX", "V_WELD"]
 
 # Table 2 and docs/model.md §1.2
 L_1, L_2, L_3 = 0.250, 0.150, 0.070
@@ -36,6 +37,27 @@ def _platform_start():
 
 
 X_P0, Y_P0 = _platform_start()
+PHI_E0 = PHI_P0 + sum(THETA_0) - 0.5 * math.pi          # = 15 deg
+K_1, K_3, DET_J_MIN, LAMBDA_MAX, V_WELD = 4.8, 0.521, 1e-3, 0.02, 0.0075     # Table 2, docs/model.md §5.2
+
+
+def _case1_inputs():
+    """Every input's consistent initial value in the paper's Case 1: the FMUs' input start values.
+
+    So a host that holds inputs at their start values (or initializes in one pass, in any order)
+    starts where one that iterates to consistency does (tests/test_export.py checks them against
+    the master's fixed point).
+    """
+    x_R, y_R, phi_R, _, v_R, omega_R, _ = Seam(PAPER_SEAM).reference(0.0, V_WELD, 0.0)
+    e = tracking.errors(x_R, y_R, phi_R, *E_0, PHI_E0)
+    v_P, omega_P = TABLE_1[0][2], TABLE_1[0][3]
+    d = tracking.manipulator_law(*e, v_R, omega_R, *THETA_0, v_P, omega_P, K_1, K_3, L_1, L_2, L_3,
+                                 DET_J_MIN, LAMBDA_MAX)[:3]
+    wheels = platform.wheel_speeds(v_P, omega_P, B, R_WHEEL)
+    return {"e": e, "v_R": v_R, "omega_R": omega_R, "twist_cmd": (v_P, omega_P), "dtheta": d, "wheels": wheels}
+
+
+_START = _case1_inputs()
 
 UNITS = {
     # name: SI base-unit exponents (FMI 2.0 BaseUnit attributes)
@@ -149,8 +171,8 @@ class Role:
         return {v.name: v.start for v in self.by_causality("parameter")}
 
 
-def _in(name, unit, desc):
-    return Variable(name, "input", "Real", unit, desc, 0.0)
+def _in(name, unit, desc, start=0.0):
+    return Variable(name, "input", "Real", unit, desc, start)
 
 
 def _out(name, unit, desc, depends=(), type="Real", initial_depends=None):
@@ -171,12 +193,12 @@ _WHEEL_PARAMS = (
     _par("b", "m", "Half track: platform centre to each driving wheel", B, source="robot.b"),
     _par("r", "m", "Driving wheel radius (not in the paper; docs/model.md §2.1)", R_WHEEL, source="robot.r"),
 )
-# start values of the angle inputs: the Table 2 pose, so that a host evaluating outputs before it
-# propagates connections does not start at the singularity theta_2 = 0
+# start values of the angle inputs: the Table 2 pose (like every input, its Case 1 consistent value),
+# so that a host evaluating outputs before it propagates connections does not start at theta_2 = 0
 _THETA_IN = tuple(Variable(f"theta_{i}", "input", "Real", "rad",
                            f"Joint {i} angle{' (from the platform heading)' if i == 1 else ' (relative)'}",
                            THETA_0[i - 1]) for i in (1, 2, 3))
-_DTHETA_IN = tuple(_in(f"dtheta_{i}", "rad/s", f"Joint {i} rate") for i in (1, 2, 3))
+_DTHETA_IN = tuple(_in(f"dtheta_{i}", "rad/s", f"Joint {i} rate", _START["dtheta"][i - 1]) for i in (1, 2, 3))
 _ERRORS = ("e_1", "e_2", "e_3")
 _REF = ("v_R", "omega_R")
 
@@ -184,8 +206,8 @@ PLANT = Role("plant", "Plant",
              "Kinematic plant: differential-drive platform (exact unicycle) carrying a planar 3R arm; "
              "inputs held over the step, outputs are states",
              (
-                 _in("omega_rW", "rad/s", "Right wheel angular speed"),
-                 _in("omega_lW", "rad/s", "Left wheel angular speed"),
+                 _in("omega_rW", "rad/s", "Right wheel angular speed", _START["wheels"][0]),
+                 _in("omega_lW", "rad/s", "Left wheel angular speed", _START["wheels"][1]),
                  *_DTHETA_IN,
                  _out("x_P", "m", "Platform centre x (world)"),
                  _out("y_P", "m", "Platform centre y (world)"),
@@ -217,9 +239,9 @@ SENSOR = Role("sensor", "Sensor",
               "Seam sensor: reference point R moving along the seam at v_weld, tracking errors in the "
               "torch frame E (eq. 8) and the reference twist for feed-forward",
               (
-                  _in("x_E", "m", "Torch tip x (world)"),
-                  _in("y_E", "m", "Torch tip y (world)"),
-                  _in("phi_E", "rad", "Heading of E (world)"),
+                  _in("x_E", "m", "Torch tip x (world)", E_0[0]),
+                  _in("y_E", "m", "Torch tip y (world)", E_0[1]),
+                  _in("phi_E", "rad", "Heading of E (world)", PHI_E0),
                   _out("e_1", "m", "Tracking error along the welding direction (E frame)", _POSE_E),
                   _out("e_2", "m", "Tracking error across the welding direction (E frame)", _POSE_E),
                   _out("e_3", "rad", "Heading error phi_R - phi_E, wrapped to (-pi, pi]", ("phi_E",)),
@@ -232,7 +254,7 @@ SENSOR = Role("sensor", "Sensor",
                   _out("seam_end", None, "True once the reference point has reached the seam end", type="Boolean"),
                   _par("seam", None, "Seam description as JSON: x0, y0, phi0 and segments (see docs/interfaces.md)",
                        Seam(PAPER_SEAM).to_json(), type="String", source="seam"),
-                  _par("v_weld", "m/s", "Welding speed along the seam", 0.0075, source="weld.speed"),
+                  _par("v_weld", "m/s", "Welding speed along the seam", V_WELD, source="weld.speed"),
                   _par("s_0", "m", "Arc length of the reference point at the start time", 0.0, source="weld.s0"),
                   _par("range_max", "m", "Measuring range: |(e_1, e_2)| beyond it means the seam is lost", 0.05),
               ), check=parameters.check_sensor,
@@ -252,22 +274,24 @@ MANIPULATOR_CONTROLLER = Role(
     "Manipulator controller: Lyapunov tracking law (eqs. 13, 14) and joint rates from the "
     "relative torch twist (corrected eqs. 17, 18), damped least squares near the singularity",
     (
-        _in("e_1", "m", "Tracking error along the welding direction"),
-        _in("e_2", "m", "Tracking error across the welding direction"),
-        _in("e_3", "rad", "Heading error"),
-        _in("v_R", "m/s", "Reference speed"),
-        _in("omega_R", "rad/s", "Reference yaw rate"),
+        _in("e_1", "m", "Tracking error along the welding direction", _START["e"][0]),
+        _in("e_2", "m", "Tracking error across the welding direction", _START["e"][1]),
+        _in("e_3", "rad", "Heading error", _START["e"][2]),
+        _in("v_R", "m/s", "Reference speed", _START["v_R"]),
+        _in("omega_R", "rad/s", "Reference yaw rate", _START["omega_R"]),
         *_THETA_IN,
-        _in("v_P", "m/s", "Platform forward speed the platform applies over the coming step (its command)"),
-        _in("omega_P", "rad/s", "Platform yaw rate the platform applies over the coming step (its command)"),
+        _in("v_P", "m/s", "Platform forward speed the platform applies over the coming step (its command)",
+            _START["twist_cmd"][0]),
+        _in("omega_P", "rad/s", "Platform yaw rate the platform applies over the coming step (its command)",
+            _START["twist_cmd"][1]),
         *(_out(f"dtheta_{i}", "rad/s", f"Commanded joint {i} rate", _MANIP_IN) for i in (1, 2, 3)),
         _out("v_E", "m/s", "Commanded torch speed (eq. 13)", ("e_1", "e_3", "v_R")),
         _out("omega_E", "rad/s", "Commanded torch yaw rate (eq. 14)", ("e_2", "e_3", "v_R", "omega_R")),
-        _par("k_1", "1/s", "Gain on e_1 (eq. 13)", 4.8),
-        _par("k_3", "1/s", "Gain on e_3 (eq. 14; Table 2's 'k_2')", 0.521),
+        _par("k_1", "1/s", "Gain on e_1 (eq. 13)", K_1),
+        _par("k_3", "1/s", "Gain on e_3 (eq. 14; Table 2's 'k_2')", K_3),
         *_ARM_PARAMS,
-        _par("det_J_min", "m2", "Below this |det J| the joint rates use damped least squares", 1e-3),
-        _par("lambda_max", "m", "Damping of the least-squares inverse at det J = 0", 0.02),
+        _par("det_J_min", "m2", "Below this |det J| the joint rates use damped least squares", DET_J_MIN),
+        _par("lambda_max", "m", "Damping of the least-squares inverse at det J = 0", LAMBDA_MAX),
     ), check=parameters.check_manipulator_controller,
     notes=(
              'v_E, ω_E from eqs. (13), (14); the torch twist relative to the platform from corrected '
@@ -289,8 +313,8 @@ PLATFORM_CONTROLLER = Role(
         *_THETA_IN,
         _in("v_P", "m/s", "Platform forward speed realised over the last step (plant)"),
         _in("omega_P", "rad/s", "Platform yaw rate realised over the last step (plant)"),
-        *(_in(f"dtheta_{i}", "rad/s", f"Joint {i} rate commanded for the last step (manipulator controller)")
-          for i in (1, 2, 3)),
+        *(_in(f"dtheta_{i}", "rad/s", f"Joint {i} rate commanded for the last step (manipulator controller)",
+              _START["dtheta"][i - 1]) for i in (1, 2, 3)),
         _out("omega_rW", "rad/s", "Right wheel speed command (eq. 6)", _PLATFORM_IN, initial_depends=_PLATFORM_IN_INIT),
         _out("omega_lW", "rad/s", "Left wheel speed command (eq. 6)", _PLATFORM_IN, initial_depends=_PLATFORM_IN_INIT),
         _out("v_P_cmd", "m/s", "Commanded platform forward speed for the coming step", _PLATFORM_IN, initial_depends=_PLATFORM_IN_INIT),

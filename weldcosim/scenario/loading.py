@@ -309,7 +309,7 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
 
     weld = top.sub_or_empty("weld")
     weld.check_keys(["speed", "s0"])
-    v_weld = weld.number("speed", 0.0075, positive=True)
+    v_weld = weld.number("speed", contract.V_WELD, positive=True)
     s_0 = weld.number("s0", 0.0, nonneg=True)
     if s_0 >= seam.length:
         raise weld.err("s0", f"expected an arc length before the seam end ({seam.length:.4f} m), found {s_0}")
