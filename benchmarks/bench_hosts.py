@@ -8,8 +8,9 @@ Exports both cases (weldcosim.export), runs them in libcosim (SSP and OSP) and e
 tests/host_run.py in subprocesses, and our master with the matching scheme (Jacobi; our
 Gauss-Seidel for comparison).  --stability runs 30 s of each case at growing H with each
 scheme and prints the largest H whose run completes with max |R-E| after 10 s below 1 mm
-(libcosim and ecos step as our Jacobi does, so their limit is our Jacobi's; the script checks
-that claim at the Jacobi limit with libcosim).  Prints figures; asserts nothing.
+with our master (libcosim and ecos step as our Jacobi does and agree with it to round-off, so
+their limit is our Jacobi's; docs/hosts.md says how that was checked).  Prints figures;
+asserts nothing.
 """
 import argparse
 import json
@@ -35,7 +36,8 @@ COLUMNS = ["plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R"]
 
 
 def _case(name, h, stop):
-    return scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides({"run.step": h, "run.stop": stop})
+    return scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
+        {"run.step": h, "run.stop": stop, "run.output_interval": None})
 
 
 def host(name, path, h, stop, sample):

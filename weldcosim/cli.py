@@ -3,6 +3,8 @@
     weldcosim run [SCENARIO] [--out DIR] [--fmu-dir DIR] [--step H] [--scheme S] [--stop T] [--set KEY=VALUE ...]
     weldcosim validate SCENARIO [--fmu-dir DIR]
     weldcosim build [--out DIR] [--force]
+    weldcosim export SCENARIO --format ssp|osp -o PATH      (weldcosim/export/command.py)
+    weldcosim doctor [--fmu-dir DIR]                        (weldcosim/doctor.py)
 
 Where the FMUs go by default: :func:`weldcosim.paths.default_fmu_dir`.
 
@@ -189,7 +191,7 @@ def parser() -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
-        With the subcommands ``run``, ``validate`` and ``build``.
+        With the subcommands ``run``, ``validate``, ``build``, ``export`` and ``doctor``.
     """
     ap = argparse.ArgumentParser(
         prog="weldcosim",

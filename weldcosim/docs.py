@@ -109,6 +109,11 @@ def interfaces_markdown() -> str:
               "- UnitDefinitions for every unit used; every Real variable has a unit.",
               "- Parameters: variability fixed, initial exact. Inputs: continuous (Real). Outputs: "
               "initial calculated, listed in InitialUnknowns.",
+              "- Initialization (docs/model.md §8.6): every input's start value is its consistent initial "
+              "value in the paper's Case 1 (`weldcosim export` writes the scenario's own). Before its first "
+              "step the platform controller reads the joint rates as 0 (InitialUnknowns list no `dtheta_*`), "
+              "so initialization has no loop: a host that iterates it, one that passes once in any order and "
+              "one that holds the inputs at their start values all start in the same state.",
               "- An FMU state holds every variable plus the time and the component's internal memory "
               "(e.g. the watchdog's jumps), so get/set state and serialize/deserialize restore everything: "
               "the continuation is bit-identical (tests/test_fmus.py).",
@@ -121,15 +126,17 @@ def interfaces_markdown() -> str:
               "- The Python code of each FMU lives in a package named after the role and a hash of the "
               "code (`wcs_<role>_<hash>`), so FMUs built from different versions run side by side in one "
               "process.",
-              "- Hosts that are not Python processes (libcosim's `cosim`, OMSimulator) must preload "
-              "libpython to load pythonfmu binaries (else: `undefined symbol: _Py_NoneStruct`):", "",
+              "- Hosts that are not Python processes (libcosim's `cosim`, ecos's command line, OMSimulator) "
+              "must preload libpython to load pythonfmu binaries (else: `undefined symbol: _Py_NoneStruct`, "
+              "or a bare segfault in ecos); `weldcosim doctor` prints the exact lines for this machine, and "
+              "docs/hosts.md has each host's commands:", "",
               "  ```bash",
               "  export LD_PRELOAD=$(python3 -c \"import sysconfig, os; print(os.path.join("
               "sysconfig.get_config_var('LIBDIR'), sysconfig.get_config_var('INSTSONAME')))\")",
               "  ```", "",
               "  The FMUs' code needs only the Python standard library (pythonfmu itself is bundled in each "
-              "FMU). Python hosts (fmpy, libcosimpy) load them as they are; the tests run them under "
-              "fmpy's FMU2Slave, fmpy's `simulate_fmu` and libcosim.", ""]
+              "FMU). Python hosts (fmpy, libcosimpy, ecospy) load them as they are; the tests run them under "
+              "fmpy's FMU2Slave, fmpy's `simulate_fmu`, libcosim and ecos.", ""]
     return "\n".join(lines)
 
 
