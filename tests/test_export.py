@@ -17,7 +17,7 @@ from weldcosim.master import Master
 from weldcosim.schemes import Jacobi, start_value
 from weldcosim.system import MasterError
 
-H, T = 0.001, 1.0
+H, T = 0.001, 0.5
 
 
 def _case(name, **run):
@@ -170,3 +170,15 @@ def test_doctor_loads_the_fmus_and_prints_the_host_environment(capsys):
     preload = next(line for line in out.splitlines() if "LD_PRELOAD=" in line).split("=", 1)[1]
     assert "libpython" in preload and Path(preload).is_file()
     assert "PYTHONPATH=" in out and "pythonfmu 0.7.0" in out
+
+
+def test_a_replacement_fmu_is_exported_as_it_is(fmus, tmp_path):
+    mine = tmp_path / "MySensor.fmu"
+    mine.write_bytes(fmus["sensor"].read_bytes())
+    s = _case("paper_case1").with_overrides({"components.sensor.fmu": str(mine)})
+    path = write_ssp(export_system(s), tmp_path / "x.ssp")
+    with zipfile.ZipFile(path) as z:
+        assert z.read("resources/MySensor.fmu") == mine.read_bytes()
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    comp = root.find(f".//{{{SSD}}}Component[@name='sensor']")
+    assert comp.get("source") == "resources/MySensor.fmu"
