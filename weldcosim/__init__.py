@@ -8,7 +8,8 @@ Public API: :func:`weldcosim.scenario.load` and
 :class:`weldcosim.master.Master` (returning a :class:`~weldcosim.master.RunResult`),
 the coupling schemes in :mod:`weldcosim.schemes`, the observers in
 :mod:`weldcosim.observers`, :func:`weldcosim.build.build_all`, the FMU base
-class :class:`weldcosim.fmu.Component`, and the pure laws in :mod:`weldcosim.laws`.
+class :class:`weldcosim.fmu.Component`, the pure laws in :mod:`weldcosim.laws`, and the
+exports for other hosts in :mod:`weldcosim.export` (SSP, OSP).
 """
 __version__ = "0.1.0"
 
