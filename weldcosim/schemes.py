@@ -239,7 +239,8 @@ class Jacobi(Scheme):
         Starts from the inputs' start values, then sweeps (all inputs from
         the outputs of the previous sweep, as a host that iterates its
         initialization does) until no input changes by more than 1e-15
-        relative, at most :data:`MAX_INIT_SWEEPS` sweeps.
+        (relative; absolute for values below 1), at most
+        :data:`MAX_INIT_SWEEPS` sweeps.
 
         Parameters
         ----------
@@ -265,8 +266,8 @@ class Jacobi(Scheme):
             for u, vals in zip(units, new):
                 for j, x in enumerate(vals):
                     old = u.in_vals[j]
-                    if x != old:
-                        change = max(change, abs(x - old) / max(abs(x), abs(old), 1e-300))
+                    if x != old:      # relative, absolute below 1 (a value decaying to 0 settles)
+                        change = max(change, abs(x - old) / max(abs(x), abs(old), 1.0))
                     u.in_vals[j] = x
             for u in units:
                 if u.in_n:
