@@ -238,9 +238,9 @@ class Jacobi(Scheme):
 
         Starts from the inputs' start values, then sweeps (all inputs from
         the outputs of the previous sweep, as a host that iterates its
-        initialization does) until no input changes by more than 1e-15
-        (relative; absolute for values below 1), at most
-        :data:`MAX_INIT_SWEEPS` sweeps.
+        initialization does) until no input changes, at most
+        :data:`MAX_INIT_SWEEPS` sweeps; a last change within 1e-15
+        (relative; absolute for values below 1) is accepted then.
 
         Parameters
         ----------
@@ -274,11 +274,13 @@ class Jacobi(Scheme):
                     u.push()
             for u in units:
                 u.pull()
-            if change <= 1e-15 or not math.isfinite(change):
+            if change == 0.0 or not math.isfinite(change):
                 break
         else:
-            raise MasterError(f"Jacobi initialization: the inputs still change by {change:.2g} (relative) "
-                              f"after {MAX_INIT_SWEEPS} sweeps; the initialization has no fixed point")
+            # still moving after every sweep: accept round-off (a contracting loop), refuse the rest
+            if change > 1e-15:
+                raise MasterError(f"Jacobi initialization: the inputs still change by {change:.2g} (relative) "
+                                  f"after {MAX_INIT_SWEEPS} sweeps; the initialization has no fixed point")
         if not math.isfinite(change):
             raise MasterError("Jacobi initialization: an input became non-finite while iterating to consistency")
 
