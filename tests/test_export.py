@@ -182,3 +182,20 @@ def test_a_replacement_fmu_is_exported_as_it_is(fmus, tmp_path):
         root = ET.fromstring(z.read("SystemStructure.ssd"))
     comp = root.find(f".//{{{SSD}}}Component[@name='sensor']")
     assert comp.get("source") == "resources/MySensor.fmu"
+
+
+def test_initialization_has_no_loop_the_platform_controller_ignores_the_joint_rates(fmus, single):
+    from fmpy import read_model_description
+    md = read_model_description(str(fmus["platform_controller"]))
+    for unknown in md.initialUnknowns:
+        names = {d.name for d in unknown.dependencies}
+        assert {"theta_1", "theta_2", "v_P", "omega_P"} <= names and not names & {"dtheta_1", "dtheta_2"}
+        assert {d.name for d in next(o for o in md.outputs if o.variable is unknown.variable).dependencies} \
+            >= {"dtheta_1", "dtheta_2"}                     # within a step they matter
+    case2 = {"mode": "singularity_avoidance"}
+    a = single("platform_controller", parameters=case2).init(dtheta_1=0.0, dtheta_2=0.0)
+    b = single("platform_controller", parameters=case2).init(dtheta_1=0.3, dtheta_2=-0.2)
+    assert a.outputs() == b.outputs()                     # before the first step: the arm at rest
+    a.step(0.01, dtheta_1=0.0, dtheta_2=0.0)
+    b.step(0.01, dtheta_1=0.3, dtheta_2=-0.2)
+    assert a.get("omega_P_cmd") != b.get("omega_P_cmd")   # then the law reads them

@@ -11,8 +11,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..system import System
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
 
 __all__ = ["ExportedSystem", "consistent_inputs", "export_system"]
 
@@ -87,7 +91,7 @@ def consistent_inputs(system: System, step: float) -> dict:
     return values
 
 
-def export_system(scenario: "object", fmu_dir: str | Path | None = None) -> ExportedSystem:
+def export_system(scenario: "Scenario", fmu_dir: str | Path | None = None) -> ExportedSystem:
     """The system of a scenario as the exporters write it (FMUs built first if needed).
 
     Parameters
@@ -100,6 +104,13 @@ def export_system(scenario: "object", fmu_dir: str | Path | None = None) -> Expo
     Returns
     -------
     ExportedSystem
+
+    Raises
+    ------
+    ScenarioError
+        When an FMU or connection of the scenario is wrong.
+    MasterError
+        When an FMU cannot be initialized.
     """
     from ..build import build_all
     from ..paths import default_fmu_dir
