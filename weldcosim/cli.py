@@ -30,7 +30,7 @@ from .master import MasterError
 from .observers import interval_steps
 from .schemes import SCHEMES
 
-__all__ = ["main", "parse_set", "parser", "cmd_run", "cmd_validate", "cmd_build"]
+__all__ = ["main", "entry", "parse_set", "parser", "cmd_run", "cmd_validate", "cmd_build"]
 
 
 def parse_set(text: str) -> tuple[str, object]:
@@ -266,5 +266,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+def entry() -> None:
+    """The console script: :func:`main`, then leave without the interpreter's teardown.
+
+    The FMUs' native code (pythonfmu in this process) can corrupt the heap while the
+    interpreter shuts down after a run whose results are already written; ending the process
+    here gives the command's exit status instead of a crash.
+    """
+    import os
+    status = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
