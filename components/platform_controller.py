@@ -1,4 +1,4 @@
-"""Platform controller FMU: Table 1 schedule or the singularity-avoiding law, then eq. (6)."""
+"""Platform controller FMU: Table 1 schedule, the singularity-avoiding or the seam-standoff law, then eq. (6)."""
 import math
 
 from weldcosim.fmu import Component
@@ -14,7 +14,8 @@ class PlatformController(Component):
 
     def compute_outputs(self, t):
         # the mode was checked when the parameters were configured (laws/parameters.py)
-        inputs = PlatformInputs(self.theta_1, self.theta_2, self.dtheta_1, self.dtheta_2, self.v_P, self.omega_P)
+        inputs = PlatformInputs(self.theta_1, self.theta_2, self.dtheta_1, self.dtheta_2, self.v_P, self.omega_P,
+                                self.theta_3, self.e_3, self.omega_R)
         v, w = MODES[self.mode].law(t, inputs, self.params, self.derived)
         self.v_P_cmd, self.omega_P_cmd = v, w
         self.omega_rW, self.omega_lW = platform.wheel_speeds(v, w, self.b, self.r)

@@ -271,7 +271,7 @@ MANIPULATOR_CONTROLLER = Role(
 
 # what the Case 2 law reads (the schedule reads no input); theta_3, dtheta_3 are inputs for
 # replacement laws that need them
-_PLATFORM_IN = ("theta_1", "theta_2", "v_P", "omega_P", "dtheta_1", "dtheta_2")
+_PLATFORM_IN = ("theta_1", "theta_2", "theta_3", "v_P", "omega_P", "dtheta_1", "dtheta_2", "e_3", "omega_R")
 PLATFORM_CONTROLLER = Role(
     "platform_controller", "PlatformController",
     "Platform controller: Table 1 schedule (Case 1) or the singularity-avoiding law (Case 2, "
@@ -282,6 +282,9 @@ PLATFORM_CONTROLLER = Role(
         _in("omega_P", "rad/s", "Platform yaw rate realised over the last step (plant)"),
         *(_in(f"dtheta_{i}", "rad/s", f"Joint {i} rate commanded for the last step (manipulator controller)")
           for i in (1, 2, 3)),
+        _in("e_3", "rad", "Heading error phi_R - phi_E (sensor): with the joint angles, the seam tangent "
+            "in the platform frame (seam_standoff)"),
+        _in("omega_R", "rad/s", "Reference yaw rate (sensor): how fast the seam tangent turns (seam_standoff)"),
         _out("omega_rW", "rad/s", "Right wheel speed command (eq. 6)", _PLATFORM_IN),
         _out("omega_lW", "rad/s", "Left wheel speed command (eq. 6)", _PLATFORM_IN),
         _out("v_P_cmd", "m/s", "Commanded platform forward speed for the coming step", _PLATFORM_IN),
@@ -296,6 +299,14 @@ PLATFORM_CONTROLLER = Role(
         _par("k_phi", "1/s", "Heading gain toward the desired platform velocity (a choice, not from the paper)", 0.5),
         _par("delta", "rad", "Half-width of the boundary layer of the sign rule around pi/2 (0: relay)",
              math.radians(5.0)),
+        _par("standoff", "m", "seam_standoff: distance of the platform centre from the seam", 0.25),
+        _par("side", None, "seam_standoff: side of the seam the platform keeps, seen along the welding "
+             "direction: 'right' or 'left'", "right", type="String"),
+        _par("k_b", "1/s", "seam_standoff: gain of the bearing loop about the wrist (at most k_phi/4 "
+             "for a non-oscillating approach, docs/model.md §6.3)", 0.1),
+        _par("v_turn_max", "m/s", "seam_standoff: largest speed of the platform about the wrist", 0.02),
+        _par("wheel_clearance", "m", "seam_standoff: least distance of a wheel from the seam on a straight "
+             "(standoff must be at least this plus b)", 0.03),
         _par("jump_max", "rad/s", "Watchdog: a wheel speed command changing by more than this in one step "
              "counts as a jump", 1.0),
         _par("jump_window", "s", "Watchdog: window in which jumps are counted", 1.0),
@@ -304,11 +315,16 @@ PLATFORM_CONTROLLER = Role(
         *_WHEEL_PARAMS,
         _par("l_1", "m", "Length of link 1", L_1, source="robot.l_1"),
         _par("l_2", "m", "Length of link 2", L_2, source="robot.l_2"),
+        _par("l_3", "m", "Length of link 3 (seam_standoff)", L_3, source="robot.l_3"),
     ), check=parameters.check_platform_controller,
     notes=(
              'mode = "schedule": (v_P, ω_P) from the schedule at the time the command starts to apply '
              '(Table 1 by default; JSON rows `[t_start, t_end, v_P, omega_P]`). mode = '
-             '"singularity_avoidance": the corrected Case 2 law (docs/model.md §6.2). Wheel speeds '
+             '"singularity_avoidance": the corrected Case 2 law (docs/model.md §6.2). mode = "seam_standoff": '
+             'θ2 toward 90° and the platform centre `standoff` from the seam on `side`, trailing the torch '
+             '(docs/model.md §6.3). For it the platform controller reads two sensor outputs, e_3 (with the joint '
+             'angles it gives the seam tangent at R in the platform frame) and ω_R (how fast that tangent turns): '
+             'state signals, so the platform needs neither a seam map nor a world pose. Wheel speeds '
              'from eq. (6). A watchdog refuses the step when the wheel commands jump by more than '
              'jump_max more than jump_count times within jump_window: the loop oscillates.'))
 
@@ -330,6 +346,7 @@ DEFAULT_CONNECTIONS = (
     ("plant", "v_P", "platform_controller", "v_P", False),
     ("plant", "omega_P", "platform_controller", "omega_P", False),
     *[("manipulator_controller", f"dtheta_{i}", "platform_controller", f"dtheta_{i}", True) for i in (1, 2, 3)],
+    *[("sensor", v, "platform_controller", v, False) for v in ("e_3", "omega_R")],
     ("platform_controller", "omega_rW", "plant", "omega_rW", False),
     ("platform_controller", "omega_lW", "plant", "omega_lW", False),
     *[("manipulator_controller", f"dtheta_{i}", "plant", f"dtheta_{i}", False) for i in (1, 2, 3)],

@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 __all__ = ["simulate", "COLUMNS"]
 
 COLUMNS = ("plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.theta_2", "plant.theta_3",
-           "plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R", "sensor.e_1", "sensor.e_2", "sensor.e_3",
+           "plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R", "sensor.e_1", "sensor.e_2", "sensor.e_3", "sensor.s_R",
            "platform_controller.omega_rW", "platform_controller.omega_lW")
 """The columns :func:`simulate` returns besides ``time`` (the master's names)."""
 
@@ -75,16 +75,17 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         t = k * h
         # plant outputs, then the sensor
         x_E, y_E, phi_E = arm.world_torch(x, y, phi, th1, th2, th3, l1, l2, l3)
-        x_R, y_R, phi_R, _, v_R, omega_R, _ = seam.reference(s_0, v_weld, t)
+        x_R, y_R, phi_R, s_R, v_R, omega_R, _ = seam.reference(s_0, v_weld, t)
         e1, e2, e3 = tracking.errors(x_R, y_R, phi_R, x_E, y_E, phi_E)
         # platform controller, then the manipulator controller with its command
-        v_cmd, w_cmd = platform_law(t, PlatformInputs(th1, th2, d_prev[0], d_prev[1], v_real, w_real), pc, derived)
+        v_cmd, w_cmd = platform_law(t, PlatformInputs(th1, th2, d_prev[0], d_prev[1], v_real, w_real,
+                                                       th3, e3, omega_R), pc, derived)
         w_r, w_l = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"])
         d1, d2, d3, _, _, _ = tracking.manipulator_law(e1, e2, e3, v_R, omega_R, th1, th2, th3, v_cmd, w_cmd,
                                                        pm["k_1"], pm["k_3"], l1, l2, l3,
                                                        pm["det_J_min"], pm["lambda_max"])
         if k % every == 0:
-            rec[k_rec] = (t, x, y, phi, th1, th2, th3, x_E, y_E, x_R, y_R, e1, e2, e3, w_r, w_l)
+            rec[k_rec] = (t, x, y, phi, th1, th2, th3, x_E, y_E, x_R, y_R, e1, e2, e3, s_R, w_r, w_l)
             k_rec += 1
         if k == n:
             break

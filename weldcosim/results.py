@@ -16,7 +16,7 @@ if TYPE_CHECKING:
 
     from .laws.seam import Seam
 
-__all__ = ["tracking_distance", "value_at", "wheel_contacts", "seam_clearance", "summarize", "wheel_speed_jumps",
+__all__ = ["tracking_distance", "value_at", "wheel_contacts", "seam_distance", "seam_clearance", "crossings", "summarize", "wheel_speed_jumps",
            "format_summary", "SAMPLE_TIMES", "SETTLED_AFTER"]
 
 SAMPLE_TIMES = (2.0, 4.0, 8.0)     # s: the paper's convergence claims (1.2 mm at 2 s, 0.4 mm at 4 s)
@@ -88,11 +88,13 @@ def wheel_contacts(df: pd.DataFrame, b: float) -> tuple[np.ndarray, np.ndarray]:
     return np.column_stack([x - b * nx, y - b * ny]), np.column_stack([x + b * nx, y + b * ny])
 
 
-def seam_clearance(points: np.ndarray, seam: Seam, spacing: float = 0.0005) -> np.ndarray:
-    """Signed distance of points to the seam.
+def seam_distance(points: np.ndarray, seam: Seam, spacing: float = 0.0005) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance of points to the seam itself, and the arc length of their nearest seam point.
 
-    Positive on the seam's right (the platform's side, docs/model.md §1.1),
-    negative across the seam line.
+    The seam is sampled every ``spacing`` and each point measured to the nearest
+    chord; a point beyond an end is measured to the end point (not to the
+    extended tangent line) and counts as clear.  Positive on the seam's right
+    (the platform's side, docs/model.md §1.1), negative on its left: across the seam.
 
     Parameters
     ----------
@@ -101,22 +103,93 @@ def seam_clearance(points: np.ndarray, seam: Seam, spacing: float = 0.0005) -> n
     seam : Seam
         The seam.
     spacing : float
-        Arc length between the seam samples the distance is measured to [m].
+        Arc length between the seam samples [m].
+
+    Returns
+    -------
+    (distance, s) : tuple of numpy.ndarray
+        Each of shape (n,): the signed distance [m] and the nearest point's arc length [m].
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    n = max(2, int(math.ceil(seam.length / spacing)))
+    s_k = seam.length * np.arange(n + 1) / n
+    samples = np.array([seam.at(s)[:2] for s in s_k])
+    _, idx = cKDTree(samples).query(points)
+    best = np.full(len(points), np.inf)
+    dist = np.zeros(len(points))
+    s_near = np.zeros(len(points))
+    for lo in (np.maximum(idx - 1, 0), np.minimum(idx, n - 1)):     # the chords on either side
+        a, b = samples[lo], samples[lo + 1]
+        ab = b - a
+        u = np.clip(np.einsum("ij,ij->i", points - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+        foot = a + u[:, None] * ab
+        d = np.hypot(*(points - foot).T)
+        cross = ab[:, 0] * (points[:, 1] - a[:, 1]) - ab[:, 1] * (points[:, 0] - a[:, 0])
+        # left of the chord is negative; beyond an end no side is across the seam
+        beyond = ((lo == 0) & (u <= 0.0)) | ((lo == n - 1) & (u >= 1.0))
+        signed = np.where(beyond, d, -np.sign(cross) * d)
+        better = d < best
+        best[better] = d[better]
+        dist[better] = signed[better]
+        s_near[better] = (s_k[lo] + u * (s_k[lo + 1] - s_k[lo]))[better]
+    return dist, s_near
+
+
+def seam_clearance(points: np.ndarray, seam: Seam, spacing: float = 0.0005) -> np.ndarray:
+    """Signed distance of points to the seam (see :func:`seam_distance`).
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        Shape (n, 2), world coordinates [m].
+    seam : Seam
+        The seam.
+    spacing : float
+        Arc length between the seam samples [m].
 
     Returns
     -------
     numpy.ndarray
-        Shape (n,) [m].
+        Shape (n,) [m]: positive on the seam's right, negative across it.
     """
-    from scipy.spatial import cKDTree
+    return seam_distance(points, seam, spacing)[0]
 
-    n = max(2, int(math.ceil(seam.length / spacing)))
-    samples = np.array([seam.at(seam.length * k / n)[:3] for k in range(n + 1)])
-    tree = cKDTree(samples[:, :2])
-    _, idx = tree.query(points)
-    sx, sy, sphi = samples[idx].T
-    # lateral offset from the tangent line at the nearest sample: right of the seam is positive
-    return -(-(points[:, 0] - sx) * np.sin(sphi) + (points[:, 1] - sy) * np.cos(sphi))
+
+def crossings(t: np.ndarray, clearance: np.ndarray, s_near: np.ndarray,
+              s_R: np.ndarray | None = None) -> list[dict]:
+    """The intervals in which a wheel is across the seam (negative clearance).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Time [s], shape (n,).
+    clearance : numpy.ndarray
+        Signed clearance of the wheel [m] (:func:`seam_distance`).
+    s_near : numpy.ndarray
+        Arc length of the wheel's nearest seam point [m].
+    s_R : numpy.ndarray, optional
+        Arc length of the reference point [m]: to say whether the crossing is ahead of
+        the torch (the seam not yet welded) or behind it.
+
+    Returns
+    -------
+    list of dict
+        ``start_s``, ``end_s``, ``duration_s`` [s], ``depth_m`` (the deepest, > 0) and,
+        with ``s_R``, ``where`` (``"ahead"``, ``"behind"`` or ``"both"``).
+    """
+    out = []
+    neg = clearance < 0.0
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], neg.astype(np.int8), [0]))))
+    for i0, i1 in zip(edges[::2], edges[1::2]):
+        c = {"start_s": float(t[i0]), "end_s": float(t[i1 - 1]), "duration_s": float(t[i1 - 1] - t[i0]),
+             "depth_m": float(-clearance[i0:i1].min())}
+        if s_R is not None:
+            ahead = s_near[i0:i1] > s_R[i0:i1]
+            c["where"] = "ahead" if ahead.all() else "behind" if not ahead.any() else "both"
+        out.append(c)
+    return out
 
 
 def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None,
@@ -169,13 +242,16 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
         out["wheel_speed_rad_s"] = wheels
         out["wheel_speed_max_change_per_step_rad_s"] = wheel_speed_jumps(df, curvature_jumps)
     if seam is not None and b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
-        clear = {}
+        clear, cross = {}, []
+        s_R = df["sensor.s_R"].to_numpy() if "sensor.s_R" in df else None
         for side, pts in zip(("right", "left"), wheel_contacts(df, b)):
-            c = seam_clearance(pts, seam)
+            c, s_near = seam_distance(pts, seam)
             i = int(np.argmin(c))
             clear[side] = {"min_m": float(c[i]), "time_s": float(t[i])}
+            cross += [{"wheel": side, **x} for x in crossings(t, c, s_near, s_R)]
         out["wheel_clearance_to_seam"] = clear
-        out["wheel_crossed_seam"] = any(v["min_m"] < 0 for v in clear.values())
+        out["wheel_crossed_seam"] = bool(cross)
+        out["seam_crossings"] = sorted(cross, key=lambda x: x["start_s"])
     if "sensor.s_R" in df and seam is not None:
         out["seam_end_reached"] = bool(df["sensor.s_R"].iloc[-1] >= seam.length - 1e-9)
     if wall_time is not None:
@@ -250,10 +326,14 @@ def format_summary(name: str, s: dict) -> str:
         c = s["wheel_clearance_to_seam"]
         lines.append("wheel clearance  " + "  ".join(f"{k}: {1e3 * v['min_m']:.1f} mm at {v['time_s']:.1f} s"
                                                      for k, v in c.items()))
+        for x in s.get("seam_crossings", ()):
+            lines.append(f"seam crossing    {x['wheel']} wheel {x['start_s']:.1f} .. {x['end_s']:.1f} s "
+                         f"({x['duration_s']:.1f} s), {1e3 * x['depth_m']:.1f} mm deep"
+                         + (f", {x['where']} the torch" if "where" in x else ""))
         if s.get("wheel_crossed_seam"):
-            lines.append("WARNING: a wheel crossed the seam line (negative clearance): the platform drove over "
-                         "the workpiece line. The singularity-avoiding law controls only the distance to the "
-                         "wrist, not the direction (docs/model.md).")
+            lines.append("WARNING: a wheel crossed the seam (negative clearance): the platform drove over the "
+                         "workpiece. The singularity-avoiding law controls only the distance to the wrist, not "
+                         "the direction; mode = \"seam_standoff\" keeps the platform on its side (docs/model.md §6.3).")
     if "seam_end_reached" in s:
         lines.append(f"seam end reached {'yes' if s['seam_end_reached'] else 'NO'}")
     if "wall_time_s" in s:

@@ -16,7 +16,7 @@ import math
 
 from . import arm
 
-__all__ = ["compensation_speed", "switch", "wrist_absolute_velocity", "platform_twist", "reach"]
+__all__ = ["compensation_speed", "switch", "wrist_absolute_velocity", "platform_twist", "steer", "reach"]
 
 
 def compensation_speed(theta_2: float, theta_saf: float, v_comp_in: float, v_comp_out: float) -> float:
@@ -132,11 +132,29 @@ def platform_twist(theta_1: float, theta_2: float, dtheta_1: float, dtheta_2: fl
     R = math.hypot(x, y)
     gain = switch(theta_2, delta) * compensation_speed(theta_2, theta_saf,
                                                       v_comp_in, v_comp_out) / R
-    vdx, vdy = vjx + gain * x, vjy + gain * y
+    return steer(vjx + gain * x, vjy + gain * y, k_phi)
+
+
+def steer(vdx: float, vdy: float, k_phi: float) -> tuple[float, float]:
+    """The platform twist toward a desired velocity: its forward part, and a heading loop.
+
+    Reversing is allowed: the platform steers toward the nearer of +/- the desired direction.
+
+    Parameters
+    ----------
+    vdx, vdy : float
+        Desired platform velocity in frame 1 [m/s].
+    k_phi : float
+        Heading gain [1/s].
+
+    Returns
+    -------
+    (v_P, omega_P) : tuple of float
+        v_P = vdx [m/s], omega_P = k_phi alpha [rad/s], alpha in (-pi/2, pi/2].
+    """
     if vdx == 0.0 and vdy == 0.0:
         return 0.0, 0.0
     alpha = math.atan2(vdy, vdx)
-    # reversing is allowed: steer toward the nearer of +/- the desired direction
     if alpha > 0.5 * math.pi:
         alpha -= math.pi
     elif alpha <= -0.5 * math.pi:

@@ -14,9 +14,14 @@ import math
 from .platform_modes import MODES
 from .schedule import Schedule, ScheduleError
 from .seam import Seam, SeamError
+from .standoff import trail
 
-__all__ = ["ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
+__all__ = ["SIDES", "ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
            "check_platform_controller"]
+
+
+SIDES = {"right": -1.0, "left": 1.0}
+"""The platform's side of the seam (seen along the welding direction) -> the sign of its left normal."""
 
 
 class ParameterError(ValueError):
@@ -165,7 +170,7 @@ def check_platform_controller(p: dict) -> dict:
     Returns
     -------
     dict
-        ``{"schedule": Schedule}``: the parsed schedule.
+        ``{"schedule": Schedule, "side": -1.0 or 1.0}``: the parsed schedule and the seam side's sign.
 
     Raises
     ------
@@ -183,6 +188,18 @@ def check_platform_controller(p: dict) -> dict:
     _angle_below_right(p, "theta_saf", "delta")
     if isinstance(p["jump_count"], bool) or not isinstance(p["jump_count"], int) or p["jump_count"] < 0:
         raise ParameterError("jump_count", p["jump_count"], "an integer >= 0")
-    return {"schedule": schedule}
+    if p["side"] not in SIDES:
+        raise ParameterError("side", p["side"], f"one of {', '.join(SIDES)} (of the welding direction)")
+    _positive(p, "k_b", "v_turn_max", "l_3")
+    _at_least_zero(p, "wheel_clearance")
+    if p["mode"] == "seam_standoff" and _real(p, "standoff") < p["wheel_clearance"] + p["b"]:
+        raise ParameterError("standoff", p["standoff"], f"at least wheel_clearance + b = "
+                             f"{p['wheel_clearance'] + p['b']:.6g} m (the wheels beside the centre)")
+    if p["mode"] == "seam_standoff":
+        try:
+                trail(p["standoff"], SIDES[p["side"]], p["l_1"], p["l_2"], p["l_3"])
+        except ValueError as exc:
+            raise ParameterError("standoff", p["standoff"], f"a standoff the arm reaches ({exc})") from None
+    return {"schedule": schedule, "side": SIDES[p["side"]]}
 
 

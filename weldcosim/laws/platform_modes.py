@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Mapping, NamedTuple
 
-from . import avoidance
+from . import avoidance, standoff
 
 __all__ = ["PlatformInputs", "Mode", "MODES", "TwistLaw"]
 
@@ -25,6 +25,9 @@ class PlatformInputs(NamedTuple):
     dtheta_2: float         # rad/s
     v_P: float              # m/s, the twist the platform realised over the last step
     omega_P: float          # rad/s
+    theta_3: float = 0.0    # rad; theta_3 and the sensor's e_3, omega_R: the seam-standoff law
+    e_3: float = 0.0        # rad
+    omega_R: float = 0.0    # rad/s
 
 
 TwistLaw = Callable[[float, PlatformInputs, Mapping[str, object], Mapping[str, object]], tuple[float, float]]
@@ -57,9 +60,18 @@ def _singularity_avoidance(t: float, u: PlatformInputs, p: Mapping[str, object],
                                     p["k_phi"], p["delta"])
 
 
+def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
+    return standoff.platform_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
+                                   u.e_3, u.omega_R, p["standoff"], derived["side"], p["k_b"], p["v_turn_max"],
+                                   p["l_1"], p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"],
+                                   p["k_phi"], p["delta"], p["l_3"])
+
+
 MODES: dict[str, Mode] = {
     "schedule": Mode(_schedule, "Case 1: the twist schedule planned off-line (Table 1 by default)"),
     "singularity_avoidance": Mode(_singularity_avoidance,
                                   "Case 2: follow the wrist J3 and drive theta_2 toward 90 deg"),
+    "seam_standoff": Mode(_seam_standoff, "theta_2 toward 90 deg and the platform centre at a standoff from "
+                                          "the seam on its side, trailing the torch (docs/model.md §6.3)"),
 }
 """The modes by name; the parameter ``mode`` takes one of these keys."""

@@ -1,0 +1,149 @@
+"""Seam-standoff platform law: keep theta_2 at 90 deg and the platform on its side of the seam
+(docs/model.md §6.3).
+
+The Case 2 law controls only |1P_J3|; this one controls where the platform is
+in the seam frame at the reference point R (tangent t, left normal n):
+
+    P_d  = J3 + R90 u_d,   u_d = (-a t + (sigma d + l_3) n) / R90
+    a    = sqrt(R90^2 - (sigma d + l_3)^2)           (the platform trails the torch by a)
+    V_d  = v_R t + omega_R k x (P_d - R) + k_s (P_d - P)
+    v_P  = V_d . x_1,   omega_P = k_phi alpha,   alpha = angle of V_d in (-pi/2, pi/2]
+
+R90 = |J1 J3| at theta_2 = 90 deg, sigma = -1 on the right of the seam, +1 on the left,
+d the standoff of the platform centre from the seam.  The wrist J3 sits l_3 to
+the right of the torch once e_3 = 0, so |P_d - J3| = R90 puts theta_2 at 90 deg
+and the platform centre d from the seam, a behind the torch.  Every quantity
+is computed in the platform frame 1 from the joint angles and the sensor's
+errors: no world pose is needed.
+"""
+from __future__ import annotations
+
+import math
+
+from . import arm, avoidance
+from .tracking import wrap
+
+__all__ = ["trail", "bearing_error", "platform_twist"]
+
+
+def trail(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> float:
+    """How far behind the torch the platform centre sits, a [m].
+
+    Parameters
+    ----------
+    standoff : float
+        Distance d of the platform centre from the seam [m].
+    side : float
+        -1: the platform on the right of the welding direction, +1: on the left.
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    float
+        a = sqrt(R90^2 - (side d + l_3)^2) [m].
+
+    Raises
+    ------
+    ValueError
+        If |side d + l_3| > R90: the arm cannot reach the seam at theta_2 = 90 deg.
+    """
+    r90 = avoidance.reach(0.5 * math.pi, l_1, l_2)
+    lat = side * standoff + l_3
+    if abs(lat) > r90:
+        raise ValueError(f"standoff {standoff:g} m on this side needs a reach of {abs(lat):g} m at "
+                         f"theta_2 = 90 deg; the arm has {r90:g} m")
+    return math.sqrt(r90 * r90 - lat * lat)
+
+
+def bearing_error(theta_1: float, theta_2: float, theta_3: float, e_3: float, standoff: float, side: float,
+                  l_1: float, l_2: float, l_3: float) -> float:
+    """Angle from the platform's bearing (seen from the wrist J3) to its target bearing.
+
+    Parameters
+    ----------
+    theta_1, theta_2, theta_3 : float
+        Joint angles [rad].
+    e_3 : float
+        Heading error phi_R - phi_E [rad]: with the joint angles it gives the seam tangent at R
+        in the platform frame.
+    standoff : float
+        Distance d of the platform centre from the seam [m].
+    side : float
+        -1: right of the welding direction, +1: left.
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    float
+        beta in (-pi, pi] [rad]; positive: the platform should turn counter-clockwise about J3.
+    """
+    tangent = theta_1 + theta_2 + theta_3 - 0.5 * math.pi + e_3      # phi_R - phi_P
+    a = trail(standoff, side, l_1, l_2, l_3)
+    wanted = tangent + math.atan2(side * standoff + l_3, -a)           # -a t + (sigma d + l_3) n
+    x_J, y_J = arm.wrist(theta_1, theta_2, l_1, l_2)
+    return wrap(wanted - math.atan2(-y_J, -x_J))
+
+
+def platform_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: float, dtheta_2: float,
+                   v_P: float, omega_P: float, e_3: float, omega_R: float, standoff: float, side: float,
+                   k_b: float, v_turn_max: float, l_1: float, l_2: float, theta_saf: float, v_comp_in: float,
+                   v_comp_out: float, k_phi: float, delta: float, l_3: float) -> tuple[float, float]:
+    """Commanded platform twist of the seam-standoff law.
+
+    The Case 2 law (:func:`avoidance.platform_twist`: follow J3, drive theta_2 toward
+    90 deg) plus a velocity about J3 that turns the platform's bearing toward the
+    target bearing, at most ``v_turn_max``.
+
+    Parameters
+    ----------
+    theta_1, theta_2, theta_3 : float
+        Joint angles [rad].
+    dtheta_1, dtheta_2 : float
+        Joint 1 and 2 rates applied over the last step [rad/s].
+    v_P : float
+        Platform forward speed realised over the last step [m/s].
+    omega_P : float
+        Platform yaw rate realised over the last step [rad/s].
+    e_3 : float
+        Heading error phi_R - phi_E [rad].
+    omega_R : float
+        Reference yaw rate: how fast the target bearing turns [rad/s].
+    standoff : float
+        Distance d of the platform centre from the seam [m].
+    side : float
+        -1: right of the welding direction, +1: left.
+    k_b : float
+        Bearing gain [1/s].
+    v_turn_max : float
+        Largest speed of the platform about J3 [m/s].
+    l_1, l_2 : float
+        Lengths of links 1 and 2 [m].
+    theta_saf : float
+        The safe band of theta_2 is [theta_saf, pi - theta_saf] [rad].
+    v_comp_in, v_comp_out : float
+        Compensation speed inside and outside the safe band [m/s].
+    k_phi : float
+        Heading gain [1/s].
+    delta : float
+        Half-width of the sign rule's boundary layer [rad].
+    l_3 : float
+        Length of link 3 [m].
+
+    Returns
+    -------
+    (v_P, omega_P) : tuple of float
+        Commanded forward speed [m/s] and yaw rate [rad/s].
+    """
+    vjx, vjy = avoidance.wrist_absolute_velocity(theta_1, theta_2, dtheta_1, dtheta_2, v_P, omega_P, l_1, l_2)
+    x, y = arm.wrist(theta_1, theta_2, l_1, l_2)
+    R = math.hypot(x, y)
+    gain = avoidance.switch(theta_2, delta) * avoidance.compensation_speed(theta_2, theta_saf,
+                                                                          v_comp_in, v_comp_out) / R
+    beta = bearing_error(theta_1, theta_2, theta_3, e_3, standoff, side, l_1, l_2, l_3)
+    v_turn = max(-v_turn_max, min(v_turn_max, R * (omega_R + k_b * beta)))
+    # P - J3 = -(x, y); turning it counter-clockwise moves P along k x (P - J3) = (y, -x)
+    vdx = vjx + gain * x + v_turn * y / R
+    vdy = vjy + gain * y - v_turn * x / R
+    return avoidance.steer(vdx, vdy, k_phi)
