@@ -8,11 +8,17 @@ from weldcosim.master import Master
 T = 25.0          # s: includes the curvature jump at 20 s
 
 
-@pytest.fixture(scope="module", params=["paper_case1", "paper_case2"])
+@pytest.fixture(scope="module", params=["paper_case1", "paper_case2", "turn_right_standoff"])
 def case(request):
+    """A shipped scenario, and its monolithic reference at h = 0.1 ms computed when first asked for."""
     s = scenario.load(scenario.SCENARIO_DIR / f"{request.param}.toml")
-    ref = monolithic.simulate(s, 1e-4, stop=T, record_interval=0.02)
-    return s, ref
+    ref = {}
+
+    def reference():
+        if not ref:
+            ref["df"] = monolithic.simulate(s, 1e-4, stop=T, record_interval=0.02)
+        return ref["df"]
+    return s, reference
 
 
 _COSIM = {}
@@ -40,7 +46,7 @@ def path_difference(a, b):
 def test_cosimulation_converges_linearly_to_the_monolithic_solution(case, fmus):
     s, ref = case
     fmu_dir = fmus["plant"].parent
-    diffs = {H: path_difference(cosim(s, fmu_dir, H), ref) for H in (0.004, 0.002, 0.001)}
+    diffs = {H: path_difference(cosim(s, fmu_dir, H), ref()) for H in (0.004, 0.002, 0.001)}
     assert diffs[0.001] <= 0.02e-3
     # first order: halving H halves the difference
     for big, small in ((0.004, 0.002), (0.002, 0.001)):
@@ -52,5 +58,5 @@ def test_cosimulation_equals_the_same_scheme_without_fmi(case, fmus):
     s, _ = case
     df = cosim(s, fmus["plant"].parent, 0.004)
     mono = monolithic.simulate(s, 0.004, stop=T, record_interval=0.02)
-    for col in ("plant.x_E", "plant.y_E", "plant.theta_2", "sensor.e_2", "platform_controller.omega_rW"):
+    for col in ("plant.x_E", "plant.y_E", "plant.phi_P", "plant.theta_2", "sensor.e_2", "platform_controller.omega_rW"):
         assert np.abs(df[col].to_numpy() - mono[col].to_numpy()).max() < 1e-12, col

@@ -299,11 +299,11 @@ PLATFORM_CONTROLLER = Role(
         _par("k_phi", "1/s", "Heading gain toward the desired platform velocity (a choice, not from the paper)", 0.5),
         _par("delta", "rad", "Half-width of the boundary layer of the sign rule around pi/2 (0: relay)",
              math.radians(5.0)),
-        _par("standoff", "m", "seam_standoff: distance of the platform centre from the seam", 0.25),
+        _par("standoff", "m", "seam_standoff: distance of the platform centre from the seam", 0.34),
         _par("side", None, "seam_standoff: side of the seam the platform keeps, seen along the welding "
              "direction: 'right' or 'left'", "right", type="String"),
         _par("k_b", "1/s", "seam_standoff: gain of the bearing loop about the wrist (at most k_phi/4 "
-             "for a non-oscillating approach, docs/model.md §6.3)", 0.1),
+             "for a non-oscillating approach, docs/model.md §6.5)", 0.1),
         _par("v_turn_max", "m/s", "seam_standoff: largest speed of the platform about the wrist", 0.02),
         _par("wheel_clearance", "m", "seam_standoff: least distance of a wheel from the seam on a straight "
              "(standoff must be at least this plus b)", 0.03),
@@ -322,7 +322,7 @@ PLATFORM_CONTROLLER = Role(
              '(Table 1 by default; JSON rows `[t_start, t_end, v_P, omega_P]`). mode = '
              '"singularity_avoidance": the corrected Case 2 law (docs/model.md §6.2). mode = "seam_standoff": '
              'θ2 toward 90° and the platform centre `standoff` from the seam on `side`, trailing the torch '
-             '(docs/model.md §6.3). For it the platform controller reads two sensor outputs, e_3 (with the joint '
+             '(docs/model.md §6.5). For it the platform controller reads two sensor outputs, e_3 (with the joint '
              'angles it gives the seam tangent at R in the platform frame) and ω_R (how fast that tangent turns): '
              'state signals, so the platform needs neither a seam map nor a world pose. Wheel speeds '
              'from eq. (6). A watchdog refuses the step when the wheel commands jump by more than '

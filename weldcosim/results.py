@@ -333,7 +333,7 @@ def format_summary(name: str, s: dict) -> str:
         if s.get("wheel_crossed_seam"):
             lines.append("WARNING: a wheel crossed the seam (negative clearance): the platform drove over the "
                          "workpiece. The singularity-avoiding law controls only the distance to the wrist, not "
-                         "the direction; mode = \"seam_standoff\" keeps the platform on its side (docs/model.md §6.3).")
+                         "the direction; mode = \"seam_standoff\" keeps the platform on its side (docs/model.md §6.5).")
     if "seam_end_reached" in s:
         lines.append(f"seam end reached {'yes' if s['seam_end_reached'] else 'NO'}")
     if "wall_time_s" in s:

@@ -72,6 +72,6 @@ MODES: dict[str, Mode] = {
     "singularity_avoidance": Mode(_singularity_avoidance,
                                   "Case 2: follow the wrist J3 and drive theta_2 toward 90 deg"),
     "seam_standoff": Mode(_seam_standoff, "theta_2 toward 90 deg and the platform centre at a standoff from "
-                                          "the seam on its side, trailing the torch (docs/model.md §6.3)"),
+                                          "the seam on its side, trailing the torch (docs/model.md §6.5)"),
 }
 """The modes by name; the parameter ``mode`` takes one of these keys."""

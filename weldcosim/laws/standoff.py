@@ -1,5 +1,5 @@
 """Seam-standoff platform law: keep theta_2 at 90 deg and the platform on its side of the seam
-(docs/model.md §6.3).
+(docs/model.md §6.5).
 
 The Case 2 law controls only |1P_J3|; this one controls where the platform is
 in the seam frame at the reference point R (tangent t, left normal n):

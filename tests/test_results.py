@@ -1,0 +1,41 @@
+"""Wheel clearance to the seam and its crossings (weldcosim.results)."""
+import math
+
+import numpy as np
+import pytest
+
+from weldcosim import results
+from weldcosim.laws.seam import Seam
+
+SHORT = Seam({"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [{"type": "line", "length": 0.1}]})
+
+
+def test_a_point_beyond_the_seam_end_is_measured_to_the_end_point():
+    # 94 mm beyond the end and 51 mm to the left of the extended line: not across the seam
+    p = np.array([[0.1 + 0.0794, 0.051], [-0.03, -0.04], [0.05, -0.02], [0.05, 0.03]])
+    d, s = results.seam_distance(p, SHORT)
+    assert d[0] == pytest.approx(math.hypot(0.0794, 0.051), abs=1e-9) and s[0] == pytest.approx(0.1)
+    assert d[1] == pytest.approx(0.05, abs=1e-9) and s[1] == pytest.approx(0.0)
+    assert d[2] == pytest.approx(0.02, abs=1e-9) and s[2] == pytest.approx(0.05, abs=1e-9)   # right: +
+    assert d[3] == pytest.approx(-0.03, abs=1e-9)                                            # left: across
+
+
+def test_distance_to_an_arc_is_measured_to_the_curve():
+    arc = Seam({"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [{"type": "arc", "radius": 0.2, "angle_deg": 180}]})
+    # the centre is at (0, 0.2); points at radius 0.3 (right of a left turn) and 0.1 (left)
+    ang = np.linspace(0.05 * math.pi, 0.95 * math.pi, 9)
+    out = np.column_stack([0.3 * np.sin(ang), 0.2 - 0.3 * np.cos(ang)])
+    inner = np.column_stack([0.1 * np.sin(ang), 0.2 - 0.1 * np.cos(ang)])
+    assert results.seam_clearance(out, arc) == pytest.approx(np.full(9, 0.1), abs=1e-6)
+    assert results.seam_clearance(inner, arc) == pytest.approx(np.full(9, -0.1), abs=1e-6)
+
+
+def test_crossings_have_times_depth_and_side_of_the_torch():
+    t = np.arange(0.0, 10.0, 1.0)
+    c = np.array([0.1, -0.01, -0.03, 0.02, 0.1, 0.1, -0.005, -0.002, 0.1, 0.1])
+    s_near = np.array([0, 0.5, 0.5, 0, 0, 0, 0.01, 0.01, 0, 0])
+    s_R = np.full(10, 0.2)
+    x = results.crossings(t, c, s_near, s_R)
+    assert x == [{"start_s": 1.0, "end_s": 2.0, "duration_s": 1.0, "depth_m": 0.03, "where": "ahead"},
+                 {"start_s": 6.0, "end_s": 7.0, "duration_s": 1.0, "depth_m": 0.005, "where": "behind"}]
+    assert results.crossings(t, np.abs(c), s_near) == []

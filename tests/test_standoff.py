@@ -1,0 +1,98 @@
+"""Tests of weldcosim.laws.standoff (the seam_standoff platform law, docs/model.md §6.5)."""
+import math
+
+import numpy as np
+import pytest
+
+from weldcosim.laws import arm, avoidance, standoff
+from weldcosim.laws.platform import unicycle_step
+
+L1, L2, L3 = 0.250, 0.150, 0.070
+R90 = math.hypot(L1, L2)
+PAR = dict(theta_saf=math.pi / 6, v_comp_in=0.005, v_comp_out=0.010, k_phi=0.5, delta=math.radians(5.0))
+
+
+def world_pose(phi_P, t1, t2, t3):
+    """Torch E, wrist J3 and the seam tangent with e_3 = 0, the platform at the origin."""
+    x_E, y_E, phi_E = arm.world_torch(0.0, 0.0, phi_P, t1, t2, t3, L1, L2, L3)
+    xj, yj = arm.wrist(t1, t2, L1, L2)
+    c, s = math.cos(phi_P), math.sin(phi_P)
+    return (x_E, y_E), (c * xj - s * yj, s * xj + c * yj), phi_E
+
+
+@pytest.mark.parametrize("d,side", [(0.34, -1.0), (0.25, -1.0), (0.20, 1.0)])
+def test_zero_bearing_error_puts_the_platform_at_its_standoff_behind_the_torch(d, side):
+    """Solve for the pose with beta = 0 and theta_2 = 90 deg: P is d from the seam line on its side, a behind."""
+    a = standoff.trail(d, side, L1, L2, L3)
+    assert a * a + (side * d + L3) ** 2 == pytest.approx(R90 ** 2)
+    # with the torch square to the seam and theta_2 = 90 deg, scan theta_1 for beta = 0
+    t2 = 0.5 * math.pi
+    t1s = np.linspace(-math.pi, math.pi, 20001)
+    betas = [standoff.bearing_error(t1, t2, math.pi - t1 - t2, 0.0, d, side, L1, L2, L3) for t1 in t1s]
+    t1 = float(t1s[int(np.argmin(np.abs(betas)))])
+    (x_E, y_E), _, phi_E = world_pose(0.0, t1, t2, math.pi - t1 - t2)
+    c, s = math.cos(phi_E), math.sin(phi_E)
+    along, left = c * (0.0 - x_E) + s * (0.0 - y_E), -s * (0.0 - x_E) + c * (0.0 - y_E)
+    assert along == pytest.approx(-a, abs=1e-3)          # behind the torch
+    assert left == pytest.approx(side * d, abs=1e-3)      # on its side, at the standoff
+
+
+def test_the_radial_part_is_case_2_and_the_bearing_turns_at_the_commanded_rate():
+    """With the platform moving at V_d (holonomic check): dR/dt = -s v_Comp as in Case 2, and the
+    bearing of P about J3 turns at v_turn / R (finite differences)."""
+    rng = np.random.default_rng(5)
+    h = 1e-6
+    for _ in range(50):
+        t1, t3 = (float(v) for v in rng.uniform(-math.pi, math.pi, 2))
+        t2 = float(rng.uniform(0.4, 2.7))
+        d1, d2 = (float(v) for v in rng.uniform(-0.1, 0.1, 2))
+        vP, wP = float(rng.uniform(-0.02, 0.02)), float(rng.uniform(-0.1, 0.1))
+        e3, wR = float(rng.uniform(-0.2, 0.2)), float(rng.uniform(-0.3, 0.3))
+        k_b, v_max = 0.1, 0.02
+        x, y = arm.wrist(t1, t2, L1, L2)
+        R = math.hypot(x, y)
+        beta = standoff.bearing_error(t1, t2, t3, e3, 0.34, -1.0, L1, L2, L3)
+        v_turn = max(-v_max, min(v_max, R * (wR + k_b * beta)))
+        # the desired velocity, recovered from the law's parts in frame 1
+        vjx, vjy = avoidance.wrist_absolute_velocity(t1, t2, d1, d2, vP, wP, L1, L2)
+        s = avoidance.switch(t2, PAR["delta"]) * avoidance.compensation_speed(
+            t2, PAR["theta_saf"], PAR["v_comp_in"], PAR["v_comp_out"])
+        vdx, vdy = vjx + s * x / R + v_turn * y / R, vjy + s * y / R - v_turn * x / R
+        # world: P at the origin heading 0; J3 moves with V_J3,abs, P with V_d
+        pj0, pj1 = np.array([x, y]), np.array([x + vjx * h, y + vjy * h])
+        p1 = np.array([vdx * h, vdy * h])
+        r0, r1 = -pj0, p1 - pj1
+        assert (np.hypot(*r1) - np.hypot(*r0)) / h == pytest.approx(-s, abs=1e-6)
+        turn = math.atan2(r0[0] * r1[1] - r0[1] * r1[0], r0 @ r1) / h
+        assert turn == pytest.approx(v_turn / R, abs=1e-6)
+        # and the law steers toward that velocity
+        v, w = standoff.platform_twist(t1, t2, t3, d1, d2, vP, wP, e3, wR, 0.34, -1.0, k_b, v_max,
+                                       L1, L2, **PAR, l_3=L3)
+        assert (v, w) == pytest.approx(avoidance.steer(vdx, vdy, PAR["k_phi"]), rel=1e-12, abs=1e-15)
+
+
+def test_trail_refuses_a_standoff_the_arm_cannot_reach():
+    with pytest.raises(ValueError, match="reach"):
+        standoff.trail(0.40, -1.0, L1, L2, L3)       # 0.33 m from the wrist > R90
+    with pytest.raises(ValueError, match="reach"):
+        standoff.trail(0.25, 1.0, L1, L2, L3)        # on the left: 0.32 m
+
+
+def test_closed_loop_on_a_straight_converges_to_the_standoff():
+    """Platform and arm kinematics around a straight seam along x, the torch held on it: P settles at
+    the standoff on the right, theta_2 at 90 deg (the arm solved by inverse kinematics each step)."""
+    h, v_w, d = 0.01, 0.0075, 0.34
+    x, y, phi = -0.05, -0.30, 0.3                  # start off target, heading 17 deg
+    for k in range(int(120 / h)):
+        E = (v_w * k * h, 0.0)
+        c, s = math.cos(phi), math.sin(phi)
+        ex, ey = E[0] - x, E[1] - y
+        th = arm.inverse(c * ex + s * ey, -s * ex + c * ey, 0.5 * math.pi - phi, L1, L2, L3)
+        # the arm's rates over the step: finite difference of the next inverse kinematics is not needed
+        # for the law's radial part to work; use zero (a slow reference) and the realised twist
+        v, w = standoff.platform_twist(*th, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d, -1.0, 0.1, 0.02, L1, L2,
+                                       **PAR, l_3=L3)
+        v += v_w * math.cos(phi)                     # feed the reference speed forward (the wrist moves)
+        x, y, phi = unicycle_step(x, y, phi, v, w, h)
+    assert y == pytest.approx(-d, abs=0.01)
+    assert E[0] - x == pytest.approx(standoff.trail(d, -1.0, L1, L2, L3), abs=0.02)
