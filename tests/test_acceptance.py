@@ -78,3 +78,42 @@ def test_jacobi_case2_stops_with_a_clear_message(fmu_dir, tmp_path):
     summary = (tmp_path / "summary.json").read_text()
     assert '"completed": false' in summary and "oscillate" in summary
     assert (tmp_path / "results.csv").stat().st_size > 0
+
+
+# ---------------------------------------------------------------- seam_standoff (docs/model.md §6.5)
+
+STANDOFF = {"turn_right_standoff": 0.15, "corner_standoff": 0.25, "zigzag_standoff": 0.15,
+            "circle_standoff": 0.15, "measured_standoff": 0.15}   # max |R-E| after 10 s [mm], H = 10 ms
+
+
+def _keeps_its_side(s, tracking_mm):
+    assert s["completed"] and s["seam_end_reached"]
+    assert min(v["min_m"] for v in s["wheel_clearance_to_seam"].values()) >= 0.030
+    assert not s["wheel_crossed_seam"] and s["seam_crossings"] == []
+    assert 30.0 <= s["theta_2_deg"]["min"] and s["theta_2_deg"]["max"] <= 150.0
+    assert s["distance_R_E_after_10s_m"]["max"] <= tracking_mm * MM
+
+
+@pytest.mark.parametrize("name", sorted(STANDOFF))
+def test_seam_standoff_keeps_both_wheels_off_the_seam(run, name):
+    _keeps_its_side(run(name), STANDOFF[name])
+
+
+def test_seam_standoff_from_the_paper_start_offset(fmu_dir, tmp_path):
+    """The paper's seam and start (torch 7 mm off, 15 deg off square) with seam_standoff."""
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml").with_overrides(
+        {"components.platform_controller.parameters.mode": "seam_standoff"})
+    _keeps_its_side(run_scenario(s, tmp_path, fmu_dir=fmu_dir, figures=False, log=lambda *a: None).summary, 0.15)
+
+
+def test_seam_standoff_is_stable_at_50ms(run):
+    s = run("zigzag_standoff", step=0.05)
+    assert s["completed"] and s["seam_end_reached"] and s["distance_R_E_after_10s_m"]["max"] <= 1.0 * MM
+    assert min(v["min_m"] for v in s["wheel_clearance_to_seam"].values()) >= 0.030
+
+
+def test_case2_runs_over_the_seam_ahead_of_the_torch_after_a_right_turn(run):
+    """The known limit, with the crossing reported: the platform ends up on the seam line ahead of the torch."""
+    s = run("turn_right")
+    worst = max(s["seam_crossings"], key=lambda x: x["depth_m"])
+    assert worst["where"] == "ahead" and worst["depth_m"] > 0.02 and worst["duration_s"] > 5.0
