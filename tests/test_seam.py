@@ -239,3 +239,42 @@ def test_from_json_invalid_json(text):
 def test_from_json_valid_json_bad_content():
     with pytest.raises(SeamError, match="radius"):
         Seam.from_json(json.dumps(_with_segment({"type": "arc", "length": 0.3, "radius": 0, "turn": "left"})))
+
+
+# ---------------------------------------------------------------- arcs by any two of radius, angle, length
+
+def _arc_of(**kw):
+    return Seam({"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [{"type": "arc", **kw}]})
+
+
+@pytest.mark.parametrize("kw", [
+    dict(radius=0.2, angle_deg=-60),
+    dict(radius=0.2, angle_deg=60, turn="right"),
+    dict(length=0.2 * math.pi / 3, angle_deg=-60),
+    dict(length=0.2 * math.pi / 3, angle=math.pi / 3, turn="right"),
+    dict(radius=0.2, length=0.2 * math.pi / 3, turn="right"),
+    dict(curvature=-5.0, length=0.2 * math.pi / 3),
+    dict(curvature=-5.0, angle_deg=-60),
+    dict(curvature=5.0, angle_deg=60, turn="right"),
+])
+def test_an_arc_by_any_two_of_radius_angle_length_or_by_curvature(kw):
+    seam = _arc_of(**kw)
+    assert seam.length == pytest.approx(0.2 * math.pi / 3, rel=1e-12)
+    x, y, phi, kappa = seam.at(seam.length)
+    assert kappa == pytest.approx(-5.0) and phi == pytest.approx(-math.pi / 3)
+    assert (x, y) == pytest.approx((0.2 * math.sin(math.pi / 3), -0.2 * (1 - math.cos(math.pi / 3))), abs=1e-12)
+
+
+@pytest.mark.parametrize("kw,msg", [
+    (dict(radius=0.2, angle_deg=60, length=0.2), r"two of 'radius'"),
+    (dict(radius=0.2), r"two of 'radius'"),
+    (dict(radius=0.2, length=0.1), r"needs 'turn'"),
+    (dict(radius=0.2, angle_deg=-60, turn="left"), r"angle: with 'turn', give the angle unsigned"),
+    (dict(curvature=5.0, radius=0.2), r"by 'curvature' takes one of"),
+    (dict(curvature=5.0, angle_deg=-60), r"turn different ways"),
+    (dict(curvature=0.0, length=0.1), r"non-zero curvature"),
+    (dict(length=0.1, angle_deg=0), r"non-zero angle"),
+])
+def test_an_arc_given_wrongly_is_refused_naming_the_keys(kw, msg):
+    with pytest.raises(SeamError, match=r"seam.segments\[0\].*" + msg):
+        _arc_of(**kw)

@@ -12,9 +12,14 @@ Seam descriptions are plain dicts (the JSON string the sensor FMU takes):
      "segments": [{"type": "line", "length": 0.15},
                   {"type": "arc", "length": 0.3, "radius": 0.19099, "turn": "left"},
                   {"type": "arc", "radius": 0.2, "angle_deg": -90},
+                  {"type": "arc", "length": 0.1, "angle_deg": 30, "turn": "right"},
+                  {"type": "arc", "curvature": -4.0, "length": 0.05},
                   {"type": "clothoid", "length": 0.1, "kappa_start": 0, "kappa_end": 5}]}
 
-Lengths in m, angles in rad unless the key ends in ``_deg``, curvature in 1/m.
+An arc takes any two of ``radius``, ``angle`` (or ``angle_deg``) and ``length``, or
+``curvature`` with ``length`` or ``angle``; angle and curvature are signed (+ = left)
+unless ``turn`` = "left" | "right" is given (then unsigned).  Lengths in m, angles
+in rad unless the key ends in ``_deg``, curvature in 1/m.
 """
 from __future__ import annotations
 
@@ -76,7 +81,7 @@ def _angle(d, key, where):
 
 _KEYS = {
     "line": {"type", "length"},
-    "arc": {"type", "length", "radius", "turn", "angle", "angle_deg"},
+    "arc": {"type", "length", "radius", "turn", "angle", "angle_deg", "curvature"},
     "clothoid": {"type", "length", "kappa_start", "kappa_end"},
 }
 
@@ -97,21 +102,54 @@ def _segment_curvatures(seg, where):
     if kind == "clothoid":
         return (_number(seg, "length", where, positive=True),
                 _number(seg, "kappa_start", where), _number(seg, "kappa_end", where))
-    radius = _number(seg, "radius", where, positive=True)
+    return _arc(seg, where)
+
+
+def _arc(seg, where):
+    """(length, kappa, kappa) of an arc given by two of radius, angle and length, or by curvature."""
+    has = {k for k in ("radius", "length", "curvature") if k in seg}
     if "angle" in seg or "angle_deg" in seg:
-        if "length" in seg or "turn" in seg:
-            raise SeamError(f"{where}: an arc takes either 'angle'/'angle_deg' (signed, "
-                            f"+ = left) or 'length' and 'turn', not both")
-        angle = _angle(seg, "angle", where)
-        if angle == 0.0:
-            raise SeamError(f"{where}.angle: expected a non-zero turn angle")
-        return radius * abs(angle), math.copysign(1.0 / radius, angle), math.copysign(1.0 / radius, angle)
-    length = _number(seg, "length", where, positive=True)
+        has.add("angle")
+    if "curvature" in has:
+        if "radius" in has or len(has) != 2:
+            raise SeamError(f"{where}: an arc by 'curvature' takes one of 'length' or 'angle'/'angle_deg' "
+                            f"besides it (and no 'radius'); found {sorted(has)}")
+    elif len(has) != 2:
+        raise SeamError(f"{where}: an arc takes two of 'radius', 'angle' (or 'angle_deg') and 'length', or "
+                        f"'curvature' with one of 'length' and 'angle'; found {sorted(has) or 'none'}")
+    signed = [(k, v) for k, v in ((k, _angle(seg, "angle", where) if k == "angle" else _number(seg, k, where))
+                                  for k in ("angle", "curvature") if k in has)]
+    for k, v in signed:
+        if v == 0.0:
+            raise SeamError(f"{where}.{k}: expected a non-zero {k} (a straight is a 'line')")
+    if len(signed) == 2 and (signed[0][1] > 0) != (signed[1][1] > 0):
+        raise SeamError(f"{where}: 'angle' and 'curvature' turn different ways")
     turn = seg.get("turn")
-    if turn not in ("left", "right"):
-        raise SeamError(f"{where}.turn: expected 'left' or 'right', found {turn!r}")
-    kappa = (1.0 if turn == "left" else -1.0) / radius
-    return length, kappa, kappa
+    if turn is not None:
+        if turn not in ("left", "right"):
+            raise SeamError(f"{where}.turn: expected 'left' or 'right', found {turn!r}")
+        for k, v in signed:
+            if v < 0.0:
+                raise SeamError(f"{where}.{k}: with 'turn', give the {k} unsigned (found {v!r})")
+        sign = 1.0 if turn == "left" else -1.0
+    elif signed:
+        sign = math.copysign(1.0, signed[0][1])
+    else:
+        raise SeamError(f"{where}.turn: an arc by radius and length needs 'turn' = 'left' or 'right'")
+    mag = {k: abs(v) for k, v in signed}
+    length = _number(seg, "length", where, positive=True) if "length" in has else None
+    if "radius" in has:
+        radius = _number(seg, "radius", where, positive=True)
+        kappa = 1.0 / radius
+        if length is None:
+            length = radius * mag["angle"]
+    elif "curvature" in mag:
+        kappa = mag["curvature"]
+        if length is None:
+            length = mag["angle"] / kappa
+    else:
+        kappa = mag["angle"] / length
+    return length, math.copysign(kappa, sign), math.copysign(kappa, sign)
 
 
 class Seam:
