@@ -151,7 +151,7 @@ def test_measured_seam_is_smoothed_and_checked(tmp_path):
         sc.measured_seam(mm)
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y\n0,0\n0.1,zero\n")
-    with pytest.raises(sc.ScenarioError, match="line 3: expected two numbers"):
+    with pytest.raises(sc.ScenarioError, match="line 3: expected numbers in columns x, y"):
         sc.measured_seam(bad)
 
 
@@ -237,3 +237,64 @@ def test_overrides_use_dotted_keys_and_the_checks_of_the_file():
     r = s.with_overrides({"robot.l_1": 0.26, "start": {"on_seam": {}}})
     assert r.parameters("plant")["l_1"] == r.parameters("platform_controller")["l_1"] == 0.26
     assert r.parameters("sensor").keys() >= {"seam", "v_weld", "s_0"} and "l_1" not in r.parameters("sensor")
+
+
+# ---------------------------------------------------------------- measured CSVs and seams of pieces
+
+START = "\n[start.on_seam]\n"
+
+
+def _wave(path, scale=1.0, header="x,y", time_column=False):
+    rows = [(f"{i}," if time_column else "") + f"{scale * 0.01 * i:.6f},{scale * 0.01 * math.sin(5 * 0.01 * i):.8f}"
+            for i in range(40)]
+    path.write_text(header + "\n" + "\n".join(rows) + "\n")
+    return path
+
+
+def test_a_csv_declares_its_columns_unit_and_start_heading(tmp_path):
+    ref, _ = sc.measured_seam(_wave(tmp_path / "m.csv"), smoothing=1e-8)
+    _wave(tmp_path / "mm.csv", 1000.0, "t_s,X_mm,Y_mm", time_column=True)
+
+    def text(extra="", unit="mm", columns='["X_mm", "Y_mm"]'):
+        return (f'[seam]\ncsv = "mm.csv"\ncolumns = {columns}\nunit = "{unit}"\nsmoothing = 1e-8\n{extra}' + START)
+    s = sc.load(write(tmp_path, text("phi0_deg = 3.0\n")))
+    assert s.seam.length == pytest.approx(ref.length, rel=1e-6)
+    assert abs(s.seam_fit["start_heading_deviation_deg"]) < 2.0
+    with pytest.raises(sc.ScenarioError, match=r"seam.phi0_deg: declared start heading 90.00 deg, but the points"):
+        sc.load(write(tmp_path, text("phi0_deg = 90\n")))
+    with pytest.raises(sc.ScenarioError, match=r"seam.unit: expected one of m, mm, found 'inch'"):
+        sc.load(write(tmp_path, text(unit="inch")))
+    with pytest.raises(sc.ScenarioError, match=r"naming the columns X, Y \(mm\)"):
+        sc.load(write(tmp_path, text(columns='["X", "Y"]')))
+
+
+def _pieces(third):
+    return ('[seam]\npieces = [\n'
+            '    { x0 = 0.0, y0 = 0.0, phi0_deg = 0.0, segments = [{ type = "line", length = 0.1 }] },\n'
+            '    { file = "piece.toml" },\n'
+            f'    {{ csv = "m.csv", smoothing = 1e-8, {third} }},\n]\n' + START)
+
+
+def test_a_seam_of_pieces_joins_segments_files_and_csvs(tmp_path):
+    (tmp_path / "piece.toml").write_text('x0 = 5\ny0 = 5\nphi0 = 1\nsegments = [{ type = "arc", radius = 0.1, angle_deg = 90 }]\n')
+    ref, _ = sc.measured_seam(_wave(tmp_path / "m.csv"), smoothing=1e-8)
+    # after the line and the quarter circle the seam is at (0.2, 0.1) heading 90 deg: place the CSV there
+    x0, y0, phi0, _ = ref.at(0.0)
+    rot = math.pi / 2 - phi0
+    c, s_ = math.cos(rot), math.sin(rot)
+    tx, ty = 0.2 - (c * x0 - s_ * y0), 0.1 - (s_ * x0 + c * y0)
+    place = lambda dx: f'join = "check", translate = [{tx + dx!r}, {ty!r}], rotate_deg = {math.degrees(rot)!r}'
+    s = sc.load(write(tmp_path, _pieces(place(0.0))))
+    corner = 0.1 + 0.05 * math.pi
+    assert s.seam.length == pytest.approx(corner + ref.length, rel=1e-9)
+    assert s.seam.at(corner)[:3] == pytest.approx((0.2, 0.1, math.pi / 2), abs=1e-9)
+    assert s.seam.at(s.seam.length)[:2] == pytest.approx(sc.placed(ref, (tx, ty), rot).end[:2], abs=1e-6)
+    assert s.seam_fit["pieces"][0]["piece"] == 2
+    # the same CSV joined tangentially: same length, its own start pose ignored
+    assert sc.load(write(tmp_path, _pieces('join = "tangent"'))).seam.length == pytest.approx(s.seam.length)
+    with pytest.raises(sc.ScenarioError, match=r"seam.pieces\[2\].join: the piece starts 5.00 mm"):
+        sc.load(write(tmp_path, _pieces(place(0.005))))
+    with pytest.raises(sc.ScenarioError, match=r"seam.pieces\[2\].rotate_deg: a piece joined tangentially"):
+        sc.load(write(tmp_path, _pieces("rotate_deg = 3")))
+    with pytest.raises(sc.ScenarioError, match=r"seam.pieces\[1\].join: expected one of tangent, check"):
+        sc.load(write(tmp_path, _pieces('join = "tangent"').replace('{ file = "piece.toml" }', '{ file = "piece.toml", join = "glue" }')))

@@ -9,7 +9,12 @@ from pathlib import Path
 from ..laws.seam import Seam, SeamError
 from .errors import Reader, ScenarioError
 
-__all__ = ["read_seam", "measured_seam", "MAX_FIT_DEVIATION"]
+__all__ = ["read_seam", "measured_seam", "placed", "MAX_FIT_DEVIATION", "UNITS", "JOIN_TOLERANCE"]
+
+UNITS = {"m": 1.0, "mm": 1e-3}
+"""Length units a measured CSV may be in -> metres per unit."""
+JOIN_TOLERANCE = (0.0005, math.radians(1.0))
+"""Largest gap [m] and heading step [rad] between pieces joined with ``join = "check"``."""
 
 MAX_FIT_DEVIATION = 0.002       # m: a measured point farther from the fitted seam rejects it
 """A measured point farther than this from the fitted seam rejects the fit [m]."""
@@ -45,10 +50,27 @@ def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
         return read_seam(Reader(p, data.get("seam", data), "seam"), depth + 1)
+    if "pieces" in r.table:
+        return _pieces(r, depth)
     if "csv" in r.table:
-        r.check_keys(["csv", "smoothing", "spacing"])
-        return measured_seam(r.file("csv"), r.number("smoothing", 1e-7, nonneg=True),
-                             r.number("spacing", 0.005, positive=True), r)
+        r.check_keys(["csv", "smoothing", "spacing", "columns", "unit", "phi0", "phi0_deg", "heading_tolerance_deg"])
+        cols = r.table.get("columns", ["x", "y"])
+        if not (isinstance(cols, list) and len(cols) == 2 and all(isinstance(c, str) and c.strip() for c in cols)):
+            raise r.err("columns", f"expected the names of the x and y columns, e.g. [\"x\", \"y\"], found {cols!r}")
+        unit = r.string("unit", "m", choices=list(UNITS))
+        seam, fit = measured_seam(r.file("csv"), r.number("smoothing", 1e-7, nonneg=True),
+                                  r.number("spacing", 0.005, positive=True), r, columns=tuple(cols), unit=unit)
+        if "phi0" in r.table or "phi0_deg" in r.table:
+            declared, tol = r.angle("phi0"), math.radians(r.number("heading_tolerance_deg", 5.0, positive=True))
+            found = Seam(seam).at(0.0)[2]
+            diff = math.remainder(found - declared, 2.0 * math.pi)
+            if abs(diff) > tol:
+                raise r.err("phi0_deg" if "phi0_deg" in r.table else "phi0",
+                            f"declared start heading {math.degrees(declared):.2f} deg, but the points start at "
+                            f"{math.degrees(found):.2f} deg (more than {math.degrees(tol):g} deg off: are the points "
+                            f"in welding order?)")
+            fit["start_heading_deviation_deg"] = math.degrees(diff)
+        return seam, fit
     try:
         return Seam(r.table), None
     except SeamError as exc:
@@ -56,8 +78,9 @@ def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
 
 
 def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float = 0.005,
-                  reader: Reader | None = None) -> tuple[Seam, dict]:
-    """A seam from measured points (CSV with columns x, y in m).
+                  reader: Reader | None = None, columns: tuple[str, str] = ("x", "y"),
+                  unit: str = "m") -> tuple[Seam, dict]:
+    """A seam from measured points (CSV with named x and y columns, in m or mm).
 
     A smoothing parametric spline (scipy) is fitted through the points, and
     its curvature, sampled every ``spacing`` m of arc length, becomes a chain
@@ -67,13 +90,17 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
     Parameters
     ----------
     csv_path : str or Path
-        CSV file with a header ``x,y`` and one point per line [m].
+        CSV file with a header line naming its columns and one point per line.
     smoothing : float
         The spline's mean squared residual per point [m^2].
     spacing : float
         Arc length between curvature samples, i.e. the clothoids' length [m].
     reader : Reader, optional
         The scenario table the CSV comes from, for messages.
+    columns : (str, str)
+        Names of the x and y columns in the header (case-insensitive); other columns are ignored.
+    unit : str
+        Unit of the coordinates: ``"m"`` or ``"mm"`` (:data:`UNITS`).
 
     Returns
     -------
@@ -97,20 +124,27 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
             rows = [(i, row) for i, row in enumerate(csv.reader(fh), start=1) if any(c.strip() for c in row)]
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{where}: cannot read: {exc}") from None
-    if not rows or [c.strip().lower() for c in rows[0][1][:2]] != ["x", "y"]:
-        raise ScenarioError(f"{where}: expected a header line 'x,y' (metres), found {rows[0][1] if rows else 'nothing'}")
+    header = [c.strip().lower() for c in rows[0][1]] if rows else []
+    want = [c.strip().lower() for c in columns]
+    if not all(c in header for c in want):
+        raise ScenarioError(f"{where}: expected a header line naming the columns {', '.join(columns)} ({unit}), "
+                            f"found {rows[0][1] if rows else 'nothing'}")
+    ix, iy = header.index(want[0]), header.index(want[1])
+    scale = UNITS[unit]
     pts, lines = [], [i for i, _ in rows[1:]]
     for i, row in rows[1:]:
         try:
-            x, y = float(row[0]), float(row[1])
+            x, y = float(row[ix]) * scale, float(row[iy]) * scale
         except (ValueError, IndexError):
-            raise ScenarioError(f"{where}: line {i}: expected two numbers x,y, found {row!r}") from None
+            raise ScenarioError(f"{where}: line {i}: expected numbers in columns {', '.join(columns)}, "
+                                f"found {row!r}") from None
         if not (math.isfinite(x) and math.isfinite(y)):
             raise ScenarioError(f"{where}: line {i}: non-finite value {row!r}")
         pts.append((x, y))
     pts = np.array(pts)
     if len(pts) and np.abs(pts).max() > 50.0:
-        raise ScenarioError(f"{where}: coordinates up to {np.abs(pts).max():g}: expected metres (is the file in mm?)")
+        raise ScenarioError(f"{where}: coordinates up to {np.abs(pts).max():g} m: expected metres "
+                            f"(is the file in mm? declare unit = \"mm\")")
     if len(pts) < 6:
         raise ScenarioError(f"{where}: expected at least 6 points, found {len(pts)}")
     d = np.hypot(*np.diff(pts, axis=0).T)
@@ -152,3 +186,86 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
                f"'spacing', or check the points")
         raise (reader.err("smoothing", msg) if reader else ScenarioError(f"{where}: {msg}"))
     return seam, fit
+
+
+def placed(seam: Seam, translate: tuple[float, float] = (0.0, 0.0), rotate: float = 0.0) -> Seam:
+    """The seam rotated by ``rotate`` about the world origin, then translated.
+
+    Parameters
+    ----------
+    seam : Seam
+        The seam.
+    translate : (float, float)
+        Translation [m].
+    rotate : float
+        Rotation about the origin [rad], counter-clockwise.
+
+    Returns
+    -------
+    Seam
+        The same segments from the moved start pose.
+    """
+    x, y, phi, _ = seam.at(0.0)
+    c, s = math.cos(rotate), math.sin(rotate)
+    return Seam({"x0": c * x - s * y + translate[0], "y0": s * x + c * y + translate[1], "phi0": phi + rotate,
+                 "segments": list(seam.spec["segments"])})
+
+
+_PIECE_KEYS = ["segments", "x0", "y0", "phi0", "phi0_deg", "file", "csv", "smoothing", "spacing", "columns",
+               "unit", "heading_tolerance_deg", "translate", "rotate", "rotate_deg", "join"]
+
+
+def _pieces(r: Reader, depth: int) -> tuple[Seam, dict | None]:
+    """A seam assembled from ``pieces``: inline segments, seam files and measured CSVs."""
+    r.check_keys(["pieces"])
+    pieces = r.table["pieces"]
+    if not isinstance(pieces, list) or not pieces:
+        raise r.err("pieces", f"expected a non-empty list of tables, found {pieces!r}")
+    segments, start, fits = [], None, []
+    for i, table in enumerate(pieces):
+        if not isinstance(table, dict):
+            raise r.err(f"pieces[{i}]", f"expected a table (segments, file or csv), found {table!r}")
+        p = Reader(r.path, table, f"{r.prefix}.pieces[{i}]", r.label)
+        p.check_keys(_PIECE_KEYS)
+        join = p.string("join", "start" if i == 0 else "tangent",
+                        choices=["start"] if i == 0 else ["tangent", "check"])
+        own = {k: v for k, v in table.items() if k not in ("translate", "rotate", "rotate_deg", "join")}
+        if join == "tangent":
+            for k in ("x0", "y0", "phi0", "phi0_deg", "translate", "rotate", "rotate_deg"):
+                if k in table and not ("csv" in table and k in ("phi0", "phi0_deg")):
+                    raise p.err(k, "a piece joined tangentially starts where the previous one ends: give no "
+                                   "start pose or placement (or join = \"check\")")
+            if "segments" in own:      # only its segments are used: any start pose parses them
+                own = {"x0": 0.0, "y0": 0.0, "phi0": 0.0, **own}
+        elif "segments" in own:
+            for k in ("x0", "y0"):
+                if k not in own:
+                    raise p.err(k, "missing: an inline piece placed on its own needs x0, y0 and phi0 (or phi0_deg)")
+            if "phi0" not in own and "phi0_deg" not in own:
+                raise p.err("phi0", "missing: an inline piece placed on its own needs x0, y0 and phi0 (or phi0_deg)")
+        seam, fit = read_seam(Reader(p.path, own, p.prefix, p.label), depth + 1)
+        if fit:
+            fits.append({"piece": i, **fit})
+        if join != "tangent":
+            t = table.get("translate", [0.0, 0.0])
+            if not (isinstance(t, list) and len(t) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                                and math.isfinite(v) for v in t)):
+                raise p.err("translate", f"expected [dx, dy] in m, found {t!r}")
+            seam = placed(seam, (float(t[0]), float(t[1])), p.angle("rotate", 0.0))
+        if join == "start":
+            start = seam.at(0.0)[:3]
+        elif join == "check":
+            x0, y0, phi0, _ = seam.at(0.0)
+            xe, ye, phie = prev.end
+            gap, turn = math.hypot(x0 - xe, y0 - ye), abs(math.remainder(phi0 - phie, 2.0 * math.pi))
+            if gap > JOIN_TOLERANCE[0] or turn > JOIN_TOLERANCE[1]:
+                raise p.err("join", f"the piece starts {1e3 * gap:.2f} mm and {math.degrees(turn):.2f} deg from the "
+                                    f"end of the previous one ({xe:.4f}, {ye:.4f}) m, {math.degrees(phie):.2f} deg; "
+                                    f"expected at most {1e3 * JOIN_TOLERANCE[0]:g} mm and "
+                                    f"{math.degrees(JOIN_TOLERANCE[1]):g} deg (or join = \"tangent\")")
+        segments += list(seam.spec["segments"])
+        prev = Seam({"x0": start[0], "y0": start[1], "phi0": start[2], "segments": segments})
+    fit = None
+    if fits:
+        fit = {"pieces": fits, "max_deviation_m": max(f["max_deviation_m"] for f in fits)}
+    return prev, fit
