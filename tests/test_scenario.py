@@ -298,3 +298,40 @@ def test_a_seam_of_pieces_joins_segments_files_and_csvs(tmp_path):
         sc.load(write(tmp_path, _pieces("rotate_deg = 3")))
     with pytest.raises(sc.ScenarioError, match=r"seam.pieces\[1\].join: expected one of tangent, check"):
         sc.load(write(tmp_path, _pieces('join = "tangent"').replace('{ file = "piece.toml" }', '{ file = "piece.toml", join = "glue" }')))
+
+
+# ---------------------------------------------------------------- starts by e0, a world torch point, fixed joints
+
+PAPER_SEAM_TOML = '''[seam]
+x0 = 0.280
+y0 = 0.400
+phi0_deg = 0.0
+segments = [{ type = "line", length = 0.150 }]
+'''
+
+
+def test_the_paper_start_by_e0_and_fixed_joints_reproduces_table_2(tmp_path):
+    """Table 2: torch at (0.275, 0.395) m, phi_E = 15 deg, theta_0 = (55.58, 111.57, -62.45) deg."""
+    from weldcosim import contract
+    c, s = math.cos(math.radians(15)), math.sin(math.radians(15))
+    e1, e2 = c * 0.005 + s * 0.005, -s * 0.005 + c * 0.005            # eq. (8) with R - E = (5, 5) mm
+    text = PAPER_SEAM_TOML + f"[start.on_seam]\ne0 = [{e1!r}, {e2!r}]\ne3_0_deg = -15\ntheta_deg = [55.58, 111.57, -62.45]\n"
+    st = sc.load(write(tmp_path, text)).start
+    assert (st["x_P"], st["y_P"], st["phi_P"]) == pytest.approx((contract.X_P0, contract.Y_P0, contract.PHI_P0), abs=1e-12)
+    assert st["theta"] == pytest.approx(contract.THETA_0, abs=1e-15)
+    # the same start from the world torch point
+    text = PAPER_SEAM_TOML + "[start.on_seam]\ntorch = [0.275, 0.395]\ne3_0_deg = -15\ntheta_deg = [55.58, 111.57, -62.45]\n"
+    st2 = sc.load(write(tmp_path, text)).start
+    assert (st2["x_P"], st2["y_P"], st2["phi_P"]) == pytest.approx((st["x_P"], st["y_P"], st["phi_P"]), abs=1e-12)
+
+
+@pytest.mark.parametrize("keys,msg", [
+    ("offset = [0, 0]\ne0 = [0, 0]\n", r"start.on_seam.e0: give one of offset, e0, torch for where the torch starts"),
+    ("torch_angle_deg = 90\ne3_0 = 0.1\n", r"start.on_seam.e3_0: give one of"),
+    ("theta_deg = [55.58, 111.57, -62.45]\nplatform_heading_deg = 3\n", r"platform_heading_deg: give one of theta"),
+    ("theta_deg = [55.58, 111.57, -62.45]\ntorch_in_platform = [0, 0.3]\n", r"torch_in_platform: give one of theta"),
+    ("e0 = [0, 'a']\n", r"start.on_seam.e0: expected two finite numbers in m"),
+])
+def test_start_keys_that_contradict_each_other_are_refused(tmp_path, keys, msg):
+    with pytest.raises(sc.ScenarioError, match=msg):
+        sc.load(write(tmp_path, PAPER_SEAM_TOML + "[start.on_seam]\n" + keys))

@@ -20,8 +20,31 @@ def _numbers(val: object, n: int) -> bool:
             and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in val))
 
 
+def _exclusive(r: Reader, keys: tuple, what: str) -> None:
+    given = [k for k in keys if k in r.table]
+    if len(given) > 1:
+        raise r.err(given[1], f"give one of {', '.join(keys)} for {what}, not {' and '.join(given)}")
+
+
+def _joints(r: Reader) -> tuple:
+    """``theta`` [rad] or ``theta_deg`` [deg]: three joint angles."""
+    if "theta" in r.table and "theta_deg" in r.table:
+        raise r.err("theta", "give either theta [rad] or theta_deg [deg], not both")
+    key = "theta_deg" if "theta_deg" in r.table else "theta"
+    th = r.table.get(key)
+    if not _numbers(th, 3):
+        raise r.err(key, f"expected three finite joint angles [theta_1, theta_2, theta_3], found {th!r}")
+    return tuple(math.radians(x) if key == "theta_deg" else float(x) for x in th)
+
+
 def read_start(r: Reader, seam: Seam, s_0: float, robot: dict) -> dict:
     """The ``[start]`` table: an explicit pose, or ``[start.on_seam]`` placed by inverse kinematics.
+
+    On the seam the torch is given by an ``offset`` from R(s0) in the seam frame, by the
+    tracking error ``e0`` = (e_1, e_2) of eq. (8) (the paper's Table 2), or as a world point
+    ``torch``; its heading by ``torch_angle`` or ``e3_0``; and the arm either by
+    ``torch_in_platform`` and ``platform_heading`` (inverse kinematics) or by fixed joints
+    ``theta`` (the platform pose is solved for).
 
     Parameters
     ----------
@@ -49,37 +72,51 @@ def read_start(r: Reader, seam: Seam, s_0: float, robot: dict) -> dict:
     if "on_seam" in r.table:
         r.check_keys(["on_seam"])
         o = r.sub("on_seam")
-        o.check_keys(["offset", "torch_angle", "torch_angle_deg", "platform_heading", "platform_heading_deg",
-                      "torch_in_platform"])
-        off = o.table.get("offset", [0.0, 0.0])
-        tip = o.table.get("torch_in_platform", list(arm.forward(*contract.THETA_0, l1, l2, l3)[:2]))
-        for key, val in (("offset", off), ("torch_in_platform", tip)):
-            if not _numbers(val, 2):
-                raise o.err(key, f"expected [x, y] in m (finite numbers), found {val!r}")
-        torch_angle = o.angle("torch_angle", 0.5 * math.pi)
-        heading = o.angle("platform_heading", 0.0)
+        o.check_keys(["offset", "e0", "torch", "torch_angle", "torch_angle_deg", "e3_0", "e3_0_deg",
+                      "platform_heading", "platform_heading_deg", "torch_in_platform", "theta", "theta_deg"])
+        _exclusive(o, ("offset", "e0", "torch"), "where the torch starts")
+        _exclusive(o, ("torch_angle", "torch_angle_deg", "e3_0", "e3_0_deg"), "the torch's start heading")
+        _exclusive(o, ("theta", "theta_deg", "platform_heading", "platform_heading_deg"), "the arm's pose")
+        _exclusive(o, ("theta", "theta_deg", "torch_in_platform"), "the arm's pose")
+        for key in ("offset", "e0", "torch"):
+            if key in o.table and not _numbers(o.table[key], 2):
+                raise o.err(key, f"expected two finite numbers in m, found {o.table[key]!r}")
         x_R, y_R, phi_R, _ = seam.at(s_0)
         c, s = math.cos(phi_R), math.sin(phi_R)
-        # torch tip: R + offset (along, left) in the seam frame
-        x_E, y_E = x_R + c * off[0] - s * off[1], y_R + s * off[0] + c * off[1]
-        phi_P = phi_R + heading
-        psi = phi_R + torch_angle - phi_P           # torch direction in frame 1
-        try:
-            theta = arm.inverse(tip[0], tip[1], psi, l1, l2, l3)
-        except arm.UnreachableError as exc:
-            raise o.err("torch_in_platform", f"the arm cannot put the torch there: {exc}") from None
+        if "e3_0" in o.table or "e3_0_deg" in o.table:
+            torch_angle = 0.5 * math.pi - o.angle("e3_0")       # e_3 = phi_R - phi_E
+        else:
+            torch_angle = o.angle("torch_angle", 0.5 * math.pi)
+        phi_E = phi_R + torch_angle - 0.5 * math.pi
+        if "torch" in o.table:                                   # a world point
+            x_E, y_E = (float(v) for v in o.table["torch"])
+        elif "e0" in o.table:                                    # eq. (8): (e_1, e_2) = Rot(-phi_E)(R - E)
+            e1, e2 = (float(v) for v in o.table["e0"])
+            cE, sE = math.cos(phi_E), math.sin(phi_E)
+            x_E, y_E = x_R - (cE * e1 - sE * e2), y_R - (sE * e1 + cE * e2)
+        else:                                                    # R + offset (along, left) in the seam frame
+            off = o.table.get("offset", [0.0, 0.0])
+            x_E, y_E = x_R + c * off[0] - s * off[1], y_R + s * off[0] + c * off[1]
+        if "theta" in o.table or "theta_deg" in o.table:         # joints fixed: solve for the platform pose
+            theta = _joints(o)
+            tip = arm.forward(*theta, l1, l2, l3)
+            phi_P = phi_R + torch_angle - tip[2]
+        else:
+            tip = o.table.get("torch_in_platform", list(arm.forward(*contract.THETA_0, l1, l2, l3)[:2]))
+            if not _numbers(tip, 2):
+                raise o.err("torch_in_platform", f"expected [x, y] in m (finite numbers), found {tip!r}")
+            phi_P = phi_R + o.angle("platform_heading", 0.0)
+            psi = phi_R + torch_angle - phi_P           # torch direction in frame 1
+            try:
+                theta = arm.inverse(tip[0], tip[1], psi, l1, l2, l3)
+            except arm.UnreachableError as exc:
+                raise o.err("torch_in_platform", f"the arm cannot put the torch there: {exc}") from None
         cp, sp = math.cos(phi_P), math.sin(phi_P)
         x_P, y_P = x_E - (cp * tip[0] - sp * tip[1]), y_E - (sp * tip[0] + cp * tip[1])
     else:
         r.check_keys(["x_P", "y_P", "phi_P", "phi_P_deg", "theta", "theta_deg"])
         x_P, y_P, phi_P = r.number("x_P"), r.number("y_P"), r.angle("phi_P")
-        if "theta" in r.table and "theta_deg" in r.table:
-            raise r.err("theta", "give either theta [rad] or theta_deg [deg], not both")
-        key = "theta_deg" if "theta_deg" in r.table else "theta"
-        th = r.table.get(key)
-        if not _numbers(th, 3):
-            raise r.err(key, f"expected three finite joint angles [theta_1, theta_2, theta_3], found {th!r}")
-        theta = tuple(math.radians(x) if key == "theta_deg" else float(x) for x in th)
+        theta = _joints(r)
     if not 0.0 < theta[1] < math.pi:
         raise r.err("", f"theta_2 = {math.degrees(theta[1]):.2f} deg: the arm starts at or beyond the "
                         f"singularity (expected 0 < theta_2 < 180 deg)")
