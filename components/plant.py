@@ -1,4 +1,6 @@
 """Plant FMU: the platform (exact unicycle) and the arm (integrated joint rates)."""
+import math
+
 from weldcosim.fmu import Component
 from weldcosim.laws import arm, platform
 
@@ -20,6 +22,14 @@ class Plant(Component):
         self.theta_1 += self.dtheta_1 * h
         self.theta_2 += self.dtheta_2 * h
         self.theta_3 += self.dtheta_3 * h
+
+    def check_step(self, t):
+        for i in (1, 2, 3):
+            th, lo, hi = (getattr(self, f"theta_{i}{k}") for k in ("", "_min", "_max"))
+            if not lo <= th <= hi:
+                self.stop(f"joint {i} limit: theta_{i} = {math.degrees(th):.2f} deg is outside "
+                          f"[{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg (theta_{i}_min, theta_{i}_max)")
+                return
 
     def compute_outputs(self, t):
         self.x_E, self.y_E, self.phi_E = arm.world_torch(self.x_P, self.y_P, self.phi_P, self.theta_1,

@@ -313,3 +313,13 @@ def test_outputs_stay_readable_after_a_refused_step(single):
         f.step(0.01, x_E=0.9, y_E=0.4, phi_E=0.0)          # seam lost: refused
     assert f.get("s_R") == s_R                           # still at the last accepted time
     assert f.get("e_1") == pytest.approx(0.28 + 0.0075 * 0.01 - 0.9)    # and consistent with the inputs
+
+
+def test_plant_refuses_a_step_beyond_a_joint_limit(single):
+    """theta_1 starts at 55.58 deg (Table 2) with an upper limit of 56 deg: 0.1 rad/s crosses it in 0.07 s."""
+    f = single("plant", parameters={"theta_1_max": math.radians(56.0)}).init(dtheta_1=0.1)
+    for _ in range(7):
+        f.step(0.01)
+    with pytest.raises(FMICallException):
+        f.step(0.01)
+    assert any("joint 1 limit: theta_1 = 56.0" in msg and "theta_1_max" in msg for _, msg in f.log), f.log

@@ -335,3 +335,10 @@ def test_the_paper_start_by_e0_and_fixed_joints_reproduces_table_2(tmp_path):
 def test_start_keys_that_contradict_each_other_are_refused(tmp_path, keys, msg):
     with pytest.raises(sc.ScenarioError, match=msg):
         sc.load(write(tmp_path, PAPER_SEAM_TOML + "[start.on_seam]\n" + keys))
+
+
+def test_a_start_outside_the_joint_limits_is_refused(tmp_path):
+    text = PAPER_SEAM_TOML + ("[start.on_seam]\n[components.plant.parameters]\ntheta_3_min = -1.0\ntheta_3_max = 1.0\n")
+    with pytest.raises(sc.ScenarioError, match=r"components.plant.parameters.theta_3_0|theta_3_0 = .*: expected a start "
+                                               r"within the joint limits \[-1, 1\] rad"):
+        sc.load(write(tmp_path, text))

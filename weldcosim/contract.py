@@ -201,11 +201,16 @@ PLANT = Role("plant", "Plant",
                  _par("theta_1_0", "rad", "Initial joint 1 angle", THETA_0[0], source="start.theta_1"),
                  _par("theta_2_0", "rad", "Initial joint 2 angle", THETA_0[1], source="start.theta_2"),
                  _par("theta_3_0", "rad", "Initial joint 3 angle", THETA_0[2], source="start.theta_3"),
+                 *(_par(f"theta_{i}_{end}", "rad", f"Joint {i} {'lower' if end == 'min' else 'upper'} limit: "
+                        "a step that takes the joint beyond it is refused", sign * 2.0 * math.pi)
+                   for i in (1, 2, 3) for end, sign in (("min", -1.0), ("max", 1.0))),
              ), check=parameters.check_plant,
     notes=(
              'The platform centre moves like a unicycle: ẋ_P = v_P cos φ_P, ẏ_P = v_P sin φ_P, φ̇_P = '
              'ω_P, with (v_P, ω_P) from the wheel speeds (inverse of eq. 6). The joints integrate θ̇. '
-             'x_E, y_E, φ_E follow from forward kinematics (corrected eq. 1).'))
+             'x_E, y_E, φ_E follow from forward kinematics (corrected eq. 1). Joint limits theta_i_min, '
+             'theta_i_max (default ±2π: none): the start must lie within them, and a step that takes a joint '
+             'beyond one is refused (fmi2Discard) with a message naming the joint.'))
 
 _POSE_E = ("x_E", "y_E", "phi_E")
 SENSOR = Role("sensor", "Sensor",

@@ -72,7 +72,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     rec = np.empty((n // every + 1, len(COLUMNS) + 1))
     k_rec = 0
     for k in range(n + 1):
-        t = k * h
+        t = (k - 1) * h + h if k else 0.0     # as the master: outputs at the end of step k-1, t_k + h
         # plant outputs, then the sensor
         x_E, y_E, phi_E = arm.world_torch(x, y, phi, th1, th2, th3, l1, l2, l3)
         x_R, y_R, phi_R, s_R, v_R, omega_R, _ = seam.reference(s_0, v_weld, t)

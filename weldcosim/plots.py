@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .laws import arm  # noqa: E402
-from .results import tracking_distance, wheel_contacts  # noqa: E402
+from .results import seam_clearance, tracking_distance, wheel_contacts  # noqa: E402
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -259,6 +259,11 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
             right, left = wheel_contacts(df, b)
             ax.plot(*left.T, color="tab:green", ls="--", lw=1, label="left wheel")
             ax.plot(*right.T, color="tab:purple", ls=":", lw=1.3, label="right wheel")
+            if seam is not None:        # where a wheel is across the seam (docs/model.md §6.4)
+                across = np.concatenate([pts[seam_clearance(pts, seam) < 0.0] for pts in (right, left)])
+                if len(across):
+                    across = across[::max(1, len(across) // 150)]
+                    ax.plot(*across.T, "x", color="tab:red", ms=4, mew=1.2, label="wheel across the seam")
     arm_cols = ("time", P + "x_P", P + "y_P", P + "phi_P", P + "theta_1", P + "theta_2", P + "theta_3")
     if arm_every and arm_every > 0 and have(*arm_cols) and not df.empty:
         t = df["time"].to_numpy()

@@ -194,7 +194,7 @@ def crossings(t: np.ndarray, clearance: np.ndarray, s_near: np.ndarray,
 
 def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None,
               wall_time: float | None = None, steps: int | None = None,
-              curvature_jumps: Sequence[float] = ()) -> dict:
+              curvature_jumps: Sequence[float] = (), joint_limits: dict | None = None) -> dict:
     """The run's key figures as a JSON-ready dict (lengths in m, angles in deg).
 
     Figures whose columns are missing are left out.
@@ -213,6 +213,8 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
         Macro steps taken (with ``wall_time``: steps per second).
     curvature_jumps : sequence of float
         Times [s] at which the seam's curvature jumps (see :func:`wheel_speed_jumps`).
+    joint_limits : dict, optional
+        ``{"theta_1": (min, max), ...}`` [rad]: reported with each joint's range and its least margin.
 
     Returns
     -------
@@ -231,6 +233,18 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
     if "plant.theta_2" in df:
         th2 = np.degrees(df["plant.theta_2"].to_numpy())
         out["theta_2_deg"] = {"min": float(th2.min()), "max": float(th2.max())}
+    joints = {}
+    for i in (1, 2, 3):
+        col = f"plant.theta_{i}"
+        if col in df:
+            th = np.degrees(df[col].to_numpy())
+            joints[f"theta_{i}"] = {"min": float(th.min()), "max": float(th.max())}
+            if joint_limits and f"theta_{i}" in joint_limits:
+                lo, hi = (math.degrees(v) for v in joint_limits[f"theta_{i}"])
+                joints[f"theta_{i}"].update(limit_min=lo, limit_max=hi,
+                                            margin=float(min(th.min() - lo, hi - th.max())))
+    if joints:
+        out["joint_range_deg"] = joints
     if "plant.det_J" in df:
         out["det_J_min_abs_m2"] = float(np.abs(df["plant.det_J"].to_numpy()).min())
     wheels = {}
@@ -294,6 +308,9 @@ def wheel_speed_jumps(df: pd.DataFrame, curvature_jumps: Sequence[float] = (), a
     return worst
 
 
+_WHERE = {"ahead": "ahead of", "behind": "behind", "both": "ahead of and behind"}
+
+
 def format_summary(name: str, s: dict) -> str:
     """A short table for the terminal.
 
@@ -319,6 +336,11 @@ def format_summary(name: str, s: dict) -> str:
     if "theta_2_deg" in s:
         lines.append(f"theta_2          {s['theta_2_deg']['min']:.2f} .. {s['theta_2_deg']['max']:.2f} deg"
                      f"   min |det J| {s.get('det_J_min_abs_m2', float('nan')):.3g} m2")
+    if "joint_range_deg" in s:
+        lines.append("joints           " + "  ".join(
+            f"{k}: {v['min']:.1f} .. {v['max']:.1f}" + (f" (limits {v['limit_min']:.0f} .. {v['limit_max']:.0f})"
+                                                        if "limit_min" in v else "")
+            for k, v in s["joint_range_deg"].items()) + " deg")
     if "wheel_speed_rad_s" in s:
         w = s["wheel_speed_rad_s"]
         lines.append("wheel speeds     " + "  ".join(f"{k}: {v['min']:.3f} .. {v['max']:.3f} rad/s" for k, v in w.items()))
@@ -329,7 +351,7 @@ def format_summary(name: str, s: dict) -> str:
         for x in s.get("seam_crossings", ()):
             lines.append(f"seam crossing    {x['wheel']} wheel {x['start_s']:.1f} .. {x['end_s']:.1f} s "
                          f"({x['duration_s']:.1f} s), {1e3 * x['depth_m']:.1f} mm deep"
-                         + (f", {x['where']} the torch" if "where" in x else ""))
+                         + (f", {_WHERE[x['where']]} the torch" if "where" in x else ""))
         if s.get("wheel_crossed_seam"):
             lines.append("WARNING: a wheel crossed the seam (negative clearance): the platform drove over the "
                          "workpiece. The singularity-avoiding law controls only the distance to the wrist, not "

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Sequence, TextIO
 import pandas as pd
 
 from .build import build_all
+from .contract import ROLES
 from .master import Execution, LogFunction, Master, RunResult
 from .observers import Observer
 from .paths import default_fmu_dir
@@ -25,7 +26,7 @@ __all__ = ["run_scenario", "ScenarioResult", "ProgressBar", "record_interval", "
 
 DEFAULT_RECORD_INTERVAL = 0.01     # s
 """Recording interval [s] when the scenario sets none (see :func:`record_interval`)."""
-SUMMARY_COLUMNS = ("plant.x_E", "plant.y_E", "plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_2",
+SUMMARY_COLUMNS = ("plant.x_E", "plant.y_E", "plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.theta_2", "plant.theta_3",
                    "plant.det_J", "sensor.x_R", "sensor.y_R", "sensor.s_R",
                    "platform_controller.omega_rW", "platform_controller.omega_lW")
 """Outputs the summary needs: always recorded, whatever the scenario's ``run.outputs``."""
@@ -152,8 +153,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     summary = {"scenario": scenario.name, "file": str(scenario.path), "step_s": scenario.step,
                "scheme": scenario.scheme, "stop_s": scenario.stop}
     if df is not None and len(df):
+        plant = {**ROLES["plant"].defaults(), **scenario.parameters("plant")}
+        limits = {f"theta_{i}": (plant[f"theta_{i}_min"], plant[f"theta_{i}_max"]) for i in (1, 2, 3)}
         summary.update(summarize(df, scenario.seam, scenario.robot["b"], result.timings.loop, result.steps,
-                                 scenario.curvature_jump_times()))
+                                 scenario.curvature_jump_times(), limits))
     if scenario.seam_fit:
         summary["seam_fit"] = scenario.seam_fit
     summary["completed"] = result.completed

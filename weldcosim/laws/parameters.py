@@ -85,7 +85,7 @@ def check_nothing(p: dict) -> dict:
 
 
 def check_plant(p: dict) -> dict:
-    """Check the plant's parameters: positive lengths, a finite start pose.
+    """Check the plant's parameters: positive lengths, a finite start pose within the joint limits.
 
     Parameters
     ----------
@@ -105,6 +105,13 @@ def check_plant(p: dict) -> dict:
     _positive(p, "l_1", "l_2", "l_3", "b", "r")
     for n in ("x_P0", "y_P0", "phi_P0", "theta_1_0", "theta_2_0", "theta_3_0"):
         _real(p, n)
+    for i in (1, 2, 3):
+        lo, hi, th = _real(p, f"theta_{i}_min"), _real(p, f"theta_{i}_max"), p[f"theta_{i}_0"]
+        if lo >= hi:
+            raise ParameterError(f"theta_{i}_max", hi, f"a limit above theta_{i}_min = {lo:g} rad")
+        if not lo <= th <= hi:
+            raise ParameterError(f"theta_{i}_0", th, f"a start within the joint limits [{lo:g}, {hi:g}] rad "
+                                                   f"([{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg)")
     return {}
 
 
