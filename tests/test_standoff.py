@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from weldcosim.laws import arm, avoidance, standoff
+from weldcosim.paths import SCENARIO_DIR
 from weldcosim.laws.platform import unicycle_step
 
 L1, L2, L3 = 0.250, 0.150, 0.070
@@ -96,3 +97,22 @@ def test_closed_loop_on_a_straight_converges_to_the_standoff():
         x, y, phi = unicycle_step(x, y, phi, v, w, h)
     assert y == pytest.approx(-d, abs=0.01)
     assert E[0] - x == pytest.approx(standoff.trail(d, -1.0, L1, L2, L3), abs=0.02)
+
+
+SHIPPED = sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_seam_with_seam_standoff_keeps_both_wheels_off_it(name):
+    """The same laws without FMI (monolithic.py equals a Gauss-Seidel macro step), H = 10 ms."""
+    from weldcosim import monolithic, results, scenario
+    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
+        {"components.platform_controller.parameters.mode": "seam_standoff", "run.step": 0.01})
+    df = monolithic.simulate(s, 0.01)
+    clearance = min(results.seam_clearance(w, s.seam).min() for w in results.wheel_contacts(df, s.robot["b"]))
+    th2 = np.degrees(df["plant.theta_2"].to_numpy())
+    d = results.tracking_distance(df)[df["time"].to_numpy() >= 10.0]
+    assert clearance >= 0.030, f"{name}: a wheel {1e3 * clearance:.1f} mm from the seam"
+    assert 30.0 <= th2.min() and th2.max() <= 150.0
+    assert d.max() <= 0.25e-3
