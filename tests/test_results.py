@@ -39,3 +39,9 @@ def test_crossings_have_times_depth_and_side_of_the_torch():
     assert x == [{"start_s": 1.0, "end_s": 2.0, "duration_s": 1.0, "depth_m": 0.03, "where": "ahead"},
                  {"start_s": 6.0, "end_s": 7.0, "duration_s": 1.0, "depth_m": 0.005, "where": "behind"}]
     assert results.crossings(t, np.abs(c), s_near) == []
+
+
+def test_a_platform_on_the_left_counts_the_left_as_clear_and_the_ends_as_clear():
+    p = np.array([[0.05, 0.03], [0.05, -0.02], [-0.03, -0.04]])
+    d, _ = results.seam_distance(p, SHORT, side="left")
+    assert d == pytest.approx([0.03, -0.02, 0.05], abs=1e-9)

@@ -88,13 +88,15 @@ def wheel_contacts(df: pd.DataFrame, b: float) -> tuple[np.ndarray, np.ndarray]:
     return np.column_stack([x - b * nx, y - b * ny]), np.column_stack([x + b * nx, y + b * ny])
 
 
-def seam_distance(points: np.ndarray, seam: Seam, spacing: float = 0.0005) -> tuple[np.ndarray, np.ndarray]:
+def seam_distance(points: np.ndarray, seam: Seam, spacing: float = 0.0005,
+                  side: str = "right") -> tuple[np.ndarray, np.ndarray]:
     """Signed distance of points to the seam itself, and the arc length of their nearest seam point.
 
     The seam is sampled every ``spacing`` and each point measured to the nearest
     chord; a point beyond an end is measured to the end point (not to the
-    extended tangent line) and counts as clear.  Positive on the seam's right
-    (the platform's side, docs/model.md §1.1), negative on its left: across the seam.
+    extended tangent line) and counts as clear.  Positive on the platform's
+    side (the seam's right by default, docs/model.md §1.1), negative on the
+    other: across the seam.
 
     Parameters
     ----------
@@ -104,6 +106,8 @@ def seam_distance(points: np.ndarray, seam: Seam, spacing: float = 0.0005) -> tu
         The seam.
     spacing : float
         Arc length between the seam samples [m].
+    side : str
+        The platform's side, ``"right"`` or ``"left"`` of the welding direction.
 
     Returns
     -------
@@ -129,7 +133,7 @@ def seam_distance(points: np.ndarray, seam: Seam, spacing: float = 0.0005) -> tu
         cross = ab[:, 0] * (points[:, 1] - a[:, 1]) - ab[:, 1] * (points[:, 0] - a[:, 0])
         # left of the chord is negative; beyond an end no side is across the seam
         beyond = ((lo == 0) & (u <= 0.0)) | ((lo == n - 1) & (u >= 1.0))
-        signed = np.where(beyond, d, -np.sign(cross) * d)
+        signed = np.where(beyond, d, (-1.0 if side == "right" else 1.0) * np.sign(cross) * d)
         better = d < best
         best[better] = d[better]
         dist[better] = signed[better]
@@ -194,7 +198,8 @@ def crossings(t: np.ndarray, clearance: np.ndarray, s_near: np.ndarray,
 
 def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None,
               wall_time: float | None = None, steps: int | None = None,
-              curvature_jumps: Sequence[float] = (), joint_limits: dict | None = None) -> dict:
+              curvature_jumps: Sequence[float] = (), joint_limits: dict | None = None,
+              side: str = "right") -> dict:
     """The run's key figures as a JSON-ready dict (lengths in m, angles in deg).
 
     Figures whose columns are missing are left out.
@@ -215,6 +220,9 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
         Times [s] at which the seam's curvature jumps (see :func:`wheel_speed_jumps`).
     joint_limits : dict, optional
         ``{"theta_1": (min, max), ...}`` [rad]: reported with each joint's range and its least margin.
+    side : str
+        The platform's side of the seam, ``"right"`` or ``"left"``: the wheels' clearance is positive
+        on it, and a wheel on the other side is across the seam.
 
     Returns
     -------
@@ -259,7 +267,7 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
         clear, cross = {}, []
         s_R = df["sensor.s_R"].to_numpy() if "sensor.s_R" in df else None
         for side, pts in zip(("right", "left"), wheel_contacts(df, b)):
-            c, s_near = seam_distance(pts, seam)
+            c, s_near = seam_distance(pts, seam, side=side)
             i = int(np.argmin(c))
             clear[side] = {"min_m": float(c[i]), "time_s": float(t[i])}
             cross += [{"wheel": side, **x} for x in crossings(t, c, s_near, s_R)]

@@ -100,6 +100,12 @@ class ScenarioResult:
         return self.run.completed
 
 
+def _platform_side(scenario) -> str:
+    # the side the built-in platform controller keeps; a replacement's, or Case 1/2: the right (§1.1)
+    side = scenario.parameters("platform_controller").get("side", "right")
+    return side if side in ("right", "left") else "right"
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
                  figures: bool = True, observers: Sequence[Observer] = (),
                  log: LogFunction | None = None) -> ScenarioResult:
@@ -156,7 +162,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         plant = {**ROLES["plant"].defaults(), **scenario.parameters("plant")}
         limits = {f"theta_{i}": (plant[f"theta_{i}_min"], plant[f"theta_{i}_max"]) for i in (1, 2, 3)}
         summary.update(summarize(df, scenario.seam, scenario.robot["b"], result.timings.loop, result.steps,
-                                 scenario.curvature_jump_times(), limits))
+                                 scenario.curvature_jump_times(), limits, _platform_side(scenario)))
     if scenario.seam_fit:
         summary["seam_fit"] = scenario.seam_fit
     summary["completed"] = result.completed
