@@ -45,3 +45,17 @@ def test_a_platform_on_the_left_counts_the_left_as_clear_and_the_ends_as_clear()
     p = np.array([[0.05, 0.03], [0.05, -0.02], [-0.03, -0.04]])
     d, _ = results.seam_distance(p, SHORT, side="left")
     assert d == pytest.approx([0.03, -0.02, 0.05], abs=1e-9)
+
+
+def test_summary_counts_both_wheels_on_the_platform_side():
+    import pandas as pd
+    # the platform 0.2 m right of a straight seam along x, heading along it: both wheels clear
+    t = np.linspace(0.0, 1.0, 11)
+    df = pd.DataFrame({"time": t, "plant.x_P": 0.05 + 0.0 * t, "plant.y_P": -0.2 + 0.0 * t, "plant.phi_P": 0.0 * t})
+    s = results.summarize(df, SHORT, 0.105)
+    assert s["wheel_clearance_to_seam"]["right"]["min_m"] == pytest.approx(0.305)
+    assert s["wheel_clearance_to_seam"]["left"]["min_m"] == pytest.approx(0.095)
+    assert not s["wheel_crossed_seam"]
+    df["plant.y_P"] = 0.2
+    assert results.summarize(df, SHORT, 0.105, side="left")["wheel_clearance_to_seam"]["right"]["min_m"] == \
+        pytest.approx(0.095)

@@ -256,21 +256,21 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
     if "plant.det_J" in df:
         out["det_J_min_abs_m2"] = float(np.abs(df["plant.det_J"].to_numpy()).min())
     wheels = {}
-    for side, col in (("right", "platform_controller.omega_rW"), ("left", "platform_controller.omega_lW")):
+    for wheel, col in (("right", "platform_controller.omega_rW"), ("left", "platform_controller.omega_lW")):
         if col in df:
             w = df[col].to_numpy()
-            wheels[side] = {"min": float(w.min()), "max": float(w.max()), "peak_abs": float(np.abs(w).max())}
+            wheels[wheel] = {"min": float(w.min()), "max": float(w.max()), "peak_abs": float(np.abs(w).max())}
     if wheels:
         out["wheel_speed_rad_s"] = wheels
         out["wheel_speed_max_change_per_step_rad_s"] = wheel_speed_jumps(df, curvature_jumps)
     if seam is not None and b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
         clear, cross = {}, []
         s_R = df["sensor.s_R"].to_numpy() if "sensor.s_R" in df else None
-        for side, pts in zip(("right", "left"), wheel_contacts(df, b)):
+        for wheel, pts in zip(("right", "left"), wheel_contacts(df, b)):
             c, s_near = seam_distance(pts, seam, side=side)
             i = int(np.argmin(c))
-            clear[side] = {"min_m": float(c[i]), "time_s": float(t[i])}
-            cross += [{"wheel": side, **x} for x in crossings(t, c, s_near, s_R)]
+            clear[wheel] = {"min_m": float(c[i]), "time_s": float(t[i])}
+            cross += [{"wheel": wheel, **x} for x in crossings(t, c, s_near, s_R)]
         out["wheel_clearance_to_seam"] = clear
         out["wheel_crossed_seam"] = bool(cross)
         out["seam_crossings"] = sorted(cross, key=lambda x: x["start_s"])
