@@ -116,3 +116,21 @@ def test_every_shipped_seam_with_seam_standoff_keeps_both_wheels_off_it(name):
     assert clearance >= 0.030, f"{name}: a wheel {1e3 * clearance:.1f} mm from the seam"
     assert 30.0 <= th2.min() and th2.max() <= 150.0
     assert d.max() <= 0.25e-3
+
+
+@pytest.mark.parametrize("changes,msg", [
+    ({"side": "middle"}, r"parameter side = 'middle': expected one of right, left"),
+    ({"standoff": 0.12}, r"parameter standoff = 0.12: expected at least wheel_clearance \+ b = 0.135 m"),
+    ({"standoff": 0.40}, r"parameter standoff = 0.4: expected a standoff the arm reaches"),
+    ({"side": "left", "standoff": 0.25}, r"parameter standoff = 0.25: expected a standoff the arm reaches"),
+    ({"k_b": 0.0}, r"parameter k_b = 0.0: expected a finite value > 0"),
+    ({"v_turn_max": -1.0}, r"parameter v_turn_max = -1.0: expected a finite value > 0"),
+])
+def test_seam_standoff_parameters_are_checked_naming_them(changes, msg):
+    from weldcosim.contract import ROLES
+    from weldcosim.laws.parameters import ParameterError
+    role = ROLES["platform_controller"]
+    p = {**role.defaults(), "mode": "seam_standoff", **changes}
+    with pytest.raises(ParameterError, match=msg):
+        role.check(p)
+    assert role.check({**role.defaults(), "mode": "seam_standoff"})["side"] == -1.0
