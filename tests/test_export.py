@@ -38,7 +38,7 @@ def test_ssd_holds_every_connection_parameter_string_and_the_start_pose(case2_ss
         root = ET.fromstring(z.read("SystemStructure.ssd"))
     assert {f"resources/{r.model_name}.fmu" for r in contract.ROLES.values()} <= set(names)
     ns = {"ssd": SSD, "ssv": SSV, "wc": NAMESPACE}
-    assert len(root.findall(".//ssd:Connection", ns)) == len(contract.DEFAULT_CONNECTIONS) == 26
+    assert len(root.findall(".//ssd:Connection", ns)) == len(contract.DEFAULT_CONNECTIONS)
     delayed = root.findall(".//wc:DelayedConnection", ns)
     assert {(d.get("endElement"), d.get("endConnector")) for d in delayed} == \
         {(b, bv) for _, _, b, bv, late in contract.DEFAULT_CONNECTIONS if late}
@@ -63,7 +63,7 @@ def test_fmpy_reads_and_schema_validates_the_ssd(case2_ssp):
     from fmpy.ssp.ssd import read_ssd
     ssd = read_ssd(str(case2_ssp))           # validates against the SSP 1.0 schema
     assert {c.name for c in ssd.system.elements} == set(contract.ROLES)
-    assert len(ssd.system.connections) == 26
+    assert len(ssd.system.connections) == len(contract.DEFAULT_CONNECTIONS)
 
 
 @pytest.mark.parametrize("case,scheme", [("paper_case2", "gauss-seidel"), ("paper_case1", "jacobi")])
@@ -126,7 +126,7 @@ def test_osp_file_has_initial_values_step_and_connections(fmu_dir, tmp_path):
     root = ET.parse(path).getroot()
     ns = {"o": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
     assert float(root.find("o:BaseStepSize", ns).text) == H
-    assert len(root.findall(".//o:VariableConnection", ns)) == 26
+    assert len(root.findall(".//o:VariableConnection", ns)) == len(contract.DEFAULT_CONNECTIONS)
     mode = root.find(".//o:Simulator[@name='platform_controller']//o:InitialValue[@variable='mode']/o:String", ns)
     assert mode.get("value") == "singularity_avoidance"
     assert {f.name for f in path.parent.glob("*.fmu")} == {f"{r.model_name}.fmu" for r in contract.ROLES.values()}
@@ -136,7 +136,7 @@ def test_cli_exports_and_runs_an_archive(tmp_path, capsys):
     ssp = tmp_path / "c1.ssp"
     assert main(["export", str(scenario.SCENARIO_DIR / "paper_case1.toml"), "-o", str(ssp), "--step", "0.01",
                  "--stop", "2"]) == 0
-    assert "26 connections (3 delayed)" in capsys.readouterr().out
+    assert f"{len(contract.DEFAULT_CONNECTIONS)} connections (3 delayed)" in capsys.readouterr().out
     assert main(["run", str(ssp), "--out", str(tmp_path / "run")]) == 0
     out = capsys.readouterr().out
     assert "|R-E| at 2 s" in out and "(gauss-seidel)" in out
