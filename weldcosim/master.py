@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from .observers import Observer, Recorder, interval_steps
+from .inprocess import InProcessFMU, hostable
 from .running import FMI_STATUS, RunningFMU, UnitCallError
 from .schemes import SCHEMES, GaussSeidel, Jacobi, Scheme, scheme as make_scheme
 from .system import Connection, Instance, MasterError, System, split_ref, unit_of
@@ -162,6 +163,10 @@ class Master:
         Receives the FMUs' log messages (default: print warnings and worse).
     record : bool
         Attach the in-memory :class:`~weldcosim.observers.Recorder` (default True).
+    fmi_c : bool
+        Drive every FMU through its C interface (default False: pythonfmu FMUs
+        this interpreter can run are hosted in-process, :mod:`weldcosim.inprocess`;
+        the results are the same bit for bit).
 
     Raises
     ------
@@ -173,7 +178,7 @@ class Master:
 
     def __init__(self, system: System, step: float, scheme: str | Scheme = "gauss-seidel",
                  outputs: Sequence[str] | None = None, output_interval: float | None = None,
-                 log: LogFunction | None = None, record: bool = True) -> None:
+                 log: LogFunction | None = None, record: bool = True, fmi_c: bool = False) -> None:
         if isinstance(step, bool) or not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
             raise MasterError(f"step: expected a positive number of seconds, found {step!r}")
         self.system, self.step = system, float(step)
@@ -187,6 +192,7 @@ class Master:
             inst, var = split_ref(ref)
             system.instance(inst).variable(var, ("output",))
         self.outputs, self.output_interval, self.record = outputs, output_interval, record
+        self.fmi_c = bool(fmi_c)
         self.order = self.scheme.order(system)
         self.log = log or _print_log
 
@@ -262,12 +268,12 @@ class Execution:
                               f"{', '.join(rigid)} cannot take a shorter last step")
         self.n_steps = n
         self.observers = list(observers)
-        self.units: list[RunningFMU] = []           # in the scheme's order
+        self.units: list[RunningFMU | InProcessFMU] = []    # in the scheme's order
         self.messages: list[tuple[str, str, str, str]] = []
         self.time = self.start_time                 # simulated time reached
         self.steps = 0                              # macro steps completed
         self.timings = Timings()
-        self._by_name: dict[str, RunningFMU] = {}
+        self._by_name: dict[str, RunningFMU | InProcessFMU] = {}
 
     # --- what observers read ------------------------------------------------------------
     def sampler(self, outputs: Sequence[str] | None = None) -> tuple[list[str], Callable[[np.ndarray], None]]:
@@ -380,7 +386,7 @@ class Execution:
         running = self._by_name
         for name in self.order:
             self._current = name
-            running[name] = RunningFMU(self.system.instances[name], self._logger)
+            running[name] = self._unit(self.system.instances[name])
             self.units.append(running[name])
         self._current = None
         by_dst: dict[str, list[Connection]] = {n: [] for n in running}
@@ -452,6 +458,15 @@ class Execution:
             except Exception:
                 pass
 
+    def _unit(self, inst: Instance) -> RunningFMU | InProcessFMU:
+        """The fast path for a pythonfmu FMU whose Python imports here, else the C interface."""
+        if not self.master.fmi_c and hostable(inst):
+            try:
+                return InProcessFMU(inst, self._message)
+            except ImportError:
+                pass              # the C interface reports it as pythonfmu does
+        return RunningFMU(inst, self._logger)
+
     # --- helpers --------------------------------------------------------------------
     @staticmethod
     def _call(unit: RunningFMU, fn: Callable[[], object], name: str) -> None:
@@ -472,9 +487,11 @@ class Execution:
         return f"{unit.name} failed at t = {self.time:.6g} s ({exc}){detail}"
 
     def _logger(self, env, instance_name, status, category, message) -> None:
-        rec = (instance_name.decode(errors="replace") if instance_name else "?",
-               FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status),
-               category.decode(errors="replace") if category else "",
-               message.decode(errors="replace") if message else "")
-        self.messages.append(rec)
-        self.master.log(*rec)
+        self._message(instance_name.decode(errors="replace") if instance_name else "?",
+                      FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status),
+                      category.decode(errors="replace") if category else "",
+                      message.decode(errors="replace") if message else "")
+
+    def _message(self, instance: str, status: str, category: str, message: str) -> None:
+        self.messages.append((instance, status, category, message))
+        self.master.log(instance, status, category, message)

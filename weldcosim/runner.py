@@ -101,7 +101,7 @@ class ScenarioResult:
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
                  figures: bool = True, observers: Sequence[Observer] = (),
-                 log: LogFunction | None = None) -> ScenarioResult:
+                 log: LogFunction | None = None, fmi_c: bool = False) -> ScenarioResult:
     """Co-simulate ``scenario``, summarize it and (with ``out_dir``) write its files.
 
     Parameters
@@ -120,6 +120,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         Attached to the run besides the recorder (a progress bar, a writer).
     log : callable(instance, status, category, message), optional
         Receives the FMUs' log messages.
+    fmi_c : bool
+        Drive every FMU through its C interface, not the in-process fast
+        path for pythonfmu FMUs (:class:`~weldcosim.master.Master`).
 
     Returns
     -------
@@ -146,7 +149,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     if out_dir is not None:
         _make_dir(out_dir)
     master = Master(system, scenario.step, scheme=scenario.scheme, outputs=outputs,
-                    output_interval=record_interval(scenario), log=log)
+                    output_interval=record_interval(scenario), log=log, fmi_c=fmi_c)
     result = master.run(scenario.stop, observers=observers)
     df = result.data
     summary = {"scenario": scenario.name, "file": str(scenario.path), "step_s": scenario.step,

@@ -86,6 +86,7 @@ class RunningFMU:
         self.out_vals = (ctypes.c_double * n)()
         self.out_np = np.ctypeslib.as_array(self.out_vals) if n else np.zeros(0)
         self.prev_np = np.zeros(n)                  # outputs at the start of the macro step
+        self.prev_vals = self.prev_np               # the name the in-process units read it by
         self.index = {name: i for i, name in enumerate(self.real_out)}
         self.read_previously = False                # some input reads prev_np
 

@@ -1,0 +1,457 @@
+"""The fast path: a pythonfmu FMU hosted in this interpreter, without its C shim.
+
+A pythonfmu FMU's binary does nothing but import the FMU's own slave class
+from its ``resources/`` into the host's interpreter and forward every FMI
+call to it.  When the host is Python with the same pythonfmu, the master can
+do that itself: :class:`InProcessFMU` loads the slave class from the FMU's
+unpacked resources exactly as the shim does (``resources/`` on ``sys.path``,
+the module named in ``slavemodule.txt``, the deepest ``Fmi2Slave`` subclass
+defined there) and calls it with the shim's semantics — the same call
+sequence, the same Python values, ``do_step`` returning False is fmi2Discard,
+an exception is fmi2Fatal, the slave's log queue delivered after every call,
+FMU state through the slave's own ``_get_fmu_state`` / ``_set_fmu_state``.
+It offers the schemes the interface of :class:`~weldcosim.running.RunningFMU`
+(gather, push, step, pull, keep_previous, ...), so a run is bit-identical
+either way; it only skips the C calls and their argument conversions.
+
+Module isolation is the builder's: each build has its own module name
+(:mod:`weldcosim.build`), so two FMUs of one role from different builds load
+side by side, as they do through the shim.
+"""
+from __future__ import annotations
+
+import inspect
+import importlib
+import shutil
+import sys
+import zipfile
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from fmpy import extract
+
+from .running import FMI_STATUS, UnitCallError
+from .system import Connection, Instance
+
+__all__ = ["InProcessFMU", "hostable"]
+
+_CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+_FATAL = FMI_STATUS.index("fatal")
+_DISCARD = FMI_STATUS.index("discard")
+
+
+def _pythonfmu_version() -> str | None:
+    try:
+        import pythonfmu
+    except ImportError:        # pragma: no cover - a dependency of weldcosim
+        return None
+    return pythonfmu.__version__
+
+
+def hostable(inst: Instance) -> bool:
+    """True if ``inst`` is a pythonfmu FMU this interpreter can host in-process.
+
+    That is: written by the pythonfmu this interpreter has (its
+    ``generationTool``), with a ``resources/slavemodule.txt``.  Whether its
+    Python imports here is found out when it loads.
+
+    Parameters
+    ----------
+    inst : Instance
+        An instance of a system.
+
+    Returns
+    -------
+    bool
+    """
+    version = _pythonfmu_version()
+    if version is None or (inst.md.generationTool or "") != f"PythonFMU {version}":
+        return False
+    try:
+        with zipfile.ZipFile(inst.path) as z:
+            return "resources/slavemodule.txt" in z.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+def _slave_class(module: Any) -> type:
+    """The deepest Fmi2Slave subclass defined in ``module`` (what the shim instantiates)."""
+    from pythonfmu import Fmi2Slave
+    found = [c for _, c in inspect.getmembers(module, inspect.isclass)
+             if issubclass(c, Fmi2Slave) and c is not Fmi2Slave and c.__module__ == module.__name__]
+    if not found:
+        raise ImportError(f"module {module.__name__} defines no Fmi2Slave subclass")
+    return max(found, key=lambda c: len(c.__mro__))
+
+
+class InProcessFMU:
+    """One instance of a pythonfmu :class:`~weldcosim.system.Instance`, hosted in this interpreter.
+
+    Parameters
+    ----------
+    inst : Instance
+        The instance to load (see :func:`hostable`).
+    log : callable(instance, status, category, message)
+        Receives the slave's log messages (status by name, as in :data:`~weldcosim.running.FMI_STATUS`).
+
+    Raises
+    ------
+    ImportError
+        When the FMU's slave module does not import here (the master then takes the C interface).
+    """
+
+    def __init__(self, inst: Instance, log: Callable[[str, str, str, str], None]) -> None:
+        self.inst = inst
+        self.name = inst.name
+        self._log = log
+        self.unzip = extract(str(inst.path))
+        resources = Path(self.unzip) / "resources"
+        self.resources = str(resources)
+        try:
+            module_name = (resources / "slavemodule.txt").read_text().strip()
+            if self.resources not in sys.path:       # as the shim: the FMU's own modules import
+                sys.path.append(self.resources)
+            self.cls = _slave_class(importlib.import_module(module_name))
+        except BaseException:
+            self._forget_path()
+            shutil.rmtree(self.unzip, ignore_errors=True)
+            raise
+        self.fmu = self                      # the master's set-up calls go to this object
+        self.slave: Any = None
+        self.failed = False
+        self.fatal = False
+        self.instantiated = False
+        self.initialized = False
+        md = inst.md
+        outs = [v for v in md.modelVariables if v.causality == "output"]
+        self.real_out = [v.name for v in outs if v.type == "Real"]
+        self.other_out = [v for v in outs if v.type != "Real"]
+        self.out_n = len(self.real_out)
+        self.out_vals: list[float] = [0.0] * self.out_n
+        self.prev_vals: list[float] = list(self.out_vals)
+        self.index = {name: i for i, name in enumerate(self.real_out)}
+        self.read_previously = False
+        self.in_n = 0
+        self.in_vals: list[float] = []
+        self.in_conns: list[Connection] = []
+        self._in_names: list[str] = []
+        self._in_setters: list[Callable[[Any], None]] = []
+        self._plan: list[tuple[Any, str, int]] = []
+        self.in_src: list = []
+        self.other_in: list = []
+        self.other_prev: list = []
+        self.has_previous_other = False
+
+    # --- the arrays the sampler and keep_previous read ------------------------------
+    @property
+    def out_np(self) -> np.ndarray:
+        """The Real outputs as read by the last :meth:`pull` (a new array).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        return np.array(self.out_vals, dtype=float)
+
+    @property
+    def prev_np(self) -> np.ndarray:
+        """The Real outputs at the start of the macro step (a new array).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        return np.array(self.prev_vals, dtype=float)
+
+    # --- calling the slave with the shim's semantics -------------------------------------
+    def _flush_log(self) -> None:
+        queue = self.slave.log_queue
+        for m in queue:
+            status = int(m.status)
+            self._log(self.name, FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status),
+                      m.category or "", str(m.msg))
+        queue.clear()
+
+    def _fail(self, function: str, exc: BaseException) -> UnitCallError:
+        """An exception in the slave: fmi2Fatal, logged as the shim logs it."""
+        if self.slave is not None:
+            self._flush_log()
+        self._log(self.name, "fatal", "", f"Fatal py exception encountered: [{function}] "
+                                          f"{type(exc).__name__}: {exc}")
+        return UnitCallError(self, f"fmi2{function[0].upper()}{function[1:]}", _FATAL)
+
+    def _call(self, function: str, fn: Callable[..., Any], *args: Any) -> Any:
+        try:
+            value = fn(*args)
+        except Exception as exc:
+            raise self._fail(function, exc) from None
+        if self.slave.log_queue:
+            self._flush_log()
+        return value
+
+    # --- set-up (the master's phases) ------------------------------------------------
+    def instantiate(self) -> None:
+        """fmi2Instantiate: construct the slave as the shim does.
+
+        Raises
+        ------
+        UnitCallError
+            When the slave's constructor raises.
+        """
+        try:
+            self.slave = self.cls(instance_name=self.name, resources=self.resources, visible=False)
+        except Exception as exc:
+            raise self._fail("instantiate", exc) from None
+        self.instantiated = True
+        self._flush_log()
+        slave_vars = self.slave.vars
+        variables = self.inst.variables
+        self._getters = [slave_vars[variables[n].valueReference].getter for n in self.real_out]
+        self._in_setters = [self._setter(n) for n in self._in_names]
+
+    def setupExperiment(self, startTime: float = 0.0, stopTime: float | None = None) -> None:
+        """fmi2SetupExperiment (no tolerance).
+
+        Parameters
+        ----------
+        startTime : float
+            [s]
+        stopTime : float, optional
+            [s]
+        """
+        self._call("setupExperiment", self.slave.setup_experiment, float(startTime),
+                   None if stopTime is None else float(stopTime), None)
+
+    def enterInitializationMode(self) -> None:
+        """fmi2EnterInitializationMode."""
+        self._call("enterInitializationMode", self.slave.enter_initialization_mode)
+
+    def exitInitializationMode(self) -> None:
+        """fmi2ExitInitializationMode."""
+        self._call("exitInitializationMode", self.slave.exit_initialization_mode)
+
+    def _setter(self, name: str) -> Callable[[Any], None]:
+        var = self.slave.vars[self.inst.variables[name].valueReference]
+        setter = var.setter
+        if setter is None:
+            def refuse(value: Any) -> None:
+                raise TypeError(f"variable {name} cannot be set")
+            return refuse
+        return setter
+
+    def set_parameters(self) -> None:
+        """Set the instance's parameter values (as the shim passes them: Python float, int, bool, str).
+
+        Raises
+        ------
+        UnitCallError
+            When a setter raises.
+        """
+        for name, value in self.inst.parameters.items():
+            kind = self.inst.variables[name].type
+            self._call(f"set{kind}", self._setter(name), _CAST[kind](value))
+
+    def wire_inputs(self, conns: Sequence[Connection], running: dict[str, Any],
+                    reads_previous: Callable[[Connection], bool]) -> None:
+        """Prepare the copy of connected inputs.
+
+        Parameters
+        ----------
+        conns : sequence of Connection
+            The connections into this unit.
+        running : dict of str to unit
+            Every unit by name (the sources: this class or RunningFMU).
+        reads_previous : callable(Connection) -> bool
+            True if a connection delivers its source's start-of-step value.
+        """
+        variables = self.inst.variables
+        real = [c for c in conns if variables[c.dst_var].type == "Real"]
+        self.other_in = []
+        for c in conns:
+            kind = variables[c.dst_var].type
+            if kind != "Real":
+                src = running[c.src]
+                self.other_in.append((src, src.inst.variables[c.src_var].valueReference, c.dst_var, kind,
+                                      reads_previous(c)))
+        self.other_prev = [None] * len(self.other_in)
+        self.in_conns = real
+        self.in_n = len(real)
+        self.in_vals = [0.0] * self.in_n
+        self._in_names = [c.dst_var for c in real]
+        self.in_src = []
+        for c in real:
+            src, prev = running[c.src], reads_previous(c)
+            src.read_previously |= prev
+            self.in_src.append((src, src.index[c.src_var], prev))
+        # both kinds of unit keep the newest outputs in out_vals and the start-of-step ones in prev_vals
+        self._plan = [(src, "prev_vals" if prev else "out_vals", i) for src, i, prev in self.in_src]
+        self.has_previous_other = any(prev for *_, prev in self.other_in)
+
+    # --- the hot loop ---------------------------------------------------------------------
+    def keep_previous(self) -> None:
+        """Keep the outputs at the start of the macro step (:meth:`pull` makes a new list)."""
+        self.prev_vals = self.out_vals
+
+    def snapshot_other(self) -> None:
+        """Keep the start-of-step values of non-Real inputs that read the previous step."""
+        for j, (src, s_vr, _, kind, prev) in enumerate(self.other_in):
+            if prev:
+                self.other_prev[j] = src._get(kind, s_vr)
+
+    def gather(self) -> None:
+        """Copy the sources' Real outputs (newest or start-of-step) into the input list."""
+        # float(): a C-interface source keeps its previous outputs as numpy floats
+        self.in_vals = [float(getattr(src, kind)[i]) for src, kind, i in self._plan]
+
+    def push(self) -> None:
+        """Set the inputs through the slave's setters.
+
+        Raises
+        ------
+        UnitCallError
+            When a setter raises (fmi2Fatal).
+        """
+        try:
+            for setter, value in zip(self._in_setters, self.in_vals):
+                setter(value)
+        except Exception as exc:
+            raise self._fail("setReal", exc) from None
+        for j, (src, s_vr, dst, kind, prev) in enumerate(self.other_in):
+            value = self.other_prev[j] if prev else None
+            if value is None:
+                value = src._get(kind, s_vr)
+            self._call(f"set{kind}", self._setter(dst), _CAST[kind](value[0]))
+        if self.slave.log_queue:
+            self._flush_log()
+
+    def step(self, t: float, h: float) -> None:
+        """fmi2DoStep from t over h: False from the slave is fmi2Discard, an exception fmi2Fatal.
+
+        Parameters
+        ----------
+        t : float
+            Current communication point [s].
+        h : float
+            Communication step size [s].
+
+        Raises
+        ------
+        UnitCallError
+            When the slave refuses the step or raises.
+        """
+        try:
+            ok = self.slave.do_step(t, h)
+        except Exception as exc:
+            raise self._fail("doStep", exc) from None
+        if self.slave.log_queue:
+            self._flush_log()
+        if not ok:
+            raise UnitCallError(self, "fmi2DoStep", _DISCARD)
+
+    def pull(self) -> None:
+        """Read the Real outputs through the slave's getters (as floats, as fmi2GetReal returns them).
+
+        Raises
+        ------
+        UnitCallError
+            When a getter raises (fmi2Fatal).
+        """
+        try:
+            self.out_vals = [float(g()) for g in self._getters]
+        except Exception as exc:
+            raise self._fail("getReal", exc) from None
+        if self.slave.log_queue:
+            self._flush_log()
+
+    def _get(self, kind: str, vr: int) -> list:
+        var = self.slave.vars[vr]
+        return [self._call(f"get{kind}", lambda: _CAST[kind](var.getter()))]
+
+    def get_number(self, v: Any) -> float:
+        """A Boolean or Integer output as a float (for recording).
+
+        Parameters
+        ----------
+        v : fmpy.model_description.ScalarVariable
+            The output.
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        UnitCallError
+            When the getter raises.
+        """
+        return float(self._get(v.type, v.valueReference)[0])
+
+    # --- FMU state ------------------------------------------------------------------------
+    def get_state(self) -> Any:
+        """fmi2GetFMUstate: the slave's own state object.
+
+        Returns
+        -------
+        object
+            What the slave's ``_get_fmu_state`` returns.
+        """
+        return self._call("getFMUstate", self.slave._get_fmu_state)
+
+    def set_state(self, state: Any) -> None:
+        """fmi2SetFMUstate, then the outputs are read again.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`get_state` or :meth:`deserialize_state`.
+        """
+        self._call("setFMUstate", self.slave._set_fmu_state, state)
+        self.pull()
+
+    def serialize_state(self, state: Any) -> bytes:
+        """fmi2SerializeFMUstate.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`get_state`.
+
+        Returns
+        -------
+        bytes
+        """
+        return self._call("serializeFMUstate", self.slave._fmu_state_to_bytes, state)
+
+    def deserialize_state(self, blob: bytes) -> Any:
+        """fmi2DeSerializeFMUstate.
+
+        Parameters
+        ----------
+        blob : bytes
+            From :meth:`serialize_state`.
+
+        Returns
+        -------
+        object
+            A state for :meth:`set_state`.
+        """
+        return self._call("deSerializeFMUstate", self.slave._fmu_state_from_bytes, bytes(blob))
+
+    # --- tear-down --------------------------------------------------------------------------
+    def _forget_path(self) -> None:
+        if self.resources in sys.path:
+            sys.path.remove(self.resources)
+
+    def close(self) -> None:
+        """Terminate (if allowed), drop the slave, and remove the extracted files."""
+        try:
+            if self.instantiated and not self.fatal and self.initialized and not self.failed:
+                try:
+                    self._call("terminate", self.slave.terminate)
+                except UnitCallError:
+                    pass
+        finally:
+            self.slave = None
+            self._forget_path()
+            shutil.rmtree(self.unzip, ignore_errors=True)
