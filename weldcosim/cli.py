@@ -104,7 +104,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     s = _load(args.scenario, args)
     out = Path(args.out) if args.out else Path.cwd() / "runs" / s.name
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}")
-    res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name)])
+    res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name)], fmi_c=args.fmi_c)
     total = time.perf_counter() - t0
     loop = res.run.timings.loop
     timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
@@ -216,6 +216,8 @@ def parser() -> argparse.ArgumentParser:
                    help="override a key of the scenario, e.g. --set components.platform_controller.parameters."
                         "k_phi=0.4 (VALUE is read as a TOML value; repeatable)")
     r.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
+    r.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface (default: "
+                   "pythonfmu FMUs run in-process, same results, about 2.5x faster)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
                        description="Check the scenario file and validate every FMU with fmpy; print the step "

@@ -236,6 +236,57 @@ class RunningFMU:
         """
         return float(self._get(v.type, v.valueReference)[0])
 
+    # --- FMU state ------------------------------------------------------------------
+    def get_state(self) -> object:
+        """fmi2GetFMUstate.
+
+        Returns
+        -------
+        object
+            The FMU's state handle.
+        """
+        return self.fmu.getFMUstate()
+
+    def set_state(self, state: object) -> None:
+        """fmi2SetFMUstate, then the outputs are read again.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`get_state` or :meth:`deserialize_state`.
+        """
+        self.fmu.setFMUstate(state)
+        self.pull()
+
+    def serialize_state(self, state: object) -> bytes:
+        """fmi2SerializeFMUstate.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`get_state`.
+
+        Returns
+        -------
+        bytes
+        """
+        return bytes(self.fmu.serializeFMUstate(state))
+
+    def deserialize_state(self, blob: bytes) -> object:
+        """fmi2DeSerializeFMUstate.
+
+        Parameters
+        ----------
+        blob : bytes
+            From :meth:`serialize_state`.
+
+        Returns
+        -------
+        object
+            A state for :meth:`set_state`.
+        """
+        return self.fmu.deSerializeFMUstate(blob)
+
     # --- tear-down ------------------------------------------------------------------
     def close(self) -> None:
         """Terminate (if allowed) and free the instance, and remove the extracted files."""

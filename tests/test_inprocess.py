@@ -1,0 +1,176 @@
+"""The in-process fast path for pythonfmu FMUs gives what the C interface gives, bit for bit."""
+import textwrap
+
+import pytest
+from pythonfmu import FmuBuilder
+
+from weldcosim import scenario
+from weldcosim.build import build_fmu, built_module
+from weldcosim.inprocess import InProcessFMU
+from weldcosim.master import Execution, Master, Observer, System
+from weldcosim.paths import PACKAGE_DIR
+from weldcosim.running import RunningFMU
+from weldcosim.runner import run_scenario
+
+SHIPPED = sorted(p.stem for p in scenario.SCENARIO_DIR.glob("*.toml"))
+
+
+class Kinds(Observer):
+    """Which kind of unit drives each instance."""
+
+    def prepare(self, execution):
+        self.kinds = {u.name: type(u) for u in execution.units}
+
+
+def _csv(name, tmp_path, fmu_dir, fmi_c, stop=None):
+    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
+    if stop is not None:
+        s = s.with_overrides({"run.stop": min(stop, s.stop)})
+    kinds = Kinds()
+    out = tmp_path / f"{name}_{'c' if fmi_c else 'py'}"
+    res = run_scenario(s, out, fmu_dir=fmu_dir, figures=False, observers=[kinds], fmi_c=fmi_c,
+                       log=lambda *a: None)
+    return res, (out / "results.csv").read_bytes(), kinds.kinds
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_scenario_is_bit_identical_both_ways_over_its_first_seconds(name, tmp_path, fmu_dir):
+    fast, fast_csv, kinds = _csv(name, tmp_path, fmu_dir, fmi_c=False, stop=8.0)
+    slow, slow_csv, c_kinds = _csv(name, tmp_path, fmu_dir, fmi_c=True, stop=8.0)
+    assert set(kinds.values()) == {InProcessFMU} and set(c_kinds.values()) == {RunningFMU}
+    assert fast.run.status == slow.run.status and fast.run.steps == slow.run.steps > 0
+    assert fast_csv == slow_csv
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_scenario_is_bit_identical_both_ways_to_its_end(name, tmp_path, fmu_dir):
+    fast, fast_csv, _ = _csv(name, tmp_path, fmu_dir, fmi_c=False)
+    slow, slow_csv, _ = _csv(name, tmp_path, fmu_dir, fmi_c=True)
+    assert fast.run.status == slow.run.status and fast.run.steps == slow.run.steps
+    assert fast_csv == slow_csv
+
+
+def _system(fmus, params=None):
+    from weldcosim.contract import DEFAULT_CONNECTIONS, ROLES
+    s = System()
+    for role in ROLES:
+        s.add(role, fmus[role], (params or {}).get(role))
+    for a, av, b, bv, d in DEFAULT_CONNECTIONS:
+        s.connect(f"{a}.{av}", f"{b}.{bv}", delayed=d)
+    return s
+
+
+def test_a_refused_step_stops_both_ways_with_the_same_reason_and_rows(fmus):
+    # a measuring range below the start error: the sensor refuses the first step (fmi2Discard)
+    res = {c: Master(_system(fmus, {"sensor": {"range_max": 0.004}}), 0.01, log=lambda *a: None, fmi_c=c).run(2.0)
+           for c in (False, True)}
+    for r in res.values():
+        assert r.status == "stopped" and r.instance == "sensor" and "seam lost" in r.reason
+    assert res[False].reason == res[True].reason and res[False].steps == res[True].steps == 0
+    assert res[False].data.equals(res[True].data)
+    assert [m for m in res[False].messages] == [m for m in res[True].messages]
+
+
+def test_a_bad_parameter_is_reported_the_same_both_ways(fmus):
+    res = {c: Master(_system(fmus, {"platform_controller": {"mode": "bogus"}}), 0.01, log=lambda *a: None,
+                     fmi_c=c).run(1.0) for c in (False, True)}
+    assert not res[False].completed and "parameter mode" in res[False].reason
+    assert res[False].reason.split(" (")[0] == res[True].reason.split(" (")[0]
+    # the FMU's own message, then the host's fatal line (whose wording is the host's)
+    fast_msgs = [m for m in res[False].messages if m[1] != "fatal"]
+    assert fast_msgs == [m for m in res[True].messages if m[1] != "fatal"]
+    assert any(m[1] == "fatal" for m in res[False].messages)
+
+
+def _rewound(fmus, fmi_c):
+    """Outputs of steps 11-15, then again after restoring every FMU's state of step 10."""
+    master = Master(_system(fmus), 0.01, log=lambda *a: None, fmi_c=fmi_c)
+    ex = Execution(master, 0.0, 1.0, [])
+    try:
+        ex.load()
+        ex.instantiate()
+        ex.initialize()
+        step = master.scheme.stepper(ex.units)
+        for k in range(10):
+            step(0.01 * k, 0.01)
+        saved = [u.serialize_state(u.get_state()) for u in ex.units]
+        runs = []
+        for _ in range(2):
+            rows = []
+            for k in range(10, 15):
+                step(0.01 * k, 0.01)
+                rows.append([list(u.out_np) for u in ex.units])
+            runs.append(rows)
+            for u, blob in zip(ex.units, saved):
+                u.set_state(u.deserialize_state(blob))
+        return runs
+    finally:
+        ex.finish()
+
+
+def test_fmu_state_restores_a_step_in_process_as_through_the_c_interface(fmus):
+    fast, c = _rewound(fmus, False), _rewound(fmus, True)
+    assert fast[0] == fast[1] and c[0] == c[1]
+    assert fast == c
+
+
+TOY = '''
+from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real
+
+
+class Boom(Fmi2Slave):
+    """y = t; raises in the third step."""
+
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        self.y = 0.0
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.exact, start=0.0))
+
+    def do_step(self, t, h):
+        self.log(f"step at {t:.2f}")
+        if t > 0.015:
+            raise RuntimeError("boom")
+        self.y = t + h
+        return True
+'''
+
+
+def test_an_exception_in_the_slave_is_fatal_both_ways(tmp_path):
+    script = tmp_path / "boom_toy_fmu.py"
+    script.write_text(textwrap.dedent(TOY))
+    path = FmuBuilder.build_FMU(script, dest=tmp_path, needsExecutionTool=False)
+    res = {}
+    for c in (False, True):
+        s = System()
+        s.add("boom", path)
+        res[c] = Master(s, 0.01, log=lambda *a: None, fmi_c=c).run(0.05)
+    for r in res.values():
+        assert r.status == "stopped" and r.instance == "boom" and "returned fatal" in r.reason
+        assert r.steps == 2 and list(r.data["boom.y"]) == [0.0, 0.01, 0.02]
+    assert [m for m in res[False].messages if m[1] == "ok"] == [m for m in res[True].messages if m[1] == "ok"]
+    assert "boom" in res[False].messages[-1][3]      # the fast path names the exception
+
+
+def test_two_builds_of_one_role_run_side_by_side_in_process(tmp_path, fmus):
+    laws = tmp_path / "laws"
+    import shutil
+    shutil.copytree(PACKAGE_DIR / "laws", laws)
+    src = (laws / "tracking.py").read_text()
+    changed = src.replace("v_E = v_R * math.cos(e_3) + k_1 * e_1", "v_E = 2.0 * (v_R * math.cos(e_3) + k_1 * e_1)")
+    assert changed != src
+    (laws / "tracking.py").write_text(changed)
+    variant, _ = build_fmu("manipulator_controller", tmp_path / "variant", laws_dir=laws)
+    assert built_module(variant) != built_module(fmus["manipulator_controller"])
+    s = _system(fmus)
+    s.add("variant", variant)
+    for v in ("e_1", "e_2", "e_3", "v_R", "omega_R"):
+        s.connect(f"sensor.{v}", f"variant.{v}")
+    for v in ("theta_1", "theta_2", "theta_3", "v_P", "omega_P"):
+        s.connect(f"plant.{v}", f"variant.{v}")
+    kinds = Kinds()
+    df = Master(s, 0.01, log=lambda *a: None).run(0.5, observers=[kinds]).raise_for_status().data
+    assert kinds.kinds["variant"] is InProcessFMU and kinds.kinds["manipulator_controller"] is InProcessFMU
+    one, two = df["manipulator_controller.v_E"].iloc[1:], df["variant.v_E"].iloc[1:]
+    assert (two - 2 * one).abs().max() < 1e-12 and one.abs().min() > 0
