@@ -231,6 +231,8 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--out", metavar="DIR", help=f"output directory {default_fmus}")
     b.add_argument("--force", action="store_true", help="rebuild even the FMUs that are up to date")
     b.set_defaults(func=cmd_build)
+    from . import sweep
+    sweep.add_parser(sub)
     return ap
 
 

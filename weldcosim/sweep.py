@@ -1,0 +1,668 @@
+"""Sweeps: many runs of one scenario with overrides, each in its own process.
+
+A sweep file (TOML, ``docs/scenarios.md`` "Sweeps") names a base scenario,
+fixed overrides and what varies::
+
+    base = "../paper_case1.toml"     # relative to the sweep file, or a shipped scenario's name
+    [set]                            # applied to every run (dotted keys, as --set)
+    "run.stop" = 20.0
+    [grid]                           # every combination of these values
+    "run.step" = [0.001, 0.002, 0.005]
+    [[runs]]                         # and/or explicit runs (each combined with the grid)
+    "components.platform_controller.parameters.k_phi" = 0.4
+    [random]                         # and/or seeded random samples
+    samples = 8
+    seed = 1
+    uniform = { "components.manipulator_controller.parameters.k_1" = [2.0, 8.0] }
+
+Any key a scenario holds can vary, ``base`` too (to sweep several
+scenarios).  Every run goes through :meth:`Scenario.with_overrides
+<weldcosim.scenario.Scenario.with_overrides>` in a fresh Python process that
+loads its own FMUs; ``DIR/runs/<id>/`` gets its ``results.csv``,
+``summary.json`` and ``run.json`` (the row of the table), written only once
+the run is over — so a sweep started again skips the runs already done, and
+a run that failed (its scenario is wrong, it stopped early, its process
+died) is a row of ``DIR/sweep.csv`` that says why, not the end of the sweep.
+
+Engines: ``local`` (a pool of ``workers`` processes, default every core) and
+``dask`` (a ``distributed`` cluster at ``scheduler``, or a LocalCluster):
+each task starts the same worker process on a Dask worker, which needs
+weldcosim installed and builds the built-in FMUs itself; the files of a run
+are written into ``DIR`` by the worker, so on a cluster of several machines
+``DIR`` (and the scenario files) must be on a filesystem they share.
+
+A ``[compare]`` table adds each run's torch-path difference from the finest
+run of its group (the step-size study, ``scenarios/sweeps/step_study.toml``).
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+import time
+import tomllib
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence, TextIO
+
+__all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "compare_paths", "add_parser",
+           "cmd_sweep", "ENGINES"]
+
+ENGINES = ("local", "dask")
+"""Where the runs of a sweep execute."""
+
+_DONE = ("completed", "stopped", "error")      # a run in one of these states is not redone
+_TOP_KEYS = {"name", "description", "base", "set", "grid", "runs", "random", "compare"}
+
+
+@dataclass
+class SweepRun:
+    """One run of a sweep.
+
+    Attributes
+    ----------
+    id : str
+        Its directory under ``DIR/runs/`` (``"007"``).
+    base : Path
+        The scenario file.
+    overrides : dict
+        Dotted keys and values, the fixed ones included.
+    varied : dict
+        The keys that vary across the sweep, with this run's values (``base`` among them if it varies).
+    """
+    id: str
+    base: Path
+    overrides: dict
+    varied: dict
+
+
+@dataclass
+class Sweep:
+    """A sweep file, read and expanded into runs.
+
+    Attributes
+    ----------
+    name : str
+    path : Path
+        The sweep file.
+    runs : list of SweepRun
+    compare : dict or None
+        The ``[compare]`` table (``by``: the key whose smallest value is the reference run).
+    """
+    name: str
+    path: Path
+    runs: list[SweepRun] = field(default_factory=list)
+    compare: dict | None = None
+
+
+def _error(path: Path, key: str, expected: str, found: Any) -> Exception:
+    from .scenario import ScenarioError
+    return ScenarioError(f"{path}: {key}: expected {expected}, found {found!r}")
+
+
+def _flatten(table: dict, prefix: str = "") -> dict:
+    """Nested TOML tables to dotted keys (``run.step = 1`` and ``"run.step" = 1`` are the same)."""
+    out = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v and key != "base":
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _base_path(value: Any, path: Path, key: str) -> Path:
+    from .paths import SCENARIO_DIR
+    if not isinstance(value, str) or not value:
+        raise _error(path, key, "a scenario file (relative to the sweep file) or a shipped scenario's name", value)
+    p = (path.parent / value).resolve()
+    if p.is_file():
+        return p
+    shipped = Path(SCENARIO_DIR) / f"{value}.toml"
+    if shipped.is_file():
+        return shipped
+    raise _error(path, key, "an existing scenario file (relative to the sweep file) or a shipped scenario's name",
+                 value)
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read a sweep file and expand it into its runs (the scenarios are checked when they run).
+
+    Parameters
+    ----------
+    path : str or Path
+        The sweep TOML file.
+
+    Returns
+    -------
+    Sweep
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file and key: not TOML, an unknown table, no base, a grid
+        value that is not a non-empty list, random samples without ranges.
+    """
+    from .scenario import ScenarioError
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the sweep file ({exc.strerror or exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        raise _error(path, unknown[0], f"one of {', '.join(sorted(_TOP_KEYS))}", unknown[0])
+    name = data.get("name", path.stem)
+    if "base" not in data:
+        raise _error(path, "base", "the scenario the runs start from", None)
+    fixed = _flatten(_subtable(data, "set", path))
+    lists: list[list[dict]] = []
+    grid = _flatten(_subtable(data, "grid", path))
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise _error(path, f"grid.{key}", "a non-empty list of values", values)
+    if grid:
+        lists.append([dict(zip(grid, combo)) for combo in itertools.product(*grid.values())])
+    if "runs" in data:
+        runs = data["runs"]
+        if not isinstance(runs, list) or not runs or not all(isinstance(r, dict) for r in runs):
+            raise _error(path, "runs", "a list of tables ([[runs]])", runs)
+        lists.append([_flatten(r) for r in runs])
+    if "random" in data:
+        lists.append(_samples(_subtable(data, "random", path), path))
+    combos = [{}] if not lists else [
+        {k: v for part in parts for k, v in part.items()} for parts in itertools.product(*lists)]
+    varying = list(dict.fromkeys(k for c in combos for k in c))
+    sweep = Sweep(str(name), path)
+    compare = data.get("compare")
+    if compare is not None:
+        if not isinstance(compare, dict) or not isinstance(compare.get("by"), str) or compare["by"] not in varying:
+            raise _error(path, "compare.by", f"one of the keys that vary ({', '.join(varying) or 'none'})",
+                         None if not isinstance(compare, dict) else compare.get("by"))
+        sweep.compare = compare
+    width = max(3, len(str(len(combos) - 1)))
+    for i, combo in enumerate(combos):
+        over = {**fixed, **combo}
+        base = _base_path(over.pop("base", data["base"]), path, "base")
+        sweep.runs.append(SweepRun(f"{i:0{width}d}", base, over,
+                                   {k: combo.get(k, fixed.get(k, data["base"] if k == "base" else None))
+                                    for k in varying}))
+    return sweep
+
+
+def _subtable(data: dict, key: str, path: Path) -> dict:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise _error(path, key, "a table", value)
+    return value
+
+
+def _samples(table: dict, path: Path) -> list[dict]:
+    """``samples`` seeded draws: ``uniform`` keys from [lo, hi], ``choice`` keys from a list."""
+    n, seed = table.get("samples"), table.get("seed", 0)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise _error(path, "random.samples", "a positive whole number of samples", n)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise _error(path, "random.seed", "a whole number", seed)
+    uniform, choice = _flatten(table.get("uniform", {})), _flatten(table.get("choice", {}))
+    extra = sorted(set(table) - {"samples", "seed", "uniform", "choice"})
+    if extra:
+        raise _error(path, f"random.{extra[0]}", "samples, seed, uniform or choice", extra[0])
+    if not uniform and not choice:
+        raise _error(path, "random", "a uniform or choice table of keys to draw", table)
+    for key, r in uniform.items():
+        if not (isinstance(r, list) and len(r) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                             for x in r) and r[0] <= r[1]):
+            raise _error(path, f"random.uniform.{key}", "[low, high] numbers", r)
+    for key, r in choice.items():
+        if not isinstance(r, list) or not r:
+            raise _error(path, f"random.choice.{key}", "a non-empty list", r)
+    rng = random.Random(seed)
+    out = []
+    for _ in range(n):
+        draw = {k: rng.uniform(*r) for k, r in uniform.items()}
+        draw.update({k: rng.choice(r) for k, r in choice.items()})
+        out.append(draw)
+    return out
+
+
+# --- one run, in its own process ------------------------------------------------------------
+def execute(spec: dict) -> dict:
+    """Run one sweep run in a new Python process and return its row (what the engines call).
+
+    Parameters
+    ----------
+    spec : dict
+        ``base`` (scenario file), ``overrides``, ``varied``, ``id``, ``out``
+        (the run's directory), ``fmu_dir`` (or None) and ``fmi_c``.
+
+    Returns
+    -------
+    dict
+        The row: ``run``, the varied keys, ``status``, ``reason``,
+        ``wall_s`` and the summary's figures (flattened, dotted names).
+    """
+    out = Path(spec["out"])
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "spec.json").write_text(json.dumps(spec, indent=1, default=str) + "\n")
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run([sys.executable, "-m", "weldcosim.sweep", str(out / "spec.json")],
+                              capture_output=True, text=True)
+    except OSError as exc:
+        return _row(spec, "error", f"cannot start the run's process: {exc}", time.perf_counter() - t0)
+    done = out / "run.json"
+    if done.is_file():
+        return json.loads(done.read_text())
+    tail = [line for line in (proc.stderr or "").strip().splitlines() if line.strip()]
+    why = tail[-1] if tail else f"the run's process ended with status {proc.returncode} and wrote no result"
+    row = _row(spec, "error" if proc.returncode not in (-2, 130) else "interrupted", why,
+               time.perf_counter() - t0)
+    if row["status"] == "error":
+        _write_json(done, row)
+    return row
+
+
+def _row(spec: dict, status: str, reason: str | None, wall: float, summary: dict | None = None) -> dict:
+    row = {"run": spec["id"], **{k: _cell(v) for k, v in spec["varied"].items()}, "status": status,
+           "reason": reason, "wall_s": round(wall, 3)}
+    for k, v in _flatten(summary or {}).items():
+        if k in ("scenario", "file", "completed", "stopped.reason", "stopped.instance", "stopped.status") \
+                or k.startswith("fmu_messages") or k.startswith("seam_fit"):
+            continue
+        if isinstance(v, (int, float, bool, str)) or v is None:
+            row[k] = v
+    return row
+
+
+def _cell(value: Any) -> Any:
+    return value if isinstance(value, (int, float, str, bool)) or value is None else json.dumps(value)
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=str) + "\n")
+    os.replace(tmp, path)
+
+
+def _worker(spec_path: str) -> int:
+    """The body of a run's process: load, override, run, write the files, then ``run.json``."""
+    from .runner import run_scenario
+    from .scenario import ScenarioError, load
+    spec = json.loads(Path(spec_path).read_text())
+    out = Path(spec["out"])
+    t0 = time.perf_counter()
+    try:
+        s = load(spec["base"]).with_overrides(spec["overrides"])
+        res = run_scenario(s, out, fmu_dir=spec.get("fmu_dir"), figures=False, fmi_c=spec.get("fmi_c", False),
+                           log=lambda *a: None)
+    except KeyboardInterrupt:
+        return 130
+    except ScenarioError as exc:
+        _write_json(out / "run.json", _row(spec, "error", str(exc), time.perf_counter() - t0))
+        return 0
+    status = res.run.status
+    if status == "interrupted":
+        return 130
+    _write_json(out / "run.json", _row(spec, status, res.run.reason, time.perf_counter() - t0, res.summary))
+    return 0
+
+
+# --- the sweep ------------------------------------------------------------------------------
+def _specs(sweep: Sweep, out: Path, fmu_dir: str | None, fmi_c: bool) -> list[dict]:
+    return [{"id": r.id, "base": str(r.base), "overrides": r.overrides, "varied": r.varied,
+             "out": str((out / "runs" / r.id).resolve()), "fmu_dir": fmu_dir, "fmi_c": fmi_c} for r in sweep.runs]
+
+
+def _finished(spec: dict) -> dict | None:
+    """The row of a run done before with the same overrides (a resumed sweep skips it)."""
+    out = Path(spec["out"])
+    try:
+        row = json.loads((out / "run.json").read_text())
+        old = json.loads((out / "spec.json").read_text())
+    except (OSError, ValueError):
+        return None
+    same = old.get("base") == spec["base"] and old.get("overrides") == json.loads(json.dumps(spec["overrides"]))
+    return row if same and row.get("status") in _DONE else None
+
+
+def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None, engine: str = "local",
+              scheduler: str | None = None, fmu_dir: str | Path | None = None, fmi_c: bool = False,
+              stream: TextIO | None = None) -> "Any":
+    """Run every run of ``sweep`` not already done in ``out_dir``; write ``sweep.csv`` and ``sweep.png``.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        From :func:`load_sweep`.
+    out_dir : str or Path
+        ``DIR``: ``runs/<id>/`` per run, ``sweep.csv``, ``sweep.png``.
+    workers : int, optional
+        Runs at a time (default: every core; with a Dask scheduler, its workers decide).
+    engine : str
+        ``"local"`` or ``"dask"``.
+    scheduler : str, optional
+        A Dask scheduler's address (``tcp://host:8786``); without it ``dask`` starts a LocalCluster.
+    fmu_dir : str or Path, optional
+        Where the built-in FMUs are (default :func:`weldcosim.paths.default_fmu_dir`; on a Dask
+        cluster each worker's own default).
+    fmi_c : bool
+        Drive the FMUs through their C interface.
+    stream : file, optional
+        Progress (default ``sys.stderr``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run, in run order (also written to ``sweep.csv``).
+
+    Raises
+    ------
+    ValueError
+        For an unknown engine or a worker count below 1.
+    KeyboardInterrupt
+        After writing the table of the runs done so far.
+    """
+    import pandas as pd
+    if engine not in ENGINES:
+        raise ValueError(f"engine: expected one of {', '.join(ENGINES)}, found {engine!r}")
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise ValueError(f"workers: expected at least 1, found {workers}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if fmu_dir is None and not (engine == "dask" and scheduler):
+        from .build import build_all
+        from .paths import default_fmu_dir
+        fmu_dir = default_fmu_dir()
+        build_all(fmu_dir, log=None)        # once here, not in every process at the same time
+    specs = _specs(sweep, out, str(fmu_dir) if fmu_dir else None, fmi_c)
+    rows: dict[str, dict] = {}
+    todo = []
+    for spec in specs:
+        row = _finished(spec)
+        if row is None:
+            todo.append(spec)
+        else:
+            rows[spec["id"]] = row
+    bar = _Progress(len(specs), len(rows), stream or sys.stderr, sweep.name)
+    try:
+        if todo:
+            runner = _run_local if engine == "local" else _run_dask
+            for row in runner(todo, workers, scheduler):
+                rows[row["run"]] = row
+                bar.update(row)
+    except KeyboardInterrupt:
+        _table(sweep, specs, rows, out)
+        bar.write(f"interrupted: {len(rows)} of {len(specs)} runs done; the same command resumes the sweep")
+        raise
+    finally:
+        bar.close()
+    return _table(sweep, specs, rows, out, figure=True)
+
+
+def _run_local(specs: list[dict], workers: int, scheduler: str | None):
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(execute, s) for s in specs]
+        try:
+            for f in as_completed(futures):
+                yield f.result()
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+
+
+def _run_dask(specs: list[dict], workers: int, scheduler: str | None):
+    try:
+        from distributed import Client, LocalCluster, as_completed as dask_completed
+    except ImportError:
+        raise ValueError("engine dask: needs the 'distributed' package (pip install 'weldcosim[dask]')") from None
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        futures = client.map(execute, specs, pure=False)
+        for f in dask_completed(futures):
+            yield f.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+class _Progress:
+    def __init__(self, total: int, done: int, stream: TextIO, label: str) -> None:
+        self.total, self.done, self.failed, self.stream, self.label = total, done, 0, stream, label
+        self.t0 = time.perf_counter()
+        self.tty = stream.isatty()
+        self.write(f"{label}: {total} runs, {done} already done" if done else f"{label}: {total} runs")
+
+    def update(self, row: dict) -> None:
+        self.done += 1
+        self.failed += row.get("status") != "completed"
+        el = time.perf_counter() - self.t0
+        n = int(30 * self.done / max(1, self.total))
+        line = (f"{self.label} [{'#' * n}{'.' * (30 - n)}] {self.done}/{self.total} runs"
+                f"{f', {self.failed} not completed' if self.failed else ''}, {el:.1f} s")
+        if self.tty:
+            self.stream.write("\r" + line)
+        else:
+            self.stream.write(f"{line}  (run {row['run']}: {row.get('status')})\n")
+        self.stream.flush()
+
+    def write(self, text: str) -> None:
+        if self.tty:
+            self.stream.write("\n")
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _keys(sweep: Sweep) -> list[str]:
+    return list(sweep.runs[0].varied) if sweep.runs else []
+
+
+def _table(sweep: Sweep, specs: list[dict], rows: dict, out: Path, figure: bool = False) -> Any:
+    import pandas as pd
+    df = pd.DataFrame([rows[s["id"]] for s in specs if s["id"] in rows])
+    if sweep.compare is not None and len(df):
+        df = compare_paths(df, out, sweep.compare["by"], _keys(sweep))
+    df.to_csv(out / "sweep.csv", index=False)
+    if figure and len(df):
+        try:
+            _figure(df, sweep, out)
+        except Exception as exc:      # a figure is not worth losing the table for
+            print(f"warning: no sweep figure: {exc}", file=sys.stderr)
+    return df
+
+
+def compare_paths(df: Any, out_dir: str | Path, by: str, keys: Sequence[str]) -> Any:
+    """Add each run's torch-path difference from the run with the smallest ``by`` in its group.
+
+    A group is the runs that agree on every varied key but ``by``.  The
+    difference is the largest distance between the two torch positions
+    (x_E, y_E) at the times both recorded.  ``stable`` says whether a run
+    completed; ``stability_limit`` is, per group, the largest ``by`` up to
+    which every run completed.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The sweep's table (columns ``run``, ``status``, the varied keys).
+    out_dir : str or Path
+        The sweep's directory (``runs/<id>/results.csv``).
+    by : str
+        The varied key (``"run.step"``).
+    keys : sequence of str
+        Every varied key (the groups are the runs that agree on all but ``by``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``df`` with columns ``torch_path_diff_m``, ``reference_run``, ``stable``, ``stability_limit``.
+    """
+    import numpy as np
+    import pandas as pd
+    df = df.copy()
+    varied = [c for c in keys if c != by and c in df.columns]
+    df["torch_path_diff_m"] = np.nan
+    df["reference_run"] = None
+    df["stable"] = df["status"] == "completed"
+    df["stability_limit"] = np.nan
+    groups = df.groupby(varied, dropna=False, sort=False) if varied else [(None, df)]
+    for _, g in groups:
+        g = g.sort_values(by)
+        ref_row = g.iloc[0]
+        ref = _torch(out_dir, ref_row["run"])
+        limit = np.nan
+        for _, r in g.iterrows():
+            if r["status"] != "completed":
+                break
+            limit = r[by]
+        df.loc[g.index, "stability_limit"] = limit
+        df.loc[g.index, "reference_run"] = ref_row["run"]
+        if ref is None:
+            continue
+        for i, r in g.iterrows():
+            mine = _torch(out_dir, r["run"])
+            if mine is None:
+                continue
+            both = ref.join(mine, how="inner", lsuffix="_ref")
+            if len(both):
+                d = np.hypot(both["x_E"] - both["x_E_ref"], both["y_E"] - both["y_E_ref"])
+                df.loc[i, "torch_path_diff_m"] = float(d.max())
+    return df
+
+
+def _torch(out_dir: str | Path, run: str) -> Any:
+    import pandas as pd
+    path = Path(out_dir) / "runs" / str(run) / "results.csv"
+    if not path.is_file():
+        return None
+    df = pd.read_csv(path, usecols=["time", "plant.x_E", "plant.y_E"])
+    df.index = (df.pop("time") * 1e6).round().astype("int64")      # µs: the same instant in both runs
+    return df.rename(columns={"plant.x_E": "x_E", "plant.y_E": "y_E"})
+
+
+def _figure(df: Any, sweep: Sweep, out: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    if sweep.compare is not None and "torch_path_diff_m" in df:
+        by = sweep.compare["by"]
+        others = [c for c in _keys(sweep) if c != by and c in df and df[c].nunique() > 1]
+        for key, g in (df.groupby(others, sort=False) if others else [(sweep.name, df)]):
+            label = key if isinstance(key, str) else ", ".join(map(str, key if isinstance(key, tuple) else [key]))
+            label = Path(label).stem if label.endswith(".toml") else label
+            g = g.sort_values(by)
+            ok = g[g["stable"] & (g["torch_path_diff_m"] > 0)]
+            line, = ax.loglog(ok[by], ok["torch_path_diff_m"], "o-", label=label)
+            bad = g[~g["stable"]]
+            if len(bad):
+                ax.axvline(bad[by].min(), color=line.get_color(), ls=":", lw=1)
+        ax.set_xlabel(f"{by} [s]")
+        ax.set_ylabel("torch path: max distance from the finest run [m]")
+        ax.set_title(f"{sweep.name}: error against step (dotted: first step that did not complete)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+    else:
+        metric = "distance_R_E_after_10s_m.max" if "distance_R_E_after_10s_m.max" in df else None
+        x = range(len(df))
+        if metric:
+            ax.bar(x, df[metric].fillna(0.0), color=["C0" if s == "completed" else "C3" for s in df["status"]])
+            ax.set_ylabel("|R-E| after 10 s, max [m]")
+        ax.set_xticks(list(x), df["run"], rotation=90)
+        ax.set_xlabel("run (red: did not complete)")
+        ax.set_title(f"{sweep.name}: {len(df)} runs")
+    fig.tight_layout()
+    fig.savefig(out / "sweep.png", dpi=120)
+    plt.close(fig)
+
+
+# --- the command ------------------------------------------------------------------------------
+def add_parser(sub: Any) -> None:
+    """Register ``weldcosim sweep`` on the command line's subparsers.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of ``weldcosim``.
+    """
+    p = sub.add_parser("sweep", help="run many variations of a scenario, each in its own process",
+                       description="Run a sweep file's runs (docs/scenarios.md, Sweeps); an interrupted sweep "
+                                   "resumes where it stopped.")
+    p.add_argument("sweep", help="sweep TOML file")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: runs/<sweep name>/)")
+    p.add_argument("--workers", type=int, metavar="N", help="runs at a time (default: every core)")
+    p.add_argument("--engine", choices=ENGINES, default="local", help="local processes or a Dask cluster")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default with --engine dask: "
+                                                           "a LocalCluster of --workers processes)")
+    p.add_argument("--fmu-dir", metavar="DIR", help="where the built-in FMUs are built and looked up")
+    p.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface")
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``weldcosim sweep``: run a sweep and print where its table is.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``sweep`` options.
+
+    Returns
+    -------
+    int
+        0 every run completed, 1 some did not, 130 interrupted.
+
+    Raises
+    ------
+    ScenarioError
+        For a wrong sweep file (:func:`weldcosim.cli.main` prints it).
+    """
+    from .scenario import ScenarioError
+    sweep = load_sweep(args.sweep)
+    if args.scheduler and args.engine != "dask":
+        raise ScenarioError("--scheduler: only with --engine dask")
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError(f"--workers: expected at least 1, found {args.workers}")
+    out = Path(args.out) if args.out else Path.cwd() / "runs" / sweep.name
+    try:
+        df = run_sweep(sweep, out, args.workers, args.engine, args.scheduler, args.fmu_dir, args.fmi_c)
+    except KeyboardInterrupt:
+        return 130
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    bad = df[df["status"] != "completed"]
+    for _, r in bad.iterrows():
+        print(f"run {r['run']}: {r['status']}: {r['reason']}", file=sys.stderr)
+    if "stability_limit" in df:
+        by = sweep.compare["by"]
+        for key, g in df.groupby("reference_run", sort=False):
+            limit = g["stability_limit"].iloc[0]
+            print(f"runs {', '.join(map(str, g['run']))}: " + (f"every run completed up to {by} = {limit:g}"
+                  if limit == limit else f"none completed at the smallest {by}"))
+    print(f"{len(df)} runs, {len(bad)} not completed: {out / 'sweep.csv'}")
+    return 0 if bad.empty else 1
+
+
+if __name__ == "__main__":
+    sys.exit(_worker(sys.argv[1]))
