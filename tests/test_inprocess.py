@@ -44,11 +44,13 @@ def test_every_shipped_scenario_is_bit_identical_both_ways_over_its_first_second
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", SHIPPED)
-def test_every_shipped_scenario_is_bit_identical_both_ways_to_its_end(name, tmp_path, fmu_dir):
-    fast, fast_csv, _ = _csv(name, tmp_path, fmu_dir, fmi_c=False)
-    slow, slow_csv, _ = _csv(name, tmp_path, fmu_dir, fmi_c=True)
+def test_every_shipped_scenario_is_bit_identical_both_ways_to_its_end(name, fmu_dir, shipped_run):
+    # the in-process side is the session's shared run (the acceptance tests use it too)
+    fast = shipped_run(name)
+    slow = run_scenario(scenario.load(scenario.SCENARIO_DIR / f"{name}.toml"), fmu_dir=fmu_dir, figures=False,
+                        fmi_c=True, log=lambda *a: None)
     assert fast.run.status == slow.run.status and fast.run.steps == slow.run.steps
-    assert fast_csv == slow_csv
+    assert fast.data.equals(slow.data)      # the same frame: the same results.csv
 
 
 def _system(fmus, params=None):
