@@ -176,3 +176,25 @@ def test_two_builds_of_one_role_run_side_by_side_in_process(tmp_path, fmus):
     assert kinds.kinds["variant"] is InProcessFMU and kinds.kinds["manipulator_controller"] is InProcessFMU
     one, two = df["manipulator_controller.v_E"].iloc[1:], df["variant.v_E"].iloc[1:]
     assert (two - 2 * one).abs().max() < 1e-12 and one.abs().min() > 0
+
+
+def _not_pythonfmu(src, dst):
+    """A copy of ``src`` whose model description names another tool: the master takes its C interface."""
+    import zipfile
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'generationTool="PythonFMU', b'generationTool="Other')
+            zout.writestr(item, data)
+    return dst
+
+
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+def test_in_process_and_c_interface_units_mix_in_one_run(fmus, tmp_path, scheme):
+    mixed = dict(fmus, plant=_not_pythonfmu(fmus["plant"], tmp_path / "Plant.fmu"))
+    kinds = Kinds()
+    a = Master(_system(mixed), 0.01, scheme=scheme, log=lambda *a: None).run(2.0, observers=[kinds])
+    assert kinds.kinds["plant"] is RunningFMU and kinds.kinds["sensor"] is InProcessFMU
+    b = Master(_system(fmus), 0.01, scheme=scheme, log=lambda *a: None, fmi_c=True).run(2.0)
+    assert a.completed and b.completed and a.data.equals(b.data)

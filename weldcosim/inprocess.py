@@ -138,6 +138,7 @@ class InProcessFMU:
         self._in_names: list[str] = []
         self._in_setters: list[Callable[[Any], None]] = []
         self._plan: list[tuple[Any, str, int]] = []
+        self._wire: list[tuple[Callable[[Any], None], Any, str, int]] = []
         self.in_src: list = []
         self.other_in: list = []
         self.other_prev: list = []
@@ -209,6 +210,9 @@ class InProcessFMU:
         variables = self.inst.variables
         self._getters = [slave_vars[variables[n].valueReference].getter for n in self.real_out]
         self._in_setters = [self._setter(n) for n in self._in_names]
+        # a C-interface source keeps its start-of-step outputs in a numpy array: .tolist() gives floats
+        self._wire = [(setter, src, "prev_list" if kind == "prev_vals" and not isinstance(src, InProcessFMU)
+                       else kind, i) for setter, (src, kind, i) in zip(self._in_setters, self._plan)]
 
     def setupExperiment(self, startTime: float = 0.0, stopTime: float | None = None) -> None:
         """fmi2SetupExperiment (no tolerance).
@@ -304,6 +308,24 @@ class InProcessFMU:
         # float(): a C-interface source keeps its previous outputs as numpy floats
         self.in_vals = [float(getattr(src, kind)[i]) for src, kind, i in self._plan]
 
+    def exchange(self) -> None:
+        """:meth:`gather` and :meth:`push` in one pass: each source's output straight into its setter.
+
+        Raises
+        ------
+        UnitCallError
+            When a setter raises (fmi2Fatal).
+        """
+        try:
+            for setter, src, kind, i in self._wire:
+                setter(getattr(src, kind)[i])
+        except Exception as exc:
+            raise self._fail("setReal", exc) from None
+        if self.other_in:
+            self._push_other()
+        elif self.slave.log_queue:
+            self._flush_log()
+
     def push(self) -> None:
         """Set the inputs through the slave's setters.
 
@@ -317,6 +339,9 @@ class InProcessFMU:
                 setter(value)
         except Exception as exc:
             raise self._fail("setReal", exc) from None
+        self._push_other()
+
+    def _push_other(self) -> None:
         for j, (src, s_vr, dst, kind, prev) in enumerate(self.other_in):
             value = self.other_prev[j] if prev else None
             if value is None:

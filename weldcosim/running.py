@@ -152,6 +152,27 @@ class RunningFMU:
             if prev:
                 self.other_prev[j] = src._get(kind, s_vr)
 
+    @property
+    def prev_list(self) -> list[float]:
+        """The outputs at the start of the macro step as Python floats (for in-process units).
+
+        Returns
+        -------
+        list of float
+        """
+        return self.prev_np.tolist()
+
+    def exchange(self) -> None:
+        """:meth:`gather` then :meth:`push`.
+
+        Raises
+        ------
+        UnitCallError
+            When a set call returns discard or worse.
+        """
+        self.gather()
+        self.push()
+
     def gather(self) -> None:
         """Copy the sources' Real outputs (newest or start-of-step) into the input buffer."""
         vals = self.in_vals

@@ -92,8 +92,7 @@ class Scheme(ABC):
             for u in other:
                 u.snapshot_other()
             for u in units:
-                u.gather()
-                u.push()
+                u.exchange()          # gather the inputs and push them
                 u.step(t, h)
                 u.pull()
         return step

@@ -162,8 +162,6 @@ def load_sweep(path: str | Path) -> Sweep:
     if unknown:
         raise _error(path, unknown[0], f"one of {', '.join(sorted(_TOP_KEYS))}", unknown[0])
     name = data.get("name", path.stem)
-    if "base" not in data:
-        raise _error(path, "base", "the scenario the runs start from", None)
     fixed = _flatten(_subtable(data, "set", path))
     lists: list[list[dict]] = []
     grid = _flatten(_subtable(data, "grid", path))
@@ -182,20 +180,27 @@ def load_sweep(path: str | Path) -> Sweep:
     combos = [{}] if not lists else [
         {k: v for part in parts for k, v in part.items()} for parts in itertools.product(*lists)]
     varying = list(dict.fromkeys(k for c in combos for k in c))
+    if "base" not in data and not all("base" in c for c in combos):
+        raise _error(path, "base", "the scenario the runs start from (at the top, or in every run)", None)
     sweep = Sweep(str(name), path)
     compare = data.get("compare")
     if compare is not None:
         if not isinstance(compare, dict) or not isinstance(compare.get("by"), str) or compare["by"] not in varying:
             raise _error(path, "compare.by", f"one of the keys that vary ({', '.join(varying) or 'none'})",
                          None if not isinstance(compare, dict) else compare.get("by"))
-        sweep.compare = compare
+        group = compare.get("group", [k for k in varying if k != compare["by"]])
+        if not isinstance(group, list) or not all(isinstance(k, str) and k in varying and k != compare["by"]
+                                                  for k in group):
+            raise _error(path, "compare.group", "a list of the other keys that vary", group)
+        extra = sorted(set(compare) - {"by", "group"})
+        if extra:
+            raise _error(path, f"compare.{extra[0]}", "by or group", extra[0])
+        sweep.compare = {"by": compare["by"], "group": group}
     width = max(3, len(str(len(combos) - 1)))
     for i, combo in enumerate(combos):
         over = {**fixed, **combo}
-        base = _base_path(over.pop("base", data["base"]), path, "base")
-        sweep.runs.append(SweepRun(f"{i:0{width}d}", base, over,
-                                   {k: combo.get(k, fixed.get(k, data["base"] if k == "base" else None))
-                                    for k in varying}))
+        base = _base_path(over.pop("base", data.get("base")), path, "base")
+        sweep.runs.append(SweepRun(f"{i:0{width}d}", base, over, {k: combo.get(k) for k in varying}))
     return sweep
 
 
@@ -475,15 +480,11 @@ class _Progress:
             self.stream.flush()
 
 
-def _keys(sweep: Sweep) -> list[str]:
-    return list(sweep.runs[0].varied) if sweep.runs else []
-
-
 def _table(sweep: Sweep, specs: list[dict], rows: dict, out: Path, figure: bool = False) -> Any:
     import pandas as pd
     df = pd.DataFrame([rows[s["id"]] for s in specs if s["id"] in rows])
     if sweep.compare is not None and len(df):
-        df = compare_paths(df, out, sweep.compare["by"], _keys(sweep))
+        df = compare_paths(df, out, sweep.compare["by"], sweep.compare["group"])
     df.to_csv(out / "sweep.csv", index=False)
     if figure and len(df):
         try:
@@ -496,7 +497,7 @@ def _table(sweep: Sweep, specs: list[dict], rows: dict, out: Path, figure: bool 
 def compare_paths(df: Any, out_dir: str | Path, by: str, keys: Sequence[str]) -> Any:
     """Add each run's torch-path difference from the run with the smallest ``by`` in its group.
 
-    A group is the runs that agree on every varied key but ``by``.  The
+    A group is the runs that agree on every key of ``keys``.  The
     difference is the largest distance between the two torch positions
     (x_E, y_E) at the times both recorded.  ``stable`` says whether a run
     completed; ``stability_limit`` is, per group, the largest ``by`` up to
@@ -511,7 +512,7 @@ def compare_paths(df: Any, out_dir: str | Path, by: str, keys: Sequence[str]) ->
     by : str
         The varied key (``"run.step"``).
     keys : sequence of str
-        Every varied key (the groups are the runs that agree on all but ``by``).
+        The keys that make a group (the sweep's ``[compare] group``; default every other varied key).
 
     Returns
     -------
@@ -568,7 +569,7 @@ def _figure(df: Any, sweep: Sweep, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     if sweep.compare is not None and "torch_path_diff_m" in df:
         by = sweep.compare["by"]
-        others = [c for c in _keys(sweep) if c != by and c in df and df[c].nunique() > 1]
+        others = [c for c in sweep.compare["group"] if c in df and df[c].nunique() > 1]
         for key, g in (df.groupby(others, sort=False) if others else [(sweep.name, df)]):
             label = key if isinstance(key, str) else ", ".join(map(str, key if isinstance(key, tuple) else [key]))
             label = Path(label).stem if label.endswith(".toml") else label

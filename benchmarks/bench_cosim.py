@@ -1,0 +1,222 @@
+#!/usr/bin/env python3
+"""Macro steps per second of paper Case 1 at H = 1 ms, side by side with other hosts, in one run.
+
+    python benchmarks/bench_cosim.py [--stops 20 140] [--memory-stop 1400] [--no-peers]
+
+Rows, for each stop time: weldcosim with the in-process fast path and through
+the C interface (recording every 10 ms and every step), ecospy and
+libcosimpy on the same four FMUs (the default wiring, the FMUs' start
+values, which are Case 1's), the monolithic loop (the same laws, no FMI),
+and four do-nothing pythonfmu FMUs in a chain (the floor of any host that
+calls pythonfmu FMUs).  Every host runs in its own process (libcosim steps
+the FMUs from threads; each process loads its own FMUs), and each figure is
+the loop's wall time only (no loading or initialization).  Then the ratios,
+and the peak memory of a run of ``--memory-stop`` seconds recorded every
+step.  Prints figures; asserts nothing (speed is measured here, never in
+tests).  The peers are optional: a host that is not installed is reported
+as missing (ecospy needs Debian's libtbb12).
+"""
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import textwrap
+from pathlib import Path
+
+H = 0.001
+
+# --- what runs in a child process ------------------------------------------------------------
+
+
+def _case1(stop):
+    from weldcosim import scenario
+    return scenario.load(scenario.SCENARIO_DIR / "paper_case1.toml").with_overrides(
+        {"run.step": H, "run.stop": stop})
+
+
+def child_weldcosim(stop, fmi_c, interval):
+    import resource
+    from weldcosim.master import Master
+    s = _case1(stop)
+    res = Master(s.system(), H, output_interval=interval, fmi_c=fmi_c, log=lambda *a: None).run(stop)
+    res.raise_for_status()
+    return {"steps": res.steps, "loop_s": res.timings.loop,
+            "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def child_monolithic(stop):
+    import time
+    from weldcosim import monolithic
+    s = _case1(stop)
+    t0 = time.perf_counter()
+    monolithic.simulate(s, H, stop=stop)
+    return {"steps": round(stop / H), "loop_s": time.perf_counter() - t0}
+
+
+def _wiring():
+    from weldcosim.build import fmu_path
+    from weldcosim.contract import DEFAULT_CONNECTIONS, ROLES
+    return {r: fmu_path(r) for r in ROLES}, DEFAULT_CONNECTIONS
+
+
+def child_ecospy(stop):
+    import time
+    from ecospy import EcosSimulation, EcosSimulationStructure
+    paths, conns = _wiring()
+    ss = EcosSimulationStructure()
+    for role, p in paths.items():
+        ss.add_model(role, str(p))
+    for a, av, b, bv, _ in conns:
+        ss.make_real_connection(f"{a}::{av}", f"{b}::{bv}")
+    sim = EcosSimulation(structure=ss, step_size=H)
+    sim.init()
+    n = round(stop / H)
+    t0 = time.perf_counter()
+    sim.step(n)
+    loop = time.perf_counter() - t0
+    x = sim.get_real("plant::x_E")
+    sim.terminate()
+    return {"steps": n, "loop_s": loop, "x_E": x}
+
+
+def child_libcosim(stop):
+    import time
+    from fmpy import read_model_description
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    log_output_level(CosimLogLevel.WARNING)
+    paths, conns = _wiring()
+    ex = CosimExecution.from_step_size(step_size=int(round(H * 1e9)))
+    idx, vr = {}, {}
+    for role, p in paths.items():
+        idx[role] = ex.add_local_slave(CosimLocalSlave(fmu_path=str(p), instance_name=role))
+        vr[role] = {v.name: v.valueReference for v in read_model_description(str(p)).modelVariables}
+    for a, av, b, bv, _ in conns:
+        ex.connect_real_variables(idx[a], vr[a][av], idx[b], vr[b][bv])
+    ex.simulate_until(target_time=int(round(H * 1e9)))       # initialization and a first step
+    n = round(stop / H)
+    t0 = time.perf_counter()
+    ex.simulate_until(target_time=int(round(stop * 1e9)))
+    return {"steps": n - 1, "loop_s": time.perf_counter() - t0}
+
+
+NOOP = '''
+from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real
+
+
+class {cls}(Fmi2Slave):
+    """Does nothing: one input, one output."""
+
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        self.u, self.y = 0.0, 0.0
+        self.register_variable(Real("u", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                                    start=0.0))
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.exact, start=0.0))
+
+    def do_step(self, t, h):
+        return True
+'''
+
+
+def child_floor(stop, fmi_c, tmp):
+    from pythonfmu import FmuBuilder
+    from weldcosim.master import Master, System
+    s = System()
+    for i in range(4):
+        script = Path(tmp) / f"bench_noop{i}_fmu.py"
+        fmu = Path(tmp) / f"Noop{i}.fmu"
+        if not fmu.exists():
+            script.write_text(textwrap.dedent(NOOP.format(cls=f"Noop{i}")))
+            FmuBuilder.build_FMU(script, dest=tmp, needsExecutionTool=False)
+        s.add(f"n{i}", fmu)
+    for i in range(3):
+        s.connect(f"n{i}.y", f"n{i + 1}.u")
+    res = Master(s, H, output_interval=0.01, fmi_c=fmi_c, log=lambda *a: None).run(stop).raise_for_status()
+    return {"steps": res.steps, "loop_s": res.timings.loop}
+
+
+CHILDREN = {"weldcosim": child_weldcosim, "monolithic": child_monolithic, "ecospy": child_ecospy,
+            "libcosim": child_libcosim, "floor": child_floor}
+
+
+def run_child(kind, *args):
+    """Run one measurement in a fresh process; its JSON, or the error it ended with."""
+    proc = subprocess.run([sys.executable, __file__, "--child", kind, json.dumps(args)], capture_output=True,
+                          text=True)
+    for line in proc.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    tail = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
+    return {"error": tail}
+
+
+# --- the report ---------------------------------------------------------------------------------
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--stops", type=float, nargs="+", default=[20.0, 140.0], help="simulated times [s]")
+    ap.add_argument("--memory-stop", type=float, default=1400.0,
+                    help="simulated time of the peak-memory run, recorded every step [s] (0: skip)")
+    ap.add_argument("--no-peers", action="store_true", help="leave out ecospy and libcosimpy")
+    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        kind, rest = args.child
+        print("RESULT " + json.dumps(CHILDREN[kind](*json.loads(rest))), flush=True)
+        return
+    from weldcosim.build import build_all
+    build_all(log=None)
+    load = os.getloadavg()
+    print(f"Case 1, H = 1 ms; Python {platform.python_version()} on {platform.machine()}, "
+          f"{os.cpu_count()} cores, load average {load[0]:.2f} at the start")
+    print("macro steps per second of the loop (each host in its own process)")
+    tmp = tempfile.mkdtemp(prefix="bench_noop_")
+    for stop in args.stops:
+        rows = [("weldcosim fast path, record 10 ms", ("weldcosim", stop, False, 0.01)),
+                ("weldcosim fast path, record every step", ("weldcosim", stop, False, H)),
+                ("weldcosim C interface, record 10 ms", ("weldcosim", stop, True, 0.01)),
+                ("weldcosim C interface, record every step", ("weldcosim", stop, True, H))]
+        if not args.no_peers:
+            rows += [("ecospy (same FMUs)", ("ecospy", stop)), ("libcosimpy (same FMUs)", ("libcosim", stop))]
+        rows += [("monolithic loop (no FMI)", ("monolithic", stop)),
+                 ("4 do-nothing FMUs, fast path", ("floor", stop, False, tmp)),
+                 ("4 do-nothing FMUs, C interface", ("floor", stop, True, tmp))]
+        rate = {}
+        print(f"\n{stop:g} s simulated ({round(stop / H)} macro steps)")
+        for label, (kind, *a) in rows:
+            r = run_child(kind, *a)
+            if "error" in r:
+                print(f"  {label:42s}: not measured ({r['error']})")
+                continue
+            rate[label] = r["steps"] / r["loop_s"]
+            extra = f", peak RSS {r['rss_mib']:.0f} MiB" if "rss_mib" in r else ""
+            print(f"  {label:42s}: {rate[label]:8.0f} steps/s  ({1e6 / rate[label]:6.1f} us/step){extra}")
+
+        def ratio(a, b, what):
+            if a in rate and b in rate:
+                print(f"  {what:58s}: {rate[a] / rate[b]:5.2f}x")
+        fast, c = "weldcosim fast path, record 10 ms", "weldcosim C interface, record 10 ms"
+        ratio(fast, "ecospy (same FMUs)", "fast path / ecospy")
+        ratio(fast, "libcosimpy (same FMUs)", "fast path / libcosimpy")
+        ratio(fast, c, "fast path / C interface")
+        ratio(c, "ecospy (same FMUs)", "C interface / ecospy")
+        ratio(fast, "weldcosim fast path, record every step", "fast path: record 10 ms / every step")
+        ratio(c, "weldcosim C interface, record every step", "C interface: record 10 ms / every step")
+        ratio("monolithic loop (no FMI)", fast, "monolithic / fast path")
+    if args.memory_stop > 0:
+        r = run_child("weldcosim", args.memory_stop, False, H)
+        if "error" in r:
+            print(f"\npeak memory, {args.memory_stop:g} s recorded every step: not measured ({r['error']})")
+        else:
+            print(f"\npeak RSS, {args.memory_stop:g} s of Case 1 recorded every step (fast path, in memory): "
+                  f"{r['rss_mib']:.0f} MiB ({r['steps'] / r['loop_s']:.0f} steps/s)")
+    print(f"load average at the end: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
