@@ -412,6 +412,46 @@ class InProcessFMU:
         """
         return float(self._get(v.type, v.valueReference)[0])
 
+    # --- recording ------------------------------------------------------------------------
+    def samplers(self, wanted: set[str] | None) -> tuple[list[str], Callable, list[str], Callable]:
+        """What a recorder reads from this unit, and functions that copy it into a row.
+
+        Parameters
+        ----------
+        wanted : set of str or None
+            ``'inst.var'`` outputs to read (None: every Real, Boolean and Integer output).
+
+        Returns
+        -------
+        (real_names, fill_real, other_names, fill_other) : tuple
+            ``fill_real(row, c)`` / ``fill_other(row, c)`` write the values into
+            ``row[c:]`` and return the next column; Real outputs are the last
+            :meth:`pull`'s, Boolean and Integer ones read through their getters.
+        """
+        idx = [i for i, v in enumerate(self.real_out) if wanted is None or f"{self.name}.{v}" in wanted]
+        n = len(idx)
+        whole = idx == list(range(self.out_n))
+
+        def fill_real(row: np.ndarray, c: int) -> int:
+            vals = self.out_vals
+            row[c:c + n] = vals if whole else [vals[i] for i in idx]
+            return c + n
+        others = [v for v in self.other_out if v.type in ("Boolean", "Integer")
+                  and (wanted is None or f"{self.name}.{v.name}" in wanted)]
+        others = [v for kind in ("Boolean", "Integer") for v in others if v.type == kind]
+        refs = [(v.valueReference, _CAST[v.type]) for v in others]
+
+        def fill_other(row: np.ndarray, c: int) -> int:
+            slave_vars = self.slave.vars
+            try:
+                for vr, cast in refs:
+                    row[c] = cast(slave_vars[vr].getter())      # as fmi2GetBoolean / fmi2GetInteger give it
+                    c += 1
+            except Exception as exc:
+                raise self._fail("getBoolean", exc) from None
+            return c
+        return [self.real_out[i] for i in idx], fill_real, [v.name for v in others], fill_other
+
     # --- FMU state ------------------------------------------------------------------------
     def get_state(self) -> Any:
         """fmi2GetFMUstate: the slave's own state object.

@@ -292,24 +292,20 @@ class Execution:
             current values into ``row[1:]`` (a float array of ``1 + len(columns)``).
         """
         wanted = set(outputs) if outputs is not None else None
-        plan, others, cols, other_cols = [], [], [], []
+        real, other, cols, other_cols = [], [], [], []
         for u in self.units:
-            idx = [i for i, v in enumerate(u.real_out) if wanted is None or f"{u.name}.{v}" in wanted]
-            plan.append((u, np.array(idx, dtype=int), len(idx)))
-            cols += [f"{u.name}.{u.real_out[i]}" for i in idx]
-            for v in u.other_out:
-                if v.type in ("Boolean", "Integer") and (wanted is None or f"{u.name}.{v.name}" in wanted):
-                    others.append((u, v))
-                    other_cols.append(f"{u.name}.{v.name}")
+            names, fill_real, other_names, fill_other = u.samplers(wanted)
+            cols += [f"{u.name}.{v}" for v in names]
+            other_cols += [f"{u.name}.{v}" for v in other_names]
+            real.append(fill_real)
+            if other_names:
+                other.append(fill_other)
+        fills = real + other
 
         def fill(row: np.ndarray) -> None:
             c = 1
-            for u, idx, n in plan:
-                row[c:c + n] = u.out_np[idx]
-                c += n
-            for u, v in others:
-                row[c] = u.get_number(v)
-                c += 1
+            for f in fills:
+                c = f(row, c)
         return cols + other_cols, fill
 
     # --- the run --------------------------------------------------------------------

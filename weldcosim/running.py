@@ -257,6 +257,54 @@ class RunningFMU:
         """
         return float(self._get(v.type, v.valueReference)[0])
 
+    # --- recording ------------------------------------------------------------------
+    def samplers(self, wanted: set[str] | None) -> tuple[list[str], Callable, list[str], Callable]:
+        """What a recorder reads from this unit, and functions that copy it into a row.
+
+        Parameters
+        ----------
+        wanted : set of str or None
+            ``'inst.var'`` outputs to read (None: every Real, Boolean and Integer output).
+
+        Returns
+        -------
+        (real_names, fill_real, other_names, fill_other) : tuple
+            ``fill_real(row, c)`` / ``fill_other(row, c)`` write the values into
+            ``row[c:]`` and return the next column; Real outputs are copied from
+            the last :meth:`pull`, Boolean and Integer ones read with one raw
+            fmi2GetBoolean / fmi2GetInteger each.
+        """
+        idx = [i for i, v in enumerate(self.real_out) if wanted is None or f"{self.name}.{v}" in wanted]
+        n = len(idx)
+        take = np.array(idx, dtype=np.intp)
+        whole = idx == list(range(self.out_n))
+
+        def fill_real(row: np.ndarray, c: int) -> int:
+            if whole:
+                row[c:c + n] = self.out_np
+            else:
+                np.take(self.out_np, take, out=row[c:c + n])
+            return c + n
+        others = [v for v in self.other_out if v.type in ("Boolean", "Integer")
+                  and (wanted is None or f"{self.name}.{v.name}" in wanted)]
+        groups = []
+        for kind, ctype in (("Boolean", ctypes.c_int), ("Integer", ctypes.c_int)):
+            vs = [v for v in others if v.type == kind]
+            if vs:
+                groups.append((f"fmi2Get{kind}", kind, (ctypes.c_uint * len(vs))(*[v.valueReference for v in vs]),
+                               len(vs), (ctype * len(vs))()))
+        order = [v.name for kind in ("Boolean", "Integer") for v in others if v.type == kind]
+
+        def fill_other(row: np.ndarray, c: int) -> int:
+            for function, _, vrs, k, buf in groups:
+                st = getattr(self.fmu.dll, function)(self.c, vrs, k, buf)
+                if st > 1:
+                    raise UnitCallError(self, function, st)
+                row[c:c + k] = buf
+                c += k
+            return c
+        return [self.real_out[i] for i in idx], fill_real, order, fill_other
+
     # --- FMU state ------------------------------------------------------------------
     def get_state(self) -> object:
         """fmi2GetFMUstate.
