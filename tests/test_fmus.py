@@ -128,6 +128,15 @@ def test_non_finite_input_discards_the_step_and_names_it(single, role, var):
     assert any(var in msg and "not finite" in msg for _, msg in f.log)
 
 
+def test_finite_inputs_whose_sum_overflows_are_not_taken_for_non_finite(single):
+    # the glue checks the inputs' sum first: an overflow of the sum must not refuse the step
+    f = single("plant").init()
+    with pytest.raises(FMICallException, match="discard"):     # the platform's position overflows
+        f.step(0.01, omega_rW=1.7e308, omega_lW=1.7e308, dtheta_1=0.0, dtheta_2=0.0, dtheta_3=0.0)
+    assert not any("not finite" in msg for _, msg in f.log)
+    assert any("output" in msg and "became" in msg for _, msg in f.log)
+
+
 @pytest.mark.parametrize("role,param,value,expected", [
     ("plant", "l_2", -0.15, "> 0"),
     ("plant", "r", 0.0, "> 0"),

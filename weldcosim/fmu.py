@@ -14,6 +14,7 @@ FMU's own package, so their imports of each other stay relative
 from __future__ import annotations
 
 import math
+from operator import attrgetter
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
@@ -29,6 +30,14 @@ __all__ = ["Component"]
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
+
+
+def _reader(names):
+    """A function of the object giving the tuple of these attributes (one C call per step)."""
+    if not names:
+        return lambda obj: ()
+    get = attrgetter(*names)
+    return get if len(names) > 1 else (lambda obj: (get(obj),))
 
 
 class Component(Fmi2Slave):
@@ -66,6 +75,10 @@ class Component(Fmi2Slave):
         self._initialized = False
         self._inputs = [v.name for v in self.spec.by_causality("input")]
         self._outputs = [v.name for v in self.spec.by_causality("output") if v.type == "Real"]
+        # the per-step checks read these in one call each; a sum is finite only if every term is
+        self._read_inputs = _reader(self._inputs)
+        self._read_outputs = _reader(self._outputs)
+        self._read_states = _reader(list(self.states))
         for v in self.spec.variables:
             setattr(self, v.name, v.start if v.start is not None else _EMPTY[v.type])
             self.register_variable(self._variable(v))
@@ -221,13 +234,18 @@ class Component(Fmi2Slave):
         bool
             True if the step was taken.
         """
-        for name in self._inputs:
-            value = getattr(self, name)
-            if isinstance(value, float) and not math.isfinite(value):
-                self.log(f"input {name} = {value} at t = {current_time:g} s is not finite",
-                         Fmi2Status.discard)
-                return False
-        before = [getattr(self, n) for n in self.states]
+        values = self._read_inputs(self)
+        try:
+            finite = math.isfinite(sum(values))
+        except (TypeError, OverflowError):      # a String input, a huge Integer: one by one
+            finite = False
+        if not finite:              # find the culprit (or none: a finite sum overflowed)
+            for name, value in zip(self._inputs, values):
+                if isinstance(value, float) and not math.isfinite(value):
+                    self.log(f"input {name} = {value} at t = {current_time:g} s is not finite",
+                             Fmi2Status.discard)
+                    return False
+        before = self._read_states(self)
         t_end = current_time + step_size
         try:
             if not self._configured:
@@ -235,9 +253,10 @@ class Component(Fmi2Slave):
                 self._configured = True
             self.advance(current_time, step_size)
             self.compute_outputs(t_end)
-            bad = next((n for n in self._outputs if not math.isfinite(getattr(self, n))), None)
-            if bad is not None:
-                raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
+            if not math.isfinite(sum(self._read_outputs(self))):
+                bad = next((n for n in self._outputs if not math.isfinite(getattr(self, n))), None)
+                if bad is not None:
+                    raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
             self.check_step(t_end)
         except (ValueError, ArithmeticError) as exc:
             # a refused step leaves the FMU where it was
