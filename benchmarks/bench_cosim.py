@@ -10,7 +10,8 @@ values, which are Case 1's), the monolithic loop (the same laws, no FMI),
 and four do-nothing pythonfmu FMUs in a chain (the floor of any host that
 calls pythonfmu FMUs).  Every host runs in its own process (libcosim steps
 the FMUs from threads; each process loads its own FMUs), and each figure is
-the loop's wall time only (no loading or initialization).  Then the ratios,
+the loop's CPU time (and its wall time) only, no loading or initialization:
+CPU time, so that other load on the machine counts less.  Then the ratios,
 and the peak memory of a run of ``--memory-stop`` seconds recorded every
 step.  Prints figures; asserts nothing (speed is measured here, never in
 tests).  The peers are optional: a host that is not installed is reported
@@ -28,6 +29,22 @@ from pathlib import Path
 
 H = 0.001
 
+
+def _cpu_clock():
+    """An observer that takes the process's CPU time over the step loop (less sensitive to the
+    machine's other load than the wall time)."""
+    import time
+    from weldcosim.observers import Observer
+
+    class CpuClock(Observer):
+        def started(self, execution):
+            self.t0 = time.process_time()
+
+        def stepped(self, execution, step, t):
+            if step == execution.n_steps:
+                self.cpu = time.process_time() - self.t0
+    return CpuClock()
+
 # --- what runs in a child process ------------------------------------------------------------
 
 
@@ -41,9 +58,11 @@ def child_weldcosim(stop, fmi_c, interval):
     import resource
     from weldcosim.master import Master
     s = _case1(stop)
-    res = Master(s.system(), H, output_interval=interval, fmi_c=fmi_c, log=lambda *a: None).run(stop)
+    clock = _cpu_clock()
+    res = Master(s.system(), H, output_interval=interval, fmi_c=fmi_c, log=lambda *a: None).run(
+        stop, observers=[clock])
     res.raise_for_status()
-    return {"steps": res.steps, "loop_s": res.timings.loop,
+    return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu,
             "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
@@ -51,9 +70,9 @@ def child_monolithic(stop):
     import time
     from weldcosim import monolithic
     s = _case1(stop)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     monolithic.simulate(s, H, stop=stop)
-    return {"steps": round(stop / H), "loop_s": time.perf_counter() - t0}
+    return {"steps": round(stop / H), "loop_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
 
 
 def _wiring():
@@ -74,12 +93,12 @@ def child_ecospy(stop):
     sim = EcosSimulation(structure=ss, step_size=H)
     sim.init()
     n = round(stop / H)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim.step(n)
-    loop = time.perf_counter() - t0
+    loop, cpu = time.perf_counter() - t0, time.process_time() - c0
     x = sim.get_real("plant::x_E")
     sim.terminate()
-    return {"steps": n, "loop_s": loop, "x_E": x}
+    return {"steps": n, "loop_s": loop, "cpu_s": cpu, "x_E": x}
 
 
 def child_libcosim(stop):
@@ -99,9 +118,9 @@ def child_libcosim(stop):
         ex.connect_real_variables(idx[a], vr[a][av], idx[b], vr[b][bv])
     ex.simulate_until(target_time=int(round(H * 1e9)))       # initialization and a first step
     n = round(stop / H)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ex.simulate_until(target_time=int(round(stop * 1e9)))
-    return {"steps": n - 1, "loop_s": time.perf_counter() - t0}
+    return {"steps": n - 1, "loop_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
 
 
 NOOP = '''
@@ -137,8 +156,10 @@ def child_floor(stop, fmi_c, tmp):
         s.add(f"n{i}", fmu)
     for i in range(3):
         s.connect(f"n{i}.y", f"n{i + 1}.u")
-    res = Master(s, H, output_interval=0.01, fmi_c=fmi_c, log=lambda *a: None).run(stop).raise_for_status()
-    return {"steps": res.steps, "loop_s": res.timings.loop}
+    clock = _cpu_clock()
+    res = Master(s, H, output_interval=0.01, fmi_c=fmi_c, log=lambda *a: None).run(
+        stop, observers=[clock]).raise_for_status()
+    return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu}
 
 
 CHILDREN = {"weldcosim": child_weldcosim, "monolithic": child_monolithic, "ecospy": child_ecospy,
@@ -174,7 +195,7 @@ def main():
     load = os.getloadavg()
     print(f"Case 1, H = 1 ms; Python {platform.python_version()} on {platform.machine()}, "
           f"{os.cpu_count()} cores, load average {load[0]:.2f} at the start")
-    print("macro steps per second of the loop (each host in its own process)")
+    print("the step loop only, each host in its own process; ratios from CPU time per macro step")
     tmp = tempfile.mkdtemp(prefix="bench_noop_")
     for stop in args.stops:
         rows = [("weldcosim fast path, record 10 ms", ("weldcosim", stop, False, 0.01)),
@@ -193,9 +214,10 @@ def main():
             if "error" in r:
                 print(f"  {label:42s}: not measured ({r['error']})")
                 continue
-            rate[label] = r["steps"] / r["loop_s"]
+            rate[label] = r["steps"] / r["cpu_s"]
             extra = f", peak RSS {r['rss_mib']:.0f} MiB" if "rss_mib" in r else ""
-            print(f"  {label:42s}: {rate[label]:8.0f} steps/s  ({1e6 / rate[label]:6.1f} us/step){extra}")
+            print(f"  {label:42s}: {1e6 / rate[label]:6.1f} CPU us/step ({rate[label]:7.0f} steps/s); "
+                  f"wall {r['steps'] / r['loop_s']:7.0f} steps/s{extra}")
 
         def ratio(a, b, what):
             if a in rate and b in rate:
