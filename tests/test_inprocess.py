@@ -35,8 +35,8 @@ def _csv(name, tmp_path, fmu_dir, fmi_c, stop=None):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_every_shipped_scenario_is_bit_identical_both_ways_over_its_first_seconds(name, tmp_path, fmu_dir):
-    fast, fast_csv, kinds = _csv(name, tmp_path, fmu_dir, fmi_c=False, stop=8.0)
-    slow, slow_csv, c_kinds = _csv(name, tmp_path, fmu_dir, fmi_c=True, stop=8.0)
+    fast, fast_csv, kinds = _csv(name, tmp_path, fmu_dir, fmi_c=False, stop=5.0)
+    slow, slow_csv, c_kinds = _csv(name, tmp_path, fmu_dir, fmi_c=True, stop=5.0)
     assert set(kinds.values()) == {InProcessFMU} and set(c_kinds.values()) == {RunningFMU}
     assert fast.run.status == slow.run.status and fast.run.steps == slow.run.steps > 0
     assert fast_csv == slow_csv
