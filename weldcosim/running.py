@@ -24,6 +24,7 @@ from .system import Connection, Instance
 __all__ = ["RunningFMU", "UnitCallError", "FMI_STATUS"]
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+_TRUE = ctypes.c_int(fmi2True)
 """The names of the FMI 2.0 status codes, by value."""
 
 
@@ -95,9 +96,13 @@ class RunningFMU:
         """fmi2Instantiate, with logging on, and bind the hot-loop functions of the library."""
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
         self.instantiated = True
-        dll = self.fmu.dll
-        self.c = self.fmu.component
-        self._set_real, self._get_real, self._do_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
+        # the library's functions again, without fmpy's argtypes: the hot loop passes arguments
+        # converted once (ctypes objects), which saves converting them on every call
+        self._raw = ctypes.CDLL(self.fmu.dll._name)
+        self.c = ctypes.c_void_p(self.fmu.component)
+        self._in_size, self._out_size = ctypes.c_size_t(self.in_n), ctypes.c_size_t(self.out_n)
+        self._set_real, self._get_real, self._do_step = (self._raw.fmi2SetReal, self._raw.fmi2GetReal,
+                                                         self._raw.fmi2DoStep)
 
     def set_parameters(self) -> None:
         """Set the instance's parameter values (fmpy's typed calls; once per run)."""
@@ -188,7 +193,7 @@ class RunningFMU:
             When a set call returns discard or worse.
         """
         if self.in_n:
-            st = self._set_real(self.c, self.in_vr, self.in_n, self.in_vals)
+            st = self._set_real(self.c, self.in_vr, self._in_size, self.in_vals)
             if st > 1:
                 raise UnitCallError(self, "fmi2SetReal", st)
         for j, (src, s_vr, d_vr, kind, prev) in enumerate(self.other_in):
@@ -215,7 +220,7 @@ class RunningFMU:
         UnitCallError
             When the FMU returns discard or worse.
         """
-        st = self._do_step(self.c, t, h, fmi2True)
+        st = self._do_step(self.c, ctypes.c_double(t), ctypes.c_double(h), _TRUE)
         if st > 1:
             raise UnitCallError(self, "fmi2DoStep", st)
 
@@ -228,7 +233,7 @@ class RunningFMU:
             When the call returns discard or worse.
         """
         if self.out_n:
-            st = self._get_real(self.c, self.out_vr, self.out_n, self.out_vals)
+            st = self._get_real(self.c, self.out_vr, self._out_size, self.out_vals)
             if st > 1:
                 raise UnitCallError(self, "fmi2GetReal", st)
 
@@ -291,13 +296,14 @@ class RunningFMU:
         for kind, ctype in (("Boolean", ctypes.c_int), ("Integer", ctypes.c_int)):
             vs = [v for v in others if v.type == kind]
             if vs:
-                groups.append((f"fmi2Get{kind}", kind, (ctypes.c_uint * len(vs))(*[v.valueReference for v in vs]),
-                               len(vs), (ctype * len(vs))()))
+                groups.append((f"fmi2Get{kind}", ctypes.c_size_t(len(vs)),
+                               (ctypes.c_uint * len(vs))(*[v.valueReference for v in vs]), len(vs),
+                               (ctype * len(vs))()))
         order = [v.name for kind in ("Boolean", "Integer") for v in others if v.type == kind]
 
         def fill_other(row: np.ndarray, c: int) -> int:
-            for function, _, vrs, k, buf in groups:
-                st = getattr(self.fmu.dll, function)(self.c, vrs, k, buf)
+            for function, size, vrs, k, buf in groups:
+                st = getattr(self._raw, function)(self.c, vrs, size, buf)
                 if st > 1:
                     raise UnitCallError(self, function, st)
                 row[c:c + k] = buf
