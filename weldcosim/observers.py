@@ -191,4 +191,5 @@ class Recorder(Observer):
         """
         if self.records is None:
             return None
-        return pd.DataFrame(self.records[:self.rows], columns=self.columns)
+        # a view of the rows, not a copy (pandas copies an array by default): one copy of the run in memory
+        return pd.DataFrame(self.records[:self.rows], columns=self.columns, copy=False)
