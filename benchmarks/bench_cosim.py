@@ -66,6 +66,19 @@ def child_weldcosim(stop, fmi_c, interval):
             "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
+def child_baseline(stop):
+    """Another checkout's master (on PYTHONPATH; its own FMUs in WELDCOSIM_FMU_DIR): "today"."""
+    import weldcosim
+    from weldcosim.build import build_all
+    from weldcosim.master import Master
+    build_all(log=None)
+    s = _case1(stop)
+    clock = _cpu_clock()
+    res = Master(s.system(), H, output_interval=0.01, log=lambda *a: None).run(stop, observers=[clock])
+    res.raise_for_status()
+    return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu, "from": weldcosim.__file__}
+
+
 def child_monolithic(stop):
     import time
     from weldcosim import monolithic
@@ -162,14 +175,14 @@ def child_floor(stop, fmi_c, tmp):
     return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu}
 
 
-CHILDREN = {"weldcosim": child_weldcosim, "monolithic": child_monolithic, "ecospy": child_ecospy,
+CHILDREN = {"weldcosim": child_weldcosim, "baseline": child_baseline, "monolithic": child_monolithic, "ecospy": child_ecospy,
             "libcosim": child_libcosim, "floor": child_floor}
 
 
-def run_child(kind, *args):
+def run_child(kind, *args, env=None):
     """Run one measurement in a fresh process; its JSON, or the error it ended with."""
     proc = subprocess.run([sys.executable, __file__, "--child", kind, json.dumps(args)], capture_output=True,
-                          text=True)
+                          text=True, env=env)
     for line in proc.stdout.splitlines():
         if line.startswith("RESULT "):
             return json.loads(line[7:])
@@ -184,6 +197,8 @@ def main():
     ap.add_argument("--memory-stop", type=float, default=1400.0,
                     help="simulated time of the peak-memory run, recorded every step [s] (0: skip)")
     ap.add_argument("--no-peers", action="store_true", help="leave out ecospy and libcosimpy")
+    ap.add_argument("--baseline", metavar="DIR", help="a checkout of an earlier weldcosim (git worktree or "
+                    "git archive): its master is measured too, as 'today'")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -207,10 +222,15 @@ def main():
         rows += [("monolithic loop (no FMI)", ("monolithic", stop)),
                  ("4 do-nothing FMUs, fast path", ("floor", stop, False, tmp)),
                  ("4 do-nothing FMUs, C interface", ("floor", stop, True, tmp))]
+        env = None
+        if args.baseline:
+            env = dict(os.environ, PYTHONPATH=str(Path(args.baseline).resolve()),
+                       WELDCOSIM_FMU_DIR=os.path.join(tmp, "baseline_fmus"))
+            rows.insert(4, ("baseline (--baseline), record 10 ms", ("baseline", stop)))
         rate = {}
         print(f"\n{stop:g} s simulated ({round(stop / H)} macro steps)")
         for label, (kind, *a) in rows:
-            r = run_child(kind, *a)
+            r = run_child(kind, *a, env=env if kind == "baseline" else None)
             if "error" in r:
                 print(f"  {label:42s}: not measured ({r['error']})")
                 continue
@@ -227,6 +247,8 @@ def main():
         ratio(fast, "libcosimpy (same FMUs)", "fast path / libcosimpy")
         ratio(fast, c, "fast path / C interface")
         ratio(c, "ecospy (same FMUs)", "C interface / ecospy")
+        ratio(c, "baseline (--baseline), record 10 ms", "C interface / baseline")
+        ratio(fast, "baseline (--baseline), record 10 ms", "fast path / baseline")
         ratio(fast, "weldcosim fast path, record every step", "fast path: record 10 ms / every step")
         ratio(c, "weldcosim C interface, record every step", "C interface: record 10 ms / every step")
         ratio("monolithic loop (no FMI)", fast, "monolithic / fast path")
