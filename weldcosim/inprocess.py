@@ -436,6 +436,8 @@ class InProcessFMU:
             vals = self.out_vals
             row[c:c + n] = vals if whole else [vals[i] for i in idx]
             return c + n
+        if whole:     # the recorder may join several units' lists into one copy
+            fill_real.values = lambda: self.out_vals      # type: ignore[attr-defined]
         others = [v for v in self.other_out if v.type in ("Boolean", "Integer")
                   and (wanted is None or f"{self.name}.{v.name}" in wanted)]
         others = [v for kind in ("Boolean", "Integer") for v in others if v.type == kind]
