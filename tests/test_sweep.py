@@ -109,3 +109,19 @@ def test_a_sweep_runs_on_a_dask_local_cluster(tmp_path, fmu_dir):
     for r in ("000", "001"):
         assert (tmp_path / "d" / "runs" / r / "results.csv").read_bytes() == \
                (tmp_path / "l" / "runs" / r / "results.csv").read_bytes()
+
+
+def test_a_run_whose_process_dies_is_an_error_row_and_an_interrupted_one_is_redone(tmp_path, monkeypatch):
+    import shutil
+    import sys
+
+    from weldcosim import sweep as sw
+    spec = {"id": "000", "base": "b.toml", "overrides": {"run.stop": 1.0}, "varied": {"run.stop": 1.0},
+            "out": str(tmp_path / "runs" / "000"), "fmu_dir": None, "fmi_c": False}
+    monkeypatch.setattr(sys, "executable", shutil.which("false"))      # a process that dies at once
+    row = sw.execute(spec)
+    assert row["status"] == "error" and "ended with status 1" in row["reason"]
+    assert sw._finished(spec)["status"] == "error"                     # a failure is a result: not redone
+    sw._write_json(tmp_path / "runs" / "000" / "run.json", dict(row, status="interrupted"))
+    assert sw._finished(spec) is None                                   # an interrupted run is redone
+    assert sw._finished(dict(spec, overrides={"run.stop": 2.0})) is None    # so is a run whose overrides changed
