@@ -3,6 +3,8 @@
     weldcosim run [SCENARIO] [--out DIR] [--fmu-dir DIR] [--step H] [--scheme S] [--stop T] [--set KEY=VALUE ...]
     weldcosim validate SCENARIO [--fmu-dir DIR]
     weldcosim build [--out DIR] [--force]
+    weldcosim export SCENARIO --format ssp|osp -o PATH      (weldcosim/export/command.py)
+    weldcosim doctor [--fmu-dir DIR]                        (weldcosim/doctor.py)
 
 Where the FMUs go by default: :func:`weldcosim.paths.default_fmu_dir`.
 
@@ -100,6 +102,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     """
     from .results import format_summary
     from .runner import ProgressBar, run_scenario
+    if args.scenario.endswith(".ssp"):
+        from .export.command import run_ssp
+        return run_ssp(args)
     t0 = args.started
     s = _load(args.scenario, args)
     out = Path(args.out) if args.out else Path.cwd() / "runs" / s.name
@@ -186,7 +191,7 @@ def parser() -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
-        With the subcommands ``run``, ``validate`` and ``build``.
+        With the subcommands ``run``, ``validate``, ``build``, ``export`` and ``doctor``.
     """
     ap = argparse.ArgumentParser(
         prog="weldcosim",
@@ -205,7 +210,8 @@ def parser() -> argparse.ArgumentParser:
                        description="Co-simulate a scenario and write results.csv, summary.json and the "
                                    "figures. FMUs that are missing or older than their sources are built first.")
     r.add_argument("scenario", nargs="?", default=str(default),
-                   help=f"scenario TOML file (default: the paper's Case 1, {default.name})")
+                   help=f"scenario TOML file (default: the paper's Case 1, {default.name}), or an SSP archive "
+                        f"written by weldcosim export")
     r.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>/ under the "
                                                 "current directory)")
     r.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
@@ -231,8 +237,12 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--out", metavar="DIR", help=f"output directory {default_fmus}")
     b.add_argument("--force", action="store_true", help="rebuild even the FMUs that are up to date")
     b.set_defaults(func=cmd_build)
-    from . import sweep
-    sweep.add_parser(sub)
+    from .export.command import add_parser as add_export
+    from .doctor import add_parser as add_doctor
+    from .sweep import add_parser as add_sweep
+    add_export(sub, fmu_help)
+    add_doctor(sub, fmu_help)
+    add_sweep(sub)
     return ap
 
 
