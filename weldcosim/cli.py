@@ -109,7 +109,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     s = _load(args.scenario, args)
     out = Path(args.out) if args.out else Path.cwd() / "runs" / s.name
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}")
-    res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name)])
+    res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name)], fmi_c=args.fmi_c)
     total = time.perf_counter() - t0
     loop = res.run.timings.loop
     timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
@@ -222,6 +222,8 @@ def parser() -> argparse.ArgumentParser:
                    help="override a key of the scenario, e.g. --set components.platform_controller.parameters."
                         "k_phi=0.4 (VALUE is read as a TOML value; repeatable)")
     r.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
+    r.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface (default: "
+                   "pythonfmu FMUs run in-process, same results, about 2.5x faster)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
                        description="Check the scenario file and validate every FMU with fmpy; print the step "
@@ -237,8 +239,10 @@ def parser() -> argparse.ArgumentParser:
     b.set_defaults(func=cmd_build)
     from .export.command import add_parser as add_export
     from .doctor import add_parser as add_doctor
+    from .sweep import add_parser as add_sweep
     add_export(sub, fmu_help)
     add_doctor(sub, fmu_help)
+    add_sweep(sub)
     return ap
 
 

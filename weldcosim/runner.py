@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Sequence, TextIO
 import pandas as pd
 
 from .build import build_all
+from .contract import ROLES
 from .master import Execution, LogFunction, Master, RunResult
 from .observers import Observer
 from .paths import default_fmu_dir
@@ -25,7 +26,7 @@ __all__ = ["run_scenario", "ScenarioResult", "ProgressBar", "record_interval", "
 
 DEFAULT_RECORD_INTERVAL = 0.01     # s
 """Recording interval [s] when the scenario sets none (see :func:`record_interval`)."""
-SUMMARY_COLUMNS = ("plant.x_E", "plant.y_E", "plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_2",
+SUMMARY_COLUMNS = ("plant.x_E", "plant.y_E", "plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.theta_2", "plant.theta_3",
                    "plant.det_J", "sensor.x_R", "sensor.y_R", "sensor.s_R",
                    "platform_controller.omega_rW", "platform_controller.omega_lW")
 """Outputs the summary needs: always recorded, whatever the scenario's ``run.outputs``."""
@@ -99,9 +100,15 @@ class ScenarioResult:
         return self.run.completed
 
 
+def _platform_side(scenario) -> str:
+    # the side the built-in platform controller keeps; a replacement's, or Case 1/2: the right (§1.1)
+    side = scenario.parameters("platform_controller").get("side", "right")
+    return side if side in ("right", "left") else "right"
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
                  figures: bool = True, observers: Sequence[Observer] = (),
-                 log: LogFunction | None = None) -> ScenarioResult:
+                 log: LogFunction | None = None, fmi_c: bool = False) -> ScenarioResult:
     """Co-simulate ``scenario``, summarize it and (with ``out_dir``) write its files.
 
     Parameters
@@ -120,6 +127,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         Attached to the run besides the recorder (a progress bar, a writer).
     log : callable(instance, status, category, message), optional
         Receives the FMUs' log messages.
+    fmi_c : bool
+        Drive every FMU through its C interface, not the in-process fast
+        path for pythonfmu FMUs (:class:`~weldcosim.master.Master`).
 
     Returns
     -------
@@ -146,14 +156,16 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     if out_dir is not None:
         _make_dir(out_dir)
     master = Master(system, scenario.step, scheme=scenario.scheme, outputs=outputs,
-                    output_interval=record_interval(scenario), log=log)
+                    output_interval=record_interval(scenario), log=log, fmi_c=fmi_c)
     result = master.run(scenario.stop, observers=observers)
     df = result.data
     summary = {"scenario": scenario.name, "file": str(scenario.path), "step_s": scenario.step,
                "scheme": scenario.scheme, "stop_s": scenario.stop}
     if df is not None and len(df):
+        plant = {**ROLES["plant"].defaults(), **scenario.parameters("plant")}
+        limits = {f"theta_{i}": (plant[f"theta_{i}_min"], plant[f"theta_{i}_max"]) for i in (1, 2, 3)}
         summary.update(summarize(df, scenario.seam, scenario.robot["b"], result.timings.loop, result.steps,
-                                 scenario.curvature_jump_times()))
+                                 scenario.curvature_jump_times(), limits, _platform_side(scenario)))
     if scenario.seam_fit:
         summary["seam_fit"] = scenario.seam_fit
     summary["completed"] = result.completed
