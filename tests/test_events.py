@@ -15,7 +15,7 @@ def _scenario(**over):
 def _run(fmu_dir, events):
     s = _scenario()
     ev = Events(events)
-    res = Master(s.system(fmu_dir), s.step, log=lambda *a: None).run(s.stop, observers=[ev])
+    res = Master(s.system(fmu_dir), s.step, log=lambda *a: None, fmi_c=True).run(s.stop, observers=[ev])
     assert res.completed
     return res.data, ev
 
@@ -63,7 +63,7 @@ def test_a_sensor_dropout_and_a_wheel_slip_change_the_run_from_their_time(fmu_di
 def test_an_event_on_something_other_than_an_input_is_refused(fmu_dir, event, message):
     s = _scenario()
     with pytest.raises(MasterError, match=message):
-        Master(s.system(fmu_dir), s.step, log=lambda *a: None).run(s.stop, observers=[Events([event])])
+        Master(s.system(fmu_dir), s.step, log=lambda *a: None, fmi_c=True).run(s.stop, observers=[Events([event])])
 
 
 @pytest.mark.parametrize("table, key", [

@@ -10,7 +10,8 @@ the coupling schemes in :mod:`weldcosim.schemes`, the observers in
 :mod:`weldcosim.observers` (and :class:`weldcosim.writers.CSVWriter`,
 :class:`weldcosim.events.Events`, :class:`weldcosim.interrupts.StopOnSignal`),
 the weld verdict :func:`weldcosim.verdict.judge`, :func:`weldcosim.build.build_all`, the FMU base
-class :class:`weldcosim.fmu.Component`, and the pure laws in :mod:`weldcosim.laws`.
+class :class:`weldcosim.fmu.Component`, the pure laws in :mod:`weldcosim.laws`, and the
+exports for other hosts in :mod:`weldcosim.export` (SSP, OSP).
 """
 __version__ = "0.1.0"
 

@@ -67,6 +67,11 @@ class Checkpointer(Observer):
             self.every = interval_steps(self.every_s, execution.step)
         except ValueError as exc:
             raise MasterError(f"--checkpoint-every: {exc}") from None
+        from .running import RunningFMU
+        hosted = [u.name for u in execution.units if not isinstance(u, RunningFMU)]
+        if hosted:
+            raise MasterError(f"--checkpoint-every: {', '.join(hosted)} run in-process; checkpoints need the "
+                              f"C interface (fmi_c=True, --fmi-c)")
         for name, inst in execution.system.instances.items():
             if not inst.md.coSimulation.canSerializeFMUstate:
                 raise MasterError(f"--checkpoint-every: {name} cannot serialize its FMU state")

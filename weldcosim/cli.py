@@ -3,6 +3,8 @@
     weldcosim run [SCENARIO] [--out DIR] [--fmu-dir DIR] [--step H] [--scheme S] [--stop T] [--set KEY=VALUE ...]
     weldcosim validate SCENARIO [--fmu-dir DIR]
     weldcosim build [--out DIR] [--force]
+    weldcosim export SCENARIO --format ssp|osp -o PATH      (weldcosim/export/command.py)
+    weldcosim doctor [--fmu-dir DIR]                        (weldcosim/doctor.py)
 
 Where the FMUs go by default: :func:`weldcosim.paths.default_fmu_dir`.
 
@@ -30,7 +32,7 @@ from .master import MasterError
 from .observers import interval_steps
 from .schemes import SCHEMES
 
-__all__ = ["main", "parse_set", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG"]
+__all__ = ["main", "entry", "parse_set", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG"]
 
 EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances; 1 the run stopped early "
           "(a failure, Ctrl-C, SIGTERM; results until then are written, marked completed: false) or a file "
@@ -112,6 +114,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .results import format_summary
     from .runner import ProgressBar, check_scale, run_scenario
     from .verdict import format_verdict
+    if args.scenario.endswith(".ssp"):
+        from .export.command import run_ssp
+        return run_ssp(args)
     t0 = args.started
     s = _load(args.scenario, args)
     check_scale(s, args.force)
@@ -120,7 +125,7 @@ def cmd_run(args: argparse.Namespace) -> int:
           flush=True)
     with StopOnSignal("stopping after this macro step; the results are kept (again to quit at once)") as stop:
         res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name), stop],
-                           checkpoint_every=args.checkpoint_every)
+                           checkpoint_every=args.checkpoint_every, fmi_c=args.fmi_c)
     total = time.perf_counter() - t0
     loop = res.run.timings.loop
     timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
@@ -210,7 +215,7 @@ def parser() -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
-        With the subcommands ``run``, ``validate`` and ``build``.
+        With the subcommands ``run``, ``validate``, ``build``, ``export`` and ``doctor``.
     """
     ap = argparse.ArgumentParser(
         prog="weldcosim",
@@ -228,7 +233,8 @@ def parser() -> argparse.ArgumentParser:
                        description="Co-simulate a scenario and write results.csv, summary.json and the "
                                    "figures. FMUs that are missing or older than their sources are built first.")
     r.add_argument("scenario", nargs="?", default=str(default),
-                   help=f"scenario TOML file (default: the paper's Case 1, {default.name})")
+                   help=f"scenario TOML file (default: the paper's Case 1, {default.name}), or an SSP archive "
+                        f"written by weldcosim export")
     r.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>/ under the "
                                                 "current directory)")
     r.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
@@ -239,6 +245,8 @@ def parser() -> argparse.ArgumentParser:
                    help="override a key of the scenario, e.g. --set components.platform_controller.parameters."
                         "k_phi=0.4 (VALUE is read as a TOML value; repeatable)")
     r.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
+    r.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface (default: "
+                   "pythonfmu FMUs run in-process, same results, about 2.5x faster)")
     r.add_argument("--force", action="store_true", help="run even when the step count or the memory is far "
                                                          "beyond the scenario's scale (more than 10x the steps "
                                                          "of H = 1 ms)")
@@ -259,6 +267,12 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--out", metavar="DIR", help=f"output directory {default_fmus}")
     b.add_argument("--force", action="store_true", help="rebuild even the FMUs that are up to date")
     b.set_defaults(func=cmd_build)
+    from .export.command import add_parser as add_export
+    from .doctor import add_parser as add_doctor
+    from .sweep import add_parser as add_sweep
+    add_export(sub, fmu_help)
+    add_doctor(sub, fmu_help)
+    add_sweep(sub)
     return ap
 
 
@@ -286,5 +300,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+def entry() -> None:
+    """The console script: :func:`main`, then leave without the interpreter's teardown.
+
+    The FMUs' native code (pythonfmu in this process) can corrupt the heap while the
+    interpreter shuts down after a run whose results are already written; ending the process
+    here gives the command's exit status instead of a crash.
+    """
+    import os
+    status = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

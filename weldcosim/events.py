@@ -199,7 +199,12 @@ class Events(Observer):
         MasterError
             When an event's input has no connection (nothing to adjust).
         """
+        from .running import RunningFMU
         units = {u.name: u for u in execution.units}
+        hosted = [n for n, u in units.items() if not isinstance(u, RunningFMU)]
+        if hosted:             # never silently ignored: the in-process path has no event hook yet
+            raise MasterError(f"events: {', '.join(hosted)} run in-process; events need the C interface "
+                              f"(Master(..., fmi_c=True), weldcosim run --fmi-c)")
         self._slots = []
         for i, (inst, var) in enumerate(self._targets):
             u = units[inst]

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Sequence, TextIO
 import pandas as pd
 
 from .build import build_all
+from .contract import ROLES
 from .master import Execution, LogFunction, Master, RunResult
 from .observers import Observer
 from .paths import default_fmu_dir
@@ -27,7 +28,7 @@ __all__ = ["run_scenario", "ScenarioResult", "ProgressBar", "record_interval", "
 
 DEFAULT_RECORD_INTERVAL = 0.01     # s
 """Recording interval [s] when the scenario sets none (see :func:`record_interval`)."""
-SUMMARY_COLUMNS = ("plant.x_E", "plant.y_E", "plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_2",
+SUMMARY_COLUMNS = ("plant.x_E", "plant.y_E", "plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.theta_2", "plant.theta_3",
                    "plant.det_J", "sensor.x_R", "sensor.y_R", "sensor.s_R",
                    "platform_controller.omega_rW", "platform_controller.omega_lW")
 """Outputs the summary needs: always recorded, whatever the scenario's ``run.outputs``."""
@@ -255,10 +256,16 @@ def _write_json(path: Path, data: dict, errors: list[str]) -> None:
             errors.append(msg)
 
 
+def _platform_side(scenario) -> str:
+    # the side the built-in platform controller keeps; a replacement's, or Case 1/2: the right (§1.1)
+    side = scenario.parameters("platform_controller").get("side", "right")
+    return side if side in ("right", "left") else "right"
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
                  figures: bool = True, observers: Sequence[Observer] = (),
                  log: LogFunction | None = None, checkpoint_every: float | None = None,
-                 checkpoint: str | Path | None = None) -> ScenarioResult:
+                 checkpoint: str | Path | None = None, fmi_c: bool = False) -> ScenarioResult:
     """Co-simulate ``scenario``, summarize it, judge it and (with ``out_dir``) write its files.
 
     With ``out_dir``, the directory is locked against a second run, an
@@ -288,6 +295,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         (:mod:`weldcosim.checkpoint`; to ``checkpoint``, else ``checkpoint.pkl`` in ``out_dir``).
     checkpoint : str or Path, optional
         The checkpoint file.
+    fmi_c : bool
+        Drive every FMU through its C interface, not the in-process fast
+        path for pythonfmu FMUs (:class:`~weldcosim.master.Master`).
 
     Returns
     -------
@@ -315,8 +325,13 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     if outputs is not None:      # the summary needs these, whatever else is recorded
         outputs = list(dict.fromkeys(outputs + [f"{i}.{v}" for i, v in (r.split(".") for r in SUMMARY_COLUMNS)
                                                 if i in system.instances and v in system.instances[i].variables]))
+    from .checkpoint import Resume
+    # events and checkpoints act on RunningFMU's buffers and fmpy's FMU-state calls: the C interface
+    # (the in-process fast path does not take them yet)
+    fmi_c = fmi_c or bool(scenario.events) or checkpoint_every is not None or any(
+        isinstance(o, Resume) for o in observers)
     master = Master(system, scenario.step, scheme=scenario.scheme, outputs=outputs,
-                    output_interval=record_interval(scenario), log=log)
+                    output_interval=record_interval(scenario), log=log, fmi_c=fmi_c)
     summary: dict = {"scenario": scenario.name, "file": str(scenario.path), "step_s": scenario.step,
                      "scheme": scenario.scheme, "stop_s": scenario.stop}
     errors: list[str] = []
@@ -349,8 +364,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
             errors.append(writer.error)
         df = result.data
         if df is not None and len(df):
+            plant = {**ROLES["plant"].defaults(), **scenario.parameters("plant")}
+            limits = {f"theta_{i}": (plant[f"theta_{i}_min"], plant[f"theta_{i}_max"]) for i in (1, 2, 3)}
             summary.update(summarize(df, scenario.seam, scenario.robot["b"], result.timings.loop, result.steps,
-                                     scenario.curvature_jump_times()))
+                                     scenario.curvature_jump_times(), limits, _platform_side(scenario)))
         if scenario.seam_fit:
             summary["seam_fit"] = {k: v for k, v in scenario.seam_fit.items() if k != "points_xy"}
         if events is not None:
