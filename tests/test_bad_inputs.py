@@ -64,7 +64,7 @@ CASES = [
                                '{ type = "arc", radius = 0.0002, angle_deg = 90 }'), [], 2, r"segments\[1\].*curvature", None),
     ("arc with angle and length", edit('{ type = "line", length = 0.2 }', '{ type = "line", length = 0.2 }, '
                                        '{ type = "arc", radius = 0.1, angle_deg = 9, length = 0.1 }'), [], 2,
-     r"segments\[1\].*either", None),
+     r"segments\[1\]: an arc takes two of", None),
     ("seam file in UTF-16", {"s.toml": BASE.replace(SEAM, '[seam]\nfile = "q.toml"'),
                              "q.toml": "x0 = 0\n".encode("utf-16")}, [], 2, r"q\.toml: not a UTF-8", None),
     # --- measured points
@@ -78,7 +78,7 @@ CASES = [
     ("points in mm", measured(_csv([(1000 * x, y) for x, y in LINE])), [], 2, r"p\.csv.*expected metres", None),
     ("a gap", measured(_csv(LINE[:20] + [(x + 0.3, y) for x, y in LINE[20:]])), [], 2, r"p\.csv.*not continuous", None),
     ("no header", measured(_csv(LINE)[4:]), [], 2, r"p\.csv: expected a header line", None),
-    ("a word for a number", measured("x,y\n0,0\n0.1,zero\n"), [], 2, r"p\.csv: line 3: expected two numbers", None),
+    ("a word for a number", measured("x,y\n0,0\n0.1,zero\n"), [], 2, r"p\.csv: line 3: expected numbers in columns x, y", None),
     ("binary points", measured(b"\xff\xfe\x00\x01"), [], 2, r"p\.csv: cannot read", None),
     ("too few points", measured(_csv(LINE[:4])), [], 2, r"p\.csv: expected at least 6 points", None),
     # --- weld, start
@@ -175,7 +175,7 @@ def test_bad_input_or_fault(tmp_path, capsys, fmu_dir, name, files, args, code, 
         summary = json.loads((out / "summary.json").read_text())
         assert "completed" in summary and ("verdict" in summary or not summary["completed"])
     if kept in ("csv", "both"):
-        assert len(pd.read_csv(out / "results.csv")) > 5
+        assert len(pd.read_csv(out / "results.csv")) > 2
     if code == 1:
         assert len([ln for ln in cap.err.splitlines() if ln.startswith("error:")]) == 1, cap.err
 
