@@ -33,8 +33,8 @@ def _csv(name, tmp_path, fmu_dir, fmi_c, stop=None):
     return res, (out / "results.csv").read_bytes(), kinds.kinds
 
 
-@pytest.mark.parametrize("name", SHIPPED)
-def test_every_shipped_scenario_is_bit_identical_both_ways_over_its_first_seconds(name, tmp_path, fmu_dir):
+@pytest.mark.parametrize("name", ["paper_case1", "paper_case2"])     # every shipped one: the slow test below
+def test_the_paper_cases_are_bit_identical_both_ways_over_their_first_seconds(name, tmp_path, fmu_dir):
     fast, fast_csv, kinds = _csv(name, tmp_path, fmu_dir, fmi_c=False, stop=5.0)
     slow, slow_csv, c_kinds = _csv(name, tmp_path, fmu_dir, fmi_c=True, stop=5.0)
     assert set(kinds.values()) == {InProcessFMU} and set(c_kinds.values()) == {RunningFMU}

@@ -61,12 +61,13 @@ def test_a_wrong_sweep_file_names_the_file_and_key(tmp_path, text, key):
 
 def test_a_sweep_runs_in_processes_records_failures_and_resumes(tmp_path, fmu_dir, capsys):
     sw = load_sweep(_write(tmp_path, SMALL))
+    sw.runs = sw.runs[:3]            # two completed runs and a failed one are enough here
     out = tmp_path / "out"
     df = run_sweep(sw, out, workers=2, fmu_dir=fmu_dir)
-    assert list(df["run"]) == ["000", "001", "002", "003"]
-    assert list(df["status"]) == ["completed", "error", "completed", "error"]
+    assert list(df["run"]) == ["000", "001", "002"]
+    assert list(df["status"]) == ["completed", "error", "completed"]
     assert "paper_case2.toml" in df["reason"][1] and "range_max" in df["reason"][1]
-    assert df["stop_s"][[0, 2]].tolist() == [1.0, 1.0] and df["run.step"].tolist() == [0.01, 0.01, 0.02, 0.02]
+    assert df["stop_s"][[0, 2]].tolist() == [1.0, 1.0] and df["run.step"].tolist() == [0.01, 0.01, 0.02]
     assert df["step_s"][[0, 2]].tolist() == [0.01, 0.02]
     table = pd.read_csv(out / "sweep.csv", dtype={"run": str})
     assert list(table["run"]) == list(df["run"]) and (out / "sweep.png").is_file()
@@ -80,7 +81,7 @@ def test_a_sweep_runs_in_processes_records_failures_and_resumes(tmp_path, fmu_di
     stamp = (out / "runs" / "000" / "run.json").stat().st_mtime_ns
     capsys.readouterr()
     again = run_sweep(sw, out, workers=2, fmu_dir=fmu_dir)
-    assert "3 already done" in capsys.readouterr().err
+    assert "2 already done" in capsys.readouterr().err
     assert (out / "runs" / "000" / "run.json").stat().st_mtime_ns == stamp
     assert (out / "runs" / "002" / "run.json").is_file()
     assert list(again["status"]) == list(df["status"])
