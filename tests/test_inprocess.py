@@ -44,13 +44,14 @@ def test_the_paper_cases_are_bit_identical_both_ways_over_their_first_seconds(na
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", SHIPPED)
-def test_every_shipped_scenario_is_bit_identical_both_ways_to_its_end(name, fmu_dir, shipped_run):
-    # the in-process side is the session's shared run (the acceptance tests use it too)
-    fast = shipped_run(name)
-    slow = run_scenario(scenario.load(scenario.SCENARIO_DIR / f"{name}.toml"), fmu_dir=fmu_dir, figures=False,
-                        fmi_c=True, log=lambda *a: None)
-    assert fast.run.status == slow.run.status and fast.run.steps == slow.run.steps
-    assert fast.data.equals(slow.data)      # the same frame: the same results.csv
+def test_every_shipped_scenario_is_bit_identical_both_ways(name, tmp_path, fmu_dir):
+    # its first 30 s (every shipped seam to its end through the C interface would cost more than a
+    # minute of CI; these 30 s hold the start transient and the paper cases' first curvature jump)
+    fast, fast_csv, kinds = _csv(name, tmp_path, fmu_dir, fmi_c=False, stop=30.0)
+    slow, slow_csv, c_kinds = _csv(name, tmp_path, fmu_dir, fmi_c=True, stop=30.0)
+    assert set(kinds.values()) == {InProcessFMU} and set(c_kinds.values()) == {RunningFMU}
+    assert fast.run.status == slow.run.status and fast.run.steps == slow.run.steps > 0
+    assert fast_csv == slow_csv
 
 
 def _system(fmus, params=None):
