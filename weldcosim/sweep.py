@@ -436,7 +436,8 @@ def _run_dask(specs: list[dict], workers: int, scheduler: str | None):
     if scheduler:
         client = Client(scheduler)
     else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0")     # any free port: no clash with another cluster
         client = Client(cluster)
     try:
         futures = client.map(execute, specs, pure=False)
