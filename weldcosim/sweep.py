@@ -667,4 +667,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(_worker(sys.argv[1]))
+    code = _worker(sys.argv[1])
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # run.json is written: skip the interpreter's teardown, which can crash natively after
+    # pythonfmu FMUs ran in this process (as weldcosim's own entry points do, weldcosim/cli.py)
+    os._exit(code)
