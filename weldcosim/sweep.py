@@ -436,7 +436,8 @@ def _run_dask(specs: list[dict], workers: int, scheduler: str | None):
     if scheduler:
         client = Client(scheduler)
     else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0")     # any free port: no clash with another cluster
         client = Client(cluster)
     try:
         futures = client.map(execute, specs, pure=False)
@@ -666,4 +667,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(_worker(sys.argv[1]))
+    code = _worker(sys.argv[1])
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # run.json is written: skip the interpreter's teardown, which can crash natively after
+    # pythonfmu FMUs ran in this process (as weldcosim's own entry points do, weldcosim/cli.py)
+    os._exit(code)
