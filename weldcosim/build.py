@@ -29,8 +29,9 @@ from pythonfmu.builder import FmuBuilder
 from .contract import ROLES
 from .paths import COMPONENTS_DIR, PACKAGE_DIR, default_fmu_dir
 
-__all__ = ["BuildError", "SHIPPED_MODULES", "rewrite_imports", "source_hash", "module_name", "fmu_path",
-           "built_module", "is_up_to_date", "build_fmu", "build_all", "validate"]
+__all__ = ["BuildError", "SHIPPED_MODULES", "rewrite_imports", "component_info", "shipped_components",
+           "source_hash", "module_name", "fmu_path", "built_module", "is_up_to_date", "build_fmu",
+           "build_component", "build_all", "validate"]
 
 # what of weldcosim an FMU carries, and so what a component module may import from it
 SHIPPED_MODULES = ("fmu", "contract", "laws")
@@ -41,13 +42,83 @@ class BuildError(RuntimeError):
     """A component cannot be built into an FMU (e.g. it imports what the FMU does not carry)."""
 
 
-def _sources(role, laws_dir, components_dir):
-    """(path inside the package, file) of everything FMU ``role`` contains."""
-    files = [(f"{role}.py", components_dir / f"{role}.py"),     # becomes the slave module
+def _sources(component_file, laws_dir):
+    """(path inside the package, file) of everything the FMU of ``component_file`` contains."""
+    files = [(Path(component_file).name, Path(component_file)),     # becomes the slave module
              ("fmu.py", PACKAGE_DIR / "fmu.py"),
              ("contract.py", PACKAGE_DIR / "contract.py")]
     files += [(f"laws/{p.name}", p) for p in sorted(Path(laws_dir).glob("*.py"))]
     return files
+
+
+def component_info(path: str | Path) -> tuple[str, str]:
+    """The component class a module defines and the role it plays, read without importing it.
+
+    The class is the one that assigns ``role = "<role>"`` in its body; its
+    name becomes the FMU's model name.
+
+    Parameters
+    ----------
+    path : str or Path
+        A component module.
+
+    Returns
+    -------
+    (class_name, role) : tuple of str
+
+    Raises
+    ------
+    BuildError
+        When the file is missing or not Python, or it defines no such class, or more
+        than one, or the role is not one of the contract's.
+    """
+    path = Path(path)
+    try:
+        tree = ast.parse(path.read_bytes(), str(path))
+    except (OSError, SyntaxError) as exc:
+        raise BuildError(f"{path}: cannot read the component: {exc}") from None
+    found = []
+    for node in tree.body:
+        if isinstance(node, ast.ClassDef):
+            for stmt in node.body:
+                if (isinstance(stmt, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "role" for t in stmt.targets)
+                        and isinstance(stmt.value, ast.Constant) and isinstance(stmt.value.value, str)):
+                    found.append((node.name, stmt.value.value, node.lineno))
+    if len(found) != 1:
+        raise BuildError(f"{path}: expected one class with 'role = \"<role>\"' in its body (a subclass of "
+                         f"weldcosim.fmu.Component), found {len(found)}"
+                         + (": " + ", ".join(f"{c} (line {n})" for c, _, n in found) if found else ""))
+    cls, role, line = found[0]
+    if role not in ROLES:
+        raise BuildError(f"{path}:{line}: {cls}.role = {role!r}: expected one of {', '.join(ROLES)}")
+    return cls, role
+
+
+def shipped_components(components_dir: str | Path | None = None) -> dict[str, str]:
+    """Every component module shipped in ``components/``: the built-in ones and the replacements.
+
+    Parameters
+    ----------
+    components_dir : str or Path, optional
+        Default: :data:`weldcosim.paths.COMPONENTS_DIR`.
+
+    Returns
+    -------
+    dict of str to str
+        Component name (the module's file name without ``.py``) -> the role it plays;
+        the four built-in ones first, under their role's name.
+    """
+    components_dir = Path(components_dir or COMPONENTS_DIR)
+    found = {p.stem: component_info(p)[1] for p in sorted(components_dir.glob("*.py")) if p.stem != "__init__"}
+    return {**{r: found.pop(r) for r in ROLES if r in found}, **found}
+
+
+def _component_file(component, components_dir):
+    path = Path(components_dir or COMPONENTS_DIR) / f"{component}.py"
+    if not path.is_file():
+        raise BuildError(f"no component '{component}' ({path} not found); shipped: "
+                         f"{', '.join(shipped_components(components_dir))}")
+    return path
 
 
 def _weldcosim_imports(tree):
@@ -121,13 +192,21 @@ def rewrite_imports(path: str | Path, package: str) -> str:
     return code.decode("utf-8")
 
 
-def source_hash(role: str, laws_dir: str | Path | None = None, components_dir: str | Path | None = None) -> str:
+def _hash(component_file, laws_dir):
+    # this file is hashed too: a change in how FMUs are assembled rebuilds them
+    h = hashlib.sha256(f"{pythonfmu.__version__}|{Path(component_file).stem}".encode() + Path(__file__).read_bytes())
+    for arc, path in _sources(component_file, laws_dir):
+        h.update(arc.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:12]
+
+
+def source_hash(component: str, laws_dir: str | Path | None = None, components_dir: str | Path | None = None) -> str:
     """Hash of the sources, the pythonfmu version and this builder, for one FMU.
 
     Parameters
     ----------
-    role : str
-        A role of the contract.
+    component : str
+        A shipped component: a role (its built-in FMU) or a replacement (``"roller_sensor"``).
     laws_dir : str or Path, optional
         The laws package (default: ``weldcosim/laws``).
     components_dir : str or Path, optional
@@ -138,40 +217,34 @@ def source_hash(role: str, laws_dir: str | Path | None = None, components_dir: s
     str
         12 hexadecimal digits of a SHA-256.
     """
-    laws_dir = Path(laws_dir or PACKAGE_DIR / "laws")
-    components_dir = Path(components_dir or COMPONENTS_DIR)
-    # this file is hashed too: a change in how FMUs are assembled rebuilds them
-    h = hashlib.sha256(f"{pythonfmu.__version__}|{role}".encode() + Path(__file__).read_bytes())
-    for arc, path in _sources(role, laws_dir, components_dir):
-        h.update(arc.encode() + b"\0" + path.read_bytes() + b"\0")
-    return h.hexdigest()[:12]
+    return _hash(_component_file(component, components_dir), Path(laws_dir or PACKAGE_DIR / "laws"))
 
 
-def module_name(role: str, digest: str) -> str:
-    """Name of the package holding FMU ``role``'s code; pythonfmu loads ``<name>_fmu``.
+def module_name(component: str, digest: str) -> str:
+    """Name of the package holding a component's FMU code; pythonfmu loads ``<name>_fmu``.
 
     Parameters
     ----------
-    role : str
-        A role of the contract.
+    component : str
+        A component name (a role, a replacement, or a module's file name without ``.py``).
     digest : str
         Its :func:`source_hash`.
 
     Returns
     -------
     str
-        ``wcs_<role>_<digest>``.
+        ``wcs_<component>_<digest>``.
     """
-    return f"wcs_{role}_{digest}"
+    return f"wcs_{re.sub(r'[^0-9A-Za-z_]', '_', component)}_{digest}"
 
 
-def fmu_path(role: str, out: str | Path | None = None) -> Path:
-    """Where FMU ``role`` is (or goes).
+def fmu_path(component: str, out: str | Path | None = None) -> Path:
+    """Where a shipped component's FMU is (or goes).
 
     Parameters
     ----------
-    role : str
-        A role of the contract.
+    component : str
+        A role (its built-in FMU) or a shipped replacement.
     out : str or Path, optional
         The FMU directory (default: :func:`weldcosim.paths.default_fmu_dir`).
 
@@ -180,7 +253,9 @@ def fmu_path(role: str, out: str | Path | None = None) -> Path:
     Path
         ``<out>/<ModelName>.fmu``.
     """
-    return Path(out if out is not None else default_fmu_dir()) / f"{ROLES[role].model_name}.fmu"
+    model = ROLES[component].model_name if component in ROLES else \
+        component_info(_component_file(component, None))[0]
+    return Path(out if out is not None else default_fmu_dir()) / f"{model}.fmu"
 
 
 def built_module(path: str | Path) -> str | None:
@@ -203,14 +278,14 @@ def built_module(path: str | Path) -> str | None:
         return None
 
 
-def is_up_to_date(role: str, out: str | Path | None = None, laws_dir: str | Path | None = None,
+def is_up_to_date(component: str, out: str | Path | None = None, laws_dir: str | Path | None = None,
                   components_dir: str | Path | None = None) -> bool:
-    """Whether FMU ``role`` in ``out`` was built from the current sources.
+    """Whether a shipped component's FMU in ``out`` was built from the current sources.
 
     Parameters
     ----------
-    role : str
-        A role of the contract.
+    component : str
+        A role or a shipped replacement.
     out : str or Path, optional
         The FMU directory (default: :func:`weldcosim.paths.default_fmu_dir`).
     laws_dir, components_dir : str or Path, optional
@@ -220,17 +295,55 @@ def is_up_to_date(role: str, out: str | Path | None = None, laws_dir: str | Path
     -------
     bool
     """
-    return built_module(fmu_path(role, out)) == module_name(role, source_hash(role, laws_dir, components_dir)) + "_fmu"
+    digest = source_hash(component, laws_dir, components_dir)
+    return built_module(fmu_path(component, out)) == module_name(component, digest) + "_fmu"
 
 
-def build_fmu(role: str, out: str | Path | None = None, laws_dir: str | Path | None = None,
+def _build(component_file, laws_dir, dest, force):
+    """Build the FMU of ``component_file`` at ``dest`` unless it is up to date; returns whether it built."""
+    cls, _ = component_info(component_file)
+    digest = _hash(component_file, laws_dir)
+    name = module_name(Path(component_file).stem, digest)
+    if not force and built_module(dest) == name + "_fmu":
+        return False
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="weldcosim_build_") as tmp:
+        stage = Path(tmp)
+        pkg = stage / name
+        (pkg / "laws").mkdir(parents=True)
+        (pkg / "__init__.py").write_text(f'"""{cls} FMU code, build {digest} (generated by weldcosim.build)."""\n')
+        component, *shared = _sources(component_file, laws_dir)
+        for arc, path in shared:
+            shutil.copy2(path, pkg / arc)
+        # pythonfmu's loader only handles a slave class defined in the slave module
+        # itself (a re-exported class corrupts the interpreter on the second
+        # instantiation), so the component module becomes the slave module, its
+        # weldcosim imports pointing into the package.
+        script = stage / f"{name}_fmu.py"
+        script.write_text(rewrite_imports(component[1], name))
+        try:
+            # build beside the destination, then rename: processes building at the same time
+            # (parallel runs) never see a half-written FMU
+            partial = dest.parent / f".{dest.stem}.{os.getpid()}.fmu"
+            FmuBuilder.build_FMU(script, dest=partial, project_files=[pkg])
+            os.replace(partial, dest)
+        finally:
+            # the builder imported the staged package: forget it, it is about to vanish
+            for mod in [m for m in sys.modules if m.startswith(name)]:
+                del sys.modules[mod]
+            if str(stage) in sys.path:
+                sys.path.remove(str(stage))
+    return True
+
+
+def build_fmu(component: str, out: str | Path | None = None, laws_dir: str | Path | None = None,
               components_dir: str | Path | None = None, force: bool = False) -> tuple[Path, bool]:
-    """Build one component FMU (unless it is up to date).
+    """Build one shipped component's FMU (unless it is up to date).
 
     Parameters
     ----------
-    role : str
-        A role of the contract.
+    component : str
+        A role (its built-in FMU) or a shipped replacement (``"kanayama_controller"``).
     out : str or Path, optional
         The FMU directory, created if needed (default: :func:`weldcosim.paths.default_fmu_dir`).
     laws_dir, components_dir : str or Path, optional
@@ -249,47 +362,48 @@ def build_fmu(role: str, out: str | Path | None = None, laws_dir: str | Path | N
         When the component imports what an FMU does not carry.
     """
     laws_dir = Path(laws_dir or PACKAGE_DIR / "laws")
-    components_dir = Path(components_dir or COMPONENTS_DIR)
-    out = Path(out if out is not None else default_fmu_dir())
-    dest = fmu_path(role, out)
-    digest = source_hash(role, laws_dir, components_dir)
-    name = module_name(role, digest)
-    if not force and built_module(dest) == name + "_fmu":
-        return dest, False
-    out.mkdir(parents=True, exist_ok=True)
-    cls = ROLES[role].model_name
-    with tempfile.TemporaryDirectory(prefix="weldcosim_build_") as tmp:
-        stage = Path(tmp)
-        pkg = stage / name
-        (pkg / "laws").mkdir(parents=True)
-        (pkg / "__init__.py").write_text(f'"""{cls} FMU code, build {digest} (generated by weldcosim.build)."""\n')
-        component, *shared = _sources(role, laws_dir, components_dir)
-        for arc, path in shared:
-            shutil.copy2(path, pkg / arc)
-        # pythonfmu's loader only handles a slave class defined in the slave module
-        # itself (a re-exported class corrupts the interpreter on the second
-        # instantiation), so the component module becomes the slave module, its
-        # weldcosim imports pointing into the package.
-        script = stage / f"{name}_fmu.py"
-        script.write_text(rewrite_imports(component[1], name))
-        try:
-            # build beside the destination, then rename: processes building at the same time
-            # (parallel runs) never see a half-written FMU
-            partial = out / f".{cls}.{os.getpid()}.fmu"
-            FmuBuilder.build_FMU(script, dest=partial, project_files=[pkg])
-            os.replace(partial, dest)
-        finally:
-            # the builder imported the staged package: forget it, it is about to vanish
-            for mod in [m for m in sys.modules if m.startswith(name)]:
-                del sys.modules[mod]
-            if str(stage) in sys.path:
-                sys.path.remove(str(stage))
-    return dest, True
+    dest = fmu_path(component, out)
+    return dest, _build(_component_file(component, components_dir), laws_dir, dest, force)
+
+
+def build_component(path: str | Path, out: str | Path | None = None, force: bool = False) -> tuple[Path, bool]:
+    """Build a component module of your own (a :class:`weldcosim.fmu.Component` subclass) into an FMU.
+
+    Its Python package is named after the file and a hash of its content and
+    of the shipped glue, contract and laws, so two versions of it never share
+    a module in one process.
+
+    Parameters
+    ----------
+    path : str or Path
+        The component module (``my_controller.py``).
+    out : str or Path, optional
+        The ``.fmu`` file to write, or a directory for ``<ClassName>.fmu``
+        (default: beside the module).
+    force : bool
+        Build even when it is up to date.
+
+    Returns
+    -------
+    (path, built) : tuple of (Path, bool)
+        The FMU, and False if it was up to date.
+
+    Raises
+    ------
+    BuildError
+        When the module defines no component class, or imports what an FMU does not carry.
+    """
+    path = Path(path).resolve()
+    cls, _ = component_info(path)
+    dest = Path(out) if out is not None else path.parent
+    if dest.suffix != ".fmu":
+        dest = dest / f"{cls}.fmu"
+    return dest, _build(path, PACKAGE_DIR / "laws", dest, force)
 
 
 def build_all(out: str | Path | None = None, force: bool = False, roles: Iterable[str] | None = None,
               log: Callable[[str], object] | None = print) -> dict[str, Path]:
-    """Build every (or the named) component FMU that is missing or stale.
+    """Build every (or the named) shipped component FMU that is missing or stale.
 
     Parameters
     ----------
@@ -298,14 +412,15 @@ def build_all(out: str | Path | None = None, force: bool = False, roles: Iterabl
     force : bool
         Rebuild those that are up to date too.
     roles : iterable of str, optional
-        The roles to build (default: all four).
+        The components to build: roles (their built-in FMUs) or shipped
+        replacements (default: all of :func:`shipped_components`).
     log : callable(str), optional
         Receives a line per FMU (``built`` or ``up to date``); None is silent.
 
     Returns
     -------
     dict of str to Path
-        Role -> its FMU.
+        Component -> its FMU.
 
     Raises
     ------
@@ -314,11 +429,11 @@ def build_all(out: str | Path | None = None, force: bool = False, roles: Iterabl
     """
     out = Path(out if out is not None else default_fmu_dir())
     paths = {}
-    for role in ROLES if roles is None else roles:
-        path, built = build_fmu(role, out, force=force)
+    for component in shipped_components() if roles is None else roles:
+        path, built = build_fmu(component, out, force=force)
         if log:
             log(f"{'built     ' if built else 'up to date'} {path}")
-        paths[role] = path
+        paths[component] = path
     return paths
 
 

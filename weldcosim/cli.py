@@ -141,7 +141,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from .build import build_all, validate
     s = _load(args.scenario)
     fmu_dir = Path(args.fmu_dir or paths.default_fmu_dir())
-    roles = [r for r, c in s.components.items() if c.fmu is None]
+    roles = [c.shipped for c in s.components.values() if c.shipped]
     build_all(fmu_dir, roles=roles, log=None)
     system = s.system(fmu_dir)
     problems = 0

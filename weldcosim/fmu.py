@@ -1,10 +1,15 @@
-"""The FMI glue shared by every component FMU (written once).
+"""The kit for component FMUs: the FMI glue of every built-in and replacement FMU.
 
-A component subclasses :class:`Component`, names its role in the contract,
-and implements ``configure`` (check parameters), ``compute_outputs`` (the
-equations) and, if it has states, ``initialize`` and ``advance``.  Everything
-FMI — variables with units, ModelStructure, lazy output evaluation, input
-checks, FMU state, logging — lives here.
+A component subclasses :class:`Component`, names its ``role`` in the
+contract, and implements ``compute_outputs`` (the equations) and, if it has
+states, ``initialize`` and ``advance``.  Everything FMI comes from the role's
+contract and lives here: variables with units and descriptions, Boolean
+outputs with discrete variability, the exact output->input dependencies and
+InitialUnknowns, lazily evaluated and cached outputs, input checks, complete
+FMU state, parameter checks, logging.  A third party writes such a subclass
+in a file of their own and builds it with ``weldcosim build-component``
+(``weldcosim new-component ROLE DIR`` writes a template); how, and the
+timing each role's outputs must follow: ``docs/replacing.md``.
 
 A component module imports it as ``from weldcosim.fmu import Component``.
 The FMU builder copies this file, ``contract.py`` and ``laws/`` into each
@@ -22,10 +27,10 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu import Real, Integer, Boolean, String
 from pythonfmu.default_experiment import DefaultExperiment
 
-from .contract import ROLES, UNITS
+from .contract import ROLES, UNITS, Variable
 from .laws.parameters import ParameterError as ConfigError
 
-__all__ = ["Component"]
+__all__ = ["Component", "Variable"]
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
@@ -48,6 +53,8 @@ class Component(Fmi2Slave):
     """
 
     role: str = ""
+    own_parameters: tuple = ()       # Variables: parameters replacing the contract's of the same name, or new
+    check_parameters = None          # callable(dict) -> dict replacing the role's check (Role.check)
     states: tuple = ()               # what a step changes (besides outputs): restored when it is refused
     extra_state: tuple = ()          # attributes beyond the FMI variables that a state must hold
     params: dict = {}                # every parameter's value, as of the last configure
@@ -58,15 +65,21 @@ class Component(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        if self.role not in ROLES:
+            raise ValueError(f"{type(self).__name__}.role = {self.role!r}: expected one of {', '.join(ROLES)}")
         self.spec = ROLES[self.role]
         self.description = self.spec.description
+        own = {v.name: v for v in self.own_parameters}
+        self.fmi_variables = [own.pop(v.name, v) for v in self.spec.variables] + list(own.values())
+        """The FMU's variables: the contract's, with :attr:`own_parameters` in place or added."""
+        self._by_name = {v.name: v for v in self.fmi_variables}
         self._time = 0.0
         self._stale = True
         self._configured = False
         self._initialized = False
         self._inputs = [v.name for v in self.spec.by_causality("input")]
         self._outputs = [v.name for v in self.spec.by_causality("output") if v.type == "Real"]
-        for v in self.spec.variables:
+        for v in self.fmi_variables:
             setattr(self, v.name, v.start if v.start is not None else _EMPTY[v.type])
             self.register_variable(self._variable(v))
 
@@ -123,8 +136,9 @@ class Component(Fmi2Slave):
         ParameterError
             Naming the invalid parameter and what was expected.
         """
-        self.params = {v.name: getattr(self, v.name) for v in self.spec.by_causality("parameter")}
-        self.derived = self.spec.check(self.params)
+        self.params = {v.name: getattr(self, v.name) for v in self.fmi_variables if v.causality == "parameter"}
+        check = type(self).check_parameters
+        self.derived = check(self.params) if check is not None else self.spec.check(self.params)
 
     def initialize(self) -> None:
         """Set the states from the parameters (called until initialization ends)."""
@@ -308,7 +322,7 @@ class Component(Fmi2Slave):
         root.insert(list(root).index(cs) + 1, units)
         index = {}
         for i, sv in enumerate(root.find("ModelVariables"), start=1):
-            v = self.spec.variable(sv.get("name"))
+            v = self._by_name[sv.get("name")]
             index[v.name] = i
             if v.unit is not None:
                 sv.find("Real").set("unit", v.unit)
@@ -316,7 +330,7 @@ class Component(Fmi2Slave):
         for child in list(structure):
             structure.remove(child)
         outputs = self.spec.by_causality("output")
-        params = [index[p.name] for p in self.spec.by_causality("parameter")]
+        params = [index[v.name] for v in self.fmi_variables if v.causality == "parameter"]
         if outputs:
             node = SubElement(structure, "Outputs")
             for v in outputs:

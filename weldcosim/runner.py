@@ -136,7 +136,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         When a built-in FMU cannot be built.
     """
     fmu_dir = Path(fmu_dir or default_fmu_dir())
-    roles = [r for r, c in scenario.components.items() if c.fmu is None]
+    roles = [c.shipped for c in scenario.components.values() if c.shipped]
     build_all(fmu_dir, roles=roles, log=None)
     system = scenario.system(fmu_dir)
     outputs = scenario.outputs

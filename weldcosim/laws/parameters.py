@@ -16,7 +16,7 @@ from .schedule import Schedule, ScheduleError
 from .seam import Seam, SeamError
 
 __all__ = ["ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
-           "check_platform_controller"]
+           "check_platform_controller", "check_roller_sensor", "check_kanayama_controller"]
 
 
 class ParameterError(ValueError):
@@ -186,3 +186,54 @@ def check_platform_controller(p: dict) -> dict:
     return {"schedule": schedule}
 
 
+
+
+def check_roller_sensor(p: dict) -> dict:
+    """Check the roller sensor's parameters: the sensor's, then the rollers and potentiometers.
+
+    Parameters
+    ----------
+    p : dict
+        Every parameter's value by name (SI units).
+
+    Returns
+    -------
+    dict
+        ``{"seam": Seam}``: the parsed seam.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first invalid parameter and what was expected.
+    """
+    derived = check_sensor(p)
+    _positive(p, "r_s", "l_s", "l_stroke", "alpha_range")
+    _at_least_zero(p, "sigma_l", "sigma_alpha", "q_l", "q_alpha")
+    if p["l_stroke"] >= p["l_s"]:
+        raise ParameterError("l_stroke", p["l_stroke"], f"less than l_s = {p['l_s']!r} m")
+    if isinstance(p["seed"], bool) or not isinstance(p["seed"], int):
+        raise ParameterError("seed", p["seed"], "an integer")
+    return derived
+
+
+def check_kanayama_controller(p: dict) -> dict:
+    """Check the Kanayama controller's parameters: positive gains and lengths, damping >= 0.
+
+    Parameters
+    ----------
+    p : dict
+        Every parameter's value by name (SI units).
+
+    Returns
+    -------
+    dict
+        Empty: nothing derived.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first invalid parameter and what was expected.
+    """
+    _positive(p, "k_1", "k_2", "k_3", "l_1", "l_2", "l_3", "det_J_min")
+    _at_least_zero(p, "lambda_max")
+    return {}

@@ -10,7 +10,8 @@ import math
 from . import arm
 from .platform import sinc
 
-__all__ = ["wrap", "errors", "lyapunov", "torch_twist", "error_rates", "relative_twist", "manipulator_law"]
+__all__ = ["wrap", "errors", "lyapunov", "torch_twist", "kanayama_twist", "error_rates", "relative_twist",
+           "manipulator_law", "kanayama_law"]
 
 
 def wrap(angle: float) -> float:
@@ -102,6 +103,37 @@ def torch_twist(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, 
     v_E = v_R * math.cos(e_3) + k_1 * e_1
     omega_E = v_R * e_2 * sinc(e_3) + omega_R + k_3 * e_3
     return v_E, omega_E
+
+
+def kanayama_twist(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, k_1: float,
+                   k_2: float, k_3: float) -> tuple[float, float]:
+    """Commanded torch twist of Kanayama's law (docs/model.md §4.4).
+
+    v_E = v_R cos e_3 + k_1 e_1,  omega_E = omega_R + v_R (k_2 e_2 + k_3 sin e_3).
+
+    Parameters
+    ----------
+    e_1, e_2 : float
+        Position errors [m].
+    e_3 : float
+        Heading error [rad].
+    v_R : float
+        Reference speed [m/s].
+    omega_R : float
+        Reference yaw rate [rad/s].
+    k_1 : float
+        Gain on e_1 [1/s].
+    k_2 : float
+        Gain on e_2 [1/m^2].
+    k_3 : float
+        Gain on sin e_3 [1/m].
+
+    Returns
+    -------
+    (v_E, omega_E) : tuple of float
+        Torch speed [m/s] and yaw rate [rad/s].
+    """
+    return v_R * math.cos(e_3) + k_1 * e_1, omega_R + v_R * (k_2 * e_2 + k_3 * math.sin(e_3))
 
 
 def error_rates(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, v_E: float,
@@ -208,6 +240,53 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
     v_E, omega_E = torch_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_3)
     v_x, v_y, w = relative_twist(theta_1, theta_2, theta_3, v_E, omega_E,
                                  v_P, omega_P, l_1, l_2, l_3)
+    d1, d2, d3, damped = arm.joint_rates(theta_1, theta_2, theta_3, v_x, v_y, w,
+                                         l_1, l_2, l_3, det_J_min, lambda_max)
+    return d1, d2, d3, v_E, omega_E, damped
+
+
+def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
+                 theta_2: float, theta_3: float, v_P: float, omega_P: float, k_1: float, k_2: float, k_3: float,
+                 l_1: float, l_2: float, l_3: float, det_J_min: float = 0.0,
+                 lambda_max: float = 0.0) -> tuple[float, float, float, float, float, bool]:
+    """The Kanayama manipulator controller: errors -> Kanayama's twist -> (17) -> (18).
+
+    Parameters
+    ----------
+    e_1, e_2 : float
+        Position errors [m].
+    e_3 : float
+        Heading error [rad].
+    v_R : float
+        Reference speed [m/s].
+    omega_R : float
+        Reference yaw rate [rad/s].
+    theta_1, theta_2, theta_3 : float
+        Joint angles [rad].
+    v_P : float
+        Platform forward speed over the coming step (its command) [m/s].
+    omega_P : float
+        Platform yaw rate over the coming step (its command) [rad/s].
+    k_1 : float
+        Gain on e_1 [1/s].
+    k_2 : float
+        Gain on e_2 [1/m^2].
+    k_3 : float
+        Gain on sin e_3 [1/m].
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+    det_J_min : float
+        Below this |det J| [m^2] the damped inverse is used (0: never).
+    lambda_max : float
+        Damping at det J = 0 [m].
+
+    Returns
+    -------
+    (dtheta_1, dtheta_2, dtheta_3, v_E, omega_E, damped) : tuple
+        Joint rates [rad/s], the torch twist [m/s, rad/s] and whether damping was applied.
+    """
+    v_E, omega_E = kanayama_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_2, k_3)
+    v_x, v_y, w = relative_twist(theta_1, theta_2, theta_3, v_E, omega_E, v_P, omega_P, l_1, l_2, l_3)
     d1, d2, d3, damped = arm.joint_rates(theta_1, theta_2, theta_3, v_x, v_y, w,
                                          l_1, l_2, l_3, det_J_min, lambda_max)
     return d1, d2, d3, v_E, omega_E, damped

@@ -350,11 +350,25 @@ def _components(top: Reader) -> dict:
         comps_r.check_keys(list(contract.ROLES))
         for role in comps_r.table:
             c = comps_r.sub(role)
-            c.check_keys(["fmu", "parameters"])
+            c.check_keys(["fmu", "component", "parameters"])
             fmu = c.file("fmu") if "fmu" in c.table else None
+            shipped = _shipped(c, role) if "component" in c.table else None
+            if fmu is not None and shipped is not None:
+                raise c.err("component", "give either fmu (a file) or component (a shipped one), not both")
             params = c.sub("parameters")
-            components[role] = Component(role, fmu, dict(params.table) if params else {})
+            components[role] = Component(role, fmu, dict(params.table) if params else {}, shipped)
     return components
+
+
+def _shipped(c: Reader, role: str) -> str:
+    from ..build import shipped_components
+    name = c.string("component")
+    found = shipped_components()
+    if found.get(name) != role:
+        fits = [n for n, r in found.items() if r == role]
+        what = "is no shipped component" if name not in found else f"plays the role '{found[name]}'"
+        raise c.err("component", f"'{name}' {what}; shipped for '{role}': {', '.join(fits)}")
+    return name
 
 
 def _connections(top: Reader, data: dict) -> list:

@@ -26,20 +26,45 @@ __all__ = ["Component", "check_contract", "role_parameters", "check_parameters",
 
 @dataclass
 class Component:
-    """The FMU that plays ``role``: the built-in one (``fmu`` None) or a replacement.
+    """The FMU that plays ``role``: a shipped one (``fmu`` None) or a replacement file.
 
     Attributes
     ----------
     role : str
         A role of the contract.
     fmu : Path or None
-        A replacement FMU; None for the built-in one.
+        A replacement FMU file; None for a shipped component.
     parameters : dict
         The component's own parameter values from the scenario.
+    component : str or None
+        The shipped component (``components/<component>.py``) when ``fmu`` is None:
+        the role's built-in one (None, or the role's name) or a shipped
+        replacement (``"kanayama_controller"``).
     """
     role: str
-    fmu: Path | None            # None: the built-in FMU of the role
+    fmu: Path | None            # None: a shipped component, built into the FMU directory
     parameters: dict = field(default_factory=dict)
+    component: str | None = None
+
+    @property
+    def builtin(self) -> bool:
+        """Whether the role's own built-in FMU plays it (the contract's parameters apply).
+
+        Returns
+        -------
+        bool
+        """
+        return self.fmu is None and self.component in (None, self.role)
+
+    @property
+    def shipped(self) -> str | None:
+        """The shipped component to build, or None for a replacement file.
+
+        Returns
+        -------
+        str or None
+        """
+        return None if self.fmu is not None else (self.component or self.role)
 
 
 def check_contract(inst: Instance, role: str, where: str | Path = "") -> None:
@@ -130,7 +155,7 @@ def check_parameters(sc: "Scenario") -> None:
                 table = contract.DERIVED_SOURCES[k].split(".")[0]
                 raise ScenarioError(f"{sc.label}: components.{role}.parameters.{k}: set by the scenario's "
                                     f"[{table}] table (for every FMU that has it); change it there")
-        if comp.fmu is None:
+        if comp.builtin:
             _check_builtin(sc, role)
 
 
@@ -180,11 +205,11 @@ def build_system(sc: "Scenario", fmu_dir: str | Path | None = None) -> System:
     from ..build import fmu_path
     system = System()
     for role, comp in sc.components.items():
-        path = comp.fmu or fmu_path(role, fmu_dir)
+        path = comp.fmu or fmu_path(comp.shipped, fmu_dir)
         try:
             inst = system.add(role, path)
             declared = None
-            if comp.fmu is not None:
+            if not comp.builtin:
                 check_contract(inst, role, sc.path)
                 declared = {n for n, v in inst.variables.items() if v.causality == "parameter"}
             for k, v in role_parameters(sc, role, declared).items():

@@ -1,0 +1,32 @@
+"""Manipulator controller FMU, Kanayama's tracking law (docs/model.md §4.4) with joint rates (17, 18).
+
+A shipped replacement of the role ``manipulator_controller`` (model name
+KanayamaController): omega_E = omega_R + v_R (k_2 e_2 + k_3 sin e_3) acts on
+the lateral error directly, so no lateral offset is left (docs/model.md §4.3).
+"""
+from pythonfmu.enums import Fmi2Status
+
+from weldcosim.fmu import Component, Variable
+from weldcosim.laws import parameters, tracking
+
+
+class KanayamaController(Component):
+    role = "manipulator_controller"
+    # k_3 replaces the contract's (1/s): here it multiplies v_R, so it is in 1/m
+    own_parameters = (
+        Variable("k_2", "parameter", "Real", "1/m2", "Gain on e_2 (Kanayama; k_3^2/4: the lateral mode critically damped)", 4444.0),
+        Variable("k_3", "parameter", "Real", "1/m", "Gain on sin e_3 (Kanayama; v_R k_3 = 1 1/s at 7.5 mm/s)", 133.3),
+    )
+    check_parameters = staticmethod(parameters.check_kanayama_controller)
+    extra_state = states = ("_damped",)
+    _damped = False            # inside the damped least-squares region
+
+    def compute_outputs(self, t):
+        (self.dtheta_1, self.dtheta_2, self.dtheta_3, self.v_E, self.omega_E, damped) = tracking.kanayama_law(
+            self.e_1, self.e_2, self.e_3, self.v_R, self.omega_R, self.theta_1, self.theta_2, self.theta_3,
+            self.v_P, self.omega_P, self.k_1, self.k_2, self.k_3, self.l_1, self.l_2, self.l_3,
+            self.det_J_min, self.lambda_max)
+        if damped != self._damped:        # log the transitions, not every step
+            self._damped = damped
+            self.log(f"t = {t:g} s: {'entered' if damped else 'left'} the damped least-squares region "
+                     f"(theta_2 = {self.theta_2:.4f} rad)", Fmi2Status.warning if damped else Fmi2Status.ok)
