@@ -3,6 +3,7 @@
     weldcosim run [SCENARIO] [--out DIR] [--fmu-dir DIR] [--step H] [--scheme S] [--stop T] [--set KEY=VALUE ...]
     weldcosim validate SCENARIO [--fmu-dir DIR]
     weldcosim build [--out DIR] [--force]
+    weldcosim check-fmu ROLE FMU | new-component ROLE DIR | build-component FILE.py | compare RUN_DIR ...
 
 Where the FMUs go by default: :func:`weldcosim.paths.default_fmu_dir`.
 
@@ -28,7 +29,7 @@ from .master import MasterError
 from .observers import interval_steps
 from .schemes import SCHEMES
 
-__all__ = ["main", "parse_set", "parser", "cmd_run", "cmd_validate", "cmd_build"]
+__all__ = ["main", "parse_set", "parse_fmu", "parser", "cmd_run", "cmd_validate", "cmd_build"]
 
 
 def parse_set(text: str) -> tuple[str, object]:
@@ -59,12 +60,48 @@ def parse_set(text: str) -> tuple[str, object]:
         return key, value.strip()
 
 
+def parse_fmu(text: str) -> tuple[str, str]:
+    """``ROLE=PATH`` of ``--fmu``: the override ``components.<role>.fmu`` (the path made absolute).
+
+    Parameters
+    ----------
+    text : str
+        ``"sensor=my_fmus/RollerSensor.fmu"``.
+
+    Returns
+    -------
+    (key, path) : tuple of str
+        ``"components.sensor.fmu"`` and the absolute path (checked by the scenario loader).
+
+    Raises
+    ------
+    ScenarioError
+        When there is no ``=``, no role or no path.
+    """
+    role, eq, path = text.partition("=")
+    if not eq or not role.strip() or not path.strip():
+        raise sc.ScenarioError(f"--fmu {text!r}: expected ROLE=PATH, e.g. sensor=RollerSensor.fmu")
+    return f"components.{role.strip()}.fmu", str(Path(path.strip()).resolve())
+
+
+def _out_dir(s: sc.Scenario) -> Path:
+    """runs/<name>/, with a suffix for a scenario changed on the command line (never over another's results)."""
+    if not s.overrides:
+        return Path.cwd() / "runs" / s.name
+    import hashlib
+    digest = hashlib.sha256(repr(sorted((k, repr(v)) for k, v in s.overrides.items())).encode()).hexdigest()[:6]
+    return Path.cwd() / "runs" / f"{s.name}-{digest}"
+
+
 def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
     """The scenario with the command line's overrides applied (checked like the file)."""
     s = sc.load(path)
     if args is None:
         return s
     changes: dict[str, object] = dict(parse_set(t) for t in (args.set or []))
+    for key, fmu in map(parse_fmu, args.fmu or []):
+        changes[key] = fmu
+        changes[key.rsplit(".", 1)[0] + ".component"] = None     # a file replaces a shipped component
     if args.step is not None:
         changes["run.step"] = args.step
         interval = s.output_interval
@@ -102,7 +139,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .runner import ProgressBar, run_scenario
     t0 = args.started
     s = _load(args.scenario, args)
-    out = Path(args.out) if args.out else Path.cwd() / "runs" / s.name
+    out = Path(args.out) if args.out else _out_dir(s)
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}")
     res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name)])
     total = time.perf_counter() - t0
@@ -145,8 +182,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
     build_all(fmu_dir, roles=roles, log=None)
     system = s.system(fmu_dir)
     problems = 0
+    from .scenario.wiring import contract_problems
     for name, inst in system.instances.items():
         found = validate(inst.path)
+        if not s.components[name].builtin:
+            for w in contract_problems(inst, name)[1]:
+                print(f"warning: {name}: {w}")
         problems += len(found)
         print(f"{name:24s} {inst.path}  {'ok' if not found else 'FMI problems:'}")
         for p in found:
@@ -186,7 +227,8 @@ def parser() -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
-        With the subcommands ``run``, ``validate`` and ``build``.
+        With the subcommands ``run``, ``validate``, ``build`` and those of
+        :mod:`weldcosim.checkfmu`, :mod:`weldcosim.kit` and :mod:`weldcosim.compare`.
     """
     ap = argparse.ArgumentParser(
         prog="weldcosim",
@@ -215,6 +257,9 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of the scenario, e.g. --set components.platform_controller.parameters."
                         "k_phi=0.4 (VALUE is read as a TOML value; repeatable)")
+    r.add_argument("--fmu", action="append", metavar="ROLE=PATH",
+                   help="play ROLE with the FMU at PATH (components.<role>.fmu; checked against the role's "
+                        "contract; repeatable). With --fmu or --set the default output directory gets a suffix")
     r.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
@@ -229,6 +274,9 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--out", metavar="DIR", help=f"output directory {default_fmus}")
     b.add_argument("--force", action="store_true", help="rebuild even the FMUs that are up to date")
     b.set_defaults(func=cmd_build)
+    from . import checkfmu, compare, kit      # subcommands with their own modules
+    for module in (checkfmu, kit, compare):
+        module.register(sub)
     return ap
 
 

@@ -21,7 +21,7 @@ from .errors import ScenarioError, suggestion
 if TYPE_CHECKING:
     from .loading import Scenario
 
-__all__ = ["Component", "check_contract", "role_parameters", "check_parameters", "build_system"]
+__all__ = ["Component", "contract_problems", "check_contract", "role_parameters", "check_parameters", "build_system"]
 
 
 @dataclass
@@ -67,11 +67,70 @@ class Component:
         return None if self.fmu is not None else (self.component or self.role)
 
 
-def check_contract(inst: Instance, role: str, where: str | Path = "") -> None:
-    """Check that FMU instance ``inst`` can play ``role``.
+def _a(word):
+    return f"{'an' if word[0] in 'aeiou' else 'a'} {word}"
 
-    Every contract input and output must exist with the contract's
-    causality, type and unit (parameters are optional for a replacement).
+
+def contract_problems(inst: Instance, role: str) -> tuple[list[str], list[str]]:
+    """What keeps FMU instance ``inst`` from playing ``role``, and what is suspicious.
+
+    Errors: a contract input or output missing or with another causality,
+    type or unit; an output that does not declare a direct dependency the
+    role's contract has (the master would order the loop as if there were
+    none, and the output would read values one step old); what ``fmpy
+    validate`` finds (e.g. no InitialUnknowns).  Warnings: an output that
+    declares dependencies the contract does not have (the order stays
+    right, but it may close an algebraic loop).  Parameters are optional for
+    a replacement.  ``weldcosim validate``, ``run`` and ``check-fmu`` all
+    apply these checks.
+
+    Parameters
+    ----------
+    inst : Instance
+        The loaded FMU.
+    role : str
+        A role of the contract.
+
+    Returns
+    -------
+    (errors, warnings) : tuple of list of str
+        Each names the variable.
+    """
+    from ..build import validate
+    spec = contract.ROLES[role]
+    errors, warnings = [], []
+    for v in spec.variables:
+        if v.causality == "parameter":
+            continue
+        got = inst.variables.get(v.name)
+        if got is None:
+            errors.append(f"missing {v.causality} {v.name} [{v.unit or '-'}]")
+        elif got.causality != v.causality:
+            errors.append(f"{v.name} is {_a(got.causality)}, the contract needs {_a(v.causality)}")
+        elif got.type != v.type:
+            errors.append(f"{v.name} is {got.type}, the contract needs {v.type}")
+        elif unit_of(got) != v.unit:
+            errors.append(f"{v.name} has unit {unit_of(got)!r}, the contract needs {v.unit!r}")
+        elif v.causality == "output":
+            declared = inst.feedthrough.get(v.name)
+            if declared is None:
+                errors.append(f"output {v.name} is not listed in ModelStructure/Outputs")
+                continue
+            missing = [d for d in v.depends if d not in declared]
+            extra = sorted(declared - set(v.depends))
+            if missing:
+                errors.append(f"output {v.name} does not declare its dependency on input(s) {', '.join(missing)} "
+                              f"(ModelStructure/Outputs): the master would step it before they are set, so it "
+                              f"would read values one step old")
+            if extra:
+                warnings.append(f"output {v.name} declares dependencies on {', '.join(extra)}, which the contract "
+                                f"does not have (an extra ordering constraint; it may close an algebraic loop)")
+    errors += [f"fmpy validate: {p}" for p in validate(inst.path)]
+    return errors, warnings
+
+
+def check_contract(inst: Instance, role: str, where: str | Path = "") -> list[str]:
+    """Check that FMU instance ``inst`` can play ``role`` (:func:`contract_problems`).
 
     Parameters
     ----------
@@ -82,27 +141,21 @@ def check_contract(inst: Instance, role: str, where: str | Path = "") -> None:
     where : str or Path
         The scenario file, for the message.
 
+    Returns
+    -------
+    list of str
+        The warnings.
+
     Raises
     ------
     MasterError
-        Listing every problem.
+        Listing every error.
     """
-    spec = contract.ROLES[role]
-    problems = []
-    for v in spec.variables:
-        if v.causality == "parameter":
-            continue
-        got = inst.variables.get(v.name)
-        if got is None:
-            problems.append(f"missing {v.causality} {v.name} [{v.unit or '-'}]")
-        elif got.causality != v.causality:
-            problems.append(f"{v.name} is a {got.causality}, the contract needs an {v.causality}")
-        elif got.type != v.type:
-            problems.append(f"{v.name} is {got.type}, the contract needs {v.type}")
-        elif unit_of(got) != v.unit:
-            problems.append(f"{v.name} has unit {unit_of(got)!r}, the contract needs {v.unit!r}")
-    if problems:
-        raise MasterError(f"{inst.path} cannot play the role '{role}' (see docs/interfaces.md): " + "; ".join(problems))
+    errors, warnings = contract_problems(inst, role)
+    if errors:
+        raise MasterError(f"{inst.path} cannot play the role '{role}' (see docs/interfaces.md, docs/replacing.md): "
+                          + "; ".join(errors))
+    return warnings
 
 
 def role_parameters(sc: "Scenario", role: str, declared: set[str] | None = None) -> dict:

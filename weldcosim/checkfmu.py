@@ -1,0 +1,405 @@
+"""``weldcosim check-fmu ROLE FMU``: whether a replacement FMU can play a role, and how it differs.
+
+Beyond the static contract check that ``validate`` and ``run`` apply
+(:func:`weldcosim.scenario.wiring.contract_problems`), it checks what only a
+live instance shows:
+
+* **dependencies measured** by perturbing each input and watching the
+  outputs: an output that changes with an input it does not declare would
+  read a one-step-old value in the loop (an error);
+* **module collisions**: the Python module a pythonfmu FMU loads must not be
+  one that the other FMUs or the host already hold (the second FMU would
+  silently run the first one's code);
+* **initialization mode**: outputs read in initialization mode equal those
+  after it with the same inputs;
+* **FMU state**: a saved state, restored, replays the same outputs bit for bit;
+* **instantiation beside the other three** and a short closed-loop run
+  against the built-in component, reporting the difference.
+
+How to write a replacement that passes: ``docs/replacing.md``.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import contract
+
+__all__ = ["Finding", "CheckReport", "measured_dependencies", "check_fmu", "cmd_check_fmu", "register"]
+
+
+@dataclass
+class Finding:
+    """One result of a check.
+
+    Attributes
+    ----------
+    level : str
+        ``"error"``, ``"warning"`` or ``"ok"``.
+    check : str
+        Which check (``"contract"``, ``"dependencies"``, ``"modules"``, ...).
+    message : str
+        What was found, naming the variable.
+    """
+    level: str
+    check: str
+    message: str
+
+
+@dataclass
+class CheckReport:
+    """Everything :func:`check_fmu` found.
+
+    Attributes
+    ----------
+    role : str
+    path : Path
+    findings : list of Finding
+    difference : dict
+        From the closed-loop run: max |difference| of each compared output
+        against the built-in component, and of the tracking distance [SI units].
+    """
+    role: str
+    path: Path
+    findings: list = field(default_factory=list)
+    difference: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """No errors.
+
+        Returns
+        -------
+        bool
+        """
+        return not any(f.level == "error" for f in self.findings)
+
+    def add(self, level: str, check: str, message: str) -> None:
+        """Record a finding.
+
+        Parameters
+        ----------
+        level : str
+            ``"error"``, ``"warning"`` or ``"ok"``.
+        check : str
+            Which check.
+        message : str
+            What was found.
+        """
+        self.findings.append(Finding(level, check, message))
+
+    def format(self) -> str:
+        """The report as text, one line per finding.
+
+        Returns
+        -------
+        str
+        """
+        lines = [f"check-fmu {self.role} {self.path}"]
+        lines += [f"  {f.level.upper():7s} {f.check:14s} {f.message}" for f in self.findings]
+        errors = sum(f.level == "error" for f in self.findings)
+        warnings = sum(f.level == "warning" for f in self.findings)
+        lines.append(f"{'FAILED' if errors else 'passed'}: {errors} error(s), {warnings} warning(s)")
+        return "\n".join(lines)
+
+
+class _Live:
+    """One instance of an FMU through fmpy, for the live checks."""
+
+    def __init__(self, inst):
+        from fmpy import extract
+        from fmpy.fmi2 import FMU2Slave
+        self.md = inst.md
+        self.unzip = extract(str(inst.path))
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="check")
+        self.fmu.instantiate()
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+        self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input" and v.type == "Real"]
+
+    def get(self, names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def set(self, values):
+        self.fmu.setReal([self.vr[n] for n in values], list(values.values()))
+
+    def close(self):
+        import shutil
+        try:
+            self.fmu.terminate()
+        finally:
+            self.fmu.freeInstance()
+            shutil.rmtree(self.unzip, ignore_errors=True)
+
+
+def _operating_point(role):
+    """Input values where every role's law is regular: the Table 2 start, errors of a few mm."""
+    point = {v.name: float(v.start or 0.0) for v in contract.ROLES[role].by_causality("input")}
+    point.update({"x_E": contract.E_0[0], "y_E": contract.E_0[1], "phi_E": math.radians(15.0),
+                  "e_1": 0.003, "e_2": 0.002, "e_3": 0.05, "v_R": 0.0075, "omega_R": 0.01,
+                  "v_P": 0.005, "omega_P": 0.01, "omega_rW": 0.2, "omega_lW": 0.3,
+                  "dtheta_1": 0.01, "dtheta_2": 0.02, "dtheta_3": -0.01})
+    return point
+
+
+def measured_dependencies(live: "_Live", point: dict) -> dict[str, set[str]]:
+    """Which inputs each output changes with, by perturbing each input in a live instance.
+
+    Parameters
+    ----------
+    live : _Live
+        An instance out of initialization mode, at the operating point.
+    point : dict
+        Input name -> value [SI units] to perturb around.
+
+    Returns
+    -------
+    dict of str to set of str
+        Output -> the inputs whose perturbation changed it.
+    """
+    deps = {o: set() for o in live.outputs}
+    base = live.get(live.outputs)
+    for name in live.inputs:
+        x = point.get(name, 0.0)
+        live.set({name: x + 1e-4 * max(1.0, abs(x))})
+        moved = live.get(live.outputs)
+        live.set({name: x})
+        for o, a, b in zip(live.outputs, base, moved):
+            if a != b:
+                deps[o].add(name)
+    return deps
+
+
+def _live_checks(report, inst, role):
+    spec = contract.ROLES[role]
+    point = {k: v for k, v in _operating_point(role).items() if k in inst.variables}
+    live = _Live(inst)
+    try:
+        live.fmu.setupExperiment(startTime=0.0)
+        live.fmu.enterInitializationMode()
+        live.set({k: v for k, v in point.items() if k in live.inputs})
+        in_init = live.get(live.outputs)
+        live.fmu.exitInitializationMode()
+        after = live.get(live.outputs)
+        bad = [o for o, a, b in zip(live.outputs, in_init, after) if not (a == b or (math.isnan(a) and math.isnan(b)))]
+        if bad:
+            report.add("error", "initialization", f"outputs {', '.join(bad)} differ between initialization mode and "
+                                                  f"after it with the same inputs")
+        else:
+            report.add("ok", "initialization", "outputs in initialization mode equal those after it")
+        measured = measured_dependencies(live, point)
+        declared = inst.feedthrough
+        for v in spec.by_causality("output"):
+            if v.type != "Real" or v.name not in measured:
+                continue
+            hidden = sorted(measured[v.name] - declared.get(v.name, set()))
+            if hidden:
+                report.add("error", "dependencies", f"output {v.name} changes when input(s) {', '.join(hidden)} "
+                                                    f"change, but does not declare it (ModelStructure/Outputs): "
+                                                    f"in the loop it would read values one step old")
+            unseen = sorted(set(v.depends) - measured[v.name])
+            if unseen:
+                report.add("warning", "dependencies", f"output {v.name}: no change measured with {', '.join(unseen)} "
+                                                      f"at the operating point (the contract has the dependency)")
+        if not any(f.check == "dependencies" and f.level == "error" for f in report.findings):
+            report.add("ok", "dependencies", "every dependency measured by perturbing the inputs is declared")
+        _state_replay(report, live)
+    finally:
+        live.close()
+
+
+def _state_replay(report, live, steps=20, h=0.01):
+    if not live.md.coSimulation.canGetAndSetFMUstate:
+        report.add("warning", "fmu-state", "canGetAndSetFMUstate is false: state save/restore not checked")
+        return
+    t = 0.0
+    for _ in range(steps):
+        live.fmu.doStep(t, h)
+        t += h
+    state = live.fmu.getFMUstate()
+    first = []
+    for i in range(steps):
+        live.fmu.doStep(t + i * h, h)
+        first.append(live.get(live.outputs))
+    live.fmu.setFMUstate(state)
+    again = []
+    for i in range(steps):
+        live.fmu.doStep(t + i * h, h)
+        again.append(live.get(live.outputs))
+    live.fmu.freeFMUstate(state)
+    bad = sorted({o for a, b in zip(first, again) for o, x, y in zip(live.outputs, a, b) if x != y})
+    if bad:
+        report.add("error", "fmu-state", f"after restoring a saved state, outputs {', '.join(bad)} replay differently "
+                                         f"(the state is incomplete, or the outputs depend on more than it)")
+    else:
+        report.add("ok", "fmu-state", f"a restored state replays {steps} steps bit for bit")
+
+
+def _module_checks(report, path, role, fmu_dir):
+    from .build import built_module, fmu_path
+    module = built_module(path)
+    if module is None:
+        report.add("ok", "modules", "not a pythonfmu FMU: no Python module to collide")
+        return
+    others = {r: built_module(fmu_path(r, fmu_dir)) for r in contract.ROLES if r != role}
+    clash = [r for r, m in others.items() if m == module]
+    held = sys.modules.get(module)
+    if clash:
+        report.add("error", "modules", f"its Python module '{module}' is also the one of the built-in "
+                                       f"{', '.join(clash)} FMU: in one process the second FMU silently runs the "
+                                       f"first one's code (build it with 'weldcosim build-component')")
+    elif held is not None and _held_source(held) != _fmu_source(path, module):
+        report.add("error", "modules", f"its Python module '{module}' is already loaded in this process from "
+                                       f"{getattr(held, '__file__', '(built in)')} with other code: the FMU would "
+                                       f"silently run that code (build it with 'weldcosim build-component')")
+    else:
+        report.add("ok", "modules", f"its Python module '{module}' collides with no other FMU's")
+
+
+def _held_source(module):
+    try:
+        return Path(module.__file__).read_bytes()
+    except (AttributeError, TypeError, OSError):
+        return None
+
+
+def _fmu_source(path, module):
+    import zipfile
+    try:
+        with zipfile.ZipFile(path) as z:
+            return z.read(f"resources/{module}.py")
+    except (KeyError, OSError, zipfile.BadZipFile):
+        return None
+
+
+def _closed_loop(report, role, path, fmu_dir, stop):
+    import numpy as np
+    from . import scenario as sc
+    from .master import Master
+    from .results import tracking_distance
+    base = sc.load(sc.DEFAULT_SCENARIO).with_overrides({"run.stop": stop})
+    swapped = base.with_overrides({f"components.{role}.fmu": str(path.resolve())})
+    runs = {}
+    for label, s in (("built-in", base), ("replacement", swapped)):
+        try:
+            res = Master(s.system(fmu_dir), s.step, scheme=s.scheme).run(s.stop)
+        except (sc.ScenarioError, Exception) as exc:      # any failure is the finding
+            report.add("error", "closed-loop", f"{label}: cannot run beside the other three: {exc}")
+            return
+        if not res.completed:
+            report.add("error", "closed-loop", f"{label}: the run stopped at {res.time:g} s: {res.reason}")
+            return
+        runs[label] = res.data
+    a, b = runs["built-in"], runs["replacement"]
+    cols = [f"{role}.{v.name}" for v in contract.ROLES[role].by_causality("output") if v.type == "Real"]
+    report.difference = {c: float(np.max(np.abs(a[c].to_numpy() - b[c].to_numpy()))) for c in cols if c in b}
+    d = np.abs(tracking_distance(a) - tracking_distance(b))
+    report.difference["|R-E|"] = float(d.max())
+    da, db = tracking_distance(a)[-1], tracking_distance(b)[-1]
+    report.add("ok", "closed-loop", f"ran {stop:g} s of {base.name} beside the other three FMUs; |R-E| at the end "
+                                    f"{1e3 * db:.4f} mm (built-in {1e3 * da:.4f} mm), max difference "
+                                    f"{1e3 * d.max():.4f} mm")
+
+
+def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
+              closed_loop_s: float = 5.0) -> CheckReport:
+    """Check that the FMU at ``path`` can play ``role``, statically and live.
+
+    Parameters
+    ----------
+    role : str
+        A role of the contract.
+    path : str or Path
+        The replacement FMU.
+    fmu_dir : str or Path, optional
+        Where the built-in FMUs are (built there if missing; default:
+        :func:`weldcosim.paths.default_fmu_dir`).
+    closed_loop_s : float
+        Simulated time of the closed-loop comparison [s] (0: skip it).
+
+    Returns
+    -------
+    CheckReport
+        Its ``ok`` is False when any check found an error.
+    """
+    from .build import build_all
+    from .paths import default_fmu_dir
+    from .scenario.wiring import contract_problems
+    from .system import Instance, MasterError
+    path = Path(path)
+    report = CheckReport(role, path)
+    if role not in contract.ROLES:
+        report.add("error", "role", f"no role '{role}'; roles: {', '.join(contract.ROLES)}")
+        return report
+    try:
+        inst = Instance(role, path)
+    except MasterError as exc:
+        report.add("error", "load", str(exc))
+        return report
+    errors, warnings = contract_problems(inst, role)
+    for e in errors:
+        report.add("error", "contract", e)
+    for w in warnings:
+        report.add("warning", "contract", w)
+    if not errors:
+        report.add("ok", "contract", "every input and output of the role with its causality, type, unit and "
+                                     "dependencies")
+    fmu_dir = Path(fmu_dir or default_fmu_dir())
+    build_all(fmu_dir, roles=list(contract.ROLES), log=None)
+    _module_checks(report, path, role, fmu_dir)
+    if any(f.check in ("contract", "modules") and f.level == "error" for f in report.findings):
+        return report          # a live instance would run the wrong code or not connect
+    try:
+        _live_checks(report, inst, role)
+    except Exception as exc:   # an FMU that fails an FMI call: the finding, not a traceback
+        report.add("error", "live", f"an FMI call failed in a live instance: {exc}")
+        return report
+    if closed_loop_s > 0 and report.ok:
+        _closed_loop(report, role, path, fmu_dir, closed_loop_s)
+    return report
+
+
+def cmd_check_fmu(args: argparse.Namespace) -> int:
+    """``weldcosim check-fmu ROLE FMU``: print the report.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``role``, ``fmu``, ``fmu_dir``, ``closed_loop``.
+
+    Returns
+    -------
+    int
+        0 passed, 1 an error was found.
+    """
+    report = check_fmu(args.role, args.fmu, args.fmu_dir, args.closed_loop)
+    print(report.format())
+    if report.difference:
+        print("closed loop, max |replacement - built-in|: " + ", ".join(
+            f"{k.split('.')[-1]} {v:.3g}" for k, v in report.difference.items()))
+    return 0 if report.ok else 1
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``check-fmu`` to the command line.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommands of :func:`weldcosim.cli.parser`.
+    """
+    c = sub.add_parser("check-fmu", help="check that an FMU can play a role (statically and live)",
+                       description="Contract, declared and measured dependencies, module collisions, "
+                                   "initialization mode, FMU-state replay and a short closed-loop run against "
+                                   "the built-in component (docs/replacing.md). Exit status 1 on an error.")
+    c.add_argument("role", choices=list(contract.ROLES), help="the role it should play")
+    c.add_argument("fmu", help="the FMU file")
+    c.add_argument("--fmu-dir", metavar="DIR", help="directory of the built-in FMUs (built there if missing)")
+    c.add_argument("--closed-loop", type=float, default=5.0, metavar="T",
+                   help="simulated time of the closed-loop comparison with the paper's Case 1 [s] (0: skip; "
+                        "default 5)")
+    c.set_defaults(func=cmd_check_fmu)

@@ -1,0 +1,179 @@
+"""``weldcosim compare RUN_DIR RUN_DIR ...``: runs side by side, to see what a swap changed.
+
+One table of the runs' summaries (``summary.json``), a column per run, and
+one overlay figure, ``compare.png``: the tracking distance |R-E| (log
+scale), e_2, theta_2 and both wheel speeds, a line per run, one legend per
+panel.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["load_run", "summary_table", "compare_figure", "cmd_compare", "register"]
+
+
+def load_run(run_dir: str | Path) -> tuple[dict, "pd.DataFrame"]:
+    """A run's ``summary.json`` and ``results.csv``.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        An output directory of ``weldcosim run``.
+
+    Returns
+    -------
+    (summary, data) : tuple of (dict, pandas.DataFrame)
+
+    Raises
+    ------
+    ValueError
+        Naming the directory and the missing file.
+    """
+    import pandas as pd
+    run_dir = Path(run_dir)
+    missing = [f for f in ("summary.json", "results.csv") if not (run_dir / f).is_file()]
+    if missing:
+        raise ValueError(f"{run_dir}: no {' and no '.join(missing)} (expected an output directory of weldcosim run)")
+    return json.loads((run_dir / "summary.json").read_text()), pd.read_csv(run_dir / "results.csv")
+
+
+def _flat(d, prefix=""):
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            yield from _flat(v, key + ".")
+        elif isinstance(v, (int, float, bool, str)) and k != "fmu_messages":
+            yield key, v
+
+
+def _cell(v):
+    if isinstance(v, bool) or isinstance(v, str):
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.4g}" if math.isfinite(v) else str(v)
+    return str(v)
+
+
+def summary_table(summaries: dict[str, dict]) -> str:
+    """The summaries side by side: a row per value, a column per run.
+
+    Parameters
+    ----------
+    summaries : dict of str to dict
+        Run label -> its ``summary.json``.
+
+    Returns
+    -------
+    str
+        A plain-text table; keys end in their unit (``distance_R_E_m``), as in the summaries.
+    """
+    rows: dict[str, dict[str, object]] = {}
+    for label, s in summaries.items():
+        for k, v in _flat(s):
+            rows.setdefault(k, {})[label] = v
+    width = max([len(k) for k in rows] + [3])
+    cols = [max(12, len(label)) for label in summaries]
+    lines = [" " * width + "  " + "  ".join(f"{label:>{w}s}" for label, w in zip(summaries, cols))]
+    for k, vals in rows.items():
+        lines.append(f"{k:{width}s}  " + "  ".join(f"{_cell(vals[label]) if label in vals else '-':>{w}s}"
+                                                  for label, w in zip(summaries, cols)))
+    return "\n".join(lines)
+
+
+def compare_figure(runs: dict[str, "pd.DataFrame"], path: str | Path) -> Path:
+    """Overlay |R-E|, e_2, theta_2 and the wheel speeds of several runs.
+
+    Parameters
+    ----------
+    runs : dict of str to pandas.DataFrame
+        Run label -> its results (columns ``time`` [s], ``instance.variable`` in SI units).
+    path : str or Path
+        The PNG to write.
+
+    Returns
+    -------
+    Path
+    """
+    import numpy as np
+    from .plots import DPI, plt
+    from .results import tracking_distance
+    fig, axes = plt.subplots(5, 1, figsize=(9, 12), sharex=True)
+    panels = [("|R-E| [mm]", lambda df: 1e3 * tracking_distance(df), True),
+              ("e_2 [mm]", lambda df: 1e3 * df["sensor.e_2"].to_numpy(), False),
+              ("theta_2 [deg]", lambda df: np.degrees(df["plant.theta_2"].to_numpy()), False),
+              ("omega_rW [rad/s]", lambda df: df["platform_controller.omega_rW"].to_numpy(), False),
+              ("omega_lW [rad/s]", lambda df: df["platform_controller.omega_lW"].to_numpy(), False)]
+    for ax, (label, values, log) in zip(axes, panels):
+        for run, df in runs.items():
+            try:
+                y = values(df)
+            except KeyError:        # not recorded in this run
+                continue
+            ax.plot(df["time"], np.maximum(y, 1e-7) if log else y, lw=1.0, label=run)
+        ax.set_ylabel(label)
+        if log:
+            ax.set_yscale("log")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle("weldcosim compare: " + ", ".join(runs))
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``weldcosim compare RUN_DIR ...``: print the table, write ``compare.png``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``runs`` (directories), ``out``.
+
+    Returns
+    -------
+    int
+        0 done, 2 a directory is not a run's.
+    """
+    try:
+        loaded = {}
+        for d in args.runs:
+            label = Path(d).resolve().name
+            while label in loaded:
+                label += "'"
+            loaded[label] = load_run(d)
+    except ValueError as exc:
+        print(f"error: compare: {exc}", file=sys.stderr)
+        return 2
+    print(summary_table({k: v[0] for k, v in loaded.items()}))
+    out = Path(args.out) if args.out else Path.cwd() / "runs" / "compare"
+    print(f"figure: {compare_figure({k: v[1] for k, v in loaded.items()}, out / 'compare.png')}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``compare`` to the command line.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommands of :func:`weldcosim.cli.parser`.
+    """
+    c = sub.add_parser("compare", help="the summaries and figures of several runs side by side",
+                       description="Print the runs' summaries as one table and write compare.png (|R-E|, e_2, "
+                                   "theta_2, wheel speeds overlaid).")
+    c.add_argument("runs", nargs="+", metavar="RUN_DIR", help="output directories of weldcosim run")
+    c.add_argument("--out", metavar="DIR", help="where compare.png goes (default: runs/compare/ under the "
+                                                "current directory)")
+    c.set_defaults(func=cmd_compare)
