@@ -101,7 +101,9 @@ def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
     changes: dict[str, object] = dict(parse_set(t) for t in (args.set or []))
     for key, fmu in map(parse_fmu, args.fmu or []):
         changes[key] = fmu
-        changes[key.rsplit(".", 1)[0] + ".component"] = None     # a file replaces a shipped component
+        comp = s.components.get(key.split(".")[1])
+        if comp is not None and comp.component is not None:      # a file replaces a shipped component
+            changes[key.rsplit(".", 1)[0] + ".component"] = None
     if args.step is not None:
         changes["run.step"] = args.step
         interval = s.output_interval
