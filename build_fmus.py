@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Build the four component FMUs: components/ -> fmus/ (of this checkout).
+"""Build the component FMUs (the four built-in ones, the shipped replacements): components/ -> fmus/.
 
     python build_fmus.py [--out DIR] [--force] [--check]
 

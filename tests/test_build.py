@@ -13,11 +13,13 @@ def test_build_script_builds_validates_and_skips(tmp_path):
     cmd = [sys.executable, str(ROOT / "build_fmus.py"), "--out", str(tmp_path), "--check"]
     first = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr
-    assert first.stdout.count("built") == 4 and first.stdout.count("valid ") == 4
+    # the four built-in components and the two shipped replacements
+    assert first.stdout.count("built") == 6 and first.stdout.count("valid ") == 6
     assert sorted(p.name for p in tmp_path.glob("*.fmu")) == [
-        "ManipulatorController.fmu", "Plant.fmu", "PlatformController.fmu", "Sensor.fmu"]
+        "KanayamaController.fmu", "ManipulatorController.fmu", "Plant.fmu", "PlatformController.fmu",
+        "RollerSensor.fmu", "Sensor.fmu"]
     second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert second.stdout.count("up to date") == 4
+    assert second.stdout.count("up to date") == 6
 
 
 def test_a_changed_law_makes_the_fmus_stale(tmp_path, fmus):

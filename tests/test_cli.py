@@ -86,7 +86,8 @@ def test_version_and_every_option_is_described(capsys):
     assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"weldcosim {__version__}"
     ap = parser()
     subs = next(a for a in ap._actions if isinstance(a, argparse._SubParsersAction))
-    assert set(subs.choices) == {"run", "validate", "build"}
+    assert set(subs.choices) == {"run", "validate", "build", "check-fmu", "new-component", "build-component",
+                                 "compare"}
     for name, sub in subs.choices.items():
         assert sub.description, name
         for action in sub._actions:

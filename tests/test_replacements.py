@@ -83,8 +83,8 @@ def test_shipped_components_and_their_roles():
 
 def test_component_info_needs_one_class_with_a_known_role(tmp_path):
     bad = tmp_path / "bad.py"
-    bad.write_text("class A:\n    role = 'sensr'\n")
-    with pytest.raises(BuildError, match="bad.py:1: A.role = 'sensr': expected one of plant, sensor"):
+    bad.write_text("class Bad:\n    role = 'sensr'\n")
+    with pytest.raises(BuildError, match="bad.py:1: Bad.role = 'sensr': expected one of plant, sensor"):
         component_info(bad)
     bad.write_text("x = 1\n")
     with pytest.raises(BuildError, match="found 0"):
@@ -199,8 +199,8 @@ def test_shipped_replacements_pass_check_fmu(fmu_dir):
 @pytest.mark.slow
 def test_overridden_runs_get_their_own_output_directory(tmp_path, monkeypatch, fmu_dir):
     monkeypatch.chdir(tmp_path)
-    assert main(["run", "--stop", "0.2"]) == 0
-    assert main(["run", "--stop", "0.3"]) == 0
+    for k_phi in ("0.4", "0.45"):
+        assert main(["run", "--stop", "0.2", "--set", f"components.platform_controller.parameters.k_phi={k_phi}"]) == 0
     dirs = sorted(p.name for p in (tmp_path / "runs").iterdir())
     assert len(dirs) == 2 and all(d.startswith("paper_case1-") for d in dirs)     # never runs/paper_case1
 

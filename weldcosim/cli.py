@@ -85,12 +85,16 @@ def parse_fmu(text: str) -> tuple[str, str]:
 
 
 def _out_dir(s: sc.Scenario) -> Path:
-    """runs/<name>/, with a suffix for a scenario changed on the command line (never over another's results)."""
-    if not s.overrides:
+    """runs/<name>/, with a suffix when --fmu or --set changed the scenario (never over another's results)."""
+    changed = sorted((k, repr(v)) for k, v in s.overrides.items() if k not in _RUN_OPTIONS)
+    if not changed:
         return Path.cwd() / "runs" / s.name
     import hashlib
-    digest = hashlib.sha256(repr(sorted((k, repr(v)) for k, v in s.overrides.items())).encode()).hexdigest()[:6]
-    return Path.cwd() / "runs" / f"{s.name}-{digest}"
+    return Path.cwd() / "runs" / f"{s.name}-{hashlib.sha256(repr(changed).encode()).hexdigest()[:6]}"
+
+
+# what --step, --stop and --scheme set: the same scenario, run differently (no suffix)
+_RUN_OPTIONS = ("run.step", "run.stop", "run.scheme", "run.output_interval")
 
 
 def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:

@@ -2,8 +2,8 @@
 
 One table of the runs' summaries (``summary.json``), a column per run, and
 one overlay figure, ``compare.png``: the tracking distance |R-E| (log
-scale), e_2, theta_2 and both wheel speeds, a line per run, one legend per
-panel.
+scale), the true lateral error e_2 (from R and E, not what the sensor gave),
+theta_2 and both wheel speeds, a line per run, one legend per panel.
 """
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ def _flat(d, prefix=""):
         key = f"{prefix}{k}"
         if isinstance(v, dict):
             yield from _flat(v, key + ".")
-        elif isinstance(v, (int, float, bool, str)) and k != "fmu_messages":
+        elif isinstance(v, (int, float, bool, str)) and key not in ("file", "scenario"):   # the header names the run
             yield key, v
 
 
@@ -80,7 +80,8 @@ def summary_table(summaries: dict[str, dict]) -> str:
         for k, v in _flat(s):
             rows.setdefault(k, {})[label] = v
     width = max([len(k) for k in rows] + [3])
-    cols = [max(12, len(label)) for label in summaries]
+    cols = [max([12, len(label)] + [len(_cell(v[label])) for v in rows.values() if label in v])
+            for label in summaries]
     lines = [" " * width + "  " + "  ".join(f"{label:>{w}s}" for label, w in zip(summaries, cols))]
     for k, vals in rows.items():
         lines.append(f"{k:{width}s}  " + "  ".join(f"{_cell(vals[label]) if label in vals else '-':>{w}s}"
@@ -106,21 +107,25 @@ def compare_figure(runs: dict[str, "pd.DataFrame"], path: str | Path) -> Path:
     from .plots import DPI, plt
     from .results import tracking_distance
     fig, axes = plt.subplots(5, 1, figsize=(9, 12), sharex=True)
-    panels = [("|R-E| [mm]", lambda df: 1e3 * tracking_distance(df), True),
-              ("e_2 [mm]", lambda df: 1e3 * df["sensor.e_2"].to_numpy(), False),
-              ("theta_2 [deg]", lambda df: np.degrees(df["plant.theta_2"].to_numpy()), False),
-              ("omega_rW [rad/s]", lambda df: df["platform_controller.omega_rW"].to_numpy(), False),
-              ("omega_lW [rad/s]", lambda df: df["platform_controller.omega_lW"].to_numpy(), False)]
-    for ax, (label, values, log) in zip(axes, panels):
-        for run, df in runs.items():
+    panels = [("|R-E| [mm]", lambda df: 1e3 * tracking_distance(df), "log"),
+              ("true e_2 [mm]\n(from R and E)", lambda df: 1e3 * _true_e_2(df), "symlog"),
+              ("theta_2 [deg]", lambda df: np.degrees(df["plant.theta_2"].to_numpy()), None),
+              ("omega_rW [rad/s]", lambda df: df["platform_controller.omega_rW"].to_numpy(), None),
+              ("omega_lW [rad/s]", lambda df: df["platform_controller.omega_lW"].to_numpy(), None)]
+    styles = [{"lw": 2.2, "alpha": 0.5}, {"lw": 1.1, "ls": "--"}, {"lw": 1.1, "ls": ":"}, {"lw": 1.0, "ls": "-."}]
+    for ax, (label, values, scale) in zip(axes, panels):
+        for k, (run, df) in enumerate(runs.items()):
             try:
                 y = values(df)
             except KeyError:        # not recorded in this run
                 continue
-            ax.plot(df["time"], np.maximum(y, 1e-7) if log else y, lw=1.0, label=run)
+            ax.plot(df["time"], np.maximum(y, 1e-7) if scale == "log" else y, label=run,
+                    **styles[k % len(styles)])      # the first run wide and faint: the others stay visible on it
         ax.set_ylabel(label)
-        if log:
+        if scale == "log":
             ax.set_yscale("log")
+        elif scale == "symlog":
+            ax.set_yscale("symlog", linthresh=1e-3)
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("t [s]")
@@ -131,6 +136,15 @@ def compare_figure(runs: dict[str, "pd.DataFrame"], path: str | Path) -> Path:
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
+
+
+def _true_e_2(df):
+    """e_2 of eq. (8) from the reference point and the torch pose: what a sensor should have measured."""
+    import numpy as np
+    dx = df["sensor.x_R"].to_numpy() - df["plant.x_E"].to_numpy()
+    dy = df["sensor.y_R"].to_numpy() - df["plant.y_E"].to_numpy()
+    phi = df["plant.phi_E"].to_numpy()
+    return -np.sin(phi) * dx + np.cos(phi) * dy
 
 
 def cmd_compare(args: argparse.Namespace) -> int:

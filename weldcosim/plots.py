@@ -180,14 +180,14 @@ def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, pane
                         ax.annotate(f"{y[k]:.2f} at {t[k]:g} s", (t[k], y[k]), xytext=(6, 4),
                                     textcoords="offset points", fontsize=8)
             for k, tm in enumerate(m for m in marks if t[w][0] <= m <= t[w][-1]):
-                ax.axvline(tm, color="0.6", ls=":", lw=0.8,
-                           label="seam segment joint" if k == 0 and i == 0 else None)
+                ax.axvline(tm, color="0.6", ls=":", lw=0.8, label="seam segment joint" if k == 0 else None)
             if panel.log:
                 ax.set_yscale("log")
             ax.grid(True, alpha=0.3, which="both" if panel.log else "major")
             ax.set_ylabel(panel.ylabel if j == 0 else "")
+        # one legend per panel, right of its last column: never over the data, never read as another panel's
         handles, labels = axes[i, 0].get_legend_handles_labels()
-        if len(handles) > 1:            # outside, right of the last column: never over the data
+        if handles:
             axes[i, -1].legend(handles, labels, fontsize=8, loc="upper left",
                                bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
     if zoom:
@@ -279,7 +279,7 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
             ax.plot(*axle.T, color="tab:blue", lw=2.5, alpha=0.45, solid_capstyle="butt",
                     label="platform axle and heading" if n == 0 else None)
             ax.plot(*head.T, color="tab:blue", lw=1.5, alpha=0.6)
-            if all(math.dist(world[0], q) > 0.6 * b for q in labelled):   # no pile-up when parked
+            if all(math.dist(world[0], q) > 1.5 * b for q in labelled):   # labels apart, also when parked
                 labelled.append(world[0])
                 ax.annotate(f"{t[k]:g} s", world[0], xytext=(-4, -9), textcoords="offset points",
                             fontsize=6.5, color="0.3", ha="right")

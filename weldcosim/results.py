@@ -17,11 +17,14 @@ if TYPE_CHECKING:
     from .laws.seam import Seam
 
 __all__ = ["tracking_distance", "value_at", "wheel_contacts", "seam_clearance", "summarize", "wheel_speed_jumps",
-           "format_summary", "SAMPLE_TIMES", "SETTLED_AFTER"]
+           "format_summary", "settled", "welding_rows", "column_units", "SAMPLE_TIMES", "SETTLED_AFTER",
+           "SETTLED_BAND"]
 
 SAMPLE_TIMES = (2.0, 4.0, 8.0)     # s: the paper's convergence claims (1.2 mm at 2 s, 0.4 mm at 4 s)
 """Times [s] at which the summary reports the tracking distance (the paper's convergence claims)."""
 SETTLED_AFTER = 10.0               # s
+SETTLED_BAND = (0.1, 1e-6)         # settled: within 10 % of the settled value plus 1 µm
+"""(relative, absolute [m]): how close to its settled value |R-E| must stay to count as settled."""
 """Time [s] after which the run counts as settled (late maxima, wheel-speed jumps)."""
 
 
@@ -155,6 +158,7 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
         late = t >= SETTLED_AFTER
         out["distance_R_E_after_10s_m"] = ({"max": float(d[late].max()), "rms": float(np.sqrt(np.mean(d[late] ** 2)))}
                                            if late.any() else None)
+        out["distance_R_E_settled"] = settled(t, d)
     if "plant.theta_2" in df:
         th2 = np.degrees(df["plant.theta_2"].to_numpy())
         out["theta_2_deg"] = {"min": float(th2.min()), "max": float(th2.max())}
@@ -167,6 +171,11 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
             wheels[side] = {"min": float(w.min()), "max": float(w.max()), "peak_abs": float(np.abs(w).max())}
     if wheels:
         out["wheel_speed_rad_s"] = wheels
+        welding = welding_rows(df)      # without the stop at the seam end
+        out["wheel_speed_while_welding_rad_s"] = {
+            side: {"min": float(df[col][welding].min()), "max": float(df[col][welding].max())}
+            for side, col in (("right", "platform_controller.omega_rW"), ("left", "platform_controller.omega_lW"))
+            if col in df}
         out["wheel_speed_max_change_per_step_rad_s"] = wheel_speed_jumps(df, curvature_jumps)
     if seam is not None and b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
         clear = {}
@@ -184,6 +193,83 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
             out["macro_steps"] = int(steps)
             out["macro_steps_per_s"] = float(steps / wall_time) if wall_time > 0 else None
     return out
+
+
+def welding_rows(df: pd.DataFrame) -> np.ndarray:
+    """Rows while the reference point moves: before the seam end (all rows without ``sensor.seam_end``).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run (columns ``time`` [s] and ``<instance>.<variable>``).
+
+    Returns
+    -------
+    numpy.ndarray of bool
+    """
+    if "sensor.seam_end" not in df:
+        return np.ones(len(df), bool)
+    keep = ~df["sensor.seam_end"].astype(bool).to_numpy()
+    return keep if keep.any() else np.ones(len(df), bool)
+
+
+def settled(t: np.ndarray, d: np.ndarray, after: float = SETTLED_AFTER,
+            band: tuple[float, float] = SETTLED_BAND) -> dict | None:
+    """The value a signal settles to and the time from which it stays near it.
+
+    The settled value is the median after ``after``; the settling time is the
+    first time from which the signal stays within ``band`` of it to the end.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Times [s].
+    d : numpy.ndarray
+        The signal (|R-E| [m]).
+    after : float
+        The settled value is taken from here on [s].
+    band : (float, float)
+        Relative and absolute tolerance [-, unit of d].
+
+    Returns
+    -------
+    dict or None
+        ``{"value_m", "settling_time_s"}``; None when no row is after ``after``.
+    """
+    late = t >= after
+    if not late.any():
+        return None
+    value = float(np.median(d[late]))
+    outside = np.abs(d - value) > band[0] * abs(value) + band[1]
+    last = int(np.nonzero(outside)[0][-1]) if outside.any() else -1
+    return {"value_m": value, "settling_time_s": float(t[last + 1]) if last + 1 < len(t) else None}
+
+
+def column_units(instances: dict, columns: Sequence[str]) -> dict:
+    """The unit of every ``instance.variable`` column (``time``: s), for the sidecar of results.csv.
+
+    Parameters
+    ----------
+    instances : dict of str to weldcosim.system.Instance
+        The system's instances.
+    columns : sequence of str
+        ``time`` and ``instance.variable`` names.
+
+    Returns
+    -------
+    dict of str to str
+        Column -> unit (``""`` for none, e.g. a Boolean).
+    """
+    from .system import unit_of
+    units = {}
+    for c in columns:
+        if c == "time":
+            units[c] = "s"
+            continue
+        inst, _, var = c.partition(".")
+        v = instances[inst].variables.get(var) if inst in instances else None
+        units[c] = (unit_of(v) or "") if v is not None else ""
+    return units
 
 
 def wheel_speed_jumps(df: pd.DataFrame, curvature_jumps: Sequence[float] = (), after: float = SETTLED_AFTER,
@@ -240,12 +326,17 @@ def format_summary(name: str, s: dict) -> str:
         late = s.get("distance_R_E_after_10s_m")
         if late:
             lines.append(f"|R-E| after 10 s max {mm(late['max'])}  rms {mm(late['rms'])}")
+        st = s.get("distance_R_E_settled")
+        if st:
+            when = f"{st['settling_time_s']:.1f} s" if st["settling_time_s"] is not None else "never"
+            lines.append(f"|R-E| settled    {1e3 * st['value_m']:.4f} mm, within 10 % + 1 um of it from {when} on")
     if "theta_2_deg" in s:
         lines.append(f"theta_2          {s['theta_2_deg']['min']:.2f} .. {s['theta_2_deg']['max']:.2f} deg"
                      f"   min |det J| {s.get('det_J_min_abs_m2', float('nan')):.3g} m2")
     if "wheel_speed_rad_s" in s:
-        w = s["wheel_speed_rad_s"]
-        lines.append("wheel speeds     " + "  ".join(f"{k}: {v['min']:.3f} .. {v['max']:.3f} rad/s" for k, v in w.items()))
+        w = s.get("wheel_speed_while_welding_rad_s") or s["wheel_speed_rad_s"]
+        lines.append("wheel speeds     " + "  ".join(f"{k}: {v['min']:.3f} .. {v['max']:.3f} rad/s" for k, v in w.items())
+                     + ("  (while welding)" if "wheel_speed_while_welding_rad_s" in s else ""))
     if "wheel_clearance_to_seam" in s:
         c = s["wheel_clearance_to_seam"]
         lines.append("wheel clearance  " + "  ".join(f"{k}: {1e3 * v['min_m']:.1f} mm at {v['time_s']:.1f} s"

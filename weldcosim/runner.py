@@ -15,7 +15,7 @@ from .build import build_all
 from .master import Execution, LogFunction, Master, RunResult
 from .observers import Observer
 from .paths import default_fmu_dir
-from .results import summarize
+from .results import column_units, summarize
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -168,13 +168,16 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         out = Path(out_dir)
         if df is not None:
             df.to_csv(out / "results.csv", index=False, float_format="%.10g")
+            units = column_units(system.instances, list(df.columns))      # the column names stay instance.variable
+            (out / "results.units.json").write_text(json.dumps(units, indent=1) + "\n")
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         if figures and df is not None and len(df) > 1:
             from .plots import make_figures
             t_fig = time.perf_counter()
             summary["figures"] = [str(p) for p in make_figures(
                 df, out, seam=scenario.seam, l=(scenario.robot["l_1"], scenario.robot["l_2"], scenario.robot["l_3"]),
-                b=scenario.robot["b"], title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})")]
+                b=scenario.robot["b"], title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})"
+                + ("" if result.completed else f"  STOPPED EARLY at {result.time:g} s"))]
             summary["timings_s"]["figures"] = round(time.perf_counter() - t_fig, 4)
             (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return ScenarioResult(result, summary, Path(out_dir) if out_dir is not None else None)
