@@ -115,7 +115,13 @@ def test_a_template_written_outside_the_repository_builds_passes_check_fmu_and_r
     out = capsys.readouterr().out
     assert "passed: 0 error(s)" in out and "max difference 0.0000 mm" in out   # the copy equals the built-in
     assert main(["run", "--fmu", f"manipulator_controller={fmu}", "--stop", "0.5", "--out", str(tmp_path / "r")]) == 0
-    assert json.loads((tmp_path / "r" / "summary.json").read_text())["completed"]
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["completed"] and summary["distance_R_E_settled"] is None      # nothing after 10 s
+    units = json.loads((tmp_path / "r" / "results.units.json").read_text())
+    head = (tmp_path / "r" / "results.csv").read_text().splitlines()[0].split(",")
+    assert list(units) == head                                                   # every column, in order
+    assert units["time"] == "s" and units["plant.x_E"] == "m" and units["sensor.seam_end"] == ""
+    assert units["manipulator_controller.dtheta_1"] == "rad/s"
 
 
 @pytest.fixture(scope="module")
@@ -148,7 +154,7 @@ def test_check_fmu_refuses_a_wrong_unit_naming_the_variable(bad_fmus, fmu_dir):
     assert _errors(report) == ["contract: e_2 has unit 'rad', the contract needs 'm'"]
 
 
-def test_check_fmu_refuses_a_module_that_collides_with_another_fmu(tmp_path, fmu_dir):
+def test_check_fmu_refuses_a_module_that_collides_with_another_fmu(tmp_path, fmu_dir, capsys):
     # the shipped Kanayama controller, repackaged under the module name of the built-in plant
     plant_module = built_module(fmu_dir / "Plant.fmu")
     src = fmu_dir / "KanayamaController.fmu"
@@ -166,6 +172,9 @@ def test_check_fmu_refuses_a_module_that_collides_with_another_fmu(tmp_path, fmu
     report = check_fmu("manipulator_controller", dest, fmu_dir, closed_loop_s=0)
     assert any(f"modules: its Python module '{plant_module}' is also the one of the built-in plant FMU" in e
                for e in _errors(report))
+    # validate finds it too (before instantiating anything)
+    assert main(["validate", str(sc.DEFAULT_SCENARIO), "--fmu", f"manipulator_controller={dest}"]) == 1
+    assert f"its Python module '{plant_module}' is also plant's" in capsys.readouterr().out
 
 
 def test_check_fmu_measures_a_dependency_the_contract_does_not_declare(tmp_path, fmu_dir):
@@ -265,3 +274,29 @@ def test_kanayama_removes_the_lateral_offset_of_case1(fmu_dir):
     late = df["time"].to_numpy() > 30.0
     assert d[late].max() <= 1e-5                 # 0.01 mm; the built-in law leaves 0.07 mm
     assert d[df["time"].to_numpy() >= 139.99][0] < 1e-5
+
+
+# --- summary and figures ------------------------------------------------------------------
+
+def test_settled_value_and_time():
+    t = np.linspace(0.0, 100.0, 10001)
+    d = 0.07e-3 + 7e-3 * np.exp(-t)                # settles at 0.07 mm
+    st = __import__("weldcosim.results", fromlist=["settled"]).settled(t, d)
+    assert st["value_m"] == pytest.approx(0.07e-3, rel=1e-6)
+    # within 10 % + 1 um: 7 mm e^-t < 8 um from t = ln(7/0.008) = 6.77 s on
+    assert st["settling_time_s"] == pytest.approx(math.log(7e-3 / 8e-6), abs=0.011)
+
+
+def test_every_panel_has_its_own_legend(tmp_path, monkeypatch):
+    from weldcosim import plots
+    figs = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figs.append(fig) or path)
+    df = pd.DataFrame({"time": np.linspace(0, 10, 50), "sensor.e_1": np.zeros(50), "sensor.e_2": np.ones(50),
+                       "sensor.e_3": np.ones(50)})
+    plots.stacked(df, tmp_path / "e.png", "errors", "", [plots.Panel("e1", (plots.col("sensor.e_1", "e1"),)),
+                                                        plots.Panel("e2", (plots.col("sensor.e_2", "e2"),)),
+                                                        plots.Panel("e3", (plots.col("sensor.e_3", "e3"),))],
+                  marks=(5.0,))
+    legends = [[t.get_text() for t in ax.get_legend().get_texts()] for ax in figs[0].axes]
+    plots.plt.close(figs[0])
+    assert legends == [["e1", "seam segment joint"], ["e2", "seam segment joint"], ["e3", "seam segment joint"]]

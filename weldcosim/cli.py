@@ -108,7 +108,7 @@ def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
         comp = s.components.get(key.split(".")[1])
         if comp is not None and comp.component is not None:      # a file replaces a shipped component
             changes[key.rsplit(".", 1)[0] + ".component"] = None
-    if args.step is not None:
+    if getattr(args, "step", None) is not None:
         changes["run.step"] = args.step
         interval = s.output_interval
         if interval is not None and "run.output_interval" not in changes:
@@ -116,9 +116,9 @@ def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
                 interval_steps(interval, args.step)
             except ValueError:      # the file's interval does not fit the new step: the default applies
                 changes["run.output_interval"] = None
-    if args.scheme is not None:
+    if getattr(args, "scheme", None) is not None:
         changes["run.scheme"] = args.scheme
-    if args.stop is not None:
+    if getattr(args, "stop", None) is not None:
         changes["run.stop"] = args.stop
     return s.with_overrides(changes) if changes else s
 
@@ -182,7 +182,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         For a wrong scenario or FMU (:func:`main` prints them).
     """
     from .build import build_all, validate
-    s = _load(args.scenario)
+    s = _load(args.scenario, args)
     fmu_dir = Path(args.fmu_dir or paths.default_fmu_dir())
     roles = [c.shipped for c in s.components.values() if c.shipped]
     build_all(fmu_dir, roles=roles, log=None)
@@ -198,6 +198,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         print(f"{name:24s} {inst.path}  {'ok' if not found else 'FMI problems:'}")
         for p in found:
             print(f"    {p}")
+    problems += _validate_live(system, s)
     print(f"order: {' -> '.join(system.order())}; {len(system.connections)} connections, "
           f"{sum(c.delayed for c in system.connections)} delayed")
     print(f"seam: {s.seam.length:.4f} m in {len(s.seam.segments)} segments; stop {s.stop:g} s; step {s.step:g} s")
@@ -205,8 +206,31 @@ def cmd_validate(args: argparse.Namespace) -> int:
     print(f"start: platform ({s.start['x_P']:.4f}, {s.start['y_P']:.4f}) m, heading "
           f"{math.degrees(s.start['phi_P']):.2f} deg; joints "
           + ", ".join(f"{math.degrees(a):.2f}" for a in th) + " deg")
-    print("valid" if not problems else f"{problems} FMI problem(s)")
+    print("valid" if not problems else f"{problems} problem(s)")
     return 0 if not problems else 1
+
+
+def _validate_live(system, s: sc.Scenario) -> int:
+    """Module collisions between the FMUs, then instantiate them side by side for one step."""
+    from .build import built_module
+    from .master import Master
+    modules: dict[str, str] = {}
+    problems = 0
+    for name, inst in system.instances.items():
+        m = built_module(inst.path)
+        if m is not None and m in modules:
+            print(f"{name}: its Python module '{m}' is also {modules[m]}'s: in one process the second FMU "
+                  f"silently runs the first one's code (docs/replacing.md)")
+            problems += 1
+        modules.setdefault(m, name)
+    if problems:
+        return problems
+    res = Master(system, s.step, scheme=s.scheme).run(s.step)
+    if not res.completed:
+        print(f"the FMUs do not take one step side by side: {res.reason}")
+        return 1
+    print(f"instantiated, initialized and stepped once side by side: ok")
+    return 0
 
 
 def cmd_build(args: argparse.Namespace) -> int:
@@ -272,6 +296,8 @@ def parser() -> argparse.ArgumentParser:
                        description="Check the scenario file and validate every FMU with fmpy; print the step "
                                    "order, the connections and the start pose.")
     v.add_argument("scenario", help="scenario TOML file")
+    v.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the scenario, as for run")
+    v.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH, as for run")
     v.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     v.set_defaults(func=cmd_validate)
     b = sub.add_parser("build", help="build the component FMUs",

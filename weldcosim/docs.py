@@ -20,8 +20,10 @@ This is the contract a replacement FMU must satisfy (generated from
 `weldcosim/contract.py` by `python -m weldcosim.docs`; do not edit by hand).
 Each FMU is an FMI 2.0 co-simulation FMU. A replacement for a role must have
 every input and output listed for it, with the same name, causality, type and
-unit (the scenario loader checks this when a scenario names the FMU, see
-`weldcosim.scenario.check_contract`). It may have more variables. Parameters
+unit, and each output must declare (ModelStructure) the dependencies listed
+for it (the scenario loader checks this when a scenario names the FMU, see
+`weldcosim.scenario.check_contract`; `weldcosim check-fmu` also checks it
+live; how to write one: `docs/replacing.md`). It may have more variables. Parameters
 are optional for a replacement: those it declares are set from the scenario,
 the others are left out.
 
