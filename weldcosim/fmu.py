@@ -37,13 +37,27 @@ _EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
 
 class Component(Fmi2Slave):
-    """Base class of the component FMUs.
+    """Base class of the component FMUs: the built-in ones and yours (docs/replacing.md).
+
+    A subclass sets :attr:`role` and implements :meth:`compute_outputs`; its
+    variables, units, ModelStructure (the contract's exact dependencies and
+    InitialUnknowns), Boolean variability, FMU state and parameter check all
+    come from the role's contract.  Build it with ``weldcosim build-component``.
 
     Outputs are evaluated lazily: setting an input or a parameter marks them
     stale, and reading a stale output recomputes all outputs from the current
-    inputs, parameters, states and time.  So direct-feedthrough outputs are
-    right in initialization mode and after a set without a step, and the
-    step loop (set inputs, doStep, get outputs) computes them exactly once.
+    inputs, parameters, states and time, once, then caches them.  So
+    direct-feedthrough outputs are right in initialization mode and after a
+    set without a step, and the step loop (set inputs, doStep, get outputs)
+    computes them exactly once.
+
+    Class attributes a subclass sets: ``role`` (a key of
+    :data:`weldcosim.contract.ROLES`); ``states`` (attributes a step changes,
+    restored when it is refused); ``extra_state`` (attributes beyond the FMI
+    variables that an FMU state must hold); ``own_parameters`` (a tuple of
+    :class:`Variable`, parameters replacing the contract's of the same name or
+    added); ``check_parameters`` (``staticmethod(f)``, ``f(dict) -> dict``
+    replacing the role's check, raising ``ParameterError`` naming the parameter).
 
     Parameters
     ----------
