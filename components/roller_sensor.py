@@ -41,7 +41,8 @@ class RollerSensor(Component):
         if abs(self._l - self.l_s) > self.l_stroke or abs(self._alpha - 0.5 * math.pi) > self.alpha_range:
             self.stop(f"seam lost: the potentiometers read l = {1e3 * self._l:.2f} mm, alpha = "
                       f"{math.degrees(self._alpha):.2f} deg, beyond their range (l_s ± l_stroke = "
-                      f"{1e3 * self.l_s:g} ± {1e3 * self.l_stroke:g} mm, 90 ± {math.degrees(self.alpha_range):g} deg)")
+                      f"{1e3 * self.l_s:g} ± {1e3 * self.l_stroke:g} mm, "
+                      f"90 ± {math.degrees(self.alpha_range):g} deg)")
         if math.hypot(self.e_1, self.e_2) > self.range_max:
             self.stop(f"seam lost: the torch is {1e3 * math.hypot(self.e_1, self.e_2):.1f} mm from the "
                       f"reference point, beyond range_max = {1e3 * self.range_max:g} mm")

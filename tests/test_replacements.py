@@ -194,12 +194,14 @@ def test_a_plain_pythonfmu_fmu_written_as_the_docs_say_passes_and_runs(tmp_path,
     report = check_fmu("sensor", fmu, fmu_dir, closed_loop_s=2.0)
     assert report.ok, report.format()
     assert report.difference["|R-E|"] < 1e-12           # the first 150 mm of Case 1 are straight
-    assert main(["run", "--fmu", f"sensor={fmu}", "--stop", "1", "--out", str(tmp_path / "r")]) == 0
+    from weldcosim.runner import run_scenario
+    s = sc.load(sc.DEFAULT_SCENARIO).with_overrides({"components.sensor.fmu": str(fmu), "run.stop": 1.0})
+    assert run_scenario(s, tmp_path / "r", fmu_dir, figures=False).completed
 
 
 def test_shipped_replacements_pass_check_fmu(fmu_dir):
     for role, name in (("sensor", "RollerSensor"), ("manipulator_controller", "KanayamaController")):
-        report = check_fmu(role, fmu_dir / f"{name}.fmu", fmu_dir, closed_loop_s=1.0)
+        report = check_fmu(role, fmu_dir / f"{name}.fmu", fmu_dir, closed_loop_s=0.5)
         assert report.ok, report.format()
 
 

@@ -8,7 +8,10 @@ Public API: :func:`weldcosim.scenario.load` and
 :class:`weldcosim.master.Master` (returning a :class:`~weldcosim.master.RunResult`),
 the coupling schemes in :mod:`weldcosim.schemes`, the observers in
 :mod:`weldcosim.observers`, :func:`weldcosim.build.build_all`, the FMU base
-class :class:`weldcosim.fmu.Component`, and the pure laws in :mod:`weldcosim.laws`.
+class :class:`weldcosim.fmu.Component` (the kit for replacement FMUs, built by
+:func:`weldcosim.build.build_component` and checked by
+:func:`weldcosim.checkfmu.check_fmu`; ``docs/replacing.md``), and the pure laws
+in :mod:`weldcosim.laws`.
 """
 __version__ = "0.1.0"
 

@@ -335,7 +335,8 @@ def format_summary(name: str, s: dict) -> str:
                      f"   min |det J| {s.get('det_J_min_abs_m2', float('nan')):.3g} m2")
     if "wheel_speed_rad_s" in s:
         w = s.get("wheel_speed_while_welding_rad_s") or s["wheel_speed_rad_s"]
-        lines.append("wheel speeds     " + "  ".join(f"{k}: {v['min']:.3f} .. {v['max']:.3f} rad/s" for k, v in w.items())
+        lines.append("wheel speeds     "
+                     + "  ".join(f"{k}: {v['min']:.3f} .. {v['max']:.3f} rad/s" for k, v in w.items())
                      + ("  (while welding)" if "wheel_speed_while_welding_rad_s" in s else ""))
     if "wheel_clearance_to_seam" in s:
         c = s["wheel_clearance_to_seam"]
