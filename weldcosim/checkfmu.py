@@ -379,8 +379,10 @@ def cmd_check_fmu(args: argparse.Namespace) -> int:
     report = check_fmu(args.role, args.fmu, args.fmu_dir, args.closed_loop)
     print(report.format())
     if report.difference:
+        units = {v.name: v.unit or "" for v in contract.ROLES[args.role].variables}
         print("closed loop, max |replacement - built-in|: " + ", ".join(
-            f"{k.split('.')[-1]} {v:.3g}" for k, v in report.difference.items()))
+            f"{k.split('.')[-1]} {v:.3g} {units.get(k.split('.')[-1], 'm')}".rstrip()
+            for k, v in report.difference.items()))
     return 0 if report.ok else 1
 
 
