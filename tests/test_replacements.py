@@ -240,6 +240,18 @@ def test_compare_prints_one_table_and_writes_the_overlay(tmp_path, fmu_dir, caps
     assert main(["compare", str(tmp_path)]) == 2
 
 
+@pytest.mark.parametrize("key,value,match", [
+    ("components.sensor.parameters.l_stroke", 0.5, "components.sensor.parameters.l_stroke: parameter l_stroke = 0.5: "
+                                                    "expected less than l_s"),
+    ("components.sensor.parameters.sigma_x", 0.5, "components.sensor.parameters.sigma_x: unknown parameter "
+                                                  "\\(did you mean 'sigma_l'\\?\\)"),
+    ("components.sensor.parameters.seed", 1.5, "components.sensor.parameters.seed: "),
+])
+def test_a_shipped_replacements_parameters_are_checked_before_it_runs(key, value, match):
+    with pytest.raises(sc.ScenarioError, match=match):
+        sc.load(sc.SCENARIO_DIR / "paper_case1_roller.toml").with_overrides({key: value})
+
+
 def test_a_scenario_names_a_shipped_component_and_is_checked():
     s = sc.load(sc.SCENARIO_DIR / "paper_case1_kanayama.toml")
     assert s.components["manipulator_controller"].shipped == "kanayama_controller"

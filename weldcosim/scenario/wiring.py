@@ -188,9 +188,10 @@ def check_parameters(sc: "Scenario") -> None:
     """Check every component's own parameters before any FMU runs.
 
     No component sets a parameter the scenario derives ([seam], [weld],
-    [start], [robot]); a built-in FMU's parameters exist, have the FMI type
+    [start], [robot]); a shipped FMU's parameters exist, have the FMI type
     of the contract (:func:`~weldcosim.fmitypes.check_value`) and pass the
-    role's own check (``Role.check``, the one the FMU applies).
+    role's own check (``Role.check``, the one the FMU applies); a shipped
+    replacement's are checked the same way against its own parameters and check.
 
     Parameters
     ----------
@@ -208,26 +209,42 @@ def check_parameters(sc: "Scenario") -> None:
                 table = contract.DERIVED_SOURCES[k].split(".")[0]
                 raise ScenarioError(f"{sc.label}: components.{role}.parameters.{k}: set by the scenario's "
                                     f"[{table}] table (for every FMU that has it); change it there")
-        if comp.builtin:
-            _check_builtin(sc, role)
+        if comp.shipped:
+            _check_shipped(sc, role)
 
 
-def _check_builtin(sc: "Scenario", role: str) -> None:
+def _shipped_parameters(component: str, role: str) -> tuple[dict, object]:
+    """A shipped component's parameters (Variable by name) and its parameter check."""
     spec = contract.ROLES[role]
-    names = [v.name for v in spec.by_causality("parameter")]
+    params = {v.name: v for v in spec.by_causality("parameter")}
+    check = spec.check
+    if component != role:         # a shipped replacement: its own parameters and check (components/<name>.py)
+        import importlib
+        from ..build import component_info
+        from ..paths import COMPONENTS_DIR
+        cls_name, _ = component_info(COMPONENTS_DIR / f"{component}.py")
+        cls = getattr(importlib.import_module(f"weldcosim.components.{component}"), cls_name)
+        params.update({v.name: v for v in cls.own_parameters if v.causality == "parameter"})
+        check = cls.check_parameters or check
+    return params, check
+
+
+def _check_shipped(sc: "Scenario", role: str) -> None:
+    params, check = _shipped_parameters(sc.components[role].shipped, role)
+    names = list(params)
     own = sc.components[role].parameters
     for k, v in own.items():
         key = f"components.{role}.parameters.{k}"
         if k not in names:
             hint = suggestion(k, names) or f"; parameters: {', '.join(names)}"
             raise ScenarioError(f"{sc.label}: {key}: unknown parameter{hint}")
-        want = spec.variable(k)
+        want = params[k]
         try:
             check_value(want.type, v, want.unit)
         except ValueError as exc:
             raise ScenarioError(f"{sc.label}: {key}: {exc}") from None
     try:
-        spec.check({**spec.defaults(), **role_parameters(sc, role)})
+        check({**{n: v.start for n, v in params.items()}, **role_parameters(sc, role, set(names))})
     except ParameterError as exc:
         where = f"components.{role}.parameters.{exc.name}" if exc.name in own else \
             f"the {role}'s parameter {exc.name} (derived from [seam], [weld], [start] or [robot])"
