@@ -104,8 +104,8 @@ def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
     s = sc.load(path)
     if args is None:
         return s
-    changes: dict[str, object] = dict(parse_set(t) for t in (args.set or []))
-    for key, fmu in map(parse_fmu, args.fmu or []):
+    changes: dict[str, object] = dict(parse_set(t) for t in (getattr(args, "set", None) or []))
+    for key, fmu in map(parse_fmu, getattr(args, "fmu", None) or []):
         changes[key] = fmu
         comp = s.components.get(key.split(".")[1])
         if comp is not None and comp.component is not None:      # a file replaces a shipped component
