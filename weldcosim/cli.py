@@ -152,7 +152,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     s = _load(args.scenario, args)
     out = Path(args.out) if args.out else _out_dir(s)
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}")
-    res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name)])
+    res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name)], fmi_c=args.fmi_c)
     total = time.perf_counter() - t0
     loop = res.run.timings.loop
     timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
@@ -297,6 +297,8 @@ def parser() -> argparse.ArgumentParser:
                    help="play ROLE with the FMU at PATH (components.<role>.fmu; checked against the role's "
                         "contract; repeatable). With --fmu or --set the default output directory gets a suffix")
     r.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
+    r.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface (default: "
+                   "pythonfmu FMUs run in-process, same results, about 2.5x faster)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
                        description="Check the scenario file and validate every FMU with fmpy; print the step "
@@ -314,8 +316,10 @@ def parser() -> argparse.ArgumentParser:
     b.set_defaults(func=cmd_build)
     from .export.command import add_parser as add_export
     from .doctor import add_parser as add_doctor
+    from .sweep import add_parser as add_sweep
     add_export(sub, fmu_help)
     add_doctor(sub, fmu_help)
+    add_sweep(sub)
     from . import checkfmu, compare, kit      # subcommands with their own modules
     for module in (checkfmu, kit, compare):
         module.register(sub)

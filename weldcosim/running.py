@@ -24,6 +24,7 @@ from .system import Connection, Instance
 __all__ = ["RunningFMU", "UnitCallError", "FMI_STATUS"]
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+_TRUE = ctypes.c_int(fmi2True)
 """The names of the FMI 2.0 status codes, by value."""
 
 
@@ -86,6 +87,7 @@ class RunningFMU:
         self.out_vals = (ctypes.c_double * n)()
         self.out_np = np.ctypeslib.as_array(self.out_vals) if n else np.zeros(0)
         self.prev_np = np.zeros(n)                  # outputs at the start of the macro step
+        self.prev_vals = self.prev_np               # the name the in-process units read it by
         self.index = {name: i for i, name in enumerate(self.real_out)}
         self.read_previously = False                # some input reads prev_np
 
@@ -94,9 +96,13 @@ class RunningFMU:
         """fmi2Instantiate, with logging on, and bind the hot-loop functions of the library."""
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
         self.instantiated = True
-        dll = self.fmu.dll
-        self.c = self.fmu.component
-        self._set_real, self._get_real, self._do_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
+        # the library's functions again, without fmpy's argtypes: the hot loop passes arguments
+        # converted once (ctypes objects), which saves converting them on every call
+        self._raw = ctypes.CDLL(self.fmu.dll._name)
+        self.c = ctypes.c_void_p(self.fmu.component)
+        self._in_size, self._out_size = ctypes.c_size_t(self.in_n), ctypes.c_size_t(self.out_n)
+        self._set_real, self._get_real, self._do_step = (self._raw.fmi2SetReal, self._raw.fmi2GetReal,
+                                                         self._raw.fmi2DoStep)
 
     def set_parameters(self) -> None:
         """Set the instance's parameter values (fmpy's typed calls; once per run)."""
@@ -151,6 +157,27 @@ class RunningFMU:
             if prev:
                 self.other_prev[j] = src._get(kind, s_vr)
 
+    @property
+    def prev_list(self) -> list[float]:
+        """The outputs at the start of the macro step as Python floats (for in-process units).
+
+        Returns
+        -------
+        list of float
+        """
+        return self.prev_np.tolist()
+
+    def exchange(self) -> None:
+        """:meth:`gather` then :meth:`push`.
+
+        Raises
+        ------
+        UnitCallError
+            When a set call returns discard or worse.
+        """
+        self.gather()
+        self.push()
+
     def gather(self) -> None:
         """Copy the sources' Real outputs (newest or start-of-step) into the input buffer."""
         vals = self.in_vals
@@ -166,7 +193,7 @@ class RunningFMU:
             When a set call returns discard or worse.
         """
         if self.in_n:
-            st = self._set_real(self.c, self.in_vr, self.in_n, self.in_vals)
+            st = self._set_real(self.c, self.in_vr, self._in_size, self.in_vals)
             if st > 1:
                 raise UnitCallError(self, "fmi2SetReal", st)
         for j, (src, s_vr, d_vr, kind, prev) in enumerate(self.other_in):
@@ -193,7 +220,7 @@ class RunningFMU:
         UnitCallError
             When the FMU returns discard or worse.
         """
-        st = self._do_step(self.c, t, h, fmi2True)
+        st = self._do_step(self.c, ctypes.c_double(t), ctypes.c_double(h), _TRUE)
         if st > 1:
             raise UnitCallError(self, "fmi2DoStep", st)
 
@@ -206,7 +233,7 @@ class RunningFMU:
             When the call returns discard or worse.
         """
         if self.out_n:
-            st = self._get_real(self.c, self.out_vr, self.out_n, self.out_vals)
+            st = self._get_real(self.c, self.out_vr, self._out_size, self.out_vals)
             if st > 1:
                 raise UnitCallError(self, "fmi2GetReal", st)
 
@@ -234,6 +261,106 @@ class RunningFMU:
             When the get call returns discard or worse.
         """
         return float(self._get(v.type, v.valueReference)[0])
+
+    # --- recording ------------------------------------------------------------------
+    def samplers(self, wanted: set[str] | None) -> tuple[list[str], Callable, list[str], Callable]:
+        """What a recorder reads from this unit, and functions that copy it into a row.
+
+        Parameters
+        ----------
+        wanted : set of str or None
+            ``'inst.var'`` outputs to read (None: every Real, Boolean and Integer output).
+
+        Returns
+        -------
+        (real_names, fill_real, other_names, fill_other) : tuple
+            ``fill_real(row, c)`` / ``fill_other(row, c)`` write the values into
+            ``row[c:]`` and return the next column; Real outputs are copied from
+            the last :meth:`pull`, Boolean and Integer ones read with one raw
+            fmi2GetBoolean / fmi2GetInteger each.
+        """
+        idx = [i for i, v in enumerate(self.real_out) if wanted is None or f"{self.name}.{v}" in wanted]
+        n = len(idx)
+        take = np.array(idx, dtype=np.intp)
+        whole = idx == list(range(self.out_n))
+
+        def fill_real(row: np.ndarray, c: int) -> int:
+            if whole:
+                row[c:c + n] = self.out_np
+            else:
+                np.take(self.out_np, take, out=row[c:c + n])
+            return c + n
+        others = [v for v in self.other_out if v.type in ("Boolean", "Integer")
+                  and (wanted is None or f"{self.name}.{v.name}" in wanted)]
+        groups = []
+        for kind, ctype in (("Boolean", ctypes.c_int), ("Integer", ctypes.c_int)):
+            vs = [v for v in others if v.type == kind]
+            if vs:
+                groups.append((f"fmi2Get{kind}", ctypes.c_size_t(len(vs)),
+                               (ctypes.c_uint * len(vs))(*[v.valueReference for v in vs]), len(vs),
+                               (ctype * len(vs))()))
+        order = [v.name for kind in ("Boolean", "Integer") for v in others if v.type == kind]
+
+        def fill_other(row: np.ndarray, c: int) -> int:
+            for function, size, vrs, k, buf in groups:
+                st = getattr(self._raw, function)(self.c, vrs, size, buf)
+                if st > 1:
+                    raise UnitCallError(self, function, st)
+                row[c:c + k] = buf
+                c += k
+            return c
+        return [self.real_out[i] for i in idx], fill_real, order, fill_other
+
+    # --- FMU state ------------------------------------------------------------------
+    def get_state(self) -> object:
+        """fmi2GetFMUstate.
+
+        Returns
+        -------
+        object
+            The FMU's state handle.
+        """
+        return self.fmu.getFMUstate()
+
+    def set_state(self, state: object) -> None:
+        """fmi2SetFMUstate, then the outputs are read again.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`get_state` or :meth:`deserialize_state`.
+        """
+        self.fmu.setFMUstate(state)
+        self.pull()
+
+    def serialize_state(self, state: object) -> bytes:
+        """fmi2SerializeFMUstate.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`get_state`.
+
+        Returns
+        -------
+        bytes
+        """
+        return bytes(self.fmu.serializeFMUstate(state))
+
+    def deserialize_state(self, blob: bytes) -> object:
+        """fmi2DeSerializeFMUstate.
+
+        Parameters
+        ----------
+        blob : bytes
+            From :meth:`serialize_state`.
+
+        Returns
+        -------
+        object
+            A state for :meth:`set_state`.
+        """
+        return self.fmu.deSerializeFMUstate(blob)
 
     # --- tear-down ------------------------------------------------------------------
     def close(self) -> None:
