@@ -252,6 +252,10 @@ def _module_checks(report, path, role, fmu_dir):
         report.add("error", "modules", f"its Python module '{module}' is also the one of the built-in "
                                        f"{', '.join(clash)} FMU: in one process the second FMU silently runs the "
                                        f"first one's code (build it with 'weldcosim build-component')")
+    elif held is not None and _held_source(held) is None:      # an earlier FMU's extraction, since removed
+        report.add("warning", "modules", f"its Python module '{module}' is already loaded in this process from "
+                                         f"{getattr(held, '__file__', '(built in)')}, which is gone: its code "
+                                         f"cannot be compared (the FMU runs the loaded one)")
     elif held is not None and _held_source(held) != _fmu_source(path, module):
         report.add("error", "modules", f"its Python module '{module}' is already loaded in this process from "
                                        f"{getattr(held, '__file__', '(built in)')} with other code: the FMU would "
