@@ -84,7 +84,8 @@ def test_an_earlier_runs_files_go_and_others_stay(tmp_path, fmu_dir):
             raise KeyboardInterrupt
     res = run_scenario(_short(1.0), out, fmu_dir=fmu_dir, observers=[StopAtOnce()], log=lambda *a: None)
     assert not res.completed
-    assert sorted(p.name for p in out.iterdir()) == [LOCK_FILE, "notes.txt", "results.csv", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [LOCK_FILE, "notes.txt", "results.csv", "results.units.json",
+                                                     "summary.json"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"] is False and summary["stopped"]["status"] == "interrupted"
     assert len(pd.read_csv(out / "results.csv")) == 1

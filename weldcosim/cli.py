@@ -5,6 +5,7 @@
     weldcosim build [--out DIR] [--force]
     weldcosim export SCENARIO --format ssp|osp -o PATH      (weldcosim/export/command.py)
     weldcosim doctor [--fmu-dir DIR]                        (weldcosim/doctor.py)
+    weldcosim check-fmu ROLE FMU | new-component ROLE DIR | build-component FILE.py | compare RUN_DIR ...
 
 Where the FMUs go by default: :func:`weldcosim.paths.default_fmu_dir`.
 
@@ -32,7 +33,7 @@ from .master import MasterError
 from .observers import interval_steps
 from .schemes import SCHEMES
 
-__all__ = ["main", "entry", "parse_set", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG"]
+__all__ = ["main", "entry", "parse_set", "parse_fmu", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG"]
 
 EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances; 1 the run stopped early "
           "(a failure, Ctrl-C, SIGTERM; results until then are written, marked completed: false) or a file "
@@ -69,13 +70,55 @@ def parse_set(text: str) -> tuple[str, object]:
         return key, value.strip()
 
 
+def parse_fmu(text: str) -> tuple[str, str]:
+    """``ROLE=PATH`` of ``--fmu``: the override ``components.<role>.fmu`` (the path made absolute).
+
+    Parameters
+    ----------
+    text : str
+        ``"sensor=my_fmus/RollerSensor.fmu"``.
+
+    Returns
+    -------
+    (key, path) : tuple of str
+        ``"components.sensor.fmu"`` and the absolute path (checked by the scenario loader).
+
+    Raises
+    ------
+    ScenarioError
+        When there is no ``=``, no role or no path.
+    """
+    role, eq, path = text.partition("=")
+    if not eq or not role.strip() or not path.strip():
+        raise sc.ScenarioError(f"--fmu {text!r}: expected ROLE=PATH, e.g. sensor=RollerSensor.fmu")
+    return f"components.{role.strip()}.fmu", str(Path(path.strip()).resolve())
+
+
+def _out_dir(s: sc.Scenario) -> Path:
+    """runs/<name>/, with a suffix when --fmu or --set changed the scenario (never over another's results)."""
+    changed = sorted((k, repr(v)) for k, v in s.overrides.items() if k not in _RUN_OPTIONS)
+    if not changed:
+        return Path.cwd() / "runs" / s.name
+    import hashlib
+    return Path.cwd() / "runs" / f"{s.name}-{hashlib.sha256(repr(changed).encode()).hexdigest()[:6]}"
+
+
+# what --step, --stop and --scheme set: the same scenario, run differently (no suffix)
+_RUN_OPTIONS = ("run.step", "run.stop", "run.scheme", "run.output_interval")
+
+
 def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
     """The scenario with the command line's overrides applied (checked like the file)."""
     s = sc.load(path)
     if args is None:
         return s
-    changes: dict[str, object] = dict(parse_set(t) for t in (args.set or []))
-    if args.step is not None:
+    changes: dict[str, object] = dict(parse_set(t) for t in (getattr(args, "set", None) or []))
+    for key, fmu in map(parse_fmu, getattr(args, "fmu", None) or []):
+        changes[key] = fmu
+        comp = s.components.get(key.split(".")[1])
+        if comp is not None and comp.component is not None:      # a file replaces a shipped component
+            changes[key.rsplit(".", 1)[0] + ".component"] = None
+    if getattr(args, "step", None) is not None:
         changes["run.step"] = args.step
         interval = s.output_interval
         if interval is not None and "run.output_interval" not in changes:
@@ -83,9 +126,9 @@ def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
                 interval_steps(interval, args.step)
             except ValueError:      # the file's interval does not fit the new step: the default applies
                 changes["run.output_interval"] = None
-    if args.scheme is not None:
+    if getattr(args, "scheme", None) is not None:
         changes["run.scheme"] = args.scheme
-    if args.stop is not None:
+    if getattr(args, "stop", None) is not None:
         changes["run.stop"] = args.stop
     return s.with_overrides(changes) if changes else s
 
@@ -120,7 +163,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     t0 = args.started
     s = _load(args.scenario, args)
     check_scale(s, args.force)
-    out = Path(args.out) if args.out else Path.cwd() / "runs" / s.name
+    out = Path(args.out) if args.out else _out_dir(s)
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}",
           flush=True)
     with StopOnSignal("stopping after this macro step; the results are kept (again to quit at once)") as stop:
@@ -168,18 +211,23 @@ def cmd_validate(args: argparse.Namespace) -> int:
         For a wrong scenario or FMU (:func:`main` prints them).
     """
     from .build import build_all, validate
-    s = _load(args.scenario)
+    s = _load(args.scenario, args)
     fmu_dir = Path(args.fmu_dir or paths.default_fmu_dir())
-    roles = [r for r, c in s.components.items() if c.fmu is None]
+    roles = [c.shipped for c in s.components.values() if c.shipped]
     build_all(fmu_dir, roles=roles, log=None)
     system = s.system(fmu_dir)
     problems = 0
+    from .scenario.wiring import contract_problems
     for name, inst in system.instances.items():
         found = validate(inst.path)
+        if not s.components[name].builtin:
+            for w in contract_problems(inst, name)[1]:
+                print(f"warning: {name}: {w}")
         problems += len(found)
         print(f"{name:24s} {inst.path}  {'ok' if not found else 'FMI problems:'}")
         for p in found:
             print(f"    {p}")
+    problems += _validate_live(system, s)
     print(f"order: {' -> '.join(system.order())}; {len(system.connections)} connections, "
           f"{sum(c.delayed for c in system.connections)} delayed")
     print(f"seam: {s.seam.length:.4f} m in {len(s.seam.segments)} segments; stop {s.stop:g} s; step {s.step:g} s")
@@ -187,8 +235,31 @@ def cmd_validate(args: argparse.Namespace) -> int:
     print(f"start: platform ({s.start['x_P']:.4f}, {s.start['y_P']:.4f}) m, heading "
           f"{math.degrees(s.start['phi_P']):.2f} deg; joints "
           + ", ".join(f"{math.degrees(a):.2f}" for a in th) + " deg")
-    print("valid" if not problems else f"{problems} FMI problem(s)")
+    print("valid" if not problems else f"{problems} problem(s)")
     return 0 if not problems else 1
+
+
+def _validate_live(system, s: sc.Scenario) -> int:
+    """Module collisions between the FMUs, then instantiate them side by side for one step."""
+    from .build import built_module
+    from .master import Master
+    modules: dict[str, str] = {}
+    problems = 0
+    for name, inst in system.instances.items():
+        m = built_module(inst.path)
+        if m is not None and m in modules:
+            print(f"{name}: its Python module '{m}' is also {modules[m]}'s: in one process the second FMU "
+                  f"silently runs the first one's code (docs/replacing.md)")
+            problems += 1
+        modules.setdefault(m, name)
+    if problems:
+        return problems
+    res = Master(system, s.step, scheme=s.scheme).run(s.step)
+    if not res.completed:
+        print(f"the FMUs do not take one step side by side: {res.reason}")
+        return 1
+    print(f"instantiated, initialized and stepped once side by side: ok")
+    return 0
 
 
 def cmd_build(args: argparse.Namespace) -> int:
@@ -215,7 +286,8 @@ def parser() -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
-        With the subcommands ``run``, ``validate``, ``build``, ``export`` and ``doctor``.
+        With the subcommands ``run``, ``validate``, ``build``, ``export``, ``doctor`` and those of
+        :mod:`weldcosim.checkfmu`, :mod:`weldcosim.kit` and :mod:`weldcosim.compare`.
     """
     ap = argparse.ArgumentParser(
         prog="weldcosim",
@@ -244,6 +316,9 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of the scenario, e.g. --set components.platform_controller.parameters."
                         "k_phi=0.4 (VALUE is read as a TOML value; repeatable)")
+    r.add_argument("--fmu", action="append", metavar="ROLE=PATH",
+                   help="play ROLE with the FMU at PATH (components.<role>.fmu; checked against the role's "
+                        "contract; repeatable). With --fmu or --set the default output directory gets a suffix")
     r.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     r.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface (default: "
                    "pythonfmu FMUs run in-process, same results, about 2.5x faster)")
@@ -259,6 +334,8 @@ def parser() -> argparse.ArgumentParser:
                        description="Check the scenario file and validate every FMU with fmpy; print the step "
                                    "order, the connections and the start pose.")
     v.add_argument("scenario", help="scenario TOML file")
+    v.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the scenario, as for run")
+    v.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH, as for run")
     v.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     v.set_defaults(func=cmd_validate)
     b = sub.add_parser("build", help="build the component FMUs",
@@ -273,6 +350,9 @@ def parser() -> argparse.ArgumentParser:
     add_export(sub, fmu_help)
     add_doctor(sub, fmu_help)
     add_sweep(sub)
+    from . import checkfmu, compare, kit      # subcommands with their own modules
+    for module in (checkfmu, kit, compare):
+        module.register(sub)
     return ap
 
 

@@ -17,7 +17,7 @@ from .contract import ROLES
 from .master import Execution, LogFunction, Master, RunResult
 from .observers import Observer
 from .paths import default_fmu_dir
-from .results import summarize
+from .results import column_units, summarize
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -175,7 +175,7 @@ def check_scale(scenario: Scenario, force: bool = False) -> None:
                             f"memory: raise run.output_interval, or use --force")
 
 
-RUN_FILES = ("results.csv", "summary.json")
+RUN_FILES = ("results.csv", "results.units.json", "summary.json")
 """The files a run writes besides the figures (:data:`weldcosim.plots.FIGURE_FILES`)."""
 LOCK_FILE = ".weldcosim.lock"
 """Held (``flock``) by the run writing into an output directory."""
@@ -318,7 +318,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     from .verdict import judge
     from .writers import CSVWriter
     fmu_dir = Path(fmu_dir or default_fmu_dir())
-    roles = [r for r, c in scenario.components.items() if c.fmu is None]
+    roles = [c.shipped for c in scenario.components.values() if c.shipped]
     build_all(fmu_dir, roles=roles, log=None)
     system = scenario.system(fmu_dir)
     outputs = scenario.outputs
@@ -363,6 +363,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         if held is not None and writer.error:
             errors.append(writer.error)
         df = result.data
+        if held is not None and df is not None:       # the column names stay instance.variable
+            _write_json(held.path / "results.units.json", column_units(system.instances, list(df.columns)), errors)
         if df is not None and len(df):
             plant = {**ROLES["plant"].defaults(), **scenario.parameters("plant")}
             limits = {f"theta_{i}": (plant[f"theta_{i}_min"], plant[f"theta_{i}_max"]) for i in (1, 2, 3)}
@@ -402,7 +404,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
                         l=(scenario.robot["l_1"], scenario.robot["l_2"], scenario.robot["l_3"]),
                         b=scenario.robot["b"], points=fit.get("points_xy"),
                         events=[(ev.at, ev.describe()) for ev in scenario.events],
-                        title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})")]
+                        title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})"
+                        + ("" if result.completed else f"  STOPPED EARLY at {result.time:g} s"))]
                 except OSError as exc:
                     errors.append(f"{out}: cannot write the figures ({exc.strerror or exc})")
                 summary["timings_s"]["figures"] = round(time.perf_counter() - t_fig, 4)

@@ -115,7 +115,7 @@ def export_system(scenario: "Scenario", fmu_dir: str | Path | None = None) -> Ex
     from ..build import build_all
     from ..paths import default_fmu_dir
     fmu_dir = Path(fmu_dir or default_fmu_dir())
-    build_all(fmu_dir, roles=[r for r, c in scenario.components.items() if c.fmu is None], log=None)
+    build_all(fmu_dir, roles=[c.shipped for c in scenario.components.values() if c.shipped], log=None)
     system = scenario.system(fmu_dir)
     return ExportedSystem(scenario.name, system, 0.0, scenario.stop, scenario.step, scenario.scheme,
                           consistent_inputs(system, scenario.step))

@@ -21,32 +21,116 @@ from .errors import ScenarioError, suggestion
 if TYPE_CHECKING:
     from .loading import Scenario
 
-__all__ = ["Component", "check_contract", "role_parameters", "check_parameters", "build_system"]
+__all__ = ["Component", "contract_problems", "check_contract", "role_parameters", "check_parameters", "build_system"]
 
 
 @dataclass
 class Component:
-    """The FMU that plays ``role``: the built-in one (``fmu`` None) or a replacement.
+    """The FMU that plays ``role``: a shipped one (``fmu`` None) or a replacement file.
 
     Attributes
     ----------
     role : str
         A role of the contract.
     fmu : Path or None
-        A replacement FMU; None for the built-in one.
+        A replacement FMU file; None for a shipped component.
     parameters : dict
         The component's own parameter values from the scenario.
+    component : str or None
+        The shipped component (``components/<component>.py``) when ``fmu`` is None:
+        the role's built-in one (None, or the role's name) or a shipped
+        replacement (``"kanayama_controller"``).
     """
     role: str
-    fmu: Path | None            # None: the built-in FMU of the role
+    fmu: Path | None            # None: a shipped component, built into the FMU directory
     parameters: dict = field(default_factory=dict)
+    component: str | None = None
+
+    @property
+    def builtin(self) -> bool:
+        """Whether the role's own built-in FMU plays it (the contract's parameters apply).
+
+        Returns
+        -------
+        bool
+        """
+        return self.fmu is None and self.component in (None, self.role)
+
+    @property
+    def shipped(self) -> str | None:
+        """The shipped component to build, or None for a replacement file.
+
+        Returns
+        -------
+        str or None
+        """
+        return None if self.fmu is not None else (self.component or self.role)
 
 
-def check_contract(inst: Instance, role: str, where: str | Path = "") -> None:
-    """Check that FMU instance ``inst`` can play ``role``.
+def _a(word):
+    return f"{'an' if word[0] in 'aeiou' else 'a'} {word}"
 
-    Every contract input and output must exist with the contract's
-    causality, type and unit (parameters are optional for a replacement).
+
+def contract_problems(inst: Instance, role: str) -> tuple[list[str], list[str]]:
+    """What keeps FMU instance ``inst`` from playing ``role``, and what is suspicious.
+
+    Errors: a contract input or output missing or with another causality,
+    type or unit; an output that does not declare a direct dependency the
+    role's contract has (the master would order the loop as if there were
+    none, and the output would read values one step old); what ``fmpy
+    validate`` finds (e.g. no InitialUnknowns).  Warnings: an output that
+    declares dependencies the contract does not have (the order stays
+    right, but it may close an algebraic loop).  Parameters are optional for
+    a replacement.  ``weldcosim validate``, ``run`` and ``check-fmu`` all
+    apply these checks.
+
+    Parameters
+    ----------
+    inst : Instance
+        The loaded FMU.
+    role : str
+        A role of the contract.
+
+    Returns
+    -------
+    (errors, warnings) : tuple of list of str
+        Each names the variable.
+    """
+    from ..build import validate
+    spec = contract.ROLES[role]
+    errors, warnings = [], []
+    for v in spec.variables:
+        if v.causality == "parameter":
+            continue
+        got = inst.variables.get(v.name)
+        if got is None:
+            errors.append(f"missing {v.causality} {v.name} [{v.unit or '-'}]")
+        elif got.causality != v.causality:
+            errors.append(f"{v.name} is {_a(got.causality)}, the contract needs {_a(v.causality)}")
+        elif got.type != v.type:
+            errors.append(f"{v.name} is {got.type}, the contract needs {v.type}")
+        elif unit_of(got) != v.unit:
+            errors.append(f"{v.name} has unit {unit_of(got)!r}, the contract needs {v.unit!r}")
+        elif v.causality == "output":
+            declared = inst.feedthrough.get(v.name)
+            if declared is None:
+                errors.append(f"output {v.name} is not listed in ModelStructure/Outputs")
+                continue
+            missing = [d for d in v.depends if d not in declared]
+            extra = sorted(declared - set(v.depends))
+            if missing:
+                errors.append(f"output {v.name} does not declare its dependency on input(s) {', '.join(missing)} "
+                              f"(ModelStructure/Outputs): the master would step it before they are set, so it "
+                              f"would read values one step old")
+            if extra:
+                warnings.append(f"output {v.name} declares dependencies on {', '.join(extra)}, which the contract "
+                                f"does not have (an extra ordering constraint; it may close an algebraic loop)")
+    errors += [f"fmpy validate: {p}" for p in validate(inst.path)]
+    return errors, warnings
+
+
+def check_contract(inst: Instance, role: str, where: str | Path = "") -> list[str]:
+    """Check that FMU instance ``inst`` can play ``role`` (:func:`contract_problems`).
 
     Parameters
     ----------
@@ -57,27 +141,21 @@ def check_contract(inst: Instance, role: str, where: str | Path = "") -> None:
     where : str or Path
         The scenario file, for the message.
 
+    Returns
+    -------
+    list of str
+        The warnings.
+
     Raises
     ------
     MasterError
-        Listing every problem.
+        Listing every error.
     """
-    spec = contract.ROLES[role]
-    problems = []
-    for v in spec.variables:
-        if v.causality == "parameter":
-            continue
-        got = inst.variables.get(v.name)
-        if got is None:
-            problems.append(f"missing {v.causality} {v.name} [{v.unit or '-'}]")
-        elif got.causality != v.causality:
-            problems.append(f"{v.name} is a {got.causality}, the contract needs an {v.causality}")
-        elif got.type != v.type:
-            problems.append(f"{v.name} is {got.type}, the contract needs {v.type}")
-        elif unit_of(got) != v.unit:
-            problems.append(f"{v.name} has unit {unit_of(got)!r}, the contract needs {v.unit!r}")
-    if problems:
-        raise MasterError(f"{inst.path} cannot play the role '{role}' (see docs/interfaces.md): " + "; ".join(problems))
+    errors, warnings = contract_problems(inst, role)
+    if errors:
+        raise MasterError(f"{inst.path} cannot play the role '{role}' (see docs/interfaces.md, docs/replacing.md): "
+                          + "; ".join(errors))
+    return warnings
 
 
 def role_parameters(sc: "Scenario", role: str, declared: set[str] | None = None) -> dict:
@@ -110,9 +188,10 @@ def check_parameters(sc: "Scenario") -> None:
     """Check every component's own parameters before any FMU runs.
 
     No component sets a parameter the scenario derives ([seam], [weld],
-    [start], [robot]); a built-in FMU's parameters exist, have the FMI type
+    [start], [robot]); a shipped FMU's parameters exist, have the FMI type
     of the contract (:func:`~weldcosim.fmitypes.check_value`) and pass the
-    role's own check (``Role.check``, the one the FMU applies).
+    role's own check (``Role.check``, the one the FMU applies); a shipped
+    replacement's are checked the same way against its own parameters and check.
 
     Parameters
     ----------
@@ -130,26 +209,42 @@ def check_parameters(sc: "Scenario") -> None:
                 table = contract.DERIVED_SOURCES[k].split(".")[0]
                 raise ScenarioError(f"{sc.label}: components.{role}.parameters.{k}: set by the scenario's "
                                     f"[{table}] table (for every FMU that has it); change it there")
-        if comp.fmu is None:
-            _check_builtin(sc, role)
+        if comp.shipped:
+            _check_shipped(sc, role)
 
 
-def _check_builtin(sc: "Scenario", role: str) -> None:
+def _shipped_parameters(component: str, role: str) -> tuple[dict, object]:
+    """A shipped component's parameters (Variable by name) and its parameter check."""
     spec = contract.ROLES[role]
-    names = [v.name for v in spec.by_causality("parameter")]
+    params = {v.name: v for v in spec.by_causality("parameter")}
+    check = spec.check
+    if component != role:         # a shipped replacement: its own parameters and check (components/<name>.py)
+        import importlib
+        from ..build import component_info
+        from ..paths import COMPONENTS_DIR
+        cls_name, _ = component_info(COMPONENTS_DIR / f"{component}.py")
+        cls = getattr(importlib.import_module(f"weldcosim.components.{component}"), cls_name)
+        params.update({v.name: v for v in cls.own_parameters if v.causality == "parameter"})
+        check = cls.check_parameters or check
+    return params, check
+
+
+def _check_shipped(sc: "Scenario", role: str) -> None:
+    params, check = _shipped_parameters(sc.components[role].shipped, role)
+    names = list(params)
     own = sc.components[role].parameters
     for k, v in own.items():
         key = f"components.{role}.parameters.{k}"
         if k not in names:
             hint = suggestion(k, names) or f"; parameters: {', '.join(names)}"
             raise ScenarioError(f"{sc.label}: {key}: unknown parameter{hint}")
-        want = spec.variable(k)
+        want = params[k]
         try:
             check_value(want.type, v, want.unit)
         except ValueError as exc:
             raise ScenarioError(f"{sc.label}: {key}: {exc}") from None
     try:
-        spec.check({**spec.defaults(), **role_parameters(sc, role)})
+        check({**{n: v.start for n, v in params.items()}, **role_parameters(sc, role, set(names))})
     except ParameterError as exc:
         where = f"components.{role}.parameters.{exc.name}" if exc.name in own else \
             f"the {role}'s parameter {exc.name} (derived from [seam], [weld], [start] or [robot])"
@@ -180,11 +275,11 @@ def build_system(sc: "Scenario", fmu_dir: str | Path | None = None) -> System:
     from ..build import fmu_path
     system = System()
     for role, comp in sc.components.items():
-        path = comp.fmu or fmu_path(role, fmu_dir)
+        path = comp.fmu or fmu_path(comp.shipped, fmu_dir)
         try:
             inst = system.add(role, path)
             declared = None
-            if comp.fmu is not None:
+            if not comp.builtin:
                 check_contract(inst, role, sc.path)
                 declared = {n for n, v in inst.variables.items() if v.causality == "parameter"}
             for k, v in role_parameters(sc, role, declared).items():
