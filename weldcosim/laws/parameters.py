@@ -210,8 +210,6 @@ def check_platform_controller(p: dict) -> dict:
     return {"schedule": schedule, "side": SIDES[p["side"]]}
 
 
-
-
 def check_roller_sensor(p: dict) -> dict:
     """Check the roller sensor's parameters: the sensor's, then the rollers and potentiometers.
 

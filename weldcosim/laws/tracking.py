@@ -238,8 +238,14 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
         Joint rates [rad/s], the torch twist [m/s, rad/s] and whether damping was applied.
     """
     v_E, omega_E = torch_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_3)
-    v_x, v_y, w = relative_twist(theta_1, theta_2, theta_3, v_E, omega_E,
-                                 v_P, omega_P, l_1, l_2, l_3)
+    return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
+                            det_J_min, lambda_max)
+
+
+def _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3, det_J_min,
+                     lambda_max):
+    # (17) then (18), shared by every manipulator law: only the torch twist differs
+    v_x, v_y, w = relative_twist(theta_1, theta_2, theta_3, v_E, omega_E, v_P, omega_P, l_1, l_2, l_3)
     d1, d2, d3, damped = arm.joint_rates(theta_1, theta_2, theta_3, v_x, v_y, w,
                                          l_1, l_2, l_3, det_J_min, lambda_max)
     return d1, d2, d3, v_E, omega_E, damped
@@ -286,7 +292,5 @@ def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
         Joint rates [rad/s], the torch twist [m/s, rad/s] and whether damping was applied.
     """
     v_E, omega_E = kanayama_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_2, k_3)
-    v_x, v_y, w = relative_twist(theta_1, theta_2, theta_3, v_E, omega_E, v_P, omega_P, l_1, l_2, l_3)
-    d1, d2, d3, damped = arm.joint_rates(theta_1, theta_2, theta_3, v_x, v_y, w,
-                                         l_1, l_2, l_3, det_J_min, lambda_max)
-    return d1, d2, d3, v_E, omega_E, damped
+    return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
+                            det_J_min, lambda_max)
