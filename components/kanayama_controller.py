@@ -20,14 +20,18 @@ class KanayamaController(Component):
                  "Gain on sin e_3 (Kanayama; v_R k_3 = 1 1/s at 7.5 mm/s)", 133.3),
     )
     check_parameters = staticmethod(parameters.check_kanayama_controller)
-    extra_state = states = ("_damped",)
+    extra_state = states = ("_damped", "_hold")
     _damped = False            # inside the damped least-squares region
+    _hold = 0.0                # s: the last step, taken as the next hold (docs/model.md §8.7)
+
+    def advance(self, t, h):
+        self._hold = h
 
     def compute_outputs(self, t):
         (self.dtheta_1, self.dtheta_2, self.dtheta_3, self.v_E, self.omega_E, damped) = tracking.kanayama_law(
             self.e_1, self.e_2, self.e_3, self.v_R, self.omega_R, self.theta_1, self.theta_2, self.theta_3,
             self.v_P, self.omega_P, self.k_1, self.k_2, self.k_3, self.l_1, self.l_2, self.l_3,
-            self.det_J_min, self.lambda_max)
+            self.det_J_min, self.lambda_max, self._hold if self.midpoint_hold else 0.0)
         if damped != self._damped:        # log the transitions, not every step
             self._damped = damped
             self.log(f"t = {t:g} s: {'entered' if damped else 'left'} the damped least-squares region "

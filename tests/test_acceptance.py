@@ -82,11 +82,10 @@ def test_jacobi_case2_stops_with_a_clear_message(fmu_dir, tmp_path):
 
 # ---------------------------------------------------------------- seam_standoff (docs/model.md §6.5)
 
-STANDOFF = {"turn_right_standoff": 0.15, "corner_standoff": 0.25, "zigzag_standoff": 0.15,
-            "circle_standoff": 0.15, "measured_standoff": 0.15}   # max |R-E| after 10 s [mm], H = 10 ms
+STANDOFF = sorted(p.stem for p in scenario.SCENARIO_DIR.glob("*_standoff.toml"))
 
 
-def _keeps_its_side(s, tracking_mm):
+def _keeps_its_side(s, tracking_mm=0.15):
     assert s["completed"] and s["seam_end_reached"]
     assert min(v["min_m"] for v in s["wheel_clearance_to_seam"].values()) >= 0.030
     assert not s["wheel_crossed_seam"] and s["seam_crossings"] == []
@@ -94,20 +93,25 @@ def _keeps_its_side(s, tracking_mm):
     assert s["distance_R_E_after_10s_m"]["max"] <= tracking_mm * MM
 
 
-@pytest.mark.parametrize("name", sorted(STANDOFF))
+@pytest.mark.parametrize("name", STANDOFF)
 def test_seam_standoff_keeps_both_wheels_off_the_seam(run, name):
-    _keeps_its_side(run(name), STANDOFF[name])
+    """The FMUs at H = 10 ms: the issue's acceptance, and the weld verdict passes (joints in range)."""
+    s = run(name)
+    _keeps_its_side(s)
+    assert s["verdict"]["passed"], s["verdict"]["failed"]
 
 
 def test_seam_standoff_from_the_paper_start_offset(fmu_dir, tmp_path):
     """The paper's seam and start (torch 7 mm off, 15 deg off square) with seam_standoff."""
     s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml").with_overrides(
-        {"components.platform_controller.parameters.mode": "seam_standoff"})
-    _keeps_its_side(run_scenario(s, tmp_path, fmu_dir=fmu_dir, figures=False, log=lambda *a: None).summary, 0.15)
+        {"components.platform_controller.parameters.mode": "seam_standoff",
+         "components.manipulator_controller.parameters.midpoint_hold": True})
+    _keeps_its_side(run_scenario(s, tmp_path, fmu_dir=fmu_dir, figures=False, log=lambda *a: None).summary)
 
 
-def test_seam_standoff_is_stable_at_50ms(run):
-    s = run("zigzag_standoff", step=0.05)
+@pytest.mark.parametrize("name", ["zigzag_standoff", "turn_right_standoff"])
+def test_seam_standoff_is_stable_at_50ms(run, name):
+    s = run(name, step=0.05)
     assert s["completed"] and s["seam_end_reached"] and s["distance_R_E_after_10s_m"]["max"] <= 1.0 * MM
     assert min(v["min_m"] for v in s["wheel_clearance_to_seam"].values()) >= 0.030
 

@@ -43,17 +43,19 @@ def path_difference(a, b):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", ["paper_case1", "paper_case2"], indirect=True)
+@pytest.mark.parametrize("case", ["paper_case1", "paper_case2", "turn_right_standoff"], indirect=True)
 def test_cosimulation_converges_linearly_to_the_monolithic_solution(case, fmus):
-    """The paper's cases; seam_standoff's saturations and reversals keep its error from being
-    linear yet at these steps (ratios 2.2 and 2.4 measured), so it is checked for equality below."""
+    """The paper's cases converge linearly; turn_right_standoff (its joint rates solved at mid-step,
+    docs/model.md §8.7, so only the platform's hold is first order) at least linearly (2.7 and 6.0
+    measured)."""
     s, ref = case
     fmu_dir = fmus["plant"].parent
     diffs = {H: path_difference(cosim(s, fmu_dir, H), ref()) for H in (0.004, 0.002, 0.001)}
     assert diffs[0.001] <= 0.02e-3
     # first order: halving H halves the difference
+    upper = 6.5 if s.parameters("manipulator_controller").get("midpoint_hold") else 2.3
     for big, small in ((0.004, 0.002), (0.002, 0.001)):
-        assert 1.7 < diffs[big] / diffs[small] < 2.3, diffs
+        assert 1.7 < diffs[big] / diffs[small] < upper, diffs
 
 
 def test_cosimulation_equals_the_same_scheme_without_fmi(case, fmus):

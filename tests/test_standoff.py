@@ -10,7 +10,8 @@ from weldcosim.laws.platform import unicycle_step
 
 L1, L2, L3 = 0.250, 0.150, 0.070
 R90 = math.hypot(L1, L2)
-PAR = dict(theta_saf=math.pi / 6, v_comp_in=0.005, v_comp_out=0.010, k_phi=0.5, delta=math.radians(5.0))
+PAR = dict(theta_saf=math.pi / 6, v_comp_in=0.005, v_comp_out=0.010, k_phi=0.5, delta=math.radians(5.0),
+           heading_max=math.radians(70.0), omega_max=0.2, v_steer=0.0005)
 
 
 def world_pose(phi_P, t1, t2, t3):
@@ -69,7 +70,38 @@ def test_the_radial_part_is_case_2_and_the_bearing_turns_at_the_commanded_rate()
         # and the law steers toward that velocity
         v, w = standoff.platform_twist(t1, t2, t3, d1, d2, vP, wP, e3, wR, 0.34, -1.0, k_b, v_max,
                                        L1, L2, **PAR, l_3=L3)
-        assert (v, w) == pytest.approx(avoidance.steer(vdx, vdy, PAR["k_phi"]), rel=1e-12, abs=1e-15)
+        tangent = standoff.tangent_angle(t1, t2, t3, e3)
+        assert (v, w) == pytest.approx(standoff.steer(vdx, vdy, tangent, PAR["k_phi"], PAR["heading_max"],
+                                                      PAR["omega_max"], PAR["v_steer"], wR), rel=1e-12, abs=1e-15)
+
+
+def _target_offset(vdx, vdy, tangent):
+    """The steering target's angle from the tangent, read back from an unsaturated yaw command."""
+    _, w = standoff.steer(vdx, vdy, tangent, 1.0, PAR["heading_max"], 1e9, PAR["v_steer"])
+    return standoff.wrap(w - tangent)
+
+
+def test_steering_stays_within_heading_max_of_the_seam_and_never_turns_about():
+    """Whatever the desired velocity, the heading target is within heading_max of the seam tangent (so
+    the platform backs up rather than turning about), the yaw rate is limited, v_P = V_d . x_1, and
+    the target is continuous in V_d, also where V_d crosses the normal to the seam."""
+    rng = np.random.default_rng(11)
+    for _ in range(2000):
+        vdx, vdy = (float(v) for v in rng.normal(0.0, 0.01, 2))
+        tangent = float(rng.uniform(-math.pi, math.pi))
+        v, w = standoff.steer(vdx, vdy, tangent, 0.5, PAR["heading_max"], 0.2, PAR["v_steer"], 0.05)
+        assert v == vdx and abs(w) <= 0.2
+        assert abs(_target_offset(vdx, vdy, tangent)) <= PAR["heading_max"] + 1e-12
+    # V_d turning once round, tangent along x: the target is continuous (a finer sweep, smaller steps),
+    # where a reversal rule would jump by 2 heading_max at the normal
+    def largest_jump(n):
+        off = [_target_offset(0.003 * math.cos(a), 0.003 * math.sin(a), 0.0) for a in np.linspace(0, 2 * math.pi, n)]
+        return max(abs(b - a) for a, b in zip(off, off[1:]))
+    assert largest_jump(36001) < 0.15 * largest_jump(3601) and largest_jump(36001) < math.radians(1.0)
+    # backing up to the left (V_d at 135 deg): heading right of the tangent, so reversing goes back-left
+    assert _target_offset(-0.005, 0.005, 0.0) == pytest.approx(-math.radians(45.0), abs=0.02)
+    # forward to the left: heading left of the tangent
+    assert _target_offset(0.005, 0.005, 0.0) == pytest.approx(math.radians(45.0), abs=0.02)
 
 
 def test_trail_refuses_a_standoff_the_arm_cannot_reach():
@@ -93,6 +125,7 @@ def test_closed_loop_on_a_straight_converges_to_the_standoff():
         # for the law's radial part to work; use zero (a slow reference) and the realised twist
         v, w = standoff.platform_twist(*th, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d, -1.0, 0.1, 0.02, L1, L2,
                                        **PAR, l_3=L3)
+        assert abs(standoff.wrap(standoff.tangent_angle(*th, 0.0))) < PAR["heading_max"] + 0.3   # never about
         v += v_w * math.cos(phi)                     # feed the reference speed forward (the wrist moves)
         x, y, phi = unicycle_step(x, y, phi, v, w, h)
     assert y == pytest.approx(-d, abs=0.01)
@@ -100,22 +133,67 @@ def test_closed_loop_on_a_straight_converges_to_the_standoff():
 
 
 SHIPPED = sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+# every shipped seam once (the *_standoff scenarios share their seams with the Case 2 ones)
+SEAMS = sorted({n.removesuffix("_standoff") for n in SHIPPED if not n.startswith("paper_case1_")} - {"paper_case2"})
+_C, _S = math.cos(math.radians(15.0)), math.sin(math.radians(15.0))
+STARTS = {
+    "square": {"on_seam": {}},                    # the torch on R, square to the seam, theta_0 pose
+    # Table 2's offset: R - E = (5, 5) mm in the world of the paper's seam, phi_E 15 deg off square,
+    # the paper's joint angles (the platform pose solved for)
+    "paper_offset": {"on_seam": {"e0": [0.005 * (_C + _S), 0.005 * (_C - _S)], "e3_0_deg": -15.0,
+                                 "theta_deg": [55.58, 111.57, -62.45]}},
+    # the platform on the left, 0.10 m behind and 0.20 m beside the torch, which still points left
+    "left": {"on_seam": {"torch_in_platform": [0.10, -0.20]}},
+}
+
+
+def _standoff_run(name, start, h, side="right"):
+    from weldcosim import monolithic, results, scenario
+    over = {"components.platform_controller.parameters.mode": "seam_standoff",
+            "components.platform_controller.parameters.side": side,
+            "components.manipulator_controller.parameters.midpoint_hold": True,
+            "run.step": h, "run.output_interval": h, "start": STARTS[start]}
+    if side == "left":
+        over["components.platform_controller.parameters.standoff"] = 0.20
+    s = scenario.load(SCENARIO_DIR / f"{name}.toml").with_overrides(over)
+    df = monolithic.simulate(s, h, record_interval=h)
+    t = df["time"].to_numpy()
+    clearance = min(results.seam_distance(w, s.seam, side=side)[0].min()
+                    for w in results.wheel_contacts(df, s.robot["b"]))
+    theta = np.degrees(df[["plant.theta_1", "plant.theta_2", "plant.theta_3"]].to_numpy())
+    d = results.tracking_distance(df)
+    return t, clearance, theta, d, s
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", SHIPPED)
-def test_every_shipped_seam_with_seam_standoff_keeps_both_wheels_off_it(name):
-    """The same laws without FMI (monolithic.py equals a Gauss-Seidel macro step), H = 10 ms."""
-    from weldcosim import monolithic, results, scenario
-    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
-        {"components.platform_controller.parameters.mode": "seam_standoff", "run.step": 0.01})
-    df = monolithic.simulate(s, 0.01)
-    clearance = min(results.seam_clearance(w, s.seam).min() for w in results.wheel_contacts(df, s.robot["b"]))
-    th2 = np.degrees(df["plant.theta_2"].to_numpy())
-    d = results.tracking_distance(df)[df["time"].to_numpy() >= 10.0]
-    assert clearance >= 0.030, f"{name}: a wheel {1e3 * clearance:.1f} mm from the seam"
-    assert 30.0 <= th2.min() and th2.max() <= 150.0
-    assert d.max() <= 0.25e-3
+@pytest.mark.parametrize("start", ["square", "paper_offset"])
+@pytest.mark.parametrize("name", SEAMS)
+def test_seam_standoff_acceptance_on_every_shipped_seam(name, start):
+    """Issue acceptance, the same laws without FMI (monolithic.py equals a Gauss-Seidel macro step):
+    at H = 10 ms both wheels >= 30 mm from the seam, theta_2 in [30, 150] deg, theta_1 and theta_3
+    within +/-170 deg (the platform never turns about), max |R-E| after 10 s <= 0.15 mm; at H = 50 ms
+    the same run completes with the same clearance and joint bands (stable)."""
+    for h in (0.01, 0.05):
+        t, clearance, theta, d, s = _standoff_run(name, start, h)
+        where = f"{name}, {start} start, H = {1e3 * h:g} ms"
+        assert t[-1] == pytest.approx(s.stop, abs=h), where
+        assert clearance >= 0.030, f"{where}: a wheel {1e3 * clearance:.1f} mm from the seam"
+        assert 30.0 <= theta[:, 1].min() and theta[:, 1].max() <= 150.0, where
+        assert np.abs(theta[:, [0, 2]]).max() <= 170.0, where
+        if h == 0.01:
+            assert d[t >= 10.0].max() <= 0.15e-3, f"{where}: max |R-E| = {1e3 * d[t >= 10.0].max():.3f} mm"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["straight", "circle", "measured"])
+def test_seam_standoff_on_the_left_of_the_seam(name):
+    """side = "left" at its largest standoff, 0.20 m (the wrist is l_3 beyond the seam, so the arm
+    reaches less far): the straight, the circle and the measured seam keep 30 mm.  Through the 20 mm
+    fillets it does not (6-9 mm, the zig-zag crosses): docs/model.md §6.5."""
+    t, clearance, theta, d, s = _standoff_run(name, "left", 0.01, side="left")
+    assert clearance >= 0.030 and 30.0 <= theta[:, 1].min() and theta[:, 1].max() <= 150.0
+    assert np.abs(theta[:, [0, 2]]).max() <= 170.0
+    assert d[t >= 10.0].max() <= 0.15e-3
 
 
 @pytest.mark.parametrize("changes,msg", [

@@ -255,6 +255,42 @@ def test_manipulator_law_moves_world_torch_like_unicycle():
         assert vel[2] == pytest.approx(w_E, abs=1e-9)
 
 
+def _hold_error(th, e, v_R, w_R, v_P, w_P, H, hold):
+    """Torch pose after holding the law's joint rates (and the platform twist) for H, against the
+    unicycle the law asks for: (v_E, omega_E) held from the same pose (docs/model.md §8.7)."""
+    d1, d2, d3, v_E, w_E, _ = manipulator_law(*e, v_R, w_R, *th, v_P, w_P, K1, K3, *L, hold=hold)
+    x, y, p = unicycle_step(0.0, 0.0, 0.0, v_P, w_P, H)
+    x1, y1, psi = arm.forward(*(np.array(th) + np.array([d1, d2, d3]) * H), *L)
+    c, s = math.cos(p), math.sin(p)
+    got = np.array([x + c * x1 - s * y1, y + s * x1 + c * y1])
+    xE, yE, psiE = arm.forward(*th, *L)
+    want = unicycle_step(xE, yE, psiE - 0.5 * math.pi, v_E, w_E, H)
+    return float(np.hypot(*(got - np.array(want[:2]))))
+
+
+def test_midpoint_hold_makes_the_held_rates_second_order_accurate():
+    """Held joint rates move the torch off the commanded unicycle by O(H^2) per step (halving H quarters
+    the error); solved at the predicted mid-step pose, by O(H^3) (an eighth)."""
+    rng = np.random.default_rng(8)
+    for _ in range(50):
+        th = _random_arm(rng)
+        e = _floats(rng.normal(size=3) * (0.001, 0.001, 0.05))
+        v_R, w_R = float(rng.uniform(0.005, 0.01)), float(rng.normal(0, 0.3))
+        v_P, w_P = float(rng.normal(0, 0.02)), float(rng.normal(0, 0.3))
+        H = 0.02
+        plain = [_hold_error(th, e, v_R, w_R, v_P, w_P, h, 0.0) for h in (H, H / 2)]
+        mid = [_hold_error(th, e, v_R, w_R, v_P, w_P, h, h) for h in (H, H / 2)]
+        assert plain[0] / plain[1] == pytest.approx(4.0, rel=0.1)
+        assert mid[0] / mid[1] == pytest.approx(8.0, rel=0.2)
+        assert mid[0] < 0.2 * plain[0]
+
+
+def test_manipulator_law_hold_zero_is_the_paper_law():
+    args = (0.001, -0.002, 0.1, V_R, 0.05, 0.9, 1.9, -1.2, 0.01, 0.1, K1, K3, *L)
+    assert manipulator_law(*args, hold=0.0) == manipulator_law(*args)
+    assert manipulator_law(*args, hold=0.01) != manipulator_law(*args)
+
+
 def test_manipulator_law_damped_flag_near_singularity():
     out = manipulator_law(0.001, 0.0, 0.0, V_R, 0.0, 0.3, 0.0, 0.2, 0.01, 0.02, K1, K3, *L,
                           det_J_min=1e-3, lambda_max=0.02)

@@ -299,6 +299,9 @@ MANIPULATOR_CONTROLLER = Role(
         *_ARM_PARAMS,
         _par("det_J_min", "m2", "Below this |det J| the joint rates use damped least squares", DET_J_MIN),
         _par("lambda_max", "m", "Damping of the least-squares inverse at det J = 0", LAMBDA_MAX),
+        _par("midpoint_hold", None, "Solve the joint rates at the arm pose predicted for the middle of the "
+             "step they are held over (the last step's length); false: at the sample instant, as the paper "
+             "(docs/model.md §8.7)", False, type="Boolean"),
     ), check=parameters.check_manipulator_controller,
     notes=(
              'v_E, ω_E from eqs. (13), (14); the torch twist relative to the platform from corrected '
@@ -348,6 +351,11 @@ PLATFORM_CONTROLLER = Role(
         _par("k_b", "1/s", "seam_standoff: gain of the bearing loop about the wrist (at most k_phi/4 "
              "for a non-oscillating approach, docs/model.md §6.5)", 0.1),
         _par("v_turn_max", "m/s", "seam_standoff: largest speed of the platform about the wrist", 0.02),
+        _par("heading_max", "rad", "seam_standoff: largest angle between the platform's heading target and "
+             "the seam tangent (the platform never turns about)", math.radians(70.0)),
+        _par("omega_P_max", "rad/s", "seam_standoff: largest platform yaw rate commanded", 0.2),
+        _par("v_steer", "m/s", "seam_standoff: along-seam speed below which the platform steers back "
+             "parallel to the seam", 0.0005),
         _par("wheel_clearance", "m", "seam_standoff: least distance of a wheel from the seam on a straight "
              "(standoff must be at least this plus b)", 0.03),
         _par("jump_max", "rad/s", "Watchdog: a wheel speed command changing by more than this in one step "

@@ -83,7 +83,8 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         w_r, w_l = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"])
         d1, d2, d3, _, _, _ = tracking.manipulator_law(e1, e2, e3, v_R, omega_R, th1, th2, th3, v_cmd, w_cmd,
                                                        pm["k_1"], pm["k_3"], l1, l2, l3,
-                                                       pm["det_J_min"], pm["lambda_max"])
+                                                       pm["det_J_min"], pm["lambda_max"],
+                                                       h if pm["midpoint_hold"] and k else 0.0)
         if k % every == 0:
             rec[k_rec] = (t, x, y, phi, th1, th2, th3, x_E, y_E, x_R, y_R, e1, e2, e3, s_R, w_r, w_l)
             k_rec += 1

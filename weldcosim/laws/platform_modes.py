@@ -64,7 +64,8 @@ def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, object], derived
     return standoff.platform_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
                                    u.e_3, u.omega_R, p["standoff"], derived["side"], p["k_b"], p["v_turn_max"],
                                    p["l_1"], p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"],
-                                   p["k_phi"], p["delta"], p["l_3"])
+                                   p["k_phi"], p["delta"], p["l_3"], p["heading_max"],
+                                   p["omega_P_max"], p["v_steer"])
 
 
 MODES: dict[str, Mode] = {

@@ -23,7 +23,7 @@ import math
 from . import arm, avoidance
 from .tracking import wrap
 
-__all__ = ["trail", "bearing_error", "platform_twist"]
+__all__ = ["trail", "tangent_angle", "bearing_error", "steer", "platform_twist"]
 
 
 def trail(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> float:
@@ -56,6 +56,66 @@ def trail(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> f
     return math.sqrt(r90 * r90 - lat * lat)
 
 
+def tangent_angle(theta_1: float, theta_2: float, theta_3: float, e_3: float) -> float:
+    """Direction of the seam tangent at R in the platform frame, 1phi_t = phi_R - phi_P.
+
+    Parameters
+    ----------
+    theta_1, theta_2, theta_3 : float
+        Joint angles [rad].
+    e_3 : float
+        Heading error phi_R - phi_E [rad].
+
+    Returns
+    -------
+    float
+        theta_1 + theta_2 + theta_3 - pi/2 + e_3 [rad] (not wrapped).
+    """
+    return theta_1 + theta_2 + theta_3 - 0.5 * math.pi + e_3
+
+
+def steer(vdx: float, vdy: float, tangent: float, k_phi: float, heading_max: float,
+          omega_max: float, v_steer: float, omega_ff: float = 0.0) -> tuple[float, float]:
+    """The platform twist toward a desired velocity, its heading kept near the seam's direction.
+
+    With V_d split along the seam tangent (V_t) and across it (V_n), the heading target
+    is the tangent turned by psi = atan(V_n V_t / (V_t^2 + v_steer^2)), clamped to
+    +/- ``heading_max``: the direction that gives the wanted lateral speed while driving
+    forward or backing up along the seam (psi = atan(V_n / V_t) for |V_t| >> v_steer),
+    continuous in V_d, and the tangent itself when V_d has no part along the seam.  The
+    yaw rate omega_ff + k_phi (target - heading) is limited to +/- ``omega_max``.  So the
+    platform never turns about and joint 1 does not wind up (docs/model.md §6.5).
+
+    Parameters
+    ----------
+    vdx, vdy : float
+        Desired platform velocity in frame 1 [m/s].
+    tangent : float
+        Seam tangent direction in frame 1 [rad] (:func:`tangent_angle`).
+    k_phi : float
+        Heading gain [1/s].
+    heading_max : float
+        Largest angle between the heading target and the seam tangent [rad], in (0, pi/2).
+    omega_max : float
+        Largest yaw rate commanded [rad/s].
+    v_steer : float
+        Along-seam speed below which the heading target turns back to the tangent [m/s].
+    omega_ff : float
+        Feed-forward yaw rate: how fast the tangent turns in the world [rad/s].
+
+    Returns
+    -------
+    (v_P, omega_P) : tuple of float
+        v_P = vdx [m/s] (the part of V_d the base can realise), omega_P [rad/s].
+    """
+    c, s = math.cos(tangent), math.sin(tangent)
+    v_t, v_n = vdx * c + vdy * s, -vdx * s + vdy * c
+    off = math.atan(v_n * v_t / (v_t * v_t + v_steer * v_steer))
+    off = max(-heading_max, min(heading_max, off))
+    omega = omega_ff + k_phi * wrap(tangent + off)
+    return vdx, max(-omega_max, min(omega_max, omega))
+
+
 def bearing_error(theta_1: float, theta_2: float, theta_3: float, e_3: float, standoff: float, side: float,
                   l_1: float, l_2: float, l_3: float) -> float:
     """Angle from the platform's bearing (seen from the wrist J3) to its target bearing.
@@ -79,7 +139,7 @@ def bearing_error(theta_1: float, theta_2: float, theta_3: float, e_3: float, st
     float
         beta in (-pi, pi] [rad]; positive: the platform should turn counter-clockwise about J3.
     """
-    tangent = theta_1 + theta_2 + theta_3 - 0.5 * math.pi + e_3      # phi_R - phi_P
+    tangent = tangent_angle(theta_1, theta_2, theta_3, e_3)
     a = trail(standoff, side, l_1, l_2, l_3)
     wanted = tangent + math.atan2(side * standoff + l_3, -a)           # -a t + (sigma d + l_3) n
     x_J, y_J = arm.wrist(theta_1, theta_2, l_1, l_2)
@@ -89,12 +149,14 @@ def bearing_error(theta_1: float, theta_2: float, theta_3: float, e_3: float, st
 def platform_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: float, dtheta_2: float,
                    v_P: float, omega_P: float, e_3: float, omega_R: float, standoff: float, side: float,
                    k_b: float, v_turn_max: float, l_1: float, l_2: float, theta_saf: float, v_comp_in: float,
-                   v_comp_out: float, k_phi: float, delta: float, l_3: float) -> tuple[float, float]:
+                   v_comp_out: float, k_phi: float, delta: float, l_3: float, heading_max: float,
+                   omega_max: float, v_steer: float) -> tuple[float, float]:
     """Commanded platform twist of the seam-standoff law.
 
     The Case 2 law (:func:`avoidance.platform_twist`: follow J3, drive theta_2 toward
     90 deg) plus a velocity about J3 that turns the platform's bearing toward the
-    target bearing, at most ``v_turn_max``.
+    target bearing, at most ``v_turn_max``; steered by :func:`steer`, so the heading
+    stays within ``heading_max`` of the seam tangent.
 
     Parameters
     ----------
@@ -130,6 +192,12 @@ def platform_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: flo
         Half-width of the sign rule's boundary layer [rad].
     l_3 : float
         Length of link 3 [m].
+    heading_max : float
+        Largest angle between the heading target and the seam tangent [rad].
+    omega_max : float
+        Largest yaw rate commanded [rad/s].
+    v_steer : float
+        Along-seam speed below which the heading target turns back to the tangent [m/s].
 
     Returns
     -------
@@ -146,4 +214,5 @@ def platform_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: flo
     # P - J3 = -(x, y); turning it counter-clockwise moves P along k x (P - J3) = (y, -x)
     vdx = vjx + gain * x + v_turn * y / R
     vdy = vjy + gain * y - v_turn * x / R
-    return avoidance.steer(vdx, vdy, k_phi)
+    return steer(vdx, vdy, tangent_angle(theta_1, theta_2, theta_3, e_3), k_phi, heading_max, omega_max,
+                 v_steer, omega_R)

@@ -204,7 +204,7 @@ def relative_twist(theta_1: float, theta_2: float, theta_3: float, v_E: float, o
 def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
                     theta_2: float, theta_3: float, v_P: float, omega_P: float, k_1: float, k_3: float,
                     l_1: float, l_2: float, l_3: float, det_J_min: float = 0.0,
-                    lambda_max: float = 0.0) -> tuple[float, float, float, float, float, bool]:
+                    lambda_max: float = 0.0, hold: float = 0.0) -> tuple[float, float, float, float, float, bool]:
     """The whole manipulator controller: errors -> (13, 14) -> (17) -> (18).
 
     Parameters
@@ -231,6 +231,10 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
         Below this |det J| [m^2] the damped inverse is used (0: never).
     lambda_max : float
         Damping at det J = 0 [m].
+    hold : float
+        How long the joint rates will be held [s]. 0: solve (17), (18) at the sample
+        instant, as the paper; > 0: at the arm's pose predicted for the middle of the
+        hold (docs/model.md §8.7), which cancels the hold's first-order error.
 
     Returns
     -------
@@ -239,22 +243,28 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
     """
     v_E, omega_E = torch_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_3)
     return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
-                            det_J_min, lambda_max)
+                            det_J_min, lambda_max, hold)
 
 
 def _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3, det_J_min,
-                     lambda_max):
+                     lambda_max, hold=0.0):
     # (17) then (18), shared by every manipulator law: only the torch twist differs
     v_x, v_y, w = relative_twist(theta_1, theta_2, theta_3, v_E, omega_E, v_P, omega_P, l_1, l_2, l_3)
     d1, d2, d3, damped = arm.joint_rates(theta_1, theta_2, theta_3, v_x, v_y, w,
                                          l_1, l_2, l_3, det_J_min, lambda_max)
+    if hold > 0.0:
+        # the same twist solved at the pose half-way through the hold (docs/model.md §8.7)
+        m = 0.5 * hold
+        t1, t2, t3 = theta_1 + d1 * m, theta_2 + d2 * m, theta_3 + d3 * m
+        v_x, v_y, w = relative_twist(t1, t2, t3, v_E, omega_E, v_P, omega_P, l_1, l_2, l_3)
+        d1, d2, d3, damped = arm.joint_rates(t1, t2, t3, v_x, v_y, w, l_1, l_2, l_3, det_J_min, lambda_max)
     return d1, d2, d3, v_E, omega_E, damped
 
 
 def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
                  theta_2: float, theta_3: float, v_P: float, omega_P: float, k_1: float, k_2: float, k_3: float,
                  l_1: float, l_2: float, l_3: float, det_J_min: float = 0.0,
-                 lambda_max: float = 0.0) -> tuple[float, float, float, float, float, bool]:
+                 lambda_max: float = 0.0, hold: float = 0.0) -> tuple[float, float, float, float, float, bool]:
     """The Kanayama manipulator controller: errors -> Kanayama's twist -> (17) -> (18).
 
     Parameters
@@ -285,6 +295,10 @@ def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
         Below this |det J| [m^2] the damped inverse is used (0: never).
     lambda_max : float
         Damping at det J = 0 [m].
+    hold : float
+        How long the joint rates will be held [s]. 0: solve (17), (18) at the sample
+        instant, as the paper; > 0: at the arm's pose predicted for the middle of the
+        hold (docs/model.md §8.7), which cancels the hold's first-order error.
 
     Returns
     -------
@@ -293,4 +307,4 @@ def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
     """
     v_E, omega_E = kanayama_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_2, k_3)
     return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
-                            det_J_min, lambda_max)
+                            det_J_min, lambda_max, hold)
