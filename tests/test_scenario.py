@@ -342,3 +342,23 @@ def test_a_start_outside_the_joint_limits_is_refused(tmp_path):
     with pytest.raises(sc.ScenarioError, match=r"components.plant.parameters.theta_3_0|theta_3_0 = .*: expected a start "
                                                r"within the joint limits \[-1, 1\] rad"):
         sc.load(write(tmp_path, text))
+
+
+# ---------------------------------------------------------------- parameters in degrees
+
+def test_a_parameter_in_rad_may_be_given_in_degrees(tmp_path):
+    text = PAPER_SEAM_TOML + ("[start.on_seam]\n[components.plant.parameters]\ntheta_1_max_deg = 170.0\n"
+                              "theta_1_min = -1.0\n[components.platform_controller.parameters]\n"
+                              "mode = \"seam_standoff\"\nheading_max_deg = 60\n")
+    s = sc.load(write(tmp_path, text))
+    assert s.parameters("plant")["theta_1_max"] == pytest.approx(math.radians(170.0), rel=1e-15)
+    assert s.parameters("plant")["theta_1_min"] == -1.0
+    assert s.parameters("platform_controller")["heading_max"] == pytest.approx(math.radians(60.0), rel=1e-15)
+    assert "theta_1_max_deg" not in s.parameters("plant")
+
+
+def test_a_parameter_given_in_rad_and_in_degrees_is_an_error(tmp_path):
+    text = PAPER_SEAM_TOML + "[start.on_seam]\n[components.plant.parameters]\ntheta_1_max = 3.0\ntheta_1_max_deg = 170.0\n"
+    with pytest.raises(sc.ScenarioError, match=r"components\.plant\.parameters\.theta_1_max: give either "
+                                               r"theta_1_max \[rad\] or theta_1_max_deg \[deg\], not both"):
+        sc.load(write(tmp_path, text))

@@ -372,8 +372,23 @@ def _components(top: Reader) -> dict:
             if fmu is not None and shipped is not None:
                 raise c.err("component", "give either fmu (a file) or component (a shipped one), not both")
             params = c.sub("parameters")
-            components[role] = Component(role, fmu, dict(params.table) if params else {}, shipped)
+            components[role] = Component(role, fmu, _degrees_to_radians(params, role) if params else {}, shipped)
     return components
+
+
+def _degrees_to_radians(params: Reader, role: str) -> dict:
+    # a parameter in rad may be given as NAME_deg (theta_1_max_deg = 170): converted here, once
+    rad = {v.name for v in contract.ROLES[role].variables if v.causality == "parameter" and v.unit == "rad"}
+    out = {}
+    for k, v in params.table.items():
+        base = k[:-4] if k.endswith("_deg") else None
+        if base in rad:
+            out[base] = params.angle(base)
+        elif not (k in rad and f"{k}_deg" in params.table):
+            out[k] = v
+        else:
+            params.angle(k)          # raises: both NAME and NAME_deg
+    return out
 
 
 def _shipped(c: Reader, role: str) -> str:
