@@ -383,11 +383,9 @@ def _degrees_to_radians(params: Reader, role: str) -> dict:
     for k, v in params.table.items():
         base = k[:-4] if k.endswith("_deg") else None
         if base in rad:
-            out[base] = params.angle(base)
-        elif not (k in rad and f"{k}_deg" in params.table):
-            out[k] = v
+            out[base] = params.angle(base)       # raises when NAME is given too
         else:
-            params.angle(k)          # raises: both NAME and NAME_deg
+            out[k] = v
     return out
 
 
