@@ -31,6 +31,7 @@ from . import __version__, paths
 from . import scenario as sc
 from .master import MasterError
 from .observers import interval_steps
+from .safeio import UnsafePathError
 from .schemes import SCHEMES
 
 __all__ = ["main", "entry", "parse_set", "parse_fmu", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG"]
@@ -375,7 +376,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.started = started
     try:
         return args.func(args)
-    except (sc.ScenarioError, MasterError) as exc:
+    except (sc.ScenarioError, MasterError, UnsafePathError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

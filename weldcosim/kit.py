@@ -83,12 +83,22 @@ def new_component(role: str, folder: str | Path, name: str | None = None) -> lis
     files = {folder / f"{module}.py": _template(role, cls),
              folder / f"test_{module}.py": _TEST.format(module=module, role=role),
              folder / "README.md": _README.format(module=module, role=role, cls=cls)}
+    from .safeio import output_dir, refuse_symlink, write_new
+    from .scenario import ScenarioError
+    try:
+        for path in files:
+            refuse_symlink(path)         # a dangling link would be written through
+        output_dir(folder, "new-component folder")
+    except (OSError, ScenarioError) as exc:
+        raise ValueError(str(exc)) from None
     existing = [str(p) for p in files if p.exists()]
     if existing:
         raise ValueError(f"not overwriting {', '.join(existing)}")
-    folder.mkdir(parents=True, exist_ok=True)
     for path, text in files.items():
-        path.write_text(text)
+        try:
+            write_new(path, text)
+        except OSError as exc:
+            raise ValueError(f"{path}: cannot write ({exc})") from None
     return list(files)
 
 

@@ -128,9 +128,12 @@ def _suptitle(fig, caption, title):
 
 
 def _save(fig, path):
-    from .writers import write_atomic
+    import io
+    from .safeio import write_bytes
     try:       # a temporary name, then renamed: a stopped run leaves no half-written figure
-        write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format="png"))
+        buf = io.BytesIO()
+        fig.savefig(buf, dpi=DPI, format="png")
+        write_bytes(path, buf.getvalue())
     finally:
         plt.close(fig)
     return path

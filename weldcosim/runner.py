@@ -34,17 +34,6 @@ SUMMARY_COLUMNS = ("plant.x_E", "plant.y_E", "plant.x_P", "plant.y_P", "plant.ph
 """Outputs the summary needs: always recorded, whatever the scenario's ``run.outputs``."""
 
 
-def _make_dir(path):
-    from .scenario import ScenarioError
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise ScenarioError(f"output directory {path}: exists and is not a directory")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ScenarioError(f"output directory {path}: cannot create it ({exc})") from None
-
-
 def record_interval(scenario: Scenario) -> float:
     """The scenario's output interval, else 10 ms (or every step if the step is longer).
 
@@ -199,10 +188,13 @@ class OutputDir:
         import fcntl
         from .scenario import ScenarioError
         self.path = Path(path)
-        _make_dir(self.path)
+        from .safeio import UnsafePathError, open_nofollow, output_dir
+        output_dir(self.path)
         lock = self.path / LOCK_FILE
         try:
-            self._fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+            self._fd = open_nofollow(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except UnsafePathError as exc:
+            raise ScenarioError(f"output directory {self.path}: {exc}") from None
         except OSError as exc:
             raise ScenarioError(f"output directory {self.path}: cannot create {LOCK_FILE} "
                                 f"({exc.strerror or exc})") from None
@@ -225,10 +217,16 @@ class OutputDir:
             What could not be removed, with why.
         """
         from .plots import FIGURE_FILES
+        from .safeio import refuse_symlink
+        from .scenario import ScenarioError
         problems = []
         for name in (*RUN_FILES, *FIGURE_FILES):
             p = self.path / name
-            if p.is_symlink() or p.is_file():
+            try:
+                refuse_symlink(p)     # planted where a run writes: refused, not followed
+            except OSError as exc:
+                raise ScenarioError(f"output directory {self.path}: {exc}") from None
+            if p.is_file():
                 try:
                     p.unlink()
                 except OSError as exc:
@@ -247,9 +245,9 @@ class OutputDir:
 
 
 def _write_json(path: Path, data: dict, errors: list[str]) -> None:
-    from .writers import write_atomic
+    from .safeio import write_json
     try:
-        write_atomic(path, lambda tmp: tmp.write_text(json.dumps(data, indent=2) + "\n"))
+        write_json(path, data)
     except OSError as exc:
         msg = f"{path}: cannot write ({exc.strerror or exc})"
         if msg not in errors:

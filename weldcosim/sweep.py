@@ -256,10 +256,15 @@ def execute(spec: dict) -> dict:
         The row: ``run``, the varied keys, ``status``, ``reason``,
         ``wall_s`` and the summary's figures (flattened, dotted names).
     """
+    from .safeio import output_dir, write_json
+    from .scenario import ScenarioError
     out = Path(spec["out"])
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "spec.json").write_text(json.dumps(spec, indent=1, default=str) + "\n")
     t0 = time.perf_counter()
+    try:
+        output_dir(out, "sweep run directory")
+        write_json(out / "spec.json", spec, indent=1, default=str)
+    except (ScenarioError, OSError) as exc:      # a link planted after the sweep's check
+        return _row(spec, "error", str(exc), time.perf_counter() - t0)
     try:
         proc = subprocess.run([sys.executable, "-m", "weldcosim.sweep", str(out / "spec.json")],
                               capture_output=True, text=True)
@@ -294,9 +299,8 @@ def _cell(value: Any) -> Any:
 
 
 def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=1, default=str) + "\n")
-    os.replace(tmp, path)
+    from .safeio import write_json
+    write_json(path, data, indent=1, default=str)
 
 
 def _worker(spec_path: str) -> int:
@@ -325,7 +329,27 @@ def _worker(spec_path: str) -> int:
 # --- the sweep ------------------------------------------------------------------------------
 def _specs(sweep: Sweep, out: Path, fmu_dir: str | None, fmi_c: bool) -> list[dict]:
     return [{"id": r.id, "base": str(r.base), "overrides": r.overrides, "varied": r.varied,
-             "out": str((out / "runs" / r.id).resolve()), "fmu_dir": fmu_dir, "fmi_c": fmi_c} for r in sweep.runs]
+             "out": str(out.resolve() / "runs" / r.id), "fmu_dir": fmu_dir, "fmi_c": fmi_c} for r in sweep.runs]
+
+
+def _refuse_links(out: Path, specs: list[dict]) -> None:
+    """Every directory and file the sweep writes, checked before any run: no symbolic link among them."""
+    from .plots import FIGURE_FILES
+    from .runner import LOCK_FILE, RUN_FILES
+    from .safeio import output_dir, refuse_symlink
+    from .scenario import ScenarioError
+    try:
+        for name in ("sweep.csv", "sweep.png"):
+            refuse_symlink(out / name)
+        output_dir(out / "runs", "sweep directory")
+        for spec in specs:
+            run = Path(spec["out"])
+            if run.is_symlink():
+                output_dir(run, "sweep run directory")       # raises, naming it
+            for name in ("spec.json", "run.json", LOCK_FILE, *RUN_FILES, *FIGURE_FILES):
+                refuse_symlink(run / name)
+    except OSError as exc:
+        raise ScenarioError(f"sweep output {out}: {exc}") from None
 
 
 def _finished(spec: dict) -> dict | None:
@@ -383,14 +407,15 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None, eng
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise ValueError(f"workers: expected at least 1, found {workers}")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from .safeio import output_dir
+    out = output_dir(out_dir, "sweep output directory")
     if fmu_dir is None and not (engine == "dask" and scheduler):
         from .build import build_all
         from .paths import default_fmu_dir
         fmu_dir = default_fmu_dir()
         build_all(fmu_dir, log=None)        # once here, not in every process at the same time
     specs = _specs(sweep, out, str(fmu_dir) if fmu_dir else None, fmi_c)
+    _refuse_links(out, specs)
     rows: dict[str, dict] = {}
     todo = []
     for spec in specs:
@@ -486,7 +511,8 @@ def _table(sweep: Sweep, specs: list[dict], rows: dict, out: Path, figure: bool 
     df = pd.DataFrame([rows[s["id"]] for s in specs if s["id"] in rows])
     if sweep.compare is not None and len(df):
         df = compare_paths(df, out, sweep.compare["by"], sweep.compare["group"])
-    df.to_csv(out / "sweep.csv", index=False)
+    from .safeio import write_text
+    write_text(out / "sweep.csv", df.to_csv(index=False))
     if figure and len(df):
         try:
             _figure(df, sweep, out)
@@ -595,8 +621,12 @@ def _figure(df: Any, sweep: Sweep, out: Path) -> None:
         ax.set_xlabel("run (red: did not complete)")
         ax.set_title(f"{sweep.name}: {len(df)} runs")
     fig.tight_layout()
-    fig.savefig(out / "sweep.png", dpi=120)
+    import io
+    from .safeio import write_bytes
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=120, format="png")
     plt.close(fig)
+    write_bytes(out / "sweep.png", buf.getvalue())
 
 
 # --- the command ------------------------------------------------------------------------------

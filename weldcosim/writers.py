@@ -12,8 +12,7 @@ and the caller reports it.  Usage::
     result = Master(system, 0.001).run(10.0, observers=[writer])
     if writer.error: ...
 
-:func:`write_atomic` writes a file under a temporary name and renames it,
-so a reader sees the old file or the new one, never half of one.
+Atomic whole-file writes are :mod:`weldcosim.safeio`'s.
 """
 from __future__ import annotations
 
@@ -31,44 +30,10 @@ from .system import MasterError
 if TYPE_CHECKING:
     from .master import Execution, RunResult
 
-__all__ = ["CSVWriter", "write_atomic", "FLOAT_FORMAT"]
+__all__ = ["CSVWriter", "FLOAT_FORMAT"]
 
 FLOAT_FORMAT = "%.10g"
 """How floats are written to CSV (ten significant digits)."""
-
-
-def write_atomic(path: str | Path, write: Callable[[Path], object]) -> Path:
-    """Write a file through a temporary name in the same directory, then rename it into place.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file to (re)place.
-    write : callable(Path)
-        Writes the content to the temporary path it is given.
-
-    Returns
-    -------
-    Path
-        ``path``.
-
-    Raises
-    ------
-    OSError
-        When the file cannot be written or renamed (the temporary file is removed).
-    """
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
-        raise
-    return path
 
 
 class CSVWriter(Observer):
@@ -132,7 +97,9 @@ class CSVWriter(Observer):
         self._guard(self._open)
 
     def _open(self) -> None:
-        self._fh = open(self.path, "wb", buffering=0)
+        from .safeio import open_nofollow
+        # a planted link at results.csv is refused, not truncated through
+        self._fh = open(open_nofollow(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC), "wb", buffering=0)
         self._fh.write((",".join(self.columns) + "\n").encode())
         self._last = time.monotonic()
 

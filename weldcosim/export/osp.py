@@ -83,8 +83,8 @@ def write_osp(exported: ExportedSystem, out_dir: str | Path) -> Path:
     MasterError
         When two instances use different FMU files of the same name.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from ..safeio import output_dir, write_bytes
+    out = output_dir(out_dir)
     sources, files = {}, {}
     for name, inst in exported.system.instances.items():
         if files.setdefault(inst.path.name, inst.path.resolve()) != inst.path.resolve():
@@ -92,7 +92,5 @@ def write_osp(exported: ExportedSystem, out_dir: str | Path) -> Path:
         sources[name] = inst.path.name
     for fname, src in files.items():
         if (out / fname).resolve() != src:
-            shutil.copyfile(src, out / fname)
-    path = out / FILE_NAME
-    path.write_bytes(osp_text(exported, sources))
-    return path
+            write_bytes(out / fname, src.read_bytes())
+    return write_bytes(out / FILE_NAME, osp_text(exported, sources))

@@ -196,14 +196,13 @@ def write_ssp(exported: ExportedSystem, path: str | Path) -> Path:
         if files.setdefault(arc, inst.path.resolve()) != inst.path.resolve():
             raise MasterError(f"{path}: two different FMUs named {inst.path.name} ({files[arc]}, {inst.path})")
         sources[name] = arc
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+    output_dir(path.parent)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", ssd_text(exported, sources))
         for arc, src in files.items():
             z.write(src, arc)
-    tmp.replace(path)
-    return path
+    return write_bytes(path, buf.getvalue())
 
 
 @contextmanager
