@@ -11,7 +11,8 @@ from weldcosim.cli import main
 from weldcosim.master import Master
 from weldcosim.observers import Observer
 from weldcosim.runner import LOCK_FILE, OutputDir, run_scenario
-from weldcosim.writers import CSVWriter, write_atomic
+from weldcosim import safeio
+from weldcosim.writers import CSVWriter
 
 
 def _short(stop=1.0):
@@ -46,17 +47,18 @@ def test_a_full_disk_is_kept_as_an_error_and_the_run_goes_on(fmu_dir):
     assert w.error is not None and "/dev/full" in w.error and "space" in w.error.lower()
 
 
-def test_write_atomic_leaves_the_old_file_when_writing_fails(tmp_path):
+def test_an_atomic_write_leaves_the_old_file_when_writing_fails(tmp_path, monkeypatch):
     p = tmp_path / "summary.json"
     p.write_text("old")
 
-    def boom(tmp):
-        tmp.write_text("half")
+    def boom(fd):
         raise OSError(28, "No space left on device")
+    monkeypatch.setattr(safeio.os, "fsync", boom)
     with pytest.raises(OSError):
-        write_atomic(p, boom)
+        safeio.write_text(p, "half")
     assert p.read_text() == "old" and [f.name for f in tmp_path.iterdir()] == ["summary.json"]
-    write_atomic(p, lambda tmp: tmp.write_text("new"))
+    monkeypatch.undo()
+    safeio.write_text(p, "new")
     assert p.read_text() == "new"
 
 

@@ -2,24 +2,46 @@
 
 :class:`Checkpointer` (an observer) writes a checkpoint file every ``every``
 seconds of simulated time: the scenario's tables, the macro step reached,
-each FMU's state (``fmi2SerializeFMUstate``), the master's output buffers and
-the rows recorded so far.  :func:`resume` rebuilds the run from it and
-continues: after initialization each FMU is set to its saved state
-(``fmi2DeSerializeFMUstate``, ``fmi2SetFMUstate``), and the loop goes on
-from the saved step, so the resumed results equal an uninterrupted run's bit
-for bit.  ``weldcosim run --checkpoint-every T`` and ``weldcosim resume
-CHECKPOINT`` on the command line.
+each FMU's state (``fmi2SerializeFMUstate``) and the SHA-256 of its FMU file,
+the master's output buffers and the rows recorded so far.  :func:`resume`
+rebuilds the run from it and continues: after initialization each FMU is set
+to its saved state (``fmi2DeSerializeFMUstate``, ``fmi2SetFMUstate``), and the
+loop goes on from the saved step, so the resumed results equal an
+uninterrupted run's bit for bit.  ``weldcosim run --checkpoint-every T`` and
+``weldcosim resume CHECKPOINT`` on the command line.
+
+The file is data only, never code (a pickle would run whatever it holds)::
+
+    weldcosim-checkpoint-2\n
+    hmac-sha256 <64 hex digits>\n
+    <an .npz archive (numpy, no pickled objects): "meta" (JSON as bytes), "state__<instance>",
+     "out__<instance>", "prev__<instance>", "rows">
+
+The HMAC covers the archive and is keyed with a per-user secret,
+:func:`user_key` (``<user cache dir>/checkpoint.key``, mode 0600), so
+``resume`` refuses a file it did not write for this user unless told
+``--trust``; even then the archive is read with ``allow_pickle=False`` and
+every key is checked for its type.  A resume loads only FMU files whose
+SHA-256 the checkpoint recorded.
 """
 from __future__ import annotations
 
 import argparse
-import pickle
+import hashlib
+import hmac
+import io
+import json
+import math
+import os
 import sys
+import zipfile
+import zlib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .limits import MAX_CHECKPOINT_BYTES
 from .observers import Observer, Recorder, interval_steps
 from .system import MasterError
 
@@ -27,10 +49,91 @@ if TYPE_CHECKING:
     from .master import Execution
     from .runner import ScenarioResult
 
-__all__ = ["Checkpointer", "Resume", "resume", "load_checkpoint", "cmd_resume", "add_resume_parser", "FORMAT"]
+__all__ = ["Checkpointer", "Resume", "resume", "load_checkpoint", "verify_fmus", "cmd_resume", "add_resume_parser",
+           "FORMAT", "CHECKPOINT_FILE", "KEY_FILE", "user_key", "fmu_sha256"]
 
-FORMAT = "weldcosim-checkpoint-1"
-"""The checkpoint file's format tag."""
+FORMAT = "weldcosim-checkpoint-2"
+"""The checkpoint file's format tag (its first line)."""
+CHECKPOINT_FILE = "checkpoint.wcp"
+"""The checkpoint's name in a run's output directory."""
+KEY_FILE = "checkpoint.key"
+"""The per-user HMAC key, in :func:`weldcosim.paths.user_cache_dir`."""
+_KEY_BYTES = 32
+
+
+def user_key(create: bool = True) -> bytes | None:
+    """The per-user secret that authenticates checkpoints (created, mode 0600, on first use).
+
+    Parameters
+    ----------
+    create : bool
+        Create it when missing (a resume does not: without a key nothing verifies).
+
+    Returns
+    -------
+    bytes or None
+        None when it is missing and ``create`` is false.
+
+    Raises
+    ------
+    ScenarioError
+        When the key file is a link, not ours, readable by others, or malformed.
+    """
+    from .paths import user_cache_dir
+    from .safeio import open_nofollow, UnsafePathError
+    from .scenario import ScenarioError
+    d = user_cache_dir()
+    path = d / KEY_FILE
+    try:
+        if create:
+            d.mkdir(mode=0o700, parents=True, exist_ok=True)
+            try:
+                fd = open_nofollow(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            except FileExistsError:
+                pass
+            else:
+                with os.fdopen(fd, "wb") as fh:
+                    fh.write(os.urandom(_KEY_BYTES).hex().encode() + b"\n")
+        try:
+            fd = open_nofollow(path, os.O_RDONLY)
+        except FileNotFoundError:
+            return None
+        with os.fdopen(fd, "rb") as fh:
+            st = os.fstat(fh.fileno())
+            text = fh.read(4 * _KEY_BYTES)
+    except UnsafePathError as exc:
+        raise ScenarioError(f"checkpoint key {exc}") from None
+    except OSError as exc:
+        raise ScenarioError(f"checkpoint key {path}: cannot read or create it ({exc.strerror or exc})") from None
+    if st.st_uid != os.getuid() or st.st_mode & 0o077:
+        raise ScenarioError(f"checkpoint key {path}: expected a file of yours with mode 0600, found mode "
+                            f"{st.st_mode & 0o777:o} owned by uid {st.st_uid} (remove it: a new one is made)")
+    try:
+        key = bytes.fromhex(text.decode().strip())
+    except ValueError:
+        key = b""
+    if len(key) != _KEY_BYTES:
+        raise ScenarioError(f"checkpoint key {path}: expected {2 * _KEY_BYTES} hex digits (remove it: a new one "
+                            f"is made, and older checkpoints then need --trust)")
+    return key
+
+
+def fmu_sha256(path: str | Path) -> str:
+    """SHA-256 of a file, hex.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    str
+    """
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 class Checkpointer(Observer):
@@ -51,7 +154,7 @@ class Checkpointer(Observer):
         self.saved: list[float] = []
 
     def prepare(self, execution: "Execution") -> None:
-        """Check the interval and that every FMU can serialize its state.
+        """Check the interval, the file and that every FMU can serialize its state; hash the FMUs.
 
         Parameters
         ----------
@@ -61,11 +164,17 @@ class Checkpointer(Observer):
         Raises
         ------
         MasterError
-            When the interval is not a multiple of the step, or an FMU cannot serialize its state.
+            When the interval is not a multiple of the step, the file is a link, the scenario is
+            not plain data, or an FMU cannot serialize its state.
         """
+        from .safeio import refuse_symlink
         try:
             self.every = interval_steps(self.every_s, execution.step)
         except ValueError as exc:
+            raise MasterError(f"--checkpoint-every: {exc}") from None
+        try:
+            refuse_symlink(self.path)
+        except OSError as exc:
             raise MasterError(f"--checkpoint-every: {exc}") from None
         from .running import RunningFMU
         hosted = [u.name for u in execution.units if not isinstance(u, RunningFMU)]
@@ -75,6 +184,13 @@ class Checkpointer(Observer):
         for name, inst in execution.system.instances.items():
             if not inst.md.coSimulation.canSerializeFMUstate:
                 raise MasterError(f"--checkpoint-every: {name} cannot serialize its FMU state")
+        try:
+            json.dumps(self.scenario, allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise MasterError(f"--checkpoint-every: the scenario is not plain data ({exc})") from None
+        self.fmus = {name: {"path": str(inst.path.resolve()), "sha256": fmu_sha256(inst.path)}
+                     for name, inst in execution.system.instances.items()}
+        self.key = user_key()
 
     def stepped(self, execution: "Execution", step: int, time: float) -> None:
         """Save a checkpoint every ``every`` steps (not after the last one).
@@ -103,47 +219,180 @@ class Checkpointer(Observer):
         time : float
             Simulated time reached [s].
         """
-        from .writers import write_atomic
-        units = {}
+        from .safeio import write_bytes
+        arrays: dict[str, np.ndarray] = {}
         for u in execution.units:
             state = u.fmu.getFMUstate()
-            blob = bytes(u.fmu.serializeFMUstate(state))
+            arrays[f"state__{u.name}"] = np.frombuffer(bytes(u.fmu.serializeFMUstate(state)), dtype=np.uint8)
             u.fmu.freeFMUstate(state)
-            units[u.name] = {"fmu_state": blob, "out": u.out_np.copy(), "prev": u.prev_np.copy()}
+            arrays[f"out__{u.name}"] = np.asarray(u.out_np, dtype=np.float64).copy()
+            arrays[f"prev__{u.name}"] = np.asarray(u.prev_np, dtype=np.float64).copy()
         rec = next((o for o in execution.observers if isinstance(o, Recorder)), None)
-        rows = rec.records[:rec.rows].copy() if rec is not None and rec.records is not None else None
-        data = {"format": FORMAT, "scenario": self.scenario, "step": step, "time": time,
-                "n_steps": execution.n_steps, "units": units, "rows": rows}
-        write_atomic(self.path, lambda tmp: tmp.write_bytes(pickle.dumps(data)))
+        if rec is not None and rec.records is not None:
+            arrays["rows"] = np.asarray(rec.records[:rec.rows], dtype=np.float64).copy()
+        meta = {"format": FORMAT, "scenario": self.scenario, "step": step, "time": time,
+                "n_steps": execution.n_steps, "units": [u.name for u in execution.units], "fmus": self.fmus}
+        arrays["meta"] = np.frombuffer(json.dumps(meta, allow_nan=False).encode(), dtype=np.uint8)
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        payload = buf.getvalue()
+        mac = hmac.new(self.key, payload, hashlib.sha256).hexdigest()
+        write_bytes(self.path, f"{FORMAT}\nhmac-sha256 {mac}\n".encode() + payload, mode=0o600)
         self.saved.append(time)
 
 
-def load_checkpoint(path: str | Path) -> dict:
-    """Read a checkpoint file.
+def _bad(path: Path, key: str, expected: str, found: Any) -> "Exception":
+    from .scenario import ScenarioError
+    text = repr(found)
+    return ScenarioError(f"{path}: {key}: expected {expected}, found {text[:80]}{'...' if len(text) > 80 else ''}")
+
+
+def load_checkpoint(path: str | Path, trust: bool = False) -> dict:
+    """Read and verify a checkpoint file (data only: nothing in it is executed).
 
     Parameters
     ----------
     path : str or Path
         Written by :class:`Checkpointer`.
+    trust : bool
+        Accept a file whose HMAC does not verify with this user's key (``--trust``);
+        it is still read as data and checked key by key.
 
     Returns
     -------
     dict
-        Its content.
+        ``scenario``, ``step``, ``time``, ``n_steps``, ``units`` (names), ``fmus``
+        (name -> path, sha256), ``states`` / ``out`` / ``prev`` (name -> array),
+        ``rows`` (array or None), ``verified`` (bool).
 
     Raises
     ------
     ScenarioError
-        When the file cannot be read or is not a checkpoint.
+        Naming the file and the key: unreadable, too large, not a checkpoint, not verified,
+        a missing key or one of the wrong type, a step past the end.
     """
     from .scenario import ScenarioError
+    path = Path(path)
     try:
-        data = pickle.loads(Path(path).read_bytes())
-    except (OSError, pickle.UnpicklingError, EOFError, ValueError) as exc:
-        raise ScenarioError(f"{path}: cannot read the checkpoint ({exc})") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise ScenarioError(f"{path}: not a weldcosim checkpoint (expected format {FORMAT})")
-    return data
+        size = path.stat().st_size
+        if size > MAX_CHECKPOINT_BYTES:
+            raise ScenarioError(f"{path}: {size / 2**30:.1f} GiB: expected a checkpoint of at most "
+                                f"MAX_CHECKPOINT_BYTES = {MAX_CHECKPOINT_BYTES / 2**30:g} GiB")
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the checkpoint ({exc.strerror or exc})") from None
+    first, _, rest = raw.partition(b"\n")
+    second, _, payload = rest.partition(b"\n")
+    if first != FORMAT.encode():
+        raise ScenarioError(f"{path}: not a weldcosim checkpoint (expected the first line {FORMAT}; a "
+                            f"checkpoint.pkl of an older version cannot be resumed)")
+    tag, _, mac = second.partition(b" ")
+    if tag != b"hmac-sha256" or len(mac) != 64:
+        raise ScenarioError(f"{path}: cannot read the checkpoint (line 2: expected 'hmac-sha256 <64 hex digits>')")
+    key = user_key(create=False)
+    verified = key is not None and hmac.compare_digest(hmac.new(key, payload, hashlib.sha256).hexdigest().encode(),
+                                                       mac)
+    if not verified and not trust:
+        raise ScenarioError(f"{path}: the checkpoint does not verify with your key ("
+                            f"{'no key yet' if key is None else 'another user, another machine, or changed'}): "
+                            f"refusing to resume it; --trust resumes it anyway (its data only is read)")
+    try:
+        with zipfile.ZipFile(io.BytesIO(payload)) as z:
+            total = sum(i.file_size for i in z.infolist())
+        if total > MAX_CHECKPOINT_BYTES:
+            raise ScenarioError(f"{path}: {total / 2**30:.1f} GiB uncompressed: expected at most "
+                                f"MAX_CHECKPOINT_BYTES = {MAX_CHECKPOINT_BYTES / 2**30:g} GiB")
+        with np.load(io.BytesIO(payload), allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except ScenarioError:
+        raise
+    except (zipfile.BadZipFile, zlib.error, ValueError, OSError, EOFError, KeyError, RuntimeError,
+            NotImplementedError) as exc:
+        raise ScenarioError(f"{path}: cannot read the checkpoint (truncated or corrupt: "
+                            f"{type(exc).__name__}: {exc})") from None
+    return _checked(path, arrays, verified)
+
+
+def _checked(path: Path, arrays: dict, verified: bool) -> dict:
+    """Every key of a checkpoint with its type, or one message naming the file and the key."""
+    def array(key, dtype, ndim):
+        a = arrays.get(key)
+        if a is None:
+            raise _bad(path, key, f"an array of {dtype}", "nothing (missing)")
+        if a.dtype != np.dtype(dtype) or a.ndim != ndim:
+            raise _bad(path, key, f"a {ndim}-D array of {dtype}", f"{a.ndim}-D {a.dtype}")
+        return a
+    try:
+        meta = json.loads(array("meta", "uint8", 1).tobytes().decode())
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise _bad(path, "meta", "JSON text", f"{type(exc).__name__}: {exc}") from None
+    if not isinstance(meta, dict):
+        raise _bad(path, "meta", "a JSON object", meta)
+    if meta.get("format") != FORMAT:
+        raise _bad(path, "meta.format", repr(FORMAT), meta.get("format"))
+
+    def field(key, kind, what):
+        if key not in meta:
+            raise _bad(path, f"meta.{key}", what, "nothing (missing)")
+        v = meta[key]
+        if not isinstance(v, kind) or isinstance(v, bool):
+            raise _bad(path, f"meta.{key}", what, v)
+        return v
+    sc = field("scenario", dict, "a table with data, path and overrides")
+    for k, kind in (("data", dict), ("path", str), ("overrides", dict)):
+        if not isinstance(sc.get(k), kind):
+            raise _bad(path, f"meta.scenario.{k}", f"a {kind.__name__}", sc.get(k, "nothing (missing)"))
+    n_steps = field("n_steps", int, "a whole number of macro steps")
+    step = field("step", int, "a whole number of macro steps")
+    if not 0 <= step < n_steps:
+        raise _bad(path, "meta.step", f"a step from 0 to {n_steps - 1} (the run has {n_steps} steps)", step)
+    t = field("time", (int, float), "a time [s]")
+    if not math.isfinite(t):
+        raise _bad(path, "meta.time", "a finite time [s]", t)
+    units = field("units", list, "a list of instance names")
+    if not units or not all(isinstance(u, str) for u in units) or len(set(units)) != len(units):
+        raise _bad(path, "meta.units", "a list of distinct instance names", units)
+    fmus = field("fmus", dict, "a table of instance -> {path, sha256}")
+    for u in units:
+        f = fmus.get(u)
+        if not (isinstance(f, dict) and isinstance(f.get("sha256"), str) and len(f["sha256"]) == 64
+                and all(c in "0123456789abcdef" for c in f["sha256"])):
+            raise _bad(path, f"meta.fmus.{u}.sha256", "the FMU file's SHA-256 (64 hex digits)", f)
+    rows = arrays.get("rows")
+    if rows is not None:
+        rows = array("rows", "float64", 2)
+    return {"scenario": sc, "step": step, "time": float(t), "n_steps": n_steps, "units": units, "fmus": fmus,
+            "states": {u: array(f"state__{u}", "uint8", 1) for u in units},
+            "out": {u: array(f"out__{u}", "float64", 1) for u in units},
+            "prev": {u: array(f"prev__{u}", "float64", 1) for u in units},
+            "rows": rows, "verified": verified, "path": str(path)}
+
+
+def verify_fmus(checkpoint: dict, instances: dict) -> None:
+    """Refuse FMU files the checkpoint did not record (another instance, or a file changed since).
+
+    Parameters
+    ----------
+    checkpoint : dict
+        From :func:`load_checkpoint`.
+    instances : dict
+        Instance name -> :class:`~weldcosim.system.Instance` of the rebuilt run.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the checkpoint, the FMU and both hashes.
+    """
+    from .scenario import ScenarioError
+    path = checkpoint["path"]
+    if sorted(instances) != sorted(checkpoint["units"]):
+        raise ScenarioError(f"{path}: meta.units: expected the run's instances {sorted(instances)}, found "
+                            f"{sorted(checkpoint['units'])}")
+    for name, inst in instances.items():
+        want, found = checkpoint["fmus"][name]["sha256"], fmu_sha256(inst.path)
+        if want != found:
+            raise ScenarioError(f"{path}: {name}: the FMU {inst.path} has SHA-256 {found}, the checkpoint recorded "
+                                f"{want}: it changed since (rebuilt?); refusing to load it into this state")
 
 
 class Resume(Observer):
@@ -159,7 +408,7 @@ class Resume(Observer):
         self.cp = checkpoint
 
     def prepare(self, execution: "Execution") -> None:
-        """Check that the run has as many steps as the checkpointed one.
+        """Check that the run is the checkpointed one: its steps, its time, its FMUs' buffers.
 
         Parameters
         ----------
@@ -169,11 +418,26 @@ class Resume(Observer):
         Raises
         ------
         MasterError
-            When the steps differ (another step or stop time).
+            Naming the checkpoint and the key: other steps or stop time, a time that is not the
+            step's, an instance missing, buffers of another size.
         """
-        if execution.n_steps != self.cp["n_steps"]:
-            raise MasterError(f"resume: the run has {execution.n_steps} steps, the checkpoint's had "
-                              f"{self.cp['n_steps']}")
+        cp, path = self.cp, self.cp.get("path", "checkpoint")
+        if execution.n_steps != cp["n_steps"]:
+            raise MasterError(f"{path}: meta.n_steps: the run has {execution.n_steps} steps, the checkpoint's had "
+                              f"{cp['n_steps']}")
+        t = execution.start_time + cp["step"] * execution.step
+        if abs(cp["time"] - t) > 1e-9 * max(1.0, abs(t)):
+            raise MasterError(f"{path}: meta.time: expected {t!r} s (step {cp['step']} of {execution.step:g} s), "
+                              f"found {cp['time']!r}")
+        names = sorted(u.name for u in execution.units)
+        if names != sorted(cp["units"]):
+            raise MasterError(f"{path}: meta.units: expected the run's instances {names}, found {sorted(cp['units'])}")
+        for u in execution.units:
+            for key in ("out", "prev"):
+                mine, saved = getattr(u, f"{key}_np"), cp[key][u.name]
+                if saved.shape != mine.shape:
+                    raise MasterError(f"{path}: {key}__{u.name}: expected {mine.shape[0]} values, found "
+                                      f"{saved.shape[0]}")
 
     def started(self, execution: "Execution") -> None:
         """Set every FMU to its saved state, the master's buffers and the rows; continue from the saved step.
@@ -182,15 +446,25 @@ class Resume(Observer):
         ----------
         execution : Execution
             The run.
+
+        Raises
+        ------
+        MasterError
+            When the rows do not fit the recorder (another column count, more rows than the run has).
         """
+        cp, path = self.cp, self.cp.get("path", "checkpoint")
+        rows = cp["rows"]
+        for o in execution.observers:
+            if isinstance(o, Recorder) and o.records is not None and rows is not None:
+                if rows.shape[1] != o.records.shape[1] or len(rows) > len(o.records):
+                    raise MasterError(f"{path}: rows: expected at most {len(o.records)} rows of "
+                                      f"{o.records.shape[1]} columns, found {rows.shape[0]} of {rows.shape[1]}")
         for u in execution.units:
-            saved = self.cp["units"][u.name]
-            u.fmu.setFMUstate(u.fmu.deSerializeFMUstate(saved["fmu_state"]))
-            u.out_np[:] = saved["out"]
-            u.prev_np[:] = saved["prev"]
-        execution.first_step = execution.steps = self.cp["step"]
-        execution.time = self.cp["time"]
-        rows = self.cp["rows"]
+            u.fmu.setFMUstate(u.fmu.deSerializeFMUstate(cp["states"][u.name].tobytes()))
+            u.out_np[:] = cp["out"][u.name]
+            u.prev_np[:] = cp["prev"][u.name]
+        execution.first_step = execution.steps = cp["step"]
+        execution.time = cp["time"]
         execution.resumed_rows = rows
         for o in execution.observers:
             if isinstance(o, Recorder) and o.records is not None and rows is not None:
@@ -198,14 +472,14 @@ class Resume(Observer):
                 o.rows = len(rows)
 
 
-def resume(checkpoint: str | Path, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
-           observers: tuple = (), figures: bool = True) -> "ScenarioResult":
+def resume(checkpoint: str | Path | dict, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
+           observers: tuple = (), figures: bool = True, trust: bool = False) -> "ScenarioResult":
     """Continue a checkpointed run to its stop time.
 
     Parameters
     ----------
-    checkpoint : str or Path
-        The checkpoint file.
+    checkpoint : str, Path or dict
+        The checkpoint file (or what :func:`load_checkpoint` read from it).
     out_dir : str or Path, optional
         Where the whole run's files go (the rows before the checkpoint included).
     fmu_dir : str or Path, optional
@@ -214,6 +488,8 @@ def resume(checkpoint: str | Path, out_dir: str | Path | None = None, fmu_dir: s
         Attached besides the recorder and the writer.
     figures : bool
         Draw the figures (with ``out_dir``).
+    trust : bool
+        Resume a checkpoint that does not verify with this user's key (:func:`load_checkpoint`).
 
     Returns
     -------
@@ -222,13 +498,19 @@ def resume(checkpoint: str | Path, out_dir: str | Path | None = None, fmu_dir: s
     Raises
     ------
     ScenarioError
-        When the checkpoint cannot be read or its scenario is no longer valid.
+        When the checkpoint cannot be read or verified, its scenario is no longer valid, or an
+        FMU file differs from the one it recorded.
     """
+    from .build import build_all
+    from .paths import default_fmu_dir
     from .runner import run_scenario
     from .scenario import from_data
-    cp = load_checkpoint(checkpoint)
+    cp = checkpoint if isinstance(checkpoint, dict) else load_checkpoint(checkpoint, trust)
     sc = cp["scenario"]
     s = from_data(sc["data"], sc["path"], sc["overrides"])
+    fmu_dir = Path(fmu_dir or default_fmu_dir())
+    build_all(fmu_dir, roles=[c.shipped for c in s.components.values() if c.shipped], log=None)
+    verify_fmus(cp, s.system(fmu_dir).instances)         # before any FMU is loaded
     return run_scenario(s, out_dir, fmu_dir=fmu_dir, figures=figures, observers=[Resume(cp), *observers])
 
 
@@ -247,12 +529,15 @@ def cmd_resume(args: argparse.Namespace) -> int:
     """
     from .interrupts import StopOnSignal
     from .runner import ProgressBar
-    cp = load_checkpoint(args.checkpoint)
+    cp = load_checkpoint(args.checkpoint, trust=args.trust)
+    if not cp["verified"]:
+        print(f"warning: {args.checkpoint}: not verified with your key; resuming it as --trust says "
+              f"(its data only is read)", file=sys.stderr)
     name = Path(cp["scenario"]["path"]).stem
     out = Path(args.out) if args.out else Path(args.checkpoint).resolve().parent
     print(f"resuming {name} at t = {cp['time']:g} s (step {cp['step']}) -> {out}", flush=True)
     with StopOnSignal() as stop:
-        res = resume(args.checkpoint, out, args.fmu_dir, observers=(ProgressBar(name), stop))
+        res = resume(cp, out, args.fmu_dir, observers=(ProgressBar(name), stop))
     if not res.completed:
         print(f"stopped: {res.run.reason}", file=sys.stderr)
         return 1
@@ -277,7 +562,10 @@ def add_resume_parser(sub: Any, fmu_help: str) -> None:
     p = sub.add_parser("resume", help="continue a run from a checkpoint (weldcosim run --checkpoint-every T)",
                        description="Continue a checkpointed run to its stop time; the results equal an "
                                    "uninterrupted run's.")
-    p.add_argument("checkpoint", help="checkpoint file (checkpoint.pkl in the run's output directory)")
+    p.add_argument("checkpoint", help=f"checkpoint file ({CHECKPOINT_FILE} in the run's output directory)")
     p.add_argument("--out", metavar="DIR", help="output directory (default: the checkpoint's directory)")
     p.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
+    p.add_argument("--trust", action="store_true", help="resume a checkpoint that does not verify with your key "
+                   "(another user's or machine's); it is still read as data only, and its FMUs must match "
+                   "the hashes it recorded")
     p.set_defaults(func=cmd_resume)

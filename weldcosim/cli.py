@@ -327,7 +327,7 @@ def parser() -> argparse.ArgumentParser:
                                                          "beyond the scenario's scale (more than 10x the steps "
                                                          "of H = 1 ms)")
     r.add_argument("--checkpoint-every", type=float, metavar="T", help="save every FMU's state and the "
-                   "master's to DIR/checkpoint.pkl every T s of simulated time (weldcosim resume continues)")
+                   "master's to DIR/checkpoint.wcp every T s of simulated time (weldcosim resume continues)")
     r.set_defaults(func=cmd_run)
     from .checkpoint import add_resume_parser
     add_resume_parser(sub, fmu_help)

@@ -290,7 +290,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         Receives the FMUs' log messages.
     checkpoint_every : float, optional
         Save a checkpoint every this many seconds of simulated time [s]
-        (:mod:`weldcosim.checkpoint`; to ``checkpoint``, else ``checkpoint.pkl`` in ``out_dir``).
+        (:mod:`weldcosim.checkpoint`; to ``checkpoint``, else ``checkpoint.wcp`` in ``out_dir``).
     checkpoint : str or Path, optional
         The checkpoint file.
     fmi_c : bool
@@ -335,12 +335,12 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     errors: list[str] = []
     held = OutputDir(out_dir) if out_dir is not None else None
     try:
-        from .checkpoint import Checkpointer, Resume
+        from .checkpoint import CHECKPOINT_FILE, Checkpointer, Resume
         # a resume first: it sets the run back before the events and the writer start
         watchers = [o for o in observers if isinstance(o, Resume)] + [o for o in observers
                                                                        if not isinstance(o, Resume)]
         if checkpoint_every is not None:
-            where = checkpoint or (held.path / "checkpoint.pkl" if held is not None else None)
+            where = checkpoint or (held.path / CHECKPOINT_FILE if held is not None else None)
             if where is None:
                 raise ValueError("checkpoint_every needs a checkpoint file or an output directory")
             watchers.append(Checkpointer(where, checkpoint_every, {"data": scenario.data, "path": str(scenario.path),

@@ -29,7 +29,7 @@ import math
 from . import jsontext
 from .platform import unicycle_step
 
-__all__ = ["Seam", "SeamError", "PAPER_SEAM", "MAX_CURVATURE"]
+__all__ = ["Seam", "SeamError", "PAPER_SEAM", "MAX_CURVATURE", "MAX_PIECES", "MAX_LENGTH"]
 
 
 class SeamError(ValueError):
@@ -45,6 +45,8 @@ _GL_W = (0.05061426814518813, 0.11119051722668724, 0.15685332293894363,
          0.11119051722668724, 0.05061426814518813)
 _MAX_CLOTHOID_TURN = 0.05   # rad of heading change per internal piece
 MAX_CURVATURE = 1000.0      # 1/m: a 1 mm radius; beyond it a seam is not a weld path
+MAX_PIECES = 100_000        # internal pieces of one seam: bounds the work a small file can ask for
+MAX_LENGTH = 100.0          # m: over 3.7 h of welding at 7.5 mm/s
 
 PAPER_SEAM = {
     "x0": 0.280, "y0": 0.400, "phi0": 0.0,
@@ -195,16 +197,29 @@ class Seam:
         self.segments = []          # (length, kappa_start, kappa_end)
         self.junctions = [0.0]      # arc length at segment starts and the end
         self._s, self._pieces = [], []
-        s = 0.0
-        for i, seg in enumerate(segs):
+        if len(segs) > MAX_PIECES:
+            raise SeamError(f"seam.segments: {len(segs)} segments: expected at most MAX_PIECES = {MAX_PIECES}")
+        parsed, total, pieces = [], 0.0, 0
+        for i, seg in enumerate(segs):          # every count first: the limits before any work
             length, k0, k1 = _segment_curvatures(seg, f"seam.segments[{i}]")
             if max(abs(k0), abs(k1)) > MAX_CURVATURE:
                 raise SeamError(f"seam.segments[{i}]: curvature {max(abs(k0), abs(k1)):g} 1/m: expected at most "
                                 f"{MAX_CURVATURE:g} 1/m (a radius of at least {1e3 / MAX_CURVATURE:g} mm)")
-            self.segments.append((length, k0, k1))
             sigma = (k1 - k0) / length
             turn = abs(k0) * length + 0.5 * abs(sigma) * length * length
             n = 1 if sigma == 0.0 else max(1, math.ceil(turn / _MAX_CLOTHOID_TURN))
+            total, pieces = total + length, pieces + n
+            if total > MAX_LENGTH:
+                raise SeamError(f"seam.segments[{i}]: the seam is {total:g} m long up to here: expected at most "
+                                f"MAX_LENGTH = {MAX_LENGTH:g} m (a length in mm?)")
+            if pieces > MAX_PIECES:
+                raise SeamError(f"seam.segments[{i}]: this {seg.get('type', 'segment')} turns by {turn:.3g} rad and "
+                                f"needs {n:.3g} internal pieces ({pieces:.3g} up to here): expected at most "
+                                f"MAX_PIECES = {MAX_PIECES} for the whole seam")
+            parsed.append((length, k0, k1, sigma, n))
+        s = 0.0
+        for length, k0, k1, sigma, n in parsed:
+            self.segments.append((length, k0, k1))
             for j in range(n):
                 piece = (length / n, k0 + sigma * length * j / n, sigma, x, y, phi)
                 self._s.append(s)

@@ -7,6 +7,7 @@ import tomllib
 from pathlib import Path
 
 from ..laws.seam import Seam, SeamError
+from ..limits import MAX_MEASURED_POINTS, MAX_SEAM_FILE_READS, MAX_SEAM_PIECES
 from .errors import Reader, ScenarioError
 
 __all__ = ["read_seam", "measured_seam", "placed", "MAX_FIT_DEVIATION", "MAX_KINK_DEG", "UNITS", "JOIN_TOLERANCE"]
@@ -18,11 +19,13 @@ JOIN_TOLERANCE = (0.0005, math.radians(1.0))
 
 MAX_FIT_DEVIATION = 0.002       # m: a measured point farther from the fitted seam rejects it
 """A measured point farther than this from the fitted seam, at its own arc length, rejects the fit [m]."""
+MEASURED_LINE_BYTES = 200
+"""Longest line of a measured-points CSV, on average [bytes] (with MAX_MEASURED_POINTS, the file size read)."""
 MAX_KINK_DEG = 60.0
 """A turn of more than this between consecutive point-to-point directions rejects the points [deg]."""
 
 
-def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
+def read_seam(r: Reader, depth: int = 0, budget: dict | None = None) -> tuple[Seam, dict | None]:
     """The ``[seam]`` table: segments, a ``file`` with a seam, or a measured ``csv``.
 
     Parameters
@@ -31,6 +34,10 @@ def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
         The ``[seam]`` table.
     depth : int
         How many seam files led here (a chain longer than 8 is refused).
+    budget : dict, optional
+        Seam files read and segments built so far in this scenario (pieces that
+        list files that list files multiply the work: both are limited,
+        :data:`~weldcosim.limits.MAX_SEAM_FILE_READS`, :data:`~weldcosim.limits.MAX_SEAM_PIECES`).
 
     Returns
     -------
@@ -42,9 +49,14 @@ def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
     ScenarioError
         Naming the file and the key.
     """
+    budget = {"files": 0, "segments": 0} if budget is None else budget
     if "file" in r.table:
         r.check_keys(["file"])
         p = r.file("file")
+        budget["files"] += 1
+        if budget["files"] > MAX_SEAM_FILE_READS:
+            raise r.err("file", f"more than MAX_SEAM_FILE_READS = {MAX_SEAM_FILE_READS} seam files read for one "
+                                f"seam (pieces that list files that list files multiply): at {p}")
         if depth > 8:
             raise r.err("file", f"seam files refer to each other more than 8 deep (a cycle?) at {p}")
         try:
@@ -54,9 +66,9 @@ def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
         except UnicodeDecodeError as exc:
             raise ScenarioError(f"{p}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); "
                                 f"expected a TOML seam") from None
-        return read_seam(Reader(p, data.get("seam", data), "seam"), depth + 1)
+        return read_seam(Reader(p, data.get("seam", data), "seam"), depth + 1, budget)
     if "pieces" in r.table:
-        return _pieces(r, depth)
+        return _pieces(r, depth, budget)
     if "csv" in r.table:
         r.check_keys(["csv", "smoothing", "spacing", "columns", "unit", "phi0", "phi0_deg", "heading_tolerance_deg"])
         cols = r.table.get("columns", ["x", "y"])
@@ -76,6 +88,11 @@ def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
                             f"in welding order?)")
             fit["start_heading_deviation_deg"] = math.degrees(diff)
         return seam, fit
+    segs = r.table.get("segments")
+    budget["segments"] += len(segs) if isinstance(segs, list) else 0
+    if budget["segments"] > MAX_SEAM_PIECES:
+        raise r.err("segments", f"more than MAX_SEAM_PIECES = {MAX_SEAM_PIECES} segments in one seam "
+                                f"(all its pieces and files together)")
     try:
         return Seam(r.table), None
     except SeamError as exc:
@@ -130,10 +147,17 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
 
     where = f"{csv_path}"
     try:
+        size = Path(csv_path).stat().st_size
+        if size > MAX_MEASURED_POINTS * MEASURED_LINE_BYTES:
+            raise ScenarioError(f"{where}: {size / 2**20:.1f} MiB: expected at most MAX_MEASURED_POINTS = "
+                                f"{MAX_MEASURED_POINTS} points of at most {MEASURED_LINE_BYTES} bytes a line")
         with open(csv_path, newline="", encoding="utf-8-sig") as fh:
             rows = [(i, row) for i, row in enumerate(csv.reader(fh), start=1) if any(c.strip() for c in row)]
-    except (OSError, UnicodeDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise ScenarioError(f"{where}: cannot read: {exc}") from None
+    if len(rows) - 1 > MAX_MEASURED_POINTS:
+        raise ScenarioError(f"{where}: {len(rows) - 1} points: expected at most MAX_MEASURED_POINTS = "
+                            f"{MAX_MEASURED_POINTS} (thin the points: the seam is smoothed anyway)")
     header = [c.strip().lower() for c in rows[0][1]] if rows else []
     want = [c.strip().lower() for c in columns]
     if not all(c in header for c in want):
@@ -180,6 +204,10 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
     speed = np.hypot(dx, dy)
     s_of_u = np.concatenate([[0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(uu))])
     n = max(2, int(round(s_of_u[-1] / spacing)))
+    if n > MAX_SEAM_PIECES:
+        msg = (f"{s_of_u[-1]:.3g} m at a spacing of {spacing:g} m gives {n} segments: expected at most "
+               f"MAX_SEAM_PIECES = {MAX_SEAM_PIECES} (a larger spacing)")
+        raise reader.err("spacing", msg) if reader else ScenarioError(f"{where}: spacing: {msg}")
     s_k = np.linspace(0, s_of_u[-1], n + 1)
     u_k = np.interp(s_k, s_of_u, uu)
     (dx, dy), (ddx, ddy) = spl(u_k, 1), spl(u_k, 2)
@@ -207,10 +235,12 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
     def refuse(msg: str) -> ScenarioError:
         return reader.err("csv", msg) if reader else ScenarioError(f"{where}: {msg}")
     # monotone progress: the nearest place on the curve of each point moves forward
-    samples = np.array([seam.at(s)[:2] for s in np.linspace(0, seam.length, 20 * n + 1)])
+    from scipy.spatial import cKDTree
     s_samples = np.linspace(0, seam.length, 20 * n + 1)
-    near = s_samples[np.argmin(np.hypot(pts[:, None, 0] - samples[None, :, 0],
-                                        pts[:, None, 1] - samples[None, :, 1]), axis=1)]
+    samples = np.array([seam.at(s)[:2] for s in s_samples])
+    # the nearest sample of each point by a k-d tree: memory and time in points + samples, not
+    # their product (a 10 m seam at 1 mm asked for 15 GiB)
+    near = s_samples[cKDTree(samples).query(pts)[1]]
     back = np.diff(near)
     if len(back) and back.min() < -MAX_FIT_DEVIATION:
         k = int(np.argmin(back))
@@ -256,13 +286,13 @@ _PIECE_KEYS = ["segments", "x0", "y0", "phi0", "phi0_deg", "file", "csv", "smoot
                "unit", "heading_tolerance_deg", "translate", "rotate", "rotate_deg", "join"]
 
 
-def _pieces(r: Reader, depth: int) -> tuple[Seam, dict | None]:
+def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
     """A seam assembled from ``pieces``: inline segments, seam files and measured CSVs."""
     r.check_keys(["pieces"])
     pieces = r.table["pieces"]
     if not isinstance(pieces, list) or not pieces:
         raise r.err("pieces", f"expected a non-empty list of tables, found {pieces!r}")
-    segments, start, fits = [], None, []
+    segments, start, fits, end = [], None, [], None
     for i, table in enumerate(pieces):
         if not isinstance(table, dict):
             raise r.err(f"pieces[{i}]", f"expected a table (segments, file or csv), found {table!r}")
@@ -284,7 +314,7 @@ def _pieces(r: Reader, depth: int) -> tuple[Seam, dict | None]:
                     raise p.err(k, "missing: an inline piece placed on its own needs x0, y0 and phi0 (or phi0_deg)")
             if "phi0" not in own and "phi0_deg" not in own:
                 raise p.err("phi0", "missing: an inline piece placed on its own needs x0, y0 and phi0 (or phi0_deg)")
-        seam, fit = read_seam(Reader(p.path, own, p.prefix, p.label), depth + 1)
+        seam, fit = read_seam(Reader(p.path, own, p.prefix, p.label), depth + 1, budget)
         if fit:
             fits.append({"piece": i, **fit})
         if join != "tangent":
@@ -297,7 +327,7 @@ def _pieces(r: Reader, depth: int) -> tuple[Seam, dict | None]:
             start = seam.at(0.0)[:3]
         elif join == "check":
             x0, y0, phi0, _ = seam.at(0.0)
-            xe, ye, phie = prev.end
+            xe, ye, phie = end
             gap, turn = math.hypot(x0 - xe, y0 - ye), abs(math.remainder(phi0 - phie, 2.0 * math.pi))
             if gap > JOIN_TOLERANCE[0] or turn > JOIN_TOLERANCE[1]:
                 raise p.err("join", f"the piece starts {1e3 * gap:.2f} mm and {math.degrees(turn):.2f} deg from the "
@@ -305,7 +335,11 @@ def _pieces(r: Reader, depth: int) -> tuple[Seam, dict | None]:
                                     f"expected at most {1e3 * JOIN_TOLERANCE[0]:g} mm and "
                                     f"{math.degrees(JOIN_TOLERANCE[1]):g} deg (or join = \"tangent\")")
         segments += list(seam.spec["segments"])
-        prev = Seam({"x0": start[0], "y0": start[1], "phi0": start[2], "segments": segments})
+        # the end so far, from the previous end: the same floats as the whole seam's, without
+        # rebuilding it for every piece (quadratic in the pieces)
+        x, y, phi = end if end is not None else start
+        end = Seam({"x0": x, "y0": y, "phi0": phi, "segments": list(seam.spec["segments"])}).end
+    prev = Seam({"x0": start[0], "y0": start[1], "phi0": start[2], "segments": segments})
     fit = None
     if fits:
         fit = {"pieces": fits, "max_deviation_m": max(f["max_deviation_m"] for f in fits)}
