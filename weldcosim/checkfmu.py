@@ -378,9 +378,14 @@ def cmd_check_fmu(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 passed, 1 an error was found.
+        0 passed, 1 an error was found, 2 the FMU cannot be loaded (not a zip, a corrupt one, no
+        binary, a pythonfmu FMU without its slave module).
     """
     report = check_fmu(args.role, args.fmu, args.fmu_dir, args.closed_loop)
+    load = [f for f in report.findings if f.check == "load"]
+    if load:                 # an FMU that cannot even be loaded: a wrong file, as for run (exit 2)
+        print(f"error: check-fmu: {load[0].message}", file=sys.stderr)
+        return 2
     print(report.format())
     if report.difference:
         units = {v.name: v.unit or "" for v in contract.ROLES[args.role].variables}

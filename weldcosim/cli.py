@@ -326,6 +326,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="run even when the step count or the memory is far "
                                                          "beyond the scenario's scale (more than 10x the steps "
                                                          "of H = 1 ms)")
+    r.add_argument("--allow-external-fmus", action="store_true", help="with an SSP archive: load components whose "
+                   "source lies outside the archive (absolute, or with ..); refused by default")
     r.add_argument("--checkpoint-every", type=float, metavar="T", help="save every FMU's state and the "
                    "master's to DIR/checkpoint.wcp every T s of simulated time (weldcosim resume continues)")
     r.set_defaults(func=cmd_run)

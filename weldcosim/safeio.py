@@ -30,10 +30,12 @@ import os
 import re
 import shutil
 import tempfile
+import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
-__all__ = ["UnsafePathError", "refuse_symlink", "open_nofollow", "write_bytes", "write_text", "write_json", "write_new",
+__all__ = ["check_zip", "ArchiveError", "ZIP_ERRORS", "UnsafePathError", "refuse_symlink", "open_nofollow", "write_bytes", "write_text", "write_json", "write_new",
            "output_dir", "temp_dir", "clean_stale_temp_dirs", "TEMP_PREFIX"]
 
 TEMP_PREFIX = "weldcosim-tmp-"
@@ -301,3 +303,61 @@ def clean_stale_temp_dirs(base: str | Path | None = None) -> list[Path]:
             shutil.rmtree(e.path, ignore_errors=True)
             removed.append(Path(e.path))
     return removed
+
+
+class ArchiveError(ValueError):
+    """A zip archive refused by :func:`check_zip`; ``str()`` names the file, the limit or the fault."""
+
+
+ZIP_ERRORS = (OSError, EOFError, ValueError, RuntimeError, NotImplementedError, zlib.error, zipfile.BadZipFile,
+              zipfile.LargeZipFile, KeyError)
+"""What a corrupt or hostile zip raises while it is read (an encrypted member: RuntimeError; an
+unknown compression: NotImplementedError; a damaged stream: zlib.error)."""
+
+
+def check_zip(path: str | Path, what: str, max_bytes: int, max_members: int, test: bool = False) -> list[str]:
+    """Refuse a zip archive before extracting it: too many members, too many bytes once extracted, corrupt.
+
+    Parameters
+    ----------
+    path : str or Path
+    what : str
+        How the message names it ("SSP archive", "FMU").
+    max_bytes : int
+        Limit on the uncompressed size of all members together (a zip bomb).
+    max_members : int
+        Limit on the number of members.
+    test : bool
+        Also decompress every member and check its CRC (a corrupt member).
+
+    Returns
+    -------
+    list of str
+        The member names.
+
+    Raises
+    ------
+    ArchiveError
+        Naming the file and the limit or the fault (callers turn it into their own error type).
+    """
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as z:
+            infos = z.infolist()
+            if len(infos) > max_members:
+                raise ArchiveError(f"{path}: {what} of {len(infos)} members: expected at most {max_members}")
+            total = sum(i.file_size for i in infos)
+            if total > max_bytes:
+                raise ArchiveError(f"{path}: {what} of {total / 2**20:.0f} MiB uncompressed "
+                                 f"({path.stat().st_size / 2**20:.1f} MiB compressed): expected at most "
+                                 f"{max_bytes / 2**20:.0f} MiB (a zip bomb?)")
+            names = [i.filename for i in infos]
+            if test:
+                bad = z.testzip()
+                if bad is not None:
+                    raise ArchiveError(f"{path}: {what}: member {bad} is corrupt (bad CRC)")
+    except ArchiveError:
+        raise
+    except ZIP_ERRORS as exc:
+        raise ArchiveError(f"{path}: not a readable {what} (a corrupt zip: {type(exc).__name__}: {exc})") from None
+    return names

@@ -98,6 +98,27 @@ def _suggest(name: str, names: Iterable[str]) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
+def _slave_module_problem(path: Path, members: list[str]) -> str | None:
+    """What is wrong with a pythonfmu FMU's slave module, or None (no pythonfmu FMU, or all there).
+
+    pythonfmu's binary imports the module that ``resources/slavemodule.txt`` names from
+    ``resources/``; without it, fmi2Instantiate crashes the process (a segfault, not a status).
+    """
+    if "resources/slavemodule.txt" not in members:
+        return None
+    with zipfile.ZipFile(path) as z:
+        text = z.read("resources/slavemodule.txt")[:1000].decode("utf-8", errors="replace").strip()
+    if not text.isidentifier():
+        return (f"resources/slavemodule.txt: expected the name of the pythonfmu slave module, found {text[:80]!r}")
+    there = [m for m in members if m in (f"resources/{text}.py", f"resources/{text}.pyc", f"resources/{text}/__init__.py")
+             or (m.startswith(f"resources/{text}.") and m.endswith((".so", ".pyd")))]
+    if not there:
+        return (f"resources/slavemodule.txt names the Python module '{text}', but resources/ has no {text}.py: "
+                f"refused before fmi2Instantiate, where pythonfmu would crash the process; rebuild the FMU "
+                f"(weldcosim build-component)")
+    return None
+
+
 class Instance:
     """One FMU in a system: its model description, parameters and direct feedthrough.
 
@@ -122,6 +143,12 @@ class Instance:
         self.path = Path(path)
         if not self.path.is_file():
             raise MasterError(f"instance '{name}': FMU file {self.path} not found")
+        from .limits import MAX_ARCHIVE_MEMBERS, MAX_FMU_BYTES
+        from .safeio import ZIP_ERRORS, ArchiveError, check_zip
+        try:        # sizes and CRCs before anything is extracted or loaded
+            members = check_zip(self.path, "FMU", MAX_FMU_BYTES, MAX_ARCHIVE_MEMBERS, test=True)
+        except ArchiveError as exc:
+            raise MasterError(f"instance '{name}': {exc}") from None
         try:
             self.md = read_model_description(str(self.path))
         except Exception as exc:
@@ -129,9 +156,14 @@ class Instance:
         if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
             raise MasterError(f"instance '{name}': {self.path} is not an FMI 2.0 co-simulation FMU")
         binary = f"binaries/{fmpy.platform}/{self.md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
-        with zipfile.ZipFile(self.path) as z:
-            if binary not in z.namelist():
-                raise MasterError(f"instance '{name}': {self.path} has no binary for this platform ({binary})")
+        if binary not in members:
+            raise MasterError(f"instance '{name}': {self.path} has no binary for this platform ({binary})")
+        try:
+            slave = _slave_module_problem(self.path, members)
+        except ZIP_ERRORS as exc:
+            slave = f"cannot read resources/slavemodule.txt ({type(exc).__name__}: {exc})"
+        if slave:
+            raise MasterError(f"instance '{name}': {self.path}: {slave}")
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.parameters: dict[str, object] = {}
         for k, v in (parameters or {}).items():

@@ -102,21 +102,23 @@ def run_ssp(args: argparse.Namespace) -> int:
     """
     import sys
     from ..master import Master
+    from ..safeio import output_dir, refuse_symlink, write_text
     from .ssp import open_ssp
     if args.set:
         raise MasterError(f"{args.scenario}: --set changes scenario keys; an SSP archive has none "
                           f"(export the scenario again with --set)")
-    with open_ssp(args.scenario) as ex:
+    with open_ssp(args.scenario, allow_external=getattr(args, "allow_external_fmus", False)) as ex:
         step = args.step or ex.step
         stop = args.stop or ex.stop
         scheme = args.scheme or ex.scheme
         out = Path(args.out) if args.out else Path.cwd() / "runs" / ex.name
         print(f"{ex.name} ({args.scenario}): {stop:g} s at H = {1e3 * step:g} ms ({scheme}) -> {out}")
+        output_dir(out)                      # refused before the run, not after it
+        refuse_symlink(out / "results.csv")
         t0 = time.perf_counter()
         res = Master(ex.system, step, scheme=scheme).run(stop, ex.start)
-    out.mkdir(parents=True, exist_ok=True)
     if res.data is not None:
-        res.data.to_csv(out / "results.csv", index=False)
+        write_text(out / "results.csv", res.data.to_csv(index=False))
     d = res.data
     if d is not None and len(d) and {"plant.x_E", "sensor.x_R"} <= set(d.columns):
         last = d.iloc[-1]

@@ -13,14 +13,16 @@ that reads its source's value of the previous macro step).
 """
 from __future__ import annotations
 
+import io
 import shutil
-import tempfile
 import zipfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 from xml.etree import ElementTree as ET
 
+from ..limits import MAX_ARCHIVE_BYTES, MAX_ARCHIVE_MEMBERS
+from ..safeio import ZIP_ERRORS, ArchiveError, check_zip, output_dir, temp_dir, write_bytes
 from ..system import MasterError, System
 from . import ExportedSystem
 
@@ -206,7 +208,7 @@ def write_ssp(exported: ExportedSystem, path: str | Path) -> Path:
 
 
 @contextmanager
-def open_ssp(path: str | Path) -> Iterator[ExportedSystem]:
+def open_ssp(path: str | Path, allow_external: bool = False) -> Iterator[ExportedSystem]:
     """Read an SSP archive (written here or elsewhere) into a runnable system.
 
     The archive is extracted to a temporary directory, removed when the
@@ -219,6 +221,9 @@ def open_ssp(path: str | Path) -> Iterator[ExportedSystem]:
     ----------
     path : str or Path
         The ``.ssp`` file.
+    allow_external : bool
+        Load a component whose ``source`` lies outside the archive (absolute, or with ``..``),
+        relative to the archive's folder; refused by default.
 
     Yields
     ------
@@ -234,19 +239,41 @@ def open_ssp(path: str | Path) -> Iterator[ExportedSystem]:
     path = Path(path)
     if not path.is_file():
         raise MasterError(f"{path}: SSP file not found")
-    tmp = Path(tempfile.mkdtemp(prefix="weldcosim-ssp-"))
+    try:
+        if not zipfile.is_zipfile(path):
+            raise MasterError(f"{path}: not an SSP archive (expected a zip with SystemStructure.ssd)")
+        # the members' sizes and count before a byte is extracted (a 2 MB zip bomb made 1 GB)
+        check_zip(path, "SSP archive", MAX_ARCHIVE_BYTES, MAX_ARCHIVE_MEMBERS)
+    except (ArchiveError, OSError) as exc:
+        raise MasterError(str(exc)) from None
+    tmp = temp_dir("ssp")        # a SIGKILL leaves it behind: the next start removes it
     try:
         try:
             with zipfile.ZipFile(path) as z:
                 z.extractall(tmp)
-        except zipfile.BadZipFile:
-            raise MasterError(f"{path}: not an SSP archive (expected a zip with SystemStructure.ssd)") from None
-        yield _read(path, tmp)
+        except ZIP_ERRORS as exc:
+            raise MasterError(f"{path}: not a readable SSP archive (a corrupt zip: {type(exc).__name__}: "
+                              f"{exc})") from None
+        yield _read(path, tmp, allow_external)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _read(path: Path, tmp: Path) -> ExportedSystem:
+def _source(path: Path, tmp: Path, name: str, source: str, allow_external: bool, what: str) -> Path:
+    """A component's ``source`` (or a parameter set's) inside the extracted archive; outside only if allowed."""
+    import os
+    target = Path(os.path.normpath(tmp / source))        # an absolute source replaces tmp here
+    inside = target == tmp or tmp in target.parents
+    if not inside and not allow_external:
+        raise MasterError(f"{path}: component '{name}': {what} source {source!r} lies outside the archive: "
+                          f"refused (an archive must not load files from elsewhere on disk; "
+                          f"--allow-external-fmus allows it)")
+    if not inside:
+        target = Path(os.path.normpath(path.parent / source))    # relative to the archive, as SSP says
+    return target
+
+
+def _read(path: Path, tmp: Path, allow_external: bool = False) -> ExportedSystem:
     ssd = tmp / "SystemStructure.ssd"
     if not ssd.is_file():
         raise MasterError(f"{path}: no SystemStructure.ssd at the root of the archive")
@@ -260,14 +287,14 @@ def _read(path: Path, tmp: Path) -> ExportedSystem:
     system, inputs = System(), {}
     for comp in sys_el.iterfind(f"{_q(SSD, 'Elements')}/{_q(SSD, 'Component')}"):
         name, source = comp.get("name"), comp.get("source", "")
-        fmu = tmp / source
+        fmu = _source(path, tmp, name, source, allow_external, "FMU")
         if not fmu.is_file():
             raise MasterError(f"{path}: component '{name}': {source} is not in the archive")
         inst = system.add(name, fmu)
         for binding in comp.iterfind(f"{_q(SSD, 'ParameterBindings')}/{_q(SSD, 'ParameterBinding')}"):
             pset = binding.find(f"{_q(SSD, 'ParameterValues')}/{_q(SSV, 'ParameterSet')}")
             if pset is None and binding.get("source"):
-                ssv = tmp / binding.get("source")
+                ssv = _source(path, tmp, name, binding.get("source"), allow_external, "parameter set")
                 if not ssv.is_file():
                     raise MasterError(f"{path}: component '{name}': parameter set {binding.get('source')} "
                                       f"is not in the archive")
