@@ -25,7 +25,8 @@ a run that failed (its scenario is wrong, it stopped early, its process
 died) is a row of ``DIR/sweep.csv`` that says why, not the end of the sweep.
 
 Engines: ``local`` (a pool of ``workers`` processes, default every core) and
-``dask`` (a ``distributed`` cluster at ``scheduler``, or a LocalCluster):
+``dask`` (a ``distributed`` cluster at ``scheduler``, or a LocalCluster on
+127.0.0.1 over TLS with temporary credentials, :func:`local_cluster`):
 each task starts the same worker process on a Dask worker, which needs
 weldcosim installed and builds the built-in FMUs itself; the files of a run
 are written into ``DIR`` by the worker, so on a cluster of several machines
@@ -52,7 +53,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence, TextIO
 
 __all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "compare_paths", "add_parser",
-           "cmd_sweep", "ENGINES"]
+           "cmd_sweep", "ENGINES", "dask_security", "local_cluster"]
 
 ENGINES = ("local", "dask")
 """Where the runs of a sweep execute."""
@@ -366,7 +367,7 @@ def _finished(spec: dict) -> dict | None:
 
 def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None, engine: str = "local",
               scheduler: str | None = None, fmu_dir: str | Path | None = None, fmi_c: bool = False,
-              stream: TextIO | None = None) -> "Any":
+              stream: TextIO | None = None, security: Any = None) -> "Any":
     """Run every run of ``sweep`` not already done in ``out_dir``; write ``sweep.csv`` and ``sweep.png``.
 
     Parameters
@@ -380,7 +381,7 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None, eng
     engine : str
         ``"local"`` or ``"dask"``.
     scheduler : str, optional
-        A Dask scheduler's address (``tcp://host:8786``); without it ``dask`` starts a LocalCluster.
+        A Dask scheduler's address (``tls://host:8786``); without it ``dask`` starts a LocalCluster.
     fmu_dir : str or Path, optional
         Where the built-in FMUs are (default :func:`weldcosim.paths.default_fmu_dir`; on a Dask
         cluster each worker's own default).
@@ -388,6 +389,9 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None, eng
         Drive the FMUs through their C interface.
     stream : file, optional
         Progress (default ``sys.stderr``).
+    security : distributed.security.Security, optional
+        For ``scheduler`` (default :func:`dask_security`: Dask's configuration); a LocalCluster
+        always gets TLS with temporary credentials (:func:`local_cluster`).
 
     Returns
     -------
@@ -428,7 +432,7 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None, eng
     try:
         if todo:
             runner = _run_local if engine == "local" else _run_dask
-            for row in runner(todo, workers, scheduler):
+            for row in runner(todo, workers, scheduler, security):
                 rows[row["run"]] = row
                 bar.update(row)
     except KeyboardInterrupt:
@@ -440,7 +444,7 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None, eng
     return _table(sweep, specs, rows, out, figure=True)
 
 
-def _run_local(specs: list[dict], workers: int, scheduler: str | None):
+def _run_local(specs: list[dict], workers: int, scheduler: str | None, security: Any = None):
     with ThreadPoolExecutor(max_workers=workers) as pool:
         futures = [pool.submit(execute, s) for s in specs]
         try:
@@ -452,18 +456,86 @@ def _run_local(specs: list[dict], workers: int, scheduler: str | None):
             raise
 
 
-def _run_dask(specs: list[dict], workers: int, scheduler: str | None):
+def dask_security(ca_file: str | None = None, cert: str | None = None, key: str | None = None) -> Any:
+    """The TLS security for an external Dask scheduler (``--scheduler``).
+
+    Parameters
+    ----------
+    ca_file, cert, key : str, optional
+        ``--tls-ca-file``, ``--tls-cert``, ``--tls-key``: the cluster's CA certificate and this
+        client's certificate and key (PEM).  Without them, Dask's own configuration applies
+        (``distributed.comm.tls.*``, e.g. ``DASK_DISTRIBUTED__COMM__TLS__CA_FILE``).
+
+    Returns
+    -------
+    distributed.security.Security
+
+    Raises
+    ------
+    ValueError
+        When only some of the three are given, or a file is missing.
+    """
+    from distributed.security import Security
+    given = [x for x in (ca_file, cert, key) if x]
+    if not given:
+        return Security()
+    if len(given) != 3:
+        raise ValueError("--tls-ca-file, --tls-cert, --tls-key: expected all three (the cluster's CA, this "
+                         "client's certificate and key) or none")
+    for opt, f in (("--tls-ca-file", ca_file), ("--tls-cert", cert), ("--tls-key", key)):
+        if not Path(f).is_file():
+            raise ValueError(f"{opt} {f}: file not found")
+    return Security(tls_ca_file=ca_file, tls_client_cert=cert, tls_client_key=key, require_encryption=True)
+
+
+def local_cluster(workers: int) -> Any:
+    """The LocalCluster of ``sweep --engine dask``: on 127.0.0.1 only, over TLS with temporary credentials.
+
+    Scheduler, workers and dashboard listen on the loopback interface, and only a client holding
+    this process's temporary certificate (``Security.temporary()``, never written to disk) can
+    connect: another local user or process cannot submit code to the workers.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes (one thread each).
+
+    Returns
+    -------
+    distributed.LocalCluster
+        Its ``security`` is what a client needs (``Client(cluster, security=cluster.security)``).
+
+    Raises
+    ------
+    ValueError
+        When distributed's TLS needs the ``cryptography`` package and it is missing.
+    """
+    from distributed import LocalCluster
+    from distributed.security import Security
     try:
-        from distributed import Client, LocalCluster, as_completed as dask_completed
+        security = Security.temporary()
+    except ImportError:
+        raise ValueError("engine dask: TLS for the LocalCluster needs the 'cryptography' package "
+                         "(pip install 'weldcosim[dask]')") from None
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, protocol="tls",
+                        host="127.0.0.1", dashboard_address="127.0.0.1:0",   # any free port, loopback only
+                        security=security)
+
+
+def _run_dask(specs: list[dict], workers: int, scheduler: str | None, security: Any = None):
+    try:
+        from distributed import Client, as_completed as dask_completed
     except ImportError:
         raise ValueError("engine dask: needs the 'distributed' package (pip install 'weldcosim[dask]')") from None
     cluster = None
     if scheduler:
-        client = Client(scheduler)
+        if not scheduler.startswith("tls://"):
+            print(f"warning: --scheduler {scheduler}: not tls://, so not authenticated: anyone who can reach "
+                  f"it can run code on its workers (docs/scenarios.md, Sweeps)", file=sys.stderr)
+        client = Client(scheduler, security=security if security is not None else dask_security())
     else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0")     # any free port: no clash with another cluster
-        client = Client(cluster)
+        cluster = local_cluster(workers)
+        client = Client(cluster, security=cluster.security)
     try:
         futures = client.map(execute, specs, pure=False)
         for f in dask_completed(futures):
@@ -647,6 +719,10 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--engine", choices=ENGINES, default="local", help="local processes or a Dask cluster")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default with --engine dask: "
                                                            "a LocalCluster of --workers processes)")
+    p.add_argument("--tls-ca-file", metavar="PEM", help="with --scheduler tls://...: the cluster's CA certificate")
+    p.add_argument("--tls-cert", metavar="PEM", help="with --scheduler: this client's certificate")
+    p.add_argument("--tls-key", metavar="PEM", help="with --scheduler: this client's private key (default for "
+                   "all three: Dask's configuration, distributed.comm.tls.*)")
     p.add_argument("--fmu-dir", metavar="DIR", help="where the built-in FMUs are built and looked up")
     p.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface")
     p.set_defaults(func=cmd_sweep)
@@ -674,11 +750,24 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     sweep = load_sweep(args.sweep)
     if args.scheduler and args.engine != "dask":
         raise ScenarioError("--scheduler: only with --engine dask")
+    tls = (args.tls_ca_file, args.tls_cert, args.tls_key)
+    if any(tls) and not args.scheduler:
+        raise ScenarioError("--tls-ca-file, --tls-cert, --tls-key: only with --scheduler (a LocalCluster makes "
+                            "its own temporary credentials)")
+    security = None
+    if args.scheduler:
+        try:
+            security = dask_security(*tls)
+        except ImportError:
+            raise ScenarioError("--scheduler: needs the 'distributed' package (pip install 'weldcosim[dask]')") from None
+        except ValueError as exc:
+            raise ScenarioError(str(exc)) from None
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers: expected at least 1, found {args.workers}")
     out = Path(args.out) if args.out else Path.cwd() / "runs" / sweep.name
     try:
-        df = run_sweep(sweep, out, args.workers, args.engine, args.scheduler, args.fmu_dir, args.fmi_c)
+        df = run_sweep(sweep, out, args.workers, args.engine, args.scheduler, args.fmu_dir, args.fmi_c,
+                       security=security)
     except KeyboardInterrupt:
         return 130
     except ValueError as exc:
