@@ -112,8 +112,9 @@ class _Live:
     def __init__(self, inst):
         from fmpy import extract
         from fmpy.fmi2 import FMU2Slave
+        from .safeio import temp_dir
         self.md = inst.md
-        self.unzip = extract(str(inst.path))
+        self.unzip = extract(str(inst.path), unzipdir=temp_dir("fmu"))   # named: removed after a SIGKILL
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="check")
         self.fmu.instantiate()

@@ -376,6 +376,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     started, _IMPORTED = (_IMPORTED if _IMPORTED is not None else time.perf_counter()), None
     args = parser().parse_args(argv)
     args.started = started
+    from .safeio import clean_stale_temp_dirs
+    clean_stale_temp_dirs()          # what a killed run (SIGKILL) left in the temporary directory
     try:
         return args.func(args)
     except (sc.ScenarioError, MasterError, UnsafePathError) as exc:

@@ -32,6 +32,7 @@ import numpy as np
 from fmpy import extract
 
 from .running import FMI_STATUS, UnitCallError
+from .safeio import temp_dir
 from .system import Connection, Instance
 
 __all__ = ["InProcessFMU", "hostable"]
@@ -105,7 +106,7 @@ class InProcessFMU:
         self.inst = inst
         self.name = inst.name
         self._log = log
-        self.unzip = extract(str(inst.path))
+        self.unzip = extract(str(inst.path), unzipdir=temp_dir("fmu"))   # named: removed after a SIGKILL
         resources = Path(self.unzip) / "resources"
         self.resources = str(resources)
         try:

@@ -20,6 +20,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True)
 
 from .system import Connection, Instance
+from .safeio import temp_dir
 
 __all__ = ["RunningFMU", "UnitCallError", "FMI_STATUS"]
 
@@ -61,7 +62,7 @@ class RunningFMU:
     def __init__(self, inst: Instance, log: Callable) -> None:
         self.inst = inst
         self.name = inst.name
-        self.unzip = extract(str(inst.path))
+        self.unzip = extract(str(inst.path), unzipdir=temp_dir("fmu"))   # named: removed after a SIGKILL
         md = inst.md
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzip,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst.name)

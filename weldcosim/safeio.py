@@ -40,6 +40,7 @@ __all__ = ["check_zip", "ArchiveError", "ZIP_ERRORS", "UnsafePathError", "refuse
 
 TEMP_PREFIX = "weldcosim-tmp-"
 """Prefix of our temporary directories: ``weldcosim-tmp-<pid>-<what>-<random>``."""
+_cleaned = False
 _STALE = re.compile(rf"^{re.escape(TEMP_PREFIX)}(\d+)-")
 
 
@@ -256,7 +257,10 @@ def temp_dir(what: str) -> Path:
     Path
         Created with mode 0o700; the caller removes it.
     """
-    clean_stale_temp_dirs()
+    global _cleaned
+    if not _cleaned:                 # once per process: the next start after a kill
+        _cleaned = True
+        clean_stale_temp_dirs()
     return Path(tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-{what}-"))
 
 
