@@ -45,7 +45,15 @@ _STALE = re.compile(rf"^{re.escape(TEMP_PREFIX)}(\d+)-")
 
 
 class UnsafePathError(OSError):
-    """A path refused because it is a symbolic link (or not what it must be); ``str()`` names it."""
+    """A path refused because it is a symbolic link (or not what it must be); ``str()`` names it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The path refused.
+    why : str
+        Why, as the message says it.
+    """
 
     def __init__(self, path: str | Path, why: str) -> None:
         super().__init__(errno.ELOOP, why, str(path))

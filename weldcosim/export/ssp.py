@@ -268,8 +268,8 @@ def _source(path: Path, tmp: Path, name: str, source: str, allow_external: bool,
         raise MasterError(f"{path}: component '{name}': {what} source {source!r} lies outside the archive: "
                           f"refused (an archive must not load files from elsewhere on disk; "
                           f"--allow-external-fmus allows it)")
-    if not inside:
-        target = Path(os.path.normpath(path.parent / source))    # relative to the archive, as SSP says
+    if not inside:       # the archive as if unpacked beside itself: ../x.fmu is the archive's sibling
+        target = Path(os.path.normpath(path.parent / path.stem / source))
     return target
 
 
