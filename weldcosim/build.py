@@ -27,7 +27,7 @@ from pythonfmu.builder import FmuBuilder
 
 from .contract import ROLES
 from .paths import COMPONENTS_DIR, PACKAGE_DIR, default_fmu_dir
-from .safeio import output_dir, refuse_symlink, temp_dir, write_bytes
+from .safeio import ZIP_ERRORS, output_dir, refuse_symlink, temp_dir, write_bytes
 
 __all__ = ["BuildError", "SHIPPED_MODULES", "rewrite_imports", "component_info", "shipped_components",
            "source_hash", "module_name", "fmu_path", "built_module", "is_up_to_date", "build_fmu",
@@ -275,7 +275,7 @@ def built_module(path: str | Path) -> str | None:
     try:
         with zipfile.ZipFile(path) as z:
             return z.read("resources/slavemodule.txt").decode().strip()
-    except (OSError, KeyError, zipfile.BadZipFile):
+    except ZIP_ERRORS:           # a corrupt zip too (zlib.error, RuntimeError): Instance says why
         return None
 
 

@@ -274,10 +274,11 @@ def _held_source(module):
 
 def _fmu_source(path, module):
     import zipfile
+    from .safeio import ZIP_ERRORS
     try:
         with zipfile.ZipFile(path) as z:
             return z.read(f"resources/{module}.py")
-    except (KeyError, OSError, zipfile.BadZipFile):
+    except ZIP_ERRORS:
         return None
 
 

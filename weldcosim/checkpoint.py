@@ -532,7 +532,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
     cp = load_checkpoint(args.checkpoint, trust=args.trust)
     if not cp["verified"]:
         print(f"warning: {args.checkpoint}: not verified with your key; resuming it as --trust says "
-              f"(its data only is read)", file=sys.stderr)
+              f"(its data only is read; it loads these FMU files, each checked against its recorded SHA-256: "
+              f"{', '.join(sorted(str(f.get('path')) for f in cp['fmus'].values()))})", file=sys.stderr)
     name = Path(cp["scenario"]["path"]).stem
     out = Path(args.out) if args.out else Path(args.checkpoint).resolve().parent
     print(f"resuming {name} at t = {cp['time']:g} s (step {cp['step']}) -> {out}", flush=True)

@@ -131,11 +131,14 @@ def compare_figure(runs: dict[str, "pd.DataFrame"], path: str | Path) -> Path:
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("weldcosim compare: " + ", ".join(runs))
     fig.tight_layout()
+    import io
+    from .safeio import output_dir, write_bytes
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
+    output_dir(path.parent)
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=DPI, format="png")
     plt.close(fig)
-    return path
+    return write_bytes(path, buf.getvalue())
 
 
 def _true_e_2(df):

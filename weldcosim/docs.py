@@ -159,7 +159,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("error: docs/interfaces.md belongs to a source checkout; run this from one", file=sys.stderr)
         return 2
     DOC.parent.mkdir(exist_ok=True)
-    DOC.write_text(interfaces_markdown())
+    from .safeio import write_text
+    write_text(DOC, interfaces_markdown())
     print(f"wrote {DOC}")
     return 0
 

@@ -32,7 +32,7 @@ import numpy as np
 from fmpy import extract
 
 from .running import FMI_STATUS, UnitCallError
-from .safeio import temp_dir
+from .safeio import ZIP_ERRORS, temp_dir
 from .system import Connection, Instance
 
 __all__ = ["InProcessFMU", "hostable"]
@@ -72,7 +72,7 @@ def hostable(inst: Instance) -> bool:
     try:
         with zipfile.ZipFile(inst.path) as z:
             return "resources/slavemodule.txt" in z.namelist()
-    except (OSError, zipfile.BadZipFile):
+    except ZIP_ERRORS:
         return False
 
 
