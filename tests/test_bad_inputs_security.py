@@ -578,3 +578,29 @@ def test_a_10_m_measured_seam_at_1_mm_loads_without_gigabytes(tmp_path):
     grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before        # KiB on Linux
     assert len(s.seam.segments) == 10000 and s.seam.length == pytest.approx(10.0, rel=1e-3)
     assert grown < 1024 * 1024, grown                  # under 1 GiB (a points x samples matrix took 15 GiB)
+
+
+def test_an_external_tls_scheduler_takes_the_certificates_on_the_command_line(tmp_path, fmu_dir, capsys):
+    pytest.importorskip("distributed", reason="the test extra installs dask[distributed]")
+    pytest.importorskip("cryptography", reason="the dask extra installs cryptography")
+    from distributed import LocalCluster
+    from distributed.security import Security
+    sec = Security.temporary()          # holds the PEM texts: written out as a cluster's files would be
+    pem = {}
+    for name, text in (("ca", sec.tls_ca_file), ("cert", sec.tls_client_cert), ("key", sec.tls_client_key)):
+        pem[name] = tmp_path / f"{name}.pem"
+        pem[name].write_text(text)
+    (tmp_path / "sw.toml").write_text(SWEEP.format(base=STRAIGHT))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, protocol="tls", host="127.0.0.1",
+                      dashboard_address=None, security=sec) as cluster:
+        argv = ["sweep", str(tmp_path / "sw.toml"), "--engine", "dask", "--scheduler", cluster.scheduler_address,
+                "--fmu-dir", str(fmu_dir)]
+        capsys.readouterr()
+        assert main([*argv, "--out", str(tmp_path / "no")]) == 2           # without them: one message
+        err = capsys.readouterr().err
+        assert "cannot connect" in err and "--tls-ca-file" in err and "Traceback" not in err
+        assert not (tmp_path / "no" / "sweep.csv").exists()
+        assert main([*argv, "--out", str(tmp_path / "yes"), "--tls-ca-file", str(pem["ca"]), "--tls-cert",
+                     str(pem["cert"]), "--tls-key", str(pem["key"])]) == 0
+    assert len((tmp_path / "yes" / "sweep.csv").read_text().splitlines()) == 3
+    assert main(["sweep", str(tmp_path / "sw.toml"), "--tls-cert", str(pem["cert"])]) == 2   # only with --scheduler

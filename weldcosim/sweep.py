@@ -58,6 +58,8 @@ __all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "compare_p
 ENGINES = ("local", "dask")
 """Where the runs of a sweep execute."""
 
+CONNECT_TIMEOUT_S = 30
+"""How long ``--scheduler`` may take to answer [s]."""
 _DONE = ("completed", "stopped", "error")      # a run in one of these states is not redone
 _TOP_KEYS = {"name", "description", "base", "set", "grid", "runs", "random", "compare"}
 
@@ -532,7 +534,13 @@ def _run_dask(specs: list[dict], workers: int, scheduler: str | None, security: 
         if not scheduler.startswith("tls://"):
             print(f"warning: --scheduler {scheduler}: not tls://, so not authenticated: anyone who can reach "
                   f"it can run code on its workers (docs/scenarios.md, Sweeps)", file=sys.stderr)
-        client = Client(scheduler, security=security if security is not None else dask_security())
+        try:
+            client = Client(scheduler, security=security if security is not None else dask_security(),
+                            timeout=CONNECT_TIMEOUT_S)
+        except Exception as exc:       # refused, unreachable, a TLS mismatch: one message, not a traceback
+            raise ValueError(f"--scheduler {scheduler}: cannot connect ({type(exc).__name__}: {exc}); a tls:// "
+                             f"scheduler needs --tls-ca-file, --tls-cert and --tls-key or Dask's TLS "
+                             f"configuration (docs/scenarios.md, Sweeps)") from None
     else:
         cluster = local_cluster(workers)
         client = Client(cluster, security=cluster.security)

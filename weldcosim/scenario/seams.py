@@ -87,6 +87,10 @@ def read_seam(r: Reader, depth: int = 0, budget: dict | None = None) -> tuple[Se
                             f"{math.degrees(found):.2f} deg (more than {math.degrees(tol):g} deg off: are the points "
                             f"in welding order?)")
             fit["start_heading_deviation_deg"] = math.degrees(diff)
+        budget["segments"] += len(seam.segments)
+        if budget["segments"] > MAX_SEAM_PIECES:
+            raise r.err("csv", f"more than MAX_SEAM_PIECES = {MAX_SEAM_PIECES} segments in one seam "
+                               f"(all its pieces and files together)")
         return seam, fit
     segs = r.table.get("segments")
     budget["segments"] += len(segs) if isinstance(segs, list) else 0
