@@ -19,12 +19,13 @@ from .laws.schedule import Schedule, TABLE_1
 from .laws.seam import PAPER_SEAM, Seam
 
 __all__ = ["Variable", "Role", "ROLES", "DEFAULT_CONNECTIONS", "DERIVED_SOURCES", "UNITS",
-           "L_1", "L_2", "L_3", "B", "R_WHEEL", "THETA_0", "PHI_P0", "E_0", "X_P0", "Y_P0", "PHI_E0",
+           "L_1", "L_2", "L_3", "B", "R_WHEEL", "OMEGA_W_MAX", "THETA_0", "PHI_P0", "E_0", "X_P0", "Y_P0", "PHI_E0",
            "K_1", "K_3", "DET_J_MIN", "LAMBDA_MAX", "V_WELD"]
 
 # Table 2 and docs/model.md §1.2
 L_1, L_2, L_3 = 0.250, 0.150, 0.070
 B, R_WHEEL = 0.105, 0.025
+OMEGA_W_MAX = 10.0          # rad/s: the wheels' speed limit (0.25 m/s at the rim), docs/model.md §2.1
 THETA_0 = tuple(math.radians(a) for a in (55.58, 111.57, -62.45))
 PHI_P0 = math.radians(15.0) - sum(THETA_0) + 0.5 * math.pi      # = 0.30 deg
 E_0 = (0.275, 0.395)

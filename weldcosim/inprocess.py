@@ -31,8 +31,10 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from fmpy import extract
 
-from .running import FMI_STATUS, UnitCallError
+from .running import FMI_STATUS, UnitCallError, first_non_finite
 from .system import Connection, Instance
+
+_INF = float("inf")
 
 __all__ = ["InProcessFMU", "hostable"]
 
@@ -380,14 +382,19 @@ class InProcessFMU:
         Raises
         ------
         UnitCallError
-            When a getter raises (fmi2Fatal).
+            When a getter raises (fmi2Fatal); NonFiniteOutput, naming the variable, when an output
+            is NaN or infinite.
         """
         try:
-            self.out_vals = [float(g()) for g in self._getters]
+            self.out_vals = vals = [float(g()) for g in self._getters]
         except Exception as exc:
             raise self._fail("getReal", exc) from None
         if self.slave.log_queue:
             self._flush_log()
+        if not -_INF < sum(vals) < _INF:       # one C-level sum: NaN or inf in any output (or an overflow)
+            exc = first_non_finite(self, vals)
+            if exc is not None:
+                raise exc
 
     def _get(self, kind: str, vr: int) -> list:
         var = self.slave.vars[vr]

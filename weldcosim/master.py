@@ -30,7 +30,7 @@ import pandas as pd
 
 from .observers import Observer, Recorder, interval_steps
 from .inprocess import InProcessFMU, hostable
-from .running import FMI_STATUS, RunningFMU, UnitCallError
+from .running import FMI_STATUS, OutputBlock, RunningFMU, UnitCallError
 from .schemes import SCHEMES, GaussSeidel, Jacobi, Scheme, scheme as make_scheme
 from .system import Connection, Instance, MasterError, System, split_ref, unit_of
 
@@ -401,6 +401,7 @@ class Execution:
             running[name] = self._unit(self.system.instances[name])
             self.units.append(running[name])
         self._current = None
+        self.outputs_block = OutputBlock(self.units)       # before the wiring: consumers read its slices
         by_dst: dict[str, list[Connection]] = {n: [] for n in running}
         for c in self.system.connections:
             by_dst[c.dst].append(c)
@@ -431,11 +432,13 @@ class Execution:
             u.initialized = True
             u.pull()
         self._current = None
+        self.outputs_block.check()
 
     def loop(self) -> None:
         """The macro steps: the scheme advances every FMU, then the observers see the step."""
         step = self.scheme.stepper(self.units)
         observers = self.observers
+        check = self.outputs_block.check if self.outputs_block.units else None   # NaN/inf in a C unit's outputs
         t0, h, stop, n = self.start_time, self.step, self.stop_time, self.n_steps
         for k in range(self.first_step, n):
             t = t0 + k * h
@@ -443,6 +446,8 @@ class Execution:
             hk = h if k + 1 < n else max(stop - t, 1e-4 * h)
             self.time = t + hk          # where a failure in this step is reported
             step(t, hk)
+            if check is not None:
+                check()
             self.steps = k + 1
             for o in observers:
                 o.stepped(self, k + 1, t + hk)

@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .laws import arm  # noqa: E402
-from .results import seam_clearance, tracking_distance, wheel_contacts  # noqa: E402
+from .results import ReportContext, seam_distance, tracking_distance, wheel_contacts  # noqa: E402
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -221,9 +221,8 @@ def _junction_times(df, seam):
     return tuple(t[k] for k in idx if 0 < k < len(t))
 
 
-def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, seam: Seam | None,
-                l: Sequence[float], b: float, arm_every: float | None,
-                points: Sequence[Sequence[float]] | None = None) -> pathlib.Path | None:
+def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, context: ReportContext,
+                arm_every: float | None = 10.0) -> pathlib.Path | None:
     """Write the top view (Figs. 8/16); layers whose columns are missing are left out.
 
     Parameters
@@ -234,16 +233,12 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
         PNG to write.
     caption, title : str
         The suptitle is ``"<title> — <caption>"``.
-    seam : Seam, optional
-        Drawn with its segment joints; without it the seam is drawn from ``sensor.x_R/y_R``.
-    l : (float, float, float)
-        Link lengths l1, l2, l3 [m].
-    b : float
-        Half track [m].
+    context : ReportContext
+        The seam (drawn with its segment joints; without it the seam is drawn from
+        ``sensor.x_R/y_R``), the link lengths, the half track, the platform's side (a wheel on
+        the other side is marked as across the seam) and a measured seam's points.
     arm_every : float or None
         Interval [s] between arm snapshots; 0 or None draws none.
-    points : sequence of (x, y), optional
-        Measured seam points [m], drawn as markers (a measured seam).
 
     Returns
     -------
@@ -251,6 +246,7 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
         ``path``, or None when not even the seam or torch path could be drawn.
     """
     have = lambda *names: all(n in df for n in names)      # noqa: E731
+    seam, l, b, side, points = context.seam, context.links, context.b or 0.0, context.side, context.points
     fig, ax = plt.subplots(figsize=SIZE, layout="constrained")
     drawn = False
     if seam is not None:
@@ -280,7 +276,7 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
             ax.plot(*left.T, color="tab:green", ls="--", lw=1, label="left wheel")
             ax.plot(*right.T, color="tab:purple", ls=":", lw=1.3, label="right wheel")
             if seam is not None:        # where a wheel is across the seam (docs/model.md §6.4)
-                across = np.concatenate([pts[seam_clearance(pts, seam) < 0.0] for pts in (right, left)])
+                across = np.concatenate([pts[seam_distance(pts, seam, side=side)[0] < 0.0] for pts in (right, left)])
                 if len(across):
                     across = across[::max(1, len(across) // 150)]
                     ax.plot(*across.T, "x", color="tab:red", ms=4, mew=1.2, label="wheel across the seam")
@@ -317,10 +313,8 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
     return _save(fig, path)
 
 
-def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, seam: Seam | None = None,
-                 l: Sequence[float] = (0.25, 0.15, 0.07), b: float = 0.105, title: str = "",
-                 arm_every: float | None = 10.0,
-                 points: Sequence[Sequence[float]] | None = None,
+def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, context: ReportContext | None = None,
+                 title: str = "", arm_every: float | None = 10.0,
                  events: Sequence[tuple[float, str]] = ()) -> list[pathlib.Path]:
     """Write the paper's figures (Figs. 8-20) of one run as PNG files.
 
@@ -333,20 +327,16 @@ def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, seam: Seam | Non
         tolerated.
     out_dir : str or pathlib.Path
         Directory for the PNGs; created if needed.
-    seam : weldcosim.laws.seam.Seam, optional
-        Seam to draw in the path figure and whose segment joints are marked on
-        the time axes.  Without it the seam is drawn from ``sensor.x_R/y_R``.
-    l : (float, float, float)
-        Link lengths l1, l2, l3 [m].
-    b : float
-        Half track, i.e. the distance from the platform centre to each wheel [m].
+    context : ReportContext, optional
+        The seam (drawn in the path figure, its segment joints marked on the time axes;
+        without it the seam is drawn from ``sensor.x_R/y_R``), link lengths, half track, side
+        and measured points (:meth:`ReportContext.from_scenario`; default: the paper's robot,
+        no seam).
     title : str
         Run title, put in every figure's suptitle.
     arm_every : float
         Interval [s] between the arm snapshots in the path figure; 0 or None
         draws none.
-    points : sequence of (x, y), optional
-        Measured seam points [m], drawn on the path figure.
     events : sequence of (float, str)
         Times [s] and descriptions of the run's events, marked on the time axes.
 
@@ -367,13 +357,15 @@ def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, seam: Seam | Non
     """
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    marks = _junction_times(df, seam)
+    if context is None:
+        from .contract import B, L_1, L_2, L_3
+        context = ReportContext(b=B, links=(L_1, L_2, L_3))
+    marks = _junction_times(df, context.seam)
     ts = lambda name, caption, panels, **kw: stacked(      # noqa: E731
         df, out / name, caption, title, panels, marks=marks, events=events, **kw)
     dashed = {"ls": "--", "lw": 1.0}
     written = [
-        path_figure(df, out / "path.png", "tracking along the welding path", title, seam, l, b, arm_every,
-                    points),
+        path_figure(df, out / "path.png", "tracking along the welding path", title, context, arm_every),
         ts("errors.png", "tracking errors", [
             Panel("e1 [mm]", (col(S + "e_1", "e1", MM),)),
             Panel("e2 [mm]", (col(S + "e_2", "e2", MM),)),

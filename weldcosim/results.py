@@ -7,7 +7,8 @@ Works on the DataFrame the master returns (columns ``time`` and
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -15,17 +16,128 @@ if TYPE_CHECKING:
     import pandas as pd
 
     from .laws.seam import Seam
+    from .verdict import Quality
 
-__all__ = ["tracking_distance", "value_at", "wheel_contacts", "seam_distance", "seam_clearance", "crossings", "summarize",
+__all__ = ["ReportContext", "tracking_distance", "value_at", "wheel_contacts", "seam_distance", "seam_clearance", "crossings", "summarize",
            "wheel_speed_jumps", "format_summary", "settled", "welding_rows", "column_units", "SAMPLE_TIMES",
            "SETTLED_AFTER", "SETTLED_BAND"]
 
 SAMPLE_TIMES = (2.0, 4.0, 8.0)     # s: the paper's convergence claims (1.2 mm at 2 s, 0.4 mm at 4 s)
 """Times [s] at which the summary reports the tracking distance (the paper's convergence claims)."""
 SETTLED_AFTER = 10.0               # s
+"""Time [s] after which the run counts as settled (late maxima, wheel-speed jumps)."""
 SETTLED_BAND = (0.1, 1e-6)         # settled: within 10 % of the settled value plus 1 µm
 """(relative, absolute [m]): how close to its settled value |R-E| must stay to count as settled."""
-"""Time [s] after which the run counts as settled (late maxima, wheel-speed jumps)."""
+SETTLED_WINDOW = 1.0               # s
+"""A settled value needs rows over at least this long after :data:`SETTLED_AFTER` [s] (one sample is none)."""
+SEAM_END_TOLERANCE = 1e-9          # m: the reference point has reached the seam end
+
+
+@dataclass(frozen=True)
+class ReportContext:
+    """What the summary, the verdict and the figures need to know about a run besides its results.
+
+    Built once per run (:meth:`from_scenario`), so that the side of the seam, the
+    half track and the limits are the same in all three.
+
+    Attributes
+    ----------
+    seam : Seam or None
+        The seam (clearances, seam end, the path figure).
+    b : float or None
+        Half track [m].
+    side : str
+        The platform's side of the seam, ``"right"`` or ``"left"`` (docs/model.md §1.1): a wheel
+        on the other side is across the seam.
+    links : (float, float, float)
+        l_1, l_2, l_3 [m] (the arm in the path figure).
+    quality : Quality or None
+        The tolerances (:mod:`weldcosim.verdict`).
+    plant_limits_deg : dict
+        ``{"theta_1": (min, max), ...}`` [deg]: the plant's own joint stops (it refuses a step beyond).
+    omega_W_max : float or None
+        The platform's wheel-speed limit [rad/s] (``robot.omega_W_max``).
+    curvature_jumps : tuple of float
+        Times [s] at which the reference passes a curvature jump.
+    stop_s : float or None
+        The run's stop time [s].
+    seam_end_s : float or None
+        When the reference point reaches the seam end [s]: a stop before it is a deliberately short run.
+    gains : (float, float)
+        k_1, k_3 of the tracking law [1/s] (the verdict's settling allowance, docs/model.md §4.5).
+    points : sequence or None
+        Measured seam points [m] (the path figure).
+    """
+    seam: "Seam | None" = None
+    b: float | None = None
+    side: str = "right"
+    links: tuple = (0.25, 0.15, 0.07)
+    quality: "Quality | None" = None
+    plant_limits_deg: dict = field(default_factory=dict)
+    omega_W_max: float | None = None
+    curvature_jumps: tuple = ()
+    stop_s: float | None = None
+    seam_end_s: float | None = None
+    gains: tuple = (4.8, 0.521)
+    points: Any = None
+
+    @classmethod
+    def from_scenario(cls, scenario: Any) -> "ReportContext":
+        """The context of a checked scenario.
+
+        Parameters
+        ----------
+        scenario : Scenario
+            The scenario (its seam, robot, components' parameters, quality, stop time).
+
+        Returns
+        -------
+        ReportContext
+        """
+        from .contract import ROLES
+        plant = {**ROLES["plant"].defaults(), **scenario.parameters("plant")}
+        limits = {f"theta_{i}": (math.degrees(plant[f"theta_{i}_min"]), math.degrees(plant[f"theta_{i}_max"]))
+                  for i in (1, 2, 3) if f"theta_{i}_min" in plant and f"theta_{i}_max" in plant}
+        pc = scenario.parameters("platform_controller")
+        side = pc.get("side", "right")
+        mc = {**ROLES["manipulator_controller"].defaults(), **scenario.parameters("manipulator_controller")}
+        gains = tuple(float(mc[k]) if isinstance(mc.get(k), (int, float)) else d
+                      for k, d in (("k_1", 4.8), ("k_3", 0.521)))
+        fit = scenario.seam_fit or {}
+        return cls(seam=scenario.seam, b=scenario.robot["b"], side=side if side in ("right", "left") else "right",
+                   links=(scenario.robot["l_1"], scenario.robot["l_2"], scenario.robot["l_3"]),
+                   quality=scenario.quality, plant_limits_deg=limits,
+                   omega_W_max=scenario.robot.get("omega_W_max"),
+                   curvature_jumps=tuple(scenario.curvature_jump_times()), stop_s=scenario.stop,
+                   seam_end_s=(scenario.seam.length - scenario.s_0) / scenario.v_weld, gains=gains,
+                   points=fit.get("points_xy"))
+
+    @property
+    def short(self) -> bool:
+        """True for a run deliberately stopped before the reference reaches the seam end (not judged).
+
+        Returns
+        -------
+        bool
+        """
+        return self.stop_s is not None and self.seam_end_s is not None and \
+            self.stop_s < self.seam_end_s * (1.0 - 1e-9) - 1e-9
+
+    def joint_limits_deg(self) -> dict:
+        """The joint range the verdict checks: the tighter of the tolerances and the plant's stops.
+
+        Returns
+        -------
+        dict
+            ``{"theta_1": (low, high), ...}`` [deg].
+        """
+        out = dict(self.plant_limits_deg)
+        if self.quality is not None:
+            for j, band in ((1, self.quality.theta_1_limits_deg), (2, self.quality.theta_2_band_deg),
+                            (3, self.quality.theta_3_limits_deg)):
+                lo, hi = out.get(f"theta_{j}", (-math.inf, math.inf))
+                out[f"theta_{j}"] = (max(lo, band[0]), min(hi, band[1]))
+        return out
 
 
 def tracking_distance(df: pd.DataFrame) -> np.ndarray:
@@ -199,10 +311,8 @@ def crossings(t: np.ndarray, clearance: np.ndarray, s_near: np.ndarray,
     return out
 
 
-def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None,
-              wall_time: float | None = None, steps: int | None = None,
-              curvature_jumps: Sequence[float] = (), joint_limits: dict | None = None,
-              side: str = "right") -> dict:
+def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time: float | None = None,
+              steps: int | None = None) -> dict:
     """The run's key figures as a JSON-ready dict (lengths in m, angles in deg).
 
     Figures whose columns are missing are left out.
@@ -211,36 +321,32 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
     ----------
     df : pandas.DataFrame
         The run (columns ``time`` [s] and ``<instance>.<variable>``, SI units).
-    seam : Seam, optional
-        For the wheels' clearance and whether the seam end was reached.
-    b : float, optional
-        Half track [m], for the wheels' clearance.
+    context : ReportContext, optional
+        The seam, half track, side and limits (:meth:`ReportContext.from_scenario`): for the
+        wheels' clearance, whether the seam end was reached, each joint's range against the
+        limits the verdict checks, the wheel-speed jumps.
     wall_time : float, optional
         Wall time of the loop [s].
     steps : int, optional
         Macro steps taken (with ``wall_time``: steps per second).
-    curvature_jumps : sequence of float
-        Times [s] at which the seam's curvature jumps (see :func:`wheel_speed_jumps`).
-    joint_limits : dict, optional
-        ``{"theta_1": (min, max), ...}`` [rad]: reported with each joint's range and its least margin.
-    side : str
-        The platform's side of the seam, ``"right"`` or ``"left"``: the wheels' clearance is positive
-        on it, and a wheel on the other side is across the seam.
 
     Returns
     -------
     dict
         Keys ending in their unit (``distance_R_E_m``, ``theta_2_deg``, ``wall_time_s``, ...).
     """
+    ctx = context or ReportContext()
+    seam, b, side = ctx.seam, ctx.b, ctx.side
+    joint_limits = ctx.joint_limits_deg()
     out = {}
     t = df["time"].to_numpy()
     out["duration_s"] = float(t[-1] - t[0])
     if {"sensor.x_R", "plant.x_E"} <= set(df.columns):
         d = tracking_distance(df)
         out["distance_R_E_m"] = {f"{ts:g}s": value_at(df, d, ts) for ts in (0.0, *SAMPLE_TIMES)}
-        late = t >= SETTLED_AFTER
+        late = _late(t)
         out["distance_R_E_after_10s_m"] = ({"max": float(d[late].max()), "rms": float(np.sqrt(np.mean(d[late] ** 2)))}
-                                           if late.any() else None)
+                                           if late is not None else None)
         out["distance_R_E_settled"] = settled(t, d)
     if "plant.theta_2" in df:
         th2 = np.degrees(df["plant.theta_2"].to_numpy())
@@ -251,8 +357,8 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
         if col in df:
             th = np.degrees(df[col].to_numpy())
             joints[f"theta_{i}"] = {"min": float(th.min()), "max": float(th.max())}
-            if joint_limits and f"theta_{i}" in joint_limits:
-                lo, hi = (math.degrees(v) for v in joint_limits[f"theta_{i}"])
+            if f"theta_{i}" in joint_limits and all(map(math.isfinite, joint_limits[f"theta_{i}"])):
+                lo, hi = joint_limits[f"theta_{i}"]
                 joints[f"theta_{i}"].update(limit_min=lo, limit_max=hi,
                                             margin=float(min(th.min() - lo, hi - th.max())))
     if joints:
@@ -268,10 +374,12 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
         out["wheel_speed_rad_s"] = wheels
         welding = welding_rows(df)      # without the stop at the seam end
         out["wheel_speed_while_welding_rad_s"] = {
-            side: {"min": float(df[col][welding].min()), "max": float(df[col][welding].max())}
-            for side, col in (("right", "platform_controller.omega_rW"), ("left", "platform_controller.omega_lW"))
+            wheel: {"min": float(df[col][welding].min()), "max": float(df[col][welding].max())}
+            for wheel, col in (("right", "platform_controller.omega_rW"), ("left", "platform_controller.omega_lW"))
             if col in df}
-        out["wheel_speed_max_change_per_step_rad_s"] = wheel_speed_jumps(df, curvature_jumps)
+        out["wheel_speed_max_change_per_step_rad_s"] = wheel_speed_jumps(df, ctx.curvature_jumps)
+        if ctx.omega_W_max is not None:
+            out["wheel_speed_limit_rad_s"] = ctx.omega_W_max
     if seam is not None and b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
         clear, cross = {}, []
         s_R = df["sensor.s_R"].to_numpy() if "sensor.s_R" in df else None
@@ -284,7 +392,7 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
         out["wheel_crossed_seam"] = bool(cross)
         out["seam_crossings"] = sorted(cross, key=lambda x: x["start_s"])
     if "sensor.s_R" in df and seam is not None:
-        out["seam_end_reached"] = bool(df["sensor.s_R"].iloc[-1] >= seam.length - 1e-9)
+        out["seam_end_reached"] = bool(df["sensor.s_R"].iloc[-1] >= seam.length - SEAM_END_TOLERANCE)
     if wall_time is not None:
         out["wall_time_s"] = float(wall_time)
         if steps:
@@ -332,15 +440,24 @@ def settled(t: np.ndarray, d: np.ndarray, after: float = SETTLED_AFTER,
     Returns
     -------
     dict or None
-        ``{"value_m", "settling_time_s"}``; None when no row is after ``after``.
+        ``{"value_m", "settling_time_s"}`` (``settling_time_s`` None: still outside the band at the
+        end); None when the rows after ``after`` span less than :data:`SETTLED_WINDOW`.
     """
-    late = t >= after
-    if not late.any():
+    late = _late(t, after)
+    if late is None:
         return None
     value = float(np.median(d[late]))
     outside = np.abs(d - value) > band[0] * abs(value) + band[1]
     last = int(np.nonzero(outside)[0][-1]) if outside.any() else -1
     return {"value_m": value, "settling_time_s": float(t[last + 1]) if last + 1 < len(t) else None}
+
+
+def _late(t: np.ndarray, after: float = SETTLED_AFTER) -> np.ndarray | None:
+    """Rows after ``after``, or None when they span less than SETTLED_WINDOW (one sample is no maximum)."""
+    late = t > after
+    if not late.any() or t[-1] - t[late][0] < SETTLED_WINDOW - 1e-9:
+        return None
+    return late
 
 
 def column_units(instances: dict, columns: Sequence[str]) -> dict:
@@ -428,22 +545,27 @@ def format_summary(name: str, s: dict) -> str:
         if late:
             lines.append(f"|R-E| after 10 s max {mm(late['max'])}  rms {mm(late['rms'])}")
         st = s.get("distance_R_E_settled")
-        if st:
-            when = f"{st['settling_time_s']:.1f} s" if st["settling_time_s"] is not None else "never"
-            lines.append(f"|R-E| settled    {1e3 * st['value_m']:.4f} mm, within 10 % + 1 um of it from {when} on")
+        if st and st["settling_time_s"] is not None:
+            lines.append(f"|R-E| settled    {1e3 * st['value_m']:.4f} mm, within 10 % + 1 um of it from "
+                         f"{st['settling_time_s']:.1f} s on")
+        elif st:
+            lines.append(f"|R-E| not settled: the median after 10 s is {1e3 * st['value_m']:.4f} mm, and |R-E| is "
+                         f"not within 10 % + 1 um of it at the end")
     if "theta_2_deg" in s:
         lines.append(f"theta_2          {s['theta_2_deg']['min']:.2f} .. {s['theta_2_deg']['max']:.2f} deg"
                      f"   min |det J| {s.get('det_J_min_abs_m2', float('nan')):.3g} m2")
     if "joint_range_deg" in s:
         lines.append("joints           " + "  ".join(
             f"{k}: {v['min']:.1f} .. {v['max']:.1f}" + (f" (limits {v['limit_min']:.0f} .. {v['limit_max']:.0f})"
-                                                        if "limit_min" in v else "")
+                                                        if "limit_min" in v and math.isfinite(v["limit_min"])
+                                                        and math.isfinite(v["limit_max"]) else "")
             for k, v in s["joint_range_deg"].items()) + " deg")
     if "wheel_speed_rad_s" in s:
         w = s.get("wheel_speed_while_welding_rad_s") or s["wheel_speed_rad_s"]
         lines.append("wheel speeds     "
                      + "  ".join(f"{k}: {v['min']:.3f} .. {v['max']:.3f} rad/s" for k, v in w.items())
-                     + ("  (while welding)" if "wheel_speed_while_welding_rad_s" in s else ""))
+                     + ("  (while welding)" if "wheel_speed_while_welding_rad_s" in s else "")
+                     + (f"  limit {s['wheel_speed_limit_rad_s']:g} rad/s" if "wheel_speed_limit_rad_s" in s else ""))
     if "wheel_clearance_to_seam" in s:
         c = s["wheel_clearance_to_seam"]
         lines.append("wheel clearance  " + "  ".join(f"{k}: {1e3 * v['min_m']:.1f} mm at {v['time_s']:.1f} s"

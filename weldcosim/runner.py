@@ -13,11 +13,10 @@ from typing import TYPE_CHECKING, Sequence, TextIO
 import pandas as pd
 
 from .build import build_all
-from .contract import ROLES
 from .master import Execution, LogFunction, Master, RunResult
 from .observers import Observer
 from .paths import default_fmu_dir
-from .results import column_units, summarize
+from .results import ReportContext, column_units, summarize
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -95,7 +94,7 @@ class ScenarioResult:
             scenario says it demonstrates a failure.
         """
         v = self.summary.get("verdict")
-        return None if v is None else bool(v["as_expected"])
+        return None if v is None or v.get("as_expected") is None else bool(v["as_expected"])
 
     @property
     def exit_status(self) -> int:
@@ -104,9 +103,10 @@ class ScenarioResult:
         Returns
         -------
         int
-            3 when the verdict failed where the scenario expects it to pass; 0 otherwise (a
-            scenario that demonstrates a failure passes when it fails, and an unexpected pass
-            is printed as such but is no defective weld).
+            3 when the verdict failed where the scenario expects it to pass (an unfinished seam
+            included); 0 otherwise: a pass, a run deliberately stopped before the seam end (not
+            judged), a scenario that demonstrates a failure and fails, and an unexpected pass
+            (printed as such, no defective weld).
         """
         v = self.summary.get("verdict")
         return 3 if v is not None and not v["passed"] and v["expected"] == "pass" else 0
@@ -256,12 +256,6 @@ def _write_json(path: Path, data: dict, errors: list[str]) -> None:
             errors.append(msg)
 
 
-def _platform_side(scenario) -> str:
-    # the side the built-in platform controller keeps; a replacement's, or Case 1/2: the right (§1.1)
-    side = scenario.parameters("platform_controller").get("side", "right")
-    return side if side in ("right", "left") else "right"
-
-
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
                  figures: bool = True, observers: Sequence[Observer] = (),
                  log: LogFunction | None = None, checkpoint_every: float | None = None,
@@ -365,11 +359,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         df = result.data
         if held is not None and df is not None:       # the column names stay instance.variable
             _write_json(held.path / "results.units.json", column_units(system.instances, list(df.columns)), errors)
+        context = ReportContext.from_scenario(scenario)
         if df is not None and len(df):
-            plant = {**ROLES["plant"].defaults(), **scenario.parameters("plant")}
-            limits = {f"theta_{i}": (plant[f"theta_{i}_min"], plant[f"theta_{i}_max"]) for i in (1, 2, 3)}
-            summary.update(summarize(df, scenario.seam, scenario.robot["b"], result.timings.loop, result.steps,
-                                     scenario.curvature_jump_times(), limits, _platform_side(scenario)))
+            summary.update(summarize(df, context, result.timings.loop, result.steps))
         if scenario.seam_fit:
             summary["seam_fit"] = {k: v for k, v in scenario.seam_fit.items() if k != "points_xy"}
         if events is not None:
@@ -381,10 +373,11 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
             summary["stopped"] = {"status": result.status, "time_s": result.time, "instance": result.instance,
                                   "reason": result.reason}
         if df is not None and len(df) and scenario.quality is not None:
-            summary["verdict"] = judge(df, scenario.quality, scenario.seam, scenario.robot["b"])
+            summary["verdict"] = judge(df, scenario.quality, context, result.completed)
             summary["verdict"]["tolerances"] = scenario.quality.as_dict()
             if not result.completed:
-                summary["verdict"]["note"] = "the run stopped early: the verdict covers only the part that ran"
+                summary["verdict"]["note"] = ("the run stopped early: an incomplete weld fails; the items cover "
+                                              "only the part that ran")
         summary["timings_s"] = {k: round(v, 4) for k, v in asdict(result.timings).items()}
         warnings = [f"{i}: {m}" for (i, s, _, m) in result.messages if s in ("warning", "discard", "error", "fatal")]
         if warnings:
@@ -397,12 +390,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
             if figures and df is not None and len(df) > 1:
                 from .plots import make_figures
                 t_fig = time.perf_counter()
-                fit = scenario.seam_fit or {}
                 try:
                     summary["figures"] = [str(p) for p in make_figures(
-                        df, out, seam=scenario.seam,
-                        l=(scenario.robot["l_1"], scenario.robot["l_2"], scenario.robot["l_3"]),
-                        b=scenario.robot["b"], points=fit.get("points_xy"),
+                        df, out, context,
                         events=[(ev.at, ev.describe()) for ev in scenario.events],
                         title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})"
                         + ("" if result.completed else f"  STOPPED EARLY at {result.time:g} s"))]

@@ -21,7 +21,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 
 from .system import Connection, Instance
 
-__all__ = ["RunningFMU", "UnitCallError", "FMI_STATUS"]
+__all__ = ["RunningFMU", "UnitCallError", "NonFiniteOutput", "OutputBlock", "FMI_STATUS"]
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _TRUE = ctypes.c_int(fmi2True)
@@ -45,6 +45,80 @@ class UnitCallError(Exception):
         name = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status)
         super().__init__(f"{function} returned {name}")
         self.unit, self.function, self.status = unit, function, status
+
+
+class NonFiniteOutput(UnitCallError):
+    """An output of ``unit`` read by the master is NaN or infinite: the run stops there.
+
+    Parameters
+    ----------
+    unit : RunningFMU or InProcessFMU
+        The FMU whose output it is.
+    variable : str
+        The output's name.
+    value : float
+        What was read.
+    """
+
+    def __init__(self, unit: object, variable: str, value: float) -> None:
+        Exception.__init__(self, f"output {variable} = {value} is not finite")
+        self.unit, self.function, self.status = unit, "fmi2GetReal", 2     # as a discard: terminate allowed
+        self.variable, self.value = variable, value
+
+
+def first_non_finite(unit: object, values: Sequence[float]) -> NonFiniteOutput | None:
+    """The first non-finite value of a unit's Real outputs, as the error naming it (None: all finite).
+
+    Parameters
+    ----------
+    unit : RunningFMU or InProcessFMU
+        Its ``real_out`` names the values.
+    values : sequence of float
+        Its Real outputs, in ``real_out`` order.
+
+    Returns
+    -------
+    NonFiniteOutput or None
+    """
+    bad = np.flatnonzero(~np.isfinite(np.asarray(values, dtype=float)))
+    return NonFiniteOutput(unit, unit.real_out[bad[0]], float(values[bad[0]])) if bad.size else None
+
+
+class OutputBlock:
+    """The Real output buffers of the C-interface units as slices of one array.
+
+    ``fmi2GetReal`` writes into the slices, so one numpy check of the whole block per macro
+    step (:meth:`check`) finds a NaN or an infinity in any output, without a Python loop over
+    the variables in the hot loop.  Must be made before the inputs are wired.
+
+    Parameters
+    ----------
+    units : sequence of units
+        The run's units in step order; those that are :class:`RunningFMU` with Real outputs join.
+    """
+
+    def __init__(self, units: Sequence[object]) -> None:
+        self.units = [u for u in units if isinstance(u, RunningFMU) and u.out_n]
+        self.values = np.zeros(sum(u.out_n for u in self.units))
+        offset = 0
+        for u in self.units:
+            u.out_vals = (ctypes.c_double * u.out_n).from_buffer(self.values, offset * 8)
+            u.out_np = self.values[offset:offset + u.out_n]
+            offset += u.out_n
+
+    def check(self) -> None:
+        """Raise for the first non-finite output, in step order.
+
+        Raises
+        ------
+        NonFiniteOutput
+            Naming the unit and the variable.
+        """
+        if not np.isfinite(self.values).all():
+            for u in self.units:
+                exc = first_non_finite(u, u.out_np)
+                if exc is not None:
+                    raise exc
 
 
 class RunningFMU:

@@ -15,16 +15,19 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .results import SETTLED_AFTER, seam_clearance, tracking_distance, wheel_contacts
+from .results import SEAM_END_TOLERANCE, SETTLED_AFTER, ReportContext, seam_distance, tracking_distance, \
+    wheel_contacts
 
 if TYPE_CHECKING:
     import pandas as pd
 
-    from .laws.seam import Seam
     from .scenario.errors import Reader
 
 __all__ = ["QUALITY_DEFAULTS", "QUALITY_KEYS", "SINGULARITY_MARGIN_DEG", "Quality", "read_quality", "judge",
-           "format_verdict"]
+           "format_verdict", "settling_allowance", "VERDICT_STATUSES"]
+
+VERDICT_STATUSES = ("PASS", "FAIL", "NOT JUDGED")
+"""What a verdict can say: a good weld, a defective (or incomplete) one, a run too short to be a weld."""
 
 QUALITY_DEFAULTS: dict[str, Any] = {
     "settle_s": SETTLED_AFTER,                 # s: tracking tolerances apply after this
@@ -107,12 +110,43 @@ def read_quality(r: "Reader") -> Quality:
 
 
 def _worst(t: np.ndarray, excess: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    excess = np.where(np.isfinite(excess), excess, np.inf)      # a NaN is the worst value there is
     i = int(np.argmax(excess))
     return float(values[i]), float(t[i])
 
 
-def judge(df: "pd.DataFrame", quality: Quality, seam: "Seam | None" = None, b: float | None = None) -> dict:
+def settling_allowance(t: np.ndarray, start_error: float, rate: float) -> np.ndarray:
+    """How far an error may exceed its tolerance while the tracking law removes the start error.
+
+    docs/model.md §4.5: the law takes e_1 down at k_1 and e_3 at k_3, and moves e_2 only
+    through the e_3 transient, so a start error may decay no slower than ``|start_error| ·
+    exp(−min(k_1, k_3) t)``; a lasting lateral offset (the weak mode, §4.3) is not allowed for.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Time since the start [s].
+    start_error : float
+        The error in the first row (its unit).
+    rate : float
+        min(k_1, k_3) [1/s].
+
+    Returns
+    -------
+    numpy.ndarray
+        The allowance in the unit of ``start_error``, per row.
+    """
+    return abs(start_error) * np.exp(-rate * np.asarray(t, dtype=float))
+
+
+def judge(df: "pd.DataFrame", quality: Quality, context: ReportContext | None = None,
+          completed: bool = True) -> dict:
     """Measure every tolerance on a run's results.
+
+    The tracking tolerances apply from the start: before ``settle_s`` each may be exceeded by
+    the start error decaying at the law's slower gain (:func:`settling_allowance`), after it
+    not at all.  A run that stopped early, or that was to reach the seam end and did not,
+    fails; a run deliberately stopped before the seam end (``context.short``) is not judged.
 
     Parameters
     ----------
@@ -120,58 +154,86 @@ def judge(df: "pd.DataFrame", quality: Quality, seam: "Seam | None" = None, b: f
         The run (columns ``time`` [s] and ``<instance>.<variable>``, SI units).
     quality : Quality
         The tolerances.
-    seam : Seam, optional
-        For the wheels' clearance.
-    b : float, optional
-        Half track [m], for the wheels' clearance.
+    context : ReportContext, optional
+        The seam, side, half track, wheel-speed limit, stop time and gains
+        (:meth:`ReportContext.from_scenario`).
+    completed : bool
+        Whether the run reached its stop time.
 
     Returns
     -------
     dict
-        ``{"passed": bool, "expected": "pass"|"fail", "as_expected": bool, "failed": [names],
+        ``{"status": "PASS"|"FAIL"|"NOT JUDGED", "passed": bool, "judged": bool,
+        "expected": "pass"|"fail", "as_expected": bool or None (not judged), "failed": [names],
         "items": [{"name", "limit", "worst", "time_s", "unit", "ok"}, ...]}``; an item whose
         columns are missing is left out.
     """
+    ctx = context or ReportContext(quality=quality)
     t = df["time"].to_numpy()
-    late = t >= quality.settle_s
+    since = t - t[0]
+    early = t < quality.settle_s
+    rate = min(ctx.gains)
     items = []
 
-    def add(name: str, limit: Any, worst: float, when: float, unit: str, ok: bool) -> None:
-        items.append({"name": name, "limit": limit, "worst": worst, "time_s": when, "unit": unit, "ok": bool(ok)})
+    def add(name: str, limit: Any, worst: float, when: float, unit: str, ok: bool, **extra: Any) -> None:
+        items.append({"name": name, "limit": limit, "worst": worst, "time_s": when, "unit": unit, "ok": bool(ok),
+                      **extra})
 
-    def maximum(name: str, values: np.ndarray, limit: float, unit: str) -> None:
-        if late.any():
-            w, when = _worst(t[late], values[late], values[late])
-            add(name, limit, w, when, unit, w <= limit)
+    def tracking(name: str, values: np.ndarray, limit: float, unit: str) -> None:
+        allowed = limit + np.where(early, settling_allowance(since, values[0], rate), 0.0)
+        excess = values - allowed
+        w, when = _worst(t, excess, values)
+        i = int(np.argmin(np.abs(t - when)))
+        add(name, limit, w, when, unit, np.isfinite(values).all() and excess.max() <= 0,
+            allowed=float(allowed[i]))
 
     if {"sensor.x_R", "plant.x_E"} <= set(df.columns):
-        maximum("tracking_error_m", tracking_distance(df), quality.tracking_error_max_m, "m")
+        tracking("tracking_error_m", tracking_distance(df), quality.tracking_error_max_m, "m")
     if "sensor.e_2" in df:
-        maximum("lateral_error_m", np.abs(df["sensor.e_2"].to_numpy()), quality.lateral_error_max_m, "m")
+        tracking("lateral_error_m", np.abs(df["sensor.e_2"].to_numpy()), quality.lateral_error_max_m, "m")
     if "sensor.e_3" in df:
-        maximum("torch_angle_error_deg", np.degrees(np.abs(df["sensor.e_3"].to_numpy())),
-                quality.torch_angle_error_max_deg, "deg")
-    for j, band in ((1, quality.theta_1_limits_deg), (2, quality.theta_2_band_deg), (3, quality.theta_3_limits_deg)):
+        tracking("torch_angle_error_deg", np.degrees(np.abs(df["sensor.e_3"].to_numpy())),
+                 quality.torch_angle_error_max_deg, "deg")
+    limits = ctx.joint_limits_deg() if ctx.quality is quality else ReportContext(
+        quality=quality, plant_limits_deg=ctx.plant_limits_deg).joint_limits_deg()
+    for j in (1, 2, 3):
         col = f"plant.theta_{j}"
         if col in df:
             th = np.degrees(df[col].to_numpy())
-            lo, hi = band
+            lo, hi = limits[f"theta_{j}"]
             excess = np.maximum(lo - th, th - hi)
             w, when = _worst(t, excess, th)
-            add(f"theta_{j}_deg", list(band), w, when, "deg", excess.max() <= 0)
+            add(f"theta_{j}_deg", [lo, hi], w, when, "deg", np.isfinite(th).all() and excess.max() <= 0)
     if "plant.theta_2" in df:
         th2 = df["plant.theta_2"].to_numpy()
         flip = np.flatnonzero(np.sign(th2) != np.sign(th2[0]))
         add("elbow_branch", "theta_2 keeps its start sign", float(np.degrees(th2[flip[0]])) if flip.size else
             float(np.degrees(th2[0])), float(t[flip[0]]) if flip.size else float(t[0]), "deg", flip.size == 0)
-    if seam is not None and b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
-        clear = np.minimum(*(seam_clearance(p, seam) for p in wheel_contacts(df, b)))
+    wheels = [c for c in ("platform_controller.omega_rW", "platform_controller.omega_lW") if c in df]
+    if wheels and ctx.omega_W_max is not None:
+        w_abs = np.max(np.abs(np.column_stack([df[c].to_numpy() for c in wheels])), axis=1)
+        w, when = _worst(t, w_abs, w_abs)
+        add("wheel_speed_rad_s", ctx.omega_W_max, w, when, "rad/s", np.isfinite(w_abs).all() and w <= ctx.omega_W_max)
+    if ctx.seam is not None and ctx.b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
+        clear = np.minimum(*(seam_distance(p, ctx.seam, side=ctx.side)[0] for p in wheel_contacts(df, ctx.b)))
         w, when = _worst(t, -clear, clear)
         add("wheel_clearance_m", quality.wheel_clearance_min_m, w, when, "m", w >= quality.wheel_clearance_min_m)
+    add("run_completed", "reaches its stop time", float(t[-1]), float(t[-1]), "s", completed)
+    if ctx.seam is not None and "sensor.s_R" in df and not ctx.short:
+        s_end = float(df["sensor.s_R"].iloc[-1])
+        add("seam_end_reached", ctx.seam.length, s_end, float(t[-1]), "m",
+            s_end >= ctx.seam.length - SEAM_END_TOLERANCE)
     failed = [it["name"] for it in items if not it["ok"]]
-    passed = not failed
-    return {"passed": passed, "expected": quality.expect, "as_expected": passed == (quality.expect == "pass"),
-            "failed": failed, "items": items}
+    judged = bool(failed) or not ctx.short        # a defect in a short run is still a defect
+    passed = judged and not failed
+    status = "PASS" if passed else "FAIL" if judged else "NOT JUDGED"
+    out = {"status": status, "passed": passed, "judged": judged, "expected": quality.expect,
+           "as_expected": (passed == (quality.expect == "pass")) if judged else None,
+           "failed": failed, "items": items}
+    if not judged:
+        out["note"] = (f"the run stops at {ctx.stop_s:g} s, before the reference reaches the seam end at "
+                       f"{ctx.seam_end_s:g} s: too short to judge the weld")
+    return out
 
 
 def format_verdict(v: dict) -> str:
@@ -192,7 +254,11 @@ def format_verdict(v: dict) -> str:
         lim = it["limit"]
         lim_s = (f"{scale * lim:g} {unit}" if isinstance(lim, (int, float)) else
                  f"[{lim[0]:g}, {lim[1]:g}] {unit}" if isinstance(lim, list) else str(lim))
+        if it.get("allowed", lim) > lim:       # before settle_s: the start error's allowance
+            lim_s += f", {scale * it['allowed']:.3f} {unit} allowed then while the start error decays"
         return f"  {it['name']:24s} worst {scale * it['worst']:.3f} {unit} at {it['time_s']:.2f} s (limit {lim_s})"
+    if v.get("status") == "NOT JUDGED":
+        return f"verdict          NOT JUDGED ({v['note']})"
     if v["passed"]:
         line = "verdict          PASS"
         if v["expected"] == "fail":

@@ -32,10 +32,10 @@ __all__ = ["Scenario", "load", "from_data", "TOP_KEYS", "ROBOT_KEYS"]
 TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run", "quality",
             "events")
 """The top-level keys a scenario file may have."""
-ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r")
-"""The keys of the ``[robot]`` table (lengths [m])."""
+ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r", "omega_W_max")
+"""The keys of the ``[robot]`` table (lengths [m]; ``omega_W_max``: the wheels' speed limit [rad/s])."""
 _ROBOT_DEFAULTS = {"l_1": contract.L_1, "l_2": contract.L_2, "l_3": contract.L_3, "b": contract.B,
-                   "r": contract.R_WHEEL}
+                   "r": contract.R_WHEEL, "omega_W_max": contract.OMEGA_W_MAX}
 
 
 @dataclass
