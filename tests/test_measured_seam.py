@@ -76,6 +76,6 @@ def test_path_png_draws_the_measured_points(tmp_path, monkeypatch):
         labels.append(k.get("label"))
         return real(self, *a, **k)
     monkeypatch.setattr(matplotlib.axes.Axes, "plot", spy)
-    out = plots.path_figure(df, tmp_path / "path.png", "c", "t", s.seam, (0.25, 0.15, 0.07), 0.105, None,
-                            points=s.seam_fit["points_xy"])
+    from weldcosim.results import ReportContext
+    out = plots.path_figure(df, tmp_path / "path.png", "c", "t", ReportContext.from_scenario(s), None)
     assert out.stat().st_size > 5000 and "measured seam points" in labels

@@ -8,6 +8,7 @@ import pytest
 from weldcosim.contract import DEFAULT_CONNECTIONS, ROLES
 from weldcosim.laws.seam import PAPER_SEAM, Seam
 from weldcosim.master import Master, System
+from weldcosim.results import ReportContext
 from weldcosim.plots import make_figures
 
 ALL = ["path.png", "errors.png", "velocities.png", "platform_twist.png",
@@ -34,7 +35,7 @@ def assert_valid_png(path):
 
 def test_all_seven_figures_are_written_as_valid_pngs(df, tmp_path):
     out = tmp_path / "nested" / "figs"
-    paths = make_figures(df, out, seam=Seam(PAPER_SEAM), title="test run", arm_every=4.0)
+    paths = make_figures(df, out, ReportContext(seam=Seam(PAPER_SEAM), b=0.105), title="test run", arm_every=4.0)
     assert [p.name for p in paths] == ALL
     assert sorted(p.name for p in out.iterdir()) == sorted(ALL)
     for p in paths:

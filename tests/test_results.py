@@ -52,10 +52,10 @@ def test_summary_counts_both_wheels_on_the_platform_side():
     # the platform 0.2 m right of a straight seam along x, heading along it: both wheels clear
     t = np.linspace(0.0, 1.0, 11)
     df = pd.DataFrame({"time": t, "plant.x_P": 0.05 + 0.0 * t, "plant.y_P": -0.2 + 0.0 * t, "plant.phi_P": 0.0 * t})
-    s = results.summarize(df, SHORT, 0.105)
+    s = results.summarize(df, results.ReportContext(seam=SHORT, b=0.105))
     assert s["wheel_clearance_to_seam"]["right"]["min_m"] == pytest.approx(0.305)
     assert s["wheel_clearance_to_seam"]["left"]["min_m"] == pytest.approx(0.095)
     assert not s["wheel_crossed_seam"]
     df["plant.y_P"] = 0.2
-    assert results.summarize(df, SHORT, 0.105, side="left")["wheel_clearance_to_seam"]["right"]["min_m"] == \
-        pytest.approx(0.095)
+    assert results.summarize(df, results.ReportContext(seam=SHORT, b=0.105, side="left"))[
+        "wheel_clearance_to_seam"]["right"]["min_m"] == pytest.approx(0.095)

@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .laws import arm  # noqa: E402
-from .results import ReportContext, seam_distance, tracking_distance, wheel_contacts  # noqa: E402
+from .results import ReportContext, tracking_distance, wheel_clearances, wheel_contacts  # noqa: E402
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -246,7 +246,7 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
         ``path``, or None when not even the seam or torch path could be drawn.
     """
     have = lambda *names: all(n in df for n in names)      # noqa: E731
-    seam, l, b, side, points = context.seam, context.links, context.b or 0.0, context.side, context.points
+    seam, l, b, points = context.seam, context.links, context.b or 0.0, context.points
     fig, ax = plt.subplots(figsize=SIZE, layout="constrained")
     drawn = False
     if seam is not None:
@@ -275,8 +275,9 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
             right, left = wheel_contacts(df, b)
             ax.plot(*left.T, color="tab:green", ls="--", lw=1, label="left wheel")
             ax.plot(*right.T, color="tab:purple", ls=":", lw=1.3, label="right wheel")
-            if seam is not None:        # where a wheel is across the seam (docs/model.md §6.4)
-                across = np.concatenate([pts[seam_distance(pts, seam, side=side)[0] < 0.0] for pts in (right, left)])
+            wheels_c = wheel_clearances(df, context)
+            if wheels_c is not None:        # where a wheel is across the seam, on the platform's side (§6.4)
+                across = np.concatenate([pts[c < 0.0] for pts, c, _ in wheels_c.values()])
                 if len(across):
                     across = across[::max(1, len(across) // 150)]
                     ax.plot(*across.T, "x", color="tab:red", ms=4, mew=1.2, label="wheel across the seam")

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from .laws.seam import Seam
     from .verdict import Quality
 
-__all__ = ["ReportContext", "tracking_distance", "value_at", "wheel_contacts", "seam_distance", "seam_clearance", "crossings", "summarize",
+__all__ = ["ReportContext", "wheel_clearances", "tracking_distance", "value_at", "wheel_contacts", "seam_distance", "seam_clearance", "crossings", "summarize",
            "wheel_speed_jumps", "format_summary", "settled", "welding_rows", "column_units", "SAMPLE_TIMES",
            "SETTLED_AFTER", "SETTLED_BAND"]
 
@@ -276,6 +276,33 @@ def seam_clearance(points: np.ndarray, seam: Seam, spacing: float = 0.0005) -> n
     return seam_distance(points, seam, spacing)[0]
 
 
+def wheel_clearances(df: pd.DataFrame, context: ReportContext) -> dict | None:
+    """Each wheel's contact points and signed clearance to the seam, on the context's side.
+
+    The one place the summary, the verdict and the path figure measure the wheels.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run (needs ``plant.x_P``, ``plant.y_P``, ``plant.phi_P``).
+    context : ReportContext
+        Its seam, half track and side.
+
+    Returns
+    -------
+    dict or None
+        ``{"right": (points, clearance, s_near), "left": (...)}`` (shapes (n, 2), (n,), (n,); [m]);
+        None without a seam, a half track or the platform's pose.
+    """
+    if context.seam is None or context.b is None or not {"plant.x_P", "plant.y_P", "plant.phi_P"} <= set(df.columns):
+        return None
+    out = {}
+    for wheel, pts in zip(("right", "left"), wheel_contacts(df, context.b)):
+        c, s_near = seam_distance(pts, context.seam, side=context.side)
+        out[wheel] = (pts, c, s_near)
+    return out
+
+
 def crossings(t: np.ndarray, clearance: np.ndarray, s_near: np.ndarray,
               s_R: np.ndarray | None = None) -> list[dict]:
     """The intervals in which a wheel is across the seam (negative clearance).
@@ -380,11 +407,11 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
         out["wheel_speed_max_change_per_step_rad_s"] = wheel_speed_jumps(df, ctx.curvature_jumps)
         if ctx.omega_W_max is not None:
             out["wheel_speed_limit_rad_s"] = ctx.omega_W_max
-    if seam is not None and b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
+    wheels_c = wheel_clearances(df, ctx)
+    if wheels_c is not None:
         clear, cross = {}, []
         s_R = df["sensor.s_R"].to_numpy() if "sensor.s_R" in df else None
-        for wheel, pts in zip(("right", "left"), wheel_contacts(df, b)):
-            c, s_near = seam_distance(pts, seam, side=side)
+        for wheel, (_, c, s_near) in wheels_c.items():
             i = int(np.argmin(c))
             clear[wheel] = {"min_m": float(c[i]), "time_s": float(t[i])}
             cross += [{"wheel": wheel, **x} for x in crossings(t, c, s_near, s_R)]

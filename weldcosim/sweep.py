@@ -58,7 +58,7 @@ ENGINES = ("local", "dask")
 """Where the runs of a sweep execute."""
 
 _DONE = ("completed", "stopped", "error")      # a run in one of these states is not redone
-_TOP_KEYS = {"name", "description", "base", "set", "grid", "runs", "random", "compare"}
+_TOP_KEYS = {"name", "description", "base", "set", "grid", "runs", "random", "compare", "expect_stop"}
 
 
 @dataclass
@@ -99,6 +99,26 @@ class Sweep:
     path: Path
     runs: list[SweepRun] = field(default_factory=list)
     compare: dict | None = None
+    expect_stop: dict | None = None
+
+    def stop_expected(self, row: dict) -> bool:
+        """Whether a run that did not complete was declared to stop (``[expect_stop]``).
+
+        Parameters
+        ----------
+        row : dict
+            The run's row (its varied keys).
+
+        Returns
+        -------
+        bool
+            True when ``[expect_stop]`` says a run with this row's ``key`` above ``above`` may stop.
+        """
+        e = self.expect_stop
+        if e is None:
+            return False
+        v = row.get(e["key"])
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and v > e["above"]
 
 
 def _error(path: Path, key: str, expected: str, found: Any) -> Exception:
@@ -196,6 +216,16 @@ def load_sweep(path: str | Path) -> Sweep:
         if extra:
             raise _error(path, f"compare.{extra[0]}", "by or group", extra[0])
         sweep.compare = {"by": compare["by"], "group": group}
+    expect = data.get("expect_stop")
+    if expect is not None:
+        if not isinstance(expect, dict) or set(expect) != {"key", "above"}:
+            raise _error(path, "expect_stop", "a table with key (a key that varies) and above (a number)", expect)
+        if expect["key"] not in varying:
+            raise _error(path, "expect_stop.key", f"one of the keys that vary ({', '.join(varying) or 'none'})",
+                         expect["key"])
+        if not isinstance(expect["above"], (int, float)) or isinstance(expect["above"], bool):
+            raise _error(path, "expect_stop.above", "a number", expect["above"])
+        sweep.expect_stop = {"key": expect["key"], "above": float(expect["above"])}
     width = max(3, len(str(len(combos) - 1)))
     for i, combo in enumerate(combos):
         over = {**fixed, **combo}
@@ -633,7 +663,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 every run completed, 1 some did not, 130 interrupted.
+        0 every run completed (or stopped where ``[expect_stop]`` says it may), 1 some did not,
+        130 interrupted.
 
     Raises
     ------
@@ -653,16 +684,21 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return 130
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
-    bad = df[df["status"] != "completed"]
-    for _, r in bad.iterrows():
-        print(f"run {r['run']}: {r['status']}: {r['reason']}", file=sys.stderr)
+    not_done = df[df["status"] != "completed"]
+    expected = [sweep.stop_expected(r) and r["status"] == "stopped" for _, r in not_done.iterrows()]
+    bad = not_done[[not e for e in expected]]
+    for (_, r), e in zip(not_done.iterrows(), expected):
+        note = f" (expected: {sweep.expect_stop['key']} > {sweep.expect_stop['above']:g})" if e else ""
+        print(f"run {r['run']}: {r['status']}{note}: {r['reason']}", file=sys.stderr)
     if "stability_limit" in df:
         by = sweep.compare["by"]
         for key, g in df.groupby("reference_run", sort=False):
             limit = g["stability_limit"].iloc[0]
             print(f"runs {', '.join(map(str, g['run']))}: " + (f"every run completed up to {by} = {limit:g}"
                   if limit == limit else f"none completed at the smallest {by}"))
-    print(f"{len(df)} runs, {len(bad)} not completed: {out / 'sweep.csv'}")
+    print(f"{len(df)} runs, {len(not_done)} not completed"
+          + (f" ({len(not_done) - len(bad)} of them stopped as [expect_stop] declares)" if len(bad) < len(not_done)
+             else "") + f": {out / 'sweep.csv'}")
     return 0 if bad.empty else 1
 
 

@@ -15,8 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .results import SEAM_END_TOLERANCE, SETTLED_AFTER, ReportContext, seam_distance, tracking_distance, \
-    wheel_contacts
+from .results import SEAM_END_TOLERANCE, SETTLED_AFTER, ReportContext, tracking_distance, wheel_clearances
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -214,8 +213,9 @@ def judge(df: "pd.DataFrame", quality: Quality, context: ReportContext | None = 
         w_abs = np.max(np.abs(np.column_stack([df[c].to_numpy() for c in wheels])), axis=1)
         w, when = _worst(t, w_abs, w_abs)
         add("wheel_speed_rad_s", ctx.omega_W_max, w, when, "rad/s", np.isfinite(w_abs).all() and w <= ctx.omega_W_max)
-    if ctx.seam is not None and ctx.b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
-        clear = np.minimum(*(seam_distance(p, ctx.seam, side=ctx.side)[0] for p in wheel_contacts(df, ctx.b)))
+    wheels_c = wheel_clearances(df, ctx)
+    if wheels_c is not None:
+        clear = np.minimum(wheels_c["right"][1], wheels_c["left"][1])
         w, when = _worst(t, -clear, clear)
         add("wheel_clearance_m", quality.wheel_clearance_min_m, w, when, "m", w >= quality.wheel_clearance_min_m)
     add("run_completed", "reaches its stop time", float(t[-1]), float(t[-1]), "s", completed)

@@ -32,6 +32,8 @@ __all__ = ["Scenario", "load", "from_data", "TOP_KEYS", "ROBOT_KEYS"]
 TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run", "quality",
             "events")
 """The top-level keys a scenario file may have."""
+WELD_SPEED_MAX = 0.05              # m/s: 3 m/min, beyond mechanised arc welding; more is a units typo
+"""The fastest welding speed a scenario may set [m/s] (``weld.speed``)."""
 ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r", "omega_W_max")
 """The keys of the ``[robot]`` table (lengths [m]; ``omega_W_max``: the wheels' speed limit [rad/s])."""
 _ROBOT_DEFAULTS = {"l_1": contract.L_1, "l_2": contract.L_2, "l_3": contract.L_3, "b": contract.B,
@@ -317,8 +319,13 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
     seam, fit = read_seam(top.sub("seam", required=True))
 
     weld = top.sub_or_empty("weld")
+    _check_seam_length(top, seam)
     weld.check_keys(["speed", "s0"])
     v_weld = weld.number("speed", contract.V_WELD, positive=True)
+    if v_weld > WELD_SPEED_MAX:
+        raise weld.err("speed", f"expected a welding speed in m/s, at most {WELD_SPEED_MAX:g} m/s "
+                                f"({1e3 * WELD_SPEED_MAX:g} mm/s), found {v_weld:g} m/s: is it in mm/s? "
+                                f"{v_weld:g} mm/s is {v_weld / 1e3:g} m/s")
     s_0 = weld.number("s0", 0.0, nonneg=True)
     if s_0 >= seam.length:
         raise weld.err("s0", f"expected an arc length before the seam end ({seam.length:.4f} m), found {s_0}")
@@ -357,6 +364,27 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
     check_parameters(sc)
     check_start_in_range(sc)
     return sc
+
+
+def _check_seam_length(top: Reader, seam: Seam) -> None:
+    """Refuse a seam whose length is a units typo (mm given as m, or m read as mm), naming the key."""
+    from .seams import MAX_SEAM_LENGTH, MIN_SEAM_LENGTH
+    if MIN_SEAM_LENGTH <= seam.length <= MAX_SEAM_LENGTH:
+        return
+    table = top.table.get("seam", {})
+    segs = table.get("segments") if isinstance(table, dict) else None
+    key = "seam"
+    if isinstance(segs, list) and segs and seam.length > MAX_SEAM_LENGTH:
+        lengths = [abs(float(g.get("length", 0.0))) if isinstance(g, dict) and isinstance(g.get("length"), (int, float))
+                   else 0.0 for g in segs]
+        key = f"seam.segments[{int(max(range(len(lengths)), key=lengths.__getitem__))}].length"
+    if seam.length > MAX_SEAM_LENGTH:
+        msg = (f"the seam is {seam.length:g} m long, more than {MAX_SEAM_LENGTH:g} m: lengths are in metres "
+               f"(is it in mm? {seam.length:g} mm is {seam.length / 1e3:g} m)")
+    else:
+        msg = (f"the seam is {1e3 * seam.length:.3g} mm long, shorter than {1e3 * MIN_SEAM_LENGTH:g} mm: lengths "
+               f"are in metres (a measured file in metres declared unit = \"mm\"?)")
+    raise ScenarioError(f"{top.label}: {key}: {msg}")
 
 
 def _components(top: Reader) -> dict:

@@ -13,6 +13,10 @@ __all__ = ["read_seam", "measured_seam", "placed", "MAX_FIT_DEVIATION", "MAX_KIN
 
 UNITS = {"m": 1.0, "mm": 1e-3}
 """Length units a measured CSV may be in -> metres per unit."""
+MIN_SEAM_LENGTH = 0.005            # m: shorter is a units typo (mm read as m), not a weld
+"""The shortest seam a scenario may have [m]."""
+MAX_SEAM_LENGTH = 20.0             # m: longer is a units typo (mm given as m) for this platform
+"""The longest seam a scenario may have [m]."""
 JOIN_TOLERANCE = (0.0005, math.radians(1.0))
 """Largest gap [m] and heading step [rad] between pieces joined with ``join = "check"``."""
 
@@ -155,6 +159,11 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
     if len(pts) and np.abs(pts).max() > 50.0:
         raise ScenarioError(f"{where}: coordinates up to {np.abs(pts).max():g} m: expected metres "
                             f"(is the file in mm? declare unit = \"mm\")")
+    if unit == "mm" and len(pts) and np.ptp(pts, axis=0).max() < MIN_SEAM_LENGTH:
+        msg = (f"unit = \"mm\", but the points span only {1e3 * np.ptp(pts, axis=0).max():.3g} mm "
+               f"({where}): expected a seam of at least {1e3 * MIN_SEAM_LENGTH:g} mm (is the file in metres? "
+               f"declare unit = \"m\")")
+        raise reader.err("unit", msg) if reader is not None else ScenarioError(msg)
     if len(pts) < 6:
         raise ScenarioError(f"{where}: expected at least 6 points, found {len(pts)}")
     d = np.hypot(*np.diff(pts, axis=0).T)
