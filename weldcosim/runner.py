@@ -109,7 +109,7 @@ class ScenarioResult:
             (printed as such, no defective weld).
         """
         v = self.summary.get("verdict")
-        return 3 if v is not None and not v["passed"] and v["expected"] == "pass" else 0
+        return 3 if v is not None and v.get("judged", True) and not v["passed"] and v["expected"] == "pass" else 0
 
     @property
     def data(self) -> pd.DataFrame | None:

@@ -1,0 +1,180 @@
+"""Bad inputs and faults of the verdict and the summary (issue 17, items 5-10, 14, 15), in the
+table of tests/test_bad_inputs.py: the input, the exit status, one message naming the file, key
+or variable, no traceback, what is kept on disk, and here also what summary.json says of the weld."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from test_bad_inputs import BASE, LINE, _csv, edit, measured, plus
+from test_bad_inputs import test_bad_input_or_fault as run_case     # the shared harness (not collected here)
+
+from weldcosim.cli import main
+
+# id, files, extra arguments, exit status, message (regex), what is kept, what summary.json -> verdict says
+CASES = [
+    # --- 5: tolerances apply from the start, with the start error's settling allowance
+    ("a 50 mm seam with the torch 10 mm off", {"s.toml": BASE.replace("length = 0.2", "length = 0.05").replace(
+        "[start.on_seam]", "[start.on_seam]\noffset = [0.0, 0.01]")},
+     [], 3, r"verdict +FAIL.*lateral_error_m +worst 9\.9\d\d mm .*allowed then while the start error decays", "both",
+     {"status": "FAIL", "passed": False}),
+    # --- 6: an incomplete weld is never a PASS
+    ("a --stop before the seam end is not judged", BASE, ["--stop", "3"], 0,
+     r"seam end reached NO.*verdict +NOT JUDGED \(the run stops at 3 s, before the reference reaches the seam end "
+     r"at 26\.6667 s", "both", {"status": "NOT JUDGED", "passed": False, "judged": False}),
+    ("the seam lost mid-run", plus("[[events]]\nat = 1.0\ninput = 'sensor.y_E'\naction = 'bias'\nvalue = 0.06\n"),
+     ["--stop", "27"], 1, r"error: the run stopped early: sensor failed at t = 1\.01 s .*seam lost", "both",
+     {"status": "FAIL", "passed": False, "failed": ["run_completed"]}),
+    ("the watchdog stops an oscillating coupling", BASE, ["--scheme", "jacobi", "--step", "0.05"], 1,
+     r"stopped early: .*oscillat", "both", {"status": "FAIL", "passed": False}),
+    # --- 8: plausibility
+    ("weld.speed 7.5 (mm/s given as m/s)", plus("[weld]\nspeed = 7.5\n"), [], 2,
+     r"weld\.speed: expected a welding speed in m/s, at most 0\.05 m/s.*is it in mm/s\? 7\.5 mm/s is 0\.0075 m/s",
+     None, None),
+    ("a CSV in metres declared mm", measured(_csv(LINE), '\nunit = "mm"'), [], 2,
+     r"seam\.unit: unit = \"mm\", but the points span only 0\.2 mm .*p\.csv.*is the file in metres", None, None),
+    ("a 40 mm seam given in mm", edit("length = 0.2", "length = 40"), [], 2,
+     r"seam\.segments\[0\]\.length: the seam is 40 m long, more than 20 m.*40 mm is 0\.04 m", None, None),
+    ("a 0.2 mm seam", edit("length = 0.2", "length = 0.0002"), [], 2,
+     r"s\.toml: seam: the seam is 0\.2 mm long, shorter than 5 mm", None, None),
+    ("wheels beyond the platform's limit", plus("[robot]\nomega_W_max = 0.5\n"), [], 3,
+     r"wheel speeds .*limit 0\.5 rad/s.*wheel_speed_rad_s +worst 3\.\d+ rad/s at .* \(limit 0\.5 rad/s\)", "both",
+     {"status": "FAIL", "failed": ["wheel_speed_rad_s"]}),
+    ("robot.omega_W_max negative", plus("[robot]\nomega_W_max = -1\n"), [], 2, r"robot\.omega_W_max: expected a number > 0",
+     None, None),
+    # --- 10: the printed summary says what it measured
+    ("--stop 10: no late maximum from one sample", BASE, ["--stop", "10"], 0,
+     r"\A(?!.*after 10 s max)(?!.*settled).*verdict +NOT JUDGED", "both", {"status": "NOT JUDGED"}),
+    ("joint limits printed as the verdict checks them", BASE, ["--stop", "1"], 0,
+     r"theta_1: [-\d.]+ \.\. [-\d.]+ \(limits -170 \.\. 170\)  theta_2: .*\(limits 30 \.\. 150\)", "both", None),
+]
+
+SLOW = {"a 50 mm seam with the torch 10 mm off", "wheels beyond the platform's limit",
+        "the watchdog stops an oscillating coupling", "the seam lost mid-run"}       # runs with figures
+PARAMS = [pytest.param(*c, id=c[0], marks=[pytest.mark.slow] if c[0] in SLOW else []) for c in CASES]
+
+
+@pytest.mark.parametrize("name, files, args, code, message, kept, verdict", PARAMS)
+def test_verdict_bad_input_or_fault(tmp_path, capsys, fmu_dir, name, files, args, code, message, kept, verdict):
+    run_case(tmp_path, capsys, fmu_dir, name, files, args, code, message, kept)
+    if verdict is not None:
+        summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+        v = summary["verdict"]
+        for key, value in verdict.items():
+            if key == "failed":
+                assert set(value) <= set(v["failed"]), v["failed"]
+            else:
+                assert v[key] == value, (key, v[key])
+        if not summary["completed"]:
+            assert not v["passed"] and "run_completed" in v["failed"]
+
+
+def test_the_table_counts_its_cases_and_docs_list_the_messages():
+    assert len(CASES) == 12
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "errors.md").read_text()
+    for phrase in ("NOT JUDGED", "run_completed", "seam_end_reached", "wheel_speed_rad_s", "weld.speed",
+                   "is the file in metres", "more than 20 m", "is not finite", "expect_stop",
+                   "allowed then while the start error decays"):
+        assert phrase in doc, phrase
+
+
+# --- 7: a NaN or an infinity in an output stops the run, naming the FMU and the variable ----------------
+NAN_SENSOR = '''
+        self.x_R, self.y_R, self.phi_R = self.x0 + self.s_R * c, self.y0 + self.s_R * s, self.phi0
+        if self.time > 1.0 - 1e-9:
+            self.phi_R = float("nan")      # an output nothing reads: recorded, never refused by a consumer
+'''
+
+
+@pytest.fixture(scope="module")
+def nan_sensor(tmp_path_factory):
+    from weldcosim.kit import build_component
+    here = Path(__file__).resolve().parent / "replacements"
+    text = (here / "plain_sensor.py").read_text()
+    old = "        self.x_R, self.y_R, self.phi_R = self.x0 + self.s_R * c, self.y0 + self.s_R * s, self.phi0\n"
+    assert old in text
+    src = tmp_path_factory.mktemp("nan_src") / "nan_sensor.py"
+    src.write_text(text.replace(old, NAN_SENSOR.lstrip("\n")).replace("class PlainSensor", "class NanSensor"))
+    return build_component(src, tmp_path_factory.mktemp("nan_fmu"))[0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", [[], ["--fmi-c"]], ids=["in-process", "C interface"])
+def test_a_nan_output_stops_the_run_naming_the_fmu_and_the_variable(nan_sensor, tmp_path, capsys, fmu_dir, path):
+    out = tmp_path / "o"
+    rc = main(["run", "--fmu", f"sensor={nan_sensor}", "--stop", "3", "--out", str(out), "--fmu-dir", str(fmu_dir),
+               *path])
+    cap = capsys.readouterr()
+    assert rc == 1 and "Traceback" not in cap.err + cap.out
+    errors = [ln for ln in cap.err.splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1 and "sensor failed at t = 1.01 s (output phi_R = nan is not finite)" in errors[0], cap.err
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["completed"] and summary["stopped"]["instance"] == "sensor"
+    assert not summary["verdict"]["passed"]
+    df = pd.read_csv(out / "results.csv")
+    assert len(df) > 50 and df["sensor.phi_R"].notna().all()       # kept up to the step before, no NaN recorded
+
+
+def test_the_output_block_check_names_the_first_non_finite_output():
+    import ctypes
+
+    import numpy as np
+
+    from weldcosim.running import NonFiniteOutput, OutputBlock, RunningFMU
+
+    class Unit(RunningFMU):
+        def __init__(self, name, names):         # the buffers only, no FMU
+            self.name, self.real_out, self.out_n = name, names, len(names)
+            self.out_vals = (ctypes.c_double * self.out_n)()
+            self.out_np = np.ctypeslib.as_array(self.out_vals)
+
+    a, b = Unit("plant", ["x_E", "y_E"]), Unit("sensor", ["e_1", "e_2", "e_3"])
+    block = OutputBlock([a, b])
+    block.check()
+    b.out_vals[2] = float("inf")               # written as fmi2GetReal writes: into the unit's buffer
+    assert b.out_np[2] == np.inf and block.values[4] == np.inf
+    with pytest.raises(NonFiniteOutput, match=r"output e_3 = inf is not finite") as exc:
+        block.check()
+    assert exc.value.unit is b and exc.value.variable == "e_3"
+
+
+# --- 10: the sweep declares the runs that are expected to stop -----------------------------------------
+def test_the_step_study_declares_its_stability_limit_runs(tmp_path):
+    from weldcosim.scenario import ScenarioError
+    from weldcosim.scenario import SCENARIO_DIR
+    from weldcosim.sweep import load_sweep
+    sweep = load_sweep(SCENARIO_DIR / "sweeps" / "step_study.toml")
+    assert sweep.expect_stop == {"key": "run.step", "above": 0.25}
+    assert sweep.stop_expected({"run.step": 0.3}) and not sweep.stop_expected({"run.step": 0.25})
+    p = tmp_path / "sw.toml"
+    p.write_text('base = "x.toml"\n[grid]\n"run.step" = [0.01, 0.1]\n[expect_stop]\nkey = "run.stop"\nabove = 1\n')
+    with pytest.raises(ScenarioError, match=r"sw\.toml: expect_stop\.key: expected one of the keys that vary "
+                                            r"\(run\.step\), found 'run\.stop'"):
+        load_sweep(p)
+
+
+def test_a_sweep_with_expected_stops_exits_0_and_says_so(tmp_path, capsys, fmu_dir):
+    from weldcosim.scenario import SCENARIO_DIR
+    sw = tmp_path / "sw.toml"
+    sw.write_text(f'base = "{SCENARIO_DIR / "paper_case2.toml"}"\nset = {{ "run.stop" = 4.0 }}\n'
+                  '[grid]\n"run.step" = [0.01, 0.5]\n[expect_stop]\nkey = "run.step"\nabove = 0.25\n')
+    rc = main(["sweep", str(sw), "--out", str(tmp_path / "o"), "--workers", "1", "--fmu-dir", str(fmu_dir)])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    assert "run 001: stopped (expected: run.step > 0.25): sensor failed" in cap.err
+    assert "2 runs, 1 not completed (1 of them stopped as [expect_stop] declares)" in cap.out
+
+
+# --- 15: an FMU that stops on its own is not silent in another host --------------------------------------
+@pytest.mark.slow
+def test_fmpy_simulate_shows_why_an_fmu_stops(fmu_dir, tmp_path):
+    # the sensor alone: its torch input held at 0 is far from the seam, so it refuses the first step
+    r = subprocess.run([sys.executable, "-m", "fmpy.command_line", "simulate", str(fmu_dir / "Sensor.fmu"),
+                        "--stop-time", "1", "--output-file", str(tmp_path / "x.csv")],
+                       capture_output=True, text=True, timeout=300)
+    text = r.stdout + r.stderr
+    assert r.returncode != 0 or "seam lost" in text, text
+    assert "seam lost" in text, text
