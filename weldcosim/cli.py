@@ -9,10 +9,11 @@
 
 Where the FMUs go by default: :func:`weldcosim.paths.default_fmu_dir`.
 
-Exit status: 0 done and within the scenario's tolerances, 1 the run stopped
-early (a failure, Ctrl-C, SIGTERM; results until then are written) or a file
-could not be written, 2 a wrong scenario, option or FMU, 3 done but out of
-tolerance (the weld verdict failed).
+Exit status: 0 done and within the scenario's tolerances (or stopped on purpose
+before the seam end: not judged), 1 the run stopped early (a failure, Ctrl-C,
+SIGTERM; results until then are written) or a file could not be written, 2 a
+wrong scenario, option or FMU, 3 done but out of tolerance (the weld verdict
+failed).
 """
 from __future__ import annotations
 
@@ -35,9 +36,10 @@ from .schemes import SCHEMES
 
 __all__ = ["main", "entry", "parse_set", "parse_fmu", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG"]
 
-EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances; 1 the run stopped early "
-          "(a failure, Ctrl-C, SIGTERM; results until then are written, marked completed: false) or a file "
-          "could not be written; 2 a wrong scenario file, option or FMU; 3 done but out of tolerance "
+EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances (verdict PASS), or stopped on "
+          "purpose before the seam end (--stop, run.stop: verdict NOT JUDGED, no pass); 1 the run stopped early "
+          "(a failure, a NaN output, Ctrl-C, SIGTERM; results until then are written, marked completed: false) "
+          "or a file could not be written; 2 a wrong scenario file, option or FMU; 3 done but out of tolerance "
           "(the weld verdict failed).")
 """The exit statuses, as ``--help`` prints them."""
 
