@@ -85,20 +85,22 @@ def test_the_table_counts_its_cases_and_docs_list_the_messages():
 NAN_SENSOR = '''
         self.x_R, self.y_R, self.phi_R = self.x0 + self.s_R * c, self.y0 + self.s_R * s, self.phi0
         if self.time > 1.0 - 1e-9:
-            self.phi_R = float("nan")      # an output nothing reads: recorded, never refused by a consumer
+            self.phi_R = float("nan")      # and with it e_3: a consumer that does not check would take it
 '''
 
 
 @pytest.fixture(scope="module")
 def nan_sensor(tmp_path_factory):
-    from weldcosim.kit import build_component
+    from pythonfmu import FmuBuilder
     here = Path(__file__).resolve().parent / "replacements"
     text = (here / "plain_sensor.py").read_text()
     old = "        self.x_R, self.y_R, self.phi_R = self.x0 + self.s_R * c, self.y0 + self.s_R * s, self.phi0\n"
     assert old in text
     src = tmp_path_factory.mktemp("nan_src") / "nan_sensor.py"
     src.write_text(text.replace(old, NAN_SENSOR.lstrip("\n")).replace("class PlainSensor", "class NanSensor"))
-    return build_component(src, tmp_path_factory.mktemp("nan_fmu"))[0]
+    dest = tmp_path_factory.mktemp("nan_fmu")
+    FmuBuilder.build_FMU(src, dest=dest)       # plain pythonfmu, as a replacement of someone else's
+    return dest / "NanSensor.fmu"
 
 
 @pytest.mark.slow
@@ -110,12 +112,12 @@ def test_a_nan_output_stops_the_run_naming_the_fmu_and_the_variable(nan_sensor, 
     cap = capsys.readouterr()
     assert rc == 1 and "Traceback" not in cap.err + cap.out
     errors = [ln for ln in cap.err.splitlines() if ln.startswith("error:")]
-    assert len(errors) == 1 and "sensor failed at t = 1.01 s (output phi_R = nan is not finite)" in errors[0], cap.err
+    assert len(errors) == 1 and "sensor failed at t = 1 s (output e_3 = nan is not finite)" in errors[0], cap.err
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["completed"] and summary["stopped"]["instance"] == "sensor"
     assert not summary["verdict"]["passed"]
     df = pd.read_csv(out / "results.csv")
-    assert len(df) > 50 and df["sensor.phi_R"].notna().all()       # kept up to the step before, no NaN recorded
+    assert len(df) > 50 and df["sensor.phi_R"].notna().all() and df["sensor.e_3"].notna().all()  # no NaN kept
 
 
 def test_the_output_block_check_names_the_first_non_finite_output():

@@ -30,7 +30,7 @@ import pandas as pd
 
 from .observers import Observer, Recorder, interval_steps
 from .inprocess import InProcessFMU, hostable
-from .running import FMI_STATUS, OutputBlock, RunningFMU, UnitCallError
+from .running import FMI_STATUS, NonFiniteOutput, OutputBlock, RunningFMU, UnitCallError
 from .schemes import SCHEMES, GaussSeidel, Jacobi, Scheme, scheme as make_scheme
 from .system import Connection, Instance, MasterError, System, split_ref, unit_of
 
@@ -366,6 +366,7 @@ class Execution:
             status, instance = "stopped", self._current
             reason = self._failure(UnitCallError(unit, str(exc), exc.status)) if unit else str(exc)
         except UnitCallError as exc:
+            exc = self._non_finite_origin(exc)
             status, instance = "stopped", exc.unit.name
             reason = self._failure(exc)
         except KeyboardInterrupt as exc:      # Ctrl-C, or a signal turned into a stop between steps
@@ -477,6 +478,17 @@ class Execution:
             fn()
         except FMICallException as exc:
             raise UnitCallError(unit, name, exc.status) from None
+
+    def _non_finite_origin(self, exc: UnitCallError) -> UnitCallError:
+        """A NaN an FMU output in this step, which a later FMU refused as its input: name the origin."""
+        block = getattr(self, "outputs_block", None)
+        if block is None or isinstance(exc, NonFiniteOutput):
+            return exc
+        try:
+            block.check()
+        except NonFiniteOutput as origin:
+            return origin
+        return exc
 
     def _failure(self, exc: UnitCallError) -> str:
         unit = exc.unit
