@@ -5,7 +5,7 @@ Beyond the static contract check that ``validate`` and ``run`` apply
 live instance shows:
 
 * **dependencies measured** by perturbing each input and watching the
-  outputs: an output that changes with an input it does not declare would
+  outputs, before the first step and again after steps: an output that changes with an input it does not declare would
   read a one-step-old value in the loop (an error);
 * **module collisions**: the Python module a pythonfmu FMU loads must not be
   one that the other FMUs or the host already hold (the second FMU would
@@ -192,22 +192,27 @@ def _live_checks(report, inst, role):
         else:
             report.add("ok", "initialization", "outputs in initialization mode equal those after it")
         measured = measured_dependencies(live, point)
+        _state_replay(report, live)      # steps the instance: a dependency may appear only once it runs
+        after_steps = measured_dependencies(live, point)
+        later = {o: after_steps[o] - measured[o] for o in measured}
+        measured = {o: measured[o] | after_steps[o] for o in measured}
         declared = inst.feedthrough
         for v in spec.by_causality("output"):
             if v.type != "Real" or v.name not in measured:
                 continue
             hidden = sorted(measured[v.name] - declared.get(v.name, set()))
             if hidden:
+                when = " after steps" if set(hidden) <= later[v.name] else ""
                 report.add("error", "dependencies", f"output {v.name} changes when input(s) {', '.join(hidden)} "
-                                                    f"change, but does not declare it (ModelStructure/Outputs): "
-                                                    f"in the loop it would read values one step old")
+                                                    f"change{when}, but does not declare it (ModelStructure/"
+                                                    f"Outputs): in the loop it would read values one step old")
             unseen = sorted(set(v.depends) - measured[v.name])
             if unseen:
                 report.add("warning", "dependencies", f"output {v.name}: no change measured with {', '.join(unseen)} "
                                                       f"at the operating point (the contract has the dependency)")
         if not any(f.check == "dependencies" and f.level == "error" for f in report.findings):
-            report.add("ok", "dependencies", "every dependency measured by perturbing the inputs is declared")
-        _state_replay(report, live)
+            report.add("ok", "dependencies", "every dependency measured by perturbing the inputs (before the "
+                                             "first step and after steps) is declared")
     finally:
         live.close()
 
@@ -245,13 +250,26 @@ def _module_checks(report, path, role, fmu_dir):
     if module is None:
         report.add("ok", "modules", "not a pythonfmu FMU: no Python module to collide")
         return
-    others = {r: built_module(fmu_path(r, fmu_dir)) for r in contract.ROLES if r != role}
-    clash = [r for r, m in others.items() if m == module]
+    # every built-in, the role's own included: an edited copy under the built-in's module name would run
+    # whichever code loaded first; the same name with the same content is the built-in itself
+    own = _fmu_source(path, module)
+    clash, same = [], []
+    for r in contract.ROLES:
+        p = fmu_path(r, fmu_dir)
+        if built_module(p) == module:
+            (same if _fmu_source(p, module) == own and r == role else clash).append((r, _fmu_source(p, module)))
     held = sys.modules.get(module)
     if clash:
-        report.add("error", "modules", f"its Python module '{module}' is also the one of the built-in "
-                                       f"{', '.join(clash)} FMU: in one process the second FMU silently runs the "
-                                       f"first one's code (build it with 'weldcosim build-component')")
+        names = ", ".join(r for r, _ in clash)
+        digests = ", ".join(_digest(src) for _, src in clash)
+        report.add("error", "modules", f"its Python module '{module}' is also the one of the built-in {names} FMU, "
+                                       f"with other code (module source sha256 {_digest(own)}, the built-in's "
+                                       f"{digests}): in one process the second FMU silently runs the first one's "
+                                       f"code (build it with 'weldcosim build-component', which names the module "
+                                       f"after its content)")
+    elif same:
+        report.add("warning", "modules", f"its Python module '{module}' is the built-in {role}'s, with the same "
+                                         f"code (sha256 {_digest(own)}): it is the built-in FMU")
     elif held is not None and _held_source(held) is None:      # an earlier FMU's extraction, since removed
         report.add("warning", "modules", f"its Python module '{module}' is already loaded in this process from "
                                          f"{getattr(held, '__file__', '(built in)')}, which is gone: its code "
@@ -262,6 +280,11 @@ def _module_checks(report, path, role, fmu_dir):
                                        f"silently run that code (build it with 'weldcosim build-component')")
     else:
         report.add("ok", "modules", f"its Python module '{module}' collides with no other FMU's")
+
+
+def _digest(source):
+    import hashlib
+    return "unreadable" if source is None else hashlib.sha256(source).hexdigest()[:12]
 
 
 def _held_source(module):

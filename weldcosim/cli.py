@@ -50,12 +50,13 @@ def parse_set(text: str) -> tuple[str, object]:
     Parameters
     ----------
     text : str
-        ``"run.step=0.001"``, ``"components.platform_controller.parameters.mode=singularity_avoidance"``.
+        ``"run.step=0.001"``, ``"components.platform_controller.parameters.mode=singularity_avoidance"``;
+        ``"KEY="`` removes the key.
 
     Returns
     -------
     (key, value) : tuple of (str, object)
-        The dotted key and the value (a string when VALUE is not TOML).
+        The dotted key and the value (a string when VALUE is not TOML; None: remove the key).
 
     Raises
     ------
@@ -65,7 +66,9 @@ def parse_set(text: str) -> tuple[str, object]:
     key, eq, value = text.partition("=")
     key = key.strip()
     if not eq or not key:
-        raise sc.ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. run.step=0.001")
+        raise sc.ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. run.step=0.001 (KEY= removes the key)")
+    if not value.strip():          # KEY=: remove the key (its default applies, or a replacement lacks it)
+        return key, None
     try:
         return key, tomllib.loads(f"v = {value.strip()}")["v"]
     except tomllib.TOMLDecodeError:
@@ -317,7 +320,7 @@ def parser() -> argparse.ArgumentParser:
                                                            "welding speed)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of the scenario, e.g. --set components.platform_controller.parameters."
-                        "k_phi=0.4 (VALUE is read as a TOML value; repeatable)")
+                        "k_phi=0.4 (VALUE is read as a TOML value; KEY= removes the key; repeatable)")
     r.add_argument("--fmu", action="append", metavar="ROLE=PATH",
                    help="play ROLE with the FMU at PATH (components.<role>.fmu; checked against the role's "
                         "contract; repeatable). With --fmu or --set the default output directory gets a suffix")

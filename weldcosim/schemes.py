@@ -259,6 +259,7 @@ class Jacobi(Scheme):
             if u.in_n:
                 u.push()
             u.pull()
+        worst = None
         for sweep in range(MAX_INIT_SWEEPS):
             new = [[src.out_vals[i] for src, i, _ in u.in_src] for u in units]
             change = 0.0
@@ -266,7 +267,9 @@ class Jacobi(Scheme):
                 for j, x in enumerate(vals):
                     old = u.in_vals[j]
                     if x != old:      # relative, absolute below 1 (a value decaying to 0 settles)
-                        change = max(change, abs(x - old) / max(abs(x), abs(old), 1.0))
+                        rel = abs(x - old) / max(abs(x), abs(old), 1.0)
+                        if not rel <= change:         # the input that moves most (or goes non-finite)
+                            change, worst = rel, (u, j)
                     u.in_vals[j] = x
             for u in units:
                 if u.in_n:
@@ -279,9 +282,21 @@ class Jacobi(Scheme):
             # still moving after every sweep: accept round-off (a contracting loop), refuse the rest
             if change > 1e-15:
                 raise MasterError(f"Jacobi initialization: the inputs still change by {change:.2g} (relative) "
-                                  f"after {MAX_INIT_SWEEPS} sweeps; the initialization has no fixed point")
+                                  f"after {MAX_INIT_SWEEPS} sweeps, most {_loop_input(worst)}; the initialization "
+                                  f"has no fixed point (an output whose InitialUnknowns list an input the "
+                                  f"contract leaves out closes a loop: docs/interfaces.md)")
         if not math.isfinite(change):
-            raise MasterError("Jacobi initialization: an input became non-finite while iterating to consistency")
+            raise MasterError(f"Jacobi initialization: {_loop_input(worst)} became non-finite while iterating "
+                              f"to consistency")
+
+
+def _loop_input(worst: tuple | None) -> str:
+    """'input <unit>.<var> (from <src>.<var>)' for the most moving input of the initialization."""
+    if worst is None:
+        return "an input"
+    u, j = worst
+    c = u.in_conns[j]
+    return f"input {c.dst}.{c.dst_var} (from {c.src}.{c.src_var})"
 
 
 SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (GaussSeidel, Jacobi)}

@@ -283,6 +283,11 @@ def build_system(sc: "Scenario", fmu_dir: str | Path | None = None) -> System:
                 check_contract(inst, role, sc.path)
                 declared = {n for n, v in inst.variables.items() if v.causality == "parameter"}
             for k, v in role_parameters(sc, role, declared).items():
+                if declared is not None and k not in declared and k in comp.parameters:
+                    raise ScenarioError(
+                        f"{sc.label}: components.{role}.parameters.{k}: {path.name} has no parameter '{k}', "
+                        f"which the scenario sets; remove the key from the scenario, or for one run with "
+                        f"--set components.{role}.parameters.{k}= (an empty value removes a key)")
                 inst.set_parameter(k, v)
         except MasterError as exc:
             raise ScenarioError(f"{sc.label}: components.{role}: {exc}") from None
