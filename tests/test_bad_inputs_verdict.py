@@ -180,3 +180,64 @@ def test_fmpy_simulate_shows_why_an_fmu_stops(fmu_dir, tmp_path):
     text = r.stdout + r.stderr
     assert r.returncode != 0 or "seam lost" in text, text
     assert "seam lost" in text, text
+
+
+# --- 14: check-fmu finds the real mistakes --------------------------------------------------------------
+def test_check_fmu_finds_an_edited_copy_under_the_builtin_module_name(tmp_path, fmu_dir):
+    import zipfile
+
+    from weldcosim.build import built_module
+    from weldcosim.checkfmu import check_fmu
+    src = fmu_dir / "PlatformController.fmu"
+    module = built_module(src)
+    dest = tmp_path / "Edited.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == f"resources/{module}.py":
+                data += b"\n# edited: 10 % faster platform commands would go here\n"
+            zout.writestr(item.filename, data)
+    report = check_fmu("platform_controller", dest, fmu_dir, closed_loop_s=0)
+    errors = [f.message for f in report.findings if f.level == "error"]
+    assert any(f"its Python module '{module}' is also the one of the built-in platform_controller FMU, with other "
+               f"code (module source sha256" in e for e in errors), errors
+    same = check_fmu("platform_controller", src, fmu_dir, closed_loop_s=0)       # the built-in itself
+    assert same.ok and any("with the same code" in f.message for f in same.findings)
+
+
+def test_check_fmu_takes_a_scenario_and_explains_a_refused_step(tmp_path, fmu_dir):
+    from weldcosim import scenario as sc
+    from weldcosim.checkfmu import check_fmu
+    p = tmp_path / "s.toml"
+    p.write_text(BASE + "[components.sensor.parameters]\nrange_max = 0.001\n")
+    report = check_fmu("sensor", fmu_dir / "Sensor.fmu", fmu_dir, closed_loop_s=0, scenario=sc.load(p))
+    errors = [f.message for f in report.findings if f.level == "error"]
+    assert len(errors) == 1 and "fmi2DoStep" in errors[0] and "the FMU says: t = " in errors[0] \
+        and "seam lost" in errors[0], errors
+    p.write_text(BASE)
+    assert check_fmu("sensor", fmu_dir / "Sensor.fmu", fmu_dir, closed_loop_s=1.0, scenario=sc.load(p)).ok
+
+
+def test_set_with_an_empty_value_removes_a_key():
+    from weldcosim.cli import parse_set
+    assert parse_set("components.platform_controller.parameters.mode=") == (
+        "components.platform_controller.parameters.mode", None)
+    assert parse_set("run.step=0.001") == ("run.step", 0.001)
+
+
+@pytest.mark.slow
+def test_a_replacement_without_a_parameter_the_scenario_sets(nan_sensor, tmp_path, capsys, fmu_dir):
+    s = tmp_path / "s.toml"
+    s.write_text(BASE + "[components.sensor.parameters]\nrange_max = 0.05\n")
+    argv = ["run", str(s), "--fmu", f"sensor={nan_sensor}", "--stop", "2", "--out", str(tmp_path / "o"),
+            "--fmu-dir", str(fmu_dir)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "components.sensor.parameters.range_max: NanSensor.fmu has no parameter 'range_max', which the scenario " \
+           "sets; remove the key from the scenario, or for one run with --set components.sensor.parameters." \
+           "range_max= (an empty value removes a key)" in err, err
+    assert not (tmp_path / "o" / "results.csv").exists()
+    # removed for this run: it runs (and stops early: this sensor's own straight seam is not the scenario's)
+    assert main(argv + ["--set", "components.sensor.parameters.range_max="]) == 1
+    err = capsys.readouterr().err
+    assert "has no parameter" not in err and "stopped early" in err

@@ -109,17 +109,41 @@ class CheckReport:
 class _Live:
     """One instance of an FMU through fmpy, for the live checks."""
 
-    def __init__(self, inst):
-        from fmpy import extract
-        from fmpy.fmi2 import FMU2Slave
+    def __init__(self, inst, parameters=None):
+        import ctypes
+
+        from fmpy import calloc, extract, free
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
         self.md = inst.md
         self.unzip = extract(str(inst.path))
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="check")
-        self.fmu.instantiate()
+        self.messages: list[str] = []       # the FMU's log: why a step was refused
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda env, name, status, cat, msg: self.messages.append(msg.decode(errors="replace") if msg else ""))
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(self.callbacks))
+        except Exception:
+            pass
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
         self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input" and v.type == "Real"]
+        types = {v.name: v.type for v in self.md.modelVariables}
+        for name, value in (parameters or {}).items():     # the scenario's values for this role
+            if name in self.vr:
+                kind = types[name]
+                getattr(self.fmu, f"set{kind}")([self.vr[name]], [value])
+
+    def why(self):
+        """The FMU's last log message ('' when it said nothing)."""
+        useful = [m for m in self.messages if m and not m.startswith("Fatal py exception")] or self.messages
+        return useful[-1] if useful else ""
 
     def get(self, names):
         return self.fmu.getReal([self.vr[n] for n in names])
@@ -174,47 +198,74 @@ def measured_dependencies(live: "_Live", point: dict) -> dict[str, set[str]]:
     return deps
 
 
-def _live_checks(report, inst, role):
+def _scenario_point(scenario):
+    """The torch's start pose of a scenario, as the sensor's inputs (x_E, y_E [m], phi_E [rad])."""
+    from .laws import arm
+    st, rb = scenario.start, scenario.robot
+    x, y, _ = arm.forward(*st["theta"], rb["l_1"], rb["l_2"], rb["l_3"])
+    c, s = math.cos(st["phi_P"]), math.sin(st["phi_P"])
+    return {"x_E": st["x_P"] + c * x - s * y, "y_E": st["y_P"] + s * x + c * y,
+            "phi_E": st["phi_P"] + sum(st["theta"]) - 0.5 * math.pi}
+
+
+def _live_checks(report, inst, role, scenario=None):
+    from fmpy.fmi1 import FMICallException
     spec = contract.ROLES[role]
-    point = {k: v for k, v in _operating_point(role).items() if k in inst.variables}
-    live = _Live(inst)
+    point = _operating_point(role)
+    params = None
+    if scenario is not None:
+        point.update(_scenario_point(scenario))
+        declared = {n for n, v in inst.variables.items() if v.causality == "parameter"}
+        params = scenario.parameters(role, declared)
+    point = {k: v for k, v in point.items() if k in inst.variables}
+    live = _Live(inst, params)
     try:
-        live.fmu.setupExperiment(startTime=0.0)
-        live.fmu.enterInitializationMode()
-        live.set({k: v for k, v in point.items() if k in live.inputs})
-        in_init = live.get(live.outputs)
-        live.fmu.exitInitializationMode()
-        after = live.get(live.outputs)
-        bad = [o for o, a, b in zip(live.outputs, in_init, after) if not (a == b or (math.isnan(a) and math.isnan(b)))]
-        if bad:
-            report.add("error", "initialization", f"outputs {', '.join(bad)} differ between initialization mode and "
-                                                  f"after it with the same inputs")
-        else:
-            report.add("ok", "initialization", "outputs in initialization mode equal those after it")
-        measured = measured_dependencies(live, point)
-        _state_replay(report, live)      # steps the instance: a dependency may appear only once it runs
-        after_steps = measured_dependencies(live, point)
-        later = {o: after_steps[o] - measured[o] for o in measured}
-        measured = {o: measured[o] | after_steps[o] for o in measured}
-        declared = inst.feedthrough
-        for v in spec.by_causality("output"):
-            if v.type != "Real" or v.name not in measured:
-                continue
-            hidden = sorted(measured[v.name] - declared.get(v.name, set()))
-            if hidden:
-                when = " after steps" if set(hidden) <= later[v.name] else ""
-                report.add("error", "dependencies", f"output {v.name} changes when input(s) {', '.join(hidden)} "
-                                                    f"change{when}, but does not declare it (ModelStructure/"
-                                                    f"Outputs): in the loop it would read values one step old")
-            unseen = sorted(set(v.depends) - measured[v.name])
-            if unseen:
-                report.add("warning", "dependencies", f"output {v.name}: no change measured with {', '.join(unseen)} "
-                                                      f"at the operating point (the contract has the dependency)")
-        if not any(f.check == "dependencies" and f.level == "error" for f in report.findings):
-            report.add("ok", "dependencies", "every dependency measured by perturbing the inputs (before the "
-                                             "first step and after steps) is declared")
+        _live_body(report, inst, spec, point, live)
+    except FMICallException as exc:          # say why: the FMU's own message
+        why = live.why()
+        raise RuntimeError(f"{exc}" + (f"; the FMU says: {why}" if why else "") +
+                           ("" if scenario is not None else " (checked with the FMU's own default parameters and "
+                            "Table 2's operating point: --scenario checks it with a scenario's)")) from None
     finally:
         live.close()
+
+
+def _live_body(report, inst, spec, point, live):
+    """The live checks on an instance at the operating point (initialization, dependencies, FMU state)."""
+    live.fmu.setupExperiment(startTime=0.0)
+    live.fmu.enterInitializationMode()
+    live.set({k: v for k, v in point.items() if k in live.inputs})
+    in_init = live.get(live.outputs)
+    live.fmu.exitInitializationMode()
+    after = live.get(live.outputs)
+    bad = [o for o, a, b in zip(live.outputs, in_init, after) if not (a == b or (math.isnan(a) and math.isnan(b)))]
+    if bad:
+        report.add("error", "initialization", f"outputs {', '.join(bad)} differ between initialization mode and "
+                                              f"after it with the same inputs")
+    else:
+        report.add("ok", "initialization", "outputs in initialization mode equal those after it")
+    measured = measured_dependencies(live, point)
+    _state_replay(report, live)      # steps the instance: a dependency may appear only once it runs
+    after_steps = measured_dependencies(live, point)
+    later = {o: after_steps[o] - measured[o] for o in measured}
+    measured = {o: measured[o] | after_steps[o] for o in measured}
+    declared = inst.feedthrough
+    for v in spec.by_causality("output"):
+        if v.type != "Real" or v.name not in measured:
+            continue
+        hidden = sorted(measured[v.name] - declared.get(v.name, set()))
+        if hidden:
+            when = " after steps" if set(hidden) <= later[v.name] else ""
+            report.add("error", "dependencies", f"output {v.name} changes when input(s) {', '.join(hidden)} "
+                                                f"change{when}, but does not declare it (ModelStructure/"
+                                                f"Outputs): in the loop it would read values one step old")
+        unseen = sorted(set(v.depends) - measured[v.name])
+        if unseen:
+            report.add("warning", "dependencies", f"output {v.name}: no change measured with {', '.join(unseen)} "
+                                                  f"at the operating point (the contract has the dependency)")
+    if not any(f.check == "dependencies" and f.level == "error" for f in report.findings):
+        report.add("ok", "dependencies", "every dependency measured by perturbing the inputs (before the "
+                                         "first step and after steps) is declared")
 
 
 def _state_replay(report, live, steps=20, h=0.01):
@@ -303,12 +354,12 @@ def _fmu_source(path, module):
         return None
 
 
-def _closed_loop(report, role, path, fmu_dir, stop):
+def _closed_loop(report, role, path, fmu_dir, stop, scenario=None):
     import numpy as np
     from . import scenario as sc
     from .master import Master
     from .results import tracking_distance
-    base = sc.load(sc.DEFAULT_SCENARIO).with_overrides({"run.stop": stop})
+    base = (scenario or sc.load(sc.DEFAULT_SCENARIO)).with_overrides({"run.stop": stop})
     swapped = base.with_overrides({f"components.{role}.fmu": str(path.resolve())})
     runs = {}
     for label, s in (("built-in", base), ("replacement", swapped)):
@@ -333,7 +384,7 @@ def _closed_loop(report, role, path, fmu_dir, stop):
 
 
 def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
-              closed_loop_s: float = 5.0) -> CheckReport:
+              closed_loop_s: float = 5.0, scenario: "object | None" = None) -> CheckReport:
     """Check that the FMU at ``path`` can play ``role``, statically and live.
 
     Parameters
@@ -347,6 +398,10 @@ def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
         :func:`weldcosim.paths.default_fmu_dir`).
     closed_loop_s : float
         Simulated time of the closed-loop comparison [s] (0: skip it).
+    scenario : Scenario, optional
+        The live checks set the role's parameters from it and perturb around its torch start,
+        and the closed loop runs it (default: the FMU's own parameters, Table 2's operating
+        point and the paper's Case 1).
 
     Returns
     -------
@@ -381,12 +436,12 @@ def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
     if any(f.check in ("contract", "modules") and f.level == "error" for f in report.findings):
         return report          # a live instance would run the wrong code or not connect
     try:
-        _live_checks(report, inst, role)
+        _live_checks(report, inst, role, scenario)
     except Exception as exc:   # an FMU that fails an FMI call: the finding, not a traceback
         report.add("error", "live", f"an FMI call failed in a live instance: {exc}")
         return report
     if closed_loop_s > 0 and report.ok:
-        _closed_loop(report, role, path, fmu_dir, closed_loop_s)
+        _closed_loop(report, role, path, fmu_dir, closed_loop_s, scenario)
     return report
 
 
@@ -403,7 +458,11 @@ def cmd_check_fmu(args: argparse.Namespace) -> int:
     int
         0 passed, 1 an error was found.
     """
-    report = check_fmu(args.role, args.fmu, args.fmu_dir, args.closed_loop)
+    scenario = None
+    if args.scenario:
+        from . import scenario as sc
+        scenario = sc.load(args.scenario)
+    report = check_fmu(args.role, args.fmu, args.fmu_dir, args.closed_loop, scenario)
     print(report.format())
     if report.difference:
         units = {v.name: v.unit or "" for v in contract.ROLES[args.role].variables}
@@ -428,6 +487,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("role", choices=list(contract.ROLES), help="the role it should play")
     c.add_argument("fmu", help="the FMU file")
     c.add_argument("--fmu-dir", metavar="DIR", help="directory of the built-in FMUs (built there if missing)")
+    c.add_argument("--scenario", metavar="SCENARIO", help="check it with this scenario's parameters and torch "
+                   "start, and run this scenario in the closed loop (default: the FMU's own parameters and "
+                   "the paper's Case 1)")
     c.add_argument("--closed-loop", type=float, default=5.0, metavar="T",
                    help="simulated time of the closed-loop comparison with the paper's Case 1 [s] (0: skip; "
                         "default 5)")
