@@ -241,3 +241,30 @@ def test_a_replacement_without_a_parameter_the_scenario_sets(nan_sensor, tmp_pat
     assert main(argv + ["--set", "components.sensor.parameters.range_max="]) == 1
     err = capsys.readouterr().err
     assert "has no parameter" not in err and "stopped early" in err
+
+
+def test_check_fmu_refuses_initial_unknowns_the_contract_leaves_out(tmp_path, fmu_dir):
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    from weldcosim.checkfmu import check_fmu
+    src = fmu_dir / "PlatformController.fmu"
+    dest = tmp_path / "AsTheOldDocsSaid.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                root = ET.fromstring(data)
+                index = {sv.get("name"): i for i, sv in enumerate(root.find("ModelVariables"), start=1)}
+                for u in root.find("ModelStructure/InitialUnknowns"):
+                    if u.get("index") == str(index["omega_rW"]):
+                        deps = sorted(set(map(int, u.get("dependencies").split())) | {index["dtheta_1"],
+                                                                                        index["dtheta_2"]})
+                        u.set("dependencies", " ".join(map(str, deps)))
+                        u.set("dependenciesKind", " ".join("dependent" for _ in deps))
+                data = ET.tostring(root, encoding="utf-8", xml_declaration=True)
+            zout.writestr(item.filename, data)
+    report = check_fmu("platform_controller", dest, fmu_dir, closed_loop_s=0)
+    errors = [f.message for f in report.findings if f.level == "error"]
+    assert any(e.startswith("output omega_rW lists input(s) dtheta_1, dtheta_2 in its InitialUnknowns, which the "
+                            "contract leaves out") for e in errors), errors

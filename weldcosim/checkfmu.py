@@ -295,6 +295,29 @@ def _state_replay(report, live, steps=20, h=0.01):
         report.add("ok", "fmu-state", f"a restored state replays {steps} steps bit for bit")
 
 
+def _initial_checks(report, inst, role):
+    """InitialUnknowns against the contract's initialization dependencies (``Variable.initial_depends``)."""
+    spec = contract.ROLES[role]
+    inputs = {v.name for v in spec.by_causality("input")}
+    listed = {u.variable.name: {d.name for d in (u.dependencies or ())}
+              for u in inst.md.initialUnknowns if u.variable is not None}
+    bad = 0
+    for v in spec.by_causality("output"):
+        if v.name not in listed:
+            continue
+        allowed = set(v.depends if v.initial_depends is None else v.initial_depends)
+        extra = sorted((listed[v.name] & inputs) - allowed)
+        if extra:
+            bad += 1
+            report.add("error", "initialization", f"output {v.name} lists input(s) {', '.join(extra)} in its "
+                                                  f"InitialUnknowns, which the contract leaves out at initialization "
+                                                  f"(docs/interfaces.md): it closes a loop there, so a host that "
+                                                  f"iterates the initialization (export, --scheme jacobi) finds no "
+                                                  f"fixed point")
+    if not bad:
+        report.add("ok", "initialization", "InitialUnknowns list no input the contract leaves out at initialization")
+
+
 def _module_checks(report, path, role, fmu_dir):
     from .build import built_module, fmu_path
     module = built_module(path)
@@ -430,6 +453,7 @@ def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
     if not errors:
         report.add("ok", "contract", "every input and output of the role with its causality, type, unit and "
                                      "dependencies")
+    _initial_checks(report, inst, role)
     fmu_dir = Path(fmu_dir or default_fmu_dir())
     build_all(fmu_dir, roles=list(contract.ROLES), log=None)
     _module_checks(report, path, role, fmu_dir)
