@@ -5,7 +5,7 @@ Beyond the static contract check that ``validate`` and ``run`` apply
 live instance shows:
 
 * **dependencies measured** by perturbing each input and watching the
-  outputs: an output that changes with an input it does not declare would
+  outputs, before the first step and again after steps: an output that changes with an input it does not declare would
   read a one-step-old value in the loop (an error);
 * **module collisions**: the Python module a pythonfmu FMU loads must not be
   one that the other FMUs or the host already hold (the second FMU would
@@ -109,18 +109,43 @@ class CheckReport:
 class _Live:
     """One instance of an FMU through fmpy, for the live checks."""
 
-    def __init__(self, inst):
-        from fmpy import extract
-        from fmpy.fmi2 import FMU2Slave
+    def __init__(self, inst, parameters=None):
+        import ctypes
+
+        from fmpy import calloc, extract, free
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
         from .safeio import temp_dir
         self.md = inst.md
         self.unzip = extract(str(inst.path), unzipdir=temp_dir("fmu"))   # named: removed after a SIGKILL
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="check")
-        self.fmu.instantiate()
+        self.messages: list[str] = []       # the FMU's log: why a step was refused
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda env, name, status, cat, msg: self.messages.append(msg.decode(errors="replace") if msg else ""))
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(self.callbacks))
+        except Exception:
+            pass
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
         self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input" and v.type == "Real"]
+        types = {v.name: v.type for v in self.md.modelVariables}
+        for name, value in (parameters or {}).items():     # the scenario's values for this role
+            if name in self.vr:
+                kind = types[name]
+                getattr(self.fmu, f"set{kind}")([self.vr[name]], [value])
+
+    def why(self):
+        """The FMU's last log message ('' when it said nothing)."""
+        useful = [m for m in self.messages if m and not m.startswith("Fatal py exception")] or self.messages
+        return useful[-1] if useful else ""
 
     def get(self, names):
         return self.fmu.getReal([self.vr[n] for n in names])
@@ -175,42 +200,74 @@ def measured_dependencies(live: "_Live", point: dict) -> dict[str, set[str]]:
     return deps
 
 
-def _live_checks(report, inst, role):
+def _scenario_point(scenario):
+    """The torch's start pose of a scenario, as the sensor's inputs (x_E, y_E [m], phi_E [rad])."""
+    from .laws import arm
+    st, rb = scenario.start, scenario.robot
+    x, y, _ = arm.forward(*st["theta"], rb["l_1"], rb["l_2"], rb["l_3"])
+    c, s = math.cos(st["phi_P"]), math.sin(st["phi_P"])
+    return {"x_E": st["x_P"] + c * x - s * y, "y_E": st["y_P"] + s * x + c * y,
+            "phi_E": st["phi_P"] + sum(st["theta"]) - 0.5 * math.pi}
+
+
+def _live_checks(report, inst, role, scenario=None):
+    from fmpy.fmi1 import FMICallException
     spec = contract.ROLES[role]
-    point = {k: v for k, v in _operating_point(role).items() if k in inst.variables}
-    live = _Live(inst)
+    point = _operating_point(role)
+    params = None
+    if scenario is not None:
+        point.update(_scenario_point(scenario))
+        declared = {n for n, v in inst.variables.items() if v.causality == "parameter"}
+        params = scenario.parameters(role, declared)
+    point = {k: v for k, v in point.items() if k in inst.variables}
+    live = _Live(inst, params)
     try:
-        live.fmu.setupExperiment(startTime=0.0)
-        live.fmu.enterInitializationMode()
-        live.set({k: v for k, v in point.items() if k in live.inputs})
-        in_init = live.get(live.outputs)
-        live.fmu.exitInitializationMode()
-        after = live.get(live.outputs)
-        bad = [o for o, a, b in zip(live.outputs, in_init, after) if not (a == b or (math.isnan(a) and math.isnan(b)))]
-        if bad:
-            report.add("error", "initialization", f"outputs {', '.join(bad)} differ between initialization mode and "
-                                                  f"after it with the same inputs")
-        else:
-            report.add("ok", "initialization", "outputs in initialization mode equal those after it")
-        measured = measured_dependencies(live, point)
-        declared = inst.feedthrough
-        for v in spec.by_causality("output"):
-            if v.type != "Real" or v.name not in measured:
-                continue
-            hidden = sorted(measured[v.name] - declared.get(v.name, set()))
-            if hidden:
-                report.add("error", "dependencies", f"output {v.name} changes when input(s) {', '.join(hidden)} "
-                                                    f"change, but does not declare it (ModelStructure/Outputs): "
-                                                    f"in the loop it would read values one step old")
-            unseen = sorted(set(v.depends) - measured[v.name])
-            if unseen:
-                report.add("warning", "dependencies", f"output {v.name}: no change measured with {', '.join(unseen)} "
-                                                      f"at the operating point (the contract has the dependency)")
-        if not any(f.check == "dependencies" and f.level == "error" for f in report.findings):
-            report.add("ok", "dependencies", "every dependency measured by perturbing the inputs is declared")
-        _state_replay(report, live)
+        _live_body(report, inst, spec, point, live)
+    except FMICallException as exc:          # say why: the FMU's own message
+        why = live.why()
+        raise RuntimeError(f"{exc}" + (f"; the FMU says: {why}" if why else "") +
+                           ("" if scenario is not None else " (checked with the FMU's own default parameters and "
+                            "Table 2's operating point: --scenario checks it with a scenario's)")) from None
     finally:
         live.close()
+
+
+def _live_body(report, inst, spec, point, live):
+    """The live checks on an instance at the operating point (initialization, dependencies, FMU state)."""
+    live.fmu.setupExperiment(startTime=0.0)
+    live.fmu.enterInitializationMode()
+    live.set({k: v for k, v in point.items() if k in live.inputs})
+    in_init = live.get(live.outputs)
+    live.fmu.exitInitializationMode()
+    after = live.get(live.outputs)
+    bad = [o for o, a, b in zip(live.outputs, in_init, after) if not (a == b or (math.isnan(a) and math.isnan(b)))]
+    if bad:
+        report.add("error", "initialization", f"outputs {', '.join(bad)} differ between initialization mode and "
+                                              f"after it with the same inputs")
+    else:
+        report.add("ok", "initialization", "outputs in initialization mode equal those after it")
+    measured = measured_dependencies(live, point)
+    _state_replay(report, live)      # steps the instance: a dependency may appear only once it runs
+    after_steps = measured_dependencies(live, point)
+    later = {o: after_steps[o] - measured[o] for o in measured}
+    measured = {o: measured[o] | after_steps[o] for o in measured}
+    declared = inst.feedthrough
+    for v in spec.by_causality("output"):
+        if v.type != "Real" or v.name not in measured:
+            continue
+        hidden = sorted(measured[v.name] - declared.get(v.name, set()))
+        if hidden:
+            when = " after steps" if set(hidden) <= later[v.name] else ""
+            report.add("error", "dependencies", f"output {v.name} changes when input(s) {', '.join(hidden)} "
+                                                f"change{when}, but does not declare it (ModelStructure/"
+                                                f"Outputs): in the loop it would read values one step old")
+        unseen = sorted(set(v.depends) - measured[v.name])
+        if unseen:
+            report.add("warning", "dependencies", f"output {v.name}: no change measured with {', '.join(unseen)} "
+                                                  f"at the operating point (the contract has the dependency)")
+    if not any(f.check == "dependencies" and f.level == "error" for f in report.findings):
+        report.add("ok", "dependencies", "every dependency measured by perturbing the inputs (before the "
+                                         "first step and after steps) is declared")
 
 
 def _state_replay(report, live, steps=20, h=0.01):
@@ -240,19 +297,55 @@ def _state_replay(report, live, steps=20, h=0.01):
         report.add("ok", "fmu-state", f"a restored state replays {steps} steps bit for bit")
 
 
+def _initial_checks(report, inst, role):
+    """InitialUnknowns against the contract's initialization dependencies (``Variable.initial_depends``)."""
+    spec = contract.ROLES[role]
+    inputs = {v.name for v in spec.by_causality("input")}
+    listed = {u.variable.name: {d.name for d in (u.dependencies or ())}
+              for u in inst.md.initialUnknowns if u.variable is not None}
+    bad = 0
+    for v in spec.by_causality("output"):
+        if v.name not in listed:
+            continue
+        allowed = set(v.depends if v.initial_depends is None else v.initial_depends)
+        extra = sorted((listed[v.name] & inputs) - allowed)
+        if extra:
+            bad += 1
+            report.add("error", "initialization", f"output {v.name} lists input(s) {', '.join(extra)} in its "
+                                                  f"InitialUnknowns, which the contract leaves out at initialization "
+                                                  f"(docs/interfaces.md): it closes a loop there, so a host that "
+                                                  f"iterates the initialization (export, --scheme jacobi) finds no "
+                                                  f"fixed point")
+    if not bad:
+        report.add("ok", "initialization", "InitialUnknowns list no input the contract leaves out at initialization")
+
+
 def _module_checks(report, path, role, fmu_dir):
     from .build import built_module, fmu_path
     module = built_module(path)
     if module is None:
         report.add("ok", "modules", "not a pythonfmu FMU: no Python module to collide")
         return
-    others = {r: built_module(fmu_path(r, fmu_dir)) for r in contract.ROLES if r != role}
-    clash = [r for r, m in others.items() if m == module]
+    # every built-in, the role's own included: an edited copy under the built-in's module name would run
+    # whichever code loaded first; the same name with the same content is the built-in itself
+    own = _fmu_source(path, module)
+    clash, same = [], []
+    for r in contract.ROLES:
+        p = fmu_path(r, fmu_dir)
+        if built_module(p) == module:
+            (same if _fmu_source(p, module) == own and r == role else clash).append((r, _fmu_source(p, module)))
     held = sys.modules.get(module)
     if clash:
-        report.add("error", "modules", f"its Python module '{module}' is also the one of the built-in "
-                                       f"{', '.join(clash)} FMU: in one process the second FMU silently runs the "
-                                       f"first one's code (build it with 'weldcosim build-component')")
+        names = ", ".join(r for r, _ in clash)
+        digests = ", ".join(_digest(src) for _, src in clash)
+        report.add("error", "modules", f"its Python module '{module}' is also the one of the built-in {names} FMU, "
+                                       f"with other code (module source sha256 {_digest(own)}, the built-in's "
+                                       f"{digests}): in one process the second FMU silently runs the first one's "
+                                       f"code (build it with 'weldcosim build-component', which names the module "
+                                       f"after its content)")
+    elif same:
+        report.add("warning", "modules", f"its Python module '{module}' is the built-in {role}'s, with the same "
+                                         f"code (sha256 {_digest(own)}): it is the built-in FMU")
     elif held is not None and _held_source(held) is None:      # an earlier FMU's extraction, since removed
         report.add("warning", "modules", f"its Python module '{module}' is already loaded in this process from "
                                          f"{getattr(held, '__file__', '(built in)')}, which is gone: its code "
@@ -263,6 +356,11 @@ def _module_checks(report, path, role, fmu_dir):
                                        f"silently run that code (build it with 'weldcosim build-component')")
     else:
         report.add("ok", "modules", f"its Python module '{module}' collides with no other FMU's")
+
+
+def _digest(source):
+    import hashlib
+    return "unreadable" if source is None else hashlib.sha256(source).hexdigest()[:12]
 
 
 def _held_source(module):
@@ -282,12 +380,12 @@ def _fmu_source(path, module):
         return None
 
 
-def _closed_loop(report, role, path, fmu_dir, stop):
+def _closed_loop(report, role, path, fmu_dir, stop, scenario=None):
     import numpy as np
     from . import scenario as sc
     from .master import Master
     from .results import tracking_distance
-    base = sc.load(sc.DEFAULT_SCENARIO).with_overrides({"run.stop": stop})
+    base = (scenario or sc.load(sc.DEFAULT_SCENARIO)).with_overrides({"run.stop": stop})
     swapped = base.with_overrides({f"components.{role}.fmu": str(path.resolve())})
     runs = {}
     for label, s in (("built-in", base), ("replacement", swapped)):
@@ -312,7 +410,7 @@ def _closed_loop(report, role, path, fmu_dir, stop):
 
 
 def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
-              closed_loop_s: float = 5.0) -> CheckReport:
+              closed_loop_s: float = 5.0, scenario: "object | None" = None) -> CheckReport:
     """Check that the FMU at ``path`` can play ``role``, statically and live.
 
     Parameters
@@ -326,6 +424,10 @@ def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
         :func:`weldcosim.paths.default_fmu_dir`).
     closed_loop_s : float
         Simulated time of the closed-loop comparison [s] (0: skip it).
+    scenario : Scenario, optional
+        The live checks set the role's parameters from it and perturb around its torch start,
+        and the closed loop runs it (default: the FMU's own parameters, Table 2's operating
+        point and the paper's Case 1).
 
     Returns
     -------
@@ -354,18 +456,19 @@ def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
     if not errors:
         report.add("ok", "contract", "every input and output of the role with its causality, type, unit and "
                                      "dependencies")
+    _initial_checks(report, inst, role)
     fmu_dir = Path(fmu_dir or default_fmu_dir())
     build_all(fmu_dir, roles=list(contract.ROLES), log=None)
     _module_checks(report, path, role, fmu_dir)
     if any(f.check in ("contract", "modules") and f.level == "error" for f in report.findings):
         return report          # a live instance would run the wrong code or not connect
     try:
-        _live_checks(report, inst, role)
+        _live_checks(report, inst, role, scenario)
     except Exception as exc:   # an FMU that fails an FMI call: the finding, not a traceback
         report.add("error", "live", f"an FMI call failed in a live instance: {exc}")
         return report
     if closed_loop_s > 0 and report.ok:
-        _closed_loop(report, role, path, fmu_dir, closed_loop_s)
+        _closed_loop(report, role, path, fmu_dir, closed_loop_s, scenario)
     return report
 
 
@@ -383,7 +486,11 @@ def cmd_check_fmu(args: argparse.Namespace) -> int:
         0 passed, 1 an error was found, 2 the FMU cannot be loaded (not a zip, a corrupt one, no
         binary, a pythonfmu FMU without its slave module).
     """
-    report = check_fmu(args.role, args.fmu, args.fmu_dir, args.closed_loop)
+    scenario = None
+    if args.scenario:
+        from . import scenario as sc
+        scenario = sc.load(args.scenario)
+    report = check_fmu(args.role, args.fmu, args.fmu_dir, args.closed_loop, scenario)
     load = [f for f in report.findings if f.check == "load"]
     if load:                 # an FMU that cannot even be loaded: a wrong file, as for run (exit 2)
         print(f"error: check-fmu: {load[0].message}", file=sys.stderr)
@@ -412,6 +519,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("role", choices=list(contract.ROLES), help="the role it should play")
     c.add_argument("fmu", help="the FMU file")
     c.add_argument("--fmu-dir", metavar="DIR", help="directory of the built-in FMUs (built there if missing)")
+    c.add_argument("--scenario", metavar="SCENARIO", help="check it with this scenario's parameters and torch "
+                   "start, and run this scenario in the closed loop (default: the FMU's own parameters and "
+                   "the paper's Case 1)")
     c.add_argument("--closed-loop", type=float, default=5.0, metavar="T",
                    help="simulated time of the closed-loop comparison with the paper's Case 1 [s] (0: skip; "
                         "default 5)")

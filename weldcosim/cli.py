@@ -9,10 +9,11 @@
 
 Where the FMUs go by default: :func:`weldcosim.paths.default_fmu_dir`.
 
-Exit status: 0 done and within the scenario's tolerances, 1 the run stopped
-early (a failure, Ctrl-C, SIGTERM; results until then are written) or a file
-could not be written, 2 a wrong scenario, option or FMU, 3 done but out of
-tolerance (the weld verdict failed).
+Exit status: 0 done and within the scenario's tolerances (or stopped on purpose
+before the seam end: not judged), 1 the run stopped early (a failure, Ctrl-C,
+SIGTERM; results until then are written) or a file could not be written, 2 a
+wrong scenario, option or FMU, 3 done but out of tolerance (the weld verdict
+failed).
 """
 from __future__ import annotations
 
@@ -36,9 +37,10 @@ from .schemes import SCHEMES
 
 __all__ = ["main", "entry", "parse_set", "parse_fmu", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG"]
 
-EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances; 1 the run stopped early "
-          "(a failure, Ctrl-C, SIGTERM; results until then are written, marked completed: false) or a file "
-          "could not be written; 2 a wrong scenario file, option or FMU; 3 done but out of tolerance "
+EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances (verdict PASS), or stopped on "
+          "purpose before the seam end (--stop, run.stop: verdict NOT JUDGED, no pass); 1 the run stopped early "
+          "(a failure, a NaN output, Ctrl-C, SIGTERM; results until then are written, marked completed: false) "
+          "or a file could not be written; 2 a wrong scenario file, option or FMU; 3 done but out of tolerance "
           "(the weld verdict failed).")
 """The exit statuses, as ``--help`` prints them."""
 
@@ -49,12 +51,13 @@ def parse_set(text: str) -> tuple[str, object]:
     Parameters
     ----------
     text : str
-        ``"run.step=0.001"``, ``"components.platform_controller.parameters.mode=singularity_avoidance"``.
+        ``"run.step=0.001"``, ``"components.platform_controller.parameters.mode=singularity_avoidance"``;
+        ``"KEY="`` removes the key.
 
     Returns
     -------
     (key, value) : tuple of (str, object)
-        The dotted key and the value (a string when VALUE is not TOML).
+        The dotted key and the value (a string when VALUE is not TOML; None: remove the key).
 
     Raises
     ------
@@ -64,7 +67,9 @@ def parse_set(text: str) -> tuple[str, object]:
     key, eq, value = text.partition("=")
     key = key.strip()
     if not eq or not key:
-        raise sc.ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. run.step=0.001")
+        raise sc.ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. run.step=0.001 (KEY= removes the key)")
+    if not value.strip():          # KEY=: remove the key (its default applies, or a replacement lacks it)
+        return key, None
     try:
         return key, tomllib.loads(f"v = {value.strip()}")["v"]
     except tomllib.TOMLDecodeError:
@@ -316,7 +321,7 @@ def parser() -> argparse.ArgumentParser:
                                                            "welding speed)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of the scenario, e.g. --set components.platform_controller.parameters."
-                        "k_phi=0.4 (VALUE is read as a TOML value; repeatable)")
+                        "k_phi=0.4 (VALUE is read as a TOML value; KEY= removes the key; repeatable)")
     r.add_argument("--fmu", action="append", metavar="ROLE=PATH",
                    help="play ROLE with the FMU at PATH (components.<role>.fmu; checked against the role's "
                         "contract; repeatable). With --fmu or --set the default output directory gets a suffix")
