@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Build the component FMUs (the four built-in ones, the shipped replacements): components/ -> fmus/.
 
-    python build_fmus.py [--out DIR] [--force] [--check]
+    python build_fmus.py [--fmu-dir DIR] [--force] [--check]
 
 (``weldcosim build`` does the same from anywhere, by default into
 :func:`weldcosim.paths.default_fmu_dir`.)
@@ -19,12 +19,13 @@ DEFAULT_OUT = Path(__file__).resolve().parent / "fmus"
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    ap.add_argument("--out", default=DEFAULT_OUT, help=f"output directory (default: {DEFAULT_OUT})")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[1], allow_abbrev=False)
+    ap.add_argument("--fmu-dir", "--out", dest="fmu_dir", default=DEFAULT_OUT,
+                    help=f"where the FMUs go (default: {DEFAULT_OUT}); --out is its old name (deprecated)")
     ap.add_argument("--force", action="store_true", help="rebuild even if up to date")
     ap.add_argument("--check", action="store_true", help="validate the FMUs with fmpy")
     args = ap.parse_args(argv)
-    paths = build_all(args.out, force=args.force)
+    paths = build_all(args.fmu_dir, force=args.force)
     if args.check:
         bad = 0
         for path in paths.values():

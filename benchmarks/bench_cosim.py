@@ -192,7 +192,7 @@ def run_child(kind, *args, env=None):
 
 # --- the report ---------------------------------------------------------------------------------
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--stops", type=float, nargs="+", default=[20.0, 140.0], help="simulated times [s]")
     ap.add_argument("--memory-stop", type=float, default=1400.0,
                     help="simulated time of the peak-memory run, recorded every step [s] (0: skip)")

@@ -102,7 +102,7 @@ def stability():
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--stop", type=float, default=20.0, help="simulated time of the speed runs [s]")
     ap.add_argument("--stability", action="store_true", help="also search the largest stable step")
     args = ap.parse_args()

@@ -16,7 +16,7 @@ from weldcosim.master import Master
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--stop", type=float, default=140.0, help="simulated time [s] (default: the whole seam)")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()

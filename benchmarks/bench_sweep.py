@@ -28,7 +28,7 @@ base = "paper_case2"
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--workers", type=int, default=2, help="workers of the parallel sweep")
     ap.add_argument("--stop", type=float, default=30.0, help="simulated time of each run [s]")
     ap.add_argument("--engine", choices=["local", "dask"], default="local", help="where the runs go")

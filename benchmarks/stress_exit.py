@@ -28,7 +28,7 @@ def one(i: int, scenario: str, stop: float, fmu_dir: str, root: str, python: str
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--runs", type=int, default=200, help="number of runs (default 200)")
     ap.add_argument("--jobs", type=int, default=2, help="runs in parallel (default 2)")
     ap.add_argument("--stop", type=float, default=5.0, help="simulated time of each run [s] (default 5)")

@@ -33,7 +33,7 @@ from .master import MasterError
 from .observers import interval_steps
 from .schemes import SCHEMES
 
-__all__ = ["main", "entry", "parse_set", "parse_fmu", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG"]
+__all__ = ["main", "entry", "parse_set", "parse_fmu", "fmu_changes", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG", "Parser"]
 
 EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances; 1 the run stopped early "
           "(a failure, Ctrl-C, SIGTERM; results until then are written, marked completed: false) or a file "
@@ -94,6 +94,36 @@ def parse_fmu(text: str) -> tuple[str, str]:
     return f"components.{role.strip()}.fmu", str(Path(path.strip()).resolve())
 
 
+def fmu_changes(texts: Sequence[str], scenario: sc.Scenario | None = None) -> dict[str, object]:
+    """The overrides of ``--fmu ROLE=PATH ...``: ``components.<role>.fmu``, the shipped component removed.
+
+    Parameters
+    ----------
+    texts : sequence of str
+        The ``--fmu`` values.
+    scenario : Scenario, optional
+        Without it (a sweep, whose runs load their base later), ``components.<role>.component``
+        is removed whether it is set or not.
+
+    Returns
+    -------
+    dict
+        Dotted keys and values for :meth:`Scenario.with_overrides`.
+
+    Raises
+    ------
+    ScenarioError
+        For a value that is not ``ROLE=PATH``.
+    """
+    changes: dict[str, object] = {}
+    for key, fmu in map(parse_fmu, texts):
+        comp = scenario.components.get(key.split(".")[1]) if scenario is not None else None
+        if scenario is None or (comp is not None and comp.component is not None):   # a file replaces a shipped one
+            changes[key.rsplit(".", 1)[0] + ".component"] = None
+        changes[key] = fmu
+    return changes
+
+
 def _out_dir(s: sc.Scenario) -> Path:
     """runs/<name>/, with a suffix when --fmu or --set changed the scenario (never over another's results)."""
     changed = sorted((k, repr(v)) for k, v in s.overrides.items() if k not in _RUN_OPTIONS)
@@ -113,11 +143,7 @@ def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
     if args is None:
         return s
     changes: dict[str, object] = dict(parse_set(t) for t in (getattr(args, "set", None) or []))
-    for key, fmu in map(parse_fmu, getattr(args, "fmu", None) or []):
-        changes[key] = fmu
-        comp = s.components.get(key.split(".")[1])
-        if comp is not None and comp.component is not None:      # a file replaces a shipped component
-            changes[key.rsplit(".", 1)[0] + ".component"] = None
+    changes.update(fmu_changes(getattr(args, "fmu", None) or [], s))
     if getattr(args, "step", None) is not None:
         changes["run.step"] = args.step
         interval = s.output_interval
@@ -276,8 +302,19 @@ def cmd_build(args: argparse.Namespace) -> int:
         0.
     """
     from .build import build_all
-    build_all(args.out or paths.default_fmu_dir(), force=args.force)
+    build_all(args.fmu_dir or paths.default_fmu_dir(), force=args.force)
     return 0
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser that takes no abbreviated options (``--fmu`` is never ``--fmu-dir``).
+
+    Its subparsers are of the same class, so every subcommand refuses abbreviations too.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs["allow_abbrev"] = False
+        super().__init__(*args, **kwargs)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -289,7 +326,7 @@ def parser() -> argparse.ArgumentParser:
         With the subcommands ``run``, ``validate``, ``build``, ``export``, ``doctor`` and those of
         :mod:`weldcosim.checkfmu`, :mod:`weldcosim.kit` and :mod:`weldcosim.compare`.
     """
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="weldcosim",
         description="Co-simulation of the decentralized control of a welding mobile manipulator "
                     "(four FMI 2.0 FMUs: plant, sensor, manipulator controller, platform controller).",
@@ -341,7 +378,9 @@ def parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="build the component FMUs",
                        description="Build the four component FMUs from components/ with pythonfmu "
                                    "(those up to date are skipped).")
-    b.add_argument("--out", metavar="DIR", help=f"output directory {default_fmus}")
+    b.add_argument("--fmu-dir", "--out", dest="fmu_dir", metavar="DIR",
+                   help=f"where the FMUs go, as --fmu-dir of the other commands {default_fmus}; --out is its "
+                        f"old name (deprecated)")
     b.add_argument("--force", action="store_true", help="rebuild even the FMUs that are up to date")
     b.set_defaults(func=cmd_build)
     from .export.command import add_parser as add_export

@@ -617,6 +617,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--engine", choices=ENGINES, default="local", help="local processes or a Dask cluster")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default with --engine dask: "
                                                            "a LocalCluster of --workers processes)")
+    p.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH in every "
+                                                                       "run (as for run; repeatable)")
     p.add_argument("--fmu-dir", metavar="DIR", help="where the built-in FMUs are built and looked up")
     p.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface")
     p.set_defaults(func=cmd_sweep)
@@ -646,6 +648,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise ScenarioError("--scheduler: only with --engine dask")
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers: expected at least 1, found {args.workers}")
+    if args.fmu:
+        from .cli import fmu_changes
+        changes = fmu_changes(args.fmu)
+        for r in sweep.runs:
+            r.overrides = {**r.overrides, **changes}
     out = Path(args.out) if args.out else Path.cwd() / "runs" / sweep.name
     try:
         df = run_sweep(sweep, out, args.workers, args.engine, args.scheduler, args.fmu_dir, args.fmi_c)

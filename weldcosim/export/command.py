@@ -40,6 +40,8 @@ def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
                                                                          "archive (run.scheme)")
     e.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the scenario "
                                                                        "(as for run; repeatable)")
+    e.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH in the "
+                                                                       "export (as for run; repeatable)")
     e.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     e.set_defaults(func=cmd_export)
 
