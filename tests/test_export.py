@@ -1,6 +1,7 @@
 """SSP and OSP export: the archive's content, the exact round trip, and one initial state
 whatever the host's initialization (iterated, one pass in any order, inputs held at their
 start values)."""
+import json
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -139,9 +140,12 @@ def test_cli_exports_and_runs_an_archive(tmp_path, capsys):
     assert f"{len(contract.DEFAULT_CONNECTIONS)} connections (3 delayed)" in capsys.readouterr().out
     assert main(["run", str(ssp), "--out", str(tmp_path / "run")]) == 0
     out = capsys.readouterr().out
-    assert "|R-E| at 2 s" in out and "(gauss-seidel)" in out
+    assert "== paper_case1 ==" in out and "(gauss-seidel)" in out and "verdict" in out
     head = (tmp_path / "run" / "results.csv").read_text().splitlines()
     assert head[0].startswith("time,") and len(head) == 202
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["completed"] and "verdict" in summary      # the archive carries its scenario: judged
+    assert (tmp_path / "run" / "results.units.json").is_file() and (tmp_path / "run" / "path.png").is_file()
     assert main(["export", str(scenario.SCENARIO_DIR / "paper_case1.toml"), "--format", "osp",
                  "-o", str(tmp_path / "osp")]) == 0
     assert (tmp_path / "osp" / "OspSystemStructure.xml").is_file()

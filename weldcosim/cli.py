@@ -31,9 +31,11 @@ from . import __version__, paths
 from . import scenario as sc
 from .master import MasterError
 from .observers import interval_steps
+from .interrupts import DEFAULT_STEP_TIMEOUT
 from .schemes import SCHEMES
 
-__all__ = ["main", "entry", "parse_set", "parse_fmu", "fmu_changes", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG", "Parser"]
+__all__ = ["main", "entry", "parse_set", "parse_fmu", "fmu_changes", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG", "Parser",
+           "run_and_report", "step_timeout"]
 
 EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances; 1 the run stopped early "
           "(a failure, Ctrl-C, SIGTERM; results until then are written, marked completed: false) or a file "
@@ -171,51 +173,105 @@ def cmd_run(args: argparse.Namespace) -> int:
     -------
     int
         0 done and within tolerance (or failing where the scenario expects it); 1 the run
-        stopped early (a failure, Ctrl-C, SIGTERM) or a file could not be written; 3 done but
-        out of tolerance.
+        stopped early (a failure, Ctrl-C, SIGTERM, a hung step) or a file could not be written;
+        3 done but out of tolerance.
 
     Raises
     ------
     ScenarioError, MasterError
         For a wrong scenario, option or FMU (:func:`main` prints them).
     """
-    from .interrupts import StopOnSignal
-    from .results import format_summary
-    from .runner import ProgressBar, check_scale, run_scenario
-    from .verdict import format_verdict
+    from .runner import check_scale, run_scenario
+    step_timeout(args)
     if args.scenario.endswith(".ssp"):
         from .export.command import run_ssp
         return run_ssp(args)
-    t0 = args.started
     s = _load(args.scenario, args)
     check_scale(s, args.force)
     out = Path(args.out) if args.out else _out_dir(s)
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}",
           flush=True)
-    with StopOnSignal("stopping after this macro step; the results are kept (again to quit at once)") as stop:
-        res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name), stop],
-                           checkpoint_every=args.checkpoint_every, fmi_c=args.fmi_c)
-    total = time.perf_counter() - t0
-    loop = res.run.timings.loop
-    timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
-              f"{res.run.steps} macro steps, {res.run.steps / loop if loop > 0 else 0:.0f} steps/s)")
-    for e in res.write_errors:
-        print(f"error: {e}", file=sys.stderr)
-    if not res.completed:
-        print(f"{'stopped' if res.run.status == 'interrupted' else 'error: the run stopped early'}: "
-              f"{res.run.reason}", file=sys.stderr)
-        print(f"results until then are in {out} (summary.json: completed false)", file=sys.stderr)
-        print(timing, file=sys.stderr)
-        return 1
-    print(format_summary(s.name, {k: v for k, v in res.summary.items() if k != "wall_time_s"}))
-    print(timing)
-    if "verdict" in res.summary:
-        print(format_verdict(res.summary["verdict"]))
-    if res.write_errors:
-        print(f"some files could not be written in {out}: see above", file=sys.stderr)
-        return 1
-    print(f"results, summary and figures: {out}")
-    return res.exit_status
+    return run_and_report(args, s.name, out, lambda observers: run_scenario(
+        s, out, fmu_dir=args.fmu_dir, observers=observers, checkpoint_every=args.checkpoint_every, fmi_c=args.fmi_c))
+
+
+def step_timeout(args: argparse.Namespace) -> float | None:
+    """``--step-timeout``, checked (None: no timeout).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``step_timeout`` (seconds; 0 turns it off).
+
+    Returns
+    -------
+    float or None
+
+    Raises
+    ------
+    ScenarioError
+        For a negative, infinite or NaN value.
+    """
+    from .interrupts import check_step_timeout
+    try:
+        return check_step_timeout(getattr(args, "step_timeout", None))
+    except ValueError as exc:
+        raise sc.ScenarioError(str(exc)) from None
+
+
+def run_and_report(args: argparse.Namespace, name: str, out: Path, go) -> int:
+    """Run with the progress bar and the signal watchdog, then print the summary, verdict and status.
+
+    The one way a command line run is run and reported, whatever it runs (a scenario, an
+    SSP archive).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``started`` (the command's start), ``step_timeout``.
+    name : str
+        The run's name (the summary's heading).
+    out : Path
+        The output directory (named in the messages).
+    go : callable(observers) -> ScenarioResult
+        Runs it with these observers attached.
+
+    Returns
+    -------
+    int
+        The exit status (:data:`EPILOG`).
+    """
+    from .interrupts import StopOnSignal
+    from .results import format_summary
+    from .runner import ProgressBar
+    from .verdict import format_verdict
+    t0 = args.started
+    with StopOnSignal("stopping after this macro step; the results are kept (again to quit at once)",
+                      step_timeout=step_timeout(args)) as stop:
+        res = go([ProgressBar(name), stop])
+        total = time.perf_counter() - t0
+        loop = res.run.timings.loop
+        timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
+                  f"{res.run.steps} macro steps, {res.run.steps / loop if loop > 0 else 0:.0f} steps/s)")
+        for e in res.write_errors:
+            print(f"error: {e}", file=sys.stderr)
+        if not res.completed:
+            print(f"{'stopped' if res.run.status == 'interrupted' else 'error: the run stopped early'}: "
+                  f"{res.run.reason}", file=sys.stderr)
+            print(f"results until then are in {out} (summary.json: completed false)", file=sys.stderr)
+            print(timing, file=sys.stderr)
+            return 1
+        print(format_summary(name, {k: v for k, v in res.summary.items() if k != "wall_time_s"}))
+        print(timing)
+        if "verdict" in res.summary:
+            print(format_verdict(res.summary["verdict"]))
+        elif "verdict_not_judged" in res.summary:
+            print(f"verdict          not judged: {res.summary['verdict_not_judged']}")
+        if res.write_errors:
+            print(f"some files could not be written in {out}: see above", file=sys.stderr)
+            return 1
+        print(f"results, summary and figures: {out}")
+        return res.exit_status
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -364,6 +420,9 @@ def parser() -> argparse.ArgumentParser:
                                                          "of H = 1 ms)")
     r.add_argument("--checkpoint-every", type=float, metavar="T", help="save every FMU's state and the "
                    "master's to DIR/checkpoint.pkl every T s of simulated time (weldcosim resume continues)")
+    r.add_argument("--step-timeout", type=float, metavar="SECONDS", default=DEFAULT_STEP_TIMEOUT,
+                   help=f"end the run as hung when a macro step takes longer than this wall time, keeping the "
+                        f"rows simulated until then (default {DEFAULT_STEP_TIMEOUT:g} s; 0: no limit)")
     r.set_defaults(func=cmd_run)
     from .checkpoint import add_resume_parser
     add_resume_parser(sub, fmu_help)

@@ -37,12 +37,12 @@ def load_run(run_dir: str | Path) -> tuple[dict, "pd.DataFrame"]:
     ValueError
         Naming the directory and the missing file.
     """
-    import pandas as pd
+    from .writers import read_results
     run_dir = Path(run_dir)
     missing = [f for f in ("summary.json", "results.csv") if not (run_dir / f).is_file()]
     if missing:
         raise ValueError(f"{run_dir}: no {' and no '.join(missing)} (expected an output directory of weldcosim run)")
-    return json.loads((run_dir / "summary.json").read_text()), pd.read_csv(run_dir / "results.csv")
+    return json.loads((run_dir / "summary.json").read_text()), read_results(run_dir / "results.csv")
 
 
 def _flat(d, prefix=""):

@@ -1,81 +1,190 @@
-"""Ctrl-C and SIGTERM stop a run between macro steps, never inside an FMU call.
+"""Ctrl-C, SIGTERM and SIGHUP stop a run between macro steps; a hung step ends it anyway.
 
-:class:`StopOnSignal` replaces the SIGINT and SIGTERM handlers while it is
-active (``with StopOnSignal() as stop: ... observers=[stop]``): the first
-signal only sets a flag, which the observer checks after each macro step and
-turns into a stop there (the master reports ``"interrupted at t = …"`` and
-keeps the results).  Nothing is raised while an FMU runs, so no FMU sees a
-``KeyboardInterrupt`` mid-call.  A second signal, or any signal once the
-run is over and its figures are being drawn, exits at once (status 128 + the
-signal number, no traceback): results.csv and summary.json are written by
-then.
+:class:`StopOnSignal` replaces the SIGINT, SIGTERM and SIGHUP handlers while it
+is active (``with StopOnSignal(step_timeout=60) as stop: ... observers=[stop]``).
+The signals reach a watchdog thread through :func:`signal.set_wakeup_fd`, so
+they are seen even while the main thread is stuck in an FMU (in Python code or
+in native code that released the GIL):
+
+- the first signal only sets a flag, which the observer checks after each
+  macro step and turns into a stop there (the master reports ``"interrupted
+  by SIGTERM at t = …"`` and keeps the results); nothing is raised while an
+  FMU runs, so no FMU sees a ``KeyboardInterrupt`` mid-call;
+- a second signal, or a macro step that has not finished after
+  ``step_timeout`` seconds of wall time, ends the run from the watchdog
+  thread: it calls :attr:`StopOnSignal.last_words` (the runner's: write the
+  rows simulated so far and a ``summary.json`` that says why), prints one
+  ``error:`` line and exits (status 1 for a hung step, 128 + the signal number
+  for a second signal);
+- any signal once the run is over and its figures are being drawn exits at
+  once (128 + the signal number): results.csv and summary.json are written
+  by then.
 """
 from __future__ import annotations
 
 import os
+import select
 import signal
+import socket
 import sys
+import threading
+import time
 from types import FrameType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 from .observers import Observer
 
 if TYPE_CHECKING:
     from .master import Execution
 
-__all__ = ["StopOnSignal", "SIGNALS"]
+__all__ = ["StopOnSignal", "SIGNALS", "DEFAULT_STEP_TIMEOUT", "check_step_timeout"]
 
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
-"""The signals that stop a run."""
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""The signals that stop a run (SIGHUP: a closed terminal or session)."""
+DEFAULT_STEP_TIMEOUT = 60.0
+"""Wall time [s] a macro step may take before the run is ended as hung (``--step-timeout``)."""
+
+
+def check_step_timeout(value: float | None, option: str = "--step-timeout") -> float | None:
+    """A step timeout as given: a finite number of seconds >= 0 (0: no timeout).
+
+    Parameters
+    ----------
+    value : float or None
+        Seconds of wall time; None or 0: none.
+    option : str
+        Named in the message.
+
+    Returns
+    -------
+    float or None
+        None for no timeout.
+
+    Raises
+    ------
+    ValueError
+        For NaN, infinity or a negative value, naming ``option``.
+    """
+    if value is None:
+        return None
+    if not (value == value and value != float("inf")) or value < 0:
+        raise ValueError(f"{option}: expected seconds of wall time >= 0 (0: no timeout), found {value!r}")
+    return float(value) or None
 
 
 class StopOnSignal(Observer):
-    """Turns SIGINT and SIGTERM into a stop after the current macro step.
+    """Turns SIGINT, SIGTERM and SIGHUP into a stop after the current macro step; ends a hung run.
 
     Parameters
     ----------
     message : str
         Printed on stderr when the first signal arrives.
+    step_timeout : float, optional
+        Wall time [s] a macro step (or the time to the first step after initialization) may
+        take; then the run is ended as hung. None or 0: no timeout.
 
     Attributes
     ----------
     signum : int or None
         The signal received (None: none yet).
+    last_words : callable(reason, status) -> str, or None
+        Called from the watchdog thread before the process exits on a second signal or a
+        hung step: writes what the run has and returns what was kept (printed). The runner
+        sets it (:func:`weldcosim.runner.run_system`).
     """
 
-    def __init__(self, message: str = "stopping after this step (again to quit at once)") -> None:
+    def __init__(self, message: str = "stopping after this step (again to quit at once)",
+                 step_timeout: float | None = None) -> None:
         self.message = message
+        self.step_timeout = check_step_timeout(step_timeout, "step_timeout")
         self.signum: int | None = None
         self.run_over = False            # after the run (figures): any signal quits at once
+        self.last_words: Callable[[str, str], str] | None = None
         self._old: dict[int, Any] = {}
+        self._old_wakeup: int | None = None
+        self._socks: tuple[socket.socket, socket.socket] | None = None
+        self._thread: threading.Thread | None = None
+        self._done = threading.Event()
+        self._quitting = threading.Lock()
+        self._progress: float | None = None   # monotonic time of the last step (None: no step running)
+        self._time = 0.0                      # simulated time reached [s]
 
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        if self.signum is not None or self.run_over:   # a second signal, or the figures: quit now
-            try:
-                sys.stderr.write(f"\n{signal.Signals(signum).name}: quitting at once\n")
-                sys.stderr.flush()
-            finally:
-                os._exit(128 + signum)
+    # --- the handlers ---------------------------------------------------------------------
+    @staticmethod
+    def _noop(signum: int, frame: FrameType | None) -> None:
+        # the watchdog thread acts on the signal: it sees it even while this thread is stuck in an FMU
+        pass
+
+    def _signal(self, signum: int) -> None:
+        name = signal.Signals(signum).name
+        if self.run_over:                      # the figures: the results are written
+            self._write(f"\n{name}: quitting at once\n")
+            os._exit(128 + signum)
+        if self.signum is not None:
+            self._quit(f"quit by a second {name} at t = {self._time:.6g} s (the macro step in progress did not "
+                       f"finish)", "interrupted", 128 + signum)
         self.signum = signum
-        sys.stderr.write(f"\n{signal.Signals(signum).name}: {self.message}\n")
-        sys.stderr.flush()
+        self._write(f"\n{name}: {self.message}\n")
+
+    def _quit(self, reason: str, status: str, code: int) -> None:
+        if not self._quitting.acquire(blocking=False):
+            return                              # the other trigger is already ending the run
+        try:
+            self._write(f"\nerror: the run stopped early: {reason}\n")
+            if self.last_words is not None:
+                self._write(f"results until then: {self.last_words(reason, status)}\n")
+        except BaseException as exc:            # exit whatever happens: the run cannot go on
+            self._write(f"(could not save the results: {exc})\n")
+        finally:
+            os._exit(code)
+
+    @staticmethod
+    def _write(text: str) -> None:
+        try:
+            sys.stderr.write(text)
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            pass
+
+    def _watch(self) -> None:
+        r = self._socks[0]
+        poll = 0.25 if self.step_timeout is None else min(0.25, self.step_timeout / 10)
+        while not self._done.is_set():
+            try:
+                ready, _, _ = select.select([r], [], [], poll)
+                data = r.recv(64) if ready else b""
+            except (OSError, ValueError):
+                return
+            for signum in data:
+                if signum in SIGNALS:
+                    self._signal(signum)
+            since = self._progress
+            if self.step_timeout is not None and since is not None and time.monotonic() - since > self.step_timeout:
+                self._quit(f"no macro step finished within {self.step_timeout:g} s of wall time after t = "
+                           f"{self._time:.6g} s: an FMU hangs (--step-timeout)", "stopped", 1)
 
     def __enter__(self) -> "StopOnSignal":
-        """Install the handlers (only in the main thread; elsewhere this does nothing).
+        """Install the handlers and start the watchdog (only in the main thread; elsewhere nothing).
 
         Returns
         -------
         StopOnSignal
             ``self``.
         """
-        import threading
-        if threading.current_thread() is threading.main_thread():
-            for s in SIGNALS:
-                self._old[s] = signal.signal(s, self._handle)
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        r, w = socket.socketpair()
+        w.setblocking(False)
+        self._socks = (r, w)
+        self._old_wakeup = signal.set_wakeup_fd(w.fileno(), warn_on_full_buffer=False)
+        for s in SIGNALS:
+            self._old[s] = signal.signal(s, self._noop)
+        self._thread = threading.Thread(target=self._watch, name="weldcosim-watchdog", daemon=True)
+        self._thread.start()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        """Restore the previous handlers.
+        """Restore the previous handlers and stop the watchdog.
 
         Parameters
         ----------
@@ -85,6 +194,14 @@ class StopOnSignal(Observer):
         for s, h in self._old.items():
             signal.signal(s, h)
         self._old = {}
+        if self._socks is not None:
+            signal.set_wakeup_fd(self._old_wakeup if self._old_wakeup is not None else -1)
+            self._done.set()
+            if self._thread is not None:
+                self._thread.join(timeout=2)
+            for sock in self._socks:
+                sock.close()
+            self._socks = None
 
     def _check(self) -> None:
         if self.signum is not None:
@@ -100,10 +217,11 @@ class StopOnSignal(Observer):
         result : RunResult
             Not used.
         """
+        self._progress = None
         self.run_over = True
 
     def started(self, execution: "Execution") -> None:
-        """Stop before the first step if a signal came during setup.
+        """Stop before the first step if a signal came during setup; start timing the steps.
 
         Parameters
         ----------
@@ -116,6 +234,8 @@ class StopOnSignal(Observer):
             When a signal has arrived (the master reports the run as interrupted).
         """
         self._check()
+        self._time = execution.time
+        self._progress = time.monotonic()
 
     def stepped(self, execution: "Execution", step: int, time: float) -> None:
         """Stop here, between macro steps, if a signal has arrived.
@@ -134,4 +254,10 @@ class StopOnSignal(Observer):
         KeyboardInterrupt
             When a signal has arrived (the master reports the run as interrupted).
         """
-        self._check()
+        self._time = time
+        self._progress = _monotonic()
+        if self.signum is not None:
+            raise KeyboardInterrupt(signal.Signals(self.signum).name)
+
+
+_monotonic = time.monotonic      # `time` is a parameter name in stepped()

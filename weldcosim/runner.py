@@ -21,8 +21,9 @@ from .results import column_units, summarize
 
 if TYPE_CHECKING:
     from .scenario import Scenario
+    from .system import System
 
-__all__ = ["run_scenario", "ScenarioResult", "ProgressBar", "record_interval", "SUMMARY_COLUMNS",
+__all__ = ["run_scenario", "run_system", "ScenarioResult", "ProgressBar", "record_interval", "SUMMARY_COLUMNS",
            "DEFAULT_RECORD_INTERVAL", "OutputDir", "RUN_FILES", "LOCK_FILE", "check_scale", "MAX_SCALE",
            "REFERENCE_STEP", "PROGRESS_EVERY_S"]
 
@@ -268,11 +269,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
                  checkpoint: str | Path | None = None, fmi_c: bool = False) -> ScenarioResult:
     """Co-simulate ``scenario``, summarize it, judge it and (with ``out_dir``) write its files.
 
-    With ``out_dir``, the directory is locked against a second run, an
-    earlier run's files are removed, ``summary.json`` says
-    ``"completed": false`` from the start, and ``results.csv`` is streamed in
-    chunks as the run goes (:class:`~weldcosim.writers.CSVWriter`), so a
-    run killed at any point leaves a readable partial file marked incomplete.
+    The built-in FMUs it needs are built first; the run itself is :func:`run_system`'s.
 
     Parameters
     ----------
@@ -315,27 +312,86 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     BuildError
         When a built-in FMU cannot be built.
     """
-    from .verdict import judge
-    from .writers import CSVWriter
     fmu_dir = Path(fmu_dir or default_fmu_dir())
     roles = [c.shipped for c in scenario.components.values() if c.shipped]
     build_all(fmu_dir, roles=roles, log=None)
     system = scenario.system(fmu_dir)
-    outputs = scenario.outputs
+    return run_system(system, scenario.step, scenario.stop, out_dir, scenario=scenario, scheme=scenario.scheme,
+                      figures=figures, observers=observers, log=log, checkpoint_every=checkpoint_every,
+                      checkpoint=checkpoint, fmi_c=fmi_c)
+
+
+def run_system(system: "System", step: float, stop: float, out_dir: str | Path | None = None, *,
+               scenario: Scenario | None = None, scheme: str = "gauss-seidel", start: float = 0.0,
+               name: str | None = None, source: str | Path | None = None, not_judged: str | None = None,
+               figures: bool = True, observers: Sequence[Observer] = (), log: LogFunction | None = None,
+               checkpoint_every: float | None = None, checkpoint: str | Path | None = None,
+               fmi_c: bool = False) -> ScenarioResult:
+    """The one run pipeline: co-simulate ``system``, summarize, judge, write the files as the run goes.
+
+    With ``out_dir``, the directory is locked against a second run, an
+    earlier run's files are removed, ``summary.json`` says
+    ``"completed": false`` from the start, and ``results.csv`` is streamed in
+    chunks as the run goes (:class:`~weldcosim.writers.CSVWriter`), so a
+    run killed at any point leaves a readable partial file marked incomplete.
+    A scenario run (:func:`run_scenario`) and an SSP archive's run (``weldcosim run
+    system.ssp``) both come here, so they write the same files in the same format.
+
+    Parameters
+    ----------
+    system : System
+        The connected FMUs.
+    step, stop : float
+        Communication step H and stop time [s].
+    out_dir : str or Path, optional
+        Where the files go.
+    scenario : Scenario, optional
+        The scenario the system comes from: its seam, robot, tolerances, events and output
+        settings give the summary, the verdict and the figures. Without it the summary has the
+        figures the recorded columns give, and the verdict is not judged.
+    scheme : str
+        The coupling scheme.
+    start : float
+        Start time [s].
+    name, source : str, optional
+        The run's name and the file it comes from (default: the scenario's).
+    not_judged : str, optional
+        Why there is no verdict (without a scenario; ``summary.json`` → ``verdict_not_judged``).
+    figures, observers, log, checkpoint_every, checkpoint, fmi_c
+        As for :func:`run_scenario` (``checkpoint_every`` needs a scenario).
+
+    Returns
+    -------
+    ScenarioResult
+
+    Raises
+    ------
+    ScenarioError
+        When the output directory cannot be created or another run holds it.
+    MasterError
+        When the master refuses the run before any FMU steps.
+    """
+    from .interrupts import StopOnSignal
+    from .verdict import judge
+    from .writers import CSVWriter
+    interval = record_interval(scenario) if scenario is not None else _default_interval(step)
+    outputs = scenario.outputs if scenario is not None else None
     if outputs is not None:      # the summary needs these, whatever else is recorded
         outputs = list(dict.fromkeys(outputs + [f"{i}.{v}" for i, v in (r.split(".") for r in SUMMARY_COLUMNS)
                                                 if i in system.instances and v in system.instances[i].variables]))
     from .checkpoint import Resume
+    events_of = scenario.events if scenario is not None else []
     # events and checkpoints act on RunningFMU's buffers and fmpy's FMU-state calls: the C interface
     # (the in-process fast path does not take them yet)
-    fmi_c = fmi_c or bool(scenario.events) or checkpoint_every is not None or any(
+    fmi_c = fmi_c or bool(events_of) or checkpoint_every is not None or any(
         isinstance(o, Resume) for o in observers)
-    master = Master(system, scenario.step, scheme=scenario.scheme, outputs=outputs,
-                    output_interval=record_interval(scenario), log=log, fmi_c=fmi_c)
-    summary: dict = {"scenario": scenario.name, "file": str(scenario.path), "step_s": scenario.step,
-                     "scheme": scenario.scheme, "stop_s": scenario.stop}
+    master = Master(system, step, scheme=scheme, outputs=outputs, output_interval=interval, log=log, fmi_c=fmi_c)
+    summary: dict = {"scenario": name or (scenario.name if scenario is not None else "system"),
+                     "file": str(source if source is not None else scenario.path if scenario is not None else ""),
+                     "step_s": step, "scheme": scheme, "stop_s": stop}
     errors: list[str] = []
     held = OutputDir(out_dir) if out_dir is not None else None
+    writer = None
     try:
         from .checkpoint import Checkpointer, Resume
         # a resume first: it sets the run back before the events and the writer start
@@ -343,48 +399,55 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
                                                                        if not isinstance(o, Resume)]
         if checkpoint_every is not None:
             where = checkpoint or (held.path / "checkpoint.pkl" if held is not None else None)
-            if where is None:
-                raise ValueError("checkpoint_every needs a checkpoint file or an output directory")
+            if where is None or scenario is None:
+                raise ValueError("checkpoint_every needs a scenario and a checkpoint file or an output directory")
             watchers.append(Checkpointer(where, checkpoint_every, {"data": scenario.data, "path": str(scenario.path),
                                                                    "overrides": scenario.overrides}))
         events = None
         n_first = sum(isinstance(o, Resume) for o in watchers)
-        if scenario.events:
+        if events_of:
             from .events import Events
-            events = Events(scenario.events)
+            events = Events(events_of)
             watchers.insert(n_first, events)
         if held is not None:
             errors += held.clear()
             _write_json(held.path / "summary.json", {**summary, "completed": False, "status": "running",
                                                      "pid": os.getpid()}, errors)
-            writer = CSVWriter(held.path / "results.csv", outputs, record_interval(scenario))
+            writer = CSVWriter(held.path / "results.csv", outputs, interval)
             watchers.insert(n_first, writer)
-        result = master.run(scenario.stop, observers=watchers)
-        if held is not None and writer.error:
+            for o in watchers:
+                if isinstance(o, StopOnSignal):       # a run that must quit at once keeps its rows and says why
+                    o.last_words = lambda reason, status: _last_words(held.path, writer, summary, reason, status)
+        result = master.run(stop, start, observers=watchers)
+        if writer is not None and writer.error:
             errors.append(writer.error)
         df = result.data
         if held is not None and df is not None:       # the column names stay instance.variable
             _write_json(held.path / "results.units.json", column_units(system.instances, list(df.columns)), errors)
         if df is not None and len(df):
-            plant = {**ROLES["plant"].defaults(), **scenario.parameters("plant")}
-            limits = {f"theta_{i}": (plant[f"theta_{i}_min"], plant[f"theta_{i}_max"]) for i in (1, 2, 3)}
-            summary.update(summarize(df, scenario.seam, scenario.robot["b"], result.timings.loop, result.steps,
-                                     scenario.curvature_jump_times(), limits, _platform_side(scenario)))
-        if scenario.seam_fit:
+            if scenario is not None:
+                plant = {**ROLES["plant"].defaults(), **scenario.parameters("plant")}
+                limits = {f"theta_{i}": (plant[f"theta_{i}_min"], plant[f"theta_{i}_max"]) for i in (1, 2, 3)}
+                summary.update(summarize(df, scenario.seam, scenario.robot["b"], result.timings.loop, result.steps,
+                                         scenario.curvature_jump_times(), limits, _platform_side(scenario)))
+            else:
+                summary.update(summarize(df, None, None, result.timings.loop, result.steps))
+        if scenario is not None and scenario.seam_fit:
             summary["seam_fit"] = {k: v for k, v in scenario.seam_fit.items() if k != "points_xy"}
         if events is not None:
-            summary["events"] = [{"event": ev.describe(), "first_step_at_s": (scenario.step * steps[0] if steps
-                                                                               else None),
+            summary["events"] = [{"event": ev.describe(), "first_step_at_s": (step * steps[0] if steps else None),
                                   "steps": len(steps)} for ev, steps in zip(events.events, events.applied.values())]
         summary["completed"] = result.completed
         if not result.completed:
             summary["stopped"] = {"status": result.status, "time_s": result.time, "instance": result.instance,
                                   "reason": result.reason}
-        if df is not None and len(df) and scenario.quality is not None:
+        if df is not None and len(df) and scenario is not None and scenario.quality is not None:
             summary["verdict"] = judge(df, scenario.quality, scenario.seam, scenario.robot["b"])
             summary["verdict"]["tolerances"] = scenario.quality.as_dict()
             if not result.completed:
                 summary["verdict"]["note"] = "the run stopped early: the verdict covers only the part that ran"
+        elif scenario is None:
+            summary["verdict_not_judged"] = not_judged or "no scenario: the seam and the tolerances are unknown"
         summary["timings_s"] = {k: round(v, 4) for k, v in asdict(result.timings).items()}
         warnings = [f"{i}: {m}" for (i, s, _, m) in result.messages if s in ("warning", "discard", "error", "fatal")]
         if warnings:
@@ -397,14 +460,15 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
             if figures and df is not None and len(df) > 1:
                 from .plots import make_figures
                 t_fig = time.perf_counter()
-                fit = scenario.seam_fit or {}
+                fit = (scenario.seam_fit or {}) if scenario is not None else {}
+                robot = scenario.robot if scenario is not None else {**ROLES["plant"].defaults()}
                 try:
                     summary["figures"] = [str(p) for p in make_figures(
-                        df, out, seam=scenario.seam,
-                        l=(scenario.robot["l_1"], scenario.robot["l_2"], scenario.robot["l_3"]),
-                        b=scenario.robot["b"], points=fit.get("points_xy"),
-                        events=[(ev.at, ev.describe()) for ev in scenario.events],
-                        title=f"{scenario.name}  (H = {1e3 * scenario.step:g} ms, {scenario.scheme})"
+                        df, out, seam=scenario.seam if scenario is not None else None,
+                        l=(robot["l_1"], robot["l_2"], robot["l_3"]),
+                        b=robot["b"], points=fit.get("points_xy"),
+                        events=[(ev.at, ev.describe()) for ev in events_of],
+                        title=f"{summary['scenario']}  (H = {1e3 * step:g} ms, {scheme})"
                         + ("" if result.completed else f"  STOPPED EARLY at {result.time:g} s"))]
                 except OSError as exc:
                     errors.append(f"{out}: cannot write the figures ({exc.strerror or exc})")
@@ -416,6 +480,24 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         if held is not None:
             held.release()
     return ScenarioResult(result, summary, held.path if held is not None else None, errors)
+
+
+def _default_interval(step: float) -> float:
+    # the rule of record_interval for a run without a scenario
+    return max(1, round(DEFAULT_RECORD_INTERVAL / step)) * step
+
+
+def _last_words(out: Path, writer, summary: dict, reason: str, status: str) -> str:
+    """A run that must end now (a hung step, a second signal): its rows and a summary saying why.
+
+    Called from the watchdog thread while the main thread may be stuck inside an FMU.
+    """
+    rows = writer.flush_now() if writer is not None else 0
+    errors: list[str] = []
+    _write_json(out / "summary.json", {**summary, "completed": False, "status": status, "rows": rows,
+                                       "stopped": {"status": status, "reason": reason}}, errors)
+    kept = f"{rows} rows in {out / 'results.csv'}, summary.json: completed false"
+    return kept + (f" ({'; '.join(errors)})" if errors else "")
 
 
 class ProgressBar(Observer):

@@ -558,7 +558,8 @@ def _torch(out_dir: str | Path, run: str) -> Any:
     path = Path(out_dir) / "runs" / str(run) / "results.csv"
     if not path.is_file():
         return None
-    df = pd.read_csv(path, usecols=["time", "plant.x_E", "plant.y_E"])
+    from .writers import read_results
+    df = read_results(path, usecols=["time", "plant.x_E", "plant.y_E"])
     df.index = (df.pop("time") * 1e6).round().astype("int64")      # µs: the same instant in both runs
     return df.rename(columns={"plant.x_E": "x_E", "plant.y_E": "y_E"})
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import io
 import os
+import threading
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Sequence
@@ -31,10 +32,31 @@ from .system import MasterError
 if TYPE_CHECKING:
     from .master import Execution, RunResult
 
-__all__ = ["CSVWriter", "write_atomic", "FLOAT_FORMAT"]
+__all__ = ["CSVWriter", "write_atomic", "read_results", "FLOAT_FORMAT"]
 
-FLOAT_FORMAT = "%.10g"
-"""How floats are written to CSV (ten significant digits)."""
+FLOAT_FORMAT = "%.17g"
+"""How floats are written to CSV: 17 significant digits, enough for every float64, so the file is
+lossless (``float(text)`` gives the recorded value back bit for bit; with pandas, read it with
+``float_precision="round_trip"``: its default parser may differ in the last bit)."""
+
+
+def read_results(path: str | Path, **kwargs):
+    """Read a ``results.csv`` back exactly as it was recorded (pandas' round-trip float parser).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file :class:`CSVWriter` wrote.
+    **kwargs
+        Passed to :func:`pandas.read_csv` (``usecols``, ``nrows``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``time`` and ``<instance>.<variable>``, every value bit-identical to the run's.
+    """
+    import pandas as pd
+    return pd.read_csv(path, float_precision="round_trip", **kwargs)
 
 
 def write_atomic(path: str | Path, write: Callable[[Path], object]) -> Path:
@@ -106,6 +128,7 @@ class CSVWriter(Observer):
         self._buf: np.ndarray | None = None
         self._n = 0
         self._last = 0.0
+        self._lock = threading.Lock()      # the watchdog thread may flush while the run is stuck in an FMU
 
     def prepare(self, execution: "Execution") -> None:
         """Check the interval and open the file with its header.
@@ -157,12 +180,33 @@ class CSVWriter(Observer):
     def _row(self, t: float) -> None:
         if self._fh is None:
             return
-        row = self._buf[self._n]
-        row[0] = t
-        self._fill(row)
-        self._n += 1
-        if self._n == self.chunk_rows or time.monotonic() - self._last > self.flush_s:
-            self._guard(self.flush)
+        with self._lock:
+            row = self._buf[self._n]
+            row[0] = t
+            self._fill(row)
+            self._n += 1
+            if self._n == self.chunk_rows or time.monotonic() - self._last > self.flush_s:
+                self._guard(self.flush)
+
+    def flush_now(self, timeout: float = 5.0) -> int:
+        """Write the rows buffered so far, from any thread (a run that must end now).
+
+        Parameters
+        ----------
+        timeout : float
+            Wall time [s] to wait for the run's thread to finish writing a row.
+
+        Returns
+        -------
+        int
+            The rows on disk.
+        """
+        if self._lock.acquire(timeout=timeout):
+            try:
+                self._guard(self.flush)
+            finally:
+                self._lock.release()
+        return self.rows
 
     def flush(self) -> None:
         """Write the buffered rows and flush them to the operating system.
@@ -230,5 +274,6 @@ class CSVWriter(Observer):
         result : RunResult
             Not used.
         """
-        self._guard(self.flush)
-        self._close()
+        with self._lock:
+            self._guard(self.flush)
+            self._close()

@@ -37,6 +37,10 @@ class ExportedSystem:
         The coupling scheme of the scenario.
     inputs : dict
         ``(instance, input)`` -> consistent initial value of every Real input.
+    scenario : dict or None
+        The scenario it was exported from (``data``, ``path``, ``overrides``: what
+        :func:`weldcosim.scenario.from_data` takes), so that a run of the archive can be
+        summarized and judged like the scenario's; None for an archive from elsewhere.
     """
     name: str
     system: System
@@ -45,6 +49,7 @@ class ExportedSystem:
     step: float
     scheme: str
     inputs: dict
+    scenario: dict | None = None
 
 
 def consistent_inputs(system: System, step: float) -> dict:
@@ -118,4 +123,5 @@ def export_system(scenario: "Scenario", fmu_dir: str | Path | None = None) -> Ex
     build_all(fmu_dir, roles=[c.shipped for c in scenario.components.values() if c.shipped], log=None)
     system = scenario.system(fmu_dir)
     return ExportedSystem(scenario.name, system, 0.0, scenario.stop, scenario.step, scenario.scheme,
-                          consistent_inputs(system, scenario.step))
+                          consistent_inputs(system, scenario.step),
+                          {"data": scenario.data, "path": str(scenario.path), "overrides": dict(scenario.overrides)})

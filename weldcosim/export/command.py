@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import math
-import time
 from pathlib import Path
 
 from ..system import MasterError
@@ -81,54 +79,90 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def run_ssp(args: argparse.Namespace) -> int:
-    """``weldcosim run system.ssp``: run an SSP archive with this project's master.
+    """``weldcosim run system.ssp``: run an SSP archive as any run is run (:func:`weldcosim.runner.run_system`).
 
-    The step, scheme and stop time are the archive's unless ``--step``,
-    ``--scheme`` or ``--stop`` say otherwise; ``results.csv`` goes to
-    ``--out`` (default ``runs/<system name>/``).
+    The step, scheme and stop time are the archive's unless ``--step``, ``--scheme`` or
+    ``--stop`` say otherwise; ``--fmu ROLE=PATH`` replaces a component's FMU (checked against
+    the role's contract, the archive's parameters kept). The files go to ``--out`` (default
+    ``runs/<archive stem>/``, with a suffix for ``--fmu``): locked, streamed, summarized, with
+    the figures; the verdict is judged when the archive carries the scenario it was exported
+    from (this project's exports do), else ``verdict_not_judged`` says why.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed ``run`` options (``--set`` is refused: an archive has no scenario keys).
+        The parsed ``run`` options (``--set`` and ``--checkpoint-every`` are refused: an archive
+        has no scenario keys).
 
     Returns
     -------
     int
-        0 done, 1 the run stopped early (the results until then are written).
+        As ``weldcosim run``: 0, 1, 3.
 
     Raises
     ------
     MasterError
         For a wrong archive or option.
     """
-    import sys
-    from ..master import Master
+    from ..cli import parse_fmu, run_and_report
+    from ..runner import run_system
     from .ssp import open_ssp
-    if args.set:
-        raise MasterError(f"{args.scenario}: --set changes scenario keys; an SSP archive has none "
-                          f"(export the scenario again with --set)")
+    for option, given in (("--set", args.set), ("--checkpoint-every", args.checkpoint_every)):
+        if given:
+            raise MasterError(f"{args.scenario}: {option} needs scenario keys, and an SSP archive has none "
+                              f"(export the scenario again, or run the scenario file)")
     with open_ssp(args.scenario) as ex:
         step = args.step or ex.step
         stop = args.stop or ex.stop
         scheme = args.scheme or ex.scheme
-        out = Path(args.out) if args.out else Path.cwd() / "runs" / ex.name
-        print(f"{ex.name} ({args.scenario}): {stop:g} s at H = {1e3 * step:g} ms ({scheme}) -> {out}")
-        t0 = time.perf_counter()
-        res = Master(ex.system, step, scheme=scheme).run(stop, ex.start)
-    out.mkdir(parents=True, exist_ok=True)
-    if res.data is not None:
-        res.data.to_csv(out / "results.csv", index=False)
-    d = res.data
-    if d is not None and len(d) and {"plant.x_E", "sensor.x_R"} <= set(d.columns):
-        last = d.iloc[-1]
-        print(f"|R-E| at {last['time']:g} s: "
-              f"{1e3 * math.hypot(last['sensor.x_R'] - last['plant.x_E'], last['sensor.y_R'] - last['plant.y_E']):.4f} mm")
-    loop = res.timings.loop
-    print(f"wall time        {time.perf_counter() - t0:.2f} s (the co-simulation loop {loop:.2f} s, {res.steps} "
-          f"macro steps, {res.steps / loop if loop > 0 else 0:.0f} steps/s)")
-    if not res.completed:
-        print(f"error: the run stopped early: {res.reason}", file=sys.stderr)
-        return 1
-    print(f"results: {out / 'results.csv'}")
-    return 0
+        replaced = [_replace_fmu(ex.system, *parse_fmu(t), args.scenario) for t in args.fmu or []]
+        scenario, not_judged = _archive_scenario(ex)
+        out = Path(args.out) if args.out else Path.cwd() / "runs" / (Path(args.scenario).stem + _suffix(replaced))
+        print(f"{ex.name} ({args.scenario}): {stop:g} s at H = {1e3 * step:g} ms ({scheme}) -> {out}", flush=True)
+        return run_and_report(args, ex.name, out, lambda observers: run_system(
+            ex.system, step, stop, out, scenario=scenario, scheme=scheme, start=ex.start, name=ex.name,
+            source=Path(args.scenario).resolve(), not_judged=not_judged, observers=observers, fmi_c=args.fmi_c))
+
+
+def _suffix(replaced: list) -> str:
+    # as for a scenario run with --fmu: never over the unchanged archive's results
+    if not replaced:
+        return ""
+    import hashlib
+    return "-" + hashlib.sha256(repr(sorted(replaced)).encode()).hexdigest()[:6]
+
+
+def _replace_fmu(system, key: str, path: str, archive: str) -> tuple[str, str]:
+    """``--fmu ROLE=PATH`` on an archive: the instance ROLE runs PATH with the archive's parameters."""
+    from ..contract import ROLES
+    from ..scenario.wiring import contract_problems
+    from ..system import Instance
+    role = key.split(".")[1]
+    old = system.instances.get(role)
+    if old is None:
+        raise MasterError(f"--fmu {role}={path}: {archive} has no component '{role}' (it has "
+                          f"{', '.join(system.instances)})")
+    new = Instance(role, path)
+    for name, value in old.parameters.items():
+        new.set_parameter(name, value)
+    if role in ROLES:
+        errors = contract_problems(new, role)[0]
+        if errors:
+            raise MasterError(f"--fmu {role}={path}: {'; '.join(errors)}")
+    system.instances[role] = new
+    return role, path
+
+
+def _archive_scenario(ex) -> tuple[object, str | None]:
+    """The scenario an archive was exported from, or None and why the run cannot be judged."""
+    from ..scenario import ScenarioError, from_data
+    if ex.scenario is None:
+        return None, ("the archive carries no weldcosim scenario (exported by another tool or an older "
+                      "weldcosim): its seam and tolerances are unknown")
+    try:
+        d = ex.scenario
+        return from_data(d["data"], d["path"], d.get("overrides") or {}), None
+    except ScenarioError as exc:
+        return None, f"the archive's scenario cannot be read back here: {exc}"
+    except (KeyError, TypeError, ValueError) as exc:
+        return None, f"the archive's scenario annotation is malformed ({type(exc).__name__}: {exc})"

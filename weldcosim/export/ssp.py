@@ -13,6 +13,8 @@ that reads its source's value of the previous macro step).
 """
 from __future__ import annotations
 
+import json
+import math
 import shutil
 import tempfile
 import zipfile
@@ -159,6 +161,8 @@ def ssd_text(exported: ExportedSystem, sources: dict) -> bytes:
         if c.delayed:
             ET.SubElement(coupling, _q(NAMESPACE, "DelayedConnection"), startElement=c.src,
                           startConnector=c.src_var, endElement=c.dst, endConnector=c.dst_var)
+    if exported.scenario is not None:     # what weldcosim run system.ssp needs for the summary and the verdict
+        ET.SubElement(coupling, _q(NAMESPACE, "Scenario")).text = json.dumps(exported.scenario, default=str)
     exp = ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime=format_value("Real", exported.start),
                         stopTime=format_value("Real", exported.stop))
     anns = ET.SubElement(exp, _q(SSD, "Annotations"))
@@ -294,15 +298,41 @@ def _read(path: Path, tmp: Path) -> ExportedSystem:
         system.connect(f"{c.get('startElement')}.{c.get('startConnector')}", f"{dst[0]}.{dst[1]}",
                        dst in delayed)
     exp = root.find(_q(SSD, "DefaultExperiment"))
-    start = float(exp.get("startTime", 0.0)) if exp is not None else 0.0
-    stop = float(exp.get("stopTime")) if exp is not None and exp.get("stopTime") else None
+    start = _time(path, "ssd:DefaultExperiment startTime", exp.get("startTime", "0")) if exp is not None else 0.0
+    stop = exp.get("stopTime") if exp is not None and exp.get("stopTime") else None
     step = coupling.get("stepSize") if coupling is not None else None
+    where = "weldcosim:Coupling stepSize"
     if step is None and exp is not None:
         fixed = exp.find(f".//{_q(OSP, 'FixedStepAlgorithm')}")
         step = fixed.get("baseStepSize") if fixed is not None else None
+        where = "osp:FixedStepAlgorithm baseStepSize"
     if step is None:
         raise MasterError(f"{path}: no step size (expected this project's or libcosim's step annotation)")
     if stop is None:
         raise MasterError(f"{path}: no stop time (expected ssd:DefaultExperiment stopTime)")
+    stop = _time(path, "ssd:DefaultExperiment stopTime", stop)
+    step = _time(path, where, step)
+    if step <= 0 or stop <= start:
+        raise MasterError(f"{path}: expected a step > 0 and a stop time after the start, found step {step:g} s, "
+                          f"start {start:g} s, stop {stop:g} s")
     scheme = coupling.get("scheme", "gauss-seidel") if coupling is not None else "gauss-seidel"
-    return ExportedSystem(root.get("name", path.stem), system, start, stop, float(step), scheme, inputs)
+    scenario = None
+    text = coupling.findtext(_q(NAMESPACE, "Scenario")) if coupling is not None else None
+    if text:
+        try:
+            scenario = json.loads(text)
+        except ValueError:
+            scenario = None       # then the run is not judged (and says why)
+    return ExportedSystem(root.get("name", path.stem), system, start, stop, step, scheme, inputs,
+                          scenario if isinstance(scenario, dict) else None)
+
+
+def _time(path: Path, attribute: str, text: str) -> float:
+    """A time or step attribute of the SSD: a finite number of seconds, else one message naming it."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not math.isfinite(value):
+        raise MasterError(f"{path}: SystemStructure.ssd: {attribute} = {text!r}: expected a finite number of seconds")
+    return value
