@@ -189,14 +189,17 @@ class OutputDir:
     ----------
     path : str or Path
         The directory (created if needed).
+    holder : str
+        What holds it, as the refusal names it (``"run"``, ``"sweep"``).
 
     Raises
     ------
     ScenarioError
-        When it cannot be created, is not a directory, or another run holds it.
+        When it cannot be created, is not a directory, or another run holds it (naming the
+        lock file and the process holding it).
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, holder: str = "run") -> None:
         import fcntl
         from .scenario import ScenarioError
         self.path = Path(path)
@@ -212,8 +215,8 @@ class OutputDir:
         except OSError:
             other = os.pread(self._fd, 32, 0).decode(errors="replace").strip() or "?"
             os.close(self._fd)
-            raise ScenarioError(f"output directory {self.path}: another run (pid {other}) is writing there; "
-                                f"wait for it or choose another --out") from None
+            raise ScenarioError(f"output directory {self.path}: another {holder} (pid {other}) is writing there "
+                                f"(it holds {lock}); wait for it or choose another --out") from None
         os.ftruncate(self._fd, 0)
         os.pwrite(self._fd, f"{os.getpid()}\n".encode(), 0)
 

@@ -42,8 +42,10 @@ import json
 import math
 import os
 import random
+import signal
 import subprocess
 import sys
+import threading
 import time
 import tomllib
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -261,20 +263,57 @@ def execute(spec: dict) -> dict:
     (out / "spec.json").write_text(json.dumps(spec, indent=1, default=str) + "\n")
     t0 = time.perf_counter()
     try:
-        proc = subprocess.run([sys.executable, "-m", "weldcosim.sweep", str(out / "spec.json")],
-                              capture_output=True, text=True)
+        proc = subprocess.Popen([sys.executable, "-m", "weldcosim.sweep", str(out / "spec.json")],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     except OSError as exc:
         return _row(spec, "error", f"cannot start the run's process: {exc}", time.perf_counter() - t0)
+    with _LIVE_LOCK:
+        _LIVE.add(proc)
+    if _STOPPING.is_set():          # the sweep stopped while this run's process started
+        _end(proc)
+    try:
+        err = proc.communicate()[1]
+    finally:
+        with _LIVE_LOCK:
+            _LIVE.discard(proc)
     done = out / "run.json"
     if done.is_file():
         return json.loads(done.read_text())
-    tail = [line for line in (proc.stderr or "").strip().splitlines() if line.strip()]
+    if _STOPPING.is_set():          # ended by the sweep's stop: not a failure, redone on resume
+        return _row(spec, "interrupted", "the sweep was stopped", time.perf_counter() - t0)
+    tail = [line for line in (err or "").strip().splitlines() if line.strip()]
     why = tail[-1] if tail else f"the run's process ended with status {proc.returncode} and wrote no result"
     row = _row(spec, "error" if proc.returncode not in (-2, 130) else "interrupted", why,
                time.perf_counter() - t0)
     if row["status"] == "error":
         _write_json(done, row)
     return row
+
+
+# the runs' processes of this sweep (local engine), ended when the sweep is stopped
+_LIVE: set = set()
+_LIVE_LOCK = threading.Lock()
+_STOPPING = threading.Event()
+
+
+def _end(proc: subprocess.Popen, grace: float = 10.0) -> None:
+    """SIGTERM a run's process, SIGKILL it if it is still there after ``grace`` seconds."""
+    try:
+        proc.terminate()
+        proc.wait(timeout=grace)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+    except OSError:
+        pass
+
+
+def stop_runs() -> None:
+    """End every run's process this sweep started (a sweep stopped by a signal leaves no orphan)."""
+    _STOPPING.set()
+    with _LIVE_LOCK:
+        procs = list(_LIVE)
+    for p in procs:
+        _end(p)
 
 
 def _row(spec: dict, status: str, reason: str | None, wall: float, summary: dict | None = None) -> dict:
@@ -383,8 +422,18 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None, eng
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise ValueError(f"workers: expected at least 1, found {workers}")
+    from .runner import OutputDir
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    held = OutputDir(out, "sweep")      # a second sweep into the same directory is refused
+    try:
+        return _sweep(sweep, out, workers, engine, scheduler, fmu_dir, fmi_c, stream)
+    finally:
+        held.release()
+
+
+def _sweep(sweep: Sweep, out: Path, workers: int, engine: str, scheduler: str | None, fmu_dir: Any,
+           fmi_c: bool, stream: TextIO | None) -> Any:
+    _STOPPING.clear()
     if fmu_dir is None and not (engine == "dask" and scheduler):
         from .build import build_all
         from .paths import default_fmu_dir
@@ -424,6 +473,7 @@ def _run_local(specs: list[dict], workers: int, scheduler: str | None):
         except BaseException:
             for f in futures:
                 f.cancel()
+            stop_runs()                 # the running runs' processes too, before the pool waits for them
             raise
 
 
@@ -655,12 +705,23 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         for r in sweep.runs:
             r.overrides = {**r.overrides, **changes}
     out = Path(args.out) if args.out else Path.cwd() / "runs" / sweep.name
+    got: list[int] = []
+
+    def stop(signum: int, frame: Any) -> None:
+        # SIGTERM and SIGHUP stop the sweep as Ctrl-C does: the runs' processes end, sweep.csv is written
+        if not got:
+            got.append(signum)
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+    old = {n: signal.signal(n, stop) for n in (signal.SIGTERM, signal.SIGHUP)}
     try:
         df = run_sweep(sweep, out, args.workers, args.engine, args.scheduler, args.fmu_dir, args.fmi_c)
     except KeyboardInterrupt:
-        return 130
+        return 128 + (got[0] if got else signal.SIGINT)
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
+    finally:
+        for n, h in old.items():
+            signal.signal(n, h)
     bad = df[df["status"] != "completed"]
     for _, r in bad.iterrows():
         print(f"run {r['run']}: {r['status']}: {r['reason']}", file=sys.stderr)
