@@ -27,7 +27,7 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
 from .contract import ROLES
-from .paths import COMPONENTS_DIR, PACKAGE_DIR, default_fmu_dir
+from .paths import COMPONENTS_DIR, FMU_DIR_ENV, PACKAGE_DIR, default_fmu_dir
 
 __all__ = ["BuildError", "SHIPPED_MODULES", "rewrite_imports", "component_info", "shipped_components",
            "source_hash", "module_name", "fmu_path", "built_module", "is_up_to_date", "build_fmu",
@@ -431,7 +431,11 @@ def build_all(out: str | Path | None = None, force: bool = False, roles: Iterabl
     out = Path(out if out is not None else default_fmu_dir())
     paths = {}
     for component in shipped_components() if roles is None else roles:
-        path, built = build_fmu(component, out, force=force)
+        try:
+            path, built = build_fmu(component, out, force=force)
+        except OSError as exc:        # a read-only or full FMU directory: one message naming it
+            raise BuildError(f"FMU directory {out}: cannot build {component} there ({exc.strerror or exc}); "
+                             f"choose another with --fmu-dir or ${FMU_DIR_ENV}") from None
         if log:
             log(f"{'built     ' if built else 'up to date'} {path}")
         paths[component] = path

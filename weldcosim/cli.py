@@ -70,6 +70,8 @@ def parse_set(text: str) -> tuple[str, object]:
         return key, tomllib.loads(f"v = {value.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         return key, value.strip()
+    except RecursionError:
+        raise sc.ScenarioError(f"--set {text[:60]!r}...: the value nests arrays or tables too deep") from None
 
 
 def parse_fmu(text: str) -> tuple[str, str]:
@@ -471,11 +473,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     started, _IMPORTED = (_IMPORTED if _IMPORTED is not None else time.perf_counter()), None
     args = parser().parse_args(argv)
     args.started = started
+    from .build import BuildError
     try:
         return args.func(args)
-    except (sc.ScenarioError, MasterError) as exc:
+    except (sc.ScenarioError, MasterError, BuildError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:          # `weldcosim run | head -1`: the reader left; say nothing, as Unix tools
+        _stdout_gone()
+        return 128 + 13               # as if killed by SIGPIPE
+
+
+def _stdout_gone() -> None:
+    """The reader of stdout has left: later writes and the final flush go nowhere, quietly."""
+    import os
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+    except (OSError, ValueError):
+        pass
 
 
 def entry() -> None:
@@ -487,8 +504,15 @@ def entry() -> None:
     """
     import os
     status = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:        # the reader left (| head): quietly, as if killed by SIGPIPE
+        _stdout_gone()
+        status = 128 + 13
+    try:
+        sys.stderr.flush()
+    except OSError:
+        pass
     os._exit(status)
 
 

@@ -47,7 +47,6 @@ import subprocess
 import sys
 import threading
 import time
-import tomllib
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -153,13 +152,15 @@ def load_sweep(path: str | Path) -> Sweep:
         value that is not a non-empty list, random samples without ranges.
     """
     from .scenario import ScenarioError
+    from .scenario.errors import parse_toml
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = parse_toml(path.read_text(encoding="utf-8-sig"), path)
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the sweep file ({exc.strerror or exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); "
+                            f"expected a TOML sweep") from None
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
         raise _error(path, unknown[0], f"one of {', '.join(sorted(_TOP_KEYS))}", unknown[0])

@@ -66,12 +66,17 @@ def cmd_export(args: argparse.Namespace) -> int:
     from . import export_system
     s = _load(args.scenario, args)
     exported = export_system(s, args.fmu_dir)
-    if args.format == "ssp":
-        from .ssp import write_ssp
-        path = write_ssp(exported, args.out)
-    else:
-        from .osp import write_osp
-        path = write_osp(exported, args.out)
+    try:
+        if args.format == "ssp":
+            from .ssp import write_ssp
+            path = write_ssp(exported, args.out)
+        else:
+            from .osp import write_osp
+            path = write_osp(exported, args.out)
+    except OSError as exc:          # a read-only or full directory: one message naming it
+        where = Path(args.out).resolve()
+        raise MasterError(f"{where if args.format == 'osp' else where.parent}: cannot write the export "
+                          f"{where.name} there ({exc.strerror or exc})") from None
     delayed = sum(c.delayed for c in exported.system.connections)
     print(f"{s.name}: {len(exported.system.instances)} FMUs, {len(exported.system.connections)} connections "
           f"({delayed} delayed), H = {exported.step:g} s, stop {exported.stop:g} s -> {path}")

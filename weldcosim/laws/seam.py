@@ -45,6 +45,8 @@ _GL_W = (0.05061426814518813, 0.11119051722668724, 0.15685332293894363,
          0.11119051722668724, 0.05061426814518813)
 _MAX_CLOTHOID_TURN = 0.05   # rad of heading change per internal piece
 MAX_CURVATURE = 1000.0      # 1/m: a 1 mm radius; beyond it a seam is not a weld path
+MAX_SEAM_LENGTH = 100.0     # m: a weld seam (3.7 h at 7.5 mm/s); beyond it, a length or radius in mm?
+MAX_COORDINATE = 1000.0     # m: |x0|, |y0| of the seam start (a workshop, not a continent)
 
 PAPER_SEAM = {
     "x0": 0.280, "y0": 0.400, "phi0": 0.0,
@@ -187,6 +189,9 @@ class Seam:
             raise SeamError(f"seam: unknown key(s) {sorted(unknown)}; allowed: x0, y0, phi0 (or phi0_deg), segments")
         x = _number(spec, "x0", "seam")
         y = _number(spec, "y0", "seam")
+        for key, v in (("x0", x), ("y0", y)):
+            if abs(v) > MAX_COORDINATE:
+                raise SeamError(f"seam.{key} = {v:g} m: expected at most {MAX_COORDINATE:g} m from the origin")
         phi = _angle(spec, "phi0", "seam")
         segs = spec.get("segments")
         if not isinstance(segs, list) or not segs:
@@ -201,6 +206,9 @@ class Seam:
             if max(abs(k0), abs(k1)) > MAX_CURVATURE:
                 raise SeamError(f"seam.segments[{i}]: curvature {max(abs(k0), abs(k1)):g} 1/m: expected at most "
                                 f"{MAX_CURVATURE:g} 1/m (a radius of at least {1e3 / MAX_CURVATURE:g} mm)")
+            if s + length > MAX_SEAM_LENGTH:     # before its pieces are built: bounded work, no overflow
+                raise SeamError(f"seam.segments[{i}]: length {length:g} m makes the seam {s + length:g} m long: "
+                                f"expected at most {MAX_SEAM_LENGTH:g} m in all (a length or radius in mm?)")
             self.segments.append((length, k0, k1))
             sigma = (k1 - k0) / length
             turn = abs(k0) * length + 0.5 * abs(sigma) * length * length

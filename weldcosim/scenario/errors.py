@@ -10,7 +10,37 @@ import math
 from pathlib import Path
 from typing import Sequence
 
-__all__ = ["ScenarioError", "Reader", "suggestion"]
+__all__ = ["ScenarioError", "Reader", "suggestion", "parse_toml"]
+
+
+def parse_toml(text: str, where: object) -> dict:
+    """TOML text as tables; every way it can be wrong is one :class:`ScenarioError` naming ``where``.
+
+    Parameters
+    ----------
+    text : str
+        The TOML document.
+    where : object
+        The file (or option) named in the message.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    ScenarioError
+        ``WHERE: not valid TOML: …`` for a syntax error (with its line and column) and for
+        arrays or tables nested deeper than the parser can follow.
+    """
+    import tomllib
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{where}: not valid TOML: arrays or tables nested too deep for the parser "
+                            f"(hundreds of levels; a scenario needs a few)") from None
 
 
 class ScenarioError(ValueError):

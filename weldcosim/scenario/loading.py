@@ -12,7 +12,6 @@ from __future__ import annotations
 import copy
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -22,7 +21,7 @@ from ..laws.seam import Seam
 from ..observers import interval_steps
 from ..schemes import SCHEMES
 from ..system import System
-from .errors import Reader, ScenarioError
+from .errors import Reader, ScenarioError, parse_toml
 from .seams import read_seam
 from .start import check_start_in_range, read_start
 from .wiring import Component, build_system, check_parameters, role_parameters
@@ -34,6 +33,8 @@ TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components
 """The top-level keys a scenario file may have."""
 ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r")
 """The keys of the ``[robot]`` table (lengths [m])."""
+ROBOT_RANGE_M = (0.001, 10.0)
+"""The plausible range of every ``[robot]`` length [m]."""
 _ROBOT_DEFAULTS = {"l_1": contract.L_1, "l_2": contract.L_2, "l_3": contract.L_3, "b": contract.B,
                    "r": contract.R_WHEEL}
 
@@ -271,9 +272,7 @@ def load(path: str | Path) -> Scenario:
     if not path.is_file():
         raise ScenarioError(f"{path}: scenario file not found")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))     # a BOM is accepted
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+        data = parse_toml(path.read_text(encoding="utf-8-sig"), path)     # a BOM is accepted
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); "
                             f"expected a TOML scenario") from None
@@ -326,6 +325,10 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
     robot_r = top.sub_or_empty("robot")
     robot_r.check_keys(list(ROBOT_KEYS))
     robot = {k: robot_r.number(k, _ROBOT_DEFAULTS[k], positive=True) for k in ROBOT_KEYS}
+    for k, v in robot.items():
+        if not ROBOT_RANGE_M[0] <= v <= ROBOT_RANGE_M[1]:
+            raise robot_r.err(k, f"expected a length of {1e3 * ROBOT_RANGE_M[0]:g} mm to {ROBOT_RANGE_M[1]:g} m "
+                                 f"(a mobile manipulator), found {v!r} m")
 
     start = read_start(top.sub("start", required=True), seam, s_0, robot)
     components = _components(top)

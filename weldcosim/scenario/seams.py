@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import csv
 import math
-import tomllib
 from pathlib import Path
 
 from ..laws.seam import Seam, SeamError
-from .errors import Reader, ScenarioError
+from .errors import Reader, ScenarioError, parse_toml
 
 __all__ = ["read_seam", "measured_seam", "placed", "MAX_FIT_DEVIATION", "MAX_KINK_DEG", "UNITS", "JOIN_TOLERANCE"]
 
@@ -48,9 +47,7 @@ def read_seam(r: Reader, depth: int = 0) -> tuple[Seam, dict | None]:
         if depth > 8:
             raise r.err("file", f"seam files refer to each other more than 8 deep (a cycle?) at {p}")
         try:
-            data = tomllib.loads(p.read_text(encoding="utf-8-sig"))
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
+            data = parse_toml(p.read_text(encoding="utf-8-sig"), p)
         except UnicodeDecodeError as exc:
             raise ScenarioError(f"{p}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); "
                                 f"expected a TOML seam") from None
