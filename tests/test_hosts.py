@@ -26,6 +26,30 @@ HOST_RUN = Path(__file__).with_name("host_run.py")
 COLUMNS = ["plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R"]
 
 
+_ECOS: list = []
+
+
+def ecos_missing():
+    """None when ecospy loads here, else why not (ecos links Debian's libtbb12)."""
+    if not _ECOS:
+        r = subprocess.run([sys.executable, "-c", "from ecospy import EcosSimulation"], capture_output=True,
+                           text=True, timeout=300)
+        tail = (r.stderr.strip().splitlines() or ["?"])[-1]
+        _ECOS.append(None if r.returncode == 0 else
+                     f"ecospy does not load ({tail[:200]}); ecos needs Debian's libtbb12: apt-get install libtbb12")
+    return _ECOS[0]
+
+
+def require_ecos():
+    """Skip an ecos test where ecos cannot load, naming why, except in CI (CI=true): there it fails."""
+    why = ecos_missing()
+    if why is None:
+        return
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(f"CI=true and the ecos host cannot be tested: {why}", pytrace=False)
+    pytest.skip(f"ecos host UNTESTED here: {why}")
+
+
 @pytest.fixture(scope="module")
 def exports(fmu_dir, tmp_path_factory):
     out = {}
@@ -57,6 +81,8 @@ def _diff(got, ours):
 @pytest.mark.parametrize("case", ["paper_case1", "paper_case2"])
 @pytest.mark.parametrize("host,kind", [("libcosim-ssp", "ssp"), ("libcosim-osp", "osp"), ("ecos", "ssp")])
 def test_host_runs_the_export_like_our_jacobi_master(exports, case, host, kind):
+    if host == "ecos":
+        require_ecos()
     got = _host(host, exports[case][kind])
     assert len(got["rows"]) == round(T / SAMPLE)
     # every host steps all FMUs on the previous step's values (Jacobi) and iterates its
@@ -77,6 +103,7 @@ def _ecos_cli(tmp_path):
 
 @pytest.mark.slow
 def test_ecos_command_line_runs_the_ssp_with_the_preload(exports, tmp_path):
+    require_ecos()
     exe = _ecos_cli(tmp_path)
     env = {**os.environ, **host_environment()}         # what `weldcosim doctor` prints
     run = subprocess.run([str(exe), "simulate", "--path", str(exports["paper_case1"]["ssp"]), "--stepSize", str(H),
@@ -126,3 +153,14 @@ def test_fmpy_ssp_runner_as_far_as_it_goes(exports):
     # (whatever the start values): the sensor sees the torch at the origin and refuses that step.
     # docs/hosts.md says so; this test fails (and the docs must change) when fmpy stops doing that.
     assert result == "FMICallException: fmi2DoStep failed with status 2 (discard).", run.stderr[-1500:]
+
+
+def test_a_missing_ecos_is_skipped_with_the_reason_or_fails_in_ci(monkeypatch):
+    monkeypatch.setattr(sys.modules[__name__], "_ECOS", ["ecospy does not load (OSError: libtbb.so.12); ecos "
+                                                         "needs Debian's libtbb12: apt-get install libtbb12"])
+    monkeypatch.setenv("CI", "false")
+    with pytest.raises(pytest.skip.Exception, match="ecos host UNTESTED here: .*libtbb12"):
+        require_ecos()
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI=true and the ecos host cannot be tested: .*libtbb12"):
+        require_ecos()

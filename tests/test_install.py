@@ -105,6 +105,13 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
         summary = json.loads((empty / "runs" / scenario_name / "summary.json").read_text())
         assert summary["completed"] and summary["stop_s"] == 1, (name, summary)
         assert (empty / "runs" / scenario_name / "path.png").is_file(), name
+    # a shipped scenario by name, the list of them, and the documents the messages cite
+    _run([exe, "run", "paper_case2", "--stop", "1", "--step", "0.01"], cwd=empty, env=env)
+    assert json.loads((empty / "runs" / "paper_case2" / "summary.json").read_text())["completed"]
+    listed = _run([exe, "scenarios"], cwd=empty, env=env).stdout
+    assert all(Path(n).stem in listed for n in shipped), listed
+    errors_doc = _run([exe, "docs", "errors"], cwd=empty, env=env).stdout
+    assert errors_doc == (ROOT / "docs" / "errors.md").read_text()
     # --fmu-dir chooses another directory
     other = tmp_path / "other_fmus"
     _run([exe, "validate", pkg / "scenarios" / "corner.toml", "--fmu-dir", other], cwd=empty, env=env)

@@ -400,8 +400,8 @@ def parser() -> argparse.ArgumentParser:
                        description="Co-simulate a scenario and write results.csv, summary.json and the "
                                    "figures. FMUs that are missing or older than their sources are built first.")
     r.add_argument("scenario", nargs="?", default=str(default),
-                   help=f"scenario TOML file (default: the paper's Case 1, {default.name}), or an SSP archive "
-                        f"written by weldcosim export")
+                   help=f"scenario TOML file or a shipped scenario's name (weldcosim scenarios; default: the "
+                        f"paper's Case 1, {default.stem}), or an SSP archive written by weldcosim export")
     r.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>/ under the "
                                                 "current directory)")
     r.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
@@ -431,7 +431,7 @@ def parser() -> argparse.ArgumentParser:
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
                        description="Check the scenario file and validate every FMU with fmpy; print the step "
                                    "order, the connections and the start pose.")
-    v.add_argument("scenario", help="scenario TOML file")
+    v.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name (weldcosim scenarios)")
     v.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the scenario, as for run")
     v.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH, as for run")
     v.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
@@ -450,8 +450,8 @@ def parser() -> argparse.ArgumentParser:
     add_export(sub, fmu_help)
     add_doctor(sub, fmu_help)
     add_sweep(sub)
-    from . import checkfmu, compare, kit      # subcommands with their own modules
-    for module in (checkfmu, kit, compare):
+    from . import catalog, checkfmu, compare, kit      # subcommands with their own modules
+    for module in (checkfmu, kit, compare, catalog):
         module.register(sub)
     return ap
 

@@ -17,7 +17,8 @@ Files:
   ``weldcosim.components`` / ``weldcosim.scenarios``, found with
   :mod:`importlib.resources`.
 - ``DEFAULT_SCENARIO``: ``SCENARIO_DIR / "paper_case1.toml"``.
-- ``DOCS_DIR``: the checkout's ``docs/`` (None when installed: not shipped).
+- ``DOCS_DIR``: the checkout's ``docs/``; installed, ``weldcosim/manual/`` (the same ``*.md``
+  files, shipped as package data; ``weldcosim docs NAME`` prints one).
 
 FMUs (:func:`default_fmu_dir`, where ``weldcosim run``, ``validate`` and
 ``build`` build and look up the four FMUs unless ``--fmu-dir`` / ``--out``
@@ -77,7 +78,8 @@ def _shipped(package, subdir):
 COMPONENTS_DIR = _shipped("weldcosim.components", "components")
 SCENARIO_DIR = _shipped("weldcosim.scenarios", "scenarios")
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper_case1.toml"
-DOCS_DIR = CHECKOUT / "docs" if CHECKOUT is not None else None   # docs/ is not installed
+# docs/*.md are shipped inside the package as weldcosim/manual/ (pyproject.toml): the messages cite them
+DOCS_DIR = CHECKOUT / "docs" if CHECKOUT is not None else PACKAGE_DIR / "manual"
 
 
 def user_cache_dir() -> Path:

@@ -120,15 +120,15 @@ def _flatten(table: dict, prefix: str = "") -> dict:
 
 
 def _base_path(value: Any, path: Path, key: str) -> Path:
-    from .paths import SCENARIO_DIR
+    from .scenario import shipped_or_path
     if not isinstance(value, str) or not value:
         raise _error(path, key, "a scenario file (relative to the sweep file) or a shipped scenario's name", value)
     p = (path.parent / value).resolve()
     if p.is_file():
         return p
-    shipped = Path(SCENARIO_DIR) / f"{value}.toml"
-    if shipped.is_file():
-        return shipped
+    shipped = shipped_or_path(value)
+    if shipped != Path(value):            # a shipped scenario's name (not a path relative to the cwd)
+        return shipped.resolve()
     raise _error(path, key, "an existing scenario file (relative to the sweep file) or a shipped scenario's name",
                  value)
 

@@ -27,7 +27,7 @@ def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
                                    "system.ssp runs it back) or as libcosim's OspSystemStructure.xml beside "
                                    "the FMUs, with every parameter and every input's consistent initial value. "
                                    "See docs/hosts.md.")
-    e.add_argument("scenario", help="scenario TOML file")
+    e.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name (weldcosim scenarios)")
     e.add_argument("--format", choices=FORMATS, default="ssp", help="ssp: one .ssp archive (default); osp: a "
                                                                      "directory with OspSystemStructure.xml and the FMUs")
     e.add_argument("-o", "--out", metavar="PATH", required=True,

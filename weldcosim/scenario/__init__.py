@@ -15,9 +15,10 @@ from __future__ import annotations
 
 from ..paths import DEFAULT_SCENARIO, SCENARIO_DIR
 from .errors import ScenarioError
-from .loading import ROBOT_KEYS, Scenario, from_data, load
+from .loading import ROBOT_KEYS, Scenario, from_data, load, shipped_names, shipped_or_path
 from .seams import measured_seam, placed
 from .wiring import Component, check_contract
 
-__all__ = ["Scenario", "ScenarioError", "Component", "load", "from_data", "measured_seam", "placed", "check_contract",
+__all__ = ["Scenario", "ScenarioError", "Component", "load", "from_data", "shipped_names", "shipped_or_path",
+           "measured_seam", "placed", "check_contract",
            "ROBOT_KEYS", "SCENARIO_DIR", "DEFAULT_SCENARIO"]

@@ -18,6 +18,7 @@ from typing import Any, Mapping
 
 from .. import contract
 from ..laws.seam import Seam
+from ..paths import SCENARIO_DIR
 from ..observers import interval_steps
 from ..schemes import SCHEMES
 from ..system import System
@@ -26,7 +27,8 @@ from .seams import read_seam
 from .start import check_start_in_range, read_start
 from .wiring import Component, build_system, check_parameters, role_parameters
 
-__all__ = ["Scenario", "load", "from_data", "TOP_KEYS", "ROBOT_KEYS"]
+__all__ = ["Scenario", "load", "from_data", "shipped_names", "shipped_or_path", "TOP_KEYS", "ROBOT_KEYS",
+           "ROBOT_RANGE_M"]
 
 TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run", "quality",
             "events")
@@ -251,13 +253,45 @@ def _set_dotted(data: dict, key: str, value: Any, path: Path) -> None:
         node[last] = value
 
 
+def shipped_names() -> list[str]:
+    """The names of the shipped scenarios (``weldcosim scenarios`` lists them).
+
+    Returns
+    -------
+    list of str
+        Sorted, without ``.toml``.
+    """
+    return sorted(p.stem for p in Path(SCENARIO_DIR).glob("*.toml"))
+
+
+def shipped_or_path(text: str | Path) -> Path:
+    """A scenario file, or the shipped scenario of that name when no such file exists.
+
+    Parameters
+    ----------
+    text : str or Path
+        A path, or a shipped scenario's name (``paper_case1``).
+
+    Returns
+    -------
+    Path
+        The file (a path that does not exist stays as given; the loader says so).
+    """
+    path = Path(text)
+    if path.is_file() or path.parent != Path(".") or path.suffix:
+        return path
+    shipped = Path(SCENARIO_DIR) / f"{path.name}.toml"
+    return shipped if shipped.is_file() else path
+
+
 def load(path: str | Path) -> Scenario:
-    """Read and check a scenario file.
+    """Read and check a scenario file (or a shipped scenario given by name).
 
     Parameters
     ----------
     path : str or Path
-        A TOML file (format: ``docs/scenarios.md``).
+        A TOML file (format: ``docs/scenarios.md``), or the name of a shipped scenario
+        (``paper_case1``) when no file of that name exists.
 
     Returns
     -------
@@ -268,9 +302,10 @@ def load(path: str | Path) -> Scenario:
     ScenarioError
         Naming the file, the key, what was expected and what was found.
     """
-    path = Path(path)
+    path = shipped_or_path(path)
     if not path.is_file():
-        raise ScenarioError(f"{path}: scenario file not found")
+        raise ScenarioError(f"{path}: scenario file not found (nor is it a shipped scenario's name: "
+                            f"weldcosim scenarios lists them)")
     try:
         data = parse_toml(path.read_text(encoding="utf-8-sig"), path)     # a BOM is accepted
     except UnicodeDecodeError as exc:
