@@ -36,12 +36,12 @@ __all__ = ["CSVWriter", "write_atomic", "read_results", "FLOAT_FORMAT"]
 
 FLOAT_FORMAT = "%.17g"
 """How floats are written to CSV: 17 significant digits, enough for every float64, so the file is
-lossless (``float(text)`` gives the recorded value back bit for bit; with pandas, read it with
-``float_precision="round_trip"``: its default parser may differ in the last bit)."""
+lossless: ``float(text)`` gives the recorded value back bit for bit, and so does :func:`read_results`
+(pandas before 3 needs its round-trip parser for that)."""
 
 
 def read_results(path: str | Path, **kwargs):
-    """Read a ``results.csv`` back exactly as it was recorded (pandas' round-trip float parser).
+    """Read a ``results.csv`` back exactly as it was recorded (every float bit for bit).
 
     Parameters
     ----------
@@ -56,7 +56,9 @@ def read_results(path: str | Path, **kwargs):
         Columns ``time`` and ``<instance>.<variable>``, every value bit-identical to the run's.
     """
     import pandas as pd
-    return pd.read_csv(path, float_precision="round_trip", **kwargs)
+    if int(pd.__version__.split(".")[0]) < 3:       # pandas 3 parses exactly by default (and deprecates this)
+        kwargs.setdefault("float_precision", "round_trip")
+    return pd.read_csv(path, **kwargs)
 
 
 def write_atomic(path: str | Path, write: Callable[[Path], object]) -> Path:
