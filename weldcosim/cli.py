@@ -32,10 +32,12 @@ from . import __version__, paths
 from . import scenario as sc
 from .master import MasterError
 from .observers import interval_steps
+from .interrupts import DEFAULT_STEP_TIMEOUT
 from .safeio import UnsafePathError
 from .schemes import SCHEMES
 
-__all__ = ["main", "entry", "parse_set", "parse_fmu", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG"]
+__all__ = ["main", "entry", "parse_set", "parse_fmu", "fmu_changes", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG", "Parser",
+           "run_and_report", "step_timeout"]
 
 EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances (verdict PASS), or stopped on "
           "purpose before the seam end (--stop, run.stop: verdict NOT JUDGED, no pass); 1 the run stopped early "
@@ -74,6 +76,8 @@ def parse_set(text: str) -> tuple[str, object]:
         return key, tomllib.loads(f"v = {value.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         return key, value.strip()
+    except RecursionError:
+        raise sc.ScenarioError(f"--set {text[:60]!r}...: the value nests arrays or tables too deep") from None
 
 
 def parse_fmu(text: str) -> tuple[str, str]:
@@ -100,6 +104,36 @@ def parse_fmu(text: str) -> tuple[str, str]:
     return f"components.{role.strip()}.fmu", str(Path(path.strip()).resolve())
 
 
+def fmu_changes(texts: Sequence[str], scenario: sc.Scenario | None = None) -> dict[str, object]:
+    """The overrides of ``--fmu ROLE=PATH ...``: ``components.<role>.fmu``, the shipped component removed.
+
+    Parameters
+    ----------
+    texts : sequence of str
+        The ``--fmu`` values.
+    scenario : Scenario, optional
+        Without it (a sweep, whose runs load their base later), ``components.<role>.component``
+        is removed whether it is set or not.
+
+    Returns
+    -------
+    dict
+        Dotted keys and values for :meth:`Scenario.with_overrides`.
+
+    Raises
+    ------
+    ScenarioError
+        For a value that is not ``ROLE=PATH``.
+    """
+    changes: dict[str, object] = {}
+    for key, fmu in map(parse_fmu, texts):
+        comp = scenario.components.get(key.split(".")[1]) if scenario is not None else None
+        if scenario is None or (comp is not None and comp.component is not None):   # a file replaces a shipped one
+            changes[key.rsplit(".", 1)[0] + ".component"] = None
+        changes[key] = fmu
+    return changes
+
+
 def _out_dir(s: sc.Scenario) -> Path:
     """runs/<name>/, with a suffix when --fmu or --set changed the scenario (never over another's results)."""
     changed = sorted((k, repr(v)) for k, v in s.overrides.items() if k not in _RUN_OPTIONS)
@@ -119,11 +153,7 @@ def _load(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
     if args is None:
         return s
     changes: dict[str, object] = dict(parse_set(t) for t in (getattr(args, "set", None) or []))
-    for key, fmu in map(parse_fmu, getattr(args, "fmu", None) or []):
-        changes[key] = fmu
-        comp = s.components.get(key.split(".")[1])
-        if comp is not None and comp.component is not None:      # a file replaces a shipped component
-            changes[key.rsplit(".", 1)[0] + ".component"] = None
+    changes.update(fmu_changes(getattr(args, "fmu", None) or [], s))
     if getattr(args, "step", None) is not None:
         changes["run.step"] = args.step
         interval = s.output_interval
@@ -151,51 +181,105 @@ def cmd_run(args: argparse.Namespace) -> int:
     -------
     int
         0 done and within tolerance (or failing where the scenario expects it); 1 the run
-        stopped early (a failure, Ctrl-C, SIGTERM) or a file could not be written; 3 done but
-        out of tolerance.
+        stopped early (a failure, Ctrl-C, SIGTERM, a hung step) or a file could not be written;
+        3 done but out of tolerance.
 
     Raises
     ------
     ScenarioError, MasterError
         For a wrong scenario, option or FMU (:func:`main` prints them).
     """
-    from .interrupts import StopOnSignal
-    from .results import format_summary
-    from .runner import ProgressBar, check_scale, run_scenario
-    from .verdict import format_verdict
+    from .runner import check_scale, run_scenario
+    step_timeout(args)
     if args.scenario.endswith(".ssp"):
         from .export.command import run_ssp
         return run_ssp(args)
-    t0 = args.started
     s = _load(args.scenario, args)
     check_scale(s, args.force)
     out = Path(args.out) if args.out else _out_dir(s)
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}",
           flush=True)
-    with StopOnSignal("stopping after this macro step; the results are kept (again to quit at once)") as stop:
-        res = run_scenario(s, out, fmu_dir=args.fmu_dir, observers=[ProgressBar(s.name), stop],
-                           checkpoint_every=args.checkpoint_every, fmi_c=args.fmi_c)
-    total = time.perf_counter() - t0
-    loop = res.run.timings.loop
-    timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
-              f"{res.run.steps} macro steps, {res.run.steps / loop if loop > 0 else 0:.0f} steps/s)")
-    for e in res.write_errors:
-        print(f"error: {e}", file=sys.stderr)
-    if not res.completed:
-        print(f"{'stopped' if res.run.status == 'interrupted' else 'error: the run stopped early'}: "
-              f"{res.run.reason}", file=sys.stderr)
-        print(f"results until then are in {out} (summary.json: completed false)", file=sys.stderr)
-        print(timing, file=sys.stderr)
-        return 1
-    print(format_summary(s.name, {k: v for k, v in res.summary.items() if k != "wall_time_s"}))
-    print(timing)
-    if "verdict" in res.summary:
-        print(format_verdict(res.summary["verdict"]))
-    if res.write_errors:
-        print(f"some files could not be written in {out}: see above", file=sys.stderr)
-        return 1
-    print(f"results, summary and figures: {out}")
-    return res.exit_status
+    return run_and_report(args, s.name, out, lambda observers: run_scenario(
+        s, out, fmu_dir=args.fmu_dir, observers=observers, checkpoint_every=args.checkpoint_every, fmi_c=args.fmi_c))
+
+
+def step_timeout(args: argparse.Namespace) -> float | None:
+    """``--step-timeout``, checked (None: no timeout).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``step_timeout`` (seconds; 0 turns it off).
+
+    Returns
+    -------
+    float or None
+
+    Raises
+    ------
+    ScenarioError
+        For a negative, infinite or NaN value.
+    """
+    from .interrupts import check_step_timeout
+    try:
+        return check_step_timeout(getattr(args, "step_timeout", None))
+    except ValueError as exc:
+        raise sc.ScenarioError(str(exc)) from None
+
+
+def run_and_report(args: argparse.Namespace, name: str, out: Path, go) -> int:
+    """Run with the progress bar and the signal watchdog, then print the summary, verdict and status.
+
+    The one way a command line run is run and reported, whatever it runs (a scenario, an
+    SSP archive).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``started`` (the command's start), ``step_timeout``.
+    name : str
+        The run's name (the summary's heading).
+    out : Path
+        The output directory (named in the messages).
+    go : callable(observers) -> ScenarioResult
+        Runs it with these observers attached.
+
+    Returns
+    -------
+    int
+        The exit status (:data:`EPILOG`).
+    """
+    from .interrupts import StopOnSignal
+    from .results import format_summary
+    from .runner import ProgressBar
+    from .verdict import format_verdict
+    t0 = args.started
+    with StopOnSignal("stopping after this macro step; the results are kept (again to quit at once)",
+                      step_timeout=step_timeout(args)) as stop:
+        res = go([ProgressBar(name), stop])
+        total = time.perf_counter() - t0
+        loop = res.run.timings.loop
+        timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "
+                  f"{res.run.steps} macro steps, {res.run.steps / loop if loop > 0 else 0:.0f} steps/s)")
+        for e in res.write_errors:
+            print(f"error: {e}", file=sys.stderr)
+        if not res.completed:
+            print(f"{'stopped' if res.run.status == 'interrupted' else 'error: the run stopped early'}: "
+                  f"{res.run.reason}", file=sys.stderr)
+            print(f"results until then are in {out} (summary.json: completed false)", file=sys.stderr)
+            print(timing, file=sys.stderr)
+            return 1
+        print(format_summary(name, {k: v for k, v in res.summary.items() if k != "wall_time_s"}))
+        print(timing)
+        if "verdict" in res.summary:
+            print(format_verdict(res.summary["verdict"]))
+        elif "verdict_not_judged" in res.summary:
+            print(f"verdict          not judged: {res.summary['verdict_not_judged']}")
+        if res.write_errors:
+            print(f"some files could not be written in {out}: see above", file=sys.stderr)
+            return 1
+        print(f"results, summary and figures: {out}")
+        return res.exit_status
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -282,8 +366,19 @@ def cmd_build(args: argparse.Namespace) -> int:
         0.
     """
     from .build import build_all
-    build_all(args.out or paths.default_fmu_dir(), force=args.force)
+    build_all(args.fmu_dir or paths.default_fmu_dir(), force=args.force)
     return 0
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser that takes no abbreviated options (``--fmu`` is never ``--fmu-dir``).
+
+    Its subparsers are of the same class, so every subcommand refuses abbreviations too.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs["allow_abbrev"] = False
+        super().__init__(*args, **kwargs)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -295,7 +390,7 @@ def parser() -> argparse.ArgumentParser:
         With the subcommands ``run``, ``validate``, ``build``, ``export``, ``doctor`` and those of
         :mod:`weldcosim.checkfmu`, :mod:`weldcosim.kit` and :mod:`weldcosim.compare`.
     """
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="weldcosim",
         description="Co-simulation of the decentralized control of a welding mobile manipulator "
                     "(four FMI 2.0 FMUs: plant, sensor, manipulator controller, platform controller).",
@@ -311,8 +406,8 @@ def parser() -> argparse.ArgumentParser:
                        description="Co-simulate a scenario and write results.csv, summary.json and the "
                                    "figures. FMUs that are missing or older than their sources are built first.")
     r.add_argument("scenario", nargs="?", default=str(default),
-                   help=f"scenario TOML file (default: the paper's Case 1, {default.name}), or an SSP archive "
-                        f"written by weldcosim export")
+                   help=f"scenario TOML file or a shipped scenario's name (weldcosim scenarios; default: the "
+                        f"paper's Case 1, {default.stem}), or an SSP archive written by weldcosim export")
     r.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>/ under the "
                                                 "current directory)")
     r.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
@@ -335,13 +430,16 @@ def parser() -> argparse.ArgumentParser:
                    "source lies outside the archive (absolute, or with ..); refused by default")
     r.add_argument("--checkpoint-every", type=float, metavar="T", help="save every FMU's state and the "
                    "master's to DIR/checkpoint.wcp every T s of simulated time (weldcosim resume continues)")
+    r.add_argument("--step-timeout", type=float, metavar="SECONDS", default=DEFAULT_STEP_TIMEOUT,
+                   help=f"end the run as hung when a macro step takes longer than this wall time, keeping the "
+                        f"rows simulated until then (default {DEFAULT_STEP_TIMEOUT:g} s; 0: no limit)")
     r.set_defaults(func=cmd_run)
     from .checkpoint import add_resume_parser
     add_resume_parser(sub, fmu_help)
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
                        description="Check the scenario file and validate every FMU with fmpy; print the step "
                                    "order, the connections and the start pose.")
-    v.add_argument("scenario", help="scenario TOML file")
+    v.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name (weldcosim scenarios)")
     v.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the scenario, as for run")
     v.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH, as for run")
     v.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
@@ -349,7 +447,9 @@ def parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="build the component FMUs",
                        description="Build the four component FMUs from components/ with pythonfmu "
                                    "(those up to date are skipped).")
-    b.add_argument("--out", metavar="DIR", help=f"output directory {default_fmus}")
+    b.add_argument("--fmu-dir", "--out", dest="fmu_dir", metavar="DIR",
+                   help=f"where the FMUs go, as --fmu-dir of the other commands {default_fmus}; --out is its "
+                        f"old name (deprecated)")
     b.add_argument("--force", action="store_true", help="rebuild even the FMUs that are up to date")
     b.set_defaults(func=cmd_build)
     from .export.command import add_parser as add_export
@@ -358,8 +458,8 @@ def parser() -> argparse.ArgumentParser:
     add_export(sub, fmu_help)
     add_doctor(sub, fmu_help)
     add_sweep(sub)
-    from . import checkfmu, compare, kit      # subcommands with their own modules
-    for module in (checkfmu, kit, compare):
+    from . import catalog, checkfmu, compare, kit      # subcommands with their own modules
+    for module in (checkfmu, kit, compare, catalog):
         module.register(sub)
     return ap
 
@@ -381,13 +481,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     started, _IMPORTED = (_IMPORTED if _IMPORTED is not None else time.perf_counter()), None
     args = parser().parse_args(argv)
     args.started = started
+    from .build import BuildError
     from .safeio import clean_stale_temp_dirs
     clean_stale_temp_dirs()          # what a killed run (SIGKILL) left in the temporary directory
     try:
         return args.func(args)
-    except (sc.ScenarioError, MasterError, UnsafePathError) as exc:
+    except (sc.ScenarioError, MasterError, UnsafePathError, BuildError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:          # `weldcosim run | head -1`: the reader left; say nothing, as Unix tools
+        _stdout_gone()
+        return 128 + 13               # as if killed by SIGPIPE
+
+
+def _stdout_gone() -> None:
+    """The reader of stdout has left: later writes and the final flush go nowhere, quietly."""
+    import os
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+    except (OSError, ValueError):
+        pass
 
 
 def entry() -> None:
@@ -399,8 +514,15 @@ def entry() -> None:
     """
     import os
     status = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:        # the reader left (| head): quietly, as if killed by SIGPIPE
+        _stdout_gone()
+        status = 128 + 13
+    try:
+        sys.stderr.flush()
+    except OSError:
+        pass
     os._exit(status)
 
 

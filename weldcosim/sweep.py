@@ -43,10 +43,11 @@ import json
 import math
 import os
 import random
+import signal
 import subprocess
 import sys
+import threading
 import time
-import tomllib
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -142,15 +143,15 @@ def _flatten(table: dict, prefix: str = "") -> dict:
 
 
 def _base_path(value: Any, path: Path, key: str) -> Path:
-    from .paths import SCENARIO_DIR
+    from .scenario import shipped_or_path
     if not isinstance(value, str) or not value:
         raise _error(path, key, "a scenario file (relative to the sweep file) or a shipped scenario's name", value)
     p = (path.parent / value).resolve()
     if p.is_file():
         return p
-    shipped = Path(SCENARIO_DIR) / f"{value}.toml"
-    if shipped.is_file():
-        return shipped
+    shipped = shipped_or_path(value)
+    if shipped != Path(value):            # a shipped scenario's name (not a path relative to the cwd)
+        return shipped.resolve()
     raise _error(path, key, "an existing scenario file (relative to the sweep file) or a shipped scenario's name",
                  value)
 
@@ -174,13 +175,15 @@ def load_sweep(path: str | Path) -> Sweep:
         value that is not a non-empty list, random samples without ranges.
     """
     from .scenario import ScenarioError
+    from .scenario.errors import parse_toml
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = parse_toml(path.read_text(encoding="utf-8-sig"), path)
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the sweep file ({exc.strerror or exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); "
+                            f"expected a TOML sweep") from None
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
         raise _error(path, unknown[0], f"one of {', '.join(sorted(_TOP_KEYS))}", unknown[0])
@@ -299,20 +302,57 @@ def execute(spec: dict) -> dict:
     except (ScenarioError, OSError) as exc:      # a link planted after the sweep's check
         return _row(spec, "error", str(exc), time.perf_counter() - t0)
     try:
-        proc = subprocess.run([sys.executable, "-m", "weldcosim.sweep", str(out / "spec.json")],
-                              capture_output=True, text=True)
+        proc = subprocess.Popen([sys.executable, "-m", "weldcosim.sweep", str(out / "spec.json")],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     except OSError as exc:
         return _row(spec, "error", f"cannot start the run's process: {exc}", time.perf_counter() - t0)
+    with _LIVE_LOCK:
+        _LIVE.add(proc)
+    if _STOPPING.is_set():          # the sweep stopped while this run's process started
+        _end(proc)
+    try:
+        err = proc.communicate()[1]
+    finally:
+        with _LIVE_LOCK:
+            _LIVE.discard(proc)
     done = out / "run.json"
     if done.is_file():
         return json.loads(done.read_text())
-    tail = [line for line in (proc.stderr or "").strip().splitlines() if line.strip()]
+    if _STOPPING.is_set():          # ended by the sweep's stop: not a failure, redone on resume
+        return _row(spec, "interrupted", "the sweep was stopped", time.perf_counter() - t0)
+    tail = [line for line in (err or "").strip().splitlines() if line.strip()]
     why = tail[-1] if tail else f"the run's process ended with status {proc.returncode} and wrote no result"
     row = _row(spec, "error" if proc.returncode not in (-2, 130) else "interrupted", why,
                time.perf_counter() - t0)
     if row["status"] == "error":
         _write_json(done, row)
     return row
+
+
+# the runs' processes of this sweep (local engine), ended when the sweep is stopped
+_LIVE: set = set()
+_LIVE_LOCK = threading.Lock()
+_STOPPING = threading.Event()
+
+
+def _end(proc: subprocess.Popen, grace: float = 10.0) -> None:
+    """SIGTERM a run's process, SIGKILL it if it is still there after ``grace`` seconds."""
+    try:
+        proc.terminate()
+        proc.wait(timeout=grace)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+    except OSError:
+        pass
+
+
+def stop_runs() -> None:
+    """End every run's process this sweep started (a sweep stopped by a signal leaves no orphan)."""
+    _STOPPING.set()
+    with _LIVE_LOCK:
+        procs = list(_LIVE)
+    for p in procs:
+        _end(p)
 
 
 def _row(spec: dict, status: str, reason: str | None, wall: float, summary: dict | None = None) -> dict:
@@ -443,8 +483,18 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None, eng
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise ValueError(f"workers: expected at least 1, found {workers}")
-    from .safeio import output_dir
-    out = output_dir(out_dir, "sweep output directory")
+    from .runner import OutputDir
+    out = Path(out_dir)
+    held = OutputDir(out, "sweep")      # refuses links; a second sweep into the same directory is refused
+    try:
+        return _sweep(sweep, out, workers, engine, scheduler, fmu_dir, fmi_c, stream, security)
+    finally:
+        held.release()
+
+
+def _sweep(sweep: Sweep, out: Path, workers: int, engine: str, scheduler: str | None, fmu_dir: Any,
+           fmi_c: bool, stream: TextIO | None, security: Any) -> Any:
+    _STOPPING.clear()
     if fmu_dir is None and not (engine == "dask" and scheduler):
         from .build import build_all
         from .paths import default_fmu_dir
@@ -485,6 +535,7 @@ def _run_local(specs: list[dict], workers: int, scheduler: str | None, security:
         except BaseException:
             for f in futures:
                 f.cancel()
+            stop_runs()                 # the running runs' processes too, before the pool waits for them
             raise
 
 
@@ -694,7 +745,8 @@ def _torch(out_dir: str | Path, run: str) -> Any:
     path = Path(out_dir) / "runs" / str(run) / "results.csv"
     if not path.is_file():
         return None
-    df = pd.read_csv(path, usecols=["time", "plant.x_E", "plant.y_E"])
+    from .writers import read_results
+    df = read_results(path, usecols=["time", "plant.x_E", "plant.y_E"])
     df.index = (df.pop("time") * 1e6).round().astype("int64")      # µs: the same instant in both runs
     return df.rename(columns={"plant.x_E": "x_E", "plant.y_E": "y_E"})
 
@@ -761,6 +813,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--tls-cert", metavar="PEM", help="with --scheduler: this client's certificate")
     p.add_argument("--tls-key", metavar="PEM", help="with --scheduler: this client's private key (default for "
                    "all three: Dask's configuration, distributed.comm.tls.*)")
+    p.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH in every "
+                                                                       "run (as for run; repeatable)")
     p.add_argument("--fmu-dir", metavar="DIR", help="where the built-in FMUs are built and looked up")
     p.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface")
     p.set_defaults(func=cmd_sweep)
@@ -803,14 +857,30 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise ScenarioError(str(exc)) from None
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers: expected at least 1, found {args.workers}")
+    if args.fmu:
+        from .cli import fmu_changes
+        changes = fmu_changes(args.fmu)
+        for r in sweep.runs:
+            r.overrides = {**r.overrides, **changes}
     out = Path(args.out) if args.out else Path.cwd() / "runs" / sweep.name
+    got: list[int] = []
+
+    def stop(signum: int, frame: Any) -> None:
+        # SIGTERM and SIGHUP stop the sweep as Ctrl-C does: the runs' processes end, sweep.csv is written
+        if not got:
+            got.append(signum)
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+    old = {n: signal.signal(n, stop) for n in (signal.SIGTERM, signal.SIGHUP)}
     try:
         df = run_sweep(sweep, out, args.workers, args.engine, args.scheduler, args.fmu_dir, args.fmi_c,
                        security=security)
     except KeyboardInterrupt:
-        return 130
+        return 128 + (got[0] if got else signal.SIGINT)
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
+    finally:
+        for n, h in old.items():
+            signal.signal(n, h)
     not_done = df[df["status"] != "completed"]
     expected = [sweep.stop_expected(r) and r["status"] == "stopped" for _, r in not_done.iterrows()]
     bad = not_done[[not e for e in expected]]

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import io
 import os
+import threading
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Sequence
@@ -30,10 +31,33 @@ from .system import MasterError
 if TYPE_CHECKING:
     from .master import Execution, RunResult
 
-__all__ = ["CSVWriter", "FLOAT_FORMAT"]
+__all__ = ["CSVWriter", "read_results", "FLOAT_FORMAT"]
 
-FLOAT_FORMAT = "%.10g"
-"""How floats are written to CSV (ten significant digits)."""
+FLOAT_FORMAT = "%.17g"
+"""How floats are written to CSV: 17 significant digits, enough for every float64, so the file is
+lossless: ``float(text)`` gives the recorded value back bit for bit, and so does :func:`read_results`
+(pandas before 3 needs its round-trip parser for that)."""
+
+
+def read_results(path: str | Path, **kwargs):
+    """Read a ``results.csv`` back exactly as it was recorded (every float bit for bit).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file :class:`CSVWriter` wrote.
+    **kwargs
+        Passed to :func:`pandas.read_csv` (``usecols``, ``nrows``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``time`` and ``<instance>.<variable>``, every value bit-identical to the run's.
+    """
+    import pandas as pd
+    if int(pd.__version__.split(".")[0]) < 3:       # pandas 3 parses exactly by default (and deprecates this)
+        kwargs.setdefault("float_precision", "round_trip")
+    return pd.read_csv(path, **kwargs)
 
 
 class CSVWriter(Observer):
@@ -71,6 +95,7 @@ class CSVWriter(Observer):
         self._buf: np.ndarray | None = None
         self._n = 0
         self._last = 0.0
+        self._lock = threading.Lock()      # the watchdog thread may flush while the run is stuck in an FMU
 
     def prepare(self, execution: "Execution") -> None:
         """Check the interval and open the file with its header.
@@ -124,12 +149,33 @@ class CSVWriter(Observer):
     def _row(self, t: float) -> None:
         if self._fh is None:
             return
-        row = self._buf[self._n]
-        row[0] = t
-        self._fill(row)
-        self._n += 1
-        if self._n == self.chunk_rows or time.monotonic() - self._last > self.flush_s:
-            self._guard(self.flush)
+        with self._lock:
+            row = self._buf[self._n]
+            row[0] = t
+            self._fill(row)
+            self._n += 1
+            if self._n == self.chunk_rows or time.monotonic() - self._last > self.flush_s:
+                self._guard(self.flush)
+
+    def flush_now(self, timeout: float = 5.0) -> int:
+        """Write the rows buffered so far, from any thread (a run that must end now).
+
+        Parameters
+        ----------
+        timeout : float
+            Wall time [s] to wait for the run's thread to finish writing a row.
+
+        Returns
+        -------
+        int
+            The rows on disk.
+        """
+        if self._lock.acquire(timeout=timeout):
+            try:
+                self._guard(self.flush)
+            finally:
+                self._lock.release()
+        return self.rows
 
     def flush(self) -> None:
         """Write the buffered rows and flush them to the operating system.
@@ -197,5 +243,6 @@ class CSVWriter(Observer):
         result : RunResult
             Not used.
         """
-        self._guard(self.flush)
-        self._close()
+        with self._lock:
+            self._guard(self.flush)
+            self._close()

@@ -29,7 +29,7 @@ import math
 from . import jsontext
 from .platform import unicycle_step
 
-__all__ = ["Seam", "SeamError", "PAPER_SEAM", "MAX_CURVATURE", "MAX_PIECES", "MAX_LENGTH"]
+__all__ = ["Seam", "SeamError", "PAPER_SEAM", "MAX_CURVATURE", "MAX_PIECES", "MAX_LENGTH", "MAX_COORDINATE"]
 
 
 class SeamError(ValueError):
@@ -47,6 +47,7 @@ _MAX_CLOTHOID_TURN = 0.05   # rad of heading change per internal piece
 MAX_CURVATURE = 1000.0      # 1/m: a 1 mm radius; beyond it a seam is not a weld path
 MAX_PIECES = 100_000        # internal pieces of one seam: bounds the work a small file can ask for
 MAX_LENGTH = 100.0          # m: over 3.7 h of welding at 7.5 mm/s
+MAX_COORDINATE = 1000.0     # m: |x0|, |y0| of the seam start (a workshop, not a continent)
 
 PAPER_SEAM = {
     "x0": 0.280, "y0": 0.400, "phi0": 0.0,
@@ -189,6 +190,9 @@ class Seam:
             raise SeamError(f"seam: unknown key(s) {sorted(unknown)}; allowed: x0, y0, phi0 (or phi0_deg), segments")
         x = _number(spec, "x0", "seam")
         y = _number(spec, "y0", "seam")
+        for key, v in (("x0", x), ("y0", y)):
+            if abs(v) > MAX_COORDINATE:
+                raise SeamError(f"seam.{key} = {v:g} m: expected at most {MAX_COORDINATE:g} m from the origin")
         phi = _angle(spec, "phi0", "seam")
         segs = spec.get("segments")
         if not isinstance(segs, list) or not segs:

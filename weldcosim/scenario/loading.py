@@ -12,30 +12,35 @@ from __future__ import annotations
 import copy
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 from .. import contract
 from ..laws.seam import Seam
+from ..paths import SCENARIO_DIR
 from ..observers import interval_steps
 from ..schemes import SCHEMES
 from ..system import System
-from .errors import Reader, ScenarioError
+from .errors import Reader, ScenarioError, parse_toml
 from .seams import read_seam
 from .start import check_start_in_range, read_start
 from .wiring import Component, build_system, check_parameters, role_parameters
 
-__all__ = ["Scenario", "load", "from_data", "TOP_KEYS", "ROBOT_KEYS"]
+__all__ = ["Scenario", "load", "from_data", "shipped_names", "shipped_or_path", "TOP_KEYS", "ROBOT_KEYS",
+           "ROBOT_RANGE_M"]
 
 TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run", "quality",
             "events")
 """The top-level keys a scenario file may have."""
 WELD_SPEED_MAX = 0.05              # m/s: 3 m/min, beyond mechanised arc welding; more is a units typo
 """The fastest welding speed a scenario may set [m/s] (``weld.speed``)."""
-ROBOT_KEYS = ("l_1", "l_2", "l_3", "b", "r", "omega_W_max")
+ROBOT_LENGTHS = ("l_1", "l_2", "l_3", "b", "r")
+"""The lengths of the ``[robot]`` table [m]."""
+ROBOT_KEYS = ROBOT_LENGTHS + ("omega_W_max",)
 """The keys of the ``[robot]`` table (lengths [m]; ``omega_W_max``: the wheels' speed limit [rad/s])."""
+ROBOT_RANGE_M = (0.001, 10.0)
+"""The plausible range of every ``[robot]`` length [m]."""
 _ROBOT_DEFAULTS = {"l_1": contract.L_1, "l_2": contract.L_2, "l_3": contract.L_3, "b": contract.B,
                    "r": contract.R_WHEEL, "omega_W_max": contract.OMEGA_W_MAX}
 
@@ -252,13 +257,45 @@ def _set_dotted(data: dict, key: str, value: Any, path: Path) -> None:
         node[last] = value
 
 
+def shipped_names() -> list[str]:
+    """The names of the shipped scenarios (``weldcosim scenarios`` lists them).
+
+    Returns
+    -------
+    list of str
+        Sorted, without ``.toml``.
+    """
+    return sorted(p.stem for p in Path(SCENARIO_DIR).glob("*.toml"))
+
+
+def shipped_or_path(text: str | Path) -> Path:
+    """A scenario file, or the shipped scenario of that name when no such file exists.
+
+    Parameters
+    ----------
+    text : str or Path
+        A path, or a shipped scenario's name (``paper_case1``).
+
+    Returns
+    -------
+    Path
+        The file (a path that does not exist stays as given; the loader says so).
+    """
+    path = Path(text)
+    if path.is_file() or path.parent != Path(".") or path.suffix:
+        return path
+    shipped = Path(SCENARIO_DIR) / f"{path.name}.toml"
+    return shipped if shipped.is_file() else path
+
+
 def load(path: str | Path) -> Scenario:
-    """Read and check a scenario file.
+    """Read and check a scenario file (or a shipped scenario given by name).
 
     Parameters
     ----------
     path : str or Path
-        A TOML file (format: ``docs/scenarios.md``).
+        A TOML file (format: ``docs/scenarios.md``), or the name of a shipped scenario
+        (``paper_case1``) when no file of that name exists.
 
     Returns
     -------
@@ -269,13 +306,12 @@ def load(path: str | Path) -> Scenario:
     ScenarioError
         Naming the file, the key, what was expected and what was found.
     """
-    path = Path(path)
+    path = shipped_or_path(path)
     if not path.is_file():
-        raise ScenarioError(f"{path}: scenario file not found")
+        raise ScenarioError(f"{path}: scenario file not found (nor is it a shipped scenario's name: "
+                            f"weldcosim scenarios lists them)")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))     # a BOM is accepted
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+        data = parse_toml(path.read_text(encoding="utf-8-sig"), path)     # a BOM is accepted
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); "
                             f"expected a TOML scenario") from None
@@ -333,6 +369,11 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
     robot_r = top.sub_or_empty("robot")
     robot_r.check_keys(list(ROBOT_KEYS))
     robot = {k: robot_r.number(k, _ROBOT_DEFAULTS[k], positive=True) for k in ROBOT_KEYS}
+    for k in ROBOT_LENGTHS:
+        v = robot[k]
+        if not ROBOT_RANGE_M[0] <= v <= ROBOT_RANGE_M[1]:
+            raise robot_r.err(k, f"expected a length of {1e3 * ROBOT_RANGE_M[0]:g} mm to {ROBOT_RANGE_M[1]:g} m "
+                                 f"(a mobile manipulator), found {v!r} m")
 
     start = read_start(top.sub("start", required=True), seam, s_0, robot)
     components = _components(top)
