@@ -89,9 +89,9 @@ CLI_CASES = [
     ("sweep --out under a file", {"s.toml": BASE, "sw.toml": SWEEP, "f": "x"},
      ["sweep", "{tmp}/sw.toml", "--out", "{tmp}/f/o"], 2, r"output directory .*f/o: cannot create it", []),
     ("build into a file's place", {"f": "x"}, ["build", "--fmu-dir", "{tmp}/f/fmus"], 2,
-     r"FMU directory .*f/fmus: cannot build \w+ there", []),
+     r"FMU directory .*f/fmus: cannot create it \(Not a directory\)", []),
     ("export under a file", {"s.toml": BASE, "f": "x"}, ["export", "{tmp}/s.toml", "-o", "{tmp}/f/x.ssp"], 2,
-     r"/f: cannot write the export x\.ssp there", []),
+     r"output directory .*/f: exists and is not a directory", []),
     # 21: shipped names and documents
     ("docs of no document", {}, ["docs", "nope"], 2, r"docs 'nope': no such document; expected one of .*errors", []),
 ]
@@ -200,11 +200,14 @@ def test_an_archive_runs_like_its_scenario_same_files_same_bytes(tmp_path, capsy
         os.chdir(monkey_cwd)
     out = capsys.readouterr().out
     mine = tmp_path / "runs" / "a"                   # runs/<archive stem>/, not the scenario's directory
-    assert "== t ==" in out and "verdict          PASS" in out and str(mine) in out
+    # a 1 s run of a 0.2 m seam stops on purpose before the seam end: not judged, in both
+    assert "== t ==" in out and "verdict          NOT JUDGED" in out and str(mine) in out
     assert (mine / "results.csv").read_bytes() == (tmp_path / "s" / "results.csv").read_bytes()
     assert (mine / "results.units.json").read_text() == (tmp_path / "s" / "results.units.json").read_text()
     summary = json.loads((mine / "summary.json").read_text())
-    assert summary["completed"] and summary["verdict"]["passed"] and summary["file"].endswith("a.ssp")
+    theirs = json.loads((tmp_path / "s" / "summary.json").read_text())
+    assert summary["completed"] and summary["file"].endswith("a.ssp")
+    assert summary["verdict"]["passed"] is False and summary["verdict"] == theirs["verdict"]
     assert (mine / "path.png").is_file()
 
 

@@ -27,7 +27,7 @@ from pythonfmu.builder import FmuBuilder
 
 from .contract import ROLES
 from .paths import COMPONENTS_DIR, FMU_DIR_ENV, PACKAGE_DIR, default_fmu_dir
-from .safeio import ZIP_ERRORS, output_dir, refuse_symlink, temp_dir, write_bytes
+from .safeio import ZIP_ERRORS, UnsafePathError, output_dir, refuse_symlink, temp_dir, write_bytes
 
 __all__ = ["BuildError", "SHIPPED_MODULES", "rewrite_imports", "component_info", "shipped_components",
            "source_hash", "module_name", "fmu_path", "built_module", "is_up_to_date", "build_fmu",
@@ -439,6 +439,8 @@ def build_all(out: str | Path | None = None, force: bool = False, roles: Iterabl
     for component in shipped_components() if roles is None else roles:
         try:
             path, built = build_fmu(component, out, force=force)
+        except UnsafePathError:       # a planted link: its own message names it
+            raise
         except OSError as exc:        # a read-only or full FMU directory: one message naming it
             raise BuildError(f"FMU directory {out}: cannot build {component} there ({exc.strerror or exc}); "
                              f"choose another with --fmu-dir or ${FMU_DIR_ENV}") from None

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..safeio import UnsafePathError
 from ..system import MasterError
 
 __all__ = ["FORMATS", "add_parser", "cmd_export", "run_ssp"]
@@ -73,8 +74,10 @@ def cmd_export(args: argparse.Namespace) -> int:
         else:
             from .osp import write_osp
             path = write_osp(exported, args.out)
+    except UnsafePathError:         # a planted link: its own message names it
+        raise
     except OSError as exc:          # a read-only or full directory: one message naming it
-        where = Path(args.out).resolve()
+        where = Path(args.out).absolute()
         raise MasterError(f"{where if args.format == 'osp' else where.parent}: cannot write the export "
                           f"{where.name} there ({exc.strerror or exc})") from None
     delayed = sum(c.delayed for c in exported.system.connections)
