@@ -239,7 +239,7 @@ def output_dir(path: str | Path, what: str = "output directory") -> Path:
     ScenarioError
         Naming the directory: a symbolic link, not a directory, or it cannot be created.
     """
-    from .scenario import ScenarioError
+    from .scenario.errors import ScenarioError
     path = Path(path)
     if path.is_symlink():
         raise ScenarioError(f"{what} {path}: {_link_why(path)}")
