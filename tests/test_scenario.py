@@ -183,7 +183,7 @@ def test_a_replacement_with_fewer_parameters_gets_only_those(tmp_path, fmus):
     assert "s_0" not in system.instances["sensor"].parameters
     assert system.instances["sensor"].parameters["v_weld"] == 0.0075
     wrong = sc.load(write(tmp_path, BASE + f"[components.sensor]\nfmu = '{mine}'\nparameters = {{ range_max = 0.1 }}\n"))
-    with pytest.raises(sc.ScenarioError, match="components.sensor: .*no variable 'range_max'"):
+    with pytest.raises(sc.ScenarioError, match="components.sensor.parameters.range_max: LeanSensor.fmu has no parameter 'range_max'.*--set components.sensor.parameters.range_max="):
         wrong.system(fmus["plant"].parent)
     derived = write(tmp_path, BASE + "[components.sensor.parameters]\ns_0 = 0.1\n")
     with pytest.raises(sc.ScenarioError, match=r"components.sensor.parameters.s_0: set by the scenario's \[weld\]"):

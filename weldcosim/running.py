@@ -21,7 +21,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 
 from .system import Connection, Instance
 
-__all__ = ["RunningFMU", "UnitCallError", "NonFiniteOutput", "OutputBlock", "FMI_STATUS"]
+__all__ = ["RunningFMU", "UnitCallError", "NonFiniteOutput", "OutputBlock", "first_non_finite", "FMI_STATUS"]
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _TRUE = ctypes.c_int(fmi2True)
