@@ -170,16 +170,17 @@ def test_a_sweep_with_expected_stops_exits_0_and_says_so(tmp_path, capsys, fmu_d
     assert "2 runs, 1 not completed (1 of them stopped as [expect_stop] declares)" in cap.out
 
 
-# --- 15: an FMU that stops on its own is not silent in another host --------------------------------------
+# --- 15: an FMU that stops on its own says why, with the status that ends a host's run --------------------
 @pytest.mark.slow
-def test_fmpy_simulate_shows_why_an_fmu_stops(fmu_dir, tmp_path):
-    # the sensor alone: its torch input held at 0 is far from the seam, so it refuses the first step
-    r = subprocess.run([sys.executable, "-m", "fmpy.command_line", "simulate", str(fmu_dir / "Sensor.fmu"),
-                        "--stop-time", "1", "--output-file", str(tmp_path / "x.csv")],
-                       capture_output=True, text=True, timeout=300)
-    text = r.stdout + r.stderr
-    assert r.returncode != 0 or "seam lost" in text, text
-    assert "seam lost" in text, text
+def test_fmpy_simulate_ends_at_the_refused_step_and_shows_why_with_logging(fmu_dir, tmp_path):
+    # the sensor alone, its torch held at the start: R walks away and the seam is lost at 5.98 s
+    out = tmp_path / "x.csv"
+    r = subprocess.run([sys.executable, "-c", "from fmpy.cli import main; main()", "simulate",
+                        str(fmu_dir / "Sensor.fmu"), "--stop-time", "20", "--debug-logging", "--output-file",
+                        str(out)], capture_output=True, text=True, timeout=300)
+    assert "[DISCARD] t = 5.98 s: seam lost: the torch is 50.1 mm from the reference point" in r.stdout, r.stdout
+    rows = pd.read_csv(out)
+    assert rows["time"].iloc[-1] == pytest.approx(5.96)      # fmi2Discard + fmi2Terminated: the host stops there
 
 
 # --- 14: check-fmu finds the real mistakes --------------------------------------------------------------
