@@ -269,3 +269,46 @@ def test_check_fmu_refuses_initial_unknowns_the_contract_leaves_out(tmp_path, fm
     errors = [f.message for f in report.findings if f.level == "error"]
     assert any(e.startswith("output omega_rW lists input(s) dtheta_1, dtheta_2 in its InitialUnknowns, which the "
                             "contract leaves out") for e in errors), errors
+
+
+# --- 10: the summary's late figures need a late window, and an unsettled run says so ---------------------
+def test_the_summary_says_nothing_late_from_one_sample_and_says_not_settled():
+    import numpy as np
+
+    from weldcosim.results import format_summary, settled, summarize
+    t = np.linspace(0.0, 10.0, 1001)                   # --stop 10: one sample at 10 s
+    d = 0.001 * np.exp(-t)
+    df = pd.DataFrame({"time": t, "sensor.x_R": d, "sensor.y_R": 0 * t, "plant.x_E": 0 * t, "plant.y_E": 0 * t})
+    s = summarize(df)
+    assert s["distance_R_E_after_10s_m"] is None and s["distance_R_E_settled"] is None
+    text = format_summary("x", s)
+    assert "after 10 s" not in text and "settled" not in text
+    t = np.linspace(0.0, 30.0, 3001)                   # still growing at the end: never within the band
+    st = settled(t, 1e-4 * t)
+    assert st["settling_time_s"] is None
+    line = format_summary("x", {"distance_R_E_m": {}, "distance_R_E_settled": st})
+    assert "from never on" not in line and "|R-E| not settled: the median after 10 s is 2.0000 mm" in line
+
+
+# --- 9: the path figure marks a wheel across the seam on the platform's own side --------------------------
+@pytest.mark.parametrize("side, marked", [("left", False), ("right", True)])
+def test_the_path_figure_marks_crossings_on_the_platforms_side(tmp_path, monkeypatch, side, marked):
+    import matplotlib.axes
+    import numpy as np
+
+    from weldcosim import plots
+    from weldcosim.laws.seam import Seam
+    from weldcosim.results import ReportContext
+    t = np.linspace(0.0, 20.0, 201)
+    df = pd.DataFrame({"time": t, "plant.x_P": 0.01 * t, "plant.y_P": 0 * t + 0.2, "plant.phi_P": 0 * t,
+                       "plant.x_E": 0.01 * t, "plant.y_E": 0 * t, "sensor.x_R": 0.01 * t, "sensor.y_R": 0 * t})
+    labels = []
+    real = matplotlib.axes.Axes.plot
+
+    def spy(self, *a, **k):
+        labels.append(k.get("label"))
+        return real(self, *a, **k)
+    monkeypatch.setattr(matplotlib.axes.Axes, "plot", spy)
+    seam = Seam({"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [{"type": "line", "length": 0.3}]})
+    plots.path_figure(df, tmp_path / "path.png", "c", "t", ReportContext(seam=seam, b=0.105, side=side), None)
+    assert ("wheel across the seam" in labels) is marked
