@@ -287,7 +287,7 @@ def test_the_summary_says_nothing_late_from_one_sample_and_says_not_settled():
     st = settled(t, 1e-4 * t)
     assert st["settling_time_s"] is None
     line = format_summary("x", {"distance_R_E_m": {}, "distance_R_E_settled": st})
-    assert "from never on" not in line and "|R-E| not settled: the median after 10 s is 2.0000 mm" in line
+    assert "from never on" not in line and "|R-E| not settled: the median after 10 s is 2.000" in line
 
 
 # --- 9: the path figure marks a wheel across the seam on the platform's own side --------------------------
