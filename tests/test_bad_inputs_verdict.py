@@ -312,3 +312,31 @@ def test_the_path_figure_marks_crossings_on_the_platforms_side(tmp_path, monkeyp
     seam = Seam({"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [{"type": "line", "length": 0.3}]})
     plots.path_figure(df, tmp_path / "path.png", "c", "t", ReportContext(seam=seam, b=0.105, side=side), None)
     assert ("wheel across the seam" in labels) is marked
+
+
+def test_no_fixed_point_names_the_input_that_keeps_moving_and_its_source():
+    from types import SimpleNamespace
+
+    from weldcosim.schemes import Jacobi
+    from weldcosim.system import Connection, MasterError
+
+    class Unit:        # y = 1 - 2 u: iterated with its partner, a loop with no fixed point
+        def __init__(self, name, src_name):
+            self.name = name
+            self.inst = SimpleNamespace(parameters={}, variables={"u": SimpleNamespace(start=0.0)})
+            self.in_conns = [Connection(src_name, "y", name, "u")]
+            self.in_vals, self.in_n, self.out_vals = [0.0], 1, [0.0]
+
+        def push(self):
+            self.out_vals = [1.0 - 2.0 * self.in_vals[0]]
+
+        def pull(self):
+            pass
+
+    a, b = Unit("platform_controller", "manipulator_controller"), Unit("manipulator_controller",
+                                                                       "platform_controller")
+    a.in_src, b.in_src = [(b, 0, False)], [(a, 0, False)]
+    with pytest.raises(MasterError, match=r"most input (platform_controller|manipulator_controller)\.u \(from "
+                                          r"(manipulator_controller|platform_controller)\.y\); the initialization "
+                                          r"has no fixed point"):
+        Jacobi().initialize([a, b])
