@@ -9,6 +9,7 @@ the master knows who failed without tracking it in the hot loop.
 from __future__ import annotations
 
 import ctypes
+import math
 import shutil
 from typing import Callable, Sequence
 
@@ -114,7 +115,7 @@ class OutputBlock:
         NonFiniteOutput
             Naming the unit and the variable.
         """
-        if not np.isfinite(self.values).all():
+        if not math.isfinite(self.values.sum()):      # one numpy reduction; an overflow finds no culprit
             for u in self.units:
                 exc = first_non_finite(u, u.out_np)
                 if exc is not None:
