@@ -170,16 +170,17 @@ def test_a_sweep_with_expected_stops_exits_0_and_says_so(tmp_path, capsys, fmu_d
     assert "2 runs, 1 not completed (1 of them stopped as [expect_stop] declares)" in cap.out
 
 
-# --- 15: an FMU that stops on its own is not silent in another host --------------------------------------
+# --- 15: an FMU that stops on its own says why, with the status that ends a host's run --------------------
 @pytest.mark.slow
-def test_fmpy_simulate_shows_why_an_fmu_stops(fmu_dir, tmp_path):
-    # the sensor alone: its torch input held at 0 is far from the seam, so it refuses the first step
-    r = subprocess.run([sys.executable, "-m", "fmpy.command_line", "simulate", str(fmu_dir / "Sensor.fmu"),
-                        "--stop-time", "1", "--output-file", str(tmp_path / "x.csv")],
-                       capture_output=True, text=True, timeout=300)
-    text = r.stdout + r.stderr
-    assert r.returncode != 0 or "seam lost" in text, text
-    assert "seam lost" in text, text
+def test_fmpy_simulate_ends_at_the_refused_step_and_shows_why_with_logging(fmu_dir, tmp_path):
+    # the sensor alone, its torch held at the start: R walks away and the seam is lost at 5.98 s
+    out = tmp_path / "x.csv"
+    r = subprocess.run([sys.executable, "-c", "from fmpy.cli import main; main()", "simulate",
+                        str(fmu_dir / "Sensor.fmu"), "--stop-time", "20", "--debug-logging", "--output-file",
+                        str(out)], capture_output=True, text=True, timeout=300)
+    assert "[DISCARD] t = 5.98 s: seam lost: the torch is 50.1 mm from the reference point" in r.stdout, r.stdout
+    rows = pd.read_csv(out)
+    assert rows["time"].iloc[-1] == pytest.approx(5.96)      # fmi2Discard + fmi2Terminated: the host stops there
 
 
 # --- 14: check-fmu finds the real mistakes --------------------------------------------------------------
@@ -268,3 +269,74 @@ def test_check_fmu_refuses_initial_unknowns_the_contract_leaves_out(tmp_path, fm
     errors = [f.message for f in report.findings if f.level == "error"]
     assert any(e.startswith("output omega_rW lists input(s) dtheta_1, dtheta_2 in its InitialUnknowns, which the "
                             "contract leaves out") for e in errors), errors
+
+
+# --- 10: the summary's late figures need a late window, and an unsettled run says so ---------------------
+def test_the_summary_says_nothing_late_from_one_sample_and_says_not_settled():
+    import numpy as np
+
+    from weldcosim.results import format_summary, settled, summarize
+    t = np.linspace(0.0, 10.0, 1001)                   # --stop 10: one sample at 10 s
+    d = 0.001 * np.exp(-t)
+    df = pd.DataFrame({"time": t, "sensor.x_R": d, "sensor.y_R": 0 * t, "plant.x_E": 0 * t, "plant.y_E": 0 * t})
+    s = summarize(df)
+    assert s["distance_R_E_after_10s_m"] is None and s["distance_R_E_settled"] is None
+    text = format_summary("x", s)
+    assert "after 10 s" not in text and "settled" not in text
+    t = np.linspace(0.0, 30.0, 3001)                   # still growing at the end: never within the band
+    st = settled(t, 1e-4 * t)
+    assert st["settling_time_s"] is None
+    line = format_summary("x", {"distance_R_E_m": {}, "distance_R_E_settled": st})
+    assert "from never on" not in line and "|R-E| not settled: the median after 10 s is 2.000" in line
+
+
+# --- 9: the path figure marks a wheel across the seam on the platform's own side --------------------------
+@pytest.mark.parametrize("side, marked", [("left", False), ("right", True)])
+def test_the_path_figure_marks_crossings_on_the_platforms_side(tmp_path, monkeypatch, side, marked):
+    import matplotlib.axes
+    import numpy as np
+
+    from weldcosim import plots
+    from weldcosim.laws.seam import Seam
+    from weldcosim.results import ReportContext
+    t = np.linspace(0.0, 20.0, 201)
+    df = pd.DataFrame({"time": t, "plant.x_P": 0.01 * t, "plant.y_P": 0 * t + 0.2, "plant.phi_P": 0 * t,
+                       "plant.x_E": 0.01 * t, "plant.y_E": 0 * t, "sensor.x_R": 0.01 * t, "sensor.y_R": 0 * t})
+    labels = []
+    real = matplotlib.axes.Axes.plot
+
+    def spy(self, *a, **k):
+        labels.append(k.get("label"))
+        return real(self, *a, **k)
+    monkeypatch.setattr(matplotlib.axes.Axes, "plot", spy)
+    seam = Seam({"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [{"type": "line", "length": 0.3}]})
+    plots.path_figure(df, tmp_path / "path.png", "c", "t", ReportContext(seam=seam, b=0.105, side=side), None)
+    assert ("wheel across the seam" in labels) is marked
+
+
+def test_no_fixed_point_names_the_input_that_keeps_moving_and_its_source():
+    from types import SimpleNamespace
+
+    from weldcosim.schemes import Jacobi
+    from weldcosim.system import Connection, MasterError
+
+    class Unit:        # y = 1 - 2 u: iterated with its partner, a loop with no fixed point
+        def __init__(self, name, src_name):
+            self.name = name
+            self.inst = SimpleNamespace(parameters={}, variables={"u": SimpleNamespace(start=0.0)})
+            self.in_conns = [Connection(src_name, "y", name, "u")]
+            self.in_vals, self.in_n, self.out_vals = [0.0], 1, [0.0]
+
+        def push(self):
+            self.out_vals = [1.0 - 2.0 * self.in_vals[0]]
+
+        def pull(self):
+            pass
+
+    a, b = Unit("platform_controller", "manipulator_controller"), Unit("manipulator_controller",
+                                                                       "platform_controller")
+    a.in_src, b.in_src = [(b, 0, False)], [(a, 0, False)]
+    with pytest.raises(MasterError, match=r"most input (platform_controller|manipulator_controller)\.u \(from "
+                                          r"(manipulator_controller|platform_controller)\.y\); the initialization "
+                                          r"has no fixed point"):
+        Jacobi().initialize([a, b])

@@ -9,6 +9,7 @@ the master knows who failed without tracking it in the hot loop.
 from __future__ import annotations
 
 import ctypes
+import math
 import shutil
 from typing import Callable, Sequence
 
@@ -22,7 +23,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from .system import Connection, Instance
 from .safeio import temp_dir
 
-__all__ = ["RunningFMU", "UnitCallError", "NonFiniteOutput", "OutputBlock", "FMI_STATUS"]
+__all__ = ["RunningFMU", "UnitCallError", "NonFiniteOutput", "OutputBlock", "first_non_finite", "FMI_STATUS"]
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _TRUE = ctypes.c_int(fmi2True)
@@ -115,7 +116,7 @@ class OutputBlock:
         NonFiniteOutput
             Naming the unit and the variable.
         """
-        if not np.isfinite(self.values).all():
+        if not math.isfinite(self.values.sum()):      # one numpy reduction; an overflow finds no culprit
             for u in self.units:
                 exc = first_non_finite(u, u.out_np)
                 if exc is not None:
