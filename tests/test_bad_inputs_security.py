@@ -115,6 +115,20 @@ def c_pickled_object_inside_trusted(tmp, fmu_dir, cp):
     return ["resume", str(tmp / "c.wcp"), "--trust", "--out", str(tmp / "o")]
 
 
+def c_huge_claim(tmp, fmu_dir, cp):
+    npy = io.BytesIO()
+    np.lib.format.write_array_header_1_0(npy, {"descr": "<f8", "fortran_order": False, "shape": (10**12,)})
+    npy.write(b"\0" * 16)                           # numpy would allocate 8 TB before reading these
+    buf = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(cp)) as src, zipfile.ZipFile(buf, "w") as z:
+        for info in src.infolist():
+            if info.filename != "rows.npy":
+                z.writestr(info, src.read(info))
+        z.writestr("rows.npy", npy.getvalue())
+    (tmp / "c.wcp").write_bytes(_signed(buf.getvalue()))
+    return ["resume", str(tmp / "c.wcp"), "--out", str(tmp / "o"), "--fmu-dir", str(fmu_dir)]
+
+
 def c_missing_key(tmp, fmu_dir, cp):
     (tmp / "c.wcp").write_bytes(_signed(_edited(cp, lambda m: m.pop("step"))))
     return ["resume", str(tmp / "c.wcp"), "--out", str(tmp / "o"), "--fmu-dir", str(fmu_dir)]
@@ -340,7 +354,9 @@ CASES = [
     ("checkpoint not signed with our key", c_unsigned_checkpoint, 2, r"c\.wcp: the checkpoint does not verify.*--trust",
      _nothing_written),
     ("pickled object in a checkpoint, --trust", c_pickled_object_inside_trusted, 2,
-     r"c\.wcp: cannot read the checkpoint.*(pickle|Object arrays)", _no_marker),
+     r"c\.wcp: meta\.npy: an array of Python objects \(a pickle\): refused", _no_marker),
+    ("checkpoint array claiming 10^12 values", c_huge_claim, 2, r"c\.wcp: rows\.npy: claims 1000000000000 values",
+     _nothing_written),
     ("checkpoint without its step", c_missing_key, 2, r"c\.wcp: meta\.step: expected a whole number.*missing",
      _nothing_written),
     ("checkpoint step as a string", c_wrong_type, 2, r"c\.wcp: meta\.step: expected a whole number.*'100'",
@@ -411,7 +427,7 @@ def test_refused_input(tmp_path, capsys, fmu_dir, real_checkpoint, name, case, c
 
 
 def test_the_security_table_is_counted_and_documented():
-    assert len(CASES) == 30
+    assert len(CASES) == 31
     doc = (ROOT / "docs" / "errors.md").read_text()
     assert "## Files and services we refuse (exit status 2)" in doc
     for phrase in ("does not verify", "--trust", "SHA-256", "symbolic link", "--allow-external-fmus", "zip bomb",

@@ -299,6 +299,8 @@ def load_checkpoint(path: str | Path, trust: bool = False) -> dict:
     try:
         with zipfile.ZipFile(io.BytesIO(payload)) as z:
             total = sum(i.file_size for i in z.infolist())
+            for info in z.infolist():       # each array's header before numpy allocates what it claims
+                _check_member(path, z, info)
         if total > MAX_CHECKPOINT_BYTES:
             raise ScenarioError(f"{path}: {total / 2**30:.1f} GiB uncompressed: expected at most "
                                 f"MAX_CHECKPOINT_BYTES = {MAX_CHECKPOINT_BYTES / 2**30:g} GiB")
@@ -307,10 +309,25 @@ def load_checkpoint(path: str | Path, trust: bool = False) -> dict:
     except ScenarioError:
         raise
     except (zipfile.BadZipFile, zlib.error, ValueError, OSError, EOFError, KeyError, RuntimeError,
-            NotImplementedError) as exc:
+            NotImplementedError, MemoryError) as exc:
         raise ScenarioError(f"{path}: cannot read the checkpoint (truncated or corrupt: "
                             f"{type(exc).__name__}: {exc})") from None
     return _checked(path, arrays, verified)
+
+
+def _check_member(path: Path, z: zipfile.ZipFile, info: zipfile.ZipInfo) -> None:
+    """An .npy member: no pickled objects, and no more data claimed than the member holds."""
+    from numpy.lib import format as npy
+    from .scenario import ScenarioError
+    with z.open(info) as fh:
+        version = npy.read_magic(fh)
+        shape, _, dtype = (npy.read_array_header_1_0(fh) if version == (1, 0) else npy.read_array_header_2_0(fh))
+    if dtype.hasobject:
+        raise ScenarioError(f"{path}: {info.filename}: an array of Python objects (a pickle): refused, a "
+                            f"checkpoint holds numbers and bytes only")
+    if math.prod(shape) * dtype.itemsize > info.file_size:
+        raise ScenarioError(f"{path}: {info.filename}: claims {math.prod(shape)} values of {dtype} in "
+                            f"{info.file_size} bytes: truncated or corrupt")
 
 
 def _checked(path: Path, arrays: dict, verified: bool) -> dict:
@@ -324,7 +341,7 @@ def _checked(path: Path, arrays: dict, verified: bool) -> dict:
         return a
     try:
         meta = json.loads(array("meta", "uint8", 1).tobytes().decode())
-    except (UnicodeDecodeError, ValueError) as exc:
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise _bad(path, "meta", "JSON text", f"{type(exc).__name__}: {exc}") from None
     if not isinstance(meta, dict):
         raise _bad(path, "meta", "a JSON object", meta)
