@@ -263,6 +263,34 @@ def c_ssp_corrupt_member(tmp, fmu_dir, cp):
     return ["run", str(p), "--out", str(tmp / "o")]
 
 
+def c_ssp_encrypted_member(tmp, fmu_dir, cp):
+    p = tmp / "e.ssp"
+    with zipfile.ZipFile(p, "w") as w:
+        w.writestr("SystemStructure.ssd", b"<x/>" * 100)
+    _patch_headers(p, 6, 8, 0x1)             # "encrypted": zipfile raises RuntimeError on reading it
+    return ["run", str(p), "--out", str(tmp / "o")]
+
+
+def _patch_headers(path, local_at, central_at, value):
+    """Set a 2-byte field in every local and central header of a zip (flags at 6/8, method at 8/10)."""
+    raw = bytearray(path.read_bytes())
+    for sig, at in ((b"PK\x03\x04", local_at), (b"PK\x01\x02", central_at)):
+        k = raw.find(sig)
+        while k >= 0:
+            raw[k + at:k + at + 2] = value.to_bytes(2, "little")
+            k = raw.find(sig, k + 4)
+    path.write_bytes(bytes(raw))
+
+
+def c_fmu_unknown_compression(tmp, fmu_dir, cp):
+    with zipfile.ZipFile(fmu_dir / "Sensor.fmu") as z, zipfile.ZipFile(tmp / "Odd.fmu", "w") as w:
+        for i in z.infolist():
+            w.writestr(i.filename, z.read(i))
+    _patch_headers(tmp / "Odd.fmu", 8, 10, 99)   # compression method 99: NotImplementedError
+    return ["run", str(STRAIGHT), "--stop", "0.5", "--fmu", f"sensor={tmp / 'Odd.fmu'}", "--out", str(tmp / "o"),
+            "--fmu-dir", str(fmu_dir)]
+
+
 def _no_slave(tmp, fmu_dir):
     src, dst = fmu_dir / "Sensor.fmu", tmp / "NoSlave.fmu"
     with zipfile.ZipFile(src) as z, zipfile.ZipFile(dst, "w") as w:
@@ -389,6 +417,10 @@ CASES = [
      _nothing_written),
     ("SSP with a corrupt member", c_ssp_corrupt_member, 2, r"c\.ssp: not a readable SSP archive \(a corrupt zip",
      _nothing_written),
+    ("SSP with an encrypted member", c_ssp_encrypted_member, 2,
+     r"e\.ssp: not a readable SSP archive \(a corrupt zip: RuntimeError", _nothing_written),
+    ("FMU with an unknown compression", c_fmu_unknown_compression, 2,
+     r"Odd\.fmu: not a readable FMU \(a corrupt zip: NotImplementedError", _nothing_written),
     ("FMU without its slave module: run", c_fmu_without_slave_module_run, 2,
      r"NoSlave\.fmu: resources/slavemodule\.txt names the Python module '\w+', but resources/ has no", _nothing_written),
     ("FMU without its slave module: validate", c_fmu_without_slave_module_validate, 2,
@@ -427,7 +459,7 @@ def test_refused_input(tmp_path, capsys, fmu_dir, real_checkpoint, name, case, c
 
 
 def test_the_security_table_is_counted_and_documented():
-    assert len(CASES) == 31
+    assert len(CASES) == 33
     doc = (ROOT / "docs" / "errors.md").read_text()
     assert "## Files and services we refuse (exit status 2)" in doc
     for phrase in ("does not verify", "--trust", "SHA-256", "symbolic link", "--allow-external-fmus", "zip bomb",
