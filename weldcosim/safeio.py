@@ -7,6 +7,8 @@ Every file weldcosim writes into an output directory goes through here:
   directory, fsync, ``os.replace``), refused when the destination is a
   symbolic link (a planted link would otherwise have its target replaced or
   truncated);
+- :func:`write_atomic`: the same for a writer that wants a file name
+  (``weldcosim.writers.write_atomic`` is this one);
 - :func:`write_new`: a new file, created with ``O_EXCL | O_NOFOLLOW``
   (``new-component``: nothing there is overwritten, no link followed);
 - :func:`open_nofollow`: ``os.open`` that refuses a symbolic link (the run's
@@ -33,9 +35,9 @@ import tempfile
 import zipfile
 import zlib
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
-__all__ = ["check_zip", "ArchiveError", "ZIP_ERRORS", "UnsafePathError", "refuse_symlink", "open_nofollow", "write_bytes", "write_text", "write_json", "write_new",
+__all__ = ["check_zip", "ArchiveError", "ZIP_ERRORS", "UnsafePathError", "refuse_symlink", "open_nofollow", "write_bytes", "write_text", "write_json", "write_new", "write_atomic",
            "output_dir", "temp_dir", "clean_stale_temp_dirs", "TEMP_PREFIX"]
 
 TEMP_PREFIX = "weldcosim-tmp-"
@@ -135,13 +137,46 @@ def write_bytes(path: str | Path, data: bytes, mode: int = 0o644) -> Path:
     OSError
         :class:`UnsafePathError` for a symbolic link; any other write error (the temporary file is removed).
     """
-    path = refuse_symlink(path)
-    fd, tmp = _temp_file(path, mode)
-    try:
+    def write(tmp: Path) -> None:
+        fd = open_nofollow(tmp, os.O_WRONLY | os.O_TRUNC)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
+    return write_atomic(path, write, mode)
+
+
+def write_atomic(path: str | Path, write: Callable[[Path], object], mode: int = 0o644) -> Path:
+    """:func:`write_bytes` for a writer that wants a file name (``fig.savefig``, ``df.to_csv``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to (re)place; refused when it is a symbolic link.
+    write : callable(Path)
+        Writes the content to the temporary file it is given (created empty, ours alone).
+    mode : int
+        Permissions of the file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OSError
+        :class:`UnsafePathError` for a symbolic link; any write error (the temporary file is removed).
+    """
+    path = refuse_symlink(path)
+    fd, tmp = _temp_file(path, mode)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        fd = open_nofollow(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        refuse_symlink(path)
         os.replace(tmp, path)          # replaces a link planted meanwhile, never writes through it
     except BaseException:
         try:

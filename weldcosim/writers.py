@@ -12,7 +12,8 @@ and the caller reports it.  Usage::
     result = Master(system, 0.001).run(10.0, observers=[writer])
     if writer.error: ...
 
-Atomic whole-file writes are :mod:`weldcosim.safeio`'s.
+Atomic whole-file writes are :mod:`weldcosim.safeio`'s (:func:`write_atomic` is
+re-exported here for the callers that import it from this module).
 """
 from __future__ import annotations
 
@@ -25,12 +26,13 @@ from typing import TYPE_CHECKING, Callable, Sequence
 import numpy as np
 
 from .observers import Observer, interval_steps
+from .safeio import write_atomic
 from .system import MasterError
 
 if TYPE_CHECKING:
     from .master import Execution, RunResult
 
-__all__ = ["CSVWriter", "FLOAT_FORMAT"]
+__all__ = ["CSVWriter", "write_atomic", "FLOAT_FORMAT"]
 
 FLOAT_FORMAT = "%.10g"
 """How floats are written to CSV (ten significant digits)."""
