@@ -19,6 +19,9 @@ JOIN_TOLERANCE = (0.0005, math.radians(1.0))
 
 MAX_FIT_DEVIATION = 0.002       # m: a measured point farther from the fitted seam rejects it
 """A measured point farther than this from the fitted seam, at its own arc length, rejects the fit [m]."""
+PROGRESS_SAMPLE_M = MAX_FIT_DEVIATION / 8
+"""Sample spacing of the fitted seam for the points' monotone-progress check [m] (0.25 mm; at
+the default spacing of 5 mm, 20 samples a segment)."""
 MEASURED_LINE_BYTES = 200
 """Longest line of a measured-points CSV, on average [bytes] (with MAX_MEASURED_POINTS, the file size read)."""
 MAX_KINK_DEG = 60.0
@@ -240,7 +243,10 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
         return reader.err("csv", msg) if reader else ScenarioError(f"{where}: {msg}")
     # monotone progress: the nearest place on the curve of each point moves forward
     from scipy.spatial import cKDTree
-    s_samples = np.linspace(0, seam.length, 20 * n + 1)
+    # samples every spacing / k, k up to 20 but no finer than PROGRESS_SAMPLE_M: the check's
+    # resolution, not the segment count, sets the work (a fine spacing asked for millions)
+    k = int(min(20, max(1, round(spacing / PROGRESS_SAMPLE_M))))
+    s_samples = np.linspace(0, seam.length, k * n + 1)
     samples = np.array([seam.at(s)[:2] for s in s_samples])
     # the nearest sample of each point by a k-d tree: memory and time in points + samples, not
     # their product (a 10 m seam at 1 mm asked for 15 GiB)
