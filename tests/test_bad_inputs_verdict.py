@@ -2,6 +2,7 @@
 table of tests/test_bad_inputs.py: the input, the exit status, one message naming the file, key
 or variable, no traceback, what is kept on disk, and here also what summary.json says of the weld."""
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -172,15 +173,35 @@ def test_a_sweep_with_expected_stops_exits_0_and_says_so(tmp_path, capsys, fmu_d
 
 # --- 15: an FMU that stops on its own says why, with the status that ends a host's run --------------------
 @pytest.mark.slow
-def test_fmpy_simulate_ends_at_the_refused_step_and_shows_why_with_logging(fmu_dir, tmp_path):
+@pytest.mark.parametrize("logging", [False, True], ids=["fmpy's default", "--debug-logging"])
+def test_fmpy_simulate_ends_at_the_refused_step_and_says_why(fmu_dir, tmp_path, logging):
     # the sensor alone, its torch held at the start: R walks away and the seam is lost at 5.98 s
+    import os
+
+    from weldcosim.contract import STOP_TO_STDERR_ENV
     out = tmp_path / "x.csv"
+    env = {k: v for k, v in os.environ.items() if k != STOP_TO_STDERR_ENV}     # a host that is not ours
     r = subprocess.run([sys.executable, "-c", "from fmpy.cli import main; main()", "simulate",
-                        str(fmu_dir / "Sensor.fmu"), "--stop-time", "20", "--debug-logging", "--output-file",
-                        str(out)], capture_output=True, text=True, timeout=300)
-    assert "[DISCARD] t = 5.98 s: seam lost: the torch is 50.1 mm from the reference point" in r.stdout, r.stdout
+                        str(fmu_dir / "Sensor.fmu"), "--stop-time", "20", "--output-file", str(out)]
+                       + (["--debug-logging"] if logging else []), capture_output=True, text=True, timeout=300,
+                       env=env)
+    why = "t = 5.98 s: seam lost: the torch is 50.1 mm from the reference point"
+    # at fmpy's default log level the FMU's stderr line says why; with logging on, fmpy prints the log too
+    assert f"sensor [DISCARD]: {why}" in r.stderr or f"[DISCARD]: {why}" in r.stderr, r.stderr
+    assert (f"[DISCARD] {why}" in r.stdout) == logging, r.stdout
     rows = pd.read_csv(out)
     assert rows["time"].iloc[-1] == pytest.approx(5.96)      # fmi2Discard + fmi2Terminated: the host stops there
+
+
+def test_our_master_shows_the_reason_once(tmp_path, capfd, fmu_dir):
+    """In our master the FMUs leave stderr alone: the run's own message says why it stopped."""
+    from weldcosim.contract import STOP_TO_STDERR_ENV
+    s = tmp_path / "s.toml"
+    s.write_text(BASE + "[[events]]\nat = 1.0\ninput = 'sensor.y_E'\naction = 'bias'\nvalue = 0.06\n")
+    rc = main(["run", str(s), "--stop", "3", "--out", str(tmp_path / "o"), "--fmu-dir", str(fmu_dir)])
+    err = capfd.readouterr().err
+    assert rc == 1 and "seam lost" in err, err
+    assert "[DISCARD]:" not in err and os.environ.get(STOP_TO_STDERR_ENV) == "0"
 
 
 # --- 14: check-fmu finds the real mistakes --------------------------------------------------------------

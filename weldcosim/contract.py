@@ -20,7 +20,14 @@ from .laws.seam import PAPER_SEAM, Seam
 
 __all__ = ["Variable", "Role", "ROLES", "DEFAULT_CONNECTIONS", "DERIVED_SOURCES", "UNITS",
            "L_1", "L_2", "L_3", "B", "R_WHEEL", "OMEGA_W_MAX", "THETA_0", "PHI_P0", "E_0", "X_P0", "Y_P0", "PHI_E0",
-           "K_1", "K_3", "DET_J_MIN", "LAMBDA_MAX", "V_WELD"]
+           "K_1", "K_3", "DET_J_MIN", "LAMBDA_MAX", "V_WELD", "STOP_TO_STDERR_ENV"]
+
+STOP_TO_STDERR_ENV = "WELDCOSIM_FMU_STDERR"
+"""The environment variable our master sets to ``0``: it shows the FMUs' log messages itself.
+
+Elsewhere a component FMU that refuses a step or its parameters also writes the reason to
+stderr: pythonfmu passes log messages only to a host that turned logging on, and
+``fmpy simulate`` does not by default (docs/hosts.md)."""
 
 # Table 2 and docs/model.md §1.2
 L_1, L_2, L_3 = 0.250, 0.150, 0.070

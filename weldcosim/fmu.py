@@ -19,6 +19,8 @@ FMU's own package, so their imports of each other stay relative
 from __future__ import annotations
 
 import math
+import os
+import sys
 from operator import attrgetter
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
@@ -28,7 +30,7 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu import Real, Integer, Boolean, String
 from pythonfmu.default_experiment import DefaultExperiment
 
-from .contract import ROLES, UNITS, Variable
+from .contract import ROLES, STOP_TO_STDERR_ENV, UNITS, Variable
 from .laws.parameters import ParameterError as ConfigError
 
 __all__ = ["Component", "Variable"]
@@ -148,7 +150,7 @@ class Component(Fmi2Slave):
                 try:
                     self._refresh()
                 except ConfigError as exc:     # say why before pythonfmu reports a fatal error
-                    self.log(str(exc), Fmi2Status.error)
+                    self._say(str(exc), Fmi2Status.error)
                     raise
             return getattr(self, name)
         return get
@@ -239,9 +241,15 @@ class Component(Fmi2Slave):
         try:
             self._refresh()
         except ConfigError as exc:
-            self.log(str(exc), Fmi2Status.error)
+            self._say(str(exc), Fmi2Status.error)
             raise
         self._initialized = True
+
+    def _say(self, text: str, status: Fmi2Status) -> None:
+        # why the FMU refuses: logged, and on stderr for a host that shows no log (fmpy simulate)
+        self.log(text, status)
+        if os.environ.get(STOP_TO_STDERR_ENV) != "0":
+            print(f"{self.instance_name} [{status.name.upper()}]: {text}", file=sys.stderr, flush=True)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """fmi2DoStep: advance the states and compute the outputs at the end of the step.
@@ -270,8 +278,8 @@ class Component(Fmi2Slave):
         if not finite:              # find the culprit (or none: a finite sum overflowed)
             for name, value in zip(self._inputs, values):
                 if isinstance(value, float) and not math.isfinite(value):
-                    self.log(f"input {name} = {value} at t = {current_time:g} s is not finite",
-                             Fmi2Status.discard)
+                    self._say(f"input {name} = {value} at t = {current_time:g} s is not finite",
+                              Fmi2Status.discard)
                     return False
         before = self._read_states(self)
         t_end = current_time + step_size
@@ -291,7 +299,7 @@ class Component(Fmi2Slave):
             for n, v in zip(self.states, before):
                 setattr(self, n, v)
             self._stale = True
-            self.log(f"t = {t_end:g} s: {exc}", Fmi2Status.discard)
+            self._say(f"t = {t_end:g} s: {exc}", Fmi2Status.discard)
             return False
         self._time = t_end
         self._stale = False

@@ -31,7 +31,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from fmpy import extract
 
-from .running import FMI_STATUS, UnitCallError, first_non_finite
+from .running import FMI_STATUS, UnitCallError, first_non_finite, logs_shown_here
 from .safeio import ZIP_ERRORS, temp_dir
 from .system import Connection, Instance
 
@@ -203,6 +203,7 @@ class InProcessFMU:
         UnitCallError
             When the slave's constructor raises.
         """
+        logs_shown_here()
         try:
             self.slave = self.cls(instance_name=self.name, resources=self.resources, visible=False)
         except Exception as exc:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import os
 import shutil
 from typing import Callable, Sequence
 
@@ -20,10 +21,12 @@ from fmpy.model_description import ScalarVariable
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True)
 
+from .contract import STOP_TO_STDERR_ENV
 from .system import Connection, Instance
 from .safeio import temp_dir
 
-__all__ = ["RunningFMU", "UnitCallError", "NonFiniteOutput", "OutputBlock", "first_non_finite", "FMI_STATUS"]
+__all__ = ["RunningFMU", "UnitCallError", "NonFiniteOutput", "OutputBlock", "first_non_finite", "logs_shown_here",
+           "FMI_STATUS"]
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _TRUE = ctypes.c_int(fmi2True)
@@ -123,6 +126,15 @@ class OutputBlock:
                     raise exc
 
 
+
+def logs_shown_here() -> None:
+    """Tell our component FMUs in this process that the master shows their log messages.
+
+    They then leave stderr alone (elsewhere they also write why they refuse a step there:
+    :data:`weldcosim.contract.STOP_TO_STDERR_ENV`).
+    """
+    os.environ[STOP_TO_STDERR_ENV] = "0"
+
 class RunningFMU:
     """One instance of a :class:`~weldcosim.system.Instance`, extracted and loaded.
 
@@ -171,6 +183,7 @@ class RunningFMU:
     # --- set-up -------------------------------------------------------------------
     def instantiate(self) -> None:
         """fmi2Instantiate, with logging on, and bind the hot-loop functions of the library."""
+        logs_shown_here()
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
         self.instantiated = True
         # the library's functions again, without fmpy's argtypes: the hot loop passes arguments
