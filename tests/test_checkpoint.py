@@ -5,7 +5,8 @@ import pandas as pd
 import pytest
 
 from weldcosim import scenario as sc
-from weldcosim.checkpoint import load_checkpoint, resume
+from weldcosim.checkpoint import load_checkpoint
+from weldcosim.resume import resume
 from weldcosim.cli import main
 from weldcosim.runner import run_scenario
 

@@ -434,7 +434,7 @@ def parser() -> argparse.ArgumentParser:
                    help=f"end the run as hung when a macro step takes longer than this wall time, keeping the "
                         f"rows simulated until then (default {DEFAULT_STEP_TIMEOUT:g} s; 0: no limit)")
     r.set_defaults(func=cmd_run)
-    from .checkpoint import add_resume_parser
+    from .resume import add_resume_parser
     add_resume_parser(sub, fmu_help)
     v = sub.add_parser("validate", help="check a scenario and its FMUs without running",
                        description="Check the scenario file and validate every FMU with fmpy; print the step "
