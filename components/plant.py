@@ -24,6 +24,10 @@ class Plant(Component):
         self.theta_3 += self.dtheta_3 * h
 
     def check_step(self, t):
+        # every step: compare first, build names and messages only for a joint past its limit
+        if (self.theta_1_min <= self.theta_1 <= self.theta_1_max and self.theta_2_min <= self.theta_2 <= self.theta_2_max
+                and self.theta_3_min <= self.theta_3 <= self.theta_3_max):
+            return
         for i in (1, 2, 3):
             th, lo, hi = (getattr(self, f"theta_{i}{k}") for k in ("", "_min", "_max"))
             if not lo <= th <= hi:
