@@ -167,6 +167,18 @@ def test_a_run_of_an_archive_refuses_a_directory_another_run_holds(tmp_path, cap
 
 
 # --- what works now ----------------------------------------------------------------------------------
+def test_no_parser_takes_abbreviations():
+    import argparse
+    from weldcosim.cli import parser
+    ap = parser()
+    subs = next(a for a in ap._actions if isinstance(a, argparse._SubParsersAction))
+    assert ap.allow_abbrev is False
+    assert [n for n, sub in subs.choices.items() if sub.allow_abbrev is not False] == []
+    for script in [ROOT / "build_fmus.py", *sorted((ROOT / "benchmarks").glob("*.py"))]:
+        text = script.read_text()
+        assert "ArgumentParser(" not in text or "allow_abbrev=False" in text, script
+
+
 def test_build_takes_fmu_dir_and_the_old_out(tmp_path, capsys, fmu_dir):
     import shutil
     for option in ("--fmu-dir", "--out"):            # --out: the deprecated name of the same option

@@ -124,7 +124,7 @@ def register(sub: Any) -> None:
                        description="The shipped scenarios: name, seam, platform mode and what each shows. "
                                    "run, validate, export and a sweep's base take these names.")
     s.set_defaults(func=cmd_scenarios)
-    d = sub.add_parser("docs", help="list the documentation, or print one document (docs/NAME.md)",
+    d = sub.add_parser("docs", help="list the documentation, or print one document (a docs/*.md file by name)",
                        description="The documents the messages cite, shipped with the package: "
                                    "weldcosim docs errors prints docs/errors.md.")
     d.add_argument("name", nargs="?", help="a document's name: " + ", ".join(doc_names()))

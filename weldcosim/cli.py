@@ -25,7 +25,7 @@ import math
 import sys
 import tomllib
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 from . import __version__, paths
 from . import scenario as sc
@@ -33,6 +33,9 @@ from .master import MasterError
 from .observers import interval_steps
 from .interrupts import DEFAULT_STEP_TIMEOUT
 from .schemes import SCHEMES
+
+if TYPE_CHECKING:
+    from .runner import ScenarioResult
 
 __all__ = ["main", "entry", "parse_set", "parse_fmu", "fmu_changes", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG", "Parser",
            "run_and_report", "step_timeout"]
@@ -221,7 +224,8 @@ def step_timeout(args: argparse.Namespace) -> float | None:
         raise sc.ScenarioError(str(exc)) from None
 
 
-def run_and_report(args: argparse.Namespace, name: str, out: Path, go) -> int:
+def run_and_report(args: argparse.Namespace, name: str, out: Path,
+                   go: "Callable[[list], ScenarioResult]") -> int:
     """Run with the progress bar and the signal watchdog, then print the summary, verdict and status.
 
     The one way a command line run is run and reported, whatever it runs (a scenario, an
@@ -370,7 +374,7 @@ class Parser(argparse.ArgumentParser):
     Its subparsers are of the same class, so every subcommand refuses abbreviations too.
     """
 
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args: object, **kwargs: object) -> None:
         kwargs["allow_abbrev"] = False
         super().__init__(*args, **kwargs)
 
@@ -401,7 +405,7 @@ def parser() -> argparse.ArgumentParser:
                                    "figures. FMUs that are missing or older than their sources are built first.")
     r.add_argument("scenario", nargs="?", default=str(default),
                    help=f"scenario TOML file or a shipped scenario's name (weldcosim scenarios; default: the "
-                        f"paper's Case 1, {default.stem}), or an SSP archive written by weldcosim export")
+                        f"paper's Case 1, {default.name}), or an SSP archive written by weldcosim export")
     r.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>/ under the "
                                                 "current directory)")
     r.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")

@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence, TextIO
 
-__all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "compare_paths", "add_parser",
+__all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "stop_runs", "compare_paths", "add_parser",
            "cmd_sweep", "ENGINES"]
 
 ENGINES = ("local", "dask")

@@ -30,6 +30,8 @@ from .observers import Observer, interval_steps
 from .system import MasterError
 
 if TYPE_CHECKING:
+    import pandas as pd
+
     from .master import Execution, RunResult
 
 __all__ = ["CSVWriter", "write_atomic", "read_results", "FLOAT_FORMAT"]
@@ -40,7 +42,7 @@ lossless: ``float(text)`` gives the recorded value back bit for bit, and so does
 (pandas before 3 needs its round-trip parser for that)."""
 
 
-def read_results(path: str | Path, **kwargs):
+def read_results(path: str | Path, **kwargs: object) -> "pd.DataFrame":
     """Read a ``results.csv`` back exactly as it was recorded (every float bit for bit).
 
     Parameters
