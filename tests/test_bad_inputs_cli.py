@@ -339,7 +339,7 @@ def test_a_step_that_hangs_in_python_ends_at_the_step_timeout_with_its_rows(tmp_
     assert "--step-timeout" in summary["stopped"]["reason"]
 
 
-@pytest.mark.parametrize("hang, sig", [("python", signal.SIGTERM), ("native", signal.SIGINT)])
+@pytest.mark.parametrize("hang, sig", [("python", signal.SIGTERM), ("native", signal.SIGINT), ("python", signal.SIGHUP)])
 def test_a_second_signal_ends_a_hung_step_and_keeps_the_rows(tmp_path, fmu_dir, hanging, hang, sig):
     """The first signal asks for a stop after the step (which never ends); the second ends the run,
     in Python code or in native code that never returns, with the rows and the summary on disk."""
@@ -362,6 +362,7 @@ def test_a_second_signal_ends_a_hung_step_and_keeps_the_rows(tmp_path, fmu_dir, 
     _kept(tmp_path, 201, "interrupted")
 
 
+@pytest.mark.slow            # about 25 s with the figures of the stopped run
 def test_sighup_stops_after_the_step_like_sigterm(tmp_path, fmu_dir, hanging):
     p = _start(tmp_path, fmu_dir, hanging, "slow@0", "--stop", "8", "--step", "0.01")
     _wait_for(tmp_path, p, "25%")
@@ -404,6 +405,17 @@ def _cmdline(pid):
         return ""
 
 
+def test_a_closed_pipe_ends_a_listing_quietly(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    # `true` leaves before the listing is written: its write meets a closed pipe, every time
+    r = subprocess.run(["bash", "-c", f"set -o pipefail; '{sys.executable}' -m weldcosim scenarios 2>err.txt "
+                        f"| true; echo \"status $?\""], cwd=tmp_path, env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.stdout.splitlines() == ["status 141"]
+    assert (tmp_path / "err.txt").read_text() == ""
+
+
+@pytest.mark.slow            # about 20 s with the figures
 def test_a_closed_pipe_ends_quietly_with_the_results_written(tmp_path, fmu_dir):
     (tmp_path / "s.toml").write_text(BASE)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
