@@ -297,7 +297,8 @@ def hanging(tmp_path_factory):
 
 def _start(tmp_path, fmu_dir, hanging, hang, *args, command="run"):
     (tmp_path / "s.toml").write_text(BASE)
-    env = {**os.environ, "WELDCOSIM_TEST_HANG": hang, "PYTHONPATH": str(ROOT)}
+    (tmp_path / "tmp").mkdir()            # the FMUs' extracted files go here (and must go away)
+    env = {**os.environ, "WELDCOSIM_TEST_HANG": hang, "PYTHONPATH": str(ROOT), "TMPDIR": str(tmp_path / "tmp")}
     target = [str(tmp_path / "s.toml"), "--out", str(tmp_path / "o")] if command == "run" else []
     err = open(tmp_path / "stderr.txt", "w")
     p = subprocess.Popen([sys.executable, "-m", "weldcosim", command, *target, "--fmu", f"sensor={hanging}",
@@ -323,6 +324,7 @@ def _kept(tmp_path, rows, status):
     assert len(df) == rows and df["time"].iloc[-1] == pytest.approx(2.0) and df.notna().all().all()
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["completed"] is False and summary["status"] == status and summary["rows"] == rows
+    assert list((tmp_path / "tmp").iterdir()) == []          # no extracted FMU left behind
     return summary
 
 

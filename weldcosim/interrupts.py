@@ -107,6 +107,7 @@ class StopOnSignal(Observer):
         self._done = threading.Event()
         self._quitting = threading.Lock()
         self._progress: float | None = None   # monotonic time of the last step (None: no step running)
+        self._execution: "Execution | None" = None
         self._time = 0.0                      # simulated time reached [s]
 
     # --- the handlers ---------------------------------------------------------------------
@@ -136,7 +137,16 @@ class StopOnSignal(Observer):
         except BaseException as exc:            # exit whatever happens: the run cannot go on
             self._write(f"(could not save the results: {exc})\n")
         finally:
+            self._remove_extracted()
             os._exit(code)
+
+    def _remove_extracted(self) -> None:
+        # the FMUs' extracted files (finish() would remove them; it cannot run while a step hangs)
+        import shutil
+        for u in list(self._execution.units) if self._execution is not None else []:
+            unzip = getattr(u, "unzip", None)
+            if unzip:
+                shutil.rmtree(unzip, ignore_errors=True)
 
     @staticmethod
     def _write(text: str) -> None:
@@ -207,6 +217,16 @@ class StopOnSignal(Observer):
         if self.signum is not None:
             raise KeyboardInterrupt(signal.Signals(self.signum).name)
 
+    def prepare(self, execution: "Execution") -> None:
+        """Keep the run: a run ended from the watchdog removes its FMUs' extracted files.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        """
+        self._execution = execution
+
     def finished(self, execution: "Execution", result: object) -> None:
         """The run is over (its results are written next): a signal from now on quits at once.
 
@@ -218,6 +238,7 @@ class StopOnSignal(Observer):
             Not used.
         """
         self._progress = None
+        self._execution = None
         self.run_over = True
 
     def started(self, execution: "Execution") -> None:
