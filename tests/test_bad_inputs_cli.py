@@ -324,6 +324,7 @@ def _kept(tmp_path, rows, status):
     assert len(df) == rows and df["time"].iloc[-1] == pytest.approx(2.0) and df.notna().all().all()
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["completed"] is False and summary["status"] == status and summary["rows"] == rows
+    assert summary["stopped"]["status"] == status and summary["stopped"]["time_s"] == pytest.approx(2.0)
     assert list((tmp_path / "tmp").iterdir()) == []          # no extracted FMU left behind
     return summary
 
@@ -341,7 +342,8 @@ def test_a_step_that_hangs_in_python_ends_at_the_step_timeout_with_its_rows(tmp_
     assert "--step-timeout" in summary["stopped"]["reason"]
 
 
-@pytest.mark.parametrize("hang, sig", [("python", signal.SIGTERM), ("native", signal.SIGINT), ("python", signal.SIGHUP)])
+@pytest.mark.parametrize("hang, sig", [("python", signal.SIGTERM), ("native", signal.SIGINT),
+                                       ("python", signal.SIGHUP)])
 def test_a_second_signal_ends_a_hung_step_and_keeps_the_rows(tmp_path, fmu_dir, hanging, hang, sig):
     """The first signal asks for a stop after the step (which never ends); the second ends the run,
     in Python code or in native code that never returns, with the rows and the summary on disk."""

@@ -73,7 +73,8 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     widths = [max(len(r[i]) for r in rows) for i in range(3)]
     for r in rows:
         print("  ".join(c.ljust(w) for c, w in zip(r[:3], widths)) + "  " + r[3])
-    print(f"(files in {paths.SCENARIO_DIR}; give the name, e.g. weldcosim run {rows[1][0] if len(rows) > 1 else 'NAME'})")
+    example = rows[1][0] if len(rows) > 1 else "NAME"
+    print(f"(files in {paths.SCENARIO_DIR}; give the name, e.g. weldcosim run {example})")
     return 0
 
 

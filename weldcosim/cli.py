@@ -37,8 +37,8 @@ from .schemes import SCHEMES
 if TYPE_CHECKING:
     from .runner import ScenarioResult
 
-__all__ = ["main", "entry", "parse_set", "parse_fmu", "fmu_changes", "parser", "cmd_run", "cmd_validate", "cmd_build", "EPILOG", "Parser",
-           "run_and_report", "step_timeout"]
+__all__ = ["main", "entry", "parse_set", "parse_fmu", "fmu_changes", "parser", "cmd_run", "cmd_validate",
+           "cmd_build", "EPILOG", "Parser", "run_and_report", "step_timeout"]
 
 EPILOG = ("Exit status: 0 done and within the scenario's [quality] tolerances; 1 the run stopped early "
           "(a failure, Ctrl-C, SIGTERM; results until then are written, marked completed: false) or a file "

@@ -87,10 +87,10 @@ class StopOnSignal(Observer):
     ----------
     signum : int or None
         The signal received (None: none yet).
-    last_words : callable(reason, status) -> str, or None
+    last_words : callable(reason, status, time_s) -> str, or None
         Called from the watchdog thread before the process exits on a second signal or a
-        hung step: writes what the run has and returns what was kept (printed). The runner
-        sets it (:func:`weldcosim.runner.run_system`).
+        hung step, with the simulated time reached [s]: writes what the run has and returns
+        what was kept (printed). The runner sets it (:func:`weldcosim.runner.run_system`).
     """
 
     def __init__(self, message: str = "stopping after this step (again to quit at once)",
@@ -99,7 +99,7 @@ class StopOnSignal(Observer):
         self.step_timeout = check_step_timeout(step_timeout, "step_timeout")
         self.signum: int | None = None
         self.run_over = False            # after the run (figures): any signal quits at once
-        self.last_words: Callable[[str, str], str] | None = None
+        self.last_words: Callable[[str, str, float], str] | None = None
         self._old: dict[int, Any] = {}
         self._old_wakeup: int | None = None
         self._socks: tuple[socket.socket, socket.socket] | None = None
@@ -133,7 +133,7 @@ class StopOnSignal(Observer):
         try:
             self._write(f"\nerror: the run stopped early: {reason}\n")
             if self.last_words is not None:
-                self._write(f"results until then: {self.last_words(reason, status)}\n")
+                self._write(f"results until then: {self.last_words(reason, status, self._time)}\n")
         except BaseException as exc:            # exit whatever happens: the run cannot go on
             self._write(f"(could not save the results: {exc})\n")
         finally:

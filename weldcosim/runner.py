@@ -22,6 +22,7 @@ from .results import column_units, summarize
 if TYPE_CHECKING:
     from .scenario import Scenario
     from .system import System
+    from .writers import CSVWriter
 
 __all__ = ["run_scenario", "run_system", "ScenarioResult", "ProgressBar", "record_interval", "SUMMARY_COLUMNS",
            "DEFAULT_RECORD_INTERVAL", "OutputDir", "RUN_FILES", "LOCK_FILE", "check_scale", "MAX_SCALE",
@@ -420,7 +421,7 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
             watchers.insert(n_first, writer)
             for o in watchers:
                 if isinstance(o, StopOnSignal):       # a run that must quit at once keeps its rows and says why
-                    o.last_words = lambda reason, status: _last_words(held.path, writer, summary, reason, status)
+                    o.last_words = lambda why, status, t: _last_words(held.path, writer, summary, why, status, t)
         result = master.run(stop, start, observers=watchers)
         if writer is not None and writer.error:
             errors.append(writer.error)
@@ -490,7 +491,8 @@ def _default_interval(step: float) -> float:
     return max(1, round(DEFAULT_RECORD_INTERVAL / step)) * step
 
 
-def _last_words(out: Path, writer, summary: dict, reason: str, status: str) -> str:
+def _last_words(out: Path, writer: "CSVWriter | None", summary: dict, reason: str, status: str,
+                time_s: float) -> str:
     """A run that must end now (a hung step, a second signal): its rows and a summary saying why.
 
     Called from the watchdog thread while the main thread may be stuck inside an FMU.
@@ -498,7 +500,8 @@ def _last_words(out: Path, writer, summary: dict, reason: str, status: str) -> s
     rows = writer.flush_now() if writer is not None else 0
     errors: list[str] = []
     _write_json(out / "summary.json", {**summary, "completed": False, "status": status, "rows": rows,
-                                       "stopped": {"status": status, "reason": reason}}, errors)
+                                       "stopped": {"status": status, "time_s": time_s, "instance": None,
+                                                   "reason": reason}}, errors)
     kept = f"{rows} rows in {out / 'results.csv'}, summary.json: completed false"
     return kept + (f" ({'; '.join(errors)})" if errors else "")
 
