@@ -378,7 +378,7 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
     from .interrupts import StopOnSignal
     from .verdict import judge
     from .writers import CSVWriter
-    interval = record_interval(scenario) if scenario is not None else _default_interval(step)
+    interval = _interval(scenario, step)
     outputs = scenario.outputs if scenario is not None else None
     if outputs is not None:      # the summary needs these, whatever else is recorded
         outputs = list(dict.fromkeys(outputs + [f"{i}.{v}" for i, v in (r.split(".") for r in SUMMARY_COLUMNS)
@@ -486,8 +486,18 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
     return ScenarioResult(result, summary, held.path if held is not None else None, errors)
 
 
-def _default_interval(step: float) -> float:
-    # the rule of record_interval for a run without a scenario
+def _interval(scenario: Scenario | None, step: float) -> float:
+    # the scenario's recording interval at its own step, or at another (an archive run with --step) where it
+    # fits; else record_interval's default rule for this step
+    if scenario is not None and scenario.step == step:
+        return record_interval(scenario)
+    if scenario is not None and scenario.output_interval is not None:
+        from .observers import interval_steps
+        try:
+            interval_steps(scenario.output_interval, step)
+            return scenario.output_interval
+        except ValueError:
+            pass
     return max(1, round(DEFAULT_RECORD_INTERVAL / step)) * step
 
 
