@@ -111,7 +111,7 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
     listed = _run([exe, "scenarios"], cwd=empty, env=env).stdout
     assert all(Path(n).stem in listed for n in shipped), listed
     errors_doc = _run([exe, "docs", "errors"], cwd=empty, env=env).stdout
-    assert errors_doc == (ROOT / "docs" / "errors.md").read_text()
+    assert errors_doc == (src / "docs" / "errors.md").read_text()        # the copy the wheel was built from
     # --fmu-dir chooses another directory
     other = tmp_path / "other_fmus"
     _run([exe, "validate", pkg / "scenarios" / "corner.toml", "--fmu-dir", other], cwd=empty, env=env)
