@@ -167,6 +167,18 @@ def test_a_run_of_an_archive_refuses_a_directory_another_run_holds(tmp_path, cap
 
 
 # --- what works now ----------------------------------------------------------------------------------
+def test_no_parser_takes_abbreviations():
+    import argparse
+    from weldcosim.cli import parser
+    ap = parser()
+    subs = next(a for a in ap._actions if isinstance(a, argparse._SubParsersAction))
+    assert ap.allow_abbrev is False
+    assert [n for n, sub in subs.choices.items() if sub.allow_abbrev is not False] == []
+    for script in [ROOT / "build_fmus.py", *sorted((ROOT / "benchmarks").glob("*.py"))]:
+        text = script.read_text()
+        assert "ArgumentParser(" not in text or "allow_abbrev=False" in text, script
+
+
 def test_build_takes_fmu_dir_and_the_old_out(tmp_path, capsys, fmu_dir):
     import shutil
     for option in ("--fmu-dir", "--out"):            # --out: the deprecated name of the same option
@@ -288,7 +300,8 @@ def hanging(tmp_path_factory):
 
 def _start(tmp_path, fmu_dir, hanging, hang, *args, command="run"):
     (tmp_path / "s.toml").write_text(BASE)
-    env = {**os.environ, "WELDCOSIM_TEST_HANG": hang, "PYTHONPATH": str(ROOT)}
+    (tmp_path / "tmp").mkdir()            # the FMUs' extracted files go here (and must go away)
+    env = {**os.environ, "WELDCOSIM_TEST_HANG": hang, "PYTHONPATH": str(ROOT), "TMPDIR": str(tmp_path / "tmp")}
     target = [str(tmp_path / "s.toml"), "--out", str(tmp_path / "o")] if command == "run" else []
     err = open(tmp_path / "stderr.txt", "w")
     p = subprocess.Popen([sys.executable, "-m", "weldcosim", command, *target, "--fmu", f"sensor={hanging}",
@@ -314,6 +327,8 @@ def _kept(tmp_path, rows, status):
     assert len(df) == rows and df["time"].iloc[-1] == pytest.approx(2.0) and df.notna().all().all()
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["completed"] is False and summary["status"] == status and summary["rows"] == rows
+    assert summary["stopped"]["status"] == status and summary["stopped"]["time_s"] == pytest.approx(2.0)
+    assert list((tmp_path / "tmp").iterdir()) == []          # no extracted FMU left behind
     return summary
 
 
@@ -330,7 +345,8 @@ def test_a_step_that_hangs_in_python_ends_at_the_step_timeout_with_its_rows(tmp_
     assert "--step-timeout" in summary["stopped"]["reason"]
 
 
-@pytest.mark.parametrize("hang, sig", [("python", signal.SIGTERM), ("native", signal.SIGINT)])
+@pytest.mark.parametrize("hang, sig", [("python", signal.SIGTERM), ("native", signal.SIGINT),
+                                       ("python", signal.SIGHUP)])
 def test_a_second_signal_ends_a_hung_step_and_keeps_the_rows(tmp_path, fmu_dir, hanging, hang, sig):
     """The first signal asks for a stop after the step (which never ends); the second ends the run,
     in Python code or in native code that never returns, with the rows and the summary on disk."""
@@ -353,6 +369,7 @@ def test_a_second_signal_ends_a_hung_step_and_keeps_the_rows(tmp_path, fmu_dir, 
     _kept(tmp_path, 201, "interrupted")
 
 
+@pytest.mark.slow            # about 25 s with the figures of the stopped run
 def test_sighup_stops_after_the_step_like_sigterm(tmp_path, fmu_dir, hanging):
     p = _start(tmp_path, fmu_dir, hanging, "slow@0", "--stop", "8", "--step", "0.01")
     _wait_for(tmp_path, p, "25%")
@@ -395,6 +412,17 @@ def _cmdline(pid):
         return ""
 
 
+def test_a_closed_pipe_ends_a_listing_quietly(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    # `true` leaves before the listing is written: its write meets a closed pipe, every time
+    r = subprocess.run(["bash", "-c", f"set -o pipefail; '{sys.executable}' -m weldcosim scenarios 2>err.txt "
+                        f"| true; echo \"status $?\""], cwd=tmp_path, env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.stdout.splitlines() == ["status 141"]
+    assert (tmp_path / "err.txt").read_text() == ""
+
+
+@pytest.mark.slow            # about 20 s with the figures
 def test_a_closed_pipe_ends_quietly_with_the_results_written(tmp_path, fmu_dir):
     (tmp_path / "s.toml").write_text(BASE)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}

@@ -73,7 +73,8 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     widths = [max(len(r[i]) for r in rows) for i in range(3)]
     for r in rows:
         print("  ".join(c.ljust(w) for c, w in zip(r[:3], widths)) + "  " + r[3])
-    print(f"(files in {paths.SCENARIO_DIR}; give the name, e.g. weldcosim run {rows[1][0] if len(rows) > 1 else 'NAME'})")
+    example = rows[1][0] if len(rows) > 1 else "NAME"
+    print(f"(files in {paths.SCENARIO_DIR}; give the name, e.g. weldcosim run {example})")
     return 0
 
 
@@ -124,7 +125,7 @@ def register(sub: Any) -> None:
                        description="The shipped scenarios: name, seam, platform mode and what each shows. "
                                    "run, validate, export and a sweep's base take these names.")
     s.set_defaults(func=cmd_scenarios)
-    d = sub.add_parser("docs", help="list the documentation, or print one document (docs/NAME.md)",
+    d = sub.add_parser("docs", help="list the documentation, or print one document (a docs/*.md file by name)",
                        description="The documents the messages cite, shipped with the package: "
                                    "weldcosim docs errors prints docs/errors.md.")
     d.add_argument("name", nargs="?", help="a document's name: " + ", ".join(doc_names()))

@@ -87,10 +87,10 @@ class StopOnSignal(Observer):
     ----------
     signum : int or None
         The signal received (None: none yet).
-    last_words : callable(reason, status) -> str, or None
+    last_words : callable(reason, status, time_s) -> str, or None
         Called from the watchdog thread before the process exits on a second signal or a
-        hung step: writes what the run has and returns what was kept (printed). The runner
-        sets it (:func:`weldcosim.runner.run_system`).
+        hung step, with the simulated time reached [s]: writes what the run has and returns
+        what was kept (printed). The runner sets it (:func:`weldcosim.runner.run_system`).
     """
 
     def __init__(self, message: str = "stopping after this step (again to quit at once)",
@@ -99,7 +99,7 @@ class StopOnSignal(Observer):
         self.step_timeout = check_step_timeout(step_timeout, "step_timeout")
         self.signum: int | None = None
         self.run_over = False            # after the run (figures): any signal quits at once
-        self.last_words: Callable[[str, str], str] | None = None
+        self.last_words: Callable[[str, str, float], str] | None = None
         self._old: dict[int, Any] = {}
         self._old_wakeup: int | None = None
         self._socks: tuple[socket.socket, socket.socket] | None = None
@@ -107,6 +107,7 @@ class StopOnSignal(Observer):
         self._done = threading.Event()
         self._quitting = threading.Lock()
         self._progress: float | None = None   # monotonic time of the last step (None: no step running)
+        self._execution: "Execution | None" = None
         self._time = 0.0                      # simulated time reached [s]
 
     # --- the handlers ---------------------------------------------------------------------
@@ -132,11 +133,20 @@ class StopOnSignal(Observer):
         try:
             self._write(f"\nerror: the run stopped early: {reason}\n")
             if self.last_words is not None:
-                self._write(f"results until then: {self.last_words(reason, status)}\n")
+                self._write(f"results until then: {self.last_words(reason, status, self._time)}\n")
         except BaseException as exc:            # exit whatever happens: the run cannot go on
             self._write(f"(could not save the results: {exc})\n")
         finally:
+            self._remove_extracted()
             os._exit(code)
+
+    def _remove_extracted(self) -> None:
+        # the FMUs' extracted files (finish() would remove them; it cannot run while a step hangs)
+        import shutil
+        for u in list(self._execution.units) if self._execution is not None else []:
+            unzip = getattr(u, "unzip", None)
+            if unzip:
+                shutil.rmtree(unzip, ignore_errors=True)
 
     @staticmethod
     def _write(text: str) -> None:
@@ -207,6 +217,16 @@ class StopOnSignal(Observer):
         if self.signum is not None:
             raise KeyboardInterrupt(signal.Signals(self.signum).name)
 
+    def prepare(self, execution: "Execution") -> None:
+        """Keep the run: a run ended from the watchdog removes its FMUs' extracted files.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        """
+        self._execution = execution
+
     def finished(self, execution: "Execution", result: object) -> None:
         """The run is over (its results are written next): a signal from now on quits at once.
 
@@ -218,6 +238,7 @@ class StopOnSignal(Observer):
             Not used.
         """
         self._progress = None
+        self._execution = None
         self.run_over = True
 
     def started(self, execution: "Execution") -> None:

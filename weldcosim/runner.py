@@ -21,6 +21,7 @@ from .results import ReportContext, column_units, summarize
 if TYPE_CHECKING:
     from .scenario import Scenario
     from .system import System
+    from .writers import CSVWriter
 
 __all__ = ["run_scenario", "run_system", "ScenarioResult", "ProgressBar", "record_interval", "SUMMARY_COLUMNS",
            "DEFAULT_RECORD_INTERVAL", "OutputDir", "RUN_FILES", "LOCK_FILE", "check_scale", "MAX_SCALE",
@@ -369,7 +370,7 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
     from .interrupts import StopOnSignal
     from .verdict import judge
     from .writers import CSVWriter
-    interval = record_interval(scenario) if scenario is not None else _default_interval(step)
+    interval = _interval(scenario, step)
     outputs = scenario.outputs if scenario is not None else None
     if outputs is not None:      # the summary needs these, whatever else is recorded
         outputs = list(dict.fromkeys(outputs + [f"{i}.{v}" for i, v in (r.split(".") for r in SUMMARY_COLUMNS)
@@ -412,7 +413,7 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
             watchers.insert(n_first, writer)
             for o in watchers:
                 if isinstance(o, StopOnSignal):       # a run that must quit at once keeps its rows and says why
-                    o.last_words = lambda reason, status: _last_words(held.path, writer, summary, reason, status)
+                    o.last_words = lambda why, status, t: _last_words(held.path, writer, summary, why, status, t)
         result = master.run(stop, start, observers=watchers)
         if writer is not None and writer.error:
             errors.append(writer.error)
@@ -469,12 +470,23 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
     return ScenarioResult(result, summary, held.path if held is not None else None, errors)
 
 
-def _default_interval(step: float) -> float:
-    # the rule of record_interval for a run without a scenario
+def _interval(scenario: Scenario | None, step: float) -> float:
+    # the scenario's recording interval at its own step, or at another (an archive run with --step) where it
+    # fits; else record_interval's default rule for this step
+    if scenario is not None and scenario.step == step:
+        return record_interval(scenario)
+    if scenario is not None and scenario.output_interval is not None:
+        from .observers import interval_steps
+        try:
+            interval_steps(scenario.output_interval, step)
+            return scenario.output_interval
+        except ValueError:
+            pass
     return max(1, round(DEFAULT_RECORD_INTERVAL / step)) * step
 
 
-def _last_words(out: Path, writer, summary: dict, reason: str, status: str) -> str:
+def _last_words(out: Path, writer: "CSVWriter | None", summary: dict, reason: str, status: str,
+                time_s: float) -> str:
     """A run that must end now (a hung step, a second signal): its rows and a summary saying why.
 
     Called from the watchdog thread while the main thread may be stuck inside an FMU.
@@ -482,7 +494,8 @@ def _last_words(out: Path, writer, summary: dict, reason: str, status: str) -> s
     rows = writer.flush_now() if writer is not None else 0
     errors: list[str] = []
     _write_json(out / "summary.json", {**summary, "completed": False, "status": status, "rows": rows,
-                                       "stopped": {"status": status, "reason": reason}}, errors)
+                                       "stopped": {"status": status, "time_s": time_s, "instance": None,
+                                                   "reason": reason}}, errors)
     kept = f"{rows} rows in {out / 'results.csv'}, summary.json: completed false"
     return kept + (f" ({'; '.join(errors)})" if errors else "")
 

@@ -53,7 +53,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence, TextIO
 
-__all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "compare_paths", "add_parser",
+__all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "stop_runs", "compare_paths", "add_parser",
            "cmd_sweep", "ENGINES", "dask_security", "local_cluster"]
 
 ENGINES = ("local", "dask")
