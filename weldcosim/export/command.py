@@ -10,8 +10,9 @@ from ..system import MasterError
 
 __all__ = ["FORMATS", "add_parser", "cmd_export", "run_ssp"]
 
-FORMATS = ("ssp", "osp")
-"""``--format`` choices: an SSP 1.0 archive, or libcosim's OspSystemStructure.xml with the FMUs."""
+FORMATS = ("ssp", "osp", "fmu")
+"""``--format`` choices: an SSP 1.0 archive, libcosim's OspSystemStructure.xml with the FMUs, or
+the whole system as one FMI 2.0 co-simulation FMU (fmu-manipulation-toolbox's container)."""
 
 
 def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
@@ -24,16 +25,19 @@ def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
     fmu_help : str
         The help text of ``--fmu-dir``.
     """
-    e = sub.add_parser("export", help="export a scenario for another co-simulation host (SSP or OSP)",
+    e = sub.add_parser("export", help="export a scenario for another FMI tool (SSP, OSP, one FMU)",
                        description="Write a scenario as an SSP 1.0 archive (any SSP host; weldcosim run "
-                                   "system.ssp runs it back) or as libcosim's OspSystemStructure.xml beside "
-                                   "the FMUs, with every parameter and every input's consistent initial value. "
+                                   "system.ssp runs it back), as libcosim's OspSystemStructure.xml beside "
+                                   "the FMUs, or as one FMI 2.0 co-simulation FMU of the whole closed loop (any "
+                                   "FMU importer), with every parameter and every input's consistent initial value. "
                                    "See docs/hosts.md.")
     e.add_argument("scenario", help="scenario TOML file")
     e.add_argument("--format", choices=FORMATS, default="ssp", help="ssp: one .ssp archive (default); osp: a "
-                                                                     "directory with OspSystemStructure.xml and the FMUs")
+                                                                     "directory with OspSystemStructure.xml and the FMUs; "
+                                                                     "fmu: one .fmu of the whole system")
     e.add_argument("-o", "--out", metavar="PATH", required=True,
-                   help="the .ssp file (--format ssp) or the directory (--format osp) to write")
+                   help="the .ssp file (--format ssp), the directory (--format osp) or the .fmu file "
+                        "(--format fmu) to write")
     e.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
     e.add_argument("--stop", type=float, metavar="T", help="stop time [s] (run.stop)")
     e.add_argument("--scheme", choices=["gauss-seidel", "jacobi"], help="coupling scheme recorded in the "
@@ -45,7 +49,7 @@ def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    """``weldcosim export``: write the scenario as SSP or OSP.
+    """``weldcosim export``: write the scenario as SSP, OSP or one FMU.
 
     Parameters
     ----------
@@ -69,10 +73,15 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.format == "ssp":
         from .ssp import write_ssp
         path = write_ssp(exported, args.out)
-    else:
+    elif args.format == "osp":
         from .osp import write_osp
         path = write_osp(exported, args.out)
+    else:
+        from .container import build_container
+        path = build_container(exported, args.out)
     delayed = sum(c.delayed for c in exported.system.connections)
+    if args.format == "fmu":
+        delayed = len(exported.system.connections)      # the container steps them all in parallel: Jacobi
     print(f"{s.name}: {len(exported.system.instances)} FMUs, {len(exported.system.connections)} connections "
           f"({delayed} delayed), H = {exported.step:g} s, stop {exported.stop:g} s -> {path}")
     return 0

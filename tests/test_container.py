@@ -1,0 +1,191 @@
+"""The whole closed loop as one FMI 2.0 co-simulation FMU (weldcosim export --format fmu, built
+by fmu-manipulation-toolbox's container): valid FMI, the plotted signals and the tunables
+exposed, every scenario parameter applied (Case 1, Case 2 and a seam_standoff scenario agree
+with our Jacobi run to <= 1e-9 m at H = 1 ms), and the same FMU run unchanged in fmpy (Python
+API and command line), libcosim, ecos (Python API and command line, with the preload) and our
+own master.  Hosts run in subprocesses (tests/host_run.py)."""
+import csv
+import json
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from weldcosim import scenario
+from weldcosim.cli import main
+from weldcosim.doctor import host_environment
+from weldcosim.export import export_system
+from weldcosim.export.container import OUTPUTS, TUNABLES, build_container, one_component_ssp
+from weldcosim.export.ssp import parameter_values
+from weldcosim.export.standards import validate_fmu
+from weldcosim.master import Master
+from weldcosim.system import MasterError, System
+
+H, SAMPLE = 0.001, 0.5
+HOST_RUN = Path(__file__).with_name("host_run.py")
+COLUMNS = ["plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R"]
+
+
+def _scenario(case, stop):
+    return scenario.load(scenario.SCENARIO_DIR / f"{case}.toml").with_overrides({"run.step": H, "run.stop": stop})
+
+
+def _ours(case, stop, fmu_dir):
+    return Master(_scenario(case, stop).system(fmu_dir), H, scheme="jacobi", output_interval=SAMPLE) \
+        .run(stop).raise_for_status().data
+
+
+@pytest.fixture(scope="module")
+def containers(fmu_dir, tmp_path_factory):
+    """``containers(case, stop)``: the container FMU of a shipped scenario, built once."""
+    cache, d = {}, tmp_path_factory.mktemp("container")
+
+    def get(case, stop):
+        if (case, stop) not in cache:
+            cache[(case, stop)] = build_container(export_system(_scenario(case, stop), fmu_dir),
+                                                  d / f"{case}_{stop:g}" / "WeldingSystem.fmu")
+        return cache[(case, stop)]
+    return get
+
+
+def _host(host, path, stop, *extra):
+    run = subprocess.run([sys.executable, str(HOST_RUN), host, str(path), str(H), str(stop), str(SAMPLE), *extra],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    return json.loads(next(line[7:] for line in run.stdout.splitlines() if line.startswith("RESULT ")))
+
+
+def _diff(rows, ours):
+    """Largest difference [m] of the torch and reference positions at the sample times."""
+    rows = np.asarray(rows)
+    ref = ours.set_index(ours["time"].round(9)).loc[np.round(rows[:, 0], 9), COLUMNS].to_numpy()
+    return np.abs(rows[:, 1:] - ref).max()
+
+
+def test_the_container_is_valid_fmi_2_0_with_the_plotted_outputs_and_the_tunables(containers, fmu_dir):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu as fmpy_validate
+    fmu = containers("paper_case2", 1.0)
+    assert fmpy_validate(str(fmu)) == []
+    assert validate_fmu(fmu) == []                            # and the FMI 2.0 schema
+    md = read_model_description(str(fmu))
+    assert md.fmiVersion == "2.0" and md.coSimulation.modelIdentifier == "WeldingSystem"
+    assert float(md.defaultExperiment.stepSize) == H and float(md.defaultExperiment.stopTime) == 1.0
+    outputs = {v.name for v in md.modelVariables if v.causality == "output"}
+    assert outputs == {f"{role}.{var}" for role, names in OUTPUTS.items() for var in names}
+    params = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
+    assert set(params) == {f"{role}.{var}" for role, names in TUNABLES.items() for var in names}
+    # the exposed parameters start at the values the SSP export binds (Case 2's gains, the weld speed)
+    ex = export_system(_scenario("paper_case2", 1.0), fmu_dir)
+    for name, v in params.items():
+        inst, var = name.split(".")
+        assert float(v.start) == parameter_values(ex, inst)[var][1], name
+    assert not [v for v in md.modelVariables if v.causality == "input"]     # a closed loop: nothing to feed
+    with zipfile.ZipFile(fmu) as z:
+        names = z.namelist()
+    assert "binaries/linux64/WeldingSystem.so" in names
+    assert sum(n.endswith("/modelDescription.xml") for n in names) == 4    # the four embedded FMUs
+
+
+def test_fmpy_command_line_runs_it_and_case2_matches_our_jacobi(containers, fmu_dir, tmp_path):
+    fmu = containers("paper_case2", 1.0)
+    fmpy = Path(sys.executable).with_name("fmpy")
+    out = tmp_path / "out.csv"
+    run = subprocess.run([str(fmpy), "simulate", str(fmu), "--stop-time", "1", "--output-interval", str(H),
+                          "--output-file", str(out)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, (run.stdout + run.stderr)[-2000:]
+    valid = subprocess.run([str(fmpy), "validate", str(fmu)], capture_output=True, text=True, timeout=600)
+    assert valid.returncode == 0 and "No problems found" in valid.stdout, valid.stdout
+    with out.open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 1001
+    got = [[float(r["time"])] + [float(r[c]) for c in COLUMNS] for r in rows[500::500]]
+    # Case 2's mode, schedule and seam Strings and the IK start pose reach the embedded FMUs:
+    # without them (Case 1's defaults) the torch would be 0.4 mm away
+    assert _diff(got, _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9
+
+
+def test_our_master_runs_the_container_as_one_component(containers, fmu_dir):
+    system = System()
+    system.add("welding", containers("paper_case1", 1.0))
+    res = Master(system, H, output_interval=SAMPLE).run(1.0).raise_for_status().data
+    rows = res[res["time"] > 0][["time"] + [f"welding.{c}" for c in COLUMNS]].to_numpy()
+    assert len(rows) == 2 and _diff(rows, _ours("paper_case1", 1.0, fmu_dir)) <= 1e-9
+
+
+def test_a_tunable_is_set_like_a_parameter(containers, tmp_path):
+    script = ("import sys, json\nfrom fmpy import simulate_fmu\n"
+              "r = [simulate_fmu(sys.argv[1], stop_time=0.5, output_interval=0.001, start_values=sv)[-1]"
+              "['plant.x_E'] for sv in ({}, {'manipulator_controller.k_1': 2.0})]\n"
+              "print('RESULT ' + json.dumps([float(x) for x in r]))\n")
+    run = subprocess.run([sys.executable, "-c", script, str(containers("paper_case1", 1.0))],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    default, tuned = json.loads(next(line[7:] for line in run.stdout.splitlines() if line.startswith("RESULT ")))
+    assert abs(default - tuned) > 1e-6                       # the gain reached the manipulator controller
+
+
+def test_cli_exports_one_fmu_and_refuses_a_wrong_name(tmp_path, capsys):
+    case1 = str(scenario.SCENARIO_DIR / "paper_case1.toml")
+    out = tmp_path / "WeldingSystem.fmu"
+    assert main(["export", case1, "--format", "fmu", "-o", str(out), "--step", "0.01", "--stop", "1"]) == 0
+    assert "-> " + str(out) in capsys.readouterr().out and zipfile.is_zipfile(out)
+    assert main(["export", case1, "--format", "fmu", "-o", str(tmp_path / "x.zip")]) == 2
+    assert "x.zip: the container is an FMU: expected a file name ending in .fmu" in capsys.readouterr().err
+
+
+def test_a_string_the_container_cannot_carry_is_named(fmu_dir, tmp_path):
+    ex = export_system(_scenario("paper_case1", 1.0), fmu_dir)
+    ex.system.instances["platform_controller"].set_parameter("side", "left side")
+    with pytest.raises(MasterError, match="platform_controller.side: the container cannot carry a String"):
+        build_container(ex, tmp_path / "x.fmu")
+    assert not (tmp_path / "x.fmu").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["paper_case1", "paper_case2", "corner_standoff"])
+def test_fmpy_simulate_fmu_matches_our_jacobi(containers, fmu_dir, case):
+    stop = 10.0
+    got = _host("fmpy-fmu", containers(case, stop), stop)
+    assert len(got["rows"]) == round(stop / SAMPLE)
+    assert _diff(got["rows"], _ours(case, stop, fmu_dir)) <= 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("host", ["libcosim-fmu", "libcosim-ssp", "ecos"])
+def test_ssp_hosts_run_the_container_as_one_component(containers, fmu_dir, host, tmp_path):
+    stop = 3.0
+    fmu = containers("paper_case2", stop)
+    path = fmu if host == "libcosim-fmu" else one_component_ssp(fmu, tmp_path / "one.ssp", H, stop)
+    got = _host(host, path, stop, "container")
+    assert len(got["rows"]) == round(stop / SAMPLE)
+    assert _diff(got["rows"], _ours("paper_case2", stop, fmu_dir)) <= 1e-9
+
+
+@pytest.mark.slow
+def test_ecos_command_line_runs_the_container_with_the_preload(containers, fmu_dir, tmp_path):
+    import ecospy
+    stop = 3.0
+    ssp = one_component_ssp(containers("paper_case2", stop), tmp_path / "one.ssp", H, stop)
+    shutil.copytree(Path(ecospy.__file__).parent / "binaries", tmp_path / "ecos-bin")
+    exe = tmp_path / "ecos-bin" / "ecos"
+    exe.chmod(exe.stat().st_mode | stat.S_IXUSR)       # the wheel may ship it without its exec bit
+    env = {**os.environ, **host_environment()}         # what `weldcosim doctor` prints: libpython, PYTHONPATH
+    run = subprocess.run([str(exe), "simulate", "--path", str(ssp), "--stepSize", str(H), "--stopTime", str(stop),
+                          "--parameterSet", "initialValues", "-l", "warn"],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, (run.stdout + run.stderr)[-2000:]
+    with (tmp_path / "one.csv").open() as f:
+        rows = list(csv.reader(f))
+    head = [h.strip() for h in rows[0]]
+    last = dict(zip(head, (c.strip() for c in rows[-1])))
+    ours = _ours("paper_case2", stop, fmu_dir).iloc[-1]
+    assert float(last["time"]) == pytest.approx(stop)
+    for col in COLUMNS:                                  # its CSV has 6 decimals
+        assert float(last[f"welding::{col}[REAL]"]) == pytest.approx(ours[col], abs=1e-6), col

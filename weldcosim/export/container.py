@@ -1,0 +1,239 @@
+"""The whole closed loop as one FMI 2.0 co-simulation FMU, for tools that import FMUs but are
+not co-simulation masters (``weldcosim export SCENARIO --format fmu``).
+
+The FMU is built by fmu-manipulation-toolbox's container (:class:`FMUContainer`, used as it
+is): its runtime embeds the four FMUs and steps them in parallel on the previous step's values
+(its default "parallel, mono-thread" mode), which is this project's Jacobi scheme
+(docs/model.md §8.4), at the exported step H.  The toolbox does not read an SSD's parameter
+bindings, so every value the SSP export binds is given to it here as an embedded FMU's start
+value (:func:`weldcosim.export.ssp.parameter_values`: every parameter, Strings included, and
+every input's consistent initial value).  The container sets input start values again at
+initialization and propagates nothing before the first step, which is the "inputs held at
+their start values" host of docs/model.md §8.6: with consistent start values, the same start
+as our Jacobi.
+
+Exposed: the signals a user plots (:data:`OUTPUTS`), named ``<instance>.<variable>`` as in
+this project's ``results.csv``, and the gains and the weld speed (:data:`TUNABLES`) as
+container parameters.  These keep the embedded FMUs' variability (``fixed``): a host sets them
+before initialization.  The inputs' start values stay those of the exported values, so a
+changed gain starts as a host that holds start values would (docs/hosts.md).
+"""
+from __future__ import annotations
+
+import logging
+import re
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+from ..system import MasterError
+from . import ExportedSystem
+from .ssp import format_value, parameter_values
+
+__all__ = ["OUTPUTS", "TUNABLES", "LINK_PREFIX", "DEFAULT_IDENTIFIER", "container_variable", "build_container",
+           "one_component_ssp"]
+
+OUTPUTS = {
+    "plant": ("x_E", "y_E", "phi_E", "x_P", "y_P", "phi_P", "theta_1", "theta_2", "theta_3", "det_J"),
+    "sensor": ("x_R", "y_R", "phi_R", "s_R", "v_R", "e_1", "e_2", "e_3", "seam_end"),
+    "manipulator_controller": ("dtheta_1", "dtheta_2", "dtheta_3"),
+    "platform_controller": ("omega_rW", "omega_lW"),
+}
+"""Role -> the outputs the container exposes (torch and reference, platform pose, joint angles
+and rates, errors, wheel speeds, seam_end)."""
+
+TUNABLES = {
+    "manipulator_controller": ("k_1", "k_3"),
+    "platform_controller": ("k_phi", "k_b"),
+    "sensor": ("v_weld",),
+}
+"""Role -> the parameters exposed as container parameters: the gains and the weld speed."""
+
+LINK_PREFIX = "links"
+"""The container's local variable of a link is ``links.<instance>.<output>``."""
+
+DEFAULT_IDENTIFIER = "WeldingSystem"
+"""The container's modelIdentifier when the output file's name is not a C identifier."""
+
+
+def container_variable(instance: str, variable: str) -> str:
+    """The container's name of an embedded FMU's variable (``plant.x_E``, as in ``results.csv``).
+
+    Parameters
+    ----------
+    instance : str
+        Instance name in the exported system.
+    variable : str
+        The embedded FMU's variable.
+
+    Returns
+    -------
+    str
+    """
+    return f"{instance}.{variable}"
+
+
+def _identifier(path: Path) -> str:
+    stem = path.stem
+    return stem if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", stem) else DEFAULT_IDENTIFIER
+
+
+@contextmanager
+def _toolbox_log() -> Iterator[list]:
+    """The toolbox's log records of ERROR and above, collected (its INFO/WARNING lines are
+    about auto-wiring this module does not use, and its ALPHA notice about SSP input)."""
+    records: list[str] = []
+
+    class _Keep(logging.Handler):
+        def emit(self, record):
+            records.append(record.getMessage())
+
+    log = logging.getLogger("fmu_manipulation_toolbox")
+    handler, level, propagate = _Keep(logging.ERROR), log.level, log.propagate
+    log.addHandler(handler)
+    log.setLevel(logging.ERROR)
+    log.propagate = False
+    try:
+        yield records
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
+        log.propagate = propagate
+
+
+def _start(kind: str, value: object, where: str) -> str:
+    text = format_value(kind, value)
+    # the toolbox splits a start value on spaces (array elements) and writes Strings one line
+    # each: a String with white space would be cut; the exported JSON is compact
+    if kind == "String" and re.search(r"\s", text):
+        raise MasterError(f"{where}: the container cannot carry a String start value with white space "
+                          f"(found {text[:60]!r}); write it without spaces")
+    return text
+
+
+def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | None = None,
+                    tunables: dict | None = None) -> Path:
+    """Build the exported system as one FMI 2.0 co-simulation FMU.
+
+    Parameters
+    ----------
+    exported : ExportedSystem
+        See :func:`weldcosim.export.export_system` (or :func:`weldcosim.export.ssp.open_ssp`).
+    out : str or Path
+        The ``.fmu`` file to write (replaced if it exists); its stem is the modelIdentifier
+        when it is a C identifier, else :data:`DEFAULT_IDENTIFIER`.
+    outputs : dict, optional
+        Instance -> its outputs to expose (default :data:`OUTPUTS`, for the instances present).
+    tunables : dict, optional
+        Instance -> its parameters to expose (default :data:`TUNABLES`, those the FMUs have).
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    MasterError
+        When fmu-manipulation-toolbox is missing, a named variable does not exist, a String
+        value cannot be carried, or the toolbox refuses the system (its message, with the file).
+    """
+    try:
+        from fmu_manipulation_toolbox.container import FMUContainer, FMUContainerError
+    except ImportError:
+        raise MasterError("export --format fmu needs fmu-manipulation-toolbox: pip install "
+                          "fmu-manipulation-toolbox (a weldcosim dependency)") from None
+    out = Path(out)
+    if out.suffix != ".fmu":
+        raise MasterError(f"{out}: the container is an FMU: expected a file name ending in .fmu")
+    system = exported.system
+    outputs = OUTPUTS if outputs is None else outputs
+    tunables = TUNABLES if tunables is None else tunables
+    identifier = _identifier(out)
+    tmp = Path(tempfile.mkdtemp(prefix="weldcosim-container-"))
+    try:
+        src = tmp / "fmus"
+        src.mkdir()
+        files = {}
+        for name, inst in system.instances.items():
+            # one file per instance: the toolbox names an FMU by its file, and the container's
+            # local variable of each link by that name's stem ("links.plant.x_E"), which must
+            # not clash with the outputs' names ("plant.x_E")
+            files[name] = f"{LINK_PREFIX}.{name}.fmu"
+            shutil.copyfile(inst.path, src / files[name])
+        with _toolbox_log() as errors:
+            try:
+                c = FMUContainer(identifier, src, fmi_version=2)
+                c.start_time, c.stop_time = exported.start, exported.stop
+                for name in system.instances:
+                    c.get_fmu(files[name])
+                for conn in system.connections:
+                    # every link is one step late in the container, as in our Jacobi
+                    c.add_link(files[conn.src], conn.src_var, files[conn.dst], conn.dst_var)
+                for name, inst in system.instances.items():
+                    exposed = set(tunables.get(name, ())) & {v for v, var in inst.variables.items()
+                                                             if var.causality == "parameter"}
+                    for var, (kind, value) in parameter_values(exported, name).items():
+                        if var in exposed:
+                            c.add_input(container_variable(name, var), files[name], var)
+                        c.add_start_value(files[name], var, _start(kind, value, f"{name}.{var}"))
+                    wanted = set(outputs.get(name, ()))
+                    unknown = wanted - {v for v, var in inst.variables.items() if var.causality == "output"}
+                    if unknown:
+                        raise MasterError(f"{out}: {name} has no output {', '.join(sorted(unknown))} "
+                                          f"({inst.path.name})")
+                    for var, v in inst.variables.items():
+                        if v.causality != "output":
+                            continue
+                        if var in wanted:
+                            c.add_output(files[name], var, container_variable(name, var))
+                        elif not any(k.src == name and k.src_var == var for k in system.connections):
+                            c.drop_port(files[name], var)      # neither linked nor exposed: on purpose
+                built = tmp / f"{identifier}.fmu"
+                c.make_fmu(built, step_size=exported.step)
+            except FMUContainerError as exc:
+                raise MasterError(f"{out}: fmu-manipulation-toolbox refused the system: {exc}") from None
+        if errors or not built.is_file():
+            raise MasterError(f"{out}: fmu-manipulation-toolbox failed: {'; '.join(errors) or 'no FMU written'}")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        part = out.with_name(out.name + ".part")
+        shutil.copyfile(built, part)
+        part.replace(out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out
+
+
+def one_component_ssp(fmu: str | Path, path: str | Path, step: float, stop: float,
+                      instance: str = "welding") -> Path:
+    """An SSP 1.0 archive with the container as its only component, for SSP hosts (ecos, libcosim).
+
+    Parameters
+    ----------
+    fmu : str or Path
+        The container FMU (:func:`build_container`).
+    path : str or Path
+        The ``.ssp`` file to write.
+    step, stop : float
+        Communication step and stop time [s] the archive records.
+    instance : str, optional
+        The component's name (the hosts' variables are ``<instance>.plant.x_E`` or
+        ``<instance>::plant.x_E``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    MasterError
+        When the FMU cannot be read.
+    """
+    from ..system import System
+    from .ssp import write_ssp
+    system = System()
+    system.add(instance, fmu)
+    return write_ssp(ExportedSystem(Path(fmu).stem, system, 0.0, stop, step, "jacobi", {}), path)
