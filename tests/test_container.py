@@ -1,6 +1,6 @@
 """The whole closed loop as one FMI 2.0 co-simulation FMU (weldcosim export --format fmu, built
 by fmu-manipulation-toolbox's container): valid FMI, the plotted signals and the tunables
-exposed, every scenario parameter applied (Case 1, Case 2 and a seam_standoff scenario agree
+exposed, every scenario parameter applied (Case 1, Case 2 and circle_standoff agree
 with our Jacobi run to <= 1e-9 m at H = 1 ms), and the same FMU run unchanged in fmpy (Python
 API and command line), libcosim, ecos (Python API and command line, with the preload) and our
 own master.  Hosts run in subprocesses (tests/host_run.py)."""
@@ -149,7 +149,7 @@ def test_a_string_the_container_cannot_carry_is_named(fmu_dir, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", ["paper_case1", "paper_case2", "corner_standoff"])
+@pytest.mark.parametrize("case", ["paper_case1", "paper_case2", "circle_standoff"])
 def test_fmpy_simulate_fmu_matches_our_jacobi(containers, fmu_dir, case):
     stop = 10.0
     got = _host("fmpy-fmu", containers(case, stop), stop)

@@ -10,9 +10,10 @@ from ..system import MasterError
 
 __all__ = ["FORMATS", "add_parser", "cmd_export", "run_ssp"]
 
-FORMATS = ("ssp", "osp", "fmu")
-"""``--format`` choices: an SSP 1.0 archive, libcosim's OspSystemStructure.xml with the FMUs, or
-the whole system as one FMI 2.0 co-simulation FMU (fmu-manipulation-toolbox's container)."""
+FORMATS = ("ssp", "osp", "fmu", "cross-check")
+"""``--format`` choices: an SSP 1.0 archive, libcosim's OspSystemStructure.xml with the FMUs,
+the whole system as one FMI 2.0 co-simulation FMU (fmu-manipulation-toolbox's container), or
+the FMI Cross-Check folders of every FMU (:mod:`weldcosim.export.crosscheck`)."""
 
 
 def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
@@ -34,10 +35,11 @@ def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
     e.add_argument("scenario", help="scenario TOML file")
     e.add_argument("--format", choices=FORMATS, default="ssp", help="ssp: one .ssp archive (default); osp: a "
                                                                      "directory with OspSystemStructure.xml and the FMUs; "
-                                                                     "fmu: one .fmu of the whole system")
+                                                                     "fmu: one .fmu of the whole system; cross-check: the "
+                                                                     "FMI Cross-Check folders")
     e.add_argument("-o", "--out", metavar="PATH", required=True,
-                   help="the .ssp file (--format ssp), the directory (--format osp) or the .fmu file "
-                        "(--format fmu) to write")
+                   help="the .ssp file (--format ssp), the directory (--format osp, cross-check) or "
+                        "the .fmu file (--format fmu) to write")
     e.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
     e.add_argument("--stop", type=float, metavar="T", help="stop time [s] (run.stop)")
     e.add_argument("--scheme", choices=["gauss-seidel", "jacobi"], help="coupling scheme recorded in the "
@@ -76,9 +78,19 @@ def cmd_export(args: argparse.Namespace) -> int:
     elif args.format == "osp":
         from .osp import write_osp
         path = write_osp(exported, args.out)
-    else:
+    elif args.format == "fmu":
         from .container import build_container
         path = build_container(exported, args.out)
+    else:
+        from .crosscheck import write_cross_check
+        folders = write_cross_check(exported, args.out, stop_given=args.stop is not None)
+        for d in folders:
+            print(f"{d.name}: {d}")
+        stop = float(next(iter(folders)).joinpath(f"{folders[0].name}_ref.opt").read_text().split("StopTime, ")[1]
+                     .split()[0])
+        print(f"{s.name}: {len(folders)} cross-check folders, H = {exported.step:g} s, stop {stop:g} s "
+              f"(every CSV within 1 MB) -> {args.out}")
+        return 0
     delayed = sum(c.delayed for c in exported.system.connections)
     if args.format == "fmu":
         delayed = len(exported.system.connections)      # the container steps them all in parallel: Jacobi

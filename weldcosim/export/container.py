@@ -114,7 +114,7 @@ def _start(kind: str, value: object, where: str) -> str:
 
 
 def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | None = None,
-                    tunables: dict | None = None) -> Path:
+                    tunables: dict | None = None, prefixed: bool = True) -> Path:
     """Build the exported system as one FMI 2.0 co-simulation FMU.
 
     Parameters
@@ -128,6 +128,12 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
         Instance -> its outputs to expose (default :data:`OUTPUTS`, for the instances present).
     tunables : dict, optional
         Instance -> its parameters to expose (default :data:`TUNABLES`, those the FMUs have).
+    prefixed : bool, optional
+        Name the container's variables ``<instance>.<variable>`` (default); False: the embedded
+        FMU's own names (one instance only: a configured copy of one FMU).
+
+    Inputs no connection feeds are exposed as container inputs (starting at their start
+    values); outputs neither linked nor exposed are dropped.
 
     Returns
     -------
@@ -152,6 +158,11 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
     outputs = OUTPUTS if outputs is None else outputs
     tunables = TUNABLES if tunables is None else tunables
     identifier = _identifier(out)
+    if not prefixed and len(system.instances) != 1:
+        raise MasterError(f"{out}: unprefixed names need a system of one FMU, not {len(system.instances)}")
+
+    def cname(name, var):
+        return container_variable(name, var) if prefixed else var
     tmp = Path(tempfile.mkdtemp(prefix="weldcosim-container-"))
     try:
         src = tmp / "fmus"
@@ -175,9 +186,12 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
                 for name, inst in system.instances.items():
                     exposed = set(tunables.get(name, ())) & {v for v, var in inst.variables.items()
                                                              if var.causality == "parameter"}
-                    for var, (kind, value) in parameter_values(exported, name).items():
-                        if var in exposed:
-                            c.add_input(container_variable(name, var), files[name], var)
+                    fed = {k.dst_var for k in system.connections if k.dst == name}
+                    exposed |= {v for v, var in inst.variables.items() if var.causality == "input" and v not in fed}
+                    values = parameter_values(exported, name)
+                    for var in sorted(exposed):
+                        c.add_input(cname(name, var), files[name], var)
+                    for var, (kind, value) in values.items():
                         c.add_start_value(files[name], var, _start(kind, value, f"{name}.{var}"))
                     wanted = set(outputs.get(name, ()))
                     unknown = wanted - {v for v, var in inst.variables.items() if var.causality == "output"}
@@ -188,7 +202,7 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
                         if v.causality != "output":
                             continue
                         if var in wanted:
-                            c.add_output(files[name], var, container_variable(name, var))
+                            c.add_output(files[name], var, cname(name, var))
                         elif not any(k.src == name and k.src_var == var for k in system.connections):
                             c.drop_port(files[name], var)      # neither linked nor exposed: on purpose
                 built = tmp / f"{identifier}.fmu"
