@@ -2,10 +2,13 @@
 
 :mod:`~weldcosim.export.ssp` writes and reads an SSP 1.0 archive
 (``SystemStructure.ssd``, the FMUs and the parameter sets);
-:mod:`~weldcosim.export.osp` writes libcosim's ``OspSystemStructure.xml``.
-Both carry every parameter of the scenario and every input's consistent
+:mod:`~weldcosim.export.osp` writes libcosim's ``OspSystemStructure.xml``;
+:mod:`~weldcosim.export.container` builds the whole system as one FMU;
+:mod:`~weldcosim.export.crosscheck` writes the FMI Cross-Check folders.
+All carry every parameter of the scenario and every input's consistent
 initial value (:func:`consistent_inputs`), so that a host starts the closed
-loop where this project's master does, however it initializes.
+loop where this project's master does, however it initializes;
+:mod:`~weldcosim.export.standards` checks them against their standards' schemas.
 """
 from __future__ import annotations
 

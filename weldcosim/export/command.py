@@ -88,8 +88,9 @@ def cmd_export(args: argparse.Namespace) -> int:
             print(f"{d.name}: {d}")
         stop = float(next(iter(folders)).joinpath(f"{folders[0].name}_ref.opt").read_text().split("StopTime, ")[1]
                      .split()[0])
+        cut = f", cut from {exported.stop:g} s" if stop < exported.stop - exported.step / 2 else ""
         print(f"{s.name}: {len(folders)} cross-check folders, H = {exported.step:g} s, stop {stop:g} s "
-              f"(every CSV within 1 MB) -> {args.out}")
+              f"(every CSV within 1 MB{cut}) -> {args.out}")
         return 0
     delayed = sum(c.delayed for c in exported.system.connections)
     if args.format == "fmu":

@@ -21,6 +21,7 @@ changed gain starts as a host that holds start values would (docs/hosts.md).
 from __future__ import annotations
 
 import logging
+import os
 import re
 import shutil
 import tempfile
@@ -212,9 +213,16 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
         if errors or not built.is_file():
             raise MasterError(f"{out}: fmu-manipulation-toolbox failed: {'; '.join(errors) or 'no FMU written'}")
         out.parent.mkdir(parents=True, exist_ok=True)
-        part = out.with_name(out.name + ".part")
-        shutil.copyfile(built, part)
-        part.replace(out)
+        # a new file beside the target, then renamed over it: never written through a link
+        fd, part = tempfile.mkstemp(prefix=out.name + ".", suffix=".part", dir=out.parent)
+        os.close(fd)
+        try:
+            shutil.copyfile(built, part)
+            os.chmod(part, 0o644)                      # mkstemp's 0600 is for the half-written file
+            os.replace(part, out)
+        except BaseException:
+            Path(part).unlink(missing_ok=True)
+            raise
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out
