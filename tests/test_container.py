@@ -189,3 +189,38 @@ def test_ecos_command_line_runs_the_container_with_the_preload(containers, fmu_d
     assert float(last["time"]) == pytest.approx(stop)
     for col in COLUMNS:                                  # its CSV has 6 decimals
         assert float(last[f"welding::{col}[REAL]"]) == pytest.approx(ours[col], abs=1e-6), col
+
+
+@pytest.fixture(scope="module")
+def fmi3(fmu_dir, tmp_path_factory):
+    """Case 2's container with an FMI 3.0 interface (the embedded FMUs stay FMI 2.0)."""
+    return build_container(export_system(_scenario("paper_case2", 1.0), fmu_dir),
+                           tmp_path_factory.mktemp("fmi3") / "WeldingSystem.fmu", fmi_version=3)
+
+
+def test_an_fmi3_container_is_valid_and_matches_our_jacobi(fmi3, fmu_dir):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu as fmpy_validate
+    assert fmpy_validate(str(fmi3)) == [] and validate_fmu(fmi3) == []     # and the FMI 3.0 schema
+    md = read_model_description(str(fmi3))
+    assert md.fmiVersion == "3.0"
+    outputs = {v.name for v in md.modelVariables if v.causality == "output"}
+    # the toolbox cannot expose an FMI 2.0 Boolean through FMI 3.0: seam_end alone is left out
+    assert outputs == {f"{r}.{v}" for r, names in OUTPUTS.items() for v in names} - {"sensor.seam_end"}
+    got = _host("fmpy-fmu", fmi3, 1.0)
+    assert _diff(got["rows"], _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9
+
+
+def test_fmi3_is_refused_for_the_other_formats(tmp_path, capsys):
+    assert main(["export", str(scenario.SCENARIO_DIR / "paper_case1.toml"), "--fmi", "3",
+                 "-o", str(tmp_path / "x.ssp")]) == 2
+    assert "--fmi 3: only --format fmu has an FMI 3.0 form" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_ecos_runs_the_fmi3_container(fmi3, fmu_dir, tmp_path):
+    from weldcosim.export.standards import validate_ssp
+    ssp = one_component_ssp(fmi3, tmp_path / "one3.ssp", H, 1.0)
+    assert validate_ssp(ssp) == []
+    got = _host("ecos", ssp, 1.0, "container")
+    assert _diff(got["rows"], _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9

@@ -46,6 +46,9 @@ def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
                                                                          "archive (run.scheme)")
     e.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the scenario "
                                                                        "(as for run; repeatable)")
+    e.add_argument("--fmi", type=int, choices=[2, 3], default=2,
+                   help="--format fmu: the FMI version of the one FMU's interface (default 2; with 3 the "
+                        "embedded FMUs stay FMI 2.0 and the Boolean seam_end is not exposed)")
     e.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     e.set_defaults(func=cmd_export)
 
@@ -70,6 +73,9 @@ def cmd_export(args: argparse.Namespace) -> int:
     """
     from ..cli import _load
     from . import export_system
+    if args.fmi != 2 and args.format != "fmu":
+        raise MasterError(f"--fmi {args.fmi}: only --format fmu has an FMI 3.0 form; the {args.format} "
+                          f"export holds the FMI 2.0 FMUs")
     s = _load(args.scenario, args)
     exported = export_system(s, args.fmu_dir)
     if args.format == "ssp":
@@ -80,7 +86,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         path = write_osp(exported, args.out)
     elif args.format == "fmu":
         from .container import build_container
-        path = build_container(exported, args.out)
+        path = build_container(exported, args.out, fmi_version=args.fmi)
     else:
         from .crosscheck import write_cross_check
         folders = write_cross_check(exported, args.out, stop_given=args.stop is not None)

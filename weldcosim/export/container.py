@@ -1,5 +1,6 @@
-"""The whole closed loop as one FMI 2.0 co-simulation FMU, for tools that import FMUs but are
-not co-simulation masters (``weldcosim export SCENARIO --format fmu``).
+"""The whole closed loop as one co-simulation FMU, for tools that import FMUs but are not
+co-simulation masters (``weldcosim export SCENARIO --format fmu [--fmi 3]``): an FMI 2.0 FMU,
+or an FMI 3.0 interface around the same FMI 2.0 FMUs.
 
 The FMU is built by fmu-manipulation-toolbox's container (:class:`FMUContainer`, used as it
 is): its runtime embeds the four FMUs and steps them in parallel on the previous step's values
@@ -115,7 +116,7 @@ def _start(kind: str, value: object, where: str) -> str:
 
 
 def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | None = None,
-                    tunables: dict | None = None, prefixed: bool = True) -> Path:
+                    tunables: dict | None = None, prefixed: bool = True, fmi_version: int = 2) -> Path:
     """Build the exported system as one FMI 2.0 co-simulation FMU.
 
     Parameters
@@ -132,6 +133,10 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
     prefixed : bool, optional
         Name the container's variables ``<instance>.<variable>`` (default); False: the embedded
         FMU's own names (one instance only: a configured copy of one FMU).
+    fmi_version : int, optional
+        FMI version of the container's interface: 2 (default) or 3.  The embedded FMUs stay
+        FMI 2.0; the toolbox cannot expose their Boolean outputs through an FMI 3.0 interface,
+        so the default outputs leave ``seam_end`` out there.
 
     Inputs no connection feeds are exposed as container inputs (starting at their start
     values); outputs neither linked nor exposed are dropped.
@@ -155,8 +160,13 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
     out = Path(out)
     if out.suffix != ".fmu":
         raise MasterError(f"{out}: the container is an FMU: expected a file name ending in .fmu")
+    if fmi_version not in (2, 3):
+        raise MasterError(f"{out}: FMI version {fmi_version!r}: expected 2 or 3")
     system = exported.system
-    outputs = OUTPUTS if outputs is None else outputs
+    if outputs is None:
+        outputs = {role: tuple(v for v in names if fmi_version == 2 or not (
+            role in system.instances and v in system.instances[role].variables
+            and system.instances[role].variables[v].type == "Boolean")) for role, names in OUTPUTS.items()}
     tunables = TUNABLES if tunables is None else tunables
     identifier = _identifier(out)
     if not prefixed and len(system.instances) != 1:
@@ -177,7 +187,7 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
             shutil.copyfile(inst.path, src / files[name])
         with _toolbox_log() as errors:
             try:
-                c = FMUContainer(identifier, src, fmi_version=2)
+                c = FMUContainer(identifier, src, fmi_version=fmi_version)
                 c.start_time, c.stop_time = exported.start, exported.stop
                 for name in system.instances:
                     c.get_fmu(files[name])
@@ -232,6 +242,9 @@ def one_component_ssp(fmu: str | Path, path: str | Path, step: float, stop: floa
                       instance: str = "welding") -> Path:
     """An SSP 1.0 archive with the container as its only component, for SSP hosts (ecos, libcosim).
 
+    For an FMI 2.0 container the archive also binds its parameters' start values (the
+    ``initialValues`` set); an FMI 3.0 one is written as the bare component.
+
     Parameters
     ----------
     fmu : str or Path
@@ -254,8 +267,28 @@ def one_component_ssp(fmu: str | Path, path: str | Path, step: float, stop: floa
     MasterError
         When the FMU cannot be read.
     """
+    import zipfile
+    from xml.etree import ElementTree as ET
+    from fmpy import read_model_description
     from ..system import System
-    from .ssp import write_ssp
-    system = System()
-    system.add(instance, fmu)
-    return write_ssp(ExportedSystem(Path(fmu).stem, system, 0.0, stop, step, "jacobi", {}), path)
+    from .ssp import SSD, format_value, write_ssp
+    fmu, path = Path(fmu), Path(path)
+    try:
+        version = read_model_description(str(fmu), validate=False).fmiVersion
+    except Exception as exc:                            # fmpy raises bare Exceptions for a bad FMU
+        raise MasterError(f"{fmu}: not a readable FMU ({exc})") from None
+    if version == "2.0":
+        system = System()
+        system.add(instance, fmu)
+        return write_ssp(ExportedSystem(fmu.stem, system, 0.0, stop, step, "jacobi", {}), path)
+    # FMI 3.0: this project's System reads FMI 2.0 only; the component alone, its values are inside
+    root = ET.Element(f"{{{SSD}}}SystemStructureDescription", name=fmu.stem, version="1.0")
+    sys_el = ET.SubElement(root, f"{{{SSD}}}System", name=fmu.stem)
+    ET.SubElement(ET.SubElement(sys_el, f"{{{SSD}}}Elements"), f"{{{SSD}}}Component", name=instance,
+                  source=f"resources/{fmu.name}", type="application/x-fmu-sharedlibrary")
+    ET.SubElement(root, f"{{{SSD}}}DefaultExperiment", startTime="0.0", stopTime=format_value("Real", stop))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", ET.tostring(root, encoding="utf-8", xml_declaration=True))
+        z.write(fmu, f"resources/{fmu.name}")
+    return path
