@@ -2,7 +2,7 @@
 """The whole system as one FMU (weldcosim export --format fmu) in every host beside our
 master: the largest difference from our Jacobi run and the macro steps per second.
 
-    python benchmarks/bench_container.py [--stop T]
+    python benchmarks/bench_container.py [--stop T] [--fmi 3]
 
 For Case 1, Case 2 and circle_standoff at H = 1 ms: builds the container, runs it in fmpy's
 simulate_fmu (Python API, and its command line), libcosim (the bare FMU), ecos (a
@@ -11,7 +11,9 @@ master (one component), each in its own process where it is a host, and our mast
 four FMUs with the Jacobi scheme (the reference; in-process fast path).  The difference is
 the largest of |x_E|, |y_E|, |x_R|, |y_R| at every 1 s (the ecos command line: at the stop
 time it reports, its CSV has 6 decimals: its clock adds H per step and may end one step short).  Steps/s are the host's loop, with its sampling.  Prints
-figures; asserts nothing.
+figures; asserts nothing.  --fmi 3 builds the container with an FMI 3.0 interface and runs it
+where FMI 3.0 runs here: fmpy and ecos (libcosimpy 0.0.6 crashes on it; our master reads FMI
+2.0 only).
 """
 import argparse
 import csv
@@ -91,10 +93,12 @@ def ecos_cli(ssp, stop, tmp):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=20.0, help="simulated time [s]")
+    ap.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="the container's FMI version")
     args = ap.parse_args()
     stop = args.stop
     print(f"Python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores, "
-          f"load {os.getloadavg()[0]:.2f}; H = 1 ms, {stop:g} s simulated ({int(round(stop / H))} macro steps)")
+          f"load {os.getloadavg()[0]:.2f}; H = 1 ms, {stop:g} s simulated ({int(round(stop / H))} macro steps), "
+          f"FMI {args.fmi}.0 container")
     tmp = Path(tempfile.mkdtemp(prefix="weldcosim-bench-container-"))
     for name in ("paper_case1", "paper_case2", "circle_standoff"):
         s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
@@ -102,8 +106,14 @@ def main():
         r = Master(s.system(), H, scheme="jacobi", output_interval=None).run(stop).raise_for_status()
         ours = r.data.set_index(r.data["time"].round(6))      # ecos's CSV has 6 decimals
         print(f"\n{name}\n  ours, four FMUs, Jacobi       {r.steps / r.timings.loop:8.0f} steps/s")
-        fmu = build_container(export_system(s), tmp / name / "WeldingSystem.fmu")
+        fmu = build_container(export_system(s), tmp / name / "WeldingSystem.fmu", fmi_version=args.fmi)
         ssp = one_component_ssp(fmu, tmp / name / "welding.ssp", H, stop)
+        if args.fmi == 3:
+            for hname, path, extra in (("fmpy-fmu", fmu, ()), ("ecos", ssp, ("container",))):
+                got, err = host(hname, path, stop, *extra)
+                print(f"  {hname:29s} " + (f"FAILED: {err[0][:100]}" if got is None else
+                      f"{got['steps'] / got['wall_s']:8.0f} steps/s; max |difference| {diff(got['rows'], ours):.1e} m"))
+            continue
         one = System()
         one.add("welding", fmu)
         t0 = time.perf_counter()
