@@ -25,7 +25,7 @@ from weldcosim.export.container import OUTPUTS, TUNABLES, build_container, one_c
 from weldcosim.export.ssp import parameter_values
 from weldcosim.export.standards import validate_fmu
 from weldcosim.master import Master
-from weldcosim.system import MasterError, System
+from weldcosim.system import MasterError
 
 H, SAMPLE = 0.001, 0.5
 HOST_RUN = Path(__file__).with_name("host_run.py")
@@ -111,11 +111,24 @@ def test_fmpy_command_line_runs_it_and_case2_matches_our_jacobi(containers, fmu_
     assert _diff(got, _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9
 
 
+OUR_MASTER = """
+import json, sys
+from weldcosim.master import Master
+from weldcosim.system import System
+system = System()
+system.add("welding", sys.argv[1])
+d = Master(system, 0.001, output_interval=0.5).run(1.0).raise_for_status().data
+cols = ["time"] + ["welding." + c for c in %r]
+print("RESULT " + json.dumps(d[d["time"] > 0][cols].to_numpy().tolist()), flush=True)
+""" % (COLUMNS,)
+
+
 def test_our_master_runs_the_container_as_one_component(containers, fmu_dir):
-    system = System()
-    system.add("welding", containers("paper_case1", 1.0))
-    res = Master(system, H, output_interval=SAMPLE).run(1.0).raise_for_status().data
-    rows = res[res["time"] > 0][["time"] + [f"welding.{c}" for c in COLUMNS]].to_numpy()
+    # in its own process, as every host: the container's runtime embeds the FMUs' interpreters
+    run = subprocess.run([sys.executable, "-c", OUR_MASTER, str(containers("paper_case1", 1.0))],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    rows = json.loads(next(line[7:] for line in run.stdout.splitlines() if line.startswith("RESULT ")))
     assert len(rows) == 2 and _diff(rows, _ours("paper_case1", 1.0, fmu_dir)) <= 1e-9
 
 

@@ -64,10 +64,11 @@ def test_the_osp_file_is_valid_and_a_bad_one_fails(case2, tmp_path):
 
 
 def test_every_built_fmu_is_valid_fmi_2_0(fmu_dir):
-    fmus = sorted(fmu_dir.glob("*.fmu"))
-    assert len(fmus) >= 6                              # the four roles and the shipped replacements
-    for fmu in fmus:
-        assert validate_fmu(fmu) == [], fmu.name
+    from weldcosim.build import build_all, shipped_components
+    fmus = build_all(fmu_dir, log=None)               # up to date already: the four roles, the replacements
+    assert set(fmus) == set(shipped_components()) and len(fmus) >= 6
+    for name, fmu in fmus.items():
+        assert validate_fmu(fmu) == [], name
 
 
 def test_a_bad_model_description_fails_its_check(fmus, tmp_path):
