@@ -237,3 +237,16 @@ def test_ecos_runs_the_fmi3_container(fmi3, fmu_dir, tmp_path):
     assert validate_ssp(ssp) == []
     got = _host("ecos", ssp, 1.0, "container")
     assert _diff(got["rows"], _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9
+
+
+def test_an_ssp_archive_becomes_one_fmu_with_its_bindings(fmu_dir, tmp_path, capsys):
+    from weldcosim.export.ssp import write_ssp
+    ssp = write_ssp(export_system(_scenario("paper_case2", 1.0), fmu_dir), tmp_path / "case2.ssp")
+    fmu = tmp_path / "FromSsp.fmu"
+    assert main(["export", str(ssp), "--format", "fmu", "-o", str(fmu)]) == 0
+    assert "28 connections (all one step late: Jacobi)" in capsys.readouterr().out
+    # Case 2's bindings (mode, schedule, seam, start pose) reach the FMUs: Case 2's trajectory
+    got = _host("fmpy-fmu", fmu, 1.0)
+    assert _diff(got["rows"], _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9
+    assert main(["export", str(ssp), "--format", "fmu", "-o", str(fmu), "--set", "run.step=0.01"]) == 2
+    assert "an SSP archive has none" in capsys.readouterr().err

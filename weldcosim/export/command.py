@@ -32,7 +32,8 @@ def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
                                    "the FMUs, or as one FMI 2.0 co-simulation FMU of the whole closed loop (any "
                                    "FMU importer), with every parameter and every input's consistent initial value. "
                                    "See docs/hosts.md.")
-    e.add_argument("scenario", help="scenario TOML file")
+    e.add_argument("scenario", help="scenario TOML file (with --format fmu also an SSP archive, whose "
+                                    "parameter bindings the one FMU then carries)")
     e.add_argument("--format", choices=FORMATS, default="ssp", help="ssp: one .ssp archive (default); osp: a "
                                                                      "directory with OspSystemStructure.xml and the FMUs; "
                                                                      "fmu: one .fmu of the whole system; cross-check: the "
@@ -76,6 +77,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.fmi != 2 and args.format != "fmu":
         raise MasterError(f"--fmi {args.fmi}: only --format fmu has an FMI 3.0 form; the {args.format} "
                           f"export holds the FMI 2.0 FMUs")
+    if args.format == "fmu" and str(args.scenario).endswith(".ssp"):
+        return _ssp_to_fmu(args)
     s = _load(args.scenario, args)
     exported = export_system(s, args.fmu_dir)
     if args.format == "ssp":
@@ -103,6 +106,23 @@ def cmd_export(args: argparse.Namespace) -> int:
         delayed = len(exported.system.connections)      # the container steps them all in parallel: Jacobi
     print(f"{s.name}: {len(exported.system.instances)} FMUs, {len(exported.system.connections)} connections "
           f"({delayed} delayed), H = {exported.step:g} s, stop {exported.stop:g} s -> {path}")
+    return 0
+
+
+def _ssp_to_fmu(args: argparse.Namespace) -> int:
+    """``weldcosim export system.ssp --format fmu``: an SSP archive (ours or another tool's) as
+    one FMU, its parameter bindings applied (the container alone ignores them)."""
+    from .container import build_container
+    from .ssp import open_ssp
+    if args.set or args.scheme:
+        raise MasterError(f"{args.scenario}: --set and --scheme change scenario keys; an SSP archive has none "
+                          f"(the container always steps its FMUs as Jacobi)")
+    with open_ssp(args.scenario) as ex:
+        ex.step = args.step or ex.step
+        ex.stop = args.stop or ex.stop
+        path = build_container(ex, args.out, fmi_version=args.fmi)
+        print(f"{ex.name} ({args.scenario}): {len(ex.system.instances)} FMUs, {len(ex.system.connections)} "
+              f"connections (all one step late: Jacobi), H = {ex.step:g} s, stop {ex.stop:g} s -> {path}")
     return 0
 
 
