@@ -71,7 +71,7 @@ def _cell(value: object) -> str:
     return repr(v)                                     # every digit, a C floating-point literal
 
 
-def csv_text(time: np.ndarray, columns: dict) -> list[str]:
+def csv_text(time: np.ndarray, columns: dict, max_bytes: int | None = None) -> list[str]:
     """The lines of a cross-check CSV: the quoted header, then one row per time.
 
     Parameters
@@ -80,6 +80,8 @@ def csv_text(time: np.ndarray, columns: dict) -> list[str]:
         Times [s], increasing.
     columns : dict
         Variable name -> values (a bool array is written as 0/1); every number with all its digits.
+    max_bytes : int, optional
+        Stop before the row that would take the file past this size (bounded work).
 
     Returns
     -------
@@ -93,16 +95,15 @@ def csv_text(time: np.ndarray, columns: dict) -> list[str]:
     """
     names = list(columns)
     lines = [",".join(f'"{n}"' for n in ["time", *names]) + "\n"]
+    size = len(lines[0].encode())
     data = [np.asarray(columns[n]) for n in names]
     for k, t in enumerate(time):
-        lines.append(",".join([_cell(t)] + [_cell(d[k]) for d in data]) + "\n")
+        line = ",".join([_cell(t)] + [_cell(d[k]) for d in data]) + "\n"
+        size += len(line.encode())
+        if max_bytes is not None and size > max_bytes:
+            break
+        lines.append(line)
     return lines
-
-
-def _rows_that_fit(lines: list[str]) -> int:
-    """How many data rows fit in MAX_CSV_BYTES with the header."""
-    size = np.cumsum([len(line.encode()) for line in lines])
-    return int(np.searchsorted(size, MAX_CSV_BYTES, side="right")) - 1
 
 
 def _opt(start: float, stop: float, step: float, interval: float) -> str:
@@ -181,12 +182,12 @@ def write_cross_check(exported: ExportedSystem, out: str | Path, stop_given: boo
         one.add(name, inst.path, dict(inst.parameters))
         inputs = {(n, v): value for (n, v), value in exported.inputs.items() if n == name}
         sub = ExportedSystem(model, one, exported.start, exported.stop, step, "jacobi", inputs)
-        files[model] = (sub, {"_in.csv": csv_text(time, ins), "_ref.csv": csv_text(time, outs)}, name)
+        files[model] = (sub, {"_in.csv": csv_text(time, ins, MAX_CSV_BYTES),
+                              "_ref.csv": csv_text(time, outs, MAX_CSV_BYTES)}, name)
 
     # one stop time for every folder: the longest at which every component CSV fits
-    n = min(_rows_that_fit(lines) for _, csvs, _ in files.values() for lines in csvs.values())
-    n = min(n, len(time))
-    sys_lines = csv_text(time, {c: data[c].to_numpy() for c in SYSTEM_COLUMNS})
+    n = min(len(lines) - 1 for _, csvs, _ in files.values() for lines in csvs.values())
+    sys_lines = csv_text(time[:n], {c: data[c].to_numpy()[:n] for c in SYSTEM_COLUMNS})
     if n < len(time) and stop_given:
         raise MasterError(f"{out}: at H = {step:g} s the cross-check CSVs pass 1 MB after t = "
                           f"{time[n - 1]:g} s; give --stop {time[n - 1]:g} or less, or a larger --step")
