@@ -29,8 +29,9 @@ def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
     e = sub.add_parser("export", help="export a scenario for another FMI tool (SSP, OSP, one FMU)",
                        description="Write a scenario as an SSP 1.0 archive (any SSP host; weldcosim run "
                                    "system.ssp runs it back), as libcosim's OspSystemStructure.xml beside "
-                                   "the FMUs, or as one FMI 2.0 co-simulation FMU of the whole closed loop (any "
-                                   "FMU importer), with every parameter and every input's consistent initial value. "
+                                   "the FMUs, as one FMI 2.0 (or 3.0) co-simulation FMU of the whole closed loop (any "
+                                   "FMU importer), or as the FMI Cross-Check folders of every FMU, with every "
+                                   "parameter and every input's consistent initial value. "
                                    "See docs/hosts.md.")
     e.add_argument("scenario", help="scenario TOML file (with --format fmu also an SSP archive, whose "
                                     "parameter bindings the one FMU then carries)")
