@@ -91,7 +91,7 @@ def ecos_cli(ssp, stop, tmp):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--stop", type=float, default=20.0, help="simulated time [s]")
     ap.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="the container's FMI version")
     args = ap.parse_args()

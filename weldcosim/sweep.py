@@ -858,7 +858,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers: expected at least 1, found {args.workers}")
     if args.fmu:
-        from .cli import fmu_changes
+        from .options import fmu_changes
         changes = fmu_changes(args.fmu)
         for r in sweep.runs:
             r.overrides = {**r.overrides, **changes}

@@ -75,14 +75,14 @@ def cmd_export(args: argparse.Namespace) -> int:
     ScenarioError, MasterError
         For a wrong scenario, option or FMU.
     """
-    from ..cli import _load
+    from ..options import load_scenario
     from . import export_system
     if args.fmi != 2 and args.format != "fmu":
         raise MasterError(f"--fmi {args.fmi}: only --format fmu has an FMI 3.0 form; the {args.format} "
                           f"export holds the FMI 2.0 FMUs")
     if args.format == "fmu" and str(args.scenario).endswith(".ssp"):
         return _ssp_to_fmu(args)
-    s = _load(args.scenario, args)
+    s = load_scenario(args.scenario, args)
     exported = export_system(s, args.fmu_dir)
     try:
         if args.format == "ssp":
@@ -163,7 +163,7 @@ def run_ssp(args: argparse.Namespace) -> int:
     MasterError
         For a wrong archive or option.
     """
-    from ..cli import parse_fmu, run_and_report
+    from ..options import parse_fmu, run_and_report
     from ..runner import run_system
     from .ssp import open_ssp
     for option, given in (("--set", args.set), ("--checkpoint-every", args.checkpoint_every)):
