@@ -22,7 +22,7 @@ class KanayamaController(Component):
     check_parameters = staticmethod(parameters.check_kanayama_controller)
     extra_state = states = ("_damped", "_hold")
     _damped = False            # inside the damped least-squares region
-    _hold = 0.0                # s: the last step, taken as the next hold (docs/model.md §8.7)
+    _hold = 0.0                # s: the last step, taken as the next hold (docs/model.md §8.7); 0: none yet
 
     def advance(self, t, h):
         self._hold = h
@@ -31,7 +31,8 @@ class KanayamaController(Component):
         (self.dtheta_1, self.dtheta_2, self.dtheta_3, self.v_E, self.omega_E, damped) = tracking.kanayama_law(
             self.e_1, self.e_2, self.e_3, self.v_R, self.omega_R, self.theta_1, self.theta_2, self.theta_3,
             self.v_P, self.omega_P, self.k_1, self.k_2, self.k_3, self.l_1, self.l_2, self.l_3,
-            self.det_J_min, self.lambda_max, self._hold if self.midpoint_hold else 0.0)
+            self.det_J_min, self.lambda_max,
+            tracking.hold_for(self.step_exact, self.midpoint_hold, self._hold, self.hold_0), self.step_exact)
         if damped != self._damped:        # log the transitions, not every step
             self._damped = damped
             self.log(f"t = {t:g} s: {'entered' if damped else 'left'} the damped least-squares region "

@@ -222,9 +222,9 @@ def test_manipulator_controller_equals_the_pure_law(single):
         f.step(0.01, **inp)
         want = tracking.manipulator_law(inp["e_1"], inp["e_2"], inp["e_3"], inp["v_R"], inp["omega_R"],
                                         inp["theta_1"], inp["theta_2"], inp["theta_3"], inp["v_P"], inp["omega_P"],
-                                        4.8, 0.521, 0.25, 0.15, 0.07, 1e-3, 0.02)
+                                        4.8, 0.521, 0.25, 0.15, 0.07, 1e-3, 0.02, hold=0.01, exact=True)
         got = tuple(f.get(n) for n in ("dtheta_1", "dtheta_2", "dtheta_3", "v_E", "omega_E"))
-        assert got == want[:5]
+        assert got == want[:5]           # the default: step-exact rates for the last step, 10 ms
 
 
 def test_manipulator_controller_is_finite_at_the_singularity_and_warns(single):

@@ -10,15 +10,9 @@ T = 25.0          # s: includes the curvature jump at 20 s
 
 @pytest.fixture(scope="module", params=["paper_case1", "paper_case2", "turn_right_standoff"])
 def case(request):
-    """A shipped scenario, and its monolithic reference at h = 0.1 ms computed when first asked for."""
+    """A shipped scenario, and the torch of its exact continuous closed loop at given times."""
     s = scenario.load(scenario.SCENARIO_DIR / f"{request.param}.toml")
-    ref = {}
-
-    def reference():
-        if not ref:
-            ref["df"] = monolithic.simulate(s, 1e-4, stop=T, record_interval=0.02)
-        return ref["df"]
-    return s, reference
+    return s, lambda times: monolithic.continuous_torch_path(s, times)
 
 
 _COSIM = {}
@@ -37,25 +31,28 @@ def _cosim(s, fmu_dir, H):
     return Master(s.system(fmu_dir), H, output_interval=0.02).run(T).raise_for_status().data
 
 
-def path_difference(a, b):
-    return np.hypot(a["plant.x_E"].to_numpy() - b["plant.x_E"].to_numpy(),
-                    a["plant.y_E"].to_numpy() - b["plant.y_E"].to_numpy()).max()
+def path_difference(a, ref):
+    return np.hypot(a["plant.x_E"].to_numpy() - ref[:, 0], a["plant.y_E"].to_numpy() - ref[:, 1]).max()
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["paper_case1", "paper_case2", "turn_right_standoff"], indirect=True)
-def test_cosimulation_converges_linearly_to_the_monolithic_solution(case, fmus):
-    """The paper's cases converge linearly; turn_right_standoff (its joint rates solved at mid-step,
-    docs/model.md §8.7, so only the platform's hold is first order) at least linearly (2.7 and 6.0
-    measured)."""
+def test_cosimulation_converges_to_the_continuous_closed_loop(case, fmus):
+    """The FMUs with the default step-exact law (docs/model.md §8.8): on the paper's seam (every junction on
+    a sample instant) the torch is on the continuous loop at every step to 1 um; on turn_right_standoff,
+    whose junctions fall inside steps, faster than first order (2.7 and 5.8 measured)."""
     s, ref = case
     fmu_dir = fmus["plant"].parent
-    diffs = {H: path_difference(cosim(s, fmu_dir, H), ref()) for H in (0.004, 0.002, 0.001)}
+    diffs = {}
+    for H in (0.004, 0.002, 0.001):
+        df = cosim(s, fmu_dir, H)
+        diffs[H] = path_difference(df, ref(df["time"].to_numpy()))
     assert diffs[0.001] <= 0.02e-3
-    # first order: halving H halves the difference
-    upper = 6.5 if s.parameters("manipulator_controller").get("midpoint_hold") else 2.3
-    for big, small in ((0.004, 0.002), (0.002, 0.001)):
-        assert 1.7 < diffs[big] / diffs[small] < upper, diffs
+    if s.name.startswith("paper_case"):
+        assert max(diffs.values()) < 1e-6, diffs
+    else:
+        for big, small in ((0.004, 0.002), (0.002, 0.001)):
+            assert 1.7 < diffs[big] / diffs[small] < 8.0, diffs
 
 
 def test_cosimulation_equals_the_same_scheme_without_fmi(case, fmus):
@@ -65,3 +62,34 @@ def test_cosimulation_equals_the_same_scheme_without_fmi(case, fmus):
     mono = monolithic.simulate(s, 0.004, stop=T, record_interval=0.02)
     for col in ("plant.x_E", "plant.y_E", "plant.phi_P", "plant.theta_2", "sensor.e_2", "platform_controller.omega_rW"):
         assert np.abs(df[col].to_numpy() - mono[col].to_numpy()).max() < 1e-12, col
+
+
+# ---------------------------------------------------------------- the exact continuous loop (docs/model.md §8.8)
+
+def _deviation(s, H, stop, **params):
+    """Largest distance of the torch at H from the exact continuous closed loop, sampled every step or 10 ms."""
+    if params:
+        s = s.with_overrides({f"components.manipulator_controller.parameters.{k}": v for k, v in params.items()})
+    df = monolithic.simulate(s, H, stop=stop, record_interval=max(H, 0.01))
+    ref = monolithic.continuous_torch_path(s, df["time"].to_numpy())
+    return float(np.hypot(df["plant.x_E"].to_numpy() - ref[:, 0], df["plant.y_E"].to_numpy() - ref[:, 1]).max())
+
+
+def test_the_continuous_path_is_the_limit_of_the_sampled_paper_law():
+    """The oracle checked independently: the paper's rate law (no step correction) converges to it at first
+    order (the issue's 0.056 mm at 10 ms, halved with H)."""
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml")
+    d = {H: _deviation(s, H, 10.0, step_exact=False) for H in (0.01, 0.005, 0.0025)}
+    assert 0.045e-3 < d[0.01] < 0.065e-3
+    assert 1.8 < d[0.01] / d[0.005] < 2.2 and 1.8 < d[0.005] / d[0.0025] < 2.2, d
+
+
+@pytest.mark.parametrize("name", ["paper_case1", "paper_case2"])
+@pytest.mark.parametrize("H,limit_mm", [(0.01, 0.01), (0.05, 0.06)])
+def test_step_exact_law_follows_the_continuous_loop_over_the_whole_run(name, H, limit_mm):
+    """The default law at practical steps stays within the issue's limits of the exact continuous loop over
+    the whole 140 s (measured: about 1e-6 mm); the paper's rate law does not."""
+    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
+    d = _deviation(s, H, s.stop)
+    assert d <= limit_mm * 1e-3 and d < 1e-6      # and below 1 um: the design, not just the limit
+    assert _deviation(s, H, 10.0, step_exact=False) > limit_mm * 1e-3

@@ -278,3 +278,14 @@ def test_an_arc_by_any_two_of_radius_angle_length_or_by_curvature(kw):
 def test_an_arc_given_wrongly_is_refused_naming_the_keys(kw, msg):
     with pytest.raises(SeamError, match=r"seam.segments\[0\].*" + msg):
         _arc_of(**kw)
+
+
+def test_feed_forward_at_a_junction_is_the_curvature_ahead_despite_rounding_in_t():
+    """omega_R is held over the coming step, so at a junction it is the next segment's, also when t is a
+    rounding error short of it (docs/model.md §8.8); a micrometre before, it is still the old one."""
+    seam = Seam(PAPER_SEAM)
+    v = 0.0075
+    t_j = 0.15 / v                                   # line -> left arc
+    for t in (t_j, t_j - 1e-12, np.nextafter(t_j, 0.0)):
+        assert seam.reference(0.0, v, float(t))[5] == pytest.approx(v / 0.19098593171027440, rel=1e-12)
+    assert seam.reference(0.0, v, t_j - 1e-6 / v)[5] == 0.0

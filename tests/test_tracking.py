@@ -304,3 +304,64 @@ def test_module_uses_shared_sinc():
     for e3 in (0.0, 5e-5, 0.2, -1.3):
         _, w = tracking.torch_twist(0.0, 1.0, e3, 1.0, 0.0, K1, 0.0)
         assert w == pytest.approx(sinc(e3), abs=1e-16)
+
+
+# ---------------------------------------------------------------- the step-exact law (docs/model.md §8.8)
+
+def _continuous_torch(e, v_R, w_R, H):
+    """The continuous closed loop over H from E at the origin (heading 0) with R at pose e: the world ODE of
+    E as a unicycle under eqs. (13), (14) and R on its arc, integrated independently of the law's RK4."""
+    from scipy.integrate import solve_ivp
+
+    def f(t, z):
+        xR, yR, pR = unicycle_step(e[0], e[1], e[2], v_R, w_R, t)
+        v_E, w_E = torch_twist(*errors(xR, yR, pR, *z), v_R, w_R, K1, K3)
+        return (v_E * math.cos(z[2]), v_E * math.sin(z[2]), w_E)
+    return solve_ivp(f, (0.0, H), (0.0, 0.0, 0.0), method="DOP853", rtol=1e-12, atol=1e-15).y[:, -1]
+
+
+def test_step_exact_rates_put_the_torch_where_the_continuous_loop_does():
+    """Joint rates held over H with the platform's twist held: the torch lands on the continuous closed
+    loop's pose at t + H (to 1e-10 m, 1e-9 rad), for steps up to 100 ms; the paper's rate law misses by
+    far more."""
+    rng = np.random.default_rng(16)
+    for _ in range(40):
+        th = _random_arm(rng)
+        th[1] = abs(th[1])
+        e = _floats(rng.normal(size=3) * (0.003, 0.002, 0.2))
+        v_R, w_R = float(rng.uniform(0.005, 0.01)), float(rng.normal(0, 0.1))
+        v_P, w_P = float(rng.normal(0, 0.02)), float(rng.normal(0, 0.2))
+        H = float(rng.choice([0.001, 0.01, 0.05, 0.1]))
+        want = _continuous_torch(e, v_R, w_R, H)
+        xE, yE, psiE = arm.forward(*th, *L)
+        got = {}
+        for exact in (True, False):
+            d1, d2, d3, *_ = manipulator_law(*e, v_R, w_R, *th, v_P, w_P, K1, K3, *L, hold=H, exact=exact)
+            x, y, p = unicycle_step(0.0, 0.0, 0.0, v_P, w_P, H)
+            x1, y1, psi = arm.forward(th[0] + d1 * H, th[1] + d2 * H, th[2] + d3 * H, *L)
+            c, s = math.cos(p), math.sin(p)
+            # the torch at t + H in frame 1 at t, then in E's frame at t (where want is)
+            wx, wy = x + c * x1 - s * y1 - xE, y + s * x1 + c * y1 - yE
+            b = psiE - 0.5 * math.pi
+            got[exact] = (math.cos(b) * wx + math.sin(b) * wy, -math.sin(b) * wx + math.cos(b) * wy,
+                          wrap(p + psi - psiE))
+        assert math.hypot(got[True][0] - want[0], got[True][1] - want[1]) < 1e-10
+        assert abs(wrap(got[True][2] - want[2])) < 1e-9
+        if H >= 0.01:
+            assert math.hypot(got[False][0] - want[0], got[False][1] - want[1]) > 100 * 1e-10
+
+
+def test_step_exact_falls_back_to_the_rate_law_where_it_cannot_hold():
+    """Near the singularity (damped) the step-exact law gives the mid-step rates of §8.7, flagged damped."""
+    args = (0.001, 0.0, 0.0, V_R, 0.0, 0.3, 0.0005, 0.2, 0.01, 0.02, K1, K3, *L)
+    got = manipulator_law(*args, det_J_min=1e-3, lambda_max=0.02, hold=0.01, exact=True)
+    assert got == manipulator_law(*args, det_J_min=1e-3, lambda_max=0.02, hold=0.01)
+    assert got[5] is True
+
+
+def test_hold_for_first_step_and_later_steps():
+    assert tracking.hold_for(True, False, 0.0, 0.02) == 0.02       # before the first step: hold_0
+    assert tracking.hold_for(True, False, 0.01, 0.02) == 0.01      # then the last step
+    assert tracking.hold_for(False, True, 0.0, 0.02) == 0.0        # midpoint_hold alone: first step uncorrected
+    assert tracking.hold_for(False, True, 0.01, 0.02) == 0.01
+    assert tracking.hold_for(False, False, 0.01, 0.02) == 0.0      # the paper's law

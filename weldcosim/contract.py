@@ -39,6 +39,7 @@ def _platform_start():
 X_P0, Y_P0 = _platform_start()
 PHI_E0 = PHI_P0 + sum(THETA_0) - 0.5 * math.pi          # = 15 deg
 K_1, K_3, DET_J_MIN, LAMBDA_MAX, V_WELD = 4.8, 0.521, 1e-3, 0.02, 0.0075     # Table 2, docs/model.md §5.2
+HOLD_0 = 0.001   # s: paper Case 1's step (scenarios/paper_case1.toml), the default start's first hold
 
 
 def _case1_inputs():
@@ -52,7 +53,7 @@ def _case1_inputs():
     e = tracking.errors(x_R, y_R, phi_R, *E_0, PHI_E0)
     v_P, omega_P = TABLE_1[0][2], TABLE_1[0][3]
     d = tracking.manipulator_law(*e, v_R, omega_R, *THETA_0, v_P, omega_P, K_1, K_3, L_1, L_2, L_3,
-                                 DET_J_MIN, LAMBDA_MAX)[:3]
+                                 DET_J_MIN, LAMBDA_MAX, HOLD_0, True)[:3]
     wheels = platform.wheel_speeds(v_P, omega_P, B, R_WHEEL)
     return {"e": e, "v_R": v_R, "omega_R": omega_R, "twist_cmd": (v_P, omega_P), "dtheta": d, "wheels": wheels}
 
@@ -301,7 +302,13 @@ MANIPULATOR_CONTROLLER = Role(
         _par("lambda_max", "m", "Damping of the least-squares inverse at det J = 0", LAMBDA_MAX),
         _par("midpoint_hold", None, "Solve the joint rates at the arm pose predicted for the middle of the "
              "step they are held over (the last step's length); false: at the sample instant, as the paper "
-             "(docs/model.md §8.7)", False, type="Boolean"),
+             "(docs/model.md §8.7). Used where step_exact cannot be (damping, out of reach)", False,
+             type="Boolean"),
+        _par("step_exact", None, "Joint rates that put the torch, at the end of the step they are held over, "
+             "where the continuous closed loop of eqs. (13), (14) puts it (docs/model.md §8.8); the mid-step "
+             "rates of §8.7 where that is not possible; false: midpoint_hold decides", True, type="Boolean"),
+        _par("hold_0", "s", "The hold of the first step, before any step has been taken (the scenario's "
+             "run.step); later holds are the last step's length (docs/model.md §8.8)", HOLD_0, source="run.step"),
     ), check=parameters.check_manipulator_controller,
     notes=(
              'v_E, ω_E from eqs. (13), (14); the torch twist relative to the platform from corrected '

@@ -11,10 +11,11 @@ small h gives the reference solution.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 import pandas as pd
+from scipy.integrate import solve_ivp
 
 from . import contract
 from .laws import arm, platform, tracking
@@ -23,7 +24,7 @@ from .laws.platform_modes import MODES, PlatformInputs
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-__all__ = ["simulate", "COLUMNS"]
+__all__ = ["simulate", "continuous_torch_path", "COLUMNS"]
 
 COLUMNS = ("plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.theta_2", "plant.theta_3",
            "plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R", "sensor.e_1", "sensor.e_2", "sensor.e_3", "sensor.s_R",
@@ -81,10 +82,11 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         v_cmd, w_cmd = platform_law(t, PlatformInputs(th1, th2, d_prev[0], d_prev[1], v_real, w_real,
                                                        th3, e3, omega_R), pc, derived)
         w_r, w_l = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"])
+        # the first hold is h itself (the FMU's hold_0, the scenario's run.step, is h when it runs at it)
+        hold = tracking.hold_for(pm["step_exact"], pm["midpoint_hold"], h if k else 0.0, h)
         d1, d2, d3, _, _, _ = tracking.manipulator_law(e1, e2, e3, v_R, omega_R, th1, th2, th3, v_cmd, w_cmd,
                                                        pm["k_1"], pm["k_3"], l1, l2, l3,
-                                                       pm["det_J_min"], pm["lambda_max"],
-                                                       h if pm["midpoint_hold"] and k else 0.0)
+                                                       pm["det_J_min"], pm["lambda_max"], hold, pm["step_exact"])
         if k % every == 0:
             rec[k_rec] = (t, x, y, phi, th1, th2, th3, x_E, y_E, x_R, y_R, e1, e2, e3, s_R, w_r, w_l)
             k_rec += 1
@@ -96,3 +98,49 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         th1, th2, th3 = th1 + d1 * h, th2 + d2 * h, th3 + d3 * h
         d_prev = (d1, d2, d3)
     return pd.DataFrame(rec[:k_rec], columns=("time",) + COLUMNS)
+
+
+def continuous_torch_path(scenario: Scenario, times: Sequence[float] | np.ndarray) -> np.ndarray:
+    """The torch of the exact continuous closed loop at ``times`` (docs/model.md §8.8).
+
+    In continuous time the manipulator law makes E a unicycle driven by eqs.
+    (13), (14) (docs/model.md §4.1, §5.1), whatever the platform does, so the
+    torch path is the solution of three ODEs: x_E, y_E, phi_E against R moving
+    along the seam.  Integrated with DOP853 (rtol 1e-11) piecewise between the
+    seam's junctions, where omega_R jumps.  It holds while the arm is away from
+    its singularity (no damping) and within reach.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its seam, weld speed, start and manipulator gains are used.
+    times : array_like
+        Increasing times from 0 [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(len(times), 3)``: x_E [m], y_E [m], phi_E [rad].
+    """
+    times = np.asarray(times, dtype=float)
+    pp, ps = _params(scenario, "plant"), _params(scenario, "sensor")
+    pm = _params(scenario, "manipulator_controller")
+    seam, v_weld, s_0 = scenario.seam, ps["v_weld"], ps["s_0"]
+
+    def rates(t, z):
+        x_R, y_R, phi_R, _, v_R, omega_R, _ = seam.reference(s_0, v_weld, t)
+        e = tracking.errors(x_R, y_R, phi_R, z[0], z[1], z[2])
+        v_E, omega_E = tracking.torch_twist(*e, v_R, omega_R, pm["k_1"], pm["k_3"])
+        return (v_E * math.cos(z[2]), v_E * math.sin(z[2]), omega_E)
+
+    z = arm.world_torch(pp["x_P0"], pp["y_P0"], pp["phi_P0"], pp["theta_1_0"], pp["theta_2_0"], pp["theta_3_0"],
+                        pp["l_1"], pp["l_2"], pp["l_3"])
+    end = float(times[-1])
+    cuts = sorted({(j - s_0) / v_weld for j in seam.junctions if 0.0 < (j - s_0) / v_weld < end})
+    out = np.empty((len(times), 3))
+    for a, b in zip([0.0] + cuts, cuts + [end]):
+        sol = solve_ivp(rates, (a, b), z, method="DOP853", rtol=1e-11, atol=1e-13, dense_output=True)
+        inside = (times >= a) & (times <= b)
+        out[inside] = sol.sol(times[inside]).T
+        z = sol.y[:, -1]
+    return out

@@ -162,7 +162,7 @@ def check_manipulator_controller(p: dict) -> dict:
         Naming the first invalid parameter and what was expected.
     """
     _positive(p, "k_1", "k_3", "l_1", "l_2", "l_3", "det_J_min")
-    _at_least_zero(p, "lambda_max")
+    _at_least_zero(p, "lambda_max", "hold_0")
     return {}
 
 
@@ -259,5 +259,5 @@ def check_kanayama_controller(p: dict) -> dict:
         Naming the first invalid parameter and what was expected.
     """
     _positive(p, "k_1", "k_2", "k_3", "l_1", "l_2", "l_3", "det_J_min")
-    _at_least_zero(p, "lambda_max")
+    _at_least_zero(p, "lambda_max", "hold_0")
     return {}

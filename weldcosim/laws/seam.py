@@ -32,6 +32,9 @@ from .platform import unicycle_step
 __all__ = ["Seam", "SeamError", "PAPER_SEAM", "MAX_CURVATURE"]
 
 
+_JUNCTION_EPS = 1e-9   # m: an arc length this close before a junction is at it (rounding in t)
+
+
 class SeamError(ValueError):
     """A seam description is malformed; the message names the offending key."""
 
@@ -283,6 +286,11 @@ class Seam:
         if end:
             s, v_weld = self.length, 0.0
         x, y, phi, kappa = self.at(s)
+        # omega_R is held over the coming step: at a junction it is the curvature ahead, also when
+        # rounding in t puts s a hair before it (docs/model.md §8.8)
+        i = bisect.bisect_left(self.junctions, s - _JUNCTION_EPS)
+        if not end and i < len(self.junctions) and 0.0 < self.junctions[i] - s <= _JUNCTION_EPS:
+            kappa = self.at(self.junctions[i])[3]
         return x, y, phi, s, v_weld, v_weld * kappa, end
 
     def sample(self, n: int = 500) -> list[tuple[float, float, float, float, float]]:

@@ -6,12 +6,16 @@ Angles in rad, lengths in m, speeds in m/s and rad/s.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 from . import arm
-from .platform import sinc
+from .platform import sinc, unicycle_step
+
+Twist = Callable[[float, float, float], tuple[float, float]]
+"""A tracking law: (e_1 [m], e_2 [m], e_3 [rad]) -> (v_E [m/s], omega_E [rad/s])."""
 
 __all__ = ["wrap", "errors", "lyapunov", "torch_twist", "kanayama_twist", "error_rates", "relative_twist",
-           "manipulator_law", "kanayama_law"]
+           "manipulator_law", "kanayama_law", "predict_errors", "step_exact_rates", "hold_for"]
 
 
 def wrap(angle: float) -> float:
@@ -204,7 +208,8 @@ def relative_twist(theta_1: float, theta_2: float, theta_3: float, v_E: float, o
 def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
                     theta_2: float, theta_3: float, v_P: float, omega_P: float, k_1: float, k_3: float,
                     l_1: float, l_2: float, l_3: float, det_J_min: float = 0.0,
-                    lambda_max: float = 0.0, hold: float = 0.0) -> tuple[float, float, float, float, float, bool]:
+                    lambda_max: float = 0.0, hold: float = 0.0,
+                    exact: bool = False) -> tuple[float, float, float, float, float, bool]:
     """The whole manipulator controller: errors -> (13, 14) -> (17) -> (18).
 
     Parameters
@@ -235,6 +240,10 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
         How long the joint rates will be held [s]. 0: solve (17), (18) at the sample
         instant, as the paper; > 0: at the arm's pose predicted for the middle of the
         hold (docs/model.md §8.7), which cancels the hold's first-order error.
+    exact : bool
+        With hold > 0: the rates that put the torch, at the end of the hold, where the
+        continuous closed loop puts it (:func:`step_exact_rates`, docs/model.md §8.8);
+        the mid-step rates of §8.7 where that is not possible (out of reach, damped).
 
     Returns
     -------
@@ -242,13 +251,20 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
         Joint rates [rad/s], the torch twist [m/s, rad/s] and whether damping was applied.
     """
     v_E, omega_E = torch_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_3)
+    exact_twist = (lambda a, b, c: torch_twist(a, b, c, v_R, omega_R, k_1, k_3)) if exact else None
     return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
-                            det_J_min, lambda_max, hold)
+                            det_J_min, lambda_max, hold, exact_twist, (e_1, e_2, e_3, v_R, omega_R, max(k_1, k_3)))
 
 
 def _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3, det_J_min,
-                     lambda_max, hold=0.0):
+                     lambda_max, hold=0.0, exact_twist=None, sensed=None):
     # (17) then (18), shared by every manipulator law: only the torch twist differs
+    if exact_twist is not None and hold > 0.0 and abs(arm.det_jacobian(theta_2, l_1, l_2)) >= det_J_min:
+        e_1, e_2, e_3, v_R, omega_R, rate = sensed
+        rates = step_exact_rates(e_1, e_2, e_3, v_R, omega_R, theta_1, theta_2, theta_3, v_P, omega_P,
+                                 l_1, l_2, l_3, hold, exact_twist, rate)
+        if rates is not None and abs(arm.det_jacobian(theta_2 + rates[1] * hold, l_1, l_2)) >= det_J_min:
+            return (*rates, v_E, omega_E, False)
     v_x, v_y, w = relative_twist(theta_1, theta_2, theta_3, v_E, omega_E, v_P, omega_P, l_1, l_2, l_3)
     d1, d2, d3, damped = arm.joint_rates(theta_1, theta_2, theta_3, v_x, v_y, w,
                                          l_1, l_2, l_3, det_J_min, lambda_max)
@@ -264,7 +280,8 @@ def _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1,
 def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
                  theta_2: float, theta_3: float, v_P: float, omega_P: float, k_1: float, k_2: float, k_3: float,
                  l_1: float, l_2: float, l_3: float, det_J_min: float = 0.0,
-                 lambda_max: float = 0.0, hold: float = 0.0) -> tuple[float, float, float, float, float, bool]:
+                 lambda_max: float = 0.0, hold: float = 0.0,
+                 exact: bool = False) -> tuple[float, float, float, float, float, bool]:
     """The Kanayama manipulator controller: errors -> Kanayama's twist -> (17) -> (18).
 
     Parameters
@@ -299,6 +316,10 @@ def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
         How long the joint rates will be held [s]. 0: solve (17), (18) at the sample
         instant, as the paper; > 0: at the arm's pose predicted for the middle of the
         hold (docs/model.md §8.7), which cancels the hold's first-order error.
+    exact : bool
+        With hold > 0: the rates that put the torch, at the end of the hold, where the
+        continuous closed loop puts it (:func:`step_exact_rates`, docs/model.md §8.8);
+        the mid-step rates of §8.7 where that is not possible (out of reach, damped).
 
     Returns
     -------
@@ -306,5 +327,136 @@ def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
         Joint rates [rad/s], the torch twist [m/s, rad/s] and whether damping was applied.
     """
     v_E, omega_E = kanayama_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_2, k_3)
+    exact_twist = (lambda a, b, c: kanayama_twist(a, b, c, v_R, omega_R, k_1, k_2, k_3)) if exact else None
     return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
-                            det_J_min, lambda_max, hold)
+                            det_J_min, lambda_max, hold, exact_twist,
+                            (e_1, e_2, e_3, v_R, omega_R, max(k_1, abs(v_R) * k_3)))
+
+
+def predict_errors(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, twist: Twist, h: float,
+                   rate: float) -> tuple[float, float, float]:
+    """The errors after h of the continuous closed loop (docs/model.md §8.8).
+
+    E moves as a unicycle with the law's twist, recomputed continuously; R moves
+    with (v_R, omega_R) held.  Classical RK4 on the error dynamics, in steps
+    short enough (rate * h_i <= 0.05: a relative error below 1e-9 per step)
+    that it is far below any sensor's resolution.
+
+    Parameters
+    ----------
+    e_1, e_2 : float
+        Position errors [m].
+    e_3 : float
+        Heading error [rad].
+    v_R : float
+        Reference speed [m/s].
+    omega_R : float
+        Reference yaw rate [rad/s].
+    twist : callable
+        ``twist(e_1, e_2, e_3) -> (v_E, omega_E)``: the law (eqs. 13, 14 or another).
+    h : float
+        Prediction horizon [s].
+    rate : float
+        The law's fastest rate [1/s] (k_1 for eqs. 13, 14).
+
+    Returns
+    -------
+    (e_1, e_2, e_3) : tuple of float
+        The errors at t + h [m, m, rad].
+    """
+    def rates(a, b, c):
+        v_E, w_E = twist(a, b, c)
+        return error_rates(a, b, c, v_R, omega_R, v_E, w_E)
+
+    n = max(1, math.ceil(h * rate / 0.05))
+    dt = h / n
+    e = (e_1, e_2, e_3)
+    for _ in range(n):
+        r1 = rates(*e)
+        r2 = rates(*(x + 0.5 * dt * r for x, r in zip(e, r1)))
+        r3 = rates(*(x + 0.5 * dt * r for x, r in zip(e, r2)))
+        r4 = rates(*(x + dt * r for x, r in zip(e, r3)))
+        e = tuple(x + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d) for x, a, b, c, d in zip(e, r1, r2, r3, r4))
+    return e
+
+
+def _compose(x, y, phi, dx, dy, dphi):
+    # pose (dx, dy, dphi) given in the frame of (x, y, phi), expressed in the outer frame
+    c, s = math.cos(phi), math.sin(phi)
+    return x + c * dx - s * dy, y + s * dx + c * dy, phi + dphi
+
+
+def step_exact_rates(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
+                     theta_2: float, theta_3: float, v_P: float, omega_P: float, l_1: float, l_2: float,
+                     l_3: float, hold: float, twist: Twist, rate: float) -> tuple[float, float, float] | None:
+    """Joint rates that, held for ``hold`` with the platform's twist held too, put the
+    torch where the continuous closed loop puts it (docs/model.md §8.8).
+
+    Everything is local: the pose of R in E's frame is the errors, R's motion
+    over the hold is a unicycle arc with (v_R, omega_R), the platform's an arc
+    with (v_P, omega_P); the torch target is expressed in frame 1 at the end of
+    the hold and solved by inverse kinematics on the current elbow branch.
+
+    Parameters
+    ----------
+    e_1, e_2, e_3, v_R, omega_R, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3
+        As :func:`manipulator_law`.
+    hold : float
+        How long the rates will be held [s], > 0.
+    twist, rate
+        The law and its fastest rate, as :func:`predict_errors`.
+
+    Returns
+    -------
+    (dtheta_1, dtheta_2, dtheta_3) or None
+        Joint rates [rad/s]; None when the target is out of reach or not on the
+        branch theta_2 in (0, pi) (the caller then uses the rate law).
+    """
+    f_1, f_2, f_3 = predict_errors(e_1, e_2, e_3, v_R, omega_R, twist, hold, rate)
+    # R at the end of the hold, in E's frame now: R now is (e_1, e_2, e_3), then its arc
+    r = _compose(e_1, e_2, e_3, *unicycle_step(0.0, 0.0, 0.0, v_R, omega_R, hold))
+    # E at the end: R's pose minus the predicted errors, seen from R's new heading
+    phi = r[2] - f_3
+    c, s = math.cos(phi), math.sin(phi)
+    target = (r[0] - c * f_1 + s * f_2, r[1] - s * f_1 - c * f_2, phi)
+    # into frame 1 now (E now at its forward kinematics, heading beta = psi - pi/2) ...
+    x, y, psi = arm.forward(theta_1, theta_2, theta_3, l_1, l_2, l_3)
+    tx, ty, tphi = _compose(x, y, psi - 0.5 * math.pi, *target)
+    # ... then into frame 1 at the end of the hold, the platform having moved on its arc
+    px, py, pphi = unicycle_step(0.0, 0.0, 0.0, v_P, omega_P, hold)
+    c, s = math.cos(pphi), math.sin(pphi)
+    dx, dy = tx - px, ty - py
+    try:
+        a_1, a_2, a_3 = arm.inverse(c * dx + s * dy, -s * dx + c * dy, tphi - pphi + 0.5 * math.pi, l_1, l_2, l_3)
+    except arm.UnreachableError:
+        return None
+    if not 0.0 < theta_2 < math.pi:
+        return None
+    return (wrap(a_1 - theta_1) / hold, (a_2 - theta_2) / hold, wrap(a_3 - theta_3) / hold)
+
+
+def hold_for(step_exact: bool, midpoint_hold: bool, last: float, hold_0: float) -> float:
+    """The hold a manipulator law plans its joint rates for (docs/model.md §8.7, §8.8).
+
+    An FMU does not know the master's next step; a fixed-step master's next step
+    is as long as its last.  Before the first step there is none: ``hold_0``
+    (the scenario's run.step) with step_exact, no correction with midpoint_hold
+    alone, as before.
+
+    Parameters
+    ----------
+    step_exact, midpoint_hold : bool
+        The controller's parameters.
+    last : float
+        The last communication step [s]; 0 before the first.
+    hold_0 : float
+        The first step's hold [s].
+
+    Returns
+    -------
+    float
+        The hold [s]; 0: the rate law at the sample instant, as the paper.
+    """
+    if step_exact:
+        return last if last > 0.0 else hold_0
+    return last if midpoint_hold else 0.0
