@@ -8,13 +8,16 @@ from weldcosim.laws.platform_modes import MODES, PlatformInputs
 
 class PlatformController(Component):
     role = "platform_controller"
-    extra_state = states = ("_jumps", "_last", "_stepped")
+    extra_state = states = ("_jumps", "_last", "_stepped", "_held", "_h")
     _jumps = ()                # times of recent wheel speed jumps [s]
     _last = None               # (t, omega_rW, omega_lW) of the last step
     _stepped = False           # False until the first step: the arm was at rest before the start
+    _held = (0.0, 0.0)         # rad/s: the wheel commands held over the last step (at rest before the start)
+    _h = 0.0                   # s: the last step; 0 before the first (then hold_0)
 
     def advance(self, t, h):
         self._stepped = True
+        self._held, self._h = (self.omega_rW, self.omega_lW), h
 
     def compute_outputs(self, t):
         # the mode was checked when the parameters were configured (laws/parameters.py); before the
@@ -22,7 +25,11 @@ class PlatformController(Component):
         d_1, d_2 = (self.dtheta_1, self.dtheta_2) if self._stepped else (0.0, 0.0)
         inputs = PlatformInputs(self.theta_1, self.theta_2, d_1, d_2, self.v_P, self.omega_P,
                                 self.theta_3, self.e_3, self.omega_R)
-        v, w = MODES[self.mode].law(t, inputs, self.params, self.derived)
+        mode = MODES[self.mode]
+        v, w = mode.law(t, inputs, self.params, self.derived)
+        if mode.smooth:          # the steps a drive can follow (docs/model.md §6.6)
+            v, w = platform.smooth_twist(v, w, *self._held, self.wheel_accel_max * (self._h or self.hold_0),
+                                         self.b, self.r)
         self.v_P_cmd, self.omega_P_cmd = v, w
         self.omega_rW, self.omega_lW = platform.wheel_speeds(v, w, self.b, self.r)
 

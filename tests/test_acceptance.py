@@ -42,7 +42,8 @@ def test_case2_stays_away_from_the_singularity_without_chatter(run):
     s = run("paper_case2")                     # H = 10 ms
     assert 30.0 <= s["theta_2_deg"]["min"] and s["theta_2_deg"]["max"] <= 150.0
     assert s["distance_R_E_after_10s_m"]["max"] <= 0.15 * MM
-    assert s["wheel_speed_max_change_per_step_rad_s"] <= 0.05
+    # the whole weld from rest, curvature jumps included: the start's step is the limit (docs/model.md §6.6)
+    assert s["wheel_speed_max_change_per_step_rad_s"] <= 0.2 + 1e-9
     assert s["seam_end_reached"]
 
 

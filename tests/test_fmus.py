@@ -242,15 +242,21 @@ def test_platform_controller_schedule_and_avoidance_equal_the_pure_laws(single):
         v, w = sched.at(t_end)
         assert (f.get("v_P_cmd"), f.get("omega_P_cmd")) == (v, w)
         assert (f.get("omega_rW"), f.get("omega_lW")) == platform.wheel_speeds(v, w, 0.105, 0.025)
-    g = single("platform_controller", parameters={"mode": "singularity_avoidance", "jump_count": 0}).init()
-    rnd = random.Random(3)
-    for _ in range(20):
-        inp = _inputs("platform_controller", rnd)
-        g.step(0.01, **inp)
-        want = avoidance.platform_twist(inp["theta_1"], inp["theta_2"], inp["dtheta_1"], inp["dtheta_2"],
-                                        inp["v_P"], inp["omega_P"], 0.25, 0.15, math.pi / 6, 0.005, 0.01, 0.5,
-                                        math.radians(5))
-        assert (g.get("v_P_cmd"), g.get("omega_P_cmd")) == want
+    for limit in (0.0, 20.0):           # without and with the wheel-step limit (docs/model.md §6.6)
+        g = single("platform_controller", parameters={"mode": "singularity_avoidance", "jump_count": 0,
+                                                      "wheel_accel_max": limit}).init()
+        rnd = random.Random(3)
+        for _ in range(20):
+            held = (g.get("omega_rW"), g.get("omega_lW"))
+            inp = _inputs("platform_controller", rnd)
+            g.step(0.01, **inp)
+            want = avoidance.platform_twist(inp["theta_1"], inp["theta_2"], inp["dtheta_1"], inp["dtheta_2"],
+                                            inp["v_P"], inp["omega_P"], 0.25, 0.15, math.pi / 6, 0.005, 0.01, 0.5,
+                                            math.radians(5))
+            want = platform.smooth_twist(*want, *held, limit * 0.01, 0.105, 0.025)
+            assert (g.get("v_P_cmd"), g.get("omega_P_cmd")) == want
+            assert max(abs(g.get("omega_rW") - held[0]), abs(g.get("omega_lW") - held[1])) <= limit * 0.01 + 1e-12 \
+                or limit == 0.0
 
 
 # --- two builds of the law code side by side in one process -------------------------------
@@ -289,7 +295,8 @@ def test_interfaces_doc_is_generated_from_the_contract():
 
 
 def test_platform_watchdog_stops_oscillating_commands(single):
-    f = single("platform_controller", parameters={"mode": "singularity_avoidance"}).init()
+    # without the wheel-step limit, which keeps steps of 10 ms below jump_max (docs/model.md §6.6)
+    f = single("platform_controller", parameters={"mode": "singularity_avoidance", "wheel_accel_max": 0.0}).init()
     th = dict(theta_1=1.0, theta_2=1.9, theta_3=-1.1)
     f.step(0.01, v_P=0.0, omega_P=0.0, **th)
     with pytest.raises(FMICallException):

@@ -119,3 +119,14 @@ def test_unicycle_step_matches_rk4_integration():
         state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     assert unicycle_step(0.2, -0.1, 1.0, v, w, h * n) == pytest.approx(tuple(state), abs=1e-11)
 
+
+
+def test_wheel_step_limit_scales_both_changes_alike_and_keeps_small_ones():
+    """docs/model.md §6.6: at most max_step per wheel, the change's direction kept, small changes untouched."""
+    from weldcosim.laws.platform import limit_wheel_step, smooth_twist
+    assert limit_wheel_step(1.0, 0.5, 0.9, 0.45, 0.2) == (1.0, 0.5)
+    r, l = limit_wheel_step(-3.25, 3.26, 0.0, 0.0, 0.2)
+    assert max(abs(r), abs(l)) == pytest.approx(0.2) and r / l == pytest.approx(-3.25 / 3.26)
+    assert limit_wheel_step(5.0, -5.0, 0.0, 0.0, 0.0) == (5.0, -5.0)       # 0: no limit
+    v, w = smooth_twist(0.0, -0.775, 0.0, 0.0, 0.2, 0.105, 0.025)
+    assert w < 0 and max(abs(x) for x in wheel_speeds(v, w, 0.105, 0.025)) == pytest.approx(0.2)

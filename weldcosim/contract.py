@@ -71,6 +71,7 @@ UNITS = {
     "m/s": {"m": 1, "s": -1},
     "rad": {"rad": 1},
     "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
 }
 """The units the FMUs declare: name -> SI base-unit exponents (FMI 2.0 BaseUnit attributes)."""
 
@@ -365,6 +366,10 @@ PLATFORM_CONTROLLER = Role(
              "parallel to the seam", 0.0005),
         _par("wheel_clearance", "m", "seam_standoff: least distance of a wheel from the seam on a straight "
              "(standoff must be at least this plus b)", 0.03),
+        _par("wheel_accel_max", "rad/s2", "Largest wheel-speed change per second of the commands, applied per "
+             "step (0.2 rad/s per 10 ms step); 0: none; not in mode schedule (docs/model.md §6.6)", 20.0),
+        _par("hold_0", "s", "The first step's length, before any step has been taken (the scenario's run.step)",
+             HOLD_0, source="run.step"),
         _par("jump_max", "rad/s", "Watchdog: a wheel speed command changing by more than this in one step "
              "counts as a jump", 1.0),
         _par("jump_window", "s", "Watchdog: window in which jumps are counted", 1.0),

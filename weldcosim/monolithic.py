@@ -68,6 +68,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     th1, th2, th3 = pp["theta_1_0"], pp["theta_2_0"], pp["theta_3_0"]
     v_real = w_real = 0.0                   # twist realised over the last step
     d_prev = (0.0, 0.0, 0.0)                # joint rates of the last step
+    held = (0.0, 0.0)                       # wheel commands of the last step (at rest before the start)
     n = int(math.ceil(stop / h - 1e-6))
     every = max(1, int(round(record_interval / h)))
     rec = np.empty((n // every + 1, len(COLUMNS) + 1))
@@ -81,6 +82,8 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         # platform controller, then the manipulator controller with its command
         v_cmd, w_cmd = platform_law(t, PlatformInputs(th1, th2, d_prev[0], d_prev[1], v_real, w_real,
                                                        th3, e3, omega_R), pc, derived)
+        if MODES[pc["mode"]].smooth:
+            v_cmd, w_cmd = platform.smooth_twist(v_cmd, w_cmd, *held, pc["wheel_accel_max"] * h, pc["b"], pc["r"])
         w_r, w_l = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"])
         # the first hold is h itself (the FMU's hold_0, the scenario's run.step, is h when it runs at it)
         hold = tracking.hold_for(pm["step_exact"], pm["midpoint_hold"], h if k else 0.0, h)
@@ -97,6 +100,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         x, y, phi = platform.unicycle_step(x, y, phi, v_real, w_real, h)
         th1, th2, th3 = th1 + d1 * h, th2 + d2 * h, th3 + d3 * h
         d_prev = (d1, d2, d3)
+        held = (w_r, w_l)
     return pd.DataFrame(rec[:k_rec], columns=("time",) + COLUMNS)
 
 

@@ -271,7 +271,8 @@ def summarize(df: pd.DataFrame, seam: Seam | None = None, b: float | None = None
             side: {"min": float(df[col][welding].min()), "max": float(df[col][welding].max())}
             for side, col in (("right", "platform_controller.omega_rW"), ("left", "platform_controller.omega_lW"))
             if col in df}
-        out["wheel_speed_max_change_per_step_rad_s"] = wheel_speed_jumps(df, curvature_jumps)
+        # the whole weld from rest, curvature jumps included (docs/model.md §6.6)
+        out["wheel_speed_max_change_per_step_rad_s"] = wheel_speed_jumps(df, after=-math.inf, from_rest=True)
     if seam is not None and b is not None and {"plant.x_P", "plant.phi_P"} <= set(df.columns):
         clear, cross = {}, []
         s_R = df["sensor.s_R"].to_numpy() if "sensor.s_R" in df else None
@@ -371,7 +372,7 @@ def column_units(instances: dict, columns: Sequence[str]) -> dict:
 
 
 def wheel_speed_jumps(df: pd.DataFrame, curvature_jumps: Sequence[float] = (), after: float = SETTLED_AFTER,
-                      guard: float = 0.03) -> float:
+                      guard: float = 0.03, from_rest: bool = False) -> float:
     """Largest change of a wheel speed between consecutive rows: a chatter measure.
 
     Parameters
@@ -385,6 +386,8 @@ def wheel_speed_jumps(df: pd.DataFrame, curvature_jumps: Sequence[float] = (), a
         Only rows after this time count [s].
     guard : float
         Time left out after each curvature jump [s].
+    from_rest : bool
+        Count the first row's step from 0 (the wheels at rest before the start).
 
     Returns
     -------
@@ -392,13 +395,16 @@ def wheel_speed_jumps(df: pd.DataFrame, curvature_jumps: Sequence[float] = (), a
         [rad/s]; 0 when no row counts.
     """
     t = df["time"].to_numpy()
+    if from_rest:
+        t = np.concatenate([[-math.inf], t])
     keep = t[1:] > after
     for tj in curvature_jumps:
         keep &= ~((t[1:] >= tj - 1e-9) & (t[1:] <= tj + guard + 1e-9))
     worst = 0.0
     for col in ("platform_controller.omega_rW", "platform_controller.omega_lW"):
         if col in df and keep.any():
-            worst = max(worst, float(np.abs(np.diff(df[col].to_numpy()))[keep].max()))
+            w = df[col].to_numpy()
+            worst = max(worst, float(np.abs(np.diff(np.concatenate([[0.0], w]) if from_rest else w))[keep].max()))
     return worst
 
 

@@ -200,7 +200,7 @@ def check_platform_controller(p: dict) -> dict:
     _positive(p, "k_b", "v_turn_max", "l_3", "omega_P_max", "v_steer")
     if not 0.0 < _real(p, "heading_max") < 0.5 * math.pi:
         raise ParameterError("heading_max", p["heading_max"], "an angle in (0, pi/2) rad")
-    _at_least_zero(p, "wheel_clearance")
+    _at_least_zero(p, "wheel_clearance", "wheel_accel_max", "hold_0")
     if p["mode"] == "seam_standoff" and _real(p, "standoff") < p["wheel_clearance"] + p["b"]:
         raise ParameterError("standoff", p["standoff"], f"at least wheel_clearance + b = "
                              f"{p['wheel_clearance'] + p['b']:.6g} m (the wheels beside the centre)")

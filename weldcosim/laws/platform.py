@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["wheel_speeds", "twist", "sinc", "unicycle_step"]
+__all__ = ["wheel_speeds", "twist", "sinc", "unicycle_step", "limit_wheel_step", "smooth_twist"]
 
 
 def wheel_speeds(v_P: float, omega_P: float, b: float, r: float) -> tuple[float, float]:
@@ -97,3 +97,57 @@ def unicycle_step(x: float, y: float, phi: float, v: float, omega: float,
     chord = v * h * sinc(half)
     mid = phi + half
     return x + chord * math.cos(mid), y + chord * math.sin(mid), phi + omega * h
+
+
+def limit_wheel_step(omega_rW: float, omega_lW: float, last_rW: float, last_lW: float,
+                     max_step: float) -> tuple[float, float]:
+    """Wheel commands moved from the last ones by at most ``max_step`` each (docs/model.md §6.6).
+
+    Both changes are scaled by the same factor, so the change of the twist keeps
+    its direction: the platform does less of what the law asks, not something else.
+
+    Parameters
+    ----------
+    omega_rW, omega_lW : float
+        The law's wheel speeds [rad/s].
+    last_rW, last_lW : float
+        The wheel speeds held over the last step [rad/s] (0 before the first: at rest).
+    max_step : float
+        Largest change per step [rad/s]; <= 0: no limit.
+
+    Returns
+    -------
+    (omega_rW, omega_lW) : tuple of float
+        The limited wheel speeds [rad/s].
+    """
+    d_r, d_l = omega_rW - last_rW, omega_lW - last_lW
+    worst = max(abs(d_r), abs(d_l))
+    if max_step <= 0.0 or worst <= max_step:
+        return omega_rW, omega_lW
+    f = max_step / worst
+    return last_rW + f * d_r, last_lW + f * d_l
+
+
+def smooth_twist(v_P: float, omega_P: float, last_rW: float, last_lW: float, max_step: float, b: float,
+                 r: float) -> tuple[float, float]:
+    """The twist whose wheel speeds step by at most ``max_step`` from the last (:func:`limit_wheel_step`).
+
+    Parameters
+    ----------
+    v_P, omega_P : float
+        The law's twist [m/s, rad/s].
+    last_rW, last_lW : float
+        The wheel speeds held over the last step [rad/s].
+    max_step : float
+        Largest change per step [rad/s]; <= 0: no limit.
+    b, r : float
+        Half track and wheel radius [m].
+
+    Returns
+    -------
+    (v_P, omega_P) : tuple of float
+        The twist to command [m/s, rad/s].
+    """
+    w_r, w_l = wheel_speeds(v_P, omega_P, b, r)
+    l_r, l_l = limit_wheel_step(w_r, w_l, last_rW, last_lW, max_step)
+    return (v_P, omega_P) if (l_r, l_l) == (w_r, w_l) else twist(l_r, l_l, b, r)

@@ -44,9 +44,12 @@ class Mode:
         ``law(t, inputs, parameters, derived) -> (v_P [m/s], omega_P [rad/s])``.
     description : str
         One line for the parameter's description and docs/interfaces.md.
+    smooth : bool
+        Whether the wheel commands' step is limited (``wheel_accel_max``, docs/model.md §6.6).
     """
     law: TwistLaw
     description: str
+    smooth: bool = True       # wheel steps limited by wheel_accel_max (a feedback law); False: a plan, as given
 
 
 def _schedule(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
@@ -69,7 +72,7 @@ def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, object], derived
 
 
 MODES: dict[str, Mode] = {
-    "schedule": Mode(_schedule, "Case 1: the twist schedule planned off-line (Table 1 by default)"),
+    "schedule": Mode(_schedule, "Case 1: the twist schedule planned off-line (Table 1 by default)", smooth=False),
     "singularity_avoidance": Mode(_singularity_avoidance,
                                   "Case 2: follow the wrist J3 and drive theta_2 toward 90 deg"),
     "seam_standoff": Mode(_seam_standoff, "theta_2 toward 90 deg and the platform centre at a standoff from "
