@@ -93,3 +93,14 @@ def test_step_exact_law_follows_the_continuous_loop_over_the_whole_run(name, H, 
     d = _deviation(s, H, s.stop)
     assert d <= limit_mm * 1e-3 and d < 1e-6      # and below 1 um: the design, not just the limit
     assert _deviation(s, H, 10.0, step_exact=False) > limit_mm * 1e-3
+
+
+@pytest.mark.parametrize("name", ["paper_case2", "turn_right_standoff"])
+def test_jacobi_cosimulation_equals_the_monolithic_jacobi_loop(name, fmus):
+    """The monolithic loop's Jacobi option is the master's Jacobi (every unit reads the last step's outputs)."""
+    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
+        {"run.step": 0.01, "run.output_interval": None, "run.scheme": "jacobi"})
+    df = Master(s.system(fmus["plant"].parent), 0.01, scheme="jacobi", output_interval=0.01).run(10.0).data
+    mono = monolithic.simulate(s, 0.01, stop=10.0, record_interval=0.01, scheme="jacobi")
+    for col in ("plant.x_E", "plant.y_E", "plant.theta_2", "sensor.e_2", "platform_controller.omega_rW"):
+        assert np.abs(df[col].to_numpy() - mono[col].to_numpy()).max() < 1e-12, col

@@ -37,7 +37,7 @@ def _params(scenario, role):
 
 
 def simulate(scenario: Scenario, h: float, stop: float | None = None,
-             record_interval: float = 0.01) -> pd.DataFrame:
+             record_interval: float = 0.01, scheme: str = "gauss-seidel") -> pd.DataFrame:
     """Simulate ``scenario`` with the same laws in one loop, no FMI.
 
     Parameters
@@ -51,56 +51,64 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         Stop time [s] (default: the scenario's).
     record_interval : float
         Interval between recorded rows [s], rounded to a whole number of steps.
+    scheme : str
+        ``"gauss-seidel"`` (docs/model.md §8.1) or ``"jacobi"`` (every unit reads the
+        previous macro step's outputs, §8.4), as the master's schemes.
 
     Returns
     -------
     pandas.DataFrame
         ``time`` [s] and :data:`COLUMNS` (the master's column names), SI units.
     """
+    if scheme not in ("gauss-seidel", "jacobi"):
+        raise ValueError(f"scheme = {scheme!r}: expected 'gauss-seidel' or 'jacobi'")
+    jacobi = scheme == "jacobi"
     stop = scenario.stop if stop is None else stop
     pp, ps = _params(scenario, "plant"), _params(scenario, "sensor")
     pm, pc = _params(scenario, "manipulator_controller"), _params(scenario, "platform_controller")
     l1, l2, l3, b, r = pp["l_1"], pp["l_2"], pp["l_3"], pp["b"], pp["r"]
     seam, v_weld, s_0 = scenario.seam, ps["v_weld"], ps["s_0"]
     derived = contract.ROLES["platform_controller"].check(pc)
-    platform_law = MODES[pc["mode"]].law
+    mode = MODES[pc["mode"]]
     x, y, phi = pp["x_P0"], pp["y_P0"], pp["phi_P0"]
-    th1, th2, th3 = pp["theta_1_0"], pp["theta_2_0"], pp["theta_3_0"]
-    v_real = w_real = 0.0                   # twist realised over the last step
+    th = (pp["theta_1_0"], pp["theta_2_0"], pp["theta_3_0"])
+    real = (0.0, 0.0)                       # twist realised over the last step
     d_prev = (0.0, 0.0, 0.0)                # joint rates of the last step
     held = (0.0, 0.0)                       # wheel commands of the last step (at rest before the start)
+    last = None                             # Jacobi: every output of the last macro step
     n = int(math.ceil(stop / h - 1e-6))
     every = max(1, int(round(record_interval / h)))
     rec = np.empty((n // every + 1, len(COLUMNS) + 1))
     k_rec = 0
     for k in range(n + 1):
         t = (k - 1) * h + h if k else 0.0     # as the master: outputs at the end of step k-1, t_k + h
-        # plant outputs, then the sensor
-        x_E, y_E, phi_E = arm.world_torch(x, y, phi, th1, th2, th3, l1, l2, l3)
+        torch = arm.world_torch(x, y, phi, *th, l1, l2, l3)
+        # what each unit reads: this step's outputs (Gauss-Seidel, and the start) or the last's (Jacobi)
+        seen_torch, seen_th, seen_real = (last["torch"], last["th"], last["real"]) if jacobi and k else (torch, th, real)
         x_R, y_R, phi_R, s_R, v_R, omega_R, _ = seam.reference(s_0, v_weld, t)
-        e1, e2, e3 = tracking.errors(x_R, y_R, phi_R, x_E, y_E, phi_E)
-        # platform controller, then the manipulator controller with its command
-        v_cmd, w_cmd = platform_law(t, PlatformInputs(th1, th2, d_prev[0], d_prev[1], v_real, w_real,
-                                                       th3, e3, omega_R), pc, derived)
-        if MODES[pc["mode"]].smooth:
+        sensed = (*tracking.errors(x_R, y_R, phi_R, *seen_torch), v_R, omega_R)
+        seen_sensed = last["sensed"] if jacobi and k else sensed
+        v_cmd, w_cmd = mode.law(t, PlatformInputs(seen_th[0], seen_th[1], d_prev[0], d_prev[1], *seen_real,
+                                                  seen_th[2], seen_sensed[2], seen_sensed[4]), pc, derived)
+        if mode.smooth:
             v_cmd, w_cmd = platform.smooth_twist(v_cmd, w_cmd, *held, pc["wheel_accel_max"] * h, pc["b"], pc["r"])
+        seen_cmd = last["cmd"] if jacobi and k else (v_cmd, w_cmd)
         w_r, w_l = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"])
         # the first hold is h itself (the FMU's hold_0, the scenario's run.step, is h when it runs at it)
         hold = tracking.hold_for(pm["step_exact"], pm["midpoint_hold"], h if k else 0.0, h)
-        d1, d2, d3, _, _, _ = tracking.manipulator_law(e1, e2, e3, v_R, omega_R, th1, th2, th3, v_cmd, w_cmd,
-                                                       pm["k_1"], pm["k_3"], l1, l2, l3,
-                                                       pm["det_J_min"], pm["lambda_max"], hold, pm["step_exact"])
+        d = tracking.manipulator_law(*seen_sensed, *seen_th, *seen_cmd, pm["k_1"], pm["k_3"], l1, l2, l3,
+                                     pm["det_J_min"], pm["lambda_max"], hold, pm["step_exact"])[:3]
         if k % every == 0:
-            rec[k_rec] = (t, x, y, phi, th1, th2, th3, x_E, y_E, x_R, y_R, e1, e2, e3, s_R, w_r, w_l)
+            rec[k_rec] = (t, x, y, phi, *th, torch[0], torch[1], x_R, y_R, *sensed[:3], s_R, w_r, w_l)
             k_rec += 1
         if k == n:
             break
+        last = {"torch": torch, "th": th, "real": real, "sensed": sensed, "cmd": (v_cmd, w_cmd)}
         # plant step with the commands held
-        v_real, w_real = platform.twist(w_r, w_l, b, r)
-        x, y, phi = platform.unicycle_step(x, y, phi, v_real, w_real, h)
-        th1, th2, th3 = th1 + d1 * h, th2 + d2 * h, th3 + d3 * h
-        d_prev = (d1, d2, d3)
-        held = (w_r, w_l)
+        real = platform.twist(w_r, w_l, b, r)
+        x, y, phi = platform.unicycle_step(x, y, phi, *real, h)
+        th = tuple(a + da * h for a, da in zip(th, d))
+        d_prev, held = d, (w_r, w_l)
     return pd.DataFrame(rec[:k_rec], columns=("time",) + COLUMNS)
 
 
