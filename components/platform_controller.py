@@ -3,21 +3,25 @@ import math
 
 from weldcosim.fmu import Component
 from weldcosim.laws import platform
-from weldcosim.laws.platform_modes import MODES, PlatformInputs
+from weldcosim.laws.platform_modes import MODES, PlatformInputs, undelayed
 
 
 class PlatformController(Component):
     role = "platform_controller"
-    extra_state = states = ("_jumps", "_last", "_stepped", "_held", "_h")
+    extra_state = states = ("_jumps", "_last", "_stepped", "_held", "_h", "_cmd", "_applied")
     _jumps = ()                # times of recent wheel speed jumps [s]
     _last = None               # (t, omega_rW, omega_lW) of the last step
     _stepped = False           # False until the first step: the arm was at rest before the start
     _held = (0.0, 0.0)         # rad/s: the wheel commands held over the last step (at rest before the start)
     _h = 0.0                   # s: the last step; 0 before the first (then hold_0)
+    _cmd = (0.0, 0.0)          # (m/s, rad/s): the last step's v_P_cmd, omega_P_cmd
+    _applied = (0.0, 0.0)      # (m/s, rad/s): the twist of the wheel commands held over the last step
 
     def advance(self, t, h):
         self._stepped = True
         self._held, self._h = (self.omega_rW, self.omega_lW), h
+        self._cmd = (self.v_P_cmd, self.omega_P_cmd)
+        self._applied = platform.twist(self.omega_rW, self.omega_lW, self.b, self.r)
 
     def compute_outputs(self, t):
         # the mode was checked when the parameters were configured (laws/parameters.py); before the
@@ -25,13 +29,18 @@ class PlatformController(Component):
         d_1, d_2 = (self.dtheta_1, self.dtheta_2) if self._stepped else (0.0, 0.0)
         inputs = PlatformInputs(self.theta_1, self.theta_2, d_1, d_2, self.v_P, self.omega_P,
                                 self.theta_3, self.e_3, self.omega_R)
+        jacobi = self.coupling == "jacobi" and self._stepped    # readings one step late (docs/model.md §8.9)
+        if jacobi:
+            inputs = undelayed(inputs, self.dtheta_3, self._applied, self._h)
         mode = MODES[self.mode]
         v, w = mode.law(t, inputs, self.params, self.derived)
         if mode.smooth:          # the steps a drive can follow (docs/model.md §6.6)
-            v, w = platform.smooth_twist(v, w, *self._held, self.wheel_accel_max * (self._h or self.hold_0),
-                                         self.b, self.r)
+            held = platform.wheel_speeds(*self._cmd, self.b, self.r) if jacobi else self._held
+            v, w = platform.smooth_twist(v, w, *held, self.wheel_accel_max * (self._h or self.hold_0), self.b, self.r)
         self.v_P_cmd, self.omega_P_cmd = v, w
-        self.omega_rW, self.omega_lW = platform.wheel_speeds(v, w, self.b, self.r)
+        # under Jacobi the manipulator controller reads this command a step late: the wheels apply it then,
+        # so the arm cancels the twist the platform makes (docs/model.md §8.9)
+        self.omega_rW, self.omega_lW = platform.wheel_speeds(*(self._cmd if jacobi else (v, w)), self.b, self.r)
 
     def check_step(self, t):
         """Watchdog: stop when the wheel commands jump back and forth, i.e. the closed loop

@@ -365,3 +365,30 @@ def test_hold_for_first_step_and_later_steps():
     assert tracking.hold_for(False, True, 0.0, 0.02) == 0.0        # midpoint_hold alone: first step uncorrected
     assert tracking.hold_for(False, True, 0.01, 0.02) == 0.01
     assert tracking.hold_for(False, False, 0.01, 0.02) == 0.0      # the paper's law
+
+
+def test_undelay_rebuilds_the_present_from_readings_one_step_late():
+    """docs/model.md §8.9: from Jacobi's readings (joint angles of t_k-1, errors of R(t_k-1) against the torch
+    at t_k-2) and the last two steps' rates and platform twists, the errors and angles at t_k, exactly."""
+    rng = np.random.default_rng(9)
+    for _ in range(30):
+        h = float(rng.choice([0.001, 0.01, 0.05]))
+        th0 = _random_arm(rng)
+        th0[1] = abs(th0[1])
+        steps = [(tuple(_floats(rng.normal(0, 0.3, size=3))), tuple(_floats(rng.normal(0, [0.02, 0.3]))))
+                 for _ in range(2)]                       # oldest first: [t_k-2, t_k-1], [t_k-1, t_k]
+        poses, th = [(0.0, 0.0, 0.1)], [tuple(th0)]
+        for d, (v, w) in steps:
+            poses.append(unicycle_step(*poses[-1], v, w, h))
+            th.append(tuple(a + da * h for a, da in zip(th[-1], d)))
+        torch = [arm.world_torch(*p, *q, *L) for p, q in zip(poses, th)]
+        v_R, w_R = float(rng.uniform(0.005, 0.01)), float(rng.normal(0, 0.3))
+        R1 = (torch[1][0] + 0.004, torch[1][1] - 0.002, torch[1][2] + 0.1)
+        R2 = unicycle_step(*R1, v_R, w_R, h)
+        read = errors(*R1, *torch[0])
+        e, now = tracking.undelay(*read, v_R, w_R, th[1], tuple(reversed(steps)), 1, h, *L)
+        assert e == pytest.approx(errors(*R2, *torch[2]), abs=1e-12)
+        assert now == pytest.approx(th[2], abs=1e-14)
+        # and through present(): Gauss-Seidel readings are taken as they are
+        assert tracking.present("gauss-seidel", *read, v_R, w_R, th[1], tuple(reversed(steps)), h, *L) == \
+            (tuple(read), tuple(th[1]))

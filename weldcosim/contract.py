@@ -308,6 +308,9 @@ MANIPULATOR_CONTROLLER = Role(
         _par("step_exact", None, "Joint rates that put the torch, at the end of the step they are held over, "
              "where the continuous closed loop of eqs. (13), (14) puts it (docs/model.md §8.8); the mid-step "
              "rates of §8.7 where that is not possible; false: midpoint_hold decides", True, type="Boolean"),
+        _par("coupling", None, "The master's coupling: 'gauss-seidel' (inputs of this step) or 'jacobi' "
+             "(every input one step late: the law reconstructs the present from what it commanded, "
+             "docs/model.md §8.9); the scenario's run.scheme", "gauss-seidel", type="String", source="run.scheme"),
         _par("hold_0", "s", "The hold of the first step, before any step has been taken (the scenario's "
              "run.step); later holds are the last step's length (docs/model.md §8.8)", HOLD_0, source="run.step"),
     ), check=parameters.check_manipulator_controller,
@@ -370,6 +373,9 @@ PLATFORM_CONTROLLER = Role(
              "step (0.2 rad/s per 10 ms step); 0: none; not in mode schedule (docs/model.md §6.6)", 20.0),
         _par("hold_0", "s", "The first step's length, before any step has been taken (the scenario's run.step)",
              HOLD_0, source="run.step"),
+        _par("coupling", None, "The master's coupling: 'gauss-seidel' or 'jacobi' (joint angles and the realised "
+             "twist one step late: the law moves them on by the joint rates read and its own last command, "
+             "docs/model.md §8.9); the scenario's run.scheme", "gauss-seidel", type="String", source="run.scheme"),
         _par("jump_max", "rad/s", "Watchdog: a wheel speed command changing by more than this in one step "
              "counts as a jump", 1.0),
         _par("jump_window", "s", "Watchdog: window in which jumps are counted", 1.0),

@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 
 from . import contract
 from .laws import arm, platform, tracking
-from .laws.platform_modes import MODES, PlatformInputs
+from .laws.platform_modes import MODES, PlatformInputs, undelayed
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -76,6 +76,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     d_prev = (0.0, 0.0, 0.0)                # joint rates of the last step
     held = (0.0, 0.0)                       # wheel commands of the last step (at rest before the start)
     last = None                             # Jacobi: every output of the last macro step
+    past = ()                               # Jacobi: the manipulator controller's memory
     n = int(math.ceil(stop / h - 1e-6))
     every = max(1, int(round(record_interval / h)))
     rec = np.empty((n // every + 1, len(COLUMNS) + 1))
@@ -88,15 +89,22 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         x_R, y_R, phi_R, s_R, v_R, omega_R, _ = seam.reference(s_0, v_weld, t)
         sensed = (*tracking.errors(x_R, y_R, phi_R, *seen_torch), v_R, omega_R)
         seen_sensed = last["sensed"] if jacobi and k else sensed
-        v_cmd, w_cmd = mode.law(t, PlatformInputs(seen_th[0], seen_th[1], d_prev[0], d_prev[1], *seen_real,
-                                                  seen_th[2], seen_sensed[2], seen_sensed[4]), pc, derived)
+        u = PlatformInputs(seen_th[0], seen_th[1], d_prev[0], d_prev[1], *seen_real, seen_th[2], seen_sensed[2],
+                           seen_sensed[4])
+        jacobi_law = jacobi and k and pc["coupling"] == "jacobi"
+        if jacobi_law:
+            u = undelayed(u, d_prev[2], real, h)
+        v_cmd, w_cmd = mode.law(t, u, pc, derived)
         if mode.smooth:
             v_cmd, w_cmd = platform.smooth_twist(v_cmd, w_cmd, *held, pc["wheel_accel_max"] * h, pc["b"], pc["r"])
         seen_cmd = last["cmd"] if jacobi and k else (v_cmd, w_cmd)
-        w_r, w_l = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"])
+        # under Jacobi the platform controller's wheels apply its last command (§8.9)
+        w_r, w_l = platform.wheel_speeds(*(last["cmd"] if jacobi_law else (v_cmd, w_cmd)), pc["b"], pc["r"])
         # the first hold is h itself (the FMU's hold_0, the scenario's run.step, is h when it runs at it)
         hold = tracking.hold_for(pm["step_exact"], pm["midpoint_hold"], h if k else 0.0, h)
-        d = tracking.manipulator_law(*seen_sensed, *seen_th, *seen_cmd, pm["k_1"], pm["k_3"], l1, l2, l3,
+        e, th_now = tracking.present(pm["coupling"] if jacobi else "gauss-seidel", *seen_sensed, seen_th, past,
+                                     h if k else 0.0, l1, l2, l3)
+        d = tracking.manipulator_law(*e, *seen_sensed[3:], *th_now, *seen_cmd, pm["k_1"], pm["k_3"], l1, l2, l3,
                                      pm["det_J_min"], pm["lambda_max"], hold, pm["step_exact"])[:3]
         if k % every == 0:
             rec[k_rec] = (t, x, y, phi, *th, torch[0], torch[1], x_R, y_R, *sensed[:3], s_R, w_r, w_l)
@@ -104,11 +112,14 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         if k == n:
             break
         last = {"torch": torch, "th": th, "real": real, "sensed": sensed, "cmd": (v_cmd, w_cmd)}
+        if jacobi:          # what the manipulator controller held and was given, newest first (§8.9)
+            past = ((d, seen_cmd),) + past[:1]
         # plant step with the commands held
         real = platform.twist(w_r, w_l, b, r)
         x, y, phi = platform.unicycle_step(x, y, phi, *real, h)
         th = tuple(a + da * h for a, da in zip(th, d))
-        d_prev, held = d, (w_r, w_l)
+        d_prev = d
+        held = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"]) if jacobi_law else (w_r, w_l)
     return pd.DataFrame(rec[:k_rec], columns=("time",) + COLUMNS)
 
 

@@ -16,7 +16,7 @@ from .schedule import Schedule, ScheduleError
 from .seam import Seam, SeamError
 from .standoff import trail
 
-__all__ = ["SIDES", "ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
+__all__ = ["SIDES", "COUPLINGS", "ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
            "check_platform_controller", "check_roller_sensor", "check_kanayama_controller"]
 
 
@@ -60,6 +60,15 @@ def _at_least_zero(p, *names):
     for n in names:
         if _real(p, n) < 0:
             raise ParameterError(n, p[n], "a value >= 0")
+
+
+COUPLINGS = ("gauss-seidel", "jacobi")
+"""The couplings a controller can be told it runs under (docs/model.md §8.9)."""
+
+
+def _coupling(p):
+    if p["coupling"] not in COUPLINGS:
+        raise ParameterError("coupling", p["coupling"], f"one of {', '.join(COUPLINGS)}")
 
 
 def _angle_below_right(p, *names):
@@ -163,6 +172,7 @@ def check_manipulator_controller(p: dict) -> dict:
     """
     _positive(p, "k_1", "k_3", "l_1", "l_2", "l_3", "det_J_min")
     _at_least_zero(p, "lambda_max", "hold_0")
+    _coupling(p)
     return {}
 
 
@@ -201,6 +211,7 @@ def check_platform_controller(p: dict) -> dict:
     if not 0.0 < _real(p, "heading_max") < 0.5 * math.pi:
         raise ParameterError("heading_max", p["heading_max"], "an angle in (0, pi/2) rad")
     _at_least_zero(p, "wheel_clearance", "wheel_accel_max", "hold_0")
+    _coupling(p)
     if p["mode"] == "seam_standoff" and _real(p, "standoff") < p["wheel_clearance"] + p["b"]:
         raise ParameterError("standoff", p["standoff"], f"at least wheel_clearance + b = "
                              f"{p['wheel_clearance'] + p['b']:.6g} m (the wheels beside the centre)")
@@ -260,4 +271,5 @@ def check_kanayama_controller(p: dict) -> dict:
     """
     _positive(p, "k_1", "k_2", "k_3", "l_1", "l_2", "l_3", "det_J_min")
     _at_least_zero(p, "lambda_max", "hold_0")
+    _coupling(p)
     return {}

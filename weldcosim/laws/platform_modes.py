@@ -14,7 +14,7 @@ from typing import Callable, Mapping, NamedTuple
 
 from . import avoidance, standoff
 
-__all__ = ["PlatformInputs", "Mode", "MODES", "TwistLaw"]
+__all__ = ["PlatformInputs", "Mode", "MODES", "TwistLaw", "undelayed"]
 
 
 class PlatformInputs(NamedTuple):
@@ -79,3 +79,32 @@ MODES: dict[str, Mode] = {
                                           "the seam on its side, trailing the torch (docs/model.md §6.5)"),
 }
 """The modes by name; the parameter ``mode`` takes one of these keys."""
+
+
+def undelayed(u: PlatformInputs, dtheta_3: float, last_twist: tuple[float, float], h: float) -> PlatformInputs:
+    """What a platform law reads under Gauss-Seidel, from what a Jacobi coupling gives one step late
+    (docs/model.md §8.9).
+
+    Under Jacobi the joint angles are the last instant's and the plant's realised twist
+    the step before; the joint rates read are those held over the last step.  So the
+    angles now are theta + dtheta*h, and the twist realised over the last step is the
+    controller's own last command (the wheels realise it exactly, docs/model.md §2).
+
+    Parameters
+    ----------
+    u : PlatformInputs
+        The inputs as read.
+    dtheta_3 : float
+        Joint 3's rate read [rad/s].
+    last_twist : (v_P, omega_P)
+        The command this controller held over the last step [m/s, rad/s].
+    h : float
+        The last step [s].
+
+    Returns
+    -------
+    PlatformInputs
+        The inputs at the end of the last step.
+    """
+    return u._replace(theta_1=u.theta_1 + u.dtheta_1 * h, theta_2=u.theta_2 + u.dtheta_2 * h,
+                      theta_3=u.theta_3 + dtheta_3 * h, v_P=last_twist[0], omega_P=last_twist[1])

@@ -15,7 +15,7 @@ Twist = Callable[[float, float, float], tuple[float, float]]
 """A tracking law: (e_1 [m], e_2 [m], e_3 [rad]) -> (v_E [m/s], omega_E [rad/s])."""
 
 __all__ = ["wrap", "errors", "lyapunov", "torch_twist", "kanayama_twist", "error_rates", "relative_twist",
-           "manipulator_law", "kanayama_law", "predict_errors", "step_exact_rates", "hold_for"]
+           "manipulator_law", "kanayama_law", "predict_errors", "step_exact_rates", "hold_for", "undelay", "present"]
 
 
 def wrap(angle: float) -> float:
@@ -460,3 +460,88 @@ def hold_for(step_exact: bool, midpoint_hold: bool, last: float, hold_0: float) 
     if step_exact:
         return last if last > 0.0 else hold_0
     return last if midpoint_hold else 0.0
+
+
+def _inverse_pose(x, y, phi):
+    c, s = math.cos(phi), math.sin(phi)
+    return -c * x - s * y, s * x - c * y, -phi
+
+
+def _torch_in_frame(theta, l_1, l_2, l_3):
+    x, y, psi = arm.forward(*theta, l_1, l_2, l_3)
+    return x, y, psi - 0.5 * math.pi
+
+
+def undelay(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
+            theta: tuple[float, float, float], past: tuple, torch_lag: int, h: float, l_1: float, l_2: float,
+            l_3: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """The errors and joint angles now, from readings a Jacobi coupling delivers one step late
+    (docs/model.md §8.9).
+
+    Under Jacobi the joint angles read are those of the last sample instant and the
+    sensor's torch one step older still (``torch_lag`` = 1; 0 in the first step, whose
+    readings come from the consistent start).  The controller knows what moved the arm
+    and the platform since: its own joint rates and the platform commands it was given,
+    each held over one step (``past``, newest first).  Exact under those holds; R is
+    moved on with (v_R, omega_R).
+
+    Parameters
+    ----------
+    e_1, e_2, e_3 : float
+        The errors read [m, m, rad].
+    v_R, omega_R : float
+        Reference speed and yaw rate read [m/s, rad/s].
+    theta : tuple of float
+        The joint angles read [rad].
+    past : tuple of ((dtheta_1, dtheta_2, dtheta_3), (v_P, omega_P))
+        The last steps' joint rates and platform twists, newest first; at least
+        1 + torch_lag of them.
+    torch_lag : int
+        Steps by which the sensor's torch is older than ``theta`` (0 or 1).
+    h : float
+        The step [s].
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    ((e_1, e_2, e_3), (theta_1, theta_2, theta_3))
+        The errors and joint angles at the end of the newest step.
+    """
+    (d_new, (v_new, w_new)) = past[0]
+    # frame 1 at the instant theta was read is the working frame
+    if torch_lag:
+        d_old, (v_old, w_old) = past[1]
+        back = _inverse_pose(*unicycle_step(0.0, 0.0, 0.0, v_old, w_old, h))
+        seen = _compose(*back, *_torch_in_frame(tuple(a - da * h for a, da in zip(theta, d_old)), l_1, l_2, l_3))
+    else:
+        seen = _torch_in_frame(theta, l_1, l_2, l_3)
+    r = _compose(*_compose(*seen, e_1, e_2, e_3), *unicycle_step(0.0, 0.0, 0.0, v_R, omega_R, h))
+    now = tuple(a + da * h for a, da in zip(theta, d_new))
+    torch = _compose(*unicycle_step(0.0, 0.0, 0.0, v_new, w_new, h), *_torch_in_frame(now, l_1, l_2, l_3))
+    x, y, phi = _compose(*_inverse_pose(*torch), *r)
+    return (x, y, wrap(phi)), now
+
+
+def present(coupling: str, e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
+            theta: tuple[float, float, float], past: tuple, h: float, l_1: float, l_2: float,
+            l_3: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """The errors and joint angles a manipulator law acts on (docs/model.md §8.9).
+
+    Under Gauss-Seidel the readings themselves; under Jacobi, after its first
+    step, :func:`undelay` of them.
+
+    Parameters
+    ----------
+    coupling : str
+        ``"gauss-seidel"`` or ``"jacobi"``.
+    e_1, e_2, e_3, v_R, omega_R, theta, past, h, l_1, l_2, l_3
+        As :func:`undelay` (``past`` empty before the first step).
+
+    Returns
+    -------
+    ((e_1, e_2, e_3), (theta_1, theta_2, theta_3))
+    """
+    if coupling != "jacobi" or not past or h <= 0.0:
+        return (e_1, e_2, e_3), tuple(theta)
+    return undelay(e_1, e_2, e_3, v_R, omega_R, tuple(theta), past, 1 if len(past) > 1 else 0, h, l_1, l_2, l_3)

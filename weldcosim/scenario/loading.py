@@ -169,7 +169,8 @@ class Scenario:
         values.update({"start.x_P": self.start["x_P"], "start.y_P": self.start["y_P"],
                        "start.phi_P": self.start["phi_P"], "start.theta_1": th[0], "start.theta_2": th[1],
                        "start.theta_3": th[2], "seam": self.seam.to_json(), "weld.speed": self.v_weld,
-                       "weld.s0": self.s_0, "run.step": self.step})
+                       "weld.s0": self.s_0, "run.step": self.step,
+                       "run.scheme": self.scheme})
         return values
 
     def parameters(self, role: str, declared: set[str] | None = None) -> dict:

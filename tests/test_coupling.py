@@ -1,0 +1,70 @@
+"""The laws under every coupling and practical step (docs/model.md §8.8, §8.9; issue 16 item 1).
+
+Every shipped seam x {Gauss-Seidel, Jacobi} x {1, 10, 20, 50 ms} x {singularity_avoidance, seam_standoff},
+run with the monolithic loop (bit-identical to the FMUs under either scheme:
+tests/test_monolithic.py::test_cosimulation_equals_the_same_scheme_without_fmi and
+::test_jacobi_cosimulation_equals_the_monolithic_jacobi_loop); a few FMU runs tie them together.
+"""
+import numpy as np
+import pytest
+
+from weldcosim import monolithic, results, scenario
+from weldcosim.paths import SCENARIO_DIR
+
+MM = 1e-3
+# every shipped seam once: the Case 2 scenario of each (the *_standoff ones share their seams)
+SEAMS = sorted({p.stem.removesuffix("_standoff") for p in SCENARIO_DIR.glob("*.toml")
+                if not p.stem.startswith("paper_case1")})
+MODES = ("singularity_avoidance", "seam_standoff")
+SCHEMES = ("gauss-seidel", "jacobi")
+STEPS = (0.001, 0.01, 0.02, 0.05)
+# Case 2 keeps |P J3| only: on these seams its wheel runs over the seam (docs/model.md §6.4)
+CASE2_CROSSES = {"circle", "turn_right"}
+FAST = {("turn_right", 0.01)}      # the fast subset: one seam with a fillet, both schemes and modes
+
+
+def _run(name, mode, scheme, h):
+    s = scenario.load(SCENARIO_DIR / f"{name}.toml").with_overrides(
+        {"components.platform_controller.parameters.mode": mode, "run.scheme": scheme, "run.step": h,
+         "run.output_interval": h})
+    df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
+    t = df["time"].to_numpy()
+    clearance = min(results.seam_distance(w, s.seam, side="right")[0].min()
+                    for w in results.wheel_contacts(df, s.robot["b"]))
+    return s, t, df, results.tracking_distance(df), np.degrees(df["plant.theta_2"].to_numpy()), clearance
+
+
+def _cases():
+    for name in SEAMS:
+        for h in STEPS:
+            marks = () if (name, h) in FAST else (pytest.mark.slow,)
+            for mode in MODES:
+                for scheme in SCHEMES:
+                    yield pytest.param(name, mode, scheme, h, marks=marks, id=f"{name}-{mode}-{scheme}-{1e3 * h:g}ms")
+
+
+@pytest.mark.parametrize("name,mode,scheme,h", list(_cases()))
+def test_laws_hold_under_every_coupling_and_step(name, mode, scheme, h):
+    """Up to 20 ms: completed, max |R-E| after 10 s <= 0.2 mm, theta_2 in [30, 150] deg, the wheel commands
+    stepping by at most 20 rad/s^2 * h (from rest, docs/model.md §6.6); seam_standoff also keeps both wheels
+    >= 30 mm from the seam.  At 50 ms: completed, the same bands, |R-E| <= 0.5 mm (the verdict's tolerance)."""
+    s, t, df, d, th2, clearance = _run(name, mode, scheme, h)
+    where = f"{name}, {mode}, {scheme}, H = {1e3 * h:g} ms"
+    assert t[-1] == pytest.approx(s.stop, abs=h) and np.isfinite(d).all(), where
+    limit = 0.2 if h <= 0.02 else 0.5
+    assert d[t >= 10.0].max() <= limit * MM, f"{where}: max |R-E| {d[t >= 10.0].max() / MM:.3f} mm"
+    assert 30.0 <= th2.min() and th2.max() <= 150.0, where
+    w = df[["platform_controller.omega_rW", "platform_controller.omega_lW"]].to_numpy()
+    assert np.abs(np.diff(np.vstack([np.zeros((1, 2)), w]), axis=0)).max() <= 20.0 * h + 1e-9, where
+    if mode == "seam_standoff" or name not in CASE2_CROSSES:
+        assert clearance >= 0.030, f"{where}: a wheel {clearance / MM:.1f} mm from the seam"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["turn_right_standoff", "zigzag_standoff"])
+def test_the_fmus_under_jacobi_weld_a_standoff_seam(name, shipped_run):
+    """The FMUs through the master's Jacobi at 10 ms: the whole seam, the weld verdict passes."""
+    s = shipped_run(name, scheme="jacobi").summary
+    assert s["completed"] and s["seam_end_reached"] and s["verdict"]["passed"], s["verdict"]["failed"]
+    assert s["distance_R_E_after_10s_m"]["max"] <= 0.2 * MM
+    assert min(v["min_m"] for v in s["wheel_clearance_to_seam"].values()) >= 0.030
