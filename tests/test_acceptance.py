@@ -71,8 +71,23 @@ def test_jacobi_case1_is_stable(run):
     assert s["completed"] and s["distance_R_E_after_10s_m"]["max"] <= 0.3 * MM
 
 
-def test_jacobi_case2_stops_with_a_clear_message(fmu_dir, tmp_path):
-    s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml").with_overrides({"run.scheme": "jacobi"})
+def test_jacobi_case2_holds_with_the_coupling_compensation(run):
+    """docs/model.md §8.9: Case 2 under Jacobi at 10 ms welds the seam (before: the watchdog stopped it at 0.48 s)."""
+    s = run("paper_case2", scheme="jacobi")
+    assert s["completed"] and s["seam_end_reached"] and s["verdict"]["passed"]
+    assert s["distance_R_E_after_10s_m"]["max"] <= 0.1 * MM
+    assert 30.0 <= s["theta_2_deg"]["min"] and s["theta_2_deg"]["max"] <= 150.0
+
+
+def test_jacobi_case2_without_the_compensation_stops_with_a_clear_message(fmu_dir, tmp_path, monkeypatch):
+    """The controllers told Gauss-Seidel while Jacobi runs (as an export for the wrong scheme would) and no
+    wheel-step limit: the old oscillation, which the watchdog stops with its message (docs/model.md §6.4,
+    §8.4, §8.9); the partial results are written."""
+    from weldcosim.scenario.loading import Scenario
+    derived = Scenario.derived_values
+    monkeypatch.setattr(Scenario, "derived_values", lambda self: {**derived(self), "run.scheme": "gauss-seidel"})
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml").with_overrides(
+        {"run.scheme": "jacobi", "components.platform_controller.parameters.wheel_accel_max": 0.0})
     res = run_scenario(s, tmp_path, fmu_dir=fmu_dir, figures=False, log=lambda *a: None)
     assert not res.completed and "wheel speed commands oscillate" in res.run.reason
     assert res.run.instance == "platform_controller" and res.run.time < 2.0
