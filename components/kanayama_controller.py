@@ -20,25 +20,37 @@ class KanayamaController(Component):
                  "Gain on sin e_3 (Kanayama; v_R k_3 = 1 1/s at 7.5 mm/s)", 133.3),
     )
     check_parameters = staticmethod(parameters.check_kanayama_controller)
-    extra_state = states = ("_damped", "_hold", "_past", "_fed")
+    extra_state = states = ("_damped", "_hold", "_past", "_fed", "_plan", "_last_plan")
     _damped = False            # inside the damped least-squares region
     _hold = 0.0                # s: the last step, taken as the next hold (docs/model.md §8.7); 0: none yet
     _past = ()                 # the last two steps' (joint rates, platform twist), newest first (§8.9)
     _fed = (0.0, 0.0)          # the platform twist the current joint rates were computed for
+    _plan = None               # (errors, v_R, omega_R, hold) the current rates were planned with (§8.8)
+    _last_plan = None          # the same for the rates held over the last step
 
     def advance(self, t, h):
         self._hold = h
         self._past = (((self.dtheta_1, self.dtheta_2, self.dtheta_3), self._fed),) + self._past[:1]
+        self._last_plan = self._plan
+
+    def _twist(self, v_R, omega_R):
+        return lambda a, b, c: tracking.kanayama_twist(a, b, c, v_R, omega_R, self.k_1, self.k_2, self.k_3)
 
     def compute_outputs(self, t):
         self._fed = (self.v_P, self.omega_P)
         e, theta = tracking.present(self.coupling, self.e_1, self.e_2, self.e_3, self.v_R, self.omega_R,
                                     (self.theta_1, self.theta_2, self.theta_3), self._past, self._hold,
                                     self.l_1, self.l_2, self.l_3)
+        hold = tracking.hold_for(self.step_exact, self.midpoint_hold, self._hold, self.hold_0)
+        start = None
+        if self.step_exact and self.coupling != "jacobi":      # a junction inside the last step (§8.8)
+            start = tracking.junction_start(*e, self.v_R, self.omega_R, self._last_plan, self._twist,
+                                            max(self.k_1, abs(self.v_R) * self.k_3))
         (self.dtheta_1, self.dtheta_2, self.dtheta_3, self.v_E, self.omega_E, damped) = tracking.kanayama_law(
-            *e, self.v_R, self.omega_R, *theta, self.v_P, self.omega_P, self.k_1, self.k_2, self.k_3, self.l_1, self.l_2, self.l_3,
-            self.det_J_min, self.lambda_max,
-            tracking.hold_for(self.step_exact, self.midpoint_hold, self._hold, self.hold_0), self.step_exact)
+            *e, self.v_R, self.omega_R, *theta, self.v_P, self.omega_P,
+            self.k_1, self.k_2, self.k_3, self.l_1, self.l_2, self.l_3,
+            self.det_J_min, self.lambda_max, hold, self.step_exact, start)
+        self._plan = (*(start or e), self.v_R, self.omega_R, hold)
         if damped != self._damped:        # log the transitions, not every step
             self._damped = damped
             self.log(f"t = {t:g} s: {'entered' if damped else 'left'} the damped least-squares region "

@@ -104,3 +104,22 @@ def test_jacobi_cosimulation_equals_the_monolithic_jacobi_loop(name, fmus):
     mono = monolithic.simulate(s, 0.01, stop=10.0, record_interval=0.01, scheme="jacobi")
     for col in ("plant.x_E", "plant.y_E", "plant.theta_2", "sensor.e_2", "platform_controller.omega_rW"):
         assert np.abs(df[col].to_numpy() - mono[col].to_numpy()).max() < 1e-12, col
+
+
+@pytest.mark.parametrize("name", ["zigzag_standoff", "measured_standoff"])
+@pytest.mark.parametrize("H", [0.01, 0.05])
+def test_step_exact_law_follows_the_continuous_loop_through_junctions_inside_steps(name, H):
+    """Junctions off the sample grid (four 30 mm arcs; the measured seam's clothoid chain, curvature changing
+    every step): junction_start keeps the torch on the continuous loop to 2 um at 10 and 50 ms, except for the
+    last sample, which the last step carries past the seam end (R stops inside it: at most v_R*H)."""
+    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
+    df = monolithic.simulate(s, H, record_interval=H)
+    ref = monolithic.continuous_torch_path(s, df["time"].to_numpy())
+    d = np.hypot(df["plant.x_E"].to_numpy() - ref[:, 0], df["plant.y_E"].to_numpy() - ref[:, 1])
+    assert d[:-1].max() < 2e-6 and d[-1] <= 0.0075 * H + 1e-6
+    if name != "zigzag_standoff":      # the measured seam starts square and bends gently: no contrast there
+        return
+    plain = monolithic.simulate(s.with_overrides({"components.manipulator_controller.parameters.step_exact": False}),
+                                H, stop=40.0, record_interval=H)
+    ref = monolithic.continuous_torch_path(s, plain["time"].to_numpy())
+    assert np.hypot(plain["plant.x_E"].to_numpy() - ref[:, 0], plain["plant.y_E"].to_numpy() - ref[:, 1]).max() > 10e-6

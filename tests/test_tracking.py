@@ -392,3 +392,43 @@ def test_undelay_rebuilds_the_present_from_readings_one_step_late():
         # and through present(): Gauss-Seidel readings are taken as they are
         assert tracking.present("gauss-seidel", *read, v_R, w_R, th[1], tuple(reversed(steps)), h, *L) == \
             (tuple(read), tuple(th[1]))
+
+
+def test_junction_start_gives_the_continuous_loops_errors_after_a_curvature_jump_inside_the_step():
+    """docs/model.md §8.8: the step was planned with the old yaw rate, R's rate jumped delta before its end;
+    from the reading at the planned torch pose, junction_start recovers the continuous loop's errors (an
+    independent world-frame integration with the jump at h - delta), and a reading off by noise keeps it."""
+    from scipy.integrate import solve_ivp
+    rng = np.random.default_rng(21)
+
+    def law(v, w):
+        return lambda a, b, c: torch_twist(a, b, c, v, w, K1, K3)
+    for _ in range(20):
+        h = float(rng.choice([0.01, 0.05]))
+        delta = float(rng.uniform(0.05, 0.95)) * h
+        e0 = tuple(_floats(rng.normal(size=3) * (0.001, 0.001, 0.05)))
+        v_R, w_old, w_new = 0.0075, float(rng.normal(0, 0.1)), float(rng.normal(0, 0.4))
+        # R from the pose e0 seen from E at the origin: old rate for h - delta, then the new one
+        R_mid = unicycle_step(*e0, v_R, w_old, h - delta)
+        R_end = unicycle_step(*R_mid, v_R, w_new, delta)
+        planned = tracking.predict_errors(*e0, v_R, w_old, law(v_R, w_old), h, K1)
+        # the torch where the step put it: the planned errors against R as predicted with the old rate
+        R_pred = unicycle_step(*e0, v_R, w_old, h)
+        c, s = math.cos(R_pred[2] - planned[2]), math.sin(R_pred[2] - planned[2])
+        E = (R_pred[0] - c * planned[0] + s * planned[1], R_pred[1] - s * planned[0] - c * planned[1],
+             R_pred[2] - planned[2])
+        read = errors(*R_end, *E)
+
+        def f(t, z):
+            R = unicycle_step(*e0, v_R, w_old, t) if t <= h - delta else unicycle_step(*R_mid, v_R, w_new, t - (h - delta))
+            w = w_old if t <= h - delta else w_new
+            v_E, w_E = torch_twist(*errors(*R, *z), v_R, w, K1, K3)
+            return (v_E * math.cos(z[2]), v_E * math.sin(z[2]), w_E)
+        z = solve_ivp(f, (0.0, h - delta), (0.0, 0.0, 0.0), method="DOP853", rtol=1e-12, atol=1e-15).y[:, -1]
+        z = solve_ivp(f, (h - delta, h), z, method="DOP853", rtol=1e-12, atol=1e-15).y[:, -1]
+        want = errors(*R_end, *z)
+        got = tracking.junction_start(*read, v_R, w_new, (*e0, v_R, w_old, h), law, K1)
+        assert got == pytest.approx(want, abs=1e-10)
+        noisy = tracking.junction_start(read[0] + 1e-6, *read[1:], v_R, w_new, (*e0, v_R, w_old, h), law, K1)
+        assert noisy[0] - got[0] == pytest.approx(1e-6, abs=1e-9)
+    assert tracking.junction_start(*read, v_R, w_old, (*e0, v_R, w_old, h), law, K1) is None   # no change

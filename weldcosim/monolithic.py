@@ -77,6 +77,10 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     held = (0.0, 0.0)                       # wheel commands of the last step (at rest before the start)
     last = None                             # Jacobi: every output of the last macro step
     past = ()                               # Jacobi: the manipulator controller's memory
+    plan = None                             # what the last step was planned with (§8.8)
+
+    def law(v_R, omega_R):
+        return lambda a, b, c: tracking.torch_twist(a, b, c, v_R, omega_R, pm["k_1"], pm["k_3"])
     n = int(math.ceil(stop / h - 1e-6))
     every = max(1, int(round(record_interval / h)))
     rec = np.empty((n // every + 1, len(COLUMNS) + 1))
@@ -104,8 +108,12 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         hold = tracking.hold_for(pm["step_exact"], pm["midpoint_hold"], h if k else 0.0, h)
         e, th_now = tracking.present(pm["coupling"] if jacobi else "gauss-seidel", *seen_sensed, seen_th, past,
                                      h if k else 0.0, l1, l2, l3)
+        start = None
+        if pm["step_exact"] and not jacobi:     # a junction inside the last step (§8.8)
+            start = tracking.junction_start(*e, *seen_sensed[3:], plan, law, max(pm["k_1"], pm["k_3"]))
         d = tracking.manipulator_law(*e, *seen_sensed[3:], *th_now, *seen_cmd, pm["k_1"], pm["k_3"], l1, l2, l3,
-                                     pm["det_J_min"], pm["lambda_max"], hold, pm["step_exact"])[:3]
+                                     pm["det_J_min"], pm["lambda_max"], hold, pm["step_exact"], start)[:3]
+        plan = (*(start or e), *seen_sensed[3:], hold)
         if k % every == 0:
             rec[k_rec] = (t, x, y, phi, *th, torch[0], torch[1], x_R, y_R, *sensed[:3], s_R, w_r, w_l)
             k_rec += 1

@@ -15,7 +15,7 @@ Twist = Callable[[float, float, float], tuple[float, float]]
 """A tracking law: (e_1 [m], e_2 [m], e_3 [rad]) -> (v_E [m/s], omega_E [rad/s])."""
 
 __all__ = ["wrap", "errors", "lyapunov", "torch_twist", "kanayama_twist", "error_rates", "relative_twist",
-           "manipulator_law", "kanayama_law", "predict_errors", "step_exact_rates", "hold_for", "undelay", "present"]
+           "manipulator_law", "kanayama_law", "predict_errors", "step_exact_rates", "hold_for", "undelay", "present", "junction_start"]
 
 
 def wrap(angle: float) -> float:
@@ -208,8 +208,8 @@ def relative_twist(theta_1: float, theta_2: float, theta_3: float, v_E: float, o
 def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
                     theta_2: float, theta_3: float, v_P: float, omega_P: float, k_1: float, k_3: float,
                     l_1: float, l_2: float, l_3: float, det_J_min: float = 0.0,
-                    lambda_max: float = 0.0, hold: float = 0.0,
-                    exact: bool = False) -> tuple[float, float, float, float, float, bool]:
+                    lambda_max: float = 0.0, hold: float = 0.0, exact: bool = False,
+                    start: tuple[float, float, float] | None = None) -> tuple[float, float, float, float, float, bool]:
     """The whole manipulator controller: errors -> (13, 14) -> (17) -> (18).
 
     Parameters
@@ -244,6 +244,8 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
         With hold > 0: the rates that put the torch, at the end of the hold, where the
         continuous closed loop puts it (:func:`step_exact_rates`, docs/model.md §8.8);
         the mid-step rates of §8.7 where that is not possible (out of reach, damped).
+    start : tuple of float, optional
+        With exact: the errors the continuous loop starts from (:func:`junction_offset`).
 
     Returns
     -------
@@ -253,16 +255,16 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
     v_E, omega_E = torch_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_3)
     exact_twist = (lambda a, b, c: torch_twist(a, b, c, v_R, omega_R, k_1, k_3)) if exact else None
     return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
-                            det_J_min, lambda_max, hold, exact_twist, (e_1, e_2, e_3, v_R, omega_R, max(k_1, k_3)))
+                            det_J_min, lambda_max, hold, exact_twist, (e_1, e_2, e_3, v_R, omega_R, max(k_1, k_3), start))
 
 
 def _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3, det_J_min,
                      lambda_max, hold=0.0, exact_twist=None, sensed=None):
     # (17) then (18), shared by every manipulator law: only the torch twist differs
     if exact_twist is not None and hold > 0.0 and abs(arm.det_jacobian(theta_2, l_1, l_2)) >= det_J_min:
-        e_1, e_2, e_3, v_R, omega_R, rate = sensed
+        e_1, e_2, e_3, v_R, omega_R, rate, start = sensed
         rates = step_exact_rates(e_1, e_2, e_3, v_R, omega_R, theta_1, theta_2, theta_3, v_P, omega_P,
-                                 l_1, l_2, l_3, hold, exact_twist, rate)
+                                 l_1, l_2, l_3, hold, exact_twist, rate, start)
         if rates is not None and abs(arm.det_jacobian(theta_2 + rates[1] * hold, l_1, l_2)) >= det_J_min:
             return (*rates, v_E, omega_E, False)
     v_x, v_y, w = relative_twist(theta_1, theta_2, theta_3, v_E, omega_E, v_P, omega_P, l_1, l_2, l_3)
@@ -280,8 +282,8 @@ def _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1,
 def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
                  theta_2: float, theta_3: float, v_P: float, omega_P: float, k_1: float, k_2: float, k_3: float,
                  l_1: float, l_2: float, l_3: float, det_J_min: float = 0.0,
-                 lambda_max: float = 0.0, hold: float = 0.0,
-                 exact: bool = False) -> tuple[float, float, float, float, float, bool]:
+                 lambda_max: float = 0.0, hold: float = 0.0, exact: bool = False,
+                 start: tuple[float, float, float] | None = None) -> tuple[float, float, float, float, float, bool]:
     """The Kanayama manipulator controller: errors -> Kanayama's twist -> (17) -> (18).
 
     Parameters
@@ -320,6 +322,8 @@ def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
         With hold > 0: the rates that put the torch, at the end of the hold, where the
         continuous closed loop puts it (:func:`step_exact_rates`, docs/model.md §8.8);
         the mid-step rates of §8.7 where that is not possible (out of reach, damped).
+    start : tuple of float, optional
+        With exact: the errors the continuous loop starts from (:func:`junction_offset`).
 
     Returns
     -------
@@ -330,7 +334,7 @@ def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
     exact_twist = (lambda a, b, c: kanayama_twist(a, b, c, v_R, omega_R, k_1, k_2, k_3)) if exact else None
     return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
                             det_J_min, lambda_max, hold, exact_twist,
-                            (e_1, e_2, e_3, v_R, omega_R, max(k_1, abs(v_R) * k_3)))
+                            (e_1, e_2, e_3, v_R, omega_R, max(k_1, abs(v_R) * k_3), start))
 
 
 def predict_errors(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, twist: Twist, h: float,
@@ -388,7 +392,8 @@ def _compose(x, y, phi, dx, dy, dphi):
 
 def step_exact_rates(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
                      theta_2: float, theta_3: float, v_P: float, omega_P: float, l_1: float, l_2: float,
-                     l_3: float, hold: float, twist: Twist, rate: float) -> tuple[float, float, float] | None:
+                     l_3: float, hold: float, twist: Twist, rate: float,
+                     start: tuple[float, float, float] | None = None) -> tuple[float, float, float] | None:
     """Joint rates that, held for ``hold`` with the platform's twist held too, put the
     torch where the continuous closed loop puts it (docs/model.md §8.8).
 
@@ -405,6 +410,9 @@ def step_exact_rates(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: fl
         How long the rates will be held [s], > 0.
     twist, rate
         The law and its fastest rate, as :func:`predict_errors`.
+    start : tuple of float, optional
+        The errors the continuous loop starts from, if not the readings (after a
+        junction inside the last step, :func:`junction_offset`).
 
     Returns
     -------
@@ -412,7 +420,7 @@ def step_exact_rates(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: fl
         Joint rates [rad/s]; None when the target is out of reach or not on the
         branch theta_2 in (0, pi) (the caller then uses the rate law).
     """
-    f_1, f_2, f_3 = predict_errors(e_1, e_2, e_3, v_R, omega_R, twist, hold, rate)
+    f_1, f_2, f_3 = predict_errors(*(start or (e_1, e_2, e_3)), v_R, omega_R, twist, hold, rate)
     # R at the end of the hold, in E's frame now: R now is (e_1, e_2, e_3), then its arc
     r = _compose(e_1, e_2, e_3, *unicycle_step(0.0, 0.0, 0.0, v_R, omega_R, hold))
     # E at the end: R's pose minus the predicted errors, seen from R's new heading
@@ -545,3 +553,54 @@ def present(coupling: str, e_1: float, e_2: float, e_3: float, v_R: float, omega
     if coupling != "jacobi" or not past or h <= 0.0:
         return (e_1, e_2, e_3), tuple(theta)
     return undelay(e_1, e_2, e_3, v_R, omega_R, tuple(theta), past, 1 if len(past) > 1 else 0, h, l_1, l_2, l_3)
+
+
+def junction_start(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, last: tuple | None,
+                   law: Callable[[float, float], Twist], rate: float) -> tuple[float, float, float] | None:
+    """Where the continuous loop is now, after the seam's curvature changed (or R stopped at the seam
+    end) inside the last step (docs/model.md §8.8).
+
+    The last step was planned with the yaw rate read then; the continuous loop's R
+    turned at the new rate from the junction on.  The torch landed where planned, so
+    the heading error read now exceeds the planned one by (omega_R - omega_R,last)·δ,
+    δ the time since the junction: that gives δ (within [0, h]), and the continuous
+    loop from the last errors with the rate switching at h - δ gives its errors now,
+    to which whatever else the readings carry (their difference from the reading that
+    jump implies: noise, a disturbance) is added.
+
+    Parameters
+    ----------
+    e_1, e_2, e_3 : float
+        The errors read now [m, m, rad].
+    v_R, omega_R : float
+        The reference speed and yaw rate read now [m/s, rad/s].
+    last : (e_1, e_2, e_3, v_R, omega_R, h) or None
+        The errors and reference the last step was planned with, and its hold.
+    law : callable
+        ``law(v_R, omega_R) -> twist``: the tracking law for a reference.
+    rate : float
+        The law's fastest rate [1/s] (:func:`predict_errors`).
+
+    Returns
+    -------
+    (e_1, e_2, e_3) or None
+        None when neither v_R nor omega_R changed (or there is no last step).
+    """
+    if last is None:
+        return None
+    l_1, l_2, l_3, v_last, w_last, h = last
+    dv, dw = v_R - v_last, omega_R - w_last
+    if (dv == 0.0 and dw == 0.0) or h <= 0.0:
+        return None
+    planned = predict_errors(l_1, l_2, l_3, v_last, w_last, law(v_last, w_last), h, rate)
+    # the time since the change, from the heading error (a curvature jump) or the along-seam error (R stops)
+    delta = wrap(e_3 - planned[2]) / dw if dw != 0.0 else (e_1 - planned[0]) / dv
+    delta = min(max(delta, 0.0), h)
+    mid = (predict_errors(l_1, l_2, l_3, v_last, w_last, law(v_last, w_last), h - delta, rate) if delta < h
+           else (l_1, l_2, l_3))
+    now = predict_errors(*mid, v_R, omega_R, law(v_R, omega_R), delta, rate) if delta > 0.0 else mid
+    # the reading that change implies: R moved on by delta with the new (v_R, omega_R) instead of the old,
+    # seen from the torch where it was planned; whatever else the reading carries (noise) is kept
+    back = _inverse_pose(*unicycle_step(0.0, 0.0, 0.0, v_last, w_last, delta))
+    x, y, phi = _compose(*planned, *_compose(*back, *unicycle_step(0.0, 0.0, 0.0, v_R, omega_R, delta)))
+    return (now[0] + e_1 - x, now[1] + e_2 - y, now[2] + wrap(e_3 - phi))
