@@ -17,7 +17,7 @@ class ManipulatorController(Component):
 
     def advance(self, t, h):
         self._hold = h
-        self._past = (((self.dtheta_1, self.dtheta_2, self.dtheta_3), self._fed),) + self._past[:1]
+        self._past = (((self.dtheta_1, self.dtheta_2, self.dtheta_3), self._fed),) + tuple(self._past[:1])
         self._last_plan = self._plan
 
     def _twist(self, v_R, omega_R):
