@@ -51,7 +51,10 @@ def test_bad_scenario_gives_a_clear_error_and_exit_code_2(tmp_path, capsys):
 
 def test_run_that_stops_early_says_why_and_keeps_results(tmp_path, capsys):
     out = tmp_path / "j"
-    rc = main(["run", str(scenario.SCENARIO_DIR / "paper_case2.toml"), "--scheme", "jacobi", "--out", str(out)])
+    # a watchdog far tighter than the start's limited wheel steps of 0.2 rad/s (Case 2 under Jacobi no longer
+    # oscillates by itself: docs/model.md §8.9)
+    rc = main(["run", str(scenario.SCENARIO_DIR / "paper_case2.toml"), "--scheme", "jacobi", "--set",
+               "components.platform_controller.parameters.jump_max=0.05", "--out", str(out)])
     assert rc == 1
     assert "oscillate" in capsys.readouterr().err
     assert json.loads((out / "summary.json").read_text())["completed"] is False

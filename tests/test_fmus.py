@@ -217,8 +217,11 @@ def test_sensor_stops_when_the_seam_is_lost(single):
 def test_manipulator_controller_equals_the_pure_law(single):
     f = single("manipulator_controller").init()
     rnd = random.Random(7)
+    role = ROLES["manipulator_controller"]
     for _ in range(20):
-        inp = _inputs("manipulator_controller", rnd)
+        # the reference as at the start: a change of v_R or omega_R would be taken as a junction (§8.8)
+        inp = {**_inputs("manipulator_controller", rnd), "v_R": role.variable("v_R").start,
+               "omega_R": role.variable("omega_R").start}
         f.step(0.01, **inp)
         want = tracking.manipulator_law(inp["e_1"], inp["e_2"], inp["e_3"], inp["v_R"], inp["omega_R"],
                                         inp["theta_1"], inp["theta_2"], inp["theta_3"], inp["v_P"], inp["omega_P"],
