@@ -20,18 +20,25 @@ class KanayamaController(Component):
                  "Gain on sin e_3 (Kanayama; v_R k_3 = 1 1/s at 7.5 mm/s)", 133.3),
     )
     check_parameters = staticmethod(parameters.check_kanayama_controller)
-    extra_state = states = ("_damped", "_hold", "_past", "_fed", "_plan", "_last_plan")
+    extra_state = states = ("_damped", "_hold", "_past", "_last_plan", "_out")
     _damped = False            # inside the damped least-squares region
     _hold = 0.0                # s: the last step, taken as the next hold (docs/model.md §8.7); 0: none yet
     _past = ()                 # the last two steps' (joint rates, platform twist), newest first (§8.9)
-    _fed = (0.0, 0.0)          # the platform twist the current joint rates were computed for
-    _plan = None               # (errors, v_R, omega_R, hold) the current rates were planned with (§8.8)
-    _last_plan = None          # the same for the rates held over the last step
+    _last_plan = None          # (errors, v_R, omega_R, hold) the rates held over the last step were planned with
+    _out = None                # the last doStep's (joint rates, platform twist they were for, plan); None: the start's
+    # scratch of the latest compute_outputs (not states: taken into _out at the end of each doStep)
+    _fed = (0.0, 0.0)
+    _plan = None
 
     def advance(self, t, h):
         self._hold = h
-        self._past = (((self.dtheta_1, self.dtheta_2, self.dtheta_3), self._fed),) + tuple(self._past[:1])
-        self._last_plan = self._plan
+        # what was held over this step: the last doStep's outputs, whatever a host recomputed since
+        rates, fed, plan = self._out or ((self.dtheta_1, self.dtheta_2, self.dtheta_3), self._fed, self._plan)
+        self._past = ((tuple(rates), tuple(fed)),) + tuple(self._past[:1])
+        self._last_plan = plan
+
+    def check_step(self, t):
+        self._out = ((self.dtheta_1, self.dtheta_2, self.dtheta_3), self._fed, self._plan)
 
     def _twist(self, v_R, omega_R):
         return lambda a, b, c: tracking.kanayama_twist(a, b, c, v_R, omega_R, self.k_1, self.k_2, self.k_3)

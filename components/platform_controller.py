@@ -8,7 +8,7 @@ from weldcosim.laws.platform_modes import MODES, PlatformInputs, undelayed
 
 class PlatformController(Component):
     role = "platform_controller"
-    extra_state = states = ("_jumps", "_last", "_stepped", "_held", "_h", "_cmd", "_applied")
+    extra_state = states = ("_jumps", "_last", "_stepped", "_held", "_h", "_cmd", "_applied", "_out")
     _jumps = ()                # times of recent wheel speed jumps [s]
     _last = None               # (t, omega_rW, omega_lW) of the last step
     _stepped = False           # False until the first step: the arm was at rest before the start
@@ -16,12 +16,15 @@ class PlatformController(Component):
     _h = 0.0                   # s: the last step; 0 before the first (then hold_0)
     _cmd = (0.0, 0.0)          # (m/s, rad/s): the last step's v_P_cmd, omega_P_cmd
     _applied = (0.0, 0.0)      # (m/s, rad/s): the twist of the wheel commands held over the last step
+    _out = None                # the outputs of the last doStep (what the host read), None: the start's
 
     def advance(self, t, h):
+        # what was held over this step: the last doStep's outputs, whatever a host recomputed since
+        out = self._out or (self.omega_rW, self.omega_lW, self.v_P_cmd, self.omega_P_cmd)
         self._stepped = True
-        self._held, self._h = (self.omega_rW, self.omega_lW), h
-        self._cmd = (self.v_P_cmd, self.omega_P_cmd)
-        self._applied = platform.twist(self.omega_rW, self.omega_lW, self.b, self.r)
+        self._held, self._h = tuple(out[:2]), h
+        self._cmd = tuple(out[2:])
+        self._applied = platform.twist(out[0], out[1], self.b, self.r)
 
     def compute_outputs(self, t):
         # the mode was checked when the parameters were configured (laws/parameters.py); before the
@@ -45,6 +48,7 @@ class PlatformController(Component):
     def check_step(self, t):
         """Watchdog: stop when the wheel commands jump back and forth, i.e. the closed loop
         oscillates (no drive can follow such steps, and results would be meaningless)."""
+        self._out = (self.omega_rW, self.omega_lW, self.v_P_cmd, self.omega_P_cmd)
         if self.jump_count <= 0:
             return
         last, self._last = self._last, (t, self.omega_rW, self.omega_lW)

@@ -38,21 +38,16 @@ def path_difference(a, ref):
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["paper_case1", "paper_case2", "turn_right_standoff"], indirect=True)
 def test_cosimulation_converges_to_the_continuous_closed_loop(case, fmus):
-    """The FMUs with the default step-exact law (docs/model.md §8.8): on the paper's seam (every junction on
-    a sample instant) the torch is on the continuous loop at every step to 1 um; on turn_right_standoff,
-    whose junctions fall inside steps, faster than first order (2.7 and 5.8 measured)."""
+    """The FMUs with the default step-exact law (docs/model.md §8.8): the torch is on the continuous loop at
+    every step to 1 um, on the paper's seam (every junction on a sample instant) and on turn_right_standoff,
+    whose junctions fall inside steps (junction_start; 0.6 nm measured at 1, 2 and 4 ms)."""
     s, ref = case
     fmu_dir = fmus["plant"].parent
     diffs = {}
     for H in (0.004, 0.002, 0.001):
         df = cosim(s, fmu_dir, H)
         diffs[H] = path_difference(df, ref(df["time"].to_numpy()))
-    assert diffs[0.001] <= 0.02e-3
-    if s.name.startswith("paper_case"):
-        assert max(diffs.values()) < 1e-6, diffs
-    else:
-        for big, small in ((0.004, 0.002), (0.002, 0.001)):
-            assert 1.7 < diffs[big] / diffs[small] < 8.0, diffs
+    assert max(diffs.values()) < 1e-6, diffs
 
 
 def test_cosimulation_equals_the_same_scheme_without_fmi(case, fmus):
