@@ -217,14 +217,17 @@ def test_sensor_stops_when_the_seam_is_lost(single):
 def test_manipulator_controller_equals_the_pure_law(single):
     f = single("manipulator_controller").init()
     rnd = random.Random(7)
+    role = ROLES["manipulator_controller"]
     for _ in range(20):
-        inp = _inputs("manipulator_controller", rnd)
+        # the reference as at the start: a change of v_R or omega_R would be taken as a junction (§8.8)
+        inp = {**_inputs("manipulator_controller", rnd), "v_R": role.variable("v_R").start,
+               "omega_R": role.variable("omega_R").start}
         f.step(0.01, **inp)
         want = tracking.manipulator_law(inp["e_1"], inp["e_2"], inp["e_3"], inp["v_R"], inp["omega_R"],
                                         inp["theta_1"], inp["theta_2"], inp["theta_3"], inp["v_P"], inp["omega_P"],
-                                        4.8, 0.521, 0.25, 0.15, 0.07, 1e-3, 0.02)
+                                        4.8, 0.521, 0.25, 0.15, 0.07, 1e-3, 0.02, hold=0.01, exact=True)
         got = tuple(f.get(n) for n in ("dtheta_1", "dtheta_2", "dtheta_3", "v_E", "omega_E"))
-        assert got == want[:5]
+        assert got == want[:5]           # the default: step-exact rates for the last step, 10 ms
 
 
 def test_manipulator_controller_is_finite_at_the_singularity_and_warns(single):
@@ -242,15 +245,21 @@ def test_platform_controller_schedule_and_avoidance_equal_the_pure_laws(single):
         v, w = sched.at(t_end)
         assert (f.get("v_P_cmd"), f.get("omega_P_cmd")) == (v, w)
         assert (f.get("omega_rW"), f.get("omega_lW")) == platform.wheel_speeds(v, w, 0.105, 0.025)
-    g = single("platform_controller", parameters={"mode": "singularity_avoidance", "jump_count": 0}).init()
-    rnd = random.Random(3)
-    for _ in range(20):
-        inp = _inputs("platform_controller", rnd)
-        g.step(0.01, **inp)
-        want = avoidance.platform_twist(inp["theta_1"], inp["theta_2"], inp["dtheta_1"], inp["dtheta_2"],
-                                        inp["v_P"], inp["omega_P"], 0.25, 0.15, math.pi / 6, 0.005, 0.01, 0.5,
-                                        math.radians(5))
-        assert (g.get("v_P_cmd"), g.get("omega_P_cmd")) == want
+    for limit in (0.0, 20.0):           # without and with the wheel-step limit (docs/model.md §6.6)
+        g = single("platform_controller", parameters={"mode": "singularity_avoidance", "jump_count": 0,
+                                                      "wheel_accel_max": limit}).init()
+        rnd = random.Random(3)
+        for _ in range(20):
+            held = (g.get("omega_rW"), g.get("omega_lW"))
+            inp = _inputs("platform_controller", rnd)
+            g.step(0.01, **inp)
+            want = avoidance.platform_twist(inp["theta_1"], inp["theta_2"], inp["dtheta_1"], inp["dtheta_2"],
+                                            inp["v_P"], inp["omega_P"], 0.25, 0.15, math.pi / 6, 0.005, 0.01, 0.5,
+                                            math.radians(5))
+            want = platform.smooth_twist(*want, *held, limit * 0.01, 0.105, 0.025)
+            assert (g.get("v_P_cmd"), g.get("omega_P_cmd")) == want
+            assert max(abs(g.get("omega_rW") - held[0]), abs(g.get("omega_lW") - held[1])) <= limit * 0.01 + 1e-12 \
+                or limit == 0.0
 
 
 # --- two builds of the law code side by side in one process -------------------------------
@@ -289,7 +298,8 @@ def test_interfaces_doc_is_generated_from_the_contract():
 
 
 def test_platform_watchdog_stops_oscillating_commands(single):
-    f = single("platform_controller", parameters={"mode": "singularity_avoidance"}).init()
+    # without the wheel-step limit, which keeps steps of 10 ms below jump_max (docs/model.md §6.6)
+    f = single("platform_controller", parameters={"mode": "singularity_avoidance", "wheel_accel_max": 0.0}).init()
     th = dict(theta_1=1.0, theta_2=1.9, theta_3=-1.1)
     f.step(0.01, v_P=0.0, omega_P=0.0, **th)
     with pytest.raises(FMICallException):

@@ -304,3 +304,131 @@ def test_module_uses_shared_sinc():
     for e3 in (0.0, 5e-5, 0.2, -1.3):
         _, w = tracking.torch_twist(0.0, 1.0, e3, 1.0, 0.0, K1, 0.0)
         assert w == pytest.approx(sinc(e3), abs=1e-16)
+
+
+# ---------------------------------------------------------------- the step-exact law (docs/model.md §8.8)
+
+def _continuous_torch(e, v_R, w_R, H):
+    """The continuous closed loop over H from E at the origin (heading 0) with R at pose e: the world ODE of
+    E as a unicycle under eqs. (13), (14) and R on its arc, integrated independently of the law's RK4."""
+    from scipy.integrate import solve_ivp
+
+    def f(t, z):
+        xR, yR, pR = unicycle_step(e[0], e[1], e[2], v_R, w_R, t)
+        v_E, w_E = torch_twist(*errors(xR, yR, pR, *z), v_R, w_R, K1, K3)
+        return (v_E * math.cos(z[2]), v_E * math.sin(z[2]), w_E)
+    return solve_ivp(f, (0.0, H), (0.0, 0.0, 0.0), method="DOP853", rtol=1e-12, atol=1e-15).y[:, -1]
+
+
+def test_step_exact_rates_put_the_torch_where_the_continuous_loop_does():
+    """Joint rates held over H with the platform's twist held: the torch lands on the continuous closed
+    loop's pose at t + H (to 1e-10 m, 1e-9 rad), for steps up to 100 ms; the paper's rate law misses by
+    far more."""
+    rng = np.random.default_rng(16)
+    for _ in range(40):
+        th = _random_arm(rng)
+        th[1] = abs(th[1])
+        e = _floats(rng.normal(size=3) * (0.003, 0.002, 0.2))
+        v_R, w_R = float(rng.uniform(0.005, 0.01)), float(rng.normal(0, 0.1))
+        v_P, w_P = float(rng.normal(0, 0.02)), float(rng.normal(0, 0.2))
+        H = float(rng.choice([0.001, 0.01, 0.05, 0.1]))
+        want = _continuous_torch(e, v_R, w_R, H)
+        xE, yE, psiE = arm.forward(*th, *L)
+        got = {}
+        for exact in (True, False):
+            d1, d2, d3, *_ = manipulator_law(*e, v_R, w_R, *th, v_P, w_P, K1, K3, *L, hold=H, exact=exact)
+            x, y, p = unicycle_step(0.0, 0.0, 0.0, v_P, w_P, H)
+            x1, y1, psi = arm.forward(th[0] + d1 * H, th[1] + d2 * H, th[2] + d3 * H, *L)
+            c, s = math.cos(p), math.sin(p)
+            # the torch at t + H in frame 1 at t, then in E's frame at t (where want is)
+            wx, wy = x + c * x1 - s * y1 - xE, y + s * x1 + c * y1 - yE
+            b = psiE - 0.5 * math.pi
+            got[exact] = (math.cos(b) * wx + math.sin(b) * wy, -math.sin(b) * wx + math.cos(b) * wy,
+                          wrap(p + psi - psiE))
+        assert math.hypot(got[True][0] - want[0], got[True][1] - want[1]) < 1e-10
+        assert abs(wrap(got[True][2] - want[2])) < 1e-9
+        if H >= 0.01:
+            assert math.hypot(got[False][0] - want[0], got[False][1] - want[1]) > 100 * 1e-10
+
+
+def test_step_exact_falls_back_to_the_rate_law_where_it_cannot_hold():
+    """Near the singularity (damped) the step-exact law gives the mid-step rates of §8.7, flagged damped."""
+    args = (0.001, 0.0, 0.0, V_R, 0.0, 0.3, 0.0005, 0.2, 0.01, 0.02, K1, K3, *L)
+    got = manipulator_law(*args, det_J_min=1e-3, lambda_max=0.02, hold=0.01, exact=True)
+    assert got == manipulator_law(*args, det_J_min=1e-3, lambda_max=0.02, hold=0.01)
+    assert got[5] is True
+
+
+def test_hold_for_first_step_and_later_steps():
+    assert tracking.hold_for(True, False, 0.0, 0.02) == 0.02       # before the first step: hold_0
+    assert tracking.hold_for(True, False, 0.01, 0.02) == 0.01      # then the last step
+    assert tracking.hold_for(False, True, 0.0, 0.02) == 0.0        # midpoint_hold alone: first step uncorrected
+    assert tracking.hold_for(False, True, 0.01, 0.02) == 0.01
+    assert tracking.hold_for(False, False, 0.01, 0.02) == 0.0      # the paper's law
+
+
+def test_undelay_rebuilds_the_present_from_readings_one_step_late():
+    """docs/model.md §8.9: from Jacobi's readings (joint angles of t_k-1, errors of R(t_k-1) against the torch
+    at t_k-2) and the last two steps' rates and platform twists, the errors and angles at t_k, exactly."""
+    rng = np.random.default_rng(9)
+    for _ in range(30):
+        h = float(rng.choice([0.001, 0.01, 0.05]))
+        th0 = _random_arm(rng)
+        th0[1] = abs(th0[1])
+        steps = [(tuple(_floats(rng.normal(0, 0.3, size=3))), tuple(_floats(rng.normal(0, [0.02, 0.3]))))
+                 for _ in range(2)]                       # oldest first: [t_k-2, t_k-1], [t_k-1, t_k]
+        poses, th = [(0.0, 0.0, 0.1)], [tuple(th0)]
+        for d, (v, w) in steps:
+            poses.append(unicycle_step(*poses[-1], v, w, h))
+            th.append(tuple(a + da * h for a, da in zip(th[-1], d)))
+        torch = [arm.world_torch(*p, *q, *L) for p, q in zip(poses, th)]
+        v_R, w_R = float(rng.uniform(0.005, 0.01)), float(rng.normal(0, 0.3))
+        R1 = (torch[1][0] + 0.004, torch[1][1] - 0.002, torch[1][2] + 0.1)
+        R2 = unicycle_step(*R1, v_R, w_R, h)
+        read = errors(*R1, *torch[0])
+        e, now = tracking.undelay(*read, v_R, w_R, th[1], tuple(reversed(steps)), 1, h, *L)
+        assert e == pytest.approx(errors(*R2, *torch[2]), abs=1e-12)
+        assert now == pytest.approx(th[2], abs=1e-14)
+        # and through present(): Gauss-Seidel readings are taken as they are
+        assert tracking.present("gauss-seidel", *read, v_R, w_R, th[1], tuple(reversed(steps)), h, *L) == \
+            (tuple(read), tuple(th[1]))
+
+
+def test_junction_start_gives_the_continuous_loops_errors_after_a_curvature_jump_inside_the_step():
+    """docs/model.md §8.8: the step was planned with the old yaw rate, R's rate jumped delta before its end;
+    from the reading at the planned torch pose, junction_start recovers the continuous loop's errors (an
+    independent world-frame integration with the jump at h - delta), and a reading off by noise keeps it."""
+    from scipy.integrate import solve_ivp
+    rng = np.random.default_rng(21)
+
+    def law(v, w):
+        return lambda a, b, c: torch_twist(a, b, c, v, w, K1, K3)
+    for _ in range(20):
+        h = float(rng.choice([0.01, 0.05]))
+        delta = float(rng.uniform(0.05, 0.95)) * h
+        e0 = tuple(_floats(rng.normal(size=3) * (0.001, 0.001, 0.05)))
+        v_R, w_old, w_new = 0.0075, float(rng.normal(0, 0.1)), float(rng.normal(0, 0.4))
+        # R from the pose e0 seen from E at the origin: old rate for h - delta, then the new one
+        R_mid = unicycle_step(*e0, v_R, w_old, h - delta)
+        R_end = unicycle_step(*R_mid, v_R, w_new, delta)
+        planned = tracking.predict_errors(*e0, v_R, w_old, law(v_R, w_old), h, K1)
+        # the torch where the step put it: the planned errors against R as predicted with the old rate
+        R_pred = unicycle_step(*e0, v_R, w_old, h)
+        c, s = math.cos(R_pred[2] - planned[2]), math.sin(R_pred[2] - planned[2])
+        E = (R_pred[0] - c * planned[0] + s * planned[1], R_pred[1] - s * planned[0] - c * planned[1],
+             R_pred[2] - planned[2])
+        read = errors(*R_end, *E)
+
+        def f(t, z):
+            R = unicycle_step(*e0, v_R, w_old, t) if t <= h - delta else unicycle_step(*R_mid, v_R, w_new, t - (h - delta))
+            w = w_old if t <= h - delta else w_new
+            v_E, w_E = torch_twist(*errors(*R, *z), v_R, w, K1, K3)
+            return (v_E * math.cos(z[2]), v_E * math.sin(z[2]), w_E)
+        z = solve_ivp(f, (0.0, h - delta), (0.0, 0.0, 0.0), method="DOP853", rtol=1e-12, atol=1e-15).y[:, -1]
+        z = solve_ivp(f, (h - delta, h), z, method="DOP853", rtol=1e-12, atol=1e-15).y[:, -1]
+        want = errors(*R_end, *z)
+        got = tracking.junction_start(*read, v_R, w_new, (*e0, v_R, w_old, h), law, K1)
+        assert got == pytest.approx(want, abs=1e-10)
+        noisy = tracking.junction_start(read[0] + 1e-6, *read[1:], v_R, w_new, (*e0, v_R, w_old, h), law, K1)
+        assert noisy[0] - got[0] == pytest.approx(1e-6, abs=1e-9)
+    assert tracking.junction_start(*read, v_R, w_old, (*e0, v_R, w_old, h), law, K1) is None   # no change

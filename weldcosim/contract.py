@@ -47,6 +47,7 @@ def _platform_start():
 X_P0, Y_P0 = _platform_start()
 PHI_E0 = PHI_P0 + sum(THETA_0) - 0.5 * math.pi          # = 15 deg
 K_1, K_3, DET_J_MIN, LAMBDA_MAX, V_WELD = 4.8, 0.521, 1e-3, 0.02, 0.0075     # Table 2, docs/model.md §5.2
+HOLD_0 = 0.001   # s: paper Case 1's step (scenarios/paper_case1.toml), the default start's first hold
 
 
 def _case1_inputs():
@@ -60,7 +61,7 @@ def _case1_inputs():
     e = tracking.errors(x_R, y_R, phi_R, *E_0, PHI_E0)
     v_P, omega_P = TABLE_1[0][2], TABLE_1[0][3]
     d = tracking.manipulator_law(*e, v_R, omega_R, *THETA_0, v_P, omega_P, K_1, K_3, L_1, L_2, L_3,
-                                 DET_J_MIN, LAMBDA_MAX)[:3]
+                                 DET_J_MIN, LAMBDA_MAX, HOLD_0, True)[:3]
     wheels = platform.wheel_speeds(v_P, omega_P, B, R_WHEEL)
     return {"e": e, "v_R": v_R, "omega_R": omega_R, "twist_cmd": (v_P, omega_P), "dtheta": d, "wheels": wheels}
 
@@ -78,6 +79,7 @@ UNITS = {
     "m/s": {"m": 1, "s": -1},
     "rad": {"rad": 1},
     "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
 }
 """The units the FMUs declare: name -> SI base-unit exponents (FMI 2.0 BaseUnit attributes)."""
 
@@ -309,7 +311,16 @@ MANIPULATOR_CONTROLLER = Role(
         _par("lambda_max", "m", "Damping of the least-squares inverse at det J = 0", LAMBDA_MAX),
         _par("midpoint_hold", None, "Solve the joint rates at the arm pose predicted for the middle of the "
              "step they are held over (the last step's length); false: at the sample instant, as the paper "
-             "(docs/model.md §8.7)", False, type="Boolean"),
+             "(docs/model.md §8.7). Used where step_exact cannot be (damping, out of reach)", False,
+             type="Boolean"),
+        _par("step_exact", None, "Joint rates that put the torch, at the end of the step they are held over, "
+             "where the continuous closed loop of eqs. (13), (14) puts it (docs/model.md §8.8); the mid-step "
+             "rates of §8.7 where that is not possible; false: midpoint_hold decides", True, type="Boolean"),
+        _par("coupling", None, "The master's coupling: 'gauss-seidel' (inputs of this step) or 'jacobi' "
+             "(every input one step late: the law reconstructs the present from what it commanded, "
+             "docs/model.md §8.9); the scenario's run.scheme", "gauss-seidel", type="String", source="run.scheme"),
+        _par("hold_0", "s", "The hold of the first step, before any step has been taken (the scenario's "
+             "run.step); later holds are the last step's length (docs/model.md §8.8)", HOLD_0, source="run.step"),
     ), check=parameters.check_manipulator_controller,
     notes=(
              'v_E, ω_E from eqs. (13), (14); the torch twist relative to the platform from corrected '
@@ -366,6 +377,13 @@ PLATFORM_CONTROLLER = Role(
              "parallel to the seam", 0.0005),
         _par("wheel_clearance", "m", "seam_standoff: least distance of a wheel from the seam on a straight "
              "(standoff must be at least this plus b)", 0.03),
+        _par("wheel_accel_max", "rad/s2", "Largest wheel-speed change per second of the commands, applied per "
+             "step (0.2 rad/s per 10 ms step); 0: none; not in mode schedule (docs/model.md §6.6)", 20.0),
+        _par("hold_0", "s", "The first step's length, before any step has been taken (the scenario's run.step)",
+             HOLD_0, source="run.step"),
+        _par("coupling", None, "The master's coupling: 'gauss-seidel' or 'jacobi' (joint angles and the realised "
+             "twist one step late: the law moves them on by the joint rates read and its own last command, "
+             "docs/model.md §8.9); the scenario's run.scheme", "gauss-seidel", type="String", source="run.scheme"),
         _par("jump_max", "rad/s", "Watchdog: a wheel speed command changing by more than this in one step "
              "counts as a jump", 1.0),
         _par("jump_window", "s", "Watchdog: window in which jumps are counted", 1.0),

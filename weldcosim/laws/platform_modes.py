@@ -14,7 +14,7 @@ from typing import Callable, Mapping, NamedTuple
 
 from . import avoidance, standoff
 
-__all__ = ["PlatformInputs", "Mode", "MODES", "TwistLaw"]
+__all__ = ["PlatformInputs", "Mode", "MODES", "TwistLaw", "undelayed"]
 
 
 class PlatformInputs(NamedTuple):
@@ -44,9 +44,12 @@ class Mode:
         ``law(t, inputs, parameters, derived) -> (v_P [m/s], omega_P [rad/s])``.
     description : str
         One line for the parameter's description and docs/interfaces.md.
+    smooth : bool
+        Whether the wheel commands' step is limited (``wheel_accel_max``, docs/model.md §6.6).
     """
     law: TwistLaw
     description: str
+    smooth: bool = True       # wheel steps limited by wheel_accel_max (a feedback law); False: a plan, as given
 
 
 def _schedule(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
@@ -69,10 +72,39 @@ def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, object], derived
 
 
 MODES: dict[str, Mode] = {
-    "schedule": Mode(_schedule, "Case 1: the twist schedule planned off-line (Table 1 by default)"),
+    "schedule": Mode(_schedule, "Case 1: the twist schedule planned off-line (Table 1 by default)", smooth=False),
     "singularity_avoidance": Mode(_singularity_avoidance,
                                   "Case 2: follow the wrist J3 and drive theta_2 toward 90 deg"),
     "seam_standoff": Mode(_seam_standoff, "theta_2 toward 90 deg and the platform centre at a standoff from "
                                           "the seam on its side, trailing the torch (docs/model.md §6.5)"),
 }
 """The modes by name; the parameter ``mode`` takes one of these keys."""
+
+
+def undelayed(u: PlatformInputs, dtheta_3: float, last_twist: tuple[float, float], h: float) -> PlatformInputs:
+    """What a platform law reads under Gauss-Seidel, from what a Jacobi coupling gives one step late
+    (docs/model.md §8.9).
+
+    Under Jacobi the joint angles are the last instant's and the plant's realised twist
+    the step before; the joint rates read are those held over the last step.  So the
+    angles now are theta + dtheta*h, and the twist realised over the last step is the
+    controller's own last command (the wheels realise it exactly, docs/model.md §2).
+
+    Parameters
+    ----------
+    u : PlatformInputs
+        The inputs as read.
+    dtheta_3 : float
+        Joint 3's rate read [rad/s].
+    last_twist : (v_P, omega_P)
+        The command this controller held over the last step [m/s, rad/s].
+    h : float
+        The last step [s].
+
+    Returns
+    -------
+    PlatformInputs
+        The inputs at the end of the last step.
+    """
+    return u._replace(theta_1=u.theta_1 + u.dtheta_1 * h, theta_2=u.theta_2 + u.dtheta_2 * h,
+                      theta_3=u.theta_3 + dtheta_3 * h, v_P=last_twist[0], omega_P=last_twist[1])

@@ -6,12 +6,16 @@ Angles in rad, lengths in m, speeds in m/s and rad/s.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 from . import arm
-from .platform import sinc
+from .platform import sinc, unicycle_step
+
+Twist = Callable[[float, float, float], tuple[float, float]]
+"""A tracking law: (e_1 [m], e_2 [m], e_3 [rad]) -> (v_E [m/s], omega_E [rad/s])."""
 
 __all__ = ["wrap", "errors", "lyapunov", "torch_twist", "kanayama_twist", "error_rates", "relative_twist",
-           "manipulator_law", "kanayama_law"]
+           "manipulator_law", "kanayama_law", "predict_errors", "step_exact_rates", "hold_for", "undelay", "present", "junction_start"]
 
 
 def wrap(angle: float) -> float:
@@ -204,7 +208,8 @@ def relative_twist(theta_1: float, theta_2: float, theta_3: float, v_E: float, o
 def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
                     theta_2: float, theta_3: float, v_P: float, omega_P: float, k_1: float, k_3: float,
                     l_1: float, l_2: float, l_3: float, det_J_min: float = 0.0,
-                    lambda_max: float = 0.0, hold: float = 0.0) -> tuple[float, float, float, float, float, bool]:
+                    lambda_max: float = 0.0, hold: float = 0.0, exact: bool = False,
+                    start: tuple[float, float, float] | None = None) -> tuple[float, float, float, float, float, bool]:
     """The whole manipulator controller: errors -> (13, 14) -> (17) -> (18).
 
     Parameters
@@ -235,6 +240,12 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
         How long the joint rates will be held [s]. 0: solve (17), (18) at the sample
         instant, as the paper; > 0: at the arm's pose predicted for the middle of the
         hold (docs/model.md §8.7), which cancels the hold's first-order error.
+    exact : bool
+        With hold > 0: the rates that put the torch, at the end of the hold, where the
+        continuous closed loop puts it (:func:`step_exact_rates`, docs/model.md §8.8);
+        the mid-step rates of §8.7 where that is not possible (out of reach, damped).
+    start : tuple of float, optional
+        With exact: the errors the continuous loop starts from (:func:`junction_offset`).
 
     Returns
     -------
@@ -242,13 +253,20 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
         Joint rates [rad/s], the torch twist [m/s, rad/s] and whether damping was applied.
     """
     v_E, omega_E = torch_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_3)
+    exact_twist = (lambda a, b, c: torch_twist(a, b, c, v_R, omega_R, k_1, k_3)) if exact else None
     return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
-                            det_J_min, lambda_max, hold)
+                            det_J_min, lambda_max, hold, exact_twist, (e_1, e_2, e_3, v_R, omega_R, max(k_1, k_3), start))
 
 
 def _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3, det_J_min,
-                     lambda_max, hold=0.0):
+                     lambda_max, hold=0.0, exact_twist=None, sensed=None):
     # (17) then (18), shared by every manipulator law: only the torch twist differs
+    if exact_twist is not None and hold > 0.0 and abs(arm.det_jacobian(theta_2, l_1, l_2)) >= det_J_min:
+        e_1, e_2, e_3, v_R, omega_R, rate, start = sensed
+        rates = step_exact_rates(e_1, e_2, e_3, v_R, omega_R, theta_1, theta_2, theta_3, v_P, omega_P,
+                                 l_1, l_2, l_3, hold, exact_twist, rate, start)
+        if rates is not None and abs(arm.det_jacobian(theta_2 + rates[1] * hold, l_1, l_2)) >= det_J_min:
+            return (*rates, v_E, omega_E, False)
     v_x, v_y, w = relative_twist(theta_1, theta_2, theta_3, v_E, omega_E, v_P, omega_P, l_1, l_2, l_3)
     d1, d2, d3, damped = arm.joint_rates(theta_1, theta_2, theta_3, v_x, v_y, w,
                                          l_1, l_2, l_3, det_J_min, lambda_max)
@@ -264,7 +282,8 @@ def _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1,
 def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
                  theta_2: float, theta_3: float, v_P: float, omega_P: float, k_1: float, k_2: float, k_3: float,
                  l_1: float, l_2: float, l_3: float, det_J_min: float = 0.0,
-                 lambda_max: float = 0.0, hold: float = 0.0) -> tuple[float, float, float, float, float, bool]:
+                 lambda_max: float = 0.0, hold: float = 0.0, exact: bool = False,
+                 start: tuple[float, float, float] | None = None) -> tuple[float, float, float, float, float, bool]:
     """The Kanayama manipulator controller: errors -> Kanayama's twist -> (17) -> (18).
 
     Parameters
@@ -299,6 +318,12 @@ def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
         How long the joint rates will be held [s]. 0: solve (17), (18) at the sample
         instant, as the paper; > 0: at the arm's pose predicted for the middle of the
         hold (docs/model.md §8.7), which cancels the hold's first-order error.
+    exact : bool
+        With hold > 0: the rates that put the torch, at the end of the hold, where the
+        continuous closed loop puts it (:func:`step_exact_rates`, docs/model.md §8.8);
+        the mid-step rates of §8.7 where that is not possible (out of reach, damped).
+    start : tuple of float, optional
+        With exact: the errors the continuous loop starts from (:func:`junction_offset`).
 
     Returns
     -------
@@ -306,5 +331,276 @@ def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
         Joint rates [rad/s], the torch twist [m/s, rad/s] and whether damping was applied.
     """
     v_E, omega_E = kanayama_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_2, k_3)
+    exact_twist = (lambda a, b, c: kanayama_twist(a, b, c, v_R, omega_R, k_1, k_2, k_3)) if exact else None
     return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
-                            det_J_min, lambda_max, hold)
+                            det_J_min, lambda_max, hold, exact_twist,
+                            (e_1, e_2, e_3, v_R, omega_R, max(k_1, abs(v_R) * k_3), start))
+
+
+def predict_errors(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, twist: Twist, h: float,
+                   rate: float) -> tuple[float, float, float]:
+    """The errors after h of the continuous closed loop (docs/model.md §8.8).
+
+    E moves as a unicycle with the law's twist, recomputed continuously; R moves
+    with (v_R, omega_R) held.  Classical RK4 on the error dynamics, in steps
+    short enough (rate * h_i <= 0.05: a relative error below 1e-9 per step)
+    that it is far below any sensor's resolution.
+
+    Parameters
+    ----------
+    e_1, e_2 : float
+        Position errors [m].
+    e_3 : float
+        Heading error [rad].
+    v_R : float
+        Reference speed [m/s].
+    omega_R : float
+        Reference yaw rate [rad/s].
+    twist : callable
+        ``twist(e_1, e_2, e_3) -> (v_E, omega_E)``: the law (eqs. 13, 14 or another).
+    h : float
+        Prediction horizon [s].
+    rate : float
+        The law's fastest rate [1/s] (k_1 for eqs. 13, 14).
+
+    Returns
+    -------
+    (e_1, e_2, e_3) : tuple of float
+        The errors at t + h [m, m, rad].
+    """
+    def rates(a, b, c):
+        v_E, w_E = twist(a, b, c)
+        return error_rates(a, b, c, v_R, omega_R, v_E, w_E)
+
+    n = max(1, math.ceil(h * rate / 0.05))
+    dt = h / n
+    e = (e_1, e_2, e_3)
+    for _ in range(n):
+        r1 = rates(*e)
+        r2 = rates(*(x + 0.5 * dt * r for x, r in zip(e, r1)))
+        r3 = rates(*(x + 0.5 * dt * r for x, r in zip(e, r2)))
+        r4 = rates(*(x + dt * r for x, r in zip(e, r3)))
+        e = tuple(x + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d) for x, a, b, c, d in zip(e, r1, r2, r3, r4))
+    return e
+
+
+def _compose(x, y, phi, dx, dy, dphi):
+    # pose (dx, dy, dphi) given in the frame of (x, y, phi), expressed in the outer frame
+    c, s = math.cos(phi), math.sin(phi)
+    return x + c * dx - s * dy, y + s * dx + c * dy, phi + dphi
+
+
+def step_exact_rates(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, theta_1: float,
+                     theta_2: float, theta_3: float, v_P: float, omega_P: float, l_1: float, l_2: float,
+                     l_3: float, hold: float, twist: Twist, rate: float,
+                     start: tuple[float, float, float] | None = None) -> tuple[float, float, float] | None:
+    """Joint rates that, held for ``hold`` with the platform's twist held too, put the
+    torch where the continuous closed loop puts it (docs/model.md §8.8).
+
+    Everything is local: the pose of R in E's frame is the errors, R's motion
+    over the hold is a unicycle arc with (v_R, omega_R), the platform's an arc
+    with (v_P, omega_P); the torch target is expressed in frame 1 at the end of
+    the hold and solved by inverse kinematics on the current elbow branch.
+
+    Parameters
+    ----------
+    e_1, e_2, e_3, v_R, omega_R, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3
+        As :func:`manipulator_law`.
+    hold : float
+        How long the rates will be held [s], > 0.
+    twist, rate
+        The law and its fastest rate, as :func:`predict_errors`.
+    start : tuple of float, optional
+        The errors the continuous loop starts from, if not the readings (after a
+        junction inside the last step, :func:`junction_offset`).
+
+    Returns
+    -------
+    (dtheta_1, dtheta_2, dtheta_3) or None
+        Joint rates [rad/s]; None when the target is out of reach or not on the
+        branch theta_2 in (0, pi) (the caller then uses the rate law).
+    """
+    f_1, f_2, f_3 = predict_errors(*(start or (e_1, e_2, e_3)), v_R, omega_R, twist, hold, rate)
+    # R at the end of the hold, in E's frame now: R now is (e_1, e_2, e_3), then its arc
+    r = _compose(e_1, e_2, e_3, *unicycle_step(0.0, 0.0, 0.0, v_R, omega_R, hold))
+    # E at the end: R's pose minus the predicted errors, seen from R's new heading
+    phi = r[2] - f_3
+    c, s = math.cos(phi), math.sin(phi)
+    target = (r[0] - c * f_1 + s * f_2, r[1] - s * f_1 - c * f_2, phi)
+    # into frame 1 now (E now at its forward kinematics, heading beta = psi - pi/2) ...
+    x, y, psi = arm.forward(theta_1, theta_2, theta_3, l_1, l_2, l_3)
+    tx, ty, tphi = _compose(x, y, psi - 0.5 * math.pi, *target)
+    # ... then into frame 1 at the end of the hold, the platform having moved on its arc
+    px, py, pphi = unicycle_step(0.0, 0.0, 0.0, v_P, omega_P, hold)
+    c, s = math.cos(pphi), math.sin(pphi)
+    dx, dy = tx - px, ty - py
+    try:
+        a_1, a_2, a_3 = arm.inverse(c * dx + s * dy, -s * dx + c * dy, tphi - pphi + 0.5 * math.pi, l_1, l_2, l_3)
+    except arm.UnreachableError:
+        return None
+    if not 0.0 < theta_2 < math.pi:
+        return None
+    return (wrap(a_1 - theta_1) / hold, (a_2 - theta_2) / hold, wrap(a_3 - theta_3) / hold)
+
+
+def hold_for(step_exact: bool, midpoint_hold: bool, last: float, hold_0: float) -> float:
+    """The hold a manipulator law plans its joint rates for (docs/model.md §8.7, §8.8).
+
+    An FMU does not know the master's next step; a fixed-step master's next step
+    is as long as its last.  Before the first step there is none: ``hold_0``
+    (the scenario's run.step) with step_exact, no correction with midpoint_hold
+    alone, as before.
+
+    Parameters
+    ----------
+    step_exact, midpoint_hold : bool
+        The controller's parameters.
+    last : float
+        The last communication step [s]; 0 before the first.
+    hold_0 : float
+        The first step's hold [s].
+
+    Returns
+    -------
+    float
+        The hold [s]; 0: the rate law at the sample instant, as the paper.
+    """
+    if step_exact:
+        return last if last > 0.0 else hold_0
+    return last if midpoint_hold else 0.0
+
+
+def _inverse_pose(x, y, phi):
+    c, s = math.cos(phi), math.sin(phi)
+    return -c * x - s * y, s * x - c * y, -phi
+
+
+def _torch_in_frame(theta, l_1, l_2, l_3):
+    x, y, psi = arm.forward(*theta, l_1, l_2, l_3)
+    return x, y, psi - 0.5 * math.pi
+
+
+def undelay(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
+            theta: tuple[float, float, float], past: tuple, torch_lag: int, h: float, l_1: float, l_2: float,
+            l_3: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """The errors and joint angles now, from readings a Jacobi coupling delivers one step late
+    (docs/model.md §8.9).
+
+    Under Jacobi the joint angles read are those of the last sample instant and the
+    sensor's torch one step older still (``torch_lag`` = 1; 0 in the first step, whose
+    readings come from the consistent start).  The controller knows what moved the arm
+    and the platform since: its own joint rates and the platform commands it was given,
+    each held over one step (``past``, newest first).  Exact under those holds; R is
+    moved on with (v_R, omega_R).
+
+    Parameters
+    ----------
+    e_1, e_2, e_3 : float
+        The errors read [m, m, rad].
+    v_R, omega_R : float
+        Reference speed and yaw rate read [m/s, rad/s].
+    theta : tuple of float
+        The joint angles read [rad].
+    past : tuple of ((dtheta_1, dtheta_2, dtheta_3), (v_P, omega_P))
+        The last steps' joint rates and platform twists, newest first; at least
+        1 + torch_lag of them.
+    torch_lag : int
+        Steps by which the sensor's torch is older than ``theta`` (0 or 1).
+    h : float
+        The step [s].
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    ((e_1, e_2, e_3), (theta_1, theta_2, theta_3))
+        The errors and joint angles at the end of the newest step.
+    """
+    (d_new, (v_new, w_new)) = past[0]
+    # frame 1 at the instant theta was read is the working frame
+    if torch_lag:
+        d_old, (v_old, w_old) = past[1]
+        back = _inverse_pose(*unicycle_step(0.0, 0.0, 0.0, v_old, w_old, h))
+        seen = _compose(*back, *_torch_in_frame(tuple(a - da * h for a, da in zip(theta, d_old)), l_1, l_2, l_3))
+    else:
+        seen = _torch_in_frame(theta, l_1, l_2, l_3)
+    r = _compose(*_compose(*seen, e_1, e_2, e_3), *unicycle_step(0.0, 0.0, 0.0, v_R, omega_R, h))
+    now = tuple(a + da * h for a, da in zip(theta, d_new))
+    torch = _compose(*unicycle_step(0.0, 0.0, 0.0, v_new, w_new, h), *_torch_in_frame(now, l_1, l_2, l_3))
+    x, y, phi = _compose(*_inverse_pose(*torch), *r)
+    return (x, y, wrap(phi)), now
+
+
+def present(coupling: str, e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
+            theta: tuple[float, float, float], past: tuple, h: float, l_1: float, l_2: float,
+            l_3: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """The errors and joint angles a manipulator law acts on (docs/model.md §8.9).
+
+    Under Gauss-Seidel the readings themselves; under Jacobi, after its first
+    step, :func:`undelay` of them.
+
+    Parameters
+    ----------
+    coupling : str
+        ``"gauss-seidel"`` or ``"jacobi"``.
+    e_1, e_2, e_3, v_R, omega_R, theta, past, h, l_1, l_2, l_3
+        As :func:`undelay` (``past`` empty before the first step).
+
+    Returns
+    -------
+    ((e_1, e_2, e_3), (theta_1, theta_2, theta_3))
+    """
+    if coupling != "jacobi" or not past or h <= 0.0:
+        return (e_1, e_2, e_3), tuple(theta)
+    return undelay(e_1, e_2, e_3, v_R, omega_R, tuple(theta), past, 1 if len(past) > 1 else 0, h, l_1, l_2, l_3)
+
+
+def junction_start(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, last: tuple | None,
+                   law: Callable[[float, float], Twist], rate: float) -> tuple[float, float, float] | None:
+    """Where the continuous loop is now, after the seam's curvature changed (or R stopped at the seam
+    end) inside the last step (docs/model.md §8.8).
+
+    The last step was planned with the yaw rate read then; the continuous loop's R
+    turned at the new rate from the junction on.  The torch landed where planned, so
+    the heading error read now exceeds the planned one by (omega_R - omega_R,last)·δ,
+    δ the time since the junction: that gives δ (within [0, h]), and the continuous
+    loop from the last errors with the rate switching at h - δ gives its errors now,
+    to which whatever else the readings carry (their difference from the reading that
+    jump implies: noise, a disturbance) is added.
+
+    Parameters
+    ----------
+    e_1, e_2, e_3 : float
+        The errors read now [m, m, rad].
+    v_R, omega_R : float
+        The reference speed and yaw rate read now [m/s, rad/s].
+    last : (e_1, e_2, e_3, v_R, omega_R, h) or None
+        The errors and reference the last step was planned with, and its hold.
+    law : callable
+        ``law(v_R, omega_R) -> twist``: the tracking law for a reference.
+    rate : float
+        The law's fastest rate [1/s] (:func:`predict_errors`).
+
+    Returns
+    -------
+    (e_1, e_2, e_3) or None
+        None when neither v_R nor omega_R changed (or there is no last step).
+    """
+    if last is None:
+        return None
+    l_1, l_2, l_3, v_last, w_last, h = last
+    dv, dw = v_R - v_last, omega_R - w_last
+    if (dv == 0.0 and dw == 0.0) or h <= 0.0:
+        return None
+    planned = predict_errors(l_1, l_2, l_3, v_last, w_last, law(v_last, w_last), h, rate)
+    # the time since the change, from the heading error (a curvature jump) or the along-seam error (R stops)
+    delta = wrap(e_3 - planned[2]) / dw if dw != 0.0 else (e_1 - planned[0]) / dv
+    delta = min(max(delta, 0.0), h)
+    mid = (predict_errors(l_1, l_2, l_3, v_last, w_last, law(v_last, w_last), h - delta, rate) if delta < h
+           else (l_1, l_2, l_3))
+    now = predict_errors(*mid, v_R, omega_R, law(v_R, omega_R), delta, rate) if delta > 0.0 else mid
+    # the reading that change implies: R moved on by delta with the new (v_R, omega_R) instead of the old,
+    # seen from the torch where it was planned; whatever else the reading carries (noise) is kept
+    back = _inverse_pose(*unicycle_step(0.0, 0.0, 0.0, v_last, w_last, delta))
+    x, y, phi = _compose(*planned, *_compose(*back, *unicycle_step(0.0, 0.0, 0.0, v_R, omega_R, delta)))
+    return (now[0] + e_1 - x, now[1] + e_2 - y, now[2] + wrap(e_3 - phi))
