@@ -162,7 +162,9 @@ def test_the_step_study_declares_its_stability_limit_runs(tmp_path):
 def test_a_sweep_with_expected_stops_exits_0_and_says_so(tmp_path, capsys, fmu_dir):
     from weldcosim.scenario import SCENARIO_DIR
     sw = tmp_path / "sw.toml"
-    sw.write_text(f'base = "{SCENARIO_DIR / "paper_case2.toml"}"\nset = {{ "run.stop" = 4.0 }}\n'
+    # the paper's sampled law (step_exact off: docs/model.md §8.8) loses the seam at H = 0.5 s
+    sw.write_text(f'base = "{SCENARIO_DIR / "paper_case2.toml"}"\nset = {{ "run.stop" = 4.0, '
+                  '"components.manipulator_controller.parameters.step_exact" = false }\n'
                   '[grid]\n"run.step" = [0.01, 0.5]\n[expect_stop]\nkey = "run.step"\nabove = 0.25\n')
     rc = main(["sweep", str(sw), "--out", str(tmp_path / "o"), "--workers", "1", "--fmu-dir", str(fmu_dir)])
     cap = capsys.readouterr()

@@ -113,8 +113,9 @@ def test_cli_writes_the_folders_and_refuses_a_stop_that_does_not_fit(tmp_path, c
 
 
 def test_a_reference_run_that_stops_is_named(fmu_dir, tmp_path):
-    # Case 2 under Jacobi is unstable at H = 10 ms (docs/hosts.md): no folder from a broken run
-    s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml").with_overrides({"run.step": 0.01, "run.stop": 2.0})
+    # the paper's sampled law (step_exact off) loses the seam at H = 0.5 s: no folder from a broken run
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml").with_overrides(
+        {"run.step": 0.5, "run.stop": 4.0, "components.manipulator_controller.parameters.step_exact": False})
     with pytest.raises(MasterError, match="the reference run of paper_case2 stopped early"):
         write_cross_check(export_system(s, fmu_dir), tmp_path / "xc")
     assert not (tmp_path / "xc").exists()
