@@ -42,6 +42,8 @@ def plus(text):
     return {"s.toml": BASE + text}
 
 
+CASE2 = (Path(__file__).resolve().parent.parent / "scenarios" / "paper_case2.toml").read_text()
+
 HAIRPIN = LINE + [(0.2 + 0.01 * math.sin(a), 0.01 - 0.01 * math.cos(a)) for a in [k * math.pi / 11 for k in range(1, 12)]] \
     + [(0.2 - 0.005 * i, 0.02) for i in range(1, 30)]
 
@@ -129,12 +131,15 @@ CASES = [
      r"summary\.json: cannot write", "csv"),
     ("the seam lost", edit("[start.on_seam]", "[start.on_seam]\ntorch_angle_deg = 90\noffset = [0.0, 0.049]"),
      ["--stop", "3", "--set", "components.sensor.parameters.range_max=0.04"], 2, r"start", None),
-    ("a coupling that oscillates", BASE, ["--scheme", "jacobi", "--step", "0.05", "--stop", "10"], 1,
+    # Case 2 under Jacobi at 50 ms holds (docs/model.md §8.9): a watchdog far tighter than its wheel steps trips
+    ("a coupling that oscillates", CASE2, ["--scheme", "jacobi", "--step", "0.05", "--stop", "10", "--set",
+                                           "components.platform_controller.parameters.jump_max=0.05"], 1,
      r"stopped early: .*oscillat", "both"),
-    ("a 2 mm corner fails the verdict", edit('segments = [{ type = "line", length = 0.2 }]',
-                                             'segments = [{ type = "line", length = 0.12 }, { type = "arc", radius = '
-                                             '0.002, angle_deg = 90 }, { type = "line", length = 0.12 }]'),
-     [], 3, r"lateral_error_m +worst 1\.\d+ mm", "both"),
+    # a 2 mm fillet failed the verdict (1.4 mm lateral error) before step-exact tracking (docs/model.md §8.8)
+    ("a 2 mm corner welds", edit('segments = [{ type = "line", length = 0.2 }]',
+                                 'segments = [{ type = "line", length = 0.12 }, { type = "arc", radius = '
+                                 '0.002, angle_deg = 90 }, { type = "line", length = 0.12 }]'),
+     [], 0, r"verdict +PASS", "both"),
     pytest.param("a torch-angle typo fails the verdict", edit("[start.on_seam]", "[start.on_seam]\ntorch_angle_deg = 9"),
                  [], 3, r"tracking_error_m +worst 1\d\.\d+ mm", "both", marks=pytest.mark.slow,
                  id="a torch-angle typo fails the verdict"),
@@ -142,7 +147,7 @@ CASES = [
 
 
 SLOW = {"results.csv in the way", "summary.json in the way", "a coupling that oscillates",
-        "a 2 mm corner fails the verdict"}           # whole runs with figures: in CI, not in the fast subset
+        "a 2 mm corner welds"}           # whole runs with figures: in CI, not in the fast subset
 PARAMS = [c if type(c) is not tuple else
           pytest.param(*c, id=c[0], marks=[pytest.mark.slow] if c[0] in SLOW else []) for c in CASES]
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from test_bad_inputs import BASE, LINE, _csv, edit, measured, plus
+from test_bad_inputs import BASE, CASE2, LINE, _csv, edit, measured, plus
 from test_bad_inputs import test_bad_input_or_fault as run_case     # the shared harness (not collected here)
 
 from weldcosim.cli import main
@@ -29,7 +29,8 @@ CASES = [
     ("the seam lost mid-run", plus("[[events]]\nat = 1.0\ninput = 'sensor.y_E'\naction = 'bias'\nvalue = 0.06\n"),
      ["--stop", "27"], 1, r"error: the run stopped early: sensor failed at t = 1\.01 s .*seam lost", "both",
      {"status": "FAIL", "passed": False, "failed": ["run_completed"]}),
-    ("the watchdog stops an oscillating coupling", BASE, ["--scheme", "jacobi", "--step", "0.05"], 1,
+    ("the watchdog stops an oscillating coupling", CASE2, ["--scheme", "jacobi", "--step", "0.05", "--set",
+                                                           "components.platform_controller.parameters.jump_max=0.05"], 1,
      r"stopped early: .*oscillat", "both", {"status": "FAIL", "passed": False}),
     # --- 8: plausibility
     ("weld.speed 7.5 (mm/s given as m/s)", plus("[weld]\nspeed = 7.5\n"), [], 2,
