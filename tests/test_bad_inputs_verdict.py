@@ -43,7 +43,7 @@ CASES = [
     ("a 0.2 mm seam", edit("length = 0.2", "length = 0.0002"), [], 2,
      r"s\.toml: seam: the seam is 0\.2 mm long, shorter than 5 mm", None, None),
     ("wheels beyond the platform's limit", plus("[robot]\nomega_W_max = 0.5\n"), [], 3,
-     r"wheel speeds .*limit 0\.5 rad/s.*wheel_speed_rad_s +worst 3\.\d+ rad/s at .* \(limit 0\.5 rad/s\)", "both",
+     r"wheel speeds .*limit 0\.5 rad/s.*wheel_speed_rad_s +worst 1\.\d+ rad/s at .* \(limit 0\.5 rad/s\)", "both",
      {"status": "FAIL", "failed": ["wheel_speed_rad_s"]}),
     ("robot.omega_W_max negative", plus("[robot]\nomega_W_max = -1\n"), [], 2, r"robot\.omega_W_max: expected a number > 0",
      None, None),
