@@ -23,13 +23,15 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 import pythonfmu
+import pythonfmu3
 from pythonfmu.builder import FmuBuilder
+from pythonfmu3.builder import FmuBuilder as Fmu3Builder
 
 from .contract import ROLES
 from .paths import COMPONENTS_DIR, FMU_DIR_ENV, PACKAGE_DIR, default_fmu_dir
 from .safeio import ZIP_ERRORS, UnsafePathError, output_dir, refuse_symlink, temp_dir, write_bytes
 
-__all__ = ["BuildError", "SHIPPED_MODULES", "rewrite_imports", "component_info", "shipped_components",
+__all__ = ["BuildError", "SHIPPED_MODULES", "FMI_VERSIONS", "fmi_dir", "rewrite_imports", "component_info", "shipped_components",
            "source_hash", "module_name", "fmu_path", "built_module", "is_up_to_date", "build_fmu",
            "build_component", "build_all", "validate"]
 
@@ -38,14 +40,51 @@ SHIPPED_MODULES = ("fmu", "contract", "laws")
 """The modules of weldcosim an FMU carries, and so what a component module may import."""
 
 
+FMI_VERSIONS = (2, 3)
+"""The FMI versions the kit builds: 2 (pythonfmu, :mod:`weldcosim.fmu`), 3 (pythonfmu3, :mod:`weldcosim.fmu3`)."""
+
+
 class BuildError(RuntimeError):
     """A component cannot be built into an FMU (e.g. it imports what the FMU does not carry)."""
 
 
-def _sources(component_file, laws_dir):
+def _check_fmi(fmi):
+    if fmi not in FMI_VERSIONS:
+        raise BuildError(f"FMI version {fmi!r}: expected 2 or 3")
+    return fmi
+
+
+def fmi_dir(fmu_dir: str | Path | None = None, fmi: int = 2) -> Path:
+    """The folder of a version's FMUs: the FMU directory itself for FMI 2.0, its ``fmi3/`` for FMI 3.0.
+
+    Both versions' FMUs have the same file names (``Plant.fmu``), so they never share a folder.
+
+    Parameters
+    ----------
+    fmu_dir : str or Path, optional
+        The FMU directory (default: :func:`weldcosim.paths.default_fmu_dir`).
+    fmi : int
+        2 or 3.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    BuildError
+        For another FMI version.
+    """
+    base = Path(fmu_dir if fmu_dir is not None else default_fmu_dir())
+    return base / "fmi3" if _check_fmi(fmi) == 3 else base
+
+
+def _sources(component_file, laws_dir, fmi=2):
     """(path inside the package, file) of everything the FMU of ``component_file`` contains."""
-    files = [(Path(component_file).name, Path(component_file)),     # becomes the slave module
-             ("fmu.py", PACKAGE_DIR / "fmu.py"),
+    # FMI 3.0: the package's fmu.py is fmu3.py, so the component's 'from weldcosim.fmu import' gets its glue
+    files = [(Path(component_file).name, Path(component_file)),     # the component module
+             ("fmu.py", PACKAGE_DIR / ("fmu3.py" if fmi == 3 else "fmu.py")),
+             ("fmucore.py", PACKAGE_DIR / "fmucore.py"),
              ("contract.py", PACKAGE_DIR / "contract.py")]
     files += [(f"laws/{p.name}", p) for p in sorted(Path(laws_dir).glob("*.py"))]
     return files
@@ -193,16 +232,18 @@ def rewrite_imports(path: str | Path, package: str) -> str:
     return code.decode("utf-8")
 
 
-def _hash(component_file, laws_dir):
+def _hash(component_file, laws_dir, fmi=2):
     # this file is hashed too: a change in how FMUs are assembled rebuilds them
-    h = hashlib.sha256(f"{pythonfmu.__version__}|{Path(component_file).stem}".encode() + Path(__file__).read_bytes())
-    for arc, path in _sources(component_file, laws_dir):
+    tool = pythonfmu3.__version__ if fmi == 3 else pythonfmu.__version__
+    h = hashlib.sha256(f"{tool}|{fmi}|{Path(component_file).stem}".encode() + Path(__file__).read_bytes())
+    for arc, path in _sources(component_file, laws_dir, fmi):
         h.update(arc.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()[:12]
 
 
-def source_hash(component: str, laws_dir: str | Path | None = None, components_dir: str | Path | None = None) -> str:
-    """Hash of the sources, the pythonfmu version and this builder, for one FMU.
+def source_hash(component: str, laws_dir: str | Path | None = None, components_dir: str | Path | None = None,
+                fmi: int = 2) -> str:
+    """Hash of the sources, the FMI version, the pythonfmu(3) version and this builder, for one FMU.
 
     Parameters
     ----------
@@ -212,13 +253,15 @@ def source_hash(component: str, laws_dir: str | Path | None = None, components_d
         The laws package (default: ``weldcosim/laws``).
     components_dir : str or Path, optional
         The component modules (default: :data:`weldcosim.paths.COMPONENTS_DIR`).
+    fmi : int
+        2 or 3.
 
     Returns
     -------
     str
         12 hexadecimal digits of a SHA-256.
     """
-    return _hash(_component_file(component, components_dir), Path(laws_dir or PACKAGE_DIR / "laws"))
+    return _hash(_component_file(component, components_dir), Path(laws_dir or PACKAGE_DIR / "laws"), _check_fmi(fmi))
 
 
 def module_name(component: str, digest: str) -> str:
@@ -239,7 +282,7 @@ def module_name(component: str, digest: str) -> str:
     return f"wcs_{re.sub(r'[^0-9A-Za-z_]', '_', component)}_{digest}"
 
 
-def fmu_path(component: str, out: str | Path | None = None) -> Path:
+def fmu_path(component: str, out: str | Path | None = None, fmi: int = 2) -> Path:
     """Where a shipped component's FMU is (or goes).
 
     Parameters
@@ -248,15 +291,17 @@ def fmu_path(component: str, out: str | Path | None = None) -> Path:
         A role (its built-in FMU) or a shipped replacement.
     out : str or Path, optional
         The FMU directory (default: :func:`weldcosim.paths.default_fmu_dir`).
+    fmi : int
+        2, or 3 for the FMI 3.0 FMU (in ``<out>/fmi3/``, :func:`fmi_dir`).
 
     Returns
     -------
     Path
-        ``<out>/<ModelName>.fmu``.
+        ``<out>/<ModelName>.fmu`` (FMI 3.0: ``<out>/fmi3/<ModelName>.fmu``).
     """
     model = ROLES[component].model_name if component in ROLES else \
         component_info(_component_file(component, None))[0]
-    return Path(out if out is not None else default_fmu_dir()) / f"{model}.fmu"
+    return fmi_dir(out, fmi) / f"{model}.fmu"
 
 
 def built_module(path: str | Path) -> str | None:
@@ -280,7 +325,7 @@ def built_module(path: str | Path) -> str | None:
 
 
 def is_up_to_date(component: str, out: str | Path | None = None, laws_dir: str | Path | None = None,
-                  components_dir: str | Path | None = None) -> bool:
+                  components_dir: str | Path | None = None, fmi: int = 2) -> bool:
     """Whether a shipped component's FMU in ``out`` was built from the current sources.
 
     Parameters
@@ -291,19 +336,34 @@ def is_up_to_date(component: str, out: str | Path | None = None, laws_dir: str |
         The FMU directory (default: :func:`weldcosim.paths.default_fmu_dir`).
     laws_dir, components_dir : str or Path, optional
         The sources (see :func:`source_hash`).
+    fmi : int
+        2 or 3.
 
     Returns
     -------
     bool
     """
-    digest = source_hash(component, laws_dir, components_dir)
-    return built_module(fmu_path(component, out)) == module_name(component, digest) + "_fmu"
+    digest = source_hash(component, laws_dir, components_dir, fmi)
+    return built_module(fmu_path(component, out, fmi)) == module_name(component, digest) + "_fmu"
 
 
-def _build(component_file, laws_dir, dest, force):
+_FMI3_SLAVE = '''"""{cls} as an FMI 3.0 co-simulation FMU, build {digest} (generated by weldcosim.build).
+
+pythonfmu3 takes the first class of this module whose bases name Fmi3Slave.
+"""
+from {package}.fmu import Fmi3Slave
+from {package}.component import {cls} as _Component
+
+
+class {cls}(_Component, Fmi3Slave):
+    """{cls} (FMI 3.0)."""
+'''
+
+
+def _build(component_file, laws_dir, dest, force, fmi=2):
     """Build the FMU of ``component_file`` at ``dest`` unless it is up to date; returns whether it built."""
     cls, _ = component_info(component_file)
-    digest = _hash(component_file, laws_dir)
+    digest = _hash(component_file, laws_dir, fmi)
     name = module_name(Path(component_file).stem, digest)
     if not force and built_module(dest) == name + "_fmu":
         return False
@@ -314,7 +374,7 @@ def _build(component_file, laws_dir, dest, force):
         pkg = stage / name
         (pkg / "laws").mkdir(parents=True)
         (pkg / "__init__.py").write_text(f'"""{cls} FMU code, build {digest} (generated by weldcosim.build)."""\n')
-        component, *shared = _sources(component_file, laws_dir)
+        component, *shared = _sources(component_file, laws_dir, fmi)
         for arc, path in shared:
             shutil.copy2(path, pkg / arc)
         # pythonfmu's loader only handles a slave class defined in the slave module
@@ -322,12 +382,22 @@ def _build(component_file, laws_dir, dest, force):
         # instantiation), so the component module becomes the slave module, its
         # weldcosim imports pointing into the package.
         script = stage / f"{name}_fmu.py"
-        script.write_text(rewrite_imports(component[1], name))
+        if fmi == 3:
+            # pythonfmu3 finds the slave class by the text 'Fmi3Slave' among its bases: a generated
+            # module subclasses the component, which keeps its own file (and line numbers)
+            (pkg / "component.py").write_text(rewrite_imports(component[1], name))
+            script.write_text(_FMI3_SLAVE.format(cls=cls, digest=digest, package=name))
+        else:
+            script.write_text(rewrite_imports(component[1], name))
         try:
             # build beside the destination, then rename: processes building at the same time
             # (parallel runs) never see a half-written FMU
             partial = refuse_symlink(dest.parent / f".{dest.stem}.{os.getpid()}.fmu")
-            FmuBuilder.build_FMU(script, dest=partial, project_files=[pkg])
+            if fmi == 3:           # pythonfmu3 writes <dest dir>/<model>.fmu
+                (stage / "out").mkdir()
+                shutil.copyfile(Fmu3Builder.build_FMU(script, dest=stage / "out", project_files=[pkg]), partial)
+            else:
+                FmuBuilder.build_FMU(script, dest=partial, project_files=[pkg])
             try:
                 write_bytes(dest, partial.read_bytes())      # refuses a link planted at dest
             finally:
@@ -344,7 +414,7 @@ def _build(component_file, laws_dir, dest, force):
 
 
 def build_fmu(component: str, out: str | Path | None = None, laws_dir: str | Path | None = None,
-              components_dir: str | Path | None = None, force: bool = False) -> tuple[Path, bool]:
+              components_dir: str | Path | None = None, force: bool = False, fmi: int = 2) -> tuple[Path, bool]:
     """Build one shipped component's FMU (unless it is up to date).
 
     Parameters
@@ -357,6 +427,8 @@ def build_fmu(component: str, out: str | Path | None = None, laws_dir: str | Pat
         The sources (see :func:`source_hash`).
     force : bool
         Build even when it is up to date.
+    fmi : int
+        2, or 3 for an FMI 3.0 FMU in ``<out>/fmi3/`` (:func:`fmi_dir`).
 
     Returns
     -------
@@ -369,11 +441,12 @@ def build_fmu(component: str, out: str | Path | None = None, laws_dir: str | Pat
         When the component imports what an FMU does not carry.
     """
     laws_dir = Path(laws_dir or PACKAGE_DIR / "laws")
-    dest = fmu_path(component, out)
-    return dest, _build(_component_file(component, components_dir), laws_dir, dest, force)
+    dest = fmu_path(component, out, fmi)
+    return dest, _build(_component_file(component, components_dir), laws_dir, dest, force, fmi)
 
 
-def build_component(path: str | Path, out: str | Path | None = None, force: bool = False) -> tuple[Path, bool]:
+def build_component(path: str | Path, out: str | Path | None = None, force: bool = False,
+                    fmi: int = 2) -> tuple[Path, bool]:
     """Build a component module of your own (a :class:`weldcosim.fmu.Component` subclass) into an FMU.
 
     Its Python package is named after the file and a hash of its content and
@@ -389,6 +462,9 @@ def build_component(path: str | Path, out: str | Path | None = None, force: bool
         (default: beside the module).
     force : bool
         Build even when it is up to date.
+    fmi : int
+        2, or 3 for an FMI 3.0 FMU (the default place is then ``fmi3/<ClassName>.fmu`` beside the
+        module, or in the directory ``out``).
 
     Returns
     -------
@@ -400,16 +476,17 @@ def build_component(path: str | Path, out: str | Path | None = None, force: bool
     BuildError
         When the module defines no component class, or imports what an FMU does not carry.
     """
+    _check_fmi(fmi)
     path = Path(path).resolve()
     cls, _ = component_info(path)
     dest = Path(out) if out is not None else path.parent
     if dest.suffix != ".fmu":
-        dest = dest / f"{cls}.fmu"
-    return dest, _build(path, PACKAGE_DIR / "laws", dest, force)
+        dest = fmi_dir(dest, fmi) / f"{cls}.fmu"
+    return dest, _build(path, PACKAGE_DIR / "laws", dest, force, fmi)
 
 
 def build_all(out: str | Path | None = None, force: bool = False, roles: Iterable[str] | None = None,
-              log: Callable[[str], object] | None = print) -> dict[str, Path]:
+              log: Callable[[str], object] | None = print, fmi: int = 2) -> dict[str, Path]:
     """Build every (or the named) shipped component FMU that is missing or stale.
 
     Parameters
@@ -423,6 +500,8 @@ def build_all(out: str | Path | None = None, force: bool = False, roles: Iterabl
         replacements (default: all of :func:`shipped_components`).
     log : callable(str), optional
         Receives a line per FMU (``built`` or ``up to date``); None is silent.
+    fmi : int
+        2, or 3 for FMI 3.0 FMUs, which go to ``<out>/fmi3/`` (:func:`fmi_dir`).
 
     Returns
     -------
@@ -438,7 +517,7 @@ def build_all(out: str | Path | None = None, force: bool = False, roles: Iterabl
     paths = {}
     for component in shipped_components() if roles is None else roles:
         try:
-            path, built = build_fmu(component, out, force=force)
+            path, built = build_fmu(component, out, force=force, fmi=fmi)
         except UnsafePathError:       # a planted link: its own message names it
             raise
         except OSError as exc:        # a read-only or full FMU directory: one message naming it

@@ -3,26 +3,24 @@
 A component subclasses :class:`Component`, names its ``role`` in the
 contract, and implements ``compute_outputs`` (the equations) and, if it has
 states, ``initialize`` and ``advance``.  Everything FMI comes from the role's
-contract and lives here: variables with units and descriptions, Boolean
-outputs with discrete variability, the exact output->input dependencies and
+contract and lives here and in :mod:`weldcosim.fmucore` (what does not depend
+on the FMI version): variables with units and descriptions, Boolean outputs
+with discrete variability, the exact output->input dependencies and
 InitialUnknowns, lazily evaluated and cached outputs, input checks, complete
-FMU state, parameter checks, logging.  A third party writes such a subclass
+FMU state, parameter checks, logging.  This module is the FMI 2.0 glue
+(pythonfmu); :mod:`weldcosim.fmu3` is the FMI 3.0 one (pythonfmu3), which the
+builder puts in this module's place for ``--fmi 3``.  A third party writes such a subclass
 in a file of their own and builds it with ``weldcosim build-component``
 (``weldcosim new-component ROLE DIR`` writes a template); how, and the
 timing each role's outputs must follow: ``docs/replacing.md``.
 
 A component module imports it as ``from weldcosim.fmu import Component``.
-The FMU builder copies this file, ``contract.py`` and ``laws/`` into each
+The FMU builder copies this file, ``fmucore.py``, ``contract.py`` and ``laws/`` into each
 FMU's own package, so their imports of each other stay relative
 (``from .contract import ...``, ``from .laws import ...``).
 """
 from __future__ import annotations
 
-import math
-import os
-import sys
-from operator import attrgetter
-from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial
@@ -30,24 +28,15 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu import Real, Integer, Boolean, String
 from pythonfmu.default_experiment import DefaultExperiment
 
-from .contract import ROLES, STOP_TO_STDERR_ENV, UNITS, Variable
-from .laws.parameters import ParameterError as ConfigError
+from .contract import UNITS, Variable
+from .fmucore import ComponentCore
 
 __all__ = ["Component", "Variable"]
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
-_EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
 
-def _reader(names):
-    """A function of the object giving the tuple of these attributes (one C call per step)."""
-    if not names:
-        return lambda obj: ()
-    get = attrgetter(*names)
-    return get if len(names) > 1 else (lambda obj: (get(obj),))
-
-
-class Component(Fmi2Slave):
+class Component(ComponentCore, Fmi2Slave):
     """Base class of the component FMUs: the built-in ones and yours (docs/replacing.md).
 
     A subclass sets :attr:`role` and implements :meth:`compute_outputs`; its
@@ -77,40 +66,10 @@ class Component(Fmi2Slave):
         ``resources``, ``visible``, ``logger``, ...).
     """
 
-    role: str = ""
-    own_parameters: tuple = ()       # Variables: parameters replacing the contract's of the same name, or new
-    check_parameters = None          # callable(dict) -> dict replacing the role's check (Role.check)
-    states: tuple = ()               # what a step changes (besides outputs): restored when it is refused
-    extra_state: tuple = ()          # attributes beyond the FMI variables that a state must hold
-    params: dict = {}                # every parameter's value, as of the last configure
-    derived: dict = {}               # what the role's parameter check derived from them
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=140.0, step_size=0.01)
     author = "weldcosim"
     license = "MIT"
-
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        if self.role not in ROLES:
-            raise ValueError(f"{type(self).__name__}.role = {self.role!r}: expected one of {', '.join(ROLES)}")
-        self.spec = ROLES[self.role]
-        self.description = self.spec.description
-        own = {v.name: v for v in self.own_parameters}
-        self.fmi_variables = [own.pop(v.name, v) for v in self.spec.variables] + list(own.values())
-        """The FMU's variables: the contract's, with :attr:`own_parameters` in place or added."""
-        self._by_name = {v.name: v for v in self.fmi_variables}
-        self._time = 0.0
-        self._stale = True
-        self._configured = False
-        self._initialized = False
-        self._inputs = [v.name for v in self.spec.by_causality("input")]
-        self._outputs = [v.name for v in self.spec.by_causality("output") if v.type == "Real"]
-        # the per-step checks read these in one call each; a sum is finite only if every term is
-        self._read_inputs = _reader(self._inputs)
-        self._read_outputs = _reader(self._outputs)
-        self._read_states = _reader(list(self.states))
-        for v in self.fmi_variables:
-            setattr(self, v.name, v.start if v.start is not None else _EMPTY[v.type])
-            self.register_variable(self._variable(v))
+    _STATUS = {"error": Fmi2Status.error, "discard": Fmi2Status.discard}
 
     # --- variables -------------------------------------------------------------
     def _variable(self, v):
@@ -130,208 +89,6 @@ class Component(Fmi2Slave):
                          initial=Fmi2Initial.calculated, getter=self._output_getter(name),
                          setter=lambda value: setattr(self, name, value))
         return kind(name, description=v.description, **extra)
-
-    def _param_setter(self, name):
-        def set_(value):
-            setattr(self, name, value)
-            self._configured = False
-            self._stale = True
-        return set_
-
-    def _input_setter(self, name):
-        def set_(value):
-            setattr(self, name, value)
-            self._stale = True
-        return set_
-
-    def _output_getter(self, name):
-        def get():
-            if self._stale:
-                try:
-                    self._refresh()
-                except ConfigError as exc:     # say why before pythonfmu reports a fatal error
-                    self._say(str(exc), Fmi2Status.error)
-                    raise
-            return getattr(self, name)
-        return get
-
-    # --- hooks for the components ------------------------------------------------
-    def configure(self) -> None:
-        """Check the parameters (laws/parameters.py, shared with the scenario loader) and keep
-        what the equations derive from them in ``self.derived``.
-
-        Raises
-        ------
-        ParameterError
-            Naming the invalid parameter and what was expected.
-        """
-        self.params = {v.name: getattr(self, v.name) for v in self.fmi_variables if v.causality == "parameter"}
-        check = type(self).check_parameters
-        self.derived = check(self.params) if check is not None else self.spec.check(self.params)
-
-    def initialize(self) -> None:
-        """Set the states from the parameters (called until initialization ends)."""
-
-    def advance(self, t: float, h: float) -> None:
-        """Integrate the states from t to t + h with the inputs held.
-
-        Parameters
-        ----------
-        t : float
-            Start of the step [s].
-        h : float
-            Step size [s].
-        """
-
-    def compute_outputs(self, t: float) -> None:
-        """Compute every output at time t from inputs, parameters and states.
-
-        No side effects: outputs are also computed when a host reads them
-        without stepping.
-
-        Parameters
-        ----------
-        t : float
-            Time the outputs are for [s].
-        """
-        raise NotImplementedError
-
-    def check_step(self, t: float) -> None:
-        """After a step's outputs: refuse the step (``self.stop``) if the law cannot go on.
-
-        Parameters
-        ----------
-        t : float
-            End of the step [s].
-        """
-
-    # --- FMI life cycle ---------------------------------------------------------
-    def _refresh(self):
-        if not self._configured:
-            self.configure()
-            self._configured = True
-        if not self._initialized:
-            self.initialize()
-        self.compute_outputs(self._time)
-        self._stale = False
-
-    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
-        """fmi2SetupExperiment: the FMU's time starts at ``start_time``.
-
-        Parameters
-        ----------
-        start_time : float
-            [s]
-        stop_time : float or None
-            [s] (not used).
-        tolerance : float or None
-            Not used.
-        """
-        self._time = float(start_time)
-        self._stale = True
-
-    def exit_initialization_mode(self) -> None:
-        """fmi2ExitInitializationMode: configure, initialize the states and compute the outputs.
-
-        Raises
-        ------
-        ParameterError
-            When a parameter is invalid (logged as an error first).
-        """
-        try:
-            self._refresh()
-        except ConfigError as exc:
-            self._say(str(exc), Fmi2Status.error)
-            raise
-        self._initialized = True
-
-    def _say(self, text: str, status: Fmi2Status) -> None:
-        # why the FMU refuses: logged, and on stderr for a host that shows no log (fmpy simulate)
-        self.log(text, status)
-        if os.environ.get(STOP_TO_STDERR_ENV) != "0":
-            print(f"{self.instance_name} [{status.name.upper()}]: {text}", file=sys.stderr, flush=True)
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        """fmi2DoStep: advance the states and compute the outputs at the end of the step.
-
-        A non-finite input, a non-finite output or a step the law refuses
-        (:meth:`stop`) leaves the FMU where it was and returns False
-        (fmi2Discard), with a log message saying why.
-
-        Parameters
-        ----------
-        current_time : float
-            Start of the step [s].
-        step_size : float
-            Communication step [s].
-
-        Returns
-        -------
-        bool
-            True if the step was taken.
-        """
-        values = self._read_inputs(self)
-        try:
-            finite = math.isfinite(sum(values))
-        except (TypeError, OverflowError):      # a String input, a huge Integer: one by one
-            finite = False
-        if not finite:              # find the culprit (or none: a finite sum overflowed)
-            for name, value in zip(self._inputs, values):
-                if isinstance(value, float) and not math.isfinite(value):
-                    self._say(f"input {name} = {value} at t = {current_time:g} s is not finite",
-                              Fmi2Status.discard)
-                    return False
-        before = self._read_states(self)
-        t_end = current_time + step_size
-        try:
-            if not self._configured:
-                self.configure()
-                self._configured = True
-            self.advance(current_time, step_size)
-            self.compute_outputs(t_end)
-            if not math.isfinite(sum(self._read_outputs(self))):
-                bad = next((n for n in self._outputs if not math.isfinite(getattr(self, n))), None)
-                if bad is not None:
-                    raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
-            self.check_step(t_end)
-        except (ValueError, ArithmeticError) as exc:
-            # a refused step leaves the FMU where it was
-            for n, v in zip(self.states, before):
-                setattr(self, n, v)
-            self._stale = True
-            self._say(f"t = {t_end:g} s: {exc}", Fmi2Status.discard)
-            return False
-        self._time = t_end
-        self._stale = False
-        return True
-
-    def stop(self, message: str) -> None:
-        """Refuse the step with a message (the law detected an unrecoverable condition).
-
-        Parameters
-        ----------
-        message : str
-            Logged with the refused step.
-
-        Raises
-        ------
-        ValueError
-            Always: :meth:`do_step` turns it into fmi2Discard.
-        """
-        raise ValueError(message)
-
-    # --- FMU state: the variables plus what the equations keep besides ----------------
-    def _get_fmu_state(self):
-        state = super()._get_fmu_state()
-        for k in ("_time", "_initialized", *self.extra_state):
-            state[k] = getattr(self, k)
-        return state
-
-    def _set_fmu_state(self, state):
-        super()._set_fmu_state(state)
-        self.configure()
-        self._configured = True
-        self._stale = False          # outputs were restored as they were
 
     # --- model description --------------------------------------------------------
     def to_xml(self, model_options: dict = dict()) -> Element:

@@ -31,6 +31,7 @@ import pandas as pd
 from .observers import Observer, Recorder, interval_steps
 from .inprocess import InProcessFMU, hostable
 from .running import FMI_STATUS, NonFiniteOutput, OutputBlock, RunningFMU, UnitCallError
+from .running3 import RunningFMU3
 from .schemes import SCHEMES, GaussSeidel, Jacobi, Scheme, scheme as make_scheme
 from .system import Connection, Instance, MasterError, System, split_ref, unit_of
 
@@ -462,7 +463,9 @@ class Execution:
                 pass
 
     def _unit(self, inst: Instance) -> RunningFMU | InProcessFMU:
-        """The fast path for a pythonfmu FMU whose Python imports here, else the C interface."""
+        """The fast path for a pythonfmu FMU whose Python imports here, else the C interface (FMI 3.0: always)."""
+        if inst.fmi_version == 3:
+            return RunningFMU3(inst, self._logger)
         if not self.master.fmi_c and hostable(inst):
             try:
                 return InProcessFMU(inst, self._message)

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Sequence, TextIO
 
 import pandas as pd
 
-from .build import build_all
+from .build import build_all, fmi_dir
 from .master import Execution, LogFunction, Master, RunResult
 from .observers import Observer
 from .paths import default_fmu_dir
@@ -262,7 +262,7 @@ def _write_json(path: Path, data: dict, errors: list[str]) -> None:
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
                  figures: bool = True, observers: Sequence[Observer] = (),
                  log: LogFunction | None = None, checkpoint_every: float | None = None,
-                 checkpoint: str | Path | None = None, fmi_c: bool = False) -> ScenarioResult:
+                 checkpoint: str | Path | None = None, fmi_c: bool = False, fmi: int = 2) -> ScenarioResult:
     """Co-simulate ``scenario``, summarize it, judge it and (with ``out_dir``) write its files.
 
     The built-in FMUs it needs are built first; the run itself is :func:`run_system`'s.
@@ -291,6 +291,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     fmi_c : bool
         Drive every FMU through its C interface, not the in-process fast
         path for pythonfmu FMUs (:class:`~weldcosim.master.Master`).
+    fmi : int
+        2, or 3: the built-in FMUs as FMI 3.0 FMUs (built into ``<fmu_dir>/fmi3/``,
+        :func:`weldcosim.build.fmi_dir`), run through fmpy's FMI 3.0 interface.
 
     Returns
     -------
@@ -310,8 +313,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     """
     fmu_dir = Path(fmu_dir or default_fmu_dir())
     roles = [c.shipped for c in scenario.components.values() if c.shipped]
-    build_all(fmu_dir, roles=roles, log=None)
-    system = scenario.system(fmu_dir)
+    build_all(fmu_dir, roles=roles, log=None, fmi=fmi)
+    system = scenario.system(fmi_dir(fmu_dir, fmi))
     return run_system(system, scenario.step, scenario.stop, out_dir, scenario=scenario, scheme=scenario.scheme,
                       figures=figures, observers=observers, log=log, checkpoint_every=checkpoint_every,
                       checkpoint=checkpoint, fmi_c=fmi_c)

@@ -21,7 +21,10 @@ from fmpy.model_description import ScalarVariable
 
 from .fmitypes import check_value
 
-__all__ = ["MasterError", "Connection", "Instance", "System", "unit_of", "split_ref"]
+__all__ = ["MasterError", "Connection", "Instance", "System", "unit_of", "split_ref", "CONTRACT_TYPES"]
+
+CONTRACT_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
+"""FMI 3.0 types by the names the contract and the master use (FMI 2.0's); other FMI 3.0 types keep theirs."""
 
 
 class MasterError(Exception):
@@ -127,14 +130,16 @@ class Instance:
     name : str
         Instance name, unique in its system.
     path : str or Path
-        The ``.fmu`` file (FMI 2.0 co-simulation, with a binary for this platform).
+        The ``.fmu`` file (FMI 2.0 or 3.0 co-simulation, with a binary for this platform).  Of an
+        FMI 3.0 FMU the variables' types read as the contract's (Float64 as ``Real``, Int32 as
+        ``Integer``: :data:`CONTRACT_TYPES`); :attr:`fmi_version` says which it is.
     parameters : dict, optional
         Parameter (or input start) values set before initialization.
 
     Raises
     ------
     MasterError
-        When the file is missing, not an FMI 2.0 co-simulation FMU, has no
+        When the file is missing, not an FMI 2.0 or 3.0 co-simulation FMU, has no
         binary for this platform, or a parameter is unknown or has a wrong value.
     """
 
@@ -153,9 +158,14 @@ class Instance:
             self.md = read_model_description(str(self.path))
         except Exception as exc:
             raise MasterError(f"instance '{name}': cannot read {self.path}: {exc}") from None
-        if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
-            raise MasterError(f"instance '{name}': {self.path} is not an FMI 2.0 co-simulation FMU")
-        binary = f"binaries/{fmpy.platform}/{self.md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
+        if self.md.fmiVersion not in ("2.0", "3.0") or self.md.coSimulation is None:
+            raise MasterError(f"instance '{name}': {self.path} is not an FMI 2.0 or 3.0 co-simulation FMU "
+                              f"(fmiVersion {self.md.fmiVersion!r}"
+                              f"{', no CoSimulation' if self.md.coSimulation is None else ''})")
+        self.fmi_version = 3 if self.md.fmiVersion == "3.0" else 2
+        """2 or 3: which C interface runs it (:mod:`weldcosim.running`, :mod:`weldcosim.running3`)."""
+        platform = fmpy.platform_tuple if self.fmi_version == 3 else fmpy.platform
+        binary = f"binaries/{platform}/{self.md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
         if binary not in members:
             raise MasterError(f"instance '{name}': {self.path} has no binary for this platform ({binary})")
         try:
@@ -165,6 +175,9 @@ class Instance:
         if slave:
             raise MasterError(f"instance '{name}': {self.path}: {slave}")
         self.variables = {v.name: v for v in self.md.modelVariables}
+        if self.fmi_version == 3:        # one set of type names for the contract checks and the master
+            for v in self.md.modelVariables:
+                v.type = CONTRACT_TYPES.get(v.type, v.type)
         self.parameters: dict[str, object] = {}
         for k, v in (parameters or {}).items():
             self.set_parameter(k, v)

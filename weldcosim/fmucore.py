@@ -1,0 +1,306 @@
+"""What the component kit does whatever the FMI version: the equations' life cycle.
+
+:class:`ComponentCore` is the part of :class:`weldcosim.fmu.Component`
+(FMI 2.0, pythonfmu) and :class:`weldcosim.fmu3.Component` (FMI 3.0,
+pythonfmu3) that does not depend on the FMI version: the variables from the
+role's contract, lazily evaluated and cached outputs, input and output
+checks, refused steps, the parameter check and the FMU state beyond the
+registered variables.  Each version's module adds only its glue: the
+variable classes and enumerations, the status codes and the
+modelDescription.  It imports no pythonfmu: the FMU builder copies it into
+every FMU's package beside the glue of its version.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+from operator import attrgetter
+from typing import Any
+
+from .contract import ROLES, STOP_TO_STDERR_ENV
+from .laws.parameters import ParameterError as ConfigError
+
+__all__ = ["ComponentCore", "ConfigError", "EMPTY"]
+
+EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
+"""The value of a variable without a start value, by contract type."""
+
+
+def _reader(names):
+    """A function of the object giving the tuple of these attributes (one C call per step)."""
+    if not names:
+        return lambda obj: ()
+    get = attrgetter(*names)
+    return get if len(names) > 1 else (lambda obj: (get(obj),))
+
+
+class ComponentCore:
+    """The FMI-version-independent part of a component FMU (a mixin before the pythonfmu slave class).
+
+    The version's ``Component`` (:class:`weldcosim.fmu.Component`,
+    :class:`weldcosim.fmu3.Component`) puts it first among its bases and adds
+    ``_variable`` (a contract :class:`~weldcosim.contract.Variable` as that
+    version's pythonfmu variable), ``_STATUS`` (the version's status codes by
+    name) and ``to_xml``.
+
+    Outputs are evaluated lazily: setting an input or a parameter marks them
+    stale, and reading a stale output recomputes all outputs from the current
+    inputs, parameters, states and time, once, then caches them.  So
+    direct-feedthrough outputs are right in initialization mode and after a
+    set without a step, and the step loop (set inputs, doStep, get outputs)
+    computes them exactly once.
+
+    Class attributes a subclass sets: ``role`` (a key of
+    :data:`weldcosim.contract.ROLES`); ``states`` (attributes a step changes,
+    restored when it is refused); ``extra_state`` (attributes beyond the FMI
+    variables that an FMU state must hold); ``own_parameters`` (a tuple of
+    :class:`Variable`, parameters replacing the contract's of the same name or
+    added); ``check_parameters`` (``staticmethod(f)``, ``f(dict) -> dict``
+    replacing the role's check, raising ``ParameterError`` naming the parameter).
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to the pythonfmu slave class (``pythonfmu.Fmi2Slave``,
+        ``pythonfmu3.Fmi3Slave``: (``instance_name``,
+        ``resources``, ``visible``, ...).
+    """
+
+    _STATUS: dict = {}                # the version's status codes: "error", "discard"
+
+    role: str = ""
+    own_parameters: tuple = ()       # Variables: parameters replacing the contract's of the same name, or new
+    check_parameters = None          # callable(dict) -> dict replacing the role's check (Role.check)
+    states: tuple = ()               # what a step changes (besides outputs): restored when it is refused
+    extra_state: tuple = ()          # attributes beyond the FMI variables that a state must hold
+    params: dict = {}                # every parameter's value, as of the last configure
+    derived: dict = {}               # what the role's parameter check derived from them
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        if self.role not in ROLES:
+            raise ValueError(f"{type(self).__name__}.role = {self.role!r}: expected one of {', '.join(ROLES)}")
+        self.spec = ROLES[self.role]
+        self.description = self.spec.description
+        own = {v.name: v for v in self.own_parameters}
+        self.fmi_variables = [own.pop(v.name, v) for v in self.spec.variables] + list(own.values())
+        """The FMU's variables: the contract's, with :attr:`own_parameters` in place or added."""
+        self._by_name = {v.name: v for v in self.fmi_variables}
+        self._time = 0.0
+        self._stale = True
+        self._configured = False
+        self._initialized = False
+        self._inputs = [v.name for v in self.spec.by_causality("input")]
+        self._outputs = [v.name for v in self.spec.by_causality("output") if v.type == "Real"]
+        # the per-step checks read these in one call each; a sum is finite only if every term is
+        self._read_inputs = _reader(self._inputs)
+        self._read_outputs = _reader(self._outputs)
+        self._read_states = _reader(list(self.states))
+        for v in self.fmi_variables:
+            setattr(self, v.name, v.start if v.start is not None else EMPTY[v.type])
+            self.register_variable(self._variable(v))
+
+    # --- variables -------------------------------------------------------------
+    def _param_setter(self, name):
+        def set_(value):
+            setattr(self, name, value)
+            self._configured = False
+            self._stale = True
+        return set_
+
+    def _input_setter(self, name):
+        def set_(value):
+            setattr(self, name, value)
+            self._stale = True
+        return set_
+
+    def _output_getter(self, name):
+        def get():
+            if self._stale:
+                try:
+                    self._refresh()
+                except ConfigError as exc:     # say why before pythonfmu reports a fatal error
+                    self._say(str(exc), self._STATUS["error"])
+                    raise
+            return getattr(self, name)
+        return get
+
+    # --- hooks for the components ------------------------------------------------
+    def configure(self) -> None:
+        """Check the parameters (laws/parameters.py, shared with the scenario loader) and keep
+        what the equations derive from them in ``self.derived``.
+
+        Raises
+        ------
+        ParameterError
+            Naming the invalid parameter and what was expected.
+        """
+        self.params = {v.name: getattr(self, v.name) for v in self.fmi_variables if v.causality == "parameter"}
+        check = type(self).check_parameters
+        self.derived = check(self.params) if check is not None else self.spec.check(self.params)
+
+    def initialize(self) -> None:
+        """Set the states from the parameters (called until initialization ends)."""
+
+    def advance(self, t: float, h: float) -> None:
+        """Integrate the states from t to t + h with the inputs held.
+
+        Parameters
+        ----------
+        t : float
+            Start of the step [s].
+        h : float
+            Step size [s].
+        """
+
+    def compute_outputs(self, t: float) -> None:
+        """Compute every output at time t from inputs, parameters and states.
+
+        No side effects: outputs are also computed when a host reads them
+        without stepping.
+
+        Parameters
+        ----------
+        t : float
+            Time the outputs are for [s].
+        """
+        raise NotImplementedError
+
+    def check_step(self, t: float) -> None:
+        """After a step's outputs: refuse the step (``self.stop``) if the law cannot go on.
+
+        Parameters
+        ----------
+        t : float
+            End of the step [s].
+        """
+
+    # --- FMI life cycle ---------------------------------------------------------
+    def _refresh(self):
+        if not self._configured:
+            self.configure()
+            self._configured = True
+        if not self._initialized:
+            self.initialize()
+        self.compute_outputs(self._time)
+        self._stale = False
+
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
+        """fmi2SetupExperiment (FMI 3.0: part of fmi3EnterInitializationMode): time starts at ``start_time``.
+
+        Parameters
+        ----------
+        start_time : float
+            [s]
+        stop_time : float or None
+            [s] (not used).
+        tolerance : float or None
+            Not used.
+        """
+        self._time = float(start_time)
+        self._stale = True
+
+    def exit_initialization_mode(self) -> None:
+        """fmi2ExitInitializationMode: configure, initialize the states and compute the outputs.
+
+        Raises
+        ------
+        ParameterError
+            When a parameter is invalid (logged as an error first).
+        """
+        try:
+            self._refresh()
+        except ConfigError as exc:
+            self._say(str(exc), self._STATUS["error"])
+            raise
+        self._initialized = True
+
+    def _say(self, text: str, status: Any) -> None:
+        # why the FMU refuses: logged, and on stderr for a host that shows no log (fmpy simulate)
+        self.log(text, status)
+        if os.environ.get(STOP_TO_STDERR_ENV) != "0":
+            print(f"{self.instance_name} [{status.name.upper()}]: {text}", file=sys.stderr, flush=True)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """fmi2DoStep: advance the states and compute the outputs at the end of the step.
+
+        A non-finite input, a non-finite output or a step the law refuses
+        (:meth:`stop`) leaves the FMU where it was and returns False
+        (fmi2Discard), with a log message saying why.
+
+        Parameters
+        ----------
+        current_time : float
+            Start of the step [s].
+        step_size : float
+            Communication step [s].
+
+        Returns
+        -------
+        bool
+            True if the step was taken.
+        """
+        values = self._read_inputs(self)
+        try:
+            finite = math.isfinite(sum(values))
+        except (TypeError, OverflowError):      # a String input, a huge Integer: one by one
+            finite = False
+        if not finite:              # find the culprit (or none: a finite sum overflowed)
+            for name, value in zip(self._inputs, values):
+                if isinstance(value, float) and not math.isfinite(value):
+                    self._say(f"input {name} = {value} at t = {current_time:g} s is not finite",
+                              self._STATUS["discard"])
+                    return False
+        before = self._read_states(self)
+        t_end = current_time + step_size
+        try:
+            if not self._configured:
+                self.configure()
+                self._configured = True
+            self.advance(current_time, step_size)
+            self.compute_outputs(t_end)
+            if not math.isfinite(sum(self._read_outputs(self))):
+                bad = next((n for n in self._outputs if not math.isfinite(getattr(self, n))), None)
+                if bad is not None:
+                    raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
+            self.check_step(t_end)
+        except (ValueError, ArithmeticError) as exc:
+            # a refused step leaves the FMU where it was
+            for n, v in zip(self.states, before):
+                setattr(self, n, v)
+            self._stale = True
+            self._say(f"t = {t_end:g} s: {exc}", self._STATUS["discard"])
+            return False
+        self._time = t_end
+        self._stale = False
+        return True
+
+    def stop(self, message: str) -> None:
+        """Refuse the step with a message (the law detected an unrecoverable condition).
+
+        Parameters
+        ----------
+        message : str
+            Logged with the refused step.
+
+        Raises
+        ------
+        ValueError
+            Always: :meth:`do_step` turns it into fmi2Discard.
+        """
+        raise ValueError(message)
+
+    # --- FMU state: the variables plus what the equations keep besides ----------------
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        for k in ("_time", "_initialized", *self.extra_state):
+            state[k] = getattr(self, k)
+        return state
+
+    def _set_fmu_state(self, state):
+        super()._set_fmu_state(state)
+        self.configure()
+        self._configured = True
+        self._stale = False          # outputs were restored as they were
