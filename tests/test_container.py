@@ -225,9 +225,10 @@ def test_an_fmi3_container_is_valid_and_matches_our_jacobi(fmi3, fmu_dir):
 
 
 def test_fmi3_is_refused_for_the_other_formats(tmp_path, capsys):
-    assert main(["export", str(scenario.SCENARIO_DIR / "paper_case1.toml"), "--fmi", "3",
-                 "-o", str(tmp_path / "x.ssp")]) == 2
-    assert "--fmi 3: only --format fmu has an FMI 3.0 form" in capsys.readouterr().err
+    # an SSP has an FMI 3.0 form (FMI 3.0 FMUs inside: tests/test_fmi3.py); OSP does not
+    assert main(["export", str(scenario.SCENARIO_DIR / "paper_case1.toml"), "--fmi", "3", "--format", "osp",
+                 "-o", str(tmp_path / "osp")]) == 2
+    assert "--fmi 3: only --format fmu and ssp have an FMI 3.0 form" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -107,7 +107,8 @@ class CheckReport:
 
 
 class _Live:
-    """One instance of an FMU through fmpy, for the live checks."""
+    """One instance of an FMU through fmpy, for the live checks (FMI 3.0: through ``running3.Slave3``,
+    which answers to the FMI 2.0 names these checks call)."""
 
     def __init__(self, inst, parameters=None):
         import ctypes
@@ -119,9 +120,17 @@ class _Live:
         from .safeio import temp_dir
         self.md = inst.md
         self.unzip = extract(str(inst.path), unzipdir=temp_dir("fmu"))   # named: removed after a SIGKILL
+        self.messages: list[str] = []       # the FMU's log: why a step was refused
+        if inst.fmi_version == 3:
+            from .running3 import Slave3
+            self.fmu = Slave3(guid=self.md.guid, unzipDirectory=self.unzip,
+                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="check")
+            self.fmu.instantiate(loggingOn=True, logMessage=lambda env, status, cat, msg: self.messages.append(
+                msg.decode(errors="replace") if msg else ""))
+            self._variables(parameters)
+            return
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="check")
-        self.messages: list[str] = []       # the FMU's log: why a step was refused
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = fmi2CallbackLoggerTYPE(
             lambda env, name, status, cat, msg: self.messages.append(msg.decode(errors="replace") if msg else ""))
@@ -133,6 +142,9 @@ class _Live:
         except Exception:
             pass
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
+        self._variables(parameters)
+
+    def _variables(self, parameters):
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
         self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input" and v.type == "Real"]

@@ -2,7 +2,7 @@
 
     weldcosim run [SCENARIO] [--out DIR] [--fmu-dir DIR] [--step H] [--scheme S] [--stop T] [--set KEY=VALUE ...]
     weldcosim validate SCENARIO [--fmu-dir DIR]
-    weldcosim build [--out DIR] [--force]
+    weldcosim build [--out DIR] [--force] [--fmi 2|3]
     weldcosim export SCENARIO --format ssp|osp -o PATH      (weldcosim/export/command.py)
     weldcosim doctor [--fmu-dir DIR]                        (weldcosim/doctor.py)
     weldcosim check-fmu ROLE FMU | new-component ROLE DIR | build-component FILE.py | compare RUN_DIR ...
@@ -70,6 +70,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .runner import check_scale, run_scenario
     step_timeout(args)
     if args.scenario.endswith(".ssp"):
+        if args.fmi != 2:
+            raise MasterError(f"{args.scenario}: --fmi {args.fmi} chooses the built-in FMUs' version; an SSP "
+                              f"archive runs the FMUs it holds (export it with --fmi 3 for FMI 3.0 ones)")
         from .export.command import run_ssp
         return run_ssp(args)
     s = load_scenario(args.scenario, args)
@@ -78,7 +81,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"{s.name}: {s.stop:g} s at H = {1e3 * s.step:g} ms ({s.scheme}), seam {s.seam.length:.3f} m -> {out}",
           flush=True)
     return run_and_report(args, s.name, out, lambda observers: run_scenario(
-        s, out, fmu_dir=args.fmu_dir, observers=observers, checkpoint_every=args.checkpoint_every, fmi_c=args.fmi_c))
+        s, out, fmu_dir=args.fmu_dir, observers=observers, checkpoint_every=args.checkpoint_every, fmi_c=args.fmi_c,
+        fmi=args.fmi))
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -165,7 +169,7 @@ def cmd_build(args: argparse.Namespace) -> int:
         0.
     """
     from .build import build_all
-    build_all(args.fmu_dir or paths.default_fmu_dir(), force=args.force)
+    build_all(args.fmu_dir or paths.default_fmu_dir(), force=args.force, fmi=args.fmi)
     return 0
 
 
@@ -211,6 +215,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     r.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface (default: "
                    "pythonfmu FMUs run in-process, same results, about 2.5x faster)")
+    r.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="the built-in FMUs' FMI version (default 2; "
+                   "3: FMI 3.0 FMUs from <fmu-dir>/fmi3/, through fmpy's FMI 3.0 interface, same results)")
     r.add_argument("--force", action="store_true", help="run even when the step count or the memory is far "
                                                          "beyond the scenario's scale (more than 10x the steps "
                                                          "of H = 1 ms)")
@@ -239,6 +245,8 @@ def parser() -> argparse.ArgumentParser:
                    help=f"where the FMUs go, as --fmu-dir of the other commands {default_fmus}; --out is its "
                         f"old name (deprecated)")
     b.add_argument("--force", action="store_true", help="rebuild even the FMUs that are up to date")
+    b.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="FMI version (default 2; 3: FMI 3.0 "
+                   "co-simulation FMUs with pythonfmu3, into <fmu-dir>/fmi3/)")
     b.set_defaults(func=cmd_build)
     from .export.command import add_parser as add_export
     from .doctor import add_parser as add_doctor

@@ -142,7 +142,7 @@ def cmd_build_component(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        ``file``, ``out``, ``force``.
+        ``file``, ``out``, ``force``, ``fmi``.
 
     Returns
     -------
@@ -151,7 +151,7 @@ def cmd_build_component(args: argparse.Namespace) -> int:
     """
     from .build import BuildError, build_component
     try:
-        path, built = build_component(args.file, args.out, force=args.force)
+        path, built = build_component(args.file, args.out, force=args.force, fmi=args.fmi)
     except BuildError as exc:
         print(f"error: build-component: {exc}", file=sys.stderr)
         return 2
@@ -181,4 +181,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("-o", "--out", metavar="X.fmu", help="the FMU file, or a folder for <ClassName>.fmu "
                                                         "(default: beside the module)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="FMI version (default 2; 3: an FMI 3.0 "
+                   "co-simulation FMU, by default fmi3/<ClassName>.fmu beside the module)")
     b.set_defaults(func=cmd_build_component)

@@ -99,7 +99,7 @@ def consistent_inputs(system: System, step: float) -> dict:
     return values
 
 
-def export_system(scenario: "Scenario", fmu_dir: str | Path | None = None) -> ExportedSystem:
+def export_system(scenario: "Scenario", fmu_dir: str | Path | None = None, fmi: int = 2) -> ExportedSystem:
     """The system of a scenario as the exporters write it (FMUs built first if needed).
 
     Parameters
@@ -108,6 +108,8 @@ def export_system(scenario: "Scenario", fmu_dir: str | Path | None = None) -> Ex
         The checked scenario.
     fmu_dir : str or Path, optional
         Where the built-in FMUs are (default: :func:`weldcosim.paths.default_fmu_dir`).
+    fmi : int
+        2, or 3: the built-in FMUs as FMI 3.0 FMUs (``<fmu_dir>/fmi3/``).
 
     Returns
     -------
@@ -120,11 +122,11 @@ def export_system(scenario: "Scenario", fmu_dir: str | Path | None = None) -> Ex
     MasterError
         When an FMU cannot be initialized.
     """
-    from ..build import build_all
+    from ..build import build_all, fmi_dir
     from ..paths import default_fmu_dir
     fmu_dir = Path(fmu_dir or default_fmu_dir())
-    build_all(fmu_dir, roles=[c.shipped for c in scenario.components.values() if c.shipped], log=None)
-    system = scenario.system(fmu_dir)
+    build_all(fmu_dir, roles=[c.shipped for c in scenario.components.values() if c.shipped], log=None, fmi=fmi)
+    system = scenario.system(fmi_dir(fmu_dir, fmi))
     return ExportedSystem(scenario.name, system, 0.0, scenario.stop, scenario.step, scenario.scheme,
                           consistent_inputs(system, scenario.step),
                           {"data": scenario.data, "path": str(scenario.path), "overrides": dict(scenario.overrides)})

@@ -51,8 +51,9 @@ def add_parser(sub: "argparse._SubParsersAction", fmu_help: str) -> None:
     e.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH in the "
                                                                        "export (as for run; repeatable)")
     e.add_argument("--fmi", type=int, choices=[2, 3], default=2,
-                   help="--format fmu: the FMI version of the one FMU's interface (default 2; with 3 the "
-                        "embedded FMUs stay FMI 2.0 and the Boolean seam_end is not exposed)")
+                   help="the FMI version (default 2). --format ssp: of the FMUs in the archive (3: the "
+                        "components built as FMI 3.0 FMUs); --format fmu: of the one FMU's interface (with 3 "
+                        "the embedded FMUs stay FMI 2.0 and the Boolean seam_end is not exposed)")
     e.add_argument("--fmu-dir", metavar="DIR", help=fmu_help)
     e.set_defaults(func=cmd_export)
 
@@ -77,13 +78,14 @@ def cmd_export(args: argparse.Namespace) -> int:
     """
     from ..options import load_scenario
     from . import export_system
-    if args.fmi != 2 and args.format != "fmu":
-        raise MasterError(f"--fmi {args.fmi}: only --format fmu has an FMI 3.0 form; the {args.format} "
+    if args.fmi != 2 and args.format not in ("fmu", "ssp"):
+        raise MasterError(f"--fmi {args.fmi}: only --format fmu and ssp have an FMI 3.0 form; the {args.format} "
                           f"export holds the FMI 2.0 FMUs")
     if args.format == "fmu" and str(args.scenario).endswith(".ssp"):
         return _ssp_to_fmu(args)
     s = load_scenario(args.scenario, args)
-    exported = export_system(s, args.fmu_dir)
+    # --format fmu --fmi 3 is an FMI 3.0 interface around the FMI 2.0 FMUs (the container's limit)
+    exported = export_system(s, args.fmu_dir, fmi=args.fmi if args.format == "ssp" else 2)
     try:
         if args.format == "ssp":
             from .ssp import write_ssp
