@@ -82,39 +82,112 @@ class Slave3(FMU3Slave):
                                         self.stop_time if stopTime is None else stopTime)
 
     def setReal(self, vr: Sequence[int], values: Sequence[float]) -> None:
-        """fmi3SetFloat64 (FMI 2.0's setReal)."""
+        """fmi3SetFloat64 (FMI 2.0's setReal).
+
+        Parameters
+        ----------
+        vr : sequence of int
+            Value references.
+        values : sequence of float
+        """
         self.setFloat64(vr, values)
 
     def getReal(self, vr: Sequence[int]) -> list[float]:
-        """fmi3GetFloat64 (FMI 2.0's getReal)."""
+        """fmi3GetFloat64 (FMI 2.0's getReal).
+
+        Parameters
+        ----------
+        vr : sequence of int
+            Value references.
+
+        Returns
+        -------
+        list of float
+        """
         return self.getFloat64(vr)
 
     def setInteger(self, vr: Sequence[int], values: Sequence[int]) -> None:
-        """fmi3SetInt32 (FMI 2.0's setInteger)."""
+        """fmi3SetInt32 (FMI 2.0's setInteger).
+
+        Parameters
+        ----------
+        vr : sequence of int
+            Value references.
+        values : sequence of int
+        """
         self.setInt32(vr, values)
 
     def getInteger(self, vr: Sequence[int]) -> list[int]:
-        """fmi3GetInt32 (FMI 2.0's getInteger)."""
+        """fmi3GetInt32 (FMI 2.0's getInteger).
+
+        Parameters
+        ----------
+        vr : sequence of int
+            Value references.
+
+        Returns
+        -------
+        list of int
+        """
         return self.getInt32(vr)
 
     def getFMUstate(self) -> object:
-        """fmi3GetFMUState."""
+        """fmi3GetFMUState.
+
+        Returns
+        -------
+        object
+            The state handle.
+        """
         return self.getFMUState()
 
     def setFMUstate(self, state: object) -> None:
-        """fmi3SetFMUState."""
+        """fmi3SetFMUState.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`getFMUstate` or :meth:`deSerializeFMUstate`.
+        """
         self.setFMUState(state)
 
     def freeFMUstate(self, state: object) -> None:
-        """fmi3FreeFMUState."""
+        """fmi3FreeFMUState.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`getFMUstate`.
+        """
         self.freeFMUState(state)
 
     def serializeFMUstate(self, state: object) -> bytes:
-        """fmi3SerializeFMUState."""
+        """fmi3SerializeFMUState.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`getFMUstate`.
+
+        Returns
+        -------
+        bytes
+        """
         return self.serializeFMUState(state)
 
     def deSerializeFMUstate(self, blob: bytes) -> object:
-        """fmi3DeserializeFMUState."""
+        """fmi3DeserializeFMUState.
+
+        Parameters
+        ----------
+        blob : bytes
+            From :meth:`serializeFMUstate`.
+
+        Returns
+        -------
+        object
+            A state for :meth:`setFMUstate`.
+        """
         return self.deserializeFMUState(blob)
 
 
