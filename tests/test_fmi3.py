@@ -195,3 +195,16 @@ def test_libcosim_refuses_the_fmi3_ssp(case1_fmi3_ssp):
     run = subprocess.run([sys.executable, "-c", probe, str(path)], capture_output=True, text=True, timeout=300)
     assert "REFUSED" in run.stdout and "Unsupported FMI version" in run.stdout, (run.stdout[-500:],
                                                                                  run.stderr[-500:])
+
+
+def test_an_fmi3_run_resumes_from_its_checkpoint_bit_for_bit(fmu_dir, fmu3_dir, tmp_path):
+    # the FMI 3.0 FMU state, serialized and restored (fmi3SerializeFMUState, fmi3SetFMUState)
+    from weldcosim.resume import resume
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case1.toml").with_overrides({"run.stop": 2.0})
+    whole = run_scenario(s, tmp_path / "a", fmu_dir=fmu_dir, figures=False, log=lambda *a: None,
+                         checkpoint_every=1.0, fmi=3)
+    assert whole.completed
+    again = resume(tmp_path / "a" / "checkpoint.wcp", tmp_path / "b", fmu_dir, figures=False)
+    assert again.completed
+    a, b = pd.read_csv(tmp_path / "a" / "results.csv"), pd.read_csv(tmp_path / "b" / "results.csv")
+    assert len(a) == len(b) == 201 and (a - b).abs().to_numpy().max() == 0.0

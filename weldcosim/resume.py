@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .build import build_all
+from .build import build_all, fmi_dir
 from .checkpoint import CHECKPOINT_FILE, Resume, load_checkpoint, verify_fmus
 from .interrupts import StopOnSignal
 from .paths import default_fmu_dir
@@ -54,9 +54,12 @@ def resume(checkpoint: str | Path | dict, out_dir: str | Path | None = None, fmu
     sc = cp["scenario"]
     s = from_data(sc["data"], sc["path"], sc["overrides"])
     fmu_dir = Path(fmu_dir or default_fmu_dir())
-    build_all(fmu_dir, roles=[c.shipped for c in s.components.values() if c.shipped], log=None)
-    verify_fmus(cp, s.system(fmu_dir).instances)         # before any FMU is loaded
-    return run_scenario(s, out_dir, fmu_dir=fmu_dir, figures=figures, observers=[Resume(cp), *observers])
+    # a run of FMI 3.0 built-in FMUs (run --fmi 3) recorded them in their own folder (build.fmi_dir)
+    fmi = 3 if any(Path(f["path"]).parent.name == fmi_dir(fmu_dir, 3).name for f in cp["fmus"].values()) else 2
+    build_all(fmu_dir, roles=[c.shipped for c in s.components.values() if c.shipped], log=None, fmi=fmi)
+    verify_fmus(cp, s.system(fmi_dir(fmu_dir, fmi)).instances)         # before any FMU is loaded
+    return run_scenario(s, out_dir, fmu_dir=fmu_dir, figures=figures, observers=[Resume(cp), *observers],
+                        fmi=fmi)
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
