@@ -133,8 +133,16 @@ def test_build_fmi3_goes_to_its_own_folder(tmp_path, capsys):
     assert main(["build", "--fmi", "3", "--fmu-dir", str(tmp_path)]) == 0
     names = sorted(p.name for p in (tmp_path / "fmi3").glob("*.fmu"))
     assert len(names) == len(shipped_components()) and not list(tmp_path.glob("*.fmu"))
-    assert main(["build", "--fmi", "3", "--fmu-dir", str(tmp_path)]) == 0       # up to date: nothing rebuilt
-    assert "built " not in capsys.readouterr().out.split("up to date", 1)[-1]
+    capsys.readouterr()
+    # build_fmus.py: up to date, nothing rebuilt, and every one valid (fmpy validate)
+    sys.path.insert(0, str(PACKAGE_DIR.parent))
+    try:
+        import build_fmus
+    finally:
+        sys.path.remove(str(PACKAGE_DIR.parent))
+    assert build_fmus.main(["--fmu-dir", str(tmp_path), "--fmi", "3", "--check"]) == 0
+    out = capsys.readouterr().out
+    assert "built " not in out and out.count("up to date") == len(names) and out.count("valid ") == len(names)
 
 
 def test_an_fmi3_ssp_runs_in_our_master_like_the_fmi2_one(fmu_dir, fmu3_dir, tmp_path):
