@@ -9,6 +9,13 @@ host's interpreter, keyed by module name).  The component module imports
 absolutely (``from weldcosim.fmu import Component``); in the FMU those
 imports point into its own package.  Where the sources are and where FMUs go
 by default: :mod:`weldcosim.paths`.
+
+``fmi=3`` builds the same sources as FMI 3.0 co-simulation FMUs with
+pythonfmu3: the package's ``fmu.py`` is then ``weldcosim/fmu3.py`` (the FMI 3.0
+glue), the component module is the package's ``component.py``, and a
+generated slave module subclasses its class with ``Fmi3Slave`` among the
+bases, the text pythonfmu3's loader looks for.  They go to ``fmi3/`` under the
+FMU directory (:func:`fmi_dir`).
 """
 from __future__ import annotations
 

@@ -62,9 +62,8 @@ class ComponentCore:
     Parameters
     ----------
     **kwargs
-        Passed to the pythonfmu slave class (``pythonfmu.Fmi2Slave``,
-        ``pythonfmu3.Fmi3Slave``: (``instance_name``,
-        ``resources``, ``visible``, ...).
+        Passed to the pythonfmu slave class (``pythonfmu.Fmi2Slave`` or
+        ``pythonfmu3.Fmi3Slave``): ``instance_name``, ``resources``, ``visible``, ...
     """
 
     _STATUS: dict = {}                # the version's status codes: "error", "discard"
