@@ -216,3 +216,28 @@ def test_an_fmi3_run_resumes_from_its_checkpoint_bit_for_bit(fmu_dir, fmu3_dir, 
     assert again.completed
     a, b = pd.read_csv(tmp_path / "a" / "results.csv"), pd.read_csv(tmp_path / "b" / "results.csv")
     assert len(a) == len(b) == 201 and (a - b).abs().to_numpy().max() == 0.0
+
+
+@pytest.mark.slow
+def test_ecos_command_line_runs_the_fmi3_ssp_with_the_preload(case1_fmi3_ssp, tmp_path):
+    import csv
+    import os
+
+    from test_hosts import _ecos_cli, require_ecos
+    from weldcosim.doctor import host_environment
+    require_ecos()
+    path, ours = case1_fmi3_ssp
+    env = {**os.environ, **host_environment()}         # libpython preloaded, as for FMI 2.0
+    run = subprocess.run([str(_ecos_cli(tmp_path)), "simulate", "--path", str(path), "--stepSize", "0.001",
+                          "--stopTime", "3.0", "--parameterSet", "initialValues", "-l", "warn"],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, (run.stdout + run.stderr)[-2000:]
+    assert "Loading FMI version 3" in run.stdout + run.stderr
+    rows = list(csv.reader(next(tmp_path.glob("*.csv")).open()))
+    head = [h.strip() for h in rows[0]]
+    cut = next(i for i, h in enumerate(head) if h.endswith("[STR]"))     # String columns hold commas
+    last = dict(zip(head[:cut], (c.strip() for c in rows[-1][:cut])))
+    assert float(last["time"]) == pytest.approx(3.0)
+    for col, mine in (("sensor::x_E[REAL]", "plant.x_E"), ("sensor::y_E[REAL]", "plant.y_E"),
+                      ("sensor::x_R[REAL]", "sensor.x_R")):
+        assert float(last[col]) == pytest.approx(ours[mine].iloc[-1], abs=1e-6), col    # 6 decimals
