@@ -12,8 +12,8 @@ four FMUs with the Jacobi scheme (the reference; in-process fast path).  The dif
 the largest of |x_E|, |y_E|, |x_R|, |y_R| at every 1 s (the ecos command line: at the stop
 time it reports, its CSV has 6 decimals: its clock adds H per step and may end one step short).  Steps/s are the host's loop, with its sampling.  Prints
 figures; asserts nothing.  --fmi 3 builds the container with an FMI 3.0 interface and runs it
-where FMI 3.0 runs here: fmpy and ecos (libcosimpy 0.0.6 crashes on it; our master reads FMI
-2.0 only).
+in fmpy and ecos (libcosimpy 0.0.6 crashes on it; our master also runs it, not measured here:
+tests/test_container.py::test_our_master_runs_the_fmi3_container).
 """
 import argparse
 import csv

@@ -224,6 +224,14 @@ def test_an_fmi3_container_is_valid_and_matches_our_jacobi(fmi3, fmu_dir):
     assert _diff(got["rows"], _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9
 
 
+def test_our_master_runs_the_fmi3_container(fmi3, fmu_dir):
+    # through fmpy's FMI 3.0 interface (weldcosim/running3.py), in its own process as every host
+    run = subprocess.run([sys.executable, "-c", OUR_MASTER, str(fmi3)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    rows = json.loads(next(line[7:] for line in run.stdout.splitlines() if line.startswith("RESULT ")))
+    assert len(rows) == 2 and _diff(rows, _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9
+
+
 def test_fmi3_is_refused_for_the_other_formats(tmp_path, capsys):
     # an SSP has an FMI 3.0 form (FMI 3.0 FMUs inside: tests/test_fmi3.py); OSP does not
     assert main(["export", str(scenario.SCENARIO_DIR / "paper_case1.toml"), "--fmi", "3", "--format", "osp",

@@ -281,7 +281,7 @@ def one_component_ssp(fmu: str | Path, path: str | Path, step: float, stop: floa
         system = System()
         system.add(instance, fmu)
         return write_ssp(ExportedSystem(fmu.stem, system, 0.0, stop, step, "jacobi", {}), path)
-    # FMI 3.0: this project's System reads FMI 2.0 only; the component alone, its values are inside
+    # FMI 3.0: the component alone, its values are inside (written before System read FMI 3.0; ecos runs it so)
     root = ET.Element(f"{{{SSD}}}SystemStructureDescription", name=fmu.stem, version="1.0")
     sys_el = ET.SubElement(root, f"{{{SSD}}}System", name=fmu.stem)
     ET.SubElement(ET.SubElement(sys_el, f"{{{SSD}}}Elements"), f"{{{SSD}}}Component", name=instance,
