@@ -241,3 +241,12 @@ def test_ecos_command_line_runs_the_fmi3_ssp_with_the_preload(case1_fmi3_ssp, tm
     for col, mine in (("sensor::x_E[REAL]", "plant.x_E"), ("sensor::y_E[REAL]", "plant.y_E"),
                       ("sensor::x_R[REAL]", "sensor.x_R")):
         assert float(last[col]) == pytest.approx(ours[mine].iloc[-1], abs=1e-6), col    # 6 decimals
+
+
+def test_a_bad_parameter_in_an_fmi3_fmu_names_the_parameter_and_the_fmi3_call(fmu3_dir):
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case1.toml")
+    system = s.system(fmu3_dir)
+    system.instances["sensor"].parameters["range_max"] = -1.0     # past the scenario's own check
+    r = Master(system, 0.001).run(0.01)
+    assert not r.completed and r.instance == "sensor"
+    assert "fmi3" in r.reason and "range_max = -1.0: expected a finite value > 0" in r.reason, r.reason

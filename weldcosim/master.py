@@ -480,6 +480,8 @@ class Execution:
         try:
             fn()
         except FMICallException as exc:
+            if isinstance(unit, RunningFMU3):        # the same call of FMI 3.0
+                name = name.replace("fmi2", "fmi3")
             raise UnitCallError(unit, name, exc.status) from None
 
     def _non_finite_origin(self, exc: UnitCallError) -> UnitCallError:
