@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from weldcosim import scenario as sc
-from weldcosim.scenario.seams import MAX_FIT_DEVIATION
+from weldcosim.laws.seam import Seam
+from weldcosim.scenario.seams import DEFAULT_TOLERANCE, MAX_FIT_DEVIATION, fit_measured_points
 
 
 def _csv(path, pts):
@@ -21,15 +22,20 @@ def test_points_that_double_back_are_refused(tmp_path):
         sc.measured_seam(_csv(tmp_path / "back.csv", out + back))
 
 
-def test_a_kink_of_more_than_60_degrees_is_refused_and_a_gentle_turn_is_not(tmp_path):
+def test_a_kink_is_a_corner_and_without_corner_detection_is_refused(tmp_path):
     line = [(0.005 * i, 0.0) for i in range(41)]
-    with pytest.raises(sc.ScenarioError, match="turn by 90 deg"):
-        sc.measured_seam(_csv(tmp_path / "kink.csv", line + [(0.2, 0.005 * i) for i in range(1, 21)]))
-    a = math.radians(20)
+    path = _csv(tmp_path / "kink.csv", line + [(0.2, 0.005 * i) for i in range(1, 21)])
+    with pytest.raises(sc.ScenarioError, match=r"turn by 90 deg .*corners = false"):
+        sc.measured_seam(path, corners=False)
+    spec, fit = fit_measured_points(np.array(line + [(0.2, 0.005 * i) for i in range(1, 21)]))
+    kinds = [seg["type"] for seg in spec["segments"]]
+    assert kinds.count("corner") == 1 and spec["segments"][kinds.index("corner")]["angle"] == pytest.approx(
+        math.pi / 2, abs=1e-3)
+    assert fit["corners"][0]["line"] == 42 and fit["max_deviation_m"] < 1e-5
+    a = math.radians(10)        # a 10 deg bend is no corner: smoothed, within the tolerance
     seam, fit = sc.measured_seam(_csv(tmp_path / "bend.csv", line + [(0.2 + 0.005 * i * math.cos(a),
-                                                                       0.005 * i * math.sin(a)) for i in range(1, 21)]),
-                                 smoothing=1e-7)
-    assert fit["max_deviation_m"] < MAX_FIT_DEVIATION
+                                                                       0.005 * i * math.sin(a)) for i in range(1, 21)]))
+    assert fit["corners"] == [] and fit["max_deviation_m"] <= DEFAULT_TOLERANCE
 
 
 def _hairpin():
@@ -40,15 +46,20 @@ def _hairpin():
 
 def test_points_that_revisit_cannot_hide_near_another_part_of_the_curve(tmp_path):
     path = _csv(tmp_path / "hairpin.csv", _hairpin())
-    # followed closely, the hairpin is a legitimate seam
-    seam, fit = sc.measured_seam(path, smoothing=1e-8)
-    assert fit["max_deviation_m"] < 1e-3 and fit["end_gap_m"] < 1e-3
+    # followed closely, the hairpin is a legitimate seam (no corner: its turn is spread over 31 mm)
+    seam, fit = sc.measured_seam(path)
+    assert fit["max_deviation_m"] <= DEFAULT_TOLERANCE and fit["end_gap_m"] < 1e-5 and fit["corners"] == []
     assert seam.length == pytest.approx(0.2 + math.pi * 0.01 + 0.145, rel=0.05)
-    # smoothed too much, the curve cuts it short: refused, naming the line
-    with pytest.raises(sc.ScenarioError, match=r"line \d+: the smoothed seam passes .* at its own arc length"):
-        sc.measured_seam(path, smoothing=1e-5)
+    # a smoothing that would cut it short is held to the tolerance
+    assert sc.measured_seam(path, smoothing=1e-5)[1]["max_deviation_m"] <= DEFAULT_TOLERANCE
+    # points that loop back onto the first line and run along it again: refused
+    loop = Seam({"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [
+        {"type": "line", "length": 0.2}, {"type": "arc", "radius": 0.01, "angle_deg": 180},
+        {"type": "arc", "radius": 0.01, "angle_deg": 90}, {"type": "arc", "radius": 0.01, "angle_deg": -90},
+        {"type": "line", "length": 0.15}]})
+    pts = [loop.at(s)[:2] for s in np.linspace(0.0, loop.length, int(loop.length / 0.002) + 1)]
     with pytest.raises(sc.ScenarioError, match="revisit or reverse"):
-        sc.measured_seam(path, smoothing=1e-4)
+        sc.measured_seam(_csv(tmp_path / "loop.csv", pts))
 
 
 def test_the_fit_is_measured_at_each_points_own_arc_length(tmp_path):

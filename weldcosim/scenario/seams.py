@@ -5,11 +5,15 @@ import csv
 import math
 from pathlib import Path
 
+import numpy as np
+
 from ..laws.seam import Seam, SeamError
 from ..limits import MAX_MEASURED_POINTS, MAX_SEAM_FILE_READS, MAX_SEAM_PIECES
 from .errors import Reader, ScenarioError, parse_toml
+from .fit import CORNER_DEG, CORNER_WINDOW, MAX_CORNER_DEG, corner_segment, find_corners, fit_piece
 
-__all__ = ["read_seam", "measured_seam", "placed", "MAX_FIT_DEVIATION", "MAX_KINK_DEG", "UNITS", "JOIN_TOLERANCE"]
+__all__ = ["read_seam", "measured_seam", "fit_measured_points", "placed", "MAX_FIT_DEVIATION", "MAX_KINK_DEG",
+           "UNITS", "JOIN_TOLERANCE", "DEFAULT_TOLERANCE", "DEFAULT_SPACING"]
 
 UNITS = {"m": 1.0, "mm": 1e-3}
 """Length units a measured CSV may be in -> metres per unit."""
@@ -21,14 +25,24 @@ JOIN_TOLERANCE = (0.0005, math.radians(1.0))
 """Largest gap [m] and heading step [rad] between pieces joined with ``join = "check"``."""
 
 MAX_FIT_DEVIATION = 0.002       # m: a measured point farther from the fitted seam rejects it
-"""A measured point farther than this from the fitted seam, at its own arc length, rejects the fit [m]."""
+"""A measured point farther than this from the fitted seam, at its own arc length, rejects the fit,
+and the largest ``tolerance`` [m]."""
+DEFAULT_TOLERANCE = 0.0001
+"""The fit's default bound on the distance from every measured point to the seam [m] (docs/model.md §7.3)."""
+DEFAULT_SPACING = 0.005
+"""The default length of the fitted clothoids [m]."""
 PROGRESS_SAMPLE_M = MAX_FIT_DEVIATION / 8
 """Sample spacing of the fitted seam for the points' monotone-progress check [m] (0.25 mm; at
 the default spacing of 5 mm, 20 samples a segment)."""
 MEASURED_LINE_BYTES = 200
 """Longest line of a measured-points CSV, on average [bytes] (with MAX_MEASURED_POINTS, the file size read)."""
 MAX_KINK_DEG = 60.0
-"""A turn of more than this between consecutive point-to-point directions rejects the points [deg]."""
+"""A turn of more than this between consecutive point-to-point directions rejects the points, unless
+it is at a corner (:data:`~weldcosim.scenario.fit.MAX_CORNER_DEG`) [deg]."""
+
+
+_CSV_KEYS = ["csv", "smoothing", "spacing", "columns", "unit", "phi0", "phi0_deg", "heading_tolerance_deg",
+             "tolerance", "corners", "corner_deg", "corner_window"]
 
 
 def read_seam(r: Reader, depth: int = 0, budget: dict | None = None) -> tuple[Seam, dict | None]:
@@ -74,13 +88,20 @@ def read_seam(r: Reader, depth: int = 0, budget: dict | None = None) -> tuple[Se
     if "pieces" in r.table:
         return _pieces(r, depth, budget)
     if "csv" in r.table:
-        r.check_keys(["csv", "smoothing", "spacing", "columns", "unit", "phi0", "phi0_deg", "heading_tolerance_deg"])
+        r.check_keys(_CSV_KEYS)
         cols = r.table.get("columns", ["x", "y"])
         if not (isinstance(cols, list) and len(cols) == 2 and all(isinstance(c, str) and c.strip() for c in cols)):
             raise r.err("columns", f"expected the names of the x and y columns, e.g. [\"x\", \"y\"], found {cols!r}")
         unit = r.string("unit", "m", choices=list(UNITS))
-        seam, fit = measured_seam(r.file("csv"), r.number("smoothing", 1e-7, nonneg=True),
-                                  r.number("spacing", 0.005, positive=True), r, columns=tuple(cols), unit=unit)
+        corners = r.table.get("corners", True)
+        if not isinstance(corners, bool):
+            raise r.err("corners", f"expected true (detect corners and keep them sharp) or false, found {corners!r}")
+        smoothing = r.number("smoothing", 0.0, nonneg=True) or None       # 0 or absent: the points' own noise
+        seam, fit = measured_seam(r.file("csv"), smoothing, r.number("spacing", DEFAULT_SPACING, positive=True), r,
+                                  columns=tuple(cols), unit=unit,
+                                  tolerance=r.number("tolerance", DEFAULT_TOLERANCE, positive=True),
+                                  corners=corners, corner_deg=r.number("corner_deg", CORNER_DEG, positive=True),
+                                  corner_window=r.number("corner_window", CORNER_WINDOW, positive=True))
         if "phi0" in r.table or "phi0_deg" in r.table:
             declared, tol = r.angle("phi0"), math.radians(r.number("heading_tolerance_deg", 5.0, positive=True))
             found = Seam(seam).at(0.0)[2]
@@ -107,52 +128,71 @@ def read_seam(r: Reader, depth: int = 0, budget: dict | None = None) -> tuple[Se
         raise ScenarioError(f"{r.label}: {exc}") from None
 
 
-def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float = 0.005,
+def measured_seam(csv_path: str | Path, smoothing: float | None = None, spacing: float = DEFAULT_SPACING,
                   reader: Reader | None = None, columns: tuple[str, str] = ("x", "y"),
-                  unit: str = "m") -> tuple[Seam, dict]:
-    """A seam from measured points (CSV with named x and y columns, in m or mm).
+                  unit: str = "m", tolerance: float = DEFAULT_TOLERANCE, corners: bool = True,
+                  corner_deg: float = CORNER_DEG, corner_window: float = CORNER_WINDOW) -> tuple[Seam, dict]:
+    """A seam from measured points (CSV with named x and y columns, in m or mm), docs/model.md §7.3.
 
-    A smoothing parametric spline (scipy) is fitted through the points, and
-    its curvature, sampled every ``spacing`` m of arc length, becomes a chain
-    of clothoids: curvature piecewise linear and continuous, heading
-    continuous.
+    The points are split at corners (:func:`~weldcosim.scenario.fit.find_corners`), each piece
+    is fitted within ``tolerance`` of every point and turned into a chain of clothoids
+    (:func:`fit_measured_points`), and the pieces are joined by corner segments.
 
     Parameters
     ----------
     csv_path : str or Path
         CSV file with a header line naming its columns and one point per line.
-    smoothing : float
-        The spline's mean squared residual per point [m^2].
+    smoothing : float, optional
+        Mean squared distance per point allowed [m^2] (default: the points' own noise).
     spacing : float
-        Arc length between curvature samples, i.e. the clothoids' length [m].
+        The clothoids' length [m] (halved where the tolerance needs it).
     reader : Reader, optional
         The scenario table the CSV comes from, for messages.
     columns : (str, str)
         Names of the x and y columns in the header (case-insensitive); other columns are ignored.
     unit : str
         Unit of the coordinates: ``"m"`` or ``"mm"`` (:data:`UNITS`).
+    tolerance : float
+        Largest distance from a point to the seam [m] (at most :data:`MAX_FIT_DEVIATION`).
+    corners : bool
+        Detect corners and keep them sharp (False: a kink is refused, as before corners).
+    corner_deg, corner_window : float
+        The smallest corner [deg] and the one-sided fit length [m] of the detection.
 
     Returns
     -------
     (seam, fit) : tuple of (Seam, dict)
-        fit gives the number of points and the largest and RMS distance [m]
-        from each point to the seam at that point's own arc length (its
-        chord length along the points mapped onto the curve), and the
-        distance from the last point to the seam's end.
+        fit: see :func:`fit_measured_points`.
 
     Raises
     ------
     ScenarioError
-        When the file cannot be read, is malformed, has fewer than 6 points,
-        a gap, a repeated point or a kink of more than :data:`MAX_KINK_DEG`
-        (points that reverse), points whose nearest places on the curve do
-        not progress monotonically (points that revisit), or when the fitted
-        seam is too tight, or farther than :data:`MAX_FIT_DEVIATION` from a
+        When the file cannot be read, is malformed, has fewer than 6 points, a gap, a repeated
+        point or a kink of more than :data:`MAX_KINK_DEG` that is not a corner (points that
+        reverse), points whose nearest places on the curve do not progress monotonically (points
+        that revisit), or when the fitted seam is farther than :data:`MAX_FIT_DEVIATION` from a
         point at its own arc length or from the last point at its end.
     """
-    import numpy as np
-    from scipy.interpolate import make_splprep
+    where = f"{csv_path}"
+    pts, lines = _read_points(csv_path, reader, columns, unit)
+    spec, fit = fit_measured_points(pts, tolerance, spacing, smoothing, corners, corner_deg, corner_window,
+                                    lines=lines, where=where, reader=reader)
+    try:
+        seam = Seam(spec)
+    except SeamError as exc:
+        if fit["corners"]:
+            where_c = ", ".join(f"line {c['line']} ({c['angle_deg']:+.1f} deg)" for c in fit["corners"])
+            msg = (f"corners found at {where_c}, but this seam model has no corner segment ({exc}): set "
+                   f"corners = false to round them, or raise corner_deg")
+        else:
+            msg = f"the fitted curve is not a valid seam ({exc}): check the points for a kink"
+        raise (reader.err("csv", msg) if reader else ScenarioError(f"{where}: {msg}")) from None
+    return seam, fit
 
+
+def _read_points(csv_path: str | Path, reader: Reader | None, columns: tuple[str, str],
+                 unit: str) -> tuple[np.ndarray, list[int]]:
+    """The points [m] of a measured CSV and the file line of each (checked: header, numbers, units, count)."""
     where = f"{csv_path}"
     try:
         size = Path(csv_path).stat().st_size
@@ -183,7 +223,7 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
         if not (math.isfinite(x) and math.isfinite(y)):
             raise ScenarioError(f"{where}: line {i}: non-finite value {row!r}")
         pts.append((x, y))
-    pts = np.array(pts)
+    pts = np.array(pts, dtype=float).reshape(-1, 2)
     if len(pts) and np.abs(pts).max() > 50.0:
         raise ScenarioError(f"{where}: coordinates up to {np.abs(pts).max():g} m: expected metres "
                             f"(is the file in mm? declare unit = \"mm\")")
@@ -192,6 +232,55 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
                f"({where}): expected a seam of at least {1e3 * MIN_SEAM_LENGTH:g} mm (is the file in metres? "
                f"declare unit = \"m\")")
         raise reader.err("unit", msg) if reader is not None else ScenarioError(msg)
+    return pts, lines
+
+
+def fit_measured_points(points, tolerance: float = DEFAULT_TOLERANCE, spacing: float = DEFAULT_SPACING,
+                        smoothing: float | None = None, corners: bool = True, corner_deg: float = CORNER_DEG,
+                        corner_window: float = CORNER_WINDOW, lines: list[int] | None = None,
+                        where: str = "points", reader: Reader | None = None) -> tuple[dict, dict]:
+    """The seam description of measured points, and how well it fits them (docs/model.md §7.3).
+
+    Each piece between corners is fitted within ``tolerance`` of every point
+    (:func:`~weldcosim.scenario.fit.fit_piece`) and checked as a seam of its own, so this
+    works whether or not the seam model knows the corner segment the pieces are joined by.
+
+    Parameters
+    ----------
+    points : array_like
+        Shape (n, 2) [m], in welding order.
+    tolerance, spacing, smoothing, corners, corner_deg, corner_window
+        As for :func:`measured_seam`.
+    lines : list of int, optional
+        The file line of each point (messages; default: 1-based point numbers + 1).
+    where : str
+        The file, for messages.
+    reader : Reader, optional
+        The scenario table, for messages.
+
+    Returns
+    -------
+    (spec, fit) : tuple of dict
+        spec: ``x0, y0, phi0, segments`` (clothoids; ``{"type": "corner", "angle"}`` between
+        pieces). fit: ``points``, ``max_deviation_m`` and ``rms_deviation_m`` (each point
+        against the seam at its own arc length), ``end_gap_m``, ``tolerance_m``,
+        ``tolerance_met``, ``noise_m`` (the points' scatter), ``spacing_m`` (the finest used),
+        ``pieces`` (per piece: points, max deviation, spacing), ``corners`` (``line``,
+        ``angle_deg``, ``x_m``, ``y_m``), ``start_heading_deg``, ``points_xy``.
+
+    Raises
+    ------
+    ScenarioError
+        See :func:`measured_seam`.
+    """
+    def err(key: str, msg: str) -> ScenarioError:
+        return reader.err(key, msg) if reader is not None else ScenarioError(f"{where}: {key}: {msg}"
+                                                                            if key != "csv" else f"{where}: {msg}")
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    lines = list(lines) if lines is not None else [i + 2 for i in range(len(pts))]
+    if not 0.0 < tolerance <= MAX_FIT_DEVIATION:
+        raise err("tolerance", f"expected a distance in (0, {MAX_FIT_DEVIATION:g}] m (MAX_FIT_DEVIATION), "
+                               f"found {tolerance!r}")
     if len(pts) < 6:
         raise ScenarioError(f"{where}: expected at least 6 points, found {len(pts)}")
     d = np.hypot(*np.diff(pts, axis=0).T)
@@ -201,57 +290,106 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
     if d[gap] > 5.0 * np.median(d):
         raise ScenarioError(f"{where}: the points are not continuous: a gap of {1e3 * d[gap]:.1f} mm between "
                             f"lines {lines[gap]} and {lines[gap + 1]} (median spacing {1e3 * np.median(d):.1f} mm)")
+    n_est = int(round(float(d.sum()) / spacing))
+    if n_est > MAX_SEAM_PIECES:
+        raise err("spacing", f"{d.sum():.3g} m at a spacing of {spacing:g} m gives {n_est} segments: expected at "
+                             f"most MAX_SEAM_PIECES = {MAX_SEAM_PIECES} (a larger spacing)")
+    found = find_corners(pts, corner_deg, corner_window) if corners else []
+    kept = [c for c in found if abs(c["angle"]) <= math.radians(MAX_CORNER_DEG)]
+    at_corner = {c["index"] + j for c in kept for j in (-1, 0, 1)}
     seg = np.diff(pts, axis=0)
     heading = np.arctan2(seg[:, 1], seg[:, 0])
     turn = np.degrees(np.abs((np.diff(heading) + np.pi) % (2 * np.pi) - np.pi))
+    turn[[k - 1 for k in at_corner if 1 <= k <= len(turn)]] = 0.0      # turn[k] is at point k + 1
     if len(turn) and turn.max() > MAX_KINK_DEG:
         k = int(np.argmax(turn))
         raise ScenarioError(f"{where}: line {lines[k + 1]}: the points turn by {turn[k]:.0f} deg there "
                             f"(more than {MAX_KINK_DEG:g} deg between neighbours): a kink, or points that "
-                            f"double back; expected points in welding order along a smooth seam")
-    u = np.concatenate([[0], np.cumsum(d)])
-    spl, _ = make_splprep(pts.T, u=u, k=5, s=smoothing * len(pts))
-    # arc length of the spline, then curvature at equal arc-length spacing
-    uu = np.linspace(0, u[-1], 20 * len(pts) + 1)
-    dx, dy = spl(uu, 1)
-    speed = np.hypot(dx, dy)
-    s_of_u = np.concatenate([[0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(uu))])
-    n = max(2, int(round(s_of_u[-1] / spacing)))
-    if n > MAX_SEAM_PIECES:
-        msg = (f"{s_of_u[-1]:.3g} m at a spacing of {spacing:g} m gives {n} segments: expected at most "
-               f"MAX_SEAM_PIECES = {MAX_SEAM_PIECES} (a larger spacing)")
-        raise reader.err("spacing", msg) if reader else ScenarioError(f"{where}: spacing: {msg}")
-    s_k = np.linspace(0, s_of_u[-1], n + 1)
-    u_k = np.interp(s_k, s_of_u, uu)
-    (dx, dy), (ddx, ddy) = spl(u_k, 1), spl(u_k, 2)
-    kappa = (dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3
-    x0, y0 = spl(0.0)
-    spec = {"x0": float(x0), "y0": float(y0), "phi0": float(math.atan2(dy[0], dx[0])),
-            "segments": [{"type": "clothoid", "length": float(s_k[i + 1] - s_k[i]),
-                          "kappa_start": float(kappa[i]), "kappa_end": float(kappa[i + 1])} for i in range(n)]}
-    try:
-        seam = Seam(spec)
-    except SeamError as exc:
-        msg = (f"the smoothed curve is too tight ({exc}): raise 'smoothing' (noisy points) or check the "
-               f"points for a kink")
-        raise (reader.err("smoothing", msg) if reader else ScenarioError(f"{where}: {msg}")) from None
-    # honest fit: each point against the seam at its own arc length (its chord length mapped
-    # onto the curve), so points that double back or revisit cannot hide near another part
-    s_pt = np.interp(u, uu, s_of_u)
-    at_own = np.array([seam.at(min(si, seam.length))[:2] for si in s_pt])
-    dist = np.hypot(*(pts - at_own).T)
+                            f"double back; expected points in welding order along a smooth seam"
+                            + ("" if corners else " (corners = false: corners are not detected)"))
+    # pieces between corners: each ends at the corner's vertex (pinned), the corner point itself
+    # is left to the distance check
+    bounds = [0] + [c["index"] for c in kept] + [len(pts) - 1]
+    pieces = []
+    for j in range(len(bounds) - 1):
+        a, b = bounds[j], bounds[j + 1]
+        last = j == len(bounds) - 2
+        idx = np.arange(a + (1 if j > 0 else 0), b + (1 if last else 0))     # the corner points left out
+        p, wts = pts[idx], np.ones(len(idx))
+        if j > 0:
+            p, wts = np.vstack([kept[j - 1]["vertex"], p]), np.concatenate([[1e6], wts])
+        if not last:
+            p, wts = np.vstack([p, kept[j]["vertex"]]), np.concatenate([wts, [1e6]])
+        if len(idx) < 3:
+            raise ScenarioError(f"{where}: lines {lines[a]} and {lines[b]}: corners with {len(idx)} points "
+                                f"between them: expected at least 3 (or corners = false)")
+        pieces.append((idx, p, wts))
+    rms = math.sqrt(smoothing) if smoothing else None
+    specs, dist, seams, max_spacing_used = [], np.zeros(len(pts)), [], spacing
+    fits = []
+    for j, (idx, p, wts) in enumerate(pieces):
+        def own(spec, curve, s_of_u, p=p):
+            seam = Seam(spec)
+            s_pt = np.interp(curve.u, s_of_u[0], s_of_u[1])
+            at = np.array([seam.at(min(si, seam.length))[:2] for si in s_pt])
+            return np.hypot(*(p - at).T)
+        try:
+            r = fit_piece(p, tolerance, spacing, rms, wts, check=own)
+        except SeamError as exc:
+            msg = (f"the fitted curve is too tight ({exc}): raise 'tolerance' or 'smoothing' (noisy points), "
+                   f"or check the points for a kink")
+            raise err("smoothing" if smoothing else "tolerance", msg) from None
+        seam = Seam(r["spec"])
+        inner = wts <= 1.0
+        dist[idx] = r["distance"][inner]
+        specs.append(r["spec"])
+        seams.append(seam)
+        max_spacing_used = min(max_spacing_used, r["spacing_m"])
+        fits.append({"points": int(len(idx)), "max_deviation_m": float(r["distance"][inner].max()),
+                     "spacing_m": r["spacing_m"], "noise_m": r["noise_m"], "tolerance_met": r["tolerance_met"]})
+        _check_progress(p[inner], seam, r["spacing_m"], [lines[i] for i in idx], err)
+    for c in kept:           # the corner point: to the nearer of its two pieces' ends
+        dist[c["index"]] = math.hypot(*(pts[c["index"]] - np.asarray(c["vertex"])))
+    out = dict(specs[0])
+    segments = list(specs[0]["segments"])
+    for j in range(1, len(specs)):
+        turn_c = math.remainder(specs[j]["phi0"] - seams[j - 1].end[2], 2.0 * math.pi)
+        segments += [corner_segment(turn_c), *specs[j]["segments"]]
+    out["segments"] = segments
     i_worst = int(np.argmax(dist))
-    end_gap = float(math.hypot(seam.end[0] - pts[-1, 0], seam.end[1] - pts[-1, 1]))
+    end_gap = float(math.hypot(seams[-1].end[0] - pts[-1, 0], seams[-1].end[1] - pts[-1, 1]))
     fit = {"points": int(len(pts)), "max_deviation_m": float(dist.max()),
-           "rms_deviation_m": float(np.sqrt(np.mean(dist ** 2))), "end_gap_m": end_gap}
+           "rms_deviation_m": float(np.sqrt(np.mean(dist ** 2))), "end_gap_m": end_gap,
+           "tolerance_m": float(tolerance), "tolerance_met": bool(dist.max() <= tolerance),
+           "noise_m": float(max(f["noise_m"] for f in fits)), "spacing_m": float(max_spacing_used),
+           "start_heading_deg": math.degrees(specs[0]["phi0"]),
+           "corners": [{"line": lines[c["index"]], "angle_deg": math.degrees(c["angle"]), "x_m": c["vertex"][0],
+                        "y_m": c["vertex"][1]} for c in kept]}
+    if len(fits) > 1:
+        fit["pieces"] = fits
+    if fit["max_deviation_m"] > MAX_FIT_DEVIATION:
+        raise err("csv", f"line {lines[i_worst]}: the fitted seam passes {1e3 * fit['max_deviation_m']:.2f} mm "
+                         f"from this point at its own arc length (more than {1e3 * MAX_FIT_DEVIATION:g} mm): "
+                         f"check the points, or lower 'smoothing'")
+    if end_gap > MAX_FIT_DEVIATION:
+        raise err("csv", f"the fitted seam ends {1e3 * end_gap:.2f} mm from the last point (line {lines[-1]}; more "
+                         f"than {1e3 * MAX_FIT_DEVIATION:g} mm): check the points")
+    if not fit["tolerance_met"]:
+        fit["note"] = (f"the points scatter {1e3 * fit['noise_m']:.3f} mm (RMS) at a spacing of "
+                       f"{1e3 * float(np.median(d)):.2f} mm: following each within {1e3 * tolerance:g} mm would "
+                       f"put the noise into the heading, so the seam is smoothed to the noise; the farthest "
+                       f"point (line {lines[i_worst]}) is {1e3 * fit['max_deviation_m']:.3f} mm away")
+    fit["points_xy"] = pts.tolist()     # for the figures and the verdict
+    return out, fit
 
-    def refuse(msg: str) -> ScenarioError:
-        return reader.err("csv", msg) if reader else ScenarioError(f"{where}: {msg}")
-    # monotone progress: the nearest place on the curve of each point moves forward
+
+def _check_progress(pts: np.ndarray, seam: Seam, spacing: float, lines: list[int], err) -> None:
+    """Refuse points whose nearest places on the fitted seam do not move forward (points that revisit)."""
     from scipy.spatial import cKDTree
     # samples every spacing / k, k up to 20 but no finer than PROGRESS_SAMPLE_M: the check's
     # resolution, not the segment count, sets the work (a fine spacing asked for millions)
     k = int(min(20, max(1, round(spacing / PROGRESS_SAMPLE_M))))
+    n = max(2, int(round(seam.length / spacing)))
     s_samples = np.linspace(0, seam.length, k * n + 1)
     samples = np.array([seam.at(s)[:2] for s in s_samples])
     # the nearest sample of each point by a k-d tree: memory and time in points + samples, not
@@ -260,19 +398,9 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
     back = np.diff(near)
     if len(back) and back.min() < -MAX_FIT_DEVIATION:
         k = int(np.argmin(back))
-        raise refuse(f"line {lines[k + 1]}: the point lies {1e3 * -back[k]:.1f} mm of arc length behind the "
-                     f"one before it on the fitted seam: the points revisit or reverse; expected points in "
-                     f"welding order")
-    if fit["max_deviation_m"] > MAX_FIT_DEVIATION:
-        raise refuse(f"line {lines[i_worst]}: the smoothed seam passes {1e3 * fit['max_deviation_m']:.2f} mm "
-                     f"from this point at its own arc length (more than {1e3 * MAX_FIT_DEVIATION:g} mm): "
-                     f"adjust 'smoothing' (larger smooths noise, smaller follows the points) or 'spacing', "
-                     f"or check the points")
-    if end_gap > MAX_FIT_DEVIATION:
-        raise refuse(f"the fitted seam ends {1e3 * end_gap:.2f} mm from the last point (line {lines[-1]}; more "
-                     f"than {1e3 * MAX_FIT_DEVIATION:g} mm): check the points")
-    fit["points_xy"] = pts.tolist()     # for the figures
-    return seam, fit
+        raise err("csv", f"line {lines[k + 1]}: the point lies {1e3 * -back[k]:.1f} mm of arc length behind the "
+                         f"one before it on the fitted seam: the points revisit or reverse; expected points in "
+                         f"welding order")
 
 
 def placed(seam: Seam, translate: tuple[float, float] = (0.0, 0.0), rotate: float = 0.0) -> Seam:
@@ -299,7 +427,8 @@ def placed(seam: Seam, translate: tuple[float, float] = (0.0, 0.0), rotate: floa
 
 
 _PIECE_KEYS = ["segments", "x0", "y0", "phi0", "phi0_deg", "file", "csv", "smoothing", "spacing", "columns",
-               "unit", "heading_tolerance_deg", "translate", "rotate", "rotate_deg", "join"]
+               "unit", "heading_tolerance_deg", "tolerance", "corners", "corner_deg", "corner_window",
+               "translate", "rotate", "rotate_deg", "join"]
 
 
 def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
