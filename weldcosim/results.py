@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from .verdict import Quality
 
 __all__ = ["ReportContext", "wheel_clearances", "tracking_distance", "value_at", "wheel_contacts", "seam_distance", "seam_clearance", "crossings", "summarize",
-           "wheel_speed_jumps", "format_summary", "settled", "welding_rows", "column_units", "SAMPLE_TIMES",
+           "wheel_speed_jumps", "format_summary", "settled", "torch_to_points", "measured_summary", "format_measured", "welding_rows", "column_units", "SAMPLE_TIMES",
            "SETTLED_AFTER", "SETTLED_BAND"]
 
 SAMPLE_TIMES = (2.0, 4.0, 8.0)     # s: the paper's convergence claims (1.2 mm at 2 s, 0.4 mm at 4 s)
@@ -421,6 +421,7 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
         out["seam_crossings"] = sorted(cross, key=lambda x: x["start_s"])
     if "sensor.s_R" in df and seam is not None:
         out["seam_end_reached"] = bool(df["sensor.s_R"].iloc[-1] >= seam.length - SEAM_END_TOLERANCE)
+    out.update(measured_summary(df, ctx))
     if wall_time is not None:
         out["wall_time_s"] = float(wall_time)
         if steps:
@@ -611,6 +612,7 @@ def format_summary(name: str, s: dict) -> str:
             lines.append("WARNING: a wheel crossed the seam (negative clearance): the platform drove over the "
                          "workpiece. The singularity-avoiding law controls only the distance to the wrist, not "
                          "the direction; mode = \"seam_standoff\" keeps the platform on its side (docs/model.md §6.5).")
+    lines += format_measured(s)
     if "seam_end_reached" in s:
         lines.append(f"seam end reached {'yes' if s['seam_end_reached'] else 'NO'}")
     if "wall_time_s" in s:
@@ -618,3 +620,112 @@ def format_summary(name: str, s: dict) -> str:
         lines.append(f"wall time        {s['wall_time_s']:.2f} s"
                      + (f"  ({s['macro_steps']} macro steps, {rate:.0f} steps/s)" if rate else ""))
     return "\n".join(lines)
+
+
+def _polyline_distance(points: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance of each point to a polyline (its nearest vertex's two chords), and that vertex's index."""
+    from scipy.spatial import cKDTree
+    _, idx = cKDTree(path).query(points)
+    best = np.hypot(*(points - path[idx]).T)
+    for lo in (np.maximum(idx - 1, 0), np.minimum(idx, len(path) - 2)):
+        a, b = path[lo], path[lo + 1]
+        ab = b - a
+        den = np.einsum("ij,ij->i", ab, ab)
+        u = np.clip(np.einsum("ij,ij->i", points - a, ab) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+        best = np.minimum(best, np.hypot(*(points - (a + u[:, None] * ab)).T))
+    return best, idx
+
+
+def torch_to_points(df: pd.DataFrame, points: Any, after: float = SETTLED_AFTER,
+                    end_reached: bool = True) -> dict | None:
+    """How far the torch's path passes from measured seam points (docs/model.md §7.3).
+
+    |R-E| compares the torch with the fitted seam; this compares it with what was measured.
+    Each point is measured to the torch path (the polyline of the recorded x_E, y_E); a point
+    counts when the torch is nearest to it after ``after`` (the start allowance), so the points
+    the torch passed while the start error decayed, and those it never reached, are left out.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run (needs ``time``, ``plant.x_E``, ``plant.y_E``).
+    points : array_like or None
+        Measured points, shape (n, 2) [m].
+    after : float
+        Start allowance [s].
+    end_reached : bool
+        Whether the torch reached the seam end (else points nearest to the last row are beyond it).
+
+    Returns
+    -------
+    dict or None
+        ``max_m``, ``rms_m``, ``points`` (counted), ``time_s`` (when the torch passed the farthest
+        point), ``x_m``, ``y_m`` (that point); None without points, torch columns or counted points.
+    """
+    if points is None or not {"plant.x_E", "plant.y_E"} <= set(df.columns) or len(df) < 2:
+        return None
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    path = np.column_stack([df["plant.x_E"].to_numpy(), df["plant.y_E"].to_numpy()])
+    t = df["time"].to_numpy()
+    d, idx = _polyline_distance(pts, path)
+    # a point nearest to the last row lies beyond where the torch got to, unless it is the seam end
+    keep = (t[idx] > after) & ((idx < len(path) - 1) | end_reached) & np.isfinite(d)
+    if not keep.any():
+        return None
+    dk = d[keep]
+    i = int(np.argmax(dk))
+    return {"max_m": float(dk[i]), "rms_m": float(np.sqrt(np.mean(dk ** 2))), "points": int(keep.sum()),
+            "time_s": float(t[idx[keep][i]]), "x_m": float(pts[keep][i, 0]), "y_m": float(pts[keep][i, 1])}
+
+
+def measured_summary(df: pd.DataFrame, context: ReportContext) -> dict:
+    """The summary's figures for a measured seam: the torch against the measured points.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run.
+    context : ReportContext
+        Its ``points`` (none: no figures) and ``quality.settle_s`` (the start allowance).
+
+    Returns
+    -------
+    dict
+        ``torch_to_measured_m`` (:func:`torch_to_points`) and ``torch_to_measured_max_m``, or {}.
+    """
+    after = context.quality.settle_s if context.quality is not None else SETTLED_AFTER
+    end = bool(df["sensor.seam_end"].iloc[-1]) if "sensor.seam_end" in df else not context.short
+    m = torch_to_points(df, context.points, after, end)
+    if m is None:
+        return {}
+    return {"torch_to_measured_m": {**m, "after_s": after}, "torch_to_measured_max_m": m["max_m"]}
+
+
+def format_measured(s: dict) -> list[str]:
+    """The summary's lines on a measured seam: the fit to the points and the torch against them.
+
+    Parameters
+    ----------
+    s : dict
+        A summary (:func:`summarize`, with the runner's ``seam_fit``).
+
+    Returns
+    -------
+    list of str
+    """
+    lines = []
+    fit = s.get("seam_fit")
+    if fit and "max_deviation_m" in fit:
+        corners = fit.get("corners") or []
+        lines.append(f"seam fit         {fit.get('points', '?')} points, farthest {1e3 * fit['max_deviation_m']:.3f} mm"
+                     + (f" (tolerance {1e3 * fit['tolerance_m']:g} mm{'' if fit.get('tolerance_met', True) else ', NOT met'})"
+                        if "tolerance_m" in fit else "")
+                     + (f", {len(corners)} corner(s): " + ", ".join(f"{c['angle_deg']:+.1f} deg" for c in corners)
+                        if corners else ""))
+        if fit.get("note"):
+            lines.append(f"                 {fit['note']}")
+    m = s.get("torch_to_measured_m")
+    if m:
+        lines.append(f"torch to points  max {1e3 * m['max_m']:.3f} mm at {m['time_s']:.1f} s  rms {1e3 * m['rms_m']:.3f} mm"
+                     f"  ({m['points']} measured points passed after {m['after_s']:g} s)")
+    return lines

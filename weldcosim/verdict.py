@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .results import SEAM_END_TOLERANCE, SETTLED_AFTER, ReportContext, tracking_distance, wheel_clearances
+from .results import (SEAM_END_TOLERANCE, SETTLED_AFTER, ReportContext, torch_to_points, tracking_distance,
+                      wheel_clearances)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -23,7 +24,7 @@ if TYPE_CHECKING:
     from .scenario.errors import Reader
 
 __all__ = ["QUALITY_DEFAULTS", "QUALITY_KEYS", "SINGULARITY_MARGIN_DEG", "Quality", "read_quality", "judge",
-           "format_verdict", "settling_allowance", "VERDICT_STATUSES"]
+           "format_verdict", "settling_allowance", "measured_items", "VERDICT_STATUSES"]
 
 VERDICT_STATUSES = ("PASS", "FAIL", "NOT JUDGED")
 """What a verdict can say: a good weld, a defective (or incomplete) one, a run too short to be a weld."""
@@ -223,6 +224,7 @@ def judge(df: "pd.DataFrame", quality: Quality, context: ReportContext | None = 
         s_end = float(df["sensor.s_R"].iloc[-1])
         add("seam_end_reached", ctx.seam.length, s_end, float(t[-1]), "m",
             s_end >= ctx.seam.length - SEAM_END_TOLERANCE)
+    items += measured_items(df, quality, ctx)
     failed = [it["name"] for it in items if not it["ok"]]
     judged = bool(failed) or not ctx.short        # a defect in a short run is still a defect
     passed = judged and not failed
@@ -234,6 +236,37 @@ def judge(df: "pd.DataFrame", quality: Quality, context: ReportContext | None = 
         out["note"] = (f"the run stops at {ctx.stop_s:g} s, before the reference reaches the seam end at "
                        f"{ctx.seam_end_s:g} s: too short to judge the weld")
     return out
+
+
+def measured_items(df: "pd.DataFrame", quality: Quality, context: ReportContext) -> list[dict]:
+    """The verdict on a measured seam: the torch against the measured points, not only the fit.
+
+    |R-E| and e_2 compare the torch with the fitted seam; a fit that strays from the points
+    would pass them. So the distance from each measured point to the torch path, for the points
+    the torch passes after ``settle_s`` (:func:`~weldcosim.results.torch_to_points`), must stay
+    within the lateral tolerance (docs/model.md §7.3).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run.
+    quality : Quality
+        The tolerances (``settle_s``, ``lateral_error_max_m``).
+    context : ReportContext
+        Its measured ``points`` (none: no item).
+
+    Returns
+    -------
+    list of dict
+        One item ``torch_to_measured_m``, or none.
+    """
+    end = bool(df["sensor.seam_end"].iloc[-1]) if "sensor.seam_end" in df else not context.short
+    m = torch_to_points(df, context.points, quality.settle_s, end)
+    if m is None:
+        return []
+    ok = m["max_m"] <= quality.lateral_error_max_m
+    return [{"name": "torch_to_measured_m", "limit": quality.lateral_error_max_m, "worst": m["max_m"],
+             "time_s": m["time_s"], "unit": "m", "ok": bool(ok), "points": m["points"]}]
 
 
 def format_verdict(v: dict) -> str:

@@ -259,6 +259,7 @@ def fit_curve(points, target_max: float, target_rms: float, knot_spacing: float,
     # one, so the third difference of the coefficients is the third derivative and a quadratic
     # is free of penalty up to the ends (clamped end knots bent the start heading by 0.8 deg)
     t = u0 + (u1 - u0) / m * np.arange(-k, m + k + 1)
+    t[k], t[-k - 1] = u0, u1            # the domain's ends exactly (u[-1] must not fall outside by rounding)
     ncoef = m + k
     order = min(3, ncoef - 1)
     D = sparse.eye(ncoef, format="csr")

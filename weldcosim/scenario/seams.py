@@ -348,8 +348,12 @@ def fit_measured_points(points, tolerance: float = DEFAULT_TOLERANCE, spacing: f
         fits.append({"points": int(len(idx)), "max_deviation_m": float(r["distance"][inner].max()),
                      "spacing_m": r["spacing_m"], "noise_m": r["noise_m"], "tolerance_met": r["tolerance_met"]})
         _check_progress(p[inner], seam, r["spacing_m"], [lines[i] for i in idx], err)
-    for c in kept:           # the corner point: to the nearer of its two pieces' ends
-        dist[c["index"]] = math.hypot(*(pts[c["index"]] - np.asarray(c["vertex"])))
+    for j, c in enumerate(kept):      # the corner point: to the nearer of its two pieces, near the vertex
+        a, b = seams[j], seams[j + 1]
+        reach = min(0.01, a.length, b.length)
+        near = np.array([a.at(a.length - x)[:2] for x in np.linspace(0.0, reach, 401)]
+                        + [b.at(x)[:2] for x in np.linspace(0.0, reach, 401)])
+        dist[c["index"]] = float(np.hypot(*(near - pts[c["index"]]).T).min())
     out = dict(specs[0])
     segments = list(specs[0]["segments"])
     for j in range(1, len(specs)):
@@ -437,7 +441,7 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
     pieces = r.table["pieces"]
     if not isinstance(pieces, list) or not pieces:
         raise r.err("pieces", f"expected a non-empty list of tables, found {pieces!r}")
-    segments, start, fits, end = [], None, [], None
+    segments, start, fits, end, points = [], None, [], None, []
     for i, table in enumerate(pieces):
         if not isinstance(table, dict):
             raise r.err(f"pieces[{i}]", f"expected a table (segments, file or csv), found {table!r}")
@@ -460,8 +464,7 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
             if "phi0" not in own and "phi0_deg" not in own:
                 raise p.err("phi0", "missing: an inline piece placed on its own needs x0, y0 and phi0 (or phi0_deg)")
         seam, fit = read_seam(Reader(p.path, own, p.prefix, p.label), depth + 1, budget)
-        if fit:
-            fits.append({"piece": i, **fit})
+        own_start = seam.at(0.0)[:3]
         if join != "tangent":
             t = table.get("translate", [0.0, 0.0])
             if not (isinstance(t, list) and len(t) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -479,6 +482,13 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
                                     f"end of the previous one ({xe:.4f}, {ye:.4f}) m, {math.degrees(phie):.2f} deg; "
                                     f"expected at most {1e3 * JOIN_TOLERANCE[0]:g} mm and "
                                     f"{math.degrees(JOIN_TOLERANCE[1]):g} deg (or join = \"tangent\")")
+        if fit:
+            # the measured points where the piece is welded: moved as its segments are (for the verdict)
+            pts = fit.pop("points_xy", None)
+            if pts is not None:
+                points += _moved(pts, own_start, start if join == "start" else end)
+            fit.pop("pieces", None)
+            fits.append({"piece": i, **fit})
         segments += list(seam.spec["segments"])
         # the end so far, from the previous end: the same floats as the whole seam's, without
         # rebuilding it for every piece (quadratic in the pieces)
@@ -488,4 +498,14 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
     fit = None
     if fits:
         fit = {"pieces": fits, "max_deviation_m": max(f["max_deviation_m"] for f in fits)}
+        if points:
+            fit["points_xy"] = points
     return prev, fit
+
+
+def _moved(points: list, frm: tuple, to: tuple) -> list:
+    """Points moved rigidly so that pose ``frm`` (x, y, phi) lands on pose ``to``."""
+    a = to[2] - frm[2]
+    c, s = math.cos(a), math.sin(a)
+    return [[to[0] + c * (x - frm[0]) - s * (y - frm[1]), to[1] + s * (x - frm[0]) + c * (y - frm[1])]
+            for x, y in points]
