@@ -330,7 +330,6 @@ def heading_chain(curve: FittedCurve, spacing: float, samples_per_segment: int =
         The seam description, and (u grid, s grid) stacked as shape (2, m) for mapping a
         parameter to arc length.
     """
-    from scipy.interpolate import make_lsq_spline
     # arc length on a fine grid (Gauss-Legendre per grid interval would be overkill: the speed is ~1)
     length_u = curve.u1 - curve.u0
     n_est = max(1, int(round(length_u / spacing)))
@@ -345,13 +344,25 @@ def heading_chain(curve: FittedCurve, spacing: float, samples_per_segment: int =
     n = max(1, int(round(L / spacing)))
     knots = np.linspace(0.0, L, n + 1)
     t = np.concatenate([[0.0, 0.0], knots, [L, L]])
-    spl = make_lsq_spline(s, phi, t, k=2)
+    spl = _lsq_spline(s, phi, t, 2)
     kappa = spl(knots, 1)
     x0, y0 = curve(np.array([curve.u0]))[0]
     spec = {"x0": float(x0), "y0": float(y0), "phi0": float(spl(0.0)),
             "segments": [{"type": "clothoid", "length": float(knots[i + 1] - knots[i]),
                           "kappa_start": float(kappa[i]), "kappa_end": float(kappa[i + 1])} for i in range(n)]}
     return spec, np.vstack([uu, s])
+
+
+def _lsq_spline(x: np.ndarray, y: np.ndarray, t: np.ndarray, k: int) -> "BSpline":
+    """Least-squares B-spline by its banded normal equations (scipy's make_lsq_spline QR took
+    86 s for a 10 m seam at 1 mm; this takes well under one)."""
+    from scipy import sparse
+    from scipy.interpolate import BSpline
+    from scipy.sparse.linalg import splu
+    B = BSpline.design_matrix(x, t, k)
+    A = (B.T @ B).tocsc()
+    c = splu(A + 1e-14 * A.diagonal().mean() * sparse.eye(A.shape[0], format="csc")).solve(np.asarray(B.T @ y))
+    return BSpline(t, c, k)
 
 
 def corner_segment(angle: float) -> dict:

@@ -355,10 +355,11 @@ def fit_measured_points(points, tolerance: float = DEFAULT_TOLERANCE, spacing: f
                         + [b.at(x)[:2] for x in np.linspace(0.0, reach, 401)])
         dist[c["index"]] = float(np.hypot(*(near - pts[c["index"]]).T).min())
     out = dict(specs[0])
-    segments = list(specs[0]["segments"])
+    segments, turns = list(specs[0]["segments"]), []
     for j in range(1, len(specs)):
-        turn_c = math.remainder(specs[j]["phi0"] - seams[j - 1].end[2], 2.0 * math.pi)
-        segments += [corner_segment(turn_c), *specs[j]["segments"]]
+        # the turn between the fitted pieces (the detection's own estimate is noisier)
+        turns.append(math.remainder(specs[j]["phi0"] - seams[j - 1].end[2], 2.0 * math.pi))
+        segments += [corner_segment(turns[-1]), *specs[j]["segments"]]
     out["segments"] = segments
     i_worst = int(np.argmax(dist))
     end_gap = float(math.hypot(seams[-1].end[0] - pts[-1, 0], seams[-1].end[1] - pts[-1, 1]))
@@ -367,8 +368,8 @@ def fit_measured_points(points, tolerance: float = DEFAULT_TOLERANCE, spacing: f
            "tolerance_m": float(tolerance), "tolerance_met": bool(dist.max() <= tolerance),
            "noise_m": float(max(f["noise_m"] for f in fits)), "spacing_m": float(max_spacing_used),
            "start_heading_deg": math.degrees(specs[0]["phi0"]),
-           "corners": [{"line": lines[c["index"]], "angle_deg": math.degrees(c["angle"]), "x_m": c["vertex"][0],
-                        "y_m": c["vertex"][1]} for c in kept]}
+           "corners": [{"line": lines[c["index"]], "angle_deg": math.degrees(a), "x_m": c["vertex"][0],
+                        "y_m": c["vertex"][1]} for c, a in zip(kept, turns)]}
     if len(fits) > 1:
         fit["pieces"] = fits
     if fit["max_deviation_m"] > MAX_FIT_DEVIATION:
