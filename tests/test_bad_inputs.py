@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 
 from weldcosim.cli import main
+from weldcosim.laws.seam import Seam
 
 BASE = '''name = "t"
 [seam]
@@ -47,6 +48,13 @@ CASE2 = (Path(__file__).resolve().parent.parent / "scenarios" / "paper_case2.tom
 HAIRPIN = LINE + [(0.2 + 0.01 * math.sin(a), 0.01 - 0.01 * math.cos(a)) for a in [k * math.pi / 11 for k in range(1, 12)]] \
     + [(0.2 - 0.005 * i, 0.02) for i in range(1, 30)]
 
+# out along a line, round a loop, and back along the same line: points that revisit
+_LOOP_SEAM = Seam({"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [
+    {"type": "line", "length": 0.2}, {"type": "arc", "radius": 0.01, "angle_deg": 180},
+    {"type": "arc", "radius": 0.01, "angle_deg": 90}, {"type": "arc", "radius": 0.01, "angle_deg": -90},
+    {"type": "line", "length": 0.15}]})
+LOOP = [_LOOP_SEAM.at(0.002 * i)[:2] for i in range(int(_LOOP_SEAM.length / 0.002) + 1)]
+
 # id, files (name -> text or bytes), extra arguments, exit status, message (regex), what is kept
 CASES = [
     # --- the scenario file itself
@@ -72,11 +80,12 @@ CASES = [
     # --- measured points
     ("points that double back", measured(_csv(LINE + [(0.2 - 0.005 * i, 0.0005) for i in range(1, 21)])), [], 2,
      r"p\.csv: line 42: the points turn by 17\d deg.*double back", None),
-    ("a 90 degree kink", measured(_csv(LINE + [(0.2, 0.005 * i) for i in range(1, 21)])), [], 2,
+    ("a 90 degree kink without corners", measured(_csv(LINE + [(0.2, 0.005 * i) for i in range(1, 21)]),
+                                                  "\ncorners = false"), [], 2,
      r"p\.csv: line 42: the points turn by 90 deg", None),
-    ("points that revisit", measured(_csv(HAIRPIN), "\nsmoothing = 1e-4"), [], 2, r"seam\.csv.*revisit or reverse", None),
-    ("a fit cutting the hairpin", measured(_csv(HAIRPIN), "\nsmoothing = 1e-5"), [], 2,
-     r"seam\.csv.*at its own arc length", None),
+    ("points that revisit", measured(_csv(LOOP)), [], 2, r"seam\.csv.*revisit or reverse", None),
+    ("a fit tolerance above 2 mm", measured(_csv(HAIRPIN), "\ntolerance = 0.005"), [], 2,
+     r"seam\.tolerance: expected a distance in \(0, 0\.002\] m", None),
     ("points in mm", measured(_csv([(1000 * x, y) for x, y in LINE])), [], 2, r"p\.csv.*expected metres", None),
     ("a gap", measured(_csv(LINE[:20] + [(x + 0.3, y) for x, y in LINE[20:]])), [], 2, r"p\.csv.*not continuous", None),
     ("no header", measured(_csv(LINE)[4:]), [], 2, r"p\.csv: expected a header line", None),

@@ -18,7 +18,7 @@ messages are in :mod:`weldcosim.scenario.seams`.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -28,8 +28,8 @@ if TYPE_CHECKING:
 # scipy (interpolate, sparse) is imported in the functions that fit: it took 3.4 s to import on
 # the loaded 2-core VM, and only scenarios with a measured seam need it
 
-__all__ = ["find_corners", "noise_level", "fit_curve", "heading_chain", "corner_segment", "FittedCurve",
-           "CORNER_DEG", "CORNER_WINDOW", "CORNER_SHARPNESS", "MAX_CORNER_DEG"]
+__all__ = ["find_corners", "noise_level", "fit_curve", "fit_piece", "heading_chain", "corner_segment", "FittedCurve",
+           "MAX_REFINE", "MIN_SPACING", "HEADING_NOISE_MAX", "CORNER_DEG", "CORNER_WINDOW", "CORNER_SHARPNESS", "MAX_CORNER_DEG"]
 
 CORNER_DEG = 15.0
 """A heading jump of at least this [deg], concentrated (:data:`CORNER_SHARPNESS`), is a corner."""
@@ -68,7 +68,7 @@ def _line(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, d
 
 
-def find_corners(points, min_angle_deg: float = CORNER_DEG, window: float = CORNER_WINDOW,
+def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: float = CORNER_WINDOW,
                  sharpness: float = CORNER_SHARPNESS) -> list[dict]:
     """Kinks in measured points: heading jumps concentrated in a short distance.
 
@@ -139,7 +139,7 @@ def find_corners(points, min_angle_deg: float = CORNER_DEG, window: float = CORN
     return out
 
 
-def noise_level(points) -> float:
+def noise_level(points: np.ndarray) -> float:
     """The points' scatter across the curve [m] (robust standard deviation).
 
     Each point is compared with the cubic through its two neighbours either side (chord-length
@@ -179,6 +179,17 @@ def noise_level(points) -> float:
 
 class FittedCurve:
     """A planar cubic B-spline curve C(u) = (x(u), y(u)) on [u0, u1] (:func:`fit_curve`).
+
+    Parameters
+    ----------
+    x, y : BSpline
+        The coordinates [m] against u.
+    u : numpy.ndarray
+        Each point's parameter [m].
+    distance : numpy.ndarray
+        Each point's distance to C(u) [m].
+    lam : float
+        The penalty weight (relative).
 
     Attributes
     ----------
@@ -221,8 +232,8 @@ def _project(curve_x: "BSpline", curve_y: "BSpline", pts: np.ndarray, u: np.ndar
     return u
 
 
-def fit_curve(points, target_max: float, target_rms: float, knot_spacing: float,
-              weights=None) -> FittedCurve:
+def fit_curve(points: np.ndarray, target_max: float, target_rms: float, knot_spacing: float,
+              weights: "np.ndarray | None" = None) -> FittedCurve:
     """The smoothest cubic B-spline curve within ``target_max`` of every point.
 
     Knots every ``knot_spacing`` (or closer, to fit the length); a third-difference penalty on
@@ -388,8 +399,8 @@ HEADING_NOISE_MAX = 0.01
 within the tolerance (it would put more than about 0.6 deg of noise into the heading) [rad]."""
 
 
-def fit_piece(points, tolerance: float, spacing: float, rms: float | None = None, weights=None,
-              check=None) -> dict:
+def fit_piece(points: np.ndarray, tolerance: float, spacing: float, rms: float | None = None,
+              weights: "np.ndarray | None" = None, check: "Callable | None" = None) -> dict:
     """One piece between corners: the fitted curve, its clothoid chain and the distances.
 
     The targets: every point within ``0.95 · tolerance`` (the chain's own error is the rest)

@@ -235,7 +235,7 @@ def _read_points(csv_path: str | Path, reader: Reader | None, columns: tuple[str
     return pts, lines
 
 
-def fit_measured_points(points, tolerance: float = DEFAULT_TOLERANCE, spacing: float = DEFAULT_SPACING,
+def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE, spacing: float = DEFAULT_SPACING,
                         smoothing: float | None = None, corners: bool = True, corner_deg: float = CORNER_DEG,
                         corner_window: float = CORNER_WINDOW, lines: list[int] | None = None,
                         where: str = "points", reader: Reader | None = None) -> tuple[dict, dict]:
