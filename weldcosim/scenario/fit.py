@@ -46,8 +46,9 @@ def _wrap(a):
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def _window_lines(pts: np.ndarray, s: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def _window_lines(pts: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Heading [rad] of the least-squares line through points lo[i] .. hi[i]-1, oriented forward."""
+    pts = pts - pts.mean(axis=0)        # running sums of squares: small coordinates lose less
     c = np.vstack([np.zeros((1, 5)), np.cumsum(np.column_stack([pts[:, 0], pts[:, 1], pts[:, 0] ** 2,
                                                                 pts[:, 1] ** 2, pts[:, 0] * pts[:, 1]]), axis=0)])
     m = np.maximum(hi - lo, 1).astype(float)
@@ -109,8 +110,8 @@ def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: 
         lo_in = np.searchsorted(s, s - width - 1e-12, side="left")
         hi_out = np.searchsorted(s, s + width + 1e-12, side="right")
         ok = (idx - lo_in >= 2) & (hi_out - idx >= 3)
-        h_in = _window_lines(pts, s, lo_in, idx + 1)
-        h_out = _window_lines(pts, s, idx, hi_out)
+        h_in = _window_lines(pts, lo_in, idx + 1)
+        h_out = _window_lines(pts, idx, hi_out)
         return np.where(ok, _wrap(h_out - h_in), 0.0)
 
     full, half = jump(w), jump(0.5 * w)
