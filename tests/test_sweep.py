@@ -116,13 +116,13 @@ def test_a_run_whose_process_dies_is_an_error_row_and_an_interrupted_one_is_redo
     import shutil
     import sys
 
-    from weldcosim import sweep as sw
+    from weldcosim.sweep import engines, study
     spec = {"id": "000", "base": "b.toml", "overrides": {"run.stop": 1.0}, "varied": {"run.stop": 1.0},
             "out": str(tmp_path / "runs" / "000"), "fmu_dir": None, "fmi_c": False}
     monkeypatch.setattr(sys, "executable", shutil.which("false"))      # a process that dies at once
-    row = sw.execute(spec)
+    row = engines.execute(spec)
     assert row["status"] == "error" and "ended with status 1" in row["reason"]
-    assert sw._finished(spec)["status"] == "error"                     # a failure is a result: not redone
-    sw._write_json(tmp_path / "runs" / "000" / "run.json", dict(row, status="interrupted"))
-    assert sw._finished(spec) is None                                   # an interrupted run is redone
-    assert sw._finished(dict(spec, overrides={"run.stop": 2.0})) is None    # so is a run whose overrides changed
+    assert study.finished(spec)["status"] == "error"                    # a failure is a result: not redone
+    engines.write_row(tmp_path / "runs" / "000" / "run.json", dict(row, status="interrupted"))
+    assert study.finished(spec) is None                                 # an interrupted run is redone
+    assert study.finished(dict(spec, overrides={"run.stop": 2.0})) is None    # so is a run whose overrides changed
