@@ -34,8 +34,8 @@ if TYPE_CHECKING:
 
     from .laws.seam import Seam
 
-__all__ = ["make_figures", "stacked", "path_figure", "Line", "Panel", "col", "DPI", "SIZE", "ZOOM", "FIGURE_FILES",
-           "ERRORS_ZOOM", "SAFE_THETA_2"]
+__all__ = ["make_figures", "stacked", "path_figure", "Line", "Panel", "col", "envelope", "DPI", "SIZE", "ZOOM",
+           "FIGURE_FILES", "ERRORS_ZOOM", "SAFE_THETA_2", "ENVELOPE_BINS"]
 
 from .verdict import QUALITY_DEFAULTS   # noqa: E402
 
@@ -44,6 +44,9 @@ FIGURE_FILES = ("path.png", "errors.png", "velocities.png", "platform_twist.png"
                 "joint_rates.png", "joint_angles.png")
 """The files :func:`make_figures` may write (a new run removes them first)."""
 SIZE = (8.0, 6.0)
+ENVELOPE_BINS = 1500
+"""A curve of more than 4 times this many points is drawn through its envelope in this many
+stretches (:func:`envelope`): each narrower than a pixel of the figure's 880 px width."""
 ZOOM = 5.0                      # s, the window of the paper's Fig. 10
 ERRORS_ZOOM = 10.0              # s, the paper: "the errors go to nearly zero after about 8 s"
 SAFE_THETA_2 = tuple(QUALITY_DEFAULTS["theta_2_band_deg"])    # deg, the band drawn on the joint-angle figure
@@ -118,6 +121,41 @@ def col(name: str, label: str, scale: float = 1.0, **style: Any) -> Line:
     return Line(label, (name,), lambda df: df[name].to_numpy() * scale, style)
 
 
+def envelope(n: int, *values: np.ndarray, bins: int = ENVELOPE_BINS) -> np.ndarray | slice:
+    """The points of a curve to draw so that it looks the same: its min/max envelope, stretch by stretch.
+
+    The ``n`` points (evenly spaced in time, as a run records them) are cut into ``bins``
+    stretches of equal count; of each stretch the first and the last point are kept and, of
+    every array in ``values``, the point of its minimum and of its maximum, in their order. A
+    peak of a single sample is kept, and a stretch narrower than a pixel is drawn as the
+    vertical line its pixels show anyway. A NaN is kept too (it breaks the line, as before).
+
+    Parameters
+    ----------
+    n : int
+        Points of the curve.
+    *values : numpy.ndarray
+        The drawn coordinates, each of length ``n`` (y of a time series; x and y of a path).
+    bins : int
+        Stretches; a curve of at most ``4 * bins`` points is drawn whole.
+
+    Returns
+    -------
+    numpy.ndarray or slice
+        Indices into the curve, increasing (``slice(None)``: every point).
+    """
+    if n <= 4 * bins:
+        return slice(None)
+    k = -(-n // bins)                       # points per stretch
+    m = n // k * k                          # those in whole stretches; the rest are kept as they are
+    starts = np.arange(0, m, k)
+    keep = [starts, starts + (k - 1), np.arange(m, n)]
+    for v in values:
+        a = np.asarray(v)[:m].reshape(-1, k)
+        keep += [starts + np.argmin(a, axis=1), starts + np.argmax(a, axis=1)]
+    return np.unique(np.concatenate(keep))
+
+
 def _distance(df):
     """|R - E| [mm]."""
     return tracking_distance(df) * MM
@@ -184,9 +222,12 @@ def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, pane
             if panel.band:
                 ax.axhspan(panel.band[0], panel.band[1], color="tab:green", alpha=0.12,
                            lw=0, label=panel.band[2])
+            tw = t[w]
             for ln in lines:
                 y = ln.fn(df)
-                ax.plot(t[w], y[w], label=ln.label, **{"lw": 1.2, **ln.style})
+                yw = y[w]
+                keep = envelope(len(tw), yw)
+                ax.plot(tw[keep], yw[keep], label=ln.label, **{"lw": 1.2, **ln.style})
                 for ta in panel.at:
                     if t[w][0] <= ta <= t[w][-1]:
                         k = int(np.argmin(np.abs(t - ta)))
@@ -222,6 +263,12 @@ def _junction_times(df, seam):
     s, t = df[S + "s_R"].to_numpy(), df["time"].to_numpy()
     idx = [int(np.searchsorted(s, sj)) for sj in seam.junctions[1:-1]]
     return tuple(t[k] for k in idx if 0 < k < len(t))
+
+
+def _curve(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A path's points to draw: the envelope of both coordinates (:func:`envelope`)."""
+    keep = envelope(len(x), x, y)
+    return x[keep], y[keep]
 
 
 def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, context: ReportContext,
@@ -263,21 +310,23 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
         drawn = True
         drawn = True
     elif have(S + "x_R", S + "y_R"):
-        ax.plot(df[S + "x_R"], df[S + "y_R"], color="0.5", lw=4, alpha=0.45, label="seam (reference R)")
+        ax.plot(*_curve(df[S + "x_R"].to_numpy(), df[S + "y_R"].to_numpy()), color="0.5", lw=4, alpha=0.45,
+                label="seam (reference R)")
         drawn = True
     if have(P + "x_E", P + "y_E"):
-        ax.plot(df[P + "x_E"], df[P + "y_E"], color="tab:red", lw=1.2, label="torch E")
+        ax.plot(*_curve(df[P + "x_E"].to_numpy(), df[P + "y_E"].to_numpy()), color="tab:red", lw=1.2,
+                label="torch E")
         drawn = True
     if not drawn:
         plt.close(fig)
         return None
     if have(P + "x_P", P + "y_P"):
         x, y = df[P + "x_P"].to_numpy(), df[P + "y_P"].to_numpy()
-        ax.plot(x, y, color="tab:blue", lw=1.2, label="platform centre P")
+        ax.plot(*_curve(x, y), color="tab:blue", lw=1.2, label="platform centre P")
         if have(P + "phi_P"):
             right, left = wheel_contacts(df, b)
-            ax.plot(*left.T, color="tab:green", ls="--", lw=1, label="left wheel")
-            ax.plot(*right.T, color="tab:purple", ls=":", lw=1.3, label="right wheel")
+            ax.plot(*_curve(*left.T), color="tab:green", ls="--", lw=1, label="left wheel")
+            ax.plot(*_curve(*right.T), color="tab:purple", ls=":", lw=1.3, label="right wheel")
             wheels_c = wheel_clearances(df, context)
             if wheels_c is not None:        # where a wheel is across the seam, on the platform's side (§6.4)
                 across = np.concatenate([pts[c < 0.0] for pts, c, _ in wheels_c.values()])
