@@ -59,3 +59,32 @@ def test_summary_counts_both_wheels_on_the_platform_side():
     df["plant.y_P"] = 0.2
     assert results.summarize(df, results.ReportContext(seam=SHORT, b=0.105, side="left"))[
         "wheel_clearance_to_seam"]["right"]["min_m"] == pytest.approx(0.095)
+
+
+def test_the_summary_and_the_verdict_are_the_same_whatever_the_chunk_size(monkeypatch):
+    """The per-row measures work in chunks of CHUNK_ROWS (memory flat in run length): results unchanged."""
+    import pandas as pd
+    from weldcosim.laws.seam import PAPER_SEAM
+    from weldcosim.verdict import QUALITY_DEFAULTS, Quality, judge
+    seam = Seam(PAPER_SEAM)
+    n = 40_001
+    t = np.linspace(0.0, 140.0, n)
+    s = np.linspace(0.0, seam.length, n)
+    pose = np.array([seam.at(v) for v in s])
+    wobble = 0.12 * np.sin(t / 3.0)                 # the platform swings across the seam and back
+    df = pd.DataFrame({"time": t, "plant.x_P": pose[:, 0] - wobble * np.sin(pose[:, 2]),
+                       "plant.y_P": pose[:, 1] + wobble * np.cos(pose[:, 2]), "plant.phi_P": pose[:, 2],
+                       "sensor.x_R": pose[:, 0], "sensor.y_R": pose[:, 1], "sensor.s_R": s,
+                       "plant.x_E": pose[:, 0] + 1e-4 * np.cos(t), "plant.y_E": pose[:, 1],
+                       "platform_controller.omega_rW": np.sin(t), "platform_controller.omega_lW": np.cos(t)})
+    quality = Quality(**{k: tuple(v) if isinstance(v, list) else v for k, v in QUALITY_DEFAULTS.items()})
+    ctx = results.ReportContext(seam=seam, b=0.105, quality=quality, omega_W_max=10.0, stop_s=140.0)
+    pts = df[["plant.x_P", "plant.y_P"]].to_numpy()
+    monkeypatch.setattr(results, "CHUNK_ROWS", 10**9)          # one chunk: as before chunking
+    whole = (results.seam_distance(pts, seam), results.summarize(df, ctx), judge(df, quality, ctx))
+    monkeypatch.setattr(results, "CHUNK_ROWS", 997)
+    chunked = (results.seam_distance(pts, seam), results.summarize(df, ctx), judge(df, quality, ctx))
+    for a, b in zip(whole[0], chunked[0]):
+        assert a.tobytes() == b.tobytes()                       # bit for bit
+    assert whole[1] == chunked[1] and whole[2] == chunked[2]
+    assert whole[1]["wheel_crossed_seam"] and len(whole[1]["seam_crossings"]) > 2     # the case has something to find

@@ -31,6 +31,8 @@ SETTLED_BAND = (0.1, 1e-6)         # settled: within 10 % of the settled value p
 SETTLED_WINDOW = 1.0               # s
 """A settled value needs rows over at least this long after :data:`SETTLED_AFTER` [s] (one sample is none)."""
 SEAM_END_TOLERANCE = 1e-9          # m: the reference point has reached the seam end
+CHUNK_ROWS = 16384
+"""Rows a per-row measure works on at a time (:func:`seam_distance`): its temporaries stay this size."""
 
 
 @dataclass(frozen=True)
@@ -235,7 +237,18 @@ def seam_distance(points: np.ndarray, seam: Seam, spacing: float = 0.0005,
     n = max(2, int(math.ceil(seam.length / spacing)))
     s_k = seam.length * np.arange(n + 1) / n
     samples = np.array([seam.at(s)[:2] for s in s_k])
-    _, idx = cKDTree(samples).query(points)
+    tree = cKDTree(samples)
+    dist, s_near = np.zeros(len(points)), np.zeros(len(points))
+    for i in range(0, len(points), CHUNK_ROWS):     # a chunk's temporaries, not the run's: memory flat in its length
+        dist[i:i + CHUNK_ROWS], s_near[i:i + CHUNK_ROWS] = _seam_distance(points[i:i + CHUNK_ROWS], tree, samples,
+                                                                           s_k, n, side)
+    return dist, s_near
+
+
+def _seam_distance(points: np.ndarray, tree: Any, samples: np.ndarray, s_k: np.ndarray, n: int,
+                   side: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`seam_distance` of some points (each point's figures depend on it alone)."""
+    _, idx = tree.query(points)
     best = np.full(len(points), np.inf)
     dist = np.zeros(len(points))
     s_near = np.zeros(len(points))
