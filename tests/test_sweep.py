@@ -126,3 +126,21 @@ def test_a_run_whose_process_dies_is_an_error_row_and_an_interrupted_one_is_redo
     engines.write_row(tmp_path / "runs" / "000" / "run.json", dict(row, status="interrupted"))
     assert study.finished(spec) is None                                 # an interrupted run is redone
     assert study.finished(dict(spec, overrides={"run.stop": 2.0})) is None    # so is a run whose overrides changed
+
+
+def test_a_worker_process_does_one_run_after_another_with_the_same_results(tmp_path, fmu_dir, monkeypatch):
+    from weldcosim.sweep import engines
+    started = []
+
+    class Counted(engines.WorkerProcess):
+        def __init__(self, sweep_dir):
+            super().__init__(sweep_dir)
+            started.append(self.proc.pid)
+    monkeypatch.setattr(engines, "WorkerProcess", Counted)
+    text = 'base = "paper_case2"\n[set]\n"run.stop" = 0.5\n[grid]\n"run.step" = [0.01, -1.0, 0.01]\n'
+    df = run_sweep(load_sweep(_write(tmp_path, text)), tmp_path / "o", workers=1, fmu_dir=fmu_dir)
+    assert list(df["status"]) == ["completed", "error", "completed"] and "run.step" in df["reason"][1]
+    assert len(started) == 1                      # a wrong scenario is a row; the process goes on
+    runs = tmp_path / "o" / "runs"
+    assert (runs / "000" / "results.csv").read_bytes() == (runs / "002" / "results.csv").read_bytes()
+    assert engines._LIVE == set()                 # the sweep's end let its worker processes go

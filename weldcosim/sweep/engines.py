@@ -104,11 +104,18 @@ class WorkerProcess:
     It reads a spec file's path per line on its stdin and answers on its stdout (its own prints
     go to stderr); its stderr is kept, the last lines of the current run only, to say why a
     run's process died.
+
+    Parameters
+    ----------
+    sweep_dir : str or Path
+        The directory of the sweep it is started for (on its command line).
     """
 
-    def __init__(self) -> None:
-        self.proc = subprocess.Popen([sys.executable, "-m", "weldcosim.sweep.worker"], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1)
+    def __init__(self, sweep_dir: str | Path) -> None:
+        # the sweep's directory on its command line: the process is found by it (ps, a test)
+        self.proc = subprocess.Popen([sys.executable, "-m", "weldcosim.sweep.worker", "--for", str(sweep_dir)],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     text=True, bufsize=1)
         self.runs = 0
         self.tail: collections.deque = collections.deque(maxlen=20)
         self._reader = threading.Thread(target=self._read_stderr, daemon=True)
@@ -181,13 +188,13 @@ class WorkerProcess:
                 pass
 
 
-def _worker_process() -> WorkerProcess:
+def _worker_process(sweep_dir: Path) -> WorkerProcess:
     """This thread's worker process: the one of its last run, or a new one."""
     w = getattr(_MINE, "worker", None)
     if w is None or w.proc.poll() is not None or w.runs >= RUNS_PER_WORKER:
         if w is not None:
             w.close()
-        w = _MINE.worker = WorkerProcess()
+        w = _MINE.worker = WorkerProcess(sweep_dir)
     return w
 
 
@@ -214,7 +221,7 @@ def execute(spec: dict) -> dict:
     except (ScenarioError, OSError) as exc:      # a link planted after the sweep's check
         return make_row(spec, "error", str(exc), time.perf_counter() - t0)
     try:
-        worker = _worker_process()
+        worker = _worker_process(out.parent.parent)       # DIR/runs/<id>
     except OSError as exc:
         return make_row(spec, "error", f"cannot start the run's process: {exc}", time.perf_counter() - t0)
     if _STOPPING.is_set():          # the sweep stopped while this run's process started

@@ -156,7 +156,9 @@ def _sweep(sweep: Sweep, out: Path, workers: int, engine: str, scheduler: str | 
             rows[spec["id"]] = row
     stream = stream or sys.stderr
     print(f"{sweep.name}: {len(specs)} runs" + (f", {len(rows)} already done" if rows else ""), file=stream)
-    bar = tqdm(total=len(specs), initial=len(rows), desc=sweep.name, unit="run", file=stream, dynamic_ncols=True)
+    bar = tqdm(total=len(specs), initial=len(rows), desc=sweep.name, file=stream, dynamic_ncols=True,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} runs{postfix} "
+                          "[{elapsed} elapsed, {remaining} left]")
     failed = 0
     try:
         if todo:

@@ -1,6 +1,6 @@
 """The body of a sweep's worker process: one run after another, each in a fresh set of FMUs.
 
-``python -m weldcosim.sweep.worker`` reads a run's ``spec.json`` path per line on stdin, does
+``python -m weldcosim.sweep.worker [--for DIR]`` reads a run's ``spec.json`` path per line on stdin, does
 the run (load the scenario, apply the overrides, run it, write its files, ``run.json`` last) and
 answers ``done`` on stdout; its own output goes to stderr, which carries
 :data:`~weldcosim.sweep.engines.RUN_END` after each run. ``python -m weldcosim.sweep.worker
@@ -92,8 +92,8 @@ def serve(commands: TextIO, answers: TextIO) -> int:
 
 
 def main(argv: list[str]) -> int:
-    """The process: one spec given, or the engine's loop on stdin and stdout."""
-    if argv:
+    """The process: one spec given, or the engine's loop on stdin and stdout (``--for DIR``: a label)."""
+    if argv and argv[0] != "--for":
         try:
             return run_one(argv[0])
         except Exception:
