@@ -158,11 +158,23 @@ class WorkerProcess:
 
     @property
     def returncode(self) -> int | None:
-        """The process's exit status once it ended."""
+        """The process's exit status once it ended.
+
+        Returns
+        -------
+        int or None
+            None while it runs; negative: ended by that signal.
+        """
         return self.proc.returncode
 
     def end(self, grace: float = 10.0) -> None:
-        """SIGTERM the process, SIGKILL it if it is still there after ``grace`` seconds."""
+        """SIGTERM the process, SIGKILL it if it is still there after ``grace`` seconds.
+
+        Parameters
+        ----------
+        grace : float
+            [s]
+        """
         try:
             self.proc.terminate()
             self.proc.wait(timeout=grace)
@@ -172,7 +184,7 @@ class WorkerProcess:
             pass
 
     def close(self) -> None:
-        """Let the process end by itself (its stdin closed), or end it."""
+        """Let the process end by itself (its stdin closed), or end it (:meth:`end`)."""
         with _LIVE_LOCK:
             _LIVE.discard(self)
         if self.proc.poll() is None:

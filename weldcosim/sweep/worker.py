@@ -91,7 +91,7 @@ def serve(commands: TextIO, answers: TextIO) -> int:
     return 0
 
 
-def main(argv: list[str]) -> int:
+def _main(argv: list[str]) -> int:
     """The process: one spec given, or the engine's loop on stdin and stdout (``--for DIR``: a label)."""
     if argv and argv[0] != "--for":
         try:
@@ -105,7 +105,7 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    code = main(sys.argv[1:])
+    code = _main(sys.argv[1:])
     sys.stdout.flush()
     sys.stderr.flush()
     # run.json is written: skip the interpreter's teardown, which can crash natively after
