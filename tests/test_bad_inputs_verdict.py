@@ -244,7 +244,7 @@ def test_check_fmu_takes_a_scenario_and_explains_a_refused_step(tmp_path, fmu_di
 
 
 def test_set_with_an_empty_value_removes_a_key():
-    from weldcosim.cli import parse_set
+    from weldcosim.scenario.overrides import parse_set
     assert parse_set("components.platform_controller.parameters.mode=") == (
         "components.platform_controller.parameters.mode", None)
     assert parse_set("run.step=0.001") == ("run.step", 0.001)

@@ -115,3 +115,88 @@ def test_set_overrides_any_key_and_is_checked_like_the_file(tmp_path, capsys):
     assert "expected a number [1/s], found 'fast'" in err
     assert main(["run", str(scenario.SCENARIO_DIR / "paper_case2.toml"), "--set", "run.stpe=1"]) == 2
     assert "did you mean" in capsys.readouterr().err
+
+
+# --- start-up, the command registry, logging, the progress bar -----------------------------------
+_HEAVY = ("pandas", "fmpy", "matplotlib")
+_PROBE = ("import sys\nfrom weldcosim.cli import main\ntry:\n    main(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
+          "print('loaded:', ' '.join(m for m in {heavy!r} if m in sys.modules), file=sys.stderr)\n")
+
+
+def _loaded(*argv):
+    """The heavy modules `weldcosim ARGV` imported, from a fresh interpreter."""
+    r = subprocess.run([sys.executable, "-c", _PROBE.format(heavy=_HEAVY), *argv], capture_output=True, text=True,
+                       timeout=120)
+    line = next(ln for ln in r.stderr.splitlines() if ln.startswith("loaded:"))
+    return r.stdout, line.removeprefix("loaded:").split()
+
+
+def test_version_and_help_import_none_of_pandas_fmpy_matplotlib():
+    from weldcosim import __version__
+    from weldcosim.commands import COMMANDS
+    out, heavy = _loaded("--version")
+    assert out.strip() == f"weldcosim {__version__}" and heavy == []
+    out, heavy = _loaded("--help")
+    assert "check-fmu" in out and heavy == []
+    for command in COMMANDS:
+        out, heavy = _loaded(command.name, "--help")
+        assert out.startswith(f"usage: weldcosim {command.name}") and heavy == [], (command.name, heavy)
+    out, heavy = _loaded("scenarios")               # a command that runs does load what it needs
+    assert "paper_case1" in out and "fmpy" in heavy
+
+
+def test_a_command_loaded_when_needed_parses_and_helps_as_one_loaded_up_front():
+    import argparse
+
+    from weldcosim.cli import parser
+    eager, lazy = parser(load=True), parser(load=False)
+    subs = [next(a for a in ap._actions if isinstance(a, argparse._SubParsersAction)).choices for ap in (eager, lazy)]
+    assert list(subs[0]) == list(subs[1])
+    assert not any(p.loaded for p in subs[1].values())
+    for name in subs[0]:
+        assert subs[0][name].format_help() == subs[1][name].format_help(), name
+    argv = ["run", "corner", "--step", "0.01", "--set", "run.stop=1", "--fmu-dir", "f"]
+    a, b = eager.parse_args(argv), lazy.parse_args(argv)
+    assert vars(a) == vars(b) and a.func is b.func and a.step == 0.01 and a.set == ["run.stop=1"]
+
+
+def test_scheme_choices_of_the_command_line_are_the_schemes():
+    from weldcosim.commands.common import SCHEME_CHOICES
+    from weldcosim.schemes import SCHEMES
+    assert SCHEME_CHOICES == tuple(SCHEMES)
+
+
+def test_quiet_hides_the_progress_and_errors_still_go_to_stderr(tmp_path, capsys):
+    argv = ["run", str(scenario.SCENARIO_DIR / "paper_case2.toml"), "--stop", "2", "--step", "0.02"]
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0
+    loud = capsys.readouterr()
+    assert "paper_case2:  25%" in loud.err and "verdict" in loud.out        # not a terminal: log lines
+    assert main(["-q", *argv, "--out", str(tmp_path / "b")]) == 0
+    quiet = capsys.readouterr()
+    assert "%" not in quiet.err and quiet.out.replace(str(tmp_path / "b"), "") .count("\n") == \
+        loud.out.replace(str(tmp_path / "a"), "").count("\n")                  # the result text is the same
+    assert main(["-q", "run", str(tmp_path / "missing.toml")]) == 2
+    assert capsys.readouterr().err.startswith("error: ")
+
+
+def test_progress_bar_on_a_terminal_is_tqdm_and_off_when_quiet():
+    import io
+    from types import SimpleNamespace
+
+    from weldcosim.runner import ProgressBar
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    run = SimpleNamespace(n_steps=400, stop_time=4.0)
+    for quiet in (False, True):
+        tty = Terminal()
+        bar = ProgressBar("case", stream=tty, quiet=quiet)
+        bar.started(run)
+        for step in range(1, 401):
+            bar.stepped(run, step, step * 0.01)
+        bar.finished(run, None)
+        text = tty.getvalue()
+        assert ("4.00/4.00 s" in text and text.startswith("\rcase [") and "elapsed" in text) != quiet, text
+        assert quiet == (text == "")

@@ -8,7 +8,8 @@ import pytest
 from weldcosim import scenario as sc
 from weldcosim.laws.seam import Seam
 from weldcosim.results import ReportContext
-from weldcosim.verdict import QUALITY_DEFAULTS, format_verdict, judge, read_quality, settling_allowance
+from weldcosim.scenario.tables import read_quality
+from weldcosim.verdict import QUALITY_DEFAULTS, format_verdict, judge, settling_allowance
 from weldcosim.scenario.errors import Reader
 
 

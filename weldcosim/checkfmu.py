@@ -20,7 +20,6 @@ How to write a replacement that passes: ``docs/replacing.md``.
 """
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from dataclasses import dataclass, field
@@ -470,59 +469,3 @@ def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
     if closed_loop_s > 0 and report.ok:
         _closed_loop(report, role, path, fmu_dir, closed_loop_s, scenario)
     return report
-
-
-def cmd_check_fmu(args: argparse.Namespace) -> int:
-    """``weldcosim check-fmu ROLE FMU``: print the report.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        ``role``, ``fmu``, ``fmu_dir``, ``closed_loop``.
-
-    Returns
-    -------
-    int
-        0 passed, 1 an error was found, 2 the FMU cannot be loaded (not a zip, a corrupt one, no
-        binary, a pythonfmu FMU without its slave module).
-    """
-    scenario = None
-    if args.scenario:
-        from . import scenario as sc
-        scenario = sc.load(args.scenario)
-    report = check_fmu(args.role, args.fmu, args.fmu_dir, args.closed_loop, scenario)
-    load = [f for f in report.findings if f.check == "load"]
-    if load:                 # an FMU that cannot even be loaded: a wrong file, as for run (exit 2)
-        print(f"error: check-fmu: {load[0].message}", file=sys.stderr)
-        return 2
-    print(report.format())
-    if report.difference:
-        units = {v.name: v.unit or "" for v in contract.ROLES[args.role].variables}
-        print("closed loop, max |replacement - built-in|: " + ", ".join(
-            f"{k.split('.')[-1]} {v:.3g} {units.get(k.split('.')[-1], 'm')}".rstrip()
-            for k, v in report.difference.items()))
-    return 0 if report.ok else 1
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``check-fmu`` to the command line.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        The subcommands of :func:`weldcosim.cli.parser`.
-    """
-    c = sub.add_parser("check-fmu", help="check that an FMU can play a role (statically and live)",
-                       description="Contract, declared and measured dependencies, module collisions, "
-                                   "initialization mode, FMU-state replay and a short closed-loop run against "
-                                   "the built-in component (docs/replacing.md). Exit status 1 on an error.")
-    c.add_argument("role", choices=list(contract.ROLES), help="the role it should play")
-    c.add_argument("fmu", help="the FMU file")
-    c.add_argument("--fmu-dir", metavar="DIR", help="directory of the built-in FMUs (built there if missing)")
-    c.add_argument("--scenario", metavar="SCENARIO", help="check it with this scenario's parameters and torch "
-                   "start, and run this scenario in the closed loop (default: the FMU's own parameters and "
-                   "the paper's Case 1)")
-    c.add_argument("--closed-loop", type=float, default=5.0, metavar="T",
-                   help="simulated time of the closed-loop comparison with the paper's Case 1 [s] (0: skip; "
-                        "default 5)")
-    c.set_defaults(func=cmd_check_fmu)

@@ -41,6 +41,7 @@ import numpy as np
 
 from .limits import MAX_CHECKPOINT_BYTES
 from .observers import Observer, Recorder, interval_steps
+from .paths import CHECKPOINT_FILE
 from .system import MasterError
 
 if TYPE_CHECKING:
@@ -51,8 +52,6 @@ __all__ = ["Checkpointer", "Resume", "load_checkpoint", "verify_fmus", "FORMAT",
 
 FORMAT = "weldcosim-checkpoint-2"
 """The checkpoint file's format tag (its first line)."""
-CHECKPOINT_FILE = "checkpoint.wcp"
-"""The checkpoint's name in a run's output directory."""
 KEY_FILE = "checkpoint.key"
 """The per-user HMAC key, in :func:`weldcosim.paths.user_cache_dir`."""
 _KEY_BYTES = 32

@@ -7,10 +7,8 @@ theta_2 and both wheel speeds, a line per run, one legend per panel.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -148,49 +146,3 @@ def _true_e_2(df):
     dy = df["sensor.y_R"].to_numpy() - df["plant.y_E"].to_numpy()
     phi = df["plant.phi_E"].to_numpy()
     return -np.sin(phi) * dx + np.cos(phi) * dy
-
-
-def cmd_compare(args: argparse.Namespace) -> int:
-    """``weldcosim compare RUN_DIR ...``: print the table, write ``compare.png``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        ``runs`` (directories), ``out``.
-
-    Returns
-    -------
-    int
-        0 done, 2 a directory is not a run's.
-    """
-    try:
-        loaded = {}
-        for d in args.runs:
-            label = Path(d).resolve().name
-            while label in loaded:
-                label += "'"
-            loaded[label] = load_run(d)
-    except ValueError as exc:
-        print(f"error: compare: {exc}", file=sys.stderr)
-        return 2
-    print(summary_table({k: v[0] for k, v in loaded.items()}))
-    out = Path(args.out) if args.out else Path.cwd() / "runs" / "compare"
-    print(f"figure: {compare_figure({k: v[1] for k, v in loaded.items()}, out / 'compare.png')}")
-    return 0
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``compare`` to the command line.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        The subcommands of :func:`weldcosim.cli.parser`.
-    """
-    c = sub.add_parser("compare", help="the summaries and figures of several runs side by side",
-                       description="Print the runs' summaries as one table and write compare.png (|R-E|, e_2, "
-                                   "theta_2, wheel speeds overlaid).")
-    c.add_argument("runs", nargs="+", metavar="RUN_DIR", help="output directories of weldcosim run")
-    c.add_argument("--out", metavar="DIR", help="where compare.png goes (default: runs/compare/ under the "
-                                                "current directory)")
-    c.set_defaults(func=cmd_compare)

@@ -32,6 +32,7 @@ import time
 from types import FrameType
 from typing import TYPE_CHECKING, Any, Callable
 
+from .limits import DEFAULT_STEP_TIMEOUT
 from .observers import Observer
 
 if TYPE_CHECKING:
@@ -41,8 +42,6 @@ __all__ = ["StopOnSignal", "SIGNALS", "DEFAULT_STEP_TIMEOUT", "check_step_timeou
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 """The signals that stop a run (SIGHUP: a closed terminal or session)."""
-DEFAULT_STEP_TIMEOUT = 60.0
-"""Wall time [s] a macro step may take before the run is ended as hung (``--step-timeout``)."""
 
 
 def check_step_timeout(value: float | None, option: str = "--step-timeout") -> float | None:

@@ -10,9 +10,7 @@ How to write one: ``docs/replacing.md``.
 """
 from __future__ import annotations
 
-import argparse
 import re
-import sys
 from pathlib import Path
 
 from . import contract
@@ -111,74 +109,3 @@ def _template(role, cls):
             f"{cls}.fmu.\nThe role's variables, units and dependencies come from the contract: do not declare "
             f"them.\n")
     return re.sub(r'^"""', head.replace("\\", "\\\\") + "\nThe built-in's docstring: ", source, count=1)
-
-
-def cmd_new_component(args: argparse.Namespace) -> int:
-    """``weldcosim new-component ROLE DIR``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        ``role``, ``dir``, ``name``.
-
-    Returns
-    -------
-    int
-        0 written, 2 refused.
-    """
-    try:
-        files = new_component(args.role, args.dir, args.name)
-    except ValueError as exc:
-        print(f"error: new-component: {exc}", file=sys.stderr)
-        return 2
-    for f in files:
-        print(f"wrote {f}")
-    return 0
-
-
-def cmd_build_component(args: argparse.Namespace) -> int:
-    """``weldcosim build-component FILE.py [-o X.fmu]``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        ``file``, ``out``, ``force``.
-
-    Returns
-    -------
-    int
-        0 built (or up to date), 2 the module cannot be built.
-    """
-    from .build import BuildError, build_component
-    try:
-        path, built = build_component(args.file, args.out, force=args.force)
-    except BuildError as exc:
-        print(f"error: build-component: {exc}", file=sys.stderr)
-        return 2
-    print(f"{'built     ' if built else 'up to date'} {path}")
-    return 0
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``new-component`` and ``build-component`` to the command line.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        The subcommands of :func:`weldcosim.cli.parser`.
-    """
-    n = sub.add_parser("new-component", help="write a template for a replacement FMU",
-                       description="Write a replacement component (a copy of the role's built-in one), a test "
-                                   "and a README with the build, check and run lines (docs/replacing.md).")
-    n.add_argument("role", choices=list(contract.ROLES), help="the role it plays")
-    n.add_argument("dir", help="folder to write into (created; existing files are not overwritten)")
-    n.add_argument("--name", help="module name (default: my_<role>); the class is its CamelCase")
-    n.set_defaults(func=cmd_new_component)
-    b = sub.add_parser("build-component", help="build a component module of your own into an FMU",
-                       description="Build a weldcosim.fmu.Component subclass into an FMU whose Python module "
-                                   "is named after its content (two versions never collide in one process).")
-    b.add_argument("file", help="the component module (.py)")
-    b.add_argument("-o", "--out", metavar="X.fmu", help="the FMU file, or a folder for <ClassName>.fmu "
-                                                        "(default: beside the module)")
-    b.add_argument("--force", action="store_true", help="rebuild even if up to date")
-    b.set_defaults(func=cmd_build_component)

@@ -8,7 +8,7 @@ scenarios need (the largest shipped seam has a few hundred pieces).
 from __future__ import annotations
 
 __all__ = ["MAX_SEAM_PIECES", "MAX_SEAM_LENGTH_M", "MAX_SEAM_FILE_READS", "MAX_MEASURED_POINTS", "MAX_ARCHIVE_MEMBERS",
-           "MAX_ARCHIVE_BYTES", "MAX_FMU_BYTES", "MAX_CHECKPOINT_BYTES"]
+           "MAX_ARCHIVE_BYTES", "MAX_FMU_BYTES", "MAX_CHECKPOINT_BYTES", "DEFAULT_STEP_TIMEOUT"]
 
 from .laws.seam import MAX_LENGTH as MAX_SEAM_LENGTH_M, MAX_PIECES as MAX_SEAM_PIECES
 
@@ -27,3 +27,5 @@ MAX_FMU_BYTES = 512 * 2**20
 """Uncompressed bytes of an FMU (zip), all members together."""
 MAX_CHECKPOINT_BYTES = 8 * 2**30
 """Size of a checkpoint file (the recorded rows are its bulk)."""
+DEFAULT_STEP_TIMEOUT = 60.0
+"""Wall time [s] a macro step may take before the run is ended as hung (``--step-timeout``)."""

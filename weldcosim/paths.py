@@ -41,10 +41,12 @@ import importlib.resources
 import os
 from pathlib import Path
 
+import platformdirs
+
 from . import __version__
 
 __all__ = ["PACKAGE_DIR", "FMU_DIR_ENV", "CHECKOUT", "COMPONENTS_DIR", "SCENARIO_DIR", "DEFAULT_SCENARIO",
-           "DOCS_DIR", "user_cache_dir", "default_fmu_dir"]
+           "DOCS_DIR", "CHECKPOINT_FILE", "user_cache_dir", "default_fmu_dir"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 """The directory of the running ``weldcosim`` package."""
@@ -78,26 +80,26 @@ def _shipped(package, subdir):
 COMPONENTS_DIR = _shipped("weldcosim.components", "components")
 SCENARIO_DIR = _shipped("weldcosim.scenarios", "scenarios")
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper_case1.toml"
+CHECKPOINT_FILE = "checkpoint.wcp"
+"""The checkpoint's name in a run's output directory (:mod:`weldcosim.checkpoint`)."""
 # docs/*.md are shipped inside the package as weldcosim/manual/ (pyproject.toml): the messages cite them
 DOCS_DIR = CHECKOUT / "docs" if CHECKOUT is not None else PACKAGE_DIR / "manual"
 
 
 def user_cache_dir() -> Path:
-    """The per-user cache directory of weldcosim (not created).
+    """The per-user cache directory of weldcosim (not created), as platformdirs finds it.
 
     Returns
     -------
     Path
-        ``$XDG_CACHE_HOME/weldcosim`` (else ``~/.cache/weldcosim``;
-        ``%LOCALAPPDATA%\\weldcosim`` on Windows).
+        ``$XDG_CACHE_HOME/weldcosim`` (else ``~/.cache/weldcosim``; a relative
+        ``$XDG_CACHE_HOME`` is ignored, as the XDG spec says); ``%LOCALAPPDATA%\\weldcosim``
+        on Windows, ``~/Library/Caches/weldcosim`` on macOS.
     """
-    if os.name == "nt":
-        base = os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local"
-    else:
-        base = os.environ.get("XDG_CACHE_HOME", "")
-        if not os.path.isabs(base):          # the XDG spec: relative values are ignored
-            base = Path.home() / ".cache"
-    return Path(base) / "weldcosim"
+    base = Path(platformdirs.user_cache_dir("weldcosim", appauthor=False, opinion=False))
+    if not base.is_absolute():       # platformdirs before 4.15 takes a relative $XDG_CACHE_HOME as it is
+        base = Path.home() / ".cache" / "weldcosim"
+    return base
 
 
 def _writable(path):

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import sys
 import time
@@ -11,6 +12,7 @@ from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Sequence, TextIO
 
 import pandas as pd
+from tqdm import tqdm
 
 from .build import build_all
 from .master import Execution, LogFunction, Master, RunResult
@@ -26,6 +28,8 @@ if TYPE_CHECKING:
 __all__ = ["run_scenario", "run_system", "ScenarioResult", "ProgressBar", "record_interval", "SUMMARY_COLUMNS",
            "DEFAULT_RECORD_INTERVAL", "OutputDir", "RUN_FILES", "LOCK_FILE", "check_scale", "MAX_SCALE",
            "REFERENCE_STEP", "PROGRESS_EVERY_S"]
+
+log = logging.getLogger(__name__)
 
 DEFAULT_RECORD_INTERVAL = 0.01     # s
 """Recording interval [s] when the scenario sets none (see :func:`record_interval`)."""
@@ -129,7 +133,7 @@ REFERENCE_STEP = 0.001             # s: the paper's H, the finest step the scena
 """The step [s] a run's scale is measured against (:func:`check_scale`)."""
 MAX_RECORD_GIB = 1.0               # GiB of recorded rows in memory without ``force``
 PROGRESS_EVERY_S = 10.0            # s: at least one progress line this often when stderr is not a terminal
-"""Without a terminal, :class:`ProgressBar` prints a line at least this often [s]."""
+"""Without a terminal, :class:`ProgressBar` logs a line at least this often [s]."""
 
 
 def check_scale(scenario: Scenario, force: bool = False) -> None:
@@ -501,28 +505,34 @@ def _last_words(out: Path, writer: "CSVWriter | None", summary: dict, reason: st
 
 
 class ProgressBar(Observer):
-    """Progress on stderr: a one-line bar on a terminal, otherwise a line per quarter and at least every 10 s.
+    """Progress of a run: a tqdm bar on a terminal, otherwise log lines (each quarter, at least every 10 s).
+
+    An observer only: it watches the steps and changes nothing.  The log lines go to the
+    ``weldcosim.runner`` logger at INFO (the command line shows them on stderr unless ``-q``).
 
     Parameters
     ----------
     label : str
         Printed before the bar (the scenario name).
     stream : file, optional
-        Default: ``sys.stderr``.
+        Where the bar goes; default ``sys.stderr``.  No bar when it is not a terminal.
     width : int
         Characters of the bar.
+    quiet : bool
+        No bar and no lines (``weldcosim -q``).
     """
 
-    def __init__(self, label: str, stream: TextIO | None = None, width: int = 30) -> None:
-        self.label, self.stream, self.width = label, stream or sys.stderr, width
-        self.tty = self.stream.isatty()
+    def __init__(self, label: str, stream: TextIO | None = None, width: int = 30, quiet: bool = False) -> None:
+        self.label, self.stream, self.width, self.quiet = label, stream or sys.stderr, width, quiet
+        self.tty = self.stream.isatty() and not quiet
+        self.bar: tqdm | None = None
         self.t0 = time.perf_counter()
         self.quarter = 0
         self.every = 1
         self.last = self.t0
 
     def started(self, execution: Execution) -> None:
-        """Start the clock; the bar is redrawn about 200 times in the run.
+        """Start the clock; the bar is updated about 200 times in the run.
 
         Parameters
         ----------
@@ -531,9 +541,13 @@ class ProgressBar(Observer):
         """
         self.t0 = self.last = time.perf_counter()
         self.every = max(1, min(execution.n_steps // 200, 500))
+        if self.tty:
+            self.bar = tqdm(total=execution.stop_time, desc=self.label, file=self.stream, ncols=None, leave=True,
+                            bar_format="{desc} [{bar:%d}] {n:7.2f}/{total:.2f} s  {elapsed} elapsed, {remaining} "
+                                       "left" % self.width, mininterval=0.1)
 
     def stepped(self, execution: Execution, step: int, time_s: float) -> None:
-        """Redraw the bar every few steps.
+        """Update the bar every few steps.
 
         Parameters
         ----------
@@ -548,7 +562,7 @@ class ProgressBar(Observer):
             self.show(time_s, execution.stop_time)
 
     def finished(self, execution: Execution, result: RunResult) -> None:
-        """End the bar's line.
+        """End the bar.
 
         Parameters
         ----------
@@ -569,20 +583,20 @@ class ProgressBar(Observer):
         stop : float
             Stop time [s].
         """
+        if self.bar is not None:
+            self.bar.update(min(t, stop) - self.bar.n)
+            return
+        if self.quiet:
+            return
         frac = min(1.0, t / stop) if stop else 1.0
-        el = time.perf_counter() - self.t0
-        if self.tty:
-            n = int(frac * self.width)
-            eta = el / frac - el if frac > 0 else 0.0
-            self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {t:7.2f}/{stop:.2f} s  "
-                              f"{el:5.1f} s elapsed, {eta:5.1f} s left ")
-        elif (frac >= (self.quarter + 1) / 4 or time.perf_counter() - self.last >= PROGRESS_EVERY_S) and frac < 1.0:
+        if (frac >= (self.quarter + 1) / 4 or time.perf_counter() - self.last >= PROGRESS_EVERY_S) and frac < 1.0:
             self.quarter = int(frac * 4)
             self.last = time.perf_counter()
-            self.stream.write(f"{self.label}: {100 * frac:3.0f}%  ({t:.2f} of {stop:.2f} s, {el:.1f} s elapsed)\n")
-        self.stream.flush()
+            log.info(f"{self.label}: {100 * frac:3.0f}%  ({t:.2f} of {stop:.2f} s, "
+                     f"{self.last - self.t0:.1f} s elapsed)")
 
     def close(self) -> None:
         """End the bar's line (on a terminal)."""
-        if self.tty and self.stream is not None:
-            self.stream.write("\n")
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None

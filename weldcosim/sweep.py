@@ -53,7 +53,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence, TextIO
 
-__all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "stop_runs", "compare_paths", "add_parser",
+__all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "stop_runs", "compare_paths",
            "cmd_sweep", "ENGINES", "dask_security", "local_cluster"]
 
 ENGINES = ("local", "dask")
@@ -792,32 +792,6 @@ def _figure(df: Any, sweep: Sweep, out: Path) -> None:
 
 
 # --- the command ------------------------------------------------------------------------------
-def add_parser(sub: Any) -> None:
-    """Register ``weldcosim sweep`` on the command line's subparsers.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        The subparsers of ``weldcosim``.
-    """
-    p = sub.add_parser("sweep", help="run many variations of a scenario, each in its own process",
-                       description="Run a sweep file's runs (docs/scenarios.md, Sweeps); an interrupted sweep "
-                                   "resumes where it stopped.")
-    p.add_argument("sweep", help="sweep TOML file")
-    p.add_argument("--out", metavar="DIR", help="output directory (default: runs/<sweep name>/)")
-    p.add_argument("--workers", type=int, metavar="N", help="runs at a time (default: every core)")
-    p.add_argument("--engine", choices=ENGINES, default="local", help="local processes or a Dask cluster")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default with --engine dask: "
-                                                           "a LocalCluster of --workers processes)")
-    p.add_argument("--tls-ca-file", metavar="PEM", help="with --scheduler tls://...: the cluster's CA certificate")
-    p.add_argument("--tls-cert", metavar="PEM", help="with --scheduler: this client's certificate")
-    p.add_argument("--tls-key", metavar="PEM", help="with --scheduler: this client's private key (default for "
-                   "all three: Dask's configuration, distributed.comm.tls.*)")
-    p.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH in every "
-                                                                       "run (as for run; repeatable)")
-    p.add_argument("--fmu-dir", metavar="DIR", help="where the built-in FMUs are built and looked up")
-    p.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface")
-    p.set_defaults(func=cmd_sweep)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -858,7 +832,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers: expected at least 1, found {args.workers}")
     if args.fmu:
-        from .options import fmu_changes
+        from .scenario.overrides import fmu_changes
         changes = fmu_changes(args.fmu)
         for r in sweep.runs:
             r.overrides = {**r.overrides, **changes}

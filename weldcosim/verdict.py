@@ -20,9 +20,8 @@ from .results import SEAM_END_TOLERANCE, SETTLED_AFTER, ReportContext, tracking_
 if TYPE_CHECKING:
     import pandas as pd
 
-    from .scenario.errors import Reader
 
-__all__ = ["QUALITY_DEFAULTS", "QUALITY_KEYS", "SINGULARITY_MARGIN_DEG", "Quality", "read_quality", "judge",
+__all__ = ["QUALITY_DEFAULTS", "QUALITY_KEYS", "SINGULARITY_MARGIN_DEG", "Quality", "judge",
            "format_verdict", "settling_allowance", "VERDICT_STATUSES"]
 
 VERDICT_STATUSES = ("PASS", "FAIL", "NOT JUDGED")
@@ -67,45 +66,6 @@ class Quality:
         dict
         """
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
-
-
-def read_quality(r: "Reader") -> Quality:
-    """The ``[quality]`` table of a scenario, defaults filled in.
-
-    Parameters
-    ----------
-    r : Reader
-        The table (empty when the scenario has none).
-
-    Returns
-    -------
-    Quality
-
-    Raises
-    ------
-    ScenarioError
-        Naming the key, what was expected and what was found.
-    """
-    r.check_keys(list(QUALITY_KEYS))
-    vals: dict[str, Any] = {}
-    for key, default in QUALITY_DEFAULTS.items():
-        if isinstance(default, list):
-            v = r.table.get(key, default)
-            ok = (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                                             and math.isfinite(x) for x in v) and v[0] < v[1])
-            if not ok:
-                raise r.err(key, f"expected [low, high] in deg with low < high, found {v!r}")
-            vals[key] = (float(v[0]), float(v[1]))
-        elif isinstance(default, str):
-            vals[key] = r.string(key, default, ["pass", "fail"])
-        elif key == "wheel_clearance_min_m":
-            vals[key] = r.number(key, default)
-        else:
-            vals[key] = r.number(key, default, nonneg=True)
-    lo, hi = vals["theta_2_band_deg"]
-    if not 0.0 < lo < hi < 180.0:
-        raise r.err("theta_2_band_deg", f"expected a band inside (0, 180) deg, found {[lo, hi]}")
-    return Quality(**vals)
 
 
 def _worst(t: np.ndarray, excess: np.ndarray, values: np.ndarray) -> tuple[float, float]:

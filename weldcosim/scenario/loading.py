@@ -25,6 +25,7 @@ from ..system import System
 from .errors import Reader, ScenarioError, parse_toml
 from .seams import read_seam
 from .start import check_start_in_range, read_start
+from .tables import read_events, read_quality
 from .wiring import Component, build_system, check_parameters, role_parameters
 
 __all__ = ["Scenario", "load", "from_data", "shipped_names", "shipped_or_path", "TOP_KEYS", "ROBOT_KEYS",
@@ -394,9 +395,7 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
             interval_steps(interval, step)
         except ValueError as exc:
             raise run.err("output_interval", str(exc)) from None
-    from ..verdict import read_quality
     quality = read_quality(top.sub_or_empty("quality"))
-    from ..events import read_events
     events = read_events(top, data.get("events", []))
     for i, ev in enumerate(events):
         if ev.at >= stop:

@@ -1,126 +1,69 @@
-"""What the commands share: their option parsing, scenario loading and the way a run is reported.
+"""What the commands share: help texts, scenario loading with the command line's changes, a run's report.
 
-Below :mod:`weldcosim.cli` (the main parser) and the command modules that register
-themselves on it (export, sweep, ...), so none of them imports the command line itself.
+Imported when a command is parsed or its help shown, so its top imports only light modules; the run-time ones sit
+in the functions (see :mod:`weldcosim.commands` for the cost measured).
 """
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
-import tomllib
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING, Callable
 
-from . import scenario as sc
-from .observers import interval_steps
+from .. import paths
 
 if TYPE_CHECKING:
-    from .runner import ScenarioResult
+    from ..runner import ScenarioResult
+    from ..scenario import Scenario
 
-__all__ = ["Parser", "parse_set", "parse_fmu", "fmu_changes", "load_scenario", "out_dir_for", "RUN_OPTIONS",
-           "step_timeout", "run_and_report"]
+__all__ = ["SCHEME_CHOICES", "fmu_help", "fmu_dir_default", "load_scenario", "out_dir_for",
+           "RUN_OPTIONS", "step_timeout", "run_and_report", "quiet"]
 
-class Parser(argparse.ArgumentParser):
-    """An argument parser that takes no abbreviated options (``--fmu`` is never ``--fmu-dir``).
-
-    Its subparsers are of the same class, so every subcommand refuses abbreviations too.
-    """
-
-    def __init__(self, *args: object, **kwargs: object) -> None:
-        kwargs["allow_abbrev"] = False
-        super().__init__(*args, **kwargs)
+SCHEME_CHOICES = ("gauss-seidel", "jacobi")
+"""``--scheme``: the names of :data:`weldcosim.schemes.SCHEMES`, which imports fmpy and numpy (too heavy for
+``--help``); tests/test_cli.py checks that the two agree."""
 
 
-
-def parse_set(text: str) -> tuple[str, object]:
-    """``KEY=VALUE`` of ``--set``: the value is read as a TOML value, else taken as a string.
+def quiet(args: argparse.Namespace) -> bool:
+    """``weldcosim -q``: no progress.
 
     Parameters
     ----------
-    text : str
-        ``"run.step=0.001"``, ``"components.platform_controller.parameters.mode=singularity_avoidance"``;
-        ``"KEY="`` removes the key.
+    args : argparse.Namespace
 
     Returns
     -------
-    (key, value) : tuple of (str, object)
-        The dotted key and the value (a string when VALUE is not TOML; None: remove the key).
-
-    Raises
-    ------
-    ScenarioError
-        When there is no ``=`` or no key.
+    bool
     """
-    key, eq, value = text.partition("=")
-    key = key.strip()
-    if not eq or not key:
-        raise sc.ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. run.step=0.001 (KEY= removes the key)")
-    if not value.strip():          # KEY=: remove the key (its default applies, or a replacement lacks it)
-        return key, None
-    try:
-        return key, tomllib.loads(f"v = {value.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        return key, value.strip()
-    except RecursionError:
-        raise sc.ScenarioError(f"--set {text[:60]!r}...: the value nests arrays or tables too deep") from None
+    return getattr(args, "log_level", logging.INFO) > logging.INFO
 
 
-def parse_fmu(text: str) -> tuple[str, str]:
-    """``ROLE=PATH`` of ``--fmu``: the override ``components.<role>.fmu`` (the path made absolute).
-
-    Parameters
-    ----------
-    text : str
-        ``"sensor=my_fmus/RollerSensor.fmu"``.
+def fmu_dir_default() -> str:
+    """Where the built-in FMUs go unless ``--fmu-dir`` says otherwise, as the help texts say it.
 
     Returns
     -------
-    (key, path) : tuple of str
-        ``"components.sensor.fmu"`` and the absolute path (checked by the scenario loader).
-
-    Raises
-    ------
-    ScenarioError
-        When there is no ``=``, no role or no path.
+    str
+        With ``%`` doubled (argparse formats help texts).
     """
-    role, eq, path = text.partition("=")
-    if not eq or not role.strip() or not path.strip():
-        raise sc.ScenarioError(f"--fmu {text!r}: expected ROLE=PATH, e.g. sensor=RollerSensor.fmu")
-    return f"components.{role.strip()}.fmu", str(Path(path.strip()).resolve())
+    return (f"(default: ${paths.FMU_DIR_ENV} if set, else the checkout's fmus/ when running from a "
+            f"source checkout, else $XDG_CACHE_HOME/weldcosim/fmus-<version>, ~/.cache if unset; "
+            f"here: {paths.default_fmu_dir()})").replace("%", "%%")
 
 
-def fmu_changes(texts: Sequence[str], scenario: sc.Scenario | None = None) -> dict[str, object]:
-    """The overrides of ``--fmu ROLE=PATH ...``: ``components.<role>.fmu``, the shipped component removed.
-
-    Parameters
-    ----------
-    texts : sequence of str
-        The ``--fmu`` values.
-    scenario : Scenario, optional
-        Without it (a sweep, whose runs load their base later), ``components.<role>.component``
-        is removed whether it is set or not.
+def fmu_help() -> str:
+    """The help text of ``--fmu-dir``.
 
     Returns
     -------
-    dict
-        Dotted keys and values for :meth:`Scenario.with_overrides`.
-
-    Raises
-    ------
-    ScenarioError
-        For a value that is not ``ROLE=PATH``.
+    str
     """
-    changes: dict[str, object] = {}
-    for key, fmu in map(parse_fmu, texts):
-        comp = scenario.components.get(key.split(".")[1]) if scenario is not None else None
-        if scenario is None or (comp is not None and comp.component is not None):   # a file replaces a shipped one
-            changes[key.rsplit(".", 1)[0] + ".component"] = None
-        changes[key] = fmu
-    return changes
+    return f"directory of the built-in FMUs: missing or stale ones are built there first {fmu_dir_default()}"
 
 
-def out_dir_for(s: sc.Scenario) -> Path:
+def out_dir_for(s: Scenario) -> Path:
     """runs/<name>/ under the current directory, with a suffix when --fmu or --set changed the scenario.
 
     Never over another scenario's results: the suffix is six hex digits of the changes.
@@ -144,7 +87,7 @@ def out_dir_for(s: sc.Scenario) -> Path:
 RUN_OPTIONS = ("run.step", "run.stop", "run.scheme", "run.output_interval")
 
 
-def load_scenario(path: str, args: argparse.Namespace | None = None) -> sc.Scenario:
+def load_scenario(path: str, args: argparse.Namespace | None = None) -> Scenario:
     """The scenario with the command line's overrides applied (checked like the file).
 
     Parameters
@@ -163,7 +106,11 @@ def load_scenario(path: str, args: argparse.Namespace | None = None) -> sc.Scena
     ScenarioError
         For a wrong file or override.
     """
-    s = sc.load(path)
+    # the scenario package imports fmpy, pandas and numpy (0.5 s CPU): not for --help
+    from ..observers import interval_steps
+    from ..scenario import load
+    from ..scenario.overrides import fmu_changes, parse_set
+    s = load(path)
     if args is None:
         return s
     changes: dict[str, object] = dict(parse_set(t) for t in (getattr(args, "set", None) or []))
@@ -200,11 +147,12 @@ def step_timeout(args: argparse.Namespace) -> float | None:
     ScenarioError
         For a negative, infinite or NaN value.
     """
-    from .interrupts import check_step_timeout
+    from ..interrupts import check_step_timeout     # pandas via the observers: not for --help
+    from ..scenario import ScenarioError
     try:
         return check_step_timeout(getattr(args, "step_timeout", None))
     except ValueError as exc:
-        raise sc.ScenarioError(str(exc)) from None
+        raise ScenarioError(str(exc)) from None
 
 
 def run_and_report(args: argparse.Namespace, name: str, out: Path,
@@ -228,16 +176,16 @@ def run_and_report(args: argparse.Namespace, name: str, out: Path,
     Returns
     -------
     int
-        The exit status (:data:`weldcosim.cli.EPILOG`).
+        The exit status (:data:`weldcosim.commands.EPILOG`).
     """
-    from .interrupts import StopOnSignal
-    from .results import format_summary
-    from .runner import ProgressBar
-    from .verdict import format_verdict
+    from ..interrupts import StopOnSignal        # the run's modules: pandas, fmpy, numpy (0.6 s CPU)
+    from ..results import format_summary
+    from ..runner import ProgressBar
+    from ..verdict import format_verdict
     t0 = args.started
     with StopOnSignal("stopping after this macro step; the results are kept (again to quit at once)",
                       step_timeout=step_timeout(args)) as stop:
-        res = go([ProgressBar(name), stop])
+        res = go([ProgressBar(name, quiet=quiet(args)), stop])
         total = time.perf_counter() - t0
         loop = res.run.timings.loop
         timing = (f"wall time        {total:.2f} s in all (the co-simulation loop {loop:.2f} s, "

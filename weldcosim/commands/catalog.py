@@ -10,11 +10,10 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
-from . import paths
+from .. import paths
 
-__all__ = ["register", "cmd_scenarios", "cmd_docs", "doc_names", "scenario_rows"]
+__all__ = ["doc_names", "scenario_rows", "cmd_scenarios", "cmd_docs", "add_scenarios_arguments", "add_docs_arguments"]
 
 
 def doc_names() -> list[str]:
@@ -36,7 +35,7 @@ def scenario_rows() -> list[tuple[str, str, str, str]]:
     list of tuple of str
         A scenario that does not load says why in its description.
     """
-    from .scenario import ScenarioError, load, shipped_names
+    from ..scenario import ScenarioError, load, shipped_names     # fmpy, pandas: 0.5 s CPU, not for --help
     rows = []
     for name in shipped_names():
         try:
@@ -54,6 +53,25 @@ def scenario_rows() -> list[tuple[str, str, str, str]]:
         first = text.split(". ")[0].rstrip(".")
         rows.append((name, seam, mode, first if len(first) <= 90 else first[:87] + "..."))
     return rows
+
+
+def add_scenarios_arguments(s: argparse.ArgumentParser) -> None:
+    """``weldcosim scenarios`` takes no arguments.
+
+    Parameters
+    ----------
+    s : argparse.ArgumentParser
+    """
+
+
+def add_docs_arguments(d: argparse.ArgumentParser) -> None:
+    """The options of ``weldcosim docs``.
+
+    Parameters
+    ----------
+    d : argparse.ArgumentParser
+    """
+    d.add_argument("name", nargs="?", help="a document's name: " + ", ".join(doc_names()))
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -96,7 +114,7 @@ def cmd_docs(args: argparse.Namespace) -> int:
     ScenarioError
         For a name that is no shipped document, listing them.
     """
-    from .scenario import ScenarioError
+    from ..scenario import ScenarioError     # fmpy, pandas: 0.5 s CPU, not for --help
     names = doc_names()
     if args.name is None:
         for n in names:
@@ -111,22 +129,3 @@ def cmd_docs(args: argparse.Namespace) -> int:
         raise ScenarioError(f"docs {args.name!r}: no such document; expected one of {', '.join(names)}")
     print((Path(paths.DOCS_DIR) / f"{name}.md").read_text(encoding="utf-8"), end="")
     return 0
-
-
-def register(sub: Any) -> None:
-    """Add ``scenarios`` and ``docs`` to the command line's subparsers.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        The subparsers of :func:`weldcosim.cli.parser`.
-    """
-    s = sub.add_parser("scenarios", help="list the shipped scenarios (any command takes their names)",
-                       description="The shipped scenarios: name, seam, platform mode and what each shows. "
-                                   "run, validate, export and a sweep's base take these names.")
-    s.set_defaults(func=cmd_scenarios)
-    d = sub.add_parser("docs", help="list the documentation, or print one document (a docs/*.md file by name)",
-                       description="The documents the messages cite, shipped with the package: "
-                                   "weldcosim docs errors prints docs/errors.md.")
-    d.add_argument("name", nargs="?", help="a document's name: " + ", ".join(doc_names()))
-    d.set_defaults(func=cmd_docs)
