@@ -27,7 +27,7 @@ from pathlib import Path
 
 from . import contract
 
-__all__ = ["Finding", "CheckReport", "measured_dependencies", "check_fmu", "cmd_check_fmu", "register"]
+__all__ = ["Finding", "CheckReport", "measured_dependencies", "check_fmu"]
 
 
 @dataclass

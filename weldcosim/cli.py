@@ -26,7 +26,7 @@ from .commands import COMMANDS, EPILOG, CommandParser, Parser, add_command
 
 log = logging.getLogger("weldcosim")
 
-__all__ = ["main", "entry", "parser", "EPILOG"]
+__all__ = ["main", "entry", "parser", "setup_logging", "EPILOG"]
 
 
 def parser(load: bool = True) -> argparse.ArgumentParser:

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["load_run", "summary_table", "compare_figure", "cmd_compare", "register"]
+__all__ = ["load_run", "summary_table", "compare_figure"]
 
 
 def load_run(run_dir: str | Path) -> tuple[dict, "pd.DataFrame"]:

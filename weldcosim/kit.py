@@ -16,7 +16,7 @@ from pathlib import Path
 from . import contract
 from .paths import COMPONENTS_DIR
 
-__all__ = ["new_component", "cmd_new_component", "cmd_build_component", "register"]
+__all__ = ["new_component"]
 
 _TEST = '''"""Builds {module}.py into an FMU and checks it can play the role '{role}' (weldcosim check-fmu)."""
 from pathlib import Path

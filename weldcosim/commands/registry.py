@@ -62,13 +62,25 @@ class Command:
 
     @property
     def add_arguments(self) -> Callable[[argparse.ArgumentParser], None]:
-        """``add_<name>_arguments`` of its module: adds the command's arguments to a parser."""
+        """``add_<name>_arguments`` of its module.
+
+        Returns
+        -------
+        callable(ArgumentParser)
+            Adds the command's arguments to a parser.
+        """
         return getattr(self.load(), f"add_{self.name.replace('-', '_')}_arguments")
 
     @property
     def run(self) -> Callable[[argparse.Namespace], int]:
-        """``cmd_<name>`` of its module: runs the command, returns the exit status (or raises ScenarioError,
-        MasterError, ... that :func:`weldcosim.cli.main` prints with status 2)."""
+        """``cmd_<name>`` of its module.
+
+        Returns
+        -------
+        callable(Namespace) -> int
+            Runs the command and returns the exit status (or raises ScenarioError, MasterError, ...
+            that :func:`weldcosim.cli.main` prints with status 2).
+        """
         return getattr(self.load(), f"cmd_{self.name.replace('-', '_')}")
 
 
@@ -102,12 +114,35 @@ class CommandParser(Parser):
 
     def parse_known_args(self, args: Sequence[str] | None = None,        # type: ignore[override]
                          namespace: Any = None) -> Any:
+        """As :meth:`argparse.ArgumentParser.parse_known_args`, the arguments added first.
+
+        Parameters
+        ----------
+        args : sequence of str, optional
+        namespace : argparse.Namespace, optional
+
+        Returns
+        -------
+        (Namespace, list of str)
+        """
         return super(CommandParser, self.load()).parse_known_args(args, namespace)
 
     def format_help(self) -> str:
+        """As :meth:`argparse.ArgumentParser.format_help`, the arguments added first.
+
+        Returns
+        -------
+        str
+        """
         return super(CommandParser, self.load()).format_help()
 
     def format_usage(self) -> str:
+        """As :meth:`argparse.ArgumentParser.format_usage`, the arguments added first.
+
+        Returns
+        -------
+        str
+        """
         return super(CommandParser, self.load()).format_usage()
 
 
