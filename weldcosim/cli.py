@@ -24,7 +24,8 @@ from typing import Sequence
 from . import __version__
 from .commands import COMMANDS, EPILOG, CommandParser, Parser, add_command
 
-log = logging.getLogger("weldcosim")
+logger = logging.getLogger("weldcosim")
+"""The command line's messages: errors, warnings, progress and debug lines on stderr (``-q``, ``-v``)."""
 
 __all__ = ["main", "entry", "parser", "setup_logging", "EPILOG"]
 
@@ -87,12 +88,12 @@ def setup_logging(level: int) -> None:
     level : int
         ``logging.INFO`` by default, DEBUG with ``-v``, WARNING with ``-q``.
     """
-    if not any(isinstance(h, _Stderr) for h in log.handlers):
+    if not any(isinstance(h, _Stderr) for h in logger.handlers):
         handler = _Stderr()
         handler.setFormatter(_Format("%(message)s"))
-        log.addHandler(handler)
-        log.propagate = False
-    log.setLevel(level)
+        logger.addHandler(handler)
+        logger.propagate = False
+    logger.setLevel(level)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -113,6 +114,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser(load=False).parse_args(argv)
     args.started = started
     setup_logging(args.log_level)
+    logger.debug(f"weldcosim {__version__} {args.command}, Python {sys.version.split()[0]} ({sys.executable}); "
+                 f"parsed {time.perf_counter() - started:.3f} s (wall) after the command line was imported")
     # the errors a command may raise: their modules import fmpy, pandas (0.6 s CPU), so not before a command runs
     from .build import BuildError
     from .master import MasterError
@@ -122,7 +125,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.func(args)
     except (ScenarioError, MasterError, UnsafePathError, BuildError) as exc:
-        log.error(exc)
+        logger.error(exc)
         return 2
     except BrokenPipeError:          # `weldcosim run | head -1`: the reader left; say nothing, as Unix tools
         _stdout_gone()

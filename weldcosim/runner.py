@@ -29,7 +29,7 @@ __all__ = ["run_scenario", "run_system", "ScenarioResult", "ProgressBar", "recor
            "DEFAULT_RECORD_INTERVAL", "OutputDir", "RUN_FILES", "LOCK_FILE", "check_scale", "MAX_SCALE",
            "REFERENCE_STEP", "PROGRESS_EVERY_S"]
 
-log = logging.getLogger(__name__)
+logger = logging.getLogger(__name__)
 
 DEFAULT_RECORD_INTERVAL = 0.01     # s
 """Recording interval [s] when the scenario sets none (see :func:`record_interval`)."""
@@ -592,7 +592,7 @@ class ProgressBar(Observer):
         if (frac >= (self.quarter + 1) / 4 or time.perf_counter() - self.last >= PROGRESS_EVERY_S) and frac < 1.0:
             self.quarter = int(frac * 4)
             self.last = time.perf_counter()
-            log.info(f"{self.label}: {100 * frac:3.0f}%  ({t:.2f} of {stop:.2f} s, "
+            logger.info(f"{self.label}: {100 * frac:3.0f}%  ({t:.2f} of {stop:.2f} s, "
                      f"{self.last - self.t0:.1f} s elapsed)")
 
     def close(self) -> None:

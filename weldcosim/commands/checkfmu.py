@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 import argparse
-import sys
+import logging
 
 from .. import contract
 from ..checkfmu import check_fmu
+
+logger = logging.getLogger(__name__)
 
 __all__ = ["cmd_check_fmu", "add_check_fmu_arguments"]
 
@@ -49,7 +51,7 @@ def cmd_check_fmu(args: argparse.Namespace) -> int:
     report = check_fmu(args.role, args.fmu, args.fmu_dir, args.closed_loop, scenario)
     load = [f for f in report.findings if f.check == "load"]
     if load:                 # an FMU that cannot even be loaded: a wrong file, as for run (exit 2)
-        print(f"error: check-fmu: {load[0].message}", file=sys.stderr)
+        logger.error(f"check-fmu: {load[0].message}")
         return 2
     print(report.format())
     if report.difference:

@@ -18,6 +18,8 @@ if TYPE_CHECKING:
     from ..runner import ScenarioResult
     from ..scenario import Scenario
 
+logger = logging.getLogger(__name__)
+
 __all__ = ["SCHEME_CHOICES", "fmu_help", "fmu_dir_default", "load_scenario", "out_dir_for",
            "RUN_OPTIONS", "step_timeout", "run_and_report", "quiet"]
 
@@ -127,6 +129,8 @@ def load_scenario(path: str, args: argparse.Namespace | None = None) -> Scenario
         changes["run.scheme"] = args.scheme
     if getattr(args, "stop", None) is not None:
         changes["run.stop"] = args.stop
+    if changes:
+        logger.debug(f"{s.path}: the command line changes {changes}")
     return s.with_overrides(changes) if changes else s
 
 

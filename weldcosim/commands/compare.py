@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 import argparse
-import sys
+import logging
 from pathlib import Path
 
 from ..compare import compare_figure, load_run, summary_table
+
+logger = logging.getLogger(__name__)
 
 __all__ = ["cmd_compare", "add_compare_arguments"]
 
@@ -43,7 +45,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 label += "'"
             loaded[label] = load_run(d)
     except ValueError as exc:
-        print(f"error: compare: {exc}", file=sys.stderr)
+        logger.error(f"compare: {exc}")
         return 2
     print(summary_table({k: v[0] for k, v in loaded.items()}))
     out = Path(args.out) if args.out else Path.cwd() / "runs" / "compare"

@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 import argparse
-import sys
+import logging
 
 from .. import contract
 from ..kit import new_component
+
+logger = logging.getLogger(__name__)
 
 __all__ = ["cmd_new_component", "cmd_build_component", "add_new_component_arguments", "add_build_component_arguments"]
 
@@ -51,7 +53,7 @@ def cmd_new_component(args: argparse.Namespace) -> int:
     try:
         files = new_component(args.role, args.dir, args.name)
     except ValueError as exc:
-        print(f"error: new-component: {exc}", file=sys.stderr)
+        logger.error(f"new-component: {exc}")
         return 2
     for f in files:
         print(f"wrote {f}")
@@ -75,7 +77,7 @@ def cmd_build_component(args: argparse.Namespace) -> int:
     try:
         path, built = build_component(args.file, args.out, force=args.force)
     except BuildError as exc:
-        print(f"error: build-component: {exc}", file=sys.stderr)
+        logger.error(f"build-component: {exc}")
         return 2
     print(f"{'built     ' if built else 'up to date'} {path}")
     return 0

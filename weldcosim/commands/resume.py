@@ -9,7 +9,7 @@ from pathlib import Path
 from ..paths import CHECKPOINT_FILE
 from .common import fmu_help, quiet
 
-log = logging.getLogger(__name__)
+logger = logging.getLogger(__name__)
 
 __all__ = ["cmd_resume", "add_resume_arguments"]
 
@@ -50,9 +50,9 @@ def cmd_resume(args: argparse.Namespace) -> int:
     from ..verdict import format_verdict
     cp = load_checkpoint(args.checkpoint, trust=args.trust)
     if not cp["verified"]:
-        log.warning(f"{args.checkpoint}: not verified with your key; resuming it as --trust says "
-                    f"(its data only is read; it loads these FMU files, each checked against its recorded SHA-256: "
-                    f"{', '.join(sorted(str(f.get('path')) for f in cp['fmus'].values()))})")
+        logger.warning(f"{args.checkpoint}: not verified with your key; resuming it as --trust says "
+                       f"(its data only is read; it loads these FMU files, each checked against its recorded SHA-256: "
+                       f"{', '.join(sorted(str(f.get('path')) for f in cp['fmus'].values()))})")
     name = Path(cp["scenario"]["path"]).stem
     out = Path(args.out) if args.out else Path(args.checkpoint).resolve().parent
     print(f"resuming {name} at t = {cp['time']:g} s (step {cp['step']}) -> {out}", flush=True)
