@@ -542,9 +542,11 @@ class ProgressBar(Observer):
         self.t0 = self.last = time.perf_counter()
         self.every = max(1, min(execution.n_steps // 200, 500))
         if self.tty:
-            self.bar = tqdm(total=execution.stop_time, desc=self.label, file=self.stream, ncols=None, leave=True,
+            # counted in macro steps (integers: no float sum past the total), shown as simulated seconds
+            self.bar = tqdm(total=execution.n_steps, unit_scale=execution.stop_time / max(execution.n_steps, 1),
+                            desc=self.label, file=self.stream, leave=True, mininterval=0.1,
                             bar_format="{desc} [{bar:%d}] {n:7.2f}/{total:.2f} s  {elapsed} elapsed, {remaining} "
-                                       "left" % self.width, mininterval=0.1)
+                                       "left" % self.width)
 
     def stepped(self, execution: Execution, step: int, time_s: float) -> None:
         """Update the bar every few steps.
@@ -559,7 +561,10 @@ class ProgressBar(Observer):
             Simulated time reached [s].
         """
         if step % self.every == 0:
-            self.show(time_s, execution.stop_time)
+            if self.bar is not None:
+                self.bar.update(min(step, execution.n_steps) - self.bar.n)
+            else:
+                self.show(time_s, execution.stop_time)
 
     def finished(self, execution: Execution, result: RunResult) -> None:
         """End the bar.
@@ -584,7 +589,7 @@ class ProgressBar(Observer):
             Stop time [s].
         """
         if self.bar is not None:
-            self.bar.update(min(t, stop) - self.bar.n)
+            self.bar.update(min(round(t / stop * self.bar.total), self.bar.total) - self.bar.n)
             return
         if self.quiet:
             return
