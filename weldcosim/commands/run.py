@@ -3,10 +3,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .. import paths
 from ..limits import DEFAULT_STEP_TIMEOUT
 from .common import SCHEME_CHOICES, fmu_help, load_scenario, out_dir_for, run_and_report, step_timeout
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
 
 __all__ = ["cmd_run", "run_ssp", "add_run_arguments"]
 
@@ -158,7 +162,7 @@ def _replace_fmu(system, key: str, path: str, archive: str) -> tuple[str, str]:
     return role, path
 
 
-def _archive_scenario(ex) -> tuple[object, str | None]:
+def _archive_scenario(ex) -> "tuple[Scenario | None, str | None]":
     """The scenario an archive was exported from, or None and why the run cannot be judged."""
     from ..scenario import ScenarioError, from_data
     if ex.scenario is None:

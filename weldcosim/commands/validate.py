@@ -87,7 +87,8 @@ def _validate_live(system, s: "Scenario") -> int:
             print(f"{name}: its Python module '{m}' is also {modules[m]}'s: in one process the second FMU "
                   f"silently runs the first one's code (docs/replacing.md)")
             problems += 1
-        modules.setdefault(m, name)
+        if m is not None:
+            modules.setdefault(m, name)
     if problems:
         return problems
     res = Master(system, s.step, scheme=s.scheme).run(s.step)
