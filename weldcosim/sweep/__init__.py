@@ -6,22 +6,22 @@ Dask cluster; :mod:`~weldcosim.sweep.worker` is a worker process's body) and the
 (:mod:`~weldcosim.sweep.study`: the runs not yet done, ``sweep.csv``, ``sweep.png``);
 :mod:`~weldcosim.sweep.command` is ``weldcosim sweep``.
 
-The names below load their module when first used: the command line registers
-:func:`add_parser` at every start, and the study imports pandas and matplotlib (about 1 s).
+The names below load their module when first used: the command line (``weldcosim.commands.sweep``)
+needs only the engines' names for ``--help``, and the study imports pandas and matplotlib (about 1 s).
 """
 from __future__ import annotations
 
 import importlib
 from typing import Any
 
-__all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "stop_runs", "compare_paths", "add_parser",
+__all__ = ["Sweep", "SweepRun", "load_sweep", "run_sweep", "execute", "stop_runs", "compare_paths",
            "cmd_sweep", "ENGINES", "dask_security", "local_cluster"]
 
 _WHERE = {"Sweep": "format", "SweepRun": "format", "load_sweep": "format",
           "run_sweep": "study", "compare_paths": "study",
           "execute": "engines", "stop_runs": "engines", "ENGINES": "engines", "dask_security": "engines",
           "local_cluster": "engines",
-          "add_parser": "command", "cmd_sweep": "command"}
+          "cmd_sweep": "command"}
 
 
 def __getattr__(name: str) -> Any:

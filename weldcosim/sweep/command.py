@@ -8,39 +8,11 @@ from pathlib import Path
 from typing import Any
 
 from ..scenario import ScenarioError
-from ..options import fmu_changes
+from ..scenario.overrides import fmu_changes
 from .engines import ENGINES, dask_security
 from .format import load_sweep
 
-__all__ = ["add_parser", "cmd_sweep"]
-
-
-def add_parser(sub: Any) -> None:
-    """Register ``weldcosim sweep`` on the command line's subparsers.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        The subparsers of ``weldcosim``.
-    """
-    p = sub.add_parser("sweep", help="run many variations of a scenario, each in its own process",
-                       description="Run a sweep file's runs (docs/scenarios.md, Sweeps); an interrupted sweep "
-                                   "resumes where it stopped.")
-    p.add_argument("sweep", help="sweep TOML file")
-    p.add_argument("--out", metavar="DIR", help="output directory (default: runs/<sweep name>/)")
-    p.add_argument("--workers", type=int, metavar="N", help="runs at a time (default: every core)")
-    p.add_argument("--engine", choices=ENGINES, default="local", help="local processes or a Dask cluster")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default with --engine dask: "
-                                                           "a LocalCluster of --workers processes)")
-    p.add_argument("--tls-ca-file", metavar="PEM", help="with --scheduler tls://...: the cluster's CA certificate")
-    p.add_argument("--tls-cert", metavar="PEM", help="with --scheduler: this client's certificate")
-    p.add_argument("--tls-key", metavar="PEM", help="with --scheduler: this client's private key (default for "
-                   "all three: Dask's configuration, distributed.comm.tls.*)")
-    p.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH in every "
-                                                                       "run (as for run; repeatable)")
-    p.add_argument("--fmu-dir", metavar="DIR", help="where the built-in FMUs are built and looked up")
-    p.add_argument("--fmi-c", action="store_true", help="drive every FMU through its C interface")
-    p.set_defaults(func=cmd_sweep)
+__all__ = ["cmd_sweep"]
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
