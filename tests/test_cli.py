@@ -166,6 +166,12 @@ def test_scheme_choices_of_the_command_line_are_the_schemes():
     assert SCHEME_CHOICES == tuple(SCHEMES)
 
 
+def test_engine_choices_of_the_command_line_are_the_engines():
+    from weldcosim.commands.sweep import ENGINE_CHOICES
+    from weldcosim.sweep.engines import ENGINES
+    assert ENGINE_CHOICES == tuple(ENGINES)
+
+
 def test_quiet_hides_the_progress_and_errors_still_go_to_stderr(tmp_path, capsys):
     argv = ["run", str(scenario.SCENARIO_DIR / "paper_case2.toml"), "--stop", "2", "--step", "0.02"]
     assert main([*argv, "--out", str(tmp_path / "a")]) == 0
