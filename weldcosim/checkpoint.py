@@ -4,10 +4,13 @@
 seconds of simulated time: the scenario's tables, the macro step reached,
 each FMU's state (``fmi2SerializeFMUstate``) and the SHA-256 of its FMU file,
 the master's output buffers and the rows recorded so far.  :func:`resume`
-rebuilds the run from it and continues: after initialization each FMU is set
-to its saved state (``fmi2DeSerializeFMUstate``, ``fmi2SetFMUstate``), and the
-loop goes on from the saved step, so the resumed results equal an
-uninterrupted run's bit for bit.  ``weldcosim run --checkpoint-every T`` and
+rebuilds the run from it (:func:`checkpoint_state` gives the master's
+:class:`~weldcosim.master.ExecutionState`) and continues: after
+initialization each FMU is set to its saved state (``fmi2DeSerializeFMUstate``,
+``fmi2SetFMUstate``), and the loop goes on from the saved step, so the resumed
+results equal an uninterrupted run's bit for bit.  Both go through the
+:class:`~weldcosim.unit.Unit` interface, so they run on the in-process fast
+path as through the C interface, with the same results.  ``weldcosim run --checkpoint-every T`` and
 ``weldcosim resume CHECKPOINT`` on the command line (:mod:`weldcosim.resume`).
 
 The file is data only, never code (a pickle would run whatever it holds)::
@@ -40,13 +43,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .limits import MAX_CHECKPOINT_BYTES
+from .master import ExecutionState
 from .observers import Observer, Recorder, interval_steps
 from .system import MasterError
+from .unit import UnitSnapshot
 
 if TYPE_CHECKING:
     from .master import Execution
 
-__all__ = ["Checkpointer", "Resume", "load_checkpoint", "verify_fmus", "FORMAT", "CHECKPOINT_FILE", "KEY_FILE",
+__all__ = ["Checkpointer", "checkpoint_state", "load_checkpoint", "verify_fmus", "FORMAT", "CHECKPOINT_FILE", "KEY_FILE",
            "user_key", "fmu_sha256"]
 
 FORMAT = "weldcosim-checkpoint-2"
@@ -173,11 +178,6 @@ class Checkpointer(Observer):
             refuse_symlink(self.path)
         except OSError as exc:
             raise MasterError(f"--checkpoint-every: {exc}") from None
-        from .running import RunningFMU
-        hosted = [u.name for u in execution.units if not isinstance(u, RunningFMU)]
-        if hosted:
-            raise MasterError(f"--checkpoint-every: {', '.join(hosted)} run in-process; checkpoints need the "
-                              f"C interface (fmi_c=True, --fmi-c)")
         for name, inst in execution.system.instances.items():
             if not inst.md.coSimulation.canSerializeFMUstate:
                 raise MasterError(f"--checkpoint-every: {name} cannot serialize its FMU state")
@@ -218,12 +218,11 @@ class Checkpointer(Observer):
         """
         from .safeio import write_bytes
         arrays: dict[str, np.ndarray] = {}
-        for u in execution.units:
-            state = u.fmu.getFMUstate()
-            arrays[f"state__{u.name}"] = np.frombuffer(bytes(u.fmu.serializeFMUstate(state)), dtype=np.uint8)
-            u.fmu.freeFMUstate(state)
-            arrays[f"out__{u.name}"] = np.asarray(u.out_np, dtype=np.float64).copy()
-            arrays[f"prev__{u.name}"] = np.asarray(u.prev_np, dtype=np.float64).copy()
+        state = execution.save_state()
+        for name, saved in state.units.items():
+            arrays[f"state__{name}"] = np.frombuffer(saved.state, dtype=np.uint8)
+            arrays[f"out__{name}"] = saved.out
+            arrays[f"prev__{name}"] = saved.prev
         rec = next((o for o in execution.observers if isinstance(o, Recorder)), None)
         if rec is not None and rec.records is not None:
             arrays["rows"] = np.asarray(rec.records[:rec.rows], dtype=np.float64).copy()
@@ -409,78 +408,22 @@ def verify_fmus(checkpoint: dict, instances: dict) -> None:
                                 f"{want}: it changed since (rebuilt?); refusing to load it into this state")
 
 
-class Resume(Observer):
-    """Puts a run back where a checkpoint left it, right after initialization.
+def checkpoint_state(checkpoint: dict[str, Any]) -> ExecutionState:
+    """The master's state of a checkpoint, to continue from (``Master.run(..., initial_state=...)``).
 
     Parameters
     ----------
     checkpoint : dict
         From :func:`load_checkpoint`.
+
+    Returns
+    -------
+    ExecutionState
+        The master checks it against the run (steps, time, instances, buffer sizes) before any
+        FMU is instantiated, naming the checkpoint and the key.
     """
-
-    def __init__(self, checkpoint: dict) -> None:
-        self.cp = checkpoint
-
-    def prepare(self, execution: "Execution") -> None:
-        """Check that the run is the checkpointed one: its steps, its time, its FMUs' buffers.
-
-        Parameters
-        ----------
-        execution : Execution
-            The run.
-
-        Raises
-        ------
-        MasterError
-            Naming the checkpoint and the key: other steps or stop time, a time that is not the
-            step's, an instance missing, buffers of another size.
-        """
-        cp, path = self.cp, self.cp.get("path", "checkpoint")
-        if execution.n_steps != cp["n_steps"]:
-            raise MasterError(f"{path}: meta.n_steps: the run has {execution.n_steps} steps, the checkpoint's had "
-                              f"{cp['n_steps']}")
-        t = execution.start_time + cp["step"] * execution.step
-        if abs(cp["time"] - t) > 1e-9 * max(1.0, abs(t)):
-            raise MasterError(f"{path}: meta.time: expected {t!r} s (step {cp['step']} of {execution.step:g} s), "
-                              f"found {cp['time']!r}")
-        names = sorted(u.name for u in execution.units)
-        if names != sorted(cp["units"]):
-            raise MasterError(f"{path}: meta.units: expected the run's instances {names}, found {sorted(cp['units'])}")
-        for u in execution.units:
-            for key in ("out", "prev"):
-                mine, saved = getattr(u, f"{key}_np"), cp[key][u.name]
-                if saved.shape != mine.shape:
-                    raise MasterError(f"{path}: {key}__{u.name}: expected {mine.shape[0]} values, found "
-                                      f"{saved.shape[0]}")
-
-    def started(self, execution: "Execution") -> None:
-        """Set every FMU to its saved state, the master's buffers and the rows; continue from the saved step.
-
-        Parameters
-        ----------
-        execution : Execution
-            The run.
-
-        Raises
-        ------
-        MasterError
-            When the rows do not fit the recorder (another column count, more rows than the run has).
-        """
-        cp, path = self.cp, self.cp.get("path", "checkpoint")
-        rows = cp["rows"]
-        for o in execution.observers:
-            if isinstance(o, Recorder) and o.records is not None and rows is not None:
-                if rows.shape[1] != o.records.shape[1] or len(rows) > len(o.records):
-                    raise MasterError(f"{path}: rows: expected at most {len(o.records)} rows of "
-                                      f"{o.records.shape[1]} columns, found {rows.shape[0]} of {rows.shape[1]}")
-        for u in execution.units:
-            u.fmu.setFMUstate(u.fmu.deSerializeFMUstate(cp["states"][u.name].tobytes()))
-            u.out_np[:] = cp["out"][u.name]
-            u.prev_np[:] = cp["prev"][u.name]
-        execution.first_step = execution.steps = cp["step"]
-        execution.time = cp["time"]
-        execution.resumed_rows = rows
-        for o in execution.observers:
-            if isinstance(o, Recorder) and o.records is not None and rows is not None:
-                o.records[:len(rows)] = rows
-                o.rows = len(rows)
+    cp = checkpoint
+    return ExecutionState(cp["step"], cp["time"], cp["n_steps"],
+                          {u: UnitSnapshot(cp["states"][u].tobytes(), cp["out"][u], cp["prev"][u])
+                           for u in cp["units"]},
+                          cp["rows"], str(cp.get("path", "checkpoint")))

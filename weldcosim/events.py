@@ -6,9 +6,10 @@ starts at ``at`` on (for ``duration`` seconds, else to the end): a lateral
 disturbance of what the sensor measures (``bias`` on ``sensor.y_E``), a
 sensor dropout (``set`` the controller's ``e_1``, ``e_2``, ``e_3`` to 0
 for a while), a wheel slip (``scale`` on ``plant.omega_rW``).  The
-:class:`Events` observer decides, between macro steps, which events act on
-the coming step and hands each unit its adjustments; the unit applies them
-when it gathers its inputs (:meth:`weldcosim.running.RunningFMU.gather`), so
+:class:`Events` manipulator decides, before every macro step, which events
+act on it and gives each unit its input modifiers
+(:meth:`weldcosim.unit.Unit.set_input_modifiers`); the unit applies them
+when it gathers its inputs, on the fast path as through the C interface, so
 the scheme and the loop do not change.  FMU parameters are fixed during a
 run (none of the built-in FMUs has a tunable one), so events act on inputs.
 """
@@ -19,14 +20,15 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Sequence
 
 from . import contract
-from .observers import Observer
+from .observers import Manipulator
 from .system import MasterError, split_ref
 
 if TYPE_CHECKING:
     from .master import Execution
     from .scenario.errors import Reader
+    from .unit import InputModifier, Unit
 
-__all__ = ["Event", "Events", "ACTIONS", "read_events"]
+__all__ = ["Event", "Events", "ACTIONS", "read_events", "modifier"]
 
 ACTIONS = ("set", "bias", "scale", "ramp")
 """``set``: the input takes ``value``; ``bias``: ``value`` is added; ``scale``: the input is
@@ -141,7 +143,28 @@ def read_events(r: "Reader", events: object) -> list[Event]:
     return out
 
 
-class Events(Observer):
+def modifier(action: str, value: float) -> "InputModifier":
+    """The input modifier of an action with its value for one step (``ramp``: its bias then).
+
+    Parameters
+    ----------
+    action : str
+        One of :data:`ACTIONS`.
+    value : float
+        From :meth:`Event.factor`.
+
+    Returns
+    -------
+    callable(float) -> float
+    """
+    if action == "set":
+        return lambda x: value
+    if action == "scale":
+        return lambda x: x * value
+    return lambda x: x + value          # bias, and ramp's growing bias
+
+
+class Events(Manipulator):
     """Applies events to the units' inputs, step by step; keeps when each one acted.
 
     Parameters
@@ -158,9 +181,10 @@ class Events(Observer):
     def __init__(self, events: Sequence[Event]) -> None:
         self.events = list(events)
         self.applied: dict[int, list[int]] = {i: [] for i in range(len(self.events))}
+        self._slots: list[tuple[Unit, int]] = []
 
     def prepare(self, execution: "Execution") -> None:
-        """Check every event's input (a connected Real input of an instance of the run).
+        """Check every event's input (a connected Real input of an instance of the run); wire them.
 
         Parameters
         ----------
@@ -170,10 +194,10 @@ class Events(Observer):
         Raises
         ------
         MasterError
-            Naming the event and its input.
+            Naming the event and its input (not one, or not connected: nothing to modify).
         """
         system = execution.system
-        self._targets = []
+        targets = []
         for i, ev in enumerate(self.events):
             inst, var = split_ref(ev.input)
             where = f"events[{i}].input = '{ev.input}'"
@@ -184,54 +208,32 @@ class Events(Observer):
                 found = "no such variable" if v is None else f"a {v.type} {v.causality}"
                 raise MasterError(f"{where}: expected a Real input of {inst}, found {found} (FMU parameters "
                                   f"are fixed during a run: events act on inputs)")
-            self._targets.append((inst, var))
-
-    def started(self, execution: "Execution") -> None:
-        """Wire the events to the units and set them up for the first step.
-
-        Parameters
-        ----------
-        execution : Execution
-            The run.
-
-        Raises
-        ------
-        MasterError
-            When an event's input has no connection (nothing to adjust).
-        """
-        from .running import RunningFMU
+            targets.append((inst, var))
         units = {u.name: u for u in execution.units}
-        hosted = [n for n, u in units.items() if not isinstance(u, RunningFMU)]
-        if hosted:             # never silently ignored: the in-process path has no event hook yet
-            raise MasterError(f"events: {', '.join(hosted)} run in-process; events need the C interface "
-                              f"(Master(..., fmi_c=True), weldcosim run --fmi-c)")
         self._slots = []
-        for i, (inst, var) in enumerate(self._targets):
+        for i, (inst, var) in enumerate(targets):
             u = units[inst]
             js = [j for j, c in enumerate(u.in_conns) if c.dst_var == var]
             if not js:
                 raise MasterError(f"events[{i}].input = '{self.events[i].input}': the input is not connected")
             self._slots.append((u, js[0]))
-        k = execution.first_step       # 0, or a resumed run's step
-        self._arm(execution, k, execution.start_time + k * execution.step)
 
-    def stepped(self, execution: "Execution", step: int, time: float) -> None:
-        """Set up the adjustments of the step that starts now.
+    def step_commencing(self, execution: "Execution", step: int, time: float) -> None:
+        """Give the units the modifiers of the events acting on the step that starts now.
 
         Parameters
         ----------
         execution : Execution
             The run.
         step : int
-            Macro steps completed.
+            The step about to be taken (0-based).
         time : float
-            Simulated time reached [s]: the start of the next step.
+            Its start [s].
         """
-        if step < execution.n_steps:
-            self._arm(execution, step, execution.start_time + step * execution.step)
+        self._arm(execution, step, execution.start_time + step * execution.step)
 
     def finished(self, execution: "Execution", result: object) -> None:
-        """Detach the adjustments from the units.
+        """Remove the modifiers from the units.
 
         Parameters
         ----------
@@ -240,16 +242,16 @@ class Events(Observer):
         result : RunResult
             Not used.
         """
-        for u, _ in getattr(self, "_slots", []):
-            u.adjust = None
+        for u, _ in self._slots:
+            u.set_input_modifiers(())
 
     def _arm(self, execution: "Execution", k: int, t: float) -> None:
-        per_unit: dict[str, list] = {}
+        per_unit: dict[str, list[tuple[int, InputModifier]]] = {}
         for i, (ev, (u, j)) in enumerate(zip(self.events, self._slots)):
             f = ev.factor(t, execution.step)
             per_unit.setdefault(u.name, [])
             if f is not None and math.isfinite(f):
-                per_unit[u.name].append((j, "bias" if ev.action == "ramp" else ev.action, f))
+                per_unit[u.name].append((j, modifier(ev.action, f)))
                 self.applied[i].append(k)
         for u, _ in self._slots:
-            u.adjust = per_unit[u.name] or None
+            u.set_input_modifiers(per_unit[u.name])

@@ -10,9 +10,10 @@ defined there) and calls it with the shim's semantics — the same call
 sequence, the same Python values, ``do_step`` returning False is fmi2Discard,
 an exception is fmi2Fatal, the slave's log queue delivered after every call,
 FMU state through the slave's own ``_get_fmu_state`` / ``_set_fmu_state``.
-It offers the schemes the interface of :class:`~weldcosim.running.RunningFMU`
-(gather, push, step, pull, keep_previous, ...), so a run is bit-identical
-either way; it only skips the C calls and their argument conversions.
+It is a :class:`~weldcosim.unit.Unit`, as :class:`~weldcosim.running.RunningFMU`
+is (set-up, gather, push, step, pull, FMU state, input modifiers ...), so a
+run is bit-identical either way, events and checkpoints included; it only
+skips the C calls and their argument conversions.
 
 Module isolation is the builder's: each build has its own module name
 (:mod:`weldcosim.build`), so two FMUs of one role from different builds load
@@ -26,7 +27,7 @@ import shutil
 import sys
 import zipfile
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 from fmpy import extract
@@ -34,6 +35,9 @@ from fmpy import extract
 from .running import FMI_STATUS, UnitCallError, first_non_finite, logs_shown_here
 from .safeio import ZIP_ERRORS, temp_dir
 from .system import Connection, Instance
+
+if TYPE_CHECKING:
+    from .unit import InputModifier, Sampler, Unit
 
 _INF = float("inf")
 
@@ -78,7 +82,7 @@ def hostable(inst: Instance) -> bool:
         return False
 
 
-def _slave_class(module: Any) -> type:
+def _slave_class(module: Any) -> type[Any]:
     """The deepest Fmi2Slave subclass defined in ``module`` (what the shim instantiates)."""
     from pythonfmu import Fmi2Slave
     found = [c for _, c in inspect.getmembers(module, inspect.isclass)
@@ -89,7 +93,8 @@ def _slave_class(module: Any) -> type:
 
 
 class InProcessFMU:
-    """One instance of a pythonfmu :class:`~weldcosim.system.Instance`, hosted in this interpreter.
+    """One instance of a pythonfmu :class:`~weldcosim.system.Instance`, hosted in this interpreter:
+    a :class:`~weldcosim.unit.Unit` without the FMU's C shim.
 
     Parameters
     ----------
@@ -120,7 +125,6 @@ class InProcessFMU:
             self._forget_path()
             shutil.rmtree(self.unzip, ignore_errors=True)
             raise
-        self.fmu = self                      # the master's set-up calls go to this object
         self.slave: Any = None
         self.failed = False
         self.fatal = False
@@ -142,10 +146,12 @@ class InProcessFMU:
         self._in_setters: list[Callable[[Any], None]] = []
         self._plan: list[tuple[Any, str, int]] = []
         self._wire: list[tuple[Callable[[Any], None], Any, str, int]] = []
-        self.in_src: list = []
-        self.other_in: list = []
-        self.other_prev: list = []
+        self.in_src: list[tuple[Unit, int, bool]] = []
+        self.other_in: list[tuple[Any, int, str, str, bool]] = []
+        self.other_prev: list[Any] = []
         self.has_previous_other = False
+        self._getters: list[Callable[[], Any]] = []
+        self.modifiers: list[tuple[int, InputModifier]] | None = None   # manipulators' (input index, f)
 
     # --- the arrays the sampler and keep_previous read ------------------------------
     @property
@@ -167,6 +173,16 @@ class InProcessFMU:
         numpy.ndarray
         """
         return np.array(self.prev_vals, dtype=float)
+
+    @property
+    def prev_list(self) -> list[float]:
+        """The outputs at the start of the macro step (a new list).
+
+        Returns
+        -------
+        list of float
+        """
+        return list(self.prev_vals)
 
     # --- calling the slave with the shim's semantics -------------------------------------
     def _flush_log(self) -> None:
@@ -218,24 +234,22 @@ class InProcessFMU:
         self._wire = [(setter, src, "prev_list" if kind == "prev_vals" and not isinstance(src, InProcessFMU)
                        else kind, i) for setter, (src, kind, i) in zip(self._in_setters, self._plan)]
 
-    def setupExperiment(self, startTime: float = 0.0, stopTime: float | None = None) -> None:
+    def setup_experiment(self, start_time: float, stop_time: float | None) -> None:
         """fmi2SetupExperiment (no tolerance).
 
         Parameters
         ----------
-        startTime : float
-            [s]
-        stopTime : float, optional
-            [s]
+        start_time, stop_time : float
+            [s] (stop time None: none).
         """
-        self._call("setupExperiment", self.slave.setup_experiment, float(startTime),
-                   None if stopTime is None else float(stopTime), None)
+        self._call("setupExperiment", self.slave.setup_experiment, float(start_time),
+                   None if stop_time is None else float(stop_time), None)
 
-    def enterInitializationMode(self) -> None:
+    def enter_initialization_mode(self) -> None:
         """fmi2EnterInitializationMode."""
         self._call("enterInitializationMode", self.slave.enter_initialization_mode)
 
-    def exitInitializationMode(self) -> None:
+    def exit_initialization_mode(self) -> None:
         """fmi2ExitInitializationMode."""
         self._call("exitInitializationMode", self.slave.exit_initialization_mode)
 
@@ -260,7 +274,17 @@ class InProcessFMU:
             kind = self.inst.variables[name].type
             self._call(f"set{kind}", self._setter(name), _CAST[kind](value))
 
-    def wire_inputs(self, conns: Sequence[Connection], running: dict[str, Any],
+    def set_input_modifiers(self, modifiers: Sequence[tuple[int, "InputModifier"]]) -> None:
+        """Apply ``modifier`` to Real input ``j`` from the next :meth:`gather` on (empty: none).
+
+        Parameters
+        ----------
+        modifiers : sequence of (int, callable(float) -> float)
+            Input index (in ``in_conns`` order) and what it makes of the connection's value, in order.
+        """
+        self.modifiers = list(modifiers) or None
+
+    def wire_inputs(self, conns: Sequence[Connection], running: dict[str, "Unit"],
                     reads_previous: Callable[[Connection], bool]) -> None:
         """Prepare the copy of connected inputs.
 
@@ -311,6 +335,10 @@ class InProcessFMU:
         """Copy the sources' Real outputs (newest or start-of-step) into the input list."""
         # float(): a C-interface source keeps its previous outputs as numpy floats
         self.in_vals = [float(getattr(src, kind)[i]) for src, kind, i in self._plan]
+        if self.modifiers is not None:              # manipulators acting on this step (weldcosim.events)
+            vals = self.in_vals
+            for j, modify in self.modifiers:
+                vals[j] = modify(vals[j])
 
     def exchange(self) -> None:
         """:meth:`gather` and :meth:`push` in one pass: each source's output straight into its setter.
@@ -320,6 +348,10 @@ class InProcessFMU:
         UnitCallError
             When a setter raises (fmi2Fatal).
         """
+        if self.modifiers is not None:      # a manipulator changes an input: gather, modify, then push
+            self.gather()
+            self.push()
+            return
         try:
             for setter, src, kind, i in self._wire:
                 setter(getattr(src, kind)[i])
@@ -398,9 +430,26 @@ class InProcessFMU:
             if exc is not None:
                 raise exc
 
-    def _get(self, kind: str, vr: int) -> list:
+    def _get(self, kind: str, vr: int) -> list[Any]:
         var = self.slave.vars[vr]
         return [self._call(f"get{kind}", lambda: _CAST[kind](var.getter()))]
+
+    def get_value(self, kind: str, vr: int) -> list[Any]:
+        """A variable's value by FMI type name and value reference (through the slave's getter).
+
+        Parameters
+        ----------
+        kind : str
+            ``"Real"``, ``"Integer"``, ``"Boolean"`` or ``"String"``.
+        vr : int
+            Value reference.
+
+        Returns
+        -------
+        list
+            One value, cast as the shim casts it.
+        """
+        return self._get(kind, vr)
 
     def get_number(self, v: Any) -> float:
         """A Boolean or Integer output as a float (for recording).
@@ -422,7 +471,7 @@ class InProcessFMU:
         return float(self._get(v.type, v.valueReference)[0])
 
     # --- recording ------------------------------------------------------------------------
-    def samplers(self, wanted: set[str] | None) -> tuple[list[str], Callable, list[str], Callable]:
+    def samplers(self, wanted: set[str] | None) -> "Sampler":
         """What a recorder reads from this unit, and functions that copy it into a row.
 
         Parameters
@@ -485,6 +534,26 @@ class InProcessFMU:
         self._call("setFMUstate", self.slave._set_fmu_state, state)
         self.pull()
 
+    def free_state(self, state: Any) -> None:
+        """fmi2FreeFMUstate: nothing to free (the shim drops its reference; so does the caller).
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`get_state` or :meth:`deserialize_state`, not used again.
+        """
+
+    def restore_outputs(self, out: np.ndarray, prev: np.ndarray) -> None:
+        """Put saved output buffers back (a resumed run, after :meth:`set_state`).
+
+        Parameters
+        ----------
+        out, prev : numpy.ndarray
+            ``out_np`` and ``prev_np`` as they were saved (as Python floats: the same values).
+        """
+        self.out_vals = out.tolist()
+        self.prev_vals = prev.tolist()
+
     def serialize_state(self, state: Any) -> bytes:
         """fmi2SerializeFMUstate.
 
@@ -497,7 +566,7 @@ class InProcessFMU:
         -------
         bytes
         """
-        return self._call("serializeFMUstate", self.slave._fmu_state_to_bytes, state)
+        return bytes(self._call("serializeFMUstate", self.slave._fmu_state_to_bytes, state))
 
     def deserialize_state(self, blob: bytes) -> Any:
         """fmi2DeSerializeFMUstate.

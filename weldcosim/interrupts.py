@@ -7,7 +7,7 @@ they are seen even while the main thread is stuck in an FMU (in Python code or
 in native code that released the GIL):
 
 - the first signal only sets a flag, which the observer checks after each
-  macro step and turns into a stop there (the master reports ``"interrupted
+  macro step and returns a :class:`~weldcosim.observers.StopRequest` then (the master reports ``"interrupted
   by SIGTERM at t = …"`` and keeps the results); nothing is raised while an
   FMU runs, so no FMU sees a ``KeyboardInterrupt`` mid-call;
 - a second signal, or a macro step that has not finished after
@@ -32,7 +32,7 @@ import time
 from types import FrameType
 from typing import TYPE_CHECKING, Any, Callable
 
-from .observers import Observer
+from .observers import Observer, StopRequest
 
 if TYPE_CHECKING:
     from .master import Execution
@@ -213,9 +213,8 @@ class StopOnSignal(Observer):
                 sock.close()
             self._socks = None
 
-    def _check(self) -> None:
-        if self.signum is not None:
-            raise KeyboardInterrupt(signal.Signals(self.signum).name)
+    def _request(self) -> StopRequest | None:
+        return StopRequest(signal.Signals(self.signum).name) if self.signum is not None else None
 
     def prepare(self, execution: "Execution") -> None:
         """Keep the run: a run ended from the watchdog removes its FMUs' extracted files.
@@ -241,7 +240,7 @@ class StopOnSignal(Observer):
         self._execution = None
         self.run_over = True
 
-    def started(self, execution: "Execution") -> None:
+    def started(self, execution: "Execution") -> StopRequest | None:
         """Stop before the first step if a signal came during setup; start timing the steps.
 
         Parameters
@@ -249,16 +248,16 @@ class StopOnSignal(Observer):
         execution : Execution
             The run.
 
-        Raises
-        ------
-        KeyboardInterrupt
-            When a signal has arrived (the master reports the run as interrupted).
+        Returns
+        -------
+        StopRequest or None
+            When a signal has arrived (the master reports the run as interrupted by it).
         """
-        self._check()
         self._time = execution.time
         self._progress = time.monotonic()
+        return self._request()
 
-    def stepped(self, execution: "Execution", step: int, time: float) -> None:
+    def stepped(self, execution: "Execution", step: int, time: float) -> StopRequest | None:
         """Stop here, between macro steps, if a signal has arrived.
 
         Parameters
@@ -270,15 +269,14 @@ class StopOnSignal(Observer):
         time : float
             Simulated time reached [s].
 
-        Raises
-        ------
-        KeyboardInterrupt
-            When a signal has arrived (the master reports the run as interrupted).
+        Returns
+        -------
+        StopRequest or None
+            When a signal has arrived (the master reports the run as interrupted by it).
         """
         self._time = time
         self._progress = _monotonic()
-        if self.signum is not None:
-            raise KeyboardInterrupt(signal.Signals(self.signum).name)
+        return self._request() if self.signum is not None else None
 
 
 _monotonic = time.monotonic      # `time` is a parameter name in stepped()

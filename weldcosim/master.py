@@ -13,28 +13,37 @@ welding.  Usage::
 
 A run is four named phases — instantiate, initialize, step loop, finish —
 in :class:`Execution`; the coupling is a :class:`~weldcosim.schemes.Scheme`
-(Gauss–Seidel or Jacobi, see :mod:`weldcosim.schemes`); recording and
-anything else that watches the run are :mod:`~weldcosim.observers`.  A run
-that stops early (an FMU refuses a step, a call fails, Ctrl-C) returns a
-:class:`RunResult` saying why, with everything recorded until then.
+(Gauss–Seidel or Jacobi, see :mod:`weldcosim.schemes`); the FMUs are
+:class:`~weldcosim.unit.Unit` objects (the in-process fast path or the C
+interface, alike to the master); recording and anything else that watches
+the run are read-only observers, what changes inputs (events) manipulators,
+and a run ends early on an observer's stop request
+(:mod:`~weldcosim.observers`).  :meth:`Execution.save_state` and
+``Master.run(..., initial_state=...)`` save and restore a run between macro
+steps (checkpoints).  A run that stops early (an FMU refuses a step, a call
+fails, Ctrl-C) returns a :class:`RunResult` saying why, with everything
+recorded until then.
 """
 from __future__ import annotations
 
 import math
 import time as _time
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import pandas as pd
+from fmpy.fmi1 import FMICallException
 
-from .observers import Observer, Recorder, interval_steps
+from .observers import Manipulator, Observer, Recorder, StopRequest, interval_steps
 from .inprocess import InProcessFMU, hostable
 from .running import FMI_STATUS, NonFiniteOutput, OutputBlock, RunningFMU, UnitCallError
 from .schemes import SCHEMES, GaussSeidel, Jacobi, Scheme, scheme as make_scheme
 from .system import Connection, Instance, MasterError, System, split_ref, unit_of
+from .unit import Unit, UnitSnapshot, restore, snapshot
 
-__all__ = ["Master", "Execution", "RunResult", "Timings", "SimulationError", "MAX_STEPS", "LogFunction",
+__all__ = ["Master", "Execution", "ExecutionState", "RunResult", "Timings", "SimulationError", "MAX_STEPS",
+           "LogFunction", "Manipulator", "StopRequest", "Unit",
            # the system and the schemes, for one import
            "System", "Instance", "Connection", "MasterError", "unit_of", "Scheme", "GaussSeidel", "Jacobi",
            "SCHEMES", "Observer", "Recorder"]
@@ -78,6 +87,41 @@ class Timings:
 
 
 @dataclass
+class ExecutionState:
+    """A run between macro steps: every unit's state and the rows recorded so far.
+
+    Attributes
+    ----------
+    step : int
+        Macro steps completed.
+    time : float
+        Simulated time reached [s].
+    n_steps : int
+        The run's number of macro steps.
+    units : dict of str to UnitSnapshot
+        Instance name -> its serialized FMU state and output buffers (:func:`weldcosim.unit.snapshot`).
+    rows : numpy.ndarray or None
+        The recorder's rows until then (None: none).
+    source : str
+        Where it comes from, for messages (a checkpoint file).
+    """
+    step: int
+    time: float
+    n_steps: int
+    units: dict[str, UnitSnapshot]
+    rows: np.ndarray | None = None
+    source: str = "saved state"
+
+
+class _Stop(Exception):
+    """An observer's :class:`StopRequest`, carried out of the loop."""
+
+    def __init__(self, request: StopRequest) -> None:
+        super().__init__(request.by)
+        self.request = request
+
+
+@dataclass
 class RunResult:
     """What a run produced.
 
@@ -109,7 +153,7 @@ class RunResult:
     reason: str | None = None
     instance: str | None = None
     timings: Timings = field(default_factory=Timings)
-    messages: list = field(default_factory=list)
+    messages: list[tuple[str, str, str, str]] = field(default_factory=list)
 
     @property
     def completed(self) -> bool:
@@ -196,8 +240,8 @@ class Master:
         self.order = self.scheme.order(system)
         self.log = log or _print_log
 
-    def run(self, stop_time: float, start_time: float = 0.0,
-            observers: Sequence[Observer] = ()) -> RunResult:
+    def run(self, stop_time: float, start_time: float = 0.0, observers: Sequence[Observer | Manipulator] = (),
+            manipulators: Sequence[Manipulator] = (), initial_state: ExecutionState | None = None) -> RunResult:
         """Simulate from ``start_time`` to ``stop_time`` [s].
 
         Parameters
@@ -205,7 +249,13 @@ class Master:
         stop_time, start_time : float
             Stop and start time [s]; the last step is shortened to end exactly at ``stop_time``.
         observers : sequence of Observer
-            Attached besides the built-in recorder.
+            Attached besides the built-in recorder (read-only; they may return a StopRequest).
+            A Manipulator given here is taken as one (as events were given before).
+        manipulators : sequence of Manipulator
+            What changes the units' inputs between steps (:class:`weldcosim.events.Events`).
+        initial_state : ExecutionState, optional
+            Continue from it (a checkpoint): after initialization every unit is set to its
+            saved state, and the loop goes on from its step.
 
         Returns
         -------
@@ -219,7 +269,10 @@ class Master:
             settings are wrong.
         """
         recorder = Recorder(self.outputs, self.output_interval) if self.record else None
-        execution = Execution(self, start_time, stop_time, [*([recorder] if recorder else []), *observers])
+        watchers = [o for o in observers if isinstance(o, Observer)]
+        manipulators = [*manipulators, *(o for o in observers if isinstance(o, Manipulator))]
+        execution = Execution(self, start_time, stop_time, [*([recorder] if recorder else []), *watchers],
+                              manipulators, initial_state)
         result = execution.run()
         if recorder is not None:
             result.data = recorder.frame()
@@ -237,6 +290,10 @@ class Execution:
         Start and stop time [s].
     observers : sequence of Observer
         Everything that watches the run (the recorder included).
+    manipulators : sequence of Manipulator
+        What changes inputs between the steps.
+    initial_state : ExecutionState, optional
+        Where the run continues from.
 
     Raises
     ------
@@ -246,7 +303,8 @@ class Execution:
     """
 
     def __init__(self, master: Master, start_time: float, stop_time: float,
-                 observers: Sequence[Observer]) -> None:
+                 observers: Sequence[Observer], manipulators: Sequence[Manipulator] = (),
+                 initial_state: ExecutionState | None = None) -> None:
         if not (math.isfinite(stop_time) and math.isfinite(start_time)):
             raise MasterError(f"stop time {stop_time} s, start time {start_time} s: expected finite times")
         self.master, self.system, self.step = master, master.system, master.step
@@ -268,14 +326,17 @@ class Execution:
                               f"{', '.join(rigid)} cannot take a shorter last step")
         self.n_steps = n
         self.observers = list(observers)
-        self.units: list[RunningFMU | InProcessFMU] = []    # in the scheme's order
+        self.manipulators = list(manipulators)
+        self.initial_state = initial_state
+        self.units: list[Unit] = []                 # in the scheme's order
         self.messages: list[tuple[str, str, str, str]] = []
         self.time = self.start_time                 # simulated time reached
         self.steps = 0                              # macro steps completed
         self.first_step = 0                         # where the loop starts (a resumed run: later)
         self.resumed_rows: np.ndarray | None = None  # a resumed run's rows before its first step
+        self.resumed_from: str | None = None         # and where they come from
         self.timings = Timings()
-        self._by_name: dict[str, RunningFMU | InProcessFMU] = {}
+        self._by_name: dict[str, Unit] = {}
 
     # --- what observers read ------------------------------------------------------------
     def sampler(self, outputs: Sequence[str] | None = None) -> tuple[list[str], Callable[[np.ndarray], None]]:
@@ -294,7 +355,10 @@ class Execution:
             current values into ``row[1:]`` (a float array of ``1 + len(columns)``).
         """
         wanted = set(outputs) if outputs is not None else None
-        real, other, cols, other_cols = [], [], [], []
+        real: list[Any] = []
+        other: list[Any] = []
+        cols: list[str] = []
+        other_cols: list[str] = []
         for u in self.units:
             names, fill_real, other_names, fill_other = u.samplers(wanted)
             cols += [f"{u.name}.{v}" for v in names]
@@ -307,21 +371,64 @@ class Execution:
             # in-process units: one copy of their joined output lists (a conversion per row, not per unit)
             lists, end = [f.values for f in real], 1 + len(cols)
 
-            def fill(row: np.ndarray) -> None:
-                vals: list = []
+            def fill_joined(row: np.ndarray) -> None:
+                vals: list[float] = []
                 for get in lists:
                     vals += get()
                 row[1:end] = vals
                 c = end
                 for f in other:
                     c = f(row, c)
-            return cols + other_cols, fill
+            return cols + other_cols, fill_joined
 
         def fill(row: np.ndarray) -> None:
             c = 1
             for f in fills:
                 c = f(row, c)
         return cols + other_cols, fill
+
+    # --- state -------------------------------------------------------------------
+    def save_state(self) -> ExecutionState:
+        """The run as it is now, between macro steps: every unit's FMU state and buffers.
+
+        Returns
+        -------
+        ExecutionState
+            Without rows (the caller takes them from its recorder).
+        """
+        return ExecutionState(self.steps, self.time, self.n_steps, {u.name: snapshot(u) for u in self.units})
+
+    def _check_state(self, state: ExecutionState) -> None:
+        """The saved state is this run's: its steps, its time, its units and their buffers' sizes."""
+        path = state.source
+        if self.n_steps != state.n_steps:
+            raise MasterError(f"{path}: meta.n_steps: the run has {self.n_steps} steps, the checkpoint's had "
+                              f"{state.n_steps}")
+        t = self.start_time + state.step * self.step
+        if abs(state.time - t) > 1e-9 * max(1.0, abs(t)):
+            raise MasterError(f"{path}: meta.time: expected {t!r} s (step {state.step} of {self.step:g} s), "
+                              f"found {state.time!r}")
+        names = sorted(u.name for u in self.units)
+        if names != sorted(state.units):
+            raise MasterError(f"{path}: meta.units: expected the run's instances {names}, found "
+                              f"{sorted(state.units)}")
+        for u in self.units:
+            saved = state.units[u.name]
+            for key, mine, theirs in (("out", u.out_np, saved.out), ("prev", u.prev_np, saved.prev)):
+                if theirs.shape != mine.shape:
+                    raise MasterError(f"{path}: {key}__{u.name}: expected {mine.shape[0]} values, found "
+                                      f"{theirs.shape[0]}")
+
+    def _restore_state(self, state: ExecutionState) -> None:
+        """Set every unit to its saved state; the loop continues from the saved step."""
+        for u in self.units:
+            self._current = u.name
+            restore(u, state.units[u.name])
+        self._current = None
+        self.first_step = self.steps = state.step
+        self.time = state.time
+        self.resumed_rows = state.rows
+        self.resumed_from = state.source
 
     # --- the run --------------------------------------------------------------------
     def run(self) -> RunResult:
@@ -337,7 +444,6 @@ class Execution:
         MasterError
             When an observer refuses the run in its ``prepare``.
         """
-        from fmpy.fmi1 import FMICallException
         clock = _time.perf_counter
         t0 = mark = clock()
         status, reason, instance = "completed", None, None
@@ -350,21 +456,32 @@ class Execution:
             mark = now
         try:
             self.load()
+            if self.initial_state is not None:
+                self._check_state(self.initial_state)
             for o in self.observers:
                 o.prepare(self)
+            for m in self.manipulators:
+                m.prepare(self)
             self.instantiate()
             lap(phase)
             phase = "initialize"
             self.initialize()
+            if self.initial_state is not None:
+                self._restore_state(self.initial_state)
             lap(phase)
             for o in self.observers:
-                o.started(self)
+                request = o.started(self)
+                if request is not None:
+                    raise _Stop(request)
             phase = "loop"
             self.loop()
         except FMICallException as exc:           # a typed fmpy call outside the hot loop
-            unit = self._by_name.get(self._current)
+            unit = self._by_name.get(self._current) if self._current is not None else None
             status, instance = "stopped", self._current
             reason = self._failure(UnitCallError(unit, str(exc), exc.status)) if unit else str(exc)
+        except _Stop as stop:                 # an observer's StopRequest, between macro steps
+            req = stop.request
+            status, reason = req.status, f"{req.status} by {req.by} at t = {self.time:.6g} s"
         except UnitCallError as exc:
             exc = self._non_finite_origin(exc)
             status, instance = "stopped", exc.unit.name
@@ -385,11 +502,14 @@ class Execution:
         result = RunResult(status, None, self.time, self.steps, reason, instance, self.timings, self.messages)
         for o in self.observers:
             o.finished(self, result)
+        for m in self.manipulators:
+            m.finished(self, result)
         # the units' FMI logger callbacks point back here: break the cycle so that the run's
         # memory (extracted FMUs, observers' buffers) goes when the caller drops the result
         self.units.clear()
         self._by_name.clear()
         self.observers = []
+        self.manipulators = []
         return result
 
     _current: str | None = None          # the instance being set up (for error messages)
@@ -414,8 +534,7 @@ class Execution:
         for u in self.units:
             self._current = u.name
             u.instantiate()
-            self._call(u, lambda: u.fmu.setupExperiment(startTime=self.start_time, stopTime=self.stop_time),
-                       "fmi2SetupExperiment")
+            u.setup_experiment(self.start_time, self.stop_time)
             u.set_parameters()
         self._current = None
 
@@ -424,21 +543,22 @@ class Execution:
         (:meth:`Scheme.initialize <weldcosim.schemes.Scheme.initialize>`), then every FMU leaves it."""
         for u in self.units:
             self._current = u.name
-            self._call(u, u.fmu.enterInitializationMode, "fmi2EnterInitializationMode")
+            u.enter_initialization_mode()
         self._current = None
         self.scheme.initialize(self.units)
         for u in self.units:
             self._current = u.name
-            self._call(u, u.fmu.exitInitializationMode, "fmi2ExitInitializationMode")
+            u.exit_initialization_mode()
             u.initialized = True
             u.pull()
         self._current = None
         self.outputs_block.check()
 
     def loop(self) -> None:
-        """The macro steps: the scheme advances every FMU, then the observers see the step."""
+        """The macro steps: the manipulators set the inputs' modifiers, the scheme advances every FMU,
+        then the observers see the step (and may ask to stop)."""
         step = self.scheme.stepper(self.units)
-        observers = self.observers
+        observers, manipulators = self.observers, self.manipulators
         check = self.outputs_block.check if self.outputs_block.units else None   # NaN/inf in a C unit's outputs
         t0, h, stop, n = self.start_time, self.step, self.stop_time, self.n_steps
         for k in range(self.first_step, n):
@@ -446,12 +566,16 @@ class Execution:
             # the last step ends exactly at stop_time (the FMUs take a variable step)
             hk = h if k + 1 < n else max(stop - t, 1e-4 * h)
             self.time = t + hk          # where a failure in this step is reported
+            for m in manipulators:
+                m.step_commencing(self, k, t)
             step(t, hk)
             if check is not None:
                 check()
             self.steps = k + 1
             for o in observers:
-                o.stepped(self, k + 1, t + hk)
+                request = o.stepped(self, k + 1, t + hk)
+                if request is not None:
+                    raise _Stop(request)
 
     def finish(self) -> None:
         """Terminate and free every FMU that allows it, and remove the extracted files."""
@@ -461,7 +585,7 @@ class Execution:
             except Exception:
                 pass
 
-    def _unit(self, inst: Instance) -> RunningFMU | InProcessFMU:
+    def _unit(self, inst: Instance) -> Unit:
         """The fast path for a pythonfmu FMU whose Python imports here, else the C interface."""
         if not self.master.fmi_c and hostable(inst):
             try:
@@ -471,14 +595,6 @@ class Execution:
         return RunningFMU(inst, self._logger)
 
     # --- helpers --------------------------------------------------------------------
-    @staticmethod
-    def _call(unit: RunningFMU, fn: Callable[[], object], name: str) -> None:
-        from fmpy.fmi1 import FMICallException
-        try:
-            fn()
-        except FMICallException as exc:
-            raise UnitCallError(unit, name, exc.status) from None
-
     def _non_finite_origin(self, exc: UnitCallError) -> UnitCallError:
         """A NaN an FMU output in this step, which a later FMU refused as its input: name the origin."""
         block = getattr(self, "outputs_block", None)

@@ -1,19 +1,32 @@
-"""Observers: what watches a run without being part of its loop.
+"""Observers, manipulators and stop requests: what takes part in a run besides its FMUs.
 
-The master calls every observer at four points of a run —
-:meth:`Observer.prepare` (before any FMU is instantiated: check and
-allocate), :meth:`Observer.started` (after initialization, at the start
-time), :meth:`Observer.stepped` (after every macro step) and
-:meth:`Observer.finished` (once, with the :class:`~weldcosim.master.RunResult`,
-also when the run stopped early).  The in-memory :class:`Recorder` is one;
-a streaming file writer, a progress bar or a sweep collector is another,
-attached with ``Master.run(..., observers=[...])`` and without touching the
-loop.
+As in libcosim, the roles are apart:
+
+- an :class:`Observer` watches, read-only.  The master calls it at four points
+  of a run — :meth:`Observer.prepare` (before any FMU is instantiated: check
+  and allocate), :meth:`Observer.started` (after initialization, at the start
+  time, or where a resumed run starts), :meth:`Observer.stepped` (after every
+  macro step) and :meth:`Observer.finished` (once, with the
+  :class:`~weldcosim.master.RunResult`, also when the run stopped early).  The
+  in-memory :class:`Recorder` is one; a streaming file writer, a progress bar
+  or a sweep collector is another, attached with
+  ``Master.run(..., observers=[...])`` and without touching the loop.
+- An observer that wants the run to end returns a :class:`StopRequest` from
+  ``started`` or ``stepped`` (Ctrl-C, a signal): the master ends the run
+  there, between macro steps, and reports why.  It does not raise.
+- A :class:`Manipulator` changes what the FMUs receive: before every macro
+  step (:meth:`Manipulator.step_commencing`) it may give a unit input
+  modifiers (:meth:`weldcosim.unit.Unit.set_input_modifiers`), attached with
+  ``Master.run(..., manipulators=[...])``; :class:`weldcosim.events.Events` is one.
+- FMU state is the :class:`~weldcosim.master.Execution`'s: ``save_state()``
+  between steps (the checkpoints read it) and ``Master.run(...,
+  initial_state=...)`` to start from one (a resumed run).
 """
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 import pandas as pd
@@ -23,7 +36,7 @@ from .system import MasterError
 if TYPE_CHECKING:
     from .master import Execution, RunResult
 
-__all__ = ["Observer", "Recorder", "interval_steps", "MAX_RECORD_BYTES"]
+__all__ = ["Observer", "Manipulator", "StopRequest", "Recorder", "interval_steps", "MAX_RECORD_BYTES"]
 
 MAX_RECORD_BYTES = 8 * 2**30       # recorded results are kept in memory
 
@@ -55,8 +68,28 @@ def interval_steps(interval: float, step: float) -> int:
     return max(1, int(round(ratio)))
 
 
+@dataclass(frozen=True)
+class StopRequest:
+    """An observer's request to end the run between macro steps.
+
+    Attributes
+    ----------
+    by : str
+        Who or what asks (``"SIGINT"``): the reason reads ``"<status> by <by> at t = ... s"``.
+    status : str
+        The run's status then (``"interrupted"``, as for Ctrl-C).
+    """
+    by: str
+    status: str = "interrupted"
+
+
 class Observer:
-    """Base class of observers; every hook does nothing unless overridden."""
+    """Base class of observers; every hook does nothing unless overridden.
+
+    Observers read the run (:class:`~weldcosim.master.Execution`: times, units, sampler); they do
+    not change inputs (a :class:`Manipulator` does) nor FMU state, and they end a run by returning
+    a :class:`StopRequest` from :meth:`started` or :meth:`stepped`.
+    """
 
     def prepare(self, execution: "Execution") -> None:
         """Before the FMUs are instantiated: check settings, allocate (may raise MasterError).
@@ -67,16 +100,23 @@ class Observer:
             The run: times, step, units, :meth:`~weldcosim.master.Execution.sampler`.
         """
 
-    def started(self, execution: "Execution") -> None:
-        """After initialization: the outputs hold their values at the start time.
+    def started(self, execution: "Execution") -> StopRequest | None:
+        """After initialization: the outputs hold their values at the start time
+        (a resumed run: at its checkpoint, ``execution.resumed_rows`` the rows before it).
 
         Parameters
         ----------
         execution : Execution
             The run.
-        """
 
-    def stepped(self, execution: "Execution", step: int, time: float) -> None:
+        Returns
+        -------
+        StopRequest or None
+            A request to end the run before its first step.
+        """
+        return None
+
+    def stepped(self, execution: "Execution", step: int, time: float) -> StopRequest | None:
         """After macro step number ``step`` (1 .. n_steps), which ended at ``time`` [s].
 
         Parameters
@@ -87,7 +127,13 @@ class Observer:
             Macro steps completed.
         time : float
             Simulated time reached [s].
+
+        Returns
+        -------
+        StopRequest or None
+            A request to end the run here.
         """
+        return None
 
     def finished(self, execution: "Execution", result: "RunResult") -> None:
         """Once at the end, completed or not.
@@ -98,6 +144,49 @@ class Observer:
             The run.
         result : RunResult
             Its ``data`` is not filled yet when observers are called.
+        """
+
+
+class Manipulator:
+    """Base class of manipulators: they change the units' inputs between macro steps.
+
+    The master calls :meth:`prepare` before any FMU is instantiated (check the settings against
+    the system, may raise MasterError), :meth:`step_commencing` before every macro step (the
+    manipulator sets the units' input modifiers for it, :meth:`weldcosim.unit.Unit.set_input_modifiers`)
+    and :meth:`finished` once at the end.
+    """
+
+    def prepare(self, execution: "Execution") -> None:
+        """Before the FMUs are instantiated: check the settings (may raise MasterError).
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        """
+
+    def step_commencing(self, execution: "Execution", step: int, time: float) -> None:
+        """Before macro step ``step`` (0-based), which starts at ``time`` [s].
+
+        Parameters
+        ----------
+        execution : Execution
+            The run; ``execution.units`` are the units to modify.
+        step : int
+            The step about to be taken.
+        time : float
+            Its start [s].
+        """
+
+    def finished(self, execution: "Execution", result: "RunResult") -> None:
+        """Once at the end, completed or not: remove the modifiers.
+
+        Parameters
+        ----------
+        execution : Execution
+            The run.
+        result : RunResult
+            Not filled yet.
         """
 
 
@@ -118,6 +207,9 @@ class Recorder(Observer):
         self.records: np.ndarray | None = None
         self.columns: list[str] = []
         self.rows = 0
+        self.every = 1
+        self.n_steps = 0
+        self._fill: Callable[[np.ndarray], None] = lambda row: None
 
     def prepare(self, execution: "Execution") -> None:
         """Check the interval and allocate every row the run will record.
@@ -150,20 +242,35 @@ class Recorder(Observer):
         self.rows = 0
 
     def _record(self, time: float) -> None:
+        assert self.records is not None          # allocated in prepare
         row = self.records[self.rows]
         row[0] = time
         self._fill(row)
         self.rows += 1
 
     def started(self, execution: "Execution") -> None:
-        """Record the first row, at the start time.
+        """Record the first row, at the start time (a resumed run: take its rows before the checkpoint).
 
         Parameters
         ----------
         execution : Execution
             The run.
+
+        Raises
+        ------
+        MasterError
+            When a resumed run's rows do not fit (another column count, more rows than the run has).
         """
-        self._record(execution.start_time)
+        rows = execution.resumed_rows
+        if rows is None:
+            self._record(execution.start_time)
+            return
+        assert self.records is not None
+        if rows.shape[1] != self.records.shape[1] or len(rows) > len(self.records):
+            raise MasterError(f"{execution.resumed_from}: rows: expected at most {len(self.records)} rows of "
+                              f"{self.records.shape[1]} columns, found {rows.shape[0]} of {rows.shape[1]}")
+        self.records[:len(rows)] = rows
+        self.rows = len(rows)
 
     def stepped(self, execution: "Execution", step: int, time: float) -> None:
         """Record a row every ``interval`` and after the last step.

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from .build import build_all
-from .checkpoint import CHECKPOINT_FILE, Resume, load_checkpoint, verify_fmus
+from .checkpoint import CHECKPOINT_FILE, checkpoint_state, load_checkpoint, verify_fmus
 from .interrupts import StopOnSignal
 from .paths import default_fmu_dir
 from .results import format_summary
@@ -56,7 +56,8 @@ def resume(checkpoint: str | Path | dict, out_dir: str | Path | None = None, fmu
     fmu_dir = Path(fmu_dir or default_fmu_dir())
     build_all(fmu_dir, roles=[c.shipped for c in s.components.values() if c.shipped], log=None)
     verify_fmus(cp, s.system(fmu_dir).instances)         # before any FMU is loaded
-    return run_scenario(s, out_dir, fmu_dir=fmu_dir, figures=figures, observers=[Resume(cp), *observers])
+    return run_scenario(s, out_dir, fmu_dir=fmu_dir, figures=figures, observers=observers,
+                        initial_state=checkpoint_state(cp))
 
 
 def cmd_resume(args: argparse.Namespace) -> int:

@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING, Sequence, TextIO
 import pandas as pd
 
 from .build import build_all
-from .master import Execution, LogFunction, Master, RunResult
-from .observers import Observer
+from .master import Execution, ExecutionState, LogFunction, Master, RunResult
+from .observers import Manipulator, Observer
 from .paths import default_fmu_dir
 from .results import ReportContext, column_units, summarize
 
@@ -262,7 +262,8 @@ def _write_json(path: Path, data: dict, errors: list[str]) -> None:
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir: str | Path | None = None,
                  figures: bool = True, observers: Sequence[Observer] = (),
                  log: LogFunction | None = None, checkpoint_every: float | None = None,
-                 checkpoint: str | Path | None = None, fmi_c: bool = False) -> ScenarioResult:
+                 checkpoint: str | Path | None = None, fmi_c: bool = False,
+                 initial_state: ExecutionState | None = None) -> ScenarioResult:
     """Co-simulate ``scenario``, summarize it, judge it and (with ``out_dir``) write its files.
 
     The built-in FMUs it needs are built first; the run itself is :func:`run_system`'s.
@@ -290,7 +291,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
         The checkpoint file.
     fmi_c : bool
         Drive every FMU through its C interface, not the in-process fast
-        path for pythonfmu FMUs (:class:`~weldcosim.master.Master`).
+        path for pythonfmu FMUs (:class:`~weldcosim.master.Master`); events and
+        checkpoints run either way, with the same results.
+    initial_state : ExecutionState, optional
+        Continue from it (a checkpoint's: :func:`weldcosim.checkpoint.checkpoint_state`).
 
     Returns
     -------
@@ -314,7 +318,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     system = scenario.system(fmu_dir)
     return run_system(system, scenario.step, scenario.stop, out_dir, scenario=scenario, scheme=scenario.scheme,
                       figures=figures, observers=observers, log=log, checkpoint_every=checkpoint_every,
-                      checkpoint=checkpoint, fmi_c=fmi_c)
+                      checkpoint=checkpoint, fmi_c=fmi_c, initial_state=initial_state)
 
 
 def run_system(system: "System", step: float, stop: float, out_dir: str | Path | None = None, *,
@@ -322,7 +326,7 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
                name: str | None = None, source: str | Path | None = None, not_judged: str | None = None,
                figures: bool = True, observers: Sequence[Observer] = (), log: LogFunction | None = None,
                checkpoint_every: float | None = None, checkpoint: str | Path | None = None,
-               fmi_c: bool = False) -> ScenarioResult:
+               fmi_c: bool = False, initial_state: ExecutionState | None = None) -> ScenarioResult:
     """The one run pipeline: co-simulate ``system``, summarize, judge, write the files as the run goes.
 
     With ``out_dir``, the directory is locked against a second run, an
@@ -353,7 +357,7 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
         The run's name and the file it comes from (default: the scenario's).
     not_judged : str, optional
         Why there is no verdict (without a scenario; ``summary.json`` → ``verdict_not_judged``).
-    figures, observers, log, checkpoint_every, checkpoint, fmi_c
+    figures, observers, log, checkpoint_every, checkpoint, fmi_c, initial_state
         As for :func:`run_scenario` (``checkpoint_every`` needs a scenario).
 
     Returns
@@ -375,12 +379,7 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
     if outputs is not None:      # the summary needs these, whatever else is recorded
         outputs = list(dict.fromkeys(outputs + [f"{i}.{v}" for i, v in (r.split(".") for r in SUMMARY_COLUMNS)
                                                 if i in system.instances and v in system.instances[i].variables]))
-    from .checkpoint import Resume
     events_of = scenario.events if scenario is not None else []
-    # events and checkpoints act on RunningFMU's buffers and fmpy's FMU-state calls: the C interface
-    # (the in-process fast path does not take them yet)
-    fmi_c = fmi_c or bool(events_of) or checkpoint_every is not None or any(
-        isinstance(o, Resume) for o in observers)
     master = Master(system, step, scheme=scheme, outputs=outputs, output_interval=interval, log=log, fmi_c=fmi_c)
     summary: dict = {"scenario": name or (scenario.name if scenario is not None else "system"),
                      "file": str(source if source is not None else scenario.path if scenario is not None else ""),
@@ -389,10 +388,9 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
     held = OutputDir(out_dir) if out_dir is not None else None
     writer = None
     try:
-        from .checkpoint import CHECKPOINT_FILE, Checkpointer, Resume
-        # a resume first: it sets the run back before the events and the writer start
-        watchers = [o for o in observers if isinstance(o, Resume)] + [o for o in observers
-                                                                       if not isinstance(o, Resume)]
+        from .checkpoint import CHECKPOINT_FILE, Checkpointer
+        watchers: list[Observer] = list(observers)
+        manipulators: list[Manipulator] = []
         if checkpoint_every is not None:
             where = checkpoint or (held.path / CHECKPOINT_FILE if held is not None else None)
             if where is None or scenario is None:
@@ -400,21 +398,21 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
             watchers.append(Checkpointer(where, checkpoint_every, {"data": scenario.data, "path": str(scenario.path),
                                                                    "overrides": scenario.overrides}))
         events = None
-        n_first = sum(isinstance(o, Resume) for o in watchers)
         if events_of:
             from .events import Events
             events = Events(events_of)
-            watchers.insert(n_first, events)
+            manipulators.append(events)
         if held is not None:
             errors += held.clear()
             _write_json(held.path / "summary.json", {**summary, "completed": False, "status": "running",
                                                      "pid": os.getpid()}, errors)
             writer = CSVWriter(held.path / "results.csv", outputs, interval)
-            watchers.insert(n_first, writer)
+            watchers.insert(0, writer)
             for o in watchers:
                 if isinstance(o, StopOnSignal):       # a run that must quit at once keeps its rows and says why
                     o.last_words = lambda why, status, t: _last_words(held.path, writer, summary, why, status, t)
-        result = master.run(stop, start, observers=watchers)
+        result = master.run(stop, start, observers=watchers, manipulators=manipulators,
+                            initial_state=initial_state)
         if writer is not None and writer.error:
             errors.append(writer.error)
         df = result.data

@@ -12,7 +12,7 @@ import ctypes
 import math
 import os
 import shutil
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 from fmpy import calloc, extract, free
@@ -24,6 +24,9 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from .contract import STOP_TO_STDERR_ENV
 from .system import Connection, Instance
 from .safeio import temp_dir
+
+if TYPE_CHECKING:
+    from .unit import InputModifier, Sampler, Unit
 
 __all__ = ["RunningFMU", "UnitCallError", "NonFiniteOutput", "OutputBlock", "first_non_finite", "logs_shown_here",
            "FMI_STATUS"]
@@ -38,7 +41,7 @@ class UnitCallError(Exception):
 
     Parameters
     ----------
-    unit : RunningFMU
+    unit : Unit
         The FMU that failed.
     function : str
         The FMI function (``"fmi2DoStep"``).
@@ -46,7 +49,7 @@ class UnitCallError(Exception):
         The status it returned (an index of :data:`FMI_STATUS`).
     """
 
-    def __init__(self, unit: "RunningFMU", function: str, status: int) -> None:
+    def __init__(self, unit: "Unit", function: str, status: int) -> None:
         name = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status)
         super().__init__(f"{function} returned {name}")
         self.unit, self.function, self.status = unit, function, status
@@ -65,13 +68,13 @@ class NonFiniteOutput(UnitCallError):
         What was read.
     """
 
-    def __init__(self, unit: object, variable: str, value: float) -> None:
+    def __init__(self, unit: "Unit", variable: str, value: float) -> None:
         Exception.__init__(self, f"output {variable} = {value} is not finite")
         self.unit, self.function, self.status = unit, "fmi2GetReal", 2     # as a discard: terminate allowed
         self.variable, self.value = variable, value
 
 
-def first_non_finite(unit: object, values: Sequence[float]) -> NonFiniteOutput | None:
+def first_non_finite(unit: "Unit", values: Sequence[float]) -> NonFiniteOutput | None:
     """The first non-finite value of a unit's Real outputs, as the error naming it (None: all finite).
 
     Parameters
@@ -98,11 +101,11 @@ class OutputBlock:
 
     Parameters
     ----------
-    units : sequence of units
+    units : sequence of Unit
         The run's units in step order; those that are :class:`RunningFMU` with Real outputs join.
     """
 
-    def __init__(self, units: Sequence[object]) -> None:
+    def __init__(self, units: Sequence["Unit"]) -> None:
         self.units = [u for u in units if isinstance(u, RunningFMU) and u.out_n]
         self.values = np.zeros(sum(u.out_n for u in self.units))
         offset = 0
@@ -136,7 +139,8 @@ def logs_shown_here() -> None:
     os.environ[STOP_TO_STDERR_ENV] = "0"
 
 class RunningFMU:
-    """One instance of a :class:`~weldcosim.system.Instance`, extracted and loaded.
+    """One instance of a :class:`~weldcosim.system.Instance`, extracted and loaded: a
+    :class:`~weldcosim.unit.Unit` through the FMU's C interface.
 
     Parameters
     ----------
@@ -146,7 +150,7 @@ class RunningFMU:
         The FMI logger callback ``(env, instance, status, category, message)``.
     """
 
-    def __init__(self, inst: Instance, log: Callable) -> None:
+    def __init__(self, inst: Instance, log: Callable[..., None]) -> None:
         self.inst = inst
         self.name = inst.name
         self.unzip = extract(str(inst.path), unzipdir=temp_dir("fmu"))   # named: removed after a SIGKILL
@@ -172,13 +176,20 @@ class RunningFMU:
         n = len(self.real_out)
         self.out_vr = (ctypes.c_uint * n)(*[inst.variables[v].valueReference for v in self.real_out])
         self.out_n = n
-        self.out_vals = (ctypes.c_double * n)()
+        self.out_vals: Any = (ctypes.c_double * n)()       # ctypes arrays: indexed like a list of float
         self.out_np = np.ctypeslib.as_array(self.out_vals) if n else np.zeros(0)
         self.prev_np = np.zeros(n)                  # outputs at the start of the macro step
         self.prev_vals = self.prev_np               # the name the in-process units read it by
         self.index = {name: i for i, name in enumerate(self.real_out)}
         self.read_previously = False                # some input reads prev_np
-        self.adjust: list | None = None             # (input index, "set"|"bias"|"scale", value): events
+        self.modifiers: list[tuple[int, InputModifier]] | None = None   # manipulators' (input index, f)
+        self.in_n = 0
+        self.in_vals: Any = (ctypes.c_double * 0)()
+        self.in_conns: list[Connection] = []
+        self.in_src: list[tuple[Unit, int, bool]] = []
+        self.other_in: list[tuple[Any, int, int, str, bool]] = []
+        self.other_prev: list[Any] = []
+        self.has_previous_other = False
 
     # --- set-up -------------------------------------------------------------------
     def instantiate(self) -> None:
@@ -194,13 +205,48 @@ class RunningFMU:
         self._set_real, self._get_real, self._do_step = (self._raw.fmi2SetReal, self._raw.fmi2GetReal,
                                                          self._raw.fmi2DoStep)
 
+    def _fmi(self, function: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+        """A typed fmpy call outside the hot loop; its failure as :class:`UnitCallError`."""
+        try:
+            return fn(*args, **kwargs)
+        except FMICallException as exc:
+            raise UnitCallError(self, function, exc.status) from None
+
+    def setup_experiment(self, start_time: float, stop_time: float | None) -> None:
+        """fmi2SetupExperiment (no tolerance).
+
+        Parameters
+        ----------
+        start_time, stop_time : float
+            [s] (stop time None: none).
+        """
+        self._fmi("fmi2SetupExperiment", self.fmu.setupExperiment, startTime=start_time, stopTime=stop_time)
+
+    def enter_initialization_mode(self) -> None:
+        """fmi2EnterInitializationMode."""
+        self._fmi("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+
+    def exit_initialization_mode(self) -> None:
+        """fmi2ExitInitializationMode."""
+        self._fmi("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+
     def set_parameters(self) -> None:
         """Set the instance's parameter values (fmpy's typed calls; once per run)."""
         for name, value in self.inst.parameters.items():
             v = self.inst.variables[name]
-            getattr(self.fmu, f"set{v.type}")([v.valueReference], [value])
+            self._fmi(f"fmi2Set{v.type}", getattr(self.fmu, f"set{v.type}"), [v.valueReference], [value])
 
-    def wire_inputs(self, conns: Sequence[Connection], running: dict[str, "RunningFMU"],
+    def set_input_modifiers(self, modifiers: Sequence[tuple[int, "InputModifier"]]) -> None:
+        """Apply ``modifier`` to Real input ``j`` from the next :meth:`gather` on (empty: none).
+
+        Parameters
+        ----------
+        modifiers : sequence of (int, callable(float) -> float)
+            Input index (in ``in_conns`` order) and what it makes of the connection's value, in order.
+        """
+        self.modifiers = list(modifiers) or None
+
+    def wire_inputs(self, conns: Sequence[Connection], running: dict[str, "Unit"],
                     reads_previous: Callable[[Connection], bool]) -> None:
         """Prepare the copy of connected inputs.
 
@@ -208,7 +254,7 @@ class RunningFMU:
         ----------
         conns : sequence of Connection
             The connections into this unit.
-        running : dict of str to RunningFMU
+        running : dict of str to Unit
             Every unit by name (the sources).
         reads_previous : callable(Connection) -> bool
             True if a connection delivers its source's start-of-step value.
@@ -273,9 +319,9 @@ class RunningFMU:
         vals = self.in_vals
         for j, (src, i, prev) in enumerate(self.in_src):
             vals[j] = src.prev_np[i] if prev else src.out_vals[i]
-        if self.adjust is not None:                 # events acting on this step (weldcosim.events)
-            for j, kind, value in self.adjust:
-                vals[j] = value if kind == "set" else vals[j] + value if kind == "bias" else vals[j] * value
+        if self.modifiers is not None:              # manipulators acting on this step (weldcosim.events)
+            for j, modify in self.modifiers:
+                vals[j] = modify(vals[j])
 
     def push(self) -> None:
         """Set the inputs (fmi2SetReal from the buffer, typed calls for the others).
@@ -330,11 +376,28 @@ class RunningFMU:
             if st > 1:
                 raise UnitCallError(self, "fmi2GetReal", st)
 
-    def _get(self, kind: str, vr: int) -> list:
+    def _get(self, kind: str, vr: int) -> list[Any]:
         try:
-            return getattr(self.fmu, f"get{kind}")([vr])
+            return getattr(self.fmu, f"get{kind}")([vr])       # type: ignore[no-any-return]  # fmpy: untyped
         except FMICallException as exc:
             raise UnitCallError(self, f"fmi2Get{kind}", exc.status) from None
+
+    def get_value(self, kind: str, vr: int) -> list[Any]:
+        """A variable's value by FMI type name and value reference (fmpy's typed get call).
+
+        Parameters
+        ----------
+        kind : str
+            ``"Real"``, ``"Integer"``, ``"Boolean"`` or ``"String"``.
+        vr : int
+            Value reference.
+
+        Returns
+        -------
+        list
+            One value.
+        """
+        return self._get(kind, vr)
 
     def get_number(self, v: ScalarVariable) -> float:
         """A Boolean or Integer output as a float (for recording).
@@ -356,7 +419,7 @@ class RunningFMU:
         return float(self._get(v.type, v.valueReference)[0])
 
     # --- recording ------------------------------------------------------------------
-    def samplers(self, wanted: set[str] | None) -> tuple[list[str], Callable, list[str], Callable]:
+    def samplers(self, wanted: set[str] | None) -> "Sampler":
         """What a recorder reads from this unit, and functions that copy it into a row.
 
         Parameters
@@ -413,7 +476,7 @@ class RunningFMU:
         object
             The FMU's state handle.
         """
-        return self.fmu.getFMUstate()
+        return self._fmi("fmi2GetFMUstate", self.fmu.getFMUstate)
 
     def set_state(self, state: object) -> None:
         """fmi2SetFMUstate, then the outputs are read again.
@@ -423,8 +486,29 @@ class RunningFMU:
         state : object
             From :meth:`get_state` or :meth:`deserialize_state`.
         """
-        self.fmu.setFMUstate(state)
+        self._fmi("fmi2SetFMUstate", self.fmu.setFMUstate, state)
         self.pull()
+
+    def free_state(self, state: object) -> None:
+        """fmi2FreeFMUstate.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`get_state` or :meth:`deserialize_state`, not used again.
+        """
+        self._fmi("fmi2FreeFMUstate", self.fmu.freeFMUstate, state)
+
+    def restore_outputs(self, out: np.ndarray, prev: np.ndarray) -> None:
+        """Put saved output buffers back (a resumed run, after :meth:`set_state`).
+
+        Parameters
+        ----------
+        out, prev : numpy.ndarray
+            ``out_np`` and ``prev_np`` as they were saved.
+        """
+        self.out_np[:] = out
+        self.prev_np[:] = prev
 
     def serialize_state(self, state: object) -> bytes:
         """fmi2SerializeFMUstate.
@@ -438,7 +522,7 @@ class RunningFMU:
         -------
         bytes
         """
-        return bytes(self.fmu.serializeFMUstate(state))
+        return bytes(self._fmi("fmi2SerializeFMUstate", self.fmu.serializeFMUstate, state))
 
     def deserialize_state(self, blob: bytes) -> object:
         """fmi2DeSerializeFMUstate.
@@ -453,7 +537,7 @@ class RunningFMU:
         object
             A state for :meth:`set_state`.
         """
-        return self.fmu.deSerializeFMUstate(blob)
+        return self._fmi("fmi2DeSerializeFMUstate", self.fmu.deSerializeFMUstate, blob)
 
     # --- tear-down ------------------------------------------------------------------
     def close(self) -> None:
