@@ -122,7 +122,8 @@ def _check_class(where: str, cls: type, problems: list[str]) -> int:
     if doc is None:
         problems.append(f"{where}: no docstring")
     init = cls.__dict__.get("__init__")
-    if init is not None and inspect.isfunction(init):
+    # (not the __init__ typing.Protocol puts into a protocol class)
+    if init is not None and inspect.isfunction(init) and init.__module__ == cls.__module__:
         _check_callable(f"{where}.__init__", init, doc, problems, is_init=True,
                         require_parameters=not _is_record(cls), extra_doc=_own_doc(init))
     count = 1

@@ -187,7 +187,7 @@ def measured_dependencies(live: "_Live", point: dict) -> dict[str, set[str]]:
     dict of str to set of str
         Output -> the inputs whose perturbation changed it.
     """
-    deps = {o: set() for o in live.outputs}
+    deps: dict[str, set[str]] = {o: set() for o in live.outputs}
     base = live.get(live.outputs)
     for name in live.inputs:
         x = point.get(name, 0.0)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 
-_IMPORTED = time.perf_counter()       # the command's wall time counts its imports too
+_IMPORTED: float | None = time.perf_counter()       # the command's wall time counts its imports too
 
 import argparse
 import math

@@ -8,6 +8,7 @@ words, everywhere.
 from __future__ import annotations
 
 import math
+from typing import cast
 
 __all__ = ["FMI_TYPES", "INT32_MIN", "INT32_MAX", "check_value", "expected_text"]
 
@@ -71,9 +72,9 @@ def check_value(fmi_type: str, value: object, unit: str | None = None) -> object
     if not ok:
         raise ValueError(f"expected {expected_text(fmi_type, unit)}, found {value!r}")
     if fmi_type == "Real":
-        value = float(value)
+        value = float(cast(float, value))        # an int or a float: checked above
         if not math.isfinite(value):
             raise ValueError(f"expected a finite number{f' [{unit}]' if unit else ''}, found {value!r}")
-    if fmi_type == "Integer" and not INT32_MIN <= value <= INT32_MAX:
+    if fmi_type == "Integer" and not INT32_MIN <= cast(int, value) <= INT32_MAX:
         raise ValueError(f"expected an integer within the 32-bit range of an FMI Integer, found {value}")
     return value

@@ -426,9 +426,9 @@ class InProcessFMU:
         if self.slave.log_queue:
             self._flush_log()
         if not -_INF < sum(vals) < _INF:       # one C-level sum: NaN or inf in any output (or an overflow)
-            exc = first_non_finite(self, vals)
-            if exc is not None:
-                raise exc
+            bad = first_non_finite(self, vals)
+            if bad is not None:
+                raise bad
 
     def _get(self, kind: str, vr: int) -> list[Any]:
         var = self.slave.vars[vr]

@@ -157,6 +157,7 @@ class StopOnSignal(Observer):
             pass
 
     def _watch(self) -> None:
+        assert self._socks is not None        # started by __enter__ after the sockets
         r = self._socks[0]
         poll = 0.25 if self.step_timeout is None else min(0.25, self.step_timeout / 10)
         while not self._done.is_set():

@@ -288,7 +288,7 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
     if arm_every and arm_every > 0 and have(*arm_cols) and not df.empty:
         t = df["time"].to_numpy()
         times = np.arange(t[0], t[-1] + 1e-9, arm_every)
-        labelled = []
+        labelled: list[str] = []
         for n, k in enumerate(sorted({int(np.argmin(np.abs(t - tk))) for tk in times})):
             row = df.iloc[k]
             th1, th2, th3 = (row[P + f"theta_{i}"] for i in (1, 2, 3))

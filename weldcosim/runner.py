@@ -193,6 +193,7 @@ class OutputDir:
         import fcntl
         from .scenario import ScenarioError
         self.path = Path(path)
+        self._fd: int | None = None
         from .safeio import UnsafePathError, open_nofollow, output_dir
         output_dir(self.path)
         lock = self.path / LOCK_FILE

@@ -74,14 +74,14 @@ class NonFiniteOutput(UnitCallError):
         self.variable, self.value = variable, value
 
 
-def first_non_finite(unit: "Unit", values: Sequence[float]) -> NonFiniteOutput | None:
+def first_non_finite(unit: "Unit", values: Sequence[float] | np.ndarray) -> NonFiniteOutput | None:
     """The first non-finite value of a unit's Real outputs, as the error naming it (None: all finite).
 
     Parameters
     ----------
     unit : RunningFMU or InProcessFMU
         Its ``real_out`` names the values.
-    values : sequence of float
+    values : sequence of float or numpy.ndarray
         Its Real outputs, in ``real_out`` order.
 
     Returns
@@ -106,11 +106,11 @@ class OutputBlock:
     """
 
     def __init__(self, units: Sequence["Unit"]) -> None:
-        self.units = [u for u in units if isinstance(u, RunningFMU) and u.out_n]
+        self.units: list[RunningFMU] = [u for u in units if isinstance(u, RunningFMU) and u.out_n]
         self.values = np.zeros(sum(u.out_n for u in self.units))
         offset = 0
         for u in self.units:
-            u.out_vals = (ctypes.c_double * u.out_n).from_buffer(self.values, offset * 8)
+            u.out_vals = (ctypes.c_double * u.out_n).from_buffer(self.values.data, offset * 8)
             u.out_np = self.values[offset:offset + u.out_n]
             offset += u.out_n
 
@@ -378,7 +378,7 @@ class RunningFMU:
 
     def _get(self, kind: str, vr: int) -> list[Any]:
         try:
-            return getattr(self.fmu, f"get{kind}")([vr])       # type: ignore[no-any-return]  # fmpy: untyped
+            return list(getattr(self.fmu, f"get{kind}")([vr]))
         except FMICallException as exc:
             raise UnitCallError(self, f"fmi2Get{kind}", exc.status) from None
 

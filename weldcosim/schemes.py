@@ -29,9 +29,9 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 import math
-from typing import Callable, ClassVar, Sequence
+from typing import Callable, ClassVar, Sequence, cast
 
-from .running import RunningFMU
+from .unit import Unit
 from .system import Connection, MasterError, System
 
 __all__ = ["Scheme", "GaussSeidel", "Jacobi", "SCHEMES", "scheme", "start_value", "MAX_INIT_SWEEPS"]
@@ -40,13 +40,13 @@ MAX_INIT_SWEEPS = 200
 """Sweeps of :meth:`Jacobi.initialize` before it gives up (the loops here settle in a few)."""
 
 
-def start_value(unit: RunningFMU, var: str) -> float:
+def start_value(unit: Unit, var: str) -> float:
     """The start value of input ``var`` of ``unit``: as set on the instance, else its model description's.
 
     Parameters
     ----------
-    unit : RunningFMU
-        A running FMU.
+    unit : Unit
+        A unit of the run.
     var : str
         One of its Real inputs.
 
@@ -56,7 +56,7 @@ def start_value(unit: RunningFMU, var: str) -> float:
         The start value (0.0 when the FMU declares none).
     """
     if var in unit.inst.parameters:
-        return float(unit.inst.parameters[var])
+        return float(cast(float, unit.inst.parameters[var]))      # a Real input's start: checked
     return float(unit.inst.variables[var].start or 0.0)
 
 
@@ -99,12 +99,12 @@ class Scheme(ABC):
         bool
         """
 
-    def stepper(self, units: Sequence[RunningFMU]) -> Callable[[float, float], None]:
+    def stepper(self, units: Sequence[Unit]) -> Callable[[float, float], None]:
         """A function ``step(t, h)`` that advances ``units`` (in :meth:`order`) over [t, t + h].
 
         Parameters
         ----------
-        units : sequence of RunningFMU
+        units : sequence of Unit
             The running FMUs in this scheme's order, inputs wired.
 
         Returns
@@ -127,7 +127,7 @@ class Scheme(ABC):
                 u.pull()
         return step
 
-    def initialize(self, units: Sequence[RunningFMU]) -> None:
+    def initialize(self, units: Sequence[Unit]) -> None:
         """Give every connected input its initial value (the FMUs are in initialization mode).
 
         One pass in step order: an input over a connection that is not
@@ -137,7 +137,7 @@ class Scheme(ABC):
 
         Parameters
         ----------
-        units : sequence of RunningFMU
+        units : sequence of Unit
             The running FMUs in this scheme's order, inputs wired.
 
         Raises
@@ -232,7 +232,7 @@ class Jacobi(Scheme):
         """
         return True
 
-    def initialize(self, units: Sequence[RunningFMU]) -> None:
+    def initialize(self, units: Sequence[Unit]) -> None:
         """Iterate to the consistent initial state: every input equals its source's output.
 
         Starts from the inputs' start values, then sweeps (all inputs from
@@ -243,7 +243,7 @@ class Jacobi(Scheme):
 
         Parameters
         ----------
-        units : sequence of RunningFMU
+        units : sequence of Unit
             The running FMUs, inputs wired.
 
         Raises

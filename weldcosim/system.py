@@ -354,7 +354,7 @@ class System:
                 indeg[c.dst] += 1
         names = list(self.instances)
         rank = {n: (bool(self.instances[n].feedthrough_inputs), i) for i, n in enumerate(names)}
-        ready = sorted((n for n in names if indeg[n] == 0), key=rank.get)
+        ready = sorted((n for n in names if indeg[n] == 0), key=rank.__getitem__)
         order = []
         while ready:
             n = ready.pop(0)
@@ -363,7 +363,7 @@ class System:
                 indeg[d] -= 1
                 if indeg[d] == 0:
                     ready.append(d)
-            ready.sort(key=rank.get)
+            ready.sort(key=rank.__getitem__)
         if len(order) < len(names):
             raise MasterError("algebraic loop: " + self._cycle(edges, set(names) - set(order)) +
                               "; declare one of these connections delayed")
@@ -375,7 +375,8 @@ class System:
         # nodes left over either lie on a cycle or downstream of one: follow edges from
         # each until a node on the current path repeats
         for start in sorted(nodes):
-            path, on_path = [], {}
+            path: list[Connection] = []
+            on_path: dict[str, int] = {}
             stack = [(start, iter([(d, c) for d, c in edges[start] if d in nodes]))]
             on_path[start] = 0
             while stack:

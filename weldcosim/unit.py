@@ -20,14 +20,14 @@ writes them back.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Callable, MutableSequence, Protocol, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence
 
 import numpy as np
 
 if TYPE_CHECKING:
     from .system import Connection, Instance
 
-__all__ = ["Unit", "InputModifier", "Sampler", "FillRow", "UnitSnapshot"]
+__all__ = ["Unit", "InputModifier", "Sampler", "FillRow", "UnitSnapshot", "snapshot", "restore"]
 
 InputModifier = Callable[[float], float]
 """Changes one Real input's value before a step: ``modifier(value from the connection) -> value set``."""
@@ -83,6 +83,10 @@ class Unit(Protocol):
         Some input reads this unit's start-of-step outputs (:meth:`keep_previous` is called).
     has_previous_other : bool
         Some non-Real input reads its source's start-of-step value (:meth:`snapshot_other`).
+    out_vals, prev_vals, in_vals : sequence of float
+        The buffers: the Real outputs read by the last :meth:`pull`, those at the start of the
+        macro step, and the Real inputs for the next :meth:`push` (a scheme may write them);
+        each wrapper's own kind of sequence (ctypes array, list, numpy array).
     """
 
     inst: Instance
@@ -102,28 +106,60 @@ class Unit(Protocol):
     read_previously: bool
     has_previous_other: bool
 
-    # the buffers: newest outputs, start-of-step outputs, inputs gathered for the next push
+    # the buffers, each wrapper's own kind of float sequence (ctypes array, list, numpy array):
+    out_vals: Any          # the Real outputs read by the last pull, in real_out order
+    prev_vals: Any         # the Real outputs at the start of the macro step (keep_previous)
+    in_vals: Any           # the Real inputs for the next push, in in_conns order (a scheme may write them)
+
     @property
-    def out_vals(self) -> Sequence[float]: ...
+    def out_np(self) -> np.ndarray:
+        """``out_vals`` as a numpy array (for reading; a wrapper may give a view or a copy).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
     @property
-    def prev_vals(self) -> Sequence[float]: ...
+    def prev_np(self) -> np.ndarray:
+        """``prev_vals`` as a numpy array.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
     @property
-    def in_vals(self) -> MutableSequence[float]: ...
-    @property
-    def out_np(self) -> np.ndarray: ...
-    @property
-    def prev_np(self) -> np.ndarray: ...
-    @property
-    def prev_list(self) -> list[float]: ...
+    def prev_list(self) -> list[float]:
+        """``prev_vals`` as a list of Python floats (what an in-process input reads).
+
+        Returns
+        -------
+        list of float
+        """
 
     # --- set-up: the master's phases, in this order ---------------------------------
     def wire_inputs(self, conns: Sequence[Connection], running: dict[str, Unit],
                     reads_previous: Callable[[Connection], bool]) -> None:
-        """Prepare the copy of connected inputs (before :meth:`instantiate`)."""
+        """Prepare the copy of connected inputs (before :meth:`instantiate`).
+
+        Parameters
+        ----------
+        conns : sequence of Connection
+            The connections into this unit.
+        running : dict of str to Unit
+            Every unit of the run by name (the sources).
+        reads_previous : callable(Connection) -> bool
+            True if a connection delivers its source's start-of-step value.
+        """
     def instantiate(self) -> None:
         """fmi2Instantiate (logging on)."""
     def setup_experiment(self, start_time: float, stop_time: float | None) -> None:
-        """fmi2SetupExperiment [s] (no tolerance)."""
+        """fmi2SetupExperiment (no tolerance).
+
+        Parameters
+        ----------
+        start_time, stop_time : float
+            [s] (stop time None: none).
+        """
     def set_parameters(self) -> None:
         """Set the instance's parameter values."""
     def enter_initialization_mode(self) -> None:
@@ -133,49 +169,141 @@ class Unit(Protocol):
 
     # --- the hot loop (a scheme's step) --------------------------------------------
     def keep_previous(self) -> None:
-        """Keep the outputs at the start of the macro step."""
+        """Keep the outputs at the start of the macro step (``prev_vals``)."""
     def snapshot_other(self) -> None:
         """Keep the start-of-step values of non-Real inputs that read the previous step."""
     def gather(self) -> None:
         """Copy the sources' Real outputs into ``in_vals``, then apply the input modifiers."""
     def push(self) -> None:
-        """Set the inputs from ``in_vals`` (and the non-Real ones)."""
+        """Set the inputs from ``in_vals`` (and the non-Real ones from their sources)."""
     def exchange(self) -> None:
-        """:meth:`gather` then :meth:`push` (a wrapper may fuse them)."""
+        """:meth:`gather` then :meth:`push` (a wrapper may fuse them while no modifier is set)."""
     def step(self, t: float, h: float) -> None:
-        """fmi2DoStep from ``t`` over ``h`` [s]; raises UnitCallError when refused."""
+        """fmi2DoStep from ``t`` over ``h``.
+
+        Parameters
+        ----------
+        t : float
+            Current communication point [s].
+        h : float
+            Communication step size [s].
+        """
     def pull(self) -> None:
-        """Read the Real outputs into ``out_vals``."""
+        """Read the Real outputs into ``out_vals`` (NonFiniteOutput for NaN or infinity, where checked)."""
 
     # --- input modifiers (manipulators) --------------------------------------------
     def set_input_modifiers(self, modifiers: Sequence[tuple[int, InputModifier]]) -> None:
-        """From the next :meth:`gather` on, apply ``modifier`` to Real input ``in_vals[j]``, in order.
+        """From the next :meth:`gather` on, apply each modifier to its Real input, in order.
 
-        An empty sequence removes them.  Both wrappers apply the same Python float
-        arithmetic to the same values, so a modified run is bit-identical either way.
+        Both wrappers apply the same Python float arithmetic to the same values, so a
+        modified run is bit-identical either way.
+
+        Parameters
+        ----------
+        modifiers : sequence of (int, callable(float) -> float)
+            Input index (in ``in_conns`` order) and what it makes of the connection's value;
+            empty: none.
         """
 
     # --- reading -------------------------------------------------------------------
     def get_value(self, kind: str, vr: int) -> list[Any]:
-        """A non-Real variable's value by FMI type name and value reference, as a one-item list."""
+        """A variable's value by FMI type name and value reference.
+
+        Parameters
+        ----------
+        kind : str
+            ``"Real"``, ``"Integer"``, ``"Boolean"`` or ``"String"``.
+        vr : int
+            Value reference.
+
+        Returns
+        -------
+        list
+            One value.
+        """
     def get_number(self, v: Any) -> float:
-        """A Boolean or Integer output (fmpy ScalarVariable) as a float."""
+        """A Boolean or Integer output as a float (for recording).
+
+        Parameters
+        ----------
+        v : fmpy.model_description.ScalarVariable
+            The output.
+
+        Returns
+        -------
+        float
+        """
     def samplers(self, wanted: set[str] | None) -> Sampler:
-        """What a recorder reads from this unit and functions that copy it into a row."""
+        """What a recorder reads from this unit, and functions that copy it into a row.
+
+        Parameters
+        ----------
+        wanted : set of str or None
+            ``'inst.var'`` outputs to read (None: every Real, Boolean and Integer output).
+
+        Returns
+        -------
+        (real_names, fill_real, other_names, fill_other) : Sampler
+        """
 
     # --- FMU state -----------------------------------------------------------------
     def get_state(self) -> Any:
-        """fmi2GetFMUstate: a handle for :meth:`set_state`, :meth:`serialize_state`, :meth:`free_state`."""
+        """fmi2GetFMUstate.
+
+        Returns
+        -------
+        object
+            A handle for :meth:`set_state`, :meth:`serialize_state` and :meth:`free_state`.
+        """
     def set_state(self, state: Any) -> None:
-        """fmi2SetFMUstate, then the outputs are read again."""
+        """fmi2SetFMUstate, then the outputs are read again.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`get_state` or :meth:`deserialize_state`.
+        """
     def free_state(self, state: Any) -> None:
-        """fmi2FreeFMUstate (a handle not used again)."""
+        """fmi2FreeFMUstate.
+
+        Parameters
+        ----------
+        state : object
+            A handle not used again.
+        """
     def serialize_state(self, state: Any) -> bytes:
-        """fmi2SerializeFMUstate."""
+        """fmi2SerializeFMUstate.
+
+        Parameters
+        ----------
+        state : object
+            From :meth:`get_state`.
+
+        Returns
+        -------
+        bytes
+        """
     def deserialize_state(self, blob: bytes) -> Any:
-        """fmi2DeSerializeFMUstate: a handle for :meth:`set_state`."""
+        """fmi2DeSerializeFMUstate.
+
+        Parameters
+        ----------
+        blob : bytes
+            From :meth:`serialize_state` (of either wrapper: the FMU's own bytes).
+
+        Returns
+        -------
+        object
+            A handle for :meth:`set_state`.
+        """
     def restore_outputs(self, out: np.ndarray, prev: np.ndarray) -> None:
-        """Put saved output buffers back (after :meth:`set_state`, for a resumed run)."""
+        """Put saved output buffers back (after :meth:`set_state`, for a resumed run).
+
+        Parameters
+        ----------
+        out, prev : numpy.ndarray
+            ``out_np`` and ``prev_np`` as they were saved.
+        """
 
     # --- tear-down -----------------------------------------------------------------
     def close(self) -> None:

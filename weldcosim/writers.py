@@ -22,7 +22,7 @@ import os
 import threading
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
@@ -95,7 +95,7 @@ class CSVWriter(Observer):
         self.interval, self.chunk_rows, self.flush_s = interval, max(1, int(chunk_rows)), flush_s
         self.rows = 0
         self.error: str | None = None
-        self._fh = None
+        self._fh: Any = None              # the open results.csv (binary, unbuffered) or None
         self._buf: np.ndarray | None = None
         self._n = 0
         self._last = 0.0

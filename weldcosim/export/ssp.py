@@ -196,7 +196,8 @@ def write_ssp(exported: ExportedSystem, path: str | Path) -> Path:
         When two instances use different FMU files of the same name.
     """
     path = Path(path)
-    sources, files = {}, {}
+    sources: dict[str, str] = {}
+    files: dict[str, str] = {}
     for name, inst in exported.system.instances.items():
         arc = f"resources/{inst.path.name}"
         if files.setdefault(arc, inst.path.resolve()) != inst.path.resolve():

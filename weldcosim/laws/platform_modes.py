@@ -10,7 +10,7 @@ error everywhere.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Mapping, NamedTuple
+from typing import Any, Callable, Mapping, NamedTuple
 
 from . import avoidance, standoff
 
@@ -30,7 +30,7 @@ class PlatformInputs(NamedTuple):
     omega_R: float = 0.0    # rad/s
 
 
-TwistLaw = Callable[[float, PlatformInputs, Mapping[str, object], Mapping[str, object]], tuple[float, float]]
+TwistLaw = Callable[[float, PlatformInputs, Mapping[str, Any], Mapping[str, Any]], tuple[float, float]]
 """A platform law: (t [s], inputs, parameters, derived) -> (v_P [m/s], omega_P [rad/s])."""
 
 
@@ -52,18 +52,18 @@ class Mode:
     smooth: bool = True       # wheel steps limited by wheel_accel_max (a feedback law); False: a plan, as given
 
 
-def _schedule(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
+def _schedule(t: float, u: PlatformInputs, p: Mapping[str, Any], derived: Mapping[str, Any]):
     # the command applies from t on: the schedule row at t (docs/model.md §6)
     return derived["schedule"].at(t)
 
 
-def _singularity_avoidance(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
+def _singularity_avoidance(t: float, u: PlatformInputs, p: Mapping[str, Any], derived: Mapping[str, Any]):
     return avoidance.platform_twist(u.theta_1, u.theta_2, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
                                     p["l_1"], p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"],
                                     p["k_phi"], p["delta"])
 
 
-def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
+def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, Any], derived: Mapping[str, Any]):
     return standoff.platform_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
                                    u.e_3, u.omega_R, p["standoff"], derived["side"], p["k_b"], p["v_turn_max"],
                                    p["l_1"], p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"],

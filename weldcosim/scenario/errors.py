@@ -8,7 +8,7 @@ from __future__ import annotations
 import difflib
 import math
 from pathlib import Path
-from typing import Sequence
+from typing import Literal, Sequence, overload
 
 __all__ = ["ScenarioError", "Reader", "suggestion", "parse_toml"]
 
@@ -214,6 +214,11 @@ class Reader:
         if choices and v not in choices:
             raise self.err(key, f"expected one of {', '.join(choices)}, found {v!r}{suggestion(v, choices)}")
         return v
+
+    @overload
+    def sub(self, key: str, required: Literal[True]) -> "Reader": ...
+    @overload
+    def sub(self, key: str, required: bool = False) -> "Reader | None": ...
 
     def sub(self, key: str, required: bool = False) -> "Reader | None":
         """The sub-table ``key`` as a Reader.

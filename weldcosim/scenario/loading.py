@@ -435,7 +435,7 @@ def _components(top: Reader) -> dict:
     if comps_r is not None:
         comps_r.check_keys(list(contract.ROLES))
         for role in comps_r.table:
-            c = comps_r.sub(role)
+            c = comps_r.sub(role, required=True)
             c.check_keys(["fmu", "component", "parameters"])
             fmu = c.file("fmu") if "fmu" in c.table else None
             shipped = _shipped(c, role) if "component" in c.table else None
@@ -471,7 +471,7 @@ def _shipped(c: Reader, role: str) -> str:
 
 
 def _connections(top: Reader, data: dict) -> list:
-    connections = []
+    connections: list[tuple[str, str, bool]] = []
     conns = data.get("connections", [])
     if not isinstance(conns, list):
         raise top.err("connections", "expected an array of tables [[connections]] with from, to, delayed")

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeGuard
 
 from .. import contract
 from ..laws import arm
@@ -15,7 +15,7 @@ if TYPE_CHECKING:
 __all__ = ["read_start", "check_start_in_range"]
 
 
-def _numbers(val: object, n: int) -> bool:
+def _numbers(val: object, n: int) -> TypeGuard[list[float]]:
     return (isinstance(val, list) and len(val) == n
             and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in val))
 
@@ -26,7 +26,7 @@ def _exclusive(r: Reader, keys: tuple, what: str) -> None:
         raise r.err(given[1], f"give one of {', '.join(keys)} for {what}, not {' and '.join(given)}")
 
 
-def _joints(r: Reader) -> tuple:
+def _joints(r: Reader) -> tuple[float, float, float]:
     """``theta`` [rad] or ``theta_deg`` [deg]: three joint angles."""
     if "theta" in r.table and "theta_deg" in r.table:
         raise r.err("theta", "give either theta [rad] or theta_deg [deg], not both")
@@ -34,7 +34,8 @@ def _joints(r: Reader) -> tuple:
     th = r.table.get(key)
     if not _numbers(th, 3):
         raise r.err(key, f"expected three finite joint angles [theta_1, theta_2, theta_3], found {th!r}")
-    return tuple(math.radians(x) if key == "theta_deg" else float(x) for x in th)
+    a, b, c = (math.radians(x) if key == "theta_deg" else float(x) for x in th)
+    return a, b, c
 
 
 def read_start(r: Reader, seam: Seam, s_0: float, robot: dict) -> dict:
@@ -71,7 +72,7 @@ def read_start(r: Reader, seam: Seam, s_0: float, robot: dict) -> dict:
     l1, l2, l3 = robot["l_1"], robot["l_2"], robot["l_3"]
     if "on_seam" in r.table:
         r.check_keys(["on_seam"])
-        o = r.sub("on_seam")
+        o = r.sub("on_seam", required=True)
         o.check_keys(["offset", "e0", "torch", "torch_angle", "torch_angle_deg", "e3_0", "e3_0_deg",
                       "platform_heading", "platform_heading_deg", "torch_in_platform", "theta", "theta_deg"])
         _exclusive(o, ("offset", "e0", "torch"), "where the torch starts")
