@@ -81,9 +81,9 @@ def component_info(path: str | Path) -> tuple[str, str]:
     for node in tree.body:
         if isinstance(node, ast.ClassDef):
             for stmt in node.body:
-                named_role = isinstance(stmt, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "role"
-                                                                   for t in stmt.targets)
-                if named_role and isinstance(stmt.value, ast.Constant) and isinstance(stmt.value.value, str):
+                if (isinstance(stmt, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "role"
+                                                         for t in stmt.targets)
+                        and isinstance(stmt.value, ast.Constant) and isinstance(stmt.value.value, str)):
                     found.append((node.name, stmt.value.value, node.lineno))
     if len(found) != 1:
         raise BuildError(f"{path}: expected one class with 'role = \"<role>\"' in its body (a subclass of "

@@ -38,7 +38,7 @@ import os
 import zipfile
 import zlib
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -230,8 +230,9 @@ class Checkpointer(Observer):
                 "n_steps": execution.n_steps, "units": [u.name for u in execution.units], "fmus": self.fmus}
         arrays["meta"] = np.frombuffer(json.dumps(meta, allow_nan=False).encode(), dtype=np.uint8)
         buf = io.BytesIO()
-        np.savez(buf, **arrays)
+        np.savez(buf, **cast("dict[str, Any]", arrays))      # (numpy's stubs: a key could be allow_pickle)
         payload = buf.getvalue()
+        assert self.key is not None             # made in prepare
         mac = hmac.new(self.key, payload, hashlib.sha256).hexdigest()
         write_bytes(self.path, f"{FORMAT}\nhmac-sha256 {mac}\n".encode() + payload, mode=0o600)
         self.saved.append(time)

@@ -132,7 +132,7 @@ def _validate_live(system, s: sc.Scenario) -> int:
     """Module collisions between the FMUs, then instantiate them side by side for one step."""
     from .build import built_module
     from .master import Master
-    modules: dict[str, str] = {}
+    modules: dict[str | None, str] = {}
     problems = 0
     for name, inst in system.instances.items():
         m = built_module(inst.path)

@@ -12,7 +12,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -112,7 +112,7 @@ def compare_figure(runs: dict[str, "pd.DataFrame"], path: str | Path) -> Path:
               ("theta_2 [deg]", lambda df: np.degrees(df["plant.theta_2"].to_numpy()), None),
               ("omega_rW [rad/s]", lambda df: df["platform_controller.omega_rW"].to_numpy(), None),
               ("omega_lW [rad/s]", lambda df: df["platform_controller.omega_lW"].to_numpy(), None)]
-    styles = [{"lw": 2.2, "alpha": 0.5}, {"lw": 1.1, "ls": "--"}, {"lw": 1.1, "ls": ":"}, {"lw": 1.0, "ls": "-."}]
+    styles: list[dict[str, Any]] = [{"lw": 2.2, "alpha": 0.5}, {"lw": 1.1, "ls": "--"}, {"lw": 1.1, "ls": ":"}, {"lw": 1.0, "ls": "-."}]
     for ax, (label, values, scale) in zip(axes, panels):
         for k, (run, df) in enumerate(runs.items()):
             try:

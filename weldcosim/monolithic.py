@@ -11,7 +11,7 @@ small h gives the reference solution.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 import pandas as pd
@@ -75,9 +75,9 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     real = (0.0, 0.0)                       # twist realised over the last step
     d_prev = (0.0, 0.0, 0.0)                # joint rates of the last step
     held = (0.0, 0.0)                       # wheel commands of the last step (at rest before the start)
-    last = None                             # Jacobi: every output of the last macro step
-    past = ()                               # Jacobi: the manipulator controller's memory
-    plan = None                             # what the last step was planned with (§8.8)
+    last: dict[str, Any] = {}               # Jacobi: every output of the last macro step
+    past: tuple[Any, ...] = ()              # Jacobi: the manipulator controller's memory
+    plan: tuple[Any, ...] | None = None                             # what the last step was planned with (§8.8)
 
     def law(v_R, omega_R):
         return lambda a, b, c: tracking.torch_twist(a, b, c, v_R, omega_R, pm["k_1"], pm["k_3"])

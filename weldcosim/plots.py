@@ -288,7 +288,7 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
     if arm_every and arm_every > 0 and have(*arm_cols) and not df.empty:
         t = df["time"].to_numpy()
         times = np.arange(t[0], t[-1] + 1e-9, arm_every)
-        labelled: list[str] = []
+        labelled: list[np.ndarray] = []
         for n, k in enumerate(sorted({int(np.argmin(np.abs(t - tk))) for tk in times})):
             row = df.iloc[k]
             th1, th2, th3 = (row[P + f"theta_{i}"] for i in (1, 2, 3))
@@ -367,7 +367,7 @@ def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, context: ReportC
     marks = _junction_times(df, context.seam)
     ts = lambda name, caption, panels, **kw: stacked(      # noqa: E731
         df, out / name, caption, title, panels, marks=marks, events=events, **kw)
-    dashed = {"ls": "--", "lw": 1.0}
+    dashed: dict[str, Any] = {"ls": "--", "lw": 1.0}
     written = [
         path_figure(df, out / "path.png", "tracking along the welding path", title, context, arm_every),
         ts("errors.png", "tracking errors", [

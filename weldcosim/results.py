@@ -329,7 +329,7 @@ def crossings(t: np.ndarray, clearance: np.ndarray, s_near: np.ndarray,
     neg = clearance < 0.0
     edges = np.flatnonzero(np.diff(np.concatenate(([0], neg.astype(np.int8), [0]))))
     for i0, i1 in zip(edges[::2], edges[1::2]):
-        c = {"start_s": float(t[i0]), "end_s": float(t[i1 - 1]), "duration_s": float(t[i1 - 1] - t[i0]),
+        c: dict[str, float | str] = {"start_s": float(t[i0]), "end_s": float(t[i1 - 1]), "duration_s": float(t[i1 - 1] - t[i0]),
              "depth_m": float(-clearance[i0:i1].min())}
         if s_R is not None:
             ahead = s_near[i0:i1] > s_R[i0:i1]
@@ -365,7 +365,7 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
     ctx = context or ReportContext()
     seam, b, side = ctx.seam, ctx.b, ctx.side
     joint_limits = ctx.joint_limits_deg()
-    out = {}
+    out: dict[str, Any] = {}
     t = df["time"].to_numpy()
     out["duration_s"] = float(t[-1] - t[0])
     if {"sensor.x_R", "plant.x_E"} <= set(df.columns):
@@ -378,7 +378,7 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
     if "plant.theta_2" in df:
         th2 = np.degrees(df["plant.theta_2"].to_numpy())
         out["theta_2_deg"] = {"min": float(th2.min()), "max": float(th2.max())}
-    joints = {}
+    joints: dict[str, dict[str, float]] = {}
     for i in (1, 2, 3):
         col = f"plant.theta_{i}"
         if col in df:
@@ -392,7 +392,7 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
         out["joint_range_deg"] = joints
     if "plant.det_J" in df:
         out["det_J_min_abs_m2"] = float(np.abs(df["plant.det_J"].to_numpy()).min())
-    wheels = {}
+    wheels: dict[str, dict[str, float]] = {}
     for wheel, col in (("right", "platform_controller.omega_rW"), ("left", "platform_controller.omega_lW")):
         if col in df:
             w = df[col].to_numpy()
@@ -410,7 +410,8 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
             out["wheel_speed_limit_rad_s"] = ctx.omega_W_max
     wheels_c = wheel_clearances(df, ctx)
     if wheels_c is not None:
-        clear, cross = {}, []
+        clear: dict[str, dict[str, float]] = {}
+        cross: list[dict[str, Any]] = []
         s_R = df["sensor.s_R"].to_numpy() if "sensor.s_R" in df else None
         for wheel, (_, c, s_near) in wheels_c.items():
             i = int(np.argmin(c))

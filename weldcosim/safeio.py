@@ -331,7 +331,7 @@ def clean_stale_temp_dirs(base: str | Path | None = None) -> list[Path]:
         The directories removed (only ours: the prefix, owned by this user, not links).
     """
     base = Path(base or tempfile.gettempdir())
-    removed: list[str] = []
+    removed: list[Path] = []
     try:
         entries = list(os.scandir(base))
     except OSError:

@@ -566,6 +566,7 @@ def dask_security(ca_file: str | None = None, cert: str | None = None, key: str 
         raise ValueError("--tls-ca-file, --tls-cert, --tls-key: expected all three (the cluster's CA, this "
                          "client's certificate and key) or none")
     for opt, f in (("--tls-ca-file", ca_file), ("--tls-cert", cert), ("--tls-key", key)):
+        assert f is not None                # all three are given
         if not Path(f).is_file():
             raise ValueError(f"{opt} {f}: file not found")
     return Security(tls_ca_file=ca_file, tls_client_cert=cert, tls_client_key=key, require_encryption=True)
@@ -757,6 +758,7 @@ def _figure(df: Any, sweep: Sweep, out: Path) -> None:
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(7, 4.5))
     if sweep.compare is not None and "torch_path_diff_m" in df:
+        assert sweep.compare is not None       # a stability study has its comparison
         by = sweep.compare["by"]
         others = [c for c in sweep.compare["group"] if c in df and df[c].nunique() > 1]
         for key, g in (df.groupby(others, sort=False) if others else [(sweep.name, df)]):
@@ -885,7 +887,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     expected = [sweep.stop_expected(r) and r["status"] == "stopped" for _, r in not_done.iterrows()]
     bad = not_done[[not e for e in expected]]
     for (_, r), e in zip(not_done.iterrows(), expected):
-        note = f" (expected: {sweep.expect_stop['key']} > {sweep.expect_stop['above']:g})" if e else ""
+        note = (f" (expected: {sweep.expect_stop['key']} > {sweep.expect_stop['above']:g})"
+                if e and sweep.expect_stop is not None else "")
         print(f"run {r['run']}: {r['status']}{note}: {r['reason']}", file=sys.stderr)
     if "stability_limit" in df:
         by = sweep.compare["by"]

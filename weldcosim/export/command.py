@@ -3,9 +3,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ..safeio import UnsafePathError
 from ..system import MasterError
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
 
 __all__ = ["FORMATS", "add_parser", "cmd_export", "run_ssp"]
 
@@ -212,7 +216,7 @@ def _replace_fmu(system, key: str, path: str, archive: str) -> tuple[str, str]:
     return role, path
 
 
-def _archive_scenario(ex) -> tuple[object, str | None]:
+def _archive_scenario(ex: Any) -> tuple["Scenario | None", str | None]:
     """The scenario an archive was exported from, or None and why the run cannot be judged."""
     from ..scenario import ScenarioError, from_data
     if ex.scenario is None:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import shutil
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -65,7 +66,7 @@ def model_dir(root: str | Path, model: str, version: str) -> Path:
 def _cell(value: object) -> str:
     if isinstance(value, (bool, np.bool_)):
         return "1" if value else "0"
-    v = float(value)
+    v = float(cast(float, value))          # a number: the recorded columns hold nothing else
     if not math.isfinite(v):
         raise MasterError(f"a non-finite value ({v}) cannot go into a cross-check CSV")
     return repr(v)                                     # every digit, a C floating-point literal
@@ -170,6 +171,7 @@ def write_cross_check(exported: ExportedSystem, out: str | Path, stop_given: boo
     if not res.completed:
         raise MasterError(f"{out}: the reference run of {exported.name} stopped early: {res.reason}")
     data = res.data
+    assert data is not None                 # the master's recorder is on
     time = data["time"].to_numpy()
 
     files = {}                                          # model -> (FMU builder, {suffix: lines})

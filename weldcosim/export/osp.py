@@ -86,7 +86,7 @@ def write_osp(exported: ExportedSystem, out_dir: str | Path) -> Path:
     from ..safeio import output_dir, write_bytes
     out = output_dir(out_dir)
     sources: dict[str, str] = {}
-    files: dict[str, str] = {}
+    files: dict[str, Path] = {}
     for name, inst in exported.system.instances.items():
         if files.setdefault(inst.path.name, inst.path.resolve()) != inst.path.resolve():
             raise MasterError(f"{out}: two different FMUs named {inst.path.name}")

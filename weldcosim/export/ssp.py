@@ -197,7 +197,7 @@ def write_ssp(exported: ExportedSystem, path: str | Path) -> Path:
     """
     path = Path(path)
     sources: dict[str, str] = {}
-    files: dict[str, str] = {}
+    files: dict[str, Path] = {}
     for name, inst in exported.system.instances.items():
         arc = f"resources/{inst.path.name}"
         if files.setdefault(arc, inst.path.resolve()) != inst.path.resolve():

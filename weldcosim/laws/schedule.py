@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from typing import cast
 
 from . import jsontext
 
@@ -106,4 +107,4 @@ class Schedule:
         ScheduleError
             If ``text`` is not valid JSON or the rows are malformed.
         """
-        return cls(jsontext.loads(text, ScheduleError, "schedule"))
+        return cls(cast("list[list[float]]", jsontext.loads(text, ScheduleError, "schedule")))   # checked by it

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from typing import cast
 
 from . import jsontext
 from .platform import unicycle_step
@@ -200,7 +201,7 @@ class Seam:
         segs = spec.get("segments")
         if not isinstance(segs, list) or not segs:
             raise SeamError("seam.segments: expected a non-empty list of segments")
-        self.spec = spec
+        self.spec: dict = spec
         self.segments = []          # (length, kappa_start, kappa_end)
         self.junctions = [0.0]      # arc length at segment starts and the end
         self._s, self._pieces = [], []
@@ -354,4 +355,4 @@ class Seam:
         SeamError
             If ``text`` is not valid JSON or not a valid seam.
         """
-        return cls(jsontext.loads(text, SeamError, "seam"))
+        return cls(cast(dict, jsontext.loads(text, SeamError, "seam")))    # checked by the constructor

@@ -452,7 +452,7 @@ def _degrees_to_radians(params: Reader, role: str) -> dict:
     out = {}
     for k, v in params.table.items():
         base = k[:-4] if k.endswith("_deg") else None
-        if base in rad:
+        if base is not None and base in rad:
             out[base] = params.angle(base)       # raises when NAME is given too
         else:
             out[k] = v

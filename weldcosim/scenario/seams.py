@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
+from typing import Any
 
 from ..laws.seam import Seam, SeamError
 from ..limits import MAX_MEASURED_POINTS, MAX_SEAM_FILE_READS, MAX_SEAM_PIECES
@@ -173,7 +174,8 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
                             f"found {rows[0][1] if rows else 'nothing'}")
     ix, iy = header.index(want[0]), header.index(want[1])
     scale = UNITS[unit]
-    pts, lines = [], [i for i, _ in rows[1:]]
+    rows_xy: list[tuple[float, float]] = []
+    lines = [i for i, _ in rows[1:]]
     for i, row in rows[1:]:
         try:
             x, y = float(row[ix]) * scale, float(row[iy]) * scale
@@ -182,8 +184,8 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
                                 f"found {row!r}") from None
         if not (math.isfinite(x) and math.isfinite(y)):
             raise ScenarioError(f"{where}: line {i}: non-finite value {row!r}")
-        pts.append((x, y))
-    pts = np.array(pts)
+        rows_xy.append((x, y))
+    pts = np.array(rows_xy)
     if len(pts) and np.abs(pts).max() > 50.0:
         raise ScenarioError(f"{where}: coordinates up to {np.abs(pts).max():g} m: expected metres "
                             f"(is the file in mm? declare unit = \"mm\")")
@@ -308,7 +310,10 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
     pieces = r.table["pieces"]
     if not isinstance(pieces, list) or not pieces:
         raise r.err("pieces", f"expected a non-empty list of tables, found {pieces!r}")
-    segments, start, fits, end = [], None, [], None
+    segments: list[Any] = []
+    fits: list[dict] = []
+    start: tuple[float, float, float] | None = None      # the first piece's start pose
+    end: tuple[float, float, float] | None = None        # the end so far
     for i, table in enumerate(pieces):
         if not isinstance(table, dict):
             raise r.err(f"pieces[{i}]", f"expected a table (segments, file or csv), found {table!r}")
@@ -340,9 +345,11 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
                 raise p.err("translate", f"expected [dx, dy] in m, found {t!r}")
             seam = placed(seam, (float(t[0]), float(t[1])), p.angle("rotate", 0.0))
         if join == "start":
-            start = seam.at(0.0)[:3]
+            x_s, y_s, phi_s, _ = seam.at(0.0)
+            start = (x_s, y_s, phi_s)
         elif join == "check":
             x0, y0, phi0, _ = seam.at(0.0)
+            assert end is not None            # a "check" piece is never the first
             xe, ye, phie = end
             gap, turn = math.hypot(x0 - xe, y0 - ye), abs(math.remainder(phi0 - phie, 2.0 * math.pi))
             if gap > JOIN_TOLERANCE[0] or turn > JOIN_TOLERANCE[1]:
@@ -353,8 +360,11 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
         segments += list(seam.spec["segments"])
         # the end so far, from the previous end: the same floats as the whole seam's, without
         # rebuilding it for every piece (quadratic in the pieces)
-        x, y, phi = end if end is not None else start
+        here = end if end is not None else start
+        assert here is not None               # the first piece set start
+        x, y, phi = here
         end = Seam({"x0": x, "y0": y, "phi0": phi, "segments": list(seam.spec["segments"])}).end
+    assert start is not None
     prev = Seam({"x0": start[0], "y0": start[1], "phi0": start[2], "segments": segments})
     fit = None
     if fits:

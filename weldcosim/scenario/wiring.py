@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Callable
 
 from .. import contract
 from ..fmitypes import check_value
@@ -213,7 +213,7 @@ def check_parameters(sc: "Scenario") -> None:
             _check_shipped(sc, role)
 
 
-def _shipped_parameters(component: str, role: str) -> tuple[dict, object]:
+def _shipped_parameters(component: str, role: str) -> tuple[dict, Callable[[dict], Any]]:
     """A shipped component's parameters (Variable by name) and its parameter check."""
     spec = contract.ROLES[role]
     params = {v.name: v for v in spec.by_causality("parameter")}
