@@ -33,7 +33,7 @@ stderr: pythonfmu passes log messages only to a host that turned logging on, and
 L_1, L_2, L_3 = 0.250, 0.150, 0.070
 B, R_WHEEL = 0.105, 0.025
 OMEGA_W_MAX = 10.0          # rad/s: the wheels' speed limit (0.25 m/s at the rim), docs/model.md §2.1
-THETA_0 = tuple(math.radians(a) for a in (55.58, 111.57, -62.45))
+THETA_0 = (math.radians(55.58), math.radians(111.57), math.radians(-62.45))
 PHI_P0 = math.radians(15.0) - sum(THETA_0) + 0.5 * math.pi      # = 0.30 deg
 E_0 = (0.275, 0.395)
 

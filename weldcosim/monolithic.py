@@ -11,7 +11,7 @@ small h gives the reference solution.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence, TypedDict
 
 import numpy as np
 import pandas as pd
@@ -34,6 +34,15 @@ COLUMNS = ("plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.thet
 
 def _params(scenario, role):
     return {**contract.ROLES[role].defaults(), **scenario.parameters(role)}
+
+
+class _Last(TypedDict):
+    """The outputs of the last macro step (what a Jacobi unit reads)."""
+    torch: tuple[float, float, float]
+    th: tuple[float, float, float]
+    real: tuple[float, float]
+    sensed: tuple[float, float, float, float, float]
+    cmd: tuple[float, float]
 
 
 def simulate(scenario: Scenario, h: float, stop: float | None = None,
@@ -75,7 +84,8 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     real = (0.0, 0.0)                       # twist realised over the last step
     d_prev = (0.0, 0.0, 0.0)                # joint rates of the last step
     held = (0.0, 0.0)                       # wheel commands of the last step (at rest before the start)
-    last: dict[str, Any] = {}               # Jacobi: every output of the last macro step
+    last: _Last = {"torch": (0.0, 0.0, 0.0), "th": th, "real": real,   # Jacobi: every output of the last
+                   "sensed": (0.0, 0.0, 0.0, 0.0, 0.0), "cmd": (0.0, 0.0)}   # macro step (read from step 1 on)
     past: tuple[Any, ...] = ()              # Jacobi: the manipulator controller's memory
     plan: tuple[Any, ...] | None = None                             # what the last step was planned with (§8.8)
 
@@ -103,7 +113,8 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
             v_cmd, w_cmd = platform.smooth_twist(v_cmd, w_cmd, *held, pc["wheel_accel_max"] * h, pc["b"], pc["r"])
         seen_cmd = last["cmd"] if jacobi and k else (v_cmd, w_cmd)
         # under Jacobi the platform controller's wheels apply its last command (§8.9)
-        w_r, w_l = platform.wheel_speeds(*(last["cmd"] if jacobi_law else (v_cmd, w_cmd)), pc["b"], pc["r"])
+        cmd = last["cmd"] if jacobi_law else (v_cmd, w_cmd)
+        w_r, w_l = platform.wheel_speeds(*cmd, pc["b"], pc["r"])
         # the first hold is h itself (the FMU's hold_0, the scenario's run.step, is h when it runs at it)
         hold = tracking.hold_for(pm["step_exact"], pm["midpoint_hold"], h if k else 0.0, h)
         e, th_now = tracking.present(pm["coupling"] if jacobi else "gauss-seidel", *seen_sensed, seen_th, past,

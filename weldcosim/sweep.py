@@ -891,6 +891,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 if e and sweep.expect_stop is not None else "")
         print(f"run {r['run']}: {r['status']}{note}: {r['reason']}", file=sys.stderr)
     if "stability_limit" in df:
+        assert sweep.compare is not None       # a stability study has its comparison
         by = sweep.compare["by"]
         for key, g in df.groupby("reference_run", sort=False):
             limit = g["stability_limit"].iloc[0]

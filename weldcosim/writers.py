@@ -96,7 +96,7 @@ class CSVWriter(Observer):
         self.rows = 0
         self.error: str | None = None
         self._fh: Any = None              # the open results.csv (binary, unbuffered) or None
-        self._buf: np.ndarray | None = None
+        self._buf = np.empty((0, 0))           # allocated in prepare
         self._n = 0
         self._last = 0.0
         self._lock = threading.Lock()      # the watchdog thread may flush while the run is stuck in an FMU

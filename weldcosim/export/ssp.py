@@ -20,7 +20,7 @@ import shutil
 import zipfile
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, cast
 from xml.etree import ElementTree as ET
 
 from ..limits import MAX_ARCHIVE_BYTES, MAX_ARCHIVE_MEMBERS
@@ -59,11 +59,11 @@ def format_value(kind: str, value: object) -> str:
     str
     """
     if kind == "Real":
-        return repr(float(value))
+        return repr(float(cast(float, value)))       # the caller's value of this FMI type
     if kind == "Boolean":
         return "true" if value else "false"
     if kind == "Integer":
-        return str(int(value))
+        return str(int(cast(int, value)))
     return str(value)
 
 
@@ -150,19 +150,19 @@ def ssd_text(exported: ExportedSystem, sources: dict) -> bytes:
                 p = ET.SubElement(params, _q(SSV, "Parameter"), name=vname)
                 ET.SubElement(p, _q(SSV, kind), value=format_value(kind, value))
     connections = ET.SubElement(sys_el, _q(SSD, "Connections"))
-    for c in system.connections:
-        ET.SubElement(connections, _q(SSD, "Connection"), startElement=c.src, startConnector=c.src_var,
-                      endElement=c.dst, endConnector=c.dst_var)
+    for conn in system.connections:
+        ET.SubElement(connections, _q(SSD, "Connection"), startElement=conn.src, startConnector=conn.src_var,
+                      endElement=conn.dst, endConnector=conn.dst_var)
     ann = ET.SubElement(ET.SubElement(sys_el, _q(SSD, "Annotations")), _q(SSC, "Annotation"), type=_TYPE)
     coupling = ET.SubElement(ann, _q(NAMESPACE, "Coupling"), scheme=exported.scheme,
                              stepSize=format_value("Real", exported.step))
     order = ET.SubElement(coupling, _q(NAMESPACE, "GaussSeidelOrder"))
     for n in system.order():
         ET.SubElement(order, _q(NAMESPACE, "Component"), name=n)
-    for c in system.connections:
-        if c.delayed:
-            ET.SubElement(coupling, _q(NAMESPACE, "DelayedConnection"), startElement=c.src,
-                          startConnector=c.src_var, endElement=c.dst, endConnector=c.dst_var)
+    for conn in system.connections:
+        if conn.delayed:
+            ET.SubElement(coupling, _q(NAMESPACE, "DelayedConnection"), startElement=conn.src,
+                          startConnector=conn.src_var, endElement=conn.dst, endConnector=conn.dst_var)
     if exported.scenario is not None:     # what weldcosim run system.ssp needs for the summary and the verdict
         ET.SubElement(coupling, _q(NAMESPACE, "Scenario")).text = json.dumps(exported.scenario, default=str)
     exp = ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime=format_value("Real", exported.start),
@@ -291,7 +291,7 @@ def _read(path: Path, tmp: Path, allow_external: bool = False) -> ExportedSystem
         raise MasterError(f"{path}: SystemStructure.ssd has no ssd:System")
     system, inputs = System(), {}
     for comp in sys_el.iterfind(f"{_q(SSD, 'Elements')}/{_q(SSD, 'Component')}"):
-        name, source = comp.get("name"), comp.get("source", "")
+        name, source = comp.get("name", ""), comp.get("source", "")     # no name: System.add names the fault
         fmu = _source(path, tmp, name, source, allow_external, "FMU")
         if not fmu.is_file():
             raise MasterError(f"{path}: component '{name}': {source} is not in the archive")
@@ -299,7 +299,7 @@ def _read(path: Path, tmp: Path, allow_external: bool = False) -> ExportedSystem
         for binding in comp.iterfind(f"{_q(SSD, 'ParameterBindings')}/{_q(SSD, 'ParameterBinding')}"):
             pset = binding.find(f"{_q(SSD, 'ParameterValues')}/{_q(SSV, 'ParameterSet')}")
             if pset is None and binding.get("source"):
-                ssv = _source(path, tmp, name, binding.get("source"), allow_external, "parameter set")
+                ssv = _source(path, tmp, name, binding.get("source", ""), allow_external, "parameter set")
                 if not ssv.is_file():
                     raise MasterError(f"{path}: component '{name}': parameter set {binding.get('source')} "
                                       f"is not in the archive")
@@ -307,7 +307,7 @@ def _read(path: Path, tmp: Path, allow_external: bool = False) -> ExportedSystem
             if pset is None:
                 continue
             for p in pset.iterfind(f"{_q(SSV, 'Parameters')}/{_q(SSV, 'Parameter')}"):
-                vname, typed = p.get("name"), next(iter(p), None)
+                vname, typed = p.get("name", ""), next(iter(p), None)
                 if typed is None:
                     raise MasterError(f"{path}: {name}.{vname}: parameter without a value")
                 v = inst.variable(vname, ("parameter", "input"))
@@ -337,11 +337,11 @@ def _read(path: Path, tmp: Path, allow_external: bool = False) -> ExportedSystem
         raise MasterError(f"{path}: no step size (expected this project's or libcosim's step annotation)")
     if stop is None:
         raise MasterError(f"{path}: no stop time (expected ssd:DefaultExperiment stopTime)")
-    stop = _time(path, "ssd:DefaultExperiment stopTime", stop)
-    step = _time(path, where, step)
-    if step <= 0 or stop <= start:
-        raise MasterError(f"{path}: expected a step > 0 and a stop time after the start, found step {step:g} s, "
-                          f"start {start:g} s, stop {stop:g} s")
+    stop_s = _time(path, "ssd:DefaultExperiment stopTime", stop)
+    step_s = _time(path, where, step)
+    if step_s <= 0 or stop_s <= start:
+        raise MasterError(f"{path}: expected a step > 0 and a stop time after the start, found step {step_s:g} s, "
+                          f"start {start:g} s, stop {stop_s:g} s")
     scheme = coupling.get("scheme", "gauss-seidel") if coupling is not None else "gauss-seidel"
     scenario = None
     text = coupling.findtext(_q(NAMESPACE, "Scenario")) if coupling is not None else None
@@ -350,7 +350,7 @@ def _read(path: Path, tmp: Path, allow_external: bool = False) -> ExportedSystem
             scenario = json.loads(text)
         except ValueError:
             scenario = None       # then the run is not judged (and says why)
-    return ExportedSystem(root.get("name", path.stem), system, start, stop, step, scheme, inputs,
+    return ExportedSystem(root.get("name", path.stem), system, start, stop_s, step_s, scheme, inputs,
                           scenario if isinstance(scenario, dict) else None)
 
 

@@ -6,7 +6,7 @@ Angles in rad, lengths in m, speeds in m/s and rad/s.
 from __future__ import annotations
 
 import math
-from typing import Callable
+from typing import Callable, Sequence
 
 from . import arm
 from .platform import sinc, unicycle_step
@@ -384,7 +384,7 @@ def predict_errors(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: floa
     return e
 
 
-def _compose(x, y, phi, dx, dy, dphi):
+def _compose(x: float, y: float, phi: float, dx: float, dy: float, dphi: float) -> tuple[float, float, float]:
     # pose (dx, dy, dphi) given in the frame of (x, y, phi), expressed in the outer frame
     c, s = math.cos(phi), math.sin(phi)
     return x + c * dx - s * dy, y + s * dx + c * dy, phi + dphi
@@ -470,13 +470,13 @@ def hold_for(step_exact: bool, midpoint_hold: bool, last: float, hold_0: float) 
     return last if midpoint_hold else 0.0
 
 
-def _inverse_pose(x, y, phi):
+def _inverse_pose(x: float, y: float, phi: float) -> tuple[float, float, float]:
     c, s = math.cos(phi), math.sin(phi)
     return -c * x - s * y, s * x - c * y, -phi
 
 
-def _torch_in_frame(theta, l_1, l_2, l_3):
-    x, y, psi = arm.forward(*theta, l_1, l_2, l_3)
+def _torch_in_frame(theta: Sequence[float], l_1: float, l_2: float, l_3: float) -> tuple[float, float, float]:
+    x, y, psi = arm.forward(theta[0], theta[1], theta[2], l_1, l_2, l_3)
     return x, y, psi - 0.5 * math.pi
 
 
@@ -551,8 +551,8 @@ def present(coupling: str, e_1: float, e_2: float, e_3: float, v_R: float, omega
     ((e_1, e_2, e_3), (theta_1, theta_2, theta_3))
     """
     if coupling != "jacobi" or not past or h <= 0.0:
-        return (e_1, e_2, e_3), tuple(theta)
-    return undelay(e_1, e_2, e_3, v_R, omega_R, tuple(theta), past, 1 if len(past) > 1 else 0, h, l_1, l_2, l_3)
+        return (e_1, e_2, e_3), (theta[0], theta[1], theta[2])
+    return undelay(e_1, e_2, e_3, v_R, omega_R, (theta[0], theta[1], theta[2]), past, 1 if len(past) > 1 else 0, h, l_1, l_2, l_3)
 
 
 def junction_start(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, last: tuple | None,
@@ -598,7 +598,7 @@ def junction_start(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: floa
     delta = min(max(delta, 0.0), h)
     mid = (predict_errors(l_1, l_2, l_3, v_last, w_last, law(v_last, w_last), h - delta, rate) if delta < h
            else (l_1, l_2, l_3))
-    now = predict_errors(*mid, v_R, omega_R, law(v_R, omega_R), delta, rate) if delta > 0.0 else mid
+    now = predict_errors(mid[0], mid[1], mid[2], v_R, omega_R, law(v_R, omega_R), delta, rate) if delta > 0.0 else mid
     # the reading that change implies: R moved on by delta with the new (v_R, omega_R) instead of the old,
     # seen from the torch where it was planned; whatever else the reading carries (noise) is kept
     back = _inverse_pose(*unicycle_step(0.0, 0.0, 0.0, v_last, w_last, delta))

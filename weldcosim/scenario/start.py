@@ -146,7 +146,8 @@ def check_start_in_range(sc: "Scenario") -> None:
         return
     range_max = sensor.parameters.get("range_max", contract.ROLES["sensor"].defaults()["range_max"])
     st, rb = sc.start, sc.robot
-    x_E, y_E, _ = arm.world_torch(st["x_P"], st["y_P"], st["phi_P"], *st["theta"], rb["l_1"], rb["l_2"], rb["l_3"])
+    th_1, th_2, th_3 = st["theta"]
+    x_E, y_E, _ = arm.world_torch(st["x_P"], st["y_P"], st["phi_P"], th_1, th_2, th_3, rb["l_1"], rb["l_2"], rb["l_3"])
     x_R, y_R, _, _ = sc.seam.at(sc.s_0)
     d = math.hypot(x_R - x_E, y_R - y_E)
     if d > range_max:
