@@ -31,7 +31,7 @@ EVENTS = [{"at": 5.0, "input": "sensor.y_E", "action": "bias", "value": 0.001, "
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--stop", type=float, default=20.0, help="simulated time [s] (default 20)")
     ap.add_argument("--repeat", type=int, default=2, help="runs of each kind, alternating (default 2)")
     args = ap.parse_args()
