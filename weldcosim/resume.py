@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .build import build_all, fmi_dir
-from .checkpoint import Resume, load_checkpoint, verify_fmus
+from .checkpoint import checkpoint_state, load_checkpoint, verify_fmus
 from .paths import default_fmu_dir
 from .runner import ScenarioResult, run_scenario
 from .scenario import from_data
@@ -53,5 +53,5 @@ def resume(checkpoint: str | Path | dict, out_dir: str | Path | None = None, fmu
     fmi = 3 if any(Path(f["path"]).parent.name == fmi_dir(fmu_dir, 3).name for f in cp["fmus"].values()) else 2
     build_all(fmu_dir, roles=[c.shipped for c in s.components.values() if c.shipped], log=None, fmi=fmi)
     verify_fmus(cp, s.system(fmi_dir(fmu_dir, fmi)).instances)         # before any FMU is loaded
-    return run_scenario(s, out_dir, fmu_dir=fmu_dir, figures=figures, observers=[Resume(cp), *observers],
-                        fmi=fmi)
+    return run_scenario(s, out_dir, fmu_dir=fmu_dir, figures=figures, observers=observers,
+                        initial_state=checkpoint_state(cp), fmi=fmi)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import shutil
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from fmpy import extract
@@ -228,7 +228,14 @@ class RunningFMU3(RunningFMU):
         self.prev_vals = self.prev_np
         self.index = {v: i for i, v in enumerate(self.real_out)}
         self.read_previously = False
-        self.adjust: list | None = None
+        self.modifiers = None                       # manipulators' (input index, f), as RunningFMU's
+        self.in_n = 0
+        self.in_vals = (ctypes.c_double * 0)()
+        self.in_conns = []
+        self.in_src = []
+        self.other_in = []
+        self.other_prev = []
+        self.has_previous_other = False
 
     # --- set-up -------------------------------------------------------------------
     def instantiate(self) -> None:
@@ -246,11 +253,16 @@ class RunningFMU3(RunningFMU):
         self._step_refs = [ctypes.byref(f) for f in self._step_flags] + [ctypes.byref(self._last_time)]
         self._no_set_prior = fmi3Boolean(True)
 
+    def _fmi(self, function: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+        """As :meth:`RunningFMU._fmi`; a failure is named by its FMI 3.0 function (fmi2X -> fmi3X)."""
+        return super()._fmi(function.replace("fmi2", "fmi3", 1), fn, *args, **kwargs)
+
     def set_parameters(self) -> None:
         """Set the instance's parameter values (fmpy's typed calls; once per run)."""
         for name, value in self.inst.parameters.items():
             v = self.inst.variables[name]
-            getattr(self.fmu, f"set{_FMI3[v.type][0]}")([v.valueReference], [value])
+            suffix = _FMI3[v.type][0]
+            self._fmi(f"fmi3Set{suffix}", getattr(self.fmu, f"set{suffix}"), [v.valueReference], [value])
 
     # --- the hot loop ---------------------------------------------------------------
     def push(self) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -213,7 +214,8 @@ def _read_points(csv_path: str | Path, reader: Reader | None, columns: tuple[str
                             f"found {rows[0][1] if rows else 'nothing'}")
     ix, iy = header.index(want[0]), header.index(want[1])
     scale = UNITS[unit]
-    pts, lines = [], [i for i, _ in rows[1:]]
+    rows_xy: list[tuple[float, float]] = []
+    lines = [i for i, _ in rows[1:]]
     for i, row in rows[1:]:
         try:
             x, y = float(row[ix]) * scale, float(row[iy]) * scale
@@ -222,8 +224,8 @@ def _read_points(csv_path: str | Path, reader: Reader | None, columns: tuple[str
                                 f"found {row!r}") from None
         if not (math.isfinite(x) and math.isfinite(y)):
             raise ScenarioError(f"{where}: line {i}: non-finite value {row!r}")
-        pts.append((x, y))
-    pts = np.array(pts, dtype=float).reshape(-1, 2)
+        rows_xy.append((x, y))
+    pts = np.array(rows_xy, dtype=float).reshape(-1, 2)
     if len(pts) and np.abs(pts).max() > 50.0:
         raise ScenarioError(f"{where}: coordinates up to {np.abs(pts).max():g} m: expected metres "
                             f"(is the file in mm? declare unit = \"mm\")")
@@ -442,7 +444,11 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
     pieces = r.table["pieces"]
     if not isinstance(pieces, list) or not pieces:
         raise r.err("pieces", f"expected a non-empty list of tables, found {pieces!r}")
-    segments, start, fits, end, points = [], None, [], None, []
+    segments: list[Any] = []
+    fits: list[dict] = []
+    points: list[Any] = []
+    start: tuple[float, float, float] | None = None      # the first piece's start pose
+    end: tuple[float, float, float] | None = None        # the end so far
     for i, table in enumerate(pieces):
         if not isinstance(table, dict):
             raise r.err(f"pieces[{i}]", f"expected a table (segments, file or csv), found {table!r}")
@@ -473,9 +479,11 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
                 raise p.err("translate", f"expected [dx, dy] in m, found {t!r}")
             seam = placed(seam, (float(t[0]), float(t[1])), p.angle("rotate", 0.0))
         if join == "start":
-            start = seam.at(0.0)[:3]
+            x_s, y_s, phi_s, _ = seam.at(0.0)
+            start = (x_s, y_s, phi_s)
         elif join == "check":
             x0, y0, phi0, _ = seam.at(0.0)
+            assert end is not None            # a "check" piece is never the first
             xe, ye, phie = end
             gap, turn = math.hypot(x0 - xe, y0 - ye), abs(math.remainder(phi0 - phie, 2.0 * math.pi))
             if gap > JOIN_TOLERANCE[0] or turn > JOIN_TOLERANCE[1]:
@@ -493,8 +501,11 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
         segments += list(seam.spec["segments"])
         # the end so far, from the previous end: the same floats as the whole seam's, without
         # rebuilding it for every piece (quadratic in the pieces)
-        x, y, phi = end if end is not None else start
+        here = end if end is not None else start
+        assert here is not None               # the first piece set start
+        x, y, phi = here
         end = Seam({"x0": x, "y0": y, "phi0": phi, "segments": list(seam.spec["segments"])}).end
+    assert start is not None
     prev = Seam({"x0": start[0], "y0": start[1], "phi0": start[2], "segments": segments})
     fit = None
     if fits:
