@@ -17,6 +17,7 @@ from .laws import arm, parameters, platform, tracking
 from .laws.platform_modes import MODES
 from .laws.schedule import Schedule, TABLE_1
 from .laws.seam import PAPER_SEAM, Seam
+from .laws.timing import DWELL_SETTLE, OMEGA_DWELL
 
 __all__ = ["Variable", "Role", "ROLES", "DEFAULT_CONNECTIONS", "DERIVED_SOURCES", "UNITS",
            "L_1", "L_2", "L_3", "B", "R_WHEEL", "OMEGA_W_MAX", "THETA_0", "PHI_P0", "E_0", "X_P0", "Y_P0", "PHI_E0",
@@ -273,17 +274,27 @@ SENSOR = Role("sensor", "Sensor",
                        Seam(PAPER_SEAM).to_json(), type="String", source="seam"),
                   _par("v_weld", "m/s", "Welding speed along the seam", V_WELD, source="weld.speed"),
                   _par("s_0", "m", "Arc length of the reference point at the start time", 0.0, source="weld.s0"),
+                  _par("omega_dwell", "rad/s", "Largest yaw rate of the reference: it slows on arcs tighter than "
+                       "v_weld/omega_dwell and turns on the spot at this rate at a corner (docs/model.md §7.2)",
+                       OMEGA_DWELL, source="weld.omega_dwell"),
+                  _par("dwell_settle", "s", "Stop after a corner's turn, before the reference travels on (the "
+                       "heading error a late-seen stop of the turn leaves decays first, docs/model.md §7.2)",
+                       DWELL_SETTLE, source="weld.dwell_settle"),
                   _par("range_max", "m", "Measuring range: |(e_1, e_2)| beyond it means the seam is lost", 0.05),
               ), check=parameters.check_sensor,
     notes=(
              'R moves along the seam at s = s_0 + v_weld·t and stops at the seam end (then v_R = 0 '
-             'and seam_end = true). e = Rot(−φ_E)·(R − E) (eq. 8), e_3 wrapped to (−π, π]. A torch '
+             'and seam_end = true), but never turns faster than omega_dwell: on an arc tighter than '
+             'v_weld/omega_dwell it slows to v_R = omega_dwell/|curvature|, and at a corner it stops and turns '
+             'on the spot (v_R = 0, omega_R = ±omega_dwell) for |angle|/omega_dwell, then stays for dwell_settle '
+             '(docs/model.md §7.2). e = Rot(−φ_E)·(R − E) (eq. 8), e_3 wrapped to (−π, π]. A torch '
              'farther than range_max from R refuses the step (fmi2Discard): the seam is lost. The '
              'seam string is JSON: `{"x0": m, "y0": m, "phi0": rad (or "phi0_deg"), "segments": '
              '[...]}` with segments `{"type": "line", "length"}`, `{"type": "arc", "radius", '
              '"angle_deg" (signed, + = left)}` or `{"type": "arc", "length", "radius", "turn": '
-             '"left"|"right"}`, and `{"type": "clothoid", "length", "kappa_start", "kappa_end"}` '
-             '(1/m).'))
+             '"left"|"right"}`, `{"type": "clothoid", "length", "kappa_start", "kappa_end"}` '
+             '(1/m), and `{"type": "corner", "angle_deg"}` (or `"angle"` in rad; signed, + = left, or unsigned '
+             'with `"turn"`): a heading jump between two segments.'))
 
 _MANIP_IN = (*_ERRORS, *_REF, "theta_1", "theta_2", "theta_3", "v_P", "omega_P")
 MANIPULATOR_CONTROLLER = Role(

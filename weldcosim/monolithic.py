@@ -67,7 +67,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     pp, ps = _params(scenario, "plant"), _params(scenario, "sensor")
     pm, pc = _params(scenario, "manipulator_controller"), _params(scenario, "platform_controller")
     l1, l2, l3, b, r = pp["l_1"], pp["l_2"], pp["l_3"], pp["b"], pp["r"]
-    seam, v_weld, s_0 = scenario.seam, ps["v_weld"], ps["s_0"]
+    seam, v_weld, s_0, w_d, t_d = scenario.seam, ps["v_weld"], ps["s_0"], ps["omega_dwell"], ps["dwell_settle"]
     derived = contract.ROLES["platform_controller"].check(pc)
     mode = MODES[pc["mode"]]
     x, y, phi = pp["x_P0"], pp["y_P0"], pp["phi_P0"]
@@ -90,7 +90,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         torch = arm.world_torch(x, y, phi, *th, l1, l2, l3)
         # what each unit reads: this step's outputs (Gauss-Seidel, and the start) or the last's (Jacobi)
         seen_torch, seen_th, seen_real = (last["torch"], last["th"], last["real"]) if jacobi and k else (torch, th, real)
-        x_R, y_R, phi_R, s_R, v_R, omega_R, _ = seam.reference(s_0, v_weld, t)
+        x_R, y_R, phi_R, s_R, v_R, omega_R, _ = seam.reference(s_0, v_weld, t, w_d, t_d)
         sensed = (*tracking.errors(x_R, y_R, phi_R, *seen_torch), v_R, omega_R)
         seen_sensed = last["sensed"] if jacobi and k else sensed
         u = PlatformInputs(seen_th[0], seen_th[1], d_prev[0], d_prev[1], *seen_real, seen_th[2], seen_sensed[2],
@@ -137,8 +137,9 @@ def continuous_torch_path(scenario: Scenario, times: Sequence[float] | np.ndarra
     In continuous time the manipulator law makes E a unicycle driven by eqs.
     (13), (14) (docs/model.md §4.1, §5.1), whatever the platform does, so the
     torch path is the solution of three ODEs: x_E, y_E, phi_E against R moving
-    along the seam.  Integrated with DOP853 (rtol 1e-11) piecewise between the
-    seam's junctions, where omega_R jumps.  It holds while the arm is away from
+    along the seam by its time law (docs/model.md §7.2).  Integrated with DOP853
+    (rtol 1e-11) piecewise between the law's breaks (seam junctions, slowed arcs,
+    dwells), where v_R or omega_R jump.  It holds while the arm is away from
     its singularity (no damping) and within reach.
 
     Parameters
@@ -156,10 +157,11 @@ def continuous_torch_path(scenario: Scenario, times: Sequence[float] | np.ndarra
     times = np.asarray(times, dtype=float)
     pp, ps = _params(scenario, "plant"), _params(scenario, "sensor")
     pm = _params(scenario, "manipulator_controller")
-    seam, v_weld, s_0 = scenario.seam, ps["v_weld"], ps["s_0"]
+    law = scenario.seam.time_law(ps["s_0"], ps["v_weld"], ps["omega_dwell"], ps["dwell_settle"])
 
     def rates(t, z):
-        x_R, y_R, phi_R, _, v_R, omega_R, _ = seam.reference(s_0, v_weld, t)
+        x_R, y_R, phi_R, _, v_R, omega_R, _ = scenario.seam.reference(ps["s_0"], ps["v_weld"], t,
+                                                                      ps["omega_dwell"], ps["dwell_settle"])
         e = tracking.errors(x_R, y_R, phi_R, z[0], z[1], z[2])
         v_E, omega_E = tracking.torch_twist(*e, v_R, omega_R, pm["k_1"], pm["k_3"])
         return (v_E * math.cos(z[2]), v_E * math.sin(z[2]), omega_E)
@@ -167,7 +169,7 @@ def continuous_torch_path(scenario: Scenario, times: Sequence[float] | np.ndarra
     z = arm.world_torch(pp["x_P0"], pp["y_P0"], pp["phi_P0"], pp["theta_1_0"], pp["theta_2_0"], pp["theta_3_0"],
                         pp["l_1"], pp["l_2"], pp["l_3"])
     end = float(times[-1])
-    cuts = sorted({(j - s_0) / v_weld for j in seam.junctions if 0.0 < (j - s_0) / v_weld < end})
+    cuts = [c for c in law.breaks() if 0.0 < c < end]     # where v_R or omega_R jump (§7.2)
     out = np.empty((len(times), 3))
     for a, b in zip([0.0] + cuts, cuts + [end]):
         sol = solve_ivp(rates, (a, b), z, method="DOP853", rtol=1e-11, atol=1e-13, dense_output=True)

@@ -109,7 +109,7 @@ class ReportContext:
                    quality=scenario.quality, plant_limits_deg=limits,
                    omega_W_max=scenario.robot.get("omega_W_max"),
                    curvature_jumps=tuple(scenario.curvature_jump_times()), stop_s=scenario.stop,
-                   seam_end_s=(scenario.seam.length - scenario.s_0) / scenario.v_weld, gains=gains,
+                   seam_end_s=scenario.time_law.end_time, gains=gains,
                    points=fit.get("points_xy"))
 
     @property

@@ -146,7 +146,8 @@ def check_sensor(p: dict) -> dict:
         seam = Seam.from_json(p["seam"])
     except SeamError as exc:
         raise ParameterError("seam", p["seam"], f"a valid seam description ({exc})") from None
-    _positive(p, "v_weld", "range_max")
+    _positive(p, "v_weld", "range_max", "omega_dwell")
+    _at_least_zero(p, "dwell_settle")
     if not 0.0 <= _real(p, "s_0") <= seam.length:
         raise ParameterError("s_0", p["s_0"], f"an arc length within the seam, 0..{seam.length:.6g} m")
     return {"seam": seam}

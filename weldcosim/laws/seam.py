@@ -20,6 +20,10 @@ An arc takes any two of ``radius``, ``angle`` (or ``angle_deg``) and ``length``,
 ``curvature`` with ``length`` or ``angle``; angle and curvature are signed (+ = left)
 unless ``turn`` = "left" | "right" is given (then unsigned).  Lengths in m, angles
 in rad unless the key ends in ``_deg``, curvature in 1/m.
+
+A corner, ``{"type": "corner", "angle_deg": 90}`` (or ``"angle"`` in rad; signed, + = left,
+or unsigned with ``turn``), is a jump of the heading at a point, between two segments of
+positive length: the seam is then only C0 there (docs/model.md §7.2).
 """
 from __future__ import annotations
 
@@ -28,6 +32,7 @@ import math
 
 from . import jsontext
 from .platform import unicycle_step
+from .timing import DWELL_SETTLE, OMEGA_DWELL, TimeLaw
 
 __all__ = ["Seam", "SeamError", "PAPER_SEAM", "MAX_CURVATURE", "MAX_PIECES", "MAX_LENGTH", "MAX_COORDINATE"]
 
@@ -89,7 +94,27 @@ _KEYS = {
     "line": {"type", "length"},
     "arc": {"type", "length", "radius", "turn", "angle", "angle_deg", "curvature"},
     "clothoid": {"type", "length", "kappa_start", "kappa_end"},
+    "corner": {"type", "angle", "angle_deg", "turn"},
 }
+
+
+def _corner(seg, where):
+    """The signed heading jump [rad] of a corner: |angle| in (0, pi)."""
+    if "angle" not in seg and "angle_deg" not in seg:
+        raise SeamError(f"{where}: missing key 'angle_deg' (or 'angle' in rad): a corner's turn")
+    key = "angle_deg" if "angle_deg" in seg else "angle"
+    angle = _angle(seg, "angle", where)
+    turn = seg.get("turn")
+    if turn is not None:
+        if turn not in ("left", "right"):
+            raise SeamError(f"{where}.turn: expected 'left' or 'right', found {turn!r}")
+        if angle < 0.0:
+            raise SeamError(f"{where}.{key}: with 'turn', give the angle unsigned (found {seg[key]!r})")
+        angle = angle if turn == "left" else -angle
+    if angle == 0.0 or not abs(angle) < math.pi:
+        raise SeamError(f"{where}.{key}: expected a corner of more than 0 and less than 180 deg "
+                        f"(a reversal is no weld path; no turn is no corner), found {seg[key]!r}")
+    return angle
 
 
 def _segment_curvatures(seg, where):
@@ -99,6 +124,8 @@ def _segment_curvatures(seg, where):
     kind = seg.get("type")
     if kind not in _KEYS:
         raise SeamError(f"{where}.type: expected one of {sorted(_KEYS)}, found {kind!r}")
+    if kind == "corner":
+        raise SeamError(f"{where}: a corner belongs between two segments of positive length")
     unknown = set(seg) - _KEYS[kind]
     if unknown:
         raise SeamError(f"{where}: unknown key(s) {sorted(unknown)} for a {kind}; "
@@ -159,7 +186,7 @@ def _arc(seg, where):
 
 
 class Seam:
-    """A C1 planar curve parametrised by arc length s [m].
+    """A planar curve parametrised by arc length s [m]: C1 but at its corners.
 
     Parameters
     ----------
@@ -174,6 +201,8 @@ class Seam:
         The segments [m, 1/m, 1/m].
     junctions : list of float
         Arc length at each segment start and at the end [m].
+    corners : list of (s, angle)
+        Arc length [m] and signed heading jump [rad] of each corner (+ = left).
     end : (x, y, phi)
         The end pose [m, m, rad].
 
@@ -204,10 +233,23 @@ class Seam:
         self.segments = []          # (length, kappa_start, kappa_end)
         self.junctions = [0.0]      # arc length at segment starts and the end
         self._s, self._pieces = [], []
+        self._laws = {}             # (s_0, v_weld, omega_dwell, dwell_settle) -> TimeLaw
         if len(segs) > MAX_PIECES:
             raise SeamError(f"seam.segments: {len(segs)} segments: expected at most MAX_PIECES = {MAX_PIECES}")
         parsed, total, pieces = [], 0.0, 0
         for i, seg in enumerate(segs):          # every count first: the limits before any work
+            if isinstance(seg, dict) and seg.get("type") == "corner":
+                where = f"seam.segments[{i}]"
+                unknown = set(seg) - _KEYS["corner"]
+                if unknown:
+                    raise SeamError(f"{where}: unknown key(s) {sorted(unknown)} for a corner; "
+                                    f"allowed: {sorted(_KEYS['corner'])}")
+                angle = _corner(seg, where)
+                if not parsed or parsed[-1][0] == 0.0 or i == len(segs) - 1:
+                    raise SeamError(f"{where}: a corner belongs between two segments of positive length "
+                                    f"(not first, last or next to another corner)")
+                parsed.append((0.0, angle, angle, 0.0, 0))
+                continue
             length, k0, k1 = _segment_curvatures(seg, f"seam.segments[{i}]")
             if max(abs(k0), abs(k1)) > MAX_CURVATURE:
                 raise SeamError(f"seam.segments[{i}]: curvature {max(abs(k0), abs(k1)):g} 1/m: expected at most "
@@ -225,7 +267,12 @@ class Seam:
                                 f"MAX_PIECES = {MAX_PIECES} for the whole seam")
             parsed.append((length, k0, k1, sigma, n))
         s = 0.0
+        self.corners = []           # (s, signed heading jump [rad]) of each corner, in order
         for length, k0, k1, sigma, n in parsed:
+            if length == 0.0:       # a corner: the next piece starts turned
+                self.corners.append((s, k0))
+                phi += k0
+                continue
             self.segments.append((length, k0, k1))
             for j in range(n):
                 piece = (length / n, k0 + sigma * length * j / n, sigma, x, y, phi)
@@ -279,11 +326,39 @@ class Seam:
         x, y, phi = self._along(piece, u)
         return x, y, phi, piece[1] + piece[2] * u
 
-    def reference(self, s_0: float, v_weld: float,
-                  t: float) -> tuple[float, float, float, float, float, float, bool]:
+    def time_law(self, s_0: float, v_weld: float, omega_dwell: float = OMEGA_DWELL,
+                 dwell_settle: float = DWELL_SETTLE) -> TimeLaw:
+        """The reference's time law on this seam (docs/model.md §7.2), kept for the next call.
+
+        Parameters
+        ----------
+        s_0 : float
+            Arc length at t = 0 [m].
+        v_weld : float
+            Welding speed [m/s].
+        omega_dwell : float
+            Largest yaw rate of the reference [rad/s].
+        dwell_settle : float
+            Stop after each corner's turn [s].
+
+        Returns
+        -------
+        TimeLaw
+        """
+        key = (s_0, v_weld, omega_dwell, dwell_settle)
+        law = self._laws.get(key)
+        if law is None:
+            if len(self._laws) > 8:
+                self._laws.clear()
+            law = self._laws[key] = TimeLaw(self, s_0, v_weld, omega_dwell, dwell_settle)
+        return law
+
+    def reference(self, s_0: float, v_weld: float, t: float, omega_dwell: float = OMEGA_DWELL,
+                  dwell_settle: float = DWELL_SETTLE) -> tuple[float, float, float, float, float, float, bool]:
         """The reference point R moving along the seam at v_weld from s_0 (eq. 7).
 
-        It stops at the seam end.
+        It slows where v_weld·|kappa| > omega_dwell, turns on the spot at corners
+        (docs/model.md §7.2) and stops at the seam end.
 
         Parameters
         ----------
@@ -293,6 +368,10 @@ class Seam:
             Welding speed [m/s].
         t : float
             Time [s].
+        omega_dwell : float
+            Largest yaw rate of the reference [rad/s].
+        dwell_settle : float
+            Stop after each corner's turn [s].
 
         Returns
         -------
@@ -300,6 +379,9 @@ class Seam:
             Pose [m, rad], arc length [m], speed [m/s], yaw rate [rad/s] and
             whether the seam end has been reached.
         """
+        law = self.time_law(s_0, v_weld, omega_dwell, dwell_settle)
+        if not law.uniform:
+            return law.reference(t)
         s = s_0 + v_weld * t
         end = s >= self.length
         if end:

@@ -18,6 +18,7 @@ from typing import Any, Mapping
 
 from .. import contract
 from ..laws.seam import Seam
+from ..laws.timing import DWELL_SETTLE, OMEGA_DWELL, TimeLaw
 from ..paths import SCENARIO_DIR
 from ..observers import interval_steps
 from ..schemes import SCHEMES
@@ -33,6 +34,10 @@ __all__ = ["Scenario", "load", "from_data", "shipped_names", "shipped_or_path", 
 TOP_KEYS = ("name", "description", "seam", "weld", "start", "robot", "components", "connections", "run", "quality",
             "events")
 """The top-level keys a scenario file may have."""
+OMEGA_DWELL_MAX = 5.0              # rad/s: ten times the default; more is deg/s given as rad/s
+"""The fastest turn of the reference a scenario may set [rad/s] (``weld.omega_dwell``)."""
+DWELL_SETTLE_MAX = 60.0            # s: a minute's stop at each corner; more is ms given as s
+"""The longest stop after a corner's turn a scenario may set [s] (``weld.dwell_settle``)."""
 WELD_SPEED_MAX = 0.05              # m/s: 3 m/min, beyond mechanised arc welding; more is a units typo
 """The fastest welding speed a scenario may set [m/s] (``weld.speed``)."""
 ROBOT_LENGTHS = ("l_1", "l_2", "l_3", "b", "r")
@@ -108,6 +113,18 @@ class Scenario:
     events: list = field(default_factory=list)
     data: dict = field(default_factory=dict, repr=False)
     overrides: dict = field(default_factory=dict)
+    omega_dwell: float = OMEGA_DWELL
+    dwell_settle: float = DWELL_SETTLE
+
+    @property
+    def time_law(self) -> TimeLaw:
+        """The reference's time law s(t) of this run (docs/model.md §7.2).
+
+        Returns
+        -------
+        TimeLaw
+        """
+        return self.seam.time_law(self.s_0, self.v_weld, self.omega_dwell, self.dwell_settle)
 
     @property
     def label(self) -> str:
@@ -160,7 +177,7 @@ class Scenario:
         for (_, _, k_end), (_, k_start, _), s in zip(self.seam.segments, self.seam.segments[1:],
                                                       self.seam.junctions[1:]):
             if abs(k_end - k_start) > 1e-9 and s > self.s_0:
-                times.append((s - self.s_0) / self.v_weld)
+                times.append(self.time_law.time_at(s))
         return times
 
     def derived_values(self) -> dict:
@@ -176,7 +193,8 @@ class Scenario:
         values.update({"start.x_P": self.start["x_P"], "start.y_P": self.start["y_P"],
                        "start.phi_P": self.start["phi_P"], "start.theta_1": th[0], "start.theta_2": th[1],
                        "start.theta_3": th[2], "seam": self.seam.to_json(), "weld.speed": self.v_weld,
-                       "weld.s0": self.s_0, "run.step": self.step,
+                       "weld.s0": self.s_0, "weld.omega_dwell": self.omega_dwell,
+                       "weld.dwell_settle": self.dwell_settle, "run.step": self.step,
                        "run.scheme": self.scheme})
         return values
 
@@ -357,13 +375,21 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
 
     weld = top.sub_or_empty("weld")
     _check_seam_length(top, seam)
-    weld.check_keys(["speed", "s0"])
+    weld.check_keys(["speed", "s0", "omega_dwell", "dwell_settle"])
     v_weld = weld.number("speed", contract.V_WELD, positive=True)
     if v_weld > WELD_SPEED_MAX:
         raise weld.err("speed", f"expected a welding speed in m/s, at most {WELD_SPEED_MAX:g} m/s "
                                 f"({1e3 * WELD_SPEED_MAX:g} mm/s), found {v_weld:g} m/s: is it in mm/s? "
                                 f"{v_weld:g} mm/s is {v_weld / 1e3:g} m/s")
     s_0 = weld.number("s0", 0.0, nonneg=True)
+    omega_dwell = weld.number("omega_dwell", OMEGA_DWELL, positive=True)
+    if omega_dwell > OMEGA_DWELL_MAX:
+        raise weld.err("omega_dwell", f"expected a yaw rate in rad/s, at most {OMEGA_DWELL_MAX:g} rad/s "
+                                      f"(docs/model.md §7.2), found {omega_dwell:g}: is it in deg/s?")
+    dwell_settle = weld.number("dwell_settle", DWELL_SETTLE, nonneg=True)
+    if dwell_settle > DWELL_SETTLE_MAX:
+        raise weld.err("dwell_settle", f"expected a stop in s of at most {DWELL_SETTLE_MAX:g} s at each corner, "
+                                       f"found {dwell_settle:g}")
     if s_0 >= seam.length:
         raise weld.err("s0", f"expected an arc length before the seam end ({seam.length:.4f} m), found {s_0}")
 
@@ -383,7 +409,7 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
     run = top.sub_or_empty("run")
     run.check_keys(["step", "stop", "scheme", "output_interval", "outputs"])
     step = run.number("step", 0.01, positive=True)
-    stop = run.number("stop", (seam.length - s_0) / v_weld, positive=True)
+    stop = run.number("stop", seam.time_law(s_0, v_weld, omega_dwell, dwell_settle).end_time, positive=True)
     scheme = run.string("scheme", "gauss-seidel", list(SCHEMES))
     interval = run.number("output_interval", None, positive=True) if "output_interval" in run.table else None
     outputs = run.table.get("outputs")
@@ -402,7 +428,8 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
         if ev.at >= stop:
             raise top.err(f"events[{i}].at", f"expected a time before the stop time {stop:g} s, found {ev.at:g}")
     sc = Scenario(name, path, description, seam, v_weld, s_0, robot, start, components, connections,
-                  step, stop, scheme, interval, outputs, fit, quality, events, data, overrides)
+                  step, stop, scheme, interval, outputs, fit, quality, events, data, overrides, omega_dwell,
+                  dwell_settle)
     check_parameters(sc)
     check_start_in_range(sc)
     return sc

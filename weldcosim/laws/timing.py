@@ -1,0 +1,215 @@
+"""The reference's time law: where R is on the seam at time t (docs/model.md §7.2).
+
+R moves at the welding speed v_weld, but never turns faster than omega_dwell:
+on an arc of curvature kappa with v_weld·|kappa| > omega_dwell it slows to
+v_R = omega_dwell/|kappa|, and at a corner (a heading jump, zero radius) it
+stops and turns about the torch tip, v_R = 0 and omega_R = ±omega_dwell, for
+|angle|/omega_dwell seconds, then stays still for dwell_settle seconds before it
+travels on, as a welding robot's travel does.  So
+
+    dt/ds = max(1/v_weld, |kappa(s)|/omega_dwell)      and a stop of |angle|/omega_dwell + dwell_settle at each corner,
+
+which is continuous in the radius: an arc of angle A and radius r below
+v_weld/omega_dwell takes A/omega_dwell, as the corner it tends to.  Curvature is
+linear in s on every internal piece of a seam, so t(s) is piecewise quadratic
+and s(t) is found in closed form.  A seam R never slows on and without corners
+keeps s = s_0 + v_weld·t bit for bit (:attr:`TimeLaw.uniform`).
+"""
+from __future__ import annotations
+
+import bisect
+import math
+
+__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "TimeLaw"]
+
+OMEGA_DWELL = 0.25
+"""rad/s: the default largest yaw rate of the reference (docs/model.md §7.2: wheels, torch angle)."""
+DWELL_SETTLE = 2.0
+"""s: the default stop after a corner's turn (docs/model.md §7.2: the heading settles before travel)."""
+
+_CONST, _SLOW, _DWELL = 0, 1, 2
+
+
+class TimeLaw:
+    """The time law s(t) of the reference on one seam, from s_0 at t = 0.
+
+    Parameters
+    ----------
+    seam : Seam
+        The seam (its internal pieces and corners are read).
+    s_0 : float
+        Arc length at t = 0 [m]; a corner there is not dwelt at.
+    v_weld : float
+        Welding speed [m/s], > 0.
+    omega_dwell : float
+        Largest yaw rate of the reference [rad/s], > 0.
+    dwell_settle : float
+        Stop after each corner's turn [s], >= 0.
+
+    Attributes
+    ----------
+    uniform : bool
+        True when R never slows and never dwells: s = s_0 + v_weld·t.
+    end_time : float
+        When R reaches the seam end [s].
+    """
+
+    def __init__(self, seam, s_0: float, v_weld: float, omega_dwell: float,
+                 dwell_settle: float = DWELL_SETTLE) -> None:
+        self.seam, self.s_0, self.v_weld, self.omega_dwell = seam, s_0, v_weld, omega_dwell
+        self.dwell_settle = dwell_settle
+        k_max = max((max(abs(k0), abs(k1)) for _, k0, k1 in seam.segments), default=0.0)
+        self.uniform = not seam.corners and v_weld * k_max <= omega_dwell
+        self.eps_t = 1e-9 / v_weld          # s: the seam's junction tolerance (1 nm) in time
+        if self.uniform:
+            self.end_time = max(0.0, (seam.length - s_0) / v_weld)
+            self._t0 = 0.0
+            return
+        self._build()
+        self._t0 = self._time_of(s_0)
+        self.end_time = max(0.0, self._t_end - self._t0)
+
+    def _build(self) -> None:
+        """Phases (t_start, s_start, kind, a, b, extra) from s = 0, in time order.
+
+        _CONST: dt/ds = a; _SLOW: dt/ds = a + b·(s - s_start), extra the sign of kappa;
+        _DWELL: omega_R = a from heading b, extra (x, y, angle).
+        """
+        seam, v, w = self.seam, self.v_weld, self.omega_dwell
+        k_c = w / v                                 # 1/m: above it R slows
+        corners = list(seam.corners)
+        starts, phases, t = [], [], 0.0
+
+        def add(kind, s, a, b, extra, dt):
+            nonlocal t
+            starts.append(t)
+            phases.append((t, s, kind, a, b, extra))
+            t += dt
+        ci = 0
+        for s_p, piece in zip(seam._s, seam._pieces):
+            while ci < len(corners) and corners[ci][0] <= s_p:
+                s_c, angle = corners[ci]
+                x, y, phi, _ = seam.at(s_c)
+                add(_DWELL, s_c, math.copysign(w, angle), phi - angle, (x, y, angle), abs(angle) / w)
+                if self.dwell_settle > 0.0:
+                    add(_DWELL, s_c, 0.0, phi, (x, y, 0.0), self.dwell_settle)
+                ci += 1
+            length, k0, sigma = piece[0], piece[1], piece[2]
+            cuts = [0.0, length]
+            if sigma != 0.0:
+                cuts += [u for u in ((k_c - k0) / sigma, (-k_c - k0) / sigma) if 0.0 < u < length]
+            cuts.sort()
+            for ua, ub in zip(cuts, cuts[1:]):
+                if ub <= ua:
+                    continue
+                mid = k0 + sigma * 0.5 * (ua + ub)
+                if abs(mid) <= k_c:
+                    add(_CONST, s_p + ua, 1.0 / v, 0.0, None, (ub - ua) / v)
+                else:
+                    sign = math.copysign(1.0, mid)
+                    a, b = sign * (k0 + sigma * ua) / w, sign * sigma / w     # |kappa|/omega_dwell
+                    add(_SLOW, s_p + ua, a, b, sign, a * (ub - ua) + 0.5 * b * (ub - ua) ** 2)
+        self._starts, self._phases, self._t_end = starts, phases, t
+        self._s_starts = [p[1] for p in phases]
+
+    def _time_in(self, i: int, s: float) -> float:
+        t0, s0, kind, a, b, _ = self._phases[i]
+        du = s - s0
+        return t0 if kind == _DWELL else t0 + a * du + 0.5 * b * du * du
+
+    def _time_of(self, s: float) -> float:
+        """Time from s = 0 at which R leaves arc length s (after a dwell there)."""
+        if s >= self.seam.length:
+            return self._t_end
+        return self._time_in(max(0, bisect.bisect_right(self._s_starts, s) - 1), s)
+
+    def time_at(self, s: float) -> float:
+        """When R reaches arc length s, before any dwell there [s] (0 for s <= s_0).
+
+        Parameters
+        ----------
+        s : float
+            Arc length [m].
+
+        Returns
+        -------
+        float
+        """
+        if self.uniform:
+            return max(0.0, (s - self.s_0) / self.v_weld)
+        if s >= self.seam.length:
+            return self.end_time
+        i = bisect.bisect_left(self._s_starts, s)
+        t = self._starts[i] if i < len(self._s_starts) and self._s_starts[i] == s else self._time_in(max(0, i - 1), s)
+        return max(0.0, t - self._t0)
+
+    def breaks(self) -> list[float]:
+        """Times in (0, end_time] at which v_R or omega_R may jump [s]: seam junctions, slow parts, dwells, the end.
+
+        Returns
+        -------
+        list of float
+        """
+        if self.uniform:
+            return sorted({(j - self.s_0) / self.v_weld for j in self.seam.junctions
+                           if 0.0 < (j - self.s_0) / self.v_weld <= self.end_time})
+        return [t - self._t0 for t in self._starts if 0.0 < t - self._t0 < self.end_time] + \
+            ([self.end_time] if self.end_time > 0.0 else [])
+
+    def corners(self) -> list[dict]:
+        """Every corner R reaches after the start, with its dwell.
+
+        Returns
+        -------
+        list of dict
+            ``{"s_m", "x_m", "y_m", "angle_deg", "dwell_start_s", "turn_end_s", "dwell_end_s"}``
+            (the turn ends at turn_end_s, the travel resumes at dwell_end_s), in order.
+        """
+        if self.uniform:
+            return []
+        out = []
+        for t0, s0, kind, a, b, extra in self._phases:
+            if kind == _DWELL and a != 0.0 and t0 >= self._t0 and s0 > self.s_0:
+                turn_end = t0 - self._t0 + abs(extra[2]) / self.omega_dwell
+                out.append({"s_m": s0, "x_m": extra[0], "y_m": extra[1], "angle_deg": math.degrees(extra[2]),
+                            "dwell_start_s": t0 - self._t0, "turn_end_s": turn_end,
+                            "dwell_end_s": turn_end + self.dwell_settle})
+        return out
+
+    def reference(self, t: float) -> tuple[float, float, float, float, float, float, bool]:
+        """The reference at time t: as :meth:`Seam.reference <weldcosim.laws.seam.Seam.reference>`.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        (x_R, y_R, phi_R, s_R, v_R, omega_R, end) : tuple
+            Pose [m, rad], arc length [m], speed [m/s], yaw rate [rad/s], seam end reached.
+        """
+        seam = self.seam
+        tau = self._t0 + max(t, 0.0)
+        if tau >= self._t_end:
+            x, y, phi = seam.end
+            return x, y, phi, seam.length, 0.0, 0.0, True
+        i = bisect.bisect_right(self._starts, tau) - 1
+        # a hair before a phase start (rounding in t), the rates held over the coming step are the
+        # next phase's (docs/model.md §8.8)
+        if i + 1 < len(self._starts) and self._starts[i + 1] - tau <= self.eps_t:
+            i += 1
+            tau = self._starts[i]
+        t0, s0, kind, a, b, extra = self._phases[i]
+        dt = tau - t0
+        if kind == _DWELL:
+            return extra[0], extra[1], b + a * dt, s0, 0.0, a, False
+        if kind == _CONST:
+            s = s0 + self.v_weld * dt
+            x, y, phi, kappa = seam.at(s)
+            return x, y, phi, s, self.v_weld, self.v_weld * kappa, False
+        du = 2.0 * dt / (a + math.sqrt(max(a * a + 2.0 * b * dt, 0.0)))     # a·du + b·du²/2 = dt
+        s = s0 + du
+        x, y, phi, _ = seam.at(s)
+        v_R = 1.0 / (a + b * du)
+        return x, y, phi, s, v_R, extra * self.omega_dwell, False
