@@ -67,6 +67,9 @@ class ReportContext:
         k_1, k_3 of the tracking law [1/s] (the verdict's settling allowance, docs/model.md §4.5).
     points : sequence or None
         Measured seam points [m] (the path figure).
+    corners : tuple of dict
+        Each corner the reference reaches and its dwell (:meth:`TimeLaw.corners
+        <weldcosim.laws.timing.TimeLaw.corners>`).
     """
     seam: "Seam | None" = None
     b: float | None = None
@@ -80,6 +83,7 @@ class ReportContext:
     seam_end_s: float | None = None
     gains: tuple = (4.8, 0.521)
     points: Any = None
+    corners: tuple = ()
 
     @classmethod
     def from_scenario(cls, scenario: Any) -> "ReportContext":
@@ -110,7 +114,7 @@ class ReportContext:
                    omega_W_max=scenario.robot.get("omega_W_max"),
                    curvature_jumps=tuple(scenario.curvature_jump_times()), stop_s=scenario.stop,
                    seam_end_s=scenario.time_law.end_time, gains=gains,
-                   points=fit.get("points_xy"))
+                   points=fit.get("points_xy"), corners=tuple(scenario.time_law.corners()))
 
     @property
     def short(self) -> bool:
@@ -419,6 +423,8 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
         out["wheel_clearance_to_seam"] = clear
         out["wheel_crossed_seam"] = bool(cross)
         out["seam_crossings"] = sorted(cross, key=lambda x: x["start_s"])
+    if ctx.corners:
+        out["corners"] = corner_summary(ctx.corners, float(t[-1]))
     if "sensor.s_R" in df and seam is not None:
         out["seam_end_reached"] = bool(df["sensor.s_R"].iloc[-1] >= seam.length - SEAM_END_TOLERANCE)
     if wall_time is not None:
@@ -427,6 +433,47 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
             out["macro_steps"] = int(steps)
             out["macro_steps_per_s"] = float(steps / wall_time) if wall_time > 0 else None
     return out
+
+
+def corner_summary(corners: Sequence[dict], t_end: float) -> list[dict]:
+    """Each corner of the seam and the reference's dwell there (docs/model.md §7.2), for summary.json.
+
+    Parameters
+    ----------
+    corners : sequence of dict
+        :meth:`TimeLaw.corners <weldcosim.laws.timing.TimeLaw.corners>`.
+    t_end : float
+        The run's last time [s]: a corner whose dwell starts later is not ``reached``.
+
+    Returns
+    -------
+    list of dict
+        ``s_m``, ``x_m``, ``y_m``, ``angle_deg`` (+ = left), ``dwell_start_s``, ``turn_end_s``,
+        ``dwell_end_s``, ``reached``.
+    """
+    return [{**{k: float(c[k]) for k in ("s_m", "x_m", "y_m", "angle_deg", "dwell_start_s", "turn_end_s",
+                                         "dwell_end_s")}, "reached": bool(c["dwell_start_s"] <= t_end)}
+            for c in corners]
+
+
+def format_corners(corners: Sequence[dict]) -> list[str]:
+    """The terminal lines of :func:`corner_summary`: one a corner, at most 6 and a count.
+
+    Parameters
+    ----------
+    corners : sequence of dict
+        :func:`corner_summary`.
+
+    Returns
+    -------
+    list of str
+    """
+    lines = [f"corner           s {c['s_m']:.4f} m at ({c['x_m']:.4f}, {c['y_m']:.4f}) m  {c['angle_deg']:+.1f} deg  "
+             f"dwell {c['dwell_start_s']:.2f} .. {c['dwell_end_s']:.2f} s" + ("" if c["reached"] else "  (not reached)")
+             for c in corners[:6]]
+    if len(corners) > 6:
+        lines.append(f"corners          {len(corners) - 6} more in summary.json")
+    return lines
 
 
 def welding_rows(df: pd.DataFrame) -> np.ndarray:
@@ -611,6 +658,7 @@ def format_summary(name: str, s: dict) -> str:
             lines.append("WARNING: a wheel crossed the seam (negative clearance): the platform drove over the "
                          "workpiece. The singularity-avoiding law controls only the distance to the wrist, not "
                          "the direction; mode = \"seam_standoff\" keeps the platform on its side (docs/model.md §6.5).")
+    lines += format_corners(s.get("corners", ()))
     if "seam_end_reached" in s:
         lines.append(f"seam end reached {'yes' if s['seam_end_reached'] else 'NO'}")
     if "wall_time_s" in s:

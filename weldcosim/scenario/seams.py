@@ -9,7 +9,7 @@ from ..laws.seam import Seam, SeamError
 from ..limits import MAX_MEASURED_POINTS, MAX_SEAM_FILE_READS, MAX_SEAM_PIECES
 from .errors import Reader, ScenarioError, parse_toml
 
-__all__ = ["read_seam", "measured_seam", "placed", "MAX_FIT_DEVIATION", "MAX_KINK_DEG", "UNITS", "JOIN_TOLERANCE"]
+__all__ = ["read_seam", "measured_seam", "placed", "polyline_spec", "read_polyline_csv", "MAX_FIT_DEVIATION", "MAX_KINK_DEG", "UNITS", "JOIN_TOLERANCE"]
 
 UNITS = {"m": 1.0, "mm": 1e-3}
 """Length units a measured CSV may be in -> metres per unit."""
@@ -73,6 +73,8 @@ def read_seam(r: Reader, depth: int = 0, budget: dict | None = None) -> tuple[Se
         return read_seam(Reader(p, data.get("seam", data), "seam"), depth + 1, budget)
     if "pieces" in r.table:
         return _pieces(r, depth, budget)
+    if "points" in r.table or "polyline" in r.table:
+        return _polyline(r, budget), None
     if "csv" in r.table:
         r.check_keys(["csv", "smoothing", "spacing", "columns", "unit", "phi0", "phi0_deg", "heading_tolerance_deg"])
         cols = r.table.get("columns", ["x", "y"])
@@ -275,6 +277,139 @@ def measured_seam(csv_path: str | Path, smoothing: float = 1e-7, spacing: float 
     return seam, fit
 
 
+def polyline_spec(points: list, where: str) -> dict:
+    """The seam description of a polyline: lines between the vertices, a corner at each inner vertex.
+
+    Parameters
+    ----------
+    points : list of (x, y)
+        The vertices in welding order [m].
+    where : str
+        What the points are, for messages (``"seam.points"``, a file).
+
+    Returns
+    -------
+    dict
+        ``{"x0", "y0", "phi0", "segments"}``; collinear vertices join their lines.
+
+    Raises
+    ------
+    ScenarioError
+        Fewer than 2 points, a repeated vertex, or one where the polyline doubles back (180 deg).
+    """
+    if len(points) < 2:
+        raise ScenarioError(f"{where}: expected at least 2 vertices [x, y], found {len(points)}")
+    segments, heading = [], None
+    for i in range(1, len(points)):
+        dx, dy = points[i][0] - points[i - 1][0], points[i][1] - points[i - 1][1]
+        length = math.hypot(dx, dy)
+        if length == 0.0:
+            raise ScenarioError(f"{where}[{i}]: repeated vertex {list(points[i])}: expected a line of positive "
+                                f"length between consecutive vertices")
+        phi = math.atan2(dy, dx)
+        if heading is not None:
+            turn = math.remainder(phi - heading, 2.0 * math.pi)
+            if abs(turn) >= math.pi - 1e-9:
+                raise ScenarioError(f"{where}[{i - 1}]: the polyline doubles back at vertex {list(points[i - 1])} "
+                                    f"(a 180 deg turn): expected a corner of less than 180 deg")
+            if abs(turn) > 1e-9:        # a straight-on vertex is no corner
+                segments.append({"type": "corner", "angle": turn})
+            else:
+                segments[-1]["length"] += length
+                heading = phi
+                continue
+        segments.append({"type": "line", "length": length})
+        heading = phi
+    x0, y0 = points[0]
+    first = math.atan2(points[1][1] - y0, points[1][0] - x0)
+    return {"x0": float(x0), "y0": float(y0), "phi0": first, "segments": segments}
+
+
+def read_polyline_csv(csv_path: str | Path, columns: tuple[str, str] = ("x", "y"), unit: str = "m") -> list:
+    """The vertices of a polyline CSV: a header naming the columns, one vertex a line.
+
+    Parameters
+    ----------
+    csv_path : str or Path
+        The file.
+    columns : (str, str)
+        Names of the x and y columns (case-insensitive); other columns are ignored.
+    unit : str
+        ``"m"`` or ``"mm"`` (:data:`UNITS`).
+
+    Returns
+    -------
+    list of (x, y)
+        [m].
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file and line.
+    """
+    where = f"{csv_path}"
+    try:
+        size = Path(csv_path).stat().st_size
+        if size > MAX_MEASURED_POINTS * MEASURED_LINE_BYTES:
+            raise ScenarioError(f"{where}: {size / 2**20:.1f} MiB: expected at most MAX_MEASURED_POINTS = "
+                                f"{MAX_MEASURED_POINTS} vertices of at most {MEASURED_LINE_BYTES} bytes a line")
+        with open(csv_path, newline="", encoding="utf-8-sig") as fh:
+            rows = [(i, row) for i, row in enumerate(csv.reader(fh), start=1) if any(c.strip() for c in row)]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ScenarioError(f"{where}: cannot read: {exc}") from None
+    if len(rows) - 1 > MAX_MEASURED_POINTS:
+        raise ScenarioError(f"{where}: {len(rows) - 1} vertices: expected at most MAX_MEASURED_POINTS = "
+                            f"{MAX_MEASURED_POINTS}")
+    header = [c.strip().lower() for c in rows[0][1]] if rows else []
+    want = [c.strip().lower() for c in columns]
+    if not all(c in header for c in want):
+        raise ScenarioError(f"{where}: expected a header line naming the columns {', '.join(columns)} ({unit}), "
+                            f"found {rows[0][1] if rows else 'nothing'}")
+    ix, iy = header.index(want[0]), header.index(want[1])
+    pts = []
+    for i, row in rows[1:]:
+        try:
+            x, y = float(row[ix]) * UNITS[unit], float(row[iy]) * UNITS[unit]
+        except (ValueError, IndexError):
+            raise ScenarioError(f"{where}: line {i}: expected numbers in columns {', '.join(columns)}, "
+                                f"found {row!r}") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ScenarioError(f"{where}: line {i}: non-finite value {row!r}")
+        pts.append((x, y))
+    return pts
+
+
+def _polyline(r: Reader, budget: dict) -> Seam:
+    """``[seam] points = [[x, y], ...]`` or ``polyline = "file.csv"``: a polyline seam."""
+    key = "points" if "points" in r.table else "polyline"
+    r.check_keys([key, "unit"] + (["columns"] if key == "polyline" else []))
+    unit = r.string("unit", "m", choices=list(UNITS))
+    if key == "points":
+        raw = r.table["points"]
+        if not isinstance(raw, list) or not all(
+                isinstance(p, list) and len(p) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                            and math.isfinite(v) for v in p) for p in raw):
+            raise r.err("points", f"expected a list of vertices [x, y] ({unit}), found {raw!r}")
+        if len(raw) > MAX_MEASURED_POINTS:
+            raise r.err("points", f"{len(raw)} vertices: expected at most MAX_MEASURED_POINTS = {MAX_MEASURED_POINTS}")
+        pts, where = [(p[0] * UNITS[unit], p[1] * UNITS[unit]) for p in raw], f"{r.label}: {r.prefix}.points"
+    else:
+        cols = r.table.get("columns", ["x", "y"])
+        if not (isinstance(cols, list) and len(cols) == 2 and all(isinstance(c, str) and c.strip() for c in cols)):
+            raise r.err("columns", f"expected the names of the x and y columns, e.g. [\"x\", \"y\"], found {cols!r}")
+        path = r.file("polyline")
+        pts, where = read_polyline_csv(path, tuple(cols), unit), f"{path}: vertex"
+    spec = polyline_spec(pts, where)
+    budget["segments"] += len(spec["segments"])
+    if budget["segments"] > MAX_SEAM_PIECES:
+        raise r.err(key, f"more than MAX_SEAM_PIECES = {MAX_SEAM_PIECES} segments in one seam "
+                         f"(all its pieces and files together)")
+    try:
+        return Seam(spec)
+    except SeamError as exc:
+        raise r.err(key, str(exc)) from None
+
+
 def placed(seam: Seam, translate: tuple[float, float] = (0.0, 0.0), rotate: float = 0.0) -> Seam:
     """The seam rotated by ``rotate`` about the world origin, then translated.
 
@@ -299,7 +434,7 @@ def placed(seam: Seam, translate: tuple[float, float] = (0.0, 0.0), rotate: floa
 
 
 _PIECE_KEYS = ["segments", "x0", "y0", "phi0", "phi0_deg", "file", "csv", "smoothing", "spacing", "columns",
-               "unit", "heading_tolerance_deg", "translate", "rotate", "rotate_deg", "join"]
+               "unit", "heading_tolerance_deg", "translate", "rotate", "rotate_deg", "join", "points", "polyline"]
 
 
 def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
