@@ -1,0 +1,253 @@
+"""Corners down to zero radius: the corner segment, polylines, the reference's time law
+(docs/model.md §7.2) and the welds on sharp corners in both platform modes."""
+import math
+
+import numpy as np
+import pytest
+
+from weldcosim import scenario
+from weldcosim.laws.seam import PAPER_SEAM, Seam, SeamError
+from weldcosim.laws.timing import DWELL_SETTLE, OMEGA_DWELL, TimeLaw
+from weldcosim.results import corner_summary, format_corners
+from weldcosim.scenario import ScenarioError
+from weldcosim.scenario.seams import polyline_spec, read_polyline_csv
+
+MM = 1e-3
+V = 0.0075
+
+
+def seam(*segs, phi0=0.0):
+    return Seam({"x0": 0.0, "y0": 0.0, "phi0": phi0, "segments": list(segs)})
+
+
+LINE = {"type": "line", "length": 0.1}
+BOX = seam(LINE, {"type": "corner", "angle_deg": 90}, LINE, {"type": "corner", "angle": math.pi / 2}, LINE,
+           {"type": "corner", "angle_deg": 90, "turn": "left"}, LINE)
+
+
+# ---------------------------------------------------------------- the corner segment
+
+def test_corner_forms_agree_and_turn_the_heading():
+    a = seam(LINE, {"type": "corner", "angle_deg": -30}, LINE)
+    b = seam(LINE, {"type": "corner", "angle": -math.pi / 6}, LINE)
+    c = seam(LINE, {"type": "corner", "angle_deg": 30, "turn": "right"}, LINE)
+    for s in (a, b, c):
+        assert s.corners == [(pytest.approx(0.1), pytest.approx(-math.pi / 6))]
+        assert s.length == pytest.approx(0.2)
+        assert s.at(0.1)[2] == pytest.approx(-math.pi / 6) and s.at(0.1 - 1e-9)[2] == pytest.approx(0.0)
+        assert s.end[:2] == pytest.approx((0.1 + 0.1 * math.cos(math.pi / 6), -0.05))
+    assert BOX.end == pytest.approx((0.0, 0.0, 1.5 * math.pi), abs=1e-12)
+
+
+@pytest.mark.parametrize("corner,match", [
+    ({"type": "corner", "angle_deg": 180}, r"segments\[1\]\.angle_deg.*less than 180"),
+    ({"type": "corner", "angle_deg": -200}, r"segments\[1\]\.angle_deg"),
+    ({"type": "corner", "angle": 0.0}, r"segments\[1\]\.angle: expected a corner of more than 0"),
+    ({"type": "corner"}, r"segments\[1\]: missing key 'angle_deg'"),
+    ({"type": "corner", "angle_deg": -30, "turn": "left"}, r"angle_deg: with 'turn', give the angle unsigned"),
+    ({"type": "corner", "angle_deg": 30, "turn": "up"}, r"segments\[1\]\.turn"),
+    ({"type": "corner", "angle_deg": 30, "radius": 0.01}, r"unknown key\(s\) \['radius'\] for a corner"),
+    ({"type": "corner", "angle_deg": 30, "angle": 0.5}, r"either 'angle' or 'angle_deg'"),
+])
+def test_bad_corners_are_refused_naming_the_key(corner, match):
+    with pytest.raises(SeamError, match=match):
+        seam(LINE, corner, LINE)
+
+
+@pytest.mark.parametrize("segs", [
+    [{"type": "corner", "angle_deg": 30}, LINE],
+    [LINE, {"type": "corner", "angle_deg": 30}],
+    [LINE, {"type": "corner", "angle_deg": 30}, {"type": "corner", "angle_deg": 30}, LINE],
+])
+def test_a_corner_sits_between_two_segments(segs):
+    with pytest.raises(SeamError, match="between two segments of positive length"):
+        seam(*segs)
+
+
+# ---------------------------------------------------------------- the time law (docs/model.md §7.2)
+
+def test_dwell_lasts_angle_over_rate_then_settles():
+    law = TimeLaw(BOX, 0.0, V, 0.25, 2.0)
+    assert not law.uniform
+    corners = law.corners()
+    assert [c["s_m"] for c in corners] == pytest.approx([0.1, 0.2, 0.3])
+    for k, c in enumerate(corners):
+        assert c["turn_end_s"] - c["dwell_start_s"] == pytest.approx((math.pi / 2) / 0.25)
+        assert c["dwell_end_s"] - c["turn_end_s"] == pytest.approx(2.0)
+        assert c["dwell_start_s"] == pytest.approx((k + 1) * 0.1 / V + k * (2 * math.pi + 2.0))
+        mid = law.reference(0.5 * (c["dwell_start_s"] + c["turn_end_s"]))
+        assert mid[3] == c["s_m"] and mid[4] == 0.0 and mid[5] == pytest.approx(0.25)
+        assert mid[2] == pytest.approx(k * math.pi / 2 + math.pi / 4)
+        settle = law.reference(0.5 * (c["turn_end_s"] + c["dwell_end_s"]))
+        assert settle[4] == 0.0 and settle[5] == 0.0 and settle[2] == pytest.approx((k + 1) * math.pi / 2)
+    assert law.end_time == pytest.approx(0.4 / V + 3 * (2 * math.pi + 2.0))
+    assert law.reference(law.end_time + 1.0)[3:] == (BOX.length, 0.0, 0.0, True)
+
+
+def test_reference_is_continuous_and_s_monotone():
+    s = seam(LINE, {"type": "corner", "angle_deg": -120}, LINE,
+             {"type": "arc", "radius": 0.001, "angle_deg": 90}, {"type": "clothoid", "length": 0.02,
+                                                                 "kappa_start": 500.0, "kappa_end": -500.0}, LINE)
+    law = s.time_law(0.0, V, OMEGA_DWELL, DWELL_SETTLE)
+    dt = 1e-3
+    t = np.arange(0.0, law.end_time + 1.0, dt)
+    ref = np.array([law.reference(x)[:6] for x in t])
+    assert np.all(np.diff(ref[:, 3]) >= 0.0)                              # s never goes back
+    step = np.hypot(np.diff(ref[:, 0]), np.diff(ref[:, 1]))
+    assert step.max() <= V * dt * (1 + 1e-6)                               # |dR/dt| <= v_weld
+    dphi = np.abs(np.diff(ref[:, 2]))
+    assert dphi.max() <= OMEGA_DWELL * dt * (1 + 1e-6)                     # the heading turns at most at the bound
+    assert np.abs(ref[:, 5]).max() <= OMEGA_DWELL * (1 + 1e-12)           # |omega_R| = |v_R kappa| <= omega_dwell
+    # the yaw rate is the heading's derivative (between samples with no break between them)
+    same = ref[1:, 5] == ref[:-1, 5]
+    assert same.mean() > 0.99
+    assert np.allclose((np.diff(ref[:, 2]) / dt)[same], ref[:-1, 5][same], atol=OMEGA_DWELL * 1e-3)
+
+
+def test_a_tight_arc_takes_the_time_of_its_corner():
+    for r in (0.02, 0.005, 0.001):
+        arc = seam(LINE, {"type": "arc", "radius": r, "angle_deg": 90}, LINE)
+        law = arc.time_law(0.0, V, 0.25, 0.0)
+        assert law.time_at(0.1 + r * math.pi / 2) - law.time_at(0.1) == pytest.approx((math.pi / 2) / 0.25)
+        mid = law.reference(law.time_at(0.1) + 1.0)
+        assert mid[4] == pytest.approx(0.25 * r) and mid[5] == pytest.approx(0.25)
+    sharp = seam(LINE, {"type": "corner", "angle_deg": 90}, LINE).time_law(0.0, V, 0.25, 0.0)
+    assert sharp.corners()[0]["turn_end_s"] - sharp.corners()[0]["dwell_start_s"] == pytest.approx(math.pi / 2 / 0.25)
+
+
+def test_a_clothoid_slows_where_its_curvature_passes_the_bound():
+    cl = seam(LINE, {"type": "clothoid", "length": 0.01, "kappa_start": 0.0, "kappa_end": 100.0}, LINE)
+    law = cl.time_law(0.0, V, 0.25, 0.0)
+    k_c = 0.25 / V                     # 33.3 1/m: slowed beyond it
+    u = np.linspace(0.0, 0.01, 201)
+    # dt/ds = max(1/v, kappa/omega) with kappa = 1e4 s: integrated by hand
+    t_hand = 0.1 / V + np.where(u <= k_c / 1e4, u / V, k_c / 1e4 / V + (1e4 * (u ** 2 - (k_c / 1e4) ** 2) / 2) / 0.25)
+    assert [law.time_at(0.1 + x) for x in u] == pytest.approx(t_hand, rel=1e-12, abs=1e-9)
+    for x, tt in zip(u[1:-1], t_hand[1:-1]):
+        assert law.reference(tt)[3] == pytest.approx(0.1 + x, abs=1e-12)
+
+
+def test_seams_within_the_bound_keep_the_uniform_law_bit_for_bit():
+    s = Seam(PAPER_SEAM)
+    law = s.time_law(0.01, V)
+    assert law.uniform and law.end_time == (s.length - 0.01) / V
+    for t in (0.0, 3.3, 20.0, 77.7, 500.0):
+        x, y, phi, s_R, v_R, omega_R, end = s.reference(0.01, V, t)
+        ss = min(0.01 + V * t, s.length)
+        assert s_R == ss and (x, y, phi) == s.at(ss)[:3] and v_R == (0.0 if end else V)
+
+
+def test_a_start_at_or_after_a_corner_does_not_dwell_there():
+    at = BOX.time_law(0.1, V, 0.25, 2.0)
+    assert [c["s_m"] for c in at.corners()] == pytest.approx([0.2, 0.3])
+    assert at.reference(0.0)[2] == pytest.approx(math.pi / 2) and at.reference(0.0)[4] == V
+    assert at.end_time == pytest.approx(0.3 / V + 2 * (2 * math.pi + 2.0))
+    assert at.time_at(0.2) == pytest.approx(0.1 / V)
+
+
+# ---------------------------------------------------------------- polylines
+
+def test_polyline_spec_joins_collinear_vertices_and_refuses_reversals(tmp_path):
+    spec = polyline_spec([(0, 0), (0.05, 0), (0.1, 0), (0.1, 0.1), (0.2, 0.2)], "pts")
+    assert [g["type"] for g in spec["segments"]] == ["line", "corner", "line", "corner", "line"]
+    assert spec["segments"][0]["length"] == pytest.approx(0.1)
+    assert [g["angle"] for g in spec["segments"][1::2]] == pytest.approx([math.pi / 2, -math.pi / 4])
+    assert Seam(spec).end[:2] == pytest.approx((0.2, 0.2))
+    with pytest.raises(ScenarioError, match=r"pts\[1\]: the polyline doubles back"):
+        polyline_spec([(0, 0), (0.1, 0), (0.05, 0)], "pts")
+    with pytest.raises(ScenarioError, match=r"pts\[2\]: repeated vertex"):
+        polyline_spec([(0, 0), (0.1, 0), (0.1, 0)], "pts")
+    with pytest.raises(ScenarioError, match="at least 2 vertices"):
+        polyline_spec([(0, 0)], "pts")
+    p = tmp_path / "v.csv"
+    p.write_text("X_mm,Y_mm,note\n0,0,a\n100,0,b\n100,50,c\n")
+    assert np.allclose(read_polyline_csv(p, ("x_mm", "y_mm"), "mm"), [(0, 0), (0.1, 0), (0.1, 0.05)])
+    p.write_text("x,y\n0,0\n1,oops\n")
+    with pytest.raises(ScenarioError, match=r"v.csv: line 3: expected numbers"):
+        read_polyline_csv(p)
+
+
+def _scenario(tmp_path, seam_toml, mode="singularity_avoidance", name="s"):
+    p = tmp_path / f"{name}.toml"
+    p.write_text(f'name = "{name}"\n[seam]\n{seam_toml}\n[start.on_seam]\n'
+                 f'[components.platform_controller.parameters]\nmode = "{mode}"\n[run]\nstep = 0.01\n')
+    return scenario.load(p)
+
+
+def test_a_scenario_takes_points_or_a_polyline_csv(tmp_path):
+    (tmp_path / "v.csv").write_text("x,y\n0,0\n100,0\n100,80\n")
+    a = _scenario(tmp_path, 'points = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.08]]', name="a")
+    b = _scenario(tmp_path, 'polyline = "v.csv"\nunit = "mm"', name="b")
+    assert np.allclose(a.seam.corners, b.seam.corners) and a.seam.length == pytest.approx(b.seam.length)
+    assert a.stop == pytest.approx(0.18 / V + math.pi / 2 / OMEGA_DWELL + DWELL_SETTLE)
+    assert a.curvature_jump_times() == []
+    with pytest.raises(ScenarioError, match=r"seam\.points: expected a list of vertices"):
+        _scenario(tmp_path, 'points = [[0.0, 0.0], [0.1]]', name="c")
+    with pytest.raises(ScenarioError, match=r"seam\.spacing: unknown key; allowed: points, unit"):
+        _scenario(tmp_path, 'points = [[0.0, 0.0], [0.1, 0.0]]\nspacing = 0.1', name="d")
+    with pytest.raises(ScenarioError, match=r"weld\.omega_dwell: expected a yaw rate in rad/s"):
+        scenario.load(tmp_path / "a.toml").with_overrides({"weld.omega_dwell": 30.0})
+    slow = scenario.load(tmp_path / "a.toml").with_overrides({"weld.omega_dwell": 0.1, "weld.dwell_settle": 0.0})
+    assert slow.stop == pytest.approx(0.18 / V + math.pi / 2 / 0.1)
+    assert slow.parameters("sensor")["omega_dwell"] == 0.1 and slow.parameters("sensor")["dwell_settle"] == 0.0
+
+
+def test_summary_lists_each_corner_and_its_dwell():
+    corners = corner_summary(BOX.time_law(0.0, V).corners(), 30.0)
+    assert [c["reached"] for c in corners] == [True, False, False]
+    assert corners[0]["angle_deg"] == pytest.approx(90.0) and corners[0]["x_m"] == pytest.approx(0.1)
+    lines = format_corners(corners)
+    assert len(lines) == 3 and "+90.0 deg" in lines[0] and "dwell 13.33 .. 21.62 s" in lines[0]
+    assert "(not reached)" in lines[2]
+
+
+# ---------------------------------------------------------------- the welds
+
+def _figures(df):
+    t = df["time"].to_numpy()
+    late = t > 0.0
+    e2 = np.abs(df["sensor.e_2"].to_numpy())[late].max()
+    e3 = np.degrees(np.abs(df["sensor.e_3"].to_numpy()))[late].max()
+    w = np.abs(df[["platform_controller.omega_rW", "platform_controller.omega_lW"]].to_numpy()).max()
+    return e2, e3, w
+
+
+SEAMS = {
+    "kinks_30_90": 'points = [[0.0, 0.0], [0.08, 0.0], [0.15, 0.04], [0.15, 0.12], [0.25, 0.12]]',
+    "arcs_1mm": ('x0 = 0.0\ny0 = 0.0\nphi0 = 0.0\nsegments = [{ type = "line", length = 0.08 }, '
+                 '{ type = "arc", radius = 0.001, angle_deg = 90 }, { type = "line", length = 0.06 }, '
+                 '{ type = "arc", radius = 0.001, angle_deg = -90 }, { type = "line", length = 0.06 }]'),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(SEAMS))
+@pytest.mark.parametrize("mode", ["singularity_avoidance", "seam_standoff"])
+@pytest.mark.parametrize("scheme,h", [("gauss-seidel", 0.01), ("jacobi", 0.01), ("gauss-seidel", 0.02),
+                                      ("jacobi", 0.02)])
+def test_monolithic_welds_sharp_corners(tmp_path, name, mode, scheme, h):
+    from weldcosim.monolithic import simulate
+    s = _scenario(tmp_path, SEAMS[name], mode).with_overrides({"run.scheme": scheme, "run.step": h})
+    e2, e3, w = _figures(simulate(s, h, scheme=scheme, record_interval=h))
+    assert e2 <= 0.15 * MM and e3 <= 1.0 and w <= 10.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["polyline", "box_standoff", "kinks_30_90", "arcs_1mm"])
+@pytest.mark.parametrize("mode", ["singularity_avoidance", "seam_standoff"])
+@pytest.mark.parametrize("scheme,h", [("gauss-seidel", 0.01), ("jacobi", 0.01), ("jacobi", 0.02)])
+def test_fmus_weld_sharp_corners(tmp_path, fmu_dir, name, mode, scheme, h):
+    """The issue's acceptance through the FMUs: lateral <= 0.15 mm, torch angle, wheels, the verdict."""
+    from weldcosim.runner import run_scenario
+    s = (scenario.load(scenario.SCENARIO_DIR / f"{name}.toml") if name in ("polyline", "box_standoff")
+         else _scenario(tmp_path, SEAMS[name]))
+    s = s.with_overrides({"components.platform_controller.parameters.mode": mode, "run.scheme": scheme,
+                          "run.step": h})
+    res = run_scenario(s, tmp_path / "out", fmu_dir=fmu_dir, figures=False, log=lambda *a: None)
+    v = res.summary["verdict"]
+    assert v["passed"], v["failed"]
+    items = {it["name"]: it for it in v["items"]}
+    assert items["lateral_error_m"]["worst"] <= 0.15 * MM
+    assert items["torch_angle_error_deg"]["worst"] <= 1.0
+    assert items["wheel_speed_rad_s"]["worst"] <= 10.0
+    assert res.summary["seam_end_reached"] and len(res.summary["corners"]) == len(s.seam.corners)
