@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 __all__ = ["ReportContext", "wheel_clearances", "tracking_distance", "value_at", "wheel_contacts", "seam_distance", "seam_clearance", "crossings", "summarize",
            "wheel_speed_jumps", "format_summary", "settled", "welding_rows", "column_units", "SAMPLE_TIMES",
-           "SETTLED_AFTER", "SETTLED_BAND"]
+           "SETTLED_AFTER", "SETTLED_BAND", "corner_summary", "format_corners"]
 
 SAMPLE_TIMES = (2.0, 4.0, 8.0)     # s: the paper's convergence claims (1.2 mm at 2 s, 0.4 mm at 4 s)
 """Times [s] at which the summary reports the tracking distance (the paper's convergence claims)."""
