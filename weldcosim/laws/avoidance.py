@@ -16,7 +16,8 @@ import math
 
 from . import arm
 
-__all__ = ["compensation_speed", "switch", "wrist_absolute_velocity", "platform_twist", "steer", "reach"]
+__all__ = ["compensation_speed", "switch", "wrist_absolute_velocity", "platform_twist", "steer", "reach",
+           "swing_about_tip", "slow_heading"]
 
 
 def compensation_speed(theta_2: float, theta_saf: float, v_comp_in: float, v_comp_out: float) -> float:
@@ -94,7 +95,8 @@ def wrist_absolute_velocity(theta_1: float, theta_2: float, dtheta_1: float, dth
 
 def platform_twist(theta_1: float, theta_2: float, dtheta_1: float, dtheta_2: float, v_P: float,
                    omega_P: float, l_1: float, l_2: float, theta_saf: float, v_comp_in: float,
-                   v_comp_out: float, k_phi: float, delta: float) -> tuple[float, float]:
+                   v_comp_out: float, k_phi: float, delta: float,
+                   swing: tuple[float, float] = (0.0, 0.0), v_heading_min: float = 0.0) -> tuple[float, float]:
     """Commanded platform twist of the Case 2 law.
 
     ``v_P, omega_P`` are the twist the platform realised while the arm moved
@@ -120,6 +122,11 @@ def platform_twist(theta_1: float, theta_2: float, dtheta_1: float, dtheta_2: fl
         Heading gain [1/s].
     delta : float
         Half-width of the sign rule's boundary layer [rad].
+    swing : (float, float)
+        The part of J3's velocity the platform leaves to the arm, in frame 1 [m/s]
+        (:func:`swing_about_tip`; docs/model.md §7.2).
+    v_heading_min : float
+        Below this desired speed the heading loop's gain falls in proportion (:func:`steer`) [m/s].
 
     Returns
     -------
@@ -132,13 +139,49 @@ def platform_twist(theta_1: float, theta_2: float, dtheta_1: float, dtheta_2: fl
     R = math.hypot(x, y)
     gain = switch(theta_2, delta) * compensation_speed(theta_2, theta_saf,
                                                       v_comp_in, v_comp_out) / R
-    return steer(vjx + gain * x, vjy + gain * y, k_phi)
+    return steer(vjx + gain * x - swing[0], vjy + gain * y - swing[1], k_phi, v_heading_min)
 
 
-def steer(vdx: float, vdy: float, k_phi: float) -> tuple[float, float]:
+def swing_about_tip(theta_1: float, theta_2: float, theta_3: float, omega_R: float, omega_follow: float,
+                    l_3: float) -> tuple[float, float]:
+    """J3's velocity from the torch's turn about its tip beyond omega_follow, in frame 1 (docs/model.md §7.2).
+
+    At a corner the torch turns on the spot and J3 circles the tip at l_3·omega_R: a
+    platform that copied it would chase a direction turning with the torch (and may
+    settle driving backwards).  The part of the turn beyond ``omega_follow`` is left to
+    the arm: it is subtracted from J3's velocity; 0 for |omega_R| <= omega_follow.
+
+    Parameters
+    ----------
+    theta_1, theta_2, theta_3 : float
+        Joint angles [rad].
+    omega_R : float
+        Reference yaw rate [rad/s].
+    omega_follow : float
+        Largest turn rate the platform follows J3 through [rad/s].
+    l_3 : float
+        Length of link 3 [m].
+
+    Returns
+    -------
+    (vx, vy) : tuple of float
+        [m/s] in frame 1.
+    """
+    excess = omega_R - max(-omega_follow, min(omega_follow, omega_R))
+    if excess == 0.0:
+        return 0.0, 0.0
+    a = theta_1 + theta_2 + theta_3
+    # J3 - E = -l_3 (cos a, sin a); omega x (J3 - E) = omega l_3 (sin a, -cos a)
+    return excess * l_3 * math.sin(a), -excess * l_3 * math.cos(a)
+
+
+def steer(vdx: float, vdy: float, k_phi: float, v_heading_min: float = 0.0) -> tuple[float, float]:
     """The platform twist toward a desired velocity: its forward part, and a heading loop.
 
     Reversing is allowed: the platform steers toward the nearer of +/- the desired direction.
+    Below ``v_heading_min`` the heading gain falls with the desired speed: a platform asked
+    to stand (the torch dwells at a corner) does not turn toward a direction it will not
+    travel (docs/model.md §7.2).
 
     Parameters
     ----------
@@ -146,6 +189,8 @@ def steer(vdx: float, vdy: float, k_phi: float) -> tuple[float, float]:
         Desired platform velocity in frame 1 [m/s].
     k_phi : float
         Heading gain [1/s].
+    v_heading_min : float
+        Desired speed below which the heading gain is k_phi·speed/v_heading_min [m/s]; 0: none.
 
     Returns
     -------
@@ -159,7 +204,27 @@ def steer(vdx: float, vdy: float, k_phi: float) -> tuple[float, float]:
         alpha -= math.pi
     elif alpha <= -0.5 * math.pi:
         alpha += math.pi
-    return vdx, k_phi * alpha
+    return vdx, k_phi * alpha * slow_heading(vdx, vdy, v_heading_min)
+
+
+def slow_heading(vdx: float, vdy: float, v_heading_min: float) -> float:
+    """The heading gain's factor at a desired speed: min(1, |v_d|/v_heading_min), 1 when v_heading_min = 0.
+
+    Parameters
+    ----------
+    vdx, vdy : float
+        Desired platform velocity [m/s].
+    v_heading_min : float
+        [m/s].
+
+    Returns
+    -------
+    float
+    """
+    if v_heading_min <= 0.0:
+        return 1.0
+    speed = math.hypot(vdx, vdy)
+    return 1.0 if speed >= v_heading_min else speed / v_heading_min
 
 
 def reach(theta_2: float, l_1: float, l_2: float) -> float:

@@ -202,7 +202,7 @@ def check_platform_controller(p: dict) -> dict:
     except ScheduleError as exc:
         raise ParameterError("schedule", p["schedule"], f"a valid schedule ({exc})") from None
     _positive(p, "b", "r", "l_1", "l_2", "k_phi", "jump_max", "jump_window")
-    _at_least_zero(p, "v_comp_in", "v_comp_out")
+    _at_least_zero(p, "v_comp_in", "v_comp_out", "omega_follow", "v_heading_min")
     _angle_below_right(p, "theta_saf", "delta")
     if isinstance(p["jump_count"], bool) or not isinstance(p["jump_count"], int) or p["jump_count"] < 0:
         raise ParameterError("jump_count", p["jump_count"], "an integer >= 0")

@@ -58,9 +58,10 @@ def _schedule(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Map
 
 
 def _singularity_avoidance(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
+    swing = avoidance.swing_about_tip(u.theta_1, u.theta_2, u.theta_3, u.omega_R, p["omega_follow"], p["l_3"])
     return avoidance.platform_twist(u.theta_1, u.theta_2, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
                                     p["l_1"], p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"],
-                                    p["k_phi"], p["delta"])
+                                    p["k_phi"], p["delta"], swing, p["v_heading_min"])
 
 
 def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
