@@ -377,10 +377,10 @@ PLATFORM_CONTROLLER = Role(
              math.radians(5.0)),
         _par("omega_follow", "rad/s", "singularity_avoidance: the largest reference yaw rate the platform follows "
              "the wrist through; the wrist's swing about the torch tip beyond it (corners, tight arcs) is left to "
-             "the arm (docs/model.md §7.2)", 0.05),
+             "the arm (docs/model.md §7.2)", 0.2),
         _par("v_heading_min", "m/s", "singularity_avoidance: desired platform speed below which the heading "
              "gain falls in proportion, so a platform asked to stand (a dwell) does not turn (docs/model.md §7.2)",
-             0.002),
+             0.004),
         _par("standoff", "m", "seam_standoff: distance of the platform centre from the seam", 0.34),
         _par("side", None, "seam_standoff: side of the seam the platform keeps, seen along the welding "
              "direction: 'right' or 'left'", "right", type="String"),
