@@ -268,3 +268,34 @@ def test_case2_on_a_closed_box_tracks_but_winds_its_first_joint(tmp_path, fmu_di
     assert items["lateral_error_m"]["worst"] <= 0.15 * MM and items["torch_angle_error_deg"]["worst"] <= 1.0
     assert items["wheel_speed_rad_s"]["ok"] and items["tracking_error_m"]["ok"]
     assert set(res.summary["verdict"]["failed"]) == {"theta_1_deg", "theta_3_deg", "wheel_clearance_m"}
+
+
+# ---------------------------------------------------------------- the Case 2 law at a dwell (docs/model.md §7.2)
+
+def test_swing_about_tip_is_the_wrists_velocity_about_the_torch_beyond_omega_follow():
+    from weldcosim.laws import arm, avoidance
+    th = (0.9, 1.6, -1.2)
+    assert avoidance.swing_about_tip(*th, 0.15, 0.2, 0.07) == (0.0, 0.0)
+    vx, vy = avoidance.swing_about_tip(*th, 0.25, 0.2, 0.07)
+    # J3 - E from forward kinematics, turned by 90 deg and scaled by the excess rate
+    xe, ye, _ = arm.forward(*th, 0.25, 0.15, 0.07)
+    xj, yj = arm.wrist(th[0], th[1], 0.25, 0.15)
+    assert (vx, vy) == pytest.approx((-0.05 * (yj - ye), 0.05 * (xj - xe)), rel=1e-12)
+    assert avoidance.swing_about_tip(*th, -0.25, 0.2, 0.07) == pytest.approx((-vx, -vy))
+
+
+def test_slow_heading_falls_in_proportion_below_v_heading_min_and_is_exact_above():
+    from weldcosim.laws import avoidance
+    assert avoidance.steer(0.003, 0.004, 0.5, 0.004) == avoidance.steer(0.003, 0.004, 0.5)   # |v_d| = 5 mm/s
+    v, w = avoidance.steer(0.0006, 0.0008, 0.5, 0.004)                                    # 1 mm/s
+    assert v == 0.0006 and w == pytest.approx(0.25 * 0.5 * math.atan2(0.0008, 0.0006))
+    assert avoidance.slow_heading(0.0, 0.0, 0.004) == 0.0 and avoidance.slow_heading(1.0, 0.0, 0.0) == 1.0
+
+
+def test_paper_case2_is_unchanged_by_the_dwell_rules():
+    """Both rules are no-ops on the paper's seam: the same floats with them off."""
+    from weldcosim.monolithic import simulate
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case2.toml").with_overrides({"run.stop": 30.0})
+    off = s.with_overrides({"components.platform_controller.parameters.omega_follow": 100.0,
+                            "components.platform_controller.parameters.v_heading_min": 0.0})
+    assert simulate(s, 0.01).equals(simulate(off, 0.01))
