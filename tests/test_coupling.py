@@ -19,12 +19,17 @@ MODES = ("singularity_avoidance", "seam_standoff")
 SCHEMES = ("gauss-seidel", "jacobi")
 STEPS = (0.001, 0.01, 0.02, 0.05)
 # Case 2 keeps |P J3| only: on these seams its wheel runs over the seam (docs/model.md §6.4)
-CASE2_CROSSES = {"circle", "turn_right"}
+CASE2_CROSSES = {"circle", "turn_right", "box"}
+# at a corner the reference stops inside a step: the torch overshoots it by up to ~2 v_weld H under
+# Jacobi before k_1 takes it back (docs/model.md §7.2); for DWELL_S after each dwell start |R-E| may
+# reach the verdict's 0.5 mm (20 ms) or 1 mm (50 ms); the 0.2 / 0.5 mm hold everywhere else
+DWELL_S = 2.0
 FAST = {("turn_right", 0.01)}      # the fast subset: one seam with a fillet, both schemes and modes
 
 
 def _run(name, mode, scheme, h):
-    s = scenario.load(SCENARIO_DIR / f"{name}.toml").with_overrides(
+    path = SCENARIO_DIR / f"{name}.toml"          # a seam shipped only as *_standoff (box) has no Case 2 file
+    s = scenario.load(path if path.exists() else SCENARIO_DIR / f"{name}_standoff.toml").with_overrides(
         {"components.platform_controller.parameters.mode": mode, "run.scheme": scheme, "run.step": h,
          "run.output_interval": h})
     df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
@@ -52,7 +57,13 @@ def test_laws_hold_under_every_coupling_and_step(name, mode, scheme, h):
     where = f"{name}, {mode}, {scheme}, H = {1e3 * h:g} ms"
     assert t[-1] == pytest.approx(s.stop, abs=h) and np.isfinite(d).all(), where
     limit = 0.2 if h <= 0.02 else 0.5
-    assert d[t >= 10.0].max() <= limit * MM, f"{where}: max |R-E| {d[t >= 10.0].max() / MM:.3f} mm"
+    late = t >= 10.0
+    dwell = np.zeros_like(late)
+    for c in s.time_law.corners():
+        dwell |= (t >= c["dwell_start_s"]) & (t < c["dwell_start_s"] + DWELL_S)
+    assert d[late & ~dwell].max() <= limit * MM, f"{where}: max |R-E| {d[late & ~dwell].max() / MM:.3f} mm"
+    if dwell.any():
+        assert d[dwell].max() <= 2.0 * limit * MM, f"{where}: max |R-E| at a corner {d[dwell].max() / MM:.3f} mm"
     assert 30.0 <= th2.min() and th2.max() <= 150.0, where
     w = df[["platform_controller.omega_rW", "platform_controller.omega_lW"]].to_numpy()
     assert np.abs(np.diff(np.vstack([np.zeros((1, 2)), w]), axis=0)).max() <= 20.0 * h + 1e-9, where

@@ -155,7 +155,8 @@ def _standoff_run(name, start, h, side="right"):
             "run.step": h, "run.output_interval": h, "start": STARTS[start]}
     if side == "left":
         over["components.platform_controller.parameters.standoff"] = 0.20
-    s = scenario.load(SCENARIO_DIR / f"{name}.toml").with_overrides(over)
+    path = SCENARIO_DIR / f"{name}.toml"          # a seam shipped only as *_standoff (box) has no Case 2 file
+    s = scenario.load(path if path.exists() else SCENARIO_DIR / f"{name}_standoff.toml").with_overrides(over)
     df = monolithic.simulate(s, h, record_interval=h)
     t = df["time"].to_numpy()
     clearance = min(results.seam_distance(w, s.seam, side=side)[0].min()
