@@ -20,9 +20,9 @@ SCHEMES = ("gauss-seidel", "jacobi")
 STEPS = (0.001, 0.01, 0.02, 0.05)
 # Case 2 keeps |P J3| only: on these seams its wheel runs over the seam (docs/model.md §6.4)
 CASE2_CROSSES = {"circle", "turn_right", "box"}
-# at a corner the reference stops inside a step: the torch overshoots it by up to ~2 v_weld H under
-# Jacobi before k_1 takes it back (docs/model.md §7.2); for DWELL_S after each dwell start |R-E| may
-# reach the verdict's 0.5 mm (20 ms) or 1 mm (50 ms); the 0.2 / 0.5 mm hold everywhere else
+# at a corner the reference stops and restarts inside a step: the torch overshoots, then lags, by up to
+# ~2 v_weld H under Jacobi before k_1 takes it back (docs/model.md §7.2); from each dwell's start to
+# DWELL_S after its end |R-E| may reach 0.4 mm (20 ms) or 1 mm (50 ms); the 0.2 / 0.5 mm hold elsewhere
 DWELL_S = 2.0
 FAST = {("turn_right", 0.01)}      # the fast subset: one seam with a fillet, both schemes and modes
 
@@ -60,7 +60,7 @@ def test_laws_hold_under_every_coupling_and_step(name, mode, scheme, h):
     late = t >= 10.0
     dwell = np.zeros_like(late)
     for c in s.time_law.corners():
-        dwell |= (t >= c["dwell_start_s"]) & (t < c["dwell_start_s"] + DWELL_S)
+        dwell |= (t >= c["dwell_start_s"]) & (t < c["dwell_end_s"] + DWELL_S)
     assert d[late & ~dwell].max() <= limit * MM, f"{where}: max |R-E| {d[late & ~dwell].max() / MM:.3f} mm"
     if dwell.any():
         assert d[dwell].max() <= 2.0 * limit * MM, f"{where}: max |R-E| at a corner {d[dwell].max() / MM:.3f} mm"
