@@ -138,7 +138,6 @@ def test_a_polyline_with_kinks_becomes_pieces_joined_by_sharp_corners():
     assert sum(seg["length"] for chain in chains for seg in chain) == pytest.approx(0.24, abs=1e-3)
 
 
-@pytest.mark.xfail(strict=False, reason="needs the corner segment of branch corners")
 def test_a_polyline_csv_with_kinks_loads_with_its_corners_kept_sharp(tmp_path):
     turns = [30.0, -30.0, 30.0]
     pts, vertices = _polyline(turns, noise=5e-5)

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 __all__ = ["ReportContext", "wheel_clearances", "tracking_distance", "value_at", "wheel_contacts", "seam_distance", "seam_clearance", "crossings", "summarize",
            "wheel_speed_jumps", "format_summary", "settled", "torch_to_points", "measured_summary", "format_measured", "welding_rows", "column_units", "SAMPLE_TIMES",
-           "SETTLED_AFTER", "SETTLED_BAND"]
+           "SETTLED_AFTER", "SETTLED_BAND", "corner_summary", "format_corners"]
 
 SAMPLE_TIMES = (2.0, 4.0, 8.0)     # s: the paper's convergence claims (1.2 mm at 2 s, 0.4 mm at 4 s)
 """Times [s] at which the summary reports the tracking distance (the paper's convergence claims)."""
@@ -69,6 +69,9 @@ class ReportContext:
         k_1, k_3 of the tracking law [1/s] (the verdict's settling allowance, docs/model.md §4.5).
     points : sequence or None
         Measured seam points [m] (the path figure).
+    corners : tuple of dict
+        Each corner the reference reaches and its dwell (:meth:`TimeLaw.corners
+        <weldcosim.laws.timing.TimeLaw.corners>`).
     """
     seam: "Seam | None" = None
     b: float | None = None
@@ -82,6 +85,7 @@ class ReportContext:
     seam_end_s: float | None = None
     gains: tuple = (4.8, 0.521)
     points: Any = None
+    corners: tuple = ()
 
     @classmethod
     def from_scenario(cls, scenario: Any) -> "ReportContext":
@@ -111,8 +115,8 @@ class ReportContext:
                    quality=scenario.quality, plant_limits_deg=limits,
                    omega_W_max=scenario.robot.get("omega_W_max"),
                    curvature_jumps=tuple(scenario.curvature_jump_times()), stop_s=scenario.stop,
-                   seam_end_s=(scenario.seam.length - scenario.s_0) / scenario.v_weld, gains=gains,
-                   points=fit.get("points_xy"))
+                   seam_end_s=scenario.time_law.end_time, gains=gains,
+                   points=fit.get("points_xy"), corners=tuple(scenario.time_law.corners()))
 
     @property
     def short(self) -> bool:
@@ -433,6 +437,8 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
         out["wheel_clearance_to_seam"] = clear
         out["wheel_crossed_seam"] = bool(cross)
         out["seam_crossings"] = sorted(cross, key=lambda x: x["start_s"])
+    if ctx.corners:
+        out["corners"] = corner_summary(ctx.corners, float(t[-1]))
     if "sensor.s_R" in df and seam is not None:
         out["seam_end_reached"] = bool(df["sensor.s_R"].iloc[-1] >= seam.length - SEAM_END_TOLERANCE)
     out.update(measured_summary(df, ctx))
@@ -442,6 +448,47 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
             out["macro_steps"] = int(steps)
             out["macro_steps_per_s"] = float(steps / wall_time) if wall_time > 0 else None
     return out
+
+
+def corner_summary(corners: Sequence[dict], t_end: float) -> list[dict]:
+    """Each corner of the seam and the reference's dwell there (docs/model.md §7.2), for summary.json.
+
+    Parameters
+    ----------
+    corners : sequence of dict
+        :meth:`TimeLaw.corners <weldcosim.laws.timing.TimeLaw.corners>`.
+    t_end : float
+        The run's last time [s]: a corner whose dwell starts later is not ``reached``.
+
+    Returns
+    -------
+    list of dict
+        ``s_m``, ``x_m``, ``y_m``, ``angle_deg`` (+ = left), ``dwell_start_s``, ``turn_end_s``,
+        ``dwell_end_s``, ``reached``.
+    """
+    return [{**{k: float(c[k]) for k in ("s_m", "x_m", "y_m", "angle_deg", "dwell_start_s", "turn_end_s",
+                                         "dwell_end_s")}, "reached": bool(c["dwell_start_s"] <= t_end)}
+            for c in corners]
+
+
+def format_corners(corners: Sequence[dict]) -> list[str]:
+    """The terminal lines of :func:`corner_summary`: one a corner, at most 6 and a count.
+
+    Parameters
+    ----------
+    corners : sequence of dict
+        :func:`corner_summary`.
+
+    Returns
+    -------
+    list of str
+    """
+    lines = [f"corner           s {c['s_m']:.4f} m at ({c['x_m']:.4f}, {c['y_m']:.4f}) m  {c['angle_deg']:+.1f} deg  "
+             f"dwell {c['dwell_start_s']:.2f} .. {c['dwell_end_s']:.2f} s" + ("" if c["reached"] else "  (not reached)")
+             for c in corners[:6]]
+    if len(corners) > 6:
+        lines.append(f"corners          {len(corners) - 6} more in summary.json")
+    return lines
 
 
 def welding_rows(df: pd.DataFrame) -> np.ndarray:
@@ -626,6 +673,7 @@ def format_summary(name: str, s: dict) -> str:
             lines.append("WARNING: a wheel crossed the seam (negative clearance): the platform drove over the "
                          "workpiece. The singularity-avoiding law controls only the distance to the wrist, not "
                          "the direction; mode = \"seam_standoff\" keeps the platform on its side (docs/model.md §6.5).")
+    lines += format_corners(s.get("corners", ()))
     lines += format_measured(s)
     if "seam_end_reached" in s:
         lines.append(f"seam end reached {'yes' if s['seam_end_reached'] else 'NO'}")
