@@ -142,18 +142,63 @@ class Component(Fmi2Slave):
         def set_(value):
             setattr(self, name, value)
             self._stale = True
+        set_.kit_input = name            # a plain input setter: what _bulk_io may do in one call
         return set_
 
     def _output_getter(self, name):
         def get():
             if self._stale:
-                try:
-                    self._refresh()
-                except ConfigError as exc:     # say why before pythonfmu reports a fatal error
-                    self._say(str(exc), Fmi2Status.error)
-                    raise
+                self._fresh()
             return getattr(self, name)
+        get.kit_output = name
         return get
+
+    def _fresh(self):
+        try:
+            self._refresh()
+        except ConfigError as exc:     # say why before pythonfmu reports a fatal error
+            self._say(str(exc), Fmi2Status.error)
+            raise
+
+    def _bulk_io(self, inputs, outputs):
+        """For an in-process host: set these inputs and read these outputs in one call each.
+
+        ``set_inputs(values)`` does what the inputs' setters do one by one, and
+        ``get_outputs()`` returns the tuple the outputs' getters return one by one
+        (the outputs computed first if stale).  None when a variable's setter or
+        getter is not the kit's plain one (a subclass changed it), or an attribute
+        is not a plain instance attribute: then the host calls them one by one.
+
+        Parameters
+        ----------
+        inputs, outputs : sequence of str
+            Input and output names.
+
+        Returns
+        -------
+        (set_inputs, get_outputs) or None
+        """
+        by_name = {v.name: v for v in self.vars.values()}
+        cls = type(self)
+        for n in (*inputs, *outputs):
+            if n not in by_name or hasattr(type(getattr(cls, n, None)), "__set__"):
+                return None
+        if (cls.__setattr__ is not object.__setattr__
+                or any(getattr(by_name[n].setter, "kit_input", None) != n for n in inputs)
+                or any(getattr(by_name[n].getter, "kit_output", None) != n for n in outputs)):
+            return None
+        names, attrs, read = tuple(inputs), self.__dict__, _reader(list(outputs))
+
+        def set_inputs(values):
+            if names:
+                attrs.update(zip(names, values))
+                self._stale = True
+
+        def get_outputs():
+            if self._stale:
+                self._fresh()
+            return read(self)
+        return set_inputs, get_outputs
 
     # --- hooks for the components ------------------------------------------------
     def configure(self) -> None:

@@ -25,6 +25,7 @@ import importlib
 import shutil
 import sys
 import zipfile
+from operator import itemgetter
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -76,6 +77,14 @@ def hostable(inst: Instance) -> bool:
             return "resources/slavemodule.txt" in z.namelist()
     except ZIP_ERRORS:
         return False
+
+
+def _take(idx: list[int]) -> Callable[[Sequence[Any]], tuple]:
+    """A function giving the tuple of these items of a sequence (one C call)."""
+    if len(idx) == 1:
+        i = idx[0]
+        return lambda seq: (seq[i],)
+    return itemgetter(*idx)
 
 
 def _slave_class(module: Any) -> type:
@@ -142,6 +151,9 @@ class InProcessFMU:
         self._in_setters: list[Callable[[Any], None]] = []
         self._plan: list[tuple[Any, str, int]] = []
         self._wire: list[tuple[Callable[[Any], None], Any, str, int]] = []
+        self._bulk_set: Callable[[Sequence[Any]], None] | None = None     # see _bulk_setup
+        self._bulk_get: Callable[[], tuple] | None = None
+        self._bulk_src: list[tuple[Any, str, Callable[[Sequence[Any]], tuple]]] = []
         self.in_src: list = []
         self.other_in: list = []
         self.other_prev: list = []
@@ -217,6 +229,25 @@ class InProcessFMU:
         # a C-interface source keeps its start-of-step outputs in a numpy array: .tolist() gives floats
         self._wire = [(setter, src, "prev_list" if kind == "prev_vals" and not isinstance(src, InProcessFMU)
                        else kind, i) for setter, (src, kind, i) in zip(self._in_setters, self._plan)]
+        self._bulk_setup()
+
+    def _bulk_setup(self) -> None:
+        # a kit Component (weldcosim.fmu, each FMU with its own copy: duck-typed) sets its inputs and
+        # reads its outputs in one call each, as its setters and getters would one by one
+        self._bulk_set = self._bulk_get = None
+        self._bulk_src = []
+        groups: dict[tuple[int, str], tuple[Any, str, list[str], list[int]]] = {}
+        for name, (_, src, kind, i) in zip(self._in_names, self._wire):     # the inputs by source
+            g = groups.setdefault((id(src), kind), (src, kind, [], []))
+            g[2].append(name)
+            g[3].append(i)
+        names = [n for g in groups.values() for n in g[2]]
+        bulk = getattr(self.slave, "_bulk_io", None)
+        io = bulk(names, self.real_out) if callable(bulk) else None
+        if io is None:
+            return
+        self._bulk_set, self._bulk_get = io
+        self._bulk_src = [(src, kind, _take(idx)) for src, kind, _, idx in groups.values()]
 
     def setupExperiment(self, startTime: float = 0.0, stopTime: float | None = None) -> None:
         """fmi2SetupExperiment (no tolerance).
@@ -321,8 +352,14 @@ class InProcessFMU:
             When a setter raises (fmi2Fatal).
         """
         try:
-            for setter, src, kind, i in self._wire:
-                setter(getattr(src, kind)[i])
+            if self._bulk_set is not None:
+                vals: list = []
+                for src, kind, take in self._bulk_src:
+                    vals += take(getattr(src, kind))
+                self._bulk_set(vals)
+            else:
+                for setter, src, kind, i in self._wire:
+                    setter(getattr(src, kind)[i])
         except Exception as exc:
             raise self._fail("setReal", exc) from None
         if self.other_in:
@@ -388,7 +425,10 @@ class InProcessFMU:
             is NaN or infinite.
         """
         try:
-            self.out_vals = vals = [float(g()) for g in self._getters]
+            if self._bulk_get is not None:
+                self.out_vals = vals = list(map(float, self._bulk_get()))
+            else:
+                self.out_vals = vals = [float(g()) for g in self._getters]
         except Exception as exc:
             raise self._fail("getReal", exc) from None
         if self.slave.log_queue:

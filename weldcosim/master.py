@@ -20,6 +20,7 @@ that stops early (an FMU refuses a step, a call fails, Ctrl-C) returns a
 """
 from __future__ import annotations
 
+import gc
 import math
 import time as _time
 from dataclasses import dataclass, field
@@ -441,17 +442,23 @@ class Execution:
         observers = self.observers
         check = self.outputs_block.check if self.outputs_block.units else None   # NaN/inf in a C unit's outputs
         t0, h, stop, n = self.start_time, self.step, self.stop_time, self.n_steps
-        for k in range(self.first_step, n):
-            t = t0 + k * h
-            # the last step ends exactly at stop_time (the FMUs take a variable step)
-            hk = h if k + 1 < n else max(stop - t, 1e-4 * h)
-            self.time = t + hk          # where a failure in this step is reported
-            step(t, hk)
-            if check is not None:
-                check()
-            self.steps = k + 1
-            for o in observers:
-                o.stepped(self, k + 1, t + hk)
+        # the loop's garbage is young: the collector need not walk what exists before it (modules,
+        # FMUs, the recorder) at every full collection (gc.freeze; unfrozen after the loop)
+        gc.freeze()
+        try:
+            for k in range(self.first_step, n):
+                t = t0 + k * h
+                # the last step ends exactly at stop_time (the FMUs take a variable step)
+                hk = h if k + 1 < n else max(stop - t, 1e-4 * h)
+                self.time = t + hk          # where a failure in this step is reported
+                step(t, hk)
+                if check is not None:
+                    check()
+                self.steps = k + 1
+                for o in observers:
+                    o.stepped(self, k + 1, t + hk)
+        finally:
+            gc.unfreeze()
 
     def finish(self) -> None:
         """Terminate and free every FMU that allows it, and remove the extracted files."""
