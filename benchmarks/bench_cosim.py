@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Macro steps per second of paper Case 1 at H = 1 ms, side by side with other hosts, in one run.
 
-    python benchmarks/bench_cosim.py [--stops 20 140] [--memory-stop 1400] [--no-peers]
+    python benchmarks/bench_cosim.py [--stops 20 140] [--memory-stop 1400] [--no-peers] [--no-c] [--ecos-cpu N]
 
 Rows, for each stop time: weldcosim with the in-process fast path and through
 the C interface (recording every 10 ms and every step), ecospy and
@@ -10,10 +10,14 @@ values, which are Case 1's), the monolithic loop (the same laws, no FMI),
 and four do-nothing pythonfmu FMUs in a chain (the floor of any host that
 calls pythonfmu FMUs).  Every host runs in its own process (libcosim steps
 the FMUs from threads; each process loads its own FMUs), and each figure is
-the loop's CPU time (and its wall time) only, no loading or initialization:
-CPU time, so that other load on the machine counts less.  Then the ratios,
-and the peak memory of a run of ``--memory-stop`` seconds recorded every
-step.  Prints figures; asserts nothing (speed is measured here, never in
+the loop's CPU time only, no loading or initialization: the whole process's
+CPU time (every thread: libcosim steps from a thread pool), the main thread's,
+and the wall time (which means something on an idle machine only); CPU time,
+so that other load on the machine counts less.  ecospy is pinned to one CPU
+(``--ecos-cpu``, default the first this process may use: ``taskset -c 1
+python benchmarks/bench_cosim.py`` pins it to CPU 1), so that its thread pool
+does not take a second core.  Then the ratios, with issue 15's targets, and
+the peak memory of a run of ``--memory-stop`` seconds recorded every step.  Prints figures; asserts nothing (speed is measured here, never in
 tests).  The peers are optional: a host that is not installed is reported
 as missing (ecospy needs Debian's libtbb12).
 """
@@ -38,12 +42,23 @@ def _cpu_clock():
 
     class CpuClock(Observer):
         def started(self, execution):
-            self.t0 = time.process_time()
+            self.t0, self.th0 = time.process_time(), time.thread_time()
 
         def stepped(self, execution, step, t):
             if step == execution.n_steps:
-                self.cpu = time.process_time() - self.t0
+                self.cpu, self.thread = time.process_time() - self.t0, time.thread_time() - self.th0
     return CpuClock()
+
+
+def _clocks():
+    import time
+    return time.perf_counter(), time.process_time(), time.thread_time()
+
+
+def _since(clocks):
+    """loop_s (wall), cpu_s (the process) and thread_s (the main thread) since ``_clocks()``."""
+    now = _clocks()
+    return dict(zip(("loop_s", "cpu_s", "thread_s"), (b - a for a, b in zip(clocks, now))))
 
 # --- what runs in a child process ------------------------------------------------------------
 
@@ -62,7 +77,7 @@ def child_weldcosim(stop, fmi_c, interval):
     res = Master(s.system(), H, output_interval=interval, fmi_c=fmi_c, log=lambda *a: None).run(
         stop, observers=[clock])
     res.raise_for_status()
-    return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu,
+    return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu, "thread_s": clock.thread,
             "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
@@ -76,16 +91,16 @@ def child_baseline(stop):
     clock = _cpu_clock()
     res = Master(s.system(), H, output_interval=0.01, log=lambda *a: None).run(stop, observers=[clock])
     res.raise_for_status()
-    return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu, "from": weldcosim.__file__}
+    return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu, "thread_s": clock.thread,
+            "from": weldcosim.__file__}
 
 
 def child_monolithic(stop):
-    import time
     from weldcosim import monolithic
     s = _case1(stop)
-    t0, c0 = time.perf_counter(), time.process_time()
+    clocks = _clocks()
     monolithic.simulate(s, H, stop=stop)
-    return {"steps": round(stop / H), "loop_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
+    return {"steps": round(stop / H), **_since(clocks)}
 
 
 def _wiring():
@@ -94,8 +109,8 @@ def _wiring():
     return {r: fmu_path(r) for r in ROLES}, DEFAULT_CONNECTIONS
 
 
-def child_ecospy(stop):
-    import time
+def child_ecospy(stop, cpu):
+    os.sched_setaffinity(0, {cpu})          # before ecospy starts its threads: they inherit it
     from ecospy import EcosSimulation, EcosSimulationStructure
     paths, conns = _wiring()
     ss = EcosSimulationStructure()
@@ -106,16 +121,15 @@ def child_ecospy(stop):
     sim = EcosSimulation(structure=ss, step_size=H)
     sim.init()
     n = round(stop / H)
-    t0, c0 = time.perf_counter(), time.process_time()
+    clocks = _clocks()
     sim.step(n)
-    loop, cpu = time.perf_counter() - t0, time.process_time() - c0
+    took = _since(clocks)
     x = sim.get_real("plant::x_E")
     sim.terminate()
-    return {"steps": n, "loop_s": loop, "cpu_s": cpu, "x_E": x}
+    return {"steps": n, **took, "x_E": x, "cpus": sorted(os.sched_getaffinity(0))}
 
 
 def child_libcosim(stop):
-    import time
     from fmpy import read_model_description
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -131,9 +145,9 @@ def child_libcosim(stop):
         ex.connect_real_variables(idx[a], vr[a][av], idx[b], vr[b][bv])
     ex.simulate_until(target_time=int(round(H * 1e9)))       # initialization and a first step
     n = round(stop / H)
-    t0, c0 = time.perf_counter(), time.process_time()
+    clocks = _clocks()
     ex.simulate_until(target_time=int(round(stop * 1e9)))
-    return {"steps": n - 1, "loop_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
+    return {"steps": n - 1, **_since(clocks)}
 
 
 NOOP = '''
@@ -172,7 +186,7 @@ def child_floor(stop, fmi_c, tmp):
     clock = _cpu_clock()
     res = Master(s, H, output_interval=0.01, fmi_c=fmi_c, log=lambda *a: None).run(
         stop, observers=[clock]).raise_for_status()
-    return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu}
+    return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu, "thread_s": clock.thread}
 
 
 CHILDREN = {"weldcosim": child_weldcosim, "baseline": child_baseline, "monolithic": child_monolithic, "ecospy": child_ecospy,
@@ -197,6 +211,9 @@ def main():
     ap.add_argument("--memory-stop", type=float, default=1400.0,
                     help="simulated time of the peak-memory run, recorded every step [s] (0: skip)")
     ap.add_argument("--no-peers", action="store_true", help="leave out ecospy and libcosimpy")
+    ap.add_argument("--no-c", action="store_true", help="leave out weldcosim through the C interface")
+    ap.add_argument("--ecos-cpu", type=int, default=min(os.sched_getaffinity(0)),
+                    help="the CPU ecospy is pinned to (default: the first this process may use)")
     ap.add_argument("--baseline", metavar="DIR", help="a checkout of an earlier weldcosim (git worktree or "
                     "git archive): its master is measured too, as 'today'")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
@@ -209,49 +226,58 @@ def main():
     build_all(log=None)
     load = os.getloadavg()
     print(f"Case 1, H = 1 ms; Python {platform.python_version()} on {platform.machine()}, "
-          f"{os.cpu_count()} cores, load average {load[0]:.2f} at the start")
-    print("the step loop only, each host in its own process; ratios from CPU time per macro step")
+          f"{os.cpu_count()} cores (this process may use {sorted(os.sched_getaffinity(0))}), "
+          f"load average {load[0]:.2f} at the start")
+    print("the step loop only, each host in its own process; ratios from CPU time per macro step "
+          "(process: every thread; main: the main thread)")
     tmp = tempfile.mkdtemp(prefix="bench_noop_")
+    fast, every = "weldcosim fast path, record 10 ms", "weldcosim fast path, record every step"
+    c, c_every = "weldcosim C interface, record 10 ms", "weldcosim C interface, record every step"
+    ecos, cosim, mono = f"ecospy (same FMUs, CPU {args.ecos_cpu})", "libcosimpy (same FMUs)", \
+        "monolithic loop (no FMI)"
+    base = "baseline (--baseline), record 10 ms"
     for stop in args.stops:
-        rows = [("weldcosim fast path, record 10 ms", ("weldcosim", stop, False, 0.01)),
-                ("weldcosim fast path, record every step", ("weldcosim", stop, False, H)),
-                ("weldcosim C interface, record 10 ms", ("weldcosim", stop, True, 0.01)),
-                ("weldcosim C interface, record every step", ("weldcosim", stop, True, H))]
+        rows = [(fast, ("weldcosim", stop, False, 0.01)), (every, ("weldcosim", stop, False, H))]
+        if not args.no_c:
+            rows += [(c, ("weldcosim", stop, True, 0.01)), (c_every, ("weldcosim", stop, True, H))]
         if not args.no_peers:
-            rows += [("ecospy (same FMUs)", ("ecospy", stop)), ("libcosimpy (same FMUs)", ("libcosim", stop))]
-        rows += [("monolithic loop (no FMI)", ("monolithic", stop)),
-                 ("4 do-nothing FMUs, fast path", ("floor", stop, False, tmp)),
-                 ("4 do-nothing FMUs, C interface", ("floor", stop, True, tmp))]
+            rows += [(ecos, ("ecospy", stop, args.ecos_cpu)), (cosim, ("libcosim", stop))]
+        rows += [(mono, ("monolithic", stop)),
+                 ("4 do-nothing FMUs, fast path", ("floor", stop, False, tmp))]
+        if not args.no_c:
+            rows += [("4 do-nothing FMUs, C interface", ("floor", stop, True, tmp))]
         env = None
         if args.baseline:
             env = dict(os.environ, PYTHONPATH=str(Path(args.baseline).resolve()),
                        WELDCOSIM_FMU_DIR=os.path.join(tmp, "baseline_fmus"))
-            rows.insert(4, ("baseline (--baseline), record 10 ms", ("baseline", stop)))
-        rate = {}
+            rows.insert(2, (base, ("baseline", stop)))
+        rate, main_rate = {}, {}
         print(f"\n{stop:g} s simulated ({round(stop / H)} macro steps)")
+        print(f"  {'':42s}  CPU us/step: process   main  (steps/s)  wall steps/s")
         for label, (kind, *a) in rows:
             r = run_child(kind, *a, env=env if kind == "baseline" else None)
             if "error" in r:
                 print(f"  {label:42s}: not measured ({r['error']})")
                 continue
             rate[label] = r["steps"] / r["cpu_s"]
+            main_rate[label] = r["steps"] / r["thread_s"]
             extra = f", peak RSS {r['rss_mib']:.0f} MiB" if "rss_mib" in r else ""
-            print(f"  {label:42s}: {1e6 / rate[label]:6.1f} CPU us/step ({rate[label]:7.0f} steps/s); "
-                  f"wall {r['steps'] / r['loop_s']:7.0f} steps/s{extra}")
+            print(f"  {label:42s}: {1e6 / rate[label]:20.1f} {1e6 / main_rate[label]:6.1f}  "
+                  f"({rate[label]:7.0f})  {r['steps'] / r['loop_s']:7.0f}{extra}")
 
-        def ratio(a, b, what):
+        def ratio(a, b, what, target=""):
             if a in rate and b in rate:
-                print(f"  {what:58s}: {rate[a] / rate[b]:5.2f}x")
-        fast, c = "weldcosim fast path, record 10 ms", "weldcosim C interface, record 10 ms"
-        ratio(fast, "ecospy (same FMUs)", "fast path / ecospy")
-        ratio(fast, "libcosimpy (same FMUs)", "fast path / libcosimpy")
-        ratio(fast, c, "fast path / C interface")
-        ratio(c, "ecospy (same FMUs)", "C interface / ecospy")
-        ratio(c, "baseline (--baseline), record 10 ms", "C interface / baseline")
-        ratio(fast, "baseline (--baseline), record 10 ms", "fast path / baseline")
-        ratio(fast, "weldcosim fast path, record every step", "fast path: record 10 ms / every step")
-        ratio(c, "weldcosim C interface, record every step", "C interface: record 10 ms / every step")
-        ratio("monolithic loop (no FMI)", fast, "monolithic / fast path")
+                print(f"  {what:50s}: {rate[a] / rate[b]:5.2f}x (main thread {main_rate[a] / main_rate[b]:5.2f}x)"
+                      f"{'  target ' + target if target else ''}")
+        ratio(mono, fast, "cost: fast path / monolithic", "<= 3")
+        ratio(fast, ecos, "speed: fast path / ecospy pinned", ">= 4")
+        ratio(fast, cosim, "speed: fast path / libcosimpy", ">= 10")
+        ratio(fast, every, "cost: fast path, record every step / every 10 ms", "<= 1.1")
+        ratio(fast, c, "speed: fast path / C interface")
+        ratio(c, ecos, "speed: C interface / ecospy pinned")
+        ratio(c, c_every, "cost: C interface, record every step / every 10 ms")
+        ratio(c, base, "speed: C interface / baseline")
+        ratio(fast, base, "speed: fast path / baseline")
     if args.memory_stop > 0:
         r = run_child("weldcosim", args.memory_stop, False, H)
         if "error" in r:

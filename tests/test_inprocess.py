@@ -199,3 +199,52 @@ def test_in_process_and_c_interface_units_mix_in_one_run(fmus, tmp_path, scheme)
     assert kinds.kinds["plant"] is RunningFMU and kinds.kinds["sensor"] is InProcessFMU
     b = Master(_system(fmus), 0.01, scheme=scheme, log=lambda *a: None, fmi_c=True).run(2.0)
     assert a.completed and b.completed and a.data.equals(b.data)
+
+
+def _kinds_of_io(fmus, fmi_c=False):
+    """Which in-process units set their inputs and read their outputs in one call each."""
+    class Bulk(Observer):
+        def started(self, execution):
+            self.bulk = {u.name: u._bulk_get is not None for u in execution.units}
+    o = Bulk()
+    Master(_system(fmus), 0.01, log=lambda *a: None, fmi_c=fmi_c).run(0.02, observers=[o]).raise_for_status()
+    return o.bulk
+
+
+def test_kit_components_exchange_in_one_call_each_and_plain_slaves_variable_by_variable(fmus):
+    from components.plant import Plant
+    assert set(_kinds_of_io(fmus).values()) == {True}
+    p = Plant(instance_name="p")
+    set_inputs, get_outputs = p._bulk_io(["omega_rW", "dtheta_2"], ["x_E", "det_J"])
+    by_name = {v.name: v for v in p.vars.values()}
+    set_inputs([0.5, -0.25])
+    assert (p.omega_rW, p.dtheta_2, p._stale) == (0.5, -0.25, True)
+    assert get_outputs() == (by_name["x_E"].getter(), by_name["det_J"].getter()) and not p._stale
+    # a variable whose setter is not the kit's (a subclass changed it), or a property: one by one
+    by_name["dtheta_2"].setter = lambda value: None
+    assert p._bulk_io(["dtheta_2"], []) is None and p._bulk_io(["omega_rW"], ["x_E"]) is not None
+
+    class Guarded(Plant):
+        omega_rW = property(lambda self: 0.0, lambda self, v: None)
+    assert Guarded(instance_name="g")._bulk_io(["omega_rW"], []) is None
+
+
+def test_the_manipulator_controllers_share_the_held_steps_memory():
+    from components.kanayama_controller import KanayamaController
+    from components.manipulator_controller import ManipulatorController
+    from weldcosim.fmu import TrackingController
+    for cls in (ManipulatorController, KanayamaController):
+        c = cls(instance_name="m")
+        assert isinstance(c, TrackingController) and "advance" not in vars(cls) and "check_step" not in vars(cls)
+        c.setup_experiment(0.0, None, None)
+        c.exit_initialization_mode()
+        var = {v.name: v for v in c.vars.values()}
+        var["e_2"].setter(0.001)
+        assert c.do_step(0.0, 0.01) and c.do_step(0.01, 0.01)
+        # the second step held what the first doStep put out, for the platform twist it was fed
+        rates = tuple(var[f"dtheta_{i}"].getter() for i in (1, 2, 3))
+        assert c._out[0] == rates and c._hold == 0.01 and len(c._past) == 2
+        var["e_2"].setter(0.002)
+        read_between = tuple(var[f"dtheta_{i}"].getter() for i in (1, 2, 3))     # a host reads, no step
+        assert read_between != rates
+        assert c.do_step(0.02, 0.01) and c._past[0][0] == rates

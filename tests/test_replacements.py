@@ -107,7 +107,7 @@ def test_a_template_written_outside_the_repository_builds_passes_check_fmu_and_r
     folder = tmp_path / "elsewhere"
     assert main(["new-component", "manipulator_controller", str(folder), "--name", "my_law"]) == 0
     assert {p.name for p in folder.iterdir()} == {"my_law.py", "test_my_law.py", "README.md"}
-    assert "class MyLaw(Component)" in (folder / "my_law.py").read_text()
+    assert "class MyLaw(TrackingController)" in (folder / "my_law.py").read_text()   # the built-in's base
     assert main(["new-component", "manipulator_controller", str(folder), "--name", "my_law"]) == 2   # no overwrite
     fmu = tmp_path / "MyLaw.fmu"
     assert main(["build-component", str(folder / "my_law.py"), "-o", str(fmu)]) == 0

@@ -22,7 +22,7 @@ import math
 import os
 import sys
 from operator import attrgetter
-from typing import Any
+from typing import Any, Callable
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial
@@ -31,9 +31,10 @@ from pythonfmu import Real, Integer, Boolean, String
 from pythonfmu.default_experiment import DefaultExperiment
 
 from .contract import ROLES, STOP_TO_STDERR_ENV, UNITS, Variable
+from .laws import tracking
 from .laws.parameters import ParameterError as ConfigError
 
-__all__ = ["Component", "Variable"]
+__all__ = ["Component", "TrackingController", "Variable"]
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
@@ -430,3 +431,139 @@ class Component(Fmi2Slave):
                 SubElement(node, "Unknown", index=str(index[v.name]), dependencies=" ".join(map(str, deps)),
                            dependenciesKind=" ".join("dependent" for _ in deps))
         return root
+
+
+class TrackingController(Component):
+    """Base of the manipulator controllers: the held step's memory, and the hold (docs/model.md §8.7-8.9).
+
+    What a host read after the last doStep was held over the step just
+    taken: :meth:`advance` takes it into the memory the laws need (the last
+    two steps' joint rates and platform twist, the plan the held rates came
+    from, the step length), whatever a host recomputed since.  A subclass
+    implements :meth:`law` (and :meth:`twist`, :meth:`rate_bound` for the
+    step-exact hold); :meth:`compute_outputs` maps the variables to it.
+    A subclass sets ``role = "manipulator_controller"`` (the builder reads it there).
+    """
+
+    extra_state = states = ("_damped", "_hold", "_past", "_last_plan", "_out")
+    _damped = False            # inside the damped least-squares region
+    _hold = 0.0                # s: the last step, taken as the next hold (docs/model.md §8.7); 0: none yet
+    _past: tuple = ()          # the last two steps' (joint rates, platform twist), newest first (§8.9)
+    _last_plan = None          # (errors, v_R, omega_R, hold) the rates held over the last step were planned with
+    _out = None                # the last doStep's (joint rates, platform twist they were for, plan); None: the start's
+    # scratch of the latest compute_outputs (not states: taken into _out at the end of each doStep)
+    _fed = (0.0, 0.0)
+    _plan = None
+
+    def advance(self, t: float, h: float) -> None:
+        """Take what was held over this step into the memory.
+
+        Parameters
+        ----------
+        t : float
+            Start of the step [s].
+        h : float
+            Step size [s]: the next hold.
+        """
+        self._hold = h
+        # what was held over this step: the last doStep's outputs, whatever a host recomputed since
+        rates, fed, plan = self._out or ((self.dtheta_1, self.dtheta_2, self.dtheta_3), self._fed, self._plan)
+        self._past = ((tuple(rates), tuple(fed)),) + tuple(self._past[:1])
+        self._last_plan = plan
+
+    def check_step(self, t: float) -> None:
+        """Keep this doStep's outputs: what the host holds over the next step.
+
+        Parameters
+        ----------
+        t : float
+            End of the step [s].
+        """
+        self._out = ((self.dtheta_1, self.dtheta_2, self.dtheta_3), self._fed, self._plan)
+
+    def twist(self, v_R: float, omega_R: float) -> Callable[[float, float, float], tuple]:
+        """The torch twist law as a function of the errors (for the junction inside a step, §8.8).
+
+        Parameters
+        ----------
+        v_R : float
+            Reference speed [m/s].
+        omega_R : float
+            Reference turn rate [rad/s].
+
+        Returns
+        -------
+        callable(e_1, e_2, e_3) -> (v_E, omega_E)
+        """
+        raise NotImplementedError
+
+    def rate_bound(self) -> float:
+        """The fastest rate of the error dynamics [1/s] (bounds the junction search, §8.8).
+
+        Returns
+        -------
+        float
+        """
+        raise NotImplementedError
+
+    def law(self, e: tuple, theta: tuple, hold: float, start: tuple | None) -> tuple:
+        """The joint rates and torch twist: the subclass's law of ``weldcosim.laws.tracking``.
+
+        Parameters
+        ----------
+        e : tuple of float
+            (e_1, e_2, e_3) at present [m, m, rad].
+        theta : tuple of float
+            Joint angles at present [rad].
+        hold : float
+            The hold the rates are planned for [s].
+        start : tuple of float or None
+            The errors at the junction inside the last step (step-exact hold), or None.
+
+        Returns
+        -------
+        tuple
+            (dtheta_1, dtheta_2, dtheta_3, v_E, omega_E, damped).
+        """
+        raise NotImplementedError
+
+    def damped_message(self, t: float, damped: bool) -> tuple[str, Fmi2Status]:
+        """The log message when the rates enter (damped) or leave the damped least-squares region.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        damped : bool
+            True when entering.
+
+        Returns
+        -------
+        (str, Fmi2Status)
+        """
+        return (f"t = {t:g} s: {'entered' if damped else 'left'} the damped least-squares region "
+                f"(theta_2 = {self.theta_2:.4f} rad)", Fmi2Status.warning if damped else Fmi2Status.ok)
+
+    def compute_outputs(self, t: float) -> None:
+        """The joint rates and torch twist from the errors, the joints and the platform twist.
+
+        Parameters
+        ----------
+        t : float
+            Time the outputs are for [s].
+        """
+        self._fed = (self.v_P, self.omega_P)
+        e, theta = tracking.present(self.coupling, self.e_1, self.e_2, self.e_3, self.v_R, self.omega_R,
+                                    (self.theta_1, self.theta_2, self.theta_3), self._past, self._hold,
+                                    self.l_1, self.l_2, self.l_3)
+        hold = tracking.hold_for(self.step_exact, self.midpoint_hold, self._hold, self.hold_0)
+        start = None
+        if self.step_exact and self.coupling != "jacobi":      # a junction inside the last step (§8.8)
+            start = tracking.junction_start(*e, self.v_R, self.omega_R, self._last_plan, self.twist,
+                                            self.rate_bound())
+        (self.dtheta_1, self.dtheta_2, self.dtheta_3, self.v_E, self.omega_E, damped) = self.law(
+            e, theta, hold, start)
+        self._plan = (*(start or e), self.v_R, self.omega_R, hold)
+        if damped != self._damped:        # log the transitions, not every step
+            self._damped = damped
+            self.log(*self.damped_message(t, damped))
