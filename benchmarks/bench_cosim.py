@@ -81,7 +81,7 @@ def child_weldcosim(stop, fmi_c, interval):
             "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
-def child_baseline(stop):
+def child_baseline(stop, fmi_c=False, interval=0.01):
     """Another checkout's master (on PYTHONPATH; its own FMUs in WELDCOSIM_FMU_DIR): "today"."""
     import weldcosim
     from weldcosim.build import build_all
@@ -89,7 +89,8 @@ def child_baseline(stop):
     build_all(log=None)
     s = _case1(stop)
     clock = _cpu_clock()
-    res = Master(s.system(), H, output_interval=0.01, log=lambda *a: None).run(stop, observers=[clock])
+    res = Master(s.system(), H, output_interval=interval, fmi_c=fmi_c, log=lambda *a: None).run(
+        stop, observers=[clock])
     res.raise_for_status()
     return {"steps": res.steps, "loop_s": res.timings.loop, "cpu_s": clock.cpu, "thread_s": clock.thread,
             "from": weldcosim.__file__}
@@ -235,7 +236,8 @@ def main():
     c, c_every = "weldcosim C interface, record 10 ms", "weldcosim C interface, record every step"
     ecos, cosim, mono = f"ecospy (same FMUs, CPU {args.ecos_cpu})", "libcosimpy (same FMUs)", \
         "monolithic loop (no FMI)"
-    base = "baseline (--baseline), record 10 ms"
+    base, base_every = "baseline fast path, record 10 ms", "baseline fast path, record every step"
+    base_c = "baseline C interface, record 10 ms"
     for stop in args.stops:
         rows = [(fast, ("weldcosim", stop, False, 0.01)), (every, ("weldcosim", stop, False, H))]
         if not args.no_c:
@@ -250,7 +252,9 @@ def main():
         if args.baseline:
             env = dict(os.environ, PYTHONPATH=str(Path(args.baseline).resolve()),
                        WELDCOSIM_FMU_DIR=os.path.join(tmp, "baseline_fmus"))
-            rows.insert(2, (base, ("baseline", stop)))
+            rows[2:2] = [(base, ("baseline", stop)), (base_every, ("baseline", stop, False, H))]
+            if not args.no_c:
+                rows.insert(6, (base_c, ("baseline", stop, True, 0.01)))
         rate, main_rate = {}, {}
         print(f"\n{stop:g} s simulated ({round(stop / H)} macro steps)")
         print(f"  {'':42s}  CPU us/step: process   main  (steps/s)  wall steps/s")
@@ -276,8 +280,11 @@ def main():
         ratio(fast, c, "speed: fast path / C interface")
         ratio(c, ecos, "speed: C interface / ecospy pinned")
         ratio(c, c_every, "cost: C interface, record every step / every 10 ms")
-        ratio(c, base, "speed: C interface / baseline")
-        ratio(fast, base, "speed: fast path / baseline")
+        ratio(fast, base, "speed: fast path / baseline fast path")
+        ratio(every, base_every, "speed: fast path / baseline, record every step")
+        ratio(c, base_c, "speed: C interface / baseline C interface")
+        ratio(base, base_every, "baseline cost: record every step / every 10 ms")
+        ratio(mono, base, "baseline cost: fast path / monolithic")
     if args.memory_stop > 0:
         r = run_child("weldcosim", args.memory_stop, False, H)
         if "error" in r:

@@ -501,6 +501,14 @@ class InProcessFMU:
             except Exception as exc:
                 raise self._fail("getBoolean", exc) from None
             return c
+
+        def other_values() -> list:
+            slave_vars = self.slave.vars
+            try:
+                return [cast(slave_vars[vr].getter()) for vr, cast in refs]
+            except Exception as exc:
+                raise self._fail("getBoolean", exc) from None
+        fill_other.values = other_values          # type: ignore[attr-defined]
         return [self.real_out[i] for i in idx], fill_real, [v.name for v in others], fill_other
 
     # --- FMU state ------------------------------------------------------------------------

@@ -304,18 +304,15 @@ class Execution:
             if other_names:
                 other.append(fill_other)
         fills = real + other
-        if real and all(hasattr(f, "values") for f in real):
+        if real and all(hasattr(f, "values") for f in fills):
             # in-process units: one copy of their joined output lists (a conversion per row, not per unit)
-            lists, end = [f.values for f in real], 1 + len(cols)
+            lists, end = [f.values for f in fills], 1 + len(cols) + len(other_cols)
 
             def fill(row: np.ndarray) -> None:
                 vals: list = []
                 for get in lists:
                     vals += get()
                 row[1:end] = vals
-                c = end
-                for f in other:
-                    c = f(row, c)
             return cols + other_cols, fill
 
         def fill(row: np.ndarray) -> None:

@@ -374,14 +374,18 @@ def predict_errors(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: floa
 
     n = max(1, math.ceil(h * rate / 0.05))
     dt = h / n
-    e = (e_1, e_2, e_3)
+    # written out per component (no generators: this runs every step); 0.5 * dt * r is (0.5 * dt) * r
+    # and dt / 6.0 * s is (dt / 6.0) * s, so these are the same operations in the same order
+    half, sixth = 0.5 * dt, dt / 6.0
+    a, b, c = e_1, e_2, e_3
     for _ in range(n):
-        r1 = rates(*e)
-        r2 = rates(*(x + 0.5 * dt * r for x, r in zip(e, r1)))
-        r3 = rates(*(x + 0.5 * dt * r for x, r in zip(e, r2)))
-        r4 = rates(*(x + dt * r for x, r in zip(e, r3)))
-        e = tuple(x + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d) for x, a, b, c, d in zip(e, r1, r2, r3, r4))
-    return e
+        a1, b1, c1 = rates(a, b, c)
+        a2, b2, c2 = rates(a + half * a1, b + half * b1, c + half * c1)
+        a3, b3, c3 = rates(a + half * a2, b + half * b2, c + half * c2)
+        a4, b4, c4 = rates(a + dt * a3, b + dt * b3, c + dt * c3)
+        a, b, c = (a + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4), b + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+                   c + sixth * (c1 + 2.0 * c2 + 2.0 * c3 + c4))
+    return a, b, c
 
 
 def _compose(x, y, phi, dx, dy, dphi):
