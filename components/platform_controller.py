@@ -55,7 +55,7 @@ class PlatformController(Component):
         if last is None:
             return
         jump = max(abs(self.omega_rW - last[1]), abs(self.omega_lW - last[2]))
-        jumps = [tj for tj in self._jumps if tj > t - self.jump_window]
+        jumps = [tj for tj in self._jumps if tj > t - self.jump_window] if self._jumps else []   # mostly none
         if jump > self.jump_max:
             jumps.append(t)
         self._jumps = jumps

@@ -308,11 +308,15 @@ class Execution:
             # in-process units: one copy of their joined output lists (a conversion per row, not per unit)
             lists, end = [f.values for f in fills], 1 + len(cols) + len(other_cols)
 
-            def fill(row: np.ndarray) -> None:
+            def values() -> list:
                 vals: list = []
                 for get in lists:
                     vals += get()
-                row[1:end] = vals
+                return vals
+
+            def fill(row: np.ndarray) -> None:
+                row[1:end] = values()
+            fill.values = values      # type: ignore[attr-defined]  # the row as a list (the recorder packs it)
             return cols + other_cols, fill
 
         def fill(row: np.ndarray) -> None:

@@ -13,6 +13,7 @@ loop.
 from __future__ import annotations
 
 import math
+import struct
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
@@ -118,6 +119,7 @@ class Recorder(Observer):
         self.records: np.ndarray | None = None
         self.columns: list[str] = []
         self.rows = 0
+        self._values = None
 
     def prepare(self, execution: "Execution") -> None:
         """Check the interval and allocate every row the run will record.
@@ -148,11 +150,21 @@ class Recorder(Observer):
         self.records = np.full((n_rec, 1 + len(cols)), np.nan)
         self.columns = ["time", *cols]
         self.rows = 0
+        # a sampler that gives the row as a list (in-process units): packed into the array in one C call,
+        # as numpy would convert each value (C doubles), without numpy's per-assignment overhead
+        self._values = getattr(self._fill, "values", None)
+        if self._values is not None:
+            self._pack = struct.Struct(f"={1 + len(cols)}d").pack_into
+            self._bytes = memoryview(self.records).cast("B")
+            self._row_bytes = (1 + len(cols)) * 8
 
     def _record(self, time: float) -> None:
-        row = self.records[self.rows]
-        row[0] = time
-        self._fill(row)
+        if self._values is not None:
+            self._pack(self._bytes, self.rows * self._row_bytes, time, *self._values())
+        else:
+            row = self.records[self.rows]
+            row[0] = time
+            self._fill(row)
         self.rows += 1
 
     def started(self, execution: "Execution") -> None:
