@@ -248,3 +248,18 @@ def test_the_manipulator_controllers_share_the_held_steps_memory():
         read_between = tuple(var[f"dtheta_{i}"].getter() for i in (1, 2, 3))     # a host reads, no step
         assert read_between != rates
         assert c.do_step(0.02, 0.01) and c._past[0][0] == rates
+
+
+def test_the_recorders_rows_are_bit_identical_both_ways_every_step(fmus):
+    # in-process rows are packed in one call, C-interface rows written through the sampler: the same doubles
+    outputs = ["plant.x_E", "sensor.seam_end", "sensor.e_2", "manipulator_controller.dtheta_1"]
+    res = {c: Master(_system(fmus), 0.01, log=lambda *a: None, fmi_c=c).run(0.5) for c in (False, True)}
+    sub = {c: Master(_system(fmus), 0.01, outputs=outputs, log=lambda *a: None, fmi_c=c).run(0.5)
+           for c in (False, True)}
+    for r in (res, sub):
+        a, b = r[False].raise_for_status().data, r[True].raise_for_status().data
+        assert len(a) == 51 and list(a.columns) == list(b.columns)
+        assert a.to_numpy().tobytes() == b.to_numpy().tobytes()
+    assert list(sub[False].data.columns) == ["time", *(o for o in outputs if o != "sensor.seam_end"),
+                                             "sensor.seam_end"]          # Boolean and Integer outputs last
+    assert sub[False].data["sensor.seam_end"].isin([0.0, 1.0]).all()
