@@ -449,11 +449,11 @@ class TrackingController(Component):
     _damped = False            # inside the damped least-squares region
     _hold = 0.0                # s: the last step, taken as the next hold (docs/model.md §8.7); 0: none yet
     _past: tuple = ()          # the last two steps' (joint rates, platform twist), newest first (§8.9)
-    _last_plan = None          # (errors, v_R, omega_R, hold) the rates held over the last step were planned with
-    _out = None                # the last doStep's (joint rates, platform twist they were for, plan); None: the start's
+    _last_plan: tuple | None = None   # (errors, v_R, omega_R, hold) the last step's held rates were planned with
+    _out: tuple | None = None  # the last doStep's (joint rates, platform twist they were for, plan); None: the start's
     # scratch of the latest compute_outputs (not states: taken into _out at the end of each doStep)
     _fed = (0.0, 0.0)
-    _plan = None
+    _plan: tuple | None = None
 
     def advance(self, t: float, h: float) -> None:
         """Take what was held over this step into the memory.

@@ -155,7 +155,7 @@ class Recorder(Observer):
         self._values = getattr(self._fill, "values", None)
         if self._values is not None:
             self._pack = struct.Struct(f"={1 + len(cols)}d").pack_into
-            self._bytes = memoryview(self.records).cast("B")
+            self._bytes = self.records.data.cast("B")
             self._row_bytes = (1 + len(cols)) * 8
 
     def _record(self, time: float) -> None:
