@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Macro steps per second of paper Case 1 at H = 1 ms, side by side with other hosts, in one run.
 
-    python benchmarks/bench_cosim.py [--stops 20 140] [--memory-stop 1400] [--no-peers] [--no-c] [--ecos-cpu N]
+    python benchmarks/bench_cosim.py [--stops 20 140] [--memory-stop 1400] [--no-peers] [--no-c]
+                                     [--ecos-cpu N] [--baseline DIR]
 
 Rows, for each stop time: weldcosim with the in-process fast path and through
 the C interface (recording every 10 ms and every step), ecospy and
@@ -17,8 +18,8 @@ so that other load on the machine counts less.  ecospy is pinned to one CPU
 (``--ecos-cpu``, default the first this process may use: ``taskset -c 1
 python benchmarks/bench_cosim.py`` pins it to CPU 1), so that its thread pool
 does not take a second core.  Then the ratios, with issue 15's targets, and
-    python benchmarks/bench_cosim.py [--stops 20 140] [--memory-stop 1400] [--no-peers] [--no-c]
-                                      [--ecos-cpu N] [--baseline DIR]
+the peak memory of a run of ``--memory-stop`` seconds recorded every step.
+Prints figures; asserts nothing (speed is measured here, never in
 tests).  The peers are optional: a host that is not installed is reported
 as missing (ecospy needs Debian's libtbb12).
 """
