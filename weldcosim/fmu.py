@@ -29,9 +29,9 @@ from pythonfmu import Real, Integer, Boolean, String
 from pythonfmu.default_experiment import DefaultExperiment
 
 from .contract import UNITS, Variable
-from .fmucore import ComponentCore
+from .fmucore import ComponentCore, TrackingCore
 
-__all__ = ["Component", "Variable"]
+__all__ = ["Component", "TrackingController", "Variable"]
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 
@@ -69,7 +69,7 @@ class Component(ComponentCore, Fmi2Slave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=140.0, step_size=0.01)
     author = "weldcosim"
     license = "MIT"
-    _STATUS = {"error": Fmi2Status.error, "discard": Fmi2Status.discard}
+    _STATUS = {"error": Fmi2Status.error, "discard": Fmi2Status.discard, "warning": Fmi2Status.warning, "ok": Fmi2Status.ok}
 
     # --- variables -------------------------------------------------------------
     def _variable(self, v):
@@ -142,3 +142,8 @@ class Component(ComponentCore, Fmi2Slave):
                 SubElement(node, "Unknown", index=str(index[v.name]), dependencies=" ".join(map(str, deps)),
                            dependenciesKind=" ".join("dependent" for _ in deps))
         return root
+
+
+class TrackingController(TrackingCore, Component):
+    """Base of the manipulator controllers (:class:`weldcosim.fmucore.TrackingCore`): a subclass
+    implements ``law``, ``twist`` and ``rate_bound`` and sets ``role = "manipulator_controller"``."""

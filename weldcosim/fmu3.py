@@ -19,9 +19,9 @@ from pythonfmu3 import Float64, Int32, String, Unit
 from pythonfmu3.default_experiment import DefaultExperiment
 
 from .contract import UNITS, Variable
-from .fmucore import ComponentCore
+from .fmucore import ComponentCore, TrackingCore
 
-__all__ = ["Component", "Variable", "Fmi3Slave", "FMI3_TYPES"]
+__all__ = ["Component", "TrackingController", "Variable", "Fmi3Slave", "FMI3_TYPES"]
 
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
 """The FMI 3.0 type of each contract type (the contract names FMI 2.0's)."""
@@ -43,7 +43,7 @@ class Component(ComponentCore, Fmi3Slave):
         Passed to :class:`pythonfmu3.Fmi3Slave` (``instance_name``, ``resources``, ``visible``).
     """
 
-    _STATUS = {"error": Fmi3Status.error, "discard": Fmi3Status.discard}
+    _STATUS = {"error": Fmi3Status.error, "discard": Fmi3Status.discard, "warning": Fmi3Status.warning, "ok": Fmi3Status.ok}
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -114,3 +114,8 @@ class Component(ComponentCore, Fmi3Slave):
             SubElement(structure, "InitialUnknown", valueReference=str(vr[v.name]),
                        dependencies=" ".join(map(str, deps)), dependenciesKind=" ".join("dependent" for _ in deps))
         return root
+
+
+class TrackingController(TrackingCore, Component):
+    """Base of the manipulator controllers (:class:`weldcosim.fmucore.TrackingCore`): a subclass
+    implements ``law``, ``twist`` and ``rate_bound`` and sets ``role = "manipulator_controller"``."""

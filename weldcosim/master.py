@@ -26,6 +26,7 @@ recorded until then.
 """
 from __future__ import annotations
 
+import gc
 import math
 import time as _time
 from dataclasses import dataclass, field
@@ -368,19 +369,20 @@ class Execution:
             if other_names:
                 other.append(fill_other)
         fills = real + other
-        if real and all(hasattr(f, "values") for f in real):
+        if real and all(hasattr(f, "values") for f in fills):
             # in-process units: one copy of their joined output lists (a conversion per row, not per unit)
-            lists, end = [f.values for f in real], 1 + len(cols)
+            lists, end = [f.values for f in fills], 1 + len(cols) + len(other_cols)
 
-            def fill_joined(row: np.ndarray) -> None:
-                vals: list[float] = []
+            def values() -> list:
+                vals: list = []
                 for get in lists:
                     vals += get()
-                row[1:end] = vals
-                c = end
-                for f in other:
-                    c = f(row, c)
-            return cols + other_cols, fill_joined
+                return vals
+
+            def fill(row: np.ndarray) -> None:
+                row[1:end] = values()
+            fill.values = values      # type: ignore[attr-defined]  # the row as a list (the recorder packs it)
+            return cols + other_cols, fill
 
         def fill(row: np.ndarray) -> None:
             c = 1
@@ -562,21 +564,27 @@ class Execution:
         observers, manipulators = self.observers, self.manipulators
         check = self.outputs_block.check if self.outputs_block.units else None   # NaN/inf in a C unit's outputs
         t0, h, stop, n = self.start_time, self.step, self.stop_time, self.n_steps
-        for k in range(self.first_step, n):
-            t = t0 + k * h
-            # the last step ends exactly at stop_time (the FMUs take a variable step)
-            hk = h if k + 1 < n else max(stop - t, 1e-4 * h)
-            self.time = t + hk          # where a failure in this step is reported
-            for m in manipulators:
-                m.step_commencing(self, k, t)
-            step(t, hk)
-            if check is not None:
-                check()
-            self.steps = k + 1
-            for o in observers:
-                request = o.stepped(self, k + 1, t + hk)
-                if request is not None:
-                    raise _Stop(request)
+        # the loop's garbage is young: the collector need not walk what exists before it (modules,
+        # FMUs, the recorder) at every full collection (gc.freeze; unfrozen after the loop)
+        gc.freeze()
+        try:
+            for k in range(self.first_step, n):
+                t = t0 + k * h
+                # the last step ends exactly at stop_time (the FMUs take a variable step)
+                hk = h if k + 1 < n else max(stop - t, 1e-4 * h)
+                self.time = t + hk          # where a failure in this step is reported
+                for m in manipulators:
+                    m.step_commencing(self, k, t)
+                step(t, hk)
+                if check is not None:
+                    check()
+                self.steps = k + 1
+                for o in observers:
+                    request = o.stepped(self, k + 1, t + hk)
+                    if request is not None:
+                        raise _Stop(request)
+        finally:
+            gc.unfreeze()
 
     def finish(self) -> None:
         """Terminate and free every FMU that allows it, and remove the extracted files."""
