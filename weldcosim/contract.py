@@ -377,6 +377,14 @@ PLATFORM_CONTROLLER = Role(
              "parallel to the seam", 0.0005),
         _par("wheel_clearance", "m", "seam_standoff: least distance of a wheel from the seam on a straight "
              "(standoff must be at least this plus b)", 0.03),
+        _par("plan_ahead", None, "seam_standoff: plan the platform's placement along the whole seam before the "
+             "run and track it (docs/model.md §6.7); false: the local law of §6.5", True, type="Boolean"),
+        _par("seam", None, "seam_standoff: the seam as JSON (the sensor's), for the planned placement",
+             Seam(PAPER_SEAM).to_json(), type="String", source="seam"),
+        _par("v_weld", "m/s", "seam_standoff: welding speed (the sensor's), where the reference is on the plan",
+             V_WELD, source="weld.speed"),
+        _par("s_0", "m", "seam_standoff: arc length of the reference point at the start time (the sensor's)", 0.0,
+             source="weld.s0"),
         _par("wheel_accel_max", "rad/s2", "Largest wheel-speed change per second of the commands, applied per "
              "step (0.2 rad/s per 10 ms step); 0: none; not in mode schedule (docs/model.md §6.6)", 20.0),
         _par("hold_0", "s", "The first step's length, before any step has been taken (the scenario's run.step)",

@@ -6,5 +6,5 @@ this package into each FMU under a name unique to the build, and the
 monolithic reference simulation calls the same functions.
 """
 
-__all__ = ["arm", "avoidance", "jsontext", "parameters", "platform", "platform_modes", "schedule", "seam",
+__all__ = ["arm", "avoidance", "jsontext", "parameters", "placement", "platform", "platform_modes", "schedule", "seam",
            "tracking"]

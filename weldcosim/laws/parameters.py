@@ -15,6 +15,7 @@ from .platform_modes import MODES
 from .schedule import Schedule, ScheduleError
 from .seam import Seam, SeamError
 from .standoff import trail
+from . import placement
 
 __all__ = ["SIDES", "COUPLINGS", "ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
            "check_platform_controller", "check_roller_sensor", "check_kanayama_controller"]
@@ -220,7 +221,26 @@ def check_platform_controller(p: dict) -> dict:
                 trail(p["standoff"], SIDES[p["side"]], p["l_1"], p["l_2"], p["l_3"])
         except ValueError as exc:
             raise ParameterError("standoff", p["standoff"], f"a standoff the arm reaches ({exc})") from None
-    return {"schedule": schedule, "side": SIDES[p["side"]]}
+    derived = {"schedule": schedule, "side": SIDES[p["side"]]}
+    if p["mode"] == "seam_standoff" and p.get("plan_ahead", False):
+        derived.update(_planned(p))
+    return derived
+
+
+def _planned(p: dict) -> dict:
+    """The seam_standoff plan (docs/model.md §6.7, §6.8): the placement along the whole seam."""
+    try:
+        seam = Seam.from_json(p["seam"])
+    except SeamError as exc:
+        raise ParameterError("seam", p["seam"], f"a valid seam description ({exc})") from None
+    _positive(p, "v_weld")
+    _real(p, "s_0")
+    try:
+        plan = placement.check(p["seam"], p["side"], p["standoff"], p["l_1"], p["l_2"], p["l_3"], p["b"],
+                               p["wheel_clearance"])
+    except placement.PlacementError as exc:
+        raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
+    return {"plan": plan, "seam_length": seam.length}
 
 
 def check_roller_sensor(p: dict) -> dict:

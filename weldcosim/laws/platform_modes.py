@@ -64,6 +64,13 @@ def _singularity_avoidance(t: float, u: PlatformInputs, p: Mapping[str, object],
 
 
 def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, object], derived: Mapping[str, object]):
+    plan = derived.get("plan")
+    if plan is not None:        # the placement planned along the whole seam (docs/model.md §6.7)
+        s_R, v_R = standoff.reference_arc(t, p["s_0"], p["v_weld"], derived["seam_length"])
+        return standoff.planned_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
+                                      u.e_3, u.omega_R, v_R, plan.at(s_R), p["k_b"], p["v_turn_max"], p["l_1"],
+                                      p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"], p["k_phi"],
+                                      p["delta"], p["heading_max"], p["omega_P_max"], p["v_steer"])
     return standoff.platform_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
                                    u.e_3, u.omega_R, p["standoff"], derived["side"], p["k_b"], p["v_turn_max"],
                                    p["l_1"], p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"],

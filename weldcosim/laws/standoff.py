@@ -23,7 +23,7 @@ import math
 from . import arm, avoidance
 from .tracking import wrap
 
-__all__ = ["trail", "tangent_angle", "bearing_error", "steer", "platform_twist"]
+__all__ = ["trail", "tangent_angle", "bearing_error", "steer", "platform_twist", "reference_arc", "planned_twist"]
 
 
 def trail(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> float:
@@ -216,3 +216,72 @@ def platform_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: flo
     vdy = vjy + gain * y - v_turn * x / R
     return steer(vdx, vdy, tangent_angle(theta_1, theta_2, theta_3, e_3), k_phi, heading_max, omega_max,
                  v_steer, omega_R)
+
+
+def reference_arc(t: float, s_0: float, v_weld: float, length: float) -> tuple[float, float]:
+    """Where the reference point R is on the seam at t, and its speed (as the sensor's, docs/model.md §3).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    s_0 : float
+        Arc length at t = 0 [m].
+    v_weld : float
+        Welding speed [m/s].
+    length : float
+        Seam length [m]: R stops at the end.
+
+    Returns
+    -------
+    (s_R, v_R) : tuple of float
+        [m], [m/s] (0 at the end).
+    """
+    s = s_0 + v_weld * t
+    return (length, 0.0) if s >= length else (s, v_weld)
+
+
+def planned_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: float, dtheta_2: float,
+                  v_P: float, omega_P: float, e_3: float, omega_R: float, v_R: float,
+                  placement: tuple[float, float, float, float, float, float], k_b: float, v_turn_max: float,
+                  l_1: float, l_2: float, theta_saf: float, v_comp_in: float, v_comp_out: float, k_phi: float,
+                  delta: float, heading_max: float, omega_max: float, v_steer: float) -> tuple[float, float]:
+    """Commanded platform twist that tracks the planned placement (docs/model.md §6.7).
+
+    The law of :func:`platform_twist` with its two targets taken from the plan instead of the
+    fixed nominal: the reach |P - J3| toward r (the Case 2 sign rule about theta_2 of r, plus the
+    feed-forward dr/ds v_R), the bearing toward gamma (feed-forward omega_R + dgamma/ds v_R), and
+    the heading kept near the planned path's direction (the seam tangent turned by psi) instead of
+    the seam tangent, so the base can move where the plan goes, sideways to the seam included.
+
+    Parameters
+    ----------
+    theta_1, theta_2, theta_3, dtheta_1, dtheta_2, v_P, omega_P, e_3, omega_R :
+        As :func:`platform_twist`.
+    v_R : float
+        Reference speed along the seam [m/s] (:func:`reference_arc`).
+    placement : tuple of float
+        ``Plan.at(s_R)``: (gamma [rad], r [m], psi [rad], dgamma/ds [rad/m], dr/ds, dpsi/ds [rad/m]).
+    k_b, v_turn_max, l_1, l_2, theta_saf, v_comp_in, v_comp_out, k_phi, delta, heading_max, omega_max, v_steer :
+        As :func:`platform_twist`.
+
+    Returns
+    -------
+    (v_P, omega_P) : tuple of float
+        Commanded forward speed [m/s] and yaw rate [rad/s].
+    """
+    gamma, r, psi, d_gamma, d_r, d_psi = placement
+    vjx, vjy = avoidance.wrist_absolute_velocity(theta_1, theta_2, dtheta_1, dtheta_2, v_P, omega_P, l_1, l_2)
+    x, y = arm.wrist(theta_1, theta_2, l_1, l_2)
+    R = math.hypot(x, y)
+    cos_t2 = (r * r - l_1 * l_1 - l_2 * l_2) / (2.0 * l_1 * l_2)
+    theta_2_plan = math.acos(max(-1.0, min(1.0, cos_t2)))
+    # dR/dt = -c: toward r at the Case 2 speeds, plus the plan's own rate dr/ds v_R
+    c = avoidance.switch(theta_2 - theta_2_plan + 0.5 * math.pi, delta) * avoidance.compensation_speed(
+        theta_2, theta_saf, v_comp_in, v_comp_out) - d_r * v_R
+    tangent = tangent_angle(theta_1, theta_2, theta_3, e_3)
+    beta = wrap(tangent + gamma - math.atan2(-y, -x))
+    v_turn = max(-v_turn_max, min(v_turn_max, R * (omega_R + d_gamma * v_R + k_b * beta)))
+    vdx = vjx + c * x / R + v_turn * y / R
+    vdy = vjy + c * y / R - v_turn * x / R
+    return steer(vdx, vdy, tangent + psi, k_phi, heading_max, omega_max, v_steer, omega_R + d_psi * v_R)

@@ -24,7 +24,7 @@ from ..schemes import SCHEMES
 from ..system import System
 from .errors import Reader, ScenarioError, parse_toml
 from .seams import read_seam
-from .start import check_start_in_range, read_start
+from .start import check_start_in_range, check_start_side, read_start
 from .wiring import Component, build_system, check_parameters, role_parameters
 
 __all__ = ["Scenario", "load", "from_data", "shipped_names", "shipped_or_path", "TOP_KEYS", "ROBOT_KEYS",
@@ -405,6 +405,7 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
                   step, stop, scheme, interval, outputs, fit, quality, events, data, overrides)
     check_parameters(sc)
     check_start_in_range(sc)
+    check_start_side(sc)
     return sc
 
 

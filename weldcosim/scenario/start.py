@@ -6,13 +6,15 @@ from typing import TYPE_CHECKING
 
 from .. import contract
 from ..laws import arm
+from ..laws.parameters import SIDES
+from ..laws.placement import SeamIndex
 from ..laws.seam import Seam
 from .errors import Reader, ScenarioError
 
 if TYPE_CHECKING:
     from .loading import Scenario
 
-__all__ = ["read_start", "check_start_in_range"]
+__all__ = ["read_start", "check_start_in_range", "check_start_side"]
 
 
 def _numbers(val: object, n: int) -> bool:
@@ -152,3 +154,42 @@ def check_start_in_range(sc: "Scenario") -> None:
         raise ScenarioError(f"{sc.path}: start: the torch starts {1e3 * d:.1f} mm from the seam point R(s0) = "
                             f"({x_R:.4f}, {y_R:.4f}) m, beyond the sensor's measuring range range_max = "
                             f"{1e3 * range_max:g} mm (components.sensor.parameters.range_max)")
+
+
+def check_start_side(sc: "Scenario") -> None:
+    """Check that a seam_standoff platform starts with both wheels on its side of the seam (docs/model.md §6.8).
+
+    The planned placement (checked with the platform controller's parameters) keeps the wheels off
+    the seam from a start on the platform's side; a platform that starts across the seam would
+    have to drive over it.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The assembled scenario (a replacement platform controller is not checked).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the wheel, its clearance and the seam position nearest it, and a start that works.
+    """
+    comp = sc.components["platform_controller"]
+    if comp.fmu is not None or comp.shipped != "platform_controller":
+        return
+    p = {**contract.ROLES["platform_controller"].defaults(), **sc.parameters("platform_controller")}
+    if p["mode"] != "seam_standoff":
+        return
+    side = SIDES.get(p["side"], -1.0)
+    st, b = sc.start, sc.robot["b"]
+    nx, ny = -math.sin(st["phi_P"]), math.cos(st["phi_P"])
+    index = SeamIndex(sc.seam)
+    for wheel, sign in (("right", -1.0), ("left", 1.0)):
+        x, y = st["x_P"] + sign * b * nx, st["y_P"] + sign * b * ny
+        d, s = index.distance(x, y, side, reach=10.0)
+        if d < 0.0:
+            hint = ('start.on_seam.torch_in_platform = [0.10, -0.20] puts the platform on the left'
+                    if p["side"] == "left" else 'start.on_seam (the Table 2 pose) puts it on the right')
+            xs, ys = sc.seam.at(s)[:2]
+            raise ScenarioError(f"{sc.path}: start: the platform (side = \"{p['side']}\") starts with its {wheel} "
+                                f"wheel {1e3 * -d:.0f} mm across the seam, nearest s = {s:.3f} m (x = {xs:.3f} m, "
+                                f"y = {ys:.3f} m): it would drive over the seam; {hint}")

@@ -246,8 +246,12 @@ def _check_shipped(sc: "Scenario", role: str) -> None:
     try:
         check({**{n: v.start for n, v in params.items()}, **role_parameters(sc, role, set(names))})
     except ParameterError as exc:
-        where = f"components.{role}.parameters.{exc.name}" if exc.name in own else \
-            f"the {role}'s parameter {exc.name} (derived from [seam], [weld], [start] or [robot])"
+        if exc.name in own:
+            where = f"components.{role}.parameters.{exc.name}"
+        elif exc.name in contract.DERIVED_SOURCES:
+            where = f"the {role}'s parameter {exc.name} (derived from [seam], [weld], [start] or [robot])"
+        else:
+            where = f"components.{role}.parameters.{exc.name} (not set: its default)"
         raise ScenarioError(f"{sc.label}: {where}: {exc}") from None
 
 

@@ -1,0 +1,413 @@
+"""Where the platform can be along the whole seam: the planned placement and the pre-run check
+(docs/model.md §6.7, §6.8).
+
+The seam is known before the run (the sensor's ``seam`` parameter), so the platform can plan.  At
+every sample s_k of the seam the torch is on C(s_k), square to the seam, so the wrist is at
+J3(s_k) = C(s_k) - l_3 n(s_k).  A placement is the platform centre in polar coordinates about J3 in
+the seam frame (tangent t, left normal n):
+
+    P(s) = J3(s) + r(s) (cos(phi(s) + gamma(s)), sin(phi(s) + gamma(s))),   r = R(theta_2) (eq. 19)
+
+It is *admissible* when the disc of radius b + wheel_clearance + margin about P holds no point of the
+whole seam and P's nearest seam point has the platform on its side: then both wheels, whatever the
+heading, are at least wheel_clearance + margin off the seam on that side.  theta_2 is kept in
+[50, 130] deg, so the arm is within reach with 20 deg to spare to the verdict's [30, 150] deg.
+
+:func:`plan` picks, by dynamic programming over the samples, the admissible sequence nearest the
+nominal placement of docs/model.md §6.5 (theta_2 = 90 deg, the platform ``standoff`` beside the seam,
+trailing the torch) whose bearing turns by a bounded angle per sample, then smooths it.  Where no
+admissible sequence exists, :class:`PlacementError` names the seam position, the wheel and a side
+that works (:func:`check`).  Bounded work: at most :data:`MAX_PLAN_SAMPLES` samples per seam.
+Standard library only (the FMUs carry this module).
+"""
+from __future__ import annotations
+
+import bisect
+import functools
+import math
+
+from .seam import Seam
+
+__all__ = ["PlacementError", "SeamIndex", "Plan", "plan", "check", "nominal_bearing", "MAX_PLAN_SAMPLES",
+           "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG"]
+
+MAX_PLAN_SAMPLES = 4000
+"""Samples of one seam's plan at most (the spacing grows beyond PLAN_SPACING * MAX_PLAN_SAMPLES)."""
+PLAN_SPACING = 0.02         # m between plan samples
+INDEX_SPACING = 0.01        # m between the seam points the clearance is measured to (0.13 mm sag at R 0.1 m)
+MARGIN = 0.015              # m kept beyond wheel_clearance in the plan: the platform's tracking error
+THETA_2_RINGS_DEG = (90.0, 75.0, 105.0, 60.0, 120.0, 50.0, 130.0)
+"""theta_2 of the placements tried, in order of preference [deg]."""
+_N_BEARINGS = 48            # bearings tried per sample (7.5 deg apart)
+_STEP_MAX = 1               # bearing grid steps per sample at most (7.5 deg per 20 mm)
+_W_BEARING, _W_THETA, _W_STEP = 1.0, 4.0, 2.0     # cost weights (rad^2)
+_SMOOTH = 0.10              # m: half-width of the moving average over the chosen placements
+_CELL = 0.05                # m: grid cell of the seam index
+
+
+class PlacementError(ValueError):
+    """No placement keeps the wheels off the seam with the arm in reach.
+
+    Attributes
+    ----------
+    s, x, y : float
+        Arc length [m] and world position [m] of the seam point where it fails.
+    wheel : str
+        ``"left"`` or ``"right"``: the wheel of the nominal placement nearest the seam there.
+    clearance : float
+        That wheel's signed clearance there [m] (negative: across the seam).
+    """
+
+    def __init__(self, message: str, s: float, x: float, y: float, wheel: str, clearance: float) -> None:
+        super().__init__(message)
+        self.s, self.x, self.y, self.wheel, self.clearance = s, x, y, wheel, clearance
+
+
+class SeamIndex:
+    """The whole seam as short chords in a grid: signed distance of a point to it.
+
+    Parameters
+    ----------
+    seam : Seam
+        The seam.
+    spacing : float
+        Arc length between the seam points [m] (the chords' length).
+    """
+
+    def __init__(self, seam: Seam, spacing: float = INDEX_SPACING) -> None:
+        n = max(2, min(int(math.ceil(seam.length / spacing)), 25 * MAX_PLAN_SAMPLES))
+        self.s = [seam.length * k / n for k in range(n + 1)]
+        self.pts = [seam.at(s)[:2] for s in self.s]
+        self.n = n
+        self.grid: dict[tuple[int, int], list[tuple]] = {}
+        for k in range(n):
+            (ax, ay), (bx, by) = self.pts[k], self.pts[k + 1]
+            abx, aby = bx - ax, by - ay
+            chord = (ax, ay, abx, aby, abx * abx + aby * aby, k)
+            for i in range(int(math.floor(min(ax, bx) / _CELL)), int(math.floor(max(ax, bx) / _CELL)) + 1):
+                for j in range(int(math.floor(min(ay, by) / _CELL)), int(math.floor(max(ay, by) / _CELL)) + 1):
+                    self.grid.setdefault((i, j), []).append(chord)
+
+    def distance(self, x: float, y: float, side: float, reach: float = 0.5) -> tuple[float, float]:
+        """Signed distance of (x, y) to the seam and the arc length of its nearest point.
+
+        As ``results.seam_distance``: positive on the platform's side, negative across; a point
+        nearest to an end beyond it is clear.  Points farther than ``reach`` from every chord
+        give (reach, nan).
+
+        Parameters
+        ----------
+        x, y : float
+            World position [m].
+        side : float
+            -1: the platform on the right of the welding direction, +1: the left.
+        reach : float
+            Search radius [m].
+
+        Returns
+        -------
+        (distance, s) : tuple of float
+            [m], [m].
+        """
+        ci, cj = int(math.floor(x / _CELL)), int(math.floor(y / _CELL))
+        best2, hit = math.inf, None
+        grid = self.grid
+        for ring in range(int(math.ceil(reach / _CELL)) + 1):
+            lim = (ring - 1) * _CELL
+            if lim > 0.0 and best2 <= lim * lim:
+                break
+            cells = ([(ci, cj)] if ring == 0 else
+                     [(i, cj - ring) for i in range(ci - ring, ci + ring + 1)] +
+                     [(i, cj + ring) for i in range(ci - ring, ci + ring + 1)] +
+                     [(ci - ring, j) for j in range(cj - ring + 1, cj + ring)] +
+                     [(ci + ring, j) for j in range(cj - ring + 1, cj + ring)])
+            for cell in cells:
+                for chord in grid.get(cell, ()):
+                    ax, ay, abx, aby, ll, _ = chord
+                    px, py = x - ax, y - ay
+                    u = (px * abx + py * aby) / ll if ll > 0.0 else 0.0
+                    u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+                    dx, dy = px - u * abx, py - u * aby
+                    d2 = dx * dx + dy * dy
+                    if d2 < best2:
+                        best2, hit = d2, (chord, u)
+        if hit is None or best2 > reach * reach:
+            return reach, math.nan
+        (ax, ay, abx, aby, _, k), u = hit
+        d = math.sqrt(best2)
+        beyond = (k == 0 and u <= 0.0) or (k == self.n - 1 and u >= 1.0)
+        cross = abx * (y - ay) - aby * (x - ax)
+        signed = d if beyond or side * cross >= 0.0 else -d
+        return signed, self.s[k] + u * (self.s[k + 1] - self.s[k])
+
+
+def nominal_bearing(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> float:
+    """Bearing gamma_0 of the nominal placement about J3 from the seam tangent (docs/model.md §6.5) [rad].
+
+    P - J3 = -a t + (side d + l_3) n with a = sqrt(R90^2 - (side d + l_3)^2).
+    """
+    r90 = math.sqrt(l_1 * l_1 + l_2 * l_2)
+    lat = side * standoff + l_3
+    a = math.sqrt(max(0.0, r90 * r90 - lat * lat))
+    return math.atan2(lat, -a)
+
+
+def _reach(theta_2, l_1, l_2):
+    return math.sqrt(l_1 * l_1 + l_2 * l_2 + 2.0 * l_1 * l_2 * math.cos(theta_2))
+
+
+def _wrap(a):
+    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+
+
+class Plan:
+    """A planned placement by arc length: bearing gamma, reach r and heading offset psi.
+
+    Attributes
+    ----------
+    s : list of float
+        Sample arc lengths [m].
+    gamma : list of float
+        Bearing of P about J3 from the seam tangent [rad] (continuous, not wrapped).
+    r : list of float
+        |P - J3| [m].
+    psi : list of float
+        Heading of the platform's planned path from the seam tangent [rad] (modulo pi: the
+        platform may back up along it).
+    points : list of (float, float)
+        The planned P in the world [m].
+    clearance : float
+        The least signed distance of the planned P to the whole seam [m] (the wheels are at most b nearer).
+    """
+
+    def __init__(self, s, gamma, r, psi, points, clearance):
+        self.s, self.gamma, self.r, self.psi, self.points, self.clearance = s, gamma, r, psi, points, clearance
+
+    def at(self, s: float) -> tuple[float, float, float, float, float, float]:
+        """The plan at arc length s (linear between samples, held beyond the ends).
+
+        Returns
+        -------
+        (gamma, r, psi, dgamma_ds, dr_ds, dpsi_ds) : tuple of float
+            [rad], [m], [rad], [rad/m], [m/m], [rad/m].
+        """
+        s_k = self.s
+        if s <= s_k[0]:
+            return self.gamma[0], self.r[0], self.psi[0], 0.0, 0.0, 0.0
+        if s >= s_k[-1]:
+            return self.gamma[-1], self.r[-1], self.psi[-1], 0.0, 0.0, 0.0
+        i = min(bisect.bisect_right(s_k, s) - 1, len(s_k) - 2)
+        h = s_k[i + 1] - s_k[i]
+        u = (s - s_k[i]) / h
+        out = []
+        for seq in (self.gamma, self.r, self.psi):
+            out.append(seq[i] + u * (seq[i + 1] - seq[i]))
+        for seq in (self.gamma, self.r, self.psi):
+            out.append((seq[i + 1] - seq[i]) / h)
+        return tuple(out)
+
+
+def _place(c, l_3, gamma, r):
+    """World P of bearing gamma and reach r about the wrist of the seam point c = (x, y, phi)."""
+    x, y, phi = c
+    jx, jy = x + l_3 * math.sin(phi), y - l_3 * math.cos(phi)           # J3 = C - l_3 n
+    return jx + r * math.cos(phi + gamma), jy + r * math.sin(phi + gamma)
+
+
+def _moving_average(seq, half):
+    if half <= 0:
+        return list(seq)
+    n = len(seq)
+    pre = [0.0]
+    for v in seq:
+        pre.append(pre[-1] + v)
+    return [(pre[min(n, k + half + 1)] - pre[max(0, k - half)]) / (min(n, k + half + 1) - max(0, k - half))
+            for k in range(n)]
+
+
+def _wheels(c, side, standoff, l_1, l_2, l_3, b):
+    """Both wheels of the nominal placement at seam point c, the platform heading along the seam."""
+    x, y, phi = c
+    g0 = nominal_bearing(standoff, side, l_1, l_2, l_3)
+    px, py = _place(c, l_3, g0, math.hypot(l_1, l_2))
+    nx, ny = -math.sin(phi), math.cos(phi)
+    return {"right": (px - b * nx, py - b * ny), "left": (px + b * nx, py + b * ny)}
+
+
+@functools.lru_cache(maxsize=32)
+def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
+    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance)
+
+
+def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float, l_3: float, b: float,
+         wheel_clearance: float) -> Plan:
+    """The planned placement along the whole seam (docs/model.md §6.7).
+
+    Parameters
+    ----------
+    seam : Seam or str
+        The seam, or its JSON description (then the plan is cached by it).
+    side : float
+        -1: the platform on the right of the welding direction, +1: the left.
+    standoff : float
+        The preferred distance of the platform centre from the seam [m] (docs/model.md §6.5).
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+    b : float
+        Half the wheel track [m].
+    wheel_clearance : float
+        Least distance of a wheel from the seam [m].
+
+    Returns
+    -------
+    Plan
+
+    Raises
+    ------
+    PlacementError
+        Where no admissible placement exists, or none connects to the previous ones.
+    """
+    if isinstance(seam, str):
+        return _plan_cached(seam, float(side), float(standoff), float(l_1), float(l_2), float(l_3), float(b),
+                            float(wheel_clearance))
+    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance)
+
+
+def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what):
+    x, y, phi, _ = seam.at(s)
+    wheels = _wheels((x, y, phi), side, standoff, l_1, l_2, l_3, b)
+    clear = {k: index.distance(wx, wy, side)[0] for k, (wx, wy) in wheels.items()}
+    wheel = min(clear, key=clear.get)
+    name = "right" if side < 0 else "left"
+    raise PlacementError(
+        f"at s = {s:.3f} m of the seam (x = {x:.3f} m, y = {y:.3f} m) {what}: the {wheel} wheel of the "
+        f"nominal placement is {1e3 * clear[wheel]:.0f} mm from the seam (platform on the {name}, standoff "
+        f"{standoff:g} m)", s, x, y, wheel, clear[wheel])
+
+
+def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
+    index = SeamIndex(seam)
+    n = max(1, min(MAX_PLAN_SAMPLES, int(math.ceil(seam.length / PLAN_SPACING))))
+    s_k = [seam.length * k / n for k in range(n + 1)]
+    poses = [seam.at(s)[:3] for s in s_k]
+    need = b + wheel_clearance + MARGIN
+    g0 = nominal_bearing(standoff, side, l_1, l_2, l_3)
+    g_grid = [g0 + 2.0 * math.pi * (j - _N_BEARINGS // 2) / _N_BEARINGS for j in range(_N_BEARINGS)]
+    rings = [(math.radians(t), _reach(math.radians(t), l_1, l_2)) for t in THETA_2_RINGS_DEG]
+    inf = math.inf
+    cost = None
+    back = []           # per sample: the predecessor bearing index of each state
+    choice = []         # per sample: the ring of each bearing (None: not admissible)
+    for k, c in enumerate(poses):
+        ring_of, node = [], []
+        for j, g in enumerate(g_grid):
+            pick = None
+            for q, (t2, r) in enumerate(rings):
+                px, py = _place(c, l_3, g, r)
+                if index.distance(px, py, side)[0] >= need:
+                    pick = q
+                    break
+            ring_of.append(pick)
+            node.append(inf if pick is None else
+                        _W_BEARING * (g - g0) ** 2 + _W_THETA * (rings[pick][0] - 0.5 * math.pi) ** 2)
+        if all(v == inf for v in node):
+            _fail(seam, index, s_k[k], side, standoff, l_1, l_2, l_3, b,
+                  f"no placement within reach (theta_2 in [{min(THETA_2_RINGS_DEG):g}, "
+                  f"{max(THETA_2_RINGS_DEG):g}] deg) keeps both wheels {1e3 * (need - b):.0f} mm off the whole seam")
+        if cost is None:
+            new, prev = node, [-1] * _N_BEARINGS
+        else:
+            new, prev = [inf] * _N_BEARINGS, [-1] * _N_BEARINGS
+            for j in range(_N_BEARINGS):
+                if node[j] == inf:
+                    continue
+                for dj in range(-_STEP_MAX, _STEP_MAX + 1):
+                    i = j + dj
+                    if 0 <= i < _N_BEARINGS and cost[i] < inf:
+                        v = cost[i] + _W_STEP * (dj * 2.0 * math.pi / _N_BEARINGS) ** 2 + node[j]
+                        if v < new[j]:
+                            new[j], prev[j] = v, i
+            if all(v == inf for v in new):
+                _fail(seam, index, s_k[k], side, standoff, l_1, l_2, l_3, b,
+                      "the admissible placements are cut off from those before: the platform would have to "
+                      "cross the seam or jump")
+        cost = new
+        back.append(prev)
+        choice.append(ring_of)
+    j = min(range(_N_BEARINGS), key=cost.__getitem__)
+    path = []
+    for k in range(n, -1, -1):
+        path.append(j)
+        j = back[k][j]
+    path.reverse()
+    gam = [g_grid[j] for j in path]
+    th2 = [rings[choice[k][j]][0] for k, j in enumerate(path)]
+    half = int(round(_SMOOTH / (seam.length / n)))
+    while True:     # smooth, and keep the smoothing only as far as every placement stays admissible
+        g_s, t_s = _moving_average(gam, half), _moving_average(th2, half)
+        r_s = [_reach(t, l_1, l_2) for t in t_s]
+        pts = [_place(c, l_3, g, r) for c, g, r in zip(poses, g_s, r_s)]
+        least = min(index.distance(px, py, side)[0] for px, py in pts)
+        if least >= need - MARGIN or half == 0:
+            break
+        half //= 2
+    if least < b + wheel_clearance:
+        _fail(seam, index, s_k[[index.distance(px, py, side)[0] for px, py in pts].index(least)], side, standoff,
+              l_1, l_2, l_3, b, "the planned placement comes too near the seam")
+    # the heading of the planned path from the seam tangent, modulo pi, continuous
+    psi, last = [], 0.0
+    ds = seam.length / n
+    for k in range(n + 1):
+        a, z = pts[max(0, k - 1)], pts[min(n, k + 1)]
+        dx, dy = z[0] - a[0], z[1] - a[1]
+        span = ds * (min(n, k + 1) - max(0, k - 1))
+        if math.hypot(dx, dy) > 0.1 * span:         # the plan moves: its direction (else hold the last)
+            p = _wrap(math.atan2(dy, dx) - poses[k][2])
+            p += math.pi * round((last - p) / math.pi)
+            last = p
+        psi.append(last)
+    psi = _moving_average(psi, half)
+    return Plan(s_k, g_s, r_s, psi, pts, least)
+
+
+def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, l_3: float, b: float,
+          wheel_clearance: float) -> Plan:
+    """The pre-run placement check (docs/model.md §6.8): the plan, or an error that suggests what works.
+
+    Parameters
+    ----------
+    seam : Seam or str
+        The seam or its JSON.
+    side : str
+        ``"right"`` or ``"left"`` of the welding direction.
+    standoff, l_1, l_2, l_3, b, wheel_clearance : float
+        As :func:`plan` [m].
+
+    Returns
+    -------
+    Plan
+
+    Raises
+    ------
+    PlacementError
+        As :func:`plan`, its message ending in a suggestion: the other side if a plan exists there
+        (with a standoff the arm reaches on it), else that no side works.
+    """
+    sign = -1.0 if side == "right" else 1.0
+    try:
+        return plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance)
+    except PlacementError as exc:
+        other = "left" if side == "right" else "right"
+        r90 = math.hypot(l_1, l_2)
+        # the shipped scenarios' standoff on that side (0.34 m right, 0.20 m left), within the arm's reach
+        reach = r90 + l_3 if other == "right" else r90 - l_3
+        d = round(min(0.34 if other == "right" else 0.20, 0.95 * reach), 2)
+        hint = None
+        if d >= b + wheel_clearance:
+            try:
+                plan(seam, -sign, d, l_1, l_2, l_3, b, wheel_clearance)
+                hint = f'side = "{other}" with standoff = {d:g} works (the platform started on that side)'
+            except PlacementError:
+                hint = None
+        hint = hint or ("no side works: weld this seam in parts, or with the platform moved between them")
+        raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance) from None
