@@ -1,0 +1,265 @@
+"""The planned placement of seam_standoff and the pre-run placement check (docs/model.md §6.7, §6.8;
+issue 16 item 4): the pure laws, closed loops on tight turns and spirals, and the refusal."""
+import math
+
+import numpy as np
+import pytest
+
+from weldcosim import monolithic, results, scenario
+from weldcosim.cli import main
+from weldcosim.laws import avoidance, placement, standoff
+from weldcosim.laws.seam import Seam
+from weldcosim.paths import SCENARIO_DIR
+
+L1, L2, L3, B, WC = 0.250, 0.150, 0.070, 0.105, 0.03
+R90 = math.hypot(L1, L2)
+PAR = dict(theta_saf=math.pi / 6, v_comp_in=0.005, v_comp_out=0.010, k_phi=0.5, delta=math.radians(5.0),
+           heading_max=math.radians(70.0), omega_max=0.2, v_steer=0.0005)
+
+
+def _line(length):
+    return {"type": "line", "length": length}
+
+
+def _arc(radius, deg):
+    return {"type": "arc", "radius": radius, "angle_deg": deg}
+
+
+def _seam(*segments):
+    return {"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": list(segments)}
+
+
+# the class of seams of issue 16 item 4, none of them a shipped file
+SHAPES = {
+    "uturn_right": _seam(_line(0.3), _arc(0.3, -180), _line(0.3)),
+    "uturn_left": _seam(_line(0.3), _arc(0.3, 180), _line(0.3)),
+    "spiral_left": _seam(_line(0.1), {"type": "clothoid", "length": 0.8, "kappa_start": 2.0, "kappa_end": 10.0}),
+    "spiral_right": _seam(_line(0.1), {"type": "clothoid", "length": 0.8, "kappa_start": -2.0, "kappa_end": -10.0}),
+    "s_bend": _seam(_line(0.15), _arc(0.15, 90), _arc(0.15, -90), _line(0.15)),
+    "s_bend_mirrored": _seam(_line(0.15), _arc(0.15, -90), _arc(0.15, 90), _line(0.15)),
+    "uturn_right_tighter": _seam(_line(0.2), _arc(0.25, -180), _line(0.2)),
+}
+# (shape, side): feasible; the spirals turning toward the platform's side are not (a 0.1 m radius
+# holds no platform with its wheels 30 mm off the seam)
+FEASIBLE = [(n, s) for n in SHAPES for s in ("right", "left")
+            if (n, s) not in {("spiral_left", "left"), ("spiral_right", "right")}]
+STANDOFF = {"right": 0.34, "left": 0.20}
+
+
+def _brute_distance(points, seam, side):
+    """Signed distance to the seam by brute force (results.seam_distance, an independent implementation)."""
+    return results.seam_distance(np.asarray(points), seam, spacing=0.0005, side=side)[0]
+
+
+@pytest.mark.parametrize("name,side", FEASIBLE)
+def test_the_plan_keeps_the_wheels_off_the_whole_seam_and_theta_2_in_range(name, side):
+    """Every planned placement, and between the samples, is b + wheel_clearance from the whole seam on its
+    side (so both wheels are wheel_clearance off it, whatever the heading), and its theta_2 is in
+    [50, 130] deg (the verdict's band is [30, 150])."""
+    seam = Seam(SHAPES[name])
+    sign = -1.0 if side == "right" else 1.0
+    p = placement.plan(seam, sign, STANDOFF[side], L1, L2, L3, B, WC)
+    pts = []
+    for s in np.linspace(0.0, seam.length, 1201):
+        g, r, *_ = p.at(float(s))
+        x, y, phi, _ = seam.at(float(s))
+        pts.append(placement._place((x, y, phi), L3, g, r))
+        t2 = math.degrees(math.acos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2)))
+        assert 50.0 - 1e-9 <= t2 <= 130.0 + 1e-9, f"{name}, {side}: theta_2 {t2:.1f} deg at s = {s:.3f} m"
+    d = _brute_distance(pts, seam, side)
+    assert d.min() >= B + WC - 1e-3, f"{name}, {side}: the plan comes {1e3 * d.min():.1f} mm near the seam"
+    assert p.clearance >= B + WC
+
+
+def test_on_a_straight_the_plan_is_the_nominal_placement():
+    """Far from any turn the plan is docs/model.md §6.5's target: theta_2 = 90 deg, P at the standoff d
+    from the seam on its side, a behind the torch; the path parallel to the seam (psi = 0)."""
+    seam = Seam(_seam(_line(1.0)))
+    for side, sign in (("right", -1.0), ("left", 1.0)):
+        d = STANDOFF[side]
+        p = placement.plan(seam, sign, d, L1, L2, L3, B, WC)
+        g, r, psi, dg, dr, dpsi = p.at(0.5)
+        assert r == pytest.approx(R90, rel=1e-12) and (dg, dr, dpsi) == (0.0, 0.0, 0.0)
+        assert g == pytest.approx(placement.nominal_bearing(d, sign, L1, L2, L3), abs=1e-12)
+        x, y = placement._place((0.5, 0.0, 0.0), L3, g, r)
+        assert y == pytest.approx(sign * d, abs=1e-9)
+        assert x == pytest.approx(0.5 - standoff.trail(d, sign, L1, L2, L3), abs=1e-9)
+        assert psi == pytest.approx(0.0, abs=1e-9)
+
+
+def test_with_the_nominal_placement_the_planned_law_is_the_local_law():
+    """On the nominal placement with no plan rates the planned law commands what §6.5's law does."""
+    rng = np.random.default_rng(3)
+    g0 = placement.nominal_bearing(0.34, -1.0, L1, L2, L3)
+    for _ in range(50):
+        t1, t3 = (float(v) for v in rng.uniform(-math.pi, math.pi, 2))
+        t2 = float(rng.uniform(0.4, 2.7))
+        d1, d2 = (float(v) for v in rng.uniform(-0.1, 0.1, 2))
+        vP, wP = float(rng.uniform(-0.02, 0.02)), float(rng.uniform(-0.1, 0.1))
+        e3, wR = float(rng.uniform(-0.2, 0.2)), float(rng.uniform(-0.3, 0.3))
+        local = standoff.platform_twist(t1, t2, t3, d1, d2, vP, wP, e3, wR, 0.34, -1.0, 0.1, 0.02, L1, L2, **PAR,
+                                        l_3=L3)
+        planned = standoff.planned_twist(t1, t2, t3, d1, d2, vP, wP, e3, wR, 0.0075, (g0, R90, 0.0, 0.0, 0.0, 0.0),
+                                         0.1, 0.02, L1, L2, **PAR)
+        assert planned == pytest.approx(local, rel=1e-9, abs=1e-12)
+
+
+def test_the_planned_law_moves_reach_and_bearing_at_the_commanded_rates():
+    """Holonomic check (the platform at V_d, finite differences): dR/dt = dr/ds v_R - s v_Comp about the plan's
+    theta_2, and the bearing of P about J3 turns at v_turn / R with v_turn = R (omega_R + dgamma/ds v_R + k_b beta)."""
+    rng = np.random.default_rng(11)
+    h = 1e-6
+    for _ in range(40):
+        t1, t3 = (float(v) for v in rng.uniform(-math.pi, math.pi, 2))
+        t2 = float(rng.uniform(0.6, 2.5))
+        d1, d2 = (float(v) for v in rng.uniform(-0.05, 0.05, 2))
+        vP, wP = float(rng.uniform(-0.02, 0.02)), float(rng.uniform(-0.1, 0.1))
+        e3, wR, vR = float(rng.uniform(-0.2, 0.2)), float(rng.uniform(-0.05, 0.05)), 0.0075
+        g, dg, dr = float(rng.uniform(-math.pi, math.pi)), float(rng.uniform(-2, 2)), float(rng.uniform(-0.3, 0.3))
+        r = avoidance.reach(float(rng.uniform(1.0, 2.1)), L1, L2)
+        x, y = standoff.arm.wrist(t1, t2, L1, L2)
+        R = math.hypot(x, y)
+        t2p = math.acos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2))
+        sw = avoidance.switch(t2 - t2p + 0.5 * math.pi, PAR["delta"]) * avoidance.compensation_speed(
+            t2, PAR["theta_saf"], PAR["v_comp_in"], PAR["v_comp_out"])
+        beta = standoff.wrap(standoff.tangent_angle(t1, t2, t3, e3) + g - math.atan2(-y, -x))
+        v_turn = max(-0.02, min(0.02, R * (wR + dg * vR + 0.1 * beta)))
+        c = sw - dr * vR
+        vjx, vjy = avoidance.wrist_absolute_velocity(t1, t2, d1, d2, vP, wP, L1, L2)
+        vdx, vdy = vjx + c * x / R + v_turn * y / R, vjy + c * y / R - v_turn * x / R
+        pj0, pj1 = np.array([x, y]), np.array([x + vjx * h, y + vjy * h])
+        r0, r1 = -pj0, np.array([vdx * h, vdy * h]) - pj1
+        assert (np.hypot(*r1) - np.hypot(*r0)) / h == pytest.approx(dr * vR - sw, abs=1e-6)
+        assert math.atan2(r0[0] * r1[1] - r0[1] * r1[0], r0 @ r1) / h == pytest.approx(v_turn / R, abs=1e-6)
+        # and the law steers toward that velocity, the heading kept near the planned path's
+        psi, dpsi = float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1))
+        v, w = standoff.planned_twist(t1, t2, t3, d1, d2, vP, wP, e3, wR, vR, (g, r, psi, dg, dr, dpsi), 0.1, 0.02,
+                                      L1, L2, **PAR)
+        tangent = standoff.tangent_angle(t1, t2, t3, e3) + psi
+        assert (v, w) == pytest.approx(standoff.steer(vdx, vdy, tangent, PAR["k_phi"], PAR["heading_max"],
+                                                      PAR["omega_max"], PAR["v_steer"], wR + dpsi * vR), abs=1e-12)
+
+
+def test_the_seam_index_measures_as_the_verdict_does():
+    """SeamIndex.distance (pure Python, in the FMU) against results.seam_distance (numpy, the verdict's)."""
+    seam = Seam(SHAPES["s_bend"])
+    index = placement.SeamIndex(seam)
+    rng = np.random.default_rng(2)
+    pts = rng.uniform([-0.3, -0.4], [0.6, 0.6], (300, 2))
+    ref = _brute_distance(pts, seam, "right")
+    mine = np.array([index.distance(float(x), float(y), -1.0, reach=5.0)[0] for x, y in pts])
+    assert mine == pytest.approx(ref, abs=2e-4)
+
+
+def test_a_spiral_toward_the_platform_is_refused_naming_where_which_wheel_and_what_works():
+    with pytest.raises(placement.PlacementError) as err:
+        placement.check(Seam(SHAPES["spiral_right"]), "right", 0.34, L1, L2, L3, B, WC)
+    e = err.value
+    x, y, _, _ = Seam(SHAPES["spiral_right"]).at(e.s)
+    assert (e.x, e.y) == pytest.approx((x, y)) and e.wheel in ("left", "right") and 0.5 < e.s < 0.9
+    msg = str(e)
+    assert f"s = {e.s:.3f} m" in msg and f"x = {e.x:.3f} m" in msg and f"the {e.wheel} wheel" in msg
+    assert 'side = "left" with standoff = 0.2 works' in msg
+
+
+def test_a_seam_no_side_can_weld_says_so():
+    """A 0.1 m circle: neither inside nor outside (its far side closes in) keeps the wheels off."""
+    tight = _seam(_line(0.05), _arc(0.10, 360))
+    with pytest.raises(placement.PlacementError, match=r"no side works"):
+        placement.check(Seam(tight), "right", 0.34, L1, L2, L3, B, WC)
+
+
+def test_the_plan_has_a_bounded_number_of_samples(monkeypatch):
+    monkeypatch.setattr(placement, "MAX_PLAN_SAMPLES", 40)
+    p = placement.plan(Seam(_seam(_line(5.0))), -1.0, 0.34, L1, L2, L3, B, WC)
+    assert len(p.s) == 41
+
+
+# ------------------------------------------------------------------ closed loops (monolithic = a macro step)
+
+def _closed_loop(name, side, scheme, h):
+    over = {"seam": SHAPES[name], "components.platform_controller.parameters.side": side,
+            "components.platform_controller.parameters.standoff": STANDOFF[side],
+            "run.step": h, "run.scheme": scheme, "run.output_interval": h}
+    if side == "left":
+        over["start"] = {"on_seam": {"torch_in_platform": [0.10, -0.20]}}
+    s = scenario.load(SCENARIO_DIR / "uturn_right_standoff.toml").with_overrides(over)
+    df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
+    t = df["time"].to_numpy()
+    clearance = min(results.seam_distance(w, s.seam, side=side)[0].min()
+                    for w in results.wheel_contacts(df, s.robot["b"]))
+    theta = np.degrees(df[["plant.theta_1", "plant.theta_2", "plant.theta_3"]].to_numpy())
+    return s, t, clearance, theta, results.tracking_distance(df)
+
+
+CLOSED = [("uturn_right", "right"), ("uturn_left", "right"), ("spiral_left", "right"), ("s_bend", "right"),
+          ("s_bend_mirrored", "right"), ("uturn_right", "left"), ("spiral_right", "left"), ("s_bend", "left")]
+
+
+def _cases():
+    for name, side in CLOSED:
+        for scheme in ("gauss-seidel", "jacobi"):
+            for h in (0.01, 0.02):
+                fast = (name, side, scheme, h) == ("uturn_right", "right", "gauss-seidel", 0.01)
+                yield pytest.param(name, side, scheme, h, marks=() if fast else (pytest.mark.slow,),
+                                   id=f"{name}-{side}-{scheme}-{1e3 * h:g}ms")
+
+
+@pytest.mark.parametrize("name,side,scheme,h", list(_cases()))
+def test_tight_turns_and_spirals_keep_the_wheels_off_and_theta_2_in_range(name, side, scheme, h):
+    """Issue 16 item 4: completed, both wheels >= 30 mm on the platform's side of the whole seam, theta_2
+    in [30, 150] deg, theta_1 and theta_3 within +/-170 deg, max |R-E| after 10 s <= 0.15 mm."""
+    s, t, clearance, theta, d = _closed_loop(name, side, scheme, h)
+    where = f"{name}, platform {side}, {scheme}, H = {1e3 * h:g} ms"
+    assert t[-1] == pytest.approx(s.stop, abs=h), where
+    assert clearance >= 0.030, f"{where}: a wheel {1e3 * clearance:.1f} mm from the seam"
+    assert 30.0 <= theta[:, 1].min() and theta[:, 1].max() <= 150.0, f"{where}: theta_2 {theta[:, 1].min():.1f}"
+    assert np.abs(theta[:, [0, 2]]).max() <= 170.0, where
+    assert d[t >= 10.0].max() <= 0.15e-3, f"{where}: max |R-E| = {1e3 * d[t >= 10.0].max():.3f} mm"
+
+
+# ------------------------------------------------------------------ the refusal through the command line
+
+SPIRAL_TOWARD = """name = "spiral_toward"
+[seam]
+x0 = 0.0
+y0 = 0.0
+phi0_deg = 0.0
+segments = [{ type = "line", length = 0.10 },
+            { type = "clothoid", length = 0.80, kappa_start = -2.0, kappa_end = -10.0 }]
+[start.on_seam]
+[components.platform_controller.parameters]
+mode = "seam_standoff"
+"""
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_validate_and_run_refuse_a_seam_without_placement_before_the_first_step(command, tmp_path, capsys):
+    path = tmp_path / "spiral_toward.toml"
+    path.write_text(SPIRAL_TOWARD)
+    out = tmp_path / "out"
+    argv = [command, str(path)] + (["--out", str(out)] if command == "run" else [])
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "spiral_toward.toml: components.platform_controller.parameters.side" in err
+    assert "expected a placement that keeps the wheels off the seam" in err
+    assert "at s = 0.8" in err and "(x = " in err and "wheel of the nominal placement" in err
+    assert 'side = "left" with standoff = 0.2 works' in err
+    assert not (out / "results.csv").exists()
+
+
+def test_a_platform_that_starts_across_the_seam_is_refused(tmp_path, capsys):
+    """side = "left" with the Table 2 start (the platform on the right): it would drive over the seam."""
+    path = tmp_path / "left_wrong_start.toml"
+    path.write_text(SPIRAL_TOWARD.replace('mode = "seam_standoff"', 'mode = "seam_standoff"\nside = "left"\nstandoff = 0.2'))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "left_wrong_start.toml: start: the platform (side = \"left\") starts with its" in err
+    assert "wheel" in err and "across the seam, nearest s = " in err
+    assert "start.on_seam.torch_in_platform = [0.10, -0.20]" in err
+
+
+@pytest.mark.parametrize("name", ["uturn_right_standoff", "spiral_standoff", "s_bend_tight_standoff",
+                                  "left_standoff"])
+def test_the_shipped_tight_scenarios_validate(name, capsys):
+    assert main(["validate", str(SCENARIO_DIR / f"{name}.toml")]) == 0
