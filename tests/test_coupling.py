@@ -15,6 +15,10 @@ MM = 1e-3
 # every shipped seam once: the Case 2 scenario of each (the *_standoff ones share their seams)
 SEAMS = sorted({p.stem.removesuffix("_standoff") for p in SCENARIO_DIR.glob("*.toml")
                 if not p.stem.startswith("paper_case1")})
+# seams shipped only as *_standoff (tight turns, spirals, the platform on the left: docs/model.md §6.7): the
+# Case 2 law is not made for them (it keeps |P J3| only; on the right U-turn it drives theta_2 to the
+# singularity), so they run in seam_standoff alone, on their own side
+STANDOFF_ONLY = {n for n in SEAMS if not (SCENARIO_DIR / f"{n}.toml").exists()}
 MODES = ("singularity_avoidance", "seam_standoff")
 SCHEMES = ("gauss-seidel", "jacobi")
 STEPS = (0.001, 0.01, 0.02, 0.05)
@@ -24,12 +28,14 @@ FAST = {("turn_right", 0.01)}      # the fast subset: one seam with a fillet, bo
 
 
 def _run(name, mode, scheme, h):
-    s = scenario.load(SCENARIO_DIR / f"{name}.toml").with_overrides(
+    file = f"{name}_standoff.toml" if name in STANDOFF_ONLY else f"{name}.toml"
+    s = scenario.load(SCENARIO_DIR / file).with_overrides(
         {"components.platform_controller.parameters.mode": mode, "run.scheme": scheme, "run.step": h,
          "run.output_interval": h})
     df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
     t = df["time"].to_numpy()
-    clearance = min(results.seam_distance(w, s.seam, side="right")[0].min()
+    side = s.parameters("platform_controller").get("side", "right")
+    clearance = min(results.seam_distance(w, s.seam, side=side)[0].min()
                     for w in results.wheel_contacts(df, s.robot["b"]))
     return s, t, df, results.tracking_distance(df), np.degrees(df["plant.theta_2"].to_numpy()), clearance
 
@@ -38,7 +44,7 @@ def _cases():
     for name in SEAMS:
         for h in STEPS:
             marks = () if (name, h) in FAST else (pytest.mark.slow,)
-            for mode in MODES:
+            for mode in (("seam_standoff",) if name in STANDOFF_ONLY else MODES):
                 for scheme in SCHEMES:
                     yield pytest.param(name, mode, scheme, h, marks=marks, id=f"{name}-{mode}-{scheme}-{1e3 * h:g}ms")
 

@@ -79,7 +79,7 @@ def test_on_a_straight_the_plan_is_the_nominal_placement():
         d = STANDOFF[side]
         p = placement.plan(seam, sign, d, L1, L2, L3, B, WC)
         g, r, psi, dg, dr, dpsi = p.at(0.5)
-        assert r == pytest.approx(R90, rel=1e-12) and (dg, dr, dpsi) == (0.0, 0.0, 0.0)
+        assert r == pytest.approx(R90, rel=1e-12) and (dg, dr, dpsi) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
         assert g == pytest.approx(placement.nominal_bearing(d, sign, L1, L2, L3), abs=1e-12)
         x, y = placement._place((0.5, 0.0, 0.0), L3, g, r)
         assert y == pytest.approx(sign * d, abs=1e-9)
@@ -163,8 +163,8 @@ def test_a_spiral_toward_the_platform_is_refused_naming_where_which_wheel_and_wh
 
 
 def test_a_seam_no_side_can_weld_says_so():
-    """A 0.1 m circle: neither inside nor outside (its far side closes in) keeps the wheels off."""
-    tight = _seam(_line(0.05), _arc(0.10, 360))
+    """Two hairpins of 0.1 m radius, one each way: inside either (0.2 m wide) no platform fits."""
+    tight = _seam(_line(0.3), _arc(0.10, 180), _line(0.3), _arc(0.10, -180), _line(0.3))
     with pytest.raises(placement.PlacementError, match=r"no side works"):
         placement.check(Seam(tight), "right", 0.34, L1, L2, L3, B, WC)
 
@@ -249,9 +249,12 @@ def test_validate_and_run_refuse_a_seam_without_placement_before_the_first_step(
 
 
 def test_a_platform_that_starts_across_the_seam_is_refused(tmp_path, capsys):
-    """side = "left" with the Table 2 start (the platform on the right): it would drive over the seam."""
+    """A straight seam, side = "left" with the Table 2 start (the platform on the right): it would drive over
+    the seam."""
     path = tmp_path / "left_wrong_start.toml"
-    path.write_text(SPIRAL_TOWARD.replace('mode = "seam_standoff"', 'mode = "seam_standoff"\nside = "left"\nstandoff = 0.2'))
+    path.write_text(SPIRAL_TOWARD.replace('mode = "seam_standoff"', 'mode = "seam_standoff"\nside = "left"\nstandoff = 0.2')
+                    .replace("{ type = \"clothoid\", length = 0.80, kappa_start = -2.0, kappa_end = -10.0 }",
+                             "{ type = \"line\", length = 0.30 }"))
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert "left_wrong_start.toml: start: the platform (side = \"left\") starts with its" in err

@@ -135,6 +135,8 @@ def test_closed_loop_on_a_straight_converges_to_the_standoff():
 SHIPPED = sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
 # every shipped seam once (the *_standoff scenarios share their seams with the Case 2 ones)
 SEAMS = sorted({n.removesuffix("_standoff") for n in SHIPPED if not n.startswith("paper_case1_")} - {"paper_case2"})
+# the seams shipped only as *_standoff (tight turns, spirals, the left side) are run by tests/test_placement.py
+SEAMS = [n for n in SEAMS if (SCENARIO_DIR / f"{n}.toml").exists()]
 _C, _S = math.cos(math.radians(15.0)), math.sin(math.radians(15.0))
 STARTS = {
     "square": {"on_seam": {}},                    # the torch on R, square to the seam, theta_0 pose

@@ -347,13 +347,17 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
         g_s, t_s = _moving_average(gam, half), _moving_average(th2, half)
         r_s = [_reach(t, l_1, l_2) for t in t_s]
         pts = [_place(c, l_3, g, r) for c, g, r in zip(poses, g_s, r_s)]
-        least = min(index.distance(px, py, side)[0] for px, py in pts)
+        # between the samples too: Plan.at interpolates gamma and r linearly
+        mids = [_place(seam.at(0.5 * (s_k[k] + s_k[k + 1]))[:3], l_3, 0.5 * (g_s[k] + g_s[k + 1]),
+                       0.5 * (r_s[k] + r_s[k + 1])) for k in range(n)]
+        least = min(index.distance(px, py, side)[0] for px, py in pts + mids)
         if least >= need - MARGIN or half == 0:
             break
         half //= 2
     if least < b + wheel_clearance:
-        _fail(seam, index, s_k[[index.distance(px, py, side)[0] for px, py in pts].index(least)], side, standoff,
-              l_1, l_2, l_3, b, "the planned placement comes too near the seam")
+        worst = min(range(2 * n + 1), key=lambda i: index.distance(*(pts + mids)[i], side)[0])
+        s_worst = s_k[worst] if worst <= n else 0.5 * (s_k[worst - n - 1] + s_k[worst - n])
+        _fail(seam, index, s_worst, side, standoff, l_1, l_2, l_3, b, "the planned placement comes too near the seam")
     # the heading of the planned path from the seam tangent, modulo pi, continuous
     psi, last = [], 0.0
     ds = seam.length / n

@@ -186,6 +186,10 @@ def check_start_side(sc: "Scenario") -> None:
     for wheel, sign in (("right", -1.0), ("left", 1.0)):
         x, y = st["x_P"] + sign * b * nx, st["y_P"] + sign * b * ny
         d, s = index.distance(x, y, side, reach=10.0)
+        if s == 0.0:        # behind the seam's start: its side of the start tangent's extension
+            x0, y0, phi0, _ = sc.seam.at(0.0)
+            lat = -math.sin(phi0) * (x - x0) + math.cos(phi0) * (y - y0)
+            d = math.copysign(abs(d), side * lat)
         if d < 0.0:
             hint = ('start.on_seam.torch_in_platform = [0.10, -0.20] puts the platform on the left'
                     if p["side"] == "left" else 'start.on_seam (the Table 2 pose) puts it on the right')
