@@ -43,6 +43,7 @@ _STEP_MAX = 1               # bearing grid steps per sample at most (7.5 deg per
 _W_BEARING, _W_THETA, _W_STEP = 1.0, 4.0, 2.0     # cost weights (rad^2)
 _SMOOTH = 0.10              # m: half-width of the moving average over the chosen placements
 _CELL = 0.05                # m: grid cell of the seam index
+PSI_MAX = math.radians(110.0)   # largest angle of the planned heading from the seam tangent
 
 
 class PlacementError(ValueError):
@@ -172,8 +173,7 @@ class Plan:
     r : list of float
         |P - J3| [m].
     psi : list of float
-        Heading of the platform's planned path from the seam tangent [rad] (modulo pi: the
-        platform may back up along it).
+        Heading of the platform's planned path from the seam tangent [rad], within +/- PSI_MAX.
     points : list of (float, float)
         The planned P in the world [m].
     clearance : float
@@ -367,10 +367,11 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
         span = ds * (min(n, k + 1) - max(0, k - 1))
         if math.hypot(dx, dy) > 0.1 * span:         # the plan moves: its direction (else hold the last)
             p = _wrap(math.atan2(dy, dx) - poses[k][2])
-            p += math.pi * round((last - p) / math.pi)
-            last = p
+            last = p + 2.0 * math.pi * round((last - p) / (2.0 * math.pi))
         psi.append(last)
-    psi = _moving_average(psi, half)
+    # at most PSI_MAX from the seam tangent: where the plan runs backwards the platform backs up (steer)
+    # instead of turning about, which would wind joint 1 beyond its limits
+    psi = [max(-PSI_MAX, min(PSI_MAX, p)) for p in _moving_average(psi, half)]
     return Plan(s_k, g_s, r_s, psi, pts, least)
 
 

@@ -285,3 +285,4 @@ def planned_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: floa
     vdx = vjx + c * x / R + v_turn * y / R
     vdy = vjy + c * y / R - v_turn * x / R
     return steer(vdx, vdy, tangent + psi, k_phi, heading_max, omega_max, v_steer, omega_R + d_psi * v_R)
+
