@@ -49,8 +49,10 @@ PSI_MAX = math.radians(110.0)   # largest angle of the planned heading from the 
 class PlacementError(ValueError):
     """No placement keeps the wheels off the seam with the arm in reach.
 
-    Attributes
+    Parameters
     ----------
+    message : str
+        What fails, where, and what works.
     s, x, y : float
         Arc length [m] and world position [m] of the seam point where it fails.
     wheel : str
@@ -143,9 +145,23 @@ class SeamIndex:
 
 
 def nominal_bearing(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> float:
-    """Bearing gamma_0 of the nominal placement about J3 from the seam tangent (docs/model.md §6.5) [rad].
+    """Bearing gamma_0 of the nominal placement about J3 from the seam tangent (docs/model.md §6.5).
 
     P - J3 = -a t + (side d + l_3) n with a = sqrt(R90^2 - (side d + l_3)^2).
+
+    Parameters
+    ----------
+    standoff : float
+        Distance d of the platform centre from the seam [m].
+    side : float
+        -1: right of the welding direction, +1: left.
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    float
+        gamma_0 [rad].
     """
     r90 = math.sqrt(l_1 * l_1 + l_2 * l_2)
     lat = side * standoff + l_3
@@ -178,13 +194,23 @@ class Plan:
         The planned P in the world [m].
     clearance : float
         The least signed distance of the planned P to the whole seam [m] (the wheels are at most b nearer).
+
+    Parameters
+    ----------
+    s, gamma, r, psi, points, clearance :
+        The attributes.
     """
 
-    def __init__(self, s, gamma, r, psi, points, clearance):
+    def __init__(self, s: list, gamma: list, r: list, psi: list, points: list, clearance: float) -> None:
         self.s, self.gamma, self.r, self.psi, self.points, self.clearance = s, gamma, r, psi, points, clearance
 
     def at(self, s: float) -> tuple[float, float, float, float, float, float]:
         """The plan at arc length s (linear between samples, held beyond the ends).
+
+        Parameters
+        ----------
+        s : float
+            Arc length of the reference point [m].
 
         Returns
         -------
