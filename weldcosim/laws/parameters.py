@@ -15,6 +15,8 @@ from .platform_modes import MODES
 from .schedule import Schedule, ScheduleError
 from .seam import Seam, SeamError
 from .standoff import trail
+from .timing import TimeLaw
+from . import placement
 
 __all__ = ["SIDES", "COUPLINGS", "ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
            "check_platform_controller", "check_roller_sensor", "check_kanayama_controller"]
@@ -221,7 +223,29 @@ def check_platform_controller(p: dict) -> dict:
                 trail(p["standoff"], SIDES[p["side"]], p["l_1"], p["l_2"], p["l_3"])
         except ValueError as exc:
             raise ParameterError("standoff", p["standoff"], f"a standoff the arm reaches ({exc})") from None
-    return {"schedule": schedule, "side": SIDES[p["side"]]}
+    derived = {"schedule": schedule, "side": SIDES[p["side"]]}
+    if p["mode"] == "seam_standoff" and p.get("plan_ahead", False):
+        derived.update(_planned(p))
+    return derived
+
+
+def _planned(p: dict) -> dict:
+    """The seam_standoff plan (docs/model.md §6.7, §6.8): the placement along the whole seam."""
+    try:
+        seam = Seam.from_json(p["seam"])
+    except SeamError as exc:
+        raise ParameterError("seam", p["seam"], f"a valid seam description ({exc})") from None
+    _positive(p, "v_weld", "omega_dwell")
+    _at_least_zero(p, "dwell_settle")
+    _real(p, "s_0")
+    try:
+        plan = placement.check(p["seam"], p["side"], p["standoff"], p["l_1"], p["l_2"], p["l_3"], p["b"],
+                               p["wheel_clearance"])
+    except placement.PlacementError as exc:
+        raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
+    # where the sensor's reference is at t (the same time law: dwells at corners, slows on tight arcs)
+    law = TimeLaw(seam, p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"])
+    return {"plan": plan, "time_law": law}
 
 
 def check_roller_sensor(p: dict) -> dict:
