@@ -15,7 +15,6 @@ from .platform_modes import MODES
 from .schedule import Schedule, ScheduleError
 from .seam import Seam, SeamError
 from .standoff import trail
-from .timing import TimeLaw
 from . import placement
 
 __all__ = ["SIDES", "COUPLINGS", "ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
@@ -243,9 +242,9 @@ def _planned(p: dict) -> dict:
                                p["wheel_clearance"])
     except placement.PlacementError as exc:
         raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
-    # where the sensor's reference is at t (the same time law: dwells at corners, slows on tight arcs)
-    law = TimeLaw(seam, p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"])
-    return {"plan": plan, "time_law": law}
+    # where the sensor's reference is at t: the sensor's own rule (dwells at corners, slows on tight arcs)
+    s_0, v_weld, omega_dwell, settle = p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"]
+    return {"plan": plan, "reference": lambda t: seam.reference(s_0, v_weld, t, omega_dwell, settle)}
 
 
 def check_roller_sensor(p: dict) -> dict:
