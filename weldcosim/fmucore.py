@@ -16,7 +16,7 @@ import math
 import os
 import sys
 from operator import attrgetter
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from .contract import ROLES, STOP_TO_STDERR_ENV
 from .laws import tracking
@@ -76,6 +76,17 @@ class ComponentCore:
     extra_state: tuple = ()          # attributes beyond the FMI variables that a state must hold
     params: dict = {}                # every parameter's value, as of the last configure
     derived: dict = {}               # what the role's parameter check derived from them
+
+    if TYPE_CHECKING:
+        # what the classes after this mixin provide: the pythonfmu slave (Fmi2Slave, Fmi3Slave) ...
+        instance_name: str
+
+        def register_variable(self, var: Any, nested: bool = True) -> None: ...
+
+        def log(self, msg: str, status: Any = ..., category: str | None = None, debug: Any = None) -> None: ...
+
+        # ... and the version's Component: the contract variable as that version's pythonfmu variable
+        def _variable(self, v: Any) -> Any: ...
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -374,6 +385,35 @@ class TrackingCore:
     # scratch of the latest compute_outputs (not states: taken into _out at the end of each doStep)
     _fed = (0.0, 0.0)
     _plan: tuple | None = None
+
+    if TYPE_CHECKING:
+        # what the version's Component after this mixin provides: the manipulator controller's
+        # FMI variables (docs/interfaces.md), the status codes and the log
+        e_1: float
+        e_2: float
+        e_3: float
+        v_R: float
+        omega_R: float
+        theta_1: float
+        theta_2: float
+        theta_3: float
+        v_P: float
+        omega_P: float
+        dtheta_1: float
+        dtheta_2: float
+        dtheta_3: float
+        v_E: float
+        omega_E: float
+        l_1: float
+        l_2: float
+        l_3: float
+        hold_0: float
+        coupling: str
+        step_exact: bool
+        midpoint_hold: bool
+        _STATUS: dict
+
+        def log(self, msg: str, status: Any = ..., category: str | None = None, debug: Any = None) -> None: ...
 
     def advance(self, t: float, h: float) -> None:
         """Take what was held over this step into the memory.

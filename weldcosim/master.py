@@ -379,10 +379,10 @@ class Execution:
                     vals += get()
                 return vals
 
-            def fill(row: np.ndarray) -> None:
+            def fill_joined(row: np.ndarray) -> None:
                 row[1:end] = values()
-            fill.values = values      # type: ignore[attr-defined]  # the row as a list (the recorder packs it)
-            return cols + other_cols, fill
+            fill_joined.values = values      # type: ignore[attr-defined]  # the row as a list (the recorder packs it)
+            return cols + other_cols, fill_joined
 
         def fill(row: np.ndarray) -> None:
             c = 1

@@ -591,6 +591,7 @@ class ProgressBar(Observer):
             Stop time [s].
         """
         if self.bar is not None:
+            assert self.bar.total is not None         # created with the run's number of steps
             self.bar.update(min(round(t / stop * self.bar.total), self.bar.total) - self.bar.n)
             return
         if self.quiet:

@@ -31,7 +31,8 @@ from .system import Instance
 
 __all__ = ["RunningFMU3", "Slave3"]
 
-# contract type -> fmpy's FMU3Slave method suffix and the raw function's C type
+# contract type -> fmpy's FMU3Slave method suffix and the raw function's C type (String: none)
+_FMI3: dict[str, tuple[str, type[ctypes._SimpleCData] | None]]
 _FMI3 = {"Real": ("Float64", ctypes.c_double), "Integer": ("Int32", ctypes.c_int32),
          "Boolean": ("Boolean", ctypes.c_bool), "String": ("String", None)}
 
@@ -366,6 +367,7 @@ class RunningFMU3(RunningFMU):
             vs = [v for v in others if v.type == kind]
             if vs:
                 suffix, ctype = _FMI3[kind]
+                assert ctype is not None          # Boolean and Integer have one
                 groups.append((f"fmi3Get{suffix}", ctypes.c_size_t(len(vs)),
                                (ctypes.c_uint * len(vs))(*[v.valueReference for v in vs]), len(vs),
                                (ctype * len(vs))()))

@@ -234,10 +234,11 @@ class Seam:
         self.segments = []          # (length, kappa_start, kappa_end)
         self.junctions = [0.0]      # arc length at segment starts and the end
         self._s, self._pieces = [], []
-        self._laws = {}             # (s_0, v_weld, omega_dwell, dwell_settle) -> TimeLaw
+        self._laws: dict[tuple, TimeLaw] = {}   # (s_0, v_weld, omega_dwell, dwell_settle) -> TimeLaw
         if len(segs) > MAX_PIECES:
             raise SeamError(f"seam.segments: {len(segs)} segments: expected at most MAX_PIECES = {MAX_PIECES}")
-        parsed, total, pieces = [], 0.0, 0
+        parsed: list[tuple[float, float, float, float, int]] = []     # (length, kappa_0, kappa_1, sigma, pieces)
+        total, pieces = 0.0, 0
         for i, seg in enumerate(segs):          # every count first: the limits before any work
             if isinstance(seg, dict) and seg.get("type") == "corner":
                 where = f"seam.segments[{i}]"

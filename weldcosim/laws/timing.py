@@ -19,6 +19,10 @@ from __future__ import annotations
 
 import bisect
 import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:           # seam.py imports this module: the name for the annotation only
+    from .seam import Seam
 
 __all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "TimeLaw"]
 
@@ -54,7 +58,7 @@ class TimeLaw:
         When R reaches the seam end [s].
     """
 
-    def __init__(self, seam: "Seam", s_0: float, v_weld: float, omega_dwell: float,
+    def __init__(self, seam: Seam, s_0: float, v_weld: float, omega_dwell: float,
                  dwell_settle: float = DWELL_SETTLE) -> None:
         self.seam, self.s_0, self.v_weld, self.omega_dwell = seam, s_0, v_weld, omega_dwell
         self.dwell_settle = dwell_settle

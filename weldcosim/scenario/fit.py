@@ -18,7 +18,7 @@ messages are in :mod:`weldcosim.scenario.seams`.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -296,7 +296,7 @@ def fit_curve(points: np.ndarray, target_max: float, target_rms: float, knot_spa
         return rf.max() <= target_max and math.sqrt(float(np.mean(rf ** 2))) <= target_rms
 
     lo, hi = -12.0, 8.0          # log10 of the relative penalty
-    best = None
+    best: tuple | None = None    # (bx, by, r, lam): set by the first round
     for round_ in range(3):
         bx, by, r = solve(u, 10.0 ** hi)
         if ok(r):
@@ -314,6 +314,7 @@ def fit_curve(points: np.ndarray, target_max: float, target_rms: float, knot_spa
             best = (*cand[:3], 10.0 ** a)
             lo, hi = max(-12.0, a - 3.0), min(8.0, a + 3.0)
         u = _project(best[0], best[1], pts, u, u0, u1, fixed_ends=True)
+    assert best is not None
     bx, by, _, lam = best
     r = np.hypot(bx(u) - pts[:, 0], by(u) - pts[:, 1])
     return FittedCurve(bx, by, u, r, lam)
@@ -441,16 +442,17 @@ def fit_piece(points: np.ndarray, tolerance: float, spacing: float, rms: float |
     target_max = min(0.95 * tolerance, max(4.0 * sigma, 0.1 * tolerance)) if chase else 4.0 * sigma
     target_rms = rms if rms is not None else max(sigma, 0.1 * tolerance)
     floor = max(MIN_SPACING, min(d_med, spacing))
-    best = None
+    best: dict[str, Any] | None = None
     for _ in range(MAX_REFINE + 1):
         curve = fit_curve(pts, target_max, target_rms, 0.5 * spacing, weights)
         spec, s_of_u = heading_chain(curve, spacing)
         dist = check(spec, curve, s_of_u) if check is not None else curve.distance
-        out = {"spec": spec, "curve": curve, "s_of_u": s_of_u, "distance": dist, "noise_m": sigma,
+        out: dict[str, Any] = {"spec": spec, "curve": curve, "s_of_u": s_of_u, "distance": dist, "noise_m": sigma,
                "spacing_m": spacing, "tolerance_met": bool(dist.max() <= tolerance)}
         if best is None or dist.max() < best["distance"].max():
             best = out
         if out["tolerance_met"] or not chase or spacing <= floor * (1 + 1e-9):
             break
         spacing = max(floor, 0.5 * spacing)
+    assert best is not None          # the loop runs at least once
     return best

@@ -367,6 +367,7 @@ def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE
     out["segments"] = segments
     i_worst = int(np.argmax(dist))
     end_gap = float(math.hypot(seams[-1].end[0] - pts[-1, 0], seams[-1].end[1] - pts[-1, 1]))
+    fit: dict[str, Any]             # numbers, flags, lists and a note
     fit = {"points": int(len(pts)), "max_deviation_m": float(dist.max()),
            "rms_deviation_m": float(np.sqrt(np.mean(dist ** 2))), "end_gap_m": end_gap,
            "tolerance_m": float(tolerance), "tolerance_met": bool(dist.max() <= tolerance),
@@ -434,7 +435,8 @@ def polyline_spec(points: list, where: str) -> dict:
     """
     if len(points) < 2:
         raise ScenarioError(f"{where}: expected at least 2 vertices [x, y], found {len(points)}")
-    segments, heading = [], None
+    segments: list[dict[str, Any]] = []
+    heading: float | None = None
     for i in range(1, len(points)):
         dx, dy = points[i][0] - points[i - 1][0], points[i][1] - points[i - 1][1]
         length = math.hypot(dx, dy)
@@ -630,7 +632,9 @@ def _pieces(r: Reader, depth: int, budget: dict) -> tuple[Seam, dict | None]:
             # the measured points where the piece is welded: moved as its segments are (for the verdict)
             pts = fit.pop("points_xy", None)
             if pts is not None:
-                points += _moved(pts, own_start, start if join == "start" else end)
+                to = start if join == "start" else end
+                assert to is not None         # this piece's start, or the previous piece's end
+                points += _moved(pts, own_start, to)
             fit.pop("pieces", None)
             fits.append({"piece": i, **fit})
         segments += list(seam.spec["segments"])

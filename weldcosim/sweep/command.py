@@ -81,9 +81,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     expected = [sweep.stop_expected(r) and r["status"] == "stopped" for _, r in not_done.iterrows()]
     bad = not_done[[not e for e in expected]]
     for (_, r), e in zip(not_done.iterrows(), expected):
-        note = f" (expected: {sweep.expect_stop['key']} > {sweep.expect_stop['above']:g})" if e else ""
+        note = ""
+        if e:
+            assert sweep.expect_stop is not None     # stop_expected is True only with [expect_stop]
+            note = f" (expected: {sweep.expect_stop['key']} > {sweep.expect_stop['above']:g})"
         print(f"run {r['run']}: {r['status']}{note}: {r['reason']}", file=sys.stderr)
     if "stability_limit" in df:
+        assert sweep.compare is not None             # the column comes from compare_paths, with [compare]
         by = sweep.compare["by"]
         for key, g in df.groupby("reference_run", sort=False):
             limit = g["stability_limit"].iloc[0]

@@ -124,6 +124,7 @@ class WorkerProcess:
             _LIVE.add(self)
 
     def _read_stderr(self) -> None:
+        assert self.proc.stderr is not None           # the three streams are pipes (__init__)
         for line in self.proc.stderr:
             if line.rstrip("\n") == RUN_END:
                 self.tail.clear()
@@ -143,6 +144,7 @@ class WorkerProcess:
         bool
         """
         self.runs += 1
+        assert self.proc.stdin is not None and self.proc.stdout is not None
         try:
             self.proc.stdin.write(f"{spec_path}\n")
             self.proc.stdin.flush()
@@ -187,6 +189,7 @@ class WorkerProcess:
         """Let the process end by itself (its stdin closed), or end it (:meth:`end`)."""
         with _LIVE_LOCK:
             _LIVE.discard(self)
+        assert self.proc.stdin is not None and self.proc.stdout is not None
         if self.proc.poll() is None:
             try:
                 self.proc.stdin.close()
@@ -336,6 +339,7 @@ def dask_security(ca_file: str | None = None, cert: str | None = None, key: str 
         raise ValueError("--tls-ca-file, --tls-cert, --tls-key: expected all three (the cluster's CA, this "
                          "client's certificate and key) or none")
     for opt, f in (("--tls-ca-file", ca_file), ("--tls-cert", cert), ("--tls-key", key)):
+        assert f is not None                          # all three given (above)
         if not Path(f).is_file():
             raise ValueError(f"{opt} {f}: file not found")
     return Security(tls_ca_file=ca_file, tls_client_cert=cert, tls_client_key=key, require_encryption=True)
