@@ -484,36 +484,8 @@ def read_polyline_csv(csv_path: str | Path, columns: tuple[str, str] = ("x", "y"
     ScenarioError
         Naming the file and line.
     """
-    where = f"{csv_path}"
-    try:
-        size = Path(csv_path).stat().st_size
-        if size > MAX_MEASURED_POINTS * MEASURED_LINE_BYTES:
-            raise ScenarioError(f"{where}: {size / 2**20:.1f} MiB: expected at most MAX_MEASURED_POINTS = "
-                                f"{MAX_MEASURED_POINTS} vertices of at most {MEASURED_LINE_BYTES} bytes a line")
-        with open(csv_path, newline="", encoding="utf-8-sig") as fh:
-            rows = [(i, row) for i, row in enumerate(csv.reader(fh), start=1) if any(c.strip() for c in row)]
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise ScenarioError(f"{where}: cannot read: {exc}") from None
-    if len(rows) - 1 > MAX_MEASURED_POINTS:
-        raise ScenarioError(f"{where}: {len(rows) - 1} vertices: expected at most MAX_MEASURED_POINTS = "
-                            f"{MAX_MEASURED_POINTS}")
-    header = [c.strip().lower() for c in rows[0][1]] if rows else []
-    want = [c.strip().lower() for c in columns]
-    if not all(c in header for c in want):
-        raise ScenarioError(f"{where}: expected a header line naming the columns {', '.join(columns)} ({unit}), "
-                            f"found {rows[0][1] if rows else 'nothing'}")
-    ix, iy = header.index(want[0]), header.index(want[1])
-    pts = []
-    for i, row in rows[1:]:
-        try:
-            x, y = float(row[ix]) * UNITS[unit], float(row[iy]) * UNITS[unit]
-        except (ValueError, IndexError):
-            raise ScenarioError(f"{where}: line {i}: expected numbers in columns {', '.join(columns)}, "
-                                f"found {row!r}") from None
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise ScenarioError(f"{where}: line {i}: non-finite value {row!r}")
-        pts.append((x, y))
-    return pts
+    pts, _ = _read_points(csv_path, None, columns, unit)      # the measured CSV's rules: one reader
+    return [(float(x), float(y)) for x, y in pts]
 
 
 def _polyline(r: Reader, budget: dict) -> Seam:
