@@ -13,9 +13,11 @@ class KanayamaController(TrackingController):
     # k_3 replaces the contract's (1/s): here it multiplies v_R, so it is in 1/m
     own_parameters = (
         Variable("k_2", "parameter", "Real", "1/m2",
-                 "Gain on e_2 (Kanayama; k_3^2/4: the lateral mode critically damped)", 4444.0),
+                 "Gain on e_2 (Kanayama; k_3^2/4: the lateral mode critically damped)", 4444.0,
+                 variability="tunable"),
         Variable("k_3", "parameter", "Real", "1/m",
-                 "Gain on sin e_3 (Kanayama; v_R k_3 = 1 1/s at 7.5 mm/s)", 133.3),
+                 "Gain on sin e_3 (Kanayama; v_R k_3 = 1 1/s at 7.5 mm/s)", 133.3,
+                 variability="tunable"),
     )
     check_parameters = staticmethod(parameters.check_kanayama_controller)
 

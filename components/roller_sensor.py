@@ -9,6 +9,7 @@ import math
 
 from weldcosim.fmu import Component, Variable
 from weldcosim.laws import parameters, roller, tracking
+from weldcosim.laws.timing import retuned
 
 
 def _par(name, unit, description, start, type="Real"):
@@ -30,11 +31,20 @@ class RollerSensor(Component):
         _par("seed", None, "Seed of the noise (the noise is a function of seed and time only)", 1, "Integer"),
     )
     check_parameters = staticmethod(parameters.check_roller_sensor)
+    # (v_weld, time shift): the time law in use, re-anchored when v_weld changes (docs/model.md §7.2)
+    states = extra_state = ("_anchor",)
+
+    def initialize(self):
+        self._anchor = (self.v_weld, 0.0)
+
+    def retune(self, t):
+        self._anchor = retuned(self.derived["seam"], self.s_0, self.omega_dwell, self.dwell_settle,
+                               self._anchor, self.v_weld, t)
 
     def compute_outputs(self, t):
         (self.x_R, self.y_R, self.phi_R, self.s_R, self.v_R, self.omega_R,
-         self.seam_end) = self.derived["seam"].reference(self.s_0, self.v_weld, t, self.omega_dwell,
-                                                                        self.dwell_settle)
+         self.seam_end) = self.derived["seam"].reference(self.s_0, self.v_weld, t + self._anchor[1],
+                                                         self.omega_dwell, self.dwell_settle)
         self.e_1, e_2, e_3 = tracking.errors(self.x_R, self.y_R, self.phi_R, self.x_E, self.y_E, self.phi_E)
         self.e_2, self.e_3, self._l, self._alpha = roller.measure(e_2, e_3, t, self.params)
 

@@ -107,6 +107,9 @@ class Variable:
     depends: tuple = ()
     source: str | None = None
     initial_depends: tuple | None = None
+    variability: str | None = None
+    """For a parameter: ``"fixed"`` (None: the same), set before initialization only, or
+    ``"tunable"``, settable between steps and in effect from the next step (docs/interfaces.md)."""
 
 
 @dataclass(frozen=True)
@@ -193,8 +196,9 @@ def _out(name, unit, desc, depends=(), type="Real", initial_depends=None):
                     initial_depends=None if initial_depends is None else tuple(initial_depends))
 
 
-def _par(name, unit, desc, start, type="Real", source=None):
-    return Variable(name, "parameter", type, unit, desc, start, source=source)
+def _par(name, unit, desc, start, type="Real", source=None, tunable=False):
+    return Variable(name, "parameter", type, unit, desc, start, source=source,
+                    variability="tunable" if tunable else "fixed")
 
 
 _ARM_PARAMS = (
@@ -272,7 +276,9 @@ SENSOR = Role("sensor", "Sensor",
                   _out("seam_end", None, "True once the reference point has reached the seam end", type="Boolean"),
                   _par("seam", None, "Seam description as JSON: x0, y0, phi0 and segments (see docs/interfaces.md)",
                        Seam(PAPER_SEAM).to_json(), type="String", source="seam"),
-                  _par("v_weld", "m/s", "Welding speed along the seam", V_WELD, source="weld.speed"),
+                  _par("v_weld", "m/s", "Welding speed along the seam (a change between steps re-anchors the time law "
+                       "where R is, so the reference stays continuous, docs/model.md §7.2)", V_WELD,
+                       source="weld.speed", tunable=True),
                   _par("s_0", "m", "Arc length of the reference point at the start time", 0.0, source="weld.s0"),
                   _par("omega_dwell", "rad/s", "Largest yaw rate of the reference: it slows on arcs tighter than "
                        "v_weld/omega_dwell and turns on the spot at this rate at a corner (docs/model.md §7.2)",
@@ -315,8 +321,8 @@ MANIPULATOR_CONTROLLER = Role(
         *(_out(f"dtheta_{i}", "rad/s", f"Commanded joint {i} rate", _MANIP_IN) for i in (1, 2, 3)),
         _out("v_E", "m/s", "Commanded torch speed (eq. 13)", ("e_1", "e_3", "v_R")),
         _out("omega_E", "rad/s", "Commanded torch yaw rate (eq. 14)", ("e_2", "e_3", "v_R", "omega_R")),
-        _par("k_1", "1/s", "Gain on e_1 (eq. 13)", K_1),
-        _par("k_3", "1/s", "Gain on e_3 (eq. 14; Table 2's 'k_2')", K_3),
+        _par("k_1", "1/s", "Gain on e_1 (eq. 13)", K_1, tunable=True),
+        _par("k_3", "1/s", "Gain on e_3 (eq. 14; Table 2's 'k_2')", K_3, tunable=True),
         *_ARM_PARAMS,
         _par("det_J_min", "m2", "Below this |det J| the joint rates use damped least squares", DET_J_MIN),
         _par("lambda_max", "m", "Damping of the least-squares inverse at det J = 0", LAMBDA_MAX),

@@ -99,7 +99,8 @@ def interfaces_markdown() -> str:
                   "|---|---|---|---|---|---|---|"]
         for v in role.variables:
             deps = ("—" if v.causality != "output" else (", ".join(v.depends) if v.depends else "nothing"))
-            lines.append(f"| `{v.name}` | {v.causality} | {v.type} | {v.unit or ''} | {_fmt(v)} | {deps} | "
+            kind = f"{v.causality} (tunable)" if v.variability == "tunable" else v.causality
+            lines.append(f"| `{v.name}` | {kind} | {v.type} | {v.unit or ''} | {_fmt(v)} | {deps} | "
                          f"{v.description} |")
         long = [v for v in role.variables if v.type == "String" and len(str(v.start)) > 40]
         for v in long:
@@ -109,7 +110,12 @@ def interfaces_markdown() -> str:
               "`canGetAndSetFMUstate=\"true\"`, `canSerializeFMUstate=\"true\"`; a DefaultExperiment "
               "(0 … 140 s, step 0.01 s).",
               "- UnitDefinitions for every unit used; every Real variable has a unit.",
-              "- Parameters: variability fixed, initial exact. Inputs: continuous (Real). Outputs: "
+              "- Parameters: initial exact, variability fixed (set before initialization only), except those "
+              "marked tunable: " + ", ".join(f"`{v.name}`" for r in contract.ROLES.values() for v in r.variables
+                                              if v.variability == "tunable") + ", settable between steps and "
+              "in effect from the next step; a new `v_weld` re-anchors the time law where R is, so the "
+              "reference stays continuous (docs/model.md §7.2). The FMU state holds them. A replacement may "
+              "declare them fixed or tunable. Inputs: continuous (Real). Outputs: "
               "initial calculated, listed in InitialUnknowns.",
               "- Initialization (docs/model.md §8.6): every input's start value is its consistent initial "
               "value in the paper's Case 1 (`weldcosim export` writes the scenario's own). Before its first "

@@ -77,7 +77,9 @@ class Component(ComponentCore, Fmi2Slave):
         kind = _TYPES[v.type]
         discrete = v.type != "Real"
         if v.causality == "parameter":
-            extra = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+            tunable = v.variability == "tunable"
+            extra = dict(causality=Fmi2Causality.parameter,
+                         variability=Fmi2Variability.tunable if tunable else Fmi2Variability.fixed,
                          initial=Fmi2Initial.exact, setter=self._param_setter(name))
         elif v.causality == "input":
             extra = dict(causality=Fmi2Causality.input,

@@ -63,7 +63,9 @@ class Component(ComponentCore, Fmi3Slave):
         unit = {"unit": v.unit} if v.type == "Real" and v.unit is not None else {}
         discrete = v.type != "Real"
         if v.causality == "parameter":
-            extra = dict(causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed,
+            tunable = v.variability == "tunable"
+            extra = dict(causality=Fmi3Causality.parameter,
+                         variability=Fmi3Variability.tunable if tunable else Fmi3Variability.fixed,
                          initial=Fmi3Initial.exact, setter=self._param_setter(name))
         elif v.causality == "input":
             extra = dict(causality=Fmi3Causality.input,

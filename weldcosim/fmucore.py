@@ -184,6 +184,21 @@ class ComponentCore:
         self.params = {v.name: getattr(self, v.name) for v in self.fmi_variables if v.causality == "parameter"}
         check = type(self).check_parameters
         self.derived = check(self.params) if check is not None else self.spec.check(self.params)
+        if self._initialized:
+            self.retune(self._time)
+
+    def retune(self, t: float) -> None:
+        """After a tunable parameter was set between steps, at time t: what the states need for it.
+
+        Called by :meth:`configure` after initialization, also when nothing changed (an FMU state
+        restored): the states stay (the gains act through the law), a sensor re-anchors its
+        time law where R is when v_weld changed (docs/model.md §7.2).
+
+        Parameters
+        ----------
+        t : float
+            The communication point the new values act from [s].
+        """
 
     def initialize(self) -> None:
         """Set the states from the parameters (called until initialization ends)."""
@@ -299,6 +314,7 @@ class ComponentCore:
                               self._STATUS["discard"])
                     return False
         before = self._read_states(self)
+        configured = self._configured
         t_end = current_time + step_size
         try:
             if not self._configured:
@@ -315,6 +331,7 @@ class ComponentCore:
             # a refused step leaves the FMU where it was
             for n, v in zip(self.states, before):
                 setattr(self, n, v)
+            self._configured = configured        # a retune in it is undone with the states
             self._stale = True
             self._say(f"t = {t_end:g} s: {exc}", self._STATUS["discard"])
             return False

@@ -20,7 +20,7 @@ from __future__ import annotations
 import bisect
 import math
 
-__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "TimeLaw"]
+__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "TimeLaw", "reanchor", "retuned"]
 
 OMEGA_DWELL = 0.25
 """rad/s: the default largest yaw rate of the reference (docs/model.md §7.2: wheels, torch angle)."""
@@ -143,6 +143,52 @@ class TimeLaw:
         t = self._starts[i] if i < len(self._s_starts) and self._s_starts[i] == s else self._time_in(max(0, i - 1), s)
         return max(0.0, t - self._t0)
 
+    def where(self, t: float) -> tuple[float, int | None, float]:
+        """Where R is at time t, in terms that do not depend on v_weld: (s, dwell, dt).
+
+        ``dwell`` is None while R travels (or at the seam end), else 0 in a corner's turn and 1 in
+        the settle after it, ``dt`` [s] how long it has been in that phase (dwells last
+        |angle|/omega_dwell and dwell_settle whatever v_weld is).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        (s, dwell, dt) : tuple
+        """
+        if not self.uniform:
+            tau = self._t0 + max(t, 0.0)
+            if tau < self._t_end:
+                i = bisect.bisect_right(self._starts, tau) - 1
+                t0, s0, kind, a, _, _ = self._phases[i]
+                if kind == _DWELL and not (i + 1 < len(self._starts) and self._starts[i + 1] - tau <= self.eps_t):
+                    return s0, 0 if a != 0.0 else 1, tau - t0
+        return self.reference(t)[3], None, 0.0
+
+    def time_of(self, where: tuple[float, int | None, float]) -> float:
+        """The time at which R is at ``where`` (:meth:`where`) under this law [s]: its inverse.
+
+        Parameters
+        ----------
+        where : (s, dwell, dt)
+            As :meth:`where` returns.
+
+        Returns
+        -------
+        float
+        """
+        s, dwell, dt = where
+        if dwell is not None and not self.uniform:
+            for t0, s0, kind, a, _, _ in self._phases:
+                if kind == _DWELL and s0 == s and (a != 0.0) == (dwell == 0):
+                    return t0 + dt - self._t0
+        if self.uniform:
+            return (s - self.s_0) / self.v_weld
+        return self.time_at(s)
+
     def breaks(self) -> list[float]:
         """Times in (0, end_time] at which v_R or omega_R may jump [s]: seam junctions, slow parts, dwells, the end.
 
@@ -213,3 +259,55 @@ class TimeLaw:
         x, y, phi, _ = seam.at(s)
         v_R = 1.0 / (a + b * du)
         return x, y, phi, s, v_R, extra * self.omega_dwell, False
+
+
+def reanchor(old: TimeLaw, new: TimeLaw, t: float) -> float:
+    """A change of v_weld at time t (docs/model.md §7.2): the time of the law ``new`` at which R is
+    where it is at time t under ``old``, so R goes on from there under ``new``, continuous in s.
+
+    Parameters
+    ----------
+    old, new : TimeLaw
+        The laws before and after the change (same seam, s_0, omega_dwell, dwell_settle).
+    t : float
+        Time of the change, in ``old``'s time [s].
+
+    Returns
+    -------
+    float
+        The time in ``new``'s time [s]: from then on R is at ``new.reference(t_new + (τ - t))``.
+    """
+    return new.time_of(old.where(t))
+
+
+def retuned(seam: "Seam", s_0: float, omega_dwell: float, dwell_settle: float, anchor: tuple[float, float],
+            v_weld: float, t: float) -> tuple[float, float]:
+    """A sensor's anchor (v_weld in use, time shift) after v_weld was set to ``v_weld`` at time t.
+
+    R is at ``seam.reference(s_0, v, t + shift, ...)`` under the anchor ``(v, shift)``; a new
+    v_weld re-anchors it where R is (:func:`reanchor`), an unchanged one keeps it.
+
+    Parameters
+    ----------
+    seam : Seam
+        The seam.
+    s_0, omega_dwell, dwell_settle : float
+        The time law's other parameters [m, rad/s, s].
+    anchor : (float, float)
+        (v_weld in use [m/s], time shift [s]); (v_weld, 0.0) from the start.
+    v_weld : float
+        The welding speed set [m/s].
+    t : float
+        Time of the change [s].
+
+    Returns
+    -------
+    (float, float)
+        The new anchor.
+    """
+    v_old, shift = anchor
+    if v_weld == v_old:
+        return anchor
+    old = seam.time_law(s_0, v_old, omega_dwell, dwell_settle)
+    new = seam.time_law(s_0, v_weld, omega_dwell, dwell_settle)
+    return v_weld, reanchor(old, new, t + shift) - t
