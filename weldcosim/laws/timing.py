@@ -159,13 +159,14 @@ class TimeLaw:
         -------
         (s, dwell, dt) : tuple
         """
-        if not self.uniform:
-            tau = self._t0 + max(t, 0.0)
-            if tau < self._t_end:
-                i = bisect.bisect_right(self._starts, tau) - 1
-                t0, s0, kind, a, _, _ = self._phases[i]
-                if kind == _DWELL and not (i + 1 < len(self._starts) and self._starts[i + 1] - tau <= self.eps_t):
-                    return s0, 0 if a != 0.0 else 1, tau - t0
+        if self.uniform:            # as Seam.reference: s = s_0 + v_weld·t up to the end
+            return min(self.s_0 + self.v_weld * t, self.seam.length), None, 0.0
+        tau = self._t0 + max(t, 0.0)
+        if tau < self._t_end:
+            i = bisect.bisect_right(self._starts, tau) - 1
+            t0, s0, kind, a, _, _ = self._phases[i]
+            if kind == _DWELL and not (i + 1 < len(self._starts) and self._starts[i + 1] - tau <= self.eps_t):
+                return s0, 0 if a != 0.0 else 1, tau - t0
         return self.reference(t)[3], None, 0.0
 
     def time_of(self, where: tuple[float, int | None, float]) -> float:
