@@ -2,7 +2,7 @@
 """The whole system as one FMU (weldcosim export --format fmu) in every host beside our
 master: the largest difference from our Jacobi run and the macro steps per second.
 
-    python benchmarks/bench_container.py [--stop T] [--fmi 3]
+    python benchmarks/bench_container.py [--stop T] [--fmi 3] [--cases A,B] [--fmpy-only]
 
 For Case 1, Case 2 and circle_standoff at H = 1 ms: builds the container, runs it in fmpy's
 simulate_fmu (Python API, and its command line), libcosim (the bare FMU), ecos (a
@@ -55,6 +55,11 @@ def diff(rows, ours):
     return np.abs(rows[:, 1:] - ours.loc[np.round(rows[:, 0], 6), COLUMNS].to_numpy()).max()
 
 
+def diff_xy(rows, ours):
+    rows = np.array(rows)
+    return np.abs(rows[:, 1:3] - ours.loc[np.round(rows[:, 0], 6), COLUMNS[:2]].to_numpy()).max()
+
+
 def fmpy_cli(fmu, stop, tmp):
     out = tmp / "fmpy.csv"
     t0 = time.perf_counter()
@@ -94,20 +99,33 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--stop", type=float, default=20.0, help="simulated time [s]")
     ap.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="the container's FMI version")
+    ap.add_argument("--cases", default="paper_case1,paper_case2,circle_standoff",
+                    help="shipped scenarios, comma-separated (the seam_standoff ones: corner_standoff, "
+                         "turn_right_standoff, zigzag_standoff, box_standoff)")
+    ap.add_argument("--fmpy-only", action="store_true", help="run the container in fmpy's simulate_fmu only")
     args = ap.parse_args()
     stop = args.stop
     print(f"Python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores, "
           f"load {os.getloadavg()[0]:.2f}; H = 1 ms, {stop:g} s simulated ({int(round(stop / H))} macro steps), "
           f"FMI {args.fmi}.0 container")
     tmp = Path(tempfile.mkdtemp(prefix="weldcosim-bench-container-"))
-    for name in ("paper_case1", "paper_case2", "circle_standoff"):
+    for name in args.cases.split(","):
         s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
             {"run.step": H, "run.stop": stop, "run.output_interval": None})
-        r = Master(s.system(), H, scheme="jacobi", output_interval=None).run(stop).raise_for_status()
+        r = Master(s.system(), H, scheme="jacobi", output_interval=None).run(stop)
+        if not r.completed:
+            print(f"\n{name}\n  ours, four FMUs, Jacobi       stopped at t = {r.data['time'].iloc[-1]:g} s: {r.reason}")
+            continue
         ours = r.data.set_index(r.data["time"].round(6))      # ecos's CSV has 6 decimals
         print(f"\n{name}\n  ours, four FMUs, Jacobi       {r.steps / r.timings.loop:8.0f} steps/s")
         fmu = build_container(export_system(s), tmp / name / "WeldingSystem.fmu", fmi_version=args.fmi)
         ssp = one_component_ssp(fmu, tmp / name / "welding.ssp", H, stop)
+        if args.fmpy_only:
+            got, err = host("fmpy-fmu", fmu, stop)
+            print("  fmpy-fmu                      " + (f"FAILED: {err[0][:100]}" if got is None else
+                  f"{got['steps'] / got['wall_s']:8.0f} steps/s; max |difference| {diff(got['rows'], ours):.1e} m "
+                  f"(x_E, y_E: {diff_xy(got['rows'], ours):.1e} m)"))
+            continue
         if args.fmi == 3:
             for hname, path, extra in (("fmpy-fmu", fmu, ()), ("ecos", ssp, ("container",))):
                 got, err = host(hname, path, stop, *extra)

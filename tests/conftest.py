@@ -13,6 +13,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from weldcosim.build import build_all, fmu_path
 from weldcosim.contract import ROLES
+from weldcosim.observers import Manipulator
 from weldcosim.paths import FMU_DIR_ENV
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -161,3 +162,17 @@ def single(fmus):
     yield make
     for s in opened:
         s.close()
+
+
+class SetAt(Manipulator):
+    """Sets one FMU parameter through the C interface before the step that starts at ``time``
+    (a tunable set between steps; the Master needs ``fmi_c=True``, its units then have ``.fmu``)."""
+
+    def __init__(self, instance, name, value, time):
+        self.instance, self.name, self.value, self.time = instance, name, value, time
+
+    def step_commencing(self, execution, step, time):
+        if abs(time - self.time) < 1e-12:
+            unit = next(u for u in execution.units if u.name == self.instance)
+            vr = next(v.valueReference for v in unit.inst.md.modelVariables if v.name == self.name)
+            unit.fmu.setReal([vr], [self.value])

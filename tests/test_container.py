@@ -27,6 +27,8 @@ from weldcosim.export.standards import validate_fmu
 from weldcosim.master import Master
 from weldcosim.system import MasterError
 
+from conftest import SetAt
+
 H, SAMPLE = 0.001, 0.5
 HOST_RUN = Path(__file__).with_name("host_run.py")
 COLUMNS = ["plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R"]
@@ -132,16 +134,38 @@ def test_our_master_runs_the_container_as_one_component(containers, fmu_dir):
     assert len(rows) == 2 and _diff(rows, _ours("paper_case1", 1.0, fmu_dir)) <= 1e-9
 
 
-def test_a_tunable_is_set_like_a_parameter(containers, tmp_path):
-    script = ("import sys, json\nfrom fmpy import simulate_fmu\n"
-              "r = [simulate_fmu(sys.argv[1], stop_time=0.5, output_interval=0.001, start_values=sv)[-1]"
-              "['plant.x_E'] for sv in ({}, {'manipulator_controller.k_1': 2.0})]\n"
-              "print('RESULT ' + json.dumps([float(x) for x in r]))\n")
-    run = subprocess.run([sys.executable, "-c", script, str(containers("paper_case1", 1.0))],
+TUNED = """
+import json, sys
+import numpy as np
+from fmpy import simulate_fmu
+kw = dict(stop_time=1.0, output_interval=0.001, output=["plant.x_E", "plant.y_E", "sensor.s_R"])
+runs = [simulate_fmu(sys.argv[1], **kw), simulate_fmu(sys.argv[1], start_values={"manipulator_controller.k_1": 2.0}, **kw)]
+# a change mid-run: fmpy sets the tunables before the step that starts at 0.5 s
+sig = np.array([(0.0, 4.8, 0.0075), (0.5, 4.8, 0.0075), (0.5, 2.0, 0.015), (1.0, 2.0, 0.015)],
+               dtype=[("time", float), ("manipulator_controller.k_1", float), ("sensor.v_weld", float)])
+runs.append(simulate_fmu(sys.argv[1], input=sig, **kw))
+print("RESULT " + json.dumps([[list(map(float, row)) for row in r] for r in runs]), flush=True)
+"""
+
+
+def test_a_tunable_is_set_at_start_and_mid_run_and_the_container_forwards_it(containers, fmu_dir):
+    run = subprocess.run([sys.executable, "-c", TUNED, str(containers("paper_case1", 1.0))],
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
-    default, tuned = json.loads(next(line[7:] for line in run.stdout.splitlines() if line.startswith("RESULT ")))
-    assert abs(default - tuned) > 1e-6                       # the gain reached the manipulator controller
+    default, start, mid = (np.array(r) for r in
+                           json.loads(next(line[7:] for line in run.stdout.splitlines() if line.startswith("RESULT "))))
+    assert abs(default[-1, 1] - start[-1, 1]) > 1e-6                   # the gain reached the manipulator controller
+    t = default[:, 0]
+    assert np.array_equal(mid[t <= 0.5], default[t <= 0.5])             # nothing changes before
+    assert np.abs(mid[t > 0.6, 1:3] - default[t > 0.6, 1:3]).min() > 0.0
+    assert np.diff(mid[t > 0.5, 3]) / 0.001 == pytest.approx(0.015, rel=1e-9)     # R at the new speed, no jump
+    # the container forwards a tunable set between its steps to the embedded FMU before its next
+    # step: our Jacobi run with the same sets before the step at 0.5 s
+    sc = _scenario("paper_case1", 1.0)
+    ours = Master(sc.system(fmu_dir), H, scheme="jacobi", fmi_c=True, output_interval=H).run(
+        1.0, manipulators=[SetAt("manipulator_controller", "k_1", 2.0, 0.5), SetAt("sensor", "v_weld", 0.015, 0.5)]
+    ).raise_for_status().data
+    assert np.abs(ours[["plant.x_E", "plant.y_E", "sensor.s_R"]].to_numpy() - mid[:, 1:]).max() <= 1e-9
 
 
 def test_cli_exports_one_fmu_and_refuses_a_wrong_name(tmp_path, capsys):

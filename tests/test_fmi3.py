@@ -71,8 +71,8 @@ def test_every_fmi3_fmu_is_valid_and_declares_the_contract(fmu_dir, fmu3_dir, co
         [(v.name, v.causality, v.type, v.unit, v.start) for v in inst.md.modelVariables if v.name != "time"]
     for v in inst.md.modelVariables:
         if v.name != "time":
-            assert v.variability == ("fixed" if v.causality == "parameter" else
-                                     "continuous" if v.type == "Real" else "discrete"), v.name
+            assert v.variability == (fmi2.variables[v.name].variability if v.causality == "parameter"      # fixed, tunable
+                                     else "continuous" if v.type == "Real" else "discrete"), v.name
     assert fmi2.feedthrough == inst.feedthrough
     assert {u.variable.name for u in md.initialUnknowns} == {v.name for v in contract.ROLES[role]
                                                              .by_causality("output")}

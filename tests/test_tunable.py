@@ -11,8 +11,9 @@ from weldcosim import contract, scenario
 from weldcosim.laws.seam import PAPER_SEAM, Seam
 from weldcosim.laws.timing import DWELL_SETTLE, OMEGA_DWELL, retuned
 from weldcosim.master import Master
-from weldcosim.observers import Manipulator
 from weldcosim.scenario.wiring import contract_problems
+
+from conftest import SetAt
 
 V = 0.0075
 LINE = {"type": "line", "length": 0.05}
@@ -70,19 +71,6 @@ def test_the_built_fmus_declare_them_tunable_and_a_replacement_may_declare_them_
         if v.causality == "parameter":
             v.variability = "fixed"
     assert contract_problems(inst, "manipulator_controller")[0] == []
-
-
-class SetAt(Manipulator):
-    """Sets one FMU parameter through the C interface before the step that starts at ``time``."""
-
-    def __init__(self, instance, name, value, time):
-        self.instance, self.name, self.value, self.time = instance, name, value, time
-
-    def step_commencing(self, execution, step, time):
-        if abs(time - self.time) < 1e-12:
-            unit = next(u for u in execution.units if u.name == self.instance)
-            vr = next(v.valueReference for v in unit.inst.md.modelVariables if v.name == self.name)
-            unit.fmu.setReal([vr], [self.value])
 
 
 def _run(fmu_dir, *manipulators, stop=1.5):
