@@ -195,6 +195,20 @@ def test_fmpy_simulate_fmu_matches_our_jacobi(containers, fmu_dir, case):
 
 
 @pytest.mark.slow
+def test_fmpy_simulate_fmu_follows_our_jacobi_on_a_seam_standoff_seam(containers, fmu_dir):
+    # corner_standoff, 20 s: one rounding step until the platform law's transient near 4.3 s
+    # amplifies a rounding difference of the wheel commands (5e-14 rad/s) to micrometres, which
+    # decays again (docs/hosts.md, the seam_standoff table)
+    stop = 20.0
+    rows = np.asarray(_host("fmpy-fmu", containers("corner_standoff", stop), stop)["rows"])
+    assert len(rows) == round(stop / SAMPLE)
+    ours = _ours("corner_standoff", stop, fmu_dir)
+    assert _diff(rows[rows[:, 0] <= 4.0], ours) <= 1e-12
+    assert _diff(rows, ours) <= 1e-5
+    assert _diff(rows[rows[:, 0] >= 15.0], ours) <= 1e-8
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("host", ["libcosim-fmu", "libcosim-ssp", "ecos"])
 def test_ssp_hosts_run_the_container_as_one_component(containers, fmu_dir, host, tmp_path):
     stop = 3.0

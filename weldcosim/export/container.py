@@ -15,8 +15,9 @@ as our Jacobi.
 
 Exposed: the signals a user plots (:data:`OUTPUTS`), named ``<instance>.<variable>`` as in
 this project's ``results.csv``, and the gains and the weld speed (:data:`TUNABLES`) as
-container parameters.  These keep the embedded FMUs' variability (``fixed``): a host sets them
-before initialization.  The inputs' start values stay those of the exported values, so a
+container parameters.  These keep the embedded FMUs' variability: the tracking gains and
+the weld speed are ``tunable`` (the container forwards a value set between its steps to the
+embedded FMU before its next step), the platform gains ``fixed``.  The inputs' start values stay those of the exported values, so a
 changed gain starts as a host that holds start values would (docs/hosts.md).
 """
 from __future__ import annotations
