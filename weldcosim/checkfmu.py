@@ -394,6 +394,7 @@ def _fmu_source(path, module):
 def _closed_loop(report, role, path, fmu_dir, stop, scenario=None):
     import numpy as np
     from . import scenario as sc
+    from .assembly import assemble
     from .master import Master
     from .results import tracking_distance
     base = (scenario or sc.load(sc.DEFAULT_SCENARIO)).with_overrides({"run.stop": stop})
@@ -401,7 +402,7 @@ def _closed_loop(report, role, path, fmu_dir, stop, scenario=None):
     runs = {}
     for label, s in (("built-in", base), ("replacement", swapped)):
         try:
-            res = Master(s.system(fmu_dir), s.step, scheme=s.scheme).run(s.stop)
+            res = Master(assemble(s, fmu_dir), s.step, scheme=s.scheme).run(s.stop)
         except (sc.ScenarioError, Exception) as exc:      # any failure is the finding
             report.add("error", "closed-loop", f"{label}: cannot run beside the other three: {exc}")
             return
@@ -445,7 +446,7 @@ def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
     CheckReport
         Its ``ok`` is False when any check found an error.
     """
-    from .build import build_all
+    from .assembly import build_shipped
     from .paths import default_fmu_dir
     from .scenario.wiring import contract_problems
     from .system import Instance, MasterError
@@ -469,7 +470,7 @@ def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
                                      "dependencies")
     _initial_checks(report, inst, role)
     fmu_dir = Path(fmu_dir or default_fmu_dir())
-    build_all(fmu_dir, roles=list(contract.ROLES), log=None)
+    build_shipped(fmu_dir)          # the module checks look at every shipped FMU
     _module_checks(report, path, role, fmu_dir)
     if any(f.check in ("contract", "modules") and f.level == "error" for f in report.findings):
         return report          # a live instance would run the wrong code or not connect

@@ -63,11 +63,12 @@ def probe(fmu_dir: str | Path) -> list[str]:
         One line per FMU: ``"ok"`` or what failed.
     """
     from . import scenario
+    from .assembly import assemble
     from .master import Master
     lines = []
     s = scenario.load(scenario.DEFAULT_SCENARIO)
     try:
-        system = s.system(fmu_dir)
+        system = assemble(s, fmu_dir)
         res = Master(system, 0.01, record=False, log=lambda *a: None).run(0.01)
         for name, inst in system.instances.items():
             ok = res.completed or res.instance != name

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .build import build_all, fmi_dir
+from .assembly import assemble
+from .build import fmi_dir
 from .checkpoint import checkpoint_state, load_checkpoint, verify_fmus
 from .paths import default_fmu_dir
 from .runner import ScenarioResult, run_scenario
@@ -51,7 +52,6 @@ def resume(checkpoint: str | Path | dict, out_dir: str | Path | None = None, fmu
     fmu_dir = Path(fmu_dir or default_fmu_dir())
     # a run of FMI 3.0 built-in FMUs (run --fmi 3) recorded them in their own folder (build.fmi_dir)
     fmi = 3 if any(Path(f["path"]).parent.name == fmi_dir(fmu_dir, 3).name for f in cp["fmus"].values()) else 2
-    build_all(fmu_dir, roles=[c.shipped for c in s.components.values() if c.shipped], log=None, fmi=fmi)
-    verify_fmus(cp, s.system(fmi_dir(fmu_dir, fmi)).instances)         # before any FMU is loaded
+    verify_fmus(cp, assemble(s, fmu_dir, fmi).instances)         # before any FMU is loaded
     return run_scenario(s, out_dir, fmu_dir=fmu_dir, figures=figures, observers=observers,
                         initial_state=checkpoint_state(cp), fmi=fmi)

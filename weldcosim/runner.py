@@ -14,10 +14,9 @@ from typing import TYPE_CHECKING, Sequence, TextIO
 import pandas as pd
 from tqdm import tqdm
 
-from .build import build_all, fmi_dir
+from .assembly import assemble
 from .master import Execution, ExecutionState, LogFunction, Master, RunResult
 from .observers import Manipulator, Observer
-from .paths import default_fmu_dir
 from .results import ReportContext, column_units, summarize
 
 if TYPE_CHECKING:
@@ -320,10 +319,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, fmu_dir:
     BuildError
         When a built-in FMU cannot be built.
     """
-    fmu_dir = Path(fmu_dir or default_fmu_dir())
-    roles = [c.shipped for c in scenario.components.values() if c.shipped]
-    build_all(fmu_dir, roles=roles, log=None, fmi=fmi)
-    system = scenario.system(fmi_dir(fmu_dir, fmi))
+    system = assemble(scenario, fmu_dir, fmi)
     return run_system(system, scenario.step, scenario.stop, out_dir, scenario=scenario, scheme=scenario.scheme,
                       figures=figures, observers=observers, log=log, checkpoint_every=checkpoint_every,
                       checkpoint=checkpoint, fmi_c=fmi_c, initial_state=initial_state)

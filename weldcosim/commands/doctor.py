@@ -40,9 +40,9 @@ def cmd_doctor(args: argparse.Namespace) -> int:
     import numpy                      # numpy, pythonfmu: 0.15 s CPU, not for --help
     import pythonfmu
 
-    from ..build import build_all
+    from ..assembly import build_shipped
     fmu_dir = Path(args.fmu_dir or paths.default_fmu_dir())
-    build_all(fmu_dir, log=None)
+    build_shipped(fmu_dir)
     print(f"python    {sys.version.split()[0]} ({sys.executable})")
     print(f"numpy     {numpy.__version__}")
     print(f"pythonfmu {pythonfmu.__version__}")

@@ -3,10 +3,8 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .. import paths
 from .common import fmu_help, load_scenario
 
 if TYPE_CHECKING:
@@ -46,13 +44,11 @@ def cmd_validate(args: argparse.Namespace) -> int:
     ScenarioError, MasterError
         For a wrong scenario or FMU (:func:`weldcosim.cli.main` prints them).
     """
-    from ..build import build_all, validate        # fmpy via the system: not for --help
+    from ..assembly import assemble                 # fmpy via the system: not for --help
+    from ..build import validate
     from ..scenario.wiring import contract_problems
     s = load_scenario(args.scenario, args)
-    fmu_dir = Path(args.fmu_dir or paths.default_fmu_dir())
-    roles = [c.shipped for c in s.components.values() if c.shipped]
-    build_all(fmu_dir, roles=roles, log=None)
-    system = s.system(fmu_dir)
+    system = assemble(s, args.fmu_dir)
     problems = 0
     for name, inst in system.instances.items():
         found = validate(inst.path)

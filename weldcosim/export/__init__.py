@@ -122,11 +122,8 @@ def export_system(scenario: "Scenario", fmu_dir: str | Path | None = None, fmi: 
     MasterError
         When an FMU cannot be initialized.
     """
-    from ..build import build_all, fmi_dir
-    from ..paths import default_fmu_dir
-    fmu_dir = Path(fmu_dir or default_fmu_dir())
-    build_all(fmu_dir, roles=[c.shipped for c in scenario.components.values() if c.shipped], log=None, fmi=fmi)
-    system = scenario.system(fmi_dir(fmu_dir, fmi))
+    from ..assembly import assemble
+    system = assemble(scenario, fmu_dir, fmi)
     return ExportedSystem(scenario.name, system, 0.0, scenario.stop, scenario.step, scenario.scheme,
                           consistent_inputs(system, scenario.step),
                           {"data": scenario.data, "path": str(scenario.path), "overrides": dict(scenario.overrides)})

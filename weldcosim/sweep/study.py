@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from ..build import build_all
+from ..assembly import build_shipped
 from ..paths import default_fmu_dir
 from ..plots import FIGURE_FILES, plt      # plots chose the Agg backend
 from ..runner import LOCK_FILE, RUN_FILES, OutputDir
@@ -143,7 +143,7 @@ def _sweep(sweep: Sweep, out: Path, workers: int, engine: str, scheduler: str | 
     engines.start()
     if fmu_dir is None and not (engine == "dask" and scheduler):
         fmu_dir = default_fmu_dir()
-        build_all(fmu_dir, log=None)        # once here, not in every process at the same time
+        build_shipped(fmu_dir)              # once here, not in every process at the same time
     specs = _specs(sweep, out, str(fmu_dir) if fmu_dir else None, fmi_c)
     _refuse_links(out, specs)
     rows: dict[str, dict] = {}
