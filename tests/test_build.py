@@ -31,3 +31,20 @@ def test_a_changed_law_makes_the_fmus_stale(tmp_path, fmus):
     (laws / "platform.py").write_text((laws / "platform.py").read_text() + "\n# a change\n")
     assert source_hash("plant", laws) != source_hash("plant")
     assert not is_up_to_date("plant", out, laws_dir=laws)
+
+
+def test_assemble_builds_only_the_shipped_components_a_scenario_plays(fmu_dir, fmus, tmp_path, monkeypatch):
+    from weldcosim import assembly
+    from weldcosim import scenario as sc
+    asked = []
+    real = assembly.build_all
+    monkeypatch.setattr(assembly, "build_all", lambda out, roles=None, **kw: asked.append(roles) or real(out, roles=roles, **kw))
+    mine = shutil.copy(fmus["plant"], tmp_path / "MyPlant.fmu")      # a replacement file: not built
+    s = sc.load(sc.DEFAULT_SCENARIO).with_overrides({"components.plant.fmu": str(mine),
+                                                     "components.sensor.component": "roller_sensor"})
+    system = assembly.assemble(s, fmu_dir)
+    assert asked == [["roller_sensor", "manipulator_controller", "platform_controller"]]
+    assert system.instances["plant"].path == Path(mine).resolve()
+    assert system.instances["sensor"].path.name == "RollerSensor.fmu"
+    assert set(system.instances) == set(s.components)
+    assert assembly.build_shipped(fmu_dir, fmi=2) == fmu_dir and asked[-1] is None    # no scenario: every one

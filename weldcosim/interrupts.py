@@ -17,8 +17,8 @@ in native code that released the GIL):
   ``error:`` line and exits (status 1 for a hung step, 128 + the signal number
   for a second signal);
 - any signal once the run is over and its figures are being drawn exits at
-  once (128 + the signal number): results.csv and summary.json are written
-  by then.
+  once (128 + the signal number) after :attr:`StopOnSignal.after_run` (the
+  runner's: write the finished run's summary.json; results.csv is written by then).
 """
 from __future__ import annotations
 
@@ -90,6 +90,9 @@ class StopOnSignal(Observer):
         Called from the watchdog thread before the process exits on a second signal or a
         hung step, with the simulated time reached [s]: writes what the run has and returns
         what was kept (printed). The runner sets it (:func:`weldcosim.runner.run_system`).
+    after_run : callable(signal_name), or None
+        Called from the watchdog thread before the process exits on a signal once the run is
+        over (while the figures are drawn): the runner writes the finished run's summary then.
     """
 
     def __init__(self, message: str = "stopping after this step (again to quit at once)",
@@ -99,6 +102,7 @@ class StopOnSignal(Observer):
         self.signum: int | None = None
         self.run_over = False            # after the run (figures): any signal quits at once
         self.last_words: Callable[[str, str, float], str] | None = None
+        self.after_run: Callable[[str], None] | None = None
         self._old: dict[int, Any] = {}
         self._old_wakeup: int | None = None
         self._socks: tuple[socket.socket, socket.socket] | None = None
@@ -119,6 +123,8 @@ class StopOnSignal(Observer):
         name = signal.Signals(signum).name
         if self.run_over:                      # the figures: the results are written
             self._write(f"\n{name}: quitting at once\n")
+            if self.after_run is not None:
+                self.after_run(name)
             os._exit(128 + signum)
         if self.signum is not None:
             self._quit(f"quit by a second {name} at t = {self._time:.6g} s (the macro step in progress did not "

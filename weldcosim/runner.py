@@ -408,6 +408,8 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
             manipulators.append(events)
         if held is not None:
             errors += held.clear()
+            # the start marker: a run killed where no code runs any more (SIGKILL, a power cut) never gets to
+            # the final summary, and this one is then what says its results.csv is partial (tests/test_stops.py)
             _write_json(held.path / "summary.json", {**summary, "completed": False, "status": "running",
                                                      "pid": os.getpid()}, errors)
             writer = CSVWriter(held.path / "results.csv", outputs, interval)
@@ -448,11 +450,13 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
             summary["fmu_messages"] = warnings[:50]
         if held is not None:
             out = held.path
-            if errors:
-                summary["write_errors"] = list(errors)
-            _write_json(out / "summary.json", summary, errors)
             if figures and df is not None and len(df) > 1:
                 from .plots import make_figures
+                for o in watchers:
+                    if isinstance(o, StopOnSignal):   # a signal now quits at once: the finished run's summary
+                        o.after_run = lambda name: _write_json(out / "summary.json", {
+                            **summary, "figures_not_drawn": f"{name} while the figures were drawn",
+                            **({"write_errors": list(errors)} if errors else {})}, [])
                 t_fig = time.perf_counter()
                 try:
                     summary["figures"] = [str(p) for p in make_figures(
@@ -463,9 +467,9 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
                 except OSError as exc:
                     errors.append(f"{out}: cannot write the figures ({exc.strerror or exc})")
                 summary["timings_s"]["figures"] = round(time.perf_counter() - t_fig, 4)
-                if errors:
-                    summary["write_errors"] = list(errors)
-                _write_json(out / "summary.json", summary, errors)
+            if errors:
+                summary["write_errors"] = list(errors)
+            _write_json(out / "summary.json", summary, errors)      # the final summary: one atomic write
     finally:
         if held is not None:
             held.release()
