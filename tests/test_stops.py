@@ -75,13 +75,16 @@ def test_a_second_signal_during_the_figures_quits_at_once(tmp_path, fmu_dir):
     _wait_for_rows(out, p)
     p.send_signal(signal.SIGINT)
     t0 = time.monotonic()
-    while not (out / "summary.json").exists() or "stopped" not in (out / "summary.json").read_text():
+    while not (out / "path.png").exists():          # the first of the figures: they are being drawn
         time.sleep(0.02)
         assert time.monotonic() - t0 < 30
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=30)
     assert p.returncode == 128 + signal.SIGINT and "quitting at once" in stderr and "Traceback" not in stderr
     assert len(pd.read_csv(out / "results.csv")) > 100
+    summary = json.loads((out / "summary.json").read_text())    # the stopped run's, not the start marker
+    assert summary["completed"] is False and summary["stopped"]["status"] == "interrupted"
+    assert summary["figures_not_drawn"] == "SIGINT while the figures were drawn" and "figures" not in summary
 
 
 @pytest.mark.slow
