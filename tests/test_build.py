@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 from weldcosim.build import PACKAGE_DIR, is_up_to_date, source_hash
+from weldcosim.contract import ROLES
 
 ROOT = Path(__file__).resolve().parent.parent     # the checkout these tests belong to
 
@@ -13,11 +14,10 @@ def test_build_script_builds_validates_and_skips(tmp_path):
     cmd = [sys.executable, str(ROOT / "build_fmus.py"), "--out", str(tmp_path), "--check"]
     first = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr
-    # the four built-in components and the two shipped replacements
-    assert first.stdout.count("built") == 6 and first.stdout.count("valid ") == 6
-    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == [
-        "KanayamaController.fmu", "ManipulatorController.fmu", "Plant.fmu", "PlatformController.fmu",
-        "RollerSensor.fmu", "Sensor.fmu"]
+    # every role's built-in component and the two shipped replacements
+    names = sorted([f"{r.model_name}.fmu" for r in ROLES.values()] + ["KanayamaController.fmu", "RollerSensor.fmu"])
+    assert first.stdout.count("built") == len(names) and first.stdout.count("valid ") == len(names)
+    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == names
     second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert second.stdout.count("up to date") == 6
 
@@ -38,12 +38,13 @@ def test_assemble_builds_only_the_shipped_components_a_scenario_plays(fmu_dir, f
     from weldcosim import scenario as sc
     asked = []
     real = assembly.build_all
-    monkeypatch.setattr(assembly, "build_all", lambda out, roles=None, **kw: asked.append(roles) or real(out, roles=roles, **kw))
+    monkeypatch.setattr(assembly, "build_all",
+                        lambda out, roles=None, **kw: asked.append(roles) or real(out, roles=roles, **kw))
     mine = shutil.copy(fmus["plant"], tmp_path / "MyPlant.fmu")      # a replacement file: not built
     s = sc.load(sc.DEFAULT_SCENARIO).with_overrides({"components.plant.fmu": str(mine),
                                                      "components.sensor.component": "roller_sensor"})
     system = assembly.assemble(s, fmu_dir)
-    assert asked == [["roller_sensor", "manipulator_controller", "platform_controller"]]
+    assert asked == [["roller_sensor" if r == "sensor" else r for r in ROLES if r != "plant"]]
     assert system.instances["plant"].path == Path(mine).resolve()
     assert system.instances["sensor"].path.name == "RollerSensor.fmu"
     assert set(system.instances) == set(s.components)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from weldcosim import scenario
+from weldcosim import contract, scenario
 from weldcosim.cli import main
 from weldcosim.doctor import host_environment
 from weldcosim.export import export_system
@@ -90,7 +90,7 @@ def test_the_container_is_valid_fmi_2_0_with_the_plotted_outputs_and_the_tunable
     with zipfile.ZipFile(fmu) as z:
         names = z.namelist()
     assert "binaries/linux64/WeldingSystem.so" in names
-    assert sum(n.endswith("/modelDescription.xml") for n in names) == 4    # the four embedded FMUs
+    assert sum(n.endswith("/modelDescription.xml") for n in names) == len(contract.ROLES)   # one FMU a role
 
 
 def test_fmpy_command_line_runs_it_and_case2_matches_our_jacobi(containers, fmu_dir, tmp_path):
@@ -253,7 +253,7 @@ def test_an_ssp_archive_becomes_one_fmu_with_its_bindings(fmu_dir, tmp_path, cap
     ssp = write_ssp(export_system(_scenario("paper_case2", 1.0), fmu_dir), tmp_path / "case2.ssp")
     fmu = tmp_path / "FromSsp.fmu"
     assert main(["export", str(ssp), "--format", "fmu", "-o", str(fmu)]) == 0
-    assert "28 connections (all one step late: Jacobi)" in capsys.readouterr().out
+    assert f"{len(contract.DEFAULT_CONNECTIONS)} connections (all one step late: Jacobi)" in capsys.readouterr().out
     # Case 2's bindings (mode, schedule, seam, start pose) reach the FMUs: Case 2's trajectory
     got = _host("fmpy-fmu", fmu, 1.0)
     assert _diff(got["rows"], _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9

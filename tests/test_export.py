@@ -170,7 +170,7 @@ def test_a_wrong_archive_is_named(tmp_path, capsys):
 def test_doctor_loads_the_fmus_and_prints_the_host_environment(capsys):
     assert main(["doctor"]) == 0
     out = capsys.readouterr().out
-    assert out.count(" ok") == 8                       # four FMUs, here and in a subprocess
+    assert out.count(" ok") == 2 * len(contract.ROLES)    # every FMU, here and in a subprocess
     preload = next(line for line in out.splitlines() if "LD_PRELOAD=" in line).split("=", 1)[1]
     assert "libpython" in preload and Path(preload).is_file()
     assert "PYTHONPATH=" in out and "pythonfmu 0.7.0" in out

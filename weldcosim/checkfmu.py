@@ -13,7 +13,7 @@ live instance shows:
 * **initialization mode**: outputs read in initialization mode equal those
   after it with the same inputs;
 * **FMU state**: a saved state, restored, replays the same outputs bit for bit;
-* **instantiation beside the other three** and a short closed-loop run
+* **instantiation beside the other roles' FMUs** and a short closed-loop run
   against the built-in component, reporting the difference.
 
 How to write a replacement that passes: ``docs/replacing.md``.
@@ -404,7 +404,8 @@ def _closed_loop(report, role, path, fmu_dir, stop, scenario=None):
         try:
             res = Master(assemble(s, fmu_dir), s.step, scheme=s.scheme).run(s.stop)
         except (sc.ScenarioError, Exception) as exc:      # any failure is the finding
-            report.add("error", "closed-loop", f"{label}: cannot run beside the other three: {exc}")
+            report.add("error", "closed-loop",
+                       f"{label}: cannot run beside the other {len(contract.ROLES) - 1}: {exc}")
             return
         if not res.completed:
             report.add("error", "closed-loop", f"{label}: the run stopped at {res.time:g} s: {res.reason}")
@@ -416,7 +417,7 @@ def _closed_loop(report, role, path, fmu_dir, stop, scenario=None):
     d = np.abs(tracking_distance(a) - tracking_distance(b))
     report.difference["|R-E|"] = float(d.max())
     da, db = tracking_distance(a)[-1], tracking_distance(b)[-1]
-    report.add("ok", "closed-loop", f"ran {stop:g} s of {base.name} beside the other three FMUs; |R-E| at the end "
+    report.add("ok", "closed-loop", f"ran {stop:g} s of {base.name} beside the other {len(contract.ROLES) - 1} FMUs; |R-E| at the end "
                                     f"{1e3 * db:.4f} mm (built-in {1e3 * da:.4f} mm), max difference "
                                     f"{1e3 * d.max():.4f} mm")
 
