@@ -19,7 +19,7 @@ def test_build_script_builds_validates_and_skips(tmp_path):
     assert first.stdout.count("built") == len(names) and first.stdout.count("valid ") == len(names)
     assert sorted(p.name for p in tmp_path.glob("*.fmu")) == names
     second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert second.stdout.count("up to date") == 6
+    assert second.stdout.count("up to date") == len(names)
 
 
 def test_a_changed_law_makes_the_fmus_stale(tmp_path, fmus):
