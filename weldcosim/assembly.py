@@ -17,11 +17,21 @@ if TYPE_CHECKING:
     from .scenario import Scenario
     from .system import System
 
+__all__ = ["assemble", "build_shipped", "shipped_roles"]
+
 
 def shipped_roles(scenario: "Scenario") -> list[str]:
     """The shipped components ``scenario`` plays (roles' built-in FMUs and shipped replacements), in its order.
 
-    A replacement FMU file is not built, so it is not among them.
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    list of str
+        Component names (``components/<name>.py``); a replacement FMU file is not built, so not among them.
     """
     return [c.shipped for c in scenario.components.values() if c.shipped]
 
