@@ -105,7 +105,8 @@ def test_cli_writes_the_folders_and_refuses_a_stop_that_does_not_fit(tmp_path, c
     assert main(["export", case1, "--format", "cross-check", "-o", str(tmp_path / "xc"), "--step", "0.01",
                  "--stop", "2"]) == 0
     out = capsys.readouterr().out
-    assert "5 cross-check folders, H = 0.01 s, stop 2 s" in out
+    # a folder for each role's FMU and one for the system (SYSTEM_MODEL)
+    assert f"{len(contract.ROLES) + 1} cross-check folders, H = 0.01 s, stop 2 s" in out
     assert main(["export", case1, "--format", "cross-check", "-o", str(tmp_path / "xc2"), "--step", "0.001",
                  "--stop", "60"]) == 2
     err = capsys.readouterr().err
