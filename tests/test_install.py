@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from weldcosim.contract import ROLES
+
 ROOT = Path(__file__).resolve().parent.parent     # the checkout these tests belong to
 COPY_IGNORE = shutil.ignore_patterns(".git", ".venv", "fmus", "runs", "build", "dist", "*.egg-info",
                                      "__pycache__", ".pytest_cache")
@@ -115,7 +117,7 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
     # --fmu-dir chooses another directory
     other = tmp_path / "other_fmus"
     _run([exe, "validate", pkg / "scenarios" / "corner.toml", "--fmu-dir", other], cwd=empty, env=env)
-    assert len(list(other.glob("*.fmu"))) == 4
+    assert len(list(other.glob("*.fmu"))) == len(ROLES)          # corner.toml plays every built-in one
 
     assert sorted(os.listdir(empty)) == ["runs"]
     assert _snapshot(ROOT) == before, "the test wrote into the checkout"
