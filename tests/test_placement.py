@@ -266,3 +266,19 @@ def test_a_platform_that_starts_across_the_seam_is_refused(tmp_path, capsys):
                                   "left_standoff"])
 def test_the_shipped_tight_scenarios_validate(name, capsys):
     assert main(["validate", str(SCENARIO_DIR / f"{name}.toml")]) == 0
+
+
+def test_the_plan_is_followed_only_where_the_reference_never_dwells_or_slows():
+    """docs/model.md §6.7, known limit: through a dwell the local law of §6.5 tracks (the plan lost the seam)."""
+    from weldcosim import contract
+    from weldcosim.laws.parameters import check_platform_controller
+    from weldcosim.scenario.wiring import role_parameters
+    spec = contract.ROLES["platform_controller"]
+
+    def derived(name):
+        s = scenario.load(SCENARIO_DIR / f"{name}.toml")
+        p = {**{v.name: v.start for v in spec.by_causality("parameter")}, **role_parameters(s, "platform_controller")}
+        assert p["plan_ahead"]
+        return check_platform_controller(p)
+    assert derived("uturn_right_standoff").get("plan") is not None
+    assert "plan" not in derived("box_standoff")          # four corners: the reference dwells

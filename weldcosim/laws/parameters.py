@@ -242,8 +242,13 @@ def _planned(p: dict) -> dict:
                                p["wheel_clearance"])
     except placement.PlacementError as exc:
         raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
-    # where the sensor's reference is at t: the sensor's own rule (dwells at corners, slows on tight arcs)
     s_0, v_weld, omega_dwell, settle = p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"]
+    if not seam.time_law(s_0, v_weld, omega_dwell, settle).uniform:
+        # the reference dwells or slows (corners, arcs tighter than v_weld/omega_dwell): the local law of
+        # §6.5 tracks there, as measured in §7.2; the plan, followed through a dwell, lost the seam
+        # (docs/model.md §6.7, known limit).  The placement check above still holds for the whole seam.
+        return {}
+    # where the sensor's reference is at t: the sensor's own rule
     return {"plan": plan, "reference": lambda t: seam.reference(s_0, v_weld, t, omega_dwell, settle)}
 
 
