@@ -70,6 +70,7 @@ class Component(ComponentCore, Fmi2Slave):
     author = "weldcosim"
     license = "MIT"
     _STATUS = {"error": Fmi2Status.error, "discard": Fmi2Status.discard, "warning": Fmi2Status.warning, "ok": Fmi2Status.ok}
+    _PLATFORM = "linux64"
 
     # --- variables -------------------------------------------------------------
     def _variable(self, v):

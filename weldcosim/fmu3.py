@@ -44,6 +44,7 @@ class Component(ComponentCore, Fmi3Slave):
     """
 
     _STATUS = {"error": Fmi3Status.error, "discard": Fmi3Status.discard, "warning": Fmi3Status.warning, "ok": Fmi3Status.ok}
+    _PLATFORM = "x86_64-linux"
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

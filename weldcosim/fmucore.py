@@ -12,9 +12,12 @@ every FMU's package beside the glue of its version.
 """
 from __future__ import annotations
 
+import atexit
+import ctypes
 import math
 import os
 import sys
+import threading
 from operator import attrgetter
 from typing import TYPE_CHECKING, Any, Callable
 
@@ -34,6 +37,48 @@ def _reader(names):
         return lambda obj: ()
     get = attrgetter(*names)
     return get if len(names) > 1 else (lambda obj: (get(obj),))
+
+
+_GUARDED: set = set()
+"""The binaries whose exit-time release :func:`guard_exit` has registered (once each)."""
+
+
+def guard_exit(binary: str) -> None:
+    """Release pythonfmu's interpreter state when a Python host exits, before the C runtime does.
+
+    pythonfmu's and pythonfmu3's binaries keep a global ``shared_ptr<PyState>``.  At process
+    exit the C runtime destroys it (a static destructor), then the library's ELF destructor
+    (``finalizePythonInterpreter``) assigns null to the destroyed pointer and releases its
+    control block a second time: a use-after-free that valgrind shows on every run and that
+    corrupts the heap in a few percent of them ("free(): corrupted unsorted chunks", SIGABRT
+    after the results are written).  It hits any Python host (fmpy, libcosimpy): they load the
+    binary into their own interpreter.  Called on an instance's creation, this registers an
+    ``atexit`` hook, once per binary, that calls ``finalizePythonInterpreter`` while the
+    library is still whole; both exit-time releases then find a null pointer.
+
+    The hook acts only on the process's main thread, where a Python host's interpreter exits.
+    Under a non-Python host (libcosim, ecos) pythonfmu runs ``Py_Finalize`` on its own worker
+    thread from inside that release, and calling it again there would be the double release.
+    A binary the host has not loaded (the in-process path, no binary) registers nothing.
+
+    Parameters
+    ----------
+    binary : str
+        Path of this FMU's shared library in the host's extracted copy.
+    """
+    if binary in _GUARDED or not sys.platform.startswith("linux"):
+        return
+    try:      # RTLD_NOLOAD: a handle only to the copy the host has loaded, never a second load
+        release = ctypes.CDLL(binary, mode=os.RTLD_NOLOAD | os.RTLD_NOW).finalizePythonInterpreter
+    except (OSError, AttributeError):
+        return
+    release.restype = None
+    _GUARDED.add(binary)
+
+    def release_on_exit() -> None:
+        if threading.get_native_id() == os.getpid():
+            release()
+    atexit.register(release_on_exit)
 
 
 class ComponentCore:
@@ -68,6 +113,7 @@ class ComponentCore:
     """
 
     _STATUS: dict = {}                # the version's status codes: "error", "discard"
+    _PLATFORM: str = ""               # the version's binaries/<platform> folder on Linux
 
     role: str = ""
     own_parameters: tuple = ()       # Variables: parameters replacing the contract's of the same name, or new
@@ -90,6 +136,10 @@ class ComponentCore:
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        resources = kwargs.get("resources")
+        if resources and self._PLATFORM:
+            guard_exit(os.path.join(os.path.dirname(os.path.normpath(resources)), "binaries", self._PLATFORM,
+                                    type(self).__name__ + ".so"))
         if self.role not in ROLES:
             raise ValueError(f"{type(self).__name__}.role = {self.role!r}: expected one of {', '.join(ROLES)}")
         self.spec = ROLES[self.role]
