@@ -98,12 +98,17 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
         "ManipulatorController.fmu", "Plant.fmu", "PlatformController.fmu", "Sensor.fmu"]
     assert not list(venv.rglob("*.fmu")), "FMUs were built into the virtual environment"
 
-    # every shipped scenario validates and runs (seams/*.csv came along: measured.toml reads one)
+    # every shipped scenario validates and runs (seams/*.csv came along: measured.toml reads one); the
+    # installed CLI's main in one interpreter for all of them (a process each cost ~2 s of start-up)
+    each = ("import sys\nfrom pathlib import Path\nfrom weldcosim.cli import main\n"
+            "for f in sorted(Path(sys.argv[1]).glob('*.toml')):\n"
+            "    print('STATUS', f.name, main(['validate', str(f)]), main(['-q', 'run', str(f), '--stop', '1', "
+            "'--step', '0.01']), flush=True)\n")
+    out = _run([py, "-c", each, pkg / "scenarios"], cwd=empty, env=env).stdout
+    statuses = {line.split()[1]: line.split()[2:] for line in out.splitlines() if line.startswith("STATUS ")}
+    assert statuses == {name: ["0", "0"] for name in shipped}, out[-3000:]
     for name in shipped:
-        out = _run([exe, "validate", pkg / "scenarios" / name], cwd=empty, env=env).stdout
-        assert out.rstrip().endswith("valid"), out
         scenario_name = tomllib.loads((pkg / "scenarios" / name).read_text()).get("name", Path(name).stem)
-        _run([exe, "run", pkg / "scenarios" / name, "--stop", "1", "--step", "0.01"], cwd=empty, env=env)
         summary = json.loads((empty / "runs" / scenario_name / "summary.json").read_text())
         assert summary["completed"] and summary["stop_s"] == 1, (name, summary)
         assert (empty / "runs" / scenario_name / "path.png").is_file(), name
