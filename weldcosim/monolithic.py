@@ -20,11 +20,12 @@ from scipy.integrate import solve_ivp
 from . import contract
 from .laws import arm, platform, tracking
 from .laws.platform_modes import MODES, PlatformInputs, undelayed
+from .results import welding_rows
 
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-__all__ = ["simulate", "continuous_torch_path", "COLUMNS"]
+__all__ = ["simulate", "continuous_torch_path", "deviation_from_continuous", "COLUMNS"]
 
 COLUMNS = ("plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.theta_2", "plant.theta_3",
            "plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R", "sensor.e_1", "sensor.e_2", "sensor.e_3", "sensor.s_R",
@@ -188,3 +189,30 @@ def continuous_torch_path(scenario: Scenario, times: Sequence[float] | np.ndarra
         out[inside] = sol.sol(times[inside]).T
         z = sol.y[:, -1]
     return out
+
+
+def deviation_from_continuous(scenario: Scenario, df: pd.DataFrame) -> dict:
+    """How far a run's torch strays from the exact continuous closed loop (:func:`continuous_torch_path`).
+
+    Measured at every recorded row while the reference moves (the summary's welding rows,
+    :func:`weldcosim.results.welding_rows`): the step that reaches the seam end carries the
+    torch past it by up to v_R·H, which is the end of the weld, not a tracking error.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario the run comes from (its seam, weld speed, start and gains).
+    df : pandas.DataFrame
+        The run (``time``, ``plant.x_E``, ``plant.y_E``; ``sensor.seam_end`` if recorded).
+
+    Returns
+    -------
+    dict
+        ``max_m`` [m] and ``time_s`` [s], where it is largest.
+    """
+    keep = welding_rows(df)
+    t = df["time"].to_numpy()[keep]
+    ref = continuous_torch_path(scenario, t)
+    d = np.hypot(df["plant.x_E"].to_numpy()[keep] - ref[:, 0], df["plant.y_E"].to_numpy()[keep] - ref[:, 1])
+    i = int(np.argmax(d))
+    return {"max_m": float(d[i]), "time_s": float(t[i])}

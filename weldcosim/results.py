@@ -392,6 +392,10 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
         out["distance_R_E_after_10s_m"] = ({"max": float(d[late].max()), "rms": float(np.sqrt(np.mean(d[late] ** 2)))}
                                            if late is not None else None)
         out["distance_R_E_settled"] = settled(t, d)
+    if "sensor.e_3" in df:
+        late = _late(t)
+        out["torch_angle_error_after_10s_deg"] = ({"max": float(np.degrees(np.abs(df["sensor.e_3"].to_numpy()[late])
+                                                                           .max()))} if late is not None else None)
     if "plant.theta_2" in df:
         th2 = np.degrees(df["plant.theta_2"].to_numpy())
         out["theta_2_deg"] = {"min": float(th2.min()), "max": float(th2.max())}
