@@ -164,3 +164,35 @@ def test_a_missing_ecos_is_skipped_with_the_reason_or_fails_in_ci(monkeypatch):
     monkeypatch.setenv("CI", "true")
     with pytest.raises(pytest.fail.Exception, match="CI=true and the ecos host cannot be tested: .*libtbb12"):
         require_ecos()
+
+
+STANDOFF, H_STANDOFF, SAMPLE_STANDOFF = "corner_standoff", 0.01, 0.1
+# measured (libcosimpy 0.0.6, SSP and OSP, the whole seam, 7,295 steps, 730 samples): 6.5e-15 m from our Jacobi
+# (docs/hosts.md); the limit leaves 150x that for rounding
+STANDOFF_MAX_DIFF = 1e-12
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["ssp", "osp"])
+def test_libcosim_welds_a_standoff_seam_at_10_ms_like_our_jacobi_master(fmu_dir, tmp_path, kind):
+    """issue 16: libcosim on a seam_standoff scenario at H = 10 ms, from our export with --scheme jacobi (the
+    controllers told the coupling, docs/model.md §8.9), the whole seam against our master's Jacobi."""
+    s = scenario.load(scenario.SCENARIO_DIR / f"{STANDOFF}.toml")
+    stop = round(s.stop / H_STANDOFF) * H_STANDOFF          # host_run takes whole steps
+    s = s.with_overrides({"run.step": H_STANDOFF, "run.stop": stop, "run.scheme": "jacobi",
+                          "run.output_interval": None})
+    ex = export_system(s, fmu_dir)
+    assert {ex.system.instances[r].parameters["coupling"] for r in ("manipulator_controller", "platform_controller")} == {"jacobi"}
+    path = write_ssp(ex, tmp_path / "s.ssp") if kind == "ssp" else write_osp(ex, tmp_path / "osp").parent
+    ours = Master(s.system(fmu_dir), H_STANDOFF, scheme="jacobi", output_interval=H_STANDOFF).run(stop)
+    assert ours.completed, ours.reason
+    run = subprocess.run([sys.executable, str(HOST_RUN), f"libcosim-{kind}", str(path), str(H_STANDOFF), str(stop),
+                          str(SAMPLE_STANDOFF)], capture_output=True, text=True, timeout=1800)
+    assert run.returncode == 0, run.stderr[-2000:]
+    got = json.loads(next(line[7:] for line in run.stdout.splitlines() if line.startswith("RESULT ")))
+    every = round(SAMPLE_STANDOFF / H_STANDOFF)
+    assert len(got["rows"]) == -(-round(stop / H_STANDOFF) // every) and got["rows"][-1][0] == pytest.approx(stop)
+    diff = _diff(got, ours.data)
+    print(f"{STANDOFF} H = {1e3 * H_STANDOFF:g} ms, libcosim-{kind}: max |difference| {diff:.2e} m over "
+          f"{len(got['rows'])} samples, {stop:g} s")
+    assert diff <= STANDOFF_MAX_DIFF
