@@ -243,13 +243,16 @@ def _planned(p: dict) -> dict:
     except placement.PlacementError as exc:
         raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
     s_0, v_weld, omega_dwell, settle = p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"]
-    if not seam.time_law(s_0, v_weld, omega_dwell, settle).uniform:
-        # the reference dwells or slows (corners, arcs tighter than v_weld/omega_dwell): the local law of
-        # §6.5 tracks there, as measured in §7.2; the plan, followed through a dwell, lost the seam
-        # (docs/model.md §6.7, known limit).  The placement check above still holds for the whole seam.
+    law = seam.time_law(s_0, v_weld, omega_dwell, settle)
+    if law.uniform:     # R at s_0 + v_weld·t: the plan by arc length, where the sensor's rule puts R
+        return {"plan": plan, "reference": lambda t: seam.reference(s_0, v_weld, t, omega_dwell, settle)}
+    # the reference dwells or slows (corners, arcs tighter than v_weld/omega_dwell): the plan by time, its
+    # placement still while R dwells (docs/model.md §6.7, through dwells)
+    timed = placement.timed(plan, seam, law, p["l_1"], p["l_2"], p["l_3"], SIDES[p["side"]], p["b"],
+                            p["wheel_clearance"])
+    if timed is None:   # its placements between the samples would not keep the wheels off: the local law
         return {}
-    # where the sensor's reference is at t: the sensor's own rule
-    return {"plan": plan, "reference": lambda t: seam.reference(s_0, v_weld, t, omega_dwell, settle)}
+    return {"plan": timed, "reference": timed.reference}
 
 
 def check_roller_sensor(p: dict) -> dict:

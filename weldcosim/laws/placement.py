@@ -28,8 +28,8 @@ import math
 
 from .seam import Seam
 
-__all__ = ["PlacementError", "SeamIndex", "Plan", "plan", "check", "nominal_bearing", "MAX_PLAN_SAMPLES",
-           "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG"]
+__all__ = ["PlacementError", "SeamIndex", "Plan", "TimedPlan", "plan", "timed", "check", "nominal_bearing",
+           "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "TIMED_SPACING"]
 
 MAX_PLAN_SAMPLES = 4000
 """Samples of one seam's plan at most (the spacing grows beyond PLAN_SPACING * MAX_PLAN_SAMPLES)."""
@@ -44,6 +44,11 @@ _W_BEARING, _W_THETA, _W_STEP = 1.0, 4.0, 2.0     # cost weights (rad^2)
 _SMOOTH = 0.10              # m: half-width of the moving average over the chosen placements
 _CELL = 0.05                # m: grid cell of the seam index
 PSI_MAX = math.radians(110.0)   # largest angle of the planned heading from the seam tangent
+TIMED_SPACING = 0.25        # s between the samples of a plan by time (and every plan sample's time)
+TIMED_SMOOTH = 15.0          # s: half-width of the moving average over a plan by time
+THETA_2_TIMED_DEG = (40.0, 140.0)   # deg: the band a plan by time keeps theta_2 in (the verdict's is [30, 150])
+MAX_TIMED_SAMPLES = 4 * MAX_PLAN_SAMPLES
+"""Samples of one plan by time at most (the spacing grows beyond)."""
 
 
 class PlacementError(ValueError):
@@ -231,6 +236,115 @@ class Plan:
         for seq in (self.gamma, self.r, self.psi):
             out.append((seq[i + 1] - seq[i]) / h)
         return tuple(out)
+
+
+class TimedPlan(Plan):
+    """A planned placement by time (docs/model.md §6.7, through dwells): :class:`Plan` with ``s`` the
+    sample times [s], so :meth:`Plan.at` takes a time and gives the rates per second.
+
+    gamma, r and psi are relative to R's pose at that time (its heading turning during a dwell),
+    so the world placement they give is the arc-length plan's, held still while R dwells.
+    """
+
+    def reference(self, t: float) -> tuple[float, float, float, float, float, float, bool]:
+        """The plan's coordinate at time t and its rate, in the slots of a reference's arc length and
+        speed (``Seam.reference``): (nan, nan, nan, t, 1.0, nan, False).  A law that reads the plan at
+        the coordinate and multiplies its slopes by the rate gets rates per second.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        tuple
+            Only the coordinate t [s] and its rate 1 [s/s] are meant to be read.
+        """
+        return math.nan, math.nan, math.nan, t, 1.0, math.nan, False
+
+
+def timed(p: Plan, seam: Seam, law, l_1: float, l_2: float, l_3: float, side: float, b: float,
+          wheel_clearance: float) -> TimedPlan | None:
+    """The plan ``p`` by time under the reference's time law (docs/model.md §6.7, §7.2).
+
+    The arc-length plan's world placements P(s_k), and its world heading φ(s_k) + ψ(s_k), are joined
+    by straight lines in s; R is at s_R(t) (the time law), so the placement wanted at t is P(s_R(t)):
+    it moves with R while R travels, slows where R slows, and is still while R dwells at a corner.
+    At each sample time it is put back in R's frame at t: γ(t) = ∠(P − J3(t)) − φ_R(t), r = |P − J3(t)|,
+    ψ(t) = heading − φ_R(t), J3(t) = C(t) − l_3·n(φ_R(t)).
+
+    Parameters
+    ----------
+    p : Plan
+        The plan by arc length (:func:`plan`).
+    seam : Seam
+        Its seam.
+    law : TimeLaw
+        The reference's time law (``seam.time_law``).
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+    side : float
+        -1: the platform on the right, +1: the left.
+    b, wheel_clearance : float
+        Half the wheel track and the least wheel distance from the seam [m].
+
+    Returns
+    -------
+    TimedPlan or None
+        None when the placements between the samples come nearer the seam than b + wheel_clearance,
+        or ask theta_2 outside [40, 140] deg: then no plan by time is given.
+    """
+    end = law.end_time
+    n = max(1, min(MAX_TIMED_SAMPLES, int(math.ceil(end / TIMED_SPACING))))
+    times = [end * k / n for k in range(n + 1)]
+    dt = end / n
+    px, py = [q[0] for q in p.points], [q[1] for q in p.points]
+
+    def world(s):       # the arc-length plan's P at s, straight between its samples
+        s_k = p.s
+        i = max(0, min(bisect.bisect_right(s_k, s) - 1, len(s_k) - 2))
+        u = max(0.0, min(1.0, (s - s_k[i]) / (s_k[i + 1] - s_k[i])))
+        return px[i] + u * (px[i + 1] - px[i]), py[i] + u * (py[i + 1] - py[i])
+    refs = [law.reference(t)[:4] for t in times]
+    raw = [world(ref[3]) for ref in refs]
+    wrists = [(x + l_3 * math.sin(phi), y - l_3 * math.cos(phi)) for x, y, phi, _ in refs]
+    index = SeamIndex(seam)
+    r_lo = _reach(math.radians(THETA_2_TIMED_DEG[1]), l_1, l_2)
+    r_hi = _reach(math.radians(THETA_2_TIMED_DEG[0]), l_1, l_2)
+    half = int(round(TIMED_SMOOTH / dt))
+    while True:     # averaged over +/- TIMED_SMOOTH as far as the wheels stay off and theta_2 in its band
+        sx, sy = _moving_average([q[0] for q in raw], half), _moving_average([q[1] for q in raw], half)
+        rr = [math.hypot(wx - jx, wy - jy) for wx, wy, (jx, jy) in zip(sx, sy, wrists)]
+        least = min(index.distance(wx, wy, side)[0] for wx, wy in zip(sx, sy))
+        if (least >= b + wheel_clearance + MARGIN and r_lo <= min(rr) and max(rr) <= r_hi) or half == 0:
+            break
+        half //= 2
+    if least < b + wheel_clearance or not r_lo <= min(rr) <= max(rr) <= r_hi:
+        return None
+    # the heading: the axis the placement moves along (held where it barely moves), averaged likewise
+    heading, last = [], refs[0][2]
+    for k in range(n + 1):
+        i, j = max(0, k - 1), min(n, k + 1)
+        dx, dy = sx[j] - sx[i], sy[j] - sy[i]
+        if math.hypot(dx, dy) > 0.1 * law.v_weld * dt * (j - i):
+            h = math.atan2(dy, dx)      # forward or backing up: the axis, modulo pi, nearest the last
+            last = h + math.pi * round((last - h) / math.pi)
+        heading.append(last)
+    heading = _moving_average(heading, max(1, half // 4))
+    gam, psi = [], []
+    for (x, y, phi, _), wx, wy, (jx, jy), h in zip(refs, sx, sy, wrists, heading):
+        g, q = math.atan2(wy - jy, wx - jx) - phi, h - phi
+        if gam:         # continuous
+            g += 2.0 * math.pi * round((gam[-1] - g) / (2.0 * math.pi))
+            q += 2.0 * math.pi * round((psi[-1] - q) / (2.0 * math.pi))
+        else:
+            q = _wrap(q)
+        gam.append(g)
+        psi.append(q)
+    # within PSI_MAX of the seam tangent: where the placement runs backwards the platform backs up (§6.7)
+    psi = [max(-PSI_MAX, min(PSI_MAX, q)) for q in psi]
+    return TimedPlan(times, gam, rr, psi, list(zip(sx, sy)), least)
 
 
 def _place(c, l_3, gamma, r):
