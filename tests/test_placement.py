@@ -268,17 +268,90 @@ def test_the_shipped_tight_scenarios_validate(name, capsys):
     assert main(["validate", str(SCENARIO_DIR / f"{name}.toml")]) == 0
 
 
-def test_the_plan_is_followed_only_where_the_reference_never_dwells_or_slows():
-    """docs/model.md §6.7, known limit: through a dwell the local law of §6.5 tracks (the plan lost the seam)."""
+def _derived(s):
     from weldcosim import contract
-    from weldcosim.laws.parameters import check_platform_controller
     from weldcosim.scenario.wiring import role_parameters
     spec = contract.ROLES["platform_controller"]
+    p = {**{v.name: v.start for v in spec.by_causality("parameter")}, **role_parameters(s, "platform_controller")}
+    assert p["plan_ahead"]
+    return p, spec.check(p)
 
-    def derived(name):
-        s = scenario.load(SCENARIO_DIR / f"{name}.toml")
-        p = {**{v.name: v.start for v in spec.by_causality("parameter")}, **role_parameters(s, "platform_controller")}
-        assert p["plan_ahead"]
-        return check_platform_controller(p)
-    assert derived("uturn_right_standoff").get("plan") is not None
-    assert "plan" not in derived("box_standoff")          # four corners: the reference dwells
+
+def test_the_plan_is_followed_through_dwells_by_time():
+    """docs/model.md §6.7, through dwells: where the reference dwells or slows the plan is given by time;
+    where it never does, by arc length (the same plan as before)."""
+    _, d = _derived(scenario.load(SCENARIO_DIR / "uturn_right_standoff.toml"))
+    assert type(d["plan"]) is placement.Plan
+    _, d = _derived(scenario.load(SCENARIO_DIR / "box_standoff.toml"))
+    assert isinstance(d["plan"], placement.TimedPlan)
+    assert d["reference"](12.5)[3:5] == (12.5, 1.0)     # the coordinate is time, its rate 1 s/s
+
+
+DWELLING = {
+    "box": "box_standoff",
+    "arcs_1mm": _seam(_line(0.08), _arc(0.001, 90), _line(0.06), _arc(0.001, -90), _line(0.06)),
+    "kinks": _seam(_line(0.08), {"type": "corner", "angle_deg": 30}, _line(0.08), {"type": "corner", "angle_deg": 60},
+                   _line(0.08), {"type": "corner", "angle_deg": -90}, _line(0.1)),
+}
+
+
+def _dwelling(name):
+    over = {} if isinstance(DWELLING[name], str) else {"seam": DWELLING[name]}
+    return scenario.load(SCENARIO_DIR / ("box_standoff.toml" if name == "box" else "corner_standoff.toml")
+                         ).with_overrides(over)
+
+
+@pytest.mark.parametrize("name", sorted(DWELLING))
+def test_the_plan_by_time_keeps_the_wheels_off_and_theta_2_in_band(name):
+    """The plan by time, at and between its samples: the placement it puts back in R's frame is the one it
+    planned (round trip through the time law), b + wheel_clearance from the whole seam by the verdict's own
+    distance, theta_2 in [40, 140] deg."""
+    s = _dwelling(name)
+    p, d = _derived(s)
+    tp = d["plan"]
+    assert isinstance(tp, placement.TimedPlan)
+    law = s.seam.time_law(p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"])
+    assert tp.s[-1] == pytest.approx(law.end_time)
+    pts = []
+    for t in np.linspace(0.0, tp.s[-1], 3001):
+        g, r, *_ = tp.at(float(t))
+        x, y, phi = law.reference(float(t))[:3]
+        pts.append(placement._place((x, y, phi), L3, g, r))
+        t2 = math.degrees(math.acos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2)))
+        assert 40.0 - 1e-9 <= t2 <= 140.0 + 1e-9, f"{name}: theta_2 {t2:.1f} deg at t = {t:.2f} s"
+    for t, q in zip(tp.s[::7], tp.points[::7]):
+        g, r, *_ = tp.at(t)
+        assert placement._place(law.reference(t)[:3], L3, g, r) == pytest.approx(q, abs=1e-12)
+    pts = np.asarray(pts)
+    assert _brute_distance(pts, s.seam, "right").min() >= B + WC - 1e-3
+
+
+def _dwell_cases():
+    for name in sorted(DWELLING):
+        for scheme in ("gauss-seidel", "jacobi"):
+            for h in (0.01, 0.02, 0.05):
+                fast = (scheme, h) == ("gauss-seidel", 0.01) and name != "box"
+                yield pytest.param(name, scheme, h, marks=() if fast else (pytest.mark.slow,),
+                                   id=f"{name}-{scheme}-{1e3 * h:g}ms")
+
+
+@pytest.mark.parametrize("name,scheme,h", list(_dwell_cases()))
+def test_the_plan_holds_through_dwells_in_closed_loop(name, scheme, h):
+    """Issue 16 items 3 and 4 with the plan followed through corners and 1 mm arcs (monolithic, as the FMUs):
+    completed, both wheels >= 30 mm off the whole seam, theta_2 in [30, 150] deg; up to 20 ms also the
+    lateral error <= 0.15 mm after the start and the torch angle <= 1 deg."""
+    from weldcosim import monolithic
+    s = _dwelling(name).with_overrides({"run.scheme": scheme, "run.step": h})
+    df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
+    t = df["time"].to_numpy()
+    where = f"{name}, {scheme}, H = {1e3 * h:g} ms"
+    assert t[-1] == pytest.approx(s.stop, abs=h), where
+    clearance = min(results.seam_distance(w, s.seam, side="right")[0].min()
+                    for w in results.wheel_contacts(df, s.robot["b"]))
+    th2 = np.degrees(df["plant.theta_2"].to_numpy())
+    assert clearance >= 0.030, f"{where}: a wheel {1e3 * clearance:.1f} mm from the seam"
+    assert 30.0 <= th2.min() and th2.max() <= 150.0, f"{where}: theta_2 {th2.min():.1f}..{th2.max():.1f}"
+    if h <= 0.02:
+        late = t > 0.0
+        assert np.abs(df["sensor.e_2"].to_numpy())[late].max() <= 0.15e-3, where
+        assert np.degrees(np.abs(df["sensor.e_3"].to_numpy()))[late].max() <= 1.0, where

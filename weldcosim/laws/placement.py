@@ -242,8 +242,8 @@ class TimedPlan(Plan):
     """A planned placement by time (docs/model.md §6.7, through dwells): :class:`Plan` with ``s`` the
     sample times [s], so :meth:`Plan.at` takes a time and gives the rates per second.
 
-    gamma, r and psi are relative to R's pose at that time (its heading turning during a dwell),
-    so the world placement they give is the arc-length plan's, held still while R dwells.
+    gamma, r and psi are relative to R's pose at that time (its heading turning during a dwell), so
+    the world placement they give does not turn with the torch while R dwells.
     """
 
     def reference(self, t: float) -> tuple[float, float, float, float, float, float, bool]:
@@ -271,8 +271,12 @@ def timed(p: Plan, seam: Seam, law, l_1: float, l_2: float, l_3: float, side: fl
     The arc-length plan's world placements P(s_k), and its world heading φ(s_k) + ψ(s_k), are joined
     by straight lines in s; R is at s_R(t) (the time law), so the placement wanted at t is P(s_R(t)):
     it moves with R while R travels, slows where R slows, and is still while R dwells at a corner.
-    At each sample time it is put back in R's frame at t: γ(t) = ∠(P − J3(t)) − φ_R(t), r = |P − J3(t)|,
-    ψ(t) = heading − φ_R(t), J3(t) = C(t) − l_3·n(φ_R(t)).
+    Averaged over ±TIMED_SMOOTH in time (as far as the wheels stay b + wheel_clearance + MARGIN off
+    and theta_2 in THETA_2_TIMED_DEG), the swing round a corner is spread over the dwell and the travel
+    either side.  The heading is the axis along which that placement moves (forward or backing up),
+    held where it barely moves.  At each sample time (every TIMED_SPACING) it is put back in R's frame
+    at t: γ(t) = ∠(P − J3(t)) − φ_R(t), r = |P − J3(t)|, ψ(t) = heading − φ_R(t) (within ±PSI_MAX),
+    J3(t) = C(t) − l_3·n(φ_R(t)).
 
     Parameters
     ----------
@@ -332,7 +336,8 @@ def timed(p: Plan, seam: Seam, law, l_1: float, l_2: float, l_3: float, side: fl
             last = h + math.pi * round((last - h) / math.pi)
         heading.append(last)
     heading = _moving_average(heading, max(1, half // 4))
-    gam, psi = [], []
+    gam: list[float] = []
+    psi: list[float] = []
     for (x, y, phi, _), wx, wy, (jx, jy), h in zip(refs, sx, sy, wrists, heading):
         g, q = math.atan2(wy - jy, wx - jx) - phi, h - phi
         if gam:         # continuous
