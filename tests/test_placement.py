@@ -326,6 +326,30 @@ def test_the_plan_by_time_keeps_the_wheels_off_and_theta_2_in_band(name):
     assert _brute_distance(pts, s.seam, "right").min() >= B + WC - 1e-3
 
 
+def test_unaveraged_the_plan_by_time_holds_the_placement_still_while_r_dwells(monkeypatch):
+    """The point of the plan by time: while R stops and turns at a corner, the placement it asks for does
+    not turn with the torch (gamma and r follow the wrist J3 about the tip, the world placement is still);
+    while R travels it moves.  Without the average (TIMED_SMOOTH = 0) that is exact."""
+    monkeypatch.setattr(placement, "TIMED_SMOOTH", 0.0)
+    s = _dwelling("box")
+    p, _ = _derived(s)
+    law = s.seam.time_law(p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"])
+    base = placement.plan(s.seam, -1.0, p["standoff"], L1, L2, L3, B, WC)
+    tp = placement.timed(base, s.seam, law, L1, L2, L3, -1.0, B, WC)
+    corners = law.corners()
+    assert len(corners) == 4
+    for c in corners:
+        inside = [(t, q) for t, q in zip(tp.s, tp.points) if c["dwell_start_s"] + 1e-6 < t < c["dwell_end_s"] - 1e-6]
+        assert len(inside) >= 20
+        for t, q in inside:
+            g, r, *_ = tp.at(t)
+            assert placement._place(law.reference(t)[:3], L3, g, r) == pytest.approx(inside[0][1], abs=1e-12)
+        gam = [tp.at(t)[0] for t, _ in inside]
+        assert abs(gam[-1] - gam[0]) > math.radians(45.0)       # in R's frame it turns back as the torch turns
+    moving = [q for t, q in zip(tp.s, tp.points) if corners[0]["dwell_end_s"] + 1.0 < t < corners[1]["dwell_start_s"]]
+    assert math.dist(moving[0], moving[-1]) > 0.1
+
+
 def _dwell_cases():
     for name in sorted(DWELLING):
         for scheme in ("gauss-seidel", "jacobi"):
