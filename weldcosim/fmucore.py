@@ -232,6 +232,38 @@ class ComponentCore:
             return read(self)
         return set_inputs, get_outputs
 
+    def _bulk_step(self, inputs, outputs):
+        """For an in-process host: set these inputs, take a step and read these outputs in one call.
+
+        ``cycle(values, t, h)`` does what :meth:`_bulk_io`'s ``set_inputs(values)``,
+        :meth:`do_step` and ``get_outputs()`` do one after the other, and returns the
+        outputs' tuple, or None when the step was refused (do_step returned False).
+        None under the same conditions as :meth:`_bulk_io`.
+
+        Parameters
+        ----------
+        inputs, outputs : sequence of str
+            Input and output names.
+
+        Returns
+        -------
+        callable(values, t, h) -> tuple or None, or None
+        """
+        if self._bulk_io(inputs, outputs) is None:
+            return None
+        names, attrs, read = tuple(inputs), self.__dict__, _reader(list(outputs))
+
+        def cycle(values, t, h):
+            if names:
+                attrs.update(zip(names, values))
+                self._stale = True
+            if not self.do_step(t, h):
+                return None
+            if self._stale:
+                self._fresh()
+            return read(self)
+        return cycle
+
     # --- hooks for the components ------------------------------------------------
     def configure(self) -> None:
         """Check the parameters (laws/parameters.py, shared with the scenario loader) and keep

@@ -157,6 +157,7 @@ class InProcessFMU:
         self._wire: list[tuple[Callable[[Any], None], Any, str, int]] = []
         self._bulk_set: Callable[[Sequence[Any]], None] | None = None     # see _bulk_setup
         self._bulk_get: Callable[[], tuple] | None = None
+        self._fused: Callable[[Sequence[Any], float, float], tuple | None] | None = None   # see cycle
         self._bulk_src: list[tuple[Any, str, Callable[[Sequence[Any]], tuple]]] = []
         self.in_src: list[tuple[Unit, int, bool]] = []
         self.other_in: list[tuple[Any, int, str, str, bool]] = []
@@ -250,7 +251,7 @@ class InProcessFMU:
     def _bulk_setup(self) -> None:
         # a kit Component (weldcosim.fmu, each FMU with its own copy: duck-typed) sets its inputs and
         # reads its outputs in one call each, as its setters and getters would one by one
-        self._bulk_set = self._bulk_get = None
+        self._bulk_set = self._bulk_get = self._fused = None
         self._bulk_src = []
         groups: dict[tuple[int, str], tuple[Any, str, list[str], list[int]]] = {}
         for name, (_, src, kind, i) in zip(self._in_names, self._wire):     # the inputs by source
@@ -264,6 +265,8 @@ class InProcessFMU:
             return
         self._bulk_set, self._bulk_get = io
         self._bulk_src = [(src, kind, _take(idx)) for src, kind, _, idx in groups.values()]
+        fused = getattr(self.slave, "_bulk_step", None)    # an older kit has none: cycle calls one by one
+        self._fused = fused(names, self.real_out) if callable(fused) and not self.other_in else None
 
     def setup_experiment(self, start_time: float, stop_time: float | None) -> None:
         """fmi2SetupExperiment (no tolerance).
@@ -446,6 +449,50 @@ class InProcessFMU:
             self._flush_log()
         if not ok:
             raise UnitCallError(self, "fmi2DoStep", _DISCARD)
+
+    def cycle(self, t: float, h: float) -> None:
+        """:meth:`exchange`, :meth:`step` and :meth:`pull` in one call into a kit Component.
+
+        The kit's ``_bulk_step`` sets the inputs, steps and returns the outputs, as its
+        setters, ``do_step`` and getters would one after the other (the same values, the
+        same log, in the same order); an exception in it is fmi2Fatal of fmi2DoStep (the
+        kit's bulk setter and getter do not raise). Otherwise, or while an input
+        modifier is set, the three calls.
+
+        Parameters
+        ----------
+        t : float
+            Current communication point [s].
+        h : float
+            Communication step size [s].
+
+        Raises
+        ------
+        UnitCallError
+            As :meth:`exchange`, :meth:`step` and :meth:`pull`.
+        """
+        fused = self._fused
+        if fused is None or self.modifiers is not None:
+            self.exchange()
+            self.step(t, h)
+            self.pull()
+            return
+        vals: list = []
+        for src, kind, take in self._bulk_src:
+            vals += take(getattr(src, kind))
+        try:
+            out = fused(vals, t, h)
+        except Exception as exc:
+            raise self._fail("doStep", exc) from None
+        if self.slave.log_queue:
+            self._flush_log()
+        if out is None:
+            raise UnitCallError(self, "fmi2DoStep", _DISCARD)
+        self.out_vals = vals = list(map(float, out))
+        if not -_INF < sum(vals) < _INF:       # as pull
+            bad = first_non_finite(self, vals)
+            if bad is not None:
+                raise bad
 
     def pull(self) -> None:
         """Read the Real outputs through the slave's getters (as floats, as fmi2GetReal returns them).

@@ -136,7 +136,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         # plant step with the commands held
         real = platform.twist(w_r, w_l, b, r)
         x, y, phi = platform.unicycle_step(x, y, phi, *real, h)
-        th = tuple(a + da * h for a, da in zip(th, d))
+        th = (th[0] + d[0] * h, th[1] + d[1] * h, th[2] + d[2] * h)     # as the plant, no generator
         d_prev = d
         held = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"]) if jacobi_law else (w_r, w_l)
     return pd.DataFrame(rec[:k_rec], columns=("time",) + COLUMNS)

@@ -363,6 +363,20 @@ class RunningFMU:
         if st > 1:
             raise UnitCallError(self, "fmi2DoStep", st)
 
+    def cycle(self, t: float, h: float) -> None:
+        """:meth:`exchange`, :meth:`step`, :meth:`pull`.
+
+        Parameters
+        ----------
+        t : float
+            Current communication point [s].
+        h : float
+            Communication step size [s].
+        """
+        self.exchange()
+        self.step(t, h)
+        self.pull()
+
     def pull(self) -> None:
         """Read the Real outputs into the output buffer (fmi2GetReal).
 

@@ -114,17 +114,15 @@ class Scheme(ABC):
         """
         keep = [u for u in units if u.read_previously]
         other = [u for u in units if u.has_previous_other]
-        units = tuple(units)
+        cycles = tuple(u.cycle for u in units)
 
         def step(t: float, h: float) -> None:
             for u in keep:
                 u.keep_previous()
             for u in other:
                 u.snapshot_other()
-            for u in units:
-                u.exchange()          # gather the inputs and push them
-                u.step(t, h)
-                u.pull()
+            for cycle in cycles:
+                cycle(t, h)           # gather the inputs, push them, step, pull the outputs
         return step
 
     def initialize(self, units: Sequence[Unit]) -> None:

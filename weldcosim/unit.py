@@ -190,6 +190,16 @@ class Unit(Protocol):
         """
     def pull(self) -> None:
         """Read the Real outputs into ``out_vals`` (NonFiniteOutput for NaN or infinity, where checked)."""
+    def cycle(self, t: float, h: float) -> None:
+        """:meth:`exchange`, :meth:`step` and :meth:`pull` (a wrapper may fuse them while no modifier is set).
+
+        Parameters
+        ----------
+        t : float
+            Current communication point [s].
+        h : float
+            Communication step size [s].
+        """
 
     # --- input modifiers (manipulators) --------------------------------------------
     def set_input_modifiers(self, modifiers: Sequence[tuple[int, InputModifier]]) -> None:

@@ -63,7 +63,7 @@ def sinc(u: float) -> float:
     -------
     float
     """
-    if abs(u) < 1e-4:
+    if -1e-4 < u < 1e-4:          # |u| < 1e-4 without the call (NaN: neither, as abs)
         return 1.0 - u * u / 6.0
     return math.sin(u) / u
 

@@ -368,21 +368,24 @@ def predict_errors(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: floa
     (e_1, e_2, e_3) : tuple of float
         The errors at t + h [m, m, rad].
     """
-    def rates(a, b, c):
-        v_E, w_E = twist(a, b, c)
-        return error_rates(a, b, c, v_R, omega_R, v_E, w_E)
-
     n = max(1, math.ceil(h * rate / 0.05))
     dt = h / n
-    # written out per component (no generators: this runs every step); 0.5 * dt * r is (0.5 * dt) * r
-    # and dt / 6.0 * s is (dt / 6.0) * s, so these are the same operations in the same order
+    # written out per component (no generators, no helper: this runs every step); 0.5 * dt * r is
+    # (0.5 * dt) * r and dt / 6.0 * s is (dt / 6.0) * s, so these are the same operations in the same order
     half, sixth = 0.5 * dt, dt / 6.0
     a, b, c = e_1, e_2, e_3
     for _ in range(n):
-        a1, b1, c1 = rates(a, b, c)
-        a2, b2, c2 = rates(a + half * a1, b + half * b1, c + half * c1)
-        a3, b3, c3 = rates(a + half * a2, b + half * b2, c + half * c2)
-        a4, b4, c4 = rates(a + dt * a3, b + dt * b3, c + dt * c3)
+        v, w = twist(a, b, c)
+        a1, b1, c1 = error_rates(a, b, c, v_R, omega_R, v, w)
+        p, q, r = a + half * a1, b + half * b1, c + half * c1
+        v, w = twist(p, q, r)
+        a2, b2, c2 = error_rates(p, q, r, v_R, omega_R, v, w)
+        p, q, r = a + half * a2, b + half * b2, c + half * c2
+        v, w = twist(p, q, r)
+        a3, b3, c3 = error_rates(p, q, r, v_R, omega_R, v, w)
+        p, q, r = a + dt * a3, b + dt * b3, c + dt * c3
+        v, w = twist(p, q, r)
+        a4, b4, c4 = error_rates(p, q, r, v_R, omega_R, v, w)
         a, b, c = (a + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4), b + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
                    c + sixth * (c1 + 2.0 * c2 + 2.0 * c3 + c4))
     return a, b, c
