@@ -229,6 +229,48 @@ def test_kit_components_exchange_in_one_call_each_and_plain_slaves_variable_by_v
     assert Guarded(instance_name="g")._bulk_io(["omega_rW"], []) is None
 
 
+class _Fused(Observer):
+    """Whether each in-process unit steps in one call (InProcessFMU.cycle); ``off`` makes it take the three."""
+
+    def __init__(self, off=False):
+        self.off = off
+
+    def started(self, execution):
+        self.fused = {u.name: u._fused is not None for u in execution.units}
+        if self.off:
+            for u in execution.units:
+                u._fused = None
+
+
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+def test_kit_units_step_in_one_call_and_give_what_the_three_calls_give(fmus, scheme):
+    runs = {}
+    for off in (False, True):
+        o = _Fused(off)
+        res = Master(_system(fmus), 0.01, scheme=scheme, log=lambda *a: None).run(3.0, observers=[o])
+        assert res.completed
+        runs[off] = (o.fused, res.data, res.messages)
+    assert set(runs[False][0].values()) == {True}
+    assert runs[False][1].equals(runs[True][1]) and runs[False][2] == runs[True][2]
+
+
+def test_the_kits_one_call_step_sets_steps_and_reads_or_refuses():
+    from components.plant import Plant
+    p = Plant(instance_name="p")
+    p.setup_experiment(0.0)
+    p.exit_initialization_mode()
+    cycle = p._bulk_step(["omega_rW", "omega_lW"], ["x_P", "theta_2"])
+    by_name = {v.name: v for v in p.vars.values()}
+    out = cycle([2.0, 1.0], 0.0, 0.01)
+    assert (p.omega_rW, p.omega_lW) == (2.0, 1.0) and p._time == 0.01
+    assert out == (by_name["x_P"].getter(), by_name["theta_2"].getter()) and out[0] != p.x_P0
+    before = (p.x_P, p._time)
+    assert cycle([float("nan"), 1.0], 0.01, 0.01) is None      # a non-finite input: the step is refused
+    assert (p.x_P, p._time) == before
+    by_name["omega_rW"].setter = lambda value: None            # not the kit's setter: no one-call step
+    assert p._bulk_step(["omega_rW"], []) is None
+
+
 def test_the_manipulator_controllers_share_the_held_steps_memory():
     from components.kanayama_controller import KanayamaController
     from components.manipulator_controller import ManipulatorController
