@@ -61,10 +61,10 @@ def test_nothing_drawable_writes_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_the_envelope_keeps_every_stretchs_extremes_and_a_one_sample_peak():
+def test_the_envelope_keeps_every_stretchs_extremes_the_first_and_last_samples_and_a_one_sample_peak():
     import numpy as np
     from weldcosim.plots import envelope
-    assert envelope(4000, np.zeros(4000), bins=1000) == slice(None)         # short: drawn whole
+    assert envelope(2000, np.zeros(2000), bins=1000) == slice(None)         # short: drawn whole
     rng = np.random.default_rng(1)
     n, bins = 100_003, 1000
     y = np.cumsum(rng.normal(size=n))
@@ -72,12 +72,104 @@ def test_the_envelope_keeps_every_stretchs_extremes_and_a_one_sample_peak():
     x = np.cos(np.arange(n) / 1e4)
     keep = envelope(n, y, x, bins=bins)
     assert np.all(np.diff(keep) > 0) and keep[0] == 0 and keep[-1] == n - 1
-    assert 54_321 in keep and len(keep) <= 6 * bins + n // bins
+    assert 54_321 in keep and len(keep) <= 4 * bins + 2
     k = -(-n // bins)
+    assert n % k                                 # the last stretch is a short one: it is covered too
     for lo in range(0, n, k):                    # every stretch: the same min and max of each coordinate
         mine = keep[(keep >= lo) & (keep < lo + k)]
         for v in (y, x):
             assert v[mine].min() == v[lo:lo + k].min() and v[mine].max() == v[lo:lo + k].max()
+    ramp = np.arange(n, dtype=float)             # monotonic: the first and the last sample are kept
+    assert {0, n - 1} <= set(envelope(n, ramp, bins=bins).tolist())
+
+
+@pytest.mark.parametrize("chunk", [37, 1000, 16384, 10**6])
+def test_the_envelope_taken_chunk_by_chunk_keeps_the_points_of_the_whole(chunk):
+    import numpy as np
+    from weldcosim.plots import envelope, series
+    rng = np.random.default_rng(2)
+    n = 54_321
+    frame = pd.DataFrame({"a": np.cumsum(rng.normal(size=n)), "b": rng.normal(size=n)})
+    keep, (a, b) = series(frame, lambda f: (f["a"].to_numpy(), 2.0 * f["b"].to_numpy()), chunk=chunk, bins=500)
+    whole = envelope(n, frame["a"].to_numpy(), frame["b"].to_numpy(), bins=500)
+    assert np.array_equal(keep, whole)
+    assert np.array_equal(a, frame["a"].to_numpy()[keep]) and np.array_equal(b, 2.0 * frame["b"].to_numpy()[keep])
+    short, (c,) = series(frame.iloc[:900], lambda f: f["a"].to_numpy(), chunk=chunk, bins=500)
+    assert np.array_equal(short, np.arange(900)) and np.array_equal(c, frame["a"].to_numpy()[:900])
+
+
+def _long(df, seconds):
+    """The 12 s run's rows repeated to ``seconds`` recorded every 10 ms (a long run's size and shape)."""
+    import numpy as np
+    n = int(round(seconds / 0.01)) + 1
+    out = df.iloc[np.arange(n) % len(df)].reset_index(drop=True)
+    out["time"] = np.arange(n) * 0.01
+    return out
+
+
+def _drawn(monkeypatch):
+    from weldcosim import plots
+    drawn = {}
+    real = plots._save
+
+    def keep(fig, path):
+        drawn[path.name] = fig
+        return real(fig, path)
+    monkeypatch.setattr(plots, "_save", keep)
+    return drawn
+
+
+def test_a_1400_s_runs_figures_draw_as_many_lines_and_points_as_a_140_s_runs(df, tmp_path, monkeypatch):
+    from weldcosim import plots
+    ctx = ReportContext(seam=Seam(PAPER_SEAM), b=0.105)
+    counts = {}
+    for seconds in (140, 1400):
+        drawn = _drawn(monkeypatch)
+        make_figures(_long(df, seconds), tmp_path / str(seconds), ctx, title="long", arm_every=10.0)
+        assert sorted(drawn) == sorted(ALL)
+        lines = {name: [len(ln.get_xdata()) for ax in fig.axes for ln in ax.get_lines()]
+                 for name, fig in drawn.items()}
+        for name, sizes in lines.items():       # a time series: 2 points a stretch; a path: 4 (x and y)
+            limit = 2 * plots.ENVELOPE_BINS + 2 if name != "path.png" else 5 * (seconds // 10 + 1) + 800
+            assert max(sizes) <= max(limit, 4 * plots.ENVELOPE_BINS + 2), (name, max(sizes))
+        counts[seconds] = {name: len(sizes) for name, sizes in lines.items()}
+    assert counts[1400] == counts[140]          # one line per layer: the arm every 10 s is one line too
+
+
+def test_the_decimated_distance_keeps_the_full_series_max_and_the_papers_values(df, tmp_path, monkeypatch):
+    import numpy as np
+    from weldcosim.results import tracking_distance
+    long = _long(df, 1400)
+    long.loc[93_457, "plant.x_E"] += 0.01                   # a one-row spike of 10 mm
+    drawn = _drawn(monkeypatch)
+    make_figures(long, tmp_path, ReportContext(seam=Seam(PAPER_SEAM), b=0.105), arm_every=None)
+    ax = drawn["joint_angles.png"].axes[1]
+    line = next(ln for ln in ax.get_lines() if ln.get_label() == "|R − E|")
+    full = tracking_distance(long) * 1e3
+    assert len(line.get_ydata()) <= 2002 < len(full)
+    assert line.get_ydata().max() == full.max() and line.get_ydata().min() == full.min()
+    notes = [t.get_text() for t in ax.texts]
+    assert notes == [f"{full[200]:.2f} at 2 s", f"{full[400]:.2f} at 4 s"] == ["1.26 at 2 s", "0.40 at 4 s"]
+
+
+def test_every_label_legend_and_title_lies_inside_its_figure(df, tmp_path, monkeypatch):
+    from matplotlib.text import Text
+    drawn = _drawn(monkeypatch)
+    make_figures(df, tmp_path, ReportContext(seam=Seam(PAPER_SEAM), b=0.105), title="a run title",
+                 events=[(3.0, "set x")])
+    for name, fig in drawn.items():
+        r = fig.canvas.get_renderer()
+        box = fig.bbox
+        texts = [t for t in fig.findobj(Text) if t.get_visible() and t.get_text() and t.axes is not None
+                 or t is fig._suptitle]
+        parts = [t.get_window_extent(r) for t in texts] + [ax.get_legend().get_window_extent(r)
+                                                         for ax in fig.axes if ax.get_legend()]
+        for bb in parts:
+            assert box.x0 - 0.5 <= bb.x0 and bb.x1 <= box.x1 + 0.5 and box.y0 - 0.5 <= bb.y0 and bb.y1 <= box.y1 + 0.5, name
+        boxes = [ax.get_window_extent(r) for ax in fig.axes]
+        for i, a in enumerate(boxes):           # the axes apart, and each legend beside them, not on them
+            for b in boxes[i + 1:] + [ax.get_legend().get_window_extent(r) for ax in fig.axes if ax.get_legend()]:
+                assert not a.overlaps(b), name
 
 
 def test_a_long_run_is_drawn_through_its_envelope_and_looks_the_same(tmp_path, monkeypatch):
@@ -99,7 +191,7 @@ def test_a_long_run_is_drawn_through_its_envelope_and_looks_the_same(tmp_path, m
     plots.stacked(frame, tmp_path / "env.png", "c", "t", panels, zoom=5.0)
     (whole, zoom) = drawn["env.png"]
     assert len(whole) < n // 20 and np.isclose(whole, 0.4, rtol=1e-12).sum() == 1    # decimated, the spike kept
-    assert len(zoom) == 5001                                              # 5 s of 1 ms: drawn whole
+    assert len(zoom) <= 2 * plots.ENVELOPE_BINS + 2                        # 5 s of 1 ms: decimated too
     monkeypatch.setattr(plots, "envelope", lambda n, *v, **kw: slice(None))
     plots.stacked(frame, tmp_path / "full.png", "c", "t", panels, zoom=5.0)
     a, b = mpimg.imread(tmp_path / "env.png"), mpimg.imread(tmp_path / "full.png")

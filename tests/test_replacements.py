@@ -312,5 +312,4 @@ def test_every_panel_has_its_own_legend(tmp_path, monkeypatch):
                                                         plots.Panel("e3", (plots.col("sensor.e_3", "e3"),))],
                   marks=(5.0,))
     legends = [[t.get_text() for t in ax.get_legend().get_texts()] for ax in figs[0].axes]
-    plots.plt.close(figs[0])
     assert legends == [["e1", "seam segment joint"], ["e2", "seam segment joint"], ["e3", "seam segment joint"]]

@@ -102,9 +102,10 @@ def compare_figure(runs: dict[str, "pd.DataFrame"], path: str | Path) -> Path:
     Path
     """
     import numpy as np
-    from .plots import DPI, plt
+    from .plots import figure, save_png
     from .results import tracking_distance
-    fig, axes = plt.subplots(5, 1, figsize=(9, 12), sharex=True)
+    fig = figure(figsize=(9, 12))
+    axes = fig.subplots(5, 1, sharex=True)
     panels = [("|R-E| [mm]", lambda df: 1e3 * tracking_distance(df), "log"),
               ("true e_2 [mm]\n(from R and E)", lambda df: 1e3 * _true_e_2(df), "symlog"),
               ("theta_2 [deg]", lambda df: np.degrees(df["plant.theta_2"].to_numpy()), None),
@@ -129,14 +130,10 @@ def compare_figure(runs: dict[str, "pd.DataFrame"], path: str | Path) -> Path:
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("weldcosim compare: " + ", ".join(runs))
     fig.tight_layout()
-    import io
-    from .safeio import output_dir, write_bytes
+    from .safeio import output_dir
     path = Path(path)
     output_dir(path.parent)
-    buf = io.BytesIO()
-    fig.savefig(buf, dpi=DPI, format="png")
-    plt.close(fig)
-    return write_bytes(path, buf.getvalue())
+    return save_png(fig, path)
 
 
 def _true_e_2(df):

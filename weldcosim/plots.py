@@ -6,28 +6,29 @@ SI units) and writes one PNG per figure.  A figure, or one line or layer of
 it, whose columns are absent is left out, so a run that recorded only a
 subset of the outputs still gives whatever can be drawn.
 
-The module selects matplotlib's Agg backend when it is the first to import
-pyplot. If pyplot is already loaded, the backend is not changed, because
-switching it would close the caller's open figures.  Every figure is closed
-right after it is saved.
+The figures are drawn without pyplot (:func:`figure`: a matplotlib ``Figure`` on its own
+Agg canvas), so the caller's backend and open figures are left alone and nothing needs
+closing. Each is laid out once from its measured labels and legends (:func:`_arrange`)
+rather than by the constrained layout, which drew every figure twice, and a long series
+is drawn through its min/max envelope (:func:`envelope`), taken chunk by chunk of rows.
 """
 from __future__ import annotations
 
+import io
 import math
 import pathlib
-import sys
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from PIL import Image
 
-if "matplotlib.pyplot" not in sys.modules:
-    matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .laws import arm  # noqa: E402
-from .results import ReportContext, tracking_distance, wheel_clearances, wheel_contacts  # noqa: E402
+from .laws import arm
+from .results import CHUNK_ROWS, ReportContext, tracking_distance, wheel_clearances, wheel_contacts
+from .safeio import write_bytes
+from .verdict import QUALITY_DEFAULTS
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -35,18 +36,21 @@ if TYPE_CHECKING:
     from .laws.seam import Seam
 
 __all__ = ["make_figures", "stacked", "path_figure", "Line", "Panel", "col", "envelope", "DPI", "SIZE", "ZOOM",
-           "FIGURE_FILES", "ERRORS_ZOOM", "SAFE_THETA_2", "ENVELOPE_BINS"]
-
-from .verdict import QUALITY_DEFAULTS   # noqa: E402
+           "FIGURE_FILES", "ERRORS_ZOOM", "SAFE_THETA_2", "ENVELOPE_BINS", "figure", "png_bytes", "save_png",
+           "series", "PNG_COMPRESS_LEVEL"]
 
 DPI = 110
 FIGURE_FILES = ("path.png", "errors.png", "velocities.png", "platform_twist.png", "wheel_speeds.png",
                 "joint_rates.png", "joint_angles.png")
 """The files :func:`make_figures` may write (a new run removes them first)."""
 SIZE = (8.0, 6.0)
-ENVELOPE_BINS = 1500
-"""A curve of more than 4 times this many points is drawn through its envelope in this many
-stretches (:func:`envelope`): each narrower than a pixel of the figure's 880 px width."""
+ENVELOPE_BINS = 1000
+"""A series of more than twice this many points is drawn through its envelope in this many
+stretches (:func:`envelope`), each narrower than a pixel of the figure's 880 px width: at most
+``2 * ENVELOPE_BINS + 2`` points per coordinate, whatever the run's length."""
+PNG_COMPRESS_LEVEL = 3
+"""zlib level of the PNGs: 3 encodes in about half the time of the default 6, files ~8 % larger."""
+_PAD = 4.0                      # pt between the figure's edge, or between two columns, and what they hold
 ZOOM = 5.0                      # s, the window of the paper's Fig. 10
 ERRORS_ZOOM = 10.0              # s, the paper: "the errors go to nearly zero after about 8 s"
 SAFE_THETA_2 = tuple(QUALITY_DEFAULTS["theta_2_band_deg"])    # deg, the band drawn on the joint-angle figure
@@ -125,10 +129,11 @@ def envelope(n: int, *values: np.ndarray, bins: int = ENVELOPE_BINS) -> np.ndarr
     """The points of a curve to draw so that it looks the same: its min/max envelope, stretch by stretch.
 
     The ``n`` points (evenly spaced in time, as a run records them) are cut into ``bins``
-    stretches of equal count; of each stretch the first and the last point are kept and, of
-    every array in ``values``, the point of its minimum and of its maximum, in their order. A
-    peak of a single sample is kept, and a stretch narrower than a pixel is drawn as the
-    vertical line its pixels show anyway. A NaN is kept too (it breaks the line, as before).
+    stretches of equal count (the last one shorter); of each stretch the point of the minimum
+    and of the maximum of every array in ``values`` are kept, in their order, and so are the
+    first and the last point of the curve. A peak of a single sample is kept, and a stretch
+    narrower than a pixel is drawn as the vertical line its pixels show anyway. A NaN is kept
+    too (it breaks the line, as before).
 
     Parameters
     ----------
@@ -137,23 +142,74 @@ def envelope(n: int, *values: np.ndarray, bins: int = ENVELOPE_BINS) -> np.ndarr
     *values : numpy.ndarray
         The drawn coordinates, each of length ``n`` (y of a time series; x and y of a path).
     bins : int
-        Stretches; a curve of at most ``4 * bins`` points is drawn whole.
+        Stretches; a curve of at most ``2 * bins`` points is drawn whole.
 
     Returns
     -------
     numpy.ndarray or slice
         Indices into the curve, increasing (``slice(None)``: every point).
     """
-    if n <= 4 * bins:
+    if n <= 2 * bins:
         return slice(None)
-    k = -(-n // bins)                       # points per stretch
-    m = n // k * k                          # those in whole stretches; the rest are kept as they are
-    starts = np.arange(0, m, k)
-    keep = [starts, starts + (k - 1), np.arange(m, n)]
+    return _extremes(values, 0, n, -(-n // bins), n)
+
+
+def _extremes(values: Sequence[np.ndarray], start: int, stop: int, k: int, n: int) -> np.ndarray:
+    """Indices (from ``start``) of each ``k``-point stretch's extremes of ``values`` over rows [start, stop).
+
+    ``start`` is a multiple of ``k``, so chunks of rows give the stretches of the whole curve;
+    the first and last of its ``n`` points are added where they fall in.
+    """
+    m = (stop - start) // k * k                     # the points in whole stretches; the rest is one more
+    starts = np.arange(start, start + m, k)
+    keep = [np.array([i for i in (0, n - 1) if start <= i < stop], dtype=np.intp)]
     for v in values:
-        a = np.asarray(v)[:m].reshape(-1, k)
-        keep += [starts + np.argmin(a, axis=1), starts + np.argmax(a, axis=1)]
+        a = np.asarray(v)
+        whole = a[:m].reshape(-1, k)
+        keep += [starts + np.argmin(whole, axis=1), starts + np.argmax(whole, axis=1)]
+        if m < len(a):
+            keep.append(start + m + np.array([np.argmin(a[m:]), np.argmax(a[m:])]))
     return np.unique(np.concatenate(keep))
+
+
+def series(df: pd.DataFrame, fn: Callable[[pd.DataFrame], Any], stop: int | None = None,
+           bins: int = ENVELOPE_BINS, chunk: int = CHUNK_ROWS) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Rows [0, stop) of ``fn``'s coordinates through their :func:`envelope`, taken chunk by chunk.
+
+    ``fn(frame)`` gives one array per coordinate for a frame's rows (or one array). It is called
+    on slices of at most about ``chunk`` rows, so only the kept points of a long run are ever
+    held in full: no full-length copy besides the recorded columns.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run.
+    fn : callable(pandas.DataFrame) -> numpy.ndarray or tuple of them
+        The coordinates per row (the same for every slice of rows as for the whole).
+    stop : int, optional
+        Rows to take (default: all).
+    bins, chunk : int
+        Stretches of the envelope; rows per call of ``fn``.
+
+    Returns
+    -------
+    (numpy.ndarray, list of numpy.ndarray)
+        The kept rows' indices, increasing, and each coordinate at them.
+    """
+    n = len(df) if stop is None else stop
+    k = 1 if n <= 2 * bins else -(-n // bins)
+    step = max(k, chunk // k * k)                   # whole stretches per chunk
+    rows, coords = [], []
+    for a in range(0, n, step):
+        b = min(n, a + step)
+        v = fn(df.iloc[a:b])
+        v = (v,) if isinstance(v, np.ndarray) else tuple(v)
+        keep = np.arange(a, b) if k == 1 else _extremes(v, a, b, k, n)
+        rows.append(keep)
+        coords.append([np.asarray(c)[keep - a] for c in v])
+    if not rows:
+        return np.empty(0, np.intp), []
+    return np.concatenate(rows), [np.concatenate(c) for c in zip(*coords)]
 
 
 def _distance(df):
@@ -165,16 +221,94 @@ def _suptitle(fig, caption, title):
     fig.suptitle(f"{title} — {caption}" if title else caption)
 
 
-def _save(fig, path):
-    import io
-    from .safeio import write_bytes
-    try:       # a temporary name, then renamed: a stopped run leaves no half-written figure
-        buf = io.BytesIO()
-        fig.savefig(buf, dpi=DPI, format="png")
-        write_bytes(path, buf.getvalue())
-    finally:
-        plt.close(fig)
-    return path
+def figure(figsize: tuple[float, float] = SIZE, dpi: float = DPI) -> Figure:
+    """A matplotlib ``Figure`` on its own Agg canvas: no pyplot, nothing to close.
+
+    Parameters
+    ----------
+    figsize : (float, float)
+        Width and height [in].
+    dpi : float
+        Pixels per inch of the PNG.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = Figure(figsize=figsize, dpi=dpi)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def png_bytes(fig: Figure) -> bytes:
+    """The figure drawn once, as PNG bytes (RGB: its white background is opaque).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Made by :func:`figure`.
+
+    Returns
+    -------
+    bytes
+    """
+    fig.canvas.draw()
+    rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]     # type: ignore[attr-defined]
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgb)).save(buf, format="png", compress_level=PNG_COMPRESS_LEVEL,
+                                                    dpi=(fig.dpi, fig.dpi))
+    return buf.getvalue()
+
+
+def save_png(fig: Figure, path: str | pathlib.Path) -> pathlib.Path:
+    """Write the figure as a PNG: a temporary name, then renamed, so a stopped run leaves no half figure.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Made by :func:`figure`.
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return write_bytes(path, png_bytes(fig))
+
+
+def _save(fig: Figure, path: pathlib.Path) -> pathlib.Path:
+    return save_png(fig, path)
+
+
+def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool) -> None:
+    """Place a grid of axes so that its labels, titles and legends (right of the last column) fit.
+
+    Done once, from the measured extents, instead of a layout engine that draws the figure an
+    extra time: first the rows (the suptitle, column titles and the bottom row's x axis have
+    heights independent of the layout), then the columns (each y axis' labels depend on its
+    height only) and the legends' width.
+    """
+    r = fig.canvas.get_renderer()       # type: ignore[attr-defined]
+    w, h = fig.bbox.width, fig.bbox.height
+    pad = _PAD * fig.dpi / 72
+    nrows, ncols = axes.shape
+    sup = fig._suptitle.get_window_extent(r).height if fig._suptitle is not None else 0.0   # type: ignore[attr-defined]
+    title = max((ax.title.get_window_extent(r).height for ax in axes[0]), default=0.0) + 1.5 * pad if titled else 0.0
+    # 0.02 h: where the suptitle's top sits (its default y = 0.98)
+    top = h - 0.02 * h - sup - pad - title
+    below = max(ax.bbox.y0 - ax.xaxis.get_tightbbox(r).y0 for ax in axes[-1])
+    bottom = below + pad
+    gap_h = 1.2 * pad + 12 * fig.dpi / 72           # room for a y offset text ("1e-3") above each lower panel
+    ah = (top - bottom - (nrows - 1) * gap_h) / nrows
+    fig.subplots_adjust(top=top / h, bottom=bottom / h, hspace=gap_h / ah)
+    need = [max(ax.bbox.x0 - ax.yaxis.get_tightbbox(r).x0 for ax in axes[:, j]) for j in range(ncols)]
+    left = need[0] + pad
+    gap_w = max(need[1:], default=0.0) + 2 * pad
+    leg = max((lg.get_window_extent(r).width for lg in legends), default=0.0)
+    # the legends sit at 1.02 of the last column's width: right + 0.02 aw + leg + pad = w
+    right = (w - leg - pad + 0.02 * (left + (ncols - 1) * gap_w) / ncols) / (1 + 0.02 / ncols)
+    aw = (right - left - (ncols - 1) * gap_w) / ncols
+    fig.subplots_adjust(left=left / w, right=right / w, wspace=gap_w / aw)
 
 
 def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, panels: Sequence[Panel],
@@ -213,30 +347,30 @@ def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, pane
     if not rows:
         return None
     t = df["time"].to_numpy()
-    windows = [np.ones_like(t, bool)] + ([t <= zoom] if zoom else [])
-    fig, axes = plt.subplots(len(rows), len(windows), sharex="col", squeeze=False,
-                             figsize=SIZE, layout="constrained")
+    stops = [len(t)] + ([int(np.searchsorted(t, zoom, side="right"))] if zoom else [])   # rows t <= zoom
+    fig = figure()
+    axes = fig.subplots(len(rows), len(stops), sharex="col", squeeze=False)
+    legends = []
     for i, (panel, lines) in enumerate(rows):
-        for j, w in enumerate(windows):
+        for j, stop in enumerate(stops):
             ax = axes[i, j]
             if panel.band:
                 ax.axhspan(panel.band[0], panel.band[1], color="tab:green", alpha=0.12,
                            lw=0, label=panel.band[2])
-            tw = t[w]
+            t0, t1 = t[0], t[stop - 1]
             for ln in lines:
-                y = ln.fn(df)
-                yw = y[w]
-                keep = envelope(len(tw), yw)
-                ax.plot(tw[keep], yw[keep], label=ln.label, **{"lw": 1.2, **ln.style})
+                keep, (y,) = series(df, ln.fn, stop)
+                ax.plot(t[keep], y, label=ln.label, **{"lw": 1.2, **ln.style})
                 for ta in panel.at:
-                    if t[w][0] <= ta <= t[w][-1]:
+                    if t0 <= ta <= t1:
                         k = int(np.argmin(np.abs(t - ta)))
-                        ax.plot(t[k], y[k], "o", ms=4, color="k")
-                        ax.annotate(f"{y[k]:.2f} at {t[k]:g} s", (t[k], y[k]), xytext=(6, 4),
+                        yk = float(np.asarray(ln.fn(df.iloc[k:k + 1]))[0])
+                        ax.plot(t[k], yk, "o", ms=4, color="k")
+                        ax.annotate(f"{yk:.2f} at {t[k]:g} s", (t[k], yk), xytext=(6, 4),
                                     textcoords="offset points", fontsize=8)
-            for k, tm in enumerate(m for m in marks if t[w][0] <= m <= t[w][-1]):
+            for k, tm in enumerate(m for m in marks if t0 <= m <= t1):
                 ax.axvline(tm, color="0.6", ls=":", lw=0.8, label="seam segment joint" if k == 0 else None)
-            for k, (te, _) in enumerate(e for e in events if t[w][0] <= e[0] <= t[w][-1]):
+            for k, (te, _) in enumerate(e for e in events if t0 <= e[0] <= t1):
                 ax.axvline(te, color="tab:red", ls="--", lw=0.9, label="event" if k == 0 else None)
             if panel.log:
                 ax.set_yscale("log")
@@ -245,14 +379,15 @@ def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, pane
         # one legend per panel, right of its last column: never over the data, never read as another panel's
         handles, labels = axes[i, 0].get_legend_handles_labels()
         if handles:
-            axes[i, -1].legend(handles, labels, fontsize=8, loc="upper left",
-                               bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+            legends.append(axes[i, -1].legend(handles, labels, fontsize=8, loc="upper left",
+                                              bbox_to_anchor=(1.02, 1.0), borderaxespad=0))
     if zoom:
         axes[0, 0].set_title("whole run", fontsize=9)
         axes[0, 1].set_title(f"first {zoom:g} s", fontsize=9)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     _suptitle(fig, caption, title)
+    _arrange(fig, axes, legends, titled=bool(zoom))
     return _save(fig, path)
 
 
@@ -265,10 +400,21 @@ def _junction_times(df, seam):
     return tuple(t[k] for k in idx if 0 < k < len(t))
 
 
-def _curve(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A path's points to draw: the envelope of both coordinates (:func:`envelope`)."""
-    keep = envelope(len(x), x, y)
-    return x[keep], y[keep]
+def _columns(*names: str) -> Callable[[pd.DataFrame], tuple[np.ndarray, ...]]:
+    """A :func:`series` coordinate function: the named columns."""
+    return lambda f: tuple(f[n].to_numpy() for n in names)
+
+
+def _nearest(t: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Index of the row nearest to each of ``times`` in the increasing ``t`` (the earlier one on a tie)."""
+    k = np.clip(np.searchsorted(t, times), 1, max(1, len(t) - 1))
+    return np.where(np.abs(t[k - 1] - times) <= np.abs(t[np.minimum(k, len(t) - 1)] - times), k - 1, k)
+
+
+def _broken(pieces: Sequence[np.ndarray]) -> np.ndarray:
+    """Polylines (each (m, 2)) as one, NaN between them: one line to draw instead of one per piece."""
+    gap = np.full((1, 2), np.nan)
+    return np.concatenate([q for piece in pieces for q in (piece, gap)][:-1])
 
 
 def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, context: ReportContext,
@@ -297,7 +443,8 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
     """
     have = lambda *names: all(n in df for n in names)      # noqa: E731
     seam, l, b, points = context.seam, context.links, context.b or 0.0, context.points
-    fig, ax = plt.subplots(figsize=SIZE, layout="constrained")
+    fig = figure()
+    ax = fig.subplots()
     drawn = False
     if seam is not None:
         xy = np.array([seam.at(s)[:2] for s in np.linspace(0.0, seam.length, 800)])
@@ -308,62 +455,90 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
         ax.plot(*np.asarray(points, dtype=float).T, "x", color="tab:red", ms=4, mew=1.0,
                 label="measured seam points")
         drawn = True
-        drawn = True
     elif have(S + "x_R", S + "y_R"):
-        ax.plot(*_curve(df[S + "x_R"].to_numpy(), df[S + "y_R"].to_numpy()), color="0.5", lw=4, alpha=0.45,
+        ax.plot(*series(df, _columns(S + "x_R", S + "y_R"))[1], color="0.5", lw=4, alpha=0.45,
                 label="seam (reference R)")
         drawn = True
     if have(P + "x_E", P + "y_E"):
-        ax.plot(*_curve(df[P + "x_E"].to_numpy(), df[P + "y_E"].to_numpy()), color="tab:red", lw=1.2,
-                label="torch E")
+        ax.plot(*series(df, _columns(P + "x_E", P + "y_E"))[1], color="tab:red", lw=1.2, label="torch E")
         drawn = True
     if not drawn:
-        plt.close(fig)
         return None
     if have(P + "x_P", P + "y_P"):
-        x, y = df[P + "x_P"].to_numpy(), df[P + "y_P"].to_numpy()
-        ax.plot(*_curve(x, y), color="tab:blue", lw=1.2, label="platform centre P")
+        ax.plot(*series(df, _columns(P + "x_P", P + "y_P"))[1], color="tab:blue", lw=1.2, label="platform centre P")
         if have(P + "phi_P"):
-            right, left = wheel_contacts(df, b)
-            ax.plot(*_curve(*left.T), color="tab:green", ls="--", lw=1, label="left wheel")
-            ax.plot(*_curve(*right.T), color="tab:purple", ls=":", lw=1.3, label="right wheel")
-            wheels_c = wheel_clearances(df, context)
-            if wheels_c is not None:        # where a wheel is across the seam, on the platform's side (§6.4)
-                across = np.concatenate([pts[c < 0.0] for pts, c, _ in wheels_c.values()])
-                if len(across):
-                    across = across[::max(1, len(across) // 150)]
-                    ax.plot(*across.T, "x", color="tab:red", ms=4, mew=1.2, label="wheel across the seam")
+            ax.plot(*series(df, lambda f: tuple(wheel_contacts(f, b)[1].T))[1], color="tab:green", ls="--", lw=1,
+                    label="left wheel")
+            ax.plot(*series(df, lambda f: tuple(wheel_contacts(f, b)[0].T))[1], color="tab:purple", ls=":", lw=1.3,
+                    label="right wheel")
+            across = _across(df, context)
+            if across is not None and len(across):     # where a wheel is across the seam, on the platform's side (§6.4)
+                ax.plot(*across.T, "x", color="tab:red", ms=4, mew=1.2, label="wheel across the seam")
     arm_cols = ("time", P + "x_P", P + "y_P", P + "phi_P", P + "theta_1", P + "theta_2", P + "theta_3")
     if arm_every and arm_every > 0 and have(*arm_cols) and not df.empty:
         t = df["time"].to_numpy()
-        times = np.arange(t[0], t[-1] + 1e-9, arm_every)
+        rows = sorted(set(_nearest(t, np.arange(t[0], t[-1] + 1e-9, arm_every)).tolist()))
         labelled: list[np.ndarray] = []
-        for n, k in enumerate(sorted({int(np.argmin(np.abs(t - tk))) for tk in times})):
+        arms, axles, heads = [], [], []
+        for k in rows:
             row = df.iloc[k]
             th1, th2, th3 = (row[P + f"theta_{i}"] for i in (1, 2, 3))
             local = np.array([(0.0, 0.0), (l[0] * math.cos(th1), l[0] * math.sin(th1)),
                               arm.wrist(th1, th2, l[0], l[1]),
                               arm.forward(th1, th2, th3, *l)[:2]])
-            phi, c, s = row[P + "phi_P"], math.cos(row[P + "phi_P"]), math.sin(row[P + "phi_P"])
+            c, s = math.cos(row[P + "phi_P"]), math.sin(row[P + "phi_P"])
             world = local @ np.array([[c, s], [-s, c]]) + (row[P + "x_P"], row[P + "y_P"])
-            ax.plot(*world.T, "-o", color="k", lw=0.9, ms=2.5, alpha=0.75,
-                    label=f"arm P–J2–J3–E every {arm_every:g} s" if n == 0 else None)
-            axle = world[0] + b * np.outer((1, -1), (-s, c))       # left wheel, right wheel
-            head = world[0] + np.outer((0, 0.6), (c, s)) * b
-            ax.plot(*axle.T, color="tab:blue", lw=2.5, alpha=0.45, solid_capstyle="butt",
-                    label="platform axle and heading" if n == 0 else None)
-            ax.plot(*head.T, color="tab:blue", lw=1.5, alpha=0.6)
+            arms.append(world)
+            axles.append(world[0] + b * np.outer((1, -1), (-s, c)))       # left wheel, right wheel
+            heads.append(world[0] + np.outer((0, 0.6), (c, s)) * b)
             if all(math.dist(world[0], q) > 1.5 * b for q in labelled):   # labels apart, also when parked
                 labelled.append(world[0])
                 ax.annotate(f"{t[k]:g} s", world[0], xytext=(-4, -9), textcoords="offset points",
                             fontsize=6.5, color="0.3", ha="right")
+        # one line per layer, however many snapshots: the cost of a long run's figure stays that of a short one's
+        ax.plot(*_broken(arms).T, "-o", color="k", lw=0.9, ms=2.5, alpha=0.75,
+                label=f"arm P–J2–J3–E every {arm_every:g} s")
+        ax.plot(*_broken(axles).T, color="tab:blue", lw=2.5, alpha=0.45, solid_capstyle="butt",
+                label="platform axle and heading")
+        ax.plot(*_broken(heads).T, color="tab:blue", lw=1.5, alpha=0.6)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+    legend = ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
     _suptitle(fig, caption, title)
+    _arrange(fig, np.array([[ax]]), [legend], titled=False)
     return _save(fig, path)
+
+
+ACROSS_MARKS = 150
+"""At most about this many marks of a wheel across the seam in the path figure."""
+
+
+def _across(df: pd.DataFrame, context: ReportContext) -> np.ndarray | None:
+    """Wheel contact points across the seam (:func:`results.wheel_clearances`; the right wheel's,
+    then the left's), every k-th of them so that about :data:`ACROSS_MARKS` are left.
+
+    Measured chunk by chunk of rows: what is held for the whole run is one flag per row and wheel.
+    """
+    if wheel_clearances(df.iloc[:1], context) is None:
+        return None
+    flags: dict[str, list[np.ndarray]] = {"right": [], "left": []}
+    for a in range(0, len(df), CHUNK_ROWS):
+        wheels = wheel_clearances(df.iloc[a:a + CHUNK_ROWS], context)
+        assert wheels is not None
+        for wheel, (_, c, _) in wheels.items():
+            flags[wheel].append(c < 0.0)
+    rows = {w: np.flatnonzero(np.concatenate(f)) for w, f in flags.items()}
+    total = sum(len(r) for r in rows.values())
+    if not total:
+        return np.empty((0, 2))
+    k = max(1, total // ACROSS_MARKS)
+    picked = np.arange(0, total, k)
+    right = rows["right"][picked[picked < len(rows["right"])]]
+    left = rows["left"][picked[picked >= len(rows["right"])] - len(rows["right"])]
+    b = context.b or 0.0
+    return np.concatenate([wheel_contacts(df.iloc[right], b)[0], wheel_contacts(df.iloc[left], b)[1]])
 
 
 def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, context: ReportContext | None = None,

@@ -13,7 +13,6 @@ A ``[compare]`` table adds each run's torch-path difference from the finest run 
 """
 from __future__ import annotations
 
-import io
 import json
 import os
 import sys
@@ -26,9 +25,9 @@ from tqdm import tqdm
 
 from ..assembly import build_shipped
 from ..paths import default_fmu_dir
-from ..plots import FIGURE_FILES, plt      # plots chose the Agg backend
+from ..plots import FIGURE_FILES, figure, save_png
 from ..runner import LOCK_FILE, RUN_FILES, OutputDir
-from ..safeio import output_dir, refuse_symlink, write_bytes, write_text
+from ..safeio import output_dir, refuse_symlink, write_text
 from ..scenario import ScenarioError
 from ..writers import read_results
 from . import engines
@@ -259,7 +258,8 @@ def _torch(out_dir: str | Path, run: str) -> Any:
 
 
 def _figure(df: Any, sweep: Sweep, out: Path) -> None:
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig = figure(figsize=(7, 4.5), dpi=120)
+    ax = fig.subplots()
     if sweep.compare is not None and "torch_path_diff_m" in df:
         by = sweep.compare["by"]
         others = [c for c in sweep.compare["group"] if c in df and df[c].nunique() > 1]
@@ -287,9 +287,6 @@ def _figure(df: Any, sweep: Sweep, out: Path) -> None:
         ax.set_xlabel("run (red: did not complete)")
         ax.set_title(f"{sweep.name}: {len(df)} runs")
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, dpi=120, format="png")
-    plt.close(fig)
-    write_bytes(out / "sweep.png", buf.getvalue())
+    save_png(fig, out / "sweep.png")
 
 
