@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import Locator
 from PIL import Image
 
 from .laws import arm
@@ -280,6 +281,47 @@ def _save(fig: Figure, path: pathlib.Path) -> pathlib.Path:
     return save_png(fig, path)
 
 
+class _InView(Locator):
+    """A locator that gives only the ticks its axis draws.
+
+    matplotlib's locators add ticks beyond the view, and the axis makes a tick (three lines, two
+    texts: the costliest objects of a figure) for each before it drops them; these are dropped first.
+    """
+
+    def __init__(self, base: Locator) -> None:
+        self.base = base
+
+    def set_axis(self, axis: Any) -> None:
+        super().set_axis(axis)
+        self.base.set_axis(axis)
+
+    def __call__(self) -> Any:
+        locs = np.asarray(self.base())
+        if self.axis is None or not len(locs):
+            return locs
+        tr = self.axis.get_transform()
+        lo, hi = np.sort(tr.transform(np.asarray(self.axis.get_view_interval(), float)))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            at = tr.transform(locs.astype(float))
+        tol = 1e-10 * (hi - lo)                       # as the axis's own test (transforms._interval_contains_close)
+        return locs[(at >= lo - tol) & (at <= hi + tol)]
+
+    def tick_values(self, vmin: float, vmax: float) -> Any:
+        return self.base.tick_values(vmin, vmax)
+
+    def view_limits(self, vmin: float, vmax: float) -> Any:
+        return self.base.view_limits(vmin, vmax)
+
+
+def _in_view(ax: Any) -> None:
+    """Only the ticks drawn are made (:class:`_InView`), on both axes of ``ax``, major and minor."""
+    for axis in (ax.xaxis, ax.yaxis):
+        for which in ("major", "minor"):
+            loc = getattr(axis, f"get_{which}_locator")()
+            if not isinstance(loc, _InView) and type(loc).__name__ != "NullLocator":
+                getattr(axis, f"set_{which}_locator")(_InView(loc))
+
+
 def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool) -> None:
     """Place a grid of axes so that its labels, titles and legends (right of the last column) fit.
 
@@ -288,6 +330,8 @@ def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool
     heights independent of the layout), then the columns (each y axis' labels depend on its
     height only) and the legends' width.
     """
+    for ax in axes.flat:
+        _in_view(ax)
     r = fig.canvas.get_renderer()       # type: ignore[attr-defined]
     w, h = fig.bbox.width, fig.bbox.height
     pad = _PAD * fig.dpi / 72
@@ -513,30 +557,37 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
 
 ACROSS_MARKS = 150
 """At most about this many marks of a wheel across the seam in the path figure."""
+ACROSS_ROWS = CHUNK_ROWS
+"""The path figure looks for the wheels across the seam on at most this many rows (:func:`_across`)."""
 
 
 def _across(df: pd.DataFrame, context: ReportContext) -> np.ndarray | None:
     """Wheel contact points across the seam (:func:`results.wheel_clearances`; the right wheel's,
     then the left's), every k-th of them so that about :data:`ACROSS_MARKS` are left.
 
-    Measured chunk by chunk of rows: what is held for the whole run is one flag per row and wheel.
+    Measured chunk by chunk of rows, on at most :data:`ACROSS_ROWS` rows evenly spread over the
+    run (all of a default run's), so the cost does not grow with the run's length: a crossing of
+    a long run shorter than its stride may go unmarked here (the summary lists every crossing).
+    What is held for the whole run is one flag per measured row and wheel.
     """
-    if wheel_clearances(df.iloc[:1], context) is None:
+    if context.seam is None or context.b is None:      # what wheel_clearances needs besides the pose
         return None
+    stride = -(-len(df) // ACROSS_ROWS)
+    rows = np.arange(0, len(df), stride)
     flags: dict[str, list[np.ndarray]] = {"right": [], "left": []}
-    for a in range(0, len(df), CHUNK_ROWS):
-        wheels = wheel_clearances(df.iloc[a:a + CHUNK_ROWS], context)
+    for a in range(0, len(rows), CHUNK_ROWS):
+        part = rows[a:a + CHUNK_ROWS]
+        wheels = wheel_clearances(df.iloc[part[0]:part[-1] + 1:stride], context)
         assert wheels is not None
         for wheel, (_, c, _) in wheels.items():
             flags[wheel].append(c < 0.0)
-    rows = {w: np.flatnonzero(np.concatenate(f)) for w, f in flags.items()}
-    total = sum(len(r) for r in rows.values())
+    hits = {w: rows[np.concatenate(f)] for w, f in flags.items()}
+    total = sum(len(h) for h in hits.values())
     if not total:
         return np.empty((0, 2))
-    k = max(1, total // ACROSS_MARKS)
-    picked = np.arange(0, total, k)
-    right = rows["right"][picked[picked < len(rows["right"])]]
-    left = rows["left"][picked[picked >= len(rows["right"])] - len(rows["right"])]
+    picked = np.arange(0, total, max(1, total // ACROSS_MARKS))
+    right = hits["right"][picked[picked < len(hits["right"])]]
+    left = hits["left"][picked[picked >= len(hits["right"])] - len(hits["right"])]
     b = context.b or 0.0
     return np.concatenate([wheel_contacts(df.iloc[right], b)[0], wheel_contacts(df.iloc[left], b)[1]])
 
