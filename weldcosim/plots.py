@@ -297,10 +297,11 @@ class _InView(Locator):
 
     def __call__(self) -> Any:
         locs = np.asarray(self.base())
-        if self.axis is None or not len(locs):
+        axis: Any = self.axis                   # an Axis: set by set_axis before any call
+        if axis is None or not len(locs):
             return locs
-        tr = self.axis.get_transform()
-        lo, hi = np.sort(tr.transform(np.asarray(self.axis.get_view_interval(), float)))
+        tr = axis.get_transform()
+        lo, hi = np.sort(tr.transform(np.asarray(axis.get_view_interval(), float)))
         with np.errstate(invalid="ignore", divide="ignore"):
             at = tr.transform(locs.astype(float))
         tol = 1e-10 * (hi - lo)                       # as the axis's own test (transforms._interval_contains_close)
