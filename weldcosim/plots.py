@@ -323,6 +323,11 @@ def _in_view(ax: Any) -> None:
                 getattr(axis, f"set_{which}_locator")(_InView(loc))
 
 
+def _low(bbox: Any, edge: str, default: float) -> float:
+    """An axis' extent's lower edge, or ``default`` when it has nothing to show."""
+    return default if bbox is None else float(getattr(bbox, edge))
+
+
 def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool) -> None:
     """Place a grid of axes so that its labels, titles and legends (right of the last column) fit.
 
@@ -341,18 +346,22 @@ def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool
     title = max((ax.title.get_window_extent(r).height for ax in axes[0]), default=0.0) + 1.5 * pad if titled else 0.0
     # 0.02 h: where the suptitle's top sits (its default y = 0.98)
     top = h - 0.02 * h - sup - pad - title
-    below = max(ax.bbox.y0 - ax.xaxis.get_tightbbox(r).y0 for ax in axes[-1])
+    below = max(ax.bbox.y0 - _low(ax.xaxis.get_tightbbox(r), "y0", ax.bbox.y0) for ax in axes[-1])
     bottom = below + pad
     gap_h = 1.2 * pad + 12 * fig.dpi / 72           # room for a y offset text ("1e-3") above each lower panel
-    ah = (top - bottom - (nrows - 1) * gap_h) / nrows
+    ah = max(0.05 * h, (top - bottom - (nrows - 1) * gap_h) / nrows)
     fig.subplots_adjust(top=top / h, bottom=bottom / h, hspace=gap_h / ah)
-    need = [max(ax.bbox.x0 - ax.yaxis.get_tightbbox(r).x0 for ax in axes[:, j]) for j in range(ncols)]
+    need = [max(ax.bbox.x0 - _low(ax.yaxis.get_tightbbox(r), "x0", ax.bbox.x0) for ax in axes[:, j])
+            for j in range(ncols)]
     left = need[0] + pad
     gap_w = max(need[1:], default=0.0) + 2 * pad
     leg = max((lg.get_window_extent(r).width for lg in legends), default=0.0)
     # the legends sit at 1.02 of the last column's width: right + 0.02 aw + leg + pad = w
     right = (w - leg - pad + 0.02 * (left + (ncols - 1) * gap_w) / ncols) / (1 + 0.02 / ncols)
     aw = (right - left - (ncols - 1) * gap_w) / ncols
+    if aw < 0.1 * w:                                # legends too wide to fit: the axes keep a tenth of the width
+        aw = 0.1 * w
+        right = left + ncols * aw + (ncols - 1) * gap_w
     fig.subplots_adjust(left=left / w, right=right / w, wspace=gap_w / aw)
 
 
