@@ -198,3 +198,17 @@ def test_a_long_run_is_drawn_through_its_envelope_and_looks_the_same(tmp_path, m
     assert a.shape == b.shape
     differ = np.abs(a - b).max(axis=-1) > 0.3                             # beyond anti-aliasing
     assert differ.mean() < 1e-3, differ.sum()
+
+
+def test_the_figures_are_drawn_without_pyplot(tmp_path):
+    import subprocess
+    import sys
+    code = ("import sys, numpy as np, pandas as pd\n"
+            "from weldcosim.plots import make_figures\n"
+            "t = np.linspace(0, 10, 101)\n"
+            "df = pd.DataFrame({'time': t, 'sensor.e_1': np.sin(t), 'plant.x_E': t, 'plant.y_E': t})\n"
+            f"paths = make_figures(df, {str(tmp_path)!r})\n"
+            "assert [p.name for p in paths] == ['path.png', 'errors.png'], paths\n"
+            "assert 'matplotlib.pyplot' not in sys.modules\n")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
