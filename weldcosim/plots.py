@@ -323,9 +323,19 @@ def _in_view(ax: Any) -> None:
                 getattr(axis, f"set_{which}_locator")(_InView(loc))
 
 
-def _low(bbox: Any, edge: str, default: float) -> float:
-    """An axis' extent's lower edge, or ``default`` when it has nothing to show."""
-    return default if bbox is None else float(getattr(bbox, edge))
+def _reach(axis: Any, r: Any) -> float:
+    """How far an axis' tick labels and label reach out from its spine [px].
+
+    What its ``get_tightbbox`` measures, without the tick update that repeats (the draw makes the ticks again).
+    """
+    ax, x = axis.axes, axis.axis_name == "x"
+    spine = ax.bbox.y0 if x else ax.bbox.x0
+    boxes = [t.get_window_extent(r) for t in axis.get_ticklabels(which="both") if t.get_visible() and t.get_text()]
+    reach = spine - min((b.y0 if x else b.x0 for b in boxes), default=spine)
+    if axis.label.get_visible() and axis.label.get_text():
+        bb = axis.label.get_window_extent(r)
+        reach += axis.labelpad * ax.figure.dpi / 72 + (bb.height if x else bb.width)
+    return reach
 
 
 def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool) -> None:
@@ -346,13 +356,12 @@ def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool
     title = max((ax.title.get_window_extent(r).height for ax in axes[0]), default=0.0) + 1.5 * pad if titled else 0.0
     # 0.02 h: where the suptitle's top sits (its default y = 0.98)
     top = h - 0.02 * h - sup - pad - title
-    below = max(ax.bbox.y0 - _low(ax.xaxis.get_tightbbox(r), "y0", ax.bbox.y0) for ax in axes[-1])
+    below = max(_reach(ax.xaxis, r) for ax in axes[-1])
     bottom = below + pad
     gap_h = 1.2 * pad + 12 * fig.dpi / 72           # room for a y offset text ("1e-3") above each lower panel
     ah = max(0.05 * h, (top - bottom - (nrows - 1) * gap_h) / nrows)
     fig.subplots_adjust(top=top / h, bottom=bottom / h, hspace=gap_h / ah)
-    need = [max(ax.bbox.x0 - _low(ax.yaxis.get_tightbbox(r), "x0", ax.bbox.x0) for ax in axes[:, j])
-            for j in range(ncols)]
+    need = [max(_reach(ax.yaxis, r) for ax in axes[:, j]) for j in range(ncols)]
     left = need[0] + pad
     gap_w = max(need[1:], default=0.0) + 2 * pad
     leg = max((lg.get_window_extent(r).width for lg in legends), default=0.0)
