@@ -106,8 +106,8 @@ class CheckReport:
 
 
 class _Live:
-    """One instance of an FMU through fmpy, for the live checks (FMI 3.0: through ``running3.Slave3``,
-    which answers to the FMI 2.0 names these checks call)."""
+    """One instance of an FMU through fmpy, for the live checks (FMI 3.0: through ``running3.Slave3``;
+    the version's function names are :class:`~weldcosim.running.RunningFMU`'s)."""
 
     def __init__(self, inst, parameters=None):
         import ctypes
@@ -116,12 +116,16 @@ class _Live:
         from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
+        from .running import RunningFMU, fmpy_method
         from .safeio import temp_dir
+        self.method = fmpy_method
         self.md = inst.md
         self.unzip = extract(str(inst.path), unzipdir=temp_dir("fmu"))   # named: removed after a SIGKILL
         self.messages: list[str] = []       # the FMU's log: why a step was refused
+        self.names = RunningFMU
         if inst.fmi_version == 3:
-            from .running3 import Slave3
+            from .running3 import RunningFMU3, Slave3
+            self.names = RunningFMU3
             self.fmu = Slave3(guid=self.md.guid, unzipDirectory=self.unzip,
                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="check")
             self.fmu.instantiate(loggingOn=True, logMessage=lambda env, status, cat, msg: self.messages.append(
@@ -150,19 +154,26 @@ class _Live:
         types = {v.name: v.type for v in self.md.modelVariables}
         for name, value in (parameters or {}).items():     # the scenario's values for this role
             if name in self.vr:
-                kind = types[name]
-                getattr(self.fmu, f"set{kind}")([self.vr[name]], [value])
+                self.call("Set", types[name])([self.vr[name]], [value])
 
     def why(self):
         """The FMU's last log message ('' when it said nothing)."""
         useful = [m for m in self.messages if m and not m.startswith("Fatal py exception")] or self.messages
         return useful[-1] if useful else ""
 
+    def call(self, verb, kind):
+        """fmpy's typed get or set call (``verb`` ``"Get"``/``"Set"``) of a contract type."""
+        return self.method(self.fmu, f"{self.names.FMI}{verb}{self.names.TYPES[kind][0]}")
+
+    def state(self, op, *args):
+        """An FMU-state call (``op`` a key of :attr:`RunningFMU.STATE`)."""
+        return self.method(self.fmu, self.names.STATE[op])(*args)
+
     def get(self, names):
-        return self.fmu.getReal([self.vr[n] for n in names])
+        return self.call("Get", "Real")([self.vr[n] for n in names])
 
     def set(self, values):
-        self.fmu.setReal([self.vr[n] for n in values], list(values.values()))
+        self.call("Set", "Real")([self.vr[n] for n in values], list(values.values()))
 
     def close(self):
         import shutil
@@ -289,17 +300,17 @@ def _state_replay(report, live, steps=20, h=0.01):
     for _ in range(steps):
         live.fmu.doStep(t, h)
         t += h
-    state = live.fmu.getFMUstate()
+    state = live.state("get")
     first = []
     for i in range(steps):
         live.fmu.doStep(t + i * h, h)
         first.append(live.get(live.outputs))
-    live.fmu.setFMUstate(state)
+    live.state("set", state)
     again = []
     for i in range(steps):
         live.fmu.doStep(t + i * h, h)
         again.append(live.get(live.outputs))
-    live.fmu.freeFMUstate(state)
+    live.state("free", state)
     bad = sorted({o for a, b in zip(first, again) for o, x, y in zip(live.outputs, a, b) if x != y})
     if bad:
         report.add("error", "fmu-state", f"after restoring a saved state, outputs {', '.join(bad)} replay differently "

@@ -138,9 +138,29 @@ def logs_shown_here() -> None:
     """
     os.environ[STOP_TO_STDERR_ENV] = "0"
 
+def fmpy_method(fmu: Any, function: str) -> Callable[..., Any]:
+    """fmpy's typed call of an FMI function: its C name without the ``fmi2``/``fmi3`` prefix, lower initial.
+
+    Parameters
+    ----------
+    fmu : fmpy.fmi2.FMU2Slave or fmpy.fmi3.FMU3Slave
+    function : str
+        The C name (``"fmi2GetFMUstate"`` -> ``getFMUstate``).
+
+    Returns
+    -------
+    callable
+    """
+    return getattr(fmu, function[4].lower() + function[5:])
+
+
 class RunningFMU:
     """One instance of a :class:`~weldcosim.system.Instance`, extracted and loaded: a
     :class:`~weldcosim.unit.Unit` through the FMU's C interface.
+
+    The FMI version's names are class attributes (:class:`weldcosim.running3.RunningFMU3` sets
+    FMI 3.0's); every call is named by its C function, fmpy's typed calls derive from it
+    (:func:`fmpy_method`).
 
     Parameters
     ----------
@@ -150,27 +170,28 @@ class RunningFMU:
         The FMI logger callback ``(env, instance, status, category, message)``.
     """
 
+    FMI = "fmi2"
+    """The prefix of the version's C functions."""
+    TYPES: dict[str, tuple[str, type[ctypes._SimpleCData] | None]] = {
+        "Real": ("Real", ctypes.c_double), "Integer": ("Integer", ctypes.c_int),
+        "Boolean": ("Boolean", ctypes.c_int), "String": ("String", None)}
+    """Contract type -> the version's type name in get/set calls and its C type (String: not read raw)."""
+    STATE = {"get": "fmi2GetFMUstate", "set": "fmi2SetFMUstate", "free": "fmi2FreeFMUstate",
+             "serialize": "fmi2SerializeFMUstate", "deserialize": "fmi2DeSerializeFMUstate"}
+    """The FMU-state functions (their spelling differs between versions)."""
+    SIZED = False
+    """Array get/set calls also take the number of values (FMI 3.0)."""
+
     def __init__(self, inst: Instance, log: Callable[..., None]) -> None:
         self.inst = inst
         self.name = inst.name
         self.unzip = extract(str(inst.path), unzipdir=temp_dir("fmu"))   # named: removed after a SIGKILL
-        md = inst.md
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzip,
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst.name)
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(log)
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(self.callbacks))
-        except Exception:   # formatting of variadic messages only; plain messages still arrive
-            pass
+        self.fmu = self._slave(inst, log)
         self.failed = False       # a call failed: do not terminate
         self.fatal = False        # fmi2Fatal: FMI allows no further call, not even freeInstance
         self.instantiated = False
         self.initialized = False  # left initialization mode: terminate is allowed
-        outs = [v for v in md.modelVariables if v.causality == "output"]
+        outs = [v for v in inst.md.modelVariables if v.causality == "output"]
         self.real_out = [v.name for v in outs if v.type == "Real"]
         self.other_out = [v for v in outs if v.type != "Real"]
         n = len(self.real_out)
@@ -190,20 +211,45 @@ class RunningFMU:
         self.other_in: list[tuple[Any, int, int, str, bool]] = []
         self.other_prev: list[Any] = []
         self.has_previous_other = False
+        real = self.TYPES["Real"][0]
+        self._set_name, self._get_name = f"{self.FMI}Set{real}", f"{self.FMI}Get{real}"
+
+    def _slave(self, inst: Instance, log: Callable[..., None]) -> Any:
+        """fmpy's slave of the version, and the logger it will be instantiated with."""
+        md = inst.md
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(log)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(self.callbacks))
+        except Exception:   # formatting of variadic messages only; plain messages still arrive
+            pass
+        return FMU2Slave(guid=md.guid, unzipDirectory=self.unzip,
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst.name)
+
+    def _instantiate(self) -> tuple[Any, ...]:
+        """The version's instantiate call; returns what its DoStep takes after t and h."""
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
+        return (_TRUE,)                 # noSetFMUStatePriorToCurrentPoint
 
     # --- set-up -------------------------------------------------------------------
     def instantiate(self) -> None:
         """fmi2Instantiate, with logging on, and bind the hot-loop functions of the library."""
         logs_shown_here()
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
+        self._step_tail = self._instantiate()
         self.instantiated = True
         # the library's functions again, without fmpy's argtypes: the hot loop passes arguments
         # converted once (ctypes objects), which saves converting them on every call
         self._raw = ctypes.CDLL(self.fmu.dll._name)
         self.c = ctypes.c_void_p(self.fmu.component)
         self._in_size, self._out_size = ctypes.c_size_t(self.in_n), ctypes.c_size_t(self.out_n)
-        self._set_real, self._get_real, self._do_step = (self._raw.fmi2SetReal, self._raw.fmi2GetReal,
-                                                         self._raw.fmi2DoStep)
+        # the wiring precedes instantiation: the buffers are final
+        self._set_args = (self.c, self.in_vr, self._in_size, self.in_vals) + ((self._in_size,) if self.SIZED else ())
+        self._get_args = (self.c, self.out_vr, self._out_size, self.out_vals) + ((self._out_size,) if self.SIZED else ())
+        self._set_real, self._get_real = getattr(self._raw, self._set_name), getattr(self._raw, self._get_name)
+        self._do_step = getattr(self._raw, f"{self.FMI}DoStep")
 
     def _fmi(self, function: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         """A typed fmpy call outside the hot loop; its failure as :class:`UnitCallError`."""
@@ -220,21 +266,22 @@ class RunningFMU:
         start_time, stop_time : float
             [s] (stop time None: none).
         """
-        self._fmi("fmi2SetupExperiment", self.fmu.setupExperiment, startTime=start_time, stopTime=stop_time)
+        self._fmi(f"{self.FMI}SetupExperiment", self.fmu.setupExperiment, startTime=start_time, stopTime=stop_time)
 
     def enter_initialization_mode(self) -> None:
         """fmi2EnterInitializationMode."""
-        self._fmi("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+        self._fmi(f"{self.FMI}EnterInitializationMode", self.fmu.enterInitializationMode)
 
     def exit_initialization_mode(self) -> None:
         """fmi2ExitInitializationMode."""
-        self._fmi("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+        self._fmi(f"{self.FMI}ExitInitializationMode", self.fmu.exitInitializationMode)
 
     def set_parameters(self) -> None:
         """Set the instance's parameter values (fmpy's typed calls; once per run)."""
         for name, value in self.inst.parameters.items():
             v = self.inst.variables[name]
-            self._fmi(f"fmi2Set{v.type}", getattr(self.fmu, f"set{v.type}"), [v.valueReference], [value])
+            function = f"{self.FMI}Set{self.TYPES[v.type][0]}"
+            self._fmi(function, fmpy_method(self.fmu, function), [v.valueReference], [value])
 
     def set_input_modifiers(self, modifiers: Sequence[tuple[int, "InputModifier"]]) -> None:
         """Apply ``modifier`` to Real input ``j`` from the next :meth:`gather` on (empty: none).
@@ -332,17 +379,18 @@ class RunningFMU:
             When a set call returns discard or worse.
         """
         if self.in_n:
-            st = self._set_real(self.c, self.in_vr, self._in_size, self.in_vals)
+            st = self._set_real(*self._set_args)
             if st > 1:
-                raise UnitCallError(self, "fmi2SetReal", st)
+                raise UnitCallError(self, self._set_name, st)
         for j, (src, s_vr, d_vr, kind, prev) in enumerate(self.other_in):
             value = self.other_prev[j] if prev else None
             if value is None:           # not read at the start of a step (initialization): as it is now
                 value = src._get(kind, s_vr)
+            function = f"{self.FMI}Set{self.TYPES[kind][0]}"
             try:
-                getattr(self.fmu, f"set{kind}")([d_vr], value)
+                fmpy_method(self.fmu, function)([d_vr], value)
             except FMICallException as exc:
-                raise UnitCallError(self, f"fmi2Set{kind}", exc.status) from None
+                raise UnitCallError(self, function, exc.status) from None
 
     def step(self, t: float, h: float) -> None:
         """fmi2DoStep from t over h.
@@ -359,9 +407,9 @@ class RunningFMU:
         UnitCallError
             When the FMU returns discard or worse.
         """
-        st = self._do_step(self.c, ctypes.c_double(t), ctypes.c_double(h), _TRUE)
+        st = self._do_step(self.c, ctypes.c_double(t), ctypes.c_double(h), *self._step_tail)
         if st > 1:
-            raise UnitCallError(self, "fmi2DoStep", st)
+            raise UnitCallError(self, f"{self.FMI}DoStep", st)
 
     def pull(self) -> None:
         """Read the Real outputs into the output buffer (fmi2GetReal).
@@ -372,15 +420,16 @@ class RunningFMU:
             When the call returns discard or worse.
         """
         if self.out_n:
-            st = self._get_real(self.c, self.out_vr, self._out_size, self.out_vals)
+            st = self._get_real(*self._get_args)
             if st > 1:
-                raise UnitCallError(self, "fmi2GetReal", st)
+                raise UnitCallError(self, self._get_name, st)
 
     def _get(self, kind: str, vr: int) -> list[Any]:
+        function = f"{self.FMI}Get{self.TYPES[kind][0]}"
         try:
-            return list(getattr(self.fmu, f"get{kind}")([vr]))
+            return list(fmpy_method(self.fmu, function)([vr]))
         except FMICallException as exc:
-            raise UnitCallError(self, f"fmi2Get{kind}", exc.status) from None
+            raise UnitCallError(self, function, exc.status) from None
 
     def get_value(self, kind: str, vr: int) -> list[Any]:
         """A variable's value by FMI type name and value reference (fmpy's typed get call).
@@ -449,17 +498,20 @@ class RunningFMU:
         others = [v for v in self.other_out if v.type in ("Boolean", "Integer")
                   and (wanted is None or f"{self.name}.{v.name}" in wanted)]
         groups = []
-        for kind, ctype in (("Boolean", ctypes.c_int), ("Integer", ctypes.c_int)):
+        for kind in ("Boolean", "Integer"):
             vs = [v for v in others if v.type == kind]
             if vs:
-                groups.append((f"fmi2Get{kind}", ctypes.c_size_t(len(vs)),
+                fmi_type, ctype = self.TYPES[kind]
+                assert ctype is not None          # Boolean and Integer have one
+                size = ctypes.c_size_t(len(vs))
+                groups.append((f"{self.FMI}Get{fmi_type}", (size, size) if self.SIZED else (size,),
                                (ctypes.c_uint * len(vs))(*[v.valueReference for v in vs]), len(vs),
                                (ctype * len(vs))()))
         order = [v.name for kind in ("Boolean", "Integer") for v in others if v.type == kind]
 
         def fill_other(row: np.ndarray, c: int) -> int:
-            for function, size, vrs, k, buf in groups:
-                st = getattr(self._raw, function)(self.c, vrs, size, buf)
+            for function, (size, *n_values), vrs, k, buf in groups:
+                st = getattr(self._raw, function)(self.c, vrs, size, buf, *n_values)
                 if st > 1:
                     raise UnitCallError(self, function, st)
                 row[c:c + k] = buf
@@ -476,7 +528,7 @@ class RunningFMU:
         object
             The FMU's state handle.
         """
-        return self._fmi("fmi2GetFMUstate", self.fmu.getFMUstate)
+        return self._fmi(self.STATE["get"], fmpy_method(self.fmu, self.STATE["get"]))
 
     def set_state(self, state: object) -> None:
         """fmi2SetFMUstate, then the outputs are read again.
@@ -486,7 +538,7 @@ class RunningFMU:
         state : object
             From :meth:`get_state` or :meth:`deserialize_state`.
         """
-        self._fmi("fmi2SetFMUstate", self.fmu.setFMUstate, state)
+        self._fmi(self.STATE["set"], fmpy_method(self.fmu, self.STATE["set"]), state)
         self.pull()
 
     def free_state(self, state: object) -> None:
@@ -497,7 +549,7 @@ class RunningFMU:
         state : object
             From :meth:`get_state` or :meth:`deserialize_state`, not used again.
         """
-        self._fmi("fmi2FreeFMUstate", self.fmu.freeFMUstate, state)
+        self._fmi(self.STATE["free"], fmpy_method(self.fmu, self.STATE["free"]), state)
 
     def restore_outputs(self, out: np.ndarray, prev: np.ndarray) -> None:
         """Put saved output buffers back (a resumed run, after :meth:`set_state`).
@@ -522,7 +574,7 @@ class RunningFMU:
         -------
         bytes
         """
-        return bytes(self._fmi("fmi2SerializeFMUstate", self.fmu.serializeFMUstate, state))
+        return bytes(self._fmi(self.STATE["serialize"], fmpy_method(self.fmu, self.STATE["serialize"]), state))
 
     def deserialize_state(self, blob: bytes) -> object:
         """fmi2DeSerializeFMUstate.
@@ -537,7 +589,7 @@ class RunningFMU:
         object
             A state for :meth:`set_state`.
         """
-        return self._fmi("fmi2DeSerializeFMUstate", self.fmu.deSerializeFMUstate, blob)
+        return self._fmi(self.STATE["deserialize"], fmpy_method(self.fmu, self.STATE["deserialize"]), blob)
 
     # --- tear-down ------------------------------------------------------------------
     def close(self) -> None:
@@ -560,7 +612,7 @@ class RunningFMU:
                         self.fmu.terminate()
                     except Exception:
                         pass
-                self.fmu.fmi2FreeInstance(self.fmu.component)
+                getattr(self.fmu, f"{self.FMI}FreeInstance")(self.fmu.component)
                 self.instantiated = False
             release = getattr(self.fmu.dll, "finalizePythonInterpreter", None) if self.fmu.dll else None
             if release is not None:
