@@ -25,7 +25,7 @@ from .contract import ROLES, STOP_TO_STDERR_ENV
 from .laws import tracking
 from .laws.parameters import ParameterError as ConfigError
 
-__all__ = ["ComponentCore", "TrackingCore", "ConfigError", "EMPTY"]
+__all__ = ["ComponentCore", "guard_exit", "TrackingCore", "ConfigError", "EMPTY"]
 
 EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 """The value of a variable without a start value, by contract type."""

@@ -28,7 +28,7 @@ from .safeio import temp_dir
 if TYPE_CHECKING:
     from .unit import InputModifier, Sampler, Unit
 
-__all__ = ["RunningFMU", "UnitCallError", "NonFiniteOutput", "OutputBlock", "first_non_finite", "logs_shown_here",
+__all__ = ["RunningFMU", "fmpy_method", "UnitCallError", "NonFiniteOutput", "OutputBlock", "first_non_finite", "logs_shown_here",
            "FMI_STATUS"]
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
