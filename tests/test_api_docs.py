@@ -83,6 +83,17 @@ def _own_doc(obj: object) -> str | None:
     return doc if doc and doc.strip() else None
 
 
+# a wrapper's method documented by the unit Protocol: "As :meth:`weldcosim.unit.Unit.push`: what is its own."
+_CITES_UNIT = re.compile(r"As :(?:meth|attr):`weldcosim\.unit\.Unit\.(\w+)`")
+
+
+def _protocol_member(name: str) -> object | None:
+    """The function (or property getter) ``name`` of :class:`weldcosim.unit.Unit`, None if it has none."""
+    from weldcosim.unit import Unit
+    attr = Unit.__dict__.get(name)
+    return attr.fget if isinstance(attr, property) else attr if inspect.isfunction(attr) else None
+
+
 def _is_record(cls: type) -> bool:
     """A dataclass or NamedTuple: its fields are documented as Attributes or comments."""
     return dataclasses.is_dataclass(cls) or (issubclass(cls, tuple) and hasattr(cls, "_fields"))
@@ -145,6 +156,13 @@ def _check_class(where: str, cls: type, problems: list[str]) -> int:
         fdoc = _own_doc(fn)
         if fdoc is None:
             problems.append(f"{method}: no docstring")
+        cited = _CITES_UNIT.match(fdoc) if fdoc else None
+        if cited:              # the Protocol's docstring documents it: check the signature against that
+            member = _protocol_member(cited.group(1))
+            if cited.group(1) != name or member is None:
+                problems.append(f"{method}: cites Unit.{cited.group(1)}, which is not its Protocol method")
+                continue
+            fdoc = _own_doc(member)
         _check_callable(method, fn, fdoc, problems)
     return count
 
@@ -200,6 +218,26 @@ def test_public_api_is_typed_and_documented() -> None:
     count = sum(_check_module(m, problems) for m in MODULES)
     assert count > 100, f"only {count} public functions, classes and methods found"
     assert not problems, f"{len(problems)} problem(s) in the public API:\n" + "\n".join(problems)
+
+
+def test_unit_wrappers_cite_the_protocol_instead_of_repeating_it() -> None:
+    from weldcosim.inprocess import InProcessFMU
+    from weldcosim.running import RunningFMU
+    problems = []
+    for cls in (RunningFMU, InProcessFMU):
+        for name, attr in cls.__dict__.items():
+            fn = attr.fget if isinstance(attr, property) else attr
+            member = _protocol_member(name)
+            if name.startswith("_") or member is None or not inspect.isfunction(fn):
+                continue
+            doc = _own_doc(fn) or ""
+            if not _CITES_UNIT.match(doc):
+                problems.append(f"{cls.__name__}.{name}: does not cite Unit.{name}: {doc[:60]!r}")
+            if "Parameters\n" in doc or "Returns\n" in doc:
+                problems.append(f"{cls.__name__}.{name}: repeats the Protocol's sections")
+            if list(inspect.signature(fn).parameters) != list(inspect.signature(member).parameters):
+                problems.append(f"{cls.__name__}.{name}: its parameters are not the Protocol's")
+    assert not problems, "\n".join(problems)
 
 
 @pytest.mark.parametrize("doc, expected", [

@@ -168,32 +168,17 @@ class InProcessFMU:
     # --- the arrays the sampler and keep_previous read ------------------------------
     @property
     def out_np(self) -> np.ndarray:
-        """The Real outputs as read by the last :meth:`pull` (a new array).
-
-        Returns
-        -------
-        numpy.ndarray
-        """
+        """As :attr:`weldcosim.unit.Unit.out_np` (a new array)."""
         return np.array(self.out_vals, dtype=float)
 
     @property
     def prev_np(self) -> np.ndarray:
-        """The Real outputs at the start of the macro step (a new array).
-
-        Returns
-        -------
-        numpy.ndarray
-        """
+        """As :attr:`weldcosim.unit.Unit.prev_np` (a new array)."""
         return np.array(self.prev_vals, dtype=float)
 
     @property
     def prev_list(self) -> list[float]:
-        """The outputs at the start of the macro step (a new list).
-
-        Returns
-        -------
-        list of float
-        """
+        """As :attr:`weldcosim.unit.Unit.prev_list` (a new list)."""
         return list(self.prev_vals)
 
     # --- calling the slave with the shim's semantics -------------------------------------
@@ -224,13 +209,7 @@ class InProcessFMU:
 
     # --- set-up (the master's phases) ------------------------------------------------
     def instantiate(self) -> None:
-        """fmi2Instantiate: construct the slave as the shim does.
-
-        Raises
-        ------
-        UnitCallError
-            When the slave's constructor raises.
-        """
+        """As :meth:`weldcosim.unit.Unit.instantiate`: construct the slave as the shim does."""
         logs_shown_here()
         try:
             self.slave = self.cls(instance_name=self.name, resources=self.resources, visible=False)
@@ -266,22 +245,16 @@ class InProcessFMU:
         self._bulk_src = [(src, kind, _take(idx)) for src, kind, _, idx in groups.values()]
 
     def setup_experiment(self, start_time: float, stop_time: float | None) -> None:
-        """fmi2SetupExperiment (no tolerance).
-
-        Parameters
-        ----------
-        start_time, stop_time : float
-            [s] (stop time None: none).
-        """
+        """As :meth:`weldcosim.unit.Unit.setup_experiment`."""
         self._call("setupExperiment", self.slave.setup_experiment, float(start_time),
                    None if stop_time is None else float(stop_time), None)
 
     def enter_initialization_mode(self) -> None:
-        """fmi2EnterInitializationMode."""
+        """As :meth:`weldcosim.unit.Unit.enter_initialization_mode`."""
         self._call("enterInitializationMode", self.slave.enter_initialization_mode)
 
     def exit_initialization_mode(self) -> None:
-        """fmi2ExitInitializationMode."""
+        """As :meth:`weldcosim.unit.Unit.exit_initialization_mode`."""
         self._call("exitInitializationMode", self.slave.exit_initialization_mode)
 
     def _setter(self, name: str) -> Callable[[Any], None]:
@@ -294,40 +267,18 @@ class InProcessFMU:
         return setter
 
     def set_parameters(self) -> None:
-        """Set the instance's parameter values (as the shim passes them: Python float, int, bool, str).
-
-        Raises
-        ------
-        UnitCallError
-            When a setter raises.
-        """
+        """As :meth:`weldcosim.unit.Unit.set_parameters`, as the shim passes them (Python float, int, bool, str)."""
         for name, value in self.inst.parameters.items():
             kind = self.inst.variables[name].type
             self._call(f"set{kind}", self._setter(name), _CAST[kind](value))
 
     def set_input_modifiers(self, modifiers: Sequence[tuple[int, "InputModifier"]]) -> None:
-        """Apply ``modifier`` to Real input ``j`` from the next :meth:`gather` on (empty: none).
-
-        Parameters
-        ----------
-        modifiers : sequence of (int, callable(float) -> float)
-            Input index (in ``in_conns`` order) and what it makes of the connection's value, in order.
-        """
+        """As :meth:`weldcosim.unit.Unit.set_input_modifiers`."""
         self.modifiers = list(modifiers) or None
 
     def wire_inputs(self, conns: Sequence[Connection], running: dict[str, "Unit"],
                     reads_previous: Callable[[Connection], bool]) -> None:
-        """Prepare the copy of connected inputs.
-
-        Parameters
-        ----------
-        conns : sequence of Connection
-            The connections into this unit.
-        running : dict of str to unit
-            Every unit by name (the sources: this class or RunningFMU).
-        reads_previous : callable(Connection) -> bool
-            True if a connection delivers its source's start-of-step value.
-        """
+        """As :meth:`weldcosim.unit.Unit.wire_inputs` (the sources: this class or RunningFMU)."""
         variables = self.inst.variables
         real = [c for c in conns if variables[c.dst_var].type == "Real"]
         self.other_in = []
@@ -353,17 +304,17 @@ class InProcessFMU:
 
     # --- the hot loop ---------------------------------------------------------------------
     def keep_previous(self) -> None:
-        """Keep the outputs at the start of the macro step (:meth:`pull` makes a new list)."""
+        """As :meth:`weldcosim.unit.Unit.keep_previous` (:meth:`pull` makes a new list)."""
         self.prev_vals = self.out_vals
 
     def snapshot_other(self) -> None:
-        """Keep the start-of-step values of non-Real inputs that read the previous step."""
+        """As :meth:`weldcosim.unit.Unit.snapshot_other`."""
         for j, (src, s_vr, _, kind, prev) in enumerate(self.other_in):
             if prev:
                 self.other_prev[j] = src._get(kind, s_vr)
 
     def gather(self) -> None:
-        """Copy the sources' Real outputs (newest or start-of-step) into the input list."""
+        """As :meth:`weldcosim.unit.Unit.gather` (into the input list)."""
         # float(): a C-interface source keeps its previous outputs as numpy floats
         self.in_vals = [float(getattr(src, kind)[i]) for src, kind, i in self._plan]
         if self.modifiers is not None:              # manipulators acting on this step (weldcosim.events)
@@ -372,13 +323,7 @@ class InProcessFMU:
                 vals[j] = modify(vals[j])
 
     def exchange(self) -> None:
-        """:meth:`gather` and :meth:`push` in one pass: each source's output straight into its setter.
-
-        Raises
-        ------
-        UnitCallError
-            When a setter raises (fmi2Fatal).
-        """
+        """As :meth:`weldcosim.unit.Unit.exchange`: in one pass, each source's output straight into its setter."""
         if self.modifiers is not None:      # a manipulator changes an input: gather, modify, then push
             self.gather()
             self.push()
@@ -400,13 +345,7 @@ class InProcessFMU:
             self._flush_log()
 
     def push(self) -> None:
-        """Set the inputs through the slave's setters.
-
-        Raises
-        ------
-        UnitCallError
-            When a setter raises (fmi2Fatal).
-        """
+        """As :meth:`weldcosim.unit.Unit.push`: through the slave's setters (a setter that raises is fmi2Fatal)."""
         try:
             for setter, value in zip(self._in_setters, self.in_vals):
                 setter(value)
@@ -424,20 +363,7 @@ class InProcessFMU:
             self._flush_log()
 
     def step(self, t: float, h: float) -> None:
-        """fmi2DoStep from t over h: False from the slave is fmi2Discard, an exception fmi2Fatal.
-
-        Parameters
-        ----------
-        t : float
-            Current communication point [s].
-        h : float
-            Communication step size [s].
-
-        Raises
-        ------
-        UnitCallError
-            When the slave refuses the step or raises.
-        """
+        """As :meth:`weldcosim.unit.Unit.step`: False from the slave is fmi2Discard, an exception fmi2Fatal."""
         try:
             ok = self.slave.do_step(t, h)
         except Exception as exc:
@@ -448,14 +374,9 @@ class InProcessFMU:
             raise UnitCallError(self, "fmi2DoStep", _DISCARD)
 
     def pull(self) -> None:
-        """Read the Real outputs through the slave's getters (as floats, as fmi2GetReal returns them).
-
-        Raises
-        ------
-        UnitCallError
-            When a getter raises (fmi2Fatal); NonFiniteOutput, naming the variable, when an output
-            is NaN or infinite.
-        """
+        """As :meth:`weldcosim.unit.Unit.pull`: through the slave's getters, as floats as fmi2GetReal
+        returns them; a getter that raises is fmi2Fatal, a NaN or infinite output
+        :class:`~weldcosim.running.NonFiniteOutput`."""
         try:
             if self._bulk_get is not None:
                 self.out_vals = vals = list(map(float, self._bulk_get()))
@@ -475,57 +396,17 @@ class InProcessFMU:
         return [self._call(f"get{kind}", lambda: _CAST[kind](var.getter()))]
 
     def get_value(self, kind: str, vr: int) -> list[Any]:
-        """A variable's value by FMI type name and value reference (through the slave's getter).
-
-        Parameters
-        ----------
-        kind : str
-            ``"Real"``, ``"Integer"``, ``"Boolean"`` or ``"String"``.
-        vr : int
-            Value reference.
-
-        Returns
-        -------
-        list
-            One value, cast as the shim casts it.
-        """
+        """As :meth:`weldcosim.unit.Unit.get_value`: through the slave's getter, cast as the shim casts it."""
         return self._get(kind, vr)
 
     def get_number(self, v: Any) -> float:
-        """A Boolean or Integer output as a float (for recording).
-
-        Parameters
-        ----------
-        v : fmpy.model_description.ScalarVariable
-            The output.
-
-        Returns
-        -------
-        float
-
-        Raises
-        ------
-        UnitCallError
-            When the getter raises.
-        """
+        """As :meth:`weldcosim.unit.Unit.get_number`."""
         return float(self._get(v.type, v.valueReference)[0])
 
     # --- recording ------------------------------------------------------------------------
     def samplers(self, wanted: set[str] | None) -> "Sampler":
-        """What a recorder reads from this unit, and functions that copy it into a row.
-
-        Parameters
-        ----------
-        wanted : set of str or None
-            ``'inst.var'`` outputs to read (None: every Real, Boolean and Integer output).
-
-        Returns
-        -------
-        (real_names, fill_real, other_names, fill_other) : tuple
-            ``fill_real(row, c)`` / ``fill_other(row, c)`` write the values into
-            ``row[c:]`` and return the next column; Real outputs are the last
-            :meth:`pull`'s, Boolean and Integer ones read through their getters.
-        """
+        """As :meth:`weldcosim.unit.Unit.samplers`: Real outputs are the last :meth:`pull`'s, Boolean
+        and Integer ones read through their getters."""
         idx = [i for i, v in enumerate(self.real_out) if wanted is None or f"{self.name}.{v}" in wanted]
         n = len(idx)
         whole = idx == list(range(self.out_n))
@@ -562,73 +443,29 @@ class InProcessFMU:
 
     # --- FMU state ------------------------------------------------------------------------
     def get_state(self) -> Any:
-        """fmi2GetFMUstate: the slave's own state object.
-
-        Returns
-        -------
-        object
-            What the slave's ``_get_fmu_state`` returns.
-        """
+        """As :meth:`weldcosim.unit.Unit.get_state`: the slave's own state object (its ``_get_fmu_state``)."""
         return self._call("getFMUstate", self.slave._get_fmu_state)
 
     def set_state(self, state: Any) -> None:
-        """fmi2SetFMUstate, then the outputs are read again.
-
-        Parameters
-        ----------
-        state : object
-            From :meth:`get_state` or :meth:`deserialize_state`.
-        """
+        """As :meth:`weldcosim.unit.Unit.set_state`."""
         self._call("setFMUstate", self.slave._set_fmu_state, state)
         self.pull()
 
     def free_state(self, state: Any) -> None:
-        """fmi2FreeFMUstate: nothing to free (the shim drops its reference; so does the caller).
-
-        Parameters
-        ----------
-        state : object
-            From :meth:`get_state` or :meth:`deserialize_state`, not used again.
-        """
+        """As :meth:`weldcosim.unit.Unit.free_state`: nothing to free (the shim drops its reference,
+        so does the caller)."""
 
     def restore_outputs(self, out: np.ndarray, prev: np.ndarray) -> None:
-        """Put saved output buffers back (a resumed run, after :meth:`set_state`).
-
-        Parameters
-        ----------
-        out, prev : numpy.ndarray
-            ``out_np`` and ``prev_np`` as they were saved (as Python floats: the same values).
-        """
+        """As :meth:`weldcosim.unit.Unit.restore_outputs` (as Python floats: the same values)."""
         self.out_vals = out.tolist()
         self.prev_vals = prev.tolist()
 
     def serialize_state(self, state: Any) -> bytes:
-        """fmi2SerializeFMUstate.
-
-        Parameters
-        ----------
-        state : object
-            From :meth:`get_state`.
-
-        Returns
-        -------
-        bytes
-        """
+        """As :meth:`weldcosim.unit.Unit.serialize_state`."""
         return bytes(self._call("serializeFMUstate", self.slave._fmu_state_to_bytes, state))
 
     def deserialize_state(self, blob: bytes) -> Any:
-        """fmi2DeSerializeFMUstate.
-
-        Parameters
-        ----------
-        blob : bytes
-            From :meth:`serialize_state`.
-
-        Returns
-        -------
-        object
-            A state for :meth:`set_state`.
-        """
+        """As :meth:`weldcosim.unit.Unit.deserialize_state`."""
         return self._call("deSerializeFMUstate", self.slave._fmu_state_from_bytes, bytes(blob))
 
     # --- tear-down --------------------------------------------------------------------------
@@ -637,7 +474,7 @@ class InProcessFMU:
             sys.path.remove(self.resources)
 
     def close(self) -> None:
-        """Terminate (if allowed), drop the slave, and remove the extracted files."""
+        """As :meth:`weldcosim.unit.Unit.close`: drops the slave."""
         try:
             if self.instantiated and not self.fatal and self.initialized and not self.failed:
                 try:

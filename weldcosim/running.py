@@ -28,8 +28,8 @@ from .safeio import temp_dir
 if TYPE_CHECKING:
     from .unit import InputModifier, Sampler, Unit
 
-__all__ = ["RunningFMU", "fmpy_method", "UnitCallError", "NonFiniteOutput", "OutputBlock", "first_non_finite", "logs_shown_here",
-           "FMI_STATUS"]
+__all__ = ["RunningFMU", "fmpy_method", "UnitCallError", "NonFiniteOutput", "OutputBlock", "first_non_finite",
+           "logs_shown_here", "FMI_STATUS"]
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _TRUE = ctypes.c_int(fmi2True)
@@ -236,7 +236,7 @@ class RunningFMU:
 
     # --- set-up -------------------------------------------------------------------
     def instantiate(self) -> None:
-        """fmi2Instantiate, with logging on, and bind the hot-loop functions of the library."""
+        """As :meth:`weldcosim.unit.Unit.instantiate`; binds the library's hot-loop functions."""
         logs_shown_here()
         self._step_tail = self._instantiate()
         self.instantiated = True
@@ -246,8 +246,9 @@ class RunningFMU:
         self.c = ctypes.c_void_p(self.fmu.component)
         self._in_size, self._out_size = ctypes.c_size_t(self.in_n), ctypes.c_size_t(self.out_n)
         # the wiring precedes instantiation: the buffers are final
-        self._set_args = (self.c, self.in_vr, self._in_size, self.in_vals) + ((self._in_size,) if self.SIZED else ())
-        self._get_args = (self.c, self.out_vr, self._out_size, self.out_vals) + ((self._out_size,) if self.SIZED else ())
+        sized_in, sized_out = ((self._in_size,), (self._out_size,)) if self.SIZED else ((), ())
+        self._set_args = (self.c, self.in_vr, self._in_size, self.in_vals, *sized_in)
+        self._get_args = (self.c, self.out_vr, self._out_size, self.out_vals, *sized_out)
         self._set_real, self._get_real = getattr(self._raw, self._set_name), getattr(self._raw, self._get_name)
         self._do_step = getattr(self._raw, f"{self.FMI}DoStep")
 
@@ -259,53 +260,31 @@ class RunningFMU:
             raise UnitCallError(self, function, exc.status) from None
 
     def setup_experiment(self, start_time: float, stop_time: float | None) -> None:
-        """fmi2SetupExperiment (no tolerance).
-
-        Parameters
-        ----------
-        start_time, stop_time : float
-            [s] (stop time None: none).
-        """
+        """As :meth:`weldcosim.unit.Unit.setup_experiment`."""
         self._fmi(f"{self.FMI}SetupExperiment", self.fmu.setupExperiment, startTime=start_time, stopTime=stop_time)
 
     def enter_initialization_mode(self) -> None:
-        """fmi2EnterInitializationMode."""
+        """As :meth:`weldcosim.unit.Unit.enter_initialization_mode`."""
         self._fmi(f"{self.FMI}EnterInitializationMode", self.fmu.enterInitializationMode)
 
     def exit_initialization_mode(self) -> None:
-        """fmi2ExitInitializationMode."""
+        """As :meth:`weldcosim.unit.Unit.exit_initialization_mode`."""
         self._fmi(f"{self.FMI}ExitInitializationMode", self.fmu.exitInitializationMode)
 
     def set_parameters(self) -> None:
-        """Set the instance's parameter values (fmpy's typed calls; once per run)."""
+        """As :meth:`weldcosim.unit.Unit.set_parameters`: fmpy's typed calls (once per run)."""
         for name, value in self.inst.parameters.items():
             v = self.inst.variables[name]
             function = f"{self.FMI}Set{self.TYPES[v.type][0]}"
             self._fmi(function, fmpy_method(self.fmu, function), [v.valueReference], [value])
 
     def set_input_modifiers(self, modifiers: Sequence[tuple[int, "InputModifier"]]) -> None:
-        """Apply ``modifier`` to Real input ``j`` from the next :meth:`gather` on (empty: none).
-
-        Parameters
-        ----------
-        modifiers : sequence of (int, callable(float) -> float)
-            Input index (in ``in_conns`` order) and what it makes of the connection's value, in order.
-        """
+        """As :meth:`weldcosim.unit.Unit.set_input_modifiers`."""
         self.modifiers = list(modifiers) or None
 
     def wire_inputs(self, conns: Sequence[Connection], running: dict[str, "Unit"],
                     reads_previous: Callable[[Connection], bool]) -> None:
-        """Prepare the copy of connected inputs.
-
-        Parameters
-        ----------
-        conns : sequence of Connection
-            The connections into this unit.
-        running : dict of str to Unit
-            Every unit by name (the sources).
-        reads_previous : callable(Connection) -> bool
-            True if a connection delivers its source's start-of-step value.
-        """
+        """As :meth:`weldcosim.unit.Unit.wire_inputs`."""
         variables = self.inst.variables
         real = [c for c in conns if variables[c.dst_var].type == "Real"]
         # Integer, Boolean, String connections: rare, through fmpy's typed calls
@@ -331,38 +310,27 @@ class RunningFMU:
 
     # --- the hot loop ---------------------------------------------------------------
     def keep_previous(self) -> None:
-        """Keep the outputs at the start of the macro step (for inputs that read them)."""
+        """As :meth:`weldcosim.unit.Unit.keep_previous`."""
         self.prev_np[:] = self.out_np
 
     def snapshot_other(self) -> None:
-        """Keep the start-of-step values of non-Real inputs that read the previous step."""
+        """As :meth:`weldcosim.unit.Unit.snapshot_other`."""
         for j, (src, s_vr, _, kind, prev) in enumerate(self.other_in):
             if prev:
                 self.other_prev[j] = src._get(kind, s_vr)
 
     @property
     def prev_list(self) -> list[float]:
-        """The outputs at the start of the macro step as Python floats (for in-process units).
-
-        Returns
-        -------
-        list of float
-        """
+        """As :attr:`weldcosim.unit.Unit.prev_list`"""
         return self.prev_np.tolist()
 
     def exchange(self) -> None:
-        """:meth:`gather` then :meth:`push`.
-
-        Raises
-        ------
-        UnitCallError
-            When a set call returns discard or worse.
-        """
+        """As :meth:`weldcosim.unit.Unit.exchange`."""
         self.gather()
         self.push()
 
     def gather(self) -> None:
-        """Copy the sources' Real outputs (newest or start-of-step) into the input buffer."""
+        """As :meth:`weldcosim.unit.Unit.gather`."""
         vals = self.in_vals
         for j, (src, i, prev) in enumerate(self.in_src):
             vals[j] = src.prev_np[i] if prev else src.out_vals[i]
@@ -371,13 +339,8 @@ class RunningFMU:
                 vals[j] = modify(vals[j])
 
     def push(self) -> None:
-        """Set the inputs (fmi2SetReal from the buffer, typed calls for the others).
-
-        Raises
-        ------
-        UnitCallError
-            When a set call returns discard or worse.
-        """
+        """As :meth:`weldcosim.unit.Unit.push`: one raw set call of the Real buffer, fmpy's typed calls
+        for the others."""
         if self.in_n:
             st = self._set_real(*self._set_args)
             if st > 1:
@@ -393,32 +356,14 @@ class RunningFMU:
                 raise UnitCallError(self, function, exc.status) from None
 
     def step(self, t: float, h: float) -> None:
-        """fmi2DoStep from t over h.
-
-        Parameters
-        ----------
-        t : float
-            Current communication point [s].
-        h : float
-            Communication step size [s].
-
-        Raises
-        ------
-        UnitCallError
-            When the FMU returns discard or worse.
-        """
+        """As :meth:`weldcosim.unit.Unit.step`."""
         st = self._do_step(self.c, ctypes.c_double(t), ctypes.c_double(h), *self._step_tail)
         if st > 1:
             raise UnitCallError(self, f"{self.FMI}DoStep", st)
 
     def pull(self) -> None:
-        """Read the Real outputs into the output buffer (fmi2GetReal).
-
-        Raises
-        ------
-        UnitCallError
-            When the call returns discard or worse.
-        """
+        """As :meth:`weldcosim.unit.Unit.pull`: one raw get call into the buffer (the run's
+        :class:`OutputBlock` checks it)."""
         if self.out_n:
             st = self._get_real(*self._get_args)
             if st > 1:
@@ -432,58 +377,17 @@ class RunningFMU:
             raise UnitCallError(self, function, exc.status) from None
 
     def get_value(self, kind: str, vr: int) -> list[Any]:
-        """A variable's value by FMI type name and value reference (fmpy's typed get call).
-
-        Parameters
-        ----------
-        kind : str
-            ``"Real"``, ``"Integer"``, ``"Boolean"`` or ``"String"``.
-        vr : int
-            Value reference.
-
-        Returns
-        -------
-        list
-            One value.
-        """
+        """As :meth:`weldcosim.unit.Unit.get_value`: fmpy's typed get call."""
         return self._get(kind, vr)
 
     def get_number(self, v: ScalarVariable) -> float:
-        """A Boolean or Integer output as a float (for recording).
-
-        Parameters
-        ----------
-        v : fmpy.model_description.ScalarVariable
-            The output.
-
-        Returns
-        -------
-        float
-
-        Raises
-        ------
-        UnitCallError
-            When the get call returns discard or worse.
-        """
+        """As :meth:`weldcosim.unit.Unit.get_number`."""
         return float(self._get(v.type, v.valueReference)[0])
 
     # --- recording ------------------------------------------------------------------
     def samplers(self, wanted: set[str] | None) -> "Sampler":
-        """What a recorder reads from this unit, and functions that copy it into a row.
-
-        Parameters
-        ----------
-        wanted : set of str or None
-            ``'inst.var'`` outputs to read (None: every Real, Boolean and Integer output).
-
-        Returns
-        -------
-        (real_names, fill_real, other_names, fill_other) : tuple
-            ``fill_real(row, c)`` / ``fill_other(row, c)`` write the values into
-            ``row[c:]`` and return the next column; Real outputs are copied from
-            the last :meth:`pull`, Boolean and Integer ones read with one raw
-            fmi2GetBoolean / fmi2GetInteger each.
-        """
+        """As :meth:`weldcosim.unit.Unit.samplers`: Real outputs are copied from the last :meth:`pull`,
+        Boolean and Integer ones read with one raw get call per type."""
         idx = [i for i, v in enumerate(self.real_out) if wanted is None or f"{self.name}.{v}" in wanted]
         n = len(idx)
         take = np.array(idx, dtype=np.intp)
@@ -521,79 +425,34 @@ class RunningFMU:
 
     # --- FMU state ------------------------------------------------------------------
     def get_state(self) -> object:
-        """fmi2GetFMUstate.
-
-        Returns
-        -------
-        object
-            The FMU's state handle.
-        """
+        """As :meth:`weldcosim.unit.Unit.get_state`."""
         return self._fmi(self.STATE["get"], fmpy_method(self.fmu, self.STATE["get"]))
 
     def set_state(self, state: object) -> None:
-        """fmi2SetFMUstate, then the outputs are read again.
-
-        Parameters
-        ----------
-        state : object
-            From :meth:`get_state` or :meth:`deserialize_state`.
-        """
+        """As :meth:`weldcosim.unit.Unit.set_state`."""
         self._fmi(self.STATE["set"], fmpy_method(self.fmu, self.STATE["set"]), state)
         self.pull()
 
     def free_state(self, state: object) -> None:
-        """fmi2FreeFMUstate.
-
-        Parameters
-        ----------
-        state : object
-            From :meth:`get_state` or :meth:`deserialize_state`, not used again.
-        """
+        """As :meth:`weldcosim.unit.Unit.free_state`."""
         self._fmi(self.STATE["free"], fmpy_method(self.fmu, self.STATE["free"]), state)
 
     def restore_outputs(self, out: np.ndarray, prev: np.ndarray) -> None:
-        """Put saved output buffers back (a resumed run, after :meth:`set_state`).
-
-        Parameters
-        ----------
-        out, prev : numpy.ndarray
-            ``out_np`` and ``prev_np`` as they were saved.
-        """
+        """As :meth:`weldcosim.unit.Unit.restore_outputs`."""
         self.out_np[:] = out
         self.prev_np[:] = prev
 
     def serialize_state(self, state: object) -> bytes:
-        """fmi2SerializeFMUstate.
-
-        Parameters
-        ----------
-        state : object
-            From :meth:`get_state`.
-
-        Returns
-        -------
-        bytes
-        """
+        """As :meth:`weldcosim.unit.Unit.serialize_state`."""
         return bytes(self._fmi(self.STATE["serialize"], fmpy_method(self.fmu, self.STATE["serialize"]), state))
 
     def deserialize_state(self, blob: bytes) -> object:
-        """fmi2DeSerializeFMUstate.
-
-        Parameters
-        ----------
-        blob : bytes
-            From :meth:`serialize_state`.
-
-        Returns
-        -------
-        object
-            A state for :meth:`set_state`.
-        """
+        """As :meth:`weldcosim.unit.Unit.deserialize_state`."""
         return self._fmi(self.STATE["deserialize"], fmpy_method(self.fmu, self.STATE["deserialize"]), blob)
 
     # --- tear-down ------------------------------------------------------------------
     def close(self) -> None:
-        """Terminate (if allowed) and free the instance, release pythonfmu's interpreter state, unload.
+        """As :meth:`weldcosim.unit.Unit.close`; also releases pythonfmu's interpreter state before unloading.
 
         pythonfmu's binary keeps a global ``shared_ptr<PyState>`` that its
         static destructor releases at exit and its ``finalizePythonInterpreter``

@@ -17,6 +17,10 @@ The buffers (``out_vals``, ``prev_vals``, ``in_vals``) are each wrapper's
 own kind of sequence (ctypes arrays, Python lists); ``out_np`` and
 ``prev_np`` give them as numpy arrays for reading, :meth:`Unit.restore_outputs`
 writes them back.
+
+The wrappers' methods cite this Protocol's docstrings (``As :meth:`Unit.push```)
+and add only what is their own.  A failed FMI call of either raises
+:class:`~weldcosim.running.UnitCallError`, naming the unit and the function.
 """
 from __future__ import annotations
 
@@ -244,6 +248,8 @@ class Unit(Protocol):
         Returns
         -------
         (real_names, fill_real, other_names, fill_other) : Sampler
+            ``fill_real(row, c)`` / ``fill_other(row, c)`` write the values into ``row[c:]``
+            and return the next column.
         """
 
     # --- FMU state -----------------------------------------------------------------
