@@ -161,15 +161,24 @@ def test_a_command_loaded_when_needed_parses_and_helps_as_one_loaded_up_front():
 
 
 def test_scheme_choices_of_the_command_line_are_the_schemes():
-    from weldcosim.commands.common import SCHEME_CHOICES
+    from weldcosim.choices import SCHEME_NAMES
     from weldcosim.schemes import SCHEMES
-    assert SCHEME_CHOICES == tuple(SCHEMES)
+    assert SCHEME_NAMES == tuple(SCHEMES)
 
 
-def test_engine_choices_of_the_command_line_are_the_engines():
-    from weldcosim.commands.sweep import ENGINE_CHOICES
-    from weldcosim.sweep.engines import ENGINES
-    assert ENGINE_CHOICES == tuple(ENGINES)
+def test_choices_of_the_command_line_are_the_names_the_engines_and_schemes_take():
+    import argparse
+
+    from weldcosim.choices import ENGINES, SCHEME_NAMES
+    from weldcosim.cli import parser
+    from weldcosim.sweep import engines
+    assert engines.ENGINES is ENGINES
+    subs = next(a for a in parser(load=True)._actions if isinstance(a, argparse._SubParsersAction)).choices
+    (engine,) = [a for a in subs["sweep"]._actions if a.dest == "engine"]
+    assert tuple(engine.choices) == ENGINES
+    for command in ("run", "export"):
+        (scheme,) = [a for a in subs[command]._actions if a.dest == "scheme"]
+        assert tuple(scheme.choices) == SCHEME_NAMES, command
 
 
 def test_quiet_hides_the_progress_and_errors_still_go_to_stderr(tmp_path, capsys):

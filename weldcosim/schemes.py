@@ -31,6 +31,7 @@ from abc import ABC, abstractmethod
 import math
 from typing import Callable, ClassVar, Sequence, cast
 
+from .choices import GAUSS_SEIDEL, JACOBI
 from .unit import Unit
 from .system import Connection, MasterError, System
 
@@ -161,7 +162,7 @@ class Scheme(ABC):
 
 class GaussSeidel(Scheme):
     """Sequential: each FMU sees the outputs of the FMUs that stepped before it."""
-    name = "gauss-seidel"
+    name = GAUSS_SEIDEL
 
     def order(self, system: System) -> list[str]:
         """The ModelStructure order of :meth:`System.order <weldcosim.system.System.order>`.
@@ -200,7 +201,7 @@ class GaussSeidel(Scheme):
 
 class Jacobi(Scheme):
     """Parallel: every input reads the previous macro step's value."""
-    name = "jacobi"
+    name = JACOBI
 
     def order(self, system: System) -> list[str]:
         """Declaration order (it does not matter: every input reads the previous step).

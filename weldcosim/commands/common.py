@@ -20,13 +20,8 @@ if TYPE_CHECKING:
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["SCHEME_CHOICES", "fmu_help", "fmu_dir_default", "load_scenario", "out_dir_for",
+__all__ = ["fmu_help", "fmu_dir_default", "load_scenario", "out_dir_for",
            "RUN_OPTIONS", "step_timeout", "run_and_report", "quiet"]
-
-SCHEME_CHOICES = ("gauss-seidel", "jacobi")
-"""``--scheme``: the names of :data:`weldcosim.schemes.SCHEMES`, which imports fmpy and numpy (too heavy for
-``--help``); tests/test_cli.py checks that the two agree."""
-
 
 def quiet(args: argparse.Namespace) -> bool:
     """``weldcosim -q``: no progress.

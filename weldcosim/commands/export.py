@@ -4,7 +4,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import SCHEME_CHOICES, fmu_help, load_scenario
+from ..choices import SCHEME_NAMES
+from .common import fmu_help, load_scenario
 
 __all__ = ["FORMATS", "cmd_export", "add_export_arguments"]
 
@@ -33,7 +34,7 @@ def add_export_arguments(e: argparse.ArgumentParser) -> None:
                         "the .fmu file (--format fmu) to write")
     e.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
     e.add_argument("--stop", type=float, metavar="T", help="stop time [s] (run.stop)")
-    e.add_argument("--scheme", choices=list(SCHEME_CHOICES), help="coupling scheme recorded in the "
+    e.add_argument("--scheme", choices=list(SCHEME_NAMES), help="coupling scheme recorded in the "
                                                                          "archive (run.scheme)")
     e.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the scenario "
                                                                        "(as for run; repeatable)")

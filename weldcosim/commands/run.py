@@ -6,8 +6,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import paths
+from ..choices import SCHEME_NAMES
 from ..limits import DEFAULT_STEP_TIMEOUT
-from .common import SCHEME_CHOICES, fmu_help, load_scenario, out_dir_for, run_and_report, step_timeout
+from .common import fmu_help, load_scenario, out_dir_for, run_and_report, step_timeout
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -29,7 +30,7 @@ def add_run_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>/ under the "
                                                 "current directory)")
     r.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
-    r.add_argument("--scheme", choices=list(SCHEME_CHOICES), help="coupling scheme (run.scheme; default gauss-seidel)")
+    r.add_argument("--scheme", choices=list(SCHEME_NAMES), help="coupling scheme (run.scheme; default gauss-seidel)")
     r.add_argument("--stop", type=float, metavar="T", help="stop time [s] (run.stop; default: seam length / "
                                                            "welding speed)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",

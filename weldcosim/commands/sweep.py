@@ -3,10 +3,9 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["add_sweep_arguments", "cmd_sweep", "ENGINE_CHOICES"]
+from ..choices import ENGINES
 
-ENGINE_CHOICES = ("local", "dask")
-"""weldcosim.sweep.engines.ENGINES, for --help without importing it (pandas, fmpy: 0.6 s CPU); a test keeps them equal."""
+__all__ = ["add_sweep_arguments", "cmd_sweep"]
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -36,7 +35,7 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("sweep", help="sweep TOML file")
     p.add_argument("--out", metavar="DIR", help="output directory (default: runs/<sweep name>/)")
     p.add_argument("--workers", type=int, metavar="N", help="runs at a time (default: every core)")
-    p.add_argument("--engine", choices=ENGINE_CHOICES, default="local", help="local processes or a Dask cluster")
+    p.add_argument("--engine", choices=ENGINES, default="local", help="local processes or a Dask cluster")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default with --engine dask: "
                                                            "a LocalCluster of --workers processes)")
     p.add_argument("--tls-ca-file", metavar="PEM", help="with --scheduler tls://...: the cluster's CA certificate")

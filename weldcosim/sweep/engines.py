@@ -28,15 +28,13 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any, Iterator
 
+from ..choices import ENGINES
 from ..safeio import output_dir, write_json
 from ..scenario import ScenarioError
 from .format import flatten
 
 __all__ = ["execute", "stop_runs", "close_workers", "run_local", "run_dask", "dask_security", "local_cluster",
            "make_row", "write_row", "start", "ENGINES", "CONNECT_TIMEOUT_S", "RUNS_PER_WORKER", "WorkerProcess"]
-
-ENGINES = ("local", "dask")
-"""Where the runs of a sweep execute."""
 
 CONNECT_TIMEOUT_S = 30
 """How long ``--scheduler`` may take to answer [s]."""
