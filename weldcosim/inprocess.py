@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import inspect
 import importlib
-import shutil
 import sys
 import zipfile
 from operator import itemgetter
@@ -31,10 +30,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
-from fmpy import extract
-
+from .extraction import extract_fmu, release_fmu
 from .running import FMI_STATUS, UnitCallError, first_non_finite, logs_shown_here
-from .safeio import ZIP_ERRORS, temp_dir
+from .safeio import ZIP_ERRORS
 from .system import Connection, Instance
 
 if TYPE_CHECKING:
@@ -122,7 +120,7 @@ class InProcessFMU:
         self.inst = inst
         self.name = inst.name
         self._log = log
-        self.unzip = extract(str(inst.path), unzipdir=temp_dir("fmu"))   # named: removed after a SIGKILL
+        self.unzip = extract_fmu(inst.path)        # a sweep's worker keeps it for its next runs
         resources = Path(self.unzip) / "resources"
         self.resources = str(resources)
         try:
@@ -132,7 +130,7 @@ class InProcessFMU:
             self.cls = _slave_class(importlib.import_module(module_name))
         except BaseException:
             self._forget_path()
-            shutil.rmtree(self.unzip, ignore_errors=True)
+            release_fmu(self.unzip)
             raise
         self.slave: Any = None
         self.failed = False
@@ -484,4 +482,4 @@ class InProcessFMU:
         finally:
             self.slave = None
             self._forget_path()
-            shutil.rmtree(self.unzip, ignore_errors=True)
+            release_fmu(self.unzip)

@@ -1,4 +1,4 @@
-"""The body of a sweep's worker process: one run after another, each in a fresh set of FMUs.
+"""The body of a sweep's worker process: one run after another, each in a fresh set of FMU instances.
 
 ``python -m weldcosim.sweep.worker [--for DIR]`` reads a run's ``spec.json`` path per line on stdin, does
 the run (load the scenario, apply the overrides, run it, write its files, ``run.json`` last) and
@@ -7,6 +7,9 @@ answers ``done`` on stdout; its own output goes to stderr, which carries
 SPEC`` does the one run. A run that was interrupted, or an error other than a wrong scenario,
 ends the process (status 130, or 1 with the traceback on stderr): the engine then writes the
 run's row and starts a fresh process for the next run.
+
+The worker's runs share one extraction of each FMU (by content: :func:`weldcosim.extraction.keep_extracted`);
+the FMUs' Python modules, named by their build, import once per process.
 """
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ import traceback
 from pathlib import Path
 from typing import TextIO
 
+from ..extraction import forget_extracted, keep_extracted
 from ..runner import run_scenario
 from ..scenario import ScenarioError, load
 from .engines import RUN_END, make_row, write_row
@@ -71,6 +75,14 @@ def serve(commands: TextIO, answers: TextIO) -> int:
     int
         0 at the end of ``commands``; else the status of the run that ended the process.
     """
+    keep_extracted()
+    try:
+        return _serve(commands, answers)
+    finally:
+        forget_extracted()
+
+
+def _serve(commands: TextIO, answers: TextIO) -> int:
     for line in commands:
         if not line.strip():
             continue
