@@ -18,7 +18,10 @@ INTRO = """# Interfaces of the component FMUs
 
 This is the contract a replacement FMU must satisfy (generated from
 `weldcosim/contract.py` by `python -m weldcosim.docs`; do not edit by hand).
-Each FMU is an FMI 2.0 co-simulation FMU. A replacement for a role must have
+The built-in FMUs are FMI 2.0 co-simulation FMUs, described here in FMI 2.0's
+terms; the same components also build as FMI 3.0 ones (`weldcosim build --fmi 3`,
+`docs/hosts.md`), and a replacement may be either (the two mix in one run,
+`docs/replacing.md`). A replacement for a role must have
 every input and output listed for it, with the same name, causality, type and
 unit, and each output must declare (ModelStructure) the dependencies listed
 for it (the scenario loader checks this when a scenario names the FMU, see
@@ -105,7 +108,7 @@ def interfaces_markdown() -> str:
         long = [v for v in role.variables if v.type == "String" and len(str(v.start)) > 40]
         for v in long:
             lines += ["", f"Default `{v.name}`:", "", "```json", str(v.start), "```"]
-    lines += ["", "## FMI details common to all four", "",
+    lines += ["", "## FMI details common to the four built-in FMUs", "",
               "- `needsExecutionTool=\"false\"`, `canHandleVariableCommunicationStepSize=\"true\"`, "
               "`canGetAndSetFMUstate=\"true\"`, `canSerializeFMUstate=\"true\"`; a DefaultExperiment "
               "(0 … 140 s, step 0.01 s).",

@@ -1,7 +1,8 @@
 """The FMU unit: one instance in a run, as the master, the schemes, observers and manipulators see it.
 
 Two wrappers implement :class:`Unit`: :class:`~weldcosim.running.RunningFMU`
-(any FMI 2.0 co-simulation FMU through its C interface, on fmpy) and
+(any FMI 2.0 co-simulation FMU through its C interface, on fmpy; its subclass
+:class:`~weldcosim.running3.RunningFMU3` FMI 3.0 ones) and
 :class:`~weldcosim.inprocess.InProcessFMU` (a pythonfmu FMU hosted in this
 interpreter, the fast path).  Nothing outside them calls fmpy or a pythonfmu
 slave for an instance of a run: the master's phases, the schemes, the
@@ -9,8 +10,8 @@ checkpoints (FMU state through :meth:`Unit.get_state` ...
 :meth:`Unit.deserialize_state`) and the events (input modifiers,
 :meth:`Unit.set_input_modifiers`, as libcosim's manipulators modify a
 slave's inputs) go through this interface, so every feature runs on either
-path with the same results bit for bit.  Another wrapper (an FMI 3.0 one,
-say) fits by offering the same methods and attributes; :class:`Unit` is a
+path with the same results bit for bit.  Another wrapper fits by offering
+the same methods and attributes; :class:`Unit` is a
 :class:`typing.Protocol`, so it need not inherit from anything.
 
 The buffers (``out_vals``, ``prev_vals``, ``in_vals``) are each wrapper's
