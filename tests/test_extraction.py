@@ -8,6 +8,7 @@ import zipfile
 import pytest
 
 from weldcosim import extraction
+from weldcosim.contract import ROLES
 from weldcosim.extraction import extract_fmu, forget_extracted, keep_extracted, release_fmu
 from weldcosim.sweep import worker
 
@@ -42,7 +43,7 @@ def test_a_second_run_in_the_same_worker_does_not_extract_again(tmp_path, fmu_di
     assert answers.getvalue() == "done\n" * 2
     rows = [json.loads((o / "run.json").read_text()) for o in outs]
     assert [r["status"] for r in rows] == ["completed", "completed"]
-    assert len(counted) == 4 == len(set(counted))          # the four FMUs, in the first run only
+    assert len(counted) == len(ROLES) == len(set(counted))     # each FMU once, in the first run only
     assert (outs[0] / "results.csv").read_bytes() == (outs[1] / "results.csv").read_bytes()
     assert not any(os.path.exists(d) for d in counted)     # the worker's end removed them
     assert extraction._kept is None
