@@ -138,6 +138,7 @@ def logs_shown_here() -> None:
     """
     os.environ[STOP_TO_STDERR_ENV] = "0"
 
+
 def fmpy_method(fmu: Any, function: str) -> Callable[..., Any]:
     """fmpy's typed call of an FMI function: its C name without the ``fmi2``/``fmi3`` prefix, lower initial.
 
@@ -205,6 +206,7 @@ class RunningFMU:
         self.read_previously = False                # some input reads prev_np
         self.modifiers: list[tuple[int, InputModifier]] | None = None   # manipulators' (input index, f)
         self.in_n = 0
+        self.in_vr: Any = (ctypes.c_uint * 0)()
         self.in_vals: Any = (ctypes.c_double * 0)()
         self.in_conns: list[Connection] = []
         self.in_src: list[tuple[Unit, int, bool]] = []
