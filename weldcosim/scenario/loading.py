@@ -25,6 +25,7 @@ from ..schemes import SCHEMES
 from ..system import System
 from .errors import Reader, ScenarioError, parse_toml
 from .seams import read_seam
+from .case2_check import check_case2_path
 from .start import check_start_in_range, check_start_side, read_start
 from .tables import read_events, read_quality
 from .wiring import Component, build_system, check_parameters, role_parameters
@@ -432,6 +433,7 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
     check_parameters(sc)
     check_start_in_range(sc)
     check_start_side(sc)
+    check_case2_path(sc)
     return sc
 
 
