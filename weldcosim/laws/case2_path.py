@@ -87,9 +87,8 @@ def predict(seam: Seam, s_0: float, v_weld: float, omega_dwell: float, dwell_set
     """
     law = MODES["singularity_avoidance"].law
     l1, l2, l3, b, r = p["l_1"], p["l_2"], p["l_3"], p["b"], p["r"]
-    n = max(1, int(math.ceil(t_end / STEP)))
-    h = t_end / min(n, MAX_STEPS) if n > MAX_STEPS else STEP
-    n = max(1, int(math.ceil(t_end / h - 1e-9)))
+    n = min(MAX_STEPS, max(1, int(math.ceil(t_end / STEP - 1e-9))))
+    h = t_end / n                       # at most STEP, ending on t_end
     index = SeamIndex(seam)
     x, y, phi = start[:3]
     th_prev: tuple[float, float, float] | None = None
@@ -99,7 +98,7 @@ def predict(seam: Seam, s_0: float, v_weld: float, omega_dwell: float, dwell_set
     t1 = [math.inf, -math.inf]
     unreachable = None
     for k in range(n + 1):
-        t = min(k * h, t_end)
+        t = k * h
         x_R, y_R, phi_R, _, _, omega_R, _ = seam.reference(s_0, v_weld, t, omega_dwell, dwell_settle)
         c, sn = math.cos(phi), math.sin(phi)
         dx, dy = x_R - x, y_R - y

@@ -1,0 +1,118 @@
+"""The Case 2 pre-run check (docs/model.md §6.9; issue 16 item 4): the predicted path of the
+singularity_avoidance platform against the closed loop, and the refusal before the first step."""
+import math
+
+import numpy as np
+import pytest
+
+from test_placement import SHAPES
+from weldcosim import contract, monolithic, results, scenario
+from weldcosim.cli import main
+from weldcosim.laws import case2_path
+from weldcosim.paths import SCENARIO_DIR
+from weldcosim.scenario import ScenarioError
+
+MODE = "components.platform_controller.parameters.mode"
+DEMO = {MODE: "singularity_avoidance", "quality.expect": "fail"}     # exempt: run as a demonstration
+
+
+def _load(base, shape=None, **over):
+    o = dict(over)
+    if shape is not None:
+        o["seam"] = SHAPES[shape]
+    return scenario.load(SCENARIO_DIR / f"{base}.toml").with_overrides(o)
+
+
+def _predict(s):
+    p = {**contract.ROLES["platform_controller"].defaults(), **s.parameters("platform_controller")}
+    pp = {**contract.ROLES["plant"].defaults(), **s.parameters("plant")}
+    ps = {**contract.ROLES["sensor"].defaults(), **s.parameters("sensor")}
+    return case2_path.predict(s.seam, ps["s_0"], ps["v_weld"], ps["omega_dwell"], ps["dwell_settle"], s.stop,
+                              (pp["x_P0"], pp["y_P0"], pp["phi_P0"], pp["theta_1_0"]), p, -1.0)
+
+
+def _closed_loop(s):
+    df = monolithic.simulate(s, 0.01, record_interval=0.01)
+    wheels = [results.seam_distance(w, s.seam)[0] for w in results.wheel_contacts(df, s.robot["b"])]
+    return (min(w.min() for w in wheels), ("right", "left")[int(np.argmin([w.min() for w in wheels]))],
+            np.degrees(df["plant.theta_1"].to_numpy()))
+
+
+@pytest.mark.parametrize("base,shape,tol", [("box_standoff", None, 1e-3), ("uturn_right_standoff", None, 1e-3),
+                                            ("uturn_right_standoff", "uturn_left", 1e-3),
+                                            ("paper_case2", None, 0.015)])
+def test_the_prediction_is_the_closed_loop_with_the_torch_on_the_seam(base, shape, tol):
+    """The least wheel clearance, its wheel and joint 1's winding as the monolithic loop (bit-identical to
+    the FMUs) measures them: to 1 mm where the torch starts on the seam; on the paper's start (e_3 = 15
+    deg, tracked away in the first seconds) the prediction is 13 mm less conservative, far from 0."""
+    s = _load(base, shape, **DEMO)
+    pred = _predict(s)
+    least, wheel, th1 = _closed_loop(s)
+    assert pred.clearance == pytest.approx(least, abs=tol) and pred.unreachable_t is None
+    if tol < 0.01:
+        assert pred.wheel == wheel
+        assert math.degrees(pred.theta_1[0]) == pytest.approx(th1.min(), abs=1.0)
+        assert math.degrees(pred.theta_1[1]) == pytest.approx(th1.max(), abs=1.0)
+
+
+@pytest.mark.parametrize("base,shape,wheel,suggest", [
+    ("box_standoff", None, "right wheel is 95 mm across the seam, nearest s = 0.055 m", 'mode = "seam_standoff"'),
+    ("uturn_right_standoff", None, "left wheel is 327 mm across", 'mode = "seam_standoff" (its'),
+    ("spiral_standoff", None, "right wheel is 130 mm across", 'mode = "seam_standoff" (its'),
+    ("uturn_right_standoff", "spiral_right", "wheel is", 'side = "left" with standoff = 0.2'),
+])
+def test_case2_on_a_seam_it_cannot_weld_is_refused_naming_where_and_what_works(base, shape, wheel, suggest):
+    with pytest.raises(ScenarioError) as exc:
+        _load(base, shape, **{MODE: "singularity_avoidance"})
+    msg = str(exc.value)
+    assert f'{MODE} = "singularity_avoidance": the Case 2 law keeps only the distance' in msg
+    assert wheel in msg and "(x = " in msg and "y = " in msg and "at t = " in msg
+    assert suggest in msg and 'quality.expect = "fail"' in msg
+
+
+def test_a_seam_no_mode_can_weld_says_so():
+    """A spiral to R 0.1 m toward a platform on the left and toward one on the right at once does not exist;
+    a full circle of R 0.1 m on the platform's side has no placement on either side."""
+    seam = {"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [{"type": "line", "length": 0.1},
+                                                             {"type": "arc", "radius": 0.1, "angle_deg": -300},
+                                                             {"type": "arc", "radius": 0.1, "angle_deg": 300}]}
+    with pytest.raises(ScenarioError, match="no seam_standoff placement keeps the wheels off this seam either"):
+        scenario.load(SCENARIO_DIR / "uturn_right_standoff.toml").with_overrides(
+            {"seam": seam, MODE: "singularity_avoidance"})
+
+
+@pytest.mark.parametrize("name", ["paper_case2", "corner", "measured", "polyline", "s_curve", "straight", "zigzag",
+                                  "circle", "turn_right"])
+def test_the_shipped_case2_scenarios_load(name):
+    """Those predicted clear load; circle and turn_right demonstrate the limit (quality.expect = "fail")."""
+    s = scenario.load(SCENARIO_DIR / f"{name}.toml")
+    assert s.parameters("platform_controller")["mode"] == "singularity_avoidance"
+    pred = _predict(s)
+    assert (pred.clearance < 0.0) == (s.quality.expect == "fail"), f"{name}: {1e3 * pred.clearance:.1f} mm"
+
+
+def test_joint_1_winding_alone_is_refused():
+    """The verdict's joint limits count too: the box with a wide wheel allowance fails on joint 1's turn."""
+    with pytest.raises(ScenarioError, match=r"joint 1 winds to -303 deg, beyond the limits -170\.\.170 deg"):
+        _load("box_standoff", **{MODE: "singularity_avoidance", "quality.wheel_clearance_min_m": -1.0})
+
+
+def test_the_prediction_has_a_bounded_number_of_steps(monkeypatch):
+    s = _load("box_standoff", **DEMO)
+    calls = []
+    real = case2_path.SeamIndex.distance
+    monkeypatch.setattr(case2_path, "MAX_STEPS", 100)
+    monkeypatch.setattr(case2_path.SeamIndex, "distance", lambda self, *a, **k: calls.append(1) or real(self, *a, **k))
+    _predict(s)
+    assert len(calls) == 2 * 101
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_validate_and_run_refuse_case2_on_the_box_before_the_first_step(command, tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = [command, "box_standoff", "--set", f'{MODE}="singularity_avoidance"'] + (
+        ["--out", str(out)] if command == "run" else [])
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "box_standoff.toml: " + MODE in err and "nearest s = 0.055 m" in err
+    assert not (out / "results.csv").exists()
