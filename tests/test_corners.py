@@ -259,10 +259,12 @@ def test_case2_on_a_closed_box_tracks_but_winds_its_first_joint(tmp_path, fmu_di
     """The known limit of the Case 2 law (it keeps the wrist's distance, not its direction):
     round a closed box the torch tracks within tolerance, the wheels within limits, but
     joint 1 winds by a turn and the platform, inside the box, crosses the seam already
-    welded.  box_standoff's own mode keeps its side (test_fmus_weld_sharp_corners)."""
+    welded.  box_standoff's own mode keeps its side (test_fmus_weld_sharp_corners).  The pre-run
+    check refuses this run (tests/test_case2_path.py); as a demonstration (quality.expect = "fail")
+    it runs, and fails as predicted."""
     from weldcosim.runner import run_scenario
     s = scenario.load(scenario.SCENARIO_DIR / "box_standoff.toml").with_overrides(
-        {"components.platform_controller.parameters.mode": "singularity_avoidance"})
+        {"components.platform_controller.parameters.mode": "singularity_avoidance", "quality.expect": "fail"})
     res = run_scenario(s, tmp_path / "out", fmu_dir=fmu_dir, figures=False, log=lambda *a: None)
     items = {it["name"]: it for it in res.summary["verdict"]["items"]}
     assert items["lateral_error_m"]["worst"] <= 0.15 * MM and items["torch_angle_error_deg"]["worst"] <= 1.0
@@ -299,3 +301,33 @@ def test_paper_case2_is_unchanged_by_the_dwell_rules():
     off = s.with_overrides({"components.platform_controller.parameters.omega_follow": 100.0,
                             "components.platform_controller.parameters.v_heading_min": 0.0})
     assert simulate(s, 0.01).equals(simulate(off, 0.01))
+
+
+# ---------------------------------------------------------------- the step-aware dwell rate (docs/model.md §7.2)
+
+def test_the_default_dwell_rate_turns_at_most_5_mrad_per_step_under_jacobi(tmp_path):
+    from weldcosim.laws.timing import OMEGA_DWELL, default_omega_dwell
+    assert default_omega_dwell(0.05, False) == OMEGA_DWELL == default_omega_dwell(0.02, True)
+    assert default_omega_dwell(0.05, True) == pytest.approx(0.1) and default_omega_dwell(0.001, True) == OMEGA_DWELL
+    s = scenario.load(scenario.SCENARIO_DIR / "polyline.toml")
+    j = s.with_overrides({"run.scheme": "jacobi", "run.step": 0.05})
+    assert s.omega_dwell == OMEGA_DWELL and j.omega_dwell == pytest.approx(0.1)
+    assert j.parameters("sensor")["omega_dwell"] == pytest.approx(0.1) and j.stop > s.stop
+    given = s.with_overrides({"run.scheme": "jacobi", "run.step": 0.05, "weld.omega_dwell": 0.25})
+    assert given.omega_dwell == 0.25         # a rate the scenario gives is kept
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,mode", [("polyline", "singularity_avoidance"), ("box_standoff", "seam_standoff")])
+def test_corners_at_50_ms_under_jacobi_keep_the_torch_angle(name, mode):
+    """Issue 16: at H = 50 ms under Jacobi the torch angle stayed 1.7-1.8 deg at the corners (0.25 rad/s);
+    with the step's dwell rate (0.1 rad/s) <= 1 deg, lateral error <= 0.15 mm, the run complete."""
+    from weldcosim.monolithic import simulate
+    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
+        {"components.platform_controller.parameters.mode": mode, "run.scheme": "jacobi", "run.step": 0.05})
+    df = simulate(s, 0.05, scheme="jacobi", record_interval=0.05)
+    t = df["time"].to_numpy()
+    late = t > 10.0
+    assert t[-1] == pytest.approx(s.stop, abs=0.05)
+    assert np.degrees(np.abs(df["sensor.e_3"].to_numpy()))[late].max() <= 1.0
+    assert np.abs(df["sensor.e_2"].to_numpy())[late].max() <= 0.15 * MM

@@ -24,12 +24,37 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:           # seam.py imports this module: the name for the annotation only
     from .seam import Seam
 
-__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "TimeLaw", "reanchor", "retuned"]
+__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "JACOBI_TURN_PER_STEP", "default_omega_dwell", "TimeLaw", "reanchor",
+           "retuned"]
 
 OMEGA_DWELL = 0.25
 """rad/s: the default largest yaw rate of the reference (docs/model.md §7.2: wheels, torch angle)."""
 DWELL_SETTLE = 2.0
 """s: the default stop after a corner's turn (docs/model.md §7.2: the heading settles before travel)."""
+JACOBI_TURN_PER_STEP = 0.005
+"""rad: under Jacobi coupling the reference turns by at most this per macro step by default (docs/model.md §7.2)."""
+
+
+def default_omega_dwell(h: float, jacobi: bool) -> float:
+    """The default largest yaw rate of the reference for a macro step and coupling (docs/model.md §7.2).
+
+    Under Jacobi the torch lags a change of omega_R by about 2.8 steps (the controller reads it a step
+    late), so the torch-angle peak at a corner is about 2.8·omega_d·h: the rate is capped at
+    JACOBI_TURN_PER_STEP / h, 0.8 deg of peak.  OMEGA_DWELL (0.25 rad/s) up to 20 ms.
+
+    Parameters
+    ----------
+    h : float
+        Macro step [s].
+    jacobi : bool
+        Whether the units read each other's outputs one step late.
+
+    Returns
+    -------
+    float
+        [rad/s].
+    """
+    return min(OMEGA_DWELL, JACOBI_TURN_PER_STEP / h) if jacobi else OMEGA_DWELL
 
 _CONST, _SLOW, _DWELL = 0, 1, 2
 

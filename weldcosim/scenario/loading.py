@@ -18,7 +18,7 @@ from typing import Any, Mapping
 
 from .. import contract
 from ..laws.seam import Seam
-from ..laws.timing import DWELL_SETTLE, OMEGA_DWELL, TimeLaw
+from ..laws.timing import DWELL_SETTLE, OMEGA_DWELL, TimeLaw, default_omega_dwell
 from ..paths import SCENARIO_DIR
 from ..observers import interval_steps
 from ..schemes import SCHEMES
@@ -411,8 +411,10 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
     run = top.sub_or_empty("run")
     run.check_keys(["step", "stop", "scheme", "output_interval", "outputs"])
     step = run.number("step", 0.01, positive=True)
-    stop = run.number("stop", seam.time_law(s_0, v_weld, omega_dwell, dwell_settle).end_time, positive=True)
     scheme = run.string("scheme", "gauss-seidel", list(SCHEMES))
+    if "omega_dwell" not in weld.table:       # the step's and coupling's default (docs/model.md §7.2)
+        omega_dwell = default_omega_dwell(step, scheme == "jacobi")
+    stop = run.number("stop", seam.time_law(s_0, v_weld, omega_dwell, dwell_settle).end_time, positive=True)
     interval = run.number("output_interval", None, positive=True) if "output_interval" in run.table else None
     outputs = run.table.get("outputs")
     if outputs is not None and (not isinstance(outputs, list) or not all(isinstance(o, str) for o in outputs)):
