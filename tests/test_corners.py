@@ -307,14 +307,18 @@ def test_paper_case2_is_unchanged_by_the_dwell_rules():
 
 def test_the_default_dwell_rate_turns_at_most_5_mrad_per_step_under_jacobi(tmp_path):
     from weldcosim.laws.timing import OMEGA_DWELL, default_omega_dwell
-    assert default_omega_dwell(0.05, False) == OMEGA_DWELL == default_omega_dwell(0.02, True)
-    assert default_omega_dwell(0.05, True) == pytest.approx(0.1) and default_omega_dwell(0.001, True) == OMEGA_DWELL
+    assert default_omega_dwell(0.05, False, True) == OMEGA_DWELL == default_omega_dwell(0.02, True, True)
+    assert default_omega_dwell(0.05, True, True) == pytest.approx(0.1) == 0.005 / 0.05
+    assert default_omega_dwell(0.001, True, True) == OMEGA_DWELL == default_omega_dwell(0.05, True, False)
     s = scenario.load(scenario.SCENARIO_DIR / "polyline.toml")
     j = s.with_overrides({"run.scheme": "jacobi", "run.step": 0.05})
     assert s.omega_dwell == OMEGA_DWELL and j.omega_dwell == pytest.approx(0.1)
     assert j.parameters("sensor")["omega_dwell"] == pytest.approx(0.1) and j.stop > s.stop
     given = s.with_overrides({"run.scheme": "jacobi", "run.step": 0.05, "weld.omega_dwell": 0.25})
     assert given.omega_dwell == 0.25         # a rate the scenario gives is kept
+    fillets = scenario.load(scenario.SCENARIO_DIR / "corner.toml").with_overrides({"run.scheme": "jacobi",
+                                                                                  "run.step": 0.05})
+    assert fillets.omega_dwell == OMEGA_DWELL     # no corners: arcs only (docs/model.md §7.2)
 
 
 @pytest.mark.slow

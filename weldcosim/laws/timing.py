@@ -35,12 +35,14 @@ JACOBI_TURN_PER_STEP = 0.005
 """rad: under Jacobi coupling the reference turns by at most this per macro step by default (docs/model.md §7.2)."""
 
 
-def default_omega_dwell(h: float, jacobi: bool) -> float:
+def default_omega_dwell(h: float, jacobi: bool, corners: bool) -> float:
     """The default largest yaw rate of the reference for a macro step and coupling (docs/model.md §7.2).
 
-    Under Jacobi the torch lags a change of omega_R by about 2.8 steps (the controller reads it a step
-    late), so the torch-angle peak at a corner is about 2.8·omega_d·h: the rate is capped at
-    JACOBI_TURN_PER_STEP / h, 0.8 deg of peak.  OMEGA_DWELL (0.25 rad/s) up to 20 ms.
+    Under Jacobi the torch lags the step of omega_R at a corner's dwell by about 2.8 macro steps (the
+    controller reads it a step late), so the torch-angle peak is about 2.8·omega_d·h: on a seam with
+    corners the rate is capped at JACOBI_TURN_PER_STEP / h, a peak of 0.8 deg.  Not on a seam without
+    corners: there the rate only slows tight arcs, and a slower arc is entered with a deeper speed drop,
+    which Jacobi also sees a step late (docs/model.md §7.2).
 
     Parameters
     ----------
@@ -48,13 +50,15 @@ def default_omega_dwell(h: float, jacobi: bool) -> float:
         Macro step [s].
     jacobi : bool
         Whether the units read each other's outputs one step late.
+    corners : bool
+        Whether the seam has corners (the reference dwells).
 
     Returns
     -------
     float
-        [rad/s].
+        [rad/s]: OMEGA_DWELL, or less under Jacobi above 20 ms on a seam with corners.
     """
-    return min(OMEGA_DWELL, JACOBI_TURN_PER_STEP / h) if jacobi else OMEGA_DWELL
+    return min(OMEGA_DWELL, JACOBI_TURN_PER_STEP / h) if jacobi and corners else OMEGA_DWELL
 
 _CONST, _SLOW, _DWELL = 0, 1, 2
 

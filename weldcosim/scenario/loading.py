@@ -413,7 +413,7 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
     step = run.number("step", 0.01, positive=True)
     scheme = run.string("scheme", "gauss-seidel", list(SCHEMES))
     if "omega_dwell" not in weld.table:       # the step's and coupling's default (docs/model.md §7.2)
-        omega_dwell = default_omega_dwell(step, scheme == "jacobi")
+        omega_dwell = default_omega_dwell(step, scheme == "jacobi", bool(seam.corners))
     stop = run.number("stop", seam.time_law(s_0, v_weld, omega_dwell, dwell_settle).end_time, positive=True)
     interval = run.number("output_interval", None, positive=True) if "output_interval" in run.table else None
     outputs = run.table.get("outputs")
