@@ -22,10 +22,12 @@ MODE_KEY = "components.platform_controller.parameters.mode"
 
 
 @functools.lru_cache(maxsize=64)
-def _predicted(seam_json: str, reference: tuple, t_end: float, start: tuple, params: tuple,
-               side: float) -> case2_path.Prediction:
+def _predicted(seam_json: str, reference: tuple[float, float, float, float], t_end: float,
+               start: tuple[float, float, float, float], params: tuple, side: float) -> case2_path.Prediction:
     # cached by its arguments: a scenario loaded again with other run settings predicts once
-    return case2_path.predict(Seam.from_json(seam_json), *reference, t_end, start, dict(params), side)
+    s_0, v_weld, omega_dwell, settle = reference
+    return case2_path.predict(Seam.from_json(seam_json), s_0, v_weld, omega_dwell, settle, t_end, start,
+                              dict(params), side)
 
 
 def _standoff_works(seam_json: str, side: str, p: dict) -> str:
