@@ -24,12 +24,41 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:           # seam.py imports this module: the name for the annotation only
     from .seam import Seam
 
-__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "TimeLaw", "reanchor", "retuned"]
+__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "JACOBI_TURN_PER_STEP", "default_omega_dwell", "TimeLaw", "reanchor",
+           "retuned"]
 
 OMEGA_DWELL = 0.25
 """rad/s: the default largest yaw rate of the reference (docs/model.md §7.2: wheels, torch angle)."""
 DWELL_SETTLE = 2.0
 """s: the default stop after a corner's turn (docs/model.md §7.2: the heading settles before travel)."""
+JACOBI_TURN_PER_STEP = 0.005
+"""rad: under Jacobi coupling the reference turns by at most this per macro step by default (docs/model.md §7.2)."""
+
+
+def default_omega_dwell(h: float, jacobi: bool, corners: bool) -> float:
+    """The default largest yaw rate of the reference for a macro step and coupling (docs/model.md §7.2).
+
+    Under Jacobi the torch lags the step of omega_R at a corner's dwell by about 2.8 macro steps (the
+    controller reads it a step late), so the torch-angle peak is about 2.8·omega_d·h: on a seam with
+    corners the rate is capped at JACOBI_TURN_PER_STEP / h, a peak of 0.8 deg.  Not on a seam without
+    corners: there the rate only slows tight arcs, and a slower arc is entered with a deeper speed drop,
+    which Jacobi also sees a step late (docs/model.md §7.2).
+
+    Parameters
+    ----------
+    h : float
+        Macro step [s].
+    jacobi : bool
+        Whether the units read each other's outputs one step late.
+    corners : bool
+        Whether the seam has corners (the reference dwells).
+
+    Returns
+    -------
+    float
+        [rad/s]: OMEGA_DWELL, or less under Jacobi above 20 ms on a seam with corners.
+    """
+    return min(OMEGA_DWELL, JACOBI_TURN_PER_STEP / h) if jacobi and corners else OMEGA_DWELL
 
 _CONST, _SLOW, _DWELL = 0, 1, 2
 
