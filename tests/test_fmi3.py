@@ -120,7 +120,11 @@ def test_check_fmu_checks_fmi3_replacements_as_fmi2_ones(fmu_dir, tmp_path, comp
     checks3 = {f.check for f in report3.findings}
     assert {"contract", "fmu-state", "dependencies", "closed-loop"} <= checks3
     report2 = check_fmu(role, fmu_dir / built.name, fmu_dir=fmu_dir)
-    assert [(f.level, f.check) for f in report3.findings] == [(f.level, f.check) for f in report2.findings]
+    # the same findings, but "modules": whether the FMI 2.0 build's module is already loaded in this
+    # process (from an extraction an earlier test removed: a warning) depends on the tests run before
+    same = [(f.level, f.check) for f in report3.findings if f.check != "modules"]
+    assert same == [(f.level, f.check) for f in report2.findings if f.check != "modules"]
+    assert [f.level for f in report3.findings if f.check == "modules"] == ["ok"]
 
 
 def test_check_fmu_finds_a_broken_fmi3_contract(fmu3_dir, fmu_dir):

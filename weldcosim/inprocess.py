@@ -375,25 +375,13 @@ class InProcessFMU:
             raise UnitCallError(self, "fmi2DoStep", _DISCARD)
 
     def cycle(self, t: float, h: float) -> None:
-        """:meth:`exchange`, :meth:`step` and :meth:`pull` in one call into a kit Component.
+        """As :meth:`weldcosim.unit.Unit.cycle`, in one call into a kit Component.
 
         The kit's ``_bulk_step`` sets the inputs, steps and returns the outputs, as its
         setters, ``do_step`` and getters would one after the other (the same values, the
         same log, in the same order); an exception in it is fmi2Fatal of fmi2DoStep (the
         kit's bulk setter and getter do not raise). Otherwise, or while an input
-        modifier is set, the three calls.
-
-        Parameters
-        ----------
-        t : float
-            Current communication point [s].
-        h : float
-            Communication step size [s].
-
-        Raises
-        ------
-        UnitCallError
-            As :meth:`exchange`, :meth:`step` and :meth:`pull`.
+        modifier is set, the three calls, which raise :class:`UnitCallError` as they do.
         """
         fused = self._fused
         if fused is None or self.modifiers is not None:

@@ -364,15 +364,7 @@ class RunningFMU:
             raise UnitCallError(self, f"{self.FMI}DoStep", st)
 
     def cycle(self, t: float, h: float) -> None:
-        """:meth:`exchange`, :meth:`step`, :meth:`pull`.
-
-        Parameters
-        ----------
-        t : float
-            Current communication point [s].
-        h : float
-            Communication step size [s].
-        """
+        """As :meth:`weldcosim.unit.Unit.cycle`: the three calls, one after the other."""
         self.exchange()
         self.step(t, h)
         self.pull()

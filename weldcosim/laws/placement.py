@@ -27,6 +27,7 @@ import functools
 import math
 
 from .seam import Seam
+from .timing import TimeLaw
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "TimedPlan", "plan", "timed", "check", "nominal_bearing",
            "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "TIMED_SPACING"]
@@ -264,7 +265,7 @@ class TimedPlan(Plan):
         return math.nan, math.nan, math.nan, t, 1.0, math.nan, False
 
 
-def timed(p: Plan, seam: Seam, law, l_1: float, l_2: float, l_3: float, side: float, b: float,
+def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float, side: float, b: float,
           wheel_clearance: float) -> TimedPlan | None:
     """The plan ``p`` by time under the reference's time law (docs/model.md §6.7, §7.2).
 
