@@ -14,14 +14,16 @@ is drawn through its min/max envelope (:func:`envelope`), taken chunk by chunk o
 """
 from __future__ import annotations
 
+import contextlib
+import gc
 import io
 import math
 import pathlib
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import Locator
 from PIL import Image
@@ -38,7 +40,7 @@ if TYPE_CHECKING:
 
 __all__ = ["make_figures", "stacked", "path_figure", "Line", "Panel", "col", "envelope", "DPI", "SIZE", "ZOOM",
            "FIGURE_FILES", "ERRORS_ZOOM", "SAFE_THETA_2", "ENVELOPE_BINS", "figure", "png_bytes", "save_png",
-           "series", "PNG_COMPRESS_LEVEL"]
+           "series", "PNG_COMPRESS_LEVEL", "one_pass"]
 
 DPI = 110
 FIGURE_FILES = ("path.png", "errors.png", "velocities.png", "platform_twist.png", "wheel_speeds.png",
@@ -222,6 +224,49 @@ def _suptitle(fig, caption, title):
     fig.suptitle(f"{title} — {caption}" if title else caption)
 
 
+class _Canvas(FigureCanvasAgg):
+    """An Agg canvas that draws on the renderer of :func:`one_pass` while one is open.
+
+    matplotlib caches text metrics per renderer, so the figures of one pass, drawn one after the
+    other, measure each tick label and legend entry once; they also share one pixel buffer.
+    """
+
+    shared: dict[tuple, RendererAgg] | None = None      # (width, height, dpi) -> renderer; None: no pass open
+
+    def get_renderer(self) -> RendererAgg:
+        if _Canvas.shared is None:
+            return super().get_renderer()
+        w, h = self.get_width_height(physical=True)
+        key = (w, h, self.figure.dpi)
+        if key not in _Canvas.shared:
+            _Canvas.shared[key] = RendererAgg(w, h, self.figure.dpi)
+        self.renderer, self._lastKey = _Canvas.shared[key], key
+        return self.renderer
+
+
+@contextlib.contextmanager
+def one_pass() -> Iterator[None]:
+    """Figures drawn and saved one after the other, cheaper: one renderer, and no garbage collection
+    scanning the objects that existed before (``gc.freeze``; matplotlib's artists make many cycles).
+
+    Inside it, a figure's pixels are those of the last one drawn: read each (:func:`png_bytes`)
+    before the next one is drawn or laid out. Nested passes share the outer one's renderer.
+    """
+    if _Canvas.shared is not None:
+        yield
+        return
+    freeze = gc.isenabled() and gc.get_freeze_count() == 0    # leave a caller's frozen objects alone
+    if freeze:
+        gc.freeze()
+    _Canvas.shared = {}
+    try:
+        yield
+    finally:
+        _Canvas.shared = None
+        if freeze:
+            gc.unfreeze()
+
+
 def figure(figsize: tuple[float, float] = SIZE, dpi: float = DPI) -> Figure:
     """A matplotlib ``Figure`` on its own Agg canvas: no pyplot, nothing to close.
 
@@ -237,7 +282,7 @@ def figure(figsize: tuple[float, float] = SIZE, dpi: float = DPI) -> Figure:
     matplotlib.figure.Figure
     """
     fig = Figure(figsize=figsize, dpi=dpi)
-    FigureCanvasAgg(fig)
+    _Canvas(fig)
     return fig
 
 
@@ -254,10 +299,11 @@ def png_bytes(fig: Figure) -> bytes:
     bytes
     """
     fig.canvas.draw()
-    rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]     # type: ignore[attr-defined]
+    w, h = fig.canvas.get_width_height(physical=True)
+    # Pillow drops the alpha channel in C, several times faster than a strided numpy copy
+    rgb = Image.frombuffer("RGBA", (w, h), fig.canvas.buffer_rgba(), "raw", "RGBA", 0, 1).convert("RGB")  # type: ignore[attr-defined]
     buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(rgb)).save(buf, format="png", compress_level=PNG_COMPRESS_LEVEL,
-                                                    dpi=(fig.dpi, fig.dpi))
+    rgb.save(buf, format="png", compress_level=PNG_COMPRESS_LEVEL, dpi=(fig.dpi, fig.dpi))
     return buf.getvalue()
 
 
@@ -653,7 +699,12 @@ def make_figures(df: pd.DataFrame, out_dir: str | pathlib.Path, context: ReportC
     figure draws the wheel tracks only with ``plant.phi_P``, and the arm only with
     ``time``, the platform pose and the three joint angles.
     """
-    out = pathlib.Path(out_dir)
+    with one_pass():
+        return _make_figures(df, pathlib.Path(out_dir), context, title, arm_every, events)
+
+
+def _make_figures(df: pd.DataFrame, out: pathlib.Path, context: ReportContext | None, title: str,
+                  arm_every: float | None, events: Sequence[tuple[float, str]]) -> list[pathlib.Path]:
     out.mkdir(parents=True, exist_ok=True)
     if context is None:
         from .contract import B, L_1, L_2, L_3
