@@ -212,3 +212,31 @@ def test_the_figures_are_drawn_without_pyplot(tmp_path):
             "assert 'matplotlib.pyplot' not in sys.modules\n")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
+
+
+def test_figures_drawn_in_one_pass_are_the_pngs_drawn_alone_and_the_pass_leaves_nothing_behind():
+    import gc
+    import numpy as np
+    from weldcosim import plots
+
+    def draw(k):
+        fig = plots.figure()
+        ax = fig.subplots()
+        ax.plot(np.sin(np.linspace(0, k, 200)), label=f"sin {k}")
+        ax.set_xlabel("time [s]")
+        ax.legend()
+        return plots.png_bytes(fig)
+    alone = [draw(k) for k in (3, 7, 3)]
+    before = gc.get_freeze_count()
+    with plots.one_pass():
+        assert plots._Canvas.shared == {} and (gc.get_freeze_count() > before or before > 0)
+        with plots.one_pass():                  # nested: the outer pass's renderer
+            inner = [draw(k) for k in (3, 7)]
+        assert len(plots._Canvas.shared) == 1
+        outer = draw(3)
+    assert [*inner, outer] == alone and alone[0] != alone[1]
+    assert plots._Canvas.shared is None and gc.get_freeze_count() == before
+    with pytest.raises(RuntimeError):           # an error inside still ends the pass
+        with plots.one_pass():
+            raise RuntimeError
+    assert plots._Canvas.shared is None and gc.get_freeze_count() == before
