@@ -240,7 +240,8 @@ class _Canvas(FigureCanvasAgg):
         key = (w, h, self.figure.dpi)
         if key not in _Canvas.shared:
             _Canvas.shared[key] = RendererAgg(w, h, self.figure.dpi)
-        self.renderer, self._lastKey = _Canvas.shared[key], key
+        self.renderer = _Canvas.shared[key]
+        self._lastKey = key             # type: ignore[assignment]  # what FigureCanvasAgg.get_renderer stores
         return self.renderer
 
 
