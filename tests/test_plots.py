@@ -216,6 +216,7 @@ def test_the_figures_are_drawn_without_pyplot(tmp_path):
 
 def test_figures_drawn_in_one_pass_are_the_pngs_drawn_alone_and_the_pass_leaves_nothing_behind():
     import gc
+    import matplotlib as mpl
     import numpy as np
     from weldcosim import plots
 
@@ -226,16 +227,19 @@ def test_figures_drawn_in_one_pass_are_the_pngs_drawn_alone_and_the_pass_leaves_
         ax.set_xlabel("time [s]")
         ax.legend()
         return plots.png_bytes(fig)
-    alone = [draw(k) for k in (3, 7, 3)]
-    before = gc.get_freeze_count()
+    with mpl.rc_context({"text.hinting": plots.TEXT_HINTING}):    # what the pass draws with
+        alone = [draw(k) for k in (3, 7, 3)]
+    hinting, before = mpl.rcParams["text.hinting"], gc.get_freeze_count()
     with plots.one_pass():
         assert plots._Canvas.shared == {} and (gc.get_freeze_count() > before or before > 0)
+        assert mpl.rcParams["text.hinting"] == plots.TEXT_HINTING
         with plots.one_pass():                  # nested: the outer pass's renderer
             inner = [draw(k) for k in (3, 7)]
         assert len(plots._Canvas.shared) == 1
         outer = draw(3)
     assert [*inner, outer] == alone and alone[0] != alone[1]
     assert plots._Canvas.shared is None and gc.get_freeze_count() == before
+    assert mpl.rcParams["text.hinting"] == hinting
     with pytest.raises(RuntimeError):           # an error inside still ends the pass
         with plots.one_pass():
             raise RuntimeError

@@ -22,6 +22,7 @@ import pathlib
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
+import matplotlib as mpl
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
 from matplotlib.figure import Figure
@@ -40,7 +41,7 @@ if TYPE_CHECKING:
 
 __all__ = ["make_figures", "stacked", "path_figure", "Line", "Panel", "col", "envelope", "DPI", "SIZE", "ZOOM",
            "FIGURE_FILES", "ERRORS_ZOOM", "SAFE_THETA_2", "ENVELOPE_BINS", "figure", "png_bytes", "save_png",
-           "series", "PNG_COMPRESS_LEVEL", "one_pass"]
+           "series", "PNG_COMPRESS_LEVEL", "one_pass", "TEXT_HINTING"]
 
 DPI = 110
 FIGURE_FILES = ("path.png", "errors.png", "velocities.png", "platform_twist.png", "wheel_speeds.png",
@@ -53,6 +54,9 @@ stretches (:func:`envelope`), each narrower than a pixel of the figure's 880 px 
 ``2 * ENVELOPE_BINS + 2`` points per coordinate, whatever the run's length."""
 PNG_COMPRESS_LEVEL = 3
 """zlib level of the PNGs: 3 encodes in about half the time of the default 6, files ~8 % larger."""
+TEXT_HINTING = "none"
+"""``text.hinting`` of the figures drawn in :func:`one_pass`: FreeType's default hinting costs about
+a tenth of a default run's figures; unhinted glyphs are a little softer, the same text."""
 _PAD = 4.0                      # pt between the figure's edge, or between two columns, and what they hold
 ZOOM = 5.0                      # s, the window of the paper's Fig. 10
 ERRORS_ZOOM = 10.0              # s, the paper: "the errors go to nearly zero after about 8 s"
@@ -247,8 +251,9 @@ class _Canvas(FigureCanvasAgg):
 
 @contextlib.contextmanager
 def one_pass() -> Iterator[None]:
-    """Figures drawn and saved one after the other, cheaper: one renderer, and no garbage collection
-    scanning the objects that existed before (``gc.freeze``; matplotlib's artists make many cycles).
+    """Figures drawn and saved one after the other, cheaper: one renderer, no garbage collection
+    scanning the objects that existed before (``gc.freeze``; matplotlib's artists make many cycles),
+    and text without hinting (:data:`TEXT_HINTING`; the caller's rcParams are left as they were).
 
     Inside it, a figure's pixels are those of the last one drawn: read each (:func:`png_bytes`)
     before the next one is drawn or laid out. Nested passes share the outer one's renderer.
@@ -261,7 +266,8 @@ def one_pass() -> Iterator[None]:
         gc.freeze()
     _Canvas.shared = {}
     try:
-        yield
+        with mpl.rc_context({"text.hinting": TEXT_HINTING}):   # measured and drawn alike: the whole pass
+            yield
     finally:
         _Canvas.shared = None
         if freeze:
