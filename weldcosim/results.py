@@ -241,7 +241,9 @@ def seam_distance(points: np.ndarray, seam: Seam, spacing: float = 0.0005,
     n = max(2, int(math.ceil(seam.length / spacing)))
     s_k = seam.length * np.arange(n + 1) / n
     samples = np.array([seam.at(s)[:2] for s in s_k])
-    tree = cKDTree(samples)
+    # the samples lie on a curve: a tree split at midpoints, its node boxes not shrunk, finds the
+    # same nearest samples some 2.5x faster (wheel points lie far off the seam: many nodes visited)
+    tree = cKDTree(samples, balanced_tree=False, compact_nodes=False)
     dist, s_near = np.zeros(len(points)), np.zeros(len(points))
     for i in range(0, len(points), CHUNK_ROWS):     # a chunk's temporaries, not the run's: memory flat in its length
         dist[i:i + CHUNK_ROWS], s_near[i:i + CHUNK_ROWS] = _seam_distance(points[i:i + CHUNK_ROWS], tree, samples,
