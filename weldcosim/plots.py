@@ -11,6 +11,8 @@ Agg canvas), so the caller's backend and open figures are left alone and nothing
 closing. Each is laid out once from its measured labels and legends (:func:`_arrange`)
 rather than by the constrained layout, which drew every figure twice, and a long series
 is drawn through its min/max envelope (:func:`envelope`), taken chunk by chunk of rows.
+:func:`make_figures` draws its figures in one pass (:func:`one_pass`: one renderer, the garbage
+collector kept off the older objects, text unhinted).
 """
 from __future__ import annotations
 
