@@ -259,6 +259,11 @@ def one_pass() -> Iterator[None]:
 
     Inside it, a figure's pixels are those of the last one drawn: read each (:func:`png_bytes`)
     before the next one is drawn or laid out. Nested passes share the outer one's renderer.
+
+    Yields
+    ------
+    None
+        The figures are drawn and saved inside the ``with`` block.
     """
     if _Canvas.shared is not None:
         yield
