@@ -327,15 +327,24 @@ def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float,
         half //= 2
     if least < b + wheel_clearance or not r_lo <= min(rr) <= max(rr) <= r_hi:
         return None
-    # the heading: the axis the placement moves along (held where it barely moves), averaged likewise
-    heading, last = [], refs[0][2]
+    # the heading: the axis the placement moves along, forward or backing up, whichever is nearer R's tangent,
+    # turned back to the tangent where the placement moves across it or barely moves (§6.5's steer, v_hold
+    # for v_steer), so it stays within 90 deg of the tangent; averaged likewise.  Continuity alone in the world
+    # (§6.7, before) left it 180 deg off the tangent after turn_right's fillet, held at PSI_MAX
+    heading: list[float] = []
+    v_hold = 0.1 * law.v_weld
     for k in range(n + 1):
         i, j = max(0, k - 1), min(n, k + 1)
-        dx, dy = sx[j] - sx[i], sy[j] - sy[i]
-        if math.hypot(dx, dy) > 0.1 * law.v_weld * dt * (j - i):
-            h = math.atan2(dy, dx)      # forward or backing up: the axis, modulo pi, nearest the last
-            last = h + math.pi * round((last - h) / math.pi)
-        heading.append(last)
+        vx, vy = (sx[j] - sx[i]) / (dt * (j - i)), (sy[j] - sy[i]) / (dt * (j - i))
+        if heading and math.hypot(vx, vy) <= v_hold:
+            heading.append(heading[-1])         # held where the placement barely moves
+            continue
+        phi = refs[k][2]
+        v_t, v_n = vx * math.cos(phi) + vy * math.sin(phi), -vx * math.sin(phi) + vy * math.cos(phi)
+        h = phi + math.atan(v_n * v_t / (v_t * v_t + v_hold * v_hold))
+        if heading:
+            h += 2.0 * math.pi * round((heading[-1] - h) / (2.0 * math.pi))
+        heading.append(h)
     heading = _moving_average(heading, max(1, half // 4))
     gam: list[float] = []
     psi: list[float] = []
