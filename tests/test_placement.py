@@ -289,6 +289,7 @@ def test_the_plan_is_followed_through_dwells_by_time():
 
 DWELLING = {
     "box": "box_standoff",
+    "turn_right": "turn_right_standoff",        # a 20 mm fillet: R slows; the platform inside the turn
     "arcs_1mm": _seam(_line(0.08), _arc(0.001, 90), _line(0.06), _arc(0.001, -90), _line(0.06)),
     "kinks": _seam(_line(0.08), {"type": "corner", "angle_deg": 30}, _line(0.08), {"type": "corner", "angle_deg": 60},
                    _line(0.08), {"type": "corner", "angle_deg": -90}, _line(0.1)),
@@ -296,9 +297,9 @@ DWELLING = {
 
 
 def _dwelling(name):
-    over = {} if isinstance(DWELLING[name], str) else {"seam": DWELLING[name]}
-    return scenario.load(SCENARIO_DIR / ("box_standoff.toml" if name == "box" else "corner_standoff.toml")
-                         ).with_overrides(over)
+    if isinstance(DWELLING[name], str):
+        return scenario.load(SCENARIO_DIR / f"{DWELLING[name]}.toml")
+    return scenario.load(SCENARIO_DIR / "corner_standoff.toml").with_overrides({"seam": DWELLING[name]})
 
 
 @pytest.mark.parametrize("name", sorted(DWELLING))
@@ -324,6 +325,40 @@ def test_the_plan_by_time_keeps_the_wheels_off_and_theta_2_in_band(name):
         assert placement._place(law.reference(t)[:3], L3, g, r) == pytest.approx(q, abs=1e-12)
     pts = np.asarray(pts)
     assert _brute_distance(pts, s.seam, "right").min() >= B + WC - 1e-3
+
+
+@pytest.mark.parametrize("name", sorted(DWELLING))
+def test_the_plan_by_time_heads_within_90_deg_of_the_tangent(name):
+    """docs/model.md §6.7, through dwells: the planned heading is the placement's axis of motion taken
+    forward or backing up, whichever is nearer R's tangent, so |psi| <= 90 deg and never held at PSI_MAX.
+    Chosen by continuity in the world alone it ended 180 deg off the tangent after turn_right_standoff's
+    fillet, clamped at 110 deg, and the platform could not follow (theta_2 to 34 deg)."""
+    _, d = _derived(_dwelling(name))
+    tp = d["plan"]
+    assert isinstance(tp, placement.TimedPlan)
+    worst = max(abs(q) for q in tp.psi)
+    assert worst <= math.pi / 2 + 1e-12 < placement.PSI_MAX, f"{name}: |psi| {math.degrees(worst):.1f} deg"
+
+
+@pytest.mark.parametrize("scheme,h", [("gauss-seidel", 0.01), ("jacobi", 0.05)])
+def test_turn_right_standoff_follows_its_plan_by_time_in_closed_loop(scheme, h):
+    """The closed loop keeps theta_2 within the plan by time's band with 5 deg to spare, and after the start
+    transient (20 s) within 15 deg of the theta_2 the plan asks for (docs/model.md §6.7: 87.4-112.2 deg,
+    at most 9.2 deg off; before the heading fix 34.3-35.9 deg, 54-56 deg off)."""
+    s = _dwelling("turn_right").with_overrides({"run.scheme": scheme, "run.step": h})
+    p, d = _derived(s)
+    tp = d["plan"]
+    assert isinstance(tp, placement.TimedPlan)
+    df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
+    t = df["time"].to_numpy()
+    assert t[-1] == pytest.approx(s.stop, abs=h)
+    th2 = np.degrees(df["plant.theta_2"].to_numpy())
+    lo, hi = placement.THETA_2_TIMED_DEG
+    assert lo + 5.0 <= th2.min() and th2.max() <= hi - 5.0, f"theta_2 {th2.min():.1f}..{th2.max():.1f} deg"
+    r = np.array([tp.at(float(x))[1] for x in t])
+    planned = np.degrees(np.arccos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2)))
+    off = np.abs(th2 - planned)[t > 20.0].max()
+    assert off <= 15.0, f"theta_2 {off:.1f} deg off the plan's after the start"
 
 
 def test_unaveraged_the_plan_by_time_holds_the_placement_still_while_r_dwells(monkeypatch):
@@ -361,9 +396,10 @@ def _dwell_cases():
 
 @pytest.mark.parametrize("name,scheme,h", list(_dwell_cases()))
 def test_the_plan_holds_through_dwells_in_closed_loop(name, scheme, h):
-    """Issue 16 items 3 and 4 with the plan followed through corners and 1 mm arcs (monolithic, as the FMUs):
-    completed, both wheels >= 30 mm off the whole seam, theta_2 in [30, 150] deg; up to 20 ms also the
-    lateral error <= 0.15 mm after the start and the torch angle <= 1 deg."""
+    """Issue 16 items 3 and 4 with the plan followed through corners, 1 mm arcs and turn_right_standoff's
+    fillet (monolithic, as the FMUs): completed, both wheels >= 30 mm off the whole seam, theta_2 inside the
+    plan by time's own band THETA_2_TIMED_DEG (the verdict's is [30, 150] deg); up to 20 ms also the lateral
+    error <= 0.15 mm after the start and the torch angle <= 1 deg."""
     from weldcosim import monolithic
     s = _dwelling(name).with_overrides({"run.scheme": scheme, "run.step": h})
     df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
@@ -374,7 +410,8 @@ def test_the_plan_holds_through_dwells_in_closed_loop(name, scheme, h):
                     for w in results.wheel_contacts(df, s.robot["b"]))
     th2 = np.degrees(df["plant.theta_2"].to_numpy())
     assert clearance >= 0.030, f"{where}: a wheel {1e3 * clearance:.1f} mm from the seam"
-    assert 30.0 <= th2.min() and th2.max() <= 150.0, f"{where}: theta_2 {th2.min():.1f}..{th2.max():.1f}"
+    lo, hi = placement.THETA_2_TIMED_DEG
+    assert lo <= th2.min() and th2.max() <= hi, f"{where}: theta_2 {th2.min():.1f}..{th2.max():.1f}"
     if h <= 0.02:
         late = t > 0.0
         assert np.abs(df["sensor.e_2"].to_numpy())[late].max() <= 0.15e-3, where
