@@ -274,10 +274,10 @@ def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float,
     it moves with R while R travels, slows where R slows, and is still while R dwells at a corner.
     Averaged over ±TIMED_SMOOTH in time (as far as the wheels stay b + wheel_clearance + MARGIN off
     and theta_2 in THETA_2_TIMED_DEG), the swing round a corner is spread over the dwell and the travel
-    either side.  The heading is the axis along which that placement moves (forward or backing up),
-    held where it barely moves.  At each sample time (every TIMED_SPACING) it is put back in R's frame
-    at t: γ(t) = ∠(P − J3(t)) − φ_R(t), r = |P − J3(t)|, ψ(t) = heading − φ_R(t) (within ±PSI_MAX),
-    J3(t) = C(t) − l_3·n(φ_R(t)).
+    either side.  The heading is the axis along which that placement moves, forward or backing up,
+    whichever is nearer R's tangent (within 90 deg of it), held where it barely moves.  At each sample
+    time (every TIMED_SPACING) it is put back in R's frame at t: γ(t) = ∠(P − J3(t)) − φ_R(t),
+    r = |P − J3(t)|, ψ(t) = heading − φ_R(t) (within ±PSI_MAX), J3(t) = C(t) − l_3·n(φ_R(t)).
 
     Parameters
     ----------
@@ -328,9 +328,9 @@ def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float,
     if least < b + wheel_clearance or not r_lo <= min(rr) <= max(rr) <= r_hi:
         return None
     # the heading: the axis the placement moves along, forward or backing up, whichever is nearer R's tangent,
-    # turned back to the tangent where the placement moves across it or barely moves (§6.5's steer, v_hold
-    # for v_steer), so it stays within 90 deg of the tangent; averaged likewise.  Continuity alone in the world
-    # (§6.7, before) left it 180 deg off the tangent after turn_right's fillet, held at PSI_MAX
+    # turned back to it where the placement moves across it (§6.5's steer rule, v_hold for v_steer): within
+    # 90 deg of the tangent.  Chosen by continuity in the world alone it ended 180 deg off after a turn, held
+    # at PSI_MAX, and the platform could not follow (§6.7, the heading nearer the tangent)
     heading: list[float] = []
     v_hold = 0.1 * law.v_weld
     for k in range(n + 1):
