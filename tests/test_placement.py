@@ -284,7 +284,7 @@ def test_the_plan_is_followed_through_dwells_by_time():
     assert type(d["plan"]) is placement.Plan
     _, d = _derived(scenario.load(SCENARIO_DIR / "box_standoff.toml"))
     assert isinstance(d["plan"], placement.TimedPlan)
-    assert d["reference"](12.5)[3:5] == (12.5, 1.0)     # the coordinate is time, its rate 1 s/s
+    assert d["coordinate"](12.5) == (12.5, 1.0)     # the coordinate is time, its rate 1 s/s
 
 
 DWELLING = {

@@ -245,14 +245,16 @@ def _planned(p: dict) -> dict:
     s_0, v_weld, omega_dwell, settle = p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"]
     law = seam.time_law(s_0, v_weld, omega_dwell, settle)
     if law.uniform:     # R at s_0 + v_weld·t: the plan by arc length, where the sensor's rule puts R
-        return {"plan": plan, "reference": lambda t: seam.reference(s_0, v_weld, t, omega_dwell, settle)}
+        def arc_length(t: float) -> tuple[float, float]:        # where the sensor's R is, and its speed (§7.2)
+            return seam.reference(s_0, v_weld, t, omega_dwell, settle)[3:5]
+        return {"plan": plan, "coordinate": arc_length}
     # the reference dwells or slows (corners, arcs tighter than v_weld/omega_dwell): the plan by time, whose
     # placement does not turn with the torch while R dwells (docs/model.md §6.7, through dwells)
     timed = placement.timed(plan, seam, law, p["l_1"], p["l_2"], p["l_3"], SIDES[p["side"]], p["b"],
                             p["wheel_clearance"])
     if timed is None:   # its placements between the samples would not keep the wheels off: the local law
         return {}
-    return {"plan": timed, "reference": timed.reference}
+    return {"plan": timed, "coordinate": timed.coordinate}
 
 
 def check_roller_sensor(p: dict) -> dict:

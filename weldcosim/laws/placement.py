@@ -247,10 +247,9 @@ class TimedPlan(Plan):
     the world placement they give does not turn with the torch while R dwells.
     """
 
-    def reference(self, t: float) -> tuple[float, float, float, float, float, float, bool]:
-        """The plan's coordinate at time t and its rate, in the slots of a reference's arc length and
-        speed (``Seam.reference``): (nan, nan, nan, t, 1.0, nan, False).  A law that reads the plan at
-        the coordinate and multiplies its slopes by the rate gets rates per second.
+    def coordinate(self, t: float) -> tuple[float, float]:
+        """The plan's coordinate at time t and its rate: (t, 1.0).  A law that reads the plan at the
+        coordinate (:meth:`Plan.at`) and multiplies its slopes by the rate gets rates per second.
 
         Parameters
         ----------
@@ -259,10 +258,10 @@ class TimedPlan(Plan):
 
         Returns
         -------
-        tuple
-            Only the coordinate t [s] and its rate 1 [s/s] are meant to be read.
+        (c, rate) : tuple of float
+            The coordinate [s] and its rate [s/s].
         """
-        return math.nan, math.nan, math.nan, t, 1.0, math.nan, False
+        return t, 1.0
 
 
 def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float, side: float, b: float,

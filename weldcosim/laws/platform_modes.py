@@ -67,9 +67,10 @@ def _singularity_avoidance(t: float, u: PlatformInputs, p: Mapping[str, Any], de
 def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, Any], derived: Mapping[str, Any]):
     plan = derived.get("plan")
     if plan is not None:        # the placement planned along the whole seam (docs/model.md §6.7)
-        _, _, _, s_R, v_R, _, _ = derived["reference"](t)      # where the sensor's R is (§7.2)
+        # the plan's coordinate and its rate: R's arc length and speed, or the time and 1 (§6.7)
+        c, rate = derived["coordinate"](t)
         return standoff.planned_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
-                                      u.e_3, u.omega_R, v_R, plan.at(s_R), p["k_b"], p["v_turn_max"], p["l_1"],
+                                      u.e_3, u.omega_R, rate, plan.at(c), p["k_b"], p["v_turn_max"], p["l_1"],
                                       p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"], p["k_phi"],
                                       p["delta"], p["heading_max"], p["omega_P_max"], p["v_steer"])
     return standoff.platform_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,

@@ -238,7 +238,7 @@ def planned_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: floa
     v_R : float
         Rate of the plan's coordinate: the reference speed along the seam [m/s] for a plan by arc
         length (the sensor's, :class:`weldcosim.laws.timing.TimeLaw`), 1 for a plan by time
-        (``TimedPlan.reference``, docs/model.md §6.7 through dwells).
+        (``TimedPlan.coordinate``, docs/model.md §6.7 through dwells).
     placement : tuple of float
         ``Plan.at(coordinate)``: (gamma [rad], r [m], psi [rad], and their slopes per unit of the
         coordinate: dgamma/ds [rad/m], dr/ds, dpsi/ds [rad/m], or per second for a plan by time).
