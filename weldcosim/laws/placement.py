@@ -27,6 +27,7 @@ import functools
 import math
 
 from .seam import Seam
+from .standoff import steer_angle
 from .timing import TimeLaw
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "TimedPlan", "plan", "timed", "check", "nominal_bearing",
@@ -340,7 +341,7 @@ def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float,
             continue
         phi = refs[k][2]
         v_t, v_n = vx * math.cos(phi) + vy * math.sin(phi), -vx * math.sin(phi) + vy * math.cos(phi)
-        h = phi + math.atan(v_n * v_t / (v_t * v_t + v_hold * v_hold))
+        h = phi + steer_angle(v_t, v_n, v_hold)
         if heading:
             h += 2.0 * math.pi * round((heading[-1] - h) / (2.0 * math.pi))
         heading.append(h)

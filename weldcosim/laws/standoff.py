@@ -23,7 +23,7 @@ import math
 from . import arm, avoidance
 from .tracking import wrap
 
-__all__ = ["trail", "tangent_angle", "bearing_error", "steer", "platform_twist", "planned_twist"]
+__all__ = ["trail", "tangent_angle", "bearing_error", "steer_angle", "steer", "platform_twist", "planned_twist"]
 
 
 def trail(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> float:
@@ -74,6 +74,26 @@ def tangent_angle(theta_1: float, theta_2: float, theta_3: float, e_3: float) ->
     return theta_1 + theta_2 + theta_3 - 0.5 * math.pi + e_3
 
 
+def steer_angle(v_t: float, v_n: float, v_steer: float) -> float:
+    """The heading's angle from the seam tangent for a velocity (v_t along it, v_n across it):
+    atan(v_n v_t / (v_t^2 + v_steer^2)), forward or backing up, whichever is nearer the tangent, and
+    the tangent itself where the velocity has no part along the seam (docs/model.md §6.5).
+
+    Parameters
+    ----------
+    v_t, v_n : float
+        The velocity along and across the seam tangent [m/s].
+    v_steer : float
+        Along-seam speed below which the angle turns back to the tangent [m/s].
+
+    Returns
+    -------
+    float
+        The angle [rad], within +/- pi/2.
+    """
+    return math.atan(v_n * v_t / (v_t * v_t + v_steer * v_steer))
+
+
 def steer(vdx: float, vdy: float, tangent: float, k_phi: float, heading_max: float,
           omega_max: float, v_steer: float, omega_ff: float = 0.0) -> tuple[float, float]:
     """The platform twist toward a desired velocity, its heading kept near the seam's direction.
@@ -110,8 +130,7 @@ def steer(vdx: float, vdy: float, tangent: float, k_phi: float, heading_max: flo
     """
     c, s = math.cos(tangent), math.sin(tangent)
     v_t, v_n = vdx * c + vdy * s, -vdx * s + vdy * c
-    off = math.atan(v_n * v_t / (v_t * v_t + v_steer * v_steer))
-    off = max(-heading_max, min(heading_max, off))
+    off = max(-heading_max, min(heading_max, steer_angle(v_t, v_n, v_steer)))
     omega = omega_ff + k_phi * wrap(tangent + off)
     return vdx, max(-omega_max, min(omega_max, omega))
 
