@@ -32,6 +32,8 @@ from weldcosim.runner import run_scenario
 
 SCHEMES = ("gauss-seidel", "jacobi")
 STEPS_MS = (10.0, 50.0)
+LATERAL_FROM_S = 1.0
+"""From when the lateral error |e_2| counts as "after the start" [s]: a start on the seam has none to decay."""
 PATH_ROLES = ("plant", "sensor", "manipulator_controller")      # the continuous loop is theirs (§8.8)
 HEADER = ("| scenario | mode | scheme | H [ms] | run | verdict | max \\|R−E\\| after 10 s [mm] | θ2 [deg] | "
           "least wheel clearance [mm] | deviation from the exact loop [mm] | max \\|e_3\\| after 10 s [deg] | "
@@ -59,8 +61,18 @@ def measure(name: str, scheme: str, h: float, stop: float | None = None, fmu_dir
         ``torch_angle_verdict`` (the verdict's item ``torch_angle_error_deg``),
         ``wheel_step_rad_s``, ``wall_s``, ``macro_steps``.
     """
-    s = load(name, scheme, h, stop)
+    return measure_scenario(load(name, scheme, h, stop), name, fmu_dir)
+
+
+def measure_scenario(s: scenario.Scenario, name: str, fmu_dir: str | None = None, deviation: bool = True) -> dict:
+    """:func:`measure` of a loaded scenario ``s`` (any seam, not only a shipped one), named ``name``.
+
+    Also returns ``verdict_failed`` (each failed verdict item's worst), ``lateral_after_start_max_m`` (max |e_2| from :data:`LATERAL_FROM_S`, None without rows)
+    and ``torch_to_measured_max_m`` (the summary's, measured seams only); ``deviation=False`` leaves out
+    the exact continuous loop's (``{"n/a": "not computed"}``).
+    """
     pc = s.parameters("platform_controller")
+    scheme, h = s.scheme, s.step
     t0 = time.perf_counter()
     res = run_scenario(s, fmu_dir=fmu_dir, figures=False, log=lambda *a: None)
     wall = time.perf_counter() - t0
@@ -69,14 +81,18 @@ def measure(name: str, scheme: str, h: float, stop: float | None = None, fmu_dir
     clear = sm.get("wheel_clearance_to_seam") or {}
     wheel = min(clear, key=lambda w: clear[w]["min_m"]) if clear else None
     replaced = [f"{r}: {c.component or c.fmu}" for r, c in s.components.items() if r in PATH_ROLES and (c.component or c.fmu)]
-    deviation = ({"n/a": ", ".join(replaced)} if replaced else
+    deviation = ({"n/a": ", ".join(replaced)} if replaced else {"n/a": "not computed"} if not deviation else
                  monolithic.deviation_from_continuous(s, res.data) if res.data is not None and len(res.data) else
                  {"n/a": "no rows"})
+    data = res.data
+    lateral = (float(data["sensor.e_2"][data["time"] >= LATERAL_FROM_S].abs().max())
+               if data is not None and len(data) and data["time"].iloc[-1] >= LATERAL_FROM_S else None)
     verdict = sm.get("verdict") or {}
     torch = next((it for it in verdict.get("items", ()) if it["name"] == "torch_angle_error_deg"), None)
     return {"scenario": name, "mode": pc.get("mode", "schedule"), "side": pc.get("side", "right"),
             "scheme": scheme, "step_s": h, "completed": sm["completed"], "stopped": sm.get("stopped"),
             "verdict": verdict.get("status"), "expected": verdict.get("expected"),
+            "verdict_failed": {it["name"]: it["worst"] for it in verdict.get("items", ()) if not it["ok"]},
             "R_E_after_10s_max_m": late["max"] if late else None,
             "theta_2_deg": (sm["theta_2_deg"]["min"], sm["theta_2_deg"]["max"]) if "theta_2_deg" in sm else None,
             "clearance": {"min_m": clear[wheel]["min_m"], "wheel": wheel, "time_s": clear[wheel]["time_s"]}
@@ -85,7 +101,8 @@ def measure(name: str, scheme: str, h: float, stop: float | None = None, fmu_dir
             "torch_angle_after_10s_max_deg": (sm.get("torch_angle_error_after_10s_deg") or {}).get("max"),
             "torch_angle_verdict": {k: torch[k] for k in ("worst", "time_s", "ok", "limit")} if torch else None,
             "wheel_step_rad_s": sm.get("wheel_speed_max_change_per_step_rad_s"),
-            "wall_s": wall, "macro_steps": sm.get("macro_steps")}
+            "wall_s": wall, "macro_steps": sm.get("macro_steps"),
+            "lateral_after_start_max_m": lateral, "torch_to_measured_max_m": sm.get("torch_to_measured_max_m")}
 
 
 def _cell(text: str) -> str:
