@@ -116,3 +116,29 @@ def test_validate_and_run_refuse_case2_on_the_box_before_the_first_step(command,
     err = capsys.readouterr().err
     assert "box_standoff.toml: " + MODE in err and "nearest s = 0.055 m" in err
     assert not (out / "results.csv").exists()
+
+
+# a spiral growing from R 0.1 m to 0.38 m, turning right, away from a platform on its left (drawn by
+# benchmarks/unseen_seams.py, seed 1): predicted and run, the Case 2 wheel passes 2 mm from the seam
+GROWING_SPIRAL = {"x0": -0.0748, "y0": 0.1089, "phi0_deg": -144.88, "segments": [
+    {"type": "line", "length": 0.0735},
+    {"type": "clothoid", "length": 0.3336, "kappa_start": -10.0, "kappa_end": -2.6106}]}
+
+
+def test_case2_within_the_wheel_clearance_of_the_seam_is_refused():
+    """Issue 16: both wheels >= 30 mm (wheel_clearance) on the platform's side, not only off the seam line."""
+    over = {"seam": GROWING_SPIRAL, MODE: "singularity_avoidance"}
+    with pytest.raises(ScenarioError, match=r"the left wheel is 2 mm from the seam, nearest s = .*the check needs "
+                                            r"30 mm on the platform's side"):
+        _load("left_standoff", **over)
+    s = _load("left_standoff", **over, **{"components.platform_controller.parameters.wheel_clearance": 0.002})
+    p = {**contract.ROLES["platform_controller"].defaults(), **s.parameters("platform_controller")}
+    pp = {**contract.ROLES["plant"].defaults(), **s.parameters("plant")}
+    ps = {**contract.ROLES["sensor"].defaults(), **s.parameters("sensor")}
+    pred = case2_path.predict(s.seam, ps["s_0"], ps["v_weld"], ps["omega_dwell"], ps["dwell_settle"], s.stop,
+                              (pp["x_P0"], pp["y_P0"], pp["phi_P0"], pp["theta_1_0"]), p, 1.0)
+    # the closed loop agrees: a wheel of the Case 2 platform really comes within 30 mm of the seam
+    df = monolithic.simulate(s, 0.01, record_interval=0.05)
+    least = min(results.seam_distance(w, s.seam, side="left")[0].min() for w in results.wheel_contacts(df, s.robot["b"]))
+    assert 0.0 < pred.clearance < 0.03 and 0.0 < least < 0.03
+    assert least == pytest.approx(pred.clearance, abs=1e-3)

@@ -69,7 +69,10 @@ def check_case2_path(sc: "Scenario") -> None:
     q = sc.quality
     if (q.expect if q is not None else QUALITY_DEFAULTS["expect"]) == "fail":
         return
-    need = q.wheel_clearance_min_m if q is not None else QUALITY_DEFAULTS["wheel_clearance_min_m"]
+    # the wheels' least distance on the platform's side: the verdict's where the scenario sets it, else at
+    # least the platform's own wheel_clearance (30 mm, issue 16), which seam_standoff keeps (docs/model.md §6.9)
+    need = (q.wheel_clearance_min_m if "wheel_clearance_min_m" in (sc.data.get("quality") or {}) else
+            max(QUALITY_DEFAULTS["wheel_clearance_min_m"], p["wheel_clearance"]))
     lim1 = q.theta_1_limits_deg if q is not None else tuple(QUALITY_DEFAULTS["theta_1_limits_deg"])
     band = q.theta_2_band_deg if q is not None else tuple(QUALITY_DEFAULTS["theta_2_band_deg"])
     ps = {**contract.ROLES["sensor"].defaults(), **sc.parameters("sensor")}
@@ -86,7 +89,8 @@ def check_case2_path(sc: "Scenario") -> None:
     if pred.unreachable_t is not None:
         what = f"at t = {pred.unreachable_t:.1f} s the torch is beyond the arm's reach"
     elif pred.clearance < need:
-        what = f"{where}; the verdict needs {1e3 * need:g} mm on the platform's side (quality.wheel_clearance_min_m)"
+        what = (f"{where}; the check needs {1e3 * need:g} mm on the platform's side (quality.wheel_clearance_min_m, "
+                f"by default components.platform_controller.parameters.wheel_clearance)")
     elif not (lim1[0] <= th1[0] and th1[1] <= lim1[1]):
         what = (f"joint 1 winds to {th1[0] if th1[0] < lim1[0] else th1[1]:.0f} deg, beyond the limits "
                 f"{lim1[0]:g}..{lim1[1]:g} deg (quality.theta_1_limits_deg); the least wheel clearance: {where}")
