@@ -347,7 +347,9 @@ def run_cell(case: Case, mode: str, scheme: str, h: float, out: str, fmu_dir: st
             for x in run_cell(other, mode, scheme, h, out, fmu_dir):
                 rows.append({**x, "mode": "seam_standoff (suggested)", "seam": case.name})
         elif mode == "singularity_avoidance" and confirm:
-            demo = scenario.load(path).with_overrides({**settings(scheme, h), "quality.expect": "fail"})
+            demo_path = path.with_name(f"{path.stem}_demo.toml")       # refused as it is: a demonstration
+            write_text(demo_path, path.read_text(encoding="utf-8") + '\n[quality]\nexpect = "fail"\n')
+            demo = scenario.load(demo_path).with_overrides(settings(scheme, h))
             m = acceptance_table.measure_scenario(demo, case.name, fmu_dir, deviation=False)
             row["confirmed"] = judge(m, h, case.corners, expected_fail=True)
             row["confirm_run"] = m
