@@ -26,6 +26,7 @@ import os
 import platform
 import random
 import re
+import resource
 import sys
 import tempfile
 import time
@@ -477,6 +478,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr, flush=True)
         print(HEADER, flush=True)
         t0, c0 = time.perf_counter(), time.process_time()
+        u0 = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
         rows = []
         from concurrent.futures import ProcessPoolExecutor
         with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
@@ -489,7 +491,9 @@ def main(argv: list[str] | None = None) -> int:
                           f"{'' if m['refused'] else ', %.1f s' % m['wall_s']} "
                           f"(elapsed {time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
     bad = [m for m in rows if m["failures"]]
-    print(f"\n{len(rows)} rows, {len(bad)} failing, CPU {time.process_time() - c0:.0f} s (this process); {time.perf_counter() - t0:.0f} s wall, "
+    cpu = time.process_time() - c0 + resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - u0
+    print(f"\n{len(rows)} rows, {len(bad)} failing, CPU {cpu:.0f} s (user, with the worker processes); "
+          f"{time.perf_counter() - t0:.0f} s wall, "
           f"load {os.getloadavg()[0]:.2f}", flush=True)
     if args.json:
         from weldcosim.safeio import write_json
