@@ -65,6 +65,7 @@ class Case:
     files: dict[str, str] = field(default_factory=dict)
     corners: bool = False
     note: str = ""
+    measured_corners: int | None = None     # the corners drawn into a measured CSV (the fit should find them)
 
 
 # ---------------------------------------------------------------------------------------------- seams
@@ -247,7 +248,7 @@ def measureds(rng: random.Random) -> list[Case]:
     text = "x,y\n" + "".join(f"{1e3 * (px + rng.gauss(0.0, sigma)):.4f},{1e3 * (py + rng.gauss(0.0, sigma)):.4f}\n"
                              for px, py in pts)
     return [Case("measured", "measured", {"csv": "seams/measured.csv", "unit": "mm"}, _side(rng),
-                 {"seams/measured.csv": text}, corners=True,
+                 {"seams/measured.csv": text}, corners=True, measured_corners=2,
                  note=f"corners {a1:+.0f}, {a2:+.0f} deg, arc R {r:.2f} m {arc:+.0f} deg; {len(pts)} points "
                       f"{1e3 * spacing:.1f} mm apart, noise 0.05 mm")]
 
@@ -358,7 +359,11 @@ def run_cell(case: Case, mode: str, scheme: str, h: float, out: str, fmu_dir: st
                 row["failures"].append("refused, but the run passes")
         return rows
     m = acceptance_table.measure_scenario(s, case.name, fmu_dir, deviation=False)
-    return [{**m, **base, "refused": False, "failures": judge(m, h, case.corners)}]
+    fit = s.seam_fit and {"corners": len(s.seam_fit.get("corners", ())), "max_deviation_m": s.seam_fit["max_deviation_m"]}
+    failures = judge(m, h, case.corners)
+    if case.measured_corners is not None and fit and fit["corners"] != case.measured_corners:
+        failures.append(f"measured corners: {fit['corners']} of {case.measured_corners} found")
+    return [{**m, **base, "refused": False, "fit": fit, "failures": failures}]
 
 
 def judge_refusal(mode: str, r: dict) -> list[str]:
@@ -432,6 +437,8 @@ def format_row(m: dict) -> str:
         lateral = dash if lat is None else f"{1e3 * lat:.4f}" + ("" if m["corners"] else " (no corner)")
         if m.get("torch_to_measured_max_m") is not None:
             lateral += f"; torch to points {1e3 * m['torch_to_measured_max_m']:.3f}"
+        if m.get("fit"):
+            lateral += f"; fit {1e3 * m['fit']['max_deviation_m']:.3f} from the points, {m['fit']['corners']} corner(s)"
         cells = head + (run, m["verdict"] or dash, late, th2, clear, e3, lateral, verdict)
     return "| " + " | ".join(acceptance_table._cell(x) for x in cells) + " |"
 
