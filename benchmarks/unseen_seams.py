@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Issue 16's acceptance on seams the project has never seen: a seeded family of seams of its classes.
 
-    python benchmarks/unseen_seams.py [--seed N] [--classes uturn,spiral,...] [--steps 10,20,50]
-                                      [--schemes gauss-seidel,jacobi] [--quick] [--jobs 1] [--fmu-dir DIR]
-                                      [--out DIR] [--json FILE]
+    python benchmarks/unseen_seams.py [--seed N] [--classes uturn,spiral,...] [--modes ...] [--steps 10,20,50]
+                                      [--schemes gauss-seidel,jacobi] [--quick] [--no-confirm] [--jobs 1]
+                                      [--fmu-dir DIR] [--out DIR] [--json FILE]
 
 Each seam is drawn from its class with a seeded generator (random start pose, sizes, angles, turn
 directions and platform side), written as a scenario file (and its CSV, for the CSV classes) into
@@ -11,7 +11,8 @@ directions and platform side), written as a scenario file (and its CSV, for the 
 ``benchmarks/acceptance_table.py`` (:func:`acceptance_table.measure_scenario`) in ``seam_standoff``
 and, where its pre-run check accepts the seam, ``singularity_avoidance`` (Case 2); where the check
 refuses it, ``weldcosim validate`` must exit 2 naming the seam position and the wheel and suggesting
-a mode or side. Under each scheme at each H. One Markdown row per cell on stdout; the last column
+a mode or side (and the refused run is run once anyway, to confirm it fails); a seam_standoff refused by
+its placement check is run on the side its message suggests. Under each scheme at each H. One Markdown row per cell on stdout; the last column
 says which acceptance criterion fails (:func:`judge`): at H <= 20 ms the tolerances below, at 50 ms
 only that the run completes. Figures are deterministic; wall times (stderr) are not. Asserts nothing.
 """
@@ -359,7 +360,8 @@ def run_cell(case: Case, mode: str, scheme: str, h: float, out: str, fmu_dir: st
                 row["failures"].append("refused, but the run passes")
         return rows
     m = acceptance_table.measure_scenario(s, case.name, fmu_dir, deviation=False)
-    fit = s.seam_fit and {"corners": len(s.seam_fit.get("corners", ())), "max_deviation_m": s.seam_fit["max_deviation_m"]}
+    fit = s.seam_fit and {"corners": len(s.seam_fit.get("corners", ())),
+                          "max_deviation_m": s.seam_fit["max_deviation_m"]}
     failures = judge(m, h, case.corners)
     if case.measured_corners is not None and fit and fit["corners"] != case.measured_corners:
         failures.append(f"measured corners: {fit['corners']} of {case.measured_corners} found")
