@@ -26,9 +26,14 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
 import matplotlib as mpl
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
+from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
 from matplotlib.figure import Figure
-from matplotlib.ticker import Locator
+from matplotlib.artist import Artist
+from matplotlib.font_manager import FontProperties, fontManager, get_font
+from matplotlib.ft2font import RenderMode
+from matplotlib.path import Path as MplPath
+from matplotlib.ticker import NullLocator
+from matplotlib.transforms import IdentityTransform
 from PIL import Image
 
 from .laws import arm
@@ -230,23 +235,83 @@ def _suptitle(fig, caption, title):
     fig.suptitle(f"{title} — {caption}" if title else caption)
 
 
-class _Canvas(FigureCanvasAgg):
-    """An Agg canvas that draws on the renderer of :func:`one_pass` while one is open.
+class _Renderer(RendererAgg):
+    """An Agg renderer that draws a plain text it has drawn before from the image it made then.
 
-    matplotlib caches text metrics per renderer, so the figures of one pass, drawn one after the
-    other, measure each tick label and legend entry once; they also share one pixel buffer.
+    matplotlib (3.10 on) renders every text glyph by glyph through FreeType, in Python, at every
+    draw; the figures of a run write the same tick labels, axis labels and legend entries many
+    times. Here a text's origin is rounded to a whole pixel (as matplotlib did before 3.10), so its
+    image depends only on the text, font, size, angle and hinting, and is rendered once per
+    renderer. Mathtext, font features and other matplotlib versions are drawn as matplotlib does.
+    """
+
+    def __init__(self, width: float, height: float, dpi: float) -> None:
+        super().__init__(width, height, dpi)
+        self._texts: dict[tuple, tuple[np.ndarray, int, int]] = {}
+
+    def draw_text(self, gc: Any, x: float, y: float, s: str, prop: Any, angle: float,  # type: ignore[override]
+                  ismath: Any = False, mtext: Any = None) -> None:
+        plain = not ismath and (mtext is None or (mtext.get_fontfeatures() is None and mtext.get_language() is None))
+        if not plain or not hasattr(self._prepare_font(prop), "_layout"):
+            return super().draw_text(gc, x, y, s, prop, angle, ismath=ismath, mtext=mtext)
+        aa = bool(gc.get_antialiased())
+        key = (s, hash(prop), float(angle), aa, get_hinting_flag())
+        image = self._texts.get(key)
+        if image is None:
+            image = self._texts[key] = self._text_image(s, prop, angle, aa)
+        buf, left, top = image
+        if buf.size:            # draw_text_image's y: the bitmap's bottom side, downwards
+            self._renderer.draw_text_image(buf, round(x) + left, round(y) - top + buf.shape[0], 0, gc)
+
+    def _text_image(self, s: str, prop: Any, angle: float, aa: bool) -> tuple[np.ndarray, int, int]:
+        """The text's coverage (uint8) drawn at the origin, and its left and top [px, y up] from there."""
+        font = self._prepare_font(prop)
+        flags = get_hinting_flag()
+        cos, sin = math.cos(math.radians(angle)), math.sin(math.radians(angle))
+        turn = (0x10000 * np.array([[cos, -sin], [sin, cos]])).round().astype(int)
+        glyphs = []
+        for item in font._layout(s, flags=flags, features=None, language=None):
+            f = item.ft_object
+            f.set_size(prop.get_size_in_points(), self.dpi)
+            f._set_transform(turn, [round(0x40 * (item.x * cos - item.y * sin)),
+                                    round(0x40 * (item.x * sin + item.y * cos))])
+            bitmap = f._render_glyph(item.glyph_index, flags, RenderMode.NORMAL if aa else RenderMode.MONO)
+            buf = np.array(bitmap.buffer, dtype=np.uint8) * (1 if aa else 0xff)
+            if buf.size:
+                glyphs.append((bitmap.left, bitmap.top, buf))
+        if not glyphs:
+            return np.zeros((0, 0), np.uint8), 0, 0
+        left, top = min(g[0] for g in glyphs), max(g[1] for g in glyphs)
+        right = max(g[0] + g[2].shape[1] for g in glyphs)
+        bottom = min(g[1] - g[2].shape[0] for g in glyphs)
+        cover = np.zeros((top - bottom, right - left), np.float32)
+        for gl, gt, buf in glyphs:          # overlapping glyphs: the union of their coverage, as drawn one by one
+            part = cover[top - gt:top - gt + buf.shape[0], gl - left:gl - left + buf.shape[1]]
+            g = buf.astype(np.float32)
+            part += g - part * g / 255.0
+        return np.round(cover).astype(np.uint8), left, top
+
+
+class _Canvas(FigureCanvasAgg):
+    """An Agg canvas that draws with :class:`_Renderer`, on the renderer of :func:`one_pass` while one is open.
+
+    matplotlib caches text metrics per renderer and :class:`_Renderer` a text's image, so the
+    figures of one pass, drawn one after the other, measure and render each tick label and legend
+    entry once; they also share one pixel buffer.
     """
 
     shared: dict[tuple, RendererAgg] | None = None      # (width, height, dpi) -> renderer; None: no pass open
 
     def get_renderer(self) -> RendererAgg:
-        if _Canvas.shared is None:
-            return super().get_renderer()
         w, h = self.get_width_height(physical=True)
         key = (w, h, self.figure.dpi)
-        if key not in _Canvas.shared:
-            _Canvas.shared[key] = RendererAgg(w, h, self.figure.dpi)
-        self.renderer = _Canvas.shared[key]
+        if _Canvas.shared is None:
+            if self._lastKey != key:    # type: ignore[has-type]
+                self.renderer = _Renderer(w, h, self.figure.dpi)
+        else:
+            if key not in _Canvas.shared:
+                _Canvas.shared[key] = _Renderer(w, h, self.figure.dpi)
+            self.renderer = _Canvas.shared[key]
         self._lastKey = key             # type: ignore[assignment]  # what FigureCanvasAgg.get_renderer stores
         return self.renderer
 
@@ -341,61 +406,266 @@ def _save(fig: Figure, path: pathlib.Path) -> pathlib.Path:
     return save_png(fig, path)
 
 
-class _InView(Locator):
-    """A locator that gives only the ticks its axis draws.
+_SUPERSCRIPT = str.maketrans("-−0123456789", "⁻⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
-    matplotlib's locators add ticks beyond the view, and the axis makes a tick (three lines, two
-    texts: the costliest objects of a figure) for each before it drops them; these are dropped first.
+
+def log_label(v: float) -> str:
+    """A log axis' tick label without mathtext: ``10⁻³`` for a power of ten, else the number (``0.2``).
+
+    Parameters
+    ----------
+    v : float
+        The tick's value (> 0).
+
+    Returns
+    -------
+    str
     """
-
-    def __init__(self, base: Locator) -> None:
-        self.base = base
-
-    def set_axis(self, axis: Any) -> None:
-        super().set_axis(axis)
-        self.base.set_axis(axis)
-
-    def __call__(self) -> Any:
-        locs = np.asarray(self.base())
-        axis: Any = self.axis                   # an Axis: set by set_axis before any call
-        if axis is None or not len(locs):
-            return locs
-        tr = axis.get_transform()
-        lo, hi = np.sort(tr.transform(np.asarray(axis.get_view_interval(), float)))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            at = tr.transform(locs.astype(float))
-        tol = 1e-10 * (hi - lo)                       # as the axis's own test (transforms._interval_contains_close)
-        return locs[(at >= lo - tol) & (at <= hi + tol)]
-
-    def tick_values(self, vmin: float, vmax: float) -> Any:
-        return self.base.tick_values(vmin, vmax)
-
-    def view_limits(self, vmin: float, vmax: float) -> Any:
-        return self.base.view_limits(vmin, vmax)
+    e = math.log10(v) if v > 0 else math.nan
+    if math.isfinite(e) and abs(e - round(e)) < 1e-9:
+        return "10" + str(int(round(e))).translate(_SUPERSCRIPT)
+    return f"{v:g}".replace("-", "\N{MINUS SIGN}")
 
 
-def _in_view(ax: Any) -> None:
-    """Only the ticks drawn are made (:class:`_InView`), on both axes of ``ax``, major and minor."""
-    for axis in (ax.xaxis, ax.yaxis):
-        for which in ("major", "minor"):
-            loc = getattr(axis, f"get_{which}_locator")()
-            if not isinstance(loc, _InView) and type(loc).__name__ != "NullLocator":
-                getattr(axis, f"set_{which}_locator")(_InView(loc))
+@dataclass(frozen=True)
+class Tick:
+    """One tick of :class:`Ticks`: where, major or minor, and its label ("" for none)."""
+    value: float
+    px: float
+    major: bool
+    label: str
 
 
-def _reach(axis: Any, r: Any) -> float:
-    """How far an axis' tick labels and label reach out from its spine [px].
+class Ticks(Artist):
+    """The ticks, grid lines and tick labels of one axes, drawn as two paths and plain texts.
 
-    What its ``get_tightbbox`` measures, without the tick update that repeats (the draw makes the ticks again).
+    matplotlib makes five artists for every tick (two marks, a grid line, two labels), lays each
+    out on every draw and again to measure it: more than half of a default run's figures. Here
+    the axis' own locators and formatters give the same ticks and labels (a log axis' labels as
+    :func:`log_label`, not mathtext); the axis itself draws only its label.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Its axes' locators and formatters are kept here; :meth:`take` gives the axes none and adds this.
+    xlabels, ylabels : bool
+        Label the x (y) ticks (False: marks only, as the upper panels of a shared time axis).
+    grid : bool
+        Grid lines at the major ticks, and at the minor ticks of a log axis.
     """
-    ax, x = axis.axes, axis.axis_name == "x"
-    spine = ax.bbox.y0 if x else ax.bbox.x0
-    boxes = [t.get_window_extent(r) for t in axis.get_ticklabels(which="both") if t.get_visible() and t.get_text()]
-    reach = spine - min((b.y0 if x else b.x0 for b in boxes), default=spine)
-    if axis.label.get_visible() and axis.label.get_text():
-        bb = axis.label.get_window_extent(r)
-        reach += axis.labelpad * ax.figure.dpi / 72 + (bb.height if x else bb.width)
-    return reach
+    zorder = 1.5            # the grid under the data, as matplotlib's (axes.axisbelow = "line")
+
+    def __init__(self, ax: Any, xlabels: bool = True, ylabels: bool = True, grid: bool = True) -> None:
+        super().__init__()
+        self.ax, self.grid, self.labelled = ax, grid, {"x": xlabels, "y": ylabels}
+        self.locators = {name: (axis.get_major_locator(), axis.get_minor_locator(), axis.get_major_formatter(),
+                                axis.get_scale() == "log") for name, axis in (("x", ax.xaxis), ("y", ax.yaxis))}
+        self.set_figure(ax.figure)
+        self.set_clip_on(False)
+
+    @classmethod
+    def take(cls, axes: np.ndarray) -> dict[Any, Ticks]:
+        """The ticks of a grid of axes taken over, x labels on the bottom row only (a column shares its x).
+
+        All are made before any axis loses its locators: axes sharing an axis share its locators.
+        """
+        ticks = {ax: cls(ax, xlabels=i == len(axes) - 1) for i, row in enumerate(axes) for ax in row}
+        for ax, t in ticks.items():
+            for axis in (ax.xaxis, ax.yaxis):
+                axis.set_major_locator(NullLocator())
+                axis.set_minor_locator(NullLocator())
+            ax.grid(False)
+            ax.add_artist(t)
+        return ticks
+
+    def ticks(self, name: str) -> list[Tick]:
+        """The ticks of axis ``name`` ("x" or "y") in view, as matplotlib would draw them, minor ones too."""
+        major, minor, fmt, log = self.locators[name]
+        axis = self.ax.xaxis if name == "x" else self.ax.yaxis
+        lo, hi = sorted(axis.get_view_interval())
+        tr = self.ax.get_xaxis_transform() if name == "x" else self.ax.get_yaxis_transform()
+        i = 0 if name == "x" else 1
+        edge = sorted(self.ax.bbox.intervalx if name == "x" else self.ax.bbox.intervaly)
+        tol = 1e-10 * (edge[1] - edge[0]) + 1e-6
+
+        def inview(locs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            locs = np.asarray(locs, float)
+            locs = locs[(locs >= lo - 1e-10 * (hi - lo)) & (locs <= hi + 1e-10 * (hi - lo))] if not log else locs[locs > 0]
+            if not len(locs):
+                return locs, locs
+            xy = np.zeros((len(locs), 2))
+            xy[:, i] = locs
+            with np.errstate(invalid="ignore", divide="ignore"):
+                px = tr.transform(xy)[:, i]
+            ok = (px >= edge[0] - tol) & (px <= edge[1] + tol)
+            return locs[ok], px[ok]
+        big, big_px = inview(major())
+        small, small_px = inview(minor()) if type(minor).__name__ != "NullLocator" else (np.empty(0), np.empty(0))
+        if len(big) and len(small):                 # a minor tick where a major one is: matplotlib drops it
+            keep = np.min(np.abs(small[:, None] - big[None, :]), axis=1) > 1e-9 * np.abs(small)
+            small, small_px = small[keep], small_px[keep]
+        labelled = self.labelled[name]
+        if log:
+            texts = [log_label(v) for v in big]
+            small_texts = [log_label(v) for v in small] if len(big) < 2 else [""] * len(small)
+        else:
+            texts = list(fmt.format_ticks(big)) if len(big) else []
+            small_texts = [""] * len(small)
+        out = [Tick(float(v), float(p), True, s if labelled else "") for v, p, s in zip(big, big_px, texts)]
+        out += [Tick(float(v), float(p), False, s if labelled else "") for v, p, s in zip(small, small_px, small_texts)]
+        return out
+
+    def offset(self, name: str) -> str:
+        """The axis' offset or scale text ("1e−5"), as matplotlib writes above (x: right of) the labels."""
+        _, _, fmt, log = self.locators[name]
+        return "" if log or not self.labelled[name] or not hasattr(fmt, "get_offset") else fmt.get_offset()
+
+    def _labels(self, r: Any, name: str, ticks: Sequence[Tick]) -> list[tuple[str, float, float, float, float]]:
+        """(text, x, y of the baseline's left end [px, y up], width, ascent/descent box) of each label and offset."""
+        prop, (ascent, descent) = _tick_font(), _font_height(_tick_font(), self.ax.figure.dpi)
+        scale = self.ax.figure.dpi / 72
+        bb = self.ax.bbox
+        out = []
+        for t in ticks:
+            if not t.label:
+                continue
+            w = _metrics(r, t.label, prop)[0]
+            gap = (_rc_tick(name, t.major, "size") + _rc_tick(name, t.major, "pad")) * scale
+            if name == "x":                        # centred under the tick, its top at the gap
+                out.append((t.label, t.px - w / 2, bb.y0 - gap - ascent, w, ascent + descent))
+            else:                                  # right-aligned, its baseline's middle at the tick
+                out.append((t.label, bb.x0 - gap - w, t.px - ascent / 2, w, ascent + descent))
+        off = self.offset(name)
+        if off:
+            w = _metrics(r, off, prop)[0]
+            if name == "y":                        # above the axes, left: where the layout leaves room
+                out.append((off, bb.x0, bb.y1 + 3 * scale + descent, w, ascent + descent))
+            else:
+                low = min((y for _, _, y, _, _ in out), default=bb.y0 - ascent)
+                out.append((off, bb.x1 - w, low - descent - 2 * scale - ascent, w, ascent + descent))
+        return out
+
+    def label_boxes(self, r: Any) -> list[Any]:
+        """The window extents [px] of the tick labels and offset texts drawn now."""
+        from matplotlib.transforms import Bbox
+        descent = _font_height(_tick_font(), self.ax.figure.dpi)[1]
+        return [Bbox.from_bounds(x, y - descent, w, h) for name in ("x", "y")
+                for _, x, y, w, h in self._labels(r, name, self.ticks(name))]
+
+    def reach(self, r: Any, name: str) -> float:
+        """How far the labels reach out from the axes' bottom (x) or left (y) edge [px]; 0 when none."""
+        boxes = self._labels(r, name, self.ticks(name))
+        if name == "x":
+            descent = _font_height(_tick_font(), self.ax.figure.dpi)[1]
+            return max((self.ax.bbox.y0 - (y - descent) for _, _, y, _, _ in boxes), default=0.0)
+        return max((self.ax.bbox.x0 - x for _, x, _, _, _ in boxes), default=0.0)
+
+    def get_window_extent(self, renderer: Any = None) -> Any:
+        from matplotlib.transforms import Bbox
+        r = renderer or self.ax.figure.canvas.get_renderer()
+        return Bbox.union([self.ax.bbox, *self.label_boxes(r)])
+
+    def draw(self, renderer: Any) -> None:
+        if not self.get_visible():
+            return
+        scale, bb, h = self.ax.figure.dpi / 72, self.ax.bbox, renderer.height
+        marks: dict[bool, list] = {True: [], False: []}
+        grid: list = []
+        for name in ("x", "y"):
+            ticks = self.ticks(name)
+            log = self.locators[name][3]
+            for t in ticks:
+                n = _rc_tick(name, t.major, "size") * scale
+                if name == "x":
+                    marks[t.major].append(((t.px, bb.y0), (t.px, bb.y0 - n)))
+                    if self.grid and (t.major or log):
+                        grid.append(((t.px, bb.y0), (t.px, bb.y1)))
+                else:
+                    marks[t.major].append(((bb.x0, t.px), (bb.x0 - n, t.px)))
+                    if self.grid and (t.major or log):
+                        grid.append(((bb.x0, t.px), (bb.x1, t.px)))
+            labels = self._labels(renderer, name, ticks)
+            if labels:
+                gc = renderer.new_gc()
+                gc.set_foreground(mpl.rcParams[f"{name}tick.color"])
+                prop = _tick_font()
+                for s, x, y, _, _ in labels:
+                    renderer.draw_text(gc, x, h - y, s, prop, 0.0)
+                gc.restore()
+        if grid:
+            _segments(renderer, grid, mpl.rcParams["grid.color"], mpl.rcParams["grid.linewidth"], 0.3, bb)
+        for major, segs in marks.items():
+            if segs:
+                w = mpl.rcParams[f"xtick.{'major' if major else 'minor'}.width"]
+                _segments(renderer, segs, mpl.rcParams["xtick.color"], w, None, None)
+        self.stale = False
+
+
+def _segments(r: Any, segs: Sequence, color: Any, lw: float, alpha: float | None, clip: Any) -> None:
+    """Straight segments [px] drawn as one path, snapped to the pixels as matplotlib's ticks."""
+    v = np.asarray(segs, float).reshape(-1, 2)
+    codes = np.tile(np.array([MplPath.MOVETO, MplPath.LINETO], dtype=MplPath.code_type), len(segs))
+    gc = r.new_gc()
+    gc.set_foreground(color)
+    gc.set_linewidth(lw)
+    gc.set_snap(True)
+    gc.set_capstyle("butt")
+    if alpha is not None:
+        gc.set_alpha(alpha)
+    if clip is not None:
+        gc.set_clip_rectangle(clip)
+    r.draw_path(gc, MplPath(v, codes), IdentityTransform())
+    gc.restore()
+
+
+def _rc_tick(name: str, major: bool, what: str) -> float:
+    return float(mpl.rcParams[f"{name}tick.{'major' if major else 'minor'}.{what}"])
+
+
+def _tick_font() -> FontProperties:
+    return FontProperties(size=mpl.rcParams["xtick.labelsize"])
+
+
+def _metrics(r: Any, s: str, prop: FontProperties) -> tuple[float, float, float]:
+    """Width, height and descent [px] of a plain text, measured once per renderer."""
+    cache = r.__dict__.setdefault("_weldcosim_metrics", {})
+    key = (s, hash(prop), mpl.rcParams["text.hinting"])
+    if key not in cache:
+        cache[key] = r.get_text_width_height_descent(s, prop, False)
+    return cache[key]
+
+
+_HEIGHTS: dict[tuple, tuple[float, float]] = {}
+
+
+def _font_height(prop: FontProperties, dpi: float) -> tuple[float, float]:
+    """The font's ascent and descent [px], as a matplotlib Text lays out one line of it."""
+    key = (hash(prop), dpi)
+    if key not in _HEIGHTS:
+        font = get_font(fontManager._find_fonts_by_props(prop))
+        scale = prop.get_size_in_points() * dpi / 72 / font.get_sfnt_table("head")["unitsPerEm"]
+        for table, a, d in (("OS/2", "sTypoAscender", "sTypoDescender"), ("hhea", "ascent", "descent")):
+            t = font.get_sfnt_table(table)
+            if t is not None:
+                _HEIGHTS[key] = (t[a] * scale, -t[d] * scale)
+                break
+        else:
+            _HEIGHTS[key] = (0.8 * prop.get_size_in_points() * dpi / 72, 0.2 * prop.get_size_in_points() * dpi / 72)
+    return _HEIGHTS[key]
+
+
+def _label_reach(axis: Any, r: Any, ticks: float) -> float:
+    """Where the axis label ends, from the spine [px], with the labels' ``ticks`` px in front of it.
+
+    Sets the label's pad so that matplotlib, which now sees no tick labels, puts it there.
+    """
+    if not (axis.label.get_visible() and axis.label.get_text()):
+        return ticks
+    dpi = axis.axes.figure.dpi
+    pad = mpl.rcParams["axes.labelpad"]
+    axis.labelpad = pad + ticks * 72 / dpi
+    bb = axis.label.get_window_extent(r)
+    return ticks + pad * dpi / 72 + (bb.height if axis.axis_name == "x" else bb.width)
 
 
 def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool) -> None:
@@ -404,24 +674,24 @@ def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool
     Done once, from the measured extents, instead of a layout engine that draws the figure an
     extra time: first the rows (the suptitle, column titles and the bottom row's x axis have
     heights independent of the layout), then the columns (each y axis' labels depend on its
-    height only) and the legends' width.
+    height only) and the legends' width. The ticks are taken over by :class:`Ticks`, x labels on
+    the bottom row only (the columns share their time axis).
     """
-    for ax in axes.flat:
-        _in_view(ax)
+    nrows, ncols = axes.shape
+    ticks = Ticks.take(axes)
     r = fig.canvas.get_renderer()       # type: ignore[attr-defined]
     w, h = fig.bbox.width, fig.bbox.height
     pad = _PAD * fig.dpi / 72
-    nrows, ncols = axes.shape
     sup = fig._suptitle.get_window_extent(r).height if fig._suptitle is not None else 0.0   # type: ignore[attr-defined]
     title = max((ax.title.get_window_extent(r).height for ax in axes[0]), default=0.0) + 1.5 * pad if titled else 0.0
     # 0.02 h: where the suptitle's top sits (its default y = 0.98)
     top = h - 0.02 * h - sup - pad - title
-    below = max(_reach(ax.xaxis, r) for ax in axes[-1])
+    below = max(_label_reach(ax.xaxis, r, ticks[ax].reach(r, "x")) for ax in axes[-1])
     bottom = below + pad
     gap_h = 1.2 * pad + 12 * fig.dpi / 72           # room for a y offset text ("1e-3") above each lower panel
     ah = max(0.05 * h, (top - bottom - (nrows - 1) * gap_h) / nrows)
     fig.subplots_adjust(top=top / h, bottom=bottom / h, hspace=gap_h / ah)
-    need = [max(_reach(ax.yaxis, r) for ax in axes[:, j]) for j in range(ncols)]
+    need = [max(_label_reach(ax.yaxis, r, ticks[ax].reach(r, "y")) for ax in axes[:, j]) for j in range(ncols)]
     left = need[0] + pad
     gap_w = max(need[1:], default=0.0) + 2 * pad
     leg = max((lg.get_window_extent(r).width for lg in legends), default=0.0)
