@@ -154,6 +154,7 @@ def test_the_decimated_distance_keeps_the_full_series_max_and_the_papers_values(
 
 def test_every_label_legend_and_title_lies_inside_its_figure(df, tmp_path, monkeypatch):
     from matplotlib.text import Text
+    from weldcosim import plots
     drawn = _drawn(monkeypatch)
     make_figures(df, tmp_path, ReportContext(seam=Seam(PAPER_SEAM), b=0.105), title="a run title",
                  events=[(3.0, "set x")])
@@ -164,6 +165,9 @@ def test_every_label_legend_and_title_lies_inside_its_figure(df, tmp_path, monke
                  or t is fig._suptitle]
         parts = [t.get_window_extent(r) for t in texts] + [ax.get_legend().get_window_extent(r)
                                                          for ax in fig.axes if ax.get_legend()]
+        ticks = [a for ax in fig.axes for a in ax.artists if isinstance(a, plots.Ticks)]
+        assert len(ticks) == len(fig.axes)
+        parts += [bb for t in ticks for bb in t.label_boxes(r)]                # the tick labels
         for bb in parts:
             assert box.x0 - 0.5 <= bb.x0 and bb.x1 <= box.x1 + 0.5 and box.y0 - 0.5 <= bb.y0 and bb.y1 <= box.y1 + 0.5, name
         boxes = [ax.get_window_extent(r) for ax in fig.axes]
@@ -244,3 +248,95 @@ def test_figures_drawn_in_one_pass_are_the_pngs_drawn_alone_and_the_pass_leaves_
         with plots.one_pass():
             raise RuntimeError
     assert plots._Canvas.shared is None and gc.get_freeze_count() == before
+
+
+def test_log_labels_are_powers_of_ten_in_superscript_without_mathtext():
+    from weldcosim.plots import log_label
+    assert [log_label(v) for v in (1e-4, 1e-1, 1.0, 10.0, 1e12)] == ["10⁻⁴", "10⁻¹", "10⁰", "10¹", "10¹²"]
+    assert log_label(0.2) == "0.2" and log_label(3e-5) == "3e−05" and "$" not in log_label(1e-3)
+
+
+def _twin_axes(kind):
+    """Two identical figures with one axes each: matplotlib's own ticks, and the same handed to Ticks."""
+    import numpy as np
+    from weldcosim import plots
+    out = []
+    for _ in range(2):
+        fig = plots.figure()
+        ax = fig.subplots()
+        t = np.linspace(0.0, 140.0, 500)
+        if kind == "log":
+            ax.plot(t, 1e-4 + 7.0 * np.exp(-t))
+            ax.set_yscale("log")
+        elif kind == "offset":                  # tiny values: matplotlib writes a scale "1e−5" above the axis
+            ax.plot(t, 1e-5 * np.sin(t / 9.0))
+        else:
+            ax.plot(t, 0.04 * np.sin(t / 20.0) - 0.1)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("ω [rad/s]")
+        fig.subplots_adjust(left=0.2, bottom=0.15)
+        out.append((fig, ax))
+    return out
+
+
+@pytest.mark.parametrize("kind", ["linear", "log", "offset"])
+def test_the_ticks_artist_draws_matplotlibs_ticks_labels_and_axis_labels_where_matplotlib_does(kind):
+    import numpy as np
+    from weldcosim import plots
+    (fig, ax), (fig2, ax2) = _twin_axes(kind)
+    fig.canvas.draw()                                       # matplotlib's ticks
+    r = fig.canvas.get_renderer()
+    ticks = plots.Ticks.take(np.array([[ax2]]))[ax2]
+    r2 = fig2.canvas.get_renderer()
+    for name in ("x", "y"):
+        axis = getattr(ax, f"{name}axis")
+        lo, hi = sorted(axis.get_view_interval())
+        theirs = [(t.get_loc(), t.label1.get_text()) for t in axis.get_major_ticks()
+                  if lo - 1e-9 * (hi - lo) <= t.get_loc() <= hi + 1e-9 * (hi - lo)]
+        mine = [(t.value, t.label) for t in ticks.ticks(name) if t.major]
+        if kind == "log" and name == "y":                   # the same powers of ten, written without mathtext
+            theirs = [(v, plots.log_label(v)) for v, s in theirs if "10^" in s]
+            assert len(theirs) >= 5
+        assert [v for v, _ in mine] == pytest.approx([v for v, _ in theirs]) and [s for _, s in mine] == [s for _, s in theirs]
+        assert ticks.offset(name) == axis.get_major_formatter().get_offset()
+        plots._label_reach(getattr(ax2, f"{name}axis"), r2, ticks.reach(r2, name))
+    if kind == "log":                                       # the minor ticks too (marks and grid, unlabelled)
+        minor = [t.value for t in ticks.ticks("y") if not t.major]
+        theirs = [v for v in ax.yaxis.get_minorticklocs() if sorted(ax.get_ylim())[0] <= v <= sorted(ax.get_ylim())[1]]
+        assert minor == pytest.approx(theirs) and len(minor) > 20
+    fig2.canvas.draw()
+    boxes = ticks.label_boxes(r2)
+    theirs = []
+    for axis in (ax.xaxis, ax.yaxis):
+        lo, hi = sorted(axis.get_view_interval())
+        theirs += [t.label1.get_window_extent(r) for t in axis.get_major_ticks()
+                   if lo - 1e-9 * (hi - lo) <= t.get_loc() <= hi + 1e-9 * (hi - lo) and t.label1.get_text()]
+    offset = [a.offsetText.get_window_extent(r) for a in (ax.xaxis, ax.yaxis) if a.offsetText.get_text()]
+    assert len(boxes) == len(theirs) + len(offset) and (kind != "offset" or offset)
+    if kind != "log":                                       # the same places, to a pixel
+        for a, b in zip(boxes, theirs + offset):
+            assert np.allclose(a.extents, b.extents, atol=1.5), (a, b)
+    for name in ("x", "y"):                                 # the axis labels where matplotlib puts them
+        a = getattr(ax, f"{name}axis").label.get_window_extent(r)
+        b = getattr(ax2, f"{name}axis").label.get_window_extent(r2)
+        assert np.allclose(a.extents, b.extents, atol=1.5 if kind != "log" or name == "x" else 6.0), (name, a, b)
+
+
+def test_a_text_drawn_from_the_renderers_cached_image_is_the_text_matplotlib_draws():
+    import numpy as np
+    from matplotlib.backends.backend_agg import RendererAgg
+    from matplotlib.font_manager import FontProperties
+    from weldcosim import plots
+    pictures = []
+    for cls in (RendererAgg, plots._Renderer, plots._Renderer):
+        r = cls(300, 120, 110)
+        for angle, (x, y) in ((0.0, (12.0, 40.0)), (90.0, (200.0, 110.0))):
+            for _ in range(2):                              # the second from the cache
+                gc = r.new_gc()
+                gc.set_foreground("k")
+                r.draw_text(gc, x, y, "|R − E| [mm] θ2 ω_rW", FontProperties(size=10), angle)
+                gc.restore()
+        pictures.append(np.asarray(r.buffer_rgba())[..., 3].astype(int))
+    mpl_, cached, again = pictures
+    assert mpl_.sum() > 0 and np.array_equal(cached, again)
+    assert np.abs(mpl_ - cached).max() <= 12 and (np.abs(mpl_ - cached) > 2).mean() < 2e-3

@@ -539,10 +539,10 @@ class Ticks(Artist):
         if off:
             w = _metrics(r, off, prop)[0]
             if name == "y":                        # above the axes, left: where the layout leaves room
-                out.append((off, bb.x0, bb.y1 + 3 * scale + descent, w, ascent + descent))
+                out.append((off, bb.x0, bb.y1 + 3 * scale, w, ascent + descent))
             else:
                 low = min((y for _, _, y, _, _ in out), default=bb.y0 - ascent)
-                out.append((off, bb.x1 - w, low - descent - 2 * scale - ascent, w, ascent + descent))
+                out.append((off, bb.x1 - w, low - descent - 3 * scale - ascent, w, ascent + descent))
         return out
 
     def label_boxes(self, r: Any) -> list[Any]:
