@@ -340,3 +340,20 @@ def test_a_text_drawn_from_the_renderers_cached_image_is_the_text_matplotlib_dra
     mpl_, cached, again = pictures
     assert mpl_.sum() > 0 and np.array_equal(cached, again)
     assert np.abs(mpl_ - cached).max() <= 12 and (np.abs(mpl_ - cached) > 2).mean() < 2e-3
+
+
+def test_png_encode_writes_the_pixels_and_the_density_pillow_reads_back():
+    import io
+    import numpy as np
+    from PIL import Image
+    from weldcosim import plots
+    rng = np.random.default_rng(3)
+    rgb = rng.integers(0, 256, size=(37, 53, 3), dtype=np.uint8)
+    rgb[5:20, 10:40] = (255, 255, 255)                  # flat colour, as most of a figure
+    data = plots.png_encode(rgb, 110)
+    assert data[:8] == PNG_SIGNATURE
+    im = Image.open(io.BytesIO(data))
+    im.load()                                           # checks the chunks' CRCs and the deflate stream
+    assert im.mode == "RGB" and im.size == (53, 37) and np.array_equal(np.asarray(im), rgb)
+    assert im.info["dpi"] == pytest.approx((110, 110), abs=0.01)
+    assert len(plots.png_encode(rgb, 110, level=9)) <= len(plots.png_encode(rgb, 110, level=1))

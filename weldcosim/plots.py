@@ -21,6 +21,8 @@ import gc
 import io
 import math
 import pathlib
+import struct
+import zlib
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
@@ -31,6 +33,7 @@ from matplotlib.figure import Figure
 from matplotlib.artist import Artist
 from matplotlib.font_manager import FontProperties, fontManager, get_font
 from matplotlib.ft2font import RenderMode
+from matplotlib.lines import Line2D
 from matplotlib.path import Path as MplPath
 from matplotlib.ticker import NullLocator
 from matplotlib.transforms import IdentityTransform
@@ -48,7 +51,7 @@ if TYPE_CHECKING:
 
 __all__ = ["make_figures", "stacked", "path_figure", "Line", "Panel", "col", "envelope", "DPI", "SIZE", "ZOOM",
            "FIGURE_FILES", "ERRORS_ZOOM", "SAFE_THETA_2", "ENVELOPE_BINS", "figure", "png_bytes", "save_png",
-           "series", "PNG_COMPRESS_LEVEL", "one_pass", "TEXT_HINTING"]
+           "series", "PNG_COMPRESS_LEVEL", "png_encode", "one_pass", "TEXT_HINTING", "Ticks", "Tick", "log_label", "vlines"]
 
 DPI = 110
 FIGURE_FILES = ("path.png", "errors.png", "velocities.png", "platform_twist.png", "wheel_speeds.png",
@@ -60,7 +63,7 @@ ENVELOPE_BINS = 1000
 stretches (:func:`envelope`), each narrower than a pixel of the figure's 880 px width: at most
 ``2 * ENVELOPE_BINS + 2`` points per coordinate, whatever the run's length."""
 PNG_COMPRESS_LEVEL = 3
-"""zlib level of the PNGs: 3 encodes in about half the time of the default 6, files ~8 % larger."""
+"""zlib level of the PNGs (:func:`png_encode`): 3 deflates in about half the time of the default 6, files ~8 % larger."""
 TEXT_HINTING = "none"
 """``text.hinting`` of the figures drawn in :func:`one_pass`: FreeType's default hinting costs about
 a tenth of a default run's figures; unhinted glyphs are a little softer, the same text."""
@@ -366,7 +369,7 @@ def figure(figsize: tuple[float, float] = SIZE, dpi: float = DPI) -> Figure:
 
 
 def png_bytes(fig: Figure) -> bytes:
-    """The figure drawn once, as PNG bytes (RGB: its white background is opaque).
+    """The figure drawn once, as PNG bytes (RGB: its white background is opaque; :func:`png_encode`).
 
     Parameters
     ----------
@@ -381,9 +384,39 @@ def png_bytes(fig: Figure) -> bytes:
     w, h = fig.canvas.get_width_height(physical=True)
     # Pillow drops the alpha channel in C, several times faster than a strided numpy copy
     rgb = Image.frombuffer("RGBA", (w, h), fig.canvas.buffer_rgba(), "raw", "RGBA", 0, 1).convert("RGB")  # type: ignore[attr-defined]
-    buf = io.BytesIO()
-    rgb.save(buf, format="png", compress_level=PNG_COMPRESS_LEVEL, dpi=(fig.dpi, fig.dpi))
-    return buf.getvalue()
+    return png_encode(np.frombuffer(rgb.tobytes(), np.uint8).reshape(h, w, 3), fig.dpi)
+
+
+def png_encode(rgb: np.ndarray, dpi: float, level: int = PNG_COMPRESS_LEVEL) -> bytes:
+    """An RGB image as PNG bytes: its rows unfiltered (PNG filter type 0), deflated at zlib ``level``.
+
+    Pillow chooses one of PNG's five filters for every row, trying each, which is most of its time
+    on a figure; a figure is mostly flat colour, and unfiltered rows deflate as small (~1 %).
+
+    Parameters
+    ----------
+    rgb : numpy.ndarray
+        Shape (height, width, 3), uint8.
+    dpi : float
+        Written as the PNG's pixel density (pHYs).
+    level : int
+        zlib level.
+
+    Returns
+    -------
+    bytes
+    """
+    h, w, _ = rgb.shape
+    rows = np.empty((h, 1 + 3 * w), np.uint8)
+    rows[:, 0] = 0                                  # each row's filter type: none
+    rows[:, 1:] = rgb.reshape(h, 3 * w)
+    ppm = int(dpi / 0.0254 + 0.5)                   # pixels per metre
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    return b"".join((b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)),
+                     chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1)), chunk(b"IDAT", zlib.compress(rows.data, level)),
+                     chunk(b"IEND", b"")))
 
 
 def save_png(fig: Figure, path: str | pathlib.Path) -> pathlib.Path:
@@ -704,6 +737,36 @@ def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool
     fig.subplots_adjust(left=left / w, right=right / w, wspace=gap_w / aw)
 
 
+def vlines(ax: Any, xs: Sequence[float], label: str, **style: Any) -> Line2D | None:
+    """Vertical lines across ``ax`` at each of ``xs``, as one line (NaN between them): one legend entry.
+
+    What ``Axes.axvline`` draws, with one artist for all the marks instead of one each.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    xs : sequence of float
+        Data x of the lines.
+    label : str
+        The legend entry.
+    **style
+        Keyword arguments of ``Line2D``.
+
+    Returns
+    -------
+    matplotlib.lines.Line2D or None
+        None when ``xs`` is empty (nothing drawn).
+    """
+    if not len(xs):
+        return None
+    x = np.repeat(np.asarray(xs, float), 3)
+    x[2::3] = np.nan
+    y = np.tile([0.0, 1.0, np.nan], len(xs))
+    line = Line2D(x[:-1], y[:-1], transform=ax.get_xaxis_transform(), label=label, **style)
+    ax.add_line(line)           # the x data limits, as axvline's (the y axis' are the data's)
+    return line
+
+
 def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, panels: Sequence[Panel],
             zoom: float | None = None, marks: Sequence[float] = (),
             events: Sequence[tuple[float, str]] = ()) -> pathlib.Path | None:
@@ -761,10 +824,8 @@ def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, pane
                         ax.plot(t[k], yk, "o", ms=4, color="k")
                         ax.annotate(f"{yk:.2f} at {t[k]:g} s", (t[k], yk), xytext=(6, 4),
                                     textcoords="offset points", fontsize=8)
-            for k, tm in enumerate(m for m in marks if t0 <= m <= t1):
-                ax.axvline(tm, color="0.6", ls=":", lw=0.8, label="seam segment joint" if k == 0 else None)
-            for k, (te, _) in enumerate(e for e in events if t0 <= e[0] <= t1):
-                ax.axvline(te, color="tab:red", ls="--", lw=0.9, label="event" if k == 0 else None)
+            vlines(ax, [m for m in marks if t0 <= m <= t1], "seam segment joint", color="0.6", ls=":", lw=0.8)
+            vlines(ax, [e[0] for e in events if t0 <= e[0] <= t1], "event", color="tab:red", ls="--", lw=0.9)
             if panel.log:
                 ax.set_yscale("log")
             ax.grid(True, alpha=0.3, which="both" if panel.log else "major")
