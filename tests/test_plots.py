@@ -357,3 +357,16 @@ def test_png_encode_writes_the_pixels_and_the_density_pillow_reads_back():
     assert im.mode == "RGB" and im.size == (53, 37) and np.array_equal(np.asarray(im), rgb)
     assert im.info["dpi"] == pytest.approx((110, 110), abs=0.01)
     assert len(plots.png_encode(rgb, 110, level=9)) <= len(plots.png_encode(rgb, 110, level=1))
+
+
+def test_the_renderers_font_heights_lay_texts_out_as_matplotlib_does():
+    from matplotlib.backends.backend_agg import RendererAgg
+    from weldcosim import plots
+    for size, text, rotation in ((10, "time [s]", 0), (8, "seam segment joint", 0), (12, "|R − E| [mm]", 90),
+                                 (9, "two\nlines", 0)):
+        boxes = []
+        for cls in (RendererAgg, plots._Renderer):
+            fig = plots.figure()
+            t = fig.text(0.3, 0.4, text, fontsize=size, rotation=rotation, va="top")
+            boxes.append(t.get_window_extent(cls(880, 660, fig.dpi)).extents)
+        assert list(boxes[0]) == list(boxes[1]), text

@@ -24,7 +24,7 @@ import pathlib
 import struct
 import zlib
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence, cast
 
 import matplotlib as mpl
 import numpy as np
@@ -252,7 +252,7 @@ class _Renderer(RendererAgg):
         super().__init__(width, height, dpi)
         self._texts: dict[tuple, tuple[np.ndarray, int, int]] = {}
 
-    def draw_text(self, gc: Any, x: float, y: float, s: str, prop: Any, angle: float,  # type: ignore[override]
+    def draw_text(self, gc: Any, x: float, y: float, s: str, prop: Any, angle: float,
                   ismath: Any = False, mtext: Any = None) -> None:
         plain = not ismath and (mtext is None or (mtext.get_fontfeatures() is None and mtext.get_language() is None))
         if not plain or not hasattr(self._prepare_font(prop), "_layout"):
@@ -265,6 +265,11 @@ class _Renderer(RendererAgg):
         buf, left, top = image
         if buf.size:            # draw_text_image's y: the bitmap's bottom side, downwards
             self._renderer.draw_text_image(buf, round(x) + left, round(y) - top + buf.shape[0], 0, gc)
+
+    def _get_font_height_metrics(self, prop: Any) -> tuple[float | None, float | None, float | None]:
+        """The hook through which ``Text`` asks a renderer for a font's ascent, descent and line gap [px]:
+        read from the font's tables once (:func:`_font_height`) instead of at every text's layout."""
+        return _font_height(prop, self.dpi) or (None, None, None)
 
     def _text_image(self, s: str, prop: Any, angle: float, aa: bool) -> tuple[np.ndarray, int, int]:
         """The text's coverage (uint8) drawn at the origin, and its left and top [px, y up] from there."""
@@ -309,7 +314,7 @@ class _Canvas(FigureCanvasAgg):
         w, h = self.get_width_height(physical=True)
         key = (w, h, self.figure.dpi)
         if _Canvas.shared is None:
-            if self._lastKey != key:    # type: ignore[has-type]
+            if self._lastKey != key:
                 self.renderer = _Renderer(w, h, self.figure.dpi)
         else:
             if key not in _Canvas.shared:
@@ -555,7 +560,8 @@ class Ticks(Artist):
 
     def _labels(self, r: Any, name: str, ticks: Sequence[Tick]) -> list[tuple[str, float, float, float, float]]:
         """(text, x, y of the baseline's left end [px, y up], width, ascent/descent box) of each label and offset."""
-        prop, (ascent, descent) = _tick_font(), _font_height(_tick_font(), self.ax.figure.dpi)
+        prop = _tick_font()
+        ascent, descent = _ascent_descent(r, prop)
         scale = self.ax.figure.dpi / 72
         bb = self.ax.bbox
         out = []
@@ -581,7 +587,7 @@ class Ticks(Artist):
     def label_boxes(self, r: Any) -> list[Any]:
         """The window extents [px] of the tick labels and offset texts drawn now."""
         from matplotlib.transforms import Bbox
-        descent = _font_height(_tick_font(), self.ax.figure.dpi)[1]
+        descent = _ascent_descent(r, _tick_font())[1]
         return [Bbox.from_bounds(x, y - descent, w, h) for name in ("x", "y")
                 for _, x, y, w, h in self._labels(r, name, self.ticks(name))]
 
@@ -589,7 +595,7 @@ class Ticks(Artist):
         """How far the labels reach out from the axes' bottom (x) or left (y) edge [px]; 0 when none."""
         boxes = self._labels(r, name, self.ticks(name))
         if name == "x":
-            descent = _font_height(_tick_font(), self.ax.figure.dpi)[1]
+            descent = _ascent_descent(r, _tick_font())[1]
             return max((self.ax.bbox.y0 - (y - descent) for _, _, y, _, _ in boxes), default=0.0)
         return max((self.ax.bbox.x0 - x for _, x, _, _, _ in boxes), default=0.0)
 
@@ -620,7 +626,7 @@ class Ticks(Artist):
             labels = self._labels(renderer, name, ticks)
             if labels:
                 gc = renderer.new_gc()
-                gc.set_foreground(mpl.rcParams[f"{name}tick.color"])
+                gc.set_foreground(_rc(f"{name}tick.color"))
                 prop = _tick_font()
                 for s, x, y, _, _ in labels:
                     renderer.draw_text(gc, x, h - y, s, prop, 0.0)
@@ -629,7 +635,7 @@ class Ticks(Artist):
             _segments(renderer, grid, mpl.rcParams["grid.color"], mpl.rcParams["grid.linewidth"], 0.3, bb)
         for major, segs in marks.items():
             if segs:
-                w = mpl.rcParams[f"xtick.{'major' if major else 'minor'}.width"]
+                w = _rc(f"xtick.{'major' if major else 'minor'}.width")
                 _segments(renderer, segs, mpl.rcParams["xtick.color"], w, None, None)
         self.stale = False
 
@@ -652,7 +658,12 @@ def _segments(r: Any, segs: Sequence, color: Any, lw: float, alpha: float | None
 
 
 def _rc_tick(name: str, major: bool, what: str) -> float:
-    return float(mpl.rcParams[f"{name}tick.{'major' if major else 'minor'}.{what}"])
+    return float(_rc(f"{name}tick.{'major' if major else 'minor'}.{what}"))
+
+
+def _rc(key: str) -> Any:
+    """An rcParam named at run time."""
+    return cast(Any, mpl.rcParams)[key]
 
 
 def _tick_font() -> FontProperties:
@@ -668,23 +679,35 @@ def _metrics(r: Any, s: str, prop: FontProperties) -> tuple[float, float, float]
     return cache[key]
 
 
-_HEIGHTS: dict[tuple, tuple[float, float]] = {}
+_HEIGHTS: dict[tuple, tuple[float, float, float] | None] = {}
 
 
-def _font_height(prop: FontProperties, dpi: float) -> tuple[float, float]:
-    """The font's ascent and descent [px], as a matplotlib Text lays out one line of it."""
+def _font_height(prop: FontProperties, dpi: float) -> tuple[float, float, float] | None:
+    """The font's ascent, descent and line gap [px], from which a matplotlib Text lays out its lines.
+
+    As ``Text._get_layout`` reads them from the font's tables (None when it has neither), once per font.
+    """
     key = (hash(prop), dpi)
     if key not in _HEIGHTS:
-        font = get_font(fontManager._find_fonts_by_props(prop))
+        font: Any = get_font(fontManager._find_fonts_by_props(prop))
         scale = prop.get_size_in_points() * dpi / 72 / font.get_sfnt_table("head")["unitsPerEm"]
-        for table, a, d in (("OS/2", "sTypoAscender", "sTypoDescender"), ("hhea", "ascent", "descent")):
+        _HEIGHTS[key] = None
+        for table, gap, a, d in (("OS/2", "sTypoLineGap", "sTypoAscender", "sTypoDescender"),
+                                 ("hhea", "lineGap", "ascent", "descent")):
             t = font.get_sfnt_table(table)
             if t is not None:
-                _HEIGHTS[key] = (t[a] * scale, -t[d] * scale)
+                _HEIGHTS[key] = (t[a] * scale, -t[d] * scale, t[gap] * scale)
                 break
-        else:
-            _HEIGHTS[key] = (0.8 * prop.get_size_in_points() * dpi / 72, 0.2 * prop.get_size_in_points() * dpi / 72)
     return _HEIGHTS[key]
+
+
+def _ascent_descent(r: Any, prop: FontProperties) -> tuple[float, float]:
+    """The least ascent and descent [px] of a line of text in ``prop``, as a matplotlib Text lays it out."""
+    h = _font_height(prop, r.dpi)
+    if h is not None:
+        return h[0], h[1]
+    _, height, descent = _metrics(r, "lp", prop)     # matplotlib's fallback
+    return height - descent, descent
 
 
 def _label_reach(axis: Any, r: Any, ticks: float) -> float:
