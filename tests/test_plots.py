@@ -370,3 +370,30 @@ def test_the_renderers_font_heights_lay_texts_out_as_matplotlib_does():
             t = fig.text(0.3, 0.4, text, fontsize=size, rotation=rotation, va="top")
             boxes.append(t.get_window_extent(cls(880, 660, fig.dpi)).extents)
         assert list(boxes[0]) == list(boxes[1]), text
+
+
+@pytest.mark.parametrize("take", [False, True])
+def test_the_lazy_axes_draw_what_matplotlibs_axes_draw_and_make_no_tick_with_the_ticks_artist(take):
+    import io
+    import numpy as np
+    from weldcosim import plots
+    pngs, made = [], []
+    for kw in ({}, plots.AXES):
+        fig = plots.figure()
+        axes = fig.subplots(2, 1, sharex="col", squeeze=False, subplot_kw=kw)
+        for k, ax in enumerate(axes.flat):
+            ax.plot(np.linspace(0, 140, 300), np.sin(np.linspace(0, 9, 300)) * 10 ** k, label="a")
+            ax.grid(True, alpha=0.3)
+            ax.set_ylabel("v [mm/s]")
+        axes[1, 0].set_yscale("log")
+        if take:
+            plots._arrange(fig, axes, [], titled=False)
+        pngs.append(plots.png_bytes(fig))
+        made.append(sum(len(a.__dict__.get(n, ())) for ax in axes.flat for a in (ax.xaxis, ax.yaxis)
+                        for n in ("majorTicks", "minorTicks")))
+    if take:                                    # the figures' case: the same PNG, no tick made
+        assert pngs[0] == pngs[1] and made[0] > 0 and made[1] == 0
+    else:                                       # matplotlib's ticks, made when drawn: the grid a level apart where lines cross
+        a, b = (mpimg.imread(io.BytesIO(p)) for p in pngs)
+        differ = np.abs(a - b).max(axis=-1)
+        assert made[1] > 0 and differ.max() <= 4 / 255 + 1e-6 and (differ > 0).mean() < 1e-3

@@ -31,6 +31,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
 from matplotlib.figure import Figure
 from matplotlib.artist import Artist
+from matplotlib.axes import Axes
+from matplotlib.axis import XAxis, YAxis
 from matplotlib.font_manager import FontProperties, fontManager, get_font
 from matplotlib.ft2font import RenderMode
 from matplotlib.lines import Line2D
@@ -640,6 +642,67 @@ class Ticks(Artist):
         self.stale = False
 
 
+class _EmptyTicks:
+    """A tick list that starts empty: matplotlib's (``_LazyTickList``) makes a first tick on first use."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __get__(self, instance: Any, owner: Any) -> Any:
+        if instance is None:
+            return self
+        setattr(instance, self.name, [])        # the instance's own list from now on (reset_ticks deletes it)
+        return getattr(instance, self.name)
+
+
+class _LazyTicks:
+    """An axis that makes a tick only when one is drawn.
+
+    matplotlib makes a major and a minor tick (five artists each) for every axis of a new axes, to
+    carry their style and clip path to the ticks made later; the axes of :class:`Ticks` never draw
+    one. A tick made here gets the axis' clip path itself.
+    """
+    majorTicks = _EmptyTicks("majorTicks")
+    minorTicks = _EmptyTicks("minorTicks")
+
+    def _get_tick(self, major: bool) -> Any:
+        tick = super()._get_tick(major)     # type: ignore[misc]
+        clip = self.get_clip_path()         # type: ignore[attr-defined]
+        if clip is not None:
+            tick.set_clip_path(clip)
+        return tick
+
+
+class _XAxis(_LazyTicks, XAxis):
+    pass
+
+
+class _YAxis(_LazyTicks, YAxis):
+    pass
+
+
+class _Axes(Axes):
+    """Axes whose axes make no tick until one is drawn (:class:`_LazyTicks`); the figures' axes,
+    whose ticks :class:`Ticks` draws."""
+
+    def _init_axis(self) -> None:               # as Axes._init_axis, with the lazy axes
+        self.xaxis = _XAxis(self, clear=False)
+        self.spines.bottom.register_axis(self.xaxis)
+        self.spines.top.register_axis(self.xaxis)
+        self.yaxis = _YAxis(self, clear=False)
+        self.spines.left.register_axis(self.yaxis)
+        self.spines.right.register_axis(self.yaxis)
+
+    def clear(self) -> None:
+        super().clear()
+        for spine in self.spines.values():      # placed now: matplotlib places them when it makes the first tick
+            spine.set_position(("outward", 0.0))
+
+
+AXES = {"axes_class": _Axes}
+"""``subplot_kw`` of the figures' axes."""
+
+
 def _segments(r: Any, segs: Sequence, color: Any, lw: float, alpha: float | None, clip: Any) -> None:
     """Straight segments [px] drawn as one path, snapped to the pixels as matplotlib's ticks."""
     v = np.asarray(segs, float).reshape(-1, 2)
@@ -828,7 +891,7 @@ def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, pane
     t = df["time"].to_numpy()
     stops = [len(t)] + ([int(np.searchsorted(t, zoom, side="right"))] if zoom else [])   # rows t <= zoom
     fig = figure()
-    axes = fig.subplots(len(rows), len(stops), sharex="col", squeeze=False)
+    axes = fig.subplots(len(rows), len(stops), sharex="col", squeeze=False, subplot_kw=AXES)
     legends = []
     for i, (panel, lines) in enumerate(rows):
         for j, stop in enumerate(stops):
@@ -921,7 +984,7 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
     have = lambda *names: all(n in df for n in names)      # noqa: E731
     seam, l, b, points = context.seam, context.links, context.b or 0.0, context.points
     fig = figure()
-    ax = fig.subplots()
+    ax = fig.subplots(subplot_kw=AXES)
     drawn = False
     if seam is not None:
         xy = np.array([seam.at(s)[:2] for s in np.linspace(0.0, seam.length, 800)])
