@@ -9,8 +9,8 @@ interval) through the master once per stop time (default 140 s, the whole seam, 
 run ten times as long), then draws each run's figures as the run does
 (:func:`weldcosim.plots.make_figures` with the scenario's report context), ``--repeat`` times.
 Prints the process CPU time and wall time of each figure and of all of them (the best of the
-repeats, and the first, which pays matplotlib's font set-up) and the ratio of the long run's
-CPU to the short one's; asserts nothing. ``--out`` keeps the PNGs (to compare them by eye with
+repeats, and the first, which pays matplotlib's font set-up), each PNG's size in bytes and pixels,
+and the ratio of the long run's CPU to the short one's; asserts nothing. ``--out`` keeps the PNGs (to compare them by eye with
 another version's). ``--cache DIR`` keeps the recorded runs as ``.npz`` (numbers only, read
 without pickle), so that two versions of the figures can be timed on the same runs, seconds
 apart: run it once from each checkout with the same DIR.
@@ -47,9 +47,10 @@ def record(s, stop: float, every: float, cache: str | None) -> pd.DataFrame:
     return df
 
 
-def draw(df: pd.DataFrame, ctx: ReportContext, repeat: int, out: str | None) -> tuple[dict, list]:
-    """CPU and wall time [s] of each figure (every repeat) and of all of them."""
+def draw(df: pd.DataFrame, ctx: ReportContext, repeat: int, out: str | None) -> tuple[dict, list, dict]:
+    """CPU and wall time [s] of each figure (every repeat) and of all of them; each PNG's bytes and pixels."""
     per: dict[str, list] = {}
+    sizes: dict[str, tuple] = {}
     real_save = plots._save
     mark = [0.0, 0.0]
 
@@ -57,6 +58,7 @@ def draw(df: pd.DataFrame, ctx: ReportContext, repeat: int, out: str | None) -> 
         result = real_save(fig, path)
         now = (time.process_time(), time.perf_counter())
         per.setdefault(Path(path).name, []).append((now[0] - mark[0], now[1] - mark[1]))
+        sizes[Path(path).name] = (Path(result).stat().st_size, fig.canvas.get_width_height(physical=True))
         mark[:] = now
         return result
     totals = []
@@ -67,7 +69,7 @@ def draw(df: pd.DataFrame, ctx: ReportContext, repeat: int, out: str | None) -> 
             c0, w0 = mark
             plots.make_figures(df, where, ctx, title=TITLE)
             totals.append((time.process_time() - c0, time.perf_counter() - w0))
-    return per, totals
+    return per, totals, sizes
 
 
 def main():
@@ -87,10 +89,13 @@ def main():
           f"load average {os.getloadavg()[0]:.2f}")
     best = {}
     for stop, df in runs.items():
-        per, totals = draw(df, ctx, args.repeat, args.out)
+        per, totals, sizes = draw(df, ctx, args.repeat, args.out)
         print(f"Case 1, H = 1 ms, {stop:g} s, {len(df)} rows (every {1e3 * args.every:g} ms):")
         for name, v in per.items():
-            print(f"  {name:20s} CPU {min(c for c, _ in v):6.3f} s  wall {min(w for _, w in v):6.3f} s")
+            size, (px_w, px_h) = sizes[name]
+            print(f"  {name:20s} CPU {min(c for c, _ in v):6.3f} s  wall {min(w for _, w in v):6.3f} s  "
+                  f"{size / 1e3:6.1f} kB, {px_w} x {px_h} px")
+        print(f"  PNGs: {sum(b for b, _ in sizes.values()) / 1e3:.1f} kB in all")
         best[stop] = min(c for c, _ in totals)
         print(f"  all figures: CPU {best[stop]:.3f} s, wall {min(w for _, w in totals):.3f} s "
               f"(best of {args.repeat}; first {totals[0][0]:.3f} s CPU), load average {os.getloadavg()[0]:.2f}")

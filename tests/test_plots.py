@@ -322,24 +322,32 @@ def test_the_ticks_artist_draws_matplotlibs_ticks_labels_and_axis_labels_where_m
         assert np.allclose(a.extents, b.extents, atol=1.5 if kind != "log" or name == "x" else 6.0), (name, a, b)
 
 
-def test_a_text_drawn_from_the_renderers_cached_image_is_the_text_matplotlib_draws():
+def test_a_text_drawn_from_the_renderers_one_layout_measures_and_looks_as_matplotlibs():
     import numpy as np
     from matplotlib.backends.backend_agg import RendererAgg
     from matplotlib.font_manager import FontProperties
     from weldcosim import plots
+    text, prop = "|R − E| [mm] θ2 ω_rW", FontProperties(size=10)
     pictures = []
     for cls in (RendererAgg, plots._Renderer, plots._Renderer):
-        r = cls(300, 120, 110)
-        for angle, (x, y) in ((0.0, (12.0, 40.0)), (90.0, (200.0, 110.0))):
-            for _ in range(2):                              # the second from the cache
+        r = cls(300, 220, 110)
+        for angle, (x, y) in ((0.0, (12.0, 40.0)), (90.0, (200.0, 210.0))):
+            for _ in range(2):                              # the second from the image kept
                 gc = r.new_gc()
                 gc.set_foreground("k")
-                r.draw_text(gc, x, y, "|R − E| [mm] θ2 ω_rW", FontProperties(size=10), angle)
+                r.draw_text(gc, x, y, text, prop, angle)
                 gc.restore()
-        pictures.append(np.asarray(r.buffer_rgba())[..., 3].astype(int))
-    mpl_, cached, again = pictures
-    assert mpl_.sum() > 0 and np.array_equal(cached, again)
-    assert np.abs(mpl_ - cached).max() <= 12 and (np.abs(mpl_ - cached) > 2).mean() < 2e-3
+        pictures.append(np.asarray(r.buffer_rgba())[..., 3].astype(float) / 255)
+        assert r.get_text_width_height_descent(text, prop, False) == RendererAgg(10, 10, 110).get_text_width_height_descent(
+            text, prop, False)                              # the same extents as matplotlib measures
+    theirs, mine, again = pictures
+    assert np.array_equal(mine, again)
+    for cols in (slice(0, 150), slice(150, 300)):           # each text: the same ink in the same box, to a pixel
+        a, b = theirs[:, cols], mine[:, cols]
+        assert abs(a.sum() - b.sum()) < 0.03 * a.sum()
+        for axis in (0, 1):
+            ia, ib = np.nonzero(a.max(axis=axis) > 0.2)[0], np.nonzero(b.max(axis=axis) > 0.2)[0]
+            assert abs(ia[0] - ib[0]) <= 1 and abs(ia[-1] - ib[-1]) <= 1
 
 
 def test_png_encode_writes_the_pixels_and_the_density_pillow_reads_back():

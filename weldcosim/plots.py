@@ -12,7 +12,11 @@ closing. Each is laid out once from its measured labels and legends (:func:`_arr
 rather than by the constrained layout, which drew every figure twice, and a long series
 is drawn through its min/max envelope (:func:`envelope`), taken chunk by chunk of rows.
 :func:`make_figures` draws its figures in one pass (:func:`one_pass`: one renderer, the garbage
-collector kept off the older objects, text unhinted).
+collector kept off the older objects, text unhinted). The ticks, grid lines and tick labels of
+an axes are one artist (:class:`Ticks`: matplotlib's own locators and formatters, drawn as two
+paths and plain texts) on axes that make no matplotlib tick (:class:`_Axes`); the renderer draws
+a text it has drawn before from the image it made then (:class:`_Renderer`), and the PNG rows go
+to zlib unfiltered (:func:`png_encode`).
 """
 from __future__ import annotations
 
@@ -34,7 +38,6 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.axis import XAxis, YAxis
 from matplotlib.font_manager import FontProperties, fontManager, get_font
-from matplotlib.ft2font import RenderMode
 from matplotlib.lines import Line2D
 from matplotlib.path import Path as MplPath
 from matplotlib.ticker import NullLocator
@@ -241,65 +244,58 @@ def _suptitle(fig, caption, title):
 
 
 class _Renderer(RendererAgg):
-    """An Agg renderer that draws a plain text it has drawn before from the image it made then.
+    """An Agg renderer that lays out and renders a plain text once, when it is first measured.
 
-    matplotlib (3.10 on) renders every text glyph by glyph through FreeType, in Python, at every
-    draw; the figures of a run write the same tick labels, axis labels and legend entries many
-    times. Here a text's origin is rounded to a whole pixel (as matplotlib did before 3.10), so its
-    image depends only on the text, font, size, angle and hinting, and is rendered once per
-    renderer. Mathtext, font features and other matplotlib versions are drawn as matplotlib does.
+    matplotlib (3.10 on) shapes a text to measure it, shapes it again to draw it, and renders
+    it glyph by glyph through FreeType, in Python, at every draw; the figures of a run measure
+    and write the same tick labels, axis labels and legend entries many times. Here one layout
+    (``FT2Font.set_text``) gives a text's extents and, drawn into one bitmap, its image, kept for
+    the renderer's life; the image is placed on whole pixels and turned by Agg, as matplotlib drew
+    text up to 3.9. Mathtext, font features and text drawn without antialiasing are drawn as
+    matplotlib draws them.
     """
 
     def __init__(self, width: float, height: float, dpi: float) -> None:
         super().__init__(width, height, dpi)
-        self._texts: dict[tuple, tuple[np.ndarray, int, int]] = {}
+        self._texts: dict[tuple, tuple[tuple[float, float, float], np.ndarray, float, float]] = {}
+
+    def _text(self, s: str, prop: Any) -> tuple[tuple[float, float, float], np.ndarray, float, float] | None:
+        """A plain text's (width, height, descent) [px], image (uint8) and the image's offset [px]; None:
+        this matplotlib's fonts cannot draw into one bitmap."""
+        key = (s, hash(prop), get_hinting_flag())
+        hit = self._texts.get(key)
+        if hit is None:
+            font = self._prepare_font(prop)
+            if not hasattr(font, "draw_glyphs_to_bitmap"):
+                return None
+            font.set_text(s, 0.0, flags=get_hinting_flag())
+            w, h = font.get_width_height()
+            d = font.get_descent() / 64.0
+            font.draw_glyphs_to_bitmap(antialiased=True)
+            xo, yo = font.get_bitmap_offset()
+            hit = self._texts[key] = ((w / 64.0, h / 64.0, d), np.array(font.get_image(), np.uint8), xo / 64.0, yo / 64.0)
+        return hit
+
+    def get_text_width_height_descent(self, s: str, prop: Any, ismath: Any) -> tuple[float, float, float]:
+        hit = None if ismath else self._text(s, prop)
+        return super().get_text_width_height_descent(s, prop, ismath) if hit is None else hit[0]
 
     def draw_text(self, gc: Any, x: float, y: float, s: str, prop: Any, angle: float,
                   ismath: Any = False, mtext: Any = None) -> None:
         plain = not ismath and (mtext is None or (mtext.get_fontfeatures() is None and mtext.get_language() is None))
-        if not plain or not hasattr(self._prepare_font(prop), "_layout"):
+        hit = self._text(s, prop) if plain and gc.get_antialiased() else None
+        if hit is None:
             return super().draw_text(gc, x, y, s, prop, angle, ismath=ismath, mtext=mtext)
-        aa = bool(gc.get_antialiased())
-        key = (s, hash(prop), float(angle), aa, get_hinting_flag())
-        image = self._texts.get(key)
-        if image is None:
-            image = self._texts[key] = self._text_image(s, prop, angle, aa)
-        buf, left, top = image
-        if buf.size:            # draw_text_image's y: the bitmap's bottom side, downwards
-            self._renderer.draw_text_image(buf, round(x) + left, round(y) - top + buf.shape[0], 0, gc)
+        (_, _, d), image, xo, yo = hit
+        if image.size:          # as RendererAgg.draw_text up to matplotlib 3.9: y the bitmap's bottom, downwards
+            a = math.radians(angle)
+            self._renderer.draw_text_image(image, round(x + xo + d * math.sin(a)),
+                                           round(y + yo + d * math.cos(a)) + 1, angle, gc)
 
     def _get_font_height_metrics(self, prop: Any) -> tuple[float | None, float | None, float | None]:
         """The hook through which ``Text`` asks a renderer for a font's ascent, descent and line gap [px]:
         read from the font's tables once (:func:`_font_height`) instead of at every text's layout."""
         return _font_height(prop, self.dpi) or (None, None, None)
-
-    def _text_image(self, s: str, prop: Any, angle: float, aa: bool) -> tuple[np.ndarray, int, int]:
-        """The text's coverage (uint8) drawn at the origin, and its left and top [px, y up] from there."""
-        font = self._prepare_font(prop)
-        flags = get_hinting_flag()
-        cos, sin = math.cos(math.radians(angle)), math.sin(math.radians(angle))
-        turn = (0x10000 * np.array([[cos, -sin], [sin, cos]])).round().astype(int)
-        glyphs = []
-        for item in font._layout(s, flags=flags, features=None, language=None):
-            f = item.ft_object
-            f.set_size(prop.get_size_in_points(), self.dpi)
-            f._set_transform(turn, [round(0x40 * (item.x * cos - item.y * sin)),
-                                    round(0x40 * (item.x * sin + item.y * cos))])
-            bitmap = f._render_glyph(item.glyph_index, flags, RenderMode.NORMAL if aa else RenderMode.MONO)
-            buf = np.array(bitmap.buffer, dtype=np.uint8) * (1 if aa else 0xff)
-            if buf.size:
-                glyphs.append((bitmap.left, bitmap.top, buf))
-        if not glyphs:
-            return np.zeros((0, 0), np.uint8), 0, 0
-        left, top = min(g[0] for g in glyphs), max(g[1] for g in glyphs)
-        right = max(g[0] + g[2].shape[1] for g in glyphs)
-        bottom = min(g[1] - g[2].shape[0] for g in glyphs)
-        cover = np.zeros((top - bottom, right - left), np.float32)
-        for gl, gt, buf in glyphs:          # overlapping glyphs: the union of their coverage, as drawn one by one
-            part = cover[top - gt:top - gt + buf.shape[0], gl - left:gl - left + buf.shape[1]]
-            g = buf.astype(np.float32)
-            part += g - part * g / 255.0
-        return np.round(cover).astype(np.uint8), left, top
 
 
 class _Canvas(FigureCanvasAgg):
