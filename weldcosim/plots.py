@@ -273,7 +273,8 @@ class _Renderer(RendererAgg):
             d = font.get_descent() / 64.0
             font.draw_glyphs_to_bitmap(antialiased=True)
             xo, yo = font.get_bitmap_offset()
-            hit = self._texts[key] = ((w / 64.0, h / 64.0, d), np.array(font.get_image(), np.uint8), xo / 64.0, yo / 64.0)
+            image = np.array(font.get_image(), np.uint8)
+            hit = self._texts[key] = ((w / 64.0, h / 64.0, d), image, xo / 64.0, yo / 64.0)
         return hit
 
     def get_text_width_height_descent(self, s: str, prop: Any, ismath: Any) -> tuple[float, float, float]:
@@ -476,7 +477,7 @@ class Ticks(Artist):
     """The ticks, grid lines and tick labels of one axes, drawn as two paths and plain texts.
 
     matplotlib makes five artists for every tick (two marks, a grid line, two labels), lays each
-    out on every draw and again to measure it: more than half of a default run's figures. Here
+    out on every draw and again to measure it: more than half of a default run's figures' CPU. Here
     the axis' own locators and formatters give the same ticks and labels (a log axis' labels as
     :func:`log_label`, not mathtext); the axis itself draws only its label.
 
@@ -526,7 +527,8 @@ class Ticks(Artist):
 
         def inview(locs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             locs = np.asarray(locs, float)
-            locs = locs[(locs >= lo - 1e-10 * (hi - lo)) & (locs <= hi + 1e-10 * (hi - lo))] if not log else locs[locs > 0]
+            slack = 1e-10 * (hi - lo)
+            locs = locs[locs > 0] if log else locs[(locs >= lo - slack) & (locs <= hi + slack)]
             if not len(locs):
                 return locs, locs
             xy = np.zeros((len(locs), 2))
@@ -536,13 +538,14 @@ class Ticks(Artist):
             ok = (px >= edge[0] - tol) & (px <= edge[1] + tol)
             return locs[ok], px[ok]
         big, big_px = inview(major())
-        small, small_px = inview(minor()) if type(minor).__name__ != "NullLocator" else (np.empty(0), np.empty(0))
+        small, small_px = (np.empty(0), np.empty(0)) if isinstance(minor, NullLocator) else inview(minor())
         if len(big) and len(small):                 # a minor tick where a major one is: matplotlib drops it
             keep = np.min(np.abs(small[:, None] - big[None, :]), axis=1) > 1e-9 * np.abs(small)
             small, small_px = small[keep], small_px[keep]
         labelled = self.labelled[name]
         if log:
             texts = [log_label(v) for v in big]
+            # under a decade (fewer than two powers of ten) matplotlib labels the minor ticks too
             small_texts = [log_label(v) for v in small] if len(big) < 2 else [""] * len(small)
         else:
             texts = list(fmt.format_ticks(big)) if len(big) else []
@@ -730,12 +733,8 @@ def _tick_font() -> FontProperties:
 
 
 def _metrics(r: Any, s: str, prop: FontProperties) -> tuple[float, float, float]:
-    """Width, height and descent [px] of a plain text, measured once per renderer."""
-    cache = r.__dict__.setdefault("_weldcosim_metrics", {})
-    key = (s, hash(prop), mpl.rcParams["text.hinting"])
-    if key not in cache:
-        cache[key] = r.get_text_width_height_descent(s, prop, False)
-    return cache[key]
+    """Width, height and descent [px] of a plain text (a :class:`_Renderer` measures each text once)."""
+    return r.get_text_width_height_descent(s, prop, False)
 
 
 _HEIGHTS: dict[tuple, tuple[float, float, float] | None] = {}
@@ -1016,14 +1015,14 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
         rows = sorted(set(_nearest(t, np.arange(t[0], t[-1] + 1e-9, arm_every)).tolist()))
         labelled: list[np.ndarray] = []
         arms, axles, heads = [], [], []
-        for k in rows:
-            row = df.iloc[k]
-            th1, th2, th3 = (row[P + f"theta_{i}"] for i in (1, 2, 3))
+        snap = {c: df[c].to_numpy()[rows].tolist() for c in arm_cols[1:]}     # the snapshots' rows, read at once
+        for j, k in enumerate(rows):
+            th1, th2, th3 = (snap[P + f"theta_{i}"][j] for i in (1, 2, 3))
             local = np.array([(0.0, 0.0), (l[0] * math.cos(th1), l[0] * math.sin(th1)),
                               arm.wrist(th1, th2, l[0], l[1]),
                               arm.forward(th1, th2, th3, *l)[:2]])
-            c, s = math.cos(row[P + "phi_P"]), math.sin(row[P + "phi_P"])
-            world = local @ np.array([[c, s], [-s, c]]) + (row[P + "x_P"], row[P + "y_P"])
+            c, s = math.cos(snap[P + "phi_P"][j]), math.sin(snap[P + "phi_P"][j])
+            world = local @ np.array([[c, s], [-s, c]]) + (snap[P + "x_P"][j], snap[P + "y_P"][j])
             arms.append(world)
             axles.append(world[0] + b * np.outer((1, -1), (-s, c)))       # left wheel, right wheel
             heads.append(world[0] + np.outer((0, 0.6), (c, s)) * b)
