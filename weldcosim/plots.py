@@ -12,7 +12,11 @@ closing. Each is laid out once from its measured labels and legends (:func:`_arr
 rather than by the constrained layout, which drew every figure twice, and a long series
 is drawn through its min/max envelope (:func:`envelope`), taken chunk by chunk of rows.
 :func:`make_figures` draws its figures in one pass (:func:`one_pass`: one renderer, the garbage
-collector kept off the older objects, text unhinted).
+collector kept off the older objects, text unhinted). The ticks, grid lines and tick labels of
+an axes are one artist (:class:`Ticks`: matplotlib's own locators and formatters, drawn as two
+paths and plain texts) on axes that make no matplotlib tick (:class:`_Axes`); the renderer draws
+a text it has drawn before from the image it made then (:class:`_Renderer`), and the PNG rows go
+to zlib unfiltered (:func:`png_encode`).
 """
 from __future__ import annotations
 
@@ -21,14 +25,23 @@ import gc
 import io
 import math
 import pathlib
+import struct
+import zlib
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence, cast
 
 import matplotlib as mpl
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
+from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
 from matplotlib.figure import Figure
-from matplotlib.ticker import Locator
+from matplotlib.artist import Artist
+from matplotlib.axes import Axes
+from matplotlib.axis import XAxis, YAxis
+from matplotlib.font_manager import FontProperties, fontManager, get_font
+from matplotlib.lines import Line2D
+from matplotlib.path import Path as MplPath
+from matplotlib.ticker import NullLocator
+from matplotlib.transforms import IdentityTransform
 from PIL import Image
 
 from .laws import arm
@@ -43,7 +56,7 @@ if TYPE_CHECKING:
 
 __all__ = ["make_figures", "stacked", "path_figure", "Line", "Panel", "col", "envelope", "DPI", "SIZE", "ZOOM",
            "FIGURE_FILES", "ERRORS_ZOOM", "SAFE_THETA_2", "ENVELOPE_BINS", "figure", "png_bytes", "save_png",
-           "series", "PNG_COMPRESS_LEVEL", "one_pass", "TEXT_HINTING"]
+           "series", "PNG_COMPRESS_LEVEL", "png_encode", "one_pass", "TEXT_HINTING", "Ticks", "Tick", "log_label", "vlines"]
 
 DPI = 110
 FIGURE_FILES = ("path.png", "errors.png", "velocities.png", "platform_twist.png", "wheel_speeds.png",
@@ -55,7 +68,7 @@ ENVELOPE_BINS = 1000
 stretches (:func:`envelope`), each narrower than a pixel of the figure's 880 px width: at most
 ``2 * ENVELOPE_BINS + 2`` points per coordinate, whatever the run's length."""
 PNG_COMPRESS_LEVEL = 3
-"""zlib level of the PNGs: 3 encodes in about half the time of the default 6, files ~8 % larger."""
+"""zlib level of the PNGs (:func:`png_encode`): 3 deflates in about half the time of the default 6, files ~8 % larger."""
 TEXT_HINTING = "none"
 """``text.hinting`` of the figures drawn in :func:`one_pass`: FreeType's default hinting costs about
 a tenth of a default run's figures; unhinted glyphs are a little softer, the same text."""
@@ -230,23 +243,82 @@ def _suptitle(fig, caption, title):
     fig.suptitle(f"{title} — {caption}" if title else caption)
 
 
-class _Canvas(FigureCanvasAgg):
-    """An Agg canvas that draws on the renderer of :func:`one_pass` while one is open.
+class _Renderer(RendererAgg):
+    """An Agg renderer that lays out and renders a plain text once, when it is first measured.
 
-    matplotlib caches text metrics per renderer, so the figures of one pass, drawn one after the
-    other, measure each tick label and legend entry once; they also share one pixel buffer.
+    matplotlib (3.10 on) shapes a text to measure it, shapes it again to draw it, and renders
+    it glyph by glyph through FreeType, in Python, at every draw; the figures of a run measure
+    and write the same tick labels, axis labels and legend entries many times. Here one layout
+    (``FT2Font.set_text``) gives a text's extents and, drawn into one bitmap, its image, kept for
+    the renderer's life; the image is placed on whole pixels and turned by Agg, as matplotlib drew
+    text up to 3.9. Mathtext, font features and text drawn without antialiasing are drawn as
+    matplotlib draws them.
+    """
+
+    def __init__(self, width: float, height: float, dpi: float) -> None:
+        super().__init__(width, height, dpi)
+        self._texts: dict[tuple, tuple[tuple[float, float, float], np.ndarray, float, float]] = {}
+
+    def _text(self, s: str, prop: Any) -> tuple[tuple[float, float, float], np.ndarray, float, float] | None:
+        """A plain text's (width, height, descent) [px], image (uint8) and the image's offset [px]; None:
+        this matplotlib's fonts cannot draw into one bitmap."""
+        key = (s, hash(prop), get_hinting_flag())
+        hit = self._texts.get(key)
+        if hit is None:
+            font = self._prepare_font(prop)
+            if not hasattr(font, "draw_glyphs_to_bitmap"):
+                return None
+            font.set_text(s, 0.0, flags=get_hinting_flag())
+            w, h = font.get_width_height()
+            d = font.get_descent() / 64.0
+            font.draw_glyphs_to_bitmap(antialiased=True)
+            xo, yo = font.get_bitmap_offset()
+            image = np.array(font.get_image(), np.uint8)
+            hit = self._texts[key] = ((w / 64.0, h / 64.0, d), image, xo / 64.0, yo / 64.0)
+        return hit
+
+    def get_text_width_height_descent(self, s: str, prop: Any, ismath: Any) -> tuple[float, float, float]:
+        hit = None if ismath else self._text(s, prop)
+        return super().get_text_width_height_descent(s, prop, ismath) if hit is None else hit[0]
+
+    def draw_text(self, gc: Any, x: float, y: float, s: str, prop: Any, angle: float,
+                  ismath: Any = False, mtext: Any = None) -> None:
+        plain = not ismath and (mtext is None or (mtext.get_fontfeatures() is None and mtext.get_language() is None))
+        hit = self._text(s, prop) if plain and gc.get_antialiased() else None
+        if hit is None:
+            return super().draw_text(gc, x, y, s, prop, angle, ismath=ismath, mtext=mtext)
+        (_, _, d), image, xo, yo = hit
+        if image.size:          # as RendererAgg.draw_text up to matplotlib 3.9: y the bitmap's bottom, downwards
+            a = math.radians(angle)
+            self._renderer.draw_text_image(image, round(x + xo + d * math.sin(a)),
+                                           round(y + yo + d * math.cos(a)) + 1, angle, gc)
+
+    def _get_font_height_metrics(self, prop: Any) -> tuple[float | None, float | None, float | None]:
+        """The hook through which ``Text`` asks a renderer for a font's ascent, descent and line gap [px]:
+        read from the font's tables once (:func:`_font_height`) instead of at every text's layout."""
+        return _font_height(prop, self.dpi) or (None, None, None)
+
+
+class _Canvas(FigureCanvasAgg):
+    """An Agg canvas that draws with :class:`_Renderer`, on the renderer of :func:`one_pass` while one is open.
+
+    matplotlib caches text metrics per renderer and :class:`_Renderer` a text's image, so the
+    figures of one pass, drawn one after the other, measure and render each tick label and legend
+    entry once; they also share one pixel buffer.
     """
 
     shared: dict[tuple, RendererAgg] | None = None      # (width, height, dpi) -> renderer; None: no pass open
 
     def get_renderer(self) -> RendererAgg:
-        if _Canvas.shared is None:
-            return super().get_renderer()
         w, h = self.get_width_height(physical=True)
         key = (w, h, self.figure.dpi)
-        if key not in _Canvas.shared:
-            _Canvas.shared[key] = RendererAgg(w, h, self.figure.dpi)
-        self.renderer = _Canvas.shared[key]
+        if _Canvas.shared is None:
+            if self._lastKey != key:
+                self.renderer = _Renderer(w, h, self.figure.dpi)
+        else:
+            if key not in _Canvas.shared:
+                _Canvas.shared[key] = _Renderer(w, h, self.figure.dpi)
+            self.renderer = _Canvas.shared[key]
         self._lastKey = key             # type: ignore[assignment]  # what FigureCanvasAgg.get_renderer stores
         return self.renderer
 
@@ -301,7 +373,7 @@ def figure(figsize: tuple[float, float] = SIZE, dpi: float = DPI) -> Figure:
 
 
 def png_bytes(fig: Figure) -> bytes:
-    """The figure drawn once, as PNG bytes (RGB: its white background is opaque).
+    """The figure drawn once, as PNG bytes (RGB: its white background is opaque; :func:`png_encode`).
 
     Parameters
     ----------
@@ -316,9 +388,39 @@ def png_bytes(fig: Figure) -> bytes:
     w, h = fig.canvas.get_width_height(physical=True)
     # Pillow drops the alpha channel in C, several times faster than a strided numpy copy
     rgb = Image.frombuffer("RGBA", (w, h), fig.canvas.buffer_rgba(), "raw", "RGBA", 0, 1).convert("RGB")  # type: ignore[attr-defined]
-    buf = io.BytesIO()
-    rgb.save(buf, format="png", compress_level=PNG_COMPRESS_LEVEL, dpi=(fig.dpi, fig.dpi))
-    return buf.getvalue()
+    return png_encode(np.frombuffer(rgb.tobytes(), np.uint8).reshape(h, w, 3), fig.dpi)
+
+
+def png_encode(rgb: np.ndarray, dpi: float, level: int = PNG_COMPRESS_LEVEL) -> bytes:
+    """An RGB image as PNG bytes: its rows unfiltered (PNG filter type 0), deflated at zlib ``level``.
+
+    Pillow chooses one of PNG's five filters for every row, trying each, which is most of its time
+    on a figure; a figure is mostly flat colour, and unfiltered rows deflate as small (~1 %).
+
+    Parameters
+    ----------
+    rgb : numpy.ndarray
+        Shape (height, width, 3), uint8.
+    dpi : float
+        Written as the PNG's pixel density (pHYs).
+    level : int
+        zlib level.
+
+    Returns
+    -------
+    bytes
+    """
+    h, w, _ = rgb.shape
+    rows = np.empty((h, 1 + 3 * w), np.uint8)
+    rows[:, 0] = 0                                  # each row's filter type: none
+    rows[:, 1:] = rgb.reshape(h, 3 * w)
+    ppm = int(dpi / 0.0254 + 0.5)                   # pixels per metre
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    return b"".join((b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)),
+                     chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1)), chunk(b"IDAT", zlib.compress(rows.data, level)),
+                     chunk(b"IEND", b"")))
 
 
 def save_png(fig: Figure, path: str | pathlib.Path) -> pathlib.Path:
@@ -341,61 +443,343 @@ def _save(fig: Figure, path: pathlib.Path) -> pathlib.Path:
     return save_png(fig, path)
 
 
-class _InView(Locator):
-    """A locator that gives only the ticks its axis draws.
+_SUPERSCRIPT = str.maketrans("-−0123456789", "⁻⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
-    matplotlib's locators add ticks beyond the view, and the axis makes a tick (three lines, two
-    texts: the costliest objects of a figure) for each before it drops them; these are dropped first.
+
+def log_label(v: float) -> str:
+    """A log axis' tick label without mathtext: ``10⁻³`` for a power of ten, else the number (``0.2``).
+
+    Parameters
+    ----------
+    v : float
+        The tick's value (> 0).
+
+    Returns
+    -------
+    str
     """
-
-    def __init__(self, base: Locator) -> None:
-        self.base = base
-
-    def set_axis(self, axis: Any) -> None:
-        super().set_axis(axis)
-        self.base.set_axis(axis)
-
-    def __call__(self) -> Any:
-        locs = np.asarray(self.base())
-        axis: Any = self.axis                   # an Axis: set by set_axis before any call
-        if axis is None or not len(locs):
-            return locs
-        tr = axis.get_transform()
-        lo, hi = np.sort(tr.transform(np.asarray(axis.get_view_interval(), float)))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            at = tr.transform(locs.astype(float))
-        tol = 1e-10 * (hi - lo)                       # as the axis's own test (transforms._interval_contains_close)
-        return locs[(at >= lo - tol) & (at <= hi + tol)]
-
-    def tick_values(self, vmin: float, vmax: float) -> Any:
-        return self.base.tick_values(vmin, vmax)
-
-    def view_limits(self, vmin: float, vmax: float) -> Any:
-        return self.base.view_limits(vmin, vmax)
+    e = math.log10(v) if v > 0 else math.nan
+    if math.isfinite(e) and abs(e - round(e)) < 1e-9:
+        return "10" + str(int(round(e))).translate(_SUPERSCRIPT)
+    return f"{v:g}".replace("-", "\N{MINUS SIGN}")
 
 
-def _in_view(ax: Any) -> None:
-    """Only the ticks drawn are made (:class:`_InView`), on both axes of ``ax``, major and minor."""
-    for axis in (ax.xaxis, ax.yaxis):
-        for which in ("major", "minor"):
-            loc = getattr(axis, f"get_{which}_locator")()
-            if not isinstance(loc, _InView) and type(loc).__name__ != "NullLocator":
-                getattr(axis, f"set_{which}_locator")(_InView(loc))
+@dataclass(frozen=True)
+class Tick:
+    """One tick of :class:`Ticks`: where, major or minor, and its label ("" for none)."""
+    value: float
+    px: float
+    major: bool
+    label: str
 
 
-def _reach(axis: Any, r: Any) -> float:
-    """How far an axis' tick labels and label reach out from its spine [px].
+class Ticks(Artist):
+    """The ticks, grid lines and tick labels of one axes, drawn as two paths and plain texts.
 
-    What its ``get_tightbbox`` measures, without the tick update that repeats (the draw makes the ticks again).
+    matplotlib makes five artists for every tick (two marks, a grid line, two labels), lays each
+    out on every draw and again to measure it: more than half of a default run's figures' CPU. Here
+    the axis' own locators and formatters give the same ticks and labels (a log axis' labels as
+    :func:`log_label`, not mathtext); the axis itself draws only its label.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Its axes' locators and formatters are kept here; :meth:`take` gives the axes none and adds this.
+    xlabels, ylabels : bool
+        Label the x (y) ticks (False: marks only, as the upper panels of a shared time axis).
+    grid : bool
+        Grid lines at the major ticks, and at the minor ticks of a log axis.
     """
-    ax, x = axis.axes, axis.axis_name == "x"
-    spine = ax.bbox.y0 if x else ax.bbox.x0
-    boxes = [t.get_window_extent(r) for t in axis.get_ticklabels(which="both") if t.get_visible() and t.get_text()]
-    reach = spine - min((b.y0 if x else b.x0 for b in boxes), default=spine)
-    if axis.label.get_visible() and axis.label.get_text():
-        bb = axis.label.get_window_extent(r)
-        reach += axis.labelpad * ax.figure.dpi / 72 + (bb.height if x else bb.width)
-    return reach
+    zorder = 1.5            # the grid under the data, as matplotlib's (axes.axisbelow = "line")
+
+    def __init__(self, ax: Any, xlabels: bool = True, ylabels: bool = True, grid: bool = True) -> None:
+        super().__init__()
+        self.ax, self.grid, self.labelled = ax, grid, {"x": xlabels, "y": ylabels}
+        self.locators = {name: (axis.get_major_locator(), axis.get_minor_locator(), axis.get_major_formatter(),
+                                axis.get_scale() == "log") for name, axis in (("x", ax.xaxis), ("y", ax.yaxis))}
+        self.set_figure(ax.figure)
+        self.set_clip_on(False)
+
+    @classmethod
+    def take(cls, axes: np.ndarray) -> dict[Any, Ticks]:
+        """The ticks of a grid of axes taken over, x labels on the bottom row only (a column shares its x).
+
+        All are made before any axis loses its locators: axes sharing an axis share its locators.
+        """
+        ticks = {ax: cls(ax, xlabels=i == len(axes) - 1) for i, row in enumerate(axes) for ax in row}
+        for ax, t in ticks.items():
+            for axis in (ax.xaxis, ax.yaxis):
+                axis.set_major_locator(NullLocator())
+                axis.set_minor_locator(NullLocator())
+            ax.grid(False)
+            ax.add_artist(t)
+        return ticks
+
+    def ticks(self, name: str) -> list[Tick]:
+        """The ticks of axis ``name`` ("x" or "y") in view, as matplotlib would draw them, minor ones too."""
+        major, minor, fmt, log = self.locators[name]
+        axis = self.ax.xaxis if name == "x" else self.ax.yaxis
+        lo, hi = sorted(axis.get_view_interval())
+        tr = self.ax.get_xaxis_transform() if name == "x" else self.ax.get_yaxis_transform()
+        i = 0 if name == "x" else 1
+        edge = sorted(self.ax.bbox.intervalx if name == "x" else self.ax.bbox.intervaly)
+        tol = 1e-10 * (edge[1] - edge[0]) + 1e-6
+
+        def inview(locs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            locs = np.asarray(locs, float)
+            slack = 1e-10 * (hi - lo)
+            locs = locs[locs > 0] if log else locs[(locs >= lo - slack) & (locs <= hi + slack)]
+            if not len(locs):
+                return locs, locs
+            xy = np.zeros((len(locs), 2))
+            xy[:, i] = locs
+            with np.errstate(invalid="ignore", divide="ignore"):
+                px = tr.transform(xy)[:, i]
+            ok = (px >= edge[0] - tol) & (px <= edge[1] + tol)
+            return locs[ok], px[ok]
+        big, big_px = inview(major())
+        small, small_px = (np.empty(0), np.empty(0)) if isinstance(minor, NullLocator) else inview(minor())
+        if len(big) and len(small):                 # a minor tick where a major one is: matplotlib drops it
+            keep = np.min(np.abs(small[:, None] - big[None, :]), axis=1) > 1e-9 * np.abs(small)
+            small, small_px = small[keep], small_px[keep]
+        labelled = self.labelled[name]
+        if log:
+            texts = [log_label(v) for v in big]
+            # under a decade (fewer than two powers of ten) matplotlib labels the minor ticks too
+            small_texts = [log_label(v) for v in small] if len(big) < 2 else [""] * len(small)
+        else:
+            texts = list(fmt.format_ticks(big)) if len(big) else []
+            small_texts = [""] * len(small)
+        out = [Tick(float(v), float(p), True, s if labelled else "") for v, p, s in zip(big, big_px, texts)]
+        out += [Tick(float(v), float(p), False, s if labelled else "") for v, p, s in zip(small, small_px, small_texts)]
+        return out
+
+    def offset(self, name: str) -> str:
+        """The axis' offset or scale text ("1e−5"), as matplotlib writes above (x: right of) the labels."""
+        _, _, fmt, log = self.locators[name]
+        return "" if log or not self.labelled[name] or not hasattr(fmt, "get_offset") else fmt.get_offset()
+
+    def _labels(self, r: Any, name: str, ticks: Sequence[Tick]) -> list[tuple[str, float, float, float, float]]:
+        """(text, x, y of the baseline's left end [px, y up], width, ascent/descent box) of each label and offset."""
+        prop = _tick_font()
+        ascent, descent = _ascent_descent(r, prop)
+        scale = self.ax.figure.dpi / 72
+        bb = self.ax.bbox
+        out = []
+        for t in ticks:
+            if not t.label:
+                continue
+            w = _metrics(r, t.label, prop)[0]
+            gap = (_rc_tick(name, t.major, "size") + _rc_tick(name, t.major, "pad")) * scale
+            if name == "x":                        # centred under the tick, its top at the gap
+                out.append((t.label, t.px - w / 2, bb.y0 - gap - ascent, w, ascent + descent))
+            else:                                  # right-aligned, its baseline's middle at the tick
+                out.append((t.label, bb.x0 - gap - w, t.px - ascent / 2, w, ascent + descent))
+        off = self.offset(name)
+        if off:
+            w = _metrics(r, off, prop)[0]
+            if name == "y":                        # above the axes, left: where the layout leaves room
+                out.append((off, bb.x0, bb.y1 + 3 * scale, w, ascent + descent))
+            else:
+                low = min((y for _, _, y, _, _ in out), default=bb.y0 - ascent)
+                out.append((off, bb.x1 - w, low - descent - 3 * scale - ascent, w, ascent + descent))
+        return out
+
+    def label_boxes(self, r: Any) -> list[Any]:
+        """The window extents [px] of the tick labels and offset texts drawn now."""
+        from matplotlib.transforms import Bbox
+        descent = _ascent_descent(r, _tick_font())[1]
+        return [Bbox.from_bounds(x, y - descent, w, h) for name in ("x", "y")
+                for _, x, y, w, h in self._labels(r, name, self.ticks(name))]
+
+    def reach(self, r: Any, name: str) -> float:
+        """How far the labels reach out from the axes' bottom (x) or left (y) edge [px]; 0 when none."""
+        boxes = self._labels(r, name, self.ticks(name))
+        if name == "x":
+            descent = _ascent_descent(r, _tick_font())[1]
+            return max((self.ax.bbox.y0 - (y - descent) for _, _, y, _, _ in boxes), default=0.0)
+        return max((self.ax.bbox.x0 - x for _, x, _, _, _ in boxes), default=0.0)
+
+    def get_window_extent(self, renderer: Any = None) -> Any:
+        from matplotlib.transforms import Bbox
+        r = renderer or self.ax.figure.canvas.get_renderer()
+        return Bbox.union([self.ax.bbox, *self.label_boxes(r)])
+
+    def draw(self, renderer: Any) -> None:
+        if not self.get_visible():
+            return
+        scale, bb, h = self.ax.figure.dpi / 72, self.ax.bbox, renderer.height
+        marks: dict[bool, list] = {True: [], False: []}
+        grid: list = []
+        for name in ("x", "y"):
+            ticks = self.ticks(name)
+            log = self.locators[name][3]
+            for t in ticks:
+                n = _rc_tick(name, t.major, "size") * scale
+                if name == "x":
+                    marks[t.major].append(((t.px, bb.y0), (t.px, bb.y0 - n)))
+                    if self.grid and (t.major or log):
+                        grid.append(((t.px, bb.y0), (t.px, bb.y1)))
+                else:
+                    marks[t.major].append(((bb.x0, t.px), (bb.x0 - n, t.px)))
+                    if self.grid and (t.major or log):
+                        grid.append(((bb.x0, t.px), (bb.x1, t.px)))
+            labels = self._labels(renderer, name, ticks)
+            if labels:
+                gc = renderer.new_gc()
+                gc.set_foreground(_rc(f"{name}tick.color"))
+                prop = _tick_font()
+                for s, x, y, _, _ in labels:
+                    renderer.draw_text(gc, x, h - y, s, prop, 0.0)
+                gc.restore()
+        if grid:
+            _segments(renderer, grid, mpl.rcParams["grid.color"], mpl.rcParams["grid.linewidth"], 0.3, bb)
+        for major, segs in marks.items():
+            if segs:
+                w = _rc(f"xtick.{'major' if major else 'minor'}.width")
+                _segments(renderer, segs, mpl.rcParams["xtick.color"], w, None, None)
+        self.stale = False
+
+
+class _EmptyTicks:
+    """A tick list that starts empty: matplotlib's (``_LazyTickList``) makes a first tick on first use."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __get__(self, instance: Any, owner: Any) -> Any:
+        if instance is None:
+            return self
+        setattr(instance, self.name, [])        # the instance's own list from now on (reset_ticks deletes it)
+        return getattr(instance, self.name)
+
+
+class _LazyTicks:
+    """An axis that makes a tick only when one is drawn.
+
+    matplotlib makes a major and a minor tick (five artists each) for every axis of a new axes, to
+    carry their style and clip path to the ticks made later; the axes of :class:`Ticks` never draw
+    one. A tick made here gets the axis' clip path itself.
+    """
+    majorTicks = _EmptyTicks("majorTicks")
+    minorTicks = _EmptyTicks("minorTicks")
+
+    def _get_tick(self, major: bool) -> Any:
+        tick = super()._get_tick(major)     # type: ignore[misc]
+        clip = self.get_clip_path()         # type: ignore[attr-defined]
+        if clip is not None:
+            tick.set_clip_path(clip)
+        return tick
+
+
+class _XAxis(_LazyTicks, XAxis):
+    pass
+
+
+class _YAxis(_LazyTicks, YAxis):
+    pass
+
+
+class _Axes(Axes):
+    """Axes whose axes make no tick until one is drawn (:class:`_LazyTicks`); the figures' axes,
+    whose ticks :class:`Ticks` draws."""
+
+    def _init_axis(self) -> None:               # as Axes._init_axis, with the lazy axes
+        self.xaxis = _XAxis(self, clear=False)
+        self.spines.bottom.register_axis(self.xaxis)
+        self.spines.top.register_axis(self.xaxis)
+        self.yaxis = _YAxis(self, clear=False)
+        self.spines.left.register_axis(self.yaxis)
+        self.spines.right.register_axis(self.yaxis)
+
+    def clear(self) -> None:
+        super().clear()
+        for spine in self.spines.values():      # placed now: matplotlib places them when it makes the first tick
+            spine.set_position(("outward", 0.0))
+
+
+AXES = {"axes_class": _Axes}
+"""``subplot_kw`` of the figures' axes."""
+
+
+def _segments(r: Any, segs: Sequence, color: Any, lw: float, alpha: float | None, clip: Any) -> None:
+    """Straight segments [px] drawn as one path, snapped to the pixels as matplotlib's ticks."""
+    v = np.asarray(segs, float).reshape(-1, 2)
+    codes = np.tile(np.array([MplPath.MOVETO, MplPath.LINETO], dtype=MplPath.code_type), len(segs))
+    gc = r.new_gc()
+    gc.set_foreground(color)
+    gc.set_linewidth(lw)
+    gc.set_snap(True)
+    gc.set_capstyle("butt")
+    if alpha is not None:
+        gc.set_alpha(alpha)
+    if clip is not None:
+        gc.set_clip_rectangle(clip)
+    r.draw_path(gc, MplPath(v, codes), IdentityTransform())
+    gc.restore()
+
+
+def _rc_tick(name: str, major: bool, what: str) -> float:
+    return float(_rc(f"{name}tick.{'major' if major else 'minor'}.{what}"))
+
+
+def _rc(key: str) -> Any:
+    """An rcParam named at run time."""
+    return cast(Any, mpl.rcParams)[key]
+
+
+def _tick_font() -> FontProperties:
+    return FontProperties(size=mpl.rcParams["xtick.labelsize"])
+
+
+def _metrics(r: Any, s: str, prop: FontProperties) -> tuple[float, float, float]:
+    """Width, height and descent [px] of a plain text (a :class:`_Renderer` measures each text once)."""
+    return r.get_text_width_height_descent(s, prop, False)
+
+
+_HEIGHTS: dict[tuple, tuple[float, float, float] | None] = {}
+
+
+def _font_height(prop: FontProperties, dpi: float) -> tuple[float, float, float] | None:
+    """The font's ascent, descent and line gap [px], from which a matplotlib Text lays out its lines.
+
+    As ``Text._get_layout`` reads them from the font's tables (None when it has neither), once per font.
+    """
+    key = (hash(prop), dpi)
+    if key not in _HEIGHTS:
+        font: Any = get_font(fontManager._find_fonts_by_props(prop))
+        scale = prop.get_size_in_points() * dpi / 72 / font.get_sfnt_table("head")["unitsPerEm"]
+        _HEIGHTS[key] = None
+        for table, gap, a, d in (("OS/2", "sTypoLineGap", "sTypoAscender", "sTypoDescender"),
+                                 ("hhea", "lineGap", "ascent", "descent")):
+            t = font.get_sfnt_table(table)
+            if t is not None:
+                _HEIGHTS[key] = (t[a] * scale, -t[d] * scale, t[gap] * scale)
+                break
+    return _HEIGHTS[key]
+
+
+def _ascent_descent(r: Any, prop: FontProperties) -> tuple[float, float]:
+    """The least ascent and descent [px] of a line of text in ``prop``, as a matplotlib Text lays it out."""
+    h = _font_height(prop, r.dpi)
+    if h is not None:
+        return h[0], h[1]
+    _, height, descent = _metrics(r, "lp", prop)     # matplotlib's fallback
+    return height - descent, descent
+
+
+def _label_reach(axis: Any, r: Any, ticks: float) -> float:
+    """Where the axis label ends, from the spine [px], with the labels' ``ticks`` px in front of it.
+
+    Sets the label's pad so that matplotlib, which now sees no tick labels, puts it there.
+    """
+    if not (axis.label.get_visible() and axis.label.get_text()):
+        return ticks
+    dpi = axis.axes.figure.dpi
+    pad = mpl.rcParams["axes.labelpad"]
+    axis.labelpad = pad + ticks * 72 / dpi
+    bb = axis.label.get_window_extent(r)
+    return ticks + pad * dpi / 72 + (bb.height if axis.axis_name == "x" else bb.width)
 
 
 def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool) -> None:
@@ -404,24 +788,24 @@ def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool
     Done once, from the measured extents, instead of a layout engine that draws the figure an
     extra time: first the rows (the suptitle, column titles and the bottom row's x axis have
     heights independent of the layout), then the columns (each y axis' labels depend on its
-    height only) and the legends' width.
+    height only) and the legends' width. The ticks are taken over by :class:`Ticks`, x labels on
+    the bottom row only (the columns share their time axis).
     """
-    for ax in axes.flat:
-        _in_view(ax)
+    nrows, ncols = axes.shape
+    ticks = Ticks.take(axes)
     r = fig.canvas.get_renderer()       # type: ignore[attr-defined]
     w, h = fig.bbox.width, fig.bbox.height
     pad = _PAD * fig.dpi / 72
-    nrows, ncols = axes.shape
     sup = fig._suptitle.get_window_extent(r).height if fig._suptitle is not None else 0.0   # type: ignore[attr-defined]
     title = max((ax.title.get_window_extent(r).height for ax in axes[0]), default=0.0) + 1.5 * pad if titled else 0.0
     # 0.02 h: where the suptitle's top sits (its default y = 0.98)
     top = h - 0.02 * h - sup - pad - title
-    below = max(_reach(ax.xaxis, r) for ax in axes[-1])
+    below = max(_label_reach(ax.xaxis, r, ticks[ax].reach(r, "x")) for ax in axes[-1])
     bottom = below + pad
     gap_h = 1.2 * pad + 12 * fig.dpi / 72           # room for a y offset text ("1e-3") above each lower panel
     ah = max(0.05 * h, (top - bottom - (nrows - 1) * gap_h) / nrows)
     fig.subplots_adjust(top=top / h, bottom=bottom / h, hspace=gap_h / ah)
-    need = [max(_reach(ax.yaxis, r) for ax in axes[:, j]) for j in range(ncols)]
+    need = [max(_label_reach(ax.yaxis, r, ticks[ax].reach(r, "y")) for ax in axes[:, j]) for j in range(ncols)]
     left = need[0] + pad
     gap_w = max(need[1:], default=0.0) + 2 * pad
     leg = max((lg.get_window_extent(r).width for lg in legends), default=0.0)
@@ -432,6 +816,36 @@ def _arrange(fig: Figure, axes: np.ndarray, legends: Sequence[Any], titled: bool
         aw = 0.1 * w
         right = left + ncols * aw + (ncols - 1) * gap_w
     fig.subplots_adjust(left=left / w, right=right / w, wspace=gap_w / aw)
+
+
+def vlines(ax: Any, xs: Sequence[float], label: str, **style: Any) -> Line2D | None:
+    """Vertical lines across ``ax`` at each of ``xs``, as one line (NaN between them): one legend entry.
+
+    What ``Axes.axvline`` draws, with one artist for all the marks instead of one each.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    xs : sequence of float
+        Data x of the lines.
+    label : str
+        The legend entry.
+    **style
+        Keyword arguments of ``Line2D``.
+
+    Returns
+    -------
+    matplotlib.lines.Line2D or None
+        None when ``xs`` is empty (nothing drawn).
+    """
+    if not len(xs):
+        return None
+    x = np.repeat(np.asarray(xs, float), 3)
+    x[2::3] = np.nan
+    y = np.tile([0.0, 1.0, np.nan], len(xs))
+    line = Line2D(x[:-1], y[:-1], transform=ax.get_xaxis_transform(), label=label, **style)
+    ax.add_line(line)           # the x data limits, as axvline's (the y axis' are the data's)
+    return line
 
 
 def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, panels: Sequence[Panel],
@@ -472,7 +886,7 @@ def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, pane
     t = df["time"].to_numpy()
     stops = [len(t)] + ([int(np.searchsorted(t, zoom, side="right"))] if zoom else [])   # rows t <= zoom
     fig = figure()
-    axes = fig.subplots(len(rows), len(stops), sharex="col", squeeze=False)
+    axes = fig.subplots(len(rows), len(stops), sharex="col", squeeze=False, subplot_kw=AXES)
     legends = []
     for i, (panel, lines) in enumerate(rows):
         for j, stop in enumerate(stops):
@@ -491,10 +905,8 @@ def stacked(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, pane
                         ax.plot(t[k], yk, "o", ms=4, color="k")
                         ax.annotate(f"{yk:.2f} at {t[k]:g} s", (t[k], yk), xytext=(6, 4),
                                     textcoords="offset points", fontsize=8)
-            for k, tm in enumerate(m for m in marks if t0 <= m <= t1):
-                ax.axvline(tm, color="0.6", ls=":", lw=0.8, label="seam segment joint" if k == 0 else None)
-            for k, (te, _) in enumerate(e for e in events if t0 <= e[0] <= t1):
-                ax.axvline(te, color="tab:red", ls="--", lw=0.9, label="event" if k == 0 else None)
+            vlines(ax, [m for m in marks if t0 <= m <= t1], "seam segment joint", color="0.6", ls=":", lw=0.8)
+            vlines(ax, [e[0] for e in events if t0 <= e[0] <= t1], "event", color="tab:red", ls="--", lw=0.9)
             if panel.log:
                 ax.set_yscale("log")
             ax.grid(True, alpha=0.3, which="both" if panel.log else "major")
@@ -567,7 +979,7 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
     have = lambda *names: all(n in df for n in names)      # noqa: E731
     seam, l, b, points = context.seam, context.links, context.b or 0.0, context.points
     fig = figure()
-    ax = fig.subplots()
+    ax = fig.subplots(subplot_kw=AXES)
     drawn = False
     if seam is not None:
         xy = np.array([seam.at(s)[:2] for s in np.linspace(0.0, seam.length, 800)])
@@ -603,14 +1015,14 @@ def path_figure(df: pd.DataFrame, path: pathlib.Path, caption: str, title: str, 
         rows = sorted(set(_nearest(t, np.arange(t[0], t[-1] + 1e-9, arm_every)).tolist()))
         labelled: list[np.ndarray] = []
         arms, axles, heads = [], [], []
-        for k in rows:
-            row = df.iloc[k]
-            th1, th2, th3 = (row[P + f"theta_{i}"] for i in (1, 2, 3))
+        snap = {c: df[c].to_numpy()[rows].tolist() for c in arm_cols[1:]}     # the snapshots' rows, read at once
+        for j, k in enumerate(rows):
+            th1, th2, th3 = (snap[P + f"theta_{i}"][j] for i in (1, 2, 3))
             local = np.array([(0.0, 0.0), (l[0] * math.cos(th1), l[0] * math.sin(th1)),
                               arm.wrist(th1, th2, l[0], l[1]),
                               arm.forward(th1, th2, th3, *l)[:2]])
-            c, s = math.cos(row[P + "phi_P"]), math.sin(row[P + "phi_P"])
-            world = local @ np.array([[c, s], [-s, c]]) + (row[P + "x_P"], row[P + "y_P"])
+            c, s = math.cos(snap[P + "phi_P"][j]), math.sin(snap[P + "phi_P"][j])
+            world = local @ np.array([[c, s], [-s, c]]) + (snap[P + "x_P"][j], snap[P + "y_P"][j])
             arms.append(world)
             axles.append(world[0] + b * np.outer((1, -1), (-s, c)))       # left wheel, right wheel
             heads.append(world[0] + np.outer((0, 0.6), (c, s)) * b)
