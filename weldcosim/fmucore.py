@@ -475,11 +475,12 @@ class TrackingCore:
     A subclass sets ``role = "manipulator_controller"`` (the builder reads it there).
     """
 
-    extra_state = states = ("_damped", "_hold", "_past", "_last_plan", "_out")
+    extra_state = states = ("_damped", "_hold", "_past", "_last_plan", "_older_plan", "_out")
     _damped = False            # inside the damped least-squares region
     _hold = 0.0                # s: the last step, taken as the next hold (docs/model.md §8.7); 0: none yet
     _past: tuple = ()          # the last two steps' (joint rates, platform twist), newest first (§8.9)
     _last_plan: tuple | None = None   # (errors, v_R, omega_R, hold) the last step's held rates were planned with
+    _older_plan: tuple | None = None  # the plan of the step before (a change read under Jacobi, §8.9)
     _out: tuple | None = None  # the last doStep's (joint rates, platform twist they were for, plan); None: the start's
     # scratch of the latest compute_outputs (not states: taken into _out at the end of each doStep)
     _fed = (0.0, 0.0)
@@ -528,7 +529,7 @@ class TrackingCore:
         # what was held over this step: the last doStep's outputs, whatever a host recomputed since
         rates, fed, plan = self._out or ((self.dtheta_1, self.dtheta_2, self.dtheta_3), self._fed, self._plan)
         self._past = ((tuple(rates), tuple(fed)),) + tuple(self._past[:1])
-        self._last_plan = plan
+        self._older_plan, self._last_plan = self._last_plan, plan
 
     def check_step(self, t: float) -> None:
         """Keep this doStep's outputs: what the host holds over the next step.
@@ -621,6 +622,9 @@ class TrackingCore:
         if self.step_exact and self.coupling != "jacobi":      # a junction inside the last step (§8.8)
             start = tracking.junction_start(*e, self.v_R, self.omega_R, self._last_plan, self.twist,
                                             self.rate_bound())
+        elif self.step_exact:                                  # ... inside the step before, read late (§8.9)
+            start = tracking.delayed_junction_start(*e, self.v_R, self.omega_R, (self._last_plan, self._older_plan),
+                                                    self.twist, self.rate_bound())
         (self.dtheta_1, self.dtheta_2, self.dtheta_3, self.v_E, self.omega_E, damped) = self.law(
             e, theta, hold, start)
         self._plan = (*(start or e), self.v_R, self.omega_R, hold)

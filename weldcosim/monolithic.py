@@ -89,6 +89,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
                    "sensed": (0.0, 0.0, 0.0, 0.0, 0.0), "cmd": (0.0, 0.0)}   # macro step (read from step 1 on)
     past: tuple[Any, ...] = ()              # Jacobi: the manipulator controller's memory
     plan: tuple[Any, ...] | None = None                             # what the last step was planned with (§8.8)
+    older: tuple[Any, ...] | None = None                            # ... and the step before (§8.9)
 
     def law(v_R, omega_R):
         return lambda a, b, c: tracking.torch_twist(a, b, c, v_R, omega_R, pm["k_1"], pm["k_3"])
@@ -123,9 +124,12 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         start = None
         if pm["step_exact"] and not jacobi:     # a junction inside the last step (§8.8)
             start = tracking.junction_start(*e, *seen_sensed[3:], plan, law, max(pm["k_1"], pm["k_3"]))
+        elif pm["step_exact"] and pm["coupling"] == "jacobi":     # ... inside the step before, read late (§8.9)
+            start = tracking.delayed_junction_start(*e, *seen_sensed[3:], (plan, older), law,
+                                                    max(pm["k_1"], pm["k_3"]))
         d = tracking.manipulator_law(*e, *seen_sensed[3:], *th_now, *seen_cmd, pm["k_1"], pm["k_3"], l1, l2, l3,
                                      pm["det_J_min"], pm["lambda_max"], hold, pm["step_exact"], start)[:3]
-        plan = (*(start or e), *seen_sensed[3:], hold)
+        plan, older = (*(start or e), *seen_sensed[3:], hold), plan
         if k % every == 0:
             rec[k_rec] = (t, x, y, phi, *th, torch[0], torch[1], x_R, y_R, *sensed[:3], s_R, w_r, w_l)
             k_rec += 1

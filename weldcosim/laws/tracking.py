@@ -15,7 +15,8 @@ Twist = Callable[[float, float, float], tuple[float, float]]
 """A tracking law: (e_1 [m], e_2 [m], e_3 [rad]) -> (v_E [m/s], omega_E [rad/s])."""
 
 __all__ = ["wrap", "errors", "lyapunov", "torch_twist", "kanayama_twist", "error_rates", "relative_twist",
-           "manipulator_law", "kanayama_law", "predict_errors", "step_exact_rates", "hold_for", "undelay", "present", "junction_start"]
+           "manipulator_law", "kanayama_law", "predict_errors", "step_exact_rates", "hold_for", "undelay", "present", "junction_start",
+           "delayed_junction_start"]
 
 
 def wrap(angle: float) -> float:
@@ -611,3 +612,42 @@ def junction_start(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: floa
     back = _inverse_pose(*unicycle_step(0.0, 0.0, 0.0, v_last, w_last, delta))
     x, y, phi = _compose(*planned, *_compose(*back, *unicycle_step(0.0, 0.0, 0.0, v_R, omega_R, delta)))
     return (now[0] + e_1 - x, now[1] + e_2 - y, now[2] + wrap(e_3 - phi))
+
+
+def delayed_junction_start(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, plans: tuple,
+                           law: Callable[[float, float], Twist], rate: float) -> tuple[float, float, float] | None:
+    """:func:`junction_start` under Jacobi coupling, where the change is read a step later
+    (docs/model.md §8.9).
+
+    Under Jacobi the reference read now is the one of the last sample instant, so a change
+    of v_R or omega_R read now happened inside the step before the last: the last two steps
+    were planned with the old reference, the one before them from errors the change had not
+    touched yet.  The time since the change is then in [h, 2h], and the continuous loop is
+    taken on from the older plan over both steps (``errors`` are the present, rebuilt by
+    :func:`present` with the reference read now).
+
+    Parameters
+    ----------
+    e_1, e_2, e_3 : float
+        The present errors (:func:`present`) [m, m, rad].
+    v_R, omega_R : float
+        The reference speed and yaw rate read now [m/s, rad/s].
+    plans : tuple
+        The last two steps' plans, newest first, each (e_1, e_2, e_3, v_R, omega_R, hold)
+        as ``last`` of :func:`junction_start`, or None where there is none yet.
+    law, rate
+        As :func:`junction_start`.
+
+    Returns
+    -------
+    (e_1, e_2, e_3) or None
+        None when the reference read has not changed since the last plan (or fewer than two plans).
+    """
+    if len(plans) < 2 or plans[0] is None or plans[1] is None:
+        return None
+    last, older = plans
+    if v_R == last[3] and omega_R == last[4]:
+        return None
+    # the older plan's errors with the last plan's reference: the one R followed up to the change
+    return junction_start(e_1, e_2, e_3, v_R, omega_R, (older[0], older[1], older[2], last[3], last[4],
+                                                         older[5] + last[5]), law, rate)
