@@ -335,3 +335,30 @@ def test_corners_at_50_ms_under_jacobi_keep_the_torch_angle(name, mode):
     assert t[-1] == pytest.approx(s.stop, abs=0.05)
     assert np.degrees(np.abs(df["sensor.e_3"].to_numpy()))[late].max() <= 1.0
     assert np.abs(df["sensor.e_2"].to_numpy())[late].max() <= 0.15 * MM
+
+
+# ---------------------------------------------------------------- changes of the reference read late (§8.9)
+
+@pytest.mark.parametrize("name", ["corner", "zigzag_standoff", "polyline"])
+@pytest.mark.parametrize("h", [0.01, 0.05])
+def test_under_jacobi_the_torch_is_back_on_the_continuous_loop_two_samples_after_each_change(name, h):
+    """docs/model.md §8.9: a fillet's start or end, a dwell's start, turn end and restart fall inside a step,
+    and Jacobi reads them a step late.  The two samples after each change are off the exact continuous loop
+    (no look-ahead); every other sample is on it to 2 um (before this: 0.05-0.43 mm, the heading lag of the
+    missed change left as a lateral offset)."""
+    from weldcosim import monolithic
+    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
+        {"run.scheme": "jacobi", "run.step": h, "run.output_interval": h})
+    df = monolithic.simulate(s, h, record_interval=h, scheme="jacobi")
+    t = df["time"].to_numpy()
+    ref = monolithic.continuous_torch_path(s, t)
+    d = np.hypot(df["plant.x_E"].to_numpy() - ref[:, 0], df["plant.y_E"].to_numpy() - ref[:, 1])
+    ps = s.parameters("sensor")
+    vw = np.array([s.seam.reference(ps["s_0"], ps["v_weld"], ti, ps["omega_dwell"], ps["dwell_settle"])[4:6]
+                   for ti in t])
+    changed = np.r_[False, np.any(vw[1:] != vw[:-1], axis=1)]     # a change inside the step ending there
+    near = changed | np.r_[False, changed[:-1]]
+    near[-1] = True                                                # the seam end: R stops inside the last step
+    assert changed.sum() >= 3
+    assert d[~near].max() < 2e-6
+    assert d.max() < 2.0 * 0.0075 * h + 1e-6      # the samples after a change: at most 2 v_weld H off

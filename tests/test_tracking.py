@@ -432,3 +432,57 @@ def test_junction_start_gives_the_continuous_loops_errors_after_a_curvature_jump
         noisy = tracking.junction_start(read[0] + 1e-6, *read[1:], v_R, w_new, (*e0, v_R, w_old, h), law, K1)
         assert noisy[0] - got[0] == pytest.approx(1e-6, abs=1e-9)
     assert tracking.junction_start(*read, v_R, w_old, (*e0, v_R, w_old, h), law, K1) is None   # no change
+
+
+def test_delayed_junction_start_gives_the_continuous_loops_errors_after_a_change_read_a_step_late():
+    """docs/model.md §8.9: under Jacobi a change of R's speed and yaw rate inside the step [0, h] is read at
+    2h; both steps were planned with the old reference.  From the present errors at 2h (the torch where the
+    second step put it, R where it is), delayed_junction_start recovers the continuous loop's errors (an
+    independent world-frame integration with the change at h - delta), the curvature jumps and the dwell's
+    stop of :func:`tracking.junction_start` alike; a reading off by noise keeps it; no change, no correction."""
+    from scipy.integrate import solve_ivp
+    rng = np.random.default_rng(16)
+
+    def law(v, w):
+        return lambda a, b, c: torch_twist(a, b, c, v, w, K1, K3)
+    for i in range(30):
+        h = float(rng.choice([0.01, 0.02, 0.05]))
+        delta = float(rng.uniform(0.05, 0.95)) * h        # from the change to the end of the first step
+        # a curvature jump (a fillet's start, slowed), its end, a dwell's start (R stops and turns), its end
+        # (R travels on: the time from the along-seam error, exact for a torch on the seam's heading)
+        v_old, w_old, v_new, w_new = [(0.0075, float(rng.normal(0, 0.1)), 0.0075, float(rng.normal(0, 0.4))),
+                                      (0.0075, 0.0, 0.005, 0.25), (0.005, -0.25, 0.0075, 0.0),
+                                      (0.0075, 0.0, 0.0, -0.25), (0.0, 0.0, 0.0075, 0.0)][i % 5]
+        e0 = tuple(_floats(rng.normal(size=3) * ((0.001, 0.001, 0.05) if v_old else (0.001, 0.0, 0.0))))
+        t_j = h - delta
+        R_j = unicycle_step(*e0, v_old, w_old, t_j)
+        R_now = unicycle_step(*R_j, v_new, w_new, h + delta)
+        # the controller's two plans: from e0 with the old reference, then from the errors it expected at h
+        c_1 = tracking.predict_errors(*e0, v_old, w_old, law(v_old, w_old), h, K1)
+        planned = tracking.predict_errors(*c_1, v_old, w_old, law(v_old, w_old), h, K1)
+        # the torch where the second step put it: the planned errors against R as predicted with the old reference
+        R_pred = unicycle_step(*e0, v_old, w_old, 2 * h)
+        c, s = math.cos(R_pred[2] - planned[2]), math.sin(R_pred[2] - planned[2])
+        E = (R_pred[0] - c * planned[0] + s * planned[1], R_pred[1] - s * planned[0] - c * planned[1],
+             R_pred[2] - planned[2])
+        present = errors(*R_now, *E)
+
+        def f(t, z):
+            R = unicycle_step(*e0, v_old, w_old, t) if t <= t_j else unicycle_step(*R_j, v_new, w_new, t - t_j)
+            v, w = (v_old, w_old) if t <= t_j else (v_new, w_new)
+            v_E, w_E = torch_twist(*errors(*R, *z), v, w, K1, K3)
+            return (v_E * math.cos(z[2]), v_E * math.sin(z[2]), w_E)
+        z = solve_ivp(f, (0.0, t_j), (0.0, 0.0, 0.0), method="DOP853", rtol=1e-12, atol=1e-15).y[:, -1]
+        z = solve_ivp(f, (t_j, 2 * h), z, method="DOP853", rtol=1e-12, atol=1e-15).y[:, -1]
+        want = errors(*R_now, *z)
+        plans = ((*c_1, v_old, w_old, h), (*e0, v_old, w_old, h))
+        got = tracking.delayed_junction_start(*present, v_new, w_new, plans, law, K1)
+        assert got == pytest.approx(want, abs=1e-10)
+        # the uncorrected plan starts from the present, which lags the continuous loop
+        assert max(abs(a - b) for a, b in zip(present, want)) > 1e-3 * h
+        # (e_2: the one reading the time since the change is not taken from)
+        noisy = tracking.delayed_junction_start(present[0], present[1] + 1e-6, present[2], v_new, w_new, plans,
+                                                law, K1)
+        assert noisy[1] - got[1] == pytest.approx(1e-6, abs=1e-9)
+    assert tracking.delayed_junction_start(*present, v_old, w_old, plans, law, K1) is None      # no change read
+    assert tracking.delayed_junction_start(*present, v_new, w_new, (plans[0], None), law, K1) is None
