@@ -88,3 +88,18 @@ def test_the_fmus_under_jacobi_weld_a_standoff_seam(name, shipped_run):
     assert s["completed"] and s["seam_end_reached"] and s["verdict"]["passed"], s["verdict"]["failed"]
     assert s["distance_R_E_after_10s_m"]["max"] <= 0.2 * MM
     assert min(v["min_m"] for v in s["wheel_clearance_to_seam"].values()) >= 0.030
+
+
+@pytest.mark.parametrize("h", [0.01, 0.05])
+def test_under_jacobi_the_paper_seam_tracks_as_under_gauss_seidel(h):
+    """docs/model.md §8.9 (changes read late): the paper seam's junctions lie on the sample grid and Jacobi
+    reads each a step late; taken from the plan before, they leave max |R-E| after 10 s at the Gauss-Seidel
+    figure (0.0705 mm, the lateral offset of §4.3) to 1 um (before: 0.073 / 0.089 mm at 10 / 50 ms)."""
+    s = scenario.load(SCENARIO_DIR / "paper_case2.toml").with_overrides({"run.step": h, "run.output_interval": h})
+    far = {}
+    for scheme in SCHEMES:
+        df = monolithic.simulate(s.with_overrides({"run.scheme": scheme}), h, record_interval=h, scheme=scheme)
+        late = (df["time"].to_numpy() >= 10.0) & results.welding_rows(df)
+        far[scheme] = results.tracking_distance(df)[late].max()
+    assert far["jacobi"] == pytest.approx(far["gauss-seidel"], abs=1e-6)
+    assert far["gauss-seidel"] == pytest.approx(0.0705 * MM, abs=0.001 * MM)
