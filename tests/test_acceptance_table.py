@@ -87,13 +87,15 @@ def test_unknown_scenarios_and_schemes_are_refused(table, capsys):
 
 def test_the_deviation_leaves_out_only_the_step_past_the_seam_end():
     """zigzag_standoff at 50 ms (junctions inside steps): on the continuous loop to 2 um while the reference
-    moves (tests/test_monolithic.py); the last step carries the torch past the seam end, which is left out."""
+    moves (tests/test_monolithic.py); run on past the seam end, the step in which R stops there carries the
+    torch past it, which is left out (a run to the seam end ends on it: its last step is shortened)."""
     s = scenario.load(scenario.SCENARIO_DIR / "zigzag_standoff.toml")
-    df = monolithic.simulate(s, 0.05, record_interval=0.05)
+    df = monolithic.simulate(s, 0.05, stop=s.stop + 1.0, record_interval=0.05)
     df["sensor.seam_end"] = df["sensor.s_R"] >= s.seam.length - 1e-9
     assert df["sensor.seam_end"].sum() >= 1 and not df["sensor.seam_end"].iloc[:-1].all()
     dev = monolithic.deviation_from_continuous(s, df)
     assert dev["max_m"] < 2e-6 and dev["time_s"] < df["time"].iloc[-1]
     ref = monolithic.continuous_torch_path(s, df["time"].to_numpy())
     every = np.hypot(df["plant.x_E"].to_numpy() - ref[:, 0], df["plant.y_E"].to_numpy() - ref[:, 1])
-    assert every.argmax() == len(every) - 1 and every.max() > 2 * dev["max_m"]     # left out, it would dominate
+    first = int(np.flatnonzero(df["sensor.seam_end"].to_numpy())[0])       # the step in which R stops
+    assert every.argmax() == first and every.max() > 2 * dev["max_m"]      # left out, it would dominate

@@ -358,7 +358,6 @@ def test_under_jacobi_the_torch_is_back_on_the_continuous_loop_two_samples_after
                    for ti in t])
     changed = np.r_[False, np.any(vw[1:] != vw[:-1], axis=1)]     # a change inside the step ending there
     near = changed | np.r_[False, changed[:-1]]
-    near[-1] = True                                                # the seam end: R stops inside the last step
     assert changed.sum() >= 3
     assert d[~near].max() < 2e-6
     assert d.max() < 2.0 * 0.0075 * h + 1e-6      # the samples after a change: at most 2 v_weld H off

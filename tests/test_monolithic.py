@@ -105,13 +105,13 @@ def test_jacobi_cosimulation_equals_the_monolithic_jacobi_loop(name, fmus):
 @pytest.mark.parametrize("H", [0.01, 0.05])
 def test_step_exact_law_follows_the_continuous_loop_through_junctions_inside_steps(name, H):
     """Junctions off the sample grid (four 30 mm arcs; the measured seam's clothoid chain, curvature changing
-    every step): junction_start keeps the torch on the continuous loop to 2 um at 10 and 50 ms, except for the
-    last sample, which the last step carries past the seam end (R stops inside it: at most v_R*H)."""
+    every step): junction_start keeps the torch on the continuous loop to 2 um at 10 and 50 ms, to the last
+    sample: the run's last step, shortened as the master's, ends on the seam end."""
     s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
     df = monolithic.simulate(s, H, record_interval=H)
     ref = monolithic.continuous_torch_path(s, df["time"].to_numpy())
     d = np.hypot(df["plant.x_E"].to_numpy() - ref[:, 0], df["plant.y_E"].to_numpy() - ref[:, 1])
-    assert d[:-1].max() < 2e-6 and d[-1] <= 0.0075 * H + 1e-6
+    assert d.max() < 2e-6 and df["time"].iloc[-1] == s.stop
     if name != "zigzag_standoff":      # the measured seam starts square and bends gently: no contrast there
         return
     plain = monolithic.simulate(s.with_overrides({"components.manipulator_controller.parameters.step_exact": False}),

@@ -93,12 +93,18 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
 
     def law(v_R, omega_R):
         return lambda a, b, c: tracking.torch_twist(a, b, c, v_R, omega_R, pm["k_1"], pm["k_3"])
-    n = int(math.ceil(stop / h - 1e-6))
+    # as the master: enough steps to reach stop (a stop within 1e-4 of a step of a boundary is that
+    # boundary), the last one ending exactly at it, so a run to the seam end ends on it (R stops there)
+    n = int(math.ceil(stop / h - 1e-4))
+    h_last = max(stop - (n - 1) * h, 1e-4 * h)
     every = max(1, int(round(record_interval / h)))
     rec = np.empty((n // every + 1, len(COLUMNS) + 1))
     k_rec = 0
     for k in range(n + 1):
-        t = (k - 1) * h + h if k else 0.0     # as the master: outputs at the end of step k-1, t_k + h
+        # as the master: outputs at the end of step k-1, t_k + h_k; dt: that step, which the units take
+        # as their last step (the FMUs' doStep size)
+        dt = h if k < n else h_last
+        t = (k - 1) * h + dt if k else 0.0
         torch = arm.world_torch(x, y, phi, *th, l1, l2, l3)
         # what each unit reads: this step's outputs (Gauss-Seidel, and the start) or the last's (Jacobi)
         seen_torch, seen_th, seen_real = (last["torch"], last["th"], last["real"]) if jacobi and k else (torch, th, real)
@@ -109,18 +115,18 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
                            seen_sensed[4])
         jacobi_law = jacobi and k and pc["coupling"] == "jacobi"
         if jacobi_law:
-            u = undelayed(u, d_prev[2], real, h)
+            u = undelayed(u, d_prev[2], real, dt)
         v_cmd, w_cmd = mode.law(t, u, pc, derived)
         if mode.smooth:
-            v_cmd, w_cmd = platform.smooth_twist(v_cmd, w_cmd, *held, pc["wheel_accel_max"] * h, pc["b"], pc["r"])
+            v_cmd, w_cmd = platform.smooth_twist(v_cmd, w_cmd, *held, pc["wheel_accel_max"] * dt, pc["b"], pc["r"])
         seen_cmd = last["cmd"] if jacobi and k else (v_cmd, w_cmd)
         # under Jacobi the platform controller's wheels apply its last command (§8.9)
         cmd = last["cmd"] if jacobi_law else (v_cmd, w_cmd)
         w_r, w_l = platform.wheel_speeds(*cmd, pc["b"], pc["r"])
         # the first hold is h itself (the FMU's hold_0, the scenario's run.step, is h when it runs at it)
-        hold = tracking.hold_for(pm["step_exact"], pm["midpoint_hold"], h if k else 0.0, h)
+        hold = tracking.hold_for(pm["step_exact"], pm["midpoint_hold"], dt if k else 0.0, h)
         e, th_now = tracking.present(pm["coupling"] if jacobi else "gauss-seidel", *seen_sensed, seen_th, past,
-                                     h if k else 0.0, l1, l2, l3)
+                                     dt if k else 0.0, l1, l2, l3)
         start = None
         if pm["step_exact"] and not jacobi:     # a junction inside the last step (§8.8)
             start = tracking.junction_start(*e, *seen_sensed[3:], plan, law, max(pm["k_1"], pm["k_3"]))
@@ -140,8 +146,9 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
             past = ((d, seen_cmd),) + past[:1]
         # plant step with the commands held
         real = platform.twist(w_r, w_l, b, r)
-        x, y, phi = platform.unicycle_step(x, y, phi, *real, h)
-        th = (th[0] + d[0] * h, th[1] + d[1] * h, th[2] + d[2] * h)     # as the plant, no generator
+        hk = h if k + 1 < n else h_last
+        x, y, phi = platform.unicycle_step(x, y, phi, *real, hk)
+        th = (th[0] + d[0] * hk, th[1] + d[1] * hk, th[2] + d[2] * hk)     # as the plant, no generator
         d_prev = d
         held = platform.wheel_speeds(v_cmd, w_cmd, pc["b"], pc["r"]) if jacobi_law else (w_r, w_l)
     return pd.DataFrame(rec[:k_rec], columns=("time",) + COLUMNS)
@@ -199,8 +206,9 @@ def deviation_from_continuous(scenario: Scenario, df: pd.DataFrame) -> dict:
     """How far a run's torch strays from the exact continuous closed loop (:func:`continuous_torch_path`).
 
     Measured at every recorded row while the reference moves (the summary's welding rows,
-    :func:`weldcosim.results.welding_rows`): the step that reaches the seam end carries the
-    torch past it by up to v_R·H, which is the end of the weld, not a tracking error.
+    :func:`weldcosim.results.welding_rows`): a run that goes on past the seam end has a step
+    in which R stops there, which carries the torch past it by up to v_R·H: the end of the
+    weld, not a tracking error (a run to the seam end ends on it, its last step shortened).
 
     Parameters
     ----------
