@@ -90,7 +90,7 @@ def test_step_exact_law_follows_the_continuous_loop_over_the_whole_run(name, H, 
     assert _deviation(s, H, 10.0, step_exact=False) > limit_mm * 1e-3
 
 
-@pytest.mark.parametrize("name", ["paper_case2", "turn_right_standoff"])
+@pytest.mark.parametrize("name", ["paper_case2", "turn_right_standoff", "polyline"])   # polyline: a dwell at 8 s
 def test_jacobi_cosimulation_equals_the_monolithic_jacobi_loop(name, fmus):
     """The monolithic loop's Jacobi option is the master's Jacobi (every unit reads the last step's outputs)."""
     s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
