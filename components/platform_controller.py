@@ -31,7 +31,7 @@ class PlatformController(Component):
         # first step the joint rates are 0, so initialization needs no loop (contract: initial_depends)
         d_1, d_2 = (self.dtheta_1, self.dtheta_2) if self._stepped else (0.0, 0.0)
         inputs = PlatformInputs(self.theta_1, self.theta_2, d_1, d_2, self.v_P, self.omega_P,
-                                self.theta_3, self.e_3, self.omega_R)
+                                self.theta_3, self.e_3, self.omega_R, self.sigma_R, self.dsigma_R)
         jacobi = self.coupling == "jacobi" and self._stepped    # readings one step late (docs/model.md §8.9)
         if jacobi:
             inputs = undelayed(inputs, self.dtheta_3, self._applied, self._h)

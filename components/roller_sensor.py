@@ -9,7 +9,7 @@ import math
 
 from weldcosim.fmu import Component, Variable
 from weldcosim.laws import parameters, roller, tracking
-from weldcosim.laws.timing import retuned
+from weldcosim.laws.timing import retuned, sensed
 
 
 def _par(name, unit, description, start, type="Real"):
@@ -42,9 +42,9 @@ class RollerSensor(Component):
                                self._anchor, self.v_weld, t)
 
     def compute_outputs(self, t):
-        (self.x_R, self.y_R, self.phi_R, self.s_R, self.v_R, self.omega_R,
-         self.seam_end) = self.derived["seam"].reference(self.s_0, self.v_weld, t + self._anchor[1],
-                                                         self.omega_dwell, self.dwell_settle)
+        (self.x_R, self.y_R, self.phi_R, self.s_R, self.v_R, self.omega_R, self.seam_end, self.sigma_R,
+         self.dsigma_R) = sensed(self.derived["seam"], self.s_0, self.v_weld, t + self._anchor[1], self.omega_dwell,
+                                 self.dwell_settle)
         self.e_1, e_2, e_3 = tracking.errors(self.x_R, self.y_R, self.phi_R, self.x_E, self.y_E, self.phi_E)
         self.e_2, self.e_3, self._l, self._alpha = roller.measure(e_2, e_3, t, self.params)
 

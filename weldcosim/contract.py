@@ -17,7 +17,7 @@ from .laws import arm, parameters, platform, tracking
 from .laws.platform_modes import MODES
 from .laws.schedule import Schedule, TABLE_1
 from .laws.seam import PAPER_SEAM, Seam
-from .laws.timing import DWELL_SETTLE, OMEGA_DWELL
+from .laws.timing import DWELL_SETTLE, OMEGA_DWELL, RHO_SIGMA
 
 __all__ = ["Variable", "Role", "ROLES", "DEFAULT_CONNECTIONS", "DERIVED_SOURCES", "UNITS",
            "L_1", "L_2", "L_3", "B", "R_WHEEL", "OMEGA_W_MAX", "THETA_0", "PHI_P0", "E_0", "X_P0", "Y_P0", "PHI_E0",
@@ -273,6 +273,11 @@ SENSOR = Role("sensor", "Sensor",
                   _out("y_R", "m", "Reference point y (world)"),
                   _out("phi_R", "rad", "Seam heading at the reference point"),
                   _out("s_R", "m", "Arc length of the reference point along the seam"),
+                  _out("sigma_R", "m", f"Progress of the reference point: arc length, plus {RHO_SIGMA:g} m per "
+                       f"radian it turns at corners and on arcs tighter than {RHO_SIGMA:g} m (dsigma/ds = "
+                       f"max(1, {RHO_SIGMA:g} m |curvature|)); grows while R turns on the spot, independent of "
+                       "v_weld (docs/model.md §7.3)"),
+                  _out("dsigma_R", "m/s", f"Rate of sigma_R: max(v_R, {RHO_SIGMA:g} m |omega_R|), 0 while R stands"),
                   _out("seam_end", None, "True once the reference point has reached the seam end", type="Boolean"),
                   _par("seam", None, "Seam description as JSON: x0, y0, phi0 and segments (see docs/interfaces.md)",
                        Seam(PAPER_SEAM).to_json(), type="String", source="seam"),
@@ -346,7 +351,8 @@ MANIPULATOR_CONTROLLER = Role(
 
 # what the Case 2 law reads (the schedule reads no input); theta_3, dtheta_3 are inputs for
 # replacement laws that need them
-_PLATFORM_IN = ("theta_1", "theta_2", "theta_3", "v_P", "omega_P", "dtheta_1", "dtheta_2", "e_3", "omega_R")
+_PLATFORM_IN = ("theta_1", "theta_2", "theta_3", "v_P", "omega_P", "dtheta_1", "dtheta_2", "e_3", "omega_R", "sigma_R",
+                "dsigma_R")
 # before its first step the law reads the joint rates as 0 (the arm at rest before the start, as the
 # plant's realised twist is): the loop with the manipulator controller is open at initialization, so
 # every host's initialization reaches the same state (docs/model.md §8.6)
@@ -365,6 +371,9 @@ PLATFORM_CONTROLLER = Role(
             "in the platform frame (seam_standoff)", _START["e"][2]),
         _in("omega_R", "rad/s", "Reference yaw rate (sensor): how fast the seam tangent turns (seam_standoff)",
             _START["omega_R"]),
+        _in("sigma_R", "m", "Progress of the reference point (sensor): where R is on the planned placement "
+            "(seam_standoff, docs/model.md §6.7)", 0.0),
+        _in("dsigma_R", "m/s", "Rate of sigma_R (sensor)", _START["v_R"]),
         _out("omega_rW", "rad/s", "Right wheel speed command (eq. 6)", _PLATFORM_IN, initial_depends=_PLATFORM_IN_INIT),
         _out("omega_lW", "rad/s", "Left wheel speed command (eq. 6)", _PLATFORM_IN, initial_depends=_PLATFORM_IN_INIT),
         _out("v_P_cmd", "m/s", "Commanded platform forward speed for the coming step", _PLATFORM_IN,
@@ -404,14 +413,6 @@ PLATFORM_CONTROLLER = Role(
              "run and track it (docs/model.md §6.7); false: the local law of §6.5", True, type="Boolean"),
         _par("seam", None, "seam_standoff: the seam as JSON (the sensor's), for the planned placement",
              Seam(PAPER_SEAM).to_json(), type="String", source="seam"),
-        _par("v_weld", "m/s", "seam_standoff: welding speed (the sensor's), where the reference is on the plan",
-             V_WELD, source="weld.speed"),
-        _par("s_0", "m", "seam_standoff: arc length of the reference point at the start time (the sensor's)", 0.0,
-             source="weld.s0"),
-        _par("omega_dwell", "rad/s", "seam_standoff: the reference's largest yaw rate (the sensor's), for where "
-             "the reference is on the plan (docs/model.md §7.2)", OMEGA_DWELL, source="weld.omega_dwell"),
-        _par("dwell_settle", "s", "seam_standoff: the stop after a corner's turn (the sensor's), for where the "
-             "reference is on the plan (docs/model.md §7.2)", DWELL_SETTLE, source="weld.dwell_settle"),
         _par("wheel_accel_max", "rad/s2", "Largest wheel-speed change per second of the commands, applied per "
              "step (0.2 rad/s per 10 ms step); 0: none; not in mode schedule (docs/model.md §6.6)", 20.0),
         _par("hold_0", "s", "The first step's length, before any step has been taken (the scenario's run.step)",
@@ -436,7 +437,9 @@ PLATFORM_CONTROLLER = Role(
              'θ2 toward 90° and the platform centre `standoff` from the seam on `side`, trailing the torch '
              '(docs/model.md §6.5). For it the platform controller reads two sensor outputs, e_3 (with the joint '
              'angles it gives the seam tangent at R in the platform frame) and ω_R (how fast that tangent turns): '
-             'state signals, so the platform needs neither a seam map nor a world pose. Wheel speeds '
+             'state signals, so the platform needs neither a seam map nor a world pose. With plan_ahead it also '
+             'reads σ_R and its rate (R\'s progress, docs/model.md §7.3), which index the planned placement '
+             '(§6.7): the plan follows the sensor\'s time law, v_weld changes included. Wheel speeds '
              'from eq. (6). A watchdog refuses the step when the wheel commands jump by more than '
              'jump_max more than jump_count times within jump_window: the loop oscillates.'))
 
@@ -458,7 +461,7 @@ DEFAULT_CONNECTIONS = (
     ("plant", "v_P", "platform_controller", "v_P", False),
     ("plant", "omega_P", "platform_controller", "omega_P", False),
     *[("manipulator_controller", f"dtheta_{i}", "platform_controller", f"dtheta_{i}", True) for i in (1, 2, 3)],
-    *[("sensor", v, "platform_controller", v, False) for v in ("e_3", "omega_R")],
+    *[("sensor", v, "platform_controller", v, False) for v in ("e_3", "omega_R", "sigma_R", "dsigma_R")],
     ("platform_controller", "omega_rW", "plant", "omega_rW", False),
     ("platform_controller", "omega_lW", "plant", "omega_lW", False),
     *[("manipulator_controller", f"dtheta_{i}", "plant", f"dtheta_{i}", False) for i in (1, 2, 3)],

@@ -18,7 +18,7 @@ import pandas as pd
 from scipy.integrate import solve_ivp
 
 from . import contract
-from .laws import arm, platform, tracking
+from .laws import arm, platform, timing, tracking
 from .laws.platform_modes import MODES, PlatformInputs, undelayed
 from .results import welding_rows
 
@@ -44,6 +44,8 @@ class _Last(TypedDict):
     real: tuple[float, float]
     sensed: tuple[float, float, float, float, float]
     cmd: tuple[float, float]
+    prog: list[float]           # the sensor's sigma_R, dsigma_R
+
 
 
 def simulate(scenario: Scenario, h: float, stop: float | None = None,
@@ -86,7 +88,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     d_prev = (0.0, 0.0, 0.0)                # joint rates of the last step
     held = (0.0, 0.0)                       # wheel commands of the last step (at rest before the start)
     last: _Last = {"torch": (0.0, 0.0, 0.0), "th": th, "real": real,   # Jacobi: every output of the last
-                   "sensed": (0.0, 0.0, 0.0, 0.0, 0.0), "cmd": (0.0, 0.0)}   # macro step (read from step 1 on)
+                   "sensed": (0.0, 0.0, 0.0, 0.0, 0.0), "cmd": (0.0, 0.0), "prog": [0.0, 0.0]}   # macro step (read from step 1 on)
     past: tuple[Any, ...] = ()              # Jacobi: the manipulator controller's memory
     plan: tuple[Any, ...] | None = None                             # what the last step was planned with (§8.8)
 
@@ -101,11 +103,11 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
         torch = arm.world_torch(x, y, phi, *th, l1, l2, l3)
         # what each unit reads: this step's outputs (Gauss-Seidel, and the start) or the last's (Jacobi)
         seen_torch, seen_th, seen_real = (last["torch"], last["th"], last["real"]) if jacobi and k else (torch, th, real)
-        x_R, y_R, phi_R, s_R, v_R, omega_R, _ = seam.reference(s_0, v_weld, t, w_d, t_d)
+        x_R, y_R, phi_R, s_R, v_R, omega_R, _, *prog = timing.sensed(seam, s_0, v_weld, t, w_d, t_d)
         sensed = (*tracking.errors(x_R, y_R, phi_R, *seen_torch), v_R, omega_R)
-        seen_sensed = last["sensed"] if jacobi and k else sensed
+        seen_sensed, seen_prog = (last["sensed"], last["prog"]) if jacobi and k else (sensed, prog)
         u = PlatformInputs(seen_th[0], seen_th[1], d_prev[0], d_prev[1], *seen_real, seen_th[2], seen_sensed[2],
-                           seen_sensed[4])
+                           seen_sensed[4], *seen_prog)
         jacobi_law = jacobi and k and pc["coupling"] == "jacobi"
         if jacobi_law:
             u = undelayed(u, d_prev[2], real, h)
@@ -131,7 +133,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
             k_rec += 1
         if k == n:
             break
-        last = {"torch": torch, "th": th, "real": real, "sensed": sensed, "cmd": (v_cmd, w_cmd)}
+        last = {"torch": torch, "th": th, "real": real, "sensed": sensed, "cmd": (v_cmd, w_cmd), "prog": prog}
         if jacobi:          # what the manipulator controller held and was given, newest first (§8.9)
             past = ((d, seen_cmd),) + past[:1]
         # plant step with the commands held

@@ -234,27 +234,16 @@ def _planned(p: dict) -> dict:
         seam = Seam.from_json(p["seam"])
     except SeamError as exc:
         raise ParameterError("seam", p["seam"], f"a valid seam description ({exc})") from None
-    _positive(p, "v_weld", "omega_dwell")
-    _at_least_zero(p, "dwell_settle")
-    _real(p, "s_0")
     try:
         plan = placement.check(p["seam"], p["side"], p["standoff"], p["l_1"], p["l_2"], p["l_3"], p["b"],
                                p["wheel_clearance"])
     except placement.PlacementError as exc:
         raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
-    s_0, v_weld, omega_dwell, settle = p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"]
-    law = seam.time_law(s_0, v_weld, omega_dwell, settle)
-    if law.uniform:     # R at s_0 + v_weld·t: the plan by arc length, where the sensor's rule puts R
-        def arc_length(t: float) -> tuple[float, float]:        # where the sensor's R is, and its speed (§7.2)
-            return seam.reference(s_0, v_weld, t, omega_dwell, settle)[3:5]
-        return {"plan": plan, "coordinate": arc_length}
-    # the reference dwells or slows (corners, arcs tighter than v_weld/omega_dwell): the plan by time, whose
-    # placement does not turn with the torch while R dwells (docs/model.md §6.7, through dwells)
-    timed = placement.timed(plan, seam, law, p["l_1"], p["l_2"], p["l_3"], SIDES[p["side"]], p["b"],
-                            p["wheel_clearance"])
-    if timed is None:   # its placements between the samples would not keep the wheels off: the local law
-        return {}
-    return {"plan": timed, "coordinate": timed.coordinate}
+    # indexed by the sensor's progress sigma_R: the plan by arc length where that is sigma and the plan moves
+    # slowly enough, else the plan by progress, which does not turn with the torch while R turns (§6.7, §7.3)
+    indexed = placement.by_progress(plan, seam, p["l_1"], p["l_2"], p["l_3"], SIDES[p["side"]], p["b"],
+                                    p["wheel_clearance"])
+    return {} if indexed is None else {"plan": indexed}    # None: the local law (§6.5)
 
 
 def check_roller_sensor(p: dict) -> dict:

@@ -28,10 +28,10 @@ import math
 
 from .seam import Seam
 from .standoff import steer_angle
-from .timing import TimeLaw
+from .timing import progress_law
 
-__all__ = ["PlacementError", "SeamIndex", "Plan", "TimedPlan", "plan", "timed", "check", "nominal_bearing",
-           "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "TIMED_SPACING"]
+__all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed", "slope", "check", "nominal_bearing",
+           "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "SLOPE_MAX"]
 
 MAX_PLAN_SAMPLES = 4000
 """Samples of one seam's plan at most (the spacing grows beyond PLAN_SPACING * MAX_PLAN_SAMPLES)."""
@@ -46,11 +46,14 @@ _W_BEARING, _W_THETA, _W_STEP = 1.0, 4.0, 2.0     # cost weights (rad^2)
 _SMOOTH = 0.10              # m: half-width of the moving average over the chosen placements
 _CELL = 0.05                # m: grid cell of the seam index
 PSI_MAX = math.radians(110.0)   # largest angle of the planned heading from the seam tangent
-TIMED_SPACING = 0.25        # s between the samples of a plan by time (and every plan sample's time)
-TIMED_SMOOTH = 15.0          # s: half-width of the moving average over a plan by time
-THETA_2_TIMED_DEG = (40.0, 140.0)   # deg: the band a plan by time keeps theta_2 in (the verdict's is [30, 150])
-MAX_TIMED_SAMPLES = 4 * MAX_PLAN_SAMPLES
-"""Samples of one plan by time at most (the spacing grows beyond)."""
+PROGRESS_SPACING = 0.002     # m of progress between the samples of a plan by progress
+PROGRESS_SMOOTH = 0.11       # m of progress: half-width of the moving average over a plan by progress
+SLOPE_MAX = 2.0
+"""m/m: a plan by progress moves its placement at most this far per metre of R's progress, so at most
+SLOPE_MAX·dsigma_R/dt: 15 mm/s at the default 7.5 mm/s, within v_turn_max (docs/model.md §6.7)."""
+THETA_2_PROGRESS_DEG = (40.0, 140.0)   # deg: the band a plan by progress keeps theta_2 in (the verdict's is [30, 150])
+MAX_PROGRESS_SAMPLES = 4 * MAX_PLAN_SAMPLES
+"""Samples of one plan by progress at most (the spacing grows beyond)."""
 
 
 class PlacementError(ValueError):
@@ -240,44 +243,73 @@ class Plan:
         return tuple(out)
 
 
-class TimedPlan(Plan):
-    """A planned placement by time (docs/model.md §6.7, through dwells): :class:`Plan` with ``s`` the
-    sample times [s], so :meth:`Plan.at` takes a time and gives the rates per second.
+class ProgressPlan(Plan):
+    """A planned placement by R's progress (docs/model.md §6.7, through dwells): :class:`Plan` with ``s``
+    the sample progresses sigma [m] (:func:`weldcosim.laws.timing.progress_law`), so :meth:`Plan.at` takes
+    the sensor's sigma_R and gives the slopes per metre of progress (times dsigma_R: per second).
 
-    gamma, r and psi are relative to R's pose at that time (its heading turning during a dwell), so
-    the world placement they give does not turn with the torch while R dwells.
+    gamma, r and psi are relative to R's pose at that progress (its heading turning during a corner's
+    turn), so the world placement they give does not turn with the torch while R turns on the spot.
     """
 
-    def coordinate(self, t: float) -> tuple[float, float]:
-        """The plan's coordinate at time t and its rate: (t, 1.0).  A law that reads the plan at the
-        coordinate (:meth:`Plan.at`) and multiplies its slopes by the rate gets rates per second.
 
-        Parameters
-        ----------
-        t : float
-            Time [s].
+def slope(p: Plan) -> float:
+    """The largest distance the plan's placement moves per unit of its coordinate, sample to sample [m/m].
 
-        Returns
-        -------
-        (c, rate) : tuple of float
-            The coordinate [s] and its rate [s/s].
-        """
-        return t, 1.0
+    Parameters
+    ----------
+    p : Plan
+        A plan.
+
+    Returns
+    -------
+    float
+    """
+    q, s = p.points, p.s
+    return max((math.hypot(q[k + 1][0] - q[k][0], q[k + 1][1] - q[k][1]) / (s[k + 1] - s[k])
+                for k in range(len(s) - 1)), default=0.0)
 
 
-def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float, side: float, b: float,
-          wheel_clearance: float) -> TimedPlan | None:
-    """The plan ``p`` by time under the reference's time law (docs/model.md §6.7, §7.2).
+def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
+                wheel_clearance: float) -> Plan | None:
+    """The plan the platform tracks, indexed by the sensor's progress sigma_R (docs/model.md §6.7).
 
-    The arc-length plan's world placements P(s_k), and its world heading φ(s_k) + ψ(s_k), are joined
-    by straight lines in s; R is at s_R(t) (the time law), so the placement wanted at t is P(s_R(t)):
-    it moves with R while R travels, slows where R slows, and is still while R dwells at a corner.
-    Averaged over ±TIMED_SMOOTH in time (as far as the wheels stay b + wheel_clearance + MARGIN off
-    and theta_2 in THETA_2_TIMED_DEG), the swing round a corner is spread over the dwell and the travel
-    either side.  The heading is the axis along which that placement moves, forward or backing up,
-    whichever is nearer R's tangent (within 90 deg of it), held where it barely moves.  At each sample
-    time (every TIMED_SPACING) it is put back in R's frame at t: γ(t) = ∠(P − J3(t)) − φ_R(t),
-    r = |P − J3(t)|, ψ(t) = heading − φ_R(t) (within ±PSI_MAX), J3(t) = C(t) − l_3·n(φ_R(t)).
+    Where sigma is arc length (:func:`weldcosim.laws.timing.progress_law` uniform) and the plan by arc
+    length ``p`` moves its placement at most SLOPE_MAX per metre, ``p`` itself; else :func:`progressed`,
+    or where that keeps no placement off the seam, ``p`` where sigma is arc length and None elsewhere
+    (then the local law of §6.5).
+
+    Parameters
+    ----------
+    p, seam, l_1, l_2, l_3, side, b, wheel_clearance :
+        As :func:`progressed`.
+
+    Returns
+    -------
+    Plan or None
+    """
+    uniform = progress_law(seam).uniform
+    if uniform and slope(p) <= SLOPE_MAX:
+        return p
+    q = progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance)
+    return q if q is not None else (p if uniform else None)
+
+
+def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
+               wheel_clearance: float) -> ProgressPlan | None:
+    """The plan ``p`` by R's progress sigma (docs/model.md §6.7, §7.3).
+
+    The arc-length plan's world placements P(s_k) are joined by straight lines in s; R is at s(sigma)
+    (the progress law), so the placement wanted at sigma is P(s(sigma)): it moves with R while R
+    travels and is still while R turns on the spot at a corner.  Averaged over ±PROGRESS_SMOOTH of
+    progress (as far as the wheels stay b + wheel_clearance + MARGIN off and theta_2 in
+    THETA_2_PROGRESS_DEG), the swing round a corner is spread over the turn and the travel either side.
+    Then its speed is bounded (:func:`_bounded`): it moves at most SLOPE_MAX metres per metre of
+    progress, so at most SLOPE_MAX·dsigma_R/dt.  The heading is the axis along which that placement
+    moves, forward or backing up, whichever is nearer R's tangent (within 90 deg of it), held where it
+    barely moves.  At each sample (every PROGRESS_SPACING) it is put back in R's frame at sigma:
+    γ = ∠(P − J3(σ)) − φ_R(σ), r = |P − J3(σ)|, ψ = heading − φ_R(σ) (within ±PSI_MAX),
+    J3(σ) = C(σ) − l_3·n(φ_R(σ)).
 
     Parameters
     ----------
@@ -285,8 +317,6 @@ def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float,
         The plan by arc length (:func:`plan`).
     seam : Seam
         Its seam.
-    law : TimeLaw
-        The reference's time law (``seam.time_law``).
     l_1, l_2, l_3 : float
         Link lengths [m].
     side : float
@@ -296,14 +326,15 @@ def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float,
 
     Returns
     -------
-    TimedPlan or None
+    ProgressPlan or None
         None when the placements between the samples come nearer the seam than b + wheel_clearance,
-        or ask theta_2 outside [40, 140] deg: then no plan by time is given.
+        or ask theta_2 outside [40, 140] deg: then no plan by progress is given.
     """
-    end = law.end_time
-    n = max(1, min(MAX_TIMED_SAMPLES, int(math.ceil(end / TIMED_SPACING))))
-    times = [end * k / n for k in range(n + 1)]
-    dt = end / n
+    law = progress_law(seam)
+    end = seam.length if law.uniform else law.end_time
+    n = max(1, min(MAX_PROGRESS_SAMPLES, int(math.ceil(end / PROGRESS_SPACING))))
+    sig = [end * k / n for k in range(n + 1)]
+    dsig = end / n
     px, py = [q[0] for q in p.points], [q[1] for q in p.points]
 
     def world(s):       # the arc-length plan's P at s, straight between its samples
@@ -311,15 +342,16 @@ def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float,
         i = max(0, min(bisect.bisect_right(s_k, s) - 1, len(s_k) - 2))
         u = max(0.0, min(1.0, (s - s_k[i]) / (s_k[i + 1] - s_k[i])))
         return px[i] + u * (px[i + 1] - px[i]), py[i] + u * (py[i + 1] - py[i])
-    refs = [law.reference(t)[:4] for t in times]
+    refs = [(*seam.at(q)[:3], q) for q in sig] if law.uniform else [law.reference(q)[:4] for q in sig]
     raw = [world(ref[3]) for ref in refs]
     wrists = [(x + l_3 * math.sin(phi), y - l_3 * math.cos(phi)) for x, y, phi, _ in refs]
     index = SeamIndex(seam)
-    r_lo = _reach(math.radians(THETA_2_TIMED_DEG[1]), l_1, l_2)
-    r_hi = _reach(math.radians(THETA_2_TIMED_DEG[0]), l_1, l_2)
-    half = int(round(TIMED_SMOOTH / dt))
-    while True:     # averaged over +/- TIMED_SMOOTH as far as the wheels stay off and theta_2 in its band
-        sx, sy = _moving_average([q[0] for q in raw], half), _moving_average([q[1] for q in raw], half)
+    r_lo = _reach(math.radians(THETA_2_PROGRESS_DEG[1]), l_1, l_2)
+    r_hi = _reach(math.radians(THETA_2_PROGRESS_DEG[0]), l_1, l_2)
+    half = int(round(PROGRESS_SMOOTH / dsig))
+    while True:     # averaged over +/- PROGRESS_SMOOTH as far as the wheels stay off and theta_2 in its band
+        sx, sy = _bounded(_moving_average([q[0] for q in raw], half), _moving_average([q[1] for q in raw], half),
+                          SLOPE_MAX * dsig)
         rr = [math.hypot(wx - jx, wy - jy) for wx, wy, (jx, jy) in zip(sx, sy, wrists)]
         least = min(index.distance(wx, wy, side)[0] for wx, wy in zip(sx, sy))
         if (least >= b + wheel_clearance + MARGIN and r_lo <= min(rr) and max(rr) <= r_hi) or half == 0:
@@ -328,20 +360,20 @@ def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float,
     if least < b + wheel_clearance or not r_lo <= min(rr) <= max(rr) <= r_hi:
         return None
     # the heading: the axis the placement moves along, forward or backing up, whichever is nearer R's tangent,
-    # turned back to it where the placement moves across it (§6.5's steer rule, v_hold for v_steer): within
-    # 90 deg of the tangent.  Chosen by continuity in the world alone it ended 180 deg off after a turn, held
-    # at PSI_MAX, and the platform could not follow (§6.7, the heading nearer the tangent)
+    # turned back to it where the placement moves across it (§6.5's steer rule, with slopes per metre of
+    # progress for velocities, 0.1 for v_steer): within 90 deg of the tangent.  Chosen by continuity in the
+    # world alone it ended 180 deg off after a turn, held at PSI_MAX, and the platform could not follow (§6.7)
     heading: list[float] = []
-    v_hold = 0.1 * law.v_weld
+    hold = 0.1
     for k in range(n + 1):
         i, j = max(0, k - 1), min(n, k + 1)
-        vx, vy = (sx[j] - sx[i]) / (dt * (j - i)), (sy[j] - sy[i]) / (dt * (j - i))
-        if heading and math.hypot(vx, vy) <= v_hold:
+        vx, vy = (sx[j] - sx[i]) / (dsig * (j - i)), (sy[j] - sy[i]) / (dsig * (j - i))
+        if heading and math.hypot(vx, vy) <= hold:
             heading.append(heading[-1])         # held where the placement barely moves
             continue
         phi = refs[k][2]
         v_t, v_n = vx * math.cos(phi) + vy * math.sin(phi), -vx * math.sin(phi) + vy * math.cos(phi)
-        h = phi + steer_angle(v_t, v_n, v_hold)
+        h = phi + steer_angle(v_t, v_n, hold)
         if heading:
             h += 2.0 * math.pi * round((heading[-1] - h) / (2.0 * math.pi))
         heading.append(h)
@@ -359,7 +391,38 @@ def timed(p: Plan, seam: Seam, law: TimeLaw, l_1: float, l_2: float, l_3: float,
         psi.append(q)
     # within PSI_MAX of the seam tangent: where the placement runs backwards the platform backs up (§6.7)
     psi = [max(-PSI_MAX, min(PSI_MAX, q)) for q in psi]
-    return TimedPlan(times, gam, rr, psi, list(zip(sx, sy)), least)
+    return ProgressPlan(sig, gam, rr, psi, list(zip(sx, sy)), least)
+
+
+def _bounded(xs: list, ys: list, step: float) -> tuple[list, list]:
+    """The path (xs, ys) retimed so that it moves at most ``step`` per sample (docs/model.md §6.7).
+
+    Along the polyline, at distance lam_k from its start at sample k: the forward pass
+    f_k = min(lam_k, f_(k-1) + step) lags, the backward pass g_k = max(lam_k, g_(k+1) - step) leads,
+    each moves forward by 0..step per sample, and so does their mean, which is the point taken.
+    Where the path moves less than ``step`` per sample throughout, it is returned as it is.
+    """
+    n = len(xs)
+    lam = [0.0]
+    for k in range(1, n):
+        lam.append(lam[-1] + math.hypot(xs[k] - xs[k - 1], ys[k] - ys[k - 1]))
+    if all(lam[k] - lam[k - 1] <= step for k in range(1, n)):
+        return xs, ys
+    f, g = lam[:], lam[:]
+    for k in range(1, n):
+        f[k] = min(lam[k], f[k - 1] + step)
+    for k in range(n - 2, -1, -1):
+        g[k] = max(lam[k], g[k + 1] - step)
+    out_x, out_y, i = [], [], 0
+    for k in range(n):
+        m = 0.5 * (f[k] + g[k])
+        while i < n - 2 and lam[i + 1] < m:
+            i += 1
+        seg = lam[i + 1] - lam[i]
+        u = 0.0 if seg <= 0.0 else max(0.0, min(1.0, (m - lam[i]) / seg))
+        out_x.append(xs[i] + u * (xs[i + 1] - xs[i]))
+        out_y.append(ys[i] + u * (ys[i + 1] - ys[i]))
+    return out_x, out_y
 
 
 def _place(c, l_3, gamma, r):

@@ -28,6 +28,8 @@ class PlatformInputs(NamedTuple):
     theta_3: float = 0.0    # rad; theta_3 and the sensor's e_3, omega_R: the seam-standoff law
     e_3: float = 0.0        # rad
     omega_R: float = 0.0    # rad/s
+    sigma_R: float = 0.0    # m, the sensor's progress of R and its rate: where R is on the plan (§6.7, §7.3)
+    dsigma_R: float = 0.0   # m/s
 
 
 TwistLaw = Callable[[float, PlatformInputs, Mapping[str, Any], Mapping[str, Any]], tuple[float, float]]
@@ -67,8 +69,8 @@ def _singularity_avoidance(t: float, u: PlatformInputs, p: Mapping[str, Any], de
 def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, Any], derived: Mapping[str, Any]):
     plan = derived.get("plan")
     if plan is not None:        # the placement planned along the whole seam (docs/model.md §6.7)
-        # the plan's coordinate and its rate: R's arc length and speed, or the time and 1 (§6.7)
-        c, rate = derived["coordinate"](t)
+        # indexed by the sensor's progress of R, its slopes per metre of it times its rate (§6.7, §7.3)
+        c, rate = u.sigma_R, u.dsigma_R
         return standoff.planned_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
                                       u.e_3, u.omega_R, rate, plan.at(c), p["k_b"], p["v_turn_max"], p["l_1"],
                                       p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"], p["k_phi"],
@@ -98,6 +100,7 @@ def undelayed(u: PlatformInputs, dtheta_3: float, last_twist: tuple[float, float
     the step before; the joint rates read are those held over the last step.  So the
     angles now are theta + dtheta*h, and the twist realised over the last step is the
     controller's own last command (the wheels realise it exactly, docs/model.md §2).
+    The sensor's progress sigma_R is the last instant's too: now sigma_R + dsigma_R*h.
 
     Parameters
     ----------
@@ -116,4 +119,5 @@ def undelayed(u: PlatformInputs, dtheta_3: float, last_twist: tuple[float, float
         The inputs at the end of the last step.
     """
     return u._replace(theta_1=u.theta_1 + u.dtheta_1 * h, theta_2=u.theta_2 + u.dtheta_2 * h,
-                      theta_3=u.theta_3 + dtheta_3 * h, v_P=last_twist[0], omega_P=last_twist[1])
+                      theta_3=u.theta_3 + dtheta_3 * h, v_P=last_twist[0], omega_P=last_twist[1],
+                      sigma_R=u.sigma_R + u.dsigma_R * h)

@@ -24,13 +24,17 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:           # seam.py imports this module: the name for the annotation only
     from .seam import Seam
 
-__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "JACOBI_TURN_PER_STEP", "default_omega_dwell", "TimeLaw", "reanchor",
-           "retuned"]
+__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "JACOBI_TURN_PER_STEP", "RHO_SIGMA", "default_omega_dwell", "TimeLaw",
+           "reanchor", "retuned", "progress_law", "progress", "sensed"]
 
 OMEGA_DWELL = 0.25
 """rad/s: the default largest yaw rate of the reference (docs/model.md §7.2: wheels, torch angle)."""
 DWELL_SETTLE = 2.0
 """s: the default stop after a corner's turn (docs/model.md §7.2: the heading settles before travel)."""
+RHO_SIGMA = 0.03
+"""m: the progress sigma_R gains this per radian R turns beyond 1/RHO_SIGMA curvature and at corners
+(docs/model.md §7.3); the default v_weld/omega_dwell (7.5 mm/s / 0.25 rad/s), so sigma_R advances at
+v_weld through travel, slowed arcs and corner turns alike at the default rates."""
 JACOBI_TURN_PER_STEP = 0.005
 """rad: under Jacobi coupling the reference turns by at most this per macro step by default (docs/model.md §7.2)."""
 
@@ -175,6 +179,22 @@ class TimeLaw:
         i = bisect.bisect_left(self._s_starts, s)
         t = self._starts[i] if i < len(self._s_starts) and self._s_starts[i] == s else self._time_in(max(0, i - 1), s)
         return max(0.0, t - self._t0)
+
+    def leave_time(self, s: float) -> float:
+        """When R leaves arc length s, after any dwell there [s] (0 for s <= s_0).
+
+        Parameters
+        ----------
+        s : float
+            Arc length [m].
+
+        Returns
+        -------
+        float
+        """
+        if self.uniform:
+            return self.time_at(s)
+        return max(0.0, self._time_of(s) - self._t0)
 
     def where(self, t: float) -> tuple[float, int | None, float]:
         """Where R is at time t, in terms that do not depend on v_weld: (s, dwell, dt).
@@ -345,3 +365,87 @@ def retuned(seam: "Seam", s_0: float, omega_dwell: float, dwell_settle: float, a
     old = seam.time_law(s_0, v_old, omega_dwell, dwell_settle)
     new = seam.time_law(s_0, v_weld, omega_dwell, dwell_settle)
     return v_weld, reanchor(old, new, t + shift) - t
+
+
+def progress_law(seam: "Seam") -> TimeLaw:
+    """The progress law of a seam (docs/model.md §7.3): the time law at unit speed, with
+    omega_dwell = 1/RHO_SIGMA and no settle, from s = 0.  Its "time" is the progress sigma [m]:
+
+        dsigma/ds = max(1, RHO_SIGMA·|kappa|),   and RHO_SIGMA·|angle| at each corner,
+
+    so sigma is arc length wherever |kappa| <= 1/RHO_SIGMA, grows while R turns on the spot, and
+    depends on the seam alone (not on v_weld, omega_dwell or dwell_settle).  ``reference(sigma)``
+    is R's pose at progress sigma, its heading turning through a corner.
+
+    Parameters
+    ----------
+    seam : Seam
+        The seam.
+
+    Returns
+    -------
+    TimeLaw
+        ``uniform`` when sigma = s everywhere (no corners, no arc tighter than RHO_SIGMA).
+    """
+    return seam.time_law(0.0, 1.0, 1.0 / RHO_SIGMA, 0.0)
+
+
+def progress(law: TimeLaw, t: float, s_R: float, v_R: float, omega_R: float) -> tuple[float, float]:
+    """R's progress sigma_R and its rate at time t under the time law ``law`` (docs/model.md §7.3).
+
+    sigma_R is the progress law's (:func:`progress_law`) value where R is: monotone through travel
+    and through a corner's turn, still while R settles after it or has reached the seam end.  Its
+    rate is max(v_R, RHO_SIGMA·|omega_R|): v_R·max(1, RHO_SIGMA·|kappa|) while R travels,
+    RHO_SIGMA·omega_dwell while it turns on the spot, 0 while it stands.
+
+    Parameters
+    ----------
+    law : TimeLaw
+        The sensor's time law in use (``t`` in its time).
+    t : float
+        Time [s].
+    s_R, v_R, omega_R : float
+        R's arc length, speed and yaw rate at t under ``law`` [m, m/s, rad/s].
+
+    Returns
+    -------
+    (sigma_R, dsigma_R) : tuple of float
+        [m], [m/s].
+    """
+    p = progress_law(law.seam)
+    rate = max(v_R, RHO_SIGMA * abs(omega_R))
+    if law.uniform:         # R travels, never turning on the spot
+        return p.leave_time(s_R), rate
+    s, dwell, dt = law.where(t)
+    if dwell is None:
+        return p.leave_time(s), rate
+    end = p.leave_time(s)                   # the progress once the corner's turn is done
+    if dwell == 1:
+        return end, rate
+    return min(p.time_at(s) + RHO_SIGMA * law.omega_dwell * dt, end), rate
+
+
+def sensed(seam: "Seam", s_0: float, v_weld: float, t: float, omega_dwell: float,
+           dwell_settle: float) -> tuple[float, float, float, float, float, float, bool, float, float]:
+    """What a sensor outputs of R at time t (its own time law's time): :meth:`Seam.reference
+    <weldcosim.laws.seam.Seam.reference>` and :func:`progress`.
+
+    Parameters
+    ----------
+    seam : Seam
+        The seam.
+    s_0, v_weld : float
+        Arc length at t = 0 [m], welding speed [m/s].
+    t : float
+        Time in the law's time (the sensor's time plus its anchor's shift) [s].
+    omega_dwell, dwell_settle : float
+        [rad/s], [s].
+
+    Returns
+    -------
+    (x_R, y_R, phi_R, s_R, v_R, omega_R, end, sigma_R, dsigma_R) : tuple
+        As ``Seam.reference``, then the progress [m] and its rate [m/s].
+    """
+    ref = seam.reference(s_0, v_weld, t, omega_dwell, dwell_settle)
+    law = seam.time_law(s_0, v_weld, omega_dwell, dwell_settle)
+    return (*ref, *progress(law, t, ref[3], ref[4], ref[5]))
