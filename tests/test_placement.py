@@ -7,7 +7,7 @@ import pytest
 
 from weldcosim import monolithic, results, scenario
 from weldcosim.cli import main
-from weldcosim.laws import avoidance, placement, standoff
+from weldcosim.laws import avoidance, placement, standoff, timing
 from weldcosim.laws.seam import Seam
 from weldcosim.paths import SCENARIO_DIR
 
@@ -277,14 +277,16 @@ def _derived(s):
     return p, spec.check(p)
 
 
-def test_the_plan_is_followed_through_dwells_by_time():
-    """docs/model.md §6.7, through dwells: where the reference dwells or slows the plan is given by time;
-    where it never does, by arc length (the same plan as before)."""
+def test_the_plan_is_followed_through_dwells_by_progress():
+    """docs/model.md §6.7, through dwells: where R turns on the spot or on arcs tighter than RHO_SIGMA,
+    or the plan by arc length moves faster than SLOPE_MAX, the plan is given by R's progress; elsewhere by
+    arc length (the same plan as before, the progress being arc length there)."""
     _, d = _derived(scenario.load(SCENARIO_DIR / "uturn_right_standoff.toml"))
-    assert type(d["plan"]) is placement.Plan
+    assert type(d["plan"]) is placement.Plan and placement.slope(d["plan"]) <= placement.SLOPE_MAX
     _, d = _derived(scenario.load(SCENARIO_DIR / "box_standoff.toml"))
-    assert isinstance(d["plan"], placement.TimedPlan)
-    assert d["coordinate"](12.5) == (12.5, 1.0)     # the coordinate is time, its rate 1 s/s
+    assert isinstance(d["plan"], placement.ProgressPlan)
+    _, d = _derived(scenario.load(SCENARIO_DIR / "zigzag_standoff.toml"))     # no dwell, but 12 m/m by arc length
+    assert isinstance(d["plan"], placement.ProgressPlan) and timing.progress_law(Seam(_zigzag())).uniform
 
 
 DWELLING = {
@@ -302,16 +304,20 @@ def _dwelling(name):
     return scenario.load(SCENARIO_DIR / "corner_standoff.toml").with_overrides({"seam": DWELLING[name]})
 
 
+def _zigzag():
+    return scenario.load(SCENARIO_DIR / "zigzag_standoff.toml").seam.spec
+
+
 @pytest.mark.parametrize("name", sorted(DWELLING))
-def test_the_plan_by_time_keeps_the_wheels_off_and_theta_2_in_band(name):
-    """The plan by time, at and between its samples: the placement it puts back in R's frame is the one it
-    planned (round trip through the time law), b + wheel_clearance from the whole seam by the verdict's own
-    distance, theta_2 in [40, 140] deg."""
+def test_the_plan_by_progress_keeps_the_wheels_off_and_theta_2_in_band(name):
+    """The plan by progress, at and between its samples: the placement it puts back in R's frame is the one
+    it planned (round trip through the progress law), b + wheel_clearance from the whole seam by the
+    verdict's own distance, theta_2 in [40, 140] deg."""
     s = _dwelling(name)
     p, d = _derived(s)
     tp = d["plan"]
-    assert isinstance(tp, placement.TimedPlan)
-    law = s.seam.time_law(p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"])
+    assert isinstance(tp, placement.ProgressPlan)
+    law = timing.progress_law(s.seam)
     assert tp.s[-1] == pytest.approx(law.end_time)
     pts = []
     for t in np.linspace(0.0, tp.s[-1], 3001):
@@ -328,49 +334,54 @@ def test_the_plan_by_time_keeps_the_wheels_off_and_theta_2_in_band(name):
 
 
 @pytest.mark.parametrize("name", sorted(DWELLING))
-def test_the_plan_by_time_heads_within_90_deg_of_the_tangent(name):
+def test_the_plan_by_progress_heads_within_90_deg_of_the_tangent(name):
     """docs/model.md §6.7, through dwells: the planned heading is the placement's axis of motion taken
     forward or backing up, whichever is nearer R's tangent, so |psi| <= 90 deg and never held at PSI_MAX.
     Chosen by continuity in the world alone it ended 180 deg off the tangent after turn_right_standoff's
     fillet, clamped at 110 deg, and the platform could not follow (theta_2 to 34 deg)."""
     _, d = _derived(_dwelling(name))
     tp = d["plan"]
-    assert isinstance(tp, placement.TimedPlan)
+    assert isinstance(tp, placement.ProgressPlan)
     worst = max(abs(q) for q in tp.psi)
     assert worst <= math.pi / 2 + 1e-12 < placement.PSI_MAX, f"{name}: |psi| {math.degrees(worst):.1f} deg"
 
 
 @pytest.mark.parametrize("scheme,h", [("gauss-seidel", 0.01), ("jacobi", 0.05)])
-def test_turn_right_standoff_follows_its_plan_by_time_in_closed_loop(scheme, h):
-    """The closed loop keeps theta_2 within the plan by time's band with 5 deg to spare, and after the start
-    transient (20 s) within 15 deg of the theta_2 the plan asks for (docs/model.md §6.7: 87.4-112.2 deg,
-    at most 9.2 deg off; before the heading fix 34.3-35.9 deg, 54-56 deg off)."""
+def test_turn_right_standoff_follows_its_plan_by_progress_in_closed_loop(scheme, h):
+    """The closed loop keeps theta_2 within the plan by progress's band with 5 deg to spare, and after the
+    start transient (20 s) within 15 deg of the theta_2 the plan asks for where R is (docs/model.md §6.7;
+    before the heading fix of the plan by time 34.3-35.9 deg, 54-56 deg off)."""
     s = _dwelling("turn_right").with_overrides({"run.scheme": scheme, "run.step": h})
     p, d = _derived(s)
     tp = d["plan"]
-    assert isinstance(tp, placement.TimedPlan)
+    assert isinstance(tp, placement.ProgressPlan)
     df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
     t = df["time"].to_numpy()
     assert t[-1] == pytest.approx(s.stop, abs=h)
     th2 = np.degrees(df["plant.theta_2"].to_numpy())
-    lo, hi = placement.THETA_2_TIMED_DEG
+    lo, hi = placement.THETA_2_PROGRESS_DEG
     assert lo + 5.0 <= th2.min() and th2.max() <= hi - 5.0, f"theta_2 {th2.min():.1f}..{th2.max():.1f} deg"
-    r = np.array([tp.at(float(x))[1] for x in t])
+    ps = monolithic._params(s, "sensor")
+    sig = [timing.sensed(s.seam, ps["s_0"], ps["v_weld"], float(x), ps["omega_dwell"], ps["dwell_settle"])[7]
+           for x in t]
+    r = np.array([tp.at(q)[1] for q in sig])
     planned = np.degrees(np.arccos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2)))
     off = np.abs(th2 - planned)[t > 20.0].max()
     assert off <= 15.0, f"theta_2 {off:.1f} deg off the plan's after the start"
 
 
-def test_unaveraged_the_plan_by_time_holds_the_placement_still_while_r_dwells(monkeypatch):
-    """The point of the plan by time: while R stops and turns at a corner, the placement it asks for does
-    not turn with the torch (gamma and r follow the wrist J3 about the tip, the world placement is still);
-    while R travels it moves.  Without the average (TIMED_SMOOTH = 0) that is exact."""
-    monkeypatch.setattr(placement, "TIMED_SMOOTH", 0.0)
+def test_unaveraged_the_plan_by_progress_holds_the_placement_still_while_r_turns(monkeypatch):
+    """The point of the plan by progress: while R stops and turns at a corner, the placement it asks for
+    does not turn with the torch (gamma and r follow the wrist J3 about the tip, the world placement is
+    still); while R travels it moves.  Without the average (PROGRESS_SMOOTH = 0) and the speed bound (which
+    would spread the jumps of the unaveraged placement into the turn) that is exact."""
+    monkeypatch.setattr(placement, "PROGRESS_SMOOTH", 0.0)
+    monkeypatch.setattr(placement, "SLOPE_MAX", math.inf)
     s = _dwelling("box")
     p, _ = _derived(s)
-    law = s.seam.time_law(p["s_0"], p["v_weld"], p["omega_dwell"], p["dwell_settle"])
+    law = timing.progress_law(s.seam)
     base = placement.plan(s.seam, -1.0, p["standoff"], L1, L2, L3, B, WC)
-    tp = placement.timed(base, s.seam, law, L1, L2, L3, -1.0, B, WC)
+    tp = placement.progressed(base, s.seam, L1, L2, L3, -1.0, B, WC)
     corners = law.corners()
     assert len(corners) == 4
     for c in corners:
@@ -381,7 +392,7 @@ def test_unaveraged_the_plan_by_time_holds_the_placement_still_while_r_dwells(mo
             assert placement._place(law.reference(t)[:3], L3, g, r) == pytest.approx(inside[0][1], abs=1e-12)
         gam = [tp.at(t)[0] for t, _ in inside]
         assert abs(gam[-1] - gam[0]) > math.radians(45.0)       # in R's frame it turns back as the torch turns
-    moving = [q for t, q in zip(tp.s, tp.points) if corners[0]["dwell_end_s"] + 1.0 < t < corners[1]["dwell_start_s"]]
+    moving = [q for t, q in zip(tp.s, tp.points) if corners[0]["dwell_end_s"] + 0.0075 < t < corners[1]["dwell_start_s"]]
     assert math.dist(moving[0], moving[-1]) > 0.1
 
 
@@ -398,7 +409,7 @@ def _dwell_cases():
 def test_the_plan_holds_through_dwells_in_closed_loop(name, scheme, h):
     """Issue 16 items 3 and 4 with the plan followed through corners, 1 mm arcs and turn_right_standoff's
     fillet (monolithic, as the FMUs): completed, both wheels >= 30 mm off the whole seam, theta_2 inside the
-    plan by time's own band THETA_2_TIMED_DEG (the verdict's is [30, 150] deg); up to 20 ms also the lateral
+    plan by progress's own band THETA_2_PROGRESS_DEG (the verdict's is [30, 150] deg); up to 20 ms also the lateral
     error <= 0.15 mm after the start and the torch angle <= 1 deg."""
     from weldcosim import monolithic
     s = _dwelling(name).with_overrides({"run.scheme": scheme, "run.step": h})
@@ -410,7 +421,7 @@ def test_the_plan_holds_through_dwells_in_closed_loop(name, scheme, h):
                     for w in results.wheel_contacts(df, s.robot["b"]))
     th2 = np.degrees(df["plant.theta_2"].to_numpy())
     assert clearance >= 0.030, f"{where}: a wheel {1e3 * clearance:.1f} mm from the seam"
-    lo, hi = placement.THETA_2_TIMED_DEG
+    lo, hi = placement.THETA_2_PROGRESS_DEG
     assert lo <= th2.min() and th2.max() <= hi, f"{where}: theta_2 {th2.min():.1f}..{th2.max():.1f}"
     if h <= 0.02:
         late = t > 0.0

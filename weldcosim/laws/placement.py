@@ -245,12 +245,83 @@ class Plan:
 
 class ProgressPlan(Plan):
     """A planned placement by R's progress (docs/model.md §6.7, through dwells): :class:`Plan` with ``s``
-    the sample progresses sigma [m] (:func:`weldcosim.laws.timing.progress_law`), so :meth:`Plan.at` takes
+    the sample progresses sigma [m] (:func:`weldcosim.laws.timing.progress_law`), so :meth:`at` takes
     the sensor's sigma_R and gives the slopes per metre of progress (times dsigma_R: per second).
 
     gamma, r and psi are relative to R's pose at that progress (its heading turning during a corner's
     turn), so the world placement they give does not turn with the torch while R turns on the spot.
+    Between the samples the world placement runs straight (gamma and r are taken from it and R's pose
+    there), so it moves at most as fast as from sample to sample (:func:`slope`).
+
+    Parameters
+    ----------
+    s, gamma, r, psi, points, clearance :
+        As :class:`Plan` (``s``: progress [m]).
+    seam : Seam
+        The seam (R's pose at a progress).
+    l_3 : float
+        Length of link 3 [m].
     """
+
+    def __init__(self, s: list, gamma: list, r: list, psi: list, points: list, clearance: float, seam: Seam,
+                 l_3: float) -> None:
+        super().__init__(s, gamma, r, psi, points, clearance)
+        self.law, self.seam, self.l_3 = progress_law(seam), seam, l_3
+
+    def pose(self, sigma: float) -> tuple[float, float, float, float, float]:
+        """R's pose at progress sigma and its rates per metre of progress.
+
+        Parameters
+        ----------
+        sigma : float
+            Progress [m].
+
+        Returns
+        -------
+        (x, y, phi, ds_dsigma, dphi_dsigma) : tuple of float
+            [m], [m], [rad], [m/m], [rad/m].
+        """
+        if self.law.uniform:            # sigma is arc length
+            x, y, phi, kappa = self.seam.at(sigma)
+            return x, y, phi, 1.0, kappa
+        x, y, phi, _, v, w, _ = self.law.reference(sigma)
+        return x, y, phi, v, w
+
+    def at(self, s: float) -> tuple[float, float, float, float, float, float]:
+        """The plan at progress s: gamma, r of the world placement straight between the samples, seen
+        from R's wrist there; psi linear (held beyond the ends).
+
+        Parameters
+        ----------
+        s : float
+            Progress of the reference point [m].
+
+        Returns
+        -------
+        (gamma, r, psi, dgamma_ds, dr_ds, dpsi_ds) : tuple of float
+            [rad], [m], [rad], [rad/m], [m/m], [rad/m] (per metre of progress).
+        """
+        s_k = self.s
+        if s <= s_k[0] or s >= s_k[-1]:
+            return Plan.at(self, s)
+        i = min(bisect.bisect_right(s_k, s) - 1, len(s_k) - 2)
+        h = s_k[i + 1] - s_k[i]
+        u = (s - s_k[i]) / h
+        (ax, ay), (bx, by) = self.points[i], self.points[i + 1]
+        x, y, phi, ds, dphi = self.pose(s)
+        c, n = math.cos(phi), math.sin(phi)
+        dx, dy = ax + u * (bx - ax) - (x + self.l_3 * n), ay + u * (by - ay) - (y - self.l_3 * c)   # P - J3
+        # d(P - J3)/dsigma: the chord, less the wrist's motion (J3 = C - l_3 n, C moving along t)
+        ddx = (bx - ax) / h - (c * ds + self.l_3 * c * dphi)
+        ddy = (by - ay) / h - (n * ds + self.l_3 * n * dphi)
+        r2 = dx * dx + dy * dy
+        r = math.sqrt(r2)
+        g_lin = self.gamma[i] + u * (self.gamma[i + 1] - self.gamma[i])
+        g = math.atan2(dy, dx) - phi
+        g += 2.0 * math.pi * round((g_lin - g) / (2.0 * math.pi))
+        d_psi = (self.psi[i + 1] - self.psi[i]) / h
+        return (g, r, self.psi[i] + u * h * d_psi, (dx * ddy - dy * ddx) / r2 - dphi, (dx * ddx + dy * ddy) / r,
+                d_psi)
 
 
 def slope(p: Plan) -> float:
@@ -391,7 +462,7 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
         psi.append(q)
     # within PSI_MAX of the seam tangent: where the placement runs backwards the platform backs up (§6.7)
     psi = [max(-PSI_MAX, min(PSI_MAX, q)) for q in psi]
-    return ProgressPlan(sig, gam, rr, psi, list(zip(sx, sy)), least)
+    return ProgressPlan(sig, gam, rr, psi, list(zip(sx, sy)), least, seam, l_3)
 
 
 def _bounded(xs: list, ys: list, step: float) -> tuple[list, list]:
