@@ -1,4 +1,4 @@
-"""R's progress sigma_R, the sensor's signal that indexes the platform's plan (docs/model.md §6.7, §7.3;
+"""R's progress sigma_R, the sensor's signal that indexes the platform's plan (docs/model.md §6.7, §7.2;
 issue 16's leftover): the pure law first, then the plan's speed bound, then the closed loop with the weld
 speed changed on the sensor alone."""
 import math

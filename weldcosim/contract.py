@@ -276,7 +276,7 @@ SENSOR = Role("sensor", "Sensor",
                   _out("sigma_R", "m", f"Progress of the reference point: arc length, plus {RHO_SIGMA:g} m per "
                        f"radian it turns at corners and on arcs tighter than {RHO_SIGMA:g} m (dsigma/ds = "
                        f"max(1, {RHO_SIGMA:g} m |curvature|)); grows while R turns on the spot, independent of "
-                       "v_weld (docs/model.md §7.3)"),
+                       "v_weld (docs/model.md §7.2)"),
                   _out("dsigma_R", "m/s", f"Rate of sigma_R: max(v_R, {RHO_SIGMA:g} m |omega_R|), 0 while R stands"),
                   _out("seam_end", None, "True once the reference point has reached the seam end", type="Boolean"),
                   _par("seam", None, "Seam description as JSON: x0, y0, phi0 and segments (see docs/interfaces.md)",
@@ -438,7 +438,7 @@ PLATFORM_CONTROLLER = Role(
              '(docs/model.md §6.5). For it the platform controller reads two sensor outputs, e_3 (with the joint '
              'angles it gives the seam tangent at R in the platform frame) and ω_R (how fast that tangent turns): '
              'state signals, so the platform needs neither a seam map nor a world pose. With plan_ahead it also '
-             'reads σ_R and its rate (R\'s progress, docs/model.md §7.3), which index the planned placement '
+             'reads σ_R and its rate (R\'s progress, docs/model.md §7.2), which index the planned placement '
              '(§6.7): the plan follows the sensor\'s time law, v_weld changes included. Wheel speeds '
              'from eq. (6). A watchdog refuses the step when the wheel commands jump by more than '
              'jump_max more than jump_count times within jump_window: the loop oscillates.'))

@@ -12,6 +12,7 @@ import time
 
 from weldcosim.fmu import Component
 from weldcosim.laws import tracking
+from weldcosim.laws.timing import sensed
 
 
 def _hang(mode, t):
@@ -36,8 +37,9 @@ class HangingSensor(Component):
             _hang(mode, t)
 
     def compute_outputs(self, t):
-        (self.x_R, self.y_R, self.phi_R, self.s_R, self.v_R, self.omega_R,
-         self.seam_end) = self.derived["seam"].reference(self.s_0, self.v_weld, t)
+        (self.x_R, self.y_R, self.phi_R, self.s_R, self.v_R, self.omega_R, self.seam_end, self.sigma_R,
+         self.dsigma_R) = sensed(self.derived["seam"], self.s_0, self.v_weld, t, self.omega_dwell,
+                                 self.dwell_settle)
         self.e_1, self.e_2, self.e_3 = tracking.errors(self.x_R, self.y_R, self.phi_R,
                                                        self.x_E, self.y_E, self.phi_E)
 

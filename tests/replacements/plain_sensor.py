@@ -13,7 +13,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variab
 UNITS = {"m": {"m": 1}, "rad": {"rad": 1}, "m/s": {"m": 1, "s": -1}, "rad/s": {"rad": 1, "s": -1}}
 INPUTS = {"x_E": "m", "y_E": "m", "phi_E": "rad"}
 OUTPUTS = {"e_1": "m", "e_2": "m", "e_3": "rad", "v_R": "m/s", "omega_R": "rad/s", "x_R": "m", "y_R": "m",
-           "phi_R": "rad", "s_R": "m"}
+           "phi_R": "rad", "s_R": "m", "sigma_R": "m", "dsigma_R": "m/s"}
 PARAMETERS = {"v_weld": ("m/s", 0.0075), "s_0": ("m", 0.0), "x0": ("m", 0.28), "y0": ("m", 0.40),
               "phi0": ("rad", 0.0)}
 # the sensor role's dependencies (docs/interfaces.md): e_1, e_2 on the pose, e_3 on phi_E only
@@ -58,6 +58,7 @@ class PlainSensor(Fmi2Slave):
         c, s = math.cos(self.phi0), math.sin(self.phi0)
         self.x_R, self.y_R, self.phi_R = self.x0 + self.s_R * c, self.y0 + self.s_R * s, self.phi0
         self.v_R, self.omega_R = self.v_weld, 0.0
+        self.sigma_R, self.dsigma_R = self.s_R, self.v_R       # the progress: arc length on a straight
         dx, dy = self.x_R - self.x_E, self.y_R - self.y_E
         ce, se = math.cos(self.phi_E), math.sin(self.phi_E)
         self.e_1, self.e_2 = ce * dx + se * dy, -se * dx + ce * dy

@@ -240,7 +240,7 @@ def _planned(p: dict) -> dict:
     except placement.PlacementError as exc:
         raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
     # indexed by the sensor's progress sigma_R: the plan by arc length where that is sigma and the plan moves
-    # slowly enough, else the plan by progress, which does not turn with the torch while R turns (§6.7, §7.3)
+    # slowly enough, else the plan by progress, which does not turn with the torch while R turns (§6.7, §7.2)
     indexed = placement.by_progress(plan, seam, p["l_1"], p["l_2"], p["l_3"], SIDES[p["side"]], p["b"],
                                     p["wheel_clearance"])
     return {} if indexed is None else {"plan": indexed}    # None: the local law (§6.5)

@@ -368,7 +368,7 @@ def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: f
 
 def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
                wheel_clearance: float) -> ProgressPlan | None:
-    """The plan ``p`` by R's progress sigma (docs/model.md §6.7, §7.3).
+    """The plan ``p`` by R's progress sigma (docs/model.md §6.7, §7.2).
 
     The arc-length plan's world placements P(s_k) are joined by straight lines in s; R is at s(sigma)
     (the progress law), so the placement wanted at sigma is P(s(sigma)): it moves with R while R

@@ -28,7 +28,7 @@ class PlatformInputs(NamedTuple):
     theta_3: float = 0.0    # rad; theta_3 and the sensor's e_3, omega_R: the seam-standoff law
     e_3: float = 0.0        # rad
     omega_R: float = 0.0    # rad/s
-    sigma_R: float = 0.0    # m, the sensor's progress of R and its rate: where R is on the plan (§6.7, §7.3)
+    sigma_R: float = 0.0    # m, the sensor's progress of R and its rate: where R is on the plan (§6.7, §7.2)
     dsigma_R: float = 0.0   # m/s
 
 
@@ -69,7 +69,7 @@ def _singularity_avoidance(t: float, u: PlatformInputs, p: Mapping[str, Any], de
 def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, Any], derived: Mapping[str, Any]):
     plan = derived.get("plan")
     if plan is not None:        # the placement planned along the whole seam (docs/model.md §6.7)
-        # indexed by the sensor's progress of R, its slopes per metre of it times its rate (§6.7, §7.3)
+        # indexed by the sensor's progress of R, its slopes per metre of it times its rate (§6.7, §7.2)
         c, rate = u.sigma_R, u.dsigma_R
         return standoff.planned_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
                                       u.e_3, u.omega_R, rate, plan.at(c), p["k_b"], p["v_turn_max"], p["l_1"],

@@ -33,7 +33,7 @@ DWELL_SETTLE = 2.0
 """s: the default stop after a corner's turn (docs/model.md §7.2: the heading settles before travel)."""
 RHO_SIGMA = 0.03
 """m: the progress sigma_R gains this per radian R turns beyond 1/RHO_SIGMA curvature and at corners
-(docs/model.md §7.3); the default v_weld/omega_dwell (7.5 mm/s / 0.25 rad/s), so sigma_R advances at
+(docs/model.md §7.2); the default v_weld/omega_dwell (7.5 mm/s / 0.25 rad/s), so sigma_R advances at
 v_weld through travel, slowed arcs and corner turns alike at the default rates."""
 JACOBI_TURN_PER_STEP = 0.005
 """rad: under Jacobi coupling the reference turns by at most this per macro step by default (docs/model.md §7.2)."""
@@ -368,7 +368,7 @@ def retuned(seam: "Seam", s_0: float, omega_dwell: float, dwell_settle: float, a
 
 
 def progress_law(seam: "Seam") -> TimeLaw:
-    """The progress law of a seam (docs/model.md §7.3): the time law at unit speed, with
+    """The progress law of a seam (docs/model.md §7.2): the time law at unit speed, with
     omega_dwell = 1/RHO_SIGMA and no settle, from s = 0.  Its "time" is the progress sigma [m]:
 
         dsigma/ds = max(1, RHO_SIGMA·|kappa|),   and RHO_SIGMA·|angle| at each corner,
@@ -391,7 +391,7 @@ def progress_law(seam: "Seam") -> TimeLaw:
 
 
 def progress(law: TimeLaw, t: float, s_R: float, v_R: float, omega_R: float) -> tuple[float, float]:
-    """R's progress sigma_R and its rate at time t under the time law ``law`` (docs/model.md §7.3).
+    """R's progress sigma_R and its rate at time t under the time law ``law`` (docs/model.md §7.2).
 
     sigma_R is the progress law's (:func:`progress_law`) value where R is: monotone through travel
     and through a corner's turn, still while R settles after it or has reached the seam end.  Its
