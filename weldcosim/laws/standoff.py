@@ -255,12 +255,11 @@ def planned_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: floa
     theta_1, theta_2, theta_3, dtheta_1, dtheta_2, v_P, omega_P, e_3, omega_R :
         As :func:`platform_twist`.
     v_R : float
-        Rate of the plan's coordinate: the reference speed along the seam [m/s] for a plan by arc
-        length (the sensor's, :class:`weldcosim.laws.timing.TimeLaw`), 1 for a plan by time
-        (``TimedPlan.coordinate``, docs/model.md §6.7 through dwells).
+        Rate of the plan's coordinate: the sensor's dsigma_R [m/s], the rate of R's progress
+        (docs/model.md §6.7, §7.2; v_R where the progress is arc length).
     placement : tuple of float
-        ``Plan.at(coordinate)``: (gamma [rad], r [m], psi [rad], and their slopes per unit of the
-        coordinate: dgamma/ds [rad/m], dr/ds, dpsi/ds [rad/m], or per second for a plan by time).
+        ``Plan.at(sigma_R)``: (gamma [rad], r [m], psi [rad], and their slopes per metre of progress:
+        dgamma/ds [rad/m], dr/ds, dpsi/ds [rad/m]).
     k_b, v_turn_max, l_1, l_2, theta_saf, v_comp_in, v_comp_out, k_phi, delta, heading_max, omega_max, v_steer :
         As :func:`platform_twist`.
 
