@@ -279,10 +279,10 @@ def _derived(s):
 
 def test_the_plan_is_followed_through_dwells_by_progress():
     """docs/model.md §6.7, through dwells: where R turns on the spot or on arcs tighter than RHO_SIGMA,
-    or the plan by arc length moves faster than SLOPE_MAX, the plan is given by R's progress; elsewhere by
+    or the plan by arc length moves faster than PLAN_SPEED_SHARE·v_turn_max / SIGMA_RATE, the plan is given by R's progress; elsewhere by
     arc length (the same plan as before, the progress being arc length there)."""
     _, d = _derived(scenario.load(SCENARIO_DIR / "uturn_right_standoff.toml"))
-    assert type(d["plan"]) is placement.Plan and placement.slope(d["plan"]) <= placement.SLOPE_MAX
+    assert type(d["plan"]) is placement.Plan and placement.slope(d["plan"]) <= 0.015 / timing.SIGMA_RATE
     _, d = _derived(scenario.load(SCENARIO_DIR / "box_standoff.toml"))
     assert isinstance(d["plan"], placement.ProgressPlan)
     _, d = _derived(scenario.load(SCENARIO_DIR / "zigzag_standoff.toml"))     # no dwell, but 12 m/m by arc length
@@ -376,12 +376,11 @@ def test_unaveraged_the_plan_by_progress_holds_the_placement_still_while_r_turns
     still); while R travels it moves.  Without the average (PROGRESS_SMOOTH = 0) and the speed bound (which
     would spread the jumps of the unaveraged placement into the turn) that is exact."""
     monkeypatch.setattr(placement, "PROGRESS_SMOOTH", 0.0)
-    monkeypatch.setattr(placement, "SLOPE_MAX", math.inf)
     s = _dwelling("box")
     p, _ = _derived(s)
     law = timing.progress_law(s.seam)
     base = placement.plan(s.seam, -1.0, p["standoff"], L1, L2, L3, B, WC)
-    tp = placement.progressed(base, s.seam, L1, L2, L3, -1.0, B, WC)
+    tp = placement.progressed(base, s.seam, L1, L2, L3, -1.0, B, WC, math.inf)
     corners = law.corners()
     assert len(corners) == 4
     for c in corners:

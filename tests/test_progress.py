@@ -120,8 +120,9 @@ def _plan(name):
 @pytest.mark.parametrize("name", STANDOFF_SEAMS)
 def test_the_planned_placement_moves_at_most_slope_max_per_metre_of_progress(name):
     """The speed bound by construction (docs/model.md §6.7): the world placement the plan gives, evaluated
-    every 0.03 mm of progress between and at the samples, moves at most SLOPE_MAX metres per metre of
-    sigma, so at most SLOPE_MAX dsigma_R/dt = 15 mm/s at the default 7.5 mm/s (within v_turn_max).
+    every 0.03 mm of progress between and at the samples, moves at most PLAN_SPEED_SHARE·v_turn_max /
+    SIGMA_RATE = 2 metres per metre of sigma, so at most 15 mm/s (of v_turn_max = 20 mm/s) while dsigma_R/dt
+    is its default 7.5 mm/s.
     By time (the plan before) box_standoff's averaged placement moved at up to 37 mm/s between the corners;
     by arc length zigzag_standoff's at 12 m/m (88 mm/s)."""
     s, tp = _plan(name)
@@ -132,14 +133,17 @@ def test_the_planned_placement_moves_at_most_slope_max_per_metre_of_progress(nam
         g, r, *_ = tp.at(float(q))
         pts.append(placement._place(tp.pose(float(q))[:3], contract.L_3, g, r))
     slope = np.hypot(*np.diff(np.asarray(pts), axis=0).T) / np.diff(sig)
-    assert slope.max() <= placement.SLOPE_MAX * (1 + 1e-9), f"{name}: {slope.max():.3f} m/m"
+    v_turn_max = contract.ROLES["platform_controller"].defaults()["v_turn_max"]
+    slope_max = placement.PLAN_SPEED_SHARE * v_turn_max / timing.SIGMA_RATE
+    assert slope_max == pytest.approx(2.0)
+    assert slope.max() <= slope_max * (1 + 1e-9), f"{name}: {slope.max():.3f} m/m"
     # the rate the plan is read at: dsigma_R <= v_weld at the default rates, so <= 15 mm/s
     ps = monolithic._params(s, "sensor")
     law = s.seam.time_law(ps["s_0"], ps["v_weld"], ps["omega_dwell"], ps["dwell_settle"])
     rate = _sensed(s.seam, ps["v_weld"], np.linspace(0.0, law.end_time, 2001), ps["omega_dwell"],
                    ps["dwell_settle"])[:, 8]
-    assert rate.max() * placement.SLOPE_MAX <= 0.015 + 1e-12
-    assert rate.max() * placement.SLOPE_MAX <= contract.ROLES["platform_controller"].defaults()["v_turn_max"]
+    assert rate.max() == pytest.approx(timing.SIGMA_RATE, rel=1e-12)
+    assert rate.max() * slope_max <= 0.015 * (1 + 1e-12) < v_turn_max
 
 
 @pytest.mark.parametrize("name", ["corner_standoff", "box_standoff"])

@@ -15,6 +15,7 @@ from .platform_modes import MODES
 from .schedule import Schedule, ScheduleError
 from .seam import Seam, SeamError
 from .standoff import trail
+from .timing import SIGMA_RATE
 from . import placement
 
 __all__ = ["SIDES", "COUPLINGS", "ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
@@ -241,8 +242,9 @@ def _planned(p: dict) -> dict:
         raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
     # indexed by the sensor's progress sigma_R: the plan by arc length where that is sigma and the plan moves
     # slowly enough, else the plan by progress, which does not turn with the torch while R turns (§6.7, §7.2)
+    # its placement moves at most PLAN_SPEED_SHARE·v_turn_max at the default progress rate (§6.7, speed bound)
     indexed = placement.by_progress(plan, seam, p["l_1"], p["l_2"], p["l_3"], SIDES[p["side"]], p["b"],
-                                    p["wheel_clearance"])
+                                    p["wheel_clearance"], placement.PLAN_SPEED_SHARE * p["v_turn_max"] / SIGMA_RATE)
     return {} if indexed is None else {"plan": indexed}    # None: the local law (§6.5)
 
 

@@ -31,7 +31,7 @@ from .standoff import steer_angle
 from .timing import progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed", "slope", "check", "nominal_bearing",
-           "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "SLOPE_MAX"]
+           "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE"]
 
 MAX_PLAN_SAMPLES = 4000
 """Samples of one seam's plan at most (the spacing grows beyond PLAN_SPACING * MAX_PLAN_SAMPLES)."""
@@ -48,9 +48,9 @@ _CELL = 0.05                # m: grid cell of the seam index
 PSI_MAX = math.radians(110.0)   # largest angle of the planned heading from the seam tangent
 PROGRESS_SPACING = 0.002     # m of progress between the samples of a plan by progress
 PROGRESS_SMOOTH = 0.11       # m of progress: half-width of the moving average over a plan by progress
-SLOPE_MAX = 2.0
-"""m/m: a plan by progress moves its placement at most this far per metre of R's progress, so at most
-SLOPE_MAX·dsigma_R/dt: 15 mm/s at the default 7.5 mm/s, within v_turn_max (docs/model.md §6.7)."""
+PLAN_SPEED_SHARE = 0.75
+"""The share of v_turn_max a plan's own motion may take at the default progress rate (docs/model.md §6.7):
+the rest is left to the bearing loop's feedback and to a weld faster than the default."""
 THETA_2_PROGRESS_DEG = (40.0, 140.0)   # deg: the band a plan by progress keeps theta_2 in (the verdict's is [30, 150])
 MAX_PROGRESS_SAMPLES = 4 * MAX_PLAN_SAMPLES
 """Samples of one plan by progress at most (the spacing grows beyond)."""
@@ -342,17 +342,17 @@ def slope(p: Plan) -> float:
 
 
 def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
-                wheel_clearance: float) -> Plan | None:
+                wheel_clearance: float, slope_max: float) -> Plan | None:
     """The plan the platform tracks, indexed by the sensor's progress sigma_R (docs/model.md §6.7).
 
     Where sigma is arc length (:func:`weldcosim.laws.timing.progress_law` uniform) and the plan by arc
-    length ``p`` moves its placement at most SLOPE_MAX per metre, ``p`` itself; else :func:`progressed`,
+    length ``p`` moves its placement at most ``slope_max`` per metre, ``p`` itself; else :func:`progressed`,
     or where that keeps no placement off the seam, ``p`` where sigma is arc length and None elsewhere
     (then the local law of §6.5).
 
     Parameters
     ----------
-    p, seam, l_1, l_2, l_3, side, b, wheel_clearance :
+    p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max :
         As :func:`progressed`.
 
     Returns
@@ -360,14 +360,14 @@ def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: f
     Plan or None
     """
     uniform = progress_law(seam).uniform
-    if uniform and slope(p) <= SLOPE_MAX:
+    if uniform and slope(p) <= slope_max:
         return p
-    q = progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance)
+    q = progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)
     return q if q is not None else (p if uniform else None)
 
 
 def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
-               wheel_clearance: float) -> ProgressPlan | None:
+               wheel_clearance: float, slope_max: float) -> ProgressPlan | None:
     """The plan ``p`` by R's progress sigma (docs/model.md §6.7, §7.2).
 
     The arc-length plan's world placements P(s_k) are joined by straight lines in s; R is at s(sigma)
@@ -375,8 +375,8 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
     travels and is still while R turns on the spot at a corner.  Averaged over ±PROGRESS_SMOOTH of
     progress (as far as the wheels stay b + wheel_clearance + MARGIN off and theta_2 in
     THETA_2_PROGRESS_DEG), the swing round a corner is spread over the turn and the travel either side.
-    Then its speed is bounded (:func:`_bounded`): it moves at most SLOPE_MAX metres per metre of
-    progress, so at most SLOPE_MAX·dsigma_R/dt.  The heading is the axis along which that placement
+    Then its speed is bounded (:func:`_bounded`): it moves at most ``slope_max`` metres per metre of
+    progress, so at most slope_max·dsigma_R/dt.  The heading is the axis along which that placement
     moves, forward or backing up, whichever is nearer R's tangent (within 90 deg of it), held where it
     barely moves.  At each sample (every PROGRESS_SPACING) it is put back in R's frame at sigma:
     γ = ∠(P − J3(σ)) − φ_R(σ), r = |P − J3(σ)|, ψ = heading − φ_R(σ) (within ±PSI_MAX),
@@ -394,6 +394,9 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
         -1: the platform on the right, +1: the left.
     b, wheel_clearance : float
         Half the wheel track and the least wheel distance from the seam [m].
+    slope_max : float
+        The farthest the placement moves per metre of progress [m/m] (PLAN_SPEED_SHARE·v_turn_max /
+        SIGMA_RATE: 2 m/m, 15 mm/s at the default rates, docs/model.md §6.7).
 
     Returns
     -------
@@ -422,7 +425,7 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
     half = int(round(PROGRESS_SMOOTH / dsig))
     while True:     # averaged over +/- PROGRESS_SMOOTH as far as the wheels stay off and theta_2 in its band
         sx, sy = _bounded(_moving_average([q[0] for q in raw], half), _moving_average([q[1] for q in raw], half),
-                          SLOPE_MAX * dsig)
+                          slope_max * dsig)
         rr = [math.hypot(wx - jx, wy - jy) for wx, wy, (jx, jy) in zip(sx, sy, wrists)]
         least = min(index.distance(wx, wy, side)[0] for wx, wy in zip(sx, sy))
         if (least >= b + wheel_clearance + MARGIN and r_lo <= min(rr) and max(rr) <= r_hi) or half == 0:

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:           # seam.py imports this module: the name for the annotation only
     from .seam import Seam
 
-__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "JACOBI_TURN_PER_STEP", "RHO_SIGMA", "default_omega_dwell", "TimeLaw",
+__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "JACOBI_TURN_PER_STEP", "RHO_SIGMA", "SIGMA_RATE", "default_omega_dwell", "TimeLaw",
            "reanchor", "retuned", "progress_law", "progress", "sensed"]
 
 OMEGA_DWELL = 0.25
@@ -35,6 +35,8 @@ RHO_SIGMA = 0.03
 """m: the progress sigma_R gains this per radian R turns beyond 1/RHO_SIGMA curvature and at corners
 (docs/model.md §7.2); the default v_weld/omega_dwell (7.5 mm/s / 0.25 rad/s), so sigma_R advances at
 v_weld through travel, slowed arcs and corner turns alike at the default rates."""
+SIGMA_RATE = RHO_SIGMA * OMEGA_DWELL
+"""m/s: the rate of sigma_R at the default rates, while R travels, slows or turns (the default v_weld, 7.5 mm/s)."""
 JACOBI_TURN_PER_STEP = 0.005
 """rad: under Jacobi coupling the reference turns by at most this per macro step by default (docs/model.md §7.2)."""
 
