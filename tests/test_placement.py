@@ -279,8 +279,8 @@ def _derived(s):
 
 def test_the_plan_is_followed_through_dwells_by_progress():
     """docs/model.md §6.7, through dwells: where R turns on the spot or on arcs tighter than RHO_SIGMA,
-    or the plan by arc length moves faster than PLAN_SPEED_SHARE·v_turn_max / SIGMA_RATE, the plan is given by R's progress; elsewhere by
-    arc length (the same plan as before, the progress being arc length there)."""
+    or the plan by arc length moves faster than PLAN_SPEED_SHARE·v_turn_max / SIGMA_RATE, the plan is given by
+    R's progress; elsewhere by arc length (the same plan as before, the progress being arc length there)."""
     _, d = _derived(scenario.load(SCENARIO_DIR / "uturn_right_standoff.toml"))
     assert type(d["plan"]) is placement.Plan and placement.slope(d["plan"]) <= 0.015 / timing.SIGMA_RATE
     _, d = _derived(scenario.load(SCENARIO_DIR / "box_standoff.toml"))

@@ -88,7 +88,8 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     d_prev = (0.0, 0.0, 0.0)                # joint rates of the last step
     held = (0.0, 0.0)                       # wheel commands of the last step (at rest before the start)
     last: _Last = {"torch": (0.0, 0.0, 0.0), "th": th, "real": real,   # Jacobi: every output of the last
-                   "sensed": (0.0, 0.0, 0.0, 0.0, 0.0), "cmd": (0.0, 0.0), "prog": [0.0, 0.0]}   # macro step (read from step 1 on)
+                   "sensed": (0.0, 0.0, 0.0, 0.0, 0.0), "cmd": (0.0, 0.0),
+                   "prog": [0.0, 0.0]}   # macro step (read from step 1 on)
     past: tuple[Any, ...] = ()              # Jacobi: the manipulator controller's memory
     plan: tuple[Any, ...] | None = None                             # what the last step was planned with (§8.8)
 

@@ -30,7 +30,8 @@ from .seam import Seam
 from .standoff import steer_angle
 from .timing import progress_law
 
-__all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed", "slope", "check", "nominal_bearing",
+__all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
+           "slope", "check", "nominal_bearing",
            "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE"]
 
 MAX_PLAN_SAMPLES = 4000

@@ -24,8 +24,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:           # seam.py imports this module: the name for the annotation only
     from .seam import Seam
 
-__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "JACOBI_TURN_PER_STEP", "RHO_SIGMA", "SIGMA_RATE", "default_omega_dwell", "TimeLaw",
-           "reanchor", "retuned", "progress_law", "progress", "sensed"]
+__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "JACOBI_TURN_PER_STEP", "RHO_SIGMA", "SIGMA_RATE", "default_omega_dwell",
+           "TimeLaw", "reanchor", "retuned", "progress_law", "progress", "sensed"]
 
 OMEGA_DWELL = 0.25
 """rad/s: the default largest yaw rate of the reference (docs/model.md §7.2: wheels, torch angle)."""
