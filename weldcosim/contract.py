@@ -274,10 +274,10 @@ SENSOR = Role("sensor", "Sensor",
                   _out("phi_R", "rad", "Seam heading at the reference point"),
                   _out("s_R", "m", "Arc length of the reference point along the seam"),
                   _out("sigma_R", "m", f"Progress of the reference point: arc length, plus {RHO_SIGMA:g} m per "
-                       f"radian it turns at corners and on arcs tighter than {RHO_SIGMA:g} m (dsigma/ds = "
-                       f"max(1, {RHO_SIGMA:g} m |curvature|)); grows while R turns on the spot, independent of "
-                       "v_weld (docs/model.md §7.2)"),
-                  _out("dsigma_R", "m/s", f"Rate of sigma_R: max(v_R, {RHO_SIGMA:g} m |omega_R|), 0 while R stands"),
+                       f"radian it turns at corners and beyond a curvature of 1/({RHO_SIGMA:g} m); grows while R "
+                       "turns on the spot, stands while it settles; independent of v_weld (docs/model.md §7.2)"),
+                  _out("dsigma_R", "m/s", f"Rate of sigma_R: the larger of v_R and {RHO_SIGMA:g} m times the yaw "
+                       "rate's magnitude; 0 while R stands"),
                   _out("seam_end", None, "True once the reference point has reached the seam end", type="Boolean"),
                   _par("seam", None, "Seam description as JSON: x0, y0, phi0 and segments (see docs/interfaces.md)",
                        Seam(PAPER_SEAM).to_json(), type="String", source="seam"),
