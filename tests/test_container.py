@@ -196,13 +196,16 @@ def test_fmpy_simulate_fmu_matches_our_jacobi(containers, fmu_dir, case):
 
 @pytest.mark.slow
 def test_fmpy_simulate_fmu_follows_our_jacobi_on_a_seam_standoff_seam(containers, fmu_dir):
-    # corner_standoff, 20 s, through the platform's start transient (4.5-5.4 s, V_d across the seam),
-    # which amplified a rounding difference of the container's to micrometres until the steering's clamp
-    # narrowed at the normal (docs/model.md §6.5; measured every 1 ms: 3.8e-14 m, docs/hosts.md)
+    # corner_standoff, 20 s: one rounding step until the platform law's transient near 4.3 s
+    # amplifies a rounding difference of the wheel commands (5e-14 rad/s) to micrometres, which
+    # decays again (docs/hosts.md, the seam_standoff table)
     stop = 20.0
     rows = np.asarray(_host("fmpy-fmu", containers("corner_standoff", stop), stop)["rows"])
     assert len(rows) == round(stop / SAMPLE)
-    assert _diff(rows, _ours("corner_standoff", stop, fmu_dir)) <= 1e-12
+    ours = _ours("corner_standoff", stop, fmu_dir)
+    assert _diff(rows[rows[:, 0] <= 4.0], ours) <= 1e-12
+    assert _diff(rows, ours) <= 1e-5
+    assert _diff(rows[rows[:, 0] >= 15.0], ours) <= 1e-8
 
 
 @pytest.mark.slow
