@@ -104,32 +104,6 @@ def test_steering_stays_within_heading_max_of_the_seam_and_never_turns_about():
     assert _target_offset(0.005, 0.005, 0.0) == pytest.approx(math.radians(45.0), abs=0.02)
 
 
-def test_steering_target_is_lipschitz_in_the_direction_of_v_d_across_the_normal():
-    """Across the normal to the seam (V_d sideways, the target swinging from +heading_max to
-    -heading_max) the target's slope in V_d's direction is at most heading_max / (pi/2 - heading_max)
-    whatever |V_d|: the clamp narrows to 0 at the normal (docs/model.md §6.5).  Before, it swung over a
-    band of v_steer in V_t, a slope of |V_d|^2 / v_steer^2 (100 at 5 mm/s); where V_d is within
-    heading_max of the tangent the target is unchanged."""
-    h_max = PAR["heading_max"]
-    M = h_max / (0.5 * math.pi - h_max)                      # 3.5 at 70 deg
-    a = np.linspace(0.0, 2.0 * math.pi, 200001)
-    for speed in (0.0002, 0.0005, 0.002, 0.0053, 0.01, 0.05):
-        off = np.array([_target_offset(speed * math.cos(x), speed * math.sin(x), 0.0) for x in a])
-        assert np.max(np.abs(np.diff(off)) / np.diff(a)) <= M * 1.001, speed
-    # the measured crossing (corner_standoff, 4.5-5.4 s): V_n = -5.2 mm/s, V_t through 0; slope in V_t [s/m]
-    v_t = np.linspace(-3e-4, 3e-4, 6001)
-    off = np.array([_target_offset(vt, -0.0052, 0.0) for vt in v_t])
-    assert np.max(np.abs(np.diff(off) / np.diff(v_t))) <= 1.001 * M / 0.0052        # 670 s/m, was 2.1e4
-    # within heading_max of the tangent: the clamped steer angle, as before
-    rng = np.random.default_rng(3)
-    for _ in range(2000):
-        vdx, vdy = (float(v) for v in rng.normal(0.0, 0.01, 2))
-        v_t, v_n = vdx, vdy
-        if abs(math.atan(v_n / v_t)) <= h_max:
-            want = max(-h_max, min(h_max, standoff.steer_angle(v_t, v_n, PAR["v_steer"])))
-            assert _target_offset(vdx, vdy, 0.0) == pytest.approx(want, abs=1e-15)
-
-
 def test_trail_refuses_a_standoff_the_arm_cannot_reach():
     with pytest.raises(ValueError, match="reach"):
         standoff.trail(0.40, -1.0, L1, L2, L3)       # 0.33 m from the wrist > R90

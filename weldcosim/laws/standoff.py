@@ -102,10 +102,7 @@ def steer(vdx: float, vdy: float, tangent: float, k_phi: float, heading_max: flo
     is the tangent turned by psi = atan(V_n V_t / (V_t^2 + v_steer^2)), clamped to
     +/- ``heading_max``: the direction that gives the wanted lateral speed while driving
     forward or backing up along the seam (psi = atan(V_n / V_t) for |V_t| >> v_steer),
-    and the tangent itself when V_d has no part along the seam.  Where V_d points more than
-    ``heading_max`` from the tangent the clamp narrows linearly to 0 at the normal, so the target
-    is continuous in V_d with a slope in V_d's direction of at most
-    heading_max / (pi/2 - heading_max) (3.5 at 70 deg) instead of |V_d|^2 / v_steer^2.  The
+    continuous in V_d, and the tangent itself when V_d has no part along the seam.  The
     yaw rate omega_ff + k_phi (target - heading) is limited to +/- ``omega_max``.  So the
     platform never turns about and joint 1 does not wind up (docs/model.md §6.5).
 
@@ -133,9 +130,7 @@ def steer(vdx: float, vdy: float, tangent: float, k_phi: float, heading_max: flo
     """
     c, s = math.cos(tangent), math.sin(tangent)
     v_t, v_n = vdx * c + vdy * s, -vdx * s + vdy * c
-    # the bound narrows to 0 as V_d turns to the normal: the target Lipschitz in V_d's direction (§6.5)
-    bound = heading_max * min(1.0, math.atan2(abs(v_t), abs(v_n)) / (0.5 * math.pi - heading_max))
-    off = max(-bound, min(bound, steer_angle(v_t, v_n, v_steer)))
+    off = max(-heading_max, min(heading_max, steer_angle(v_t, v_n, v_steer)))
     omega = omega_ff + k_phi * wrap(tangent + off)
     return vdx, max(-omega_max, min(omega_max, omega))
 
