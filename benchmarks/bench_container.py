@@ -2,7 +2,7 @@
 """The whole system as one FMU (weldcosim export --format fmu) in every host beside our
 master: the largest difference from our Jacobi run and the macro steps per second.
 
-    python benchmarks/bench_container.py [--stop T] [--fmi 3] [--cases A,B] [--fmpy-only]
+    python benchmarks/bench_container.py [--stop T] [--fmi 3] [--cases A,B] [--fmpy-only] [--told]
 
 For Case 1, Case 2 and circle_standoff at H = 1 ms: builds the container, runs it in fmpy's
 simulate_fmu (Python API, and its command line), libcosim (the bare FMU), ecos (a
@@ -103,15 +103,20 @@ def main():
                     help="shipped scenarios, comma-separated (the seam_standoff ones: corner_standoff, "
                          "turn_right_standoff, zigzag_standoff, box_standoff)")
     ap.add_argument("--fmpy-only", action="store_true", help="run the container in fmpy's simulate_fmu only")
+    ap.add_argument("--told", action="store_true",
+                    help="export and run with run.scheme = jacobi: the controllers told the coupling (export "
+                         "--scheme jacobi, as weldcosim run --scheme jacobi; docs/model.md §8.9); default: the "
+                         "scenario's scheme, as weldcosim export --format fmu without --scheme")
     args = ap.parse_args()
     stop = args.stop
     print(f"Python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores, "
           f"load {os.getloadavg()[0]:.2f}; H = 1 ms, {stop:g} s simulated ({int(round(stop / H))} macro steps), "
-          f"FMI {args.fmi}.0 container")
+          f"FMI {args.fmi}.0 container, controllers {'told' if args.told else 'not told'} the coupling")
     tmp = Path(tempfile.mkdtemp(prefix="weldcosim-bench-container-"))
     for name in args.cases.split(","):
         s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
-            {"run.step": H, "run.stop": stop, "run.output_interval": None})
+            {"run.step": H, "run.stop": stop, "run.output_interval": None,
+             **({"run.scheme": "jacobi"} if args.told else {})})
         r = Master(s.system(), H, scheme="jacobi", output_interval=None).run(stop)
         if not r.completed:
             print(f"\n{name}\n  ours, four FMUs, Jacobi       stopped at t = {r.data['time'].iloc[-1]:g} s: {r.reason}")

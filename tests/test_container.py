@@ -34,12 +34,14 @@ HOST_RUN = Path(__file__).with_name("host_run.py")
 COLUMNS = ["plant.x_E", "plant.y_E", "sensor.x_R", "sensor.y_R"]
 
 
-def _scenario(case, stop):
-    return scenario.load(scenario.SCENARIO_DIR / f"{case}.toml").with_overrides({"run.step": H, "run.stop": stop})
+def _scenario(case, stop, told=False):
+    # told: run.scheme = "jacobi", the controllers told the coupling (export --scheme jacobi, docs/model.md §8.9)
+    return scenario.load(scenario.SCENARIO_DIR / f"{case}.toml").with_overrides(
+        {"run.step": H, "run.stop": stop, **({"run.scheme": "jacobi"} if told else {})})
 
 
-def _ours(case, stop, fmu_dir):
-    return Master(_scenario(case, stop).system(fmu_dir), H, scheme="jacobi", output_interval=SAMPLE) \
+def _ours(case, stop, fmu_dir, told=False):
+    return Master(_scenario(case, stop, told).system(fmu_dir), H, scheme="jacobi", output_interval=SAMPLE) \
         .run(stop).raise_for_status().data
 
 
@@ -48,11 +50,11 @@ def containers(fmu_dir, tmp_path_factory):
     """``containers(case, stop)``: the container FMU of a shipped scenario, built once."""
     cache, d = {}, tmp_path_factory.mktemp("container")
 
-    def get(case, stop):
-        if (case, stop) not in cache:
-            cache[(case, stop)] = build_container(export_system(_scenario(case, stop), fmu_dir),
-                                                  d / f"{case}_{stop:g}" / "WeldingSystem.fmu")
-        return cache[(case, stop)]
+    def get(case, stop, told=False):
+        if (case, stop, told) not in cache:
+            cache[(case, stop, told)] = build_container(export_system(_scenario(case, stop, told), fmu_dir),
+                                                        d / f"{case}_{stop:g}_{told}" / "WeldingSystem.fmu")
+        return cache[(case, stop, told)]
     return get
 
 
@@ -196,12 +198,16 @@ def test_fmpy_simulate_fmu_matches_our_jacobi(containers, fmu_dir, case):
 
 @pytest.mark.slow
 def test_fmpy_simulate_fmu_follows_our_jacobi_on_a_seam_standoff_seam(containers, fmu_dir):
-    # corner_standoff, 20 s: one rounding step until the platform law's transient near 4.3 s
-    # amplifies a rounding difference of the wheel commands (5e-14 rad/s) to micrometres, which
-    # decays again (docs/hosts.md, the seam_standoff table)
+    # corner_standoff, 20 s.  Exported and run with the controllers told the coupling (export --scheme
+    # jacobi, as `weldcosim run --scheme jacobi` runs): one rounding step through the platform's start
+    # transient.  Not told, the arm cancels the platform's twist a step late and the steering's near-switch
+    # across the seam's normal (docs/model.md §6.5) closes a limit cycle at 4.5-5.4 s that amplifies
+    # rounding to micrometres (docs/hosts.md, the seam_standoff table): checked to stay bounded
     stop = 20.0
-    rows = np.asarray(_host("fmpy-fmu", containers("corner_standoff", stop), stop)["rows"])
+    rows = np.asarray(_host("fmpy-fmu", containers("corner_standoff", stop, told=True), stop)["rows"])
     assert len(rows) == round(stop / SAMPLE)
+    assert _diff(rows, _ours("corner_standoff", stop, fmu_dir, told=True)) <= 1e-12
+    rows = np.asarray(_host("fmpy-fmu", containers("corner_standoff", stop), stop)["rows"])
     ours = _ours("corner_standoff", stop, fmu_dir)
     assert _diff(rows[rows[:, 0] <= 4.0], ours) <= 1e-12
     assert _diff(rows, ours) <= 1e-5
