@@ -303,3 +303,17 @@ def test_an_ssp_archive_becomes_one_fmu_with_its_bindings(fmu_dir, tmp_path, cap
     assert _diff(got["rows"], _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9
     assert main(["export", str(ssp), "--format", "fmu", "-o", str(fmu), "--set", "run.step=0.01"]) == 2
     assert "an SSP archive has none" in capsys.readouterr().err
+
+
+def test_cli_exports_the_one_fmu_with_the_controllers_told_jacobi(tmp_path, capsys):
+    # the container steps its FMUs in parallel: the command line tells the controllers (docs/model.md §8.9)
+    case1 = str(scenario.SCENARIO_DIR / "paper_case1.toml")
+    out = tmp_path / "WeldingSystem.fmu"
+    assert main(["export", case1, "--format", "fmu", "-o", str(out), "--step", "0.01", "--stop", "1"]) == 0
+    with zipfile.ZipFile(out) as z:
+        lines = z.read("resources/container.txt").decode().splitlines()
+    # the String start values the container gives its FMUs: the coupling of both controllers
+    strings = [ln for ln in lines if ln in ("jacobi", "gauss-seidel")]
+    assert strings == ["jacobi", "jacobi"]
+    assert main(["export", case1, "--format", "fmu", "-o", str(out), "--scheme", "gauss-seidel"]) == 2
+    assert "the one FMU steps its FMUs in parallel, which is the Jacobi scheme" in capsys.readouterr().err

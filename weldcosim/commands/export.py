@@ -73,6 +73,13 @@ def cmd_export(args: argparse.Namespace) -> int:
                           f"export holds the FMI 2.0 FMUs")
     if args.format == "fmu" and str(args.scenario).endswith(".ssp"):
         return _ssp_to_fmu(args)
+    if args.format == "fmu":
+        # the container steps its FMUs in parallel (Jacobi): the controllers are told so (docs/model.md §8.9);
+        # not told, seam_standoff seams pass a limit cycle that amplifies rounding (docs/hosts.md)
+        if args.scheme not in (None, "jacobi"):
+            raise MasterError(f"--scheme {args.scheme}: the one FMU steps its FMUs in parallel, which is the "
+                              f"Jacobi scheme; expected --scheme jacobi or no --scheme")
+        args.scheme = "jacobi"
     s = load_scenario(args.scenario, args)
     # --format fmu --fmi 3 is an FMI 3.0 interface around the FMI 2.0 FMUs (the container's limit)
     exported = export_system(s, args.fmu_dir, fmi=args.fmi if args.format == "ssp" else 2)
