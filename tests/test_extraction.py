@@ -27,6 +27,21 @@ def counted(monkeypatch):
     forget_extracted()
 
 
+@pytest.fixture
+def parsed(monkeypatch):
+    """The FMUs whose modelDescription.xml fmpy parsed, in order."""
+    seen = []
+    real = extraction.read_model_description
+
+    def read(source, *args, **kwargs):
+        md = real(source, *args, **kwargs)
+        seen.append(md.modelName)
+        return md
+    monkeypatch.setattr(extraction, "read_model_description", read)
+    yield seen
+    forget_extracted()
+
+
 def _spec(tmp_path, fmu_dir, run_id):
     out = tmp_path / "runs" / run_id
     out.mkdir(parents=True)
@@ -47,6 +62,38 @@ def test_a_second_run_in_the_same_worker_does_not_extract_again(tmp_path, fmu_di
     assert (outs[0] / "results.csv").read_bytes() == (outs[1] / "results.csv").read_bytes()
     assert not any(os.path.exists(d) for d in counted)     # the worker's end removed them
     assert extraction._kept is None
+
+
+def test_a_second_run_in_the_same_worker_parses_no_model_description(tmp_path, fmu_dir, parsed):
+    outs = [_spec(tmp_path, fmu_dir, i) for i in ("000", "001", "002")]
+    answers = io.StringIO()
+    assert worker.serve(io.StringIO(f"{outs[0] / 'spec.json'}\n"), answers) == 0      # a worker of its own
+    alone = list(parsed)
+    assert len(alone) == len(ROLES) == len(set(alone))
+    parsed.clear()
+    assert worker.serve(io.StringIO("".join(f"{o / 'spec.json'}\n" for o in outs[1:])), answers) == 0
+    assert answers.getvalue() == "done\n" * 3
+    assert sorted(parsed) == sorted(alone)                   # each FMU once, in the worker's first run only
+    rows = [json.loads((o / "run.json").read_text()) for o in outs]
+    assert [r["status"] for r in rows] == ["completed"] * 3
+    first = (outs[0] / "results.csv").read_bytes()
+    assert all((o / "results.csv").read_bytes() == first for o in outs[1:])
+    assert extraction._described == {}                      # the worker's end dropped them
+
+
+def test_a_kept_model_description_is_by_content(tmp_path, fmu_dir, parsed):
+    first, other = sorted(fmu_dir.glob("*.fmu"))[:2]
+    fmu = tmp_path / "x.fmu"
+    shutil.copyfile(first, fmu)
+    assert extraction.model_description(fmu) is not extraction.model_description(fmu)    # nothing kept
+    keep_extracted()
+    a = extraction.model_description(fmu)
+    assert extraction.model_description(fmu) is a and len(parsed) == 3
+    shutil.copyfile(other, fmu)                             # another FMU under the same name
+    b = extraction.model_description(fmu)
+    assert b is not a and b.modelName != a.modelName and len(parsed) == 4
+    forget_extracted()
+    assert extraction._described == {}
 
 
 def test_each_unit_extracts_its_own_copy_outside_a_worker(fmu_dir, counted):

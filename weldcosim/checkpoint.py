@@ -170,7 +170,7 @@ class Checkpointer(Observer):
         """
         from .safeio import refuse_symlink
         try:
-            self.every = interval_steps(self.every_s, execution.step)
+            self.every = self.stepped_every = interval_steps(self.every_s, execution.step)
         except ValueError as exc:
             raise MasterError(f"--checkpoint-every: {exc}") from None
         try:

@@ -1,4 +1,5 @@
-"""Extracted copies of FMUs: one per unit, or, in a process that does run after run, one per FMU content.
+"""Extracted copies of FMUs and their model descriptions: per unit, or, in a process that does run after run,
+one per FMU content.
 
 By default each unit extracts its FMU into a private temporary directory
 (:func:`weldcosim.safeio.temp_dir`) and removes it when it closes.  A sweep's
@@ -12,7 +13,10 @@ them; a killed process's are removed by
 The key is the SHA-256 of the bytes extracted, read once from the file: a
 file changed or replaced between runs is extracted again, and what was
 hashed is what was extracted.  Files larger than :data:`MAX_KEPT_BYTES` are
-extracted per unit as by default.
+extracted per unit as by default.  While extractions are kept, :func:`model_description`
+keeps each FMU's parsed ``modelDescription.xml`` by the same key (parsing and validating it
+against the FMI schema took about 0.03 s of CPU per run and FMU in a worker); the object is
+shared by the runs, which only read it.
 """
 from __future__ import annotations
 
@@ -22,17 +26,22 @@ import os
 import shutil
 from pathlib import Path
 
-from fmpy import extract
+from fmpy import extract, read_model_description
+from fmpy.model_description import ModelDescription
 
 from .safeio import temp_dir
 
-__all__ = ["extract_fmu", "release_fmu", "keep_extracted", "forget_extracted", "MAX_KEPT_BYTES"]
+__all__ = ["extract_fmu", "release_fmu", "keep_extracted", "forget_extracted", "model_description",
+           "MAX_KEPT_BYTES"]
 
 MAX_KEPT_BYTES = 64 * 2**20
 """The largest FMU file kept extracted [bytes] (it is read into memory to be hashed and extracted)."""
 
 _kept: dict[str, str] | None = None
 """SHA-256 of an FMU's bytes -> its extracted directory; None: nothing is kept (the default)."""
+
+_described: dict[str, ModelDescription] = {}
+"""SHA-256 of an FMU's bytes -> its parsed model description, while :data:`_kept` is not None."""
 
 
 def keep_extracted() -> None:
@@ -46,6 +55,7 @@ def forget_extracted() -> None:
     """Remove the kept extractions and keep none from now on (the units using them must be closed)."""
     global _kept
     kept, _kept = _kept or {}, None
+    _described.clear()
     for unzip in kept.values():
         shutil.rmtree(unzip, ignore_errors=True)
 
@@ -56,6 +66,35 @@ def _read(path: Path) -> bytes | None:
         if os.fstat(f.fileno()).st_size > MAX_KEPT_BYTES:
             return None
         return f.read(MAX_KEPT_BYTES + 1)
+
+
+def model_description(path: str | Path) -> ModelDescription:
+    """The FMU's parsed ``modelDescription.xml`` (fmpy's, validated): read from the file, or, while
+    extractions are kept (:func:`keep_extracted`), once per FMU content for the process.
+
+    Parameters
+    ----------
+    path : str or Path
+        The FMU.
+
+    Returns
+    -------
+    fmpy.model_description.ModelDescription
+        Kept: the same object for every run (read it, do not change it).
+
+    Raises
+    ------
+    Exception
+        What fmpy raises for a file that is not an FMU or an invalid model description.
+    """
+    data = _read(Path(path)) if _kept is not None else None
+    if data is None or len(data) > MAX_KEPT_BYTES:
+        return read_model_description(str(path))
+    key = hashlib.sha256(data).hexdigest()
+    md = _described.get(key)
+    if md is None:
+        md = _described[key] = read_model_description(io.BytesIO(data))   # the bytes hashed
+    return md
 
 
 def extract_fmu(path: str | Path) -> str:

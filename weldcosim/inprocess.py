@@ -157,6 +157,8 @@ class InProcessFMU:
         self._bulk_get: Callable[[], tuple] | None = None
         self._fused: Callable[[Sequence[Any], float, float], tuple | None] | None = None   # see cycle
         self._bulk_src: list[tuple[Any, str, Callable[[Sequence[Any]], tuple]]] = []
+        self._bulk_one: tuple[Any, str, Callable[[Sequence[Any]], tuple]] | None = None   # _bulk_src of one source
+        self._log_queue: list[Any] = []           # the slave's, bound once (_flush_log clears it in place)
         self.in_src: list[tuple[Unit, int, bool]] = []
         self.other_in: list[tuple[Any, int, str, str, bool]] = []
         self.other_prev: list[Any] = []
@@ -230,6 +232,8 @@ class InProcessFMU:
         # reads its outputs in one call each, as its setters and getters would one by one
         self._bulk_set = self._bulk_get = self._fused = None
         self._bulk_src = []
+        self._bulk_one = None
+        self._log_queue = self.slave.log_queue
         groups: dict[tuple[int, str], tuple[Any, str, list[str], list[int]]] = {}
         for name, (_, src, kind, i) in zip(self._in_names, self._wire):     # the inputs by source
             g = groups.setdefault((id(src), kind), (src, kind, [], []))
@@ -242,6 +246,7 @@ class InProcessFMU:
             return
         self._bulk_set, self._bulk_get = io
         self._bulk_src = [(src, kind, _take(idx)) for src, kind, _, idx in groups.values()]
+        self._bulk_one = self._bulk_src[0] if len(self._bulk_src) == 1 else None
         fused = getattr(self.slave, "_bulk_step", None)    # an older kit has none: cycle calls one by one
         self._fused = fused(names, self.real_out) if callable(fused) and not self.other_in else None
 
@@ -389,14 +394,18 @@ class InProcessFMU:
             self.step(t, h)
             self.pull()
             return
-        vals: list = []
-        for src, kind, take in self._bulk_src:
-            vals += take(getattr(src, kind))
+        one = self._bulk_one
+        if one is not None:           # one source: its values as they come (a tuple), no list to build
+            vals: Sequence[Any] = one[2](getattr(one[0], one[1]))
+        else:
+            vals = []
+            for src, kind, take in self._bulk_src:
+                vals += take(getattr(src, kind))
         try:
             out = fused(vals, t, h)
         except Exception as exc:
             raise self._fail("doStep", exc) from None
-        if self.slave.log_queue:
+        if self._log_queue:
             self._flush_log()
         if out is None:
             raise UnitCallError(self, "fmi2DoStep", _DISCARD)

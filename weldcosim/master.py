@@ -185,6 +185,19 @@ class RunResult:
         return self
 
 
+def _every(o: Observer) -> int:
+    """An observer's ``stepped_every``, checked."""
+    every = o.stepped_every
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise MasterError(f"{type(o).__name__}.stepped_every: expected a positive integer, found {every!r}")
+    return every
+
+
+def _next_due(sparse: list[tuple[Observer, int]], done: int, n: int) -> int:
+    """The next step after ``done`` at which one of the ``(observer, every)`` is called (the last, ``n``, at most)."""
+    return min([n, *(done - done % every + every for _, every in sparse)]) if sparse else -1
+
+
 def _print_log(instance: str, status: str, category: str, message: str) -> None:
     if status != "ok":
         print(f"[{status}] {instance}: {message}")
@@ -561,9 +574,16 @@ class Execution:
         """The macro steps: the manipulators set the inputs' modifiers, the scheme advances every FMU,
         then the observers see the step (and may ask to stop)."""
         step = self.scheme.stepper(self.units)
-        observers, manipulators = self.observers, self.manipulators
+        manipulators = self.manipulators
         check = self.outputs_block.check if self.outputs_block.units else None   # NaN/inf in a C unit's outputs
         t0, h, stop, n = self.start_time, self.step, self.stop_time, self.n_steps
+        # each observer's stepped after the steps it asks for (Observer.stepped_every) and the last,
+        # in their order; one that does not override stepped is not called
+        watching = [(o, _every(o)) for o in self.observers
+                    if type(o).stepped is not Observer.stepped or "stepped" in vars(o)]
+        each = [o for o, every in watching if every == 1]
+        sparse = [(o, every) for o, every in watching if every > 1]
+        due = _next_due(sparse, self.first_step, n)
         # the loop's garbage is young: the collector need not walk what exists before it (modules,
         # FMUs, the recorder) at every full collection (gc.freeze; unfrozen after the loop)
         gc.freeze()
@@ -578,9 +598,17 @@ class Execution:
                 step(t, hk)
                 if check is not None:
                     check()
-                self.steps = k + 1
-                for o in observers:
-                    request = o.stepped(self, k + 1, t + hk)
+                self.steps = done = k + 1
+                if done == due:       # in the observers' order, those due now too
+                    for o, every in watching:
+                        if every == 1 or done % every == 0 or done == n:
+                            request = o.stepped(self, done, t + hk)
+                            if request is not None:
+                                raise _Stop(request)
+                    due = _next_due(sparse, done, n)
+                    continue
+                for o in each:
+                    request = o.stepped(self, done, t + hk)
                     if request is not None:
                         raise _Stop(request)
         finally:

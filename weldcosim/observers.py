@@ -90,7 +90,14 @@ class Observer:
     Observers read the run (:class:`~weldcosim.master.Execution`: times, units, sampler); they do
     not change inputs (a :class:`Manipulator` does) nor FMU state, and they end a run by returning
     a :class:`StopRequest` from :meth:`started` or :meth:`stepped`.
+
+    ``stepped_every`` (a positive int, read after :meth:`started`): the master calls
+    :meth:`stepped` after every step whose number is a multiple of it, and after the last
+    step; 1 (the default) is after every step.  An observer that acts every few steps says
+    so here, and the steps between cost it no call.
     """
+
+    stepped_every: int = 1
 
     def prepare(self, execution: "Execution") -> None:
         """Before the FMUs are instantiated: check settings, allocate (may raise MasterError).
@@ -231,6 +238,7 @@ class Recorder(Observer):
             self.every = interval_steps(self.interval, execution.step) if self.interval is not None else 1
         except ValueError as exc:
             raise MasterError(f"output_interval: {exc}") from None
+        self.stepped_every = self.every
         self.n_steps = execution.n_steps
         cols, self._fill = execution.sampler(self.outputs)
         n_rec = -(-execution.n_steps // self.every) + 1

@@ -542,7 +542,7 @@ class ProgressBar(Observer):
             The run.
         """
         self.t0 = self.last = time.perf_counter()
-        self.every = max(1, min(execution.n_steps // 200, 500))
+        self.every = self.stepped_every = max(1, min(execution.n_steps // 200, 500))
         if self.tty:
             # counted in macro steps (integers: no float sum past the total), shown as simulated seconds
             self.bar = tqdm(total=execution.n_steps, unit_scale=execution.stop_time / max(execution.n_steps, 1),

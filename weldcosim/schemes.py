@@ -113,15 +113,13 @@ class Scheme(ABC):
         callable(t, h)
             Advances every unit over [t, t + h] [s]; raises UnitCallError when an FMU fails.
         """
-        keep = [u for u in units if u.read_previously]
-        other = [u for u in units if u.has_previous_other]
+        starts = tuple([u.keep_previous for u in units if u.read_previously] +
+                       [u.snapshot_other for u in units if u.has_previous_other])
         cycles = tuple(u.cycle for u in units)
 
         def step(t: float, h: float) -> None:
-            for u in keep:
-                u.keep_previous()
-            for u in other:
-                u.snapshot_other()
+            for start in starts:
+                start()               # the start-of-step values some inputs read
             for cycle in cycles:
                 cycle(t, h)           # gather the inputs, push them, step, pull the outputs
         return step

@@ -16,9 +16,9 @@ from pathlib import Path
 from typing import Iterable
 
 import fmpy
-from fmpy import read_model_description
 from fmpy.model_description import ScalarVariable
 
+from .extraction import model_description
 from .fmitypes import check_value
 
 __all__ = ["MasterError", "Connection", "Instance", "System", "unit_of", "split_ref", "CONTRACT_TYPES"]
@@ -155,7 +155,7 @@ class Instance:
         except ArchiveError as exc:
             raise MasterError(f"instance '{name}': {exc}") from None
         try:
-            self.md = read_model_description(str(self.path))
+            self.md = model_description(self.path)      # a sweep's worker parses it once per FMU content
         except Exception as exc:
             raise MasterError(f"instance '{name}': cannot read {self.path}: {exc}") from None
         if self.md.fmiVersion not in ("2.0", "3.0") or self.md.coSimulation is None:

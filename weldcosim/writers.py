@@ -118,6 +118,7 @@ class CSVWriter(Observer):
             self.every = interval_steps(self.interval, execution.step) if self.interval is not None else 1
         except ValueError as exc:
             raise MasterError(f"output_interval: {exc}") from None
+        self.stepped_every = self.every
         self.n_steps = execution.n_steps
         cols, self._fill = execution.sampler(self.outputs)
         self.columns = ["time", *cols]
