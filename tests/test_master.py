@@ -133,6 +133,32 @@ def test_a_run_reports_its_phases_and_observers_see_every_step(fmus):
     assert t.total >= t.instantiate + t.initialize + t.loop > 0
 
 
+def test_an_observer_is_called_on_the_steps_it_asks_for_and_the_last_in_the_observers_order(fmus):
+    from weldcosim.observers import Observer, StopRequest
+    calls = []
+
+    class Every(Observer):
+        def __init__(self, name, every, stop_at=None):
+            self.name, self.stepped_every, self.stop_at = name, every, stop_at
+
+        def stepped(self, execution, step, time):
+            calls.append((self.name, step))
+            return StopRequest(self.name) if step == self.stop_at else None
+
+    res = Master(system(fmus), 0.01, record=False).run(0.11, observers=[Every("a", 4), Every("b", 1), Every("c", 3)])
+    assert res.completed and res.steps == 11
+    # every 4th, every step, every 3rd, and all after the last step, each step's in the observers' order
+    assert calls == [("b", 1), ("b", 2), ("b", 3), ("c", 3), ("a", 4), ("b", 4), ("b", 5), ("b", 6), ("c", 6),
+                     ("b", 7), ("a", 8), ("b", 8), ("b", 9), ("c", 9), ("b", 10), ("a", 11), ("b", 11), ("c", 11)]
+    # a stop request from an observer called every few steps ends the run there
+    calls.clear()
+    res = Master(system(fmus), 0.01, record=False).run(0.2, observers=[Every("a", 5, stop_at=10)])
+    assert res.status == "interrupted" and res.steps == 10 and calls == [("a", 5), ("a", 10)]
+    for bad in (0, 2.5, True):
+        with pytest.raises(MasterError, match=r"Every.stepped_every: expected a positive integer"):
+            Master(system(fmus), 0.01, record=False).run(0.05, observers=[Every("x", bad)])
+
+
 def test_schemes_are_objects_with_an_order_and_a_delay_rule(fmus):
     from weldcosim.schemes import GaussSeidel, Jacobi, scheme
     s = system(fmus)
