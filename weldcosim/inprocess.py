@@ -25,6 +25,7 @@ import inspect
 import importlib
 import sys
 import zipfile
+from functools import partial
 from operator import itemgetter
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
@@ -458,7 +459,8 @@ class InProcessFMU:
             row[c:c + n] = vals if whole else [vals[i] for i in idx]
             return c + n
         if whole:     # the recorder may join several units' lists into one copy
-            fill_real.values = lambda: self.out_vals      # type: ignore[attr-defined]
+            # the newest list: a C call (no Python frame) for every recorded row
+            fill_real.values = partial(getattr, self, "out_vals")      # type: ignore[attr-defined]
         others = [v for v in self.other_out if v.type in ("Boolean", "Integer")
                   and (wanted is None or f"{self.name}.{v.name}" in wanted)]
         others = [v for kind in ("Boolean", "Integer") for v in others if v.type == kind]
