@@ -505,6 +505,16 @@ class Ticks(Artist):
         """The ticks of a grid of axes taken over, x labels on the bottom row only (a column shares its x).
 
         All are made before any axis loses its locators: axes sharing an axis share its locators.
+
+        Parameters
+        ----------
+        axes : numpy.ndarray
+            The figure's axes, a 2-D grid (rows of columns).
+
+        Returns
+        -------
+        dict
+            The ``Ticks`` artist of each axes, by axes.
         """
         ticks = {ax: cls(ax, xlabels=i == len(axes) - 1) for i, row in enumerate(axes) for ax in row}
         for ax, t in ticks.items():
@@ -516,7 +526,18 @@ class Ticks(Artist):
         return ticks
 
     def ticks(self, name: str) -> list[Tick]:
-        """The ticks of axis ``name`` ("x" or "y") in view, as matplotlib would draw them, minor ones too."""
+        """The ticks of axis ``name`` in view, as matplotlib would draw them, minor ones too.
+
+        Parameters
+        ----------
+        name : str
+            ``"x"`` or ``"y"``.
+
+        Returns
+        -------
+        list of Tick
+            Major ticks first, each with its value, pixel position and label ("" where unlabelled).
+        """
         major, minor, fmt, log = self.locators[name]
         axis = self.ax.xaxis if name == "x" else self.ax.yaxis
         lo, hi = sorted(axis.get_view_interval())
@@ -555,7 +576,18 @@ class Ticks(Artist):
         return out
 
     def offset(self, name: str) -> str:
-        """The axis' offset or scale text ("1e−5"), as matplotlib writes above (x: right of) the labels."""
+        """The axis' offset or scale text, as matplotlib writes above (x: right of) the labels.
+
+        Parameters
+        ----------
+        name : str
+            ``"x"`` or ``"y"``.
+
+        Returns
+        -------
+        str
+            For example ``"1e−5"``; ``""`` where there is none (log axes, unlabelled axes).
+        """
         _, _, fmt, log = self.locators[name]
         return "" if log or not self.labelled[name] or not hasattr(fmt, "get_offset") else fmt.get_offset()
 
@@ -586,14 +618,38 @@ class Ticks(Artist):
         return out
 
     def label_boxes(self, r: Any) -> list[Any]:
-        """The window extents [px] of the tick labels and offset texts drawn now."""
+        """The window extents of the tick labels and offset texts drawn now.
+
+        Parameters
+        ----------
+        r : RendererBase
+            The renderer that measures the texts.
+
+        Returns
+        -------
+        list of matplotlib.transforms.Bbox
+            One box [px] per label and offset text.
+        """
         from matplotlib.transforms import Bbox
         descent = _ascent_descent(r, _tick_font())[1]
         return [Bbox.from_bounds(x, y - descent, w, h) for name in ("x", "y")
                 for _, x, y, w, h in self._labels(r, name, self.ticks(name))]
 
     def reach(self, r: Any, name: str) -> float:
-        """How far the labels reach out from the axes' bottom (x) or left (y) edge [px]; 0 when none."""
+        """How far the labels reach out from the axes' bottom (x) or left (y) edge.
+
+        Parameters
+        ----------
+        r : RendererBase
+            The renderer that measures the texts.
+        name : str
+            ``"x"`` or ``"y"``.
+
+        Returns
+        -------
+        float
+            The reach [px]; 0 when the axis has no label.
+        """
         boxes = self._labels(r, name, self.ticks(name))
         if name == "x":
             descent = _ascent_descent(r, _tick_font())[1]
@@ -601,11 +657,30 @@ class Ticks(Artist):
         return max((self.ax.bbox.x0 - x for _, x, _, _, _ in boxes), default=0.0)
 
     def get_window_extent(self, renderer: Any = None) -> Any:
+        """The axes' box and its tick labels' boxes [px], for the layout (matplotlib's Artist API).
+
+        Parameters
+        ----------
+        renderer : RendererBase, optional
+            The renderer that measures the texts; the figure canvas' by default.
+
+        Returns
+        -------
+        matplotlib.transforms.Bbox
+            The union of the boxes.
+        """
         from matplotlib.transforms import Bbox
         r = renderer or self.ax.figure.canvas.get_renderer()
         return Bbox.union([self.ax.bbox, *self.label_boxes(r)])
 
     def draw(self, renderer: Any) -> None:
+        """Draw the tick marks, the grid and the tick labels (matplotlib's Artist API).
+
+        Parameters
+        ----------
+        renderer : RendererBase
+            The renderer to draw with.
+        """
         if not self.get_visible():
             return
         scale, bb, h = self.ax.figure.dpi / 72, self.ax.bbox, renderer.height
