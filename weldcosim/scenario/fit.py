@@ -40,6 +40,8 @@ CORNER_SHARPNESS = 0.75
 MAX_CORNER_DEG = 135.0
 """A sharper turn is points that double back, not a corner [deg]."""
 _SPAN = 1e-9            # m: a piece shorter than this has no direction
+_VERTEX_SPACINGS = 6.0  # the vertex is fitted to the points within this many spacings a side, at least
+_CURVED_T = 3.0         # a side's curvature this many standard errors from zero is kept (find_corners)
 
 
 def _wrap(a):
@@ -69,15 +71,102 @@ def _line(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, d
 
 
+def _side_curve(pts: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One side of a corner: (origin, direction, (a, b, c)) of y = a + b·x + c·x² in the frame of
+    the side's least-squares line; c = 0 (a line) unless the curvature is significant (|c| above
+    :data:`_CURVED_T` standard errors of the noise ``sigma``), as on an arc fitted over a long window."""
+    o, e = _line(pts)
+    n = np.array([-e[1], e[0]])
+    x, y = (pts - o) @ e, (pts - o) @ n
+    if len(pts) >= 4 and sigma > 0.0:
+        X = np.column_stack([np.ones_like(x), x, x * x])
+        cov = np.linalg.pinv(X.T @ X)
+        coef = cov @ (X.T @ y)
+        if abs(coef[2]) > _CURVED_T * sigma * math.sqrt(max(cov[2, 2], 0.0)):
+            return o, e, coef
+    return o, e, np.zeros(3)
+
+
+def _vertex(sides: list, guess: np.ndarray) -> "tuple[np.ndarray, float] | None":
+    """Where the two side curves meet (Newton from the lines' crossing), and the turn between their
+    tangents there [rad, + = left]; None when they are (nearly) parallel."""
+    t = np.zeros(2)
+
+    def at(k, x):
+        o, e, (a, b, c) = sides[k]
+        n = np.array([-e[1], e[0]])
+        return o + x * e + (a + x * (b + c * x)) * n, e + (b + 2.0 * c * x) * n
+    for k in range(2):
+        t[k] = float((guess - sides[k][0]) @ sides[k][1])
+    for _ in range(8):
+        (p0, d0), (p1, d1) = at(0, t[0]), at(1, t[1])
+        den = d0[0] * -d1[1] - d0[1] * -d1[0]
+        if abs(den) < 1e-6 * math.hypot(*d0) * math.hypot(*d1):
+            return None
+        r = p1 - p0
+        t += np.array([r[0] * -d1[1] - r[1] * -d1[0], d0[0] * r[1] - d0[1] * r[0]]) / den
+    (p0, d0), (p1, d1) = at(0, t[0]), at(1, t[1])
+    if not np.all(np.isfinite(p0)) or math.hypot(*(p1 - p0)) > 1e-9:
+        return None
+    return p0, float(math.atan2(d0[1], d0[0])), float(math.atan2(d1[1], d1[0]))
+
+
+def _kink_fit(before: np.ndarray, point: np.ndarray, after: np.ndarray, sides: list,
+              scale: float) -> "tuple[np.ndarray, float] | None":
+    """The vertex and turn of the kinked curve nearest the points: two branches (a line, or a
+    parabola where :func:`_side_curve` found curvature) that meet at one vertex, fitted together by
+    least squares to the points either side and the corner point (on the branch that fits it better).
+    Fitting both at once, the corner point included, halves the vertex's scatter of two separate
+    extrapolations (sparse points: the nearest lie half a spacing or more from the vertex)."""
+    from scipy.optimize import least_squares
+    met = _vertex(sides, point)
+    if met is None:
+        return None
+    v0, th_in, th_out = met
+    curved = [bool(sides[k][2][2] != 0.0) for k in range(2)]
+    best = None
+    for with_in in (True, False):
+        b = np.vstack([before, point]) if with_in else before
+        a = after if with_in else np.vstack([point, after])
+        pb, pa = (b - v0) / scale, (a - v0) / scale
+
+        def res(q, pb=pb, pa=pa):
+            out = []
+            for p, th, c in ((pb, q[2], q[4]), (pa, q[3], q[5])):
+                e = np.array([math.cos(th), math.sin(th)])
+                x, y = (p - q[:2]) @ e, (p - q[:2]) @ np.array([-e[1], e[0]])
+                out.append(y - c * x * x)
+            return np.concatenate(out)
+        q0 = np.array([0.0, 0.0, th_in, th_out, sides[0][2][2] * scale, sides[1][2][2] * scale])
+        lo = np.array([-np.inf] * 4 + [0.0 if not c else -np.inf for c in curved])
+        hi = np.array([np.inf] * 4 + [0.0 if not c else np.inf for c in curved])
+        keep = [k for k in range(6) if lo[k] < hi[k]]
+        q = q0.copy()
+
+        def sub(qk, q=q, keep=keep):
+            q[keep] = qk
+            return res(q)
+        r = least_squares(sub, q0[keep], method="lm")
+        q[keep] = r.x
+        cost = float(np.sum(res(q) ** 2))
+        if best is None or cost < best[0]:
+            best = (cost, q.copy())
+    assert best is not None
+    q = best[1]
+    return v0 + scale * q[:2], float(_wrap(q[3] - q[2]))
+
+
 def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: float = CORNER_WINDOW,
                  sharpness: float = CORNER_SHARPNESS) -> list[dict]:
     """Kinks in measured points: heading jumps concentrated in a short distance.
 
     At every point the heading of the line fitted to the points within ``w`` before it is
     compared with that of the line within ``w`` after it (``w`` = ``window``, at least 4 median
-    point spacings). On a smooth curve of curvature κ the jump is about κ·w and halves with a
-    half window; at a kink of angle α it is α at both. A corner is a local maximum of the jump
-    of at least ``min_angle_deg`` that keeps at least ``sharpness`` of it over the half window.
+    point spacings; the point itself is in neither, so a kink between two samples is seen whole
+    even by the two points nearest it). On a smooth curve of curvature κ the jump is about κ·w
+    and halves with a half window (at least 2 points a side: 0.6 of it at 4 spacings); at a kink
+    of angle α it is α at both. A corner is a local maximum of the jump of at least
+    ``min_angle_deg`` that keeps at least ``sharpness`` of it over the half window.
 
     Parameters
     ----------
@@ -93,9 +182,10 @@ def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: 
     Returns
     -------
     list of dict
-        In order along the points: ``index`` (the point nearest the corner), ``angle`` (signed
-        turn [rad], + = left), ``vertex`` ((x, y) [m]: the two lines' intersection, the
-        corner point excluded from both).
+        In order along the points: ``index`` (the point nearest the vertex), ``angle`` (signed
+        turn [rad], + = left, between the sides' tangents at the vertex), ``vertex`` ((x, y) [m]:
+        where the curves fitted to the points within ``w`` strictly before and strictly after
+        that point meet; each a line, or a parabola where the points' curvature is significant).
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     n = len(pts)
@@ -106,75 +196,96 @@ def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: 
     w = max(window, 4.0 * float(np.median(d)))
     idx = np.arange(n)
 
+    def sides(width):
+        return (np.searchsorted(s, s - width - 1e-12, side="left"),
+                np.searchsorted(s, s + width + 1e-12, side="right"))
+
     def jump(width):
-        lo_in = np.searchsorted(s, s - width - 1e-12, side="left")
-        hi_out = np.searchsorted(s, s + width + 1e-12, side="right")
-        ok = (idx - lo_in >= 2) & (hi_out - idx >= 3)
-        h_in = _window_lines(pts, lo_in, idx + 1)
-        h_out = _window_lines(pts, idx, hi_out)
+        lo_in, hi_out = sides(width)
+        lo_in = np.minimum(lo_in, idx - 2)              # at least 2 points a side (sparse points)
+        hi_out = np.maximum(hi_out, idx + 3)
+        ok = (lo_in >= 0) & (hi_out <= n)
+        lo_c, hi_c = np.clip(lo_in, 0, n), np.clip(hi_out, 0, n)
+        h_in = _window_lines(pts, lo_c, idx)
+        h_out = _window_lines(pts, np.minimum(idx + 1, n - 1), hi_c)
         return np.where(ok, _wrap(h_out - h_in), 0.0)
 
     full, half = jump(w), jump(0.5 * w)
     a = np.abs(full)
-    lo_nb = np.searchsorted(s, s - 0.5 * w, side="left")
-    hi_nb = np.searchsorted(s, s + 0.5 * w, side="right")
-    out = []
+    lo_nb, hi_nb = sides(0.5 * w)
+    lo_v, hi_v = sides(max(w, _VERTEX_SPACINGS * float(np.median(d))))
+    sigma = noise_level(pts)
+    out: list[dict] = []
     for i in np.flatnonzero(a >= math.radians(min_angle_deg)):
         nb = a[lo_nb[i]:hi_nb[i]]
         if a[i] < nb.max() or (a[i] == nb.max() and i != lo_nb[i] + int(np.argmax(nb))):
             continue                                    # not the (first) local maximum
         if abs(half[i]) < sharpness * a[i] or np.sign(half[i]) != np.sign(full[i]):
             continue                                    # a bend spread over the window: smooth
-        before = pts[(s >= s[i] - w) & (idx < i)]
-        after = pts[(s <= s[i] + w) & (idx > i)]
-        vertex = pts[i]
-        if len(before) >= 2 and len(after) >= 2:
-            (pa, da), (pb, db) = _line(before), _line(after)
-            den = da[0] * db[1] - da[1] * db[0]
-            if abs(den) > 1e-6:
-                t = ((pb[0] - pa[0]) * db[1] - (pb[1] - pa[1]) * db[0]) / den
-                cand = pa + t * da
-                if np.hypot(*(cand - pts[i])) <= 0.5 * w:
-                    vertex = cand
-        out.append({"index": int(i), "angle": float(full[i]), "vertex": (float(vertex[0]), float(vertex[1]))})
+        if out and i - out[-1]["index"] <= 1:
+            continue                                    # the same corner, seen from its other neighbour
+        corner = {"index": int(i), "angle": float(full[i]), "vertex": (float(pts[i, 0]), float(pts[i, 1]))}
+        for k in range(2):      # the vertex without the corner point; again if another point is nearer
+            j = corner["index"]
+            before = pts[max(0, min(lo_v[j], j - 2)):j]
+            after = pts[j + 1:max(hi_v[j], j + 3)]
+            if len(before) < 2 or len(after) < 2:
+                break
+            met = _kink_fit(before, pts[j], after, [_side_curve(before, sigma), _side_curve(after, sigma)], w)
+            if met is None or not np.all(np.isfinite(met[0])) or math.hypot(*(met[0] - pts[j])) > 0.5 * w:
+                break
+            corner["vertex"], corner["angle"] = (float(met[0][0]), float(met[0][1])), met[1]
+            near = max(0, j - 1) + int(np.argmin(np.hypot(*(pts[max(0, j - 1):j + 2] - met[0]).T)))
+            if near == j or k == 1:
+                break
+            corner["index"] = near
+        out.append(corner)
     return out
 
 
-def noise_level(points: np.ndarray) -> float:
+def noise_level(points: np.ndarray, *more: np.ndarray) -> float:
     """The points' scatter across the curve [m] (robust standard deviation).
 
     Each point is compared with the cubic through its two neighbours either side (chord-length
     parameter), across the local direction; the median absolute difference is scaled to a
-    standard deviation of one point (the neighbours' own scatter divided out).
+    standard deviation of one point (the neighbours' own scatter divided out). Further arrays
+    (the other pieces of a seam split at corners) are pooled into the one median: a sparse piece
+    has too few points for its own (measured: 0.04–0.11 mm for σ = 0.05 mm at 15 points).
 
     Parameters
     ----------
-    points : array_like
+    points, *more : array_like
         Shape (n, 2) [m].
 
     Returns
     -------
     float
-        0 with fewer than 5 points.
+        0 with fewer than 5 points in every array.
     """
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    if len(pts) < 5:
+    rs, ws = [], []
+    for p in (points, *more):
+        pts = np.asarray(p, dtype=float).reshape(-1, 2)
+        if len(pts) < 5:
+            continue
+        u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+        i = np.arange(2, len(pts) - 2)
+        nb = [i - 2, i - 1, i + 1, i + 2]
+        pred = np.zeros((len(i), 2))
+        wsum = np.zeros(len(i))
+        for j in nb:
+            lj = np.ones(len(i))
+            for m in nb:
+                if m is not j:
+                    lj *= (u[i] - u[m]) / (u[j] - u[m])
+            pred += lj[:, None] * pts[j]
+            wsum += lj ** 2
+        tang = pts[i + 1] - pts[i - 1]
+        tang /= np.maximum(np.hypot(*tang.T), _SPAN)[:, None]
+        rs.append((pts[i, 1] - pred[:, 1]) * tang[:, 0] - (pts[i, 0] - pred[:, 0]) * tang[:, 1])
+        ws.append(wsum)
+    if not rs:
         return 0.0
-    u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
-    i = np.arange(2, len(pts) - 2)
-    nb = [i - 2, i - 1, i + 1, i + 2]
-    pred = np.zeros((len(i), 2))
-    wsum = np.zeros(len(i))
-    for j in nb:
-        lj = np.ones(len(i))
-        for m in nb:
-            if m is not j:
-                lj *= (u[i] - u[m]) / (u[j] - u[m])
-        pred += lj[:, None] * pts[j]
-        wsum += lj ** 2
-    tang = pts[i + 1] - pts[i - 1]
-    tang /= np.maximum(np.hypot(*tang.T), _SPAN)[:, None]
-    r = (pts[i, 1] - pred[:, 1]) * tang[:, 0] - (pts[i, 0] - pred[:, 0]) * tang[:, 1]
+    r, wsum = np.concatenate(rs), np.concatenate(ws)
     return float(1.4826 * np.median(np.abs(r)) / math.sqrt(1.0 + float(np.median(wsum))))
 
 
@@ -402,7 +513,8 @@ within the tolerance (it would put more than about 0.6 deg of noise into the hea
 
 
 def fit_piece(points: np.ndarray, tolerance: float, spacing: float, rms: float | None = None,
-              weights: "np.ndarray | None" = None, check: "Callable | None" = None) -> dict:
+              weights: "np.ndarray | None" = None, check: "Callable | None" = None,
+              noise: float | None = None) -> dict:
     """One piece between corners: the fitted curve, its clothoid chain and the distances.
 
     The targets: every point within ``0.95 · tolerance`` (the chain's own error is the rest)
@@ -426,6 +538,9 @@ def fit_piece(points: np.ndarray, tolerance: float, spacing: float, rms: float |
     check : callable, optional
         ``check(spec, curve, s_of_u) -> distances``: each point's distance to the chain (the
         caller's seam evaluation); default: the curve's own distances.
+    noise : float, optional
+        The points' scatter σ [m] (default: :func:`noise_level` of these points; a seam split
+        at corners passes that of all its pieces).
 
     Returns
     -------
@@ -434,7 +549,7 @@ def fit_piece(points: np.ndarray, tolerance: float, spacing: float, rms: float |
         (per point [m]), ``noise_m``, ``spacing_m`` (the one used), ``tolerance_met``.
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    sigma = noise_level(pts)
+    sigma = noise_level(pts) if noise is None else noise
     d_med = float(np.median(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else spacing
     # following every point within the tolerance puts about sigma / d_med of noise into the
     # heading: beyond HEADING_NOISE_MAX the fit smooths to the noise instead (and says so)

@@ -11,7 +11,7 @@ import numpy as np
 from ..laws.seam import Seam, SeamError
 from ..limits import MAX_MEASURED_POINTS, MAX_SEAM_FILE_READS, MAX_SEAM_PIECES
 from .errors import Reader, ScenarioError, parse_toml
-from .fit import CORNER_DEG, CORNER_WINDOW, MAX_CORNER_DEG, corner_segment, find_corners, fit_piece
+from .fit import CORNER_DEG, CORNER_WINDOW, MAX_CORNER_DEG, corner_segment, find_corners, fit_piece, noise_level
 
 __all__ = ["read_seam", "measured_seam", "fit_measured_points", "placed", "polyline_spec", "read_polyline_csv",
            "MAX_FIT_DEVIATION", "MAX_KINK_DEG", "UNITS", "JOIN_TOLERANCE", "DEFAULT_TOLERANCE", "DEFAULT_SPACING"]
@@ -329,6 +329,8 @@ def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE
                                 f"between them: expected at least 3 (or corners = false)")
         pieces.append((idx, p, wts))
     rms = math.sqrt(smoothing) if smoothing else None
+    # one scatter for all pieces: a piece of few points has too few for its own estimate
+    sigma = noise_level(*(p[wts <= 1.0] for _, p, wts in pieces)) if len(pieces) > 1 else None
     specs, dist, seams, max_spacing_used = [], np.zeros(len(pts)), [], spacing
     fits = []
     for j, (idx, p, wts) in enumerate(pieces):
@@ -338,7 +340,7 @@ def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE
             at = np.array([seam.at(min(si, seam.length))[:2] for si in s_pt])
             return np.hypot(*(p - at).T)
         try:
-            r = fit_piece(p, tolerance, spacing, rms, wts, check=own)
+            r = fit_piece(p, tolerance, spacing, rms, wts, check=own, noise=sigma)
         except SeamError as exc:
             msg = (f"the fitted curve is too tight ({exc}): raise 'tolerance' or 'smoothing' (noisy points), "
                    f"or check the points for a kink")
