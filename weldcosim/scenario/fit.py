@@ -40,7 +40,7 @@ CORNER_SHARPNESS = 0.75
 MAX_CORNER_DEG = 135.0
 """A sharper turn is points that double back, not a corner [deg]."""
 _SPAN = 1e-9            # m: a piece shorter than this has no direction
-_VERTEX_SPACINGS = 6.0  # the vertex is fitted to the points within this many spacings a side, at least
+_VERTEX_SPACINGS = 8.0  # the vertex is fitted to the points within this many spacings a side, at least
 _CURVED_T = 3.0         # a side's curvature this many standard errors from zero is kept (find_corners)
 
 
@@ -112,10 +112,11 @@ def _vertex(sides: list, guess: np.ndarray) -> "tuple[np.ndarray, float] | None"
 
 
 def _kink_fit(before: np.ndarray, point: np.ndarray, after: np.ndarray, sides: list,
-              scale: float) -> "tuple[np.ndarray, float] | None":
+              scale: float) -> "tuple[np.ndarray, float, int] | None":
     """The vertex and turn of the kinked curve nearest the points: two branches (a line, or a
     parabola where :func:`_side_curve` found curvature) that meet at one vertex, fitted together by
-    least squares to the points either side and the corner point (on the branch that fits it better).
+    least squares to the points either side and the corner point (on the branch that fits it better:
+    the third value, -1 before the vertex, +1 after).
     Fitting both at once, the corner point included, halves the vertex's scatter of two separate
     extrapolations (sparse points: the nearest lie half a spacing or more from the vertex)."""
     from scipy.optimize import least_squares
@@ -131,11 +132,11 @@ def _kink_fit(before: np.ndarray, point: np.ndarray, after: np.ndarray, sides: l
         pb, pa = (b - v0) / scale, (a - v0) / scale
 
         def res(q, pb=pb, pa=pa):
-            out = []
-            for p, th, c in ((pb, q[2], q[4]), (pa, q[3], q[5])):
+            out = []        # each point from its branch; one past the vertex from the vertex itself
+            for p, th, c, sign in ((pb, q[2], q[4], -1.0), (pa, q[3], q[5], 1.0)):
                 e = np.array([math.cos(th), math.sin(th)])
                 x, y = (p - q[:2]) @ e, (p - q[:2]) @ np.array([-e[1], e[0]])
-                out.append(y - c * x * x)
+                out.append(np.where(sign * x >= 0.0, y - c * x * x, np.hypot(x, y)))
             return np.concatenate(out)
         q0 = np.array([0.0, 0.0, th_in, th_out, sides[0][2][2] * scale, sides[1][2][2] * scale])
         lo = np.array([-np.inf] * 4 + [0.0 if not c else -np.inf for c in curved])
@@ -150,10 +151,10 @@ def _kink_fit(before: np.ndarray, point: np.ndarray, after: np.ndarray, sides: l
         q[keep] = r.x
         cost = float(np.sum(res(q) ** 2))
         if best is None or cost < best[0]:
-            best = (cost, q.copy())
+            best = (cost, q.copy(), -1 if with_in else 1)
     assert best is not None
     q = best[1]
-    return v0 + scale * q[:2], float(_wrap(q[3] - q[2]))
+    return v0 + scale * q[:2], float(_wrap(q[3] - q[2])), best[2]
 
 
 def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: float = CORNER_WINDOW,
@@ -183,9 +184,11 @@ def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: 
     -------
     list of dict
         In order along the points: ``index`` (the point nearest the vertex), ``angle`` (signed
-        turn [rad], + = left, between the sides' tangents at the vertex), ``vertex`` ((x, y) [m]:
-        where the curves fitted to the points within ``w`` strictly before and strictly after
-        that point meet; each a line, or a parabola where the points' curvature is significant).
+        turn [rad], + = left, between the branches' tangents at the vertex), ``vertex`` ((x, y)
+        [m]), ``branch`` (the corner point lies on the branch before the vertex: -1, after: +1;
+        0: within a quarter spacing of the vertex, or no vertex fitted). The vertex is that of two branches (lines, or parabolas where the points'
+        curvature is significant) meeting at one point, fitted together to the points within
+        max(w, 8 spacings) either side and the corner point (:func:`_kink_fit`).
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     n = len(pts)
@@ -193,7 +196,8 @@ def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: 
         return []
     d = np.hypot(*np.diff(pts, axis=0).T)
     s = np.concatenate([[0.0], np.cumsum(d)])
-    w = max(window, 4.0 * float(np.median(d)))
+    d_med = float(np.median(d))
+    w = max(window, 4.0 * d_med)
     idx = np.arange(n)
 
     def sides(width):
@@ -213,32 +217,38 @@ def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: 
     full, half = jump(w), jump(0.5 * w)
     a = np.abs(full)
     lo_nb, hi_nb = sides(0.5 * w)
-    lo_v, hi_v = sides(max(w, _VERTEX_SPACINGS * float(np.median(d))))
+    lo_v, hi_v = sides(max(w, _VERTEX_SPACINGS * d_med))
     sigma = noise_level(pts)
-    out: list[dict] = []
+    found: list[int] = []
     for i in np.flatnonzero(a >= math.radians(min_angle_deg)):
         nb = a[lo_nb[i]:hi_nb[i]]
         if a[i] < nb.max() or (a[i] == nb.max() and i != lo_nb[i] + int(np.argmax(nb))):
             continue                                    # not the (first) local maximum
         if abs(half[i]) < sharpness * a[i] or np.sign(half[i]) != np.sign(full[i]):
             continue                                    # a bend spread over the window: smooth
-        if out and i - out[-1]["index"] <= 1:
-            continue                                    # the same corner, seen from its other neighbour
-        corner = {"index": int(i), "angle": float(full[i]), "vertex": (float(pts[i, 0]), float(pts[i, 1]))}
+        if not found or i - found[-1] > 1:              # else the same corner, seen from its other neighbour
+            found.append(int(i))
+    out: list[dict] = []
+    for m, i in enumerate(found):
+        corner = {"index": i, "angle": float(full[i]), "vertex": (float(pts[i, 0]), float(pts[i, 1])), "branch": 0}
+        first = found[m - 1] + 1 if m else 0            # a side stops short of the next corner's point
+        stop = found[m + 1] if m + 1 < len(found) else n
         for k in range(2):      # the vertex without the corner point; again if another point is nearer
             j = corner["index"]
-            before = pts[max(0, min(lo_v[j], j - 2)):j]
-            after = pts[j + 1:max(hi_v[j], j + 3)]
+            before = pts[max(first, min(lo_v[j], j - 2)):j]
+            after = pts[j + 1:min(stop, max(hi_v[j], j + 3))]
             if len(before) < 2 or len(after) < 2:
                 break
             met = _kink_fit(before, pts[j], after, [_side_curve(before, sigma), _side_curve(after, sigma)], w)
             if met is None or not np.all(np.isfinite(met[0])) or math.hypot(*(met[0] - pts[j])) > 0.5 * w:
                 break
-            corner["vertex"], corner["angle"] = (float(met[0][0]), float(met[0][1])), met[1]
-            near = max(0, j - 1) + int(np.argmin(np.hypot(*(pts[max(0, j - 1):j + 2] - met[0]).T)))
+            corner["vertex"], corner["angle"], corner["branch"] = (float(met[0][0]), float(met[0][1])), met[1], met[2]
+            near = max(first, j - 1) + int(np.argmin(np.hypot(*(pts[max(first, j - 1):min(stop, j + 2)] - met[0]).T)))
             if near == j or k == 1:
                 break
             corner["index"] = near
+        if math.hypot(*(pts[corner["index"]] - corner["vertex"])) < 0.25 * d_med:
+            corner["branch"] = 0        # at the vertex: in a piece it would set the piece's end heading
         out.append(corner)
     return out
 

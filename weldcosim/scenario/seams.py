@@ -311,14 +311,15 @@ def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE
                             f"(more than {MAX_KINK_DEG:g} deg between neighbours): a kink, or points that "
                             f"double back; expected points in welding order along a smooth seam"
                             + ("" if corners else " (corners = false: corners are not detected)"))
-    # pieces between corners: each ends at the corner's vertex (pinned), the corner point itself
-    # is left to the distance check
+    # pieces between corners: each ends at the corner's vertex (pinned); the corner point is in the
+    # piece of its branch (left to the distance check when the vertex is the point itself)
     bounds = [0] + [c["index"] for c in kept] + [len(pts) - 1]
     pieces = []
     for j in range(len(bounds) - 1):
         a, b = bounds[j], bounds[j + 1]
         last = j == len(bounds) - 2
-        idx = np.arange(a + (1 if j > 0 else 0), b + (1 if last else 0))     # the corner points left out
+        idx = np.arange(a + (1 if j > 0 and kept[j - 1]["branch"] != 1 else 0),
+                        b + (1 if last or kept[j]["branch"] == -1 else 0))
         p, wts = pts[idx], np.ones(len(idx))
         if j > 0:
             p, wts = np.vstack([kept[j - 1]["vertex"], p]), np.concatenate([[1e6], wts])
@@ -354,7 +355,9 @@ def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE
         fits.append({"points": int(len(idx)), "max_deviation_m": float(r["distance"][inner].max()),
                      "spacing_m": r["spacing_m"], "noise_m": r["noise_m"], "tolerance_met": r["tolerance_met"]})
         _check_progress(p[inner], seam, r["spacing_m"], [lines[i] for i in idx], err)
-    for j, c in enumerate(kept):      # the corner point: to the nearer of its two pieces, near the vertex
+    for j, c in enumerate(kept):      # a corner point in neither piece: to the nearer, near the vertex
+        if c["branch"]:
+            continue
         a, b = seams[j], seams[j + 1]
         reach = min(0.01, a.length, b.length)
         near = np.array([a.at(a.length - x)[:2] for x in np.linspace(0.0, reach, 401)]
