@@ -148,6 +148,54 @@ def test_a_polyline_csv_with_kinks_loads_with_its_corners_kept_sharp(tmp_path):
     assert [c["angle_deg"] for c in fit["corners"]] == pytest.approx(turns, abs=0.5)
 
 
+def _sparse(turns_deg, legs, ds, noise, seed, arc_radius=None):
+    """Points every ds of arc length along straight legs (the middle one an arc of ``arc_radius``
+    when given) joined at kinks, Gaussian noise of ``noise`` per coordinate; the vertices fall
+    between samples (as in a measured file)."""
+    spec = {"x0": 0.3, "y0": 0.1, "phi0": 0.2, "segments": []}
+    for k, leg in enumerate(legs):
+        if k:
+            spec["segments"].append({"type": "corner", "angle": math.radians(turns_deg[k - 1])})
+        if arc_radius is not None and k == 1:
+            spec["segments"].append({"type": "arc", "radius": arc_radius, "angle_deg": math.degrees(leg / arc_radius)})
+        else:
+            spec["segments"].append({"type": "line", "length": leg})
+    truth = Seam(spec)
+    s = np.arange(0.0, truth.length, ds)
+    pts = np.array([truth.at(x)[:2] for x in s])
+    ends = np.cumsum(legs)[:-1]
+    vertices = np.array([truth.at(x)[:2] for x in ends])
+    return pts + np.random.default_rng(seed).normal(0.0, noise, pts.shape), vertices
+
+
+@pytest.mark.parametrize("ds", [0.005, 0.0066, 0.008])
+@pytest.mark.parametrize("turns,seed", [((30.0, -45.0, 60.0), 4), ((-60.0, 40.0, -30.0), 5)])
+def test_sparse_noisy_polylines_keep_their_corners_and_every_point_within_a_tenth_of_a_mm(ds, turns, seed):
+    """Points 5-8 mm apart: a half window of 2 spacings holds 2 points a side (§7.3)."""
+    pts, vertices = _sparse(turns, [0.09, 0.07, 0.08, 0.09], ds, 2.5e-5, seed)
+    found = find_corners(pts)
+    assert [math.degrees(c["angle"]) for c in found] == pytest.approx(turns, abs=1.5)
+    assert np.hypot(*(np.array([c["vertex"] for c in found]) - vertices).T).max() < 0.1e-3
+    spec, fit = fit_measured_points(pts)
+    assert [c["angle_deg"] for c in fit["corners"]] == pytest.approx(turns, abs=1.5)
+    assert fit["tolerance_met"] and fit["max_deviation_m"] <= DEFAULT_TOLERANCE
+    assert _nearest(Seam(spec), pts).max() <= DEFAULT_TOLERANCE + 1e-6
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_sparse_measured_seam_with_an_arc_between_its_corners(tmp_path, seed):
+    """The measured-style seam of a line, a corner, an arc of R 0.25 m, a corner, a line, 7 mm apart,
+    Gaussian noise 0.05 mm, in mm: the arc's side is a parabola, so its vertex is not pulled off."""
+    turns = (45.0, -40.0) if seed != 2 else (-48.0, 39.0)
+    pts, vertices = _sparse(turns, [0.1, 0.09, 0.1], 0.007, 5e-5, seed, arc_radius=0.25)
+    (tmp_path / "m.csv").write_text("x,y\n" + "".join(f"{1e3 * x:.4f},{1e3 * y:.4f}\n" for x, y in pts))
+    (tmp_path / "m.toml").write_text('[seam]\ncsv = "m.csv"\nunit = "mm"\n[start.on_seam]\n')
+    s = sc.load(tmp_path / "m.toml")
+    assert [c["angle_deg"] for c in s.seam_fit["corners"]] == pytest.approx(turns, abs=1.5)
+    assert np.hypot(*(np.array([(c["x_m"], c["y_m"]) for c in s.seam_fit["corners"]]) - vertices).T).max() < 0.2e-3
+    assert s.seam_fit["tolerance_met"] and _nearest(s.seam, pts).max() <= DEFAULT_TOLERANCE + 1e-6
+
+
 def test_old_and_new_keys_of_a_measured_seam(tmp_path):
     pts, _ = _sample(CURVES["wave"], 0.005, 0.0)
     _csv(tmp_path / "p.csv", pts)

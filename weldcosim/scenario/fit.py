@@ -226,7 +226,7 @@ def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: 
             continue                                    # not the (first) local maximum
         if abs(half[i]) < sharpness * a[i] or np.sign(half[i]) != np.sign(full[i]):
             continue                                    # a bend spread over the window: smooth
-        if not found or i - found[-1] > 1:              # else the same corner, seen from its other neighbour
+        if not found or i - found[-1] > 2:      # else the same corner from a neighbour (at a point: 3 see it whole)
             found.append(int(i))
     out: list[dict] = []
     for m, i in enumerate(found):
