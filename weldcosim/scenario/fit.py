@@ -87,9 +87,9 @@ def _side_curve(pts: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray, 
     return o, e, np.zeros(3)
 
 
-def _vertex(sides: list, guess: np.ndarray) -> "tuple[np.ndarray, float] | None":
-    """Where the two side curves meet (Newton from the lines' crossing), and the turn between their
-    tangents there [rad, + = left]; None when they are (nearly) parallel."""
+def _vertex(sides: list, guess: np.ndarray) -> "tuple[np.ndarray, float, float] | None":
+    """Where the two side curves meet (Newton from the lines' crossing), and their tangents'
+    headings there [rad]; None when they are (nearly) parallel."""
     t = np.zeros(2)
 
     def at(k, x):
@@ -229,27 +229,27 @@ def find_corners(points: np.ndarray, min_angle_deg: float = CORNER_DEG, window: 
         if not found or i - found[-1] > 2:      # else the same corner from a neighbour (at a point: 3 see it whole)
             found.append(int(i))
     out: list[dict] = []
-    for m, i in enumerate(found):
-        corner = {"index": i, "angle": float(full[i]), "vertex": (float(pts[i, 0]), float(pts[i, 1])), "branch": 0}
-        first = found[m - 1] + 1 if m else 0            # a side stops short of the next corner's point
+    for m, c0 in enumerate(found):
+        j, angle, vertex, branch = c0, float(full[c0]), pts[c0], 0
+        first = found[m - 1] + 1 if m else 0            # the sides stop short of the neighbouring corners
         stop = found[m + 1] if m + 1 < len(found) else n
         for k in range(2):      # the vertex without the corner point; again if another point is nearer
-            j = corner["index"]
-            before = pts[max(first, min(lo_v[j], j - 2)):j]
-            after = pts[j + 1:min(stop, max(hi_v[j], j + 3))]
+            before = pts[max(first, min(int(lo_v[j]), j - 2)):j]
+            after = pts[j + 1:min(stop, max(int(hi_v[j]), j + 3))]
             if len(before) < 2 or len(after) < 2:
                 break
             met = _kink_fit(before, pts[j], after, [_side_curve(before, sigma), _side_curve(after, sigma)], w)
             if met is None or not np.all(np.isfinite(met[0])) or math.hypot(*(met[0] - pts[j])) > 0.5 * w:
                 break
-            corner["vertex"], corner["angle"], corner["branch"] = (float(met[0][0]), float(met[0][1])), met[1], met[2]
-            near = max(first, j - 1) + int(np.argmin(np.hypot(*(pts[max(first, j - 1):min(stop, j + 2)] - met[0]).T)))
+            vertex, angle, branch = met
+            lo = max(first, j - 1)
+            near = lo + int(np.argmin(np.hypot(*(pts[lo:min(stop, j + 2)] - vertex).T)))
             if near == j or k == 1:
                 break
-            corner["index"] = near
-        if math.hypot(*(pts[corner["index"]] - corner["vertex"])) < 0.25 * d_med:
-            corner["branch"] = 0        # at the vertex: in a piece it would set the piece's end heading
-        out.append(corner)
+            j = near
+        if math.hypot(*(pts[j] - vertex)) < 0.25 * d_med:
+            branch = 0          # at the vertex: in a piece it would set the piece's end heading
+        out.append({"index": j, "angle": angle, "vertex": (float(vertex[0]), float(vertex[1])), "branch": branch})
     return out
 
 
