@@ -111,6 +111,29 @@ def _vertex(sides: list, guess: np.ndarray) -> "tuple[np.ndarray, float, float] 
     return p0, float(math.atan2(d0[1], d0[0])), float(math.atan2(d1[1], d1[0]))
 
 
+def _gauss_newton(fun: Callable, q: np.ndarray, iterations: int = 40) -> np.ndarray:
+    """Least squares of the residuals ``fun(q)`` (a few parameters of order 1) by damped Gauss-Newton
+    steps with a forward-difference Jacobian (scipy's least_squares took 14 ms a call here)."""
+    r = fun(q)
+    cost, mu = float(r @ r), 1e-3
+    for _ in range(iterations):
+        J = np.column_stack([(fun(q + h) - r) / 1e-7 for h in 1e-7 * np.eye(len(q))])
+        A, g = J.T @ J, J.T @ r
+        while mu < 1e8:
+            step = np.linalg.solve(A + mu * np.diag(np.diag(A) + 1e-12), -g)
+            r_new = fun(q + step)
+            if float(r_new @ r_new) < cost:
+                break
+            mu *= 4.0
+        else:
+            return q
+        q, r, gain = q + step, r_new, cost - float(r_new @ r_new)
+        cost, mu = float(r @ r), mu / 3.0
+        if gain <= 1e-9 * max(cost, 1e-30) or float(np.abs(step).max()) < 1e-9:
+            break
+    return q
+
+
 def _kink_fit(before: np.ndarray, point: np.ndarray, after: np.ndarray, sides: list,
               scale: float) -> "tuple[np.ndarray, float, int] | None":
     """The vertex and turn of the kinked curve nearest the points: two branches (a line, or a
@@ -119,7 +142,6 @@ def _kink_fit(before: np.ndarray, point: np.ndarray, after: np.ndarray, sides: l
     the third value, -1 before the vertex, +1 after).
     Fitting both at once, the corner point included, halves the vertex's scatter of two separate
     extrapolations (sparse points: the nearest lie half a spacing or more from the vertex)."""
-    from scipy.optimize import least_squares
     met = _vertex(sides, point)
     if met is None:
         return None
@@ -147,8 +169,7 @@ def _kink_fit(before: np.ndarray, point: np.ndarray, after: np.ndarray, sides: l
         def sub(qk, q=q, keep=keep):
             q[keep] = qk
             return res(q)
-        r = least_squares(sub, q0[keep], method="lm")
-        q[keep] = r.x
+        q[keep] = _gauss_newton(sub, q0[keep])
         cost = float(np.sum(res(q) ** 2))
         if best is None or cost < best[0]:
             best = (cost, q.copy(), -1 if with_in else 1)
