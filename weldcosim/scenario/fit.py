@@ -113,7 +113,7 @@ def _vertex(sides: list, guess: np.ndarray) -> "tuple[np.ndarray, float, float] 
 
 def _gauss_newton(fun: Callable, q: np.ndarray, iterations: int = 40) -> np.ndarray:
     """Least squares of the residuals ``fun(q)`` (a few parameters of order 1) by damped Gauss-Newton
-    steps with a forward-difference Jacobian (scipy's least_squares took 14 ms a call here)."""
+    steps with a forward-difference Jacobian (scipy's least_squares: 14 ms a call here, 0.5 s to import)."""
     r = fun(q)
     cost, mu = float(r @ r), 1e-3
     for _ in range(iterations):
