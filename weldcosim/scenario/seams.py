@@ -11,7 +11,7 @@ import numpy as np
 from ..laws.seam import Seam, SeamError
 from ..limits import MAX_MEASURED_POINTS, MAX_SEAM_FILE_READS, MAX_SEAM_PIECES
 from .errors import Reader, ScenarioError, parse_toml
-from .fit import CORNER_DEG, CORNER_WINDOW, MAX_CORNER_DEG, corner_segment, find_corners, fit_piece
+from .fit import CORNER_DEG, CORNER_WINDOW, MAX_CORNER_DEG, corner_segment, find_corners, fit_piece, noise_level
 
 __all__ = ["read_seam", "measured_seam", "fit_measured_points", "placed", "polyline_spec", "read_polyline_csv",
            "MAX_FIT_DEVIATION", "MAX_KINK_DEG", "UNITS", "JOIN_TOLERANCE", "DEFAULT_TOLERANCE", "DEFAULT_SPACING"]
@@ -311,14 +311,15 @@ def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE
                             f"(more than {MAX_KINK_DEG:g} deg between neighbours): a kink, or points that "
                             f"double back; expected points in welding order along a smooth seam"
                             + ("" if corners else " (corners = false: corners are not detected)"))
-    # pieces between corners: each ends at the corner's vertex (pinned), the corner point itself
-    # is left to the distance check
+    # pieces between corners: each ends at the corner's vertex (pinned); the corner point is in the
+    # piece of its branch (left to the distance check when the vertex is the point itself)
     bounds = [0] + [c["index"] for c in kept] + [len(pts) - 1]
     pieces = []
     for j in range(len(bounds) - 1):
         a, b = bounds[j], bounds[j + 1]
         last = j == len(bounds) - 2
-        idx = np.arange(a + (1 if j > 0 else 0), b + (1 if last else 0))     # the corner points left out
+        idx = np.arange(a + (1 if j > 0 and kept[j - 1]["branch"] != 1 else 0),
+                        b + (1 if last or kept[j]["branch"] == -1 else 0))
         p, wts = pts[idx], np.ones(len(idx))
         if j > 0:
             p, wts = np.vstack([kept[j - 1]["vertex"], p]), np.concatenate([[1e6], wts])
@@ -329,6 +330,8 @@ def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE
                                 f"between them: expected at least 3 (or corners = false)")
         pieces.append((idx, p, wts))
     rms = math.sqrt(smoothing) if smoothing else None
+    # one scatter for all pieces: a piece of few points has too few for its own estimate
+    sigma = noise_level(*(p[wts <= 1.0] for _, p, wts in pieces)) if len(pieces) > 1 else None
     specs, dist, seams, max_spacing_used = [], np.zeros(len(pts)), [], spacing
     fits = []
     for j, (idx, p, wts) in enumerate(pieces):
@@ -338,7 +341,7 @@ def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE
             at = np.array([seam.at(min(si, seam.length))[:2] for si in s_pt])
             return np.hypot(*(p - at).T)
         try:
-            r = fit_piece(p, tolerance, spacing, rms, wts, check=own)
+            r = fit_piece(p, tolerance, spacing, rms, wts, check=own, noise=sigma)
         except SeamError as exc:
             msg = (f"the fitted curve is too tight ({exc}): raise 'tolerance' or 'smoothing' (noisy points), "
                    f"or check the points for a kink")
@@ -352,7 +355,9 @@ def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE
         fits.append({"points": int(len(idx)), "max_deviation_m": float(r["distance"][inner].max()),
                      "spacing_m": r["spacing_m"], "noise_m": r["noise_m"], "tolerance_met": r["tolerance_met"]})
         _check_progress(p[inner], seam, r["spacing_m"], [lines[i] for i in idx], err)
-    for j, c in enumerate(kept):      # the corner point: to the nearer of its two pieces, near the vertex
+    for j, c in enumerate(kept):      # a corner point in neither piece: to the nearer, near the vertex
+        if c["branch"]:
+            continue
         a, b = seams[j], seams[j + 1]
         reach = min(0.01, a.length, b.length)
         near = np.array([a.at(a.length - x)[:2] for x in np.linspace(0.0, reach, 401)]
