@@ -7,10 +7,17 @@ The criteria are the benchmark's (:func:`unseen_seams.judge`): the verdict PASS,
 whole seam, and on corner seams |e_2| <= 0.15 mm after the start.
 """
 import importlib.util
+import json
 import math
 import sys
 
 import pytest
+
+from weldcosim import contract
+from weldcosim.laws import placement
+from weldcosim.laws.parameters import ParameterError, check_platform_controller
+from weldcosim.laws.seam import Seam
+from weldcosim.laws.timing import SIGMA_RATE
 
 from conftest import ROOT
 
@@ -41,7 +48,10 @@ RUNS = [("uturn_toward_right", "seam_standoff", "jacobi", 0.02),
         ("wave", "seam_standoff", "jacobi", 0.02),
         ("measured", "seam_standoff", "jacobi", 0.02),
         ("arc_1mm", "singularity_avoidance", "gauss-seidel", 0.02),
-        ("box", "seam_standoff", "jacobi", 0.05)]
+        ("box", "seam_standoff", "jacobi", 0.05),
+        # joint 1 kept within its limits by the plan (docs/model.md §6.7, joint 1): before, theta_1 to -222 deg
+        ("spiral_shrink_left", "seam_standoff", "jacobi", 0.02),
+        ("spiral_shrink_left", "seam_standoff", "gauss-seidel", 0.02)]
 
 
 def test_the_family_is_seeded_and_of_the_classes():
@@ -82,6 +92,59 @@ def test_an_unseen_seam_welds_within_the_acceptance(name, mode, scheme, h, fmu_d
         assert m["clearance"]["min_m"] >= 0.030
         if CASES[name].corners:
             assert m["lateral_after_start_max_m"] <= 0.00015
+
+
+L1, L2, L3, B, WC = 0.250, 0.150, 0.070, 0.105, 0.03
+SLOPE_MAX = placement.PLAN_SPEED_SHARE * 0.020 / SIGMA_RATE     # the default v_turn_max
+
+
+def _tracked(name, side, standoff):
+    return placement.check(json.dumps(CASES[name].seam), side, standoff, L1, L2, L3, B, WC, SLOPE_MAX)
+
+
+def test_the_plan_keeps_joint_1_within_limits_on_a_spiral_toward_a_left_platform():
+    """s1's shrinking spiral turning toward the platform on the left: the plan's heading alone would wind
+    joint 1 to -244 deg; the plan keeps theta_1 in THETA_1_PLAN_DEG everywhere (at the samples and between)."""
+    assert CASES["spiral_shrink_left"].side == "left"
+    p = _tracked("spiral_shrink_left", "left", U.LEFT_STANDOFF)
+    sig = [p.s[-1] * k / 3000 for k in range(3001)]
+    g, r, q = zip(*(p.at(x)[:3] for x in sig))
+    th = [math.degrees(t) for t in placement.joint_1(list(g), list(r), list(q), L1, L2)]
+    lo, hi = placement.THETA_1_PLAN_DEG
+    assert lo - 1e-6 <= min(th) and max(th) <= hi + 1e-6, (min(th), max(th))
+    assert min(th) < lo + 1.0          # the bound is what holds it: it binds on this seam
+    # the plan's joint 1 is the arm's: theta_1 of the inverse kinematics at the plan's placement
+    x, y, phi, _ = Seam.from_json(json.dumps(CASES["spiral_shrink_left"].seam)).at(p.s[len(p.s) // 2])
+    gk, rk, qk = p.gamma[len(p.s) // 2], p.r[len(p.s) // 2], p.psi[len(p.s) // 2]
+    jx, jy = x + L3 * math.sin(phi), y - L3 * math.cos(phi)
+    px, py = jx + rk * math.cos(phi + gk), jy + rk * math.sin(phi + gk)
+    h = phi + qk
+    wx, wy = (jx - px) * math.cos(h) + (jy - py) * math.sin(h), -(jx - px) * math.sin(h) + (jy - py) * math.cos(h)
+    t2 = math.acos((wx * wx + wy * wy - L1 * L1 - L2 * L2) / (2 * L1 * L2))
+    t1 = math.atan2(wy, wx) - math.atan2(L2 * math.sin(t2), L1 + L2 * math.cos(t2))
+    want = placement.joint_1([gk], [rk], [qk], L1, L2)[0]
+    assert math.cos(t1 - want) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_no_plan_by_progress_is_refused_naming_where_the_wheel_and_what_works():
+    """s1's 5 mm arc (+119 deg, the platform left, inside): no plan by progress keeps the wheels off, and the
+    check says so (before, the platform controller ran the local law of §6.5 without a word: its right
+    wheel 24-39 mm across the seam)."""
+    with pytest.raises(placement.PlacementError) as err:
+        _tracked("arc_5mm", "left", U.LEFT_STANDOFF)
+    e = err.value
+    x, y, _, _ = Seam.from_json(json.dumps(CASES["arc_5mm"].seam)).at(e.s)
+    assert (e.x, e.y) == pytest.approx((x, y)) and e.wheel in ("left", "right")
+    msg = str(e)
+    assert f"s = {e.s:.3f} m" in msg and f"x = {e.x:.3f} m" in msg and f"the {e.wheel} wheel" in msg
+    assert "followed by R's progress" in msg and 'side = "right" with standoff = 0.34 works' in msg
+    _tracked("arc_5mm", "right", 0.34)       # and it does
+    # the platform controller's own check refuses it the same way (the loader and the FMU)
+    p = {**{v.name: v.start for v in contract.ROLES["platform_controller"].by_causality("parameter")},
+         "mode": "seam_standoff", "side": "left", "standoff": U.LEFT_STANDOFF,
+         "seam": json.dumps(CASES["arc_5mm"].seam)}
+    with pytest.raises(ParameterError, match=r"side = 'left'.*followed by R's progress.*side = \"right\""):
+        check_platform_controller(p)
 
 
 @pytest.mark.slow

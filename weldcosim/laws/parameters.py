@@ -232,20 +232,19 @@ def check_platform_controller(p: dict) -> dict:
 def _planned(p: dict) -> dict:
     """The seam_standoff plan (docs/model.md §6.7, §6.8): the placement along the whole seam."""
     try:
-        seam = Seam.from_json(p["seam"])
+        Seam.from_json(p["seam"])
     except SeamError as exc:
         raise ParameterError("seam", p["seam"], f"a valid seam description ({exc})") from None
     try:
+        # indexed by the sensor's progress sigma_R: the plan by arc length where that is sigma and the plan
+        # moves slowly enough, else the plan by progress, which does not turn with the torch while R turns
+        # (§6.7, §7.2), its placement moving at most PLAN_SPEED_SHARE·v_turn_max at the default progress
+        # rate; where neither exists the run is refused (§6.8), not left to the local law of §6.5
         plan = placement.check(p["seam"], p["side"], p["standoff"], p["l_1"], p["l_2"], p["l_3"], p["b"],
-                               p["wheel_clearance"])
+                               p["wheel_clearance"], placement.PLAN_SPEED_SHARE * p["v_turn_max"] / SIGMA_RATE)
     except placement.PlacementError as exc:
         raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
-    # indexed by the sensor's progress sigma_R: the plan by arc length where that is sigma and the plan moves
-    # slowly enough, else the plan by progress, which does not turn with the torch while R turns (§6.7, §7.2)
-    # its placement moves at most PLAN_SPEED_SHARE·v_turn_max at the default progress rate (§6.7, speed bound)
-    indexed = placement.by_progress(plan, seam, p["l_1"], p["l_2"], p["l_3"], SIDES[p["side"]], p["b"],
-                                    p["wheel_clearance"], placement.PLAN_SPEED_SHARE * p["v_turn_max"] / SIGMA_RATE)
-    return {} if indexed is None else {"plan": indexed}    # None: the local law (§6.5)
+    return {"plan": plan}
 
 
 def check_roller_sensor(p: dict) -> dict:

@@ -31,7 +31,7 @@ from .standoff import steer_angle
 from .timing import progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
-           "slope", "check", "nominal_bearing",
+           "slope", "check", "nominal_bearing", "joint_1", "THETA_1_PLAN_DEG",
            "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE"]
 
 MAX_PLAN_SAMPLES = 4000
@@ -53,6 +53,9 @@ PLAN_SPEED_SHARE = 0.75
 """The share of v_turn_max a plan's own motion may take at the default progress rate (docs/model.md §6.7):
 the rest is left to the bearing loop's feedback and to a weld faster than the default."""
 THETA_2_PROGRESS_DEG = (40.0, 140.0)   # deg: the band a plan by progress keeps theta_2 in (the verdict's is [30, 150])
+THETA_1_PLAN_DEG = (-140.0, 140.0)
+"""deg: the band a plan keeps joint 1 in: the verdict's default limits (+/-170 deg) less 10 deg for the
+platform's lag behind the planned heading (docs/model.md §6.7, joint 1)."""
 MAX_PROGRESS_SAMPLES = 4 * MAX_PLAN_SAMPLES
 """Samples of one plan by progress at most (the spacing grows beyond)."""
 
@@ -360,11 +363,16 @@ def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: f
     -------
     Plan or None
     """
+    return _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)[0]
+
+
+def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max):
+    """:func:`by_progress`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement)."""
     uniform = progress_law(seam).uniform
     if uniform and slope(p) <= slope_max:
-        return p
-    q = progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)
-    return q if q is not None else (p if uniform else None)
+        return p, None
+    q, why = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)
+    return (q, None) if q is not None else ((p, None) if uniform else (None, why))
 
 
 def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
@@ -405,6 +413,11 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
         None when the placements between the samples come nearer the seam than b + wheel_clearance,
         or ask theta_2 outside [40, 140] deg: then no plan by progress is given.
     """
+    return _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)[0]
+
+
+def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max):
+    """:func:`progressed`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement)."""
     law = progress_law(seam)
     end = seam.length if law.uniform else law.end_time
     n = max(1, min(MAX_PROGRESS_SAMPLES, int(math.ceil(end / PROGRESS_SPACING))))
@@ -432,8 +445,16 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
         if (least >= b + wheel_clearance + MARGIN and r_lo <= min(rr) and max(rr) <= r_hi) or half == 0:
             break
         half //= 2
-    if least < b + wheel_clearance or not r_lo <= min(rr) <= max(rr) <= r_hi:
-        return None
+    if least < b + wheel_clearance:
+        k = min(range(n + 1), key=lambda i: index.distance(sx[i], sy[i], side)[0])
+        return None, (refs[k][3], f"the placement followed by R's progress (through its dwells and slowing) comes "
+                      f"{1e3 * least:.0f} mm from the seam, b + wheel_clearance = "
+                      f"{1e3 * (b + wheel_clearance):.0f} mm asked", (sx[k], sy[k], refs[k][2]))
+    if not r_lo <= min(rr) <= max(rr) <= r_hi:
+        k = next(i for i, q in enumerate(rr) if not r_lo <= q <= r_hi)
+        t2 = math.degrees(math.acos(max(-1.0, min(1.0, (rr[k] ** 2 - l_1 * l_1 - l_2 * l_2) / (2.0 * l_1 * l_2)))))
+        return None, (refs[k][3], f"the placement followed by R's progress asks theta_2 = {t2:.0f} deg, outside "
+                      f"[{THETA_2_PROGRESS_DEG[0]:g}, {THETA_2_PROGRESS_DEG[1]:g}] deg", (sx[k], sy[k], refs[k][2]))
     # the heading: the axis the placement moves along, forward or backing up, whichever is nearer R's tangent,
     # turned back to it where the placement moves across it (§6.5's steer rule, with slopes per metre of
     # progress for velocities, 0.1 for v_steer): within 90 deg of the tangent.  Chosen by continuity in the
@@ -465,8 +486,12 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
         gam.append(g)
         psi.append(q)
     # within PSI_MAX of the seam tangent: where the placement runs backwards the platform backs up (§6.7)
-    psi = [max(-PSI_MAX, min(PSI_MAX, q)) for q in psi]
-    return ProgressPlan(sig, gam, rr, psi, list(zip(sx, sy)), least, seam, l_3)
+    psi, bad = _within_joint_1(gam, rr, [max(-PSI_MAX, min(PSI_MAX, q)) for q in psi], l_1, l_2)
+    if bad is not None:
+        k = bad[0]
+        return None, (refs[k][3], _JOINT_1_WHAT.format(bad[1], *THETA_1_PLAN_DEG, math.degrees(PSI_MAX)),
+                      (sx[k], sy[k], refs[k][2] + psi[k]))
+    return ProgressPlan(sig, gam, rr, psi, list(zip(sx, sy)), least, seam, l_3), None
 
 
 def _bounded(xs: list, ys: list, step: float) -> tuple[list, list]:
@@ -566,15 +591,22 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
     return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance)
 
 
-def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what):
+def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
+    """Raise the PlacementError of seam position s: the wheel of the nominal placement nearest the seam
+    there, or of the placement ``at`` = (x, y, heading) where one was planned."""
     x, y, phi, _ = seam.at(s)
-    wheels = _wheels((x, y, phi), side, standoff, l_1, l_2, l_3, b)
+    if at is None:
+        wheels, whose = _wheels((x, y, phi), side, standoff, l_1, l_2, l_3, b), "nominal placement"
+    else:
+        (px, py, h), whose = at, "planned placement"
+        wheels = {"right": (px + b * math.sin(h), py - b * math.cos(h)),
+                  "left": (px - b * math.sin(h), py + b * math.cos(h))}
     clear = {k: index.distance(wx, wy, side)[0] for k, (wx, wy) in wheels.items()}
     wheel = min(clear, key=clear.get)
     name = "right" if side < 0 else "left"
     raise PlacementError(
         f"at s = {s:.3f} m of the seam (x = {x:.3f} m, y = {y:.3f} m) {what}: the {wheel} wheel of the "
-        f"nominal placement is {1e3 * clear[wheel]:.0f} mm from the seam (platform on the {name}, standoff "
+        f"{whose} is {1e3 * clear[wheel]:.0f} mm from the seam (platform on the {name}, standoff "
         f"{standoff:g} m)", s, x, y, wheel, clear[wheel])
 
 
@@ -665,11 +697,60 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
     # at most PSI_MAX from the seam tangent: where the plan runs backwards the platform backs up (steer)
     # instead of turning about, which would wind joint 1 beyond its limits
     psi = [max(-PSI_MAX, min(PSI_MAX, p)) for p in _moving_average(psi, half)]
+    psi, bad = _within_joint_1(g_s, r_s, psi, l_1, l_2)
+    if bad is not None:
+        _fail(seam, index, s_k[bad[0]], side, standoff, l_1, l_2, l_3, b,
+              _JOINT_1_WHAT.format(bad[1], *THETA_1_PLAN_DEG, math.degrees(PSI_MAX)))
     return Plan(s_k, g_s, r_s, psi, pts, least)
 
 
+def joint_1(gamma: list, r: list, psi: list, l_1: float, l_2: float) -> list:
+    """Joint 1 along a plan [rad] (docs/model.md §6.7, joint 1), continuous from the first sample's value
+    in (-pi, pi]: the wrist J3 is at bearing gamma + pi - psi from the platform heading, so
+    theta_1 = gamma + pi - psi - atan2(l_2 sin theta_2, l_1 + l_2 cos theta_2) (eq. 3, the wrist).
+
+    Parameters
+    ----------
+    gamma, r, psi : list of float
+        The plan's bearing [rad], reach [m] and heading offset [rad] (:class:`Plan`).
+    l_1, l_2 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    list of float
+    """
+    out: list[float] = []
+    for g, q, h in zip(gamma, r, psi):
+        c2 = max(-1.0, min(1.0, (q * q - l_1 * l_1 - l_2 * l_2) / (2.0 * l_1 * l_2)))
+        s2 = math.sqrt(1.0 - c2 * c2)
+        t = g + math.pi - h - math.atan2(l_2 * s2, l_1 + l_2 * c2)
+        t = t + 2.0 * math.pi * round((out[-1] - t) / (2.0 * math.pi)) if out else _wrap(t)
+        out.append(t)
+    return out
+
+
+_JOINT_1_WHAT = ("joint 1 would reach {:.0f} deg, beyond [{:g}, {:g}] deg, whatever the platform's heading within "
+                 "{:.0f} deg of the seam tangent")
+
+
+def _within_joint_1(gamma, r, psi, l_1, l_2):
+    """psi moved, where needed, so that joint 1 stays in THETA_1_PLAN_DEG (theta_1 = c - psi, c fixed by
+    the plan's placement); (psi, None), or (psi, (k, theta_1 [deg])) at the first sample k where no
+    psi within PSI_MAX does."""
+    lo, hi = (math.radians(a) for a in THETA_1_PLAN_DEG)
+    out, bad = [], None
+    for k, (t, h) in enumerate(zip(joint_1(gamma, r, psi, l_1, l_2), psi)):
+        c = t + h
+        a, z = max(-PSI_MAX, c - hi), min(PSI_MAX, c - lo)
+        if a > z and bad is None:
+            bad = (k, math.degrees(t))
+        out.append(min(max(h, a), z) if a <= z else h)
+    return out, bad
+
+
 def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, l_3: float, b: float,
-          wheel_clearance: float) -> Plan:
+          wheel_clearance: float, slope_max: float | None = None) -> Plan:
     """The pre-run placement check (docs/model.md §6.8): the plan, or an error that suggests what works.
 
     Parameters
@@ -680,20 +761,25 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
         ``"right"`` or ``"left"`` of the welding direction.
     standoff, l_1, l_2, l_3, b, wheel_clearance : float
         As :func:`plan` [m].
+    slope_max : float, optional
+        Given: the plan the platform tracks, by R's progress (:func:`by_progress` with this bound [m/m]),
+        and where there is none, the error (no silent fallback to the local law of §6.5).
 
     Returns
     -------
     Plan
+        The plan by arc length, or with ``slope_max`` the plan by progress (a :class:`Plan` or
+        :class:`ProgressPlan`).
 
     Raises
     ------
     PlacementError
-        As :func:`plan`, its message ending in a suggestion: the other side if a plan exists there
-        (with a standoff the arm reaches on it), else that no side works.
+        As :func:`plan`, or where no plan by progress exists, its message ending in a suggestion: the
+        other side if a plan exists there (with a standoff the arm reaches on it), else that no side works.
     """
     sign = -1.0 if side == "right" else 1.0
     try:
-        return plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance)
+        return _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max)
     except PlacementError as exc:
         other = "left" if side == "right" else "right"
         r90 = math.hypot(l_1, l_2)
@@ -703,9 +789,22 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
         hint = None
         if d >= b + wheel_clearance:
             try:
-                plan(seam, -sign, d, l_1, l_2, l_3, b, wheel_clearance)
+                _tracked(seam, -sign, d, l_1, l_2, l_3, b, wheel_clearance, slope_max)
                 hint = f'side = "{other}" with standoff = {d:g} works (the platform started on that side)'
             except PlacementError:
                 hint = None
         hint = hint or ("no side works: weld this seam in parts, or with the platform moved between them")
         raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance) from None
+
+
+def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max):
+    """The plan by arc length, or with slope_max the plan by progress; PlacementError where there is none."""
+    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance)
+    if slope_max is None:
+        return p
+    s = Seam.from_json(seam) if isinstance(seam, str) else seam
+    q, why = _by_progress(p, s, l_1, l_2, l_3, sign, b, wheel_clearance, slope_max)
+    if q is None:
+        s_at, what, at = why
+        _fail(s, SeamIndex(s), s_at, sign, standoff, l_1, l_2, l_3, b, what, at)
+    return q
