@@ -17,7 +17,6 @@ from weldcosim import contract
 from weldcosim.laws import placement
 from weldcosim.laws.parameters import ParameterError, check_platform_controller
 from weldcosim.laws.seam import Seam
-from weldcosim.laws.timing import SIGMA_RATE
 
 from conftest import ROOT
 
@@ -95,7 +94,7 @@ def test_an_unseen_seam_welds_within_the_acceptance(name, mode, scheme, h, fmu_d
 
 
 L1, L2, L3, B, WC = 0.250, 0.150, 0.070, 0.105, 0.03
-SLOPE_MAX = placement.PLAN_SPEED_SHARE * 0.020 / SIGMA_RATE     # the default v_turn_max
+SLOPE_MAX = placement.slope_max(0.020)     # the default v_turn_max
 
 
 def _tracked(name, side, standoff):

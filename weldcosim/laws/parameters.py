@@ -15,7 +15,6 @@ from .platform_modes import MODES
 from .schedule import Schedule, ScheduleError
 from .seam import Seam, SeamError
 from .standoff import trail
-from .timing import SIGMA_RATE
 from . import placement
 
 __all__ = ["SIDES", "COUPLINGS", "ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
@@ -241,7 +240,7 @@ def _planned(p: dict) -> dict:
         # (§6.7, §7.2), its placement moving at most PLAN_SPEED_SHARE·v_turn_max at the default progress
         # rate; where neither exists the run is refused (§6.8), not left to the local law of §6.5
         plan = placement.check(p["seam"], p["side"], p["standoff"], p["l_1"], p["l_2"], p["l_3"], p["b"],
-                               p["wheel_clearance"], placement.PLAN_SPEED_SHARE * p["v_turn_max"] / SIGMA_RATE)
+                               p["wheel_clearance"], placement.slope_max(p["v_turn_max"]))
     except placement.PlacementError as exc:
         raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
     return {"plan": plan}

@@ -28,10 +28,10 @@ import math
 
 from .seam import Seam
 from .standoff import steer_angle
-from .timing import progress_law
+from .timing import SIGMA_RATE, progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
-           "slope", "check", "nominal_bearing", "joint_1", "THETA_1_PLAN_DEG",
+           "slope", "slope_max", "check", "nominal_bearing", "joint_1", "THETA_1_PLAN_DEG",
            "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE"]
 
 MAX_PLAN_SAMPLES = 4000
@@ -343,6 +343,22 @@ def slope(p: Plan) -> float:
     q, s = p.points, p.s
     return max((math.hypot(q[k + 1][0] - q[k][0], q[k + 1][1] - q[k][1]) / (s[k + 1] - s[k])
                 for k in range(len(s) - 1)), default=0.0)
+
+
+def slope_max(v_turn_max: float) -> float:
+    """The farthest a tracked plan's placement moves per metre of R's progress [m/m] (docs/model.md §6.7):
+    PLAN_SPEED_SHARE·v_turn_max / SIGMA_RATE (2 m/m at the defaults).
+
+    Parameters
+    ----------
+    v_turn_max : float
+        The platform's largest speed about the wrist [m/s].
+
+    Returns
+    -------
+    float
+    """
+    return PLAN_SPEED_SHARE * v_turn_max / SIGMA_RATE
 
 
 def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,

@@ -23,7 +23,11 @@ import math
 from . import arm, avoidance
 from .tracking import wrap
 
-__all__ = ["trail", "tangent_angle", "bearing_error", "steer_angle", "steer", "platform_twist", "planned_twist"]
+THETA_1_GUARD = math.radians(160.0)
+"""rad: the planned law turns the base no further than takes joint 1 beyond +/-160 deg (the verdict's +/-170
+deg less 10 deg; the plan keeps it within +/-140 deg, docs/model.md §6.7)."""
+
+__all__ = ["THETA_1_GUARD", "trail", "tangent_angle", "bearing_error", "steer_angle", "steer", "platform_twist", "planned_twist"]
 
 
 def trail(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> float:
@@ -95,7 +99,8 @@ def steer_angle(v_t: float, v_n: float, v_steer: float) -> float:
 
 
 def steer(vdx: float, vdy: float, tangent: float, k_phi: float, heading_max: float,
-          omega_max: float, v_steer: float, omega_ff: float = 0.0) -> tuple[float, float]:
+          omega_max: float, v_steer: float, omega_ff: float = 0.0,
+          turn: tuple[float, float] | None = None) -> tuple[float, float]:
     """The platform twist toward a desired velocity, its heading kept near the seam's direction.
 
     With V_d split along the seam tangent (V_t) and across it (V_n), the heading target
@@ -122,6 +127,9 @@ def steer(vdx: float, vdy: float, tangent: float, k_phi: float, heading_max: flo
         Along-seam speed below which the heading target turns back to the tangent [m/s].
     omega_ff : float
         Feed-forward yaw rate: how fast the tangent turns in the world [rad/s].
+    turn : (float, float), optional
+        The heading error allowed [rad] (joint 1's room, :func:`planned_twist`); outside it the error is
+        clamped and the feed-forward dropped.
 
     Returns
     -------
@@ -131,7 +139,12 @@ def steer(vdx: float, vdy: float, tangent: float, k_phi: float, heading_max: flo
     c, s = math.cos(tangent), math.sin(tangent)
     v_t, v_n = vdx * c + vdy * s, -vdx * s + vdy * c
     off = max(-heading_max, min(heading_max, steer_angle(v_t, v_n, v_steer)))
-    omega = omega_ff + k_phi * wrap(tangent + off)
+    err = wrap(tangent + off)
+    if turn is not None and not turn[0] <= err <= turn[1]:
+        # joint 1 near its limit: turn no further than it allows, back toward it (docs/model.md §6.7)
+        err = max(turn[0], min(turn[1], err))
+        omega_ff = 0.0
+    omega = omega_ff + k_phi * err
     return vdx, max(-omega_max, min(omega_max, omega))
 
 
@@ -282,5 +295,7 @@ def planned_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: floa
     v_turn = max(-v_turn_max, min(v_turn_max, R * (omega_R + d_gamma * v_R + k_b * beta)))
     vdx = vjx + c * x / R + v_turn * y / R
     vdy = vjy + c * y / R - v_turn * x / R
-    return steer(vdx, vdy, tangent + psi, k_phi, heading_max, omega_max, v_steer, omega_R + d_psi * v_R)
+    # turning the base by a turns joint 1 by -a: keep theta_1 - turn within THETA_1_GUARD
+    return steer(vdx, vdy, tangent + psi, k_phi, heading_max, omega_max, v_steer, omega_R + d_psi * v_R,
+                 (theta_1 - THETA_1_GUARD, theta_1 + THETA_1_GUARD))
 

@@ -35,7 +35,8 @@ def _standoff_works(seam_json: str, side: str, p: dict) -> str:
     for s, d in ((side, p["standoff"] if side == p["side"] else None), ("left" if side == "right" else "right", None)):
         d = d if d is not None else (0.34 if s == "right" else 0.20)
         try:
-            placement.check(seam_json, s, d, p["l_1"], p["l_2"], p["l_3"], p["b"], p["wheel_clearance"])
+            placement.check(seam_json, s, d, p["l_1"], p["l_2"], p["l_3"], p["b"], p["wheel_clearance"],
+                            placement.slope_max(p["v_turn_max"]))
         except placement.PlacementError:
             continue
         extra = "" if s == p["side"] else f', side = "{s}" with standoff = {d:g}'
