@@ -87,8 +87,10 @@ def test_on_a_straight_the_plan_is_the_nominal_placement():
         assert psi == pytest.approx(0.0, abs=1e-9)
 
 
-def test_with_the_nominal_placement_the_planned_law_is_the_local_law():
-    """On the nominal placement with no plan rates the planned law commands what §6.5's law does."""
+def test_with_the_nominal_placement_the_planned_law_is_the_local_law(monkeypatch):
+    """On the nominal placement with no plan rates the planned law commands what §6.5's law does (joint 1's
+    guard, which §6.5's law lacks, out of the way: it is checked in tests/test_standoff.py)."""
+    monkeypatch.setattr(standoff, "THETA_1_GUARD", 100.0)
     rng = np.random.default_rng(3)
     g0 = placement.nominal_bearing(0.34, -1.0, L1, L2, L3)
     for _ in range(50):
@@ -137,7 +139,9 @@ def test_the_planned_law_moves_reach_and_bearing_at_the_commanded_rates():
                                       L1, L2, **PAR)
         tangent = standoff.tangent_angle(t1, t2, t3, e3) + psi
         assert (v, w) == pytest.approx(standoff.steer(vdx, vdy, tangent, PAR["k_phi"], PAR["heading_max"],
-                                                      PAR["omega_max"], PAR["v_steer"], wR + dpsi * vR), abs=1e-12)
+                                                      PAR["omega_max"], PAR["v_steer"], wR + dpsi * vR,
+                                                      (t1 - standoff.THETA_1_GUARD, t1 + standoff.THETA_1_GUARD)),
+                                       abs=1e-12)
 
 
 def test_the_seam_index_measures_as_the_verdict_does():

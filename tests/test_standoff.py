@@ -215,3 +215,19 @@ def test_seam_standoff_parameters_are_checked_naming_them(changes, msg):
     with pytest.raises(ParameterError, match=msg):
         role.check(p)
     assert role.check({**role.defaults(), "mode": "seam_standoff"})["side"] == -1.0
+
+
+def test_steer_turns_no_further_than_joint_1_allows():
+    """The planned law's joint-1 guard (docs/model.md §6.7, Joint 1): a heading error beyond the room joint 1
+    leaves is clamped to it and the yaw feed-forward dropped; within it, steer is unchanged bit for bit."""
+    args = (0.0, 0.01, 0.5, 0.5, math.radians(70.0), 0.2, 0.0005)     # a heading error of 0.5 rad
+    free = standoff.steer(*args, omega_ff=0.03)
+    assert standoff.steer(*args, omega_ff=0.03, turn=(-1.0, 1.0)) == free      # not binding: the same
+    v, w = standoff.steer(*args, omega_ff=0.03, turn=(-0.1, 0.05))
+    assert v == free[0] and w == pytest.approx(0.5 * 0.05)                       # clamped, no feed-forward
+    # in the planned law: joint 1 at -149 deg may not be turned further negative (the base turning left)
+    g = standoff.THETA_1_GUARD
+    theta_1 = -g + math.radians(1.0)
+    e = math.radians(40.0)            # a heading error of +40 deg would take theta_1 to -189 deg
+    _, w = standoff.steer(0.0, 0.01, e, 0.5, math.radians(70.0), 0.2, 0.0005, 0.0, (theta_1 - g, theta_1 + g))
+    assert w == pytest.approx(0.5 * (theta_1 + g))

@@ -368,7 +368,7 @@ def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: f
     Where sigma is arc length (:func:`weldcosim.laws.timing.progress_law` uniform) and the plan by arc
     length ``p`` moves its placement at most ``slope_max`` per metre, ``p`` itself; else :func:`progressed`,
     or where that keeps no placement off the seam, ``p`` where sigma is arc length and None elsewhere
-    (then the local law of §6.5).
+    (then :func:`check` with ``slope_max`` refuses the run, §6.8: no silent fallback to §6.5's law).
 
     Parameters
     ----------
@@ -427,7 +427,8 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
     -------
     ProgressPlan or None
         None when the placements between the samples come nearer the seam than b + wheel_clearance,
-        or ask theta_2 outside [40, 140] deg: then no plan by progress is given.
+        ask theta_2 outside [40, 140] deg, or take joint 1 beyond THETA_1_PLAN_DEG whatever the heading:
+        then no plan by progress is given.
     """
     return _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)[0]
 

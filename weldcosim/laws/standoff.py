@@ -23,9 +23,10 @@ import math
 from . import arm, avoidance
 from .tracking import wrap
 
-THETA_1_GUARD = math.radians(160.0)
-"""rad: the planned law turns the base no further than takes joint 1 beyond +/-160 deg (the verdict's +/-170
-deg less 10 deg; the plan keeps it within +/-140 deg, docs/model.md §6.7)."""
+THETA_1_GUARD = math.radians(150.0)
+"""rad: the planned law turns the base no further than takes joint 1 beyond +/-150 deg (the verdict's +/-170
+deg less 20 deg: the wrist sweeps joint 1 on by itself at a corner; the plan keeps it within +/-140 deg,
+docs/model.md §6.7)."""
 
 __all__ = ["THETA_1_GUARD", "trail", "tangent_angle", "bearing_error", "steer_angle", "steer", "platform_twist", "planned_twist"]
 
@@ -295,7 +296,7 @@ def planned_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: floa
     v_turn = max(-v_turn_max, min(v_turn_max, R * (omega_R + d_gamma * v_R + k_b * beta)))
     vdx = vjx + c * x / R + v_turn * y / R
     vdy = vjy + c * y / R - v_turn * x / R
-    # turning the base by a turns joint 1 by -a: keep theta_1 - turn within THETA_1_GUARD
+    # turning the base by a turns joint 1 by -a: keep theta_1 - a within +/-THETA_1_GUARD
     return steer(vdx, vdy, tangent + psi, k_phi, heading_max, omega_max, v_steer, omega_R + d_psi * v_R,
                  (theta_1 - THETA_1_GUARD, theta_1 + THETA_1_GUARD))
 
