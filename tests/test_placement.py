@@ -430,3 +430,28 @@ def test_the_plan_holds_through_dwells_in_closed_loop(name, scheme, h):
         late = t > 0.0
         assert np.abs(df["sensor.e_2"].to_numpy())[late].max() <= 0.15e-3, where
         assert np.degrees(np.abs(df["sensor.e_3"].to_numpy()))[late].max() <= 1.0, where
+
+
+def test_the_plan_moves_its_heading_to_keep_joint_1_in_band_and_refuses_where_it_cannot(monkeypatch):
+    """docs/model.md §6.7, Joint 1: theta_1 = gamma + pi - psi - atan2(l_2 sin theta_2, l_1 + l_2 cos theta_2);
+    a plan whose bearing winds round the wrist gets a heading that follows it, within THETA_1_PLAN_DEG, and
+    where no heading within PSI_MAX can, the check names s and joint 1."""
+    n = 200
+    gam = [placement.nominal_bearing(0.34, -1.0, L1, L2, L3) + 1.5 * math.pi * k / n for k in range(n + 1)]
+    r = [R90] * (n + 1)
+    psi, bad = placement._within_joint_1(gam, r, [0.0] * (n + 1), L1, L2)
+    th = [math.degrees(t) for t in placement.joint_1(gam, r, psi, L1, L2)]
+    lo, hi = placement.THETA_1_PLAN_DEG
+    assert bad is not None and bad[1] > hi            # 270 deg of winding: beyond what PSI_MAX allows
+    k = bad[0]
+    assert max(th[:k]) == pytest.approx(hi) and min(th[:k]) >= lo       # held at the band's edge until there
+    assert th[k - 1] + math.degrees(psi[k - 1]) > hi                    # by the heading: with psi = 0, beyond
+    assert 100.0 < math.degrees(psi[k - 1]) <= math.degrees(placement.PSI_MAX) + 1e-9   # turned nearly as far as it may
+    assert max(math.degrees(abs(q)) for q in psi) <= math.degrees(placement.PSI_MAX) + 1e-9
+    # a band no heading reaches on a straight (joint 1 near +55 deg on the right): refused, naming s and joint 1
+    monkeypatch.setattr(placement, "THETA_1_PLAN_DEG", (170.0, 175.0))
+    with pytest.raises(placement.PlacementError) as err:
+        placement.check(Seam(_seam(_line(0.5))), "right", 0.34, L1, L2, L3, B, WC)
+    msg = str(err.value)
+    assert "joint 1 would reach" in msg and f"s = {err.value.s:.3f} m" in msg and "wheel" in msg
+    assert "no side works" in msg
