@@ -388,6 +388,8 @@ def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max):
     if uniform and slope(p) <= slope_max:
         return p, None
     q, why = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)
+    if q is None:       # the chords between the samples cut the seam: swing round the turns instead (§6.7)
+        q = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=True)[0]
     return (q, None) if q is not None else ((p, None) if uniform else (None, why))
 
 
@@ -433,8 +435,12 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
     return _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)[0]
 
 
-def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max):
-    """:func:`progressed`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement)."""
+def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=False):
+    """:func:`progressed`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement).
+
+    ``swing``: the placement wanted at sigma is the plan's gamma and r at s(sigma) about R's wrist at
+    sigma, so while R turns on the spot it swings round the wrist at the plan's reach instead of running
+    along the chord between the samples either side of the turn."""
     law = progress_law(seam)
     end = seam.length if law.uniform else law.end_time
     n = max(1, min(MAX_PROGRESS_SAMPLES, int(math.ceil(end / PROGRESS_SPACING))))
@@ -448,7 +454,8 @@ def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max):
         u = max(0.0, min(1.0, (s - s_k[i]) / (s_k[i + 1] - s_k[i])))
         return px[i] + u * (px[i + 1] - px[i]), py[i] + u * (py[i + 1] - py[i])
     refs = [(*seam.at(q)[:3], q) for q in sig] if law.uniform else [law.reference(q)[:4] for q in sig]
-    raw = [world(ref[3]) for ref in refs]
+    raw = ([_place(ref[:3], l_3, *Plan.at(p, ref[3])[:2]) for ref in refs] if swing else
+           [world(ref[3]) for ref in refs])
     wrists = [(x + l_3 * math.sin(phi), y - l_3 * math.cos(phi)) for x, y, phi, _ in refs]
     index = SeamIndex(seam)
     r_lo = _reach(math.radians(THETA_2_PROGRESS_DEG[1]), l_1, l_2)
