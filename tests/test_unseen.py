@@ -146,6 +146,33 @@ def test_no_plan_by_progress_is_refused_naming_where_the_wheel_and_what_works():
         check_platform_controller(p)
 
 
+def test_a_plan_swings_round_a_sharp_turn_where_its_chords_would_cut_the_seam():
+    """s2's 1 mm arc (+99 deg) with the platform on the right, outside: the placement run along the chords
+    between the plan's samples either side of the turn crosses the seam (266 mm), so there was no plan by
+    progress (and the local law of §6.5 ran); swung round the turn at the plan's reach about R's wrist it
+    keeps b + wheel_clearance (docs/model.md §6.7)."""
+    case = {c.name.split("_", 1)[1]: c for c in U.generate(2)}["arc_1mm"]
+    seam = json.dumps(case.seam)
+    arc = placement.plan(seam, -1.0, 0.34, L1, L2, L3, B, WC)
+    assert placement._progressed(arc, Seam.from_json(seam), L1, L2, L3, -1.0, B, WC, SLOPE_MAX)[0] is None
+    p = placement.check(seam, "right", 0.34, L1, L2, L3, B, WC, SLOPE_MAX)
+    assert isinstance(p, placement.ProgressPlan) and p.clearance >= B + WC
+    assert placement.slope(p) <= SLOPE_MAX + 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+def test_an_unseen_polyline_welds_on_the_side_its_check_suggests(scheme, fmu_dir, tmp_path):
+    """s1's polyline is refused on the right and the left is suggested; before, the left ran §6.5's local
+    law (no plan by progress) and passed the wheels 19 mm from the seam; now its plan swings round the
+    kinks and the run keeps the acceptance (30 mm)."""
+    rows = U.run_cell(CASES["polyline"], "seam_standoff", scheme, 0.02, str(tmp_path), str(fmu_dir))
+    assert rows[0]["refused"] and 'side = "left"' in rows[0]["refusal"]["message"]
+    m = [r for r in rows if r["mode"] == "seam_standoff (suggested)"]
+    assert len(m) == 1 and m[0]["side"] == "left" and m[0]["failures"] == [], m and m[0]["failures"]
+    assert m[0]["clearance"]["min_m"] >= 0.030 and m[0]["verdict"] == "PASS"
+
+
 @pytest.mark.slow
 def test_case2_refused_on_an_unseen_u_turn_says_where_and_what_works(fmu_dir, tmp_path):
     """validate exits 2 naming the seam position and the wheel, suggesting seam_standoff; no run is needed."""
