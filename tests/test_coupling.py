@@ -74,7 +74,9 @@ def test_laws_hold_under_every_coupling_and_step(name, mode, scheme, h):
         assert d[dwell].max() <= 2.0 * limit * MM, f"{where}: max |R-E| at a corner {d[dwell].max() / MM:.3f} mm"
     assert 30.0 <= th2.min() and th2.max() <= 150.0, where
     w = df[["platform_controller.omega_rW", "platform_controller.omega_lW"]].to_numpy()
-    assert np.abs(np.diff(np.vstack([np.zeros((1, 2)), w]), axis=0)).max() <= 20.0 * h + 1e-9, where
+    # each step's own length: the last one ends on the stop and may be up to 1e-4 of a step longer (the master's rule)
+    dt = np.diff(t, prepend=t[0] - h)[:, None]
+    assert (np.abs(np.diff(np.vstack([np.zeros((1, 2)), w]), axis=0)) <= 20.0 * dt + 1e-9).all(), where
     if mode == "seam_standoff" or name not in CASE2_CROSSES:
         least = 0.030 if mode == "seam_standoff" else CASE2_CLEARANCE.get(name, 0.030)
         assert clearance >= least, f"{where}: a wheel {clearance / MM:.1f} mm from the seam"
