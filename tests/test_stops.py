@@ -62,7 +62,9 @@ def test_sigkill_leaves_a_readable_partial_csv_marked_incomplete(tmp_path, fmu_d
     p.kill()
     p.communicate(timeout=30)
     df = pd.read_csv(out / "results.csv")
-    assert len(df) > 1500 and df.notna().all().all()           # only whole rows
+    # whole rows, but for the last one: a SIGKILL inside a chunk's write can shorten it (Linux stops a
+    # write to a file at a page boundary on a fatal signal), tearing the last line
+    assert len(df) > 1500 and df.iloc[:-1].notna().all().all()
     assert list(df["time"]) == sorted(df["time"])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"] is False and summary["status"] == "running"

@@ -4,7 +4,8 @@
 the run's rows to a CSV file as the run goes, in chunks of ``chunk_rows``
 rows (and at least every ``flush_s`` seconds of wall time), so a run killed
 by SIGTERM, SIGINT, SIGKILL or a crash leaves a readable file up to the last
-chunk.  A write error (a full disk, a directory in the way) does not stop
+chunk (a SIGKILL in the middle of a chunk's write can leave that chunk cut, its last
+row torn).  A write error (a full disk, a directory in the way) does not stop
 the run: the writer stops writing, keeps the error in :attr:`CSVWriter.error`
 and the caller reports it.  Usage::
 
@@ -194,7 +195,9 @@ class CSVWriter(Observer):
             return
         text = io.StringIO()
         np.savetxt(text, self._buf[:self._n], fmt=FLOAT_FORMAT, delimiter=",")
-        # whole lines in one write: a kill between chunks leaves only complete rows
+        # whole lines in one write: a kill between chunks leaves only complete rows; a SIGKILL during
+        # the write can shorten it (Linux stops a write to a file at a page on a fatal signal), cutting
+        # its last line, which a reader sees as one torn last row
         data = text.getvalue().encode()
         fd = self._fh.fileno()
         while data:
