@@ -123,7 +123,8 @@ def main():
             continue
         ours = r.data.set_index(r.data["time"].round(6))      # ecos's CSV has 6 decimals
         print(f"\n{name}\n  ours, four FMUs, Jacobi       {r.steps / r.timings.loop:8.0f} steps/s")
-        fmu = build_container(export_system(s), tmp / name / "WeldingSystem.fmu", fmi_version=args.fmi)
+        fmu = build_container(export_system(s), tmp / name / "WeldingSystem.fmu", fmi_version=args.fmi,
+                              any_coupling=not args.told)
         ssp = one_component_ssp(fmu, tmp / name / "welding.ssp", H, stop)
         if args.fmpy_only:
             got, err = host("fmpy-fmu", fmu, stop)

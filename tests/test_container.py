@@ -52,8 +52,10 @@ def containers(fmu_dir, tmp_path_factory):
 
     def get(case, stop, told=False):
         if (case, stop, told) not in cache:
+            # not told: the API refuses such a container unless asked (check_told_jacobi)
             cache[(case, stop, told)] = build_container(export_system(_scenario(case, stop, told), fmu_dir),
-                                                        d / f"{case}_{stop:g}_{told}" / "WeldingSystem.fmu")
+                                                        d / f"{case}_{stop:g}_{told}" / "WeldingSystem.fmu",
+                                                        any_coupling=not told)
         return cache[(case, stop, told)]
     return get
 
@@ -180,7 +182,7 @@ def test_cli_exports_one_fmu_and_refuses_a_wrong_name(tmp_path, capsys):
 
 
 def test_a_string_the_container_cannot_carry_is_named(fmu_dir, tmp_path):
-    ex = export_system(_scenario("paper_case1", 1.0), fmu_dir)
+    ex = export_system(_scenario("paper_case1", 1.0, told=True), fmu_dir)
     ex.system.instances["platform_controller"].set_parameter("side", "left side")
     with pytest.raises(MasterError, match="platform_controller.side: the container cannot carry a String"):
         build_container(ex, tmp_path / "x.fmu")
@@ -252,7 +254,7 @@ def test_ecos_command_line_runs_the_container_with_the_preload(containers, fmu_d
 def fmi3(fmu_dir, tmp_path_factory):
     """Case 2's container with an FMI 3.0 interface (the embedded FMUs stay FMI 2.0)."""
     return build_container(export_system(_scenario("paper_case2", 1.0), fmu_dir),
-                           tmp_path_factory.mktemp("fmi3") / "WeldingSystem.fmu", fmi_version=3)
+                           tmp_path_factory.mktemp("fmi3") / "WeldingSystem.fmu", fmi_version=3, any_coupling=True)
 
 
 def test_an_fmi3_container_is_valid_and_matches_our_jacobi(fmi3, fmu_dir):
@@ -294,13 +296,13 @@ def test_ecos_runs_the_fmi3_container(fmi3, fmu_dir, tmp_path):
 
 def test_an_ssp_archive_becomes_one_fmu_with_its_bindings(fmu_dir, tmp_path, capsys):
     from weldcosim.export.ssp import write_ssp
-    ssp = write_ssp(export_system(_scenario("paper_case2", 1.0), fmu_dir), tmp_path / "case2.ssp")
+    ssp = write_ssp(export_system(_scenario("paper_case2", 1.0, told=True), fmu_dir), tmp_path / "case2.ssp")
     fmu = tmp_path / "FromSsp.fmu"
     assert main(["export", str(ssp), "--format", "fmu", "-o", str(fmu)]) == 0
     assert f"{len(contract.DEFAULT_CONNECTIONS)} connections (all one step late: Jacobi)" in capsys.readouterr().out
     # Case 2's bindings (mode, schedule, seam, start pose) reach the FMUs: Case 2's trajectory
     got = _host("fmpy-fmu", fmu, 1.0)
-    assert _diff(got["rows"], _ours("paper_case2", 1.0, fmu_dir)) <= 1e-9
+    assert _diff(got["rows"], _ours("paper_case2", 1.0, fmu_dir, told=True)) <= 1e-9
     assert main(["export", str(ssp), "--format", "fmu", "-o", str(fmu), "--set", "run.step=0.01"]) == 2
     assert "an SSP archive has none" in capsys.readouterr().err
 
@@ -316,4 +318,23 @@ def test_cli_exports_the_one_fmu_with_the_controllers_told_jacobi(tmp_path, caps
     strings = [ln for ln in lines if ln in ("jacobi", "gauss-seidel")]
     assert strings == ["jacobi", "jacobi"]
     assert main(["export", case1, "--format", "fmu", "-o", str(out), "--scheme", "gauss-seidel"]) == 2
-    assert "the one FMU steps its FMUs in parallel, which is the Jacobi scheme" in capsys.readouterr().err
+    assert "--format fmu steps its FMUs in parallel, which is the Jacobi scheme" in capsys.readouterr().err
+
+
+def test_the_api_refuses_a_container_whose_controllers_are_told_gauss_seidel(fmu_dir, tmp_path):
+    # a Gauss-Seidel scenario exported through the API: its controllers would reconstruct the present
+    # wrongly inside the container (docs/model.md §8.9); the message names both and the remedy
+    ex = export_system(_scenario("paper_case1", 1.0), fmu_dir)
+    with pytest.raises(MasterError) as err:
+        build_container(ex, tmp_path / "x.fmu")
+    msg = str(err.value)
+    assert "manipulator_controller.coupling = 'gauss-seidel'" in msg
+    assert "platform_controller.coupling = 'gauss-seidel'" in msg and "run.scheme = 'jacobi'" in msg
+    assert not (tmp_path / "x.fmu").exists()
+    # the same refusal for an SSP archive exported with Gauss-Seidel, through the command line
+    ssp = tmp_path / "gs.ssp"
+    case1 = str(scenario.SCENARIO_DIR / "paper_case1.toml")
+    assert main(["export", case1, "-o", str(ssp), "--stop", "1"]) == 0
+    assert main(["export", str(ssp), "--format", "fmu", "-o", str(tmp_path / "y.fmu")]) == 2
+    assert not (tmp_path / "y.fmu").exists()
+

@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..choices import SCHEME_NAMES
+from ..choices import JACOBI, SCHEME_NAMES
 from .common import fmu_help, load_scenario
 
 __all__ = ["FORMATS", "cmd_export", "add_export_arguments"]
@@ -35,7 +35,8 @@ def add_export_arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--step", type=float, metavar="H", help="communication step H [s] (run.step)")
     e.add_argument("--stop", type=float, metavar="T", help="stop time [s] (run.stop)")
     e.add_argument("--scheme", choices=list(SCHEME_NAMES), help="coupling scheme recorded in the "
-                                                                         "archive (run.scheme)")
+                                                                         "archive (run.scheme); --format fmu: "
+                                                                         "jacobi, its default")
     e.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the scenario "
                                                                        "(as for run; repeatable)")
     e.add_argument("--fmu", action="append", metavar="ROLE=PATH", help="play ROLE with the FMU at PATH in the "
@@ -74,12 +75,13 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.format == "fmu" and str(args.scenario).endswith(".ssp"):
         return _ssp_to_fmu(args)
     if args.format == "fmu":
-        # the container steps its FMUs in parallel (Jacobi): the controllers are told so (docs/model.md §8.9);
-        # not told, seam_standoff seams pass a limit cycle that amplifies rounding (docs/hosts.md)
-        if args.scheme not in (None, "jacobi"):
-            raise MasterError(f"--scheme {args.scheme}: the one FMU steps its FMUs in parallel, which is the "
-                              f"Jacobi scheme; expected --scheme jacobi or no --scheme")
-        args.scheme = "jacobi"
+        # the container steps its FMUs in parallel (Jacobi): the controllers are told so (docs/model.md §8.9;
+        # export.container.check_told_jacobi refuses them otherwise).  Not the cross-check: a controller told
+        # Jacobi reconstructs the present from its own commands, which a replay from _in.csv alone cannot follow
+        if args.scheme not in (None, JACOBI):
+            raise MasterError(f"--scheme {args.scheme}: --format {args.format} steps its FMUs in parallel, which "
+                              f"is the Jacobi scheme; expected --scheme {JACOBI} or no --scheme")
+        args.scheme = JACOBI
     s = load_scenario(args.scenario, args)
     # --format fmu --fmi 3 is an FMI 3.0 interface around the FMI 2.0 FMUs (the container's limit)
     exported = export_system(s, args.fmu_dir, fmi=args.fmi if args.format == "ssp" else 2)

@@ -31,12 +31,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
+from ..choices import JACOBI
+from ..contract import DERIVED_SOURCES
 from ..system import MasterError
 from . import ExportedSystem
 from .ssp import format_value, parameter_values
 
-__all__ = ["OUTPUTS", "TUNABLES", "LINK_PREFIX", "DEFAULT_IDENTIFIER", "container_variable", "build_container",
-           "one_component_ssp"]
+__all__ = ["OUTPUTS", "TUNABLES", "LINK_PREFIX", "DEFAULT_IDENTIFIER", "COUPLING_PARAMETERS", "container_variable",
+           "check_told_jacobi", "build_container", "one_component_ssp"]
 
 OUTPUTS = {
     "plant": ("x_E", "y_E", "phi_E", "x_P", "y_P", "phi_P", "theta_1", "theta_2", "theta_3", "det_J"),
@@ -59,6 +61,42 @@ LINK_PREFIX = "links"
 
 DEFAULT_IDENTIFIER = "WeldingSystem"
 """The container's modelIdentifier when the output file's name is not a C identifier."""
+
+
+COUPLING_PARAMETERS = frozenset(name for name, source in DERIVED_SOURCES.items() if source == "run.scheme")
+"""The parameters that tell a controller the master's coupling (the scenario's ``run.scheme``,
+docs/model.md §8.9)."""
+
+
+def check_told_jacobi(exported: ExportedSystem, what: str) -> None:
+    """Refuse a system whose controllers are told a coupling other than Jacobi, for an export that
+    always steps its FMUs in parallel (the one FMU).
+
+    A controller told Gauss–Seidel reconstructs the present wrongly under Jacobi: on the
+    seam_standoff seams the platform loop then passes a limit cycle at 4.5–5.4 s that amplifies
+    rounding about 1e12-fold (docs/model.md §8.9, docs/hosts.md).
+
+    Parameters
+    ----------
+    exported : ExportedSystem
+        The system to be exported.
+    what : str
+        The file or folder being written, for the message.
+
+    Raises
+    ------
+    MasterError
+        Naming every ``instance.parameter`` set otherwise (its binding, else the FMU's start
+        value) and what to do.
+    """
+    wrong = [f"{name}.{var} = {value!r}" for name in exported.system.instances
+             for var, (_, value) in parameter_values(exported, name).items()
+             if var in COUPLING_PARAMETERS and value != JACOBI]
+    if wrong:
+        raise MasterError(f"{what}: this export steps its FMUs in parallel (the Jacobi scheme), but "
+                          f"{', '.join(wrong)} tells the controllers otherwise; expected {JACOBI!r}: export the "
+                          f"scenario with run.scheme = {JACOBI!r} (weldcosim export --scheme {JACOBI}, or "
+                          f"Scenario.with_overrides({{'run.scheme': {JACOBI!r}}}) and any_coupling=False in the API)")
 
 
 def container_variable(instance: str, variable: str) -> str:
@@ -117,7 +155,8 @@ def _start(kind: str, value: object, where: str) -> str:
 
 
 def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | None = None,
-                    tunables: dict | None = None, prefixed: bool = True, fmi_version: int = 2) -> Path:
+                    tunables: dict | None = None, prefixed: bool = True, fmi_version: int = 2,
+                    any_coupling: bool = False) -> Path:
     """Build the exported system as one FMI 2.0 co-simulation FMU.
 
     Parameters
@@ -138,6 +177,9 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
         FMI version of the container's interface: 2 (default) or 3.  The embedded FMUs stay
         FMI 2.0; the toolbox cannot expose their Boolean outputs through an FMI 3.0 interface,
         so the default outputs leave ``seam_end`` out there.
+    any_coupling : bool, optional
+        Build it even when the controllers are told a coupling other than Jacobi
+        (:func:`check_told_jacobi`; default False: refused), to study such a host.
 
     Inputs no connection feeds are exposed as container inputs (starting at their start
     values); outputs neither linked nor exposed are dropped.
@@ -151,7 +193,8 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
     ------
     MasterError
         When fmu-manipulation-toolbox is missing, a named variable does not exist, a String
-        value cannot be carried, or the toolbox refuses the system (its message, with the file).
+        value cannot be carried, the controllers are told another coupling than Jacobi, or the
+        toolbox refuses the system (its message, with the file).
     """
     try:
         from fmu_manipulation_toolbox.container import FMUContainer, FMUContainerError
@@ -163,6 +206,8 @@ def build_container(exported: ExportedSystem, out: str | Path, outputs: dict | N
         raise MasterError(f"{out}: the container is an FMU: expected a file name ending in .fmu")
     if fmi_version not in (2, 3):
         raise MasterError(f"{out}: FMI version {fmi_version!r}: expected 2 or 3")
+    if not any_coupling:
+        check_told_jacobi(exported, str(out))
     system = exported.system
     if outputs is None:
         outputs = {role: tuple(v for v in names if fmi_version == 2 or not (
