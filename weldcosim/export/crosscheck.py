@@ -210,7 +210,7 @@ def write_cross_check(exported: ExportedSystem, out: str | Path, stop_given: boo
         sub.stop = stop
         build_container(sub, d / f"{model}.fmu", outputs={name: [v for v, var in sub.system.instances[name]
                                                                  .variables.items() if var.causality == "output"]},
-                        tunables={}, prefixed=False)
+                        tunables={}, prefixed=False, any_coupling=True)   # the scenario's coupling: docs/hosts.md
         for suffix, lines in csvs.items():
             (d / f"{model}{suffix}").write_text("".join(lines[:n + 1]), encoding="utf-8")
         (d / f"{model}_ref.opt").write_text(_opt(exported.start, stop, step, step), encoding="utf-8")
@@ -222,7 +222,7 @@ def write_cross_check(exported: ExportedSystem, out: str | Path, stop_given: boo
         shutil.rmtree(d)
     d.mkdir(parents=True)
     whole = ExportedSystem(exported.name, system, exported.start, stop, step, exported.scheme, exported.inputs)
-    build_container(whole, d / f"{SYSTEM_MODEL}.fmu")
+    build_container(whole, d / f"{SYSTEM_MODEL}.fmu", any_coupling=True)
     (d / f"{SYSTEM_MODEL}_ref.csv").write_text("".join(sys_lines[:1] + sys_lines[1:n + 1:every]), encoding="utf-8")
     (d / f"{SYSTEM_MODEL}_ref.opt").write_text(_opt(exported.start, stop, step, step * every), encoding="utf-8")
     (d / "ReadMe.md").write_text(_readme(SYSTEM_MODEL, "The whole closed loop of the welding mobile manipulator "
