@@ -33,7 +33,7 @@ from typing import cast
 
 from . import jsontext
 from .platform import unicycle_step
-from .timing import DWELL_SETTLE, OMEGA_DWELL, TimeLaw
+from .timing import DWELL_SETTLE, OMEGA_DWELL, RAMP_TIME, TimeLaw
 
 __all__ = ["Seam", "SeamError", "PAPER_SEAM", "MAX_CURVATURE", "MAX_PIECES", "MAX_LENGTH", "MAX_COORDINATE"]
 
@@ -234,7 +234,7 @@ class Seam:
         self.segments = []          # (length, kappa_start, kappa_end)
         self.junctions = [0.0]      # arc length at segment starts and the end
         self._s, self._pieces = [], []
-        self._laws: dict[tuple, TimeLaw] = {}   # (s_0, v_weld, omega_dwell, dwell_settle) -> TimeLaw
+        self._laws: dict[tuple, TimeLaw] = {}   # (s_0, v_weld, omega_dwell, dwell_settle, ramp) -> TimeLaw
         if len(segs) > MAX_PIECES:
             raise SeamError(f"seam.segments: {len(segs)} segments: expected at most MAX_PIECES = {MAX_PIECES}")
         parsed: list[tuple[float, float, float, float, int]] = []     # (length, kappa_0, kappa_1, sigma, pieces)
@@ -329,7 +329,7 @@ class Seam:
         return x, y, phi, piece[1] + piece[2] * u
 
     def time_law(self, s_0: float, v_weld: float, omega_dwell: float = OMEGA_DWELL,
-                 dwell_settle: float = DWELL_SETTLE) -> TimeLaw:
+                 dwell_settle: float = DWELL_SETTLE, ramp: float = RAMP_TIME) -> TimeLaw:
         """The reference's time law on this seam (docs/model.md §7.2), kept for the next call.
 
         Parameters
@@ -342,17 +342,19 @@ class Seam:
             Largest yaw rate of the reference [rad/s].
         dwell_settle : float
             Stop after each corner's turn [s].
+        ramp : float
+            The ramp at each jump of v_R or omega_R [s] (docs/model.md §7.2); 0: none.
 
         Returns
         -------
         TimeLaw
         """
-        key = (s_0, v_weld, omega_dwell, dwell_settle)
+        key = (s_0, v_weld, omega_dwell, dwell_settle, ramp)
         law = self._laws.get(key)
         if law is None:
             if len(self._laws) > 8:
                 self._laws.clear()
-            law = self._laws[key] = TimeLaw(self, s_0, v_weld, omega_dwell, dwell_settle)
+            law = self._laws[key] = TimeLaw(self, s_0, v_weld, omega_dwell, dwell_settle, ramp)
         return law
 
     def reference(self, s_0: float, v_weld: float, t: float, omega_dwell: float = OMEGA_DWELL,
