@@ -40,7 +40,7 @@ DWELL_SETTLE = 2.0
 RAMP_TIME = 1.0
 """s: at each jump of the unramped law's v_R or omega_R, R's clock rate goes linearly to 0 and back to 1
 in this time on either side (docs/model.md §7.2, the ramp)."""
-OMEGA_JUMP = 0.15
+OMEGA_JUMP = 0.07
 """rad/s: a jump of the unramped omega_R at a junction below min(OMEGA_JUMP, omega_dwell) is not ramped (the
 paper's seam: 0.065 rad/s; docs/model.md §7.2, the ramp)."""
 RHO_SIGMA = 0.03
