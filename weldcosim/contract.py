@@ -17,7 +17,7 @@ from .laws import arm, parameters, platform, tracking
 from .laws.platform_modes import MODES
 from .laws.schedule import Schedule, TABLE_1
 from .laws.seam import PAPER_SEAM, Seam
-from .laws.timing import DWELL_SETTLE, OMEGA_DWELL, RHO_SIGMA
+from .laws.timing import DWELL_SETTLE, OMEGA_DWELL, OMEGA_JUMP, RAMP_TIME, RHO_SIGMA
 
 __all__ = ["Variable", "Role", "ROLES", "DEFAULT_CONNECTIONS", "DERIVED_SOURCES", "UNITS",
            "L_1", "L_2", "L_3", "B", "R_WHEEL", "OMEGA_W_MAX", "THETA_0", "PHI_P0", "E_0", "X_P0", "Y_P0", "PHI_E0",
@@ -297,8 +297,10 @@ SENSOR = Role("sensor", "Sensor",
              'R moves along the seam at s = s_0 + v_weld·t and stops at the seam end (then v_R = 0 '
              'and seam_end = true), but never turns faster than omega_dwell: on an arc tighter than '
              'v_weld/omega_dwell it slows to v_R = omega_dwell/|curvature|, and at a corner it stops and turns '
-             'on the spot (v_R = 0, omega_R = ±omega_dwell) for |angle|/omega_dwell, then stays for dwell_settle '
-             '(docs/model.md §7.2). e = Rot(−φ_E)·(R − E) (eq. 8), e_3 wrapped to (−π, π]. A torch '
+             'on the spot (v_R = 0, omega_R = ±omega_dwell) for |angle|/omega_dwell, then stays for dwell_settle; '
+             f'where v_R or omega_R would jump (but for junctions that change omega_R by less than {OMEGA_JUMP:g} '
+             f'rad/s), they ramp to 0 and back over {RAMP_TIME:g} s, so they are continuous (docs/model.md §7.2). '
+             'e = Rot(−φ_E)·(R − E) (eq. 8), e_3 wrapped to (−π, π]. A torch '
              'farther than range_max from R refuses the step (fmi2Discard): the seam is lost. The '
              'seam string is JSON: `{"x0": m, "y0": m, "phi0": rad (or "phi0_deg"), "segments": '
              '[...]}` with segments `{"type": "line", "length"}`, `{"type": "arc", "radius", '
