@@ -7,7 +7,7 @@ import pytest
 
 from weldcosim import scenario
 from weldcosim.laws.seam import PAPER_SEAM, Seam, SeamError
-from weldcosim.laws.timing import DWELL_SETTLE, OMEGA_DWELL, TimeLaw
+from weldcosim.laws.timing import DWELL_SETTLE, OMEGA_DWELL, RAMP_TIME, TimeLaw
 from weldcosim.results import corner_summary, format_corners
 from weldcosim.scenario import ScenarioError
 from weldcosim.scenario.seams import polyline_spec, read_polyline_csv
@@ -65,9 +65,10 @@ def test_a_corner_sits_between_two_segments(segs):
 
 
 # ---------------------------------------------------------------- the time law (docs/model.md §7.2)
+# the unramped law (ramp = 0) here; the ramp is tests/test_ramp.py's
 
 def test_dwell_lasts_angle_over_rate_then_settles():
-    law = TimeLaw(BOX, 0.0, V, 0.25, 2.0)
+    law = TimeLaw(BOX, 0.0, V, 0.25, 2.0, 0.0)
     assert not law.uniform
     corners = law.corners()
     assert [c["s_m"] for c in corners] == pytest.approx([0.1, 0.2, 0.3])
@@ -100,24 +101,26 @@ def test_reference_is_continuous_and_s_monotone():
     assert np.abs(ref[:, 5]).max() <= OMEGA_DWELL * (1 + 1e-12)           # |omega_R| = |v_R kappa| <= omega_dwell
     # the yaw rate is the heading's derivative (between samples with no break between them)
     same = ref[1:, 5] == ref[:-1, 5]
-    assert same.mean() > 0.99
+    assert same.mean() > 0.9                # 7 % of the samples are in the ramps (1 s at each of 8 jumps)
     assert np.allclose((np.diff(ref[:, 2]) / dt)[same], ref[:-1, 5][same], atol=OMEGA_DWELL * 1e-3)
+    # and everywhere, ramps included, its mean over the sample (linear in t in a ramp)
+    assert np.allclose(np.diff(ref[:, 2]) / dt, 0.5 * (ref[1:, 5] + ref[:-1, 5]), atol=OMEGA_DWELL * 1e-3)
 
 
 def test_a_tight_arc_takes_the_time_of_its_corner():
     for r in (0.02, 0.005, 0.001):
         arc = seam(LINE, {"type": "arc", "radius": r, "angle_deg": 90}, LINE)
-        law = arc.time_law(0.0, V, 0.25, 0.0)
+        law = arc.time_law(0.0, V, 0.25, 0.0, 0.0)
         assert law.time_at(0.1 + r * math.pi / 2) - law.time_at(0.1) == pytest.approx((math.pi / 2) / 0.25)
         mid = law.reference(law.time_at(0.1) + 1.0)
         assert mid[4] == pytest.approx(0.25 * r) and mid[5] == pytest.approx(0.25)
-    sharp = seam(LINE, {"type": "corner", "angle_deg": 90}, LINE).time_law(0.0, V, 0.25, 0.0)
+    sharp = seam(LINE, {"type": "corner", "angle_deg": 90}, LINE).time_law(0.0, V, 0.25, 0.0, 0.0)
     assert sharp.corners()[0]["turn_end_s"] - sharp.corners()[0]["dwell_start_s"] == pytest.approx(math.pi / 2 / 0.25)
 
 
 def test_a_clothoid_slows_where_its_curvature_passes_the_bound():
     cl = seam(LINE, {"type": "clothoid", "length": 0.01, "kappa_start": 0.0, "kappa_end": 100.0}, LINE)
-    law = cl.time_law(0.0, V, 0.25, 0.0)
+    law = cl.time_law(0.0, V, 0.25, 0.0, 0.0)
     k_c = 0.25 / V                     # 33.3 1/m: slowed beyond it
     u = np.linspace(0.0, 0.01, 201)
     # dt/ds = max(1/v, kappa/omega) with kappa = 1e4 s: integrated by hand
@@ -138,7 +141,7 @@ def test_seams_within_the_bound_keep_the_uniform_law_bit_for_bit():
 
 
 def test_a_start_at_or_after_a_corner_does_not_dwell_there():
-    at = BOX.time_law(0.1, V, 0.25, 2.0)
+    at = BOX.time_law(0.1, V, 0.25, 2.0, 0.0)
     assert [c["s_m"] for c in at.corners()] == pytest.approx([0.2, 0.3])
     assert at.reference(0.0)[2] == pytest.approx(math.pi / 2) and at.reference(0.0)[4] == V
     assert at.end_time == pytest.approx(0.3 / V + 2 * (2 * math.pi + 2.0))
@@ -179,7 +182,8 @@ def test_a_scenario_takes_points_or_a_polyline_csv(tmp_path):
     a = _scenario(tmp_path, 'points = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.08]]', name="a")
     b = _scenario(tmp_path, 'polyline = "v.csv"\nunit = "mm"', name="b")
     assert np.allclose(a.seam.corners, b.seam.corners) and a.seam.length == pytest.approx(b.seam.length)
-    assert a.stop == pytest.approx(0.18 / V + math.pi / 2 / OMEGA_DWELL + DWELL_SETTLE)
+    # the dwell's start, its turn's end and the restart ramped (a ramp each), the seam end (half a ramp)
+    assert a.stop == pytest.approx(0.18 / V + math.pi / 2 / OMEGA_DWELL + DWELL_SETTLE + 3.5 * RAMP_TIME)
     assert a.curvature_jump_times() == []
     with pytest.raises(ScenarioError, match=r"seam\.points: expected a list of vertices"):
         _scenario(tmp_path, 'points = [[0.0, 0.0], [0.1]]', name="c")
@@ -188,7 +192,7 @@ def test_a_scenario_takes_points_or_a_polyline_csv(tmp_path):
     with pytest.raises(ScenarioError, match=r"weld\.omega_dwell: expected a yaw rate in rad/s"):
         scenario.load(tmp_path / "a.toml").with_overrides({"weld.omega_dwell": 30.0})
     slow = scenario.load(tmp_path / "a.toml").with_overrides({"weld.omega_dwell": 0.1, "weld.dwell_settle": 0.0})
-    assert slow.stop == pytest.approx(0.18 / V + math.pi / 2 / 0.1)
+    assert slow.stop == pytest.approx(0.18 / V + math.pi / 2 / 0.1 + 2.5 * RAMP_TIME)   # the turn's end is the restart
     assert slow.parameters("sensor")["omega_dwell"] == 0.1 and slow.parameters("sensor")["dwell_settle"] == 0.0
 
 
@@ -197,7 +201,7 @@ def test_summary_lists_each_corner_and_its_dwell():
     assert [c["reached"] for c in corners] == [True, False, False]
     assert corners[0]["angle_deg"] == pytest.approx(90.0) and corners[0]["x_m"] == pytest.approx(0.1)
     lines = format_corners(corners)
-    assert len(lines) == 3 and "+90.0 deg" in lines[0] and "dwell 13.33 .. 21.62 s" in lines[0]
+    assert len(lines) == 3 and "+90.0 deg" in lines[0] and "dwell 13.83 .. 24.12 s" in lines[0]
     assert "(not reached)" in lines[2]
 
 

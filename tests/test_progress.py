@@ -50,18 +50,22 @@ def test_progress_is_monotone_and_continuous_through_dwells(name):
     assert np.all(d <= np.maximum(rate[:-1], rate[1:]) * dt * (1 + 1e-9) + 1e-12)       # continuous
     assert sig[-1] == pytest.approx(timing.progress_law(seam).end_time, abs=1e-12)
     turning = (v_R[:-1] == 0.0) & (w_R[:-1] != 0.0) & (v_R[1:] == 0.0) & (w_R[1:] != 0.0)
+    full = turning & (np.abs(w_R[:-1]) == timing.OMEGA_DWELL) & (np.abs(w_R[1:]) == timing.OMEGA_DWELL)
     settling = (v_R[:-1] == 0.0) & (w_R[:-1] == 0.0) & (v_R[1:] == 0.0) & (t[1:] < law.end_time)
     if name == "box":           # four turns and four settles on the spot, s_R still in both
         assert turning.sum() > 4 * 1000 and np.all(np.diff(s)[turning] == 0.0)
-        assert np.all(d[turning] == pytest.approx(RHO * timing.OMEGA_DWELL * dt, rel=1e-9))
+        assert full.sum() > 4 * 900          # at the full rate but in the ramps (docs/model.md §7.2)
+        assert np.all(d[full] == pytest.approx(RHO * timing.OMEGA_DWELL * dt, rel=1e-9))
         assert settling.sum() > 4 * 300 and np.all(d[settling] == 0.0)
     else:                       # round a 1 mm arc R slows to 0.25 mm/s; sigma goes on at v_weld
-        slow = (v_R[:-1] > 0.0) & (v_R[:-1] < 0.1 * V) & (v_R[1:] < 0.1 * V)
+        v_arc = timing.OMEGA_DWELL * 0.001      # but in the ramps into and out of the arcs
+        slow = (np.abs(v_R[:-1] - v_arc) < 1e-12) & (np.abs(v_R[1:] - v_arc) < 1e-12)
         assert slow.sum() > 2 * 1000
         assert d[slow] == pytest.approx(V * dt, rel=1e-6)
     breaks = np.array(law.breaks())
     clean = np.array([not np.any((breaks > a - 1e-9) & (breaks < b + 1e-9)) for a, b in zip(t[:-1], t[1:])])
-    assert d[clean] == pytest.approx(rate[:-1][clean] * dt, rel=1e-6, abs=1e-12)
+    # linear in t between breaks (in a ramp too): the mean of its ends
+    assert d[clean] == pytest.approx(0.5 * (rate[:-1] + rate[1:])[clean] * dt, rel=1e-6, abs=1e-12)
 
 
 @pytest.mark.parametrize("name", ["box", "arcs_1mm"])
@@ -74,7 +78,9 @@ def test_progress_does_not_depend_on_the_weld_speed(name):
     times = np.linspace(0.0, law.end_time, 2001)
     out = _sensed(seam, V, times)
     moving = out[:, 8] > 0.0
-    assert out[moving, 8] == pytest.approx(V, rel=1e-9)
+    full = np.array([law._unramped(law._T0 + t)[1] == 1.0 for t in times])      # not in a ramp (§7.2)
+    assert np.all(out[moving, 8] <= V * (1 + 1e-9)) and (moving & full).sum() > 0.7 * moving.sum()
+    assert out[moving & full, 8] == pytest.approx(V, rel=1e-9)
     for v in (0.5 * V, 2 * V):
         other = seam.time_law(0.0, v, timing.OMEGA_DWELL, timing.DWELL_SETTLE)
         for t, o in zip(times[::5], out[::5]):
@@ -88,7 +94,8 @@ def test_a_retuned_sensor_keeps_its_progress_continuous():
     """v_weld set mid-run (timing.retuned re-anchors the sensor's time law where R is): sigma_R goes on
     from where it was, at the new rate, during travel and during a corner's turn."""
     seam = _box()
-    for t_c in (10.0, 21.0):            # on the first side, and in the first corner's turn (20 .. 26.3 s)
+    c = seam.time_law(0.0, V, timing.OMEGA_DWELL, timing.DWELL_SETTLE).corners()[0]
+    for t_c in (10.0, 0.5 * (c["dwell_start_s"] + c["turn_end_s"])):    # on the first side, in the first turn
         anchor = timing.retuned(seam, 0.0, timing.OMEGA_DWELL, timing.DWELL_SETTLE, (V, 0.0), 2 * V, t_c)
         before = timing.sensed(seam, 0.0, V, t_c, timing.OMEGA_DWELL, timing.DWELL_SETTLE)
         after = timing.sensed(seam, 0.0, 2 * V, t_c + anchor[1], timing.OMEGA_DWELL, timing.DWELL_SETTLE)
@@ -159,7 +166,7 @@ def test_the_platform_follows_a_weld_speed_set_on_the_sensor_only(fmu_dir, name)
     this test's criteria on main's FMUs)."""
     from weldcosim.master import Master
     s = scenario.load(SCENARIO_DIR / f"{name}.toml")
-    stop = 110.0 if name == "box_standoff" else 50.0
+    stop = 125.0 if name == "box_standoff" else 50.0        # the box: 12.5 s of ramps (docs/model.md §7.2)
     res = Master(s.system(fmu_dir), s.step, fmi_c=True, output_interval=s.step, log=lambda *a: None).run(
         stop, manipulators=[SetAt("sensor", "v_weld", 2 * V, 10.0)])
     assert res.completed

@@ -30,6 +30,11 @@ def test_the_contract_declares_the_gains_and_the_weld_speed_tunable_and_nothing_
         assert all(v.variability == "fixed" for v in role.by_causality("parameter") if v.name not in tunable)
 
 
+def after_le_new_speed(seam, v_new, t):
+    """R never goes faster than the new v_weld (in a ramp, docs/model.md §7.2, slower)."""
+    return seam.reference(0.0, v_new, t, OMEGA_DWELL, DWELL_SETTLE)[4] <= v_new
+
+
 @pytest.mark.parametrize("seam", [Seam(PAPER_SEAM), CORNERS], ids=["paper", "corners"])
 @pytest.mark.parametrize("v_new", [0.004, 0.015])
 def test_a_new_weld_speed_goes_on_from_where_the_reference_is(seam, v_new):
@@ -38,7 +43,9 @@ def test_a_new_weld_speed_goes_on_from_where_the_reference_is(seam, v_new):
     dwells = 0
     for t_c in np.linspace(0.0, min(old.end_time, 60.0), 97):
         v, shift = retuned(seam, 0.0, OMEGA_DWELL, DWELL_SETTLE, (V, 0.0), v_new, t_c)
+        new = seam.time_law(0.0, v_new, OMEGA_DWELL, DWELL_SETTLE)
         assert v == v_new
+        assert after_le_new_speed(seam, v_new, t_c + shift)
         before = seam.reference(0.0, V, t_c, OMEGA_DWELL, DWELL_SETTLE)
         after = seam.reference(0.0, v_new, t_c + shift, OMEGA_DWELL, DWELL_SETTLE)
         # continuous: R is where it was, heading and arc length too
@@ -49,10 +56,10 @@ def test_a_new_weld_speed_goes_on_from_where_the_reference_is(seam, v_new):
             dwells += 1
             assert seam.time_law(0.0, v_new, OMEGA_DWELL, DWELL_SETTLE).where(t_c + shift) == \
                 pytest.approx(where, abs=1e-9)
-        elif after[4] > 0.0 and abs(after[5]) < 1e-12:      # on a line: at the new speed from then on
-            assert after[4] == v_new
+        elif after[4] > 0.0 and abs(after[5]) < 1e-12 and new._unramped(new._T0 + t_c + shift)[1] == 1.0:
+            assert after[4] == v_new                        # on a line, not in a ramp: at the new speed
             later = seam.reference(0.0, v_new, t_c + shift + 0.1, OMEGA_DWELL, DWELL_SETTLE)
-            if abs(later[5]) < 1e-12 and later[4] > 0.0:
+            if abs(later[5]) < 1e-12 and later[4] > 0.0 and new._unramped(new._T0 + t_c + shift + 0.1)[1] == 1.0:
                 assert later[3] - after[3] == pytest.approx(0.1 * v_new, rel=1e-9)
     assert dwells > 0 or seam is not CORNERS
 

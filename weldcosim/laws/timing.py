@@ -119,7 +119,8 @@ class TimeLaw:
         self.eps_t = 1e-9 / v_weld          # s: the seam's junction tolerance (1 nm) in time
         if self.uniform:
             self.end_time = max(0.0, (seam.length - s_0) / v_weld)
-            self._t0 = 0.0
+            self._t0 = self._T0 = 0.0
+            self._warp_pieces = []
             return
         self._build()
         self._t0 = self._time_of(s_0)
@@ -337,11 +338,11 @@ class TimeLaw:
         """
         if self.uniform:            # as Seam.reference: s = s_0 + v_weld·t up to the end
             return min(self.s_0 + self.v_weld * t, self.seam.length), None, 0.0
-        tau = self._unramped(self._T0 + max(t, 0.0))[0]
+        tau, g = self._unramped(self._T0 + max(t, 0.0))
         if tau < self._t_end:
             i = bisect.bisect_right(self._starts, tau) - 1
             t0, s0, kind, a, _, _ = self._phases[i]
-            if kind == _DWELL and not (i + 1 < len(self._starts) and self._starts[i + 1] - tau <= self.eps_t):
+            if kind == _DWELL and not (g == 1.0 and i + 1 < len(self._starts) and self._starts[i + 1] - tau <= self.eps_t):
                 return s0, 0 if a != 0.0 else 1, tau - t0
         return self.reference(t)[3], None, 0.0
 
