@@ -51,7 +51,7 @@ def test_progress_is_monotone_and_continuous_through_dwells(name):
     assert sig[-1] == pytest.approx(timing.progress_law(seam).end_time, abs=1e-12)
     turning = (v_R[:-1] == 0.0) & (w_R[:-1] != 0.0) & (v_R[1:] == 0.0) & (w_R[1:] != 0.0)
     full = turning & (np.abs(w_R[:-1]) == timing.OMEGA_DWELL) & (np.abs(w_R[1:]) == timing.OMEGA_DWELL)
-    settling = (v_R[:-1] == 0.0) & (w_R[:-1] == 0.0) & (v_R[1:] == 0.0) & (t[1:] < law.end_time)
+    settling = (v_R[:-1] == 0.0) & (w_R[:-1] == 0.0) & (v_R[1:] == 0.0) & (w_R[1:] == 0.0) & (t[1:] < law.end_time)
     if name == "box":           # four turns and four settles on the spot, s_R still in both
         assert turning.sum() > 4 * 1000 and np.all(np.diff(s)[turning] == 0.0)
         assert full.sum() > 4 * 900          # at the full rate but in the ramps (docs/model.md §7.2)

@@ -120,7 +120,7 @@ class TimeLaw:
         if self.uniform:
             self.end_time = max(0.0, (seam.length - s_0) / v_weld)
             self._t0 = self._T0 = 0.0
-            self._warp_pieces = []
+            self._warp_pieces: list[tuple[float, float, int, float, float]] = []
             return
         self._build()
         self._t0 = self._time_of(s_0)
@@ -223,7 +223,7 @@ class TimeLaw:
             cuts.append((jumps[-1], 1, jumps[-1]))
             if jumps[-1] + 0.5 * r < self._t_end:
                 cuts.append((jumps[-1] + 0.5 * r, 0, 0.0))
-        pieces = []
+        pieces: list[tuple[float, float, int, float, float]] = []
         T = 0.0
         for k, (ta, kind, tj) in enumerate(cuts):
             if kind == -1:
