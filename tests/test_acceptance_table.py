@@ -86,10 +86,13 @@ def test_unknown_scenarios_and_schemes_are_refused(table, capsys):
 
 
 def test_the_deviation_leaves_out_only_the_step_past_the_seam_end():
-    """zigzag_standoff at 50 ms (junctions inside steps): on the continuous loop to 2 um while the reference
+    """s_curve at 50 ms (junctions and its end inside steps): on the continuous loop to 2 um while the reference
     moves (tests/test_monolithic.py); run on past the seam end, the step in which R stops there carries the
-    torch past it, which is left out (a run to the seam end ends on it: its last step is shortened)."""
-    s = scenario.load(scenario.SCENARIO_DIR / "zigzag_standoff.toml")
+    torch past it, which is left out (a run to the seam end ends on it: its last step is shortened).  Not a
+    ramped seam (zigzag_standoff before the ramp, docs/model.md §7.2): R comes to a stop there and the
+    torch with it."""
+    s = scenario.load(scenario.SCENARIO_DIR / "s_curve.toml")
+    assert s.time_law.uniform
     df = monolithic.simulate(s, 0.05, stop=s.stop + 1.0, record_interval=0.05)
     df["sensor.seam_end"] = df["sensor.s_R"] >= s.seam.length - 1e-9
     assert df["sensor.seam_end"].sum() >= 1 and not df["sensor.seam_end"].iloc[:-1].all()

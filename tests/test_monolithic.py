@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from weldcosim import monolithic, scenario
+from weldcosim.laws.timing import RAMP_TIME
 from weldcosim.master import Master
 
 T = 25.0          # s: includes the curvature jump at 20 s
@@ -101,17 +102,21 @@ def test_jacobi_cosimulation_equals_the_monolithic_jacobi_loop(name, fmus):
         assert np.abs(df[col].to_numpy() - mono[col].to_numpy()).max() < 1e-12, col
 
 
-@pytest.mark.parametrize("name", ["zigzag_standoff", "measured_standoff"])
+@pytest.mark.parametrize("name", ["zigzag_standoff", "s_curve", "measured_standoff"])
 @pytest.mark.parametrize("H", [0.01, 0.05])
 def test_step_exact_law_follows_the_continuous_loop_through_junctions_inside_steps(name, H):
-    """Junctions off the sample grid (four 30 mm arcs; the measured seam's clothoid chain, curvature changing
-    every step): junction_start keeps the torch on the continuous loop to 2 um at 10 and 50 ms, to the last
-    sample: the run's last step, shortened as the master's, ends on the seam end."""
+    """Junctions off the sample grid (four 30 mm arcs; the S-curve's 0.06 rad/s jumps; the measured seam's
+    clothoid chain, curvature changing every step): junction_start keeps the torch on the continuous loop to
+    2 um at 10 and 50 ms, to the last sample: the run's last step, shortened as the master's, ends on the seam
+    end.  zigzag's 0.25 rad/s jumps are ramped (docs/model.md §7.2), a change every step of a ramp, read a
+    step late: v_weld·H²/(2·RAMP_TIME) more (0.94 / 9.4 um)."""
     s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
     df = monolithic.simulate(s, H, record_interval=H)
     ref = monolithic.continuous_torch_path(s, df["time"].to_numpy())
     d = np.hypot(df["plant.x_E"].to_numpy() - ref[:, 0], df["plant.y_E"].to_numpy() - ref[:, 1])
-    assert d.max() < 2e-6 and df["time"].iloc[-1] == s.stop
+    ramp = 0.0 if s.time_law.uniform else s.v_weld * H * H / (2.0 * RAMP_TIME)
+    assert name == "zigzag_standoff" or s.time_law.uniform
+    assert d.max() < 2e-6 + 1.01 * ramp and df["time"].iloc[-1] == s.stop
     if name != "zigzag_standoff":      # the measured seam starts square and bends gently: no contrast there
         return
     plain = monolithic.simulate(s.with_overrides({"components.manipulator_controller.parameters.step_exact": False}),
