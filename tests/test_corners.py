@@ -101,7 +101,7 @@ def test_reference_is_continuous_and_s_monotone():
     assert np.abs(ref[:, 5]).max() <= OMEGA_DWELL * (1 + 1e-12)           # |omega_R| = |v_R kappa| <= omega_dwell
     # the yaw rate is the heading's derivative (between samples with no break between them)
     same = ref[1:, 5] == ref[:-1, 5]
-    assert same.mean() > 0.9                # 7 % of the samples are in the ramps (1 s at each of 8 jumps)
+    assert same.mean() > 0.9                # 4 % of the samples are in the ramps (0.5 s at each of 8 jumps)
     assert np.allclose((np.diff(ref[:, 2]) / dt)[same], ref[:-1, 5][same], atol=OMEGA_DWELL * 1e-3)
     # and everywhere, ramps included, its mean over the sample (linear in t in a ramp)
     assert np.allclose(np.diff(ref[:, 2]) / dt, 0.5 * (ref[1:, 5] + ref[:-1, 5]), atol=OMEGA_DWELL * 1e-3)
@@ -201,7 +201,7 @@ def test_summary_lists_each_corner_and_its_dwell():
     assert [c["reached"] for c in corners] == [True, False, False]
     assert corners[0]["angle_deg"] == pytest.approx(90.0) and corners[0]["x_m"] == pytest.approx(0.1)
     lines = format_corners(corners)
-    assert len(lines) == 3 and "+90.0 deg" in lines[0] and "dwell 13.83 .. 24.12 s" in lines[0]
+    assert len(lines) == 3 and "+90.0 deg" in lines[0] and "dwell 13.58 .. 22.87 s" in lines[0]
     assert "(not reached)" in lines[2]
 
 

@@ -166,7 +166,7 @@ def test_the_platform_follows_a_weld_speed_set_on_the_sensor_only(fmu_dir, name)
     this test's criteria on main's FMUs)."""
     from weldcosim.master import Master
     s = scenario.load(SCENARIO_DIR / f"{name}.toml")
-    stop = 125.0 if name == "box_standoff" else 50.0        # the box: 12.5 s of ramps (docs/model.md §7.2)
+    stop = 120.0 if name == "box_standoff" else 50.0        # the box: 6.25 s of ramps (docs/model.md §7.2)
     res = Master(s.system(fmu_dir), s.step, fmi_c=True, output_interval=s.step, log=lambda *a: None).run(
         stop, manipulators=[SetAt("sensor", "v_weld", 2 * V, 10.0)])
     assert res.completed

@@ -37,7 +37,7 @@ OMEGA_DWELL = 0.25
 """rad/s: the default largest yaw rate of the reference (docs/model.md §7.2: wheels, torch angle)."""
 DWELL_SETTLE = 2.0
 """s: the default stop after a corner's turn (docs/model.md §7.2: the heading settles before travel)."""
-RAMP_TIME = 1.0
+RAMP_TIME = 0.5
 """s: at each jump of the unramped law's v_R or omega_R, R's clock rate goes linearly to 0 and back to 1
 in this time on either side (docs/model.md §7.2, the ramp)."""
 OMEGA_JUMP = 0.07
