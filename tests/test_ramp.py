@@ -97,11 +97,12 @@ def test_each_corner_dwells_its_turn_and_settle_plus_two_ramps():
 
 
 def test_a_phase_shorter_than_the_ramp_takes_two_half_ramps():
-    """A 10 deg corner turns in 0.70 s < RAMP_TIME: the clock's rate peaks at sqrt(D/RAMP_TIME) and the turn
+    """A 5 deg corner turns in 0.35 s < RAMP_TIME: the clock's rate peaks at sqrt(D/RAMP_TIME) and the turn
     takes 2·sqrt(RAMP_TIME·D), still continuous and within the rate bound."""
-    s = Seam({"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [LINE, {"type": "corner", "angle_deg": 10}, LINE]})
+    s = Seam({"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": [LINE, {"type": "corner", "angle_deg": 5}, LINE]})
     law = s.time_law(0.0, V, W, 0.0)
-    d = math.radians(10) / W
+    d = math.radians(5) / W
+    assert d < T_R
     c = law.corners()[0]
     assert c["turn_end_s"] - c["dwell_start_s"] == pytest.approx(2.0 * math.sqrt(T_R * d), abs=1e-9)
     peak = law.reference(0.5 * (c["dwell_start_s"] + c["turn_end_s"]))[5]
