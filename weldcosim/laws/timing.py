@@ -30,8 +30,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:           # seam.py imports this module: the name for the annotation only
     from .seam import Seam
 
-__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "RAMP_TIME", "OMEGA_JUMP", "JACOBI_TURN_PER_STEP", "RHO_SIGMA", "SIGMA_RATE", "default_omega_dwell",
-           "TimeLaw", "reanchor", "retuned", "progress_law", "progress", "sensed"]
+__all__ = ["OMEGA_DWELL", "DWELL_SETTLE", "RAMP_TIME", "OMEGA_JUMP", "JACOBI_TURN_PER_STEP", "RHO_SIGMA",
+           "SIGMA_RATE", "default_omega_dwell", "TimeLaw", "reanchor", "retuned", "progress_law", "progress", "sensed"]
 
 OMEGA_DWELL = 0.25
 """rad/s: the default largest yaw rate of the reference (docs/model.md §7.2: wheels, torch angle)."""
@@ -227,7 +227,6 @@ class TimeLaw:
         T = 0.0
         for k, (ta, kind, tj) in enumerate(cuts):
             if kind == -1:
-                tb = tj
                 T_J = T + math.sqrt(2.0 * r * (tj - ta))
                 pieces.append((ta, T, -1, tj, T_J))
                 T = T_J
@@ -342,7 +341,8 @@ class TimeLaw:
         if tau < self._t_end:
             i = bisect.bisect_right(self._starts, tau) - 1
             t0, s0, kind, a, _, _ = self._phases[i]
-            if kind == _DWELL and not (g == 1.0 and i + 1 < len(self._starts) and self._starts[i + 1] - tau <= self.eps_t):
+            hair = g == 1.0 and i + 1 < len(self._starts) and self._starts[i + 1] - tau <= self.eps_t
+            if kind == _DWELL and not hair:
                 return s0, 0 if a != 0.0 else 1, tau - t0
         return self.reference(t)[3], None, 0.0
 
