@@ -89,8 +89,8 @@ def test_the_deviation_leaves_out_only_the_step_past_the_seam_end():
     """s_curve at 50 ms (junctions and its end inside steps): on the continuous loop to 2 um while the reference
     moves (tests/test_monolithic.py); run on past the seam end, the step in which R stops there carries the
     torch past it, which is left out (a run to the seam end ends on it: its last step is shortened).  Not a
-    ramped seam (zigzag_standoff before the ramp, docs/model.md §7.2): R comes to a stop there and the
-    torch with it."""
+    ramped seam (zigzag_standoff before the ramp of its junctions, docs/model.md §7.2), so that no ramp
+    lies near the end: the samples before it are on the continuous loop to 2 um."""
     s = scenario.load(scenario.SCENARIO_DIR / "s_curve.toml")
     assert s.time_law.uniform
     df = monolithic.simulate(s, 0.05, stop=s.stop + 1.0, record_interval=0.05)

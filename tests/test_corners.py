@@ -101,7 +101,7 @@ def test_reference_is_continuous_and_s_monotone():
     assert np.abs(ref[:, 5]).max() <= OMEGA_DWELL * (1 + 1e-12)           # |omega_R| = |v_R kappa| <= omega_dwell
     # the yaw rate is the heading's derivative (between samples with no break between them)
     same = ref[1:, 5] == ref[:-1, 5]
-    assert same.mean() > 0.9                # 4 % of the samples are in the ramps (0.5 s at each of 8 jumps)
+    assert same.mean() > 0.9                # 4 % of the samples are in the ramps (0.5 s at each of 7 jumps)
     assert np.allclose((np.diff(ref[:, 2]) / dt)[same], ref[:-1, 5][same], atol=OMEGA_DWELL * 1e-3)
     # and everywhere, ramps included, its mean over the sample (linear in t in a ramp)
     assert np.allclose(np.diff(ref[:, 2]) / dt, 0.5 * (ref[1:, 5] + ref[:-1, 5]), atol=OMEGA_DWELL * 1e-3)
@@ -182,8 +182,8 @@ def test_a_scenario_takes_points_or_a_polyline_csv(tmp_path):
     a = _scenario(tmp_path, 'points = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.08]]', name="a")
     b = _scenario(tmp_path, 'polyline = "v.csv"\nunit = "mm"', name="b")
     assert np.allclose(a.seam.corners, b.seam.corners) and a.seam.length == pytest.approx(b.seam.length)
-    # the dwell's start, its turn's end and the restart ramped (a ramp each), the seam end (half a ramp)
-    assert a.stop == pytest.approx(0.18 / V + math.pi / 2 / OMEGA_DWELL + DWELL_SETTLE + 3.5 * RAMP_TIME)
+    # the dwell's start, its turn's end and the restart ramped (a ramp each)
+    assert a.stop == pytest.approx(0.18 / V + math.pi / 2 / OMEGA_DWELL + DWELL_SETTLE + 3 * RAMP_TIME)
     assert a.curvature_jump_times() == []
     with pytest.raises(ScenarioError, match=r"seam\.points: expected a list of vertices"):
         _scenario(tmp_path, 'points = [[0.0, 0.0], [0.1]]', name="c")
@@ -192,7 +192,7 @@ def test_a_scenario_takes_points_or_a_polyline_csv(tmp_path):
     with pytest.raises(ScenarioError, match=r"weld\.omega_dwell: expected a yaw rate in rad/s"):
         scenario.load(tmp_path / "a.toml").with_overrides({"weld.omega_dwell": 30.0})
     slow = scenario.load(tmp_path / "a.toml").with_overrides({"weld.omega_dwell": 0.1, "weld.dwell_settle": 0.0})
-    assert slow.stop == pytest.approx(0.18 / V + math.pi / 2 / 0.1 + 2.5 * RAMP_TIME)   # the turn's end is the restart
+    assert slow.stop == pytest.approx(0.18 / V + math.pi / 2 / 0.1 + 2 * RAMP_TIME)   # the turn's end is the restart
     assert slow.parameters("sensor")["omega_dwell"] == 0.1 and slow.parameters("sensor")["dwell_settle"] == 0.0
 
 

@@ -42,8 +42,9 @@ def test_the_ramped_rates_are_continuous_with_bounded_rate(omega):
     _, r = _sampled(ramped, dt)
     _, u = _sampled(unramped, dt)
     w_max = max(omega, V / 0.025)
-    assert np.abs(np.diff(r[:, 4])).max() <= V / T_R * dt * (1 + 1e-6)
-    assert np.abs(np.diff(r[:, 5])).max() <= w_max / T_R * dt * (1 + 1e-6)
+    end = int(ramped.end_time / dt)         # the samples before R reaches the seam end
+    assert np.abs(np.diff(r[:end, 4])).max() <= V / T_R * dt * (1 + 1e-6)
+    assert np.abs(np.diff(r[:end, 5])).max() <= w_max / T_R * dt * (1 + 1e-6)
     assert np.abs(np.diff(u[:, 4])).max() >= 0.9 * V and np.abs(np.diff(u[:, 5])).max() >= 0.9 * min(omega, w_max)
     # the rates are the derivatives of the path (trapezoid: exact where g is linear in t)
     ds, dphi = np.diff(r[:, 3]) / dt, np.diff(r[:, 2]) / dt
@@ -74,12 +75,13 @@ def test_the_ramp_keeps_the_path_the_progress_and_the_uniform_law():
 
 def test_each_corner_dwells_its_turn_and_settle_plus_two_ramps():
     """R stands from dwell_start_s to dwell_end_s: the turn |A|/omega_dwell + RAMP_TIME (a half ramp at each
-    end), the settle dwell_settle + RAMP_TIME; each ramped jump adds RAMP_TIME to the law, the seam end half of
-    it (all phases here last more than RAMP_TIME), and R moves just outside the dwell."""
+    end), the settle dwell_settle + RAMP_TIME; each ramped jump adds RAMP_TIME to the law (all phases here last
+    more than RAMP_TIME; R reaches the seam end at v_weld, not ramped), and R moves just outside the dwell."""
     ramped, unramped = _laws()
     jumps = len(ramped._jumps())
-    assert jumps == 2 * 3 + 2 + 2 + 1           # two corners (start, turn end, restart), two arcs, the end
-    assert ramped.end_time == pytest.approx(unramped.end_time + (jumps - 0.5) * T_R, abs=1e-9)
+    assert jumps == 2 * 3 + 2 + 2               # two corners (start, turn end, restart), two arcs' ends
+    assert ramped.end_time == pytest.approx(unramped.end_time + jumps * T_R, abs=1e-9)
+    assert ramped.reference(ramped.end_time - 1e-6)[4] == V     # the seam end is not ramped
     for c, u in zip(ramped.corners(), unramped.corners()):
         a = math.radians(abs(c["angle_deg"]))
         assert c["turn_end_s"] - c["dwell_start_s"] == pytest.approx(a / W + T_R, abs=1e-9)

@@ -196,8 +196,6 @@ class TimeLaw:
             v1, w1 = self._rates_at(i, t)
             if abs(v1 - v0) > tol_v or abs(w1 - w0) >= tol_w:
                 out.append(t)
-        if self._phases and self._rates_at(len(self._phases) - 1, self._t_end, left=True)[0] > tol_v:
-            out.append(self._t_end)
         return out
 
     def _warp(self) -> None:
