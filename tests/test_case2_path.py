@@ -119,8 +119,7 @@ def test_validate_and_run_refuse_case2_on_the_box_before_the_first_step(command,
 
 
 # a spiral growing from R 0.1 m to 0.38 m, turning right, away from a platform on its left (drawn by
-# benchmarks/unseen_seams.py, seed 1): predicted and run, the Case 2 wheel passes 1 mm from the seam (2 mm
-# before the ramp of its 0.075 rad/s jump into the clothoid, docs/model.md §7.2)
+# benchmarks/unseen_seams.py, seed 1): predicted and run, the Case 2 wheel passes 2 mm from the seam
 GROWING_SPIRAL = {"x0": -0.0748, "y0": 0.1089, "phi0_deg": -144.88, "segments": [
     {"type": "line", "length": 0.0735},
     {"type": "clothoid", "length": 0.3336, "kappa_start": -10.0, "kappa_end": -2.6106}]}
@@ -129,10 +128,10 @@ GROWING_SPIRAL = {"x0": -0.0748, "y0": 0.1089, "phi0_deg": -144.88, "segments": 
 def test_case2_within_the_wheel_clearance_of_the_seam_is_refused():
     """Issue 16: both wheels >= 30 mm (wheel_clearance) on the platform's side, not only off the seam line."""
     over = {"seam": GROWING_SPIRAL, MODE: "singularity_avoidance"}
-    with pytest.raises(ScenarioError, match=r"the left wheel is 1 mm from the seam, nearest s = .*the check needs "
+    with pytest.raises(ScenarioError, match=r"the left wheel is 2 mm from the seam, nearest s = .*the check needs "
                                             r"30 mm on the platform's side"):
         _load("left_standoff", **over)
-    s = _load("left_standoff", **over, **{"components.platform_controller.parameters.wheel_clearance": 0.0002})
+    s = _load("left_standoff", **over, **{"components.platform_controller.parameters.wheel_clearance": 0.002})
     p = {**contract.ROLES["platform_controller"].defaults(), **s.parameters("platform_controller")}
     pp = {**contract.ROLES["plant"].defaults(), **s.parameters("plant")}
     ps = {**contract.ROLES["sensor"].defaults(), **s.parameters("sensor")}
