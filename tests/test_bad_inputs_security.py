@@ -144,6 +144,15 @@ def c_missing_state(tmp, fmu_dir, cp):
     return ["resume", str(tmp / "c.wcp"), "--out", str(tmp / "o"), "--fmu-dir", str(fmu_dir)]
 
 
+def c_nan_output(tmp, fmu_dir, cp):
+    # a signed file with a NaN among the saved outputs: the in-process host would pass it on unchecked
+    with np.load(io.BytesIO(cp), allow_pickle=False) as z:
+        out = z["out__plant"].copy()
+    out[1] = np.nan
+    (tmp / "c.wcp").write_bytes(_signed(_edited(cp, add={"out__plant": out})))
+    return ["resume", str(tmp / "c.wcp"), "--out", str(tmp / "o"), "--fmu-dir", str(fmu_dir)]
+
+
 def c_step_past_the_end(tmp, fmu_dir, cp):
     (tmp / "c.wcp").write_bytes(_signed(_edited(cp, lambda m: m.update(step=m["n_steps"] + 5))))
     return ["resume", str(tmp / "c.wcp"), "--out", str(tmp / "o"), "--fmu-dir", str(fmu_dir)]
@@ -391,6 +400,8 @@ CASES = [
      _nothing_written),
     ("checkpoint without a state", c_missing_state, 2, r"c\.wcp: state__sensor: expected an array.*missing",
      _nothing_written),
+    ("checkpoint with a NaN output", c_nan_output, 2,
+     r"c\.wcp: out__plant: expected finite outputs, found '1 NaN or infinite'", _nothing_written),
     ("checkpoint step past the end", c_step_past_the_end, 2, r"c\.wcp: meta\.step: expected a step from 0 to 199",
      _nothing_written),
     ("truncated checkpoint, --trust", c_truncated_checkpoint, 2, r"c\.wcp: cannot read the checkpoint \(truncated",

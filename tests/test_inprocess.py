@@ -271,6 +271,51 @@ def test_the_kits_one_call_step_sets_steps_and_reads_or_refuses():
     assert p._bulk_step(["omega_rW"], []) is None
 
 
+def test_the_kits_vouched_step_skips_the_input_check_only_and_returns_the_outputs_it_checked():
+    from components.plant import Plant
+    runs = []
+    for vouched in (False, True):
+        p = Plant(instance_name="p")
+        p.setup_experiment(0.0)
+        p.exit_initialization_mode()
+        outs = list(p._outputs)
+        cycle = (p._vouched_step if vouched else p._bulk_step)(["omega_rW", "omega_lW"], outs)
+        runs.append([cycle([2.0, 1.0 + 0.1 * k], 0.01 * k, 0.01) for k in range(5)])
+        by_name = {v.name: v for v in p.vars.values()}
+        assert runs[-1][-1] == tuple(by_name[n].getter() for n in outs)
+        if vouched:
+            # only for every Real output in the contract's order: those the step checks
+            assert p._vouched_step(["omega_rW"], outs[:2]) is None
+            assert p._vouched_step([], outs) is not None
+            # an output that became NaN is still refused, and the FMU stays where it was
+            before = (p.x_P, p._time)
+            p.l_1 = float("nan")                 # set behind the kit: compute_outputs sees it
+            assert cycle([2.0, 1.0], p._time, 0.01) is None and (p.x_P, p._time) == before
+        else:
+            # a host that cannot vouch (ecos, libcosim, the C interface) still has a NaN input refused
+            assert cycle([float("nan"), 1.0], p._time, 0.01) is None
+            assert not p.do_step(p._time, 0.01) and p.omega_rW != p.omega_rW
+    assert runs[0] == runs[1]
+
+
+class _Vouched(Observer):
+    def started(self, execution):
+        self.vouched = {u.name: getattr(u, "_vouched", None) for u in execution.units}
+
+
+def test_in_process_units_vouch_only_for_inputs_from_in_process_units(fmus, tmp_path):
+    o = _Vouched()
+    assert Master(_system(fmus), 0.01, log=lambda *a: None).run(0.5, observers=[o]).completed
+    assert set(o.vouched.values()) == {True}
+    # the plant through the C interface: its outputs are checked after the macro step, so the units
+    # reading them check their inputs themselves; the plant's input comes from in-process units
+    mixed = dict(fmus, plant=_not_pythonfmu(fmus["plant"], tmp_path / "Plant.fmu"))
+    o = _Vouched()
+    a = Master(_system(mixed), 0.01, log=lambda *a: None).run(0.5, observers=[o])
+    assert a.completed and o.vouched == {"plant": None, "sensor": False, "manipulator_controller": False,
+                                         "platform_controller": False}
+
+
 def test_the_manipulator_controllers_share_the_held_steps_memory():
     from components.kanayama_controller import KanayamaController
     from components.manipulator_controller import ManipulatorController

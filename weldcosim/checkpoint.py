@@ -374,10 +374,17 @@ def _checked(path: Path, arrays: dict, verified: bool) -> dict:
     rows = arrays.get("rows")
     if rows is not None:
         rows = array("rows", "float64", 2)
+
+    def outputs(key):
+        # the outputs a run checked before it saved them: the in-process host passes them on unchecked
+        a = array(key, "float64", 1)
+        if not np.isfinite(a).all():
+            raise _bad(path, key, "finite outputs", f"{a.size - int(np.isfinite(a).sum())} NaN or infinite")
+        return a
     return {"scenario": sc, "step": step, "time": float(t), "n_steps": n_steps, "units": units, "fmus": fmus,
             "states": {u: array(f"state__{u}", "uint8", 1) for u in units},
-            "out": {u: array(f"out__{u}", "float64", 1) for u in units},
-            "prev": {u: array(f"prev__{u}", "float64", 1) for u in units},
+            "out": {u: outputs(f"out__{u}") for u in units},
+            "prev": {u: outputs(f"prev__{u}") for u in units},
             "rows": rows, "verified": verified, "path": str(path)}
 
 

@@ -264,6 +264,37 @@ class ComponentCore:
             return read(self)
         return cycle
 
+    def _vouched_step(self, inputs, outputs):
+        """:meth:`_bulk_step` for a host that vouches its input values are finite floats (it checked them).
+
+        ``cycle(values, t, h)`` does what :meth:`_bulk_step`'s does without the input check
+        of :meth:`do_step`, and returns the tuple of outputs the step checked as finite (so
+        the host need not check them again), or None when the step was refused.  A host
+        that cannot vouch for every value (a C-interface source, a modifier) uses
+        :meth:`_bulk_step` or :meth:`do_step`, which refuse a non-finite input with a message.
+        None when ``outputs`` are not every Real output in the contract's order (the ones
+        the step checks), or under the conditions of :meth:`_bulk_io`.
+
+        Parameters
+        ----------
+        inputs, outputs : sequence of str
+            Input and output names.
+
+        Returns
+        -------
+        callable(values, t, h) -> tuple or None, or None
+        """
+        if list(outputs) != self._outputs or self._bulk_io(inputs, outputs) is None:
+            return None
+        names, update, step = tuple(inputs), self.__dict__.update, self._checked_step
+        if not names:
+            return lambda values, t, h: step(t, h)
+
+        def cycle(values, t, h):
+            update(zip(names, values))
+            return step(t, h)
+        return cycle
+
     # --- hooks for the components ------------------------------------------------
     def configure(self) -> None:
         """Check the parameters (laws/parameters.py, shared with the scenario loader) and keep
@@ -322,6 +353,9 @@ class ComponentCore:
 
     def check_step(self, t: float) -> None:
         """After a step's outputs: refuse the step (``self.stop``) if the law cannot go on.
+
+        It may keep what it needs for the next step, but changes no output: a host that
+        vouches for its inputs (:meth:`_vouched_step`) gets the outputs as they were checked.
 
         Parameters
         ----------
@@ -406,16 +440,21 @@ class ComponentCore:
                     self._say(f"input {name} = {value} at t = {current_time:g} s is not finite",
                               self._STATUS["discard"])
                     return False
+        return self._checked_step(current_time, step_size) is not None
+
+    def _checked_step(self, current_time: float, step_size: float) -> tuple | None:
+        # do_step after its input check: the outputs as checked (every Real output), None if refused
         before = self._read_states(self)
         configured = self._configured
         t_end = current_time + step_size
         try:
-            if not self._configured:
+            if not configured:
                 self.configure()
                 self._configured = True
             self.advance(current_time, step_size)
             self.compute_outputs(t_end)
-            if not math.isfinite(sum(self._read_outputs(self))):
+            out = self._read_outputs(self)
+            if not math.isfinite(sum(out)):
                 bad = next((n for n in self._outputs if not math.isfinite(getattr(self, n))), None)
                 if bad is not None:
                     raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
@@ -427,10 +466,10 @@ class ComponentCore:
             self._configured = configured        # a retune in it is undone with the states
             self._stale = True
             self._say(f"t = {t_end:g} s: {exc}", self._STATUS["discard"])
-            return False
+            return None
         self._time = t_end
         self._stale = False
-        return True
+        return out
 
     def stop(self, message: str) -> None:
         """Refuse the step with a message (the law detected an unrecoverable condition).
@@ -613,21 +652,21 @@ class TrackingCore:
         t : float
             Time the outputs are for [s].
         """
+        v_R, omega_R, step_exact, coupling, last = self.v_R, self.omega_R, self.step_exact, self.coupling, self._hold
         self._fed = (self.v_P, self.omega_P)
-        e, theta = tracking.present(self.coupling, self.e_1, self.e_2, self.e_3, self.v_R, self.omega_R,
-                                    (self.theta_1, self.theta_2, self.theta_3), self._past, self._hold,
+        e, theta = tracking.present(coupling, self.e_1, self.e_2, self.e_3, v_R, omega_R,
+                                    (self.theta_1, self.theta_2, self.theta_3), self._past, last,
                                     self.l_1, self.l_2, self.l_3)
-        hold = tracking.hold_for(self.step_exact, self.midpoint_hold, self._hold, self.hold_0)
+        hold = tracking.hold_for(step_exact, self.midpoint_hold, last, self.hold_0)
         start = None
-        if self.step_exact and self.coupling != "jacobi":      # a junction inside the last step (§8.8)
-            start = tracking.junction_start(*e, self.v_R, self.omega_R, self._last_plan, self.twist,
-                                            self.rate_bound())
-        elif self.step_exact:                                  # ... inside the step before, read late (§8.9)
-            start = tracking.delayed_junction_start(*e, self.v_R, self.omega_R, (self._last_plan, self._older_plan),
+        if step_exact and coupling != "jacobi":      # a junction inside the last step (§8.8)
+            start = tracking.junction_start(*e, v_R, omega_R, self._last_plan, self.twist, self.rate_bound())
+        elif step_exact:                             # ... inside the step before, read late (§8.9)
+            start = tracking.delayed_junction_start(*e, v_R, omega_R, (self._last_plan, self._older_plan),
                                                     self.twist, self.rate_bound())
         (self.dtheta_1, self.dtheta_2, self.dtheta_3, self.v_E, self.omega_E, damped) = self.law(
             e, theta, hold, start)
-        self._plan = (*(start or e), self.v_R, self.omega_R, hold)
+        self._plan = (*(start or e), v_R, omega_R, hold)
         if damped != self._damped:        # log the transitions, not every step
             self._damped = damped
             self.log(*self.damped_message(t, damped))

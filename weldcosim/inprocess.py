@@ -157,6 +157,7 @@ class InProcessFMU:
         self._bulk_set: Callable[[Sequence[Any]], None] | None = None     # see _bulk_setup
         self._bulk_get: Callable[[], tuple] | None = None
         self._fused: Callable[[Sequence[Any], float, float], tuple | None] | None = None   # see cycle
+        self._vouched = False                     # _fused is the kit's _vouched_step: its outputs are checked
         self._bulk_src: list[tuple[Any, str, Callable[[Sequence[Any]], tuple]]] = []
         self._bulk_one: tuple[Any, str, Callable[[Sequence[Any]], tuple]] | None = None   # _bulk_src of one source
         self._log_queue: list[Any] = []           # the slave's, bound once (_flush_log clears it in place)
@@ -232,6 +233,7 @@ class InProcessFMU:
         # a kit Component (weldcosim.fmu, each FMU with its own copy: duck-typed) sets its inputs and
         # reads its outputs in one call each, as its setters and getters would one by one
         self._bulk_set = self._bulk_get = self._fused = None
+        self._vouched = False
         self._bulk_src = []
         self._bulk_one = None
         self._log_queue = self.slave.log_queue
@@ -250,6 +252,15 @@ class InProcessFMU:
         self._bulk_one = self._bulk_src[0] if len(self._bulk_src) == 1 else None
         fused = getattr(self.slave, "_bulk_step", None)    # an older kit has none: cycle calls one by one
         self._fused = fused(names, self.real_out) if callable(fused) and not self.other_in else None
+        # every input from an in-process unit: values this host checked are finite floats (pull, cycle; a
+        # checkpoint's are checked when it is loaded), so the kit need not check them again, and the outputs
+        # it returns it checked itself (a C-interface source's outputs are checked after the macro step)
+        vouched = getattr(self.slave, "_vouched_step", None)
+        if (self._fused is not None and callable(vouched)
+                and all(isinstance(src, InProcessFMU) for src, _, _ in self._bulk_src)):
+            step = vouched(names, self.real_out)
+            if step is not None:
+                self._fused, self._vouched = step, True
 
     def setup_experiment(self, start_time: float, stop_time: float | None) -> None:
         """As :meth:`weldcosim.unit.Unit.setup_experiment`."""
@@ -411,6 +422,8 @@ class InProcessFMU:
         if out is None:
             raise UnitCallError(self, "fmi2DoStep", _DISCARD)
         self.out_vals = vals = list(map(float, out))
+        if self._vouched:                      # the kit checked them (_vouched_step)
+            return
         if not -_INF < sum(vals) < _INF:       # as pull
             bad = first_non_finite(self, vals)
             if bad is not None:
