@@ -23,7 +23,7 @@ class KanayamaController(TrackingController):
 
     # the held step's memory, the mapping to the law and its log: TrackingController (weldcosim/fmu.py)
     def twist(self, v_R, omega_R):
-        return lambda a, b, c: tracking.kanayama_twist(a, b, c, v_R, omega_R, self.k_1, self.k_2, self.k_3)
+        return tracking.kanayama_torch_law(v_R, omega_R, self.k_1, self.k_2, self.k_3)
 
     def rate_bound(self):
         return max(self.k_1, abs(self.v_R) * self.k_3)

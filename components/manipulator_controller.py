@@ -9,7 +9,7 @@ class ManipulatorController(TrackingController):
     role = "manipulator_controller"
     # the held step's memory and the mapping to the law: TrackingController (weldcosim/fmu.py)
     def twist(self, v_R, omega_R):
-        return lambda a, b, c: tracking.torch_twist(a, b, c, v_R, omega_R, self.k_1, self.k_3)
+        return tracking.torch_law(v_R, omega_R, self.k_1, self.k_3)
 
     def rate_bound(self):
         return max(self.k_1, self.k_3)

@@ -3,7 +3,7 @@ import math
 
 from weldcosim.fmu import Component
 from weldcosim.laws import platform
-from weldcosim.laws.platform_modes import MODES, PlatformInputs, undelayed
+from weldcosim.laws.platform_modes import MODES, UNREAD, PlatformInputs, undelayed
 
 
 class PlatformController(Component):
@@ -22,20 +22,22 @@ class PlatformController(Component):
         # what was held over this step: the last doStep's outputs, whatever a host recomputed since
         out = self._out or (self.omega_rW, self.omega_lW, self.v_P_cmd, self.omega_P_cmd)
         self._stepped = True
-        self._held, self._h = tuple(out[:2]), h
-        self._cmd = tuple(out[2:])
+        self._held, self._h = (out[0], out[1]), h
+        self._cmd = (out[2], out[3])
         self._applied = platform.twist(out[0], out[1], self.b, self.r)
 
     def compute_outputs(self, t):
         # the mode was checked when the parameters were configured (laws/parameters.py); before the
         # first step the joint rates are 0, so initialization needs no loop (contract: initial_depends)
-        d_1, d_2 = (self.dtheta_1, self.dtheta_2) if self._stepped else (0.0, 0.0)
-        inputs = PlatformInputs(self.theta_1, self.theta_2, d_1, d_2, self.v_P, self.omega_P,
-                                self.theta_3, self.e_3, self.omega_R, self.sigma_R, self.dsigma_R)
-        jacobi = self.coupling == "jacobi" and self._stepped    # readings one step late (docs/model.md §8.9)
-        if jacobi:
-            inputs = undelayed(inputs, self.dtheta_3, self._applied, self._h)
         mode = MODES[self.mode]
+        jacobi = self.coupling == "jacobi" and self._stepped    # readings one step late (docs/model.md §8.9)
+        inputs = UNREAD                                          # a plan reads none of them
+        if mode.reads_inputs:
+            d_1, d_2 = (self.dtheta_1, self.dtheta_2) if self._stepped else (0.0, 0.0)
+            inputs = PlatformInputs(self.theta_1, self.theta_2, d_1, d_2, self.v_P, self.omega_P,
+                                    self.theta_3, self.e_3, self.omega_R, self.sigma_R, self.dsigma_R)
+            if jacobi:
+                inputs = undelayed(inputs, self.dtheta_3, self._applied, self._h)
         v, w = mode.law(t, inputs, self.params, self.derived)
         if mode.smooth:          # the steps a drive can follow (docs/model.md §6.6)
             held = platform.wheel_speeds(*self._cmd, self.b, self.r) if jacobi else self._held

@@ -49,3 +49,16 @@ def test_feedback_modes_step_the_wheels_by_at_most_the_limit_over_the_whole_weld
         out[limit] = steps, d.max()
     assert out[20.0][0] <= 0.2 + 1e-12 < out[0.0][0]
     assert abs(out[20.0][1] - out[0.0][1]) < 1e-7
+
+
+def test_a_mode_that_does_not_read_its_inputs_gives_the_same_twist_for_any():
+    """The FMU passes UNREAD to such a mode instead of building its inputs every step."""
+    from weldcosim.laws.platform_modes import UNREAD, PlatformInputs
+    p = contract.ROLES["platform_controller"].defaults()
+    derived = parameters.check_platform_controller(p)
+    unread = [name for name, m in MODES.items() if not m.reads_inputs]
+    assert unread == ["schedule"]
+    u = PlatformInputs(0.9, 1.9, 0.01, -0.02, 0.003, 0.001, -1.0, 0.002, 0.1, 0.25, 0.0075)
+    for name in unread:
+        for t in (0.0, 1.0, 7.5, 12.0, 30.0):
+            assert MODES[name].law(t, UNREAD, p, derived) == MODES[name].law(t, u, p, derived)

@@ -95,7 +95,7 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     older: tuple[Any, ...] | None = None                            # ... and the step before (§8.9)
 
     def law(v_R, omega_R):
-        return lambda a, b, c: tracking.torch_twist(a, b, c, v_R, omega_R, pm["k_1"], pm["k_3"])
+        return tracking.torch_law(v_R, omega_R, pm["k_1"], pm["k_3"])
     # as the master: enough steps to reach stop (a stop within 1e-4 of a step of a boundary is that
     # boundary), the last one ending exactly at it, so a run to the seam end ends on it (R stops there)
     n = int(math.ceil(stop / h - 1e-4))

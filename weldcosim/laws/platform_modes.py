@@ -14,7 +14,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 
 from . import avoidance, standoff
 
-__all__ = ["PlatformInputs", "Mode", "MODES", "TwistLaw", "undelayed"]
+__all__ = ["PlatformInputs", "Mode", "MODES", "UNREAD", "TwistLaw", "undelayed"]
 
 
 class PlatformInputs(NamedTuple):
@@ -48,10 +48,14 @@ class Mode:
         One line for the parameter's description and docs/interfaces.md.
     smooth : bool
         Whether the wheel commands' step is limited (``wheel_accel_max``, docs/model.md §6.6).
+    reads_inputs : bool
+        Whether the law reads its inputs; False (a plan of time alone): a caller may pass
+        :data:`UNREAD` instead of building them every step.
     """
     law: TwistLaw
     description: str
     smooth: bool = True       # wheel steps limited by wheel_accel_max (a feedback law); False: a plan, as given
+    reads_inputs: bool = True
 
 
 def _schedule(t: float, u: PlatformInputs, p: Mapping[str, Any], derived: Mapping[str, Any]):
@@ -82,8 +86,12 @@ def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, Any], derived: M
                                    p["omega_P_max"], p["v_steer"])
 
 
+UNREAD = PlatformInputs(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+"""The inputs passed to a law that does not read them (:attr:`Mode.reads_inputs` False)."""
+
 MODES: dict[str, Mode] = {
-    "schedule": Mode(_schedule, "Case 1: the twist schedule planned off-line (Table 1 by default)", smooth=False),
+    "schedule": Mode(_schedule, "Case 1: the twist schedule planned off-line (Table 1 by default)", smooth=False,
+                     reads_inputs=False),
     "singularity_avoidance": Mode(_singularity_avoidance,
                                   "Case 2: follow the wrist J3 and drive theta_2 toward 90 deg"),
     "seam_standoff": Mode(_seam_standoff, "theta_2 toward 90 deg and the platform centre at a standoff from "

@@ -356,7 +356,8 @@ class Seam:
         return law
 
     def reference(self, s_0: float, v_weld: float, t: float, omega_dwell: float = OMEGA_DWELL,
-                  dwell_settle: float = DWELL_SETTLE) -> tuple[float, float, float, float, float, float, bool]:
+                  dwell_settle: float = DWELL_SETTLE,
+                  law: TimeLaw | None = None) -> tuple[float, float, float, float, float, float, bool]:
         """The reference point R moving along the seam at v_weld from s_0 (eq. 7).
 
         It slows where v_weld·|kappa| > omega_dwell, turns on the spot at corners
@@ -374,6 +375,8 @@ class Seam:
             Largest yaw rate of the reference [rad/s].
         dwell_settle : float
             Stop after each corner's turn [s].
+        law : TimeLaw, optional
+            ``self.time_law(s_0, v_weld, omega_dwell, dwell_settle)``, when the caller has it.
 
         Returns
         -------
@@ -381,7 +384,8 @@ class Seam:
             Pose [m, rad], arc length [m], speed [m/s], yaw rate [rad/s] and
             whether the seam end has been reached.
         """
-        law = self.time_law(s_0, v_weld, omega_dwell, dwell_settle)
+        if law is None:
+            law = self.time_law(s_0, v_weld, omega_dwell, dwell_settle)
         if not law.uniform:
             return law.reference(t)
         s = s_0 + v_weld * t

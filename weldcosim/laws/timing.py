@@ -216,13 +216,33 @@ class TimeLaw:
         """
         if self.uniform:            # as Seam.reference: s = s_0 + v_weld·t up to the end
             return min(self.s_0 + self.v_weld * t, self.seam.length), None, 0.0
+        dwelling = self.dwelling(t)
+        if dwelling is not None:
+            return dwelling
+        return self.reference(t)[3], None, 0.0
+
+    def dwelling(self, t: float) -> tuple[float, int, float] | None:
+        """:meth:`where` while R dwells at a corner, None while it travels (or at the seam end).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        (s, dwell, dt) or None
+            As :meth:`where`.
+        """
+        if self.uniform:
+            return None
         tau = self._t0 + max(t, 0.0)
         if tau < self._t_end:
             i = bisect.bisect_right(self._starts, tau) - 1
             t0, s0, kind, a, _, _ = self._phases[i]
             if kind == _DWELL and not (i + 1 < len(self._starts) and self._starts[i + 1] - tau <= self.eps_t):
                 return s0, 0 if a != 0.0 else 1, tau - t0
-        return self.reference(t)[3], None, 0.0
+        return None
 
     def time_of(self, where: tuple[float, int | None, float]) -> float:
         """The time at which R is at ``where`` (:meth:`where`) under this law [s]: its inverse.
@@ -416,11 +436,11 @@ def progress(law: TimeLaw, t: float, s_R: float, v_R: float, omega_R: float) -> 
     """
     p = progress_law(law.seam)
     rate = max(v_R, RHO_SIGMA * abs(omega_R))
-    if law.uniform:         # R travels, never turning on the spot
+    # where R is (law.where(t)): s_R, and the phase of a dwell (not the reference a second time)
+    dwelling = law.dwelling(t)
+    if dwelling is None:        # R travels (always on a uniform law: it never turns on the spot)
         return p.leave_time(s_R), rate
-    s, dwell, dt = law.where(t)
-    if dwell is None:
-        return p.leave_time(s), rate
+    s, dwell, dt = dwelling
     end = p.leave_time(s)                   # the progress once the corner's turn is done
     if dwell == 1:
         return end, rate
@@ -448,6 +468,6 @@ def sensed(seam: "Seam", s_0: float, v_weld: float, t: float, omega_dwell: float
     (x_R, y_R, phi_R, s_R, v_R, omega_R, end, sigma_R, dsigma_R) : tuple
         As ``Seam.reference``, then the progress [m] and its rate [m/s].
     """
-    ref = seam.reference(s_0, v_weld, t, omega_dwell, dwell_settle)
     law = seam.time_law(s_0, v_weld, omega_dwell, dwell_settle)
+    ref = seam.reference(s_0, v_weld, t, omega_dwell, dwell_settle, law)
     return (*ref, *progress(law, t, ref[3], ref[4], ref[5]))

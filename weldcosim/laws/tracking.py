@@ -6,6 +6,7 @@ Angles in rad, lengths in m, speeds in m/s and rad/s.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import Callable, Sequence
 
 from . import arm
@@ -14,7 +15,8 @@ from .platform import sinc, unicycle_step
 Twist = Callable[[float, float, float], tuple[float, float]]
 """A tracking law: (e_1 [m], e_2 [m], e_3 [rad]) -> (v_E [m/s], omega_E [rad/s])."""
 
-__all__ = ["wrap", "errors", "lyapunov", "torch_twist", "kanayama_twist", "error_rates", "relative_twist",
+__all__ = ["wrap", "errors", "lyapunov", "torch_law", "torch_twist", "kanayama_torch_law", "kanayama_twist",
+           "error_rates", "relative_twist",
            "manipulator_law", "kanayama_law", "predict_errors", "step_exact_rates", "hold_for", "undelay", "present", "junction_start",
            "delayed_junction_start"]
 
@@ -81,9 +83,35 @@ def lyapunov(e_1: float, e_2: float, e_3: float) -> float:
     return 0.5 * (e_1 * e_1 + e_2 * e_2 + e_3 * e_3)
 
 
+def torch_law(v_R: float, omega_R: float, k_1: float, k_3: float) -> Twist:
+    """The Lyapunov tracking law (eqs. 13, 14) for one reference, as a function of the errors.
+
+    sin(e_3)/e_3 uses its series near 0.
+
+    Parameters
+    ----------
+    v_R : float
+        Reference speed [m/s].
+    omega_R : float
+        Reference yaw rate [rad/s].
+    k_1, k_3 : float
+        Gains on e_1 and e_3 [1/s].
+
+    Returns
+    -------
+    callable(e_1, e_2, e_3) -> (v_E, omega_E)
+        As :func:`torch_twist` (what :func:`predict_errors` integrates).
+    """
+    cos = math.cos
+
+    def twist(e_1: float, e_2: float, e_3: float) -> tuple[float, float]:
+        return v_R * cos(e_3) + k_1 * e_1, v_R * e_2 * sinc(e_3) + omega_R + k_3 * e_3
+    return twist
+
+
 def torch_twist(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, k_1: float,
                 k_3: float) -> tuple[float, float]:
-    """Commanded torch twist of the Lyapunov tracking law (eqs. 13, 14).
+    """Commanded torch twist of the Lyapunov tracking law (eqs. 13, 14): :func:`torch_law`.
 
     sin(e_3)/e_3 uses its series near 0.
 
@@ -105,14 +133,40 @@ def torch_twist(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, 
     (v_E, omega_E) : tuple of float
         Torch speed [m/s] and yaw rate [rad/s].
     """
-    v_E = v_R * math.cos(e_3) + k_1 * e_1
-    omega_E = v_R * e_2 * sinc(e_3) + omega_R + k_3 * e_3
-    return v_E, omega_E
+    return torch_law(v_R, omega_R, k_1, k_3)(e_1, e_2, e_3)
+
+
+def kanayama_torch_law(v_R: float, omega_R: float, k_1: float, k_2: float, k_3: float) -> Twist:
+    """Kanayama's tracking law (docs/model.md §4.4) for one reference, as a function of the errors.
+
+    Parameters
+    ----------
+    v_R : float
+        Reference speed [m/s].
+    omega_R : float
+        Reference yaw rate [rad/s].
+    k_1 : float
+        Gain on e_1 [1/s].
+    k_2 : float
+        Gain on e_2 [1/m^2].
+    k_3 : float
+        Gain on sin e_3 [1/m].
+
+    Returns
+    -------
+    callable(e_1, e_2, e_3) -> (v_E, omega_E)
+        As :func:`kanayama_twist`.
+    """
+    cos, sin = math.cos, math.sin
+
+    def twist(e_1: float, e_2: float, e_3: float) -> tuple[float, float]:
+        return v_R * cos(e_3) + k_1 * e_1, omega_R + v_R * (k_2 * e_2 + k_3 * sin(e_3))
+    return twist
 
 
 def kanayama_twist(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, k_1: float,
                    k_2: float, k_3: float) -> tuple[float, float]:
-    """Commanded torch twist of Kanayama's law (docs/model.md §4.4).
+    """Commanded torch twist of Kanayama's law (docs/model.md §4.4): :func:`kanayama_torch_law`.
 
     v_E = v_R cos e_3 + k_1 e_1,  omega_E = omega_R + v_R (k_2 e_2 + k_3 sin e_3).
 
@@ -138,7 +192,7 @@ def kanayama_twist(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: floa
     (v_E, omega_E) : tuple of float
         Torch speed [m/s] and yaw rate [rad/s].
     """
-    return v_R * math.cos(e_3) + k_1 * e_1, omega_R + v_R * (k_2 * e_2 + k_3 * math.sin(e_3))
+    return kanayama_torch_law(v_R, omega_R, k_1, k_2, k_3)(e_1, e_2, e_3)
 
 
 def error_rates(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, v_E: float,
@@ -253,10 +307,11 @@ def manipulator_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: flo
     (dtheta_1, dtheta_2, dtheta_3, v_E, omega_E, damped) : tuple
         Joint rates [rad/s], the torch twist [m/s, rad/s] and whether damping was applied.
     """
-    v_E, omega_E = torch_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_3)
-    exact_twist = (lambda a, b, c: torch_twist(a, b, c, v_R, omega_R, k_1, k_3)) if exact else None
+    twist = torch_law(v_R, omega_R, k_1, k_3)
+    v_E, omega_E = twist(e_1, e_2, e_3)
     return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
-                            det_J_min, lambda_max, hold, exact_twist, (e_1, e_2, e_3, v_R, omega_R, max(k_1, k_3), start))
+                            det_J_min, lambda_max, hold, twist if exact else None,
+                            (e_1, e_2, e_3, v_R, omega_R, max(k_1, k_3), start))
 
 
 def _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3, det_J_min,
@@ -331,10 +386,10 @@ def kanayama_law(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
     (dtheta_1, dtheta_2, dtheta_3, v_E, omega_E, damped) : tuple
         Joint rates [rad/s], the torch twist [m/s, rad/s] and whether damping was applied.
     """
-    v_E, omega_E = kanayama_twist(e_1, e_2, e_3, v_R, omega_R, k_1, k_2, k_3)
-    exact_twist = (lambda a, b, c: kanayama_twist(a, b, c, v_R, omega_R, k_1, k_2, k_3)) if exact else None
+    twist = kanayama_torch_law(v_R, omega_R, k_1, k_2, k_3)
+    v_E, omega_E = twist(e_1, e_2, e_3)
     return _joint_rates_for(v_E, omega_E, theta_1, theta_2, theta_3, v_P, omega_P, l_1, l_2, l_3,
-                            det_J_min, lambda_max, hold, exact_twist,
+                            det_J_min, lambda_max, hold, twist if exact else None,
                             (e_1, e_2, e_3, v_R, omega_R, max(k_1, abs(v_R) * k_3), start))
 
 
@@ -371,25 +426,34 @@ def predict_errors(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: floa
     """
     n = max(1, math.ceil(h * rate / 0.05))
     dt = h / n
-    # written out per component (no generators, no helper: this runs every step); 0.5 * dt * r is
-    # (0.5 * dt) * r and dt / 6.0 * s is (dt / 6.0) * s, so these are the same operations in the same order
+    # written out per component (no generators, no helper: this runs every step), error_rates inlined
+    # (the same expressions); 0.5 * dt * r is (0.5 * dt) * r and dt / 6.0 * s is (dt / 6.0) * s, so
+    # these are the same operations in the same order
     half, sixth = 0.5 * dt, dt / 6.0
+    cos, sin = math.cos, math.sin
     a, b, c = e_1, e_2, e_3
     for _ in range(n):
         v, w = twist(a, b, c)
-        a1, b1, c1 = error_rates(a, b, c, v_R, omega_R, v, w)
+        a1, b1, c1 = w * b - v + v_R * cos(c), -w * a + v_R * sin(c), omega_R - w
         p, q, r = a + half * a1, b + half * b1, c + half * c1
         v, w = twist(p, q, r)
-        a2, b2, c2 = error_rates(p, q, r, v_R, omega_R, v, w)
+        a2, b2, c2 = w * q - v + v_R * cos(r), -w * p + v_R * sin(r), omega_R - w
         p, q, r = a + half * a2, b + half * b2, c + half * c2
         v, w = twist(p, q, r)
-        a3, b3, c3 = error_rates(p, q, r, v_R, omega_R, v, w)
+        a3, b3, c3 = w * q - v + v_R * cos(r), -w * p + v_R * sin(r), omega_R - w
         p, q, r = a + dt * a3, b + dt * b3, c + dt * c3
         v, w = twist(p, q, r)
-        a4, b4, c4 = error_rates(p, q, r, v_R, omega_R, v, w)
+        a4, b4, c4 = w * q - v + v_R * cos(r), -w * p + v_R * sin(r), omega_R - w
         a, b, c = (a + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4), b + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
                    c + sixth * (c1 + 2.0 * c2 + 2.0 * c3 + c4))
     return a, b, c
+
+
+@lru_cache(maxsize=64)
+def _arc(v: float, omega: float, h: float) -> tuple[float, float, float]:
+    # the pose after h at (v, omega) from the origin; the reference's repeats step after step, so it is
+    # cached (a pure function: ±0 give the same pose, so keys that compare equal give equal values)
+    return unicycle_step(0.0, 0.0, 0.0, v, omega, h)
 
 
 def _compose(x: float, y: float, phi: float, dx: float, dy: float, dphi: float) -> tuple[float, float, float]:
@@ -429,18 +493,24 @@ def step_exact_rates(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: fl
         branch theta_2 in (0, pi) (the caller then uses the rate law).
     """
     f_1, f_2, f_3 = predict_errors(*(start or (e_1, e_2, e_3)), v_R, omega_R, twist, hold, rate)
+    cos, sin = math.cos, math.sin
     # R at the end of the hold, in E's frame now: R now is (e_1, e_2, e_3), then its arc
-    r = _compose(e_1, e_2, e_3, *unicycle_step(0.0, 0.0, 0.0, v_R, omega_R, hold))
+    # (_compose written out, here and below: the same operations)
+    dx, dy, dphi = _arc(v_R, omega_R, hold)
+    c, s = cos(e_3), sin(e_3)
+    r_x, r_y, r_phi = e_1 + c * dx - s * dy, e_2 + s * dx + c * dy, e_3 + dphi
     # E at the end: R's pose minus the predicted errors, seen from R's new heading
-    phi = r[2] - f_3
-    c, s = math.cos(phi), math.sin(phi)
-    target = (r[0] - c * f_1 + s * f_2, r[1] - s * f_1 - c * f_2, phi)
+    phi = r_phi - f_3
+    c, s = cos(phi), sin(phi)
+    dx, dy = r_x - c * f_1 + s * f_2, r_y - s * f_1 - c * f_2
     # into frame 1 now (E now at its forward kinematics, heading beta = psi - pi/2) ...
     x, y, psi = arm.forward(theta_1, theta_2, theta_3, l_1, l_2, l_3)
-    tx, ty, tphi = _compose(x, y, psi - 0.5 * math.pi, *target)
+    beta = psi - 0.5 * math.pi
+    c, s = cos(beta), sin(beta)
+    tx, ty, tphi = x + c * dx - s * dy, y + s * dx + c * dy, beta + phi
     # ... then into frame 1 at the end of the hold, the platform having moved on its arc
     px, py, pphi = unicycle_step(0.0, 0.0, 0.0, v_P, omega_P, hold)
-    c, s = math.cos(pphi), math.sin(pphi)
+    c, s = cos(pphi), sin(pphi)
     dx, dy = tx - px, ty - py
     try:
         a_1, a_2, a_3 = arm.inverse(c * dx + s * dy, -s * dx + c * dy, tphi - pphi + 0.5 * math.pi, l_1, l_2, l_3)
@@ -532,7 +602,7 @@ def undelay(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float,
         seen = _compose(*back, *_torch_in_frame(tuple(a - da * h for a, da in zip(theta, d_old)), l_1, l_2, l_3))
     else:
         seen = _torch_in_frame(theta, l_1, l_2, l_3)
-    r = _compose(*_compose(*seen, e_1, e_2, e_3), *unicycle_step(0.0, 0.0, 0.0, v_R, omega_R, h))
+    r = _compose(*_compose(*seen, e_1, e_2, e_3), *_arc(v_R, omega_R, h))
     now = tuple(a + da * h for a, da in zip(theta, d_new))
     torch = _compose(*unicycle_step(0.0, 0.0, 0.0, v_new, w_new, h), *_torch_in_frame(now, l_1, l_2, l_3))
     x, y, phi = _compose(*_inverse_pose(*torch), *r)
