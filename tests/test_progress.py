@@ -84,6 +84,21 @@ def test_progress_does_not_depend_on_the_weld_speed(name):
             assert got[7] == pytest.approx(o[7], abs=1e-9), f"t = {t:.2f} s at {1e3 * v:g} mm/s"
 
 
+@pytest.mark.parametrize("name", ["box", "arcs_1mm"])
+def test_the_dwell_phase_is_where_r_dwells_and_the_reference_gives_where_it_travels(name):
+    """progress() reads TimeLaw.dwelling and takes s_R for where R travels: the same as where(t)."""
+    seam = _seams()[name]
+    for omega, settle in ((timing.OMEGA_DWELL, timing.DWELL_SETTLE), (0.5, 0.0)):
+        law = seam.time_law(0.0, V, omega, settle)
+        ts = np.concatenate([np.linspace(-0.5, law.end_time + 1.0, 3001), law.breaks(),
+                             np.nextafter(law.breaks(), -np.inf)])
+        for t in map(float, ts):
+            where, dwelling, ref = law.where(t), law.dwelling(t), seam.reference(0.0, V, t, omega, settle)
+            assert (where == dwelling) if dwelling is not None else (where == (ref[3], None, 0.0)), t
+            assert ref == seam.reference(0.0, V, t, omega, settle, law)
+    assert seam.time_law(0.0, V).dwelling(1.0) is None or not seam.time_law(0.0, V).uniform
+
+
 def test_a_retuned_sensor_keeps_its_progress_continuous():
     """v_weld set mid-run (timing.retuned re-anchors the sensor's time law where R is): sigma_R goes on
     from where it was, at the new rate, during travel and during a corner's turn."""

@@ -1,5 +1,6 @@
 """Tests of weldcosim.laws.tracking (eqs. 8, 10-14, corrected 16-18; docs/model.md §4 and §5.1)."""
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -486,3 +487,48 @@ def test_delayed_junction_start_gives_the_continuous_loops_errors_after_a_change
         assert noisy[1] - got[1] == pytest.approx(1e-6, abs=1e-9)
     assert tracking.delayed_junction_start(*present, v_old, w_old, plans, law, K1) is None      # no change read
     assert tracking.delayed_junction_start(*present, v_new, w_new, (plans[0], None), law, K1) is None
+
+
+def test_predict_errors_is_rk4_on_error_rates_bit_for_bit():
+    """predict_errors writes error_rates out per stage: the same operations, so the same doubles."""
+    def rk4(e, v_R, w_R, twist, h, rate):
+        n = max(1, math.ceil(h * rate / 0.05))
+        dt = h / n
+        for _ in range(n):
+            k1 = tracking.error_rates(*e, v_R, w_R, *twist(*e))
+            p = tuple(a + 0.5 * dt * b for a, b in zip(e, k1))
+            k2 = tracking.error_rates(*p, v_R, w_R, *twist(*p))
+            p = tuple(a + 0.5 * dt * b for a, b in zip(e, k2))
+            k3 = tracking.error_rates(*p, v_R, w_R, *twist(*p))
+            p = tuple(a + dt * b for a, b in zip(e, k3))
+            k4 = tracking.error_rates(*p, v_R, w_R, *twist(*p))
+            e = tuple(a + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(e, k1, k2, k3, k4))
+        return e
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        e = (float(rng.normal(0, 0.003)), float(rng.normal(0, 0.003)), float(rng.normal(0, 0.2)))
+        v_R, w_R, h = float(rng.uniform(0, 0.02)), float(rng.normal(0, 0.3)), float(rng.choice([1e-3, 0.01, 0.05]))
+        for twist, rate in ((tracking.torch_law(v_R, w_R, K1, K3), max(K1, K3)),
+                            (lambda a, b, c: torch_twist(a, b, c, v_R, w_R, K1, K3), max(K1, K3)),
+                            (tracking.kanayama_torch_law(v_R, w_R, K1, 4444.0, 133.3), max(K1, v_R * 133.3))):
+            assert tracking.predict_errors(*e, v_R, w_R, twist, h, rate) == rk4(e, v_R, w_R, twist, h, rate)
+
+
+def test_the_laws_as_functions_of_the_errors_are_the_twists():
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        e = (float(rng.normal(0, 0.003)), float(rng.normal(0, 0.003)), float(rng.choice([0.0, 5e-5, -0.3, 1.0])))
+        v_R, w_R = float(rng.uniform(0, 0.02)), float(rng.normal(0, 0.3))
+        assert tracking.torch_law(v_R, w_R, K1, K3)(*e) == torch_twist(*e, v_R, w_R, K1, K3)
+        assert (tracking.kanayama_torch_law(v_R, w_R, K1, 4444.0, 133.3)(*e)
+                == tracking.kanayama_twist(*e, v_R, w_R, K1, 4444.0, 133.3))
+    # R's arc over a hold is cached: keys that compare equal (+0 and -0) give the same pose, bit for bit
+    def bits(pose):
+        return tuple(struct.pack("<d", x) for x in pose)
+    for v, w, h in ((0.0075, 0.0, 0.001), (0.0, 0.2, 0.01), (0.0, 0.0, 0.02), (0.0075, -0.25, 0.001)):
+        def zero_flipped(x):
+            return -x if x == 0.0 else x                  # -0.0 for 0.0, others unchanged
+        for v_, w_ in ((v, w), (zero_flipped(v), w), (v, zero_flipped(w)), (zero_flipped(v), zero_flipped(w))):
+            pose = tracking.unicycle_step(0.0, 0.0, 0.0, v_, w_, h)
+            assert bits(tracking._arc(v_, w_, h)) == bits(pose)
+            assert bits(pose) == bits(tracking.unicycle_step(0.0, 0.0, 0.0, v, w, h))
