@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:           # seam.py imports this module: the name for the annotation only
@@ -107,6 +108,11 @@ class TimeLaw:
         self._build()
         self._t0 = self._time_of(s_0)
         self.end_time = max(0.0, self._t_end - self._t0)
+
+    @cached_property
+    def _progress(self) -> TimeLaw:
+        # progress_law(self.seam), which progress() reads at every step: looked up once per law
+        return progress_law(self.seam)
 
     def _build(self) -> None:
         """Phases (t_start, s_start, kind, a, b, extra) from s = 0, in time order.
@@ -434,7 +440,7 @@ def progress(law: TimeLaw, t: float, s_R: float, v_R: float, omega_R: float) -> 
     (sigma_R, dsigma_R) : tuple of float
         [m], [m/s].
     """
-    p = progress_law(law.seam)
+    p = law._progress                       # progress_law(law.seam)
     rate = max(v_R, RHO_SIGMA * abs(omega_R))
     # where R is (law.where(t)): s_R, and the phase of a dwell (not the reference a second time)
     dwelling = law.dwelling(t)
