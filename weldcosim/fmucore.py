@@ -567,7 +567,8 @@ class TrackingCore:
         self._hold = h
         # what was held over this step: the last doStep's outputs, whatever a host recomputed since
         rates, fed, plan = self._out or ((self.dtheta_1, self.dtheta_2, self.dtheta_3), self._fed, self._plan)
-        self._past = ((tuple(rates), tuple(fed)),) + tuple(self._past[:1])
+        past = self._past
+        self._past = ((tuple(rates), tuple(fed)), past[0]) if past else ((tuple(rates), tuple(fed)),)
         self._older_plan, self._last_plan = self._last_plan, plan
 
     def check_step(self, t: float) -> None:
