@@ -267,7 +267,7 @@ def test_fmus_from_two_law_versions_run_side_by_side(tmp_path, fmus, single):
     laws = tmp_path / "laws"
     shutil.copytree(PACKAGE_DIR / "laws", laws)
     src = (laws / "tracking.py").read_text()
-    changed = src.replace("v_E = v_R * math.cos(e_3) + k_1 * e_1", "v_E = 2.0 * (v_R * math.cos(e_3) + k_1 * e_1)")
+    changed = src.replace("return v_R * cos(e_3) + k_1 * e_1, v_R * e_2", "return 2.0 * (v_R * cos(e_3) + k_1 * e_1), v_R * e_2")
     assert changed != src
     (laws / "tracking.py").write_text(changed)
     variant, built = build_fmu("manipulator_controller", tmp_path / "variant", laws_dir=laws)
