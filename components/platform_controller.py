@@ -50,16 +50,19 @@ class PlatformController(Component):
     def check_step(self, t):
         """Watchdog: stop when the wheel commands jump back and forth, i.e. the closed loop
         oscillates (no drive can follow such steps, and results would be meaningless)."""
-        self._out = (self.omega_rW, self.omega_lW, self.v_P_cmd, self.omega_P_cmd)
+        w_r, w_l = self.omega_rW, self.omega_lW
+        self._out = (w_r, w_l, self.v_P_cmd, self.omega_P_cmd)
         if self.jump_count <= 0:
             return
-        last, self._last = self._last, (t, self.omega_rW, self.omega_lW)
+        last, self._last = self._last, (t, w_r, w_l)
         if last is None:
             return
-        jump = max(abs(self.omega_rW - last[1]), abs(self.omega_lW - last[2]))
-        jumps = [tj for tj in self._jumps if tj > t - self.jump_window] if self._jumps else []   # mostly none
+        jump = max(abs(w_r - last[1]), abs(w_l - last[2]))
+        jumps = self._jumps
+        if jumps:                                      # mostly none: no list to build
+            jumps = [tj for tj in jumps if tj > t - self.jump_window]
         if jump > self.jump_max:
-            jumps.append(t)
+            jumps = [*jumps, t]
         self._jumps = jumps
         if len(jumps) > self.jump_count:
             self.stop(f"wheel speed commands oscillate: {len(jumps)} jumps of more than {self.jump_max:g} rad/s "
