@@ -532,3 +532,16 @@ def test_the_laws_as_functions_of_the_errors_are_the_twists():
             pose = tracking.unicycle_step(0.0, 0.0, 0.0, v_, w_, h)
             assert bits(tracking._arc(v_, w_, h)) == bits(pose)
             assert bits(pose) == bits(tracking.unicycle_step(0.0, 0.0, 0.0, v, w, h))
+
+
+def test_reference_changed_is_where_junction_start_looks_for_a_junction():
+    plan = (0.001, -0.002, 0.01, 0.0075, 0.0, 0.01)
+    assert not tracking.reference_changed(0.0075, 0.0, plan) and not tracking.reference_changed(0.0075, -0.0, plan)
+    assert tracking.reference_changed(0.0075, 0.02, plan) and tracking.reference_changed(0.0, 0.0, plan)
+    assert not tracking.reference_changed(0.0075, 0.02, None)
+    law = lambda v, w: tracking.torch_law(v, w, K1, K3)      # noqa: E731
+    for v_R, w_R in ((0.0075, 0.0), (0.0075, -0.0), (0.0075, 0.02), (0.0, 0.0)):
+        got = tracking.junction_start(0.001, -0.002, 0.01, v_R, w_R, plan, law, K1)
+        assert (got is None) == (not tracking.reference_changed(v_R, w_R, plan))
+        late = tracking.delayed_junction_start(0.001, -0.002, 0.01, v_R, w_R, (plan, plan), law, K1)
+        assert (late is None) == (not tracking.reference_changed(v_R, w_R, plan))

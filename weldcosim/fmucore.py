@@ -660,9 +660,11 @@ class TrackingCore:
                                     self.l_1, self.l_2, self.l_3)
         hold = tracking.hold_for(step_exact, self.midpoint_hold, last, self.hold_0)
         start = None
-        if step_exact and coupling != "jacobi":      # a junction inside the last step (§8.8)
+        if not step_exact or not tracking.reference_changed(v_R, omega_R, self._last_plan):
+            pass                                     # no junction (the laws' test, without the call)
+        elif coupling != "jacobi":                   # a junction inside the last step (§8.8)
             start = tracking.junction_start(*e, v_R, omega_R, self._last_plan, self.twist, self.rate_bound())
-        elif step_exact:                             # ... inside the step before, read late (§8.9)
+        else:                                        # ... inside the step before, read late (§8.9)
             start = tracking.delayed_junction_start(*e, v_R, omega_R, (self._last_plan, self._older_plan),
                                                     self.twist, self.rate_bound())
         (self.dtheta_1, self.dtheta_2, self.dtheta_3, self.v_E, self.omega_E, damped) = self.law(

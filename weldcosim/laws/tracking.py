@@ -15,7 +15,7 @@ from .platform import sinc, unicycle_step
 Twist = Callable[[float, float, float], tuple[float, float]]
 """A tracking law: (e_1 [m], e_2 [m], e_3 [rad]) -> (v_E [m/s], omega_E [rad/s])."""
 
-__all__ = ["wrap", "errors", "lyapunov", "torch_law", "torch_twist", "kanayama_torch_law", "kanayama_twist",
+__all__ = ["reference_changed", "wrap", "errors", "lyapunov", "torch_law", "torch_twist", "kanayama_torch_law", "kanayama_twist",
            "error_rates", "relative_twist",
            "manipulator_law", "kanayama_law", "predict_errors", "step_exact_rates", "hold_for", "undelay", "present", "junction_start",
            "delayed_junction_start"]
@@ -633,6 +633,24 @@ def present(coupling: str, e_1: float, e_2: float, e_3: float, v_R: float, omega
     return undelay(e_1, e_2, e_3, v_R, omega_R, (theta[0], theta[1], theta[2]), past, 1 if len(past) > 1 else 0, h, l_1, l_2, l_3)
 
 
+def reference_changed(v_R: float, omega_R: float, plan: tuple | None) -> bool:
+    """Whether the reference read differs from the one a step was planned with (:func:`junction_start`).
+
+    Parameters
+    ----------
+    v_R, omega_R : float
+        The reference speed and yaw rate read now [m/s, rad/s].
+    plan : (e_1, e_2, e_3, v_R, omega_R, h) or None
+        A step's plan, as ``last`` of :func:`junction_start`.
+
+    Returns
+    -------
+    bool
+        False when there is no plan or neither v_R nor omega_R changed: then there is no junction.
+    """
+    return plan is not None and (v_R != plan[3] or omega_R != plan[4])
+
+
 def junction_start(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: float, last: tuple | None,
                    law: Callable[[float, float], Twist], rate: float) -> tuple[float, float, float] | None:
     """Where the continuous loop is now, after the seam's curvature changed (or R stopped at the seam
@@ -664,12 +682,10 @@ def junction_start(e_1: float, e_2: float, e_3: float, v_R: float, omega_R: floa
     (e_1, e_2, e_3) or None
         None when neither v_R nor omega_R changed (or there is no last step).
     """
-    if last is None:
+    if last is None or not reference_changed(v_R, omega_R, last) or last[5] <= 0.0:
         return None
     l_1, l_2, l_3, v_last, w_last, h = last
-    dv, dw = v_R - v_last, omega_R - w_last
-    if (dv == 0.0 and dw == 0.0) or h <= 0.0:
-        return None
+    dv, dw = v_R - v_last, omega_R - w_last     # finite: zero only where unchanged (not both)
     planned = predict_errors(l_1, l_2, l_3, v_last, w_last, law(v_last, w_last), h, rate)
     # the time since the change, from the heading error (a curvature jump) or the along-seam error (R stops)
     delta = wrap(e_3 - planned[2]) / dw if dw != 0.0 else (e_1 - planned[0]) / dv
@@ -716,7 +732,7 @@ def delayed_junction_start(e_1: float, e_2: float, e_3: float, v_R: float, omega
     if len(plans) < 2 or plans[0] is None or plans[1] is None:
         return None
     last, older = plans
-    if v_R == last[3] and omega_R == last[4]:
+    if not reference_changed(v_R, omega_R, last):
         return None
     # the older plan's errors with the last plan's reference: the one R followed up to the change
     return junction_start(e_1, e_2, e_3, v_R, omega_R, (older[0], older[1], older[2], last[3], last[4],
