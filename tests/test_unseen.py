@@ -184,3 +184,45 @@ def test_case2_refused_on_an_unseen_u_turn_says_where_and_what_works(fmu_dir, tm
     assert "nearest s = " in msg and " wheel is " in msg and 'mode = "seam_standoff"' in msg
     s = float(msg.split("nearest s = ")[1].split(" m")[0])
     assert 0.0 <= s <= 1.1 and not math.isnan(s)
+
+
+def test_the_plans_joint_1_band_follows_the_verdicts_range(tmp_path):
+    """The joint-1 band of the plan and of the law's guard is the scenario's verdict range less 30 and 20 deg
+    (docs/model.md §6.7, joint 1; standoff.theta_1_band), not a fixed +/-140 / +/-150 deg: on s1's shrinking
+    spiral toward a left platform (whose plan binds at -140 deg by default) a range of [-150, 170] deg keeps
+    the plan's joint 1 in [-120, 140] deg, and binds there."""
+    from weldcosim import scenario
+    from weldcosim.laws import standoff
+    from weldcosim.verdict import QUALITY_DEFAULTS
+    assert tuple(math.radians(a) for a in QUALITY_DEFAULTS["theta_1_limits_deg"]) == standoff.THETA_1_LIMITS
+    lim = (math.radians(-150.0), math.radians(170.0))
+    seam = json.dumps(CASES["spiral_shrink_left"].seam)
+
+    def theta_1(p):
+        sig = [p.s[-1] * k / 3000 for k in range(3001)]
+        g, r, q = zip(*(p.at(x)[:3] for x in sig))
+        return [math.degrees(t) for t in placement.joint_1(list(g), list(r), list(q), L1, L2)]
+    default = theta_1(placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX))
+    narrow = theta_1(placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX, lim))
+    assert min(default) < -125.0
+    assert -120.0 - 1e-6 <= min(narrow) < -119.0 and max(narrow) <= 140.0 + 1e-6
+    assert placement.plan_band(lim) == pytest.approx((math.radians(-120.0), math.radians(140.0)), abs=1e-15)
+    assert placement.plan_band(standoff.THETA_1_LIMITS) == placement.plan_band()        # the default, exactly
+    # through the scenario: quality.theta_1_limits_deg and the plant's stops, the tighter, reach the platform
+    # controller, whose plan and guard follow them
+    case = CASES["spiral_shrink_left"]
+    text = U.scenario_text(case, "seam_standoff")
+    text = text.replace("[components.platform_controller.parameters]",
+                        "[components.plant.parameters]\ntheta_1_max_deg = 160\n\n[components.platform_controller.parameters]")
+    path = tmp_path / "s.toml"
+    path.write_text(text + "\n[quality]\ntheta_1_limits_deg = [-150, 170]\n", encoding="utf-8")
+    pc = scenario.load(path).parameters("platform_controller")
+    assert (pc["theta_1_verdict_min"], pc["theta_1_verdict_max"]) == pytest.approx((lim[0], math.radians(160.0)))
+    p = {**{v.name: v.start for v in contract.ROLES["platform_controller"].by_causality("parameter")}, **pc}
+    derived = check_platform_controller(p)
+    assert derived["theta_1_guard"] == pytest.approx((math.radians(-130.0), math.radians(140.0)))
+    assert min(theta_1(derived["plan"])) >= -120.0 - 1e-6 and max(theta_1(derived["plan"])) <= 130.0 + 1e-6
+    # a range no plan fits in (narrower than twice the margin) is refused, naming joint 1 and the band
+    with pytest.raises(placement.PlacementError, match=r"joint 1 would reach .* beyond \[-50, -60\] deg"):
+        placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX,
+                        (math.radians(-80.0), math.radians(-30.0)))

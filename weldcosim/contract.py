@@ -17,6 +17,7 @@ from .laws import arm, parameters, platform, tracking
 from .laws.platform_modes import MODES
 from .laws.schedule import Schedule, TABLE_1
 from .laws.seam import PAPER_SEAM, Seam
+from .laws.standoff import THETA_1_LIMITS
 from .laws.timing import DWELL_SETTLE, OMEGA_DWELL, RHO_SIGMA
 
 __all__ = ["Variable", "Role", "ROLES", "DEFAULT_CONNECTIONS", "DERIVED_SOURCES", "UNITS",
@@ -413,6 +414,13 @@ PLATFORM_CONTROLLER = Role(
              "run and track it (docs/model.md §6.7); false: the local law of §6.5", True, type="Boolean"),
         _par("seam", None, "seam_standoff: the seam as JSON (the sensor's), for the planned placement",
              Seam(PAPER_SEAM).to_json(), type="String", source="seam"),
+        _par("theta_1_verdict_min", "rad", "seam_standoff: lower end of the joint-1 range the weld verdict checks "
+             "(the tighter of quality.theta_1_limits_deg and the plant's theta_1_min): the plan keeps joint 1 "
+             "30 deg and the law 20 deg inside the range (docs/model.md §6.7, joint 1)", THETA_1_LIMITS[0],
+             source="quality.theta_1_min"),
+        _par("theta_1_verdict_max", "rad", "seam_standoff: upper end of the joint-1 range the weld verdict checks "
+             "(the tighter of quality.theta_1_limits_deg and the plant's theta_1_max), as theta_1_verdict_min",
+             THETA_1_LIMITS[1], source="quality.theta_1_max"),
         _par("wheel_accel_max", "rad/s2", "Largest wheel-speed change per second of the commands, applied per "
              "step (0.2 rad/s per 10 ms step); 0: none; not in mode schedule (docs/model.md §6.6)", 20.0),
         _par("hold_0", "s", "The first step's length, before any step has been taken (the scenario's run.step)",

@@ -14,7 +14,7 @@ import math
 from .platform_modes import MODES
 from .schedule import Schedule, ScheduleError
 from .seam import Seam, SeamError
-from .standoff import trail
+from .standoff import THETA_1_GUARD_MARGIN_DEG, theta_1_band, trail
 from . import placement
 
 __all__ = ["SIDES", "COUPLINGS", "ParameterError", "check_nothing", "check_plant", "check_sensor", "check_manipulator_controller",
@@ -239,11 +239,14 @@ def _planned(p: dict) -> dict:
         # moves slowly enough, else the plan by progress, which does not turn with the torch while R turns
         # (§6.7, §7.2), its placement moving at most PLAN_SPEED_SHARE·v_turn_max at the default progress
         # rate; where neither exists the run is refused (§6.8), not left to the local law of §6.5
+        # joint 1 kept inside the verdict's range, the plan by THETA_1_PLAN_MARGIN_DEG, the law's turning by
+        # THETA_1_GUARD_MARGIN_DEG (§6.7, joint 1)
+        limits = (p["theta_1_verdict_min"], p["theta_1_verdict_max"])
         plan = placement.check(p["seam"], p["side"], p["standoff"], p["l_1"], p["l_2"], p["l_3"], p["b"],
-                               p["wheel_clearance"], placement.slope_max(p["v_turn_max"]))
+                               p["wheel_clearance"], placement.slope_max(p["v_turn_max"]), limits)
     except placement.PlacementError as exc:
         raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
-    return {"plan": plan}
+    return {"plan": plan, "theta_1_guard": theta_1_band(limits, THETA_1_GUARD_MARGIN_DEG)}
 
 
 def check_roller_sensor(p: dict) -> dict:

@@ -27,11 +27,11 @@ import functools
 import math
 
 from .seam import Seam
-from .standoff import steer_angle
+from .standoff import THETA_1_LIMITS, THETA_1_PLAN_MARGIN_DEG, steer_angle, theta_1_band
 from .timing import SIGMA_RATE, progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
-           "slope", "slope_max", "check", "nominal_bearing", "joint_1", "THETA_1_PLAN_DEG",
+           "slope", "slope_max", "check", "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
            "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE"]
 
 MAX_PLAN_SAMPLES = 4000
@@ -53,9 +53,11 @@ PLAN_SPEED_SHARE = 0.75
 """The share of v_turn_max a plan's own motion may take at the default progress rate (docs/model.md §6.7):
 the rest is left to the bearing loop's feedback and to a weld faster than the default."""
 THETA_2_PROGRESS_DEG = (40.0, 140.0)   # deg: the band a plan by progress keeps theta_2 in (the verdict's is [30, 150])
-THETA_1_PLAN_DEG = (-140.0, 140.0)
-"""deg: the band a plan keeps joint 1 in: the verdict's default limits (+/-170 deg) less 10 deg for the
-platform's lag behind the planned heading (docs/model.md §6.7, joint 1)."""
+THETA_1_PLAN_DEG = tuple(math.degrees(a) for a in theta_1_band(THETA_1_LIMITS, THETA_1_PLAN_MARGIN_DEG))
+"""deg: the band a plan keeps joint 1 in by default, +/-140 deg: the verdict's default limits (+/-170 deg) less
+THETA_1_PLAN_MARGIN_DEG for the platform's lag behind the planned heading (docs/model.md §6.7, joint 1); a plan
+given the verdict's range (``theta_1_limits``) keeps joint 1 in :func:`~weldcosim.laws.standoff.theta_1_band`
+of it instead."""
 MAX_PROGRESS_SAMPLES = 4 * MAX_PLAN_SAMPLES
 """Samples of one plan by progress at most (the spacing grows beyond)."""
 
@@ -362,7 +364,8 @@ def slope_max(v_turn_max: float) -> float:
 
 
 def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
-                wheel_clearance: float, slope_max: float) -> Plan | None:
+                wheel_clearance: float, slope_max: float, theta_1_limits: tuple[float, float] | None = None
+                ) -> Plan | None:
     """The plan the platform tracks, indexed by the sensor's progress sigma_R (docs/model.md §6.7).
 
     Where sigma is arc length (:func:`weldcosim.laws.timing.progress_law` uniform) and the plan by arc
@@ -372,29 +375,31 @@ def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: f
 
     Parameters
     ----------
-    p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max :
+    p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits :
         As :func:`progressed`.
 
     Returns
     -------
     Plan or None
     """
-    return _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)[0]
+    return _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits)[0]
 
 
-def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max):
+def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits=None):
     """:func:`by_progress`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement)."""
     uniform = progress_law(seam).uniform
     if uniform and slope(p) <= slope_max:
         return p, None
-    q, why = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)
+    q, why = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits=theta_1_limits)
     if q is None:       # the chords between the samples cut the seam: swing round the turns instead (§6.7)
-        q = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=True)[0]
+        q = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=True,
+                        theta_1_limits=theta_1_limits)[0]
     return (q, None) if q is not None else ((p, None) if uniform else (None, why))
 
 
 def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
-               wheel_clearance: float, slope_max: float) -> ProgressPlan | None:
+               wheel_clearance: float, slope_max: float, theta_1_limits: tuple[float, float] | None = None
+               ) -> ProgressPlan | None:
     """The plan ``p`` by R's progress sigma (docs/model.md §6.7, §7.2).
 
     The arc-length plan's world placements P(s_k) are joined by straight lines in s; R is at s(sigma)
@@ -424,6 +429,9 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
     slope_max : float
         The farthest the placement moves per metre of progress [m/m] (PLAN_SPEED_SHARE·v_turn_max /
         SIGMA_RATE: 2 m/m, 15 mm/s at the default rates, docs/model.md §6.7).
+    theta_1_limits : (float, float), optional
+        The joint-1 range the verdict checks [rad] (default: its default, +/-170 deg): the plan keeps joint 1
+        THETA_1_PLAN_MARGIN_DEG inside it.
 
     Returns
     -------
@@ -432,10 +440,10 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
         ask theta_2 outside [40, 140] deg, or take joint 1 beyond THETA_1_PLAN_DEG whatever the heading:
         then no plan by progress is given.
     """
-    return _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)[0]
+    return _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits=theta_1_limits)[0]
 
 
-def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=False):
+def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=False, theta_1_limits=None):
     """:func:`progressed`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement).
 
     ``swing``: the placement wanted at sigma is the plan's gamma and r at s(sigma) about R's wrist at
@@ -510,10 +518,10 @@ def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swi
         gam.append(g)
         psi.append(q)
     # within PSI_MAX of the seam tangent: where the placement runs backwards the platform backs up (§6.7)
-    psi, bad = _within_joint_1(gam, rr, [max(-PSI_MAX, min(PSI_MAX, q)) for q in psi], l_1, l_2)
+    psi, bad = _within_joint_1(gam, rr, [max(-PSI_MAX, min(PSI_MAX, q)) for q in psi], l_1, l_2, theta_1_limits)
     if bad is not None:
         k = bad[0]
-        return None, (refs[k][3], _JOINT_1_WHAT.format(bad[1], *THETA_1_PLAN_DEG, math.degrees(PSI_MAX)),
+        return None, (refs[k][3], _JOINT_1_WHAT.format(bad[1], *bad[2], math.degrees(PSI_MAX)),
                       (sx[k], sy[k], refs[k][2] + psi[k]))
     return ProgressPlan(sig, gam, rr, psi, list(zip(sx, sy)), least, seam, l_3), None
 
@@ -577,12 +585,12 @@ def _wheels(c, side, standoff, l_1, l_2, l_3, b):
 
 
 @functools.lru_cache(maxsize=32)
-def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
-    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance)
+def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits):
+    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
 
 
 def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float, l_3: float, b: float,
-         wheel_clearance: float) -> Plan:
+         wheel_clearance: float, theta_1_limits: tuple[float, float] | None = None) -> Plan:
     """The planned placement along the whole seam (docs/model.md §6.7).
 
     Parameters
@@ -599,6 +607,9 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
         Half the wheel track [m].
     wheel_clearance : float
         Least distance of a wheel from the seam [m].
+    theta_1_limits : (float, float), optional
+        The joint-1 range the verdict checks [rad] (default: its default, +/-170 deg); the plan keeps joint 1
+        THETA_1_PLAN_MARGIN_DEG inside it (docs/model.md §6.7, joint 1).
 
     Returns
     -------
@@ -609,10 +620,11 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
     PlacementError
         Where no admissible placement exists, or none connects to the previous ones.
     """
+    lim = None if theta_1_limits is None else (float(theta_1_limits[0]), float(theta_1_limits[1]))
     if isinstance(seam, str):
         return _plan_cached(seam, float(side), float(standoff), float(l_1), float(l_2), float(l_3), float(b),
-                            float(wheel_clearance))
-    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance)
+                            float(wheel_clearance), lim)
+    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, lim)
 
 
 def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
@@ -634,7 +646,7 @@ def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
         f"{standoff:g} m)", s, x, y, wheel, clear[wheel])
 
 
-def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
+def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits=None):
     index = SeamIndex(seam)
     n = max(1, min(MAX_PLAN_SAMPLES, int(math.ceil(seam.length / PLAN_SPACING))))
     s_k = [seam.length * k / n for k in range(n + 1)]
@@ -721,10 +733,10 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
     # at most PSI_MAX from the seam tangent: where the plan runs backwards the platform backs up (steer)
     # instead of turning about, which would wind joint 1 beyond its limits
     psi = [max(-PSI_MAX, min(PSI_MAX, p)) for p in _moving_average(psi, half)]
-    psi, bad = _within_joint_1(g_s, r_s, psi, l_1, l_2)
+    psi, bad = _within_joint_1(g_s, r_s, psi, l_1, l_2, theta_1_limits)
     if bad is not None:
         _fail(seam, index, s_k[bad[0]], side, standoff, l_1, l_2, l_3, b,
-              _JOINT_1_WHAT.format(bad[1], *THETA_1_PLAN_DEG, math.degrees(PSI_MAX)))
+              _JOINT_1_WHAT.format(bad[1], *bad[2], math.degrees(PSI_MAX)))
     return Plan(s_k, g_s, r_s, psi, pts, least)
 
 
@@ -758,23 +770,44 @@ _JOINT_1_WHAT = ("joint 1 would reach {:.0f} deg, beyond [{:g}, {:g}] deg, whate
                  "{:.0f} deg of the seam tangent")
 
 
-def _within_joint_1(gamma, r, psi, l_1, l_2):
-    """psi moved, where needed, so that joint 1 stays in THETA_1_PLAN_DEG (theta_1 = c - psi, c fixed by
-    the plan's placement); (psi, None), or (psi, (k, theta_1 [deg])) at the first sample k where no
-    psi within PSI_MAX does."""
-    lo, hi = (math.radians(a) for a in THETA_1_PLAN_DEG)
+def plan_band(theta_1_limits: tuple[float, float] | None = None) -> tuple[float, float]:
+    """The band a plan keeps joint 1 in [rad] (docs/model.md §6.7, joint 1): THETA_1_PLAN_DEG by default,
+    else :func:`~weldcosim.laws.standoff.theta_1_band` of the verdict's range ``theta_1_limits`` [rad].
+
+    Parameters
+    ----------
+    theta_1_limits : (float, float), optional
+        The joint-1 range the verdict checks [rad].
+
+    Returns
+    -------
+    (float, float)
+    """
+    if theta_1_limits is None:
+        lo_deg, hi_deg = THETA_1_PLAN_DEG
+        return math.radians(lo_deg), math.radians(hi_deg)
+    return theta_1_band(theta_1_limits, THETA_1_PLAN_MARGIN_DEG)
+
+
+def _within_joint_1(gamma, r, psi, l_1, l_2, theta_1_limits=None):
+    """psi moved, where needed, so that joint 1 stays in :func:`plan_band` (theta_1 = c - psi, c fixed by
+    the plan's placement); (psi, None), or (psi, (k, theta_1 [deg], band [deg])) at the first sample k where
+    no psi within PSI_MAX does."""
+    lo, hi = plan_band(theta_1_limits)
+    band = (math.degrees(lo), math.degrees(hi))
     out, bad = [], None
     for k, (t, h) in enumerate(zip(joint_1(gamma, r, psi, l_1, l_2), psi)):
         c = t + h
         a, z = max(-PSI_MAX, c - hi), min(PSI_MAX, c - lo)
         if a > z and bad is None:
-            bad = (k, math.degrees(t))
+            bad = (k, math.degrees(t), band)
         out.append(min(max(h, a), z) if a <= z else h)
     return out, bad
 
 
 def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, l_3: float, b: float,
-          wheel_clearance: float, slope_max: float | None = None) -> Plan:
+          wheel_clearance: float, slope_max: float | None = None,
+          theta_1_limits: tuple[float, float] | None = None) -> Plan:
     """The pre-run placement check (docs/model.md §6.8): the plan, or an error that suggests what works.
 
     Parameters
@@ -794,6 +827,8 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
     Plan
         The plan by arc length, or with ``slope_max`` the plan by progress (a :class:`Plan` or
         :class:`ProgressPlan`).
+    theta_1_limits : (float, float), optional
+        The joint-1 range the verdict checks [rad] (:func:`plan`).
 
     Raises
     ------
@@ -803,7 +838,7 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
     """
     sign = -1.0 if side == "right" else 1.0
     try:
-        return _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max)
+        return _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
     except PlacementError as exc:
         other = "left" if side == "right" else "right"
         r90 = math.hypot(l_1, l_2)
@@ -813,7 +848,7 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
         hint = None
         if d >= b + wheel_clearance:
             try:
-                _tracked(seam, -sign, d, l_1, l_2, l_3, b, wheel_clearance, slope_max)
+                _tracked(seam, -sign, d, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
                 hint = f'side = "{other}" with standoff = {d:g} works (the platform started on that side)'
             except PlacementError:
                 hint = None
@@ -821,13 +856,13 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
         raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance) from None
 
 
-def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max):
+def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits=None):
     """The plan by arc length, or with slope_max the plan by progress; PlacementError where there is none."""
-    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance)
+    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
     if slope_max is None:
         return p
     s = Seam.from_json(seam) if isinstance(seam, str) else seam
-    q, why = _by_progress(p, s, l_1, l_2, l_3, sign, b, wheel_clearance, slope_max)
+    q, why = _by_progress(p, s, l_1, l_2, l_3, sign, b, wheel_clearance, slope_max, theta_1_limits)
     if q is None:
         s_at, what, at = why
         _fail(s, SeamIndex(s), s_at, sign, standoff, l_1, l_2, l_3, b, what, at)

@@ -74,7 +74,8 @@ def _seam_standoff(t: float, u: PlatformInputs, p: Mapping[str, Any], derived: M
         return standoff.planned_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
                                       u.e_3, u.omega_R, rate, plan.at(c), p["k_b"], p["v_turn_max"], p["l_1"],
                                       p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"], p["k_phi"],
-                                      p["delta"], p["heading_max"], p["omega_P_max"], p["v_steer"])
+                                      p["delta"], p["heading_max"], p["omega_P_max"], p["v_steer"],
+                                      derived["theta_1_guard"])
     return standoff.platform_twist(u.theta_1, u.theta_2, u.theta_3, u.dtheta_1, u.dtheta_2, u.v_P, u.omega_P,
                                    u.e_3, u.omega_R, p["standoff"], derived["side"], p["k_b"], p["v_turn_max"],
                                    p["l_1"], p["l_2"], p["theta_saf"], p["v_comp_in"], p["v_comp_out"],

@@ -23,12 +23,41 @@ import math
 from . import arm, avoidance
 from .tracking import wrap
 
-THETA_1_GUARD = math.radians(150.0)
-"""rad: the planned law turns the base no further than takes joint 1 beyond +/-150 deg (the verdict's +/-170
-deg less 20 deg: the wrist sweeps joint 1 on by itself at a corner; the plan keeps it within +/-140 deg,
-docs/model.md §6.7)."""
+THETA_1_LIMITS = (math.radians(-170.0), math.radians(170.0))
+"""rad: the joint-1 range the verdict checks by default (``quality.theta_1_limits_deg``, weldcosim/verdict.py)."""
+THETA_1_PLAN_MARGIN_DEG = 30.0
+"""deg: the plan keeps joint 1 this far inside the verdict's range (docs/model.md §6.7, joint 1): the platform's
+lag behind the planned heading."""
+THETA_1_GUARD_MARGIN_DEG = 20.0
+"""deg: the planned law turns the base no further than takes joint 1 this far inside the verdict's range: the
+wrist sweeps joint 1 on by itself at a corner (docs/model.md §6.7, joint 1)."""
 
-__all__ = ["THETA_1_GUARD", "trail", "tangent_angle", "bearing_error", "steer_angle", "steer", "platform_twist", "planned_twist"]
+
+def theta_1_band(limits: tuple[float, float], margin_deg: float) -> tuple[float, float]:
+    """The joint-1 band ``margin_deg`` inside the verdict's range ``limits`` [rad] (docs/model.md §6.7, joint 1).
+
+    Computed in degrees, so the default range gives exactly radians(+/-140) and radians(+/-150).
+
+    Parameters
+    ----------
+    limits : (float, float)
+        The joint-1 range the verdict checks [rad].
+    margin_deg : float
+        THETA_1_PLAN_MARGIN_DEG (the plan) or THETA_1_GUARD_MARGIN_DEG (the law's guard) [deg].
+
+    Returns
+    -------
+    (float, float)
+        [rad]; empty (low > high) where the range is narrower than twice the margin.
+    """
+    return (math.radians(math.degrees(limits[0]) + margin_deg), math.radians(math.degrees(limits[1]) - margin_deg))
+
+
+THETA_1_GUARD = theta_1_band(THETA_1_LIMITS, THETA_1_GUARD_MARGIN_DEG)[1]
+"""rad: the guard of the default range, +/-150 deg (the verdict's +/-170 deg less THETA_1_GUARD_MARGIN_DEG)."""
+
+__all__ = ["THETA_1_LIMITS", "THETA_1_PLAN_MARGIN_DEG", "THETA_1_GUARD_MARGIN_DEG", "theta_1_band",
+           "THETA_1_GUARD", "trail", "tangent_angle", "bearing_error", "steer_angle", "steer", "platform_twist", "planned_twist"]
 
 
 def trail(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> float:
@@ -255,7 +284,8 @@ def planned_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: floa
                   v_P: float, omega_P: float, e_3: float, omega_R: float, v_R: float,
                   placement: tuple[float, float, float, float, float, float], k_b: float, v_turn_max: float,
                   l_1: float, l_2: float, theta_saf: float, v_comp_in: float, v_comp_out: float, k_phi: float,
-                  delta: float, heading_max: float, omega_max: float, v_steer: float) -> tuple[float, float]:
+                  delta: float, heading_max: float, omega_max: float, v_steer: float,
+                  theta_1_guard: tuple[float, float] | None = None) -> tuple[float, float]:
     """Commanded platform twist that tracks the planned placement (docs/model.md §6.7).
 
     The law of :func:`platform_twist` with its two targets taken from the plan instead of the
@@ -276,12 +306,16 @@ def planned_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: floa
         dgamma/ds [rad/m], dr/ds, dpsi/ds [rad/m]).
     k_b, v_turn_max, l_1, l_2, theta_saf, v_comp_in, v_comp_out, k_phi, delta, heading_max, omega_max, v_steer :
         As :func:`platform_twist`.
+    theta_1_guard : (float, float), optional
+        The band joint 1 is kept in by the base's turning [rad]: :func:`theta_1_band` of the verdict's range
+        with THETA_1_GUARD_MARGIN_DEG; default +/-THETA_1_GUARD.
 
     Returns
     -------
     (v_P, omega_P) : tuple of float
         Commanded forward speed [m/s] and yaw rate [rad/s].
     """
+    lo, hi = (-THETA_1_GUARD, THETA_1_GUARD) if theta_1_guard is None else theta_1_guard
     gamma, r, psi, d_gamma, d_r, d_psi = placement
     vjx, vjy = avoidance.wrist_absolute_velocity(theta_1, theta_2, dtheta_1, dtheta_2, v_P, omega_P, l_1, l_2)
     x, y = arm.wrist(theta_1, theta_2, l_1, l_2)
@@ -296,7 +330,7 @@ def planned_twist(theta_1: float, theta_2: float, theta_3: float, dtheta_1: floa
     v_turn = max(-v_turn_max, min(v_turn_max, R * (omega_R + d_gamma * v_R + k_b * beta)))
     vdx = vjx + c * x / R + v_turn * y / R
     vdy = vjy + c * y / R - v_turn * x / R
-    # turning the base by a turns joint 1 by -a: keep theta_1 - a within +/-THETA_1_GUARD
+    # turning the base by a turns joint 1 by -a: keep theta_1 - a within [lo, hi]
     return steer(vdx, vdy, tangent + psi, k_phi, heading_max, omega_max, v_steer, omega_R + d_psi * v_R,
-                 (theta_1 - THETA_1_GUARD, theta_1 + THETA_1_GUARD))
+                 (theta_1 - hi, theta_1 - lo))
 

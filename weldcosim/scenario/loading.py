@@ -18,6 +18,7 @@ from typing import Any, Mapping
 
 from .. import contract
 from ..laws.seam import Seam
+from ..laws.standoff import THETA_1_LIMITS
 from ..laws.timing import DWELL_SETTLE, OMEGA_DWELL, TimeLaw, default_omega_dwell
 from ..paths import SCENARIO_DIR
 from ..observers import interval_steps
@@ -198,7 +199,20 @@ class Scenario:
                        "weld.s0": self.s_0, "weld.omega_dwell": self.omega_dwell,
                        "weld.dwell_settle": self.dwell_settle, "run.step": self.step,
                        "run.scheme": self.scheme})
+        values.update(zip(("quality.theta_1_min", "quality.theta_1_max"), self.theta_1_verdict_range()))
         return values
+
+    def theta_1_verdict_range(self) -> tuple[float, float]:
+        """The joint-1 range the verdict checks [rad]: the tighter of ``quality.theta_1_limits_deg`` and
+        the plant's ``theta_1_min``/``theta_1_max`` (as ``results.ReportContext.joint_limits_deg``).
+
+        Returns
+        -------
+        (float, float)
+        """
+        plant = {**contract.ROLES["plant"].defaults(), **self.components["plant"].parameters}
+        q_lo, q_hi = THETA_1_LIMITS if self.quality is None else (math.radians(a) for a in self.quality.theta_1_limits_deg)
+        return max(float(plant["theta_1_min"]), q_lo), min(float(plant["theta_1_max"]), q_hi)
 
     def parameters(self, role: str, declared: set[str] | None = None) -> dict:
         """FMU parameters of ``role`` (see :func:`~weldcosim.scenario.wiring.role_parameters`).
