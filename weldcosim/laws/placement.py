@@ -821,14 +821,14 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
     slope_max : float, optional
         Given: the plan the platform tracks, by R's progress (:func:`by_progress` with this bound [m/m]),
         and where there is none, the error (no silent fallback to the local law of §6.5).
+    theta_1_limits : (float, float), optional
+        The joint-1 range the verdict checks [rad] (:func:`plan`).
 
     Returns
     -------
     Plan
         The plan by arc length, or with ``slope_max`` the plan by progress (a :class:`Plan` or
         :class:`ProgressPlan`).
-    theta_1_limits : (float, float), optional
-        The joint-1 range the verdict checks [rad] (:func:`plan`).
 
     Raises
     ------
