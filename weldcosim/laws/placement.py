@@ -53,6 +53,14 @@ PLAN_SPEED_SHARE = 0.75
 """The share of v_turn_max a plan's own motion may take at the default progress rate (docs/model.md §6.7):
 the rest is left to the bearing loop's feedback and to a weld faster than the default."""
 THETA_2_PROGRESS_DEG = (40.0, 140.0)   # deg: the band a plan by progress keeps theta_2 in (the verdict's is [30, 150])
+THETA_2_COMFORT_DEG = (60.0, 120.0)
+"""deg: where the speed bound's mean schedule takes theta_2 outside this band, the schedule is chosen
+(:func:`_scheduled`): the closed loop lags a plan moving at the bound by up to 30 deg more (docs/model.md §6.7)."""
+SCHEDULE_GRID = 2           # schedule positions per step of the speed bound
+SCHEDULE_LAG = 0.1          # m: the schedule's departure from the mean costs as much as 1 rad of theta_2 outside
+SCHEDULE_LAG_WEIGHT = 0.01  # ... the comfort band per (SCHEDULE_LAG / 0.1)^2 ... (see _scheduled)
+MAX_SCHEDULE_STATES = 2_000_000
+"""Positions the schedule's dynamic programming visits at most (else the mean schedule is kept)."""
 THETA_1_PLAN_DEG = tuple(math.degrees(a) for a in theta_1_band(THETA_1_LIMITS, THETA_1_PLAN_MARGIN_DEG))
 """deg: the band a plan keeps joint 1 in by default, +/-140 deg: the verdict's default limits (+/-170 deg) less
 THETA_1_PLAN_MARGIN_DEG for the platform's lag behind the planned heading (docs/model.md §6.7, joint 1); a plan
@@ -469,9 +477,29 @@ def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swi
     r_lo = _reach(math.radians(THETA_2_PROGRESS_DEG[1]), l_1, l_2)
     r_hi = _reach(math.radians(THETA_2_PROGRESS_DEG[0]), l_1, l_2)
     half = int(round(PROGRESS_SMOOTH / dsig))
+    comfort = [_reach(math.radians(t), l_1, l_2) for t in reversed(THETA_2_COMFORT_DEG)]
+
+    def cost(x, y, k):      # of the placement (x, y) at sample k: theta_2 outside the comfort band (§6.7)
+        r = math.hypot(x - wrists[k][0], y - wrists[k][1])
+        if not r_lo <= r <= r_hi:
+            return None
+        if comfort[0] <= r <= comfort[1]:
+            return 0.0
+        t2 = math.acos(max(-1.0, min(1.0, (r * r - l_1 * l_1 - l_2 * l_2) / (2.0 * l_1 * l_2))))
+        return min(abs(t2 - math.radians(THETA_2_COMFORT_DEG[0])), abs(t2 - math.radians(THETA_2_COMFORT_DEG[1]))) ** 2
+
+    def clear(x, y):
+        return index.distance(x, y, side)[0] >= b + wheel_clearance + MARGIN
     while True:     # averaged over +/- PROGRESS_SMOOTH as far as the wheels stay off and theta_2 in its band
         sx, sy = _bounded(_moving_average([q[0] for q in raw], half), _moving_average([q[1] for q in raw], half),
                           slope_max * dsig)
+        if any(cost(wx, wy, k) != 0.0 for k, (wx, wy) in enumerate(zip(sx, sy))):
+            # the mean schedule leaves the comfort band: the schedule chosen, on the path averaged with the
+            # window shrinking at the ends, so that it starts and ends where the plan by arc length does (§6.7)
+            q = _scheduled(_moving_average([q[0] for q in raw], half, True),
+                           _moving_average([q[1] for q in raw], half, True), slope_max * dsig, cost, clear)
+            if q is not None:
+                sx, sy = q
         rr = [math.hypot(wx - jx, wy - jy) for wx, wy, (jx, jy) in zip(sx, sy, wrists)]
         least = min(index.distance(wx, wy, side)[0] for wx, wy in zip(sx, sy))
         if (least >= b + wheel_clearance + MARGIN and r_lo <= min(rr) and max(rr) <= r_hi) or half == 0:
@@ -534,20 +562,34 @@ def _bounded(xs: list, ys: list, step: float) -> tuple[list, list]:
     each moves forward by 0..step per sample, and so does their mean, which is the point taken.
     Where the path moves less than ``step`` per sample throughout, it is returned as it is.
     """
+    lam, f, g = _passes(xs, ys, step)
+    if f is None:
+        return xs, ys
+    return _along(xs, ys, lam, [0.5 * (a + z) for a, z in zip(f, g)])
+
+
+def _passes(xs, ys, step):
+    """The path's length lam_k at each sample and the speed bound's forward and backward passes f, g
+    (:func:`_bounded`); (lam, None, None) where the path never moves faster than ``step`` per sample."""
     n = len(xs)
     lam = [0.0]
     for k in range(1, n):
         lam.append(lam[-1] + math.hypot(xs[k] - xs[k - 1], ys[k] - ys[k - 1]))
     if all(lam[k] - lam[k - 1] <= step for k in range(1, n)):
-        return xs, ys
+        return lam, None, None
     f, g = lam[:], lam[:]
     for k in range(1, n):
         f[k] = min(lam[k], f[k - 1] + step)
     for k in range(n - 2, -1, -1):
         g[k] = max(lam[k], g[k + 1] - step)
+    return lam, f, g
+
+
+def _along(xs, ys, lam, mu):
+    """The path's points at the non-decreasing distances ``mu`` along it (lam: its length at each sample)."""
+    n = len(xs)
     out_x, out_y, i = [], [], 0
-    for k in range(n):
-        m = 0.5 * (f[k] + g[k])
+    for m in mu:
         while i < n - 2 and lam[i + 1] < m:
             i += 1
         seg = lam[i + 1] - lam[i]
@@ -557,6 +599,72 @@ def _bounded(xs: list, ys: list, step: float) -> tuple[list, list]:
     return out_x, out_y
 
 
+def _scheduled(xs: list, ys: list, step: float, cost, clear) -> tuple[list, list] | None:
+    """The path (xs, ys) retimed by a chosen schedule (docs/model.md §6.7, *The schedule chosen*).
+
+    The positions mu_k along the path lie between the speed bound's passes, f_k <= mu_k <= g_k, on a grid
+    of step / SCHEDULE_GRID, and advance by 0..step per sample, so the placement moves at most ``step`` per
+    sample as :func:`_bounded`'s does.  Among them, by dynamic programming, the one of least
+    sum_k cost(point, k) + SCHEDULE_LAG_WEIGHT·((mu_k - (f_k + g_k)/2) / SCHEDULE_LAG)^2 whose points all
+    have a cost (not None) and are ``clear``; starting at the path's start (mu_0 = 0) where such a schedule
+    exists, else anywhere between the passes.  Then averaged over +/- SCHEDULE_GRID samples (an average of
+    schedules that advance by 0..step advances by 0..step).  None where no schedule exists, the path never
+    moves faster than ``step`` per sample, or the grid would hold more than MAX_SCHEDULE_STATES positions.
+    """
+    lam, f, g = _passes(xs, ys, step)
+    if f is None:
+        return None
+    d = step / SCHEDULE_GRID
+    n = len(xs)
+    if sum((g[k] - f[k]) / d + 1.0 for k in range(n)) > MAX_SCHEDULE_STATES:
+        return None
+    m_end = int(math.floor(lam[-1] / d + 1e-9))
+    grid_x, grid_y = _along(xs, ys, lam, [m * d for m in range(m_end + 1)])
+    ok: dict[int, bool] = {}
+    ranges = []
+    for k in range(n):
+        lo, hi = int(math.ceil(f[k] / d - 1e-9)), min(m_end, int(math.floor(g[k] / d + 1e-9)))
+        ranges.append((min(lo, hi), hi))
+    for anchored in (True, False):
+        mu = _dp_schedule(ranges, d, f, g, grid_x, grid_y, ok, cost, clear, anchored)
+        if mu is not None:
+            return _along(xs, ys, lam, [min(lam[-1], u) for u in _moving_average(mu, SCHEDULE_GRID)])
+    return None
+
+
+def _dp_schedule(ranges, d, f, g, grid_x, grid_y, ok, cost, clear, anchored):
+    """:func:`_scheduled`'s dynamic programming: the positions [m] or None."""
+    inf = math.inf
+    back, prev_lo, prev = [], 0, None
+    for k, (lo, hi) in enumerate(ranges):
+        if anchored and k == 0:
+            hi = lo
+        mean = 0.5 * (f[k] + g[k])
+        row, arg = [], []
+        for m in range(lo, hi + 1):
+            if m not in ok:
+                ok[m] = clear(grid_x[m], grid_y[m])
+            c = cost(grid_x[m], grid_y[m], k) if ok[m] else None
+            best, at = (inf, -1) if c is None else (0.0, -1) if prev is None else (inf, -1)
+            if c is not None and prev is not None:
+                for j in range(max(prev_lo, m - SCHEDULE_GRID), min(prev_lo + len(prev) - 1, m) + 1):
+                    if prev[j - prev_lo] < best:
+                        best, at = prev[j - prev_lo], j
+            row.append(best + c + SCHEDULE_LAG_WEIGHT * ((m * d - mean) / SCHEDULE_LAG) ** 2 if best < inf else inf)
+            arg.append(at)
+        if all(v == inf for v in row):
+            return None
+        back.append((lo, arg))
+        prev_lo, prev = lo, row
+    m = prev_lo + min(range(len(prev)), key=prev.__getitem__)
+    out = []
+    for lo, arg in reversed(back):
+        out.append(m * d)
+        m = arg[m - lo]
+    out.reverse()
+    return out
+
+
 def _place(c, l_3, gamma, r):
     """World P of bearing gamma and reach r about the wrist of the seam point c = (x, y, phi)."""
     x, y, phi = c
@@ -564,13 +672,15 @@ def _place(c, l_3, gamma, r):
     return jx + r * math.cos(phi + gamma), jy + r * math.sin(phi + gamma)
 
 
-def _moving_average(seq, half):
+def _moving_average(seq, half, keep_ends=False):
     if half <= 0:
         return list(seq)
     n = len(seq)
     pre = [0.0]
     for v in seq:
         pre.append(pre[-1] + v)
+    if keep_ends:       # the window shrinks symmetrically at the ends: the first and last values are kept
+        return [(pre[k + h + 1] - pre[k - h]) / (2 * h + 1) for k in range(n) for h in (min(half, k, n - 1 - k),)]
     return [(pre[min(n, k + half + 1)] - pre[max(0, k - half)]) / (min(n, k + half + 1) - max(0, k - half))
             for k in range(n)]
 
