@@ -226,3 +226,49 @@ def test_the_plans_joint_1_band_follows_the_verdicts_range(tmp_path):
     with pytest.raises(placement.PlacementError, match=r"joint 1 would reach .* beyond \[-50, -60\] deg"):
         placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX,
                         (math.radians(-80.0), math.radians(-30.0)))
+
+
+def _box_seam(seed, tmp_path):
+    """The seed's box (benchmarks/unseen_seams.py) and its seam JSON as the loader derives it."""
+    from weldcosim import scenario
+    case = {c.name.split("_", 1)[1]: c for c in U.generate(seed, ("box",))}["box"]
+    path = U.write_case(case, "seam_standoff", tmp_path)
+    return case, scenario.load(path).parameters("platform_controller")["seam"]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5, 6])
+def test_the_plan_round_a_small_box_keeps_theta_2_off_the_band_edge(seed, tmp_path):
+    """Boxes of 9-13 x 5-10 cm, sharp corners, any orientation, either side (the platform outside): round them
+    the plan by progress moves at the speed bound almost everywhere, and its mean schedule lagged its path to
+    theta_2 = 40.0 deg at s3's seam end (the band's edge; the closed loop then fell to 10.8 deg).  The schedule
+    chosen (placement._scheduled, docs/model.md §6.7) keeps theta_2 at least 50 deg and the bound by construction."""
+    case, seam = _box_seam(seed, tmp_path)
+    d = 0.34 if case.side == "right" else U.LEFT_STANDOFF
+    p = placement.check(seam, case.side, d, L1, L2, L3, B, WC, SLOPE_MAX)
+    assert isinstance(p, placement.ProgressPlan)
+    th = [math.degrees(math.acos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2))) for r in p.r]
+    assert 50.0 <= min(th) and max(th) <= placement.THETA_2_PROGRESS_DEG[1] + 1e-9, (min(th), max(th))
+    assert placement.slope(p) <= SLOPE_MAX + 1e-9
+    assert p.clearance >= B + WC + placement.MARGIN - 1e-9
+    # between the samples too: the placement the law reads at a progress (the chord, seen from R's wrist)
+    sig = [p.s[-1] * k / 2000 for k in range(2001)]
+    r = [p.at(x)[1] for x in sig]
+    assert placement._reach(math.radians(140.0), L1, L2) - 1e-6 <= min(r)
+    if seed == 3:
+        assert th[-1] > 100.0          # the mean schedule's: 40.0 deg
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed,scheme", [(3, "gauss-seidel"), (3, "jacobi"), (5, "gauss-seidel"), (7, "jacobi")])
+def test_a_small_box_welds_with_theta_2_in_band_and_the_wheels_off(seed, scheme, fmu_dir, tmp_path):
+    """The closed loop round unseen boxes at 20 ms (issue 16, item 4): s3's (126 x 51 mm, the platform right,
+    outside) went to theta_2 = 10.8 deg at its end (12.6 under Jacobi); s5's and s7's (the platform left) passed
+    a wheel 15.6 and 29.5 mm from the seam."""
+    case = {c.name.split("_", 1)[1]: c for c in U.generate(seed, ("box",))}["box"]
+    rows = U.run_cell(case, "seam_standoff", scheme, 0.02, str(tmp_path), str(fmu_dir))
+    assert len(rows) == 1 and not rows[0]["refused"], rows[0].get("refusal")
+    m = rows[0]
+    assert m["completed"] and m["verdict"] == "PASS", (m["stopped"], m["failures"])
+    assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= 150.0, m["theta_2_deg"]
+    assert m["clearance"]["min_m"] >= 0.030, m["clearance"]
+    assert m["failures"] == []
