@@ -398,10 +398,15 @@ def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, th
     uniform = progress_law(seam).uniform
     if uniform and slope(p) <= slope_max:
         return p, None
-    q, why = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits=theta_1_limits)
+    args = (p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)
+    q, why = _progressed(*args, theta_1_limits=theta_1_limits)
     if q is None:       # the chords between the samples cut the seam: swing round the turns instead (§6.7)
-        q = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=True,
-                        theta_1_limits=theta_1_limits)[0]
+        q = _progressed(*args, swing=True, theta_1_limits=theta_1_limits)[0]
+    if q is not None and not _comfortable(q, l_1, l_2):
+        # a plan exists, but asks theta_2 outside the comfort band: the schedule chosen, where it gives a plan
+        # (chords, else swung), else this one (§6.7, the schedule chosen); where none exists, none is made
+        q = (_progressed(*args, theta_1_limits=theta_1_limits, choose=True)[0]
+             or _progressed(*args, swing=True, theta_1_limits=theta_1_limits, choose=True)[0] or q)
     return (q, None) if q is not None else ((p, None) if uniform else (None, why))
 
 
@@ -451,12 +456,14 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
     return _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits=theta_1_limits)[0]
 
 
-def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=False, theta_1_limits=None):
+def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=False, theta_1_limits=None,
+                choose=False):
     """:func:`progressed`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement).
 
     ``swing``: the placement wanted at sigma is the plan's gamma and r at s(sigma) about R's wrist at
     sigma, so while R turns on the spot it swings round the wrist at the plan's reach instead of running
-    along the chord between the samples either side of the turn."""
+    along the chord between the samples either side of the turn.  ``choose``: where the speed bound's mean
+    schedule leaves THETA_2_COMFORT_DEG, the schedule chosen by :func:`_scheduled` (docs/model.md §6.7)."""
     law = progress_law(seam)
     end = seam.length if law.uniform else law.end_time
     n = max(1, min(MAX_PROGRESS_SAMPLES, int(math.ceil(end / PROGRESS_SPACING))))
@@ -490,19 +497,22 @@ def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swi
 
     def clear(x, y):
         return index.distance(x, y, side)[0] >= b + wheel_clearance + MARGIN
+    def measured(sx, sy):   # reach at each sample, least clearance, and whether both keep their bounds
+        rr = [math.hypot(wx - jx, wy - jy) for wx, wy, (jx, jy) in zip(sx, sy, wrists)]
+        least = min(index.distance(wx, wy, side)[0] for wx, wy in zip(sx, sy))
+        return rr, least, least >= b + wheel_clearance + MARGIN and r_lo <= min(rr) and max(rr) <= r_hi
     while True:     # averaged over +/- PROGRESS_SMOOTH as far as the wheels stay off and theta_2 in its band
         sx, sy = _bounded(_moving_average([q[0] for q in raw], half), _moving_average([q[1] for q in raw], half),
                           slope_max * dsig)
-        if any(cost(wx, wy, k) != 0.0 for k, (wx, wy) in enumerate(zip(sx, sy))):
+        if choose and any(cost(wx, wy, k) != 0.0 for k, (wx, wy) in enumerate(zip(sx, sy))):
             # the mean schedule leaves the comfort band: the schedule chosen, on the path averaged with the
             # window shrinking at the ends, so that it starts and ends where the plan by arc length does (§6.7)
             q = _scheduled(_moving_average([q[0] for q in raw], half, True),
                            _moving_average([q[1] for q in raw], half, True), slope_max * dsig, cost, clear)
             if q is not None:
                 sx, sy = q
-        rr = [math.hypot(wx - jx, wy - jy) for wx, wy, (jx, jy) in zip(sx, sy, wrists)]
-        least = min(index.distance(wx, wy, side)[0] for wx, wy in zip(sx, sy))
-        if (least >= b + wheel_clearance + MARGIN and r_lo <= min(rr) and max(rr) <= r_hi) or half == 0:
+        rr, least, kept = measured(sx, sy)
+        if kept or half == 0:
             break
         half //= 2
     if least < b + wheel_clearance:
@@ -552,6 +562,12 @@ def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swi
         return None, (refs[k][3], _JOINT_1_WHAT.format(bad[1], *bad[2], math.degrees(PSI_MAX)),
                       (sx[k], sy[k], refs[k][2] + psi[k]))
     return ProgressPlan(sig, gam, rr, psi, list(zip(sx, sy)), least, seam, l_3), None
+
+
+def _comfortable(p: Plan, l_1: float, l_2: float) -> bool:
+    """Whether the plan's theta_2 stays within THETA_2_COMFORT_DEG at every sample."""
+    lo, hi = (_reach(math.radians(t), l_1, l_2) for t in reversed(THETA_2_COMFORT_DEG))
+    return all(lo <= r <= hi for r in p.r)
 
 
 def _bounded(xs: list, ys: list, step: float) -> tuple[list, list]:
