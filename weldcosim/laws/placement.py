@@ -53,7 +53,7 @@ PLAN_SPEED_SHARE = 0.75
 """The share of v_turn_max a plan's own motion may take at the default progress rate (docs/model.md §6.7):
 the rest is left to the bearing loop's feedback and to a weld faster than the default."""
 THETA_2_PROGRESS_DEG = (40.0, 140.0)   # deg: the band a plan by progress keeps theta_2 in (the verdict's is [30, 150])
-THETA_2_COMFORT_DEG = (60.0, 120.0)
+THETA_2_COMFORT_DEG = (50.0, 130.0)
 """deg: where the speed bound's mean schedule takes theta_2 outside this band, the schedule is chosen
 (:func:`_scheduled`): the closed loop lags a plan moving at the bound by up to 30 deg more (docs/model.md §6.7)."""
 SCHEDULE_GRID = 2           # schedule positions per step of the speed bound
