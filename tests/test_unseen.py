@@ -184,3 +184,91 @@ def test_case2_refused_on_an_unseen_u_turn_says_where_and_what_works(fmu_dir, tm
     assert "nearest s = " in msg and " wheel is " in msg and 'mode = "seam_standoff"' in msg
     s = float(msg.split("nearest s = ")[1].split(" m")[0])
     assert 0.0 <= s <= 1.1 and not math.isnan(s)
+
+
+def test_the_plans_joint_1_band_follows_the_verdicts_range(tmp_path):
+    """The joint-1 band of the plan and of the law's guard is the scenario's verdict range less 30 and 20 deg
+    (docs/model.md §6.7, joint 1; standoff.theta_1_band), not a fixed +/-140 / +/-150 deg: on s1's shrinking
+    spiral toward a left platform (whose plan binds at -140 deg by default) a range of [-150, 170] deg keeps
+    the plan's joint 1 in [-120, 140] deg, and binds there."""
+    from weldcosim import scenario
+    from weldcosim.laws import standoff
+    from weldcosim.verdict import QUALITY_DEFAULTS
+    assert tuple(math.radians(a) for a in QUALITY_DEFAULTS["theta_1_limits_deg"]) == standoff.THETA_1_LIMITS
+    lim = (math.radians(-150.0), math.radians(170.0))
+    seam = json.dumps(CASES["spiral_shrink_left"].seam)
+
+    def theta_1(p):
+        sig = [p.s[-1] * k / 3000 for k in range(3001)]
+        g, r, q = zip(*(p.at(x)[:3] for x in sig))
+        return [math.degrees(t) for t in placement.joint_1(list(g), list(r), list(q), L1, L2)]
+    default = theta_1(placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX))
+    narrow = theta_1(placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX, lim))
+    assert min(default) < -125.0
+    assert -120.0 - 1e-6 <= min(narrow) < -119.0 and max(narrow) <= 140.0 + 1e-6
+    assert placement.plan_band(lim) == pytest.approx((math.radians(-120.0), math.radians(140.0)), abs=1e-15)
+    assert placement.plan_band(standoff.THETA_1_LIMITS) == placement.plan_band()        # the default, exactly
+    # through the scenario: quality.theta_1_limits_deg and the plant's stops, the tighter, reach the platform
+    # controller, whose plan and guard follow them
+    case = CASES["spiral_shrink_left"]
+    text = U.scenario_text(case, "seam_standoff")
+    text = text.replace("[components.platform_controller.parameters]",
+                        "[components.plant.parameters]\ntheta_1_max_deg = 160\n\n[components.platform_controller.parameters]")
+    path = tmp_path / "s.toml"
+    path.write_text(text + "\n[quality]\ntheta_1_limits_deg = [-150, 170]\n", encoding="utf-8")
+    pc = scenario.load(path).parameters("platform_controller")
+    assert (pc["theta_1_verdict_min"], pc["theta_1_verdict_max"]) == pytest.approx((lim[0], math.radians(160.0)))
+    p = {**{v.name: v.start for v in contract.ROLES["platform_controller"].by_causality("parameter")}, **pc}
+    derived = check_platform_controller(p)
+    assert derived["theta_1_guard"] == pytest.approx((math.radians(-130.0), math.radians(140.0)))
+    assert min(theta_1(derived["plan"])) >= -120.0 - 1e-6 and max(theta_1(derived["plan"])) <= 130.0 + 1e-6
+    # a range no plan fits in (narrower than twice the margin) is refused, naming joint 1 and the band
+    with pytest.raises(placement.PlacementError, match=r"joint 1 would reach .* beyond \[-50, -60\] deg"):
+        placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX,
+                        (math.radians(-80.0), math.radians(-30.0)))
+
+
+def _box_seam(seed, tmp_path):
+    """The seed's box (benchmarks/unseen_seams.py) and its seam JSON as the loader derives it."""
+    from weldcosim import scenario
+    case = {c.name.split("_", 1)[1]: c for c in U.generate(seed, ("box",))}["box"]
+    path = U.write_case(case, "seam_standoff", tmp_path)
+    return case, scenario.load(path).parameters("platform_controller")["seam"]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5, 6])
+def test_the_plan_round_a_small_box_keeps_theta_2_off_the_band_edge(seed, tmp_path):
+    """Boxes of 9-13 x 5-10 cm, sharp corners, any orientation, either side (the platform outside): round them
+    the plan by progress moves at the speed bound almost everywhere, and its mean schedule lagged its path to
+    theta_2 = 40.0 deg at s3's seam end (the band's edge; the closed loop then fell to 10.8 deg).  The schedule
+    chosen (placement._scheduled, docs/model.md §6.7) keeps theta_2 at least 50 deg and the bound by construction."""
+    case, seam = _box_seam(seed, tmp_path)
+    d = 0.34 if case.side == "right" else U.LEFT_STANDOFF
+    p = placement.check(seam, case.side, d, L1, L2, L3, B, WC, SLOPE_MAX)
+    assert isinstance(p, placement.ProgressPlan)
+    th = [math.degrees(math.acos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2))) for r in p.r]
+    assert 50.0 <= min(th) and max(th) <= placement.THETA_2_PROGRESS_DEG[1] + 1e-9, (min(th), max(th))
+    assert placement.slope(p) <= SLOPE_MAX + 1e-9
+    assert p.clearance >= B + WC + placement.MARGIN - 1e-9
+    # between the samples too: the placement the law reads at a progress (the chord, seen from R's wrist)
+    sig = [p.s[-1] * k / 2000 for k in range(2001)]
+    r = [p.at(x)[1] for x in sig]
+    assert placement._reach(math.radians(140.0), L1, L2) - 1e-6 <= min(r)
+    if seed == 3:
+        assert th[-1] > 100.0          # the mean schedule's: 40.0 deg
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed,scheme", [(3, "gauss-seidel"), (3, "jacobi"), (5, "gauss-seidel"), (7, "jacobi")])
+def test_a_small_box_welds_with_theta_2_in_band_and_the_wheels_off(seed, scheme, fmu_dir, tmp_path):
+    """The closed loop round unseen boxes at 20 ms (issue 16, item 4): s3's (126 x 51 mm, the platform right,
+    outside) went to theta_2 = 10.8 deg at its end (12.6 under Jacobi); s5's and s7's (the platform left) passed
+    a wheel 15.6 and 29.5 mm from the seam."""
+    case = {c.name.split("_", 1)[1]: c for c in U.generate(seed, ("box",))}["box"]
+    rows = U.run_cell(case, "seam_standoff", scheme, 0.02, str(tmp_path), str(fmu_dir))
+    assert len(rows) == 1 and not rows[0]["refused"], rows[0].get("refusal")
+    m = rows[0]
+    assert m["completed"] and m["verdict"] == "PASS", (m["stopped"], m["failures"])
+    assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= 150.0, m["theta_2_deg"]
+    assert m["clearance"]["min_m"] >= 0.030, m["clearance"]
+    assert m["failures"] == []

@@ -27,11 +27,11 @@ import functools
 import math
 
 from .seam import Seam
-from .standoff import steer_angle
+from .standoff import THETA_1_LIMITS, THETA_1_PLAN_MARGIN_DEG, steer_angle, theta_1_band
 from .timing import SIGMA_RATE, progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
-           "slope", "slope_max", "check", "nominal_bearing", "joint_1", "THETA_1_PLAN_DEG",
+           "slope", "slope_max", "check", "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
            "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE"]
 
 MAX_PLAN_SAMPLES = 4000
@@ -53,9 +53,19 @@ PLAN_SPEED_SHARE = 0.75
 """The share of v_turn_max a plan's own motion may take at the default progress rate (docs/model.md §6.7):
 the rest is left to the bearing loop's feedback and to a weld faster than the default."""
 THETA_2_PROGRESS_DEG = (40.0, 140.0)   # deg: the band a plan by progress keeps theta_2 in (the verdict's is [30, 150])
-THETA_1_PLAN_DEG = (-140.0, 140.0)
-"""deg: the band a plan keeps joint 1 in: the verdict's default limits (+/-170 deg) less 10 deg for the
-platform's lag behind the planned heading (docs/model.md §6.7, joint 1)."""
+THETA_2_COMFORT_DEG = (50.0, 130.0)
+"""deg: where the speed bound's mean schedule takes theta_2 outside this band, the schedule is chosen
+(:func:`_scheduled`): the closed loop lags a plan moving at the bound by up to 30 deg more (docs/model.md §6.7)."""
+SCHEDULE_GRID = 2           # schedule positions per step of the speed bound
+SCHEDULE_LAG = 0.1          # m: the schedule's departure from the mean costs as much as 1 rad of theta_2 outside
+SCHEDULE_LAG_WEIGHT = 0.01  # ... the comfort band per (SCHEDULE_LAG / 0.1)^2 ... (see _scheduled)
+MAX_SCHEDULE_STATES = 2_000_000
+"""Positions the schedule's dynamic programming visits at most (else the mean schedule is kept)."""
+THETA_1_PLAN_DEG = tuple(math.degrees(a) for a in theta_1_band(THETA_1_LIMITS, THETA_1_PLAN_MARGIN_DEG))
+"""deg: the band a plan keeps joint 1 in by default, +/-140 deg: the verdict's default limits (+/-170 deg) less
+THETA_1_PLAN_MARGIN_DEG for the platform's lag behind the planned heading (docs/model.md §6.7, joint 1); a plan
+given the verdict's range (``theta_1_limits``) keeps joint 1 in :func:`~weldcosim.laws.standoff.theta_1_band`
+of it instead."""
 MAX_PROGRESS_SAMPLES = 4 * MAX_PLAN_SAMPLES
 """Samples of one plan by progress at most (the spacing grows beyond)."""
 
@@ -362,7 +372,8 @@ def slope_max(v_turn_max: float) -> float:
 
 
 def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
-                wheel_clearance: float, slope_max: float) -> Plan | None:
+                wheel_clearance: float, slope_max: float, theta_1_limits: tuple[float, float] | None = None
+                ) -> Plan | None:
     """The plan the platform tracks, indexed by the sensor's progress sigma_R (docs/model.md §6.7).
 
     Where sigma is arc length (:func:`weldcosim.laws.timing.progress_law` uniform) and the plan by arc
@@ -372,29 +383,36 @@ def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: f
 
     Parameters
     ----------
-    p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max :
+    p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits :
         As :func:`progressed`.
 
     Returns
     -------
     Plan or None
     """
-    return _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)[0]
+    return _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits)[0]
 
 
-def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max):
+def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits=None):
     """:func:`by_progress`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement)."""
     uniform = progress_law(seam).uniform
     if uniform and slope(p) <= slope_max:
         return p, None
-    q, why = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)
+    args = (p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)
+    q, why = _progressed(*args, theta_1_limits=theta_1_limits)
     if q is None:       # the chords between the samples cut the seam: swing round the turns instead (§6.7)
-        q = _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=True)[0]
+        q = _progressed(*args, swing=True, theta_1_limits=theta_1_limits)[0]
+    if q is not None and not _comfortable(q, l_1, l_2):
+        # a plan exists, but asks theta_2 outside the comfort band: the schedule chosen, where it gives a plan
+        # (chords, else swung), else this one (§6.7, the schedule chosen); where none exists, none is made
+        q = (_progressed(*args, theta_1_limits=theta_1_limits, choose=True)[0]
+             or _progressed(*args, swing=True, theta_1_limits=theta_1_limits, choose=True)[0] or q)
     return (q, None) if q is not None else ((p, None) if uniform else (None, why))
 
 
 def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
-               wheel_clearance: float, slope_max: float) -> ProgressPlan | None:
+               wheel_clearance: float, slope_max: float, theta_1_limits: tuple[float, float] | None = None
+               ) -> ProgressPlan | None:
     """The plan ``p`` by R's progress sigma (docs/model.md §6.7, §7.2).
 
     The arc-length plan's world placements P(s_k) are joined by straight lines in s; R is at s(sigma)
@@ -424,6 +442,9 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
     slope_max : float
         The farthest the placement moves per metre of progress [m/m] (PLAN_SPEED_SHARE·v_turn_max /
         SIGMA_RATE: 2 m/m, 15 mm/s at the default rates, docs/model.md §6.7).
+    theta_1_limits : (float, float), optional
+        The joint-1 range the verdict checks [rad] (default: its default, +/-170 deg): the plan keeps joint 1
+        THETA_1_PLAN_MARGIN_DEG inside it.
 
     Returns
     -------
@@ -432,15 +453,17 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
         ask theta_2 outside [40, 140] deg, or take joint 1 beyond THETA_1_PLAN_DEG whatever the heading:
         then no plan by progress is given.
     """
-    return _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max)[0]
+    return _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits=theta_1_limits)[0]
 
 
-def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=False):
+def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=False, theta_1_limits=None,
+                choose=False):
     """:func:`progressed`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement).
 
     ``swing``: the placement wanted at sigma is the plan's gamma and r at s(sigma) about R's wrist at
     sigma, so while R turns on the spot it swings round the wrist at the plan's reach instead of running
-    along the chord between the samples either side of the turn."""
+    along the chord between the samples either side of the turn.  ``choose``: where the speed bound's mean
+    schedule leaves THETA_2_COMFORT_DEG, the schedule chosen by :func:`_scheduled` (docs/model.md §6.7)."""
     law = progress_law(seam)
     end = seam.length if law.uniform else law.end_time
     n = max(1, min(MAX_PROGRESS_SAMPLES, int(math.ceil(end / PROGRESS_SPACING))))
@@ -461,12 +484,35 @@ def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swi
     r_lo = _reach(math.radians(THETA_2_PROGRESS_DEG[1]), l_1, l_2)
     r_hi = _reach(math.radians(THETA_2_PROGRESS_DEG[0]), l_1, l_2)
     half = int(round(PROGRESS_SMOOTH / dsig))
+    comfort = [_reach(math.radians(t), l_1, l_2) for t in reversed(THETA_2_COMFORT_DEG)]
+
+    def cost(x, y, k):      # of the placement (x, y) at sample k: theta_2 outside the comfort band (§6.7)
+        r = math.hypot(x - wrists[k][0], y - wrists[k][1])
+        if not r_lo <= r <= r_hi:
+            return None
+        if comfort[0] <= r <= comfort[1]:
+            return 0.0
+        t2 = math.acos(max(-1.0, min(1.0, (r * r - l_1 * l_1 - l_2 * l_2) / (2.0 * l_1 * l_2))))
+        return min(abs(t2 - math.radians(THETA_2_COMFORT_DEG[0])), abs(t2 - math.radians(THETA_2_COMFORT_DEG[1]))) ** 2
+
+    def clear(x, y):
+        return index.distance(x, y, side)[0] >= b + wheel_clearance + MARGIN
+    def measured(sx, sy):   # reach at each sample, least clearance, and whether both keep their bounds
+        rr = [math.hypot(wx - jx, wy - jy) for wx, wy, (jx, jy) in zip(sx, sy, wrists)]
+        least = min(index.distance(wx, wy, side)[0] for wx, wy in zip(sx, sy))
+        return rr, least, least >= b + wheel_clearance + MARGIN and r_lo <= min(rr) and max(rr) <= r_hi
     while True:     # averaged over +/- PROGRESS_SMOOTH as far as the wheels stay off and theta_2 in its band
         sx, sy = _bounded(_moving_average([q[0] for q in raw], half), _moving_average([q[1] for q in raw], half),
                           slope_max * dsig)
-        rr = [math.hypot(wx - jx, wy - jy) for wx, wy, (jx, jy) in zip(sx, sy, wrists)]
-        least = min(index.distance(wx, wy, side)[0] for wx, wy in zip(sx, sy))
-        if (least >= b + wheel_clearance + MARGIN and r_lo <= min(rr) and max(rr) <= r_hi) or half == 0:
+        if choose and any(cost(wx, wy, k) != 0.0 for k, (wx, wy) in enumerate(zip(sx, sy))):
+            # the mean schedule leaves the comfort band: the schedule chosen, on the path averaged with the
+            # window shrinking at the ends, so that it starts and ends where the plan by arc length does (§6.7)
+            q = _scheduled(_moving_average([q[0] for q in raw], half, True),
+                           _moving_average([q[1] for q in raw], half, True), slope_max * dsig, cost, clear)
+            if q is not None:
+                sx, sy = q
+        rr, least, kept = measured(sx, sy)
+        if kept or half == 0:
             break
         half //= 2
     if least < b + wheel_clearance:
@@ -510,12 +556,18 @@ def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swi
         gam.append(g)
         psi.append(q)
     # within PSI_MAX of the seam tangent: where the placement runs backwards the platform backs up (§6.7)
-    psi, bad = _within_joint_1(gam, rr, [max(-PSI_MAX, min(PSI_MAX, q)) for q in psi], l_1, l_2)
+    psi, bad = _within_joint_1(gam, rr, [max(-PSI_MAX, min(PSI_MAX, q)) for q in psi], l_1, l_2, theta_1_limits)
     if bad is not None:
         k = bad[0]
-        return None, (refs[k][3], _JOINT_1_WHAT.format(bad[1], *THETA_1_PLAN_DEG, math.degrees(PSI_MAX)),
+        return None, (refs[k][3], _JOINT_1_WHAT.format(bad[1], *bad[2], math.degrees(PSI_MAX)),
                       (sx[k], sy[k], refs[k][2] + psi[k]))
     return ProgressPlan(sig, gam, rr, psi, list(zip(sx, sy)), least, seam, l_3), None
+
+
+def _comfortable(p: Plan, l_1: float, l_2: float) -> bool:
+    """Whether the plan's theta_2 stays within THETA_2_COMFORT_DEG at every sample."""
+    lo, hi = (_reach(math.radians(t), l_1, l_2) for t in reversed(THETA_2_COMFORT_DEG))
+    return all(lo <= r <= hi for r in p.r)
 
 
 def _bounded(xs: list, ys: list, step: float) -> tuple[list, list]:
@@ -526,20 +578,34 @@ def _bounded(xs: list, ys: list, step: float) -> tuple[list, list]:
     each moves forward by 0..step per sample, and so does their mean, which is the point taken.
     Where the path moves less than ``step`` per sample throughout, it is returned as it is.
     """
+    lam, f, g = _passes(xs, ys, step)
+    if f is None:
+        return xs, ys
+    return _along(xs, ys, lam, [0.5 * (a + z) for a, z in zip(f, g)])
+
+
+def _passes(xs, ys, step):
+    """The path's length lam_k at each sample and the speed bound's forward and backward passes f, g
+    (:func:`_bounded`); (lam, None, None) where the path never moves faster than ``step`` per sample."""
     n = len(xs)
     lam = [0.0]
     for k in range(1, n):
         lam.append(lam[-1] + math.hypot(xs[k] - xs[k - 1], ys[k] - ys[k - 1]))
     if all(lam[k] - lam[k - 1] <= step for k in range(1, n)):
-        return xs, ys
+        return lam, None, None
     f, g = lam[:], lam[:]
     for k in range(1, n):
         f[k] = min(lam[k], f[k - 1] + step)
     for k in range(n - 2, -1, -1):
         g[k] = max(lam[k], g[k + 1] - step)
+    return lam, f, g
+
+
+def _along(xs, ys, lam, mu):
+    """The path's points at the non-decreasing distances ``mu`` along it (lam: its length at each sample)."""
+    n = len(xs)
     out_x, out_y, i = [], [], 0
-    for k in range(n):
-        m = 0.5 * (f[k] + g[k])
+    for m in mu:
         while i < n - 2 and lam[i + 1] < m:
             i += 1
         seg = lam[i + 1] - lam[i]
@@ -549,6 +615,72 @@ def _bounded(xs: list, ys: list, step: float) -> tuple[list, list]:
     return out_x, out_y
 
 
+def _scheduled(xs: list, ys: list, step: float, cost, clear) -> tuple[list, list] | None:
+    """The path (xs, ys) retimed by a chosen schedule (docs/model.md §6.7, *The schedule chosen*).
+
+    The positions mu_k along the path lie between the speed bound's passes, f_k <= mu_k <= g_k, on a grid
+    of step / SCHEDULE_GRID, and advance by 0..step per sample, so the placement moves at most ``step`` per
+    sample as :func:`_bounded`'s does.  Among them, by dynamic programming, the one of least
+    sum_k cost(point, k) + SCHEDULE_LAG_WEIGHT·((mu_k - (f_k + g_k)/2) / SCHEDULE_LAG)^2 whose points all
+    have a cost (not None) and are ``clear``; starting at the path's start (mu_0 = 0) where such a schedule
+    exists, else anywhere between the passes.  Then averaged over +/- SCHEDULE_GRID samples (an average of
+    schedules that advance by 0..step advances by 0..step).  None where no schedule exists, the path never
+    moves faster than ``step`` per sample, or the grid would hold more than MAX_SCHEDULE_STATES positions.
+    """
+    lam, f, g = _passes(xs, ys, step)
+    if f is None:
+        return None
+    d = step / SCHEDULE_GRID
+    n = len(xs)
+    if sum((g[k] - f[k]) / d + 1.0 for k in range(n)) > MAX_SCHEDULE_STATES:
+        return None
+    m_end = int(math.floor(lam[-1] / d + 1e-9))
+    grid_x, grid_y = _along(xs, ys, lam, [m * d for m in range(m_end + 1)])
+    ok: dict[int, bool] = {}
+    ranges = []
+    for k in range(n):
+        lo, hi = int(math.ceil(f[k] / d - 1e-9)), min(m_end, int(math.floor(g[k] / d + 1e-9)))
+        ranges.append((min(lo, hi), hi))
+    for anchored in (True, False):
+        mu = _dp_schedule(ranges, d, f, g, grid_x, grid_y, ok, cost, clear, anchored)
+        if mu is not None:
+            return _along(xs, ys, lam, [min(lam[-1], u) for u in _moving_average(mu, SCHEDULE_GRID)])
+    return None
+
+
+def _dp_schedule(ranges, d, f, g, grid_x, grid_y, ok, cost, clear, anchored):
+    """:func:`_scheduled`'s dynamic programming: the positions [m] or None."""
+    inf = math.inf
+    back, prev_lo, prev = [], 0, None
+    for k, (lo, hi) in enumerate(ranges):
+        if anchored and k == 0:
+            hi = lo
+        mean = 0.5 * (f[k] + g[k])
+        row, arg = [], []
+        for m in range(lo, hi + 1):
+            if m not in ok:
+                ok[m] = clear(grid_x[m], grid_y[m])
+            c = cost(grid_x[m], grid_y[m], k) if ok[m] else None
+            best, at = (inf, -1) if c is None else (0.0, -1) if prev is None else (inf, -1)
+            if c is not None and prev is not None:
+                for j in range(max(prev_lo, m - SCHEDULE_GRID), min(prev_lo + len(prev) - 1, m) + 1):
+                    if prev[j - prev_lo] < best:
+                        best, at = prev[j - prev_lo], j
+            row.append(best + c + SCHEDULE_LAG_WEIGHT * ((m * d - mean) / SCHEDULE_LAG) ** 2 if best < inf else inf)
+            arg.append(at)
+        if all(v == inf for v in row):
+            return None
+        back.append((lo, arg))
+        prev_lo, prev = lo, row
+    m = prev_lo + min(range(len(prev)), key=prev.__getitem__)
+    out = []
+    for lo, arg in reversed(back):
+        out.append(m * d)
+        m = arg[m - lo]
+    out.reverse()
+    return out
+
+
 def _place(c, l_3, gamma, r):
     """World P of bearing gamma and reach r about the wrist of the seam point c = (x, y, phi)."""
     x, y, phi = c
@@ -556,13 +688,15 @@ def _place(c, l_3, gamma, r):
     return jx + r * math.cos(phi + gamma), jy + r * math.sin(phi + gamma)
 
 
-def _moving_average(seq, half):
+def _moving_average(seq, half, keep_ends=False):
     if half <= 0:
         return list(seq)
     n = len(seq)
     pre = [0.0]
     for v in seq:
         pre.append(pre[-1] + v)
+    if keep_ends:       # the window shrinks symmetrically at the ends: the first and last values are kept
+        return [(pre[k + h + 1] - pre[k - h]) / (2 * h + 1) for k in range(n) for h in (min(half, k, n - 1 - k),)]
     return [(pre[min(n, k + half + 1)] - pre[max(0, k - half)]) / (min(n, k + half + 1) - max(0, k - half))
             for k in range(n)]
 
@@ -577,12 +711,12 @@ def _wheels(c, side, standoff, l_1, l_2, l_3, b):
 
 
 @functools.lru_cache(maxsize=32)
-def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
-    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance)
+def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits):
+    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
 
 
 def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float, l_3: float, b: float,
-         wheel_clearance: float) -> Plan:
+         wheel_clearance: float, theta_1_limits: tuple[float, float] | None = None) -> Plan:
     """The planned placement along the whole seam (docs/model.md §6.7).
 
     Parameters
@@ -599,6 +733,9 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
         Half the wheel track [m].
     wheel_clearance : float
         Least distance of a wheel from the seam [m].
+    theta_1_limits : (float, float), optional
+        The joint-1 range the verdict checks [rad] (default: its default, +/-170 deg); the plan keeps joint 1
+        THETA_1_PLAN_MARGIN_DEG inside it (docs/model.md §6.7, joint 1).
 
     Returns
     -------
@@ -609,10 +746,11 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
     PlacementError
         Where no admissible placement exists, or none connects to the previous ones.
     """
+    lim = None if theta_1_limits is None else (float(theta_1_limits[0]), float(theta_1_limits[1]))
     if isinstance(seam, str):
         return _plan_cached(seam, float(side), float(standoff), float(l_1), float(l_2), float(l_3), float(b),
-                            float(wheel_clearance))
-    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance)
+                            float(wheel_clearance), lim)
+    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, lim)
 
 
 def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
@@ -634,7 +772,7 @@ def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
         f"{standoff:g} m)", s, x, y, wheel, clear[wheel])
 
 
-def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
+def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits=None):
     index = SeamIndex(seam)
     n = max(1, min(MAX_PLAN_SAMPLES, int(math.ceil(seam.length / PLAN_SPACING))))
     s_k = [seam.length * k / n for k in range(n + 1)]
@@ -721,10 +859,10 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance):
     # at most PSI_MAX from the seam tangent: where the plan runs backwards the platform backs up (steer)
     # instead of turning about, which would wind joint 1 beyond its limits
     psi = [max(-PSI_MAX, min(PSI_MAX, p)) for p in _moving_average(psi, half)]
-    psi, bad = _within_joint_1(g_s, r_s, psi, l_1, l_2)
+    psi, bad = _within_joint_1(g_s, r_s, psi, l_1, l_2, theta_1_limits)
     if bad is not None:
         _fail(seam, index, s_k[bad[0]], side, standoff, l_1, l_2, l_3, b,
-              _JOINT_1_WHAT.format(bad[1], *THETA_1_PLAN_DEG, math.degrees(PSI_MAX)))
+              _JOINT_1_WHAT.format(bad[1], *bad[2], math.degrees(PSI_MAX)))
     return Plan(s_k, g_s, r_s, psi, pts, least)
 
 
@@ -758,23 +896,44 @@ _JOINT_1_WHAT = ("joint 1 would reach {:.0f} deg, beyond [{:g}, {:g}] deg, whate
                  "{:.0f} deg of the seam tangent")
 
 
-def _within_joint_1(gamma, r, psi, l_1, l_2):
-    """psi moved, where needed, so that joint 1 stays in THETA_1_PLAN_DEG (theta_1 = c - psi, c fixed by
-    the plan's placement); (psi, None), or (psi, (k, theta_1 [deg])) at the first sample k where no
-    psi within PSI_MAX does."""
-    lo, hi = (math.radians(a) for a in THETA_1_PLAN_DEG)
+def plan_band(theta_1_limits: tuple[float, float] | None = None) -> tuple[float, float]:
+    """The band a plan keeps joint 1 in [rad] (docs/model.md §6.7, joint 1): THETA_1_PLAN_DEG by default,
+    else :func:`~weldcosim.laws.standoff.theta_1_band` of the verdict's range ``theta_1_limits`` [rad].
+
+    Parameters
+    ----------
+    theta_1_limits : (float, float), optional
+        The joint-1 range the verdict checks [rad].
+
+    Returns
+    -------
+    (float, float)
+    """
+    if theta_1_limits is None:
+        lo_deg, hi_deg = THETA_1_PLAN_DEG
+        return math.radians(lo_deg), math.radians(hi_deg)
+    return theta_1_band(theta_1_limits, THETA_1_PLAN_MARGIN_DEG)
+
+
+def _within_joint_1(gamma, r, psi, l_1, l_2, theta_1_limits=None):
+    """psi moved, where needed, so that joint 1 stays in :func:`plan_band` (theta_1 = c - psi, c fixed by
+    the plan's placement); (psi, None), or (psi, (k, theta_1 [deg], band [deg])) at the first sample k where
+    no psi within PSI_MAX does."""
+    lo, hi = plan_band(theta_1_limits)
+    band = (math.degrees(lo), math.degrees(hi))
     out, bad = [], None
     for k, (t, h) in enumerate(zip(joint_1(gamma, r, psi, l_1, l_2), psi)):
         c = t + h
         a, z = max(-PSI_MAX, c - hi), min(PSI_MAX, c - lo)
         if a > z and bad is None:
-            bad = (k, math.degrees(t))
+            bad = (k, math.degrees(t), band)
         out.append(min(max(h, a), z) if a <= z else h)
     return out, bad
 
 
 def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, l_3: float, b: float,
-          wheel_clearance: float, slope_max: float | None = None) -> Plan:
+          wheel_clearance: float, slope_max: float | None = None,
+          theta_1_limits: tuple[float, float] | None = None) -> Plan:
     """The pre-run placement check (docs/model.md §6.8): the plan, or an error that suggests what works.
 
     Parameters
@@ -788,6 +947,8 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
     slope_max : float, optional
         Given: the plan the platform tracks, by R's progress (:func:`by_progress` with this bound [m/m]),
         and where there is none, the error (no silent fallback to the local law of §6.5).
+    theta_1_limits : (float, float), optional
+        The joint-1 range the verdict checks [rad] (:func:`plan`).
 
     Returns
     -------
@@ -803,7 +964,7 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
     """
     sign = -1.0 if side == "right" else 1.0
     try:
-        return _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max)
+        return _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
     except PlacementError as exc:
         other = "left" if side == "right" else "right"
         r90 = math.hypot(l_1, l_2)
@@ -813,7 +974,7 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
         hint = None
         if d >= b + wheel_clearance:
             try:
-                _tracked(seam, -sign, d, l_1, l_2, l_3, b, wheel_clearance, slope_max)
+                _tracked(seam, -sign, d, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
                 hint = f'side = "{other}" with standoff = {d:g} works (the platform started on that side)'
             except PlacementError:
                 hint = None
@@ -821,13 +982,13 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
         raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance) from None
 
 
-def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max):
+def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits=None):
     """The plan by arc length, or with slope_max the plan by progress; PlacementError where there is none."""
-    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance)
+    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
     if slope_max is None:
         return p
     s = Seam.from_json(seam) if isinstance(seam, str) else seam
-    q, why = _by_progress(p, s, l_1, l_2, l_3, sign, b, wheel_clearance, slope_max)
+    q, why = _by_progress(p, s, l_1, l_2, l_3, sign, b, wheel_clearance, slope_max, theta_1_limits)
     if q is None:
         s_at, what, at = why
         _fail(s, SeamIndex(s), s_at, sign, standoff, l_1, l_2, l_3, b, what, at)
