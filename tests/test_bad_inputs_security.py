@@ -470,7 +470,7 @@ def test_refused_input(tmp_path, capsys, fmu_dir, real_checkpoint, name, case, c
 
 
 def test_the_security_table_is_counted_and_documented():
-    assert len(CASES) == 33
+    assert len(CASES) == 34
     doc = (ROOT / "docs" / "errors.md").read_text()
     assert "## Files and services we refuse (exit status 2)" in doc
     for phrase in ("does not verify", "--trust", "SHA-256", "symbolic link", "--allow-external-fmus", "zip bomb",
