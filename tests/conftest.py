@@ -54,6 +54,41 @@ def pytest_sessionfinish(session, exitstatus):
         session.exitstatus = 1
 
 
+# The order of the run: the longest tests first, so that under pytest-xdist (the README's
+# `-n auto --dist worksteal`) the workers end together on short tests instead of one of them
+# finishing a 2-minute test alone.  Rough seconds of one test on an idle core of the 2-core VM;
+# only the order depends on them (every test still runs).
+HEAVY_S = {
+    "tests/test_install.py::": 100.0,        # a wheel into a fresh virtual environment, every scenario run
+    "tests/test_exit.py::test_a_python_host_exits": 60.0,     # fmpy under valgrind
+    "tests/test_coupling.py::test_laws_hold_under_every_coupling_and_step[": 0.0,   # by its step, below
+}
+SLOW_S, FAST_S = 5.0, 0.5
+
+
+def _cost(item):
+    for prefix, seconds in HEAVY_S.items():
+        if item.nodeid.startswith(prefix):
+            if seconds == 0.0:       # the coupling matrix: a whole seam, the cost ~ 1 / H
+                h_ms = float(item.nodeid.rsplit("-", 1)[1].removesuffix("ms]"))
+                return 10.0 / h_ms + FAST_S
+            return seconds
+    return SLOW_S if item.get_closest_marker("slow") else FAST_S
+
+
+def pytest_collection_modifyitems(session, config, items):
+    # tests that share a module- or class-scoped fixture stay together (it is set up once per run of them)
+    groups = {}
+    for i, item in enumerate(items):
+        info = getattr(item, "_fixtureinfo", None)
+        shared = sorted(name for name, defs in (info.name2fixturedefs.items() if info else ())
+                        if defs and defs[-1].scope in ("module", "class", "package"))
+        key = (item.module.__name__, tuple(shared)) if shared and item.module is not None else i
+        groups.setdefault(key, []).append(item)
+    ordered = sorted(groups.values(), key=lambda g: -max(_cost(it) for it in g))    # stable: ties keep order
+    items[:] = [item for group in ordered for item in group]
+
+
 @pytest.fixture(scope="session")
 def fmu_dir():
     build_all(_SESSION_FMUS, log=None)
