@@ -121,6 +121,40 @@ def shipped_run(fmu_dir):
     return run
 
 
+@pytest.fixture(scope="session")
+def monolithic_run(tmp_path_factory):
+    """``monolithic_run(scenario, h, **kw)``: ``weldcosim.monolithic.simulate(scenario, h, **kw)`` run once per
+    test session for tests that run the same closed loop (the same scenario tables, step, stop, recording and
+    scheme), each caller given its own copy.  Kept as .npz files (no pickle) in the temporary directory the
+    pytest-xdist workers of this session share, so a run done by one worker serves the others."""
+    import hashlib
+    import json
+
+    import numpy as np
+    import pandas as pd
+    from weldcosim import monolithic
+
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent           # popen-gwN's parent: this session's, shared by its workers
+    cache = root / "monolithic_runs"
+    cache.mkdir(exist_ok=True)
+
+    def run(s, h, *, stop=None, record_interval=0.01, scheme="gauss-seidel"):
+        what = json.dumps([str(s.path), s.data, h, stop, record_interval, scheme], sort_keys=True, default=repr)
+        path = cache / (hashlib.sha256(what.encode()).hexdigest()[:32] + ".npz")
+        if path.is_file():
+            with np.load(path, allow_pickle=False) as z:
+                if str(z["key"]) == what:
+                    return pd.DataFrame(z["values"], columns=list(z["columns"]))
+        df = monolithic.simulate(s, h, stop=stop, record_interval=record_interval, scheme=scheme)
+        part = path.with_suffix(f".{os.getpid()}.npz")
+        np.savez(part, key=np.array(what), columns=np.array(list(df.columns)), values=df.to_numpy())
+        os.replace(part, path)       # whole or absent for the other worker
+        return df
+    return run
+
+
 class Single:
     """One FMU instance driven directly through fmpy, with its log collected."""
 

@@ -32,14 +32,16 @@ DWELL_S = 2.0
 # kinks need) brings a wheel to 28 mm of the seam after the fillet (38 mm without it)
 CASE2_CLEARANCE = {"corner": 0.025}
 FAST = {("turn_right", 0.01)}      # the fast subset: one seam with a fillet, both schemes and modes
+# the runs test_under_jacobi_the_paper_seam_tracks_as_under_gauss_seidel repeats: done once per session
+SHARED = {("paper_case2", "singularity_avoidance", 0.01), ("paper_case2", "singularity_avoidance", 0.05)}
 
 
-def _run(name, mode, scheme, h):
+def _run(name, mode, scheme, h, simulate):
     file = f"{name}_standoff.toml" if name in STANDOFF_ONLY else f"{name}.toml"
     s = scenario.load(SCENARIO_DIR / file).with_overrides(
         {"components.platform_controller.parameters.mode": mode, "run.scheme": scheme, "run.step": h,
          "run.output_interval": h})
-    df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
+    df = simulate(s, h, record_interval=h, scheme=scheme)
     t = df["time"].to_numpy()
     side = s.parameters("platform_controller").get("side", "right")
     clearance = min(results.seam_distance(w, s.seam, side=side)[0].min()
@@ -57,11 +59,12 @@ def _cases():
 
 
 @pytest.mark.parametrize("name,mode,scheme,h", list(_cases()))
-def test_laws_hold_under_every_coupling_and_step(name, mode, scheme, h):
+def test_laws_hold_under_every_coupling_and_step(name, mode, scheme, h, monolithic_run):
     """Up to 20 ms: completed, max |R-E| after 10 s <= 0.2 mm, theta_2 in [30, 150] deg, the wheel commands
     stepping by at most 20 rad/s^2 * h (from rest, docs/model.md §6.6); seam_standoff also keeps both wheels
     >= 30 mm from the seam.  At 50 ms: completed, the same bands, |R-E| <= 0.5 mm (the verdict's tolerance)."""
-    s, t, df, d, th2, clearance = _run(name, mode, scheme, h)
+    simulate = monolithic_run if (name, mode, h) in SHARED else monolithic.simulate
+    s, t, df, d, th2, clearance = _run(name, mode, scheme, h, simulate)
     where = f"{name}, {mode}, {scheme}, H = {1e3 * h:g} ms"
     assert t[-1] == pytest.approx(s.stop, abs=h) and np.isfinite(d).all(), where
     limit = 0.2 if h <= 0.02 else 0.5
@@ -93,14 +96,15 @@ def test_the_fmus_under_jacobi_weld_a_standoff_seam(name, shipped_run):
 
 
 @pytest.mark.parametrize("h", [0.01, 0.05])
-def test_under_jacobi_the_paper_seam_tracks_as_under_gauss_seidel(h):
+def test_under_jacobi_the_paper_seam_tracks_as_under_gauss_seidel(h, monolithic_run):
     """docs/model.md §8.9 (changes read late): the paper seam's junctions lie on the sample grid and Jacobi
     reads each a step late; taken from the plan before, they leave max |R-E| after 10 s at the Gauss-Seidel
     figure (0.0705 mm, the lateral offset of §4.3) to 1 um (before: 0.073 / 0.089 mm at 10 / 50 ms)."""
     s = scenario.load(SCENARIO_DIR / "paper_case2.toml").with_overrides({"run.step": h, "run.output_interval": h})
     far = {}
     for scheme in SCHEMES:
-        df = monolithic.simulate(s.with_overrides({"run.scheme": scheme}), h, record_interval=h, scheme=scheme)
+        # the matrix's runs of paper_case2 (SHARED: the same tables)
+        df = monolithic_run(s.with_overrides({"run.scheme": scheme}), h, record_interval=h, scheme=scheme)
         late = (df["time"].to_numpy() >= 10.0) & results.welding_rows(df)
         far[scheme] = results.tracking_distance(df)[late].max()
     assert far["jacobi"] == pytest.approx(far["gauss-seidel"], abs=1e-6)

@@ -351,7 +351,7 @@ def test_the_plan_by_progress_heads_within_90_deg_of_the_tangent(name):
 
 
 @pytest.mark.parametrize("scheme,h", [("gauss-seidel", 0.01), ("jacobi", 0.05)])
-def test_turn_right_standoff_follows_its_plan_by_progress_in_closed_loop(scheme, h):
+def test_turn_right_standoff_follows_its_plan_by_progress_in_closed_loop(scheme, h, monolithic_run):
     """The closed loop keeps theta_2 within the plan by progress's band with 5 deg to spare, and after the
     start transient (20 s) within 15 deg of the theta_2 the plan asks for where R is (docs/model.md §6.7;
     before the heading fix of the plan by time 34.3-35.9 deg, 54-56 deg off)."""
@@ -359,7 +359,8 @@ def test_turn_right_standoff_follows_its_plan_by_progress_in_closed_loop(scheme,
     p, d = _derived(s)
     tp = d["plan"]
     assert isinstance(tp, placement.ProgressPlan)
-    df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
+    # the same runs as test_the_plan_holds_through_dwells_in_closed_loop's: done once per session
+    df = monolithic_run(s, h, record_interval=h, scheme=scheme)
     t = df["time"].to_numpy()
     assert t[-1] == pytest.approx(s.stop, abs=h)
     th2 = np.degrees(df["plant.theta_2"].to_numpy())
@@ -409,14 +410,13 @@ def _dwell_cases():
 
 
 @pytest.mark.parametrize("name,scheme,h", list(_dwell_cases()))
-def test_the_plan_holds_through_dwells_in_closed_loop(name, scheme, h):
+def test_the_plan_holds_through_dwells_in_closed_loop(name, scheme, h, monolithic_run):
     """Issue 16 items 3 and 4 with the plan followed through corners, 1 mm arcs and turn_right_standoff's
     fillet (monolithic, as the FMUs): completed, both wheels >= 30 mm off the whole seam, theta_2 inside the
     plan by progress's own band THETA_2_PROGRESS_DEG (the verdict's is [30, 150] deg); up to 20 ms also the lateral
     error <= 0.15 mm after the start and the torch angle <= 1 deg."""
-    from weldcosim import monolithic
     s = _dwelling(name).with_overrides({"run.scheme": scheme, "run.step": h})
-    df = monolithic.simulate(s, h, record_interval=h, scheme=scheme)
+    df = monolithic_run(s, h, record_interval=h, scheme=scheme)
     t = df["time"].to_numpy()
     where = f"{name}, {scheme}, H = {1e3 * h:g} ms"
     assert t[-1] == pytest.approx(s.stop, abs=h), where
