@@ -56,22 +56,33 @@ def pytest_sessionfinish(session, exitstatus):
 
 # The order of the run: the longest tests first, so that under pytest-xdist (the README's
 # `-n auto --dist worksteal`) the workers end together on short tests instead of one of them
-# finishing a 2-minute test alone.  Rough seconds of one test on an idle core of the 2-core VM;
-# only the order depends on them (every test still runs).
+# finishing a long test alone.  Seconds of one test measured on the 2-core VM while other
+# developers loaded it (load average 6-8, -n 2); only the order depends on them (every test runs).
 HEAVY_S = {
-    "tests/test_install.py::": 100.0,        # a wheel into a fresh virtual environment, every scenario run
-    "tests/test_exit.py::test_a_python_host_exits": 60.0,     # fmpy under valgrind
+    "tests/test_install.py::": 222.0,        # a wheel into a fresh virtual environment, every scenario run
+    "tests/test_stops.py::test_a_batch_of_runs_exits_cleanly_every_time": 99.0,
+    "tests/test_exit.py::test_a_python_host_exits": 96.0,     # fmpy under valgrind
+    "tests/test_container.py::test_fmpy_simulate_fmu_follows_our_jacobi_on_a_seam_standoff_seam": 95.0,
+    "tests/test_acceptance.py::test_case1_reproduces_the_paper_convergence": 57.0,     # Case 1 at 1 ms, shared
+    "tests/test_inprocess.py::test_every_shipped_scenario_is_bit_identical_both_ways[paper_case1": 45.0,
     "tests/test_coupling.py::test_laws_hold_under_every_coupling_and_step[": 0.0,   # by its step, below
+    "tests/test_container.py::test_ecos_command_line_runs_the_container_with_the_preload": 33.0,
+    "tests/test_bad_inputs_security.py::test_a_10_m_measured_seam_at_1_mm": 32.0,
+    "tests/test_monolithic.py::test_cosimulation_converges_to_the_continuous_closed_loop[": 30.0,
+    "tests/test_replacements.py::test_kanayama_removes_the_lateral_offset_of_case1": 30.0,
+    "tests/test_inprocess.py::test_every_shipped_scenario_is_bit_identical_both_ways[": 20.0,
+    "tests/test_container.py::test_fmpy_simulate_fmu_matches_our_jacobi[": 20.0,
 }
-SLOW_S, FAST_S = 5.0, 0.5
+SLOW_S, FAST_S = 8.0, 0.5
+COUPLING_1MS_S = 25.0       # 12-46 s at 1 ms; the cost of a whole seam goes as 1 / H
 
 
 def _cost(item):
     for prefix, seconds in HEAVY_S.items():
         if item.nodeid.startswith(prefix):
-            if seconds == 0.0:       # the coupling matrix: a whole seam, the cost ~ 1 / H
+            if seconds == 0.0:       # the coupling matrix, by its step
                 h_ms = float(item.nodeid.rsplit("-", 1)[1].removesuffix("ms]"))
-                return 10.0 / h_ms + FAST_S
+                return COUPLING_1MS_S / h_ms + FAST_S
             return seconds
     return SLOW_S if item.get_closest_marker("slow") else FAST_S
 
