@@ -61,13 +61,13 @@ def pytest_sessionfinish(session, exitstatus):
 HEAVY_S = {
     "tests/test_install.py::": 222.0,        # a wheel into a fresh virtual environment, every scenario run
     "tests/test_stops.py::test_a_batch_of_runs_exits_cleanly_every_time": 99.0,
-    "tests/test_exit.py::test_a_python_host_exits": 96.0,     # fmpy under valgrind
+    "tests/test_exit.py::test_a_python_host_exits_without_a_use_after_free_in_pythonfmu": 96.0,     # fmpy under valgrind
     "tests/test_container.py::test_fmpy_simulate_fmu_follows_our_jacobi_on_a_seam_standoff_seam": 95.0,
     "tests/test_acceptance.py::test_case1_reproduces_the_paper_convergence": 57.0,     # Case 1 at 1 ms, shared
     "tests/test_inprocess.py::test_every_shipped_scenario_is_bit_identical_both_ways[paper_case1": 45.0,
     "tests/test_coupling.py::test_laws_hold_under_every_coupling_and_step[": 0.0,   # by its step, below
     "tests/test_container.py::test_ecos_command_line_runs_the_container_with_the_preload": 33.0,
-    "tests/test_bad_inputs_security.py::test_a_10_m_measured_seam_at_1_mm": 32.0,
+    "tests/test_bad_inputs_security.py::test_a_10_m_measured_seam_at_1_mm_loads_without_gigabytes": 32.0,
     "tests/test_monolithic.py::test_cosimulation_converges_to_the_continuous_closed_loop[": 30.0,
     "tests/test_replacements.py::test_kanayama_removes_the_lateral_offset_of_case1": 30.0,
     "tests/test_inprocess.py::test_every_shipped_scenario_is_bit_identical_both_ways[": 20.0,
