@@ -54,6 +54,52 @@ def pytest_sessionfinish(session, exitstatus):
         session.exitstatus = 1
 
 
+# The order of the run: the longest tests first, so that under pytest-xdist (the README's
+# `-n auto --dist worksteal`) the workers end together on short tests instead of one of them
+# finishing a long test alone.  Seconds of one test measured on the 2-core VM while other
+# developers loaded it (load average 6-8, -n 2); only the order depends on them (every test runs).
+HEAVY_S = {
+    "tests/test_install.py::": 222.0,        # a wheel into a fresh virtual environment, every scenario run
+    "tests/test_stops.py::test_a_batch_of_runs_exits_cleanly_every_time": 99.0,
+    "tests/test_exit.py::test_a_python_host_exits_without_a_use_after_free_in_pythonfmu": 96.0,     # fmpy under valgrind
+    "tests/test_container.py::test_fmpy_simulate_fmu_follows_our_jacobi_on_a_seam_standoff_seam": 95.0,
+    "tests/test_acceptance.py::test_case1_reproduces_the_paper_convergence": 57.0,     # Case 1 at 1 ms, shared
+    "tests/test_inprocess.py::test_every_shipped_scenario_is_bit_identical_both_ways[paper_case1": 45.0,
+    "tests/test_coupling.py::test_laws_hold_under_every_coupling_and_step[": 0.0,   # by its step, below
+    "tests/test_container.py::test_ecos_command_line_runs_the_container_with_the_preload": 33.0,
+    "tests/test_bad_inputs_security.py::test_a_10_m_measured_seam_at_1_mm_loads_without_gigabytes": 32.0,
+    "tests/test_monolithic.py::test_cosimulation_converges_to_the_continuous_closed_loop[": 30.0,
+    "tests/test_replacements.py::test_kanayama_removes_the_lateral_offset_of_case1": 30.0,
+    "tests/test_inprocess.py::test_every_shipped_scenario_is_bit_identical_both_ways[": 20.0,
+    "tests/test_container.py::test_fmpy_simulate_fmu_matches_our_jacobi[": 20.0,
+}
+SLOW_S, FAST_S = 8.0, 0.5
+COUPLING_1MS_S = 25.0       # 12-46 s at 1 ms; the cost of a whole seam goes as 1 / H
+
+
+def _cost(item):
+    for prefix, seconds in HEAVY_S.items():
+        if item.nodeid.startswith(prefix):
+            if seconds == 0.0:       # the coupling matrix, by its step
+                h_ms = float(item.nodeid.rsplit("-", 1)[1].removesuffix("ms]"))
+                return COUPLING_1MS_S / h_ms + FAST_S
+            return seconds
+    return SLOW_S if item.get_closest_marker("slow") else FAST_S
+
+
+def pytest_collection_modifyitems(session, config, items):
+    # tests that share a module- or class-scoped fixture stay together (it is set up once per run of them)
+    groups = {}
+    for i, item in enumerate(items):
+        info = getattr(item, "_fixtureinfo", None)
+        shared = sorted(name for name, defs in (info.name2fixturedefs.items() if info else ())
+                        if defs and defs[-1].scope in ("module", "class", "package"))
+        key = (item.module.__name__, tuple(shared)) if shared and item.module is not None else i
+        groups.setdefault(key, []).append(item)
+    ordered = sorted(groups.values(), key=lambda g: -max(_cost(it) for it in g))    # stable: ties keep order
+    items[:] = [item for group in ordered for item in group]
+
+
 @pytest.fixture(scope="session")
 def fmu_dir():
     build_all(_SESSION_FMUS, log=None)
@@ -83,6 +129,40 @@ def shipped_run(fmu_dir):
             cache[key] = run_scenario(s.with_overrides(overrides), fmu_dir=fmu_dir, figures=False,
                                       log=lambda *a: None)
         return cache[key]
+    return run
+
+
+@pytest.fixture(scope="session")
+def monolithic_run(tmp_path_factory):
+    """``monolithic_run(scenario, h, **kw)``: ``weldcosim.monolithic.simulate(scenario, h, **kw)`` run once per
+    test session for tests that run the same closed loop (the same scenario tables, step, stop, recording and
+    scheme), each caller given its own copy.  Kept as .npz files (no pickle) in the temporary directory the
+    pytest-xdist workers of this session share, so a run done by one worker serves the others."""
+    import hashlib
+    import json
+
+    import numpy as np
+    import pandas as pd
+    from weldcosim import monolithic
+
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent           # popen-gwN's parent: this session's, shared by its workers
+    cache = root / "monolithic_runs"
+    cache.mkdir(exist_ok=True)
+
+    def run(s, h, *, stop=None, record_interval=0.01, scheme="gauss-seidel"):
+        what = json.dumps([str(s.path), s.data, h, stop, record_interval, scheme], sort_keys=True, default=repr)
+        path = cache / (hashlib.sha256(what.encode()).hexdigest()[:32] + ".npz")
+        if path.is_file():
+            with np.load(path, allow_pickle=False) as z:
+                if str(z["key"]) == what:
+                    return pd.DataFrame(z["values"], columns=list(z["columns"]))
+        df = monolithic.simulate(s, h, stop=stop, record_interval=record_interval, scheme=scheme)
+        part = path.with_suffix(f".{os.getpid()}.npz")
+        np.savez(part, key=np.array(what), columns=np.array(list(df.columns)), values=df.to_numpy())
+        os.replace(part, path)       # whole or absent for the other worker
+        return df
     return run
 
 
