@@ -102,7 +102,7 @@ def measure(p: dict, window: float) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--unseen", action="store_true", help="also the unseen seams: box seeds 1-9, the others 1-3")
     ap.add_argument("--window", type=float, default=0.015, help="progress window of the mean rate [m] "
                     "(0.015: 2 s = 1/k_phi at SIGMA_RATE)")
