@@ -32,7 +32,7 @@ from .timing import SIGMA_RATE, progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
            "slope", "slope_max", "check", "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
-           "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE"]
+           "MAX_PLAN_SAMPLES", "PLAN_SPACING", "START_OFF_MAX", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE"]
 
 MAX_PLAN_SAMPLES = 4000
 """Samples of one seam's plan at most (the spacing grows beyond PLAN_SPACING * MAX_PLAN_SAMPLES)."""
@@ -59,6 +59,15 @@ THETA_2_COMFORT_DEG = (50.0, 130.0)
 SCHEDULE_GRID = 2           # schedule positions per step of the speed bound
 SCHEDULE_LAG = 0.1          # m: the schedule's departure from the mean costs as much as 1 rad of theta_2 outside
 SCHEDULE_LAG_WEIGHT = 0.01  # ... the comfort band per (SCHEDULE_LAG / 0.1)^2 ... (see _scheduled)
+SEARCH_SPACING = 0.01       # m of progress between the samples of the searched placement (_searched)
+SEARCH_BEARINGS = 96        # bearings about the wrist per turn in the search (3.75 deg)
+SEARCH_RING = 0.008         # m between the reaches tried in the search
+_W_SEARCH_90, _W_SEARCH_MOVE = 0.01, 0.02    # search cost weights: theta_2 off 90 deg (rad^2), motion ((step/bound)^2)
+START_OFF_MAX = 0.05
+"""m: a plan by progress that starts farther than this from the plan by arc length's start (where the
+platform starts) is searched again from there (:func:`_searched`, docs/model.md §6.7, *The placement searched*)."""
+MAX_SEARCH_STATES = 400_000
+"""Placements the search visits at most (else no searched plan)."""
 MAX_SCHEDULE_STATES = 2_000_000
 """Positions the schedule's dynamic programming visits at most (else the mean schedule is kept)."""
 THETA_1_PLAN_DEG = tuple(math.degrees(a) for a in theta_1_band(THETA_1_LIMITS, THETA_1_PLAN_MARGIN_DEG))
@@ -407,6 +416,13 @@ def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, th
         # (chords, else swung), else this one (§6.7, the schedule chosen); where none exists, none is made
         q = (_progressed(*args, theta_1_limits=theta_1_limits, choose=True)[0]
              or _progressed(*args, swing=True, theta_1_limits=theta_1_limits, choose=True)[0] or q)
+    if q is not None and math.dist(q.points[0], p.points[0]) > START_OFF_MAX:
+        # the plan starts away from the platform (its schedule cannot start where the plan by arc length
+        # does): the placement searched by progress from the platform's start instead, where one exists (§6.7)
+        path = _searched(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits)
+        found = None if path is None else _progressed(*args, theta_1_limits=theta_1_limits, searched=path)[0]
+        if found is not None and math.dist(found.points[0], p.points[0]) <= START_OFF_MAX:
+            q = found
     return (q, None) if q is not None else ((p, None) if uniform else (None, why))
 
 
@@ -457,13 +473,15 @@ def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: fl
 
 
 def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swing=False, theta_1_limits=None,
-                choose=False):
+                choose=False, searched=None):
     """:func:`progressed`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement).
 
     ``swing``: the placement wanted at sigma is the plan's gamma and r at s(sigma) about R's wrist at
     sigma, so while R turns on the spot it swings round the wrist at the plan's reach instead of running
     along the chord between the samples either side of the turn.  ``choose``: where the speed bound's mean
-    schedule leaves THETA_2_COMFORT_DEG, the schedule chosen by :func:`_scheduled` (docs/model.md §6.7)."""
+    schedule leaves THETA_2_COMFORT_DEG, the schedule chosen by :func:`_scheduled` (docs/model.md §6.7).
+    ``searched``: (progress samples, world placements) of :func:`_searched`, straight between them, in place of
+    the arc-length plan's placements."""
     law = progress_law(seam)
     end = seam.length if law.uniform else law.end_time
     n = max(1, min(MAX_PROGRESS_SAMPLES, int(math.ceil(end / PROGRESS_SPACING))))
@@ -478,7 +496,7 @@ def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swi
         return px[i] + u * (px[i + 1] - px[i]), py[i] + u * (py[i + 1] - py[i])
     refs = [(*seam.at(q)[:3], q) for q in sig] if law.uniform else [law.reference(q)[:4] for q in sig]
     raw = ([_place(ref[:3], l_3, *Plan.at(p, ref[3])[:2]) for ref in refs] if swing else
-           [world(ref[3]) for ref in refs])
+           [_polyline_at(*searched, q) for q in sig] if searched is not None else [world(ref[3]) for ref in refs])
     wrists = [(x + l_3 * math.sin(phi), y - l_3 * math.cos(phi)) for x, y, phi, _ in refs]
     index = SeamIndex(seam)
     r_lo = _reach(math.radians(THETA_2_PROGRESS_DEG[1]), l_1, l_2)
@@ -502,8 +520,9 @@ def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swi
         least = min(index.distance(wx, wy, side)[0] for wx, wy in zip(sx, sy))
         return rr, least, least >= b + wheel_clearance + MARGIN and r_lo <= min(rr) and max(rr) <= r_hi
     while True:     # averaged over +/- PROGRESS_SMOOTH as far as the wheels stay off and theta_2 in its band
-        sx, sy = _bounded(_moving_average([q[0] for q in raw], half), _moving_average([q[1] for q in raw], half),
-                          slope_max * dsig)
+        # a searched path keeps its start, where the platform is: the window shrinks at the ends (§6.7)
+        sx, sy = _bounded(_moving_average([q[0] for q in raw], half, searched is not None),
+                          _moving_average([q[1] for q in raw], half, searched is not None), slope_max * dsig)
         if choose and any(cost(wx, wy, k) != 0.0 for k, (wx, wy) in enumerate(zip(sx, sy))):
             # the mean schedule leaves the comfort band: the schedule chosen, on the path averaged with the
             # window shrinking at the ends, so that it starts and ends where the plan by arc length does (§6.7)
@@ -562,6 +581,116 @@ def _progressed(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, swi
         return None, (refs[k][3], _JOINT_1_WHAT.format(bad[1], *bad[2], math.degrees(PSI_MAX)),
                       (sx[k], sy[k], refs[k][2] + psi[k]))
     return ProgressPlan(sig, gam, rr, psi, list(zip(sx, sy)), least, seam, l_3), None
+
+
+def _polyline_at(s_k: list, pts: list, s: float) -> tuple[float, float]:
+    """The point at s of the polyline ``pts`` sampled at the increasing ``s_k`` (held beyond the ends)."""
+    i = max(0, min(bisect.bisect_right(s_k, s) - 1, len(s_k) - 2))
+    u = max(0.0, min(1.0, (s - s_k[i]) / (s_k[i + 1] - s_k[i])))
+    (ax, ay), (bx, by) = pts[i], pts[i + 1]
+    return ax + u * (bx - ax), ay + u * (by - ay)
+
+
+def _searched(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
+              wheel_clearance: float, slope_max: float, theta_1_limits: tuple[float, float] | None = None
+              ) -> tuple[list, list] | None:
+    """The placement searched by progress from the plan by arc length's start (docs/model.md §6.7,
+    *The placement searched*): (progress samples [m], world placements [m]), or None.
+
+    Every SEARCH_SPACING of progress the placements about R's wrist J3(sigma) on a grid of bearings
+    (SEARCH_BEARINGS per turn, continued beyond one turn) and reaches (theta_2 within THETA_2_PROGRESS_DEG,
+    every SEARCH_RING); by dynamic programming, from the plan by arc length's first placement, the sequence
+    of least sum [d^2 + _W_SEARCH_90 (theta_2 - 90 deg)^2 + _W_SEARCH_MOVE (|dP| / step)^2] (d: theta_2
+    outside THETA_2_COMFORT_DEG [rad], as :func:`_scheduled`) whose placements are b + wheel_clearance + MARGIN
+    off the whole seam, move at most step = slope_max·(progress per sample) in the world (their bearing about
+    the wrist by less than a radian), and keep joint 1 within reach of :func:`plan_band` by a heading within
+    PSI_MAX of the tangent and joint 3 within the default band: theta_1 + psi = gamma + pi - alpha(theta_2)
+    and theta_3 = pi/2 - (theta_1 + psi) - theta_2 with the torch square to the seam (§6.7, joint 1).  None where
+    no such sequence exists or the search would visit more than MAX_SEARCH_STATES placements.
+    """
+    law = progress_law(seam)
+    end = seam.length if law.uniform else law.end_time
+    n = max(1, min(MAX_PROGRESS_SAMPLES, int(math.ceil(end / SEARCH_SPACING))))
+    sig = [end * k / n for k in range(n + 1)]
+    step = slope_max * end / n
+    r_lo = _reach(math.radians(THETA_2_PROGRESS_DEG[1]), l_1, l_2)
+    r_hi = _reach(math.radians(THETA_2_PROGRESS_DEG[0]), l_1, l_2)
+    comfort = [math.radians(t) for t in THETA_2_COMFORT_DEG]
+    lo_1, hi_1 = plan_band(theta_1_limits)
+    lo_3, hi_3 = plan_band(None)
+    g0, r0 = p.gamma[0], p.r[0]
+
+    def elbow(r):       # theta_2 [rad] of the reach r and alpha(theta_2), the wrist's angle from link 1
+        t2 = math.acos(max(-1.0, min(1.0, (r * r - l_1 * l_1 - l_2 * l_2) / (2.0 * l_1 * l_2))))
+        return t2, math.atan2(l_2 * math.sin(t2), l_1 + l_2 * math.cos(t2))
+    t2_0, a_0 = elbow(r0)
+    c_0 = joint_1([g0], [r0], [0.0], l_1, l_2)[0]          # theta_1 + psi at the start
+    t3_0 = _wrap(0.5 * math.pi - c_0 - t2_0)
+    rings = []
+    for m in range(int(math.floor((r_hi - r_lo) / SEARCH_RING)) + 1):
+        r = r_lo + m * SEARCH_RING
+        t2, a = elbow(r)
+        bad = min(abs(t2 - comfort[0]), abs(t2 - comfort[1])) ** 2 if not comfort[0] <= t2 <= comfort[1] else 0.0
+        rings.append((r, t2, a_0 - a, bad + _W_SEARCH_90 * (t2 - 0.5 * math.pi) ** 2))
+    turns = []      # bearings gamma - g0 [rad] that keep theta_1 + psi within reach of the band at some reach
+    span = int(math.ceil(2.0 * math.pi * 1.5 * SEARCH_BEARINGS / (2.0 * math.pi)))
+    for i in range(-span, span + 1):
+        dg = 2.0 * math.pi * i / SEARCH_BEARINGS
+        if any(lo_1 - PSI_MAX <= c_0 + dg + da <= hi_1 + PSI_MAX for _, _, da, _ in rings):
+            turns.append(dg)
+    if (n + 1) * len(turns) * len(rings) > MAX_SEARCH_STATES:
+        return None
+    refs = [(*seam.at(q)[:3], q) for q in sig] if law.uniform else [law.reference(q)[:4] for q in sig]
+    index = SeamIndex(seam)
+    need = b + wheel_clearance + MARGIN
+    inf = math.inf
+    x, y, phi, _ = refs[0]
+    prev = [(*p.points[0], phi + g0, 0.0)]     # (x, y, world bearing about J3, cost) of the reached placements
+    back: list[list[int]] = [[-1]]
+    layers = [prev]
+    for k in range(1, n + 1):
+        x, y, phi, _ = refs[k]
+        jx, jy = x + l_3 * math.sin(phi), y - l_3 * math.cos(phi)
+        grid: dict[tuple[int, int], list[int]] = {}
+        for idx, (qx, qy, _, _) in enumerate(prev):
+            grid.setdefault((int(math.floor(qx / step)), int(math.floor(qy / step))), []).append(idx)
+        row, arg = [], []
+        for dg in turns:
+            w = phi + g0 + dg
+            cw, sw = math.cos(w), math.sin(w)
+            for r, t2, da, node in rings:
+                c = c_0 + dg + da
+                t3 = t3_0 - (c - c_0) - (t2 - t2_0)
+                if not (lo_1 - PSI_MAX <= c <= hi_1 + PSI_MAX and lo_3 <= t3 <= hi_3):
+                    continue
+                px, py = jx + r * cw, jy + r * sw
+                ci, cj = int(math.floor(px / step)), int(math.floor(py / step))
+                best, at = inf, -1
+                for di in (-1, 0, 1):
+                    for dj in (-1, 0, 1):
+                        for idx in grid.get((ci + di, cj + dj), ()):
+                            qx, qy, qw, qc = prev[idx]
+                            d = math.hypot(px - qx, py - qy)
+                            if d <= step and abs(w - qw) < 1.0:
+                                v = qc + _W_SEARCH_MOVE * (d / step) ** 2
+                                if v < best:
+                                    best, at = v, idx
+                if at < 0 or index.distance(px, py, side, need + 0.01)[0] < need:
+                    continue
+                row.append((px, py, w, best + node))
+                arg.append(at)
+        if not row:
+            return None
+        prev = row
+        layers.append(row)
+        back.append(arg)
+    j = min(range(len(prev)), key=lambda i: prev[i][3])
+    pts = []
+    for k in range(n, -1, -1):
+        pts.append(layers[k][j][:2])
+        j = back[k][j]
+    pts.reverse()
+    return sig, pts
 
 
 def _comfortable(p: Plan, l_1: float, l_2: float) -> bool:
