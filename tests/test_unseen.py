@@ -236,7 +236,7 @@ def _box_seam(seed, tmp_path):
     return case, scenario.load(path).parameters("platform_controller")["seam"]
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5, 6])
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
 def test_the_plan_round_a_small_box_keeps_theta_2_off_the_band_edge(seed, tmp_path):
     """Boxes of 9-13 x 5-10 cm, sharp corners, any orientation, either side (the platform outside): round them
     the plan by progress moves at the speed bound almost everywhere, and its mean schedule lagged its path to
@@ -258,12 +258,56 @@ def test_the_plan_round_a_small_box_keeps_theta_2_off_the_band_edge(seed, tmp_pa
         assert th[-1] > 100.0          # the mean schedule's: 40.0 deg
 
 
+def _joints(p):
+    """theta_1, theta_2, theta_3 [deg] along a plan, the torch square to the seam (docs/model.md §6.7, joint 1):
+    theta_3 = 90 deg - (theta_1 + psi) - theta_2."""
+    th2 = [math.degrees(math.acos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2))) for r in p.r]
+    th1 = [math.degrees(a) for a in placement.joint_1(p.gamma, p.r, p.psi, L1, L2)]
+    th3 = [90.0 - a - math.degrees(q) - b for a, q, b in zip(th1, p.psi, th2)]
+    return th1, th2, th3
+
+
+@pytest.mark.parametrize("seed", [6, 2])
+def test_the_plan_round_a_small_left_box_starts_where_the_platform_does(seed, tmp_path):
+    """s6's box (98 x 53 mm, the platform left, outside): no schedule along the plan by arc length's path
+    (1.5 m, G = 2 m/m allows 0.96 m) can start where the platform starts, and the chosen one started 266 mm
+    ahead of it; chasing it, the platform cut the corner, a wheel went 1.5 mm across the seam and the run
+    lost the seam at 30.8 s.  The placement searched by progress (placement._searched, docs/model.md §6.7)
+    starts at the plan by arc length's start, keeps the speed bound, the wheels off, theta_2 within the
+    plan's band, and joints 1 and 3 within their bands (the torch turns 360 deg round a box: the placement
+    must swing round it far enough).  s2's box (97 x 93 mm), whose chosen schedule starts there, is not
+    searched: its plan is the one of before."""
+    case, seam = _box_seam(seed, tmp_path)
+    assert case.side == "left"
+    p = placement.check(seam, case.side, U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX)
+    arc = placement.plan(seam, 1.0, U.LEFT_STANDOFF, L1, L2, L3, B, WC)
+    assert isinstance(p, placement.ProgressPlan)
+    assert math.dist(p.points[0], arc.points[0]) <= placement.START_OFF_MAX        # 266 mm before (s6)
+    assert placement.slope(p) <= SLOPE_MAX + 1e-9
+    assert p.clearance >= B + WC + placement.MARGIN - 1e-9
+    th1, th2, th3 = _joints(p)
+    lo, hi = placement.THETA_2_PROGRESS_DEG
+    assert lo - 1e-9 <= min(th2) and max(th2) <= hi + 1e-9, (min(th2), max(th2))
+    lo_1, hi_1 = placement.THETA_1_PLAN_DEG
+    assert lo_1 - 1e-6 <= min(th1) and max(th1) <= hi_1 + 1e-6
+    assert -150.0 <= min(th3) and max(th3) <= 150.0, (min(th3), max(th3))     # the verdict's +/-170 deg less 20
+    path, _ = placement._progressed(arc, Seam.from_json(seam), L1, L2, L3, 1.0, B, WC, SLOPE_MAX, choose=True)
+    if seed == 6:
+        # the search found the plan (the schedule chosen alone starts 266 mm on)
+        assert path is not None and math.dist(path.points[0], arc.points[0]) > 0.2
+        assert placement._searched(arc, Seam.from_json(seam), L1, L2, L3, 1.0, B, WC, SLOPE_MAX) is not None
+    else:
+        assert path is not None and p.points == path.points
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("seed,scheme", [(3, "gauss-seidel"), (3, "jacobi"), (5, "gauss-seidel"), (7, "jacobi")])
+@pytest.mark.parametrize("seed,scheme", [(3, "gauss-seidel"), (3, "jacobi"), (5, "gauss-seidel"), (7, "jacobi"),
+                                         (6, "gauss-seidel"), (6, "jacobi")])
 def test_a_small_box_welds_with_theta_2_in_band_and_the_wheels_off(seed, scheme, fmu_dir, tmp_path):
     """The closed loop round unseen boxes at 20 ms (issue 16, item 4): s3's (126 x 51 mm, the platform right,
     outside) went to theta_2 = 10.8 deg at its end (12.6 under Jacobi); s5's and s7's (the platform left) passed
-    a wheel 15.6 and 29.5 mm from the seam."""
+    a wheel 15.6 and 29.5 mm from the seam; s6's (the platform left) lost the seam at 30.8 s (a wheel 1.5 mm
+    across it), chasing a plan that started 266 mm from the platform."""
     case = {c.name.split("_", 1)[1]: c for c in U.generate(seed, ("box",))}["box"]
     rows = U.run_cell(case, "seam_standoff", scheme, 0.02, str(tmp_path), str(fmu_dir))
     assert len(rows) == 1 and not rows[0]["refused"], rows[0].get("refusal")

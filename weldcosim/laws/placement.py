@@ -63,6 +63,8 @@ SEARCH_SPACING = 0.01       # m of progress between the samples of the searched 
 SEARCH_BEARINGS = 96        # bearings about the wrist per turn in the search (3.75 deg)
 SEARCH_RING = 0.008         # m between the reaches tried in the search
 _W_SEARCH_90, _W_SEARCH_MOVE = 0.01, 0.02    # search cost weights: theta_2 off 90 deg (rad^2), motion ((step/bound)^2)
+SEARCH_ROOM = 0.05          # m beyond b + wheel_clearance + MARGIN that the search prefers to keep ...
+_W_SEARCH_ROOM = 0.01       # ... at this cost per sample at the bound ((1 - room / SEARCH_ROOM)^2)
 START_OFF_MAX = 0.05
 """m: a plan by progress that starts farther than this from the plan by arc length's start (where the
 platform starts) is searched again from there (:func:`_searched`, docs/model.md §6.7, *The placement searched*)."""
@@ -416,13 +418,13 @@ def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, th
         # (chords, else swung), else this one (§6.7, the schedule chosen); where none exists, none is made
         q = (_progressed(*args, theta_1_limits=theta_1_limits, choose=True)[0]
              or _progressed(*args, swing=True, theta_1_limits=theta_1_limits, choose=True)[0] or q)
-    if q is not None and math.dist(q.points[0], p.points[0]) > START_OFF_MAX:
-        # the plan starts away from the platform (its schedule cannot start where the plan by arc length
-        # does): the placement searched by progress from the platform's start instead, where one exists (§6.7)
-        path = _searched(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits)
-        found = None if path is None else _progressed(*args, theta_1_limits=theta_1_limits, searched=path)[0]
-        if found is not None and math.dist(found.points[0], p.points[0]) <= START_OFF_MAX:
-            q = found
+        if math.dist(q.points[0], p.points[0]) > START_OFF_MAX:
+            # nor can the schedule chosen start where the plan by arc length does, where the platform starts:
+            # the placement searched by progress from there instead, where one exists (§6.7, the search)
+            path = _searched(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits)
+            found = None if path is None else _progressed(*args, theta_1_limits=theta_1_limits, searched=path)[0]
+            if found is not None and math.dist(found.points[0], p.points[0]) <= START_OFF_MAX:
+                q = found
     return (q, None) if q is not None else ((p, None) if uniform else (None, why))
 
 
@@ -675,9 +677,12 @@ def _searched(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: flo
                                 v = qc + _W_SEARCH_MOVE * (d / step) ** 2
                                 if v < best:
                                     best, at = v, idx
-                if at < 0 or index.distance(px, py, side, need + 0.01)[0] < need:
+                if at < 0:
                     continue
-                row.append((px, py, w, best + node))
+                gap = index.distance(px, py, side, need + SEARCH_ROOM)[0] - need
+                if gap < 0.0:
+                    continue
+                row.append((px, py, w, best + node + _W_SEARCH_ROOM * (1.0 - min(gap, SEARCH_ROOM) / SEARCH_ROOM) ** 2))
                 arg.append(at)
         if not row:
             return None
