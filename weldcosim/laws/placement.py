@@ -391,6 +391,9 @@ def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: f
     length ``p`` moves its placement at most ``slope_max`` per metre, ``p`` itself; else :func:`progressed`,
     or where that keeps no placement off the seam, ``p`` where sigma is arc length and None elsewhere
     (then :func:`check` with ``slope_max`` refuses the run, §6.8: no silent fallback to §6.5's law).
+    Where that leaves THETA_2_COMFORT_DEG, the schedule chosen (:func:`_scheduled`); where that cannot start
+    within START_OFF_MAX of ``p``'s start, the placement searched from there (:func:`_searched`), if it keeps
+    the bounds (§6.7, the placement searched).
 
     Parameters
     ----------
