@@ -32,7 +32,8 @@ from .timing import SIGMA_RATE, progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
            "slope", "slope_max", "check", "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
-           "MAX_PLAN_SAMPLES", "PLAN_SPACING", "START_OFF_MAX", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE"]
+           "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE",
+           "START_OFF_MAX"]
 
 MAX_PLAN_SAMPLES = 4000
 """Samples of one seam's plan at most (the spacing grows beyond PLAN_SPACING * MAX_PLAN_SAMPLES)."""
@@ -605,13 +606,16 @@ def _searched(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: flo
     Every SEARCH_SPACING of progress the placements about R's wrist J3(sigma) on a grid of bearings
     (SEARCH_BEARINGS per turn, continued beyond one turn) and reaches (theta_2 within THETA_2_PROGRESS_DEG,
     every SEARCH_RING); by dynamic programming, from the plan by arc length's first placement, the sequence
-    of least sum [d^2 + _W_SEARCH_90 (theta_2 - 90 deg)^2 + _W_SEARCH_MOVE (|dP| / step)^2] (d: theta_2
-    outside THETA_2_COMFORT_DEG [rad], as :func:`_scheduled`) whose placements are b + wheel_clearance + MARGIN
-    off the whole seam, move at most step = slope_max·(progress per sample) in the world (their bearing about
-    the wrist by less than a radian), and keep joint 1 within reach of :func:`plan_band` by a heading within
-    PSI_MAX of the tangent and joint 3 within the default band: theta_1 + psi = gamma + pi - alpha(theta_2)
-    and theta_3 = pi/2 - (theta_1 + psi) - theta_2 with the torch square to the seam (§6.7, joint 1).  None where
-    no such sequence exists or the search would visit more than MAX_SEARCH_STATES placements.
+    of least sum [d^2 + _W_SEARCH_90 (theta_2 - 90 deg)^2 + _W_SEARCH_MOVE (|dP| / step)^2
+    + _W_SEARCH_ROOM (1 - room / SEARCH_ROOM)^2] (d: theta_2 outside THETA_2_COMFORT_DEG [rad], as
+    :func:`_scheduled`; room: the clearance beyond the need, up to SEARCH_ROOM) whose placements are
+    b + wheel_clearance + MARGIN off the whole seam, move at most step = slope_max·(progress per sample) in
+    the world (their bearing about the wrist by less than a radian), and keep joint 1 within reach of
+    :func:`plan_band` by a heading within PSI_MAX of the tangent and joint 3 within the default plan band
+    (+/-140 deg: the verdict's default range less THETA_1_PLAN_MARGIN_DEG; joint 3's range is not a
+    parameter here): theta_1 + psi = gamma + pi - alpha(theta_2) and theta_3 = pi/2 - (theta_1 + psi)
+    - theta_2 with the torch square to the seam (§6.7, joint 1).  None where no such sequence exists or the
+    search would visit more than MAX_SEARCH_STATES placements.
     """
     law = progress_law(seam)
     end = seam.length if law.uniform else law.end_time
@@ -638,7 +642,7 @@ def _searched(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: flo
         bad = min(abs(t2 - comfort[0]), abs(t2 - comfort[1])) ** 2 if not comfort[0] <= t2 <= comfort[1] else 0.0
         rings.append((r, t2, a_0 - a, bad + _W_SEARCH_90 * (t2 - 0.5 * math.pi) ** 2))
     turns = []      # bearings gamma - g0 [rad] that keep theta_1 + psi within reach of the band at some reach
-    span = int(math.ceil(2.0 * math.pi * 1.5 * SEARCH_BEARINGS / (2.0 * math.pi)))
+    span = int(math.ceil(1.5 * SEARCH_BEARINGS))              # +/-1.5 turns
     for i in range(-span, span + 1):
         dg = 2.0 * math.pi * i / SEARCH_BEARINGS
         if any(lo_1 - PSI_MAX <= c_0 + dg + da <= hi_1 + PSI_MAX for _, _, da, _ in rings):
