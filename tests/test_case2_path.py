@@ -142,3 +142,25 @@ def test_case2_within_the_wheel_clearance_of_the_seam_is_refused():
     least = min(results.seam_distance(w, s.seam, side="left")[0].min() for w in results.wheel_contacts(df, s.robot["b"]))
     assert 0.0 < pred.clearance < 0.03 and 0.0 < least < 0.03
     assert least == pytest.approx(pred.clearance, abs=1e-3)
+
+
+# a spiral shrinking from R 0.41 m to 0.1 m, turning right, toward a platform on its right (drawn by
+# benchmarks/unseen_seams.py, seed 13): the wheels stay 109 mm off, joint 3 takes the turn
+SHRINKING_SPIRAL = {"x0": -0.1166, "y0": 0.2189, "phi0_deg": -5.58, "segments": [
+    {"type": "line", "length": 0.0667},
+    {"type": "clothoid", "length": 0.3042, "kappa_start": -2.427, "kappa_end": -10.0}]}
+
+
+def test_joint_3_winding_is_predicted_and_refused():
+    """The torch keeps its angle to the seam, so the turn the Case 2 platform does not make is joint 3's:
+    refused before the run, and the closed loop run anyway does wind joint 3 as far as predicted."""
+    over = {"seam": SHRINKING_SPIRAL, MODE: "singularity_avoidance"}
+    with pytest.raises(ScenarioError, match=r"joint 3 winds to -175 deg, beyond the limits -170\.\.170 deg "
+                                            r"\(quality\.theta_3_limits_deg\)"):
+        _load("uturn_right_standoff", **over)
+    s = _load("uturn_right_standoff", **over, **{"quality.expect": "fail"})
+    pred = _predict(s)
+    th3 = np.degrees(monolithic.simulate(s, 0.01, record_interval=0.01)["plant.theta_3"].to_numpy())
+    assert th3.min() < -170.0 and pred.clearance > 0.03
+    assert math.degrees(pred.theta_3[0]) == pytest.approx(th3.min(), abs=1.0)
+    assert math.degrees(pred.theta_3[1]) == pytest.approx(th3.max(), abs=1.0)

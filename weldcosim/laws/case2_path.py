@@ -44,6 +44,8 @@ class Prediction:
         Least and largest theta_2 [rad].
     theta_1 : (float, float)
         Least and largest theta_1, unwrapped (its winding) [rad].
+    theta_3 : (float, float)
+        Least and largest theta_3, unwrapped from its start [rad].
     unreachable_t : float or None
         First time the torch's pose is beyond the arm's reach [s] (the prediction stops there).
     """
@@ -55,6 +57,7 @@ class Prediction:
     wheel: str
     theta_2: tuple[float, float]
     theta_1: tuple[float, float]
+    theta_3: tuple[float, float]
     unreachable_t: float | None
 
 
@@ -96,6 +99,7 @@ def predict(seam: Seam, s_0: float, v_weld: float, omega_dwell: float, dwell_set
     best = (math.inf, 0.0, 0.0, "right")
     t2 = [math.inf, -math.inf]
     t1 = [math.inf, -math.inf]
+    t3 = [math.inf, -math.inf]
     unreachable = None
     for k in range(n + 1):
         t = k * h
@@ -112,6 +116,7 @@ def predict(seam: Seam, s_0: float, v_weld: float, omega_dwell: float, dwell_set
         th = (th1, th[1], _unwrap(th[2], th_prev[2] if th_prev else th[2]))
         t1 = [min(t1[0], th[0]), max(t1[1], th[0])]
         t2 = [min(t2[0], th[1]), max(t2[1], th[1])]
+        t3 = [min(t3[0], th[2]), max(t3[1], th[2])]
         for wheel, sign in (("right", -1.0), ("left", 1.0)):
             d, s = index.distance(x - sign * b * sn, y + sign * b * c, side)
             if d < best[0]:
@@ -126,4 +131,5 @@ def predict(seam: Seam, s_0: float, v_weld: float, omega_dwell: float, dwell_set
         twist, th_prev = (v, w), th
     d, t, s, wheel = best
     xs, ys = seam.at(s)[:2] if math.isfinite(s) else (math.nan, math.nan)
-    return Prediction(d, t, s, xs, ys, wheel, (t2[0], t2[1]), (t1[0], t1[1]), unreachable)
+    return Prediction(d, t, s, xs, ys, wheel, (t2[0], t2[1]), (t1[0], t1[1]), (t3[0], t3[1]),
+                      unreachable)

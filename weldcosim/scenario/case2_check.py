@@ -75,6 +75,7 @@ def check_case2_path(sc: "Scenario") -> None:
     need = (q.wheel_clearance_min_m if "wheel_clearance_min_m" in (sc.data.get("quality") or {}) else
             max(QUALITY_DEFAULTS["wheel_clearance_min_m"], p["wheel_clearance"]))
     lim1 = q.theta_1_limits_deg if q is not None else tuple(QUALITY_DEFAULTS["theta_1_limits_deg"])
+    lim3 = q.theta_3_limits_deg if q is not None else tuple(QUALITY_DEFAULTS["theta_3_limits_deg"])
     band = q.theta_2_band_deg if q is not None else tuple(QUALITY_DEFAULTS["theta_2_band_deg"])
     ps = {**contract.ROLES["sensor"].defaults(), **sc.parameters("sensor")}
     pp = {**contract.ROLES["plant"].defaults(), **sc.parameters("plant")}
@@ -84,6 +85,7 @@ def check_case2_path(sc: "Scenario") -> None:
                       (pp["x_P0"], pp["y_P0"], pp["phi_P0"], pp["theta_1_0"]), params, SIDES.get(p["side"], -1.0))
     th1 = tuple(math.degrees(a) for a in pred.theta_1)
     th2 = tuple(math.degrees(a) for a in pred.theta_2)
+    th3 = tuple(math.degrees(a) for a in pred.theta_3)
     where = (f"at t = {pred.t:.1f} s the {pred.wheel} wheel is {1e3 * abs(pred.clearance):.0f} mm "
              f"{'across' if pred.clearance < 0.0 else 'from'} the seam, nearest s = {pred.s:.3f} m "
              f"(x = {pred.x:.3f} m, y = {pred.y:.3f} m)")
@@ -95,6 +97,10 @@ def check_case2_path(sc: "Scenario") -> None:
     elif not (lim1[0] <= th1[0] and th1[1] <= lim1[1]):
         what = (f"joint 1 winds to {th1[0] if th1[0] < lim1[0] else th1[1]:.0f} deg, beyond the limits "
                 f"{lim1[0]:g}..{lim1[1]:g} deg (quality.theta_1_limits_deg); the least wheel clearance: {where}")
+    elif not (lim3[0] <= th3[0] and th3[1] <= lim3[1]):
+        # the torch keeps its angle to the seam tangent, so joint 3 takes the turn the platform does not
+        what = (f"joint 3 winds to {th3[0] if th3[0] < lim3[0] else th3[1]:.0f} deg, beyond the limits "
+                f"{lim3[0]:g}..{lim3[1]:g} deg (quality.theta_3_limits_deg); the least wheel clearance: {where}")
     elif not (band[0] <= th2[0] and th2[1] <= band[1]):
         what = f"theta_2 reaches {th2[0]:.0f}..{th2[1]:.0f} deg, outside {band[0]:g}..{band[1]:g} deg"
     else:
