@@ -286,14 +286,7 @@ class ComponentCore:
         """
         if list(outputs) != self._outputs or self._bulk_io(inputs, outputs) is None:
             return None
-        names, update, step = tuple(inputs), self.__dict__.update, self._checked_step
-        if not names:
-            return lambda values, t, h: step(t, h)
-
-        def cycle(values, t, h):
-            update(zip(names, values))
-            return step(t, h)
-        return cycle
+        return self._stepper(tuple(inputs))
 
     # --- hooks for the components ------------------------------------------------
     def configure(self) -> None:
@@ -444,32 +437,51 @@ class ComponentCore:
 
     def _checked_step(self, current_time: float, step_size: float) -> tuple | None:
         # do_step after its input check: the outputs as checked (every Real output), None if refused
-        before = self._read_states(self)
-        configured = self._configured
-        t_end = current_time + step_size
-        try:
-            if not configured:
-                self.configure()
-                self._configured = True
-            self.advance(current_time, step_size)
-            self.compute_outputs(t_end)
-            out = self._read_outputs(self)
-            if not math.isfinite(sum(out)):
-                bad = next((n for n in self._outputs if not math.isfinite(getattr(self, n))), None)
-                if bad is not None:
-                    raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
-            self.check_step(t_end)
-        except (ValueError, ArithmeticError) as exc:
-            # a refused step leaves the FMU where it was
-            for n, v in zip(self.states, before):
-                setattr(self, n, v)
-            self._configured = configured        # a retune in it is undone with the states
-            self._stale = True
-            self._say(f"t = {t_end:g} s: {exc}", self._STATUS["discard"])
-            return None
-        self._time = t_end
-        self._stale = False
-        return out
+        return self._stepper(())(None, current_time, step_size)
+
+    def _stepper(self, names: tuple) -> Callable[[Any, float, float], tuple | None]:
+        # step(values, t, h): set the inputs ``names`` to ``values``, then _checked_step(t, h). One frame
+        # per step, the hooks bound once (an in-process host calls it every step: _vouched_step)
+        step = self.__dict__.get("_step_fn")
+        if step is not None and not names:
+            return step
+        update = self.__dict__.update
+        read_states, read_outputs = self._read_states, self._read_outputs
+        advance, compute_outputs, check_step = self.advance, self.compute_outputs, self.check_step
+        isfinite = math.isfinite
+
+        def step(values, current_time, step_size):
+            if names:
+                update(zip(names, values))
+            before = read_states(self)
+            configured = self._configured
+            t_end = current_time + step_size
+            try:
+                if not configured:
+                    self.configure()
+                    self._configured = True
+                advance(current_time, step_size)
+                compute_outputs(t_end)
+                out = read_outputs(self)
+                if not isfinite(sum(out)):
+                    bad = next((n for n in self._outputs if not isfinite(getattr(self, n))), None)
+                    if bad is not None:
+                        raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
+                check_step(t_end)
+            except (ValueError, ArithmeticError) as exc:
+                # a refused step leaves the FMU where it was
+                for n, v in zip(self.states, before):
+                    setattr(self, n, v)
+                self._configured = configured        # a retune in it is undone with the states
+                self._stale = True
+                self._say(f"t = {t_end:g} s: {exc}", self._STATUS["discard"])
+                return None
+            self._time = t_end
+            self._stale = False
+            return out
+        if not names:
+            self._step_fn = step
+        return step
 
     def stop(self, message: str) -> None:
         """Refuse the step with a message (the law detected an unrecoverable condition).

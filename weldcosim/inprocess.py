@@ -392,42 +392,59 @@ class InProcessFMU:
             raise UnitCallError(self, "fmi2DoStep", _DISCARD)
 
     def cycle(self, t: float, h: float) -> None:
-        """As :meth:`weldcosim.unit.Unit.cycle`, in one call into a kit Component.
+        """As :meth:`weldcosim.unit.Unit.cycle`, in one call into a kit Component (:meth:`cycler`).
 
-        The kit's ``_bulk_step`` sets the inputs, steps and returns the outputs, as its
-        setters, ``do_step`` and getters would one after the other (the same values, the
-        same log, in the same order); an exception in it is fmi2Fatal of fmi2DoStep (the
-        kit's bulk setter and getter do not raise). Otherwise, or while an input
-        modifier is set, the three calls, which raise :class:`UnitCallError` as they do.
+        Otherwise, or while an input modifier is set, the three calls, which raise
+        :class:`UnitCallError` as they do.
         """
-        fused = self._fused
-        if fused is None or self.modifiers is not None:
+        if self._fused is None or self.modifiers is not None:
             self.exchange()
             self.step(t, h)
             self.pull()
             return
-        one = self._bulk_one
-        if one is not None:           # one source: its values as they come (a tuple), no list to build
-            vals: Sequence[Any] = one[2](getattr(one[0], one[1]))
-        else:
-            vals = []
-            for src, kind, take in self._bulk_src:
-                vals += take(getattr(src, kind))
-        try:
-            out = fused(vals, t, h)
-        except Exception as exc:
-            raise self._fail("doStep", exc) from None
-        if self._log_queue:
-            self._flush_log()
-        if out is None:
-            raise UnitCallError(self, "fmi2DoStep", _DISCARD)
-        self.out_vals = vals = list(map(float, out))
-        if self._vouched:                      # the kit checked them (_vouched_step)
-            return
-        if not -_INF < sum(vals) < _INF:       # as pull
-            bad = first_non_finite(self, vals)
-            if bad is not None:
-                raise bad
+        self.cycler()(t, h)
+
+    def cycler(self) -> Callable[[float, float], None]:
+        """As :meth:`weldcosim.unit.Unit.cycler`: for a kit Component, one call into it per step.
+
+        The kit's ``_bulk_step`` (``_vouched_step`` when every source is in-process) sets the
+        inputs, steps and returns the outputs, as its setters, ``do_step`` and getters would one
+        after the other (the same values, the same log, in the same order); an exception in it
+        is fmi2Fatal of fmi2DoStep (the kit's bulk setter and getter do not raise). While an
+        input modifier is set, :meth:`cycle`'s three calls. What the function reads of this
+        unit is bound when it is made (the stepper makes it once per run, after set-up).
+        """
+        fused = self._fused
+        if fused is None:
+            return self.cycle
+        slow, fail, log_queue, vouched = self.cycle, self._fail, self._log_queue, self._vouched
+        sources, one = self._bulk_src, self._bulk_one
+        src, kind, take = one if one is not None else (None, "", None)
+
+        def cycle(t: float, h: float) -> None:
+            if self.modifiers is not None:
+                slow(t, h)
+                return
+            if take is not None:       # one source: its values as they come (a tuple), no list to build
+                vals: Sequence[Any] = take(getattr(src, kind))
+            else:
+                vals = []
+                for s, k, tk in sources:
+                    vals += tk(getattr(s, k))
+            try:
+                out = fused(vals, t, h)
+            except Exception as exc:
+                raise fail("doStep", exc) from None
+            if log_queue:
+                self._flush_log()
+            if out is None:
+                raise UnitCallError(self, "fmi2DoStep", _DISCARD)
+            self.out_vals = vals = list(map(float, out))
+            if not vouched and not -_INF < sum(vals) < _INF:      # as pull (else the kit checked them)
+                bad = first_non_finite(self, vals)
+                if bad is not None:
+                    raise bad
+        return cycle
 
     def pull(self) -> None:
         """As :meth:`weldcosim.unit.Unit.pull`: through the slave's getters, as floats as fmi2GetReal

@@ -257,6 +257,17 @@ class Recorder(Observer):
             self._pack = struct.Struct(f"={1 + len(cols)}d").pack_into
             self._bytes = self.records.data.cast("B")
             self._row_bytes = (1 + len(cols)) * 8
+            if self.every == 1:        # every step a row: one call, what stepped and _record do bound
+                self.stepped = self._every_step()       # type: ignore[method-assign]
+
+    def _every_step(self) -> Callable[["Execution", int, float], None]:
+        pack, buf, size, values = self._pack, self._bytes, self._row_bytes, self._values
+        assert values is not None
+
+        def stepped(execution: "Execution", step: int, time: float) -> None:
+            pack(buf, self.rows * size, time, *values())
+            self.rows += 1
+        return stepped
 
     def _record(self, time: float) -> None:
         assert self.records is not None          # allocated in prepare

@@ -369,6 +369,10 @@ class RunningFMU:
         self.step(t, h)
         self.pull()
 
+    def cycler(self) -> Callable[[float, float], None]:
+        """As :meth:`weldcosim.unit.Unit.cycler`: :meth:`cycle` itself."""
+        return self.cycle
+
     def pull(self) -> None:
         """As :meth:`weldcosim.unit.Unit.pull`: one raw get call into the buffer (the run's
         :class:`OutputBlock` checks it)."""

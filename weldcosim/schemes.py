@@ -115,7 +115,7 @@ class Scheme(ABC):
         """
         starts = tuple([u.keep_previous for u in units if u.read_previously] +
                        [u.snapshot_other for u in units if u.has_previous_other])
-        cycles = tuple(u.cycle for u in units)
+        cycles = tuple(u.cycler() for u in units)
 
         def step(t: float, h: float) -> None:
             for start in starts:

@@ -205,6 +205,14 @@ class Unit(Protocol):
         h : float
             Communication step size [s].
         """
+    def cycler(self) -> Callable[[float, float], None]:
+        """A function doing what :meth:`cycle` does, the fastest the wrapper has (a stepper takes it once
+        per run, after set-up; it checks for modifiers every step).
+
+        Returns
+        -------
+        callable(t, h)
+        """
 
     # --- input modifiers (manipulators) --------------------------------------------
     def set_input_modifiers(self, modifiers: Sequence[tuple[int, InputModifier]]) -> None:
