@@ -442,15 +442,15 @@ class ComponentCore:
     def _stepper(self, names: tuple) -> Callable[[Any, float, float], tuple | None]:
         # step(values, t, h): set the inputs ``names`` to ``values``, then _checked_step(t, h). One frame
         # per step, the hooks bound once (an in-process host calls it every step: _vouched_step)
-        step = self.__dict__.get("_step_fn")
-        if step is not None and not names:
-            return step
+        made: Callable[[Any, float, float], tuple | None] | None = self.__dict__.get("_step_fn")
+        if made is not None and not names:
+            return made
         update = self.__dict__.update
         read_states, read_outputs = self._read_states, self._read_outputs
         advance, compute_outputs, check_step = self.advance, self.compute_outputs, self.check_step
         isfinite = math.isfinite
 
-        def step(values, current_time, step_size):
+        def step(values: Any, current_time: float, step_size: float) -> tuple | None:
             if names:
                 update(zip(names, values))
             before = read_states(self)

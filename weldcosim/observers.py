@@ -258,7 +258,7 @@ class Recorder(Observer):
             self._bytes = self.records.data.cast("B")
             self._row_bytes = (1 + len(cols)) * 8
             if self.every == 1:        # every step a row: one call, what stepped and _record do bound
-                self.stepped = self._every_step()       # type: ignore[method-assign]
+                self.stepped = self._every_step()       # type: ignore[method-assign, assignment]
 
     def _every_step(self) -> Callable[["Execution", int, float], None]:
         pack, buf, size, values = self._pack, self._bytes, self._row_bytes, self._values
