@@ -433,18 +433,15 @@ class ComponentCore:
                     self._say(f"input {name} = {value} at t = {current_time:g} s is not finite",
                               self._STATUS["discard"])
                     return False
-        return self._checked_step(current_time, step_size) is not None
+        return (self._checked_step or self._stepper(()))(None, current_time, step_size) is not None
 
-    def _checked_step(self, current_time: float, step_size: float) -> tuple | None:
-        # do_step after its input check: the outputs as checked (every Real output), None if refused
-        return self._stepper(())(None, current_time, step_size)
+    # do_step after its input check, made by the first do_step: _checked_step(None, t, h) gives the
+    # outputs as checked (every Real output), None if refused
+    _checked_step: Callable[[Any, float, float], tuple | None] | None = None
 
     def _stepper(self, names: tuple) -> Callable[[Any, float, float], tuple | None]:
-        # step(values, t, h): set the inputs ``names`` to ``values``, then _checked_step(t, h). One frame
+        # step(values, t, h): set the inputs ``names`` to ``values``, then the checked step. One frame
         # per step, the hooks bound once (an in-process host calls it every step: _vouched_step)
-        made: Callable[[Any, float, float], tuple | None] | None = self.__dict__.get("_step_fn")
-        if made is not None and not names:
-            return made
         update = self.__dict__.update
         read_states, read_outputs = self._read_states, self._read_outputs
         advance, compute_outputs, check_step = self.advance, self.compute_outputs, self.check_step
@@ -480,7 +477,7 @@ class ComponentCore:
             self._stale = False
             return out
         if not names:
-            self._step_fn = step
+            self._checked_step = step
         return step
 
     def stop(self, message: str) -> None:
