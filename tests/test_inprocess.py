@@ -350,3 +350,48 @@ def test_the_recorders_rows_are_bit_identical_both_ways_every_step(fmus):
     assert list(sub[False].data.columns) == ["time", *(o for o in outputs if o != "sensor.seam_end"),
                                              "sensor.seam_end"]          # Boolean and Integer outputs last
     assert sub[False].data["sensor.seam_end"].isin([0.0, 1.0]).all()
+
+
+def test_a_recorder_run_again_at_another_interval_keeps_its_rows(fmus):
+    # every step, the recorder's stepped is one bound call; run again every 5 steps, the method's rule again
+    from weldcosim.observers import Recorder
+    rec = Recorder()
+    for every, rows in ((1, 31), (5, 7)):
+        rec.interval = every * 0.01
+        Master(_system(fmus), 0.01, log=lambda *a: None, record=False).run(0.3, observers=[rec]).raise_for_status()
+        want = Master(_system(fmus), 0.01, output_interval=every * 0.01, log=lambda *a: None).run(0.3).data
+        got = rec.frame()
+        assert len(got) == rows and got.to_numpy().tobytes() == want.to_numpy().tobytes()
+    assert "stepped" not in vars(rec)       # every 5 steps: the class's stepped (step % every)
+    n = rec.rows
+    rec.stepped(None, 3, 0.03)               # not a multiple of 5, nor the last step: no row
+    assert rec.rows == n
+
+
+def test_a_modifier_set_between_steps_takes_the_three_calls_and_gives_the_c_interfaces_rows(fmus):
+    # the stepper's function (cycler) checks for modifiers every step: from step 10 on, omega_rW halved
+    from weldcosim.observers import Manipulator
+
+    class Halve(Manipulator):
+        do_steps = 0
+
+        def step_commencing(self, execution, step, time):
+            if step == 10:
+                for u in execution.units:
+                    if u.name == "plant":
+                        j = [c.dst_var for c in u.in_conns].index("omega_rW")
+                        u.set_input_modifiers([(j, lambda x: 0.5 * x)])
+                        if isinstance(u, InProcessFMU):       # count the slave's do_step calls from now on
+                            do_step = u.slave.do_step
+
+                            def counted(t, h):
+                                self.do_steps += 1
+                                return do_step(t, h)
+                            u.slave.do_step = counted
+    halves = {c: Halve() for c in (False, True)}
+    rows = {c: Master(_system(fmus), 0.01, log=lambda *a: None, fmi_c=c).run(0.3, manipulators=[halves[c]])
+            .raise_for_status().data for c in (False, True)}
+    assert halves[False].do_steps == 20          # steps 10 to 29 through exchange, step (do_step), pull
+    plain = Master(_system(fmus), 0.01, log=lambda *a: None).run(0.3).raise_for_status().data
+    assert rows[False].to_numpy().tobytes() == rows[True].to_numpy().tobytes()
+    assert rows[False].iloc[:11].equals(plain.iloc[:11]) and not rows[False].iloc[12:].equals(plain.iloc[12:])

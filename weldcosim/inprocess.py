@@ -158,6 +158,8 @@ class InProcessFMU:
         self._bulk_get: Callable[[], tuple] | None = None
         self._fused: Callable[[Sequence[Any], float, float], tuple | None] | None = None   # see cycle
         self._vouched = False                     # _fused is the kit's _vouched_step: its outputs are checked
+        self._cycler: Callable[[float, float], None] | None = None       # what cycler made, and for which _fused
+        self._cycler_of: Any = None
         self._bulk_src: list[tuple[Any, str, Callable[[Sequence[Any]], tuple]]] = []
         self._bulk_one: tuple[Any, str, Callable[[Sequence[Any]], tuple]] | None = None   # _bulk_src of one source
         self._log_queue: list[Any] = []           # the slave's, bound once (_flush_log clears it in place)
@@ -234,6 +236,7 @@ class InProcessFMU:
         # reads its outputs in one call each, as its setters and getters would one by one
         self._bulk_set = self._bulk_get = self._fused = None
         self._vouched = False
+        self._cycler = None
         self._bulk_src = []
         self._bulk_one = None
         self._log_queue = self.slave.log_queue
@@ -412,11 +415,13 @@ class InProcessFMU:
         after the other (the same values, the same log, in the same order); an exception in it
         is fmi2Fatal of fmi2DoStep (the kit's bulk setter and getter do not raise). While an
         input modifier is set, :meth:`cycle`'s three calls. What the function reads of this
-        unit is bound when it is made (the stepper makes it once per run, after set-up).
+        unit is bound when it is first made after set-up (then kept, while ``_fused`` stays).
         """
         fused = self._fused
         if fused is None:
             return self.cycle
+        if self._cycler is not None and self._cycler_of is fused:
+            return self._cycler
         slow, fail, log_queue, vouched = self.cycle, self._fail, self._log_queue, self._vouched
         sources, one = self._bulk_src, self._bulk_one
         src, kind, take = one if one is not None else (None, "", None)
@@ -444,6 +449,7 @@ class InProcessFMU:
                 bad = first_non_finite(self, vals)
                 if bad is not None:
                     raise bad
+        self._cycler, self._cycler_of = cycle, fused
         return cycle
 
     def pull(self) -> None:

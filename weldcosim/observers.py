@@ -253,6 +253,7 @@ class Recorder(Observer):
         # a sampler that gives the row as a list (in-process units): packed into the array in one C call,
         # as numpy would convert each value (C doubles), without numpy's per-assignment overhead
         self._values = getattr(self._fill, "values", None)
+        self.__dict__.pop("stepped", None)        # a recorder used again: the last run's
         if self._values is not None:
             self._pack = struct.Struct(f"={1 + len(cols)}d").pack_into
             self._bytes = self.records.data.cast("B")
