@@ -286,14 +286,7 @@ class ComponentCore:
         """
         if list(outputs) != self._outputs or self._bulk_io(inputs, outputs) is None:
             return None
-        names, update, step = tuple(inputs), self.__dict__.update, self._checked_step
-        if not names:
-            return lambda values, t, h: step(t, h)
-
-        def cycle(values, t, h):
-            update(zip(names, values))
-            return step(t, h)
-        return cycle
+        return self._stepper(tuple(inputs))
 
     # --- hooks for the components ------------------------------------------------
     def configure(self) -> None:
@@ -440,36 +433,52 @@ class ComponentCore:
                     self._say(f"input {name} = {value} at t = {current_time:g} s is not finite",
                               self._STATUS["discard"])
                     return False
-        return self._checked_step(current_time, step_size) is not None
+        return (self._checked_step or self._stepper(()))(None, current_time, step_size) is not None
 
-    def _checked_step(self, current_time: float, step_size: float) -> tuple | None:
-        # do_step after its input check: the outputs as checked (every Real output), None if refused
-        before = self._read_states(self)
-        configured = self._configured
-        t_end = current_time + step_size
-        try:
-            if not configured:
-                self.configure()
-                self._configured = True
-            self.advance(current_time, step_size)
-            self.compute_outputs(t_end)
-            out = self._read_outputs(self)
-            if not math.isfinite(sum(out)):
-                bad = next((n for n in self._outputs if not math.isfinite(getattr(self, n))), None)
-                if bad is not None:
-                    raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
-            self.check_step(t_end)
-        except (ValueError, ArithmeticError) as exc:
-            # a refused step leaves the FMU where it was
-            for n, v in zip(self.states, before):
-                setattr(self, n, v)
-            self._configured = configured        # a retune in it is undone with the states
-            self._stale = True
-            self._say(f"t = {t_end:g} s: {exc}", self._STATUS["discard"])
-            return None
-        self._time = t_end
-        self._stale = False
-        return out
+    # do_step after its input check, made by the first do_step: _checked_step(None, t, h) gives the
+    # outputs as checked (every Real output), None if refused
+    _checked_step: Callable[[Any, float, float], tuple | None] | None = None
+
+    def _stepper(self, names: tuple) -> Callable[[Any, float, float], tuple | None]:
+        # step(values, t, h): set the inputs ``names`` to ``values``, then the checked step. One frame
+        # per step, the hooks bound once (an in-process host calls it every step: _vouched_step)
+        update = self.__dict__.update
+        read_states, read_outputs = self._read_states, self._read_outputs
+        advance, compute_outputs, check_step = self.advance, self.compute_outputs, self.check_step
+        isfinite = math.isfinite
+
+        def step(values: Any, current_time: float, step_size: float) -> tuple | None:
+            if names:
+                update(zip(names, values))
+            before = read_states(self)
+            configured = self._configured
+            t_end = current_time + step_size
+            try:
+                if not configured:
+                    self.configure()
+                    self._configured = True
+                advance(current_time, step_size)
+                compute_outputs(t_end)
+                out = read_outputs(self)
+                if not isfinite(sum(out)):
+                    bad = next((n for n in self._outputs if not isfinite(getattr(self, n))), None)
+                    if bad is not None:
+                        raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
+                check_step(t_end)
+            except (ValueError, ArithmeticError) as exc:
+                # a refused step leaves the FMU where it was
+                for n, v in zip(self.states, before):
+                    setattr(self, n, v)
+                self._configured = configured        # a retune in it is undone with the states
+                self._stale = True
+                self._say(f"t = {t_end:g} s: {exc}", self._STATUS["discard"])
+                return None
+            self._time = t_end
+            self._stale = False
+            return out
+        if not names:
+            self._checked_step = step
+        return step
 
     def stop(self, message: str) -> None:
         """Refuse the step with a message (the law detected an unrecoverable condition).

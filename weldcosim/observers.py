@@ -253,10 +253,22 @@ class Recorder(Observer):
         # a sampler that gives the row as a list (in-process units): packed into the array in one C call,
         # as numpy would convert each value (C doubles), without numpy's per-assignment overhead
         self._values = getattr(self._fill, "values", None)
+        self.__dict__.pop("stepped", None)        # a recorder used again: the last run's
         if self._values is not None:
             self._pack = struct.Struct(f"={1 + len(cols)}d").pack_into
             self._bytes = self.records.data.cast("B")
             self._row_bytes = (1 + len(cols)) * 8
+            if self.every == 1:        # every step a row: one call, what stepped and _record do bound
+                self.stepped = self._every_step()       # type: ignore[method-assign, assignment]
+
+    def _every_step(self) -> Callable[["Execution", int, float], None]:
+        pack, buf, size, values = self._pack, self._bytes, self._row_bytes, self._values
+        assert values is not None
+
+        def stepped(execution: "Execution", step: int, time: float) -> None:
+            pack(buf, self.rows * size, time, *values())
+            self.rows += 1
+        return stepped
 
     def _record(self, time: float) -> None:
         assert self.records is not None          # allocated in prepare
