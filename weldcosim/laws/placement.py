@@ -681,6 +681,17 @@ def _dp_schedule(ranges, d, f, g, grid_x, grid_y, ok, cost, clear, anchored):
     return out
 
 
+def _steps(phi_a, phi_b):
+    """The predecessor's bearing less this one's, in grid steps, that a transition between samples of tangent
+    phi_a and phi_b may take: at most _STEP_MAX; where the tangent turns by more than _STEP_MAX grid steps (a
+    kink, a tight arc) also those that turn the placement's bearing in the world by at most _STEP_MAX, and
+    those between (docs/model.md §6.7, the inside of a sharp turn)."""
+    m = int(round(_wrap(phi_b - phi_a) * _N_BEARINGS / (2.0 * math.pi)))
+    if abs(m) <= _STEP_MAX:
+        return range(-_STEP_MAX, _STEP_MAX + 1)
+    return range(min(-_STEP_MAX, m - _STEP_MAX), max(_STEP_MAX, m + _STEP_MAX) + 1)
+
+
 def _place(c, l_3, gamma, r):
     """World P of bearing gamma and reach r about the wrist of the seam point c = (x, y, phi)."""
     x, y, phi = c
@@ -805,10 +816,11 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
             new, prev = node, [-1] * _N_BEARINGS
         else:
             new, prev = [inf] * _N_BEARINGS, [-1] * _N_BEARINGS
+            steps = _steps(poses[k - 1][2], c[2])
             for j in range(_N_BEARINGS):
                 if node[j] == inf:
                     continue
-                for dj in range(-_STEP_MAX, _STEP_MAX + 1):
+                for dj in steps:
                     i = j + dj
                     if 0 <= i < _N_BEARINGS and cost[i] < inf:
                         v = cost[i] + _W_STEP * (dj * 2.0 * math.pi / _N_BEARINGS) ** 2 + node[j]
@@ -829,13 +841,25 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
     path.reverse()
     gam = [g_grid[j] for j in path]
     th2 = [rings[choice[k][j]][0] for k, j in enumerate(path)]
+    # where the tangent turned fast and the placement held its bearing in the world instead of turning with
+    # the tangent (a jump of gamma beyond _STEP_MAX), the jump is taken out before smoothing and put back
+    # after, so that the average mixes bearings of one frame (docs/model.md §6.7, inside of a sharp turn)
+    jumps = [0.0] * (n + 1)
+    for k in range(1, n + 1):
+        dg = gam[k] - gam[k - 1]
+        jumps[k] = jumps[k - 1] + (dg if abs(path[k] - path[k - 1]) > _STEP_MAX else 0.0)
+    held = [g - u for g, u in zip(gam, jumps)]
+    # between the samples the plan by progress runs straight between the world placements; the plan by arc
+    # length (used as it is only where the progress law is uniform) interpolates gamma and r linearly
+    chords = not progress_law(seam).uniform
     half = int(round(_SMOOTH / (seam.length / n)))
     while True:     # smooth, and keep the smoothing only as far as every placement stays admissible
-        g_s, t_s = _moving_average(gam, half), _moving_average(th2, half)
+        g_s, t_s = [g + u for g, u in zip(_moving_average(held, half), jumps)], _moving_average(th2, half)
         r_s = [_reach(t, l_1, l_2) for t in t_s]
         pts = [_place(c, l_3, g, r) for c, g, r in zip(poses, g_s, r_s)]
-        # between the samples too: Plan.at interpolates gamma and r linearly
-        mids = [_place(seam.at(0.5 * (s_k[k] + s_k[k + 1]))[:3], l_3, 0.5 * (g_s[k] + g_s[k + 1]),
+        mids = [((pts[k][0] + pts[k + 1][0]) * 0.5, (pts[k][1] + pts[k + 1][1]) * 0.5)
+                if chords and jumps[k + 1] != jumps[k] else
+                _place(seam.at(0.5 * (s_k[k] + s_k[k + 1]))[:3], l_3, 0.5 * (g_s[k] + g_s[k + 1]),
                        0.5 * (r_s[k] + r_s[k + 1])) for k in range(n)]
         least = min(index.distance(px, py, side)[0] for px, py in pts + mids)
         if least >= need - MARGIN or half == 0:
@@ -844,7 +868,9 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
     if least < b + wheel_clearance:
         worst = min(range(2 * n + 1), key=lambda i: index.distance(*(pts + mids)[i], side)[0])
         s_worst = s_k[worst] if worst <= n else 0.5 * (s_k[worst - n - 1] + s_k[worst - n])
-        _fail(seam, index, s_worst, side, standoff, l_1, l_2, l_3, b, "the planned placement comes too near the seam")
+        wx, wy = (pts + mids)[worst]
+        _fail(seam, index, s_worst, side, standoff, l_1, l_2, l_3, b, "the planned placement comes too near the seam",
+              (wx, wy, seam.at(s_worst)[2]))
     # the heading of the planned path from the seam tangent, modulo pi, continuous
     psi, last = [], 0.0
     ds = seam.length / n
