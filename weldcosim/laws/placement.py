@@ -681,15 +681,22 @@ def _dp_schedule(ranges, d, f, g, grid_x, grid_y, ok, cost, clear, anchored):
     return out
 
 
-def _steps(phi_a, phi_b):
+def _steps(phi_a, phi_b, turns):
     """The predecessor's bearing less this one's, in grid steps, that a transition between samples of tangent
-    phi_a and phi_b may take: at most _STEP_MAX; where the tangent turns by more than _STEP_MAX grid steps (a
-    kink, a tight arc) also those that turn the placement's bearing in the world by at most _STEP_MAX, and
-    those between (docs/model.md §6.7, the inside of a sharp turn)."""
+    phi_a and phi_b may take, and whether the tangent turns sharply there: at most _STEP_MAX; with ``turns``,
+    where the tangent turns by more than _STEP_MAX grid steps (a kink, a tight arc), also those that turn the
+    placement's bearing in the world by at most _STEP_MAX, and those between (docs/model.md §6.7, the inside
+    of a sharp turn)."""
     m = int(round(_wrap(phi_b - phi_a) * _N_BEARINGS / (2.0 * math.pi)))
-    if abs(m) <= _STEP_MAX:
-        return range(-_STEP_MAX, _STEP_MAX + 1)
-    return range(min(-_STEP_MAX, m - _STEP_MAX), max(_STEP_MAX, m + _STEP_MAX) + 1)
+    if not turns or abs(m) <= _STEP_MAX:
+        return range(-_STEP_MAX, _STEP_MAX + 1), False
+    return range(min(-_STEP_MAX, m - _STEP_MAX), max(_STEP_MAX, m + _STEP_MAX) + 1), True
+
+
+def _clear_between(index, side, need, a, z, parts=4):
+    """Whether the points between the placements a and z, straight in the world, are ``need`` off the seam."""
+    return all(index.distance(a[0] + u * (z[0] - a[0]), a[1] + u * (z[1] - a[1]), side)[0] >= need
+               for u in (q / parts for q in range(1, parts)))
 
 
 def _place(c, l_3, gamma, r):
@@ -722,12 +729,12 @@ def _wheels(c, side, standoff, l_1, l_2, l_3, b):
 
 
 @functools.lru_cache(maxsize=32)
-def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits):
-    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
+def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns=False):
+    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns)
 
 
 def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float, l_3: float, b: float,
-         wheel_clearance: float, theta_1_limits: tuple[float, float] | None = None) -> Plan:
+         wheel_clearance: float, theta_1_limits: tuple[float, float] | None = None, turns: bool = False) -> Plan:
     """The planned placement along the whole seam (docs/model.md §6.7).
 
     Parameters
@@ -747,6 +754,11 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
     theta_1_limits : (float, float), optional
         The joint-1 range the verdict checks [rad] (default: its default, +/-170 deg); the plan keeps joint 1
         THETA_1_PLAN_MARGIN_DEG inside it (docs/model.md §6.7, joint 1).
+    turns : bool
+        Where the seam's tangent turns by more than _STEP_MAX bearing steps between two samples (a kink, a
+        fillet, a tight arc), let the placement also hold its bearing in the world, or turn by any angle
+        between, as far as the straight way between the two placements keeps the wheels off (docs/model.md
+        §6.7, the inside of a sharp turn).  :func:`check` plans with it where the plan without it is refused.
 
     Returns
     -------
@@ -760,8 +772,8 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
     lim = None if theta_1_limits is None else (float(theta_1_limits[0]), float(theta_1_limits[1]))
     if isinstance(seam, str):
         return _plan_cached(seam, float(side), float(standoff), float(l_1), float(l_2), float(l_3), float(b),
-                            float(wheel_clearance), lim)
-    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, lim)
+                            float(wheel_clearance), lim, bool(turns))
+    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, lim, turns)
 
 
 def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
@@ -783,7 +795,7 @@ def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
         f"{standoff:g} m)", s, x, y, wheel, clear[wheel])
 
 
-def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits=None):
+def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits=None, turns=False):
     index = SeamIndex(seam)
     n = max(1, min(MAX_PLAN_SAMPLES, int(math.ceil(seam.length / PLAN_SPACING))))
     s_k = [seam.length * k / n for k in range(n + 1)]
@@ -796,8 +808,9 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
     cost = None
     back = []           # per sample: the predecessor bearing index of each state
     choice = []         # per sample: the ring of each bearing (None: not admissible)
+    at = None           # the admissible world placement of each bearing at the previous sample
     for k, c in enumerate(poses):
-        ring_of, node = [], []
+        ring_of, node, here = [], [], []
         for j, g in enumerate(g_grid):
             pick = None
             for q, (t2, r) in enumerate(rings):
@@ -806,6 +819,7 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
                     pick = q
                     break
             ring_of.append(pick)
+            here.append(None if pick is None else (px, py))
             node.append(inf if pick is None else
                         _W_BEARING * (g - g0) ** 2 + _W_THETA * (rings[pick][0] - 0.5 * math.pi) ** 2)
         if all(v == inf for v in node):
@@ -816,7 +830,7 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
             new, prev = node, [-1] * _N_BEARINGS
         else:
             new, prev = [inf] * _N_BEARINGS, [-1] * _N_BEARINGS
-            steps = _steps(poses[k - 1][2], c[2])
+            steps, sharp = _steps(poses[k - 1][2], c[2], turns)
             for j in range(_N_BEARINGS):
                 if node[j] == inf:
                     continue
@@ -824,13 +838,15 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
                     i = j + dj
                     if 0 <= i < _N_BEARINGS and cost[i] < inf:
                         v = cost[i] + _W_STEP * (dj * 2.0 * math.pi / _N_BEARINGS) ** 2 + node[j]
-                        if v < new[j]:
+                        # where the tangent turns sharply, only where the straight way between the two placements
+                        # (the plan by progress's, docs/model.md §6.7) keeps the wheels off: no swing through the seam
+                        if v < new[j] and (not sharp or _clear_between(index, side, need, at[i], here[j])):
                             new[j], prev[j] = v, i
             if all(v == inf for v in new):
                 _fail(seam, index, s_k[k], side, standoff, l_1, l_2, l_3, b,
                       "the admissible placements are cut off from those before: the platform would have to "
                       "cross the seam or jump")
-        cost = new
+        cost, at = new, here
         back.append(prev)
         choice.append(ring_of)
     j = min(range(_N_BEARINGS), key=cost.__getitem__)
@@ -1009,8 +1025,20 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
 
 
 def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits=None):
-    """The plan by arc length, or with slope_max the plan by progress; PlacementError where there is none."""
-    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
+    """The plan by arc length, or with slope_max the plan by progress; PlacementError where there is none.
+
+    Planned first as the placement turning with the tangent; where that is refused, again with ``turns``
+    (:func:`plan`: where the tangent turns sharply the placement may hold its world bearing, the inside of
+    a sharp turn, docs/model.md §6.7), and where that is refused too, its error."""
+    try:
+        return _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
+    except PlacementError:
+        return _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits,
+                             turns=True)
+
+
+def _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits, turns=False):
+    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns)
     if slope_max is None:
         return p
     s = Seam.from_json(seam) if isinstance(seam, str) else seam
