@@ -458,3 +458,102 @@ def test_the_plan_moves_its_heading_to_keep_joint_1_in_band_and_refuses_where_it
     msg = str(err.value)
     assert "joint 1 would reach" in msg and f"s = {err.value.s:.3f} m" in msg and "wheel" in msg
     assert "no side works" in msg
+
+
+# ------------------------------------------------------ the inside of sharp turns (docs/model.md §6.7)
+
+def _corner(deg):
+    return {"type": "corner", "angle_deg": deg}
+
+
+# the platform on the left, inside each sharp turn toward it: seams of the unseen family (benchmarks/unseen_seams.py
+# seeds 10, 12, 13) that the plan turning with the tangent refused, though a placement standing still inside
+# the wedge keeps the wheels off and the arm in reach
+INSIDE = {
+    "fillet_5mm_83deg": _seam(_line(0.1635), _arc(0.005, 83.378), _line(0.1509)),
+    "fillet_5mm_115deg": _seam(_line(0.1271), _arc(0.005, 115.342), _line(0.1434)),
+    "fillet_1mm_90deg": _seam(_line(0.16), _arc(0.001, 90.0), _line(0.15)),
+    "kinks": _seam(_line(0.079), _corner(-65.0), _line(0.0754), _corner(90.0), _line(0.0748), _corner(39.0),
+                   _line(0.061)),
+}
+
+
+def _inside_plan(seam, turns):
+    p = placement.plan(seam, 1.0, STANDOFF["left"], L1, L2, L3, B, WC, turns=turns)
+    return placement.by_progress(p, seam, L1, L2, L3, 1.0, B, WC, placement.slope_max(0.02))
+
+
+@pytest.mark.parametrize("name", sorted(INSIDE))
+def test_inside_a_sharp_turn_the_plan_holds_the_placement_in_the_world(name):
+    """docs/model.md §6.7, the inside of a sharp turn: where the plan turning with the tangent is refused (the
+    placement would have to swing through the seam's other leg), the check plans again letting the placement
+    keep its world bearing across the turn.  The plan by progress it gives keeps, at and between its samples,
+    b + wheel_clearance off the whole seam by the verdict's own distance and theta_2 in [40, 140] deg; its
+    placement moves at most slope_max per metre of progress."""
+    seam = Seam(INSIDE[name])
+    try:
+        refused = _inside_plan(seam, False) is None
+    except placement.PlacementError:
+        refused = True
+    assert refused, f"{name}: the plan turning with the tangent already works (the case tests nothing)"
+    tp = placement.check(seam, "left", STANDOFF["left"], L1, L2, L3, B, WC, placement.slope_max(0.02))
+    assert isinstance(tp, placement.ProgressPlan)
+    law = timing.progress_law(seam)
+    pts = []
+    for t in np.linspace(0.0, tp.s[-1], 3001):
+        g, r, *_ = tp.at(float(t))
+        pts.append(placement._place(law.reference(float(t))[:3], L3, g, r))
+        t2 = math.degrees(math.acos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2)))
+        assert 40.0 - 1e-9 <= t2 <= 140.0 + 1e-9, f"{name}: theta_2 {t2:.1f} deg at progress {t:.3f} m"
+    assert _brute_distance(np.asarray(pts), seam, "left").min() >= B + WC - 1e-3
+    assert placement.slope(tp) <= placement.slope_max(0.02) + 1e-9
+
+
+def test_the_planned_placement_that_comes_too_near_is_the_one_reported():
+    """A refusal for a planned placement too near the seam names that placement's wheel and clearance, not the
+    nominal placement's (before: "the right wheel of the nominal placement is 0 mm from the seam" for a plan that
+    never went there)."""
+    seam = Seam(INSIDE["kinks"])
+    with pytest.raises(placement.PlacementError) as exc:
+        placement.plan(seam, 1.0, STANDOFF["left"], L1, L2, L3, B, WC)
+    e = exc.value
+    assert "the planned placement comes too near the seam" in str(e) and "of the planned placement" in str(e)
+    index = placement.SeamIndex(seam)
+    x, y, phi, _ = seam.at(e.s)
+    nominal = min(index.distance(*w, 1.0)[0]
+                  for w in placement._wheels((x, y, phi), 1.0, STANDOFF["left"], L1, L2, L3, B).values())
+    assert abs(e.clearance - nominal) > 0.01, (e.clearance, nominal)
+    assert f"{1e3 * e.clearance:.0f} mm" in str(e)
+
+
+def _inside_cases():
+    for name in ("fillet_5mm_115deg", "kinks"):
+        for scheme in ("gauss-seidel", "jacobi"):
+            for h in (0.02, 0.05):
+                fast = (name, scheme, h) == ("fillet_5mm_115deg", "gauss-seidel", 0.02)
+                yield pytest.param(name, scheme, h, marks=() if fast else (pytest.mark.slow,),
+                                   id=f"{name}-{scheme}-{1e3 * h:g}ms")
+
+
+@pytest.mark.parametrize("name,scheme,h", list(_inside_cases()))
+def test_inside_a_sharp_turn_the_closed_loop_welds(name, scheme, h, monolithic_run):
+    """The platform on the left inside a 115 deg, 5 mm fillet and inside a polyline's kinks (monolithic, as the
+    FMUs): completed, both wheels >= 30 mm on the left of the whole seam, theta_2 in the verdict's [30, 150]
+    deg; up to 20 ms also the lateral error <= 0.15 mm after the start and the torch angle <= 1 deg."""
+    s = scenario.load(SCENARIO_DIR / "corner_standoff.toml").with_overrides({
+        "seam": INSIDE[name], "start.on_seam.torch_in_platform": [0.10, -0.20],
+        "components.platform_controller.parameters.side": "left",
+        "components.platform_controller.parameters.standoff": STANDOFF["left"],
+        "run.scheme": scheme, "run.step": h})
+    df = monolithic_run(s, h, record_interval=h, scheme=scheme)
+    t = df["time"].to_numpy()
+    where = f"{name}, {scheme}, H = {1e3 * h:g} ms"
+    assert t[-1] == pytest.approx(s.stop, abs=h), where
+    clearance = min(results.seam_distance(w, s.seam, side="left")[0].min()
+                    for w in results.wheel_contacts(df, s.robot["b"]))
+    th2 = np.degrees(df["plant.theta_2"].to_numpy())
+    assert clearance >= 0.030, f"{where}: a wheel {1e3 * clearance:.1f} mm from the seam"
+    assert 30.0 <= th2.min() and th2.max() <= 150.0, f"{where}: theta_2 {th2.min():.1f}..{th2.max():.1f} deg"
+    if h <= 0.02:
+        assert np.abs(df["sensor.e_2"].to_numpy()).max() <= 0.15e-3, where
+        assert np.degrees(np.abs(df["sensor.e_3"].to_numpy())).max() <= 1.0, where
