@@ -409,6 +409,18 @@ def _dwell_cases():
                                    id=f"{name}-{scheme}-{1e3 * h:g}ms")
 
 
+def _completed_off_the_seam(s, scheme, h, side, where, monolithic_run):
+    """The closed loop of scenario s (monolithic, as the FMUs), asserted completed with both wheels >= 30 mm
+    off the whole seam on ``side``; its results and theta_2 [deg]."""
+    df = monolithic_run(s, h, record_interval=h, scheme=scheme)
+    t = df["time"].to_numpy()
+    assert t[-1] == pytest.approx(s.stop, abs=h), where
+    clearance = min(results.seam_distance(w, s.seam, side=side)[0].min()
+                    for w in results.wheel_contacts(df, s.robot["b"]))
+    assert clearance >= 0.030, f"{where}: a wheel {1e3 * clearance:.1f} mm from the seam"
+    return df, np.degrees(df["plant.theta_2"].to_numpy())
+
+
 @pytest.mark.parametrize("name,scheme,h", list(_dwell_cases()))
 def test_the_plan_holds_through_dwells_in_closed_loop(name, scheme, h, monolithic_run):
     """Issue 16 items 3 and 4 with the plan followed through corners, 1 mm arcs and turn_right_standoff's
@@ -416,21 +428,15 @@ def test_the_plan_holds_through_dwells_in_closed_loop(name, scheme, h, monolithi
     the plan by progress's own band THETA_2_PROGRESS_DEG and inside the verdict's [30, 150] deg; up to 20 ms also the lateral
     error <= 0.15 mm after the start and the torch angle <= 1 deg."""
     s = _dwelling(name).with_overrides({"run.scheme": scheme, "run.step": h})
-    df = monolithic_run(s, h, record_interval=h, scheme=scheme)
-    t = df["time"].to_numpy()
     where = f"{name}, {scheme}, H = {1e3 * h:g} ms"
-    assert t[-1] == pytest.approx(s.stop, abs=h), where
-    clearance = min(results.seam_distance(w, s.seam, side="right")[0].min()
-                    for w in results.wheel_contacts(df, s.robot["b"]))
-    th2 = np.degrees(df["plant.theta_2"].to_numpy())
-    assert clearance >= 0.030, f"{where}: a wheel {1e3 * clearance:.1f} mm from the seam"
+    df, th2 = _completed_off_the_seam(s, scheme, h, "right", where, monolithic_run)
     # the platform follows its plan, whose schedule may touch the band's edge (the box's reaches 140 deg), a
     # little late: within 1 deg of the band (box at 20 ms: 140.007 deg), and inside the verdict's [30, 150] deg
     lo, hi = placement.THETA_2_PROGRESS_DEG
     assert lo - 1.0 <= th2.min() and th2.max() <= hi + 1.0, f"{where}: theta_2 {th2.min():.3f}..{th2.max():.3f}"
     assert 30.0 <= th2.min() and th2.max() <= 150.0, where
     if h <= 0.02:
-        late = t > 0.0
+        late = df["time"].to_numpy() > 0.0
         assert np.abs(df["sensor.e_2"].to_numpy())[late].max() <= 0.15e-3, where
         assert np.degrees(np.abs(df["sensor.e_3"].to_numpy()))[late].max() <= 1.0, where
 
@@ -545,14 +551,8 @@ def test_inside_a_sharp_turn_the_closed_loop_welds(name, scheme, h, monolithic_r
         "components.platform_controller.parameters.side": "left",
         "components.platform_controller.parameters.standoff": STANDOFF["left"],
         "run.scheme": scheme, "run.step": h})
-    df = monolithic_run(s, h, record_interval=h, scheme=scheme)
-    t = df["time"].to_numpy()
     where = f"{name}, {scheme}, H = {1e3 * h:g} ms"
-    assert t[-1] == pytest.approx(s.stop, abs=h), where
-    clearance = min(results.seam_distance(w, s.seam, side="left")[0].min()
-                    for w in results.wheel_contacts(df, s.robot["b"]))
-    th2 = np.degrees(df["plant.theta_2"].to_numpy())
-    assert clearance >= 0.030, f"{where}: a wheel {1e3 * clearance:.1f} mm from the seam"
+    df, th2 = _completed_off_the_seam(s, scheme, h, "left", where, monolithic_run)
     assert 30.0 <= th2.min() and th2.max() <= 150.0, f"{where}: theta_2 {th2.min():.1f}..{th2.max():.1f} deg"
     if h <= 0.02:
         assert np.abs(df["sensor.e_2"].to_numpy()).max() <= 0.15e-3, where
