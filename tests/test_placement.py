@@ -477,7 +477,6 @@ def _corner(deg):
 # the wedge keeps the wheels off and the arm in reach
 INSIDE = {
     "fillet_5mm_83deg": _seam(_line(0.1635), _arc(0.005, 83.378), _line(0.1509)),
-    "fillet_5mm_115deg": _seam(_line(0.1271), _arc(0.005, 115.342), _line(0.1434)),
     "fillet_1mm_90deg": _seam(_line(0.16), _arc(0.001, 90.0), _line(0.15)),
     "kinks": _seam(_line(0.079), _corner(-65.0), _line(0.0754), _corner(90.0), _line(0.0748), _corner(39.0),
                    _line(0.061)),
@@ -515,6 +514,16 @@ def test_inside_a_sharp_turn_the_plan_holds_the_placement_in_the_world(name):
     assert placement.slope(tp) <= placement.slope_max(0.02) + 1e-9
 
 
+def test_inside_a_turn_too_sharp_for_joint_3_the_check_refuses_naming_it():
+    """A placement held in the world while the torch turns by 115 deg (s13's 5 mm fillet, the platform on the left)
+    turns joint 3 by as much, from 99 deg to beyond THETA_3_PLAN_DEG: refused, naming joint 3 and the side that
+    works (welded anyway, joint 3 went beyond the verdict's 170 deg)."""
+    seam = Seam(_seam(_line(0.1271), _arc(0.005, 115.342), _line(0.1434)))
+    with pytest.raises(placement.PlacementError, match=r"joint 3 to 1[6-9]\d deg, beyond \[-160, 160\] deg.*"
+                                                       r"side = \"right\" with standoff = 0.34 works"):
+        placement.check(seam, "left", STANDOFF["left"], L1, L2, L3, B, WC, placement.slope_max(0.02))
+
+
 def test_the_planned_placement_that_comes_too_near_is_the_one_reported():
     """A refusal for a planned placement too near the seam names that placement's wheel and clearance, not the
     nominal placement's (before: "the right wheel of the nominal placement is 0 mm from the seam" for a plan that
@@ -533,19 +542,20 @@ def test_the_planned_placement_that_comes_too_near_is_the_one_reported():
 
 
 def _inside_cases():
-    for name in ("fillet_5mm_115deg", "kinks"):
+    for name in ("fillet_5mm_83deg", "kinks"):
         for scheme in ("gauss-seidel", "jacobi"):
             for h in (0.02, 0.05):
-                fast = (name, scheme, h) == ("fillet_5mm_115deg", "gauss-seidel", 0.02)
+                fast = (name, scheme, h) == ("fillet_5mm_83deg", "gauss-seidel", 0.02)
                 yield pytest.param(name, scheme, h, marks=() if fast else (pytest.mark.slow,),
                                    id=f"{name}-{scheme}-{1e3 * h:g}ms")
 
 
 @pytest.mark.parametrize("name,scheme,h", list(_inside_cases()))
 def test_inside_a_sharp_turn_the_closed_loop_welds(name, scheme, h, monolithic_run):
-    """The platform on the left inside a 115 deg, 5 mm fillet and inside a polyline's kinks (monolithic, as the
+    """The platform on the left inside an 83 deg, 5 mm fillet and inside a polyline's kinks (monolithic, as the
     FMUs): completed, both wheels >= 30 mm on the left of the whole seam, theta_2 in the verdict's [30, 150]
-    deg; up to 20 ms also the lateral error <= 0.15 mm after the start and the torch angle <= 1 deg."""
+    deg and joint 3 within its +/-170 deg; up to 20 ms also the lateral error <= 0.15 mm after the start and the
+    torch angle <= 1 deg."""
     s = scenario.load(SCENARIO_DIR / "corner_standoff.toml").with_overrides({
         "seam": INSIDE[name], "start.on_seam.torch_in_platform": [0.10, -0.20],
         "components.platform_controller.parameters.side": "left",
@@ -554,6 +564,7 @@ def test_inside_a_sharp_turn_the_closed_loop_welds(name, scheme, h, monolithic_r
     where = f"{name}, {scheme}, H = {1e3 * h:g} ms"
     df, th2 = _completed_off_the_seam(s, scheme, h, "left", where, monolithic_run)
     assert 30.0 <= th2.min() and th2.max() <= 150.0, f"{where}: theta_2 {th2.min():.1f}..{th2.max():.1f} deg"
+    assert np.degrees(np.abs(df["plant.theta_3"].to_numpy())).max() <= 170.0, where
     if h <= 0.02:
         assert np.abs(df["sensor.e_2"].to_numpy()).max() <= 0.15e-3, where
         assert np.degrees(np.abs(df["sensor.e_3"].to_numpy())).max() <= 1.0, where

@@ -126,9 +126,10 @@ def test_the_plan_keeps_joint_1_within_limits_on_a_spiral_toward_a_left_platform
 
 
 def test_no_plan_by_progress_is_refused_naming_where_the_wheel_and_what_works():
-    """s1's 5 mm arc (+119 deg, the platform left, inside): no plan by progress keeps the wheels off, and the
-    check says so (before, the platform controller ran the local law of §6.5 without a word: its right
-    wheel 24-39 mm across the seam)."""
+    """s1's 5 mm arc (+119 deg, the platform left, inside): no plan keeps the wheels off with joint 3 in reach
+    (turning with the tangent it swings through the seam; held in the world inside the turn it turns joint 3
+    by the 119 deg, docs/model.md §6.7), and the check says so (before, the platform controller ran the local
+    law of §6.5 without a word: its right wheel 24-39 mm across the seam)."""
     with pytest.raises(placement.PlacementError) as err:
         _tracked("arc_5mm", "left", U.LEFT_STANDOFF)
     e = err.value
@@ -136,13 +137,13 @@ def test_no_plan_by_progress_is_refused_naming_where_the_wheel_and_what_works():
     assert (e.x, e.y) == pytest.approx((x, y)) and e.wheel in ("left", "right")
     msg = str(e)
     assert f"s = {e.s:.3f} m" in msg and f"x = {e.x:.3f} m" in msg and f"the {e.wheel} wheel" in msg
-    assert "followed by R's progress" in msg and 'side = "right" with standoff = 0.34 works' in msg
+    assert "joint 3" in msg and 'side = "right" with standoff = 0.34 works' in msg
     _tracked("arc_5mm", "right", 0.34)       # and it does
     # the platform controller's own check refuses it the same way (the loader and the FMU)
     p = {**{v.name: v.start for v in contract.ROLES["platform_controller"].by_causality("parameter")},
          "mode": "seam_standoff", "side": "left", "standoff": U.LEFT_STANDOFF,
          "seam": json.dumps(CASES["arc_5mm"].seam)}
-    with pytest.raises(ParameterError, match=r"side = 'left'.*followed by R's progress.*side = \"right\""):
+    with pytest.raises(ParameterError, match=r"side = 'left'.*joint 3.*side = \"right\""):
         check_platform_controller(p)
 
 

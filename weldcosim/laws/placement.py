@@ -40,6 +40,9 @@ PLAN_SPACING = 0.02         # m between plan samples
 INDEX_SPACING = 0.01        # m between the seam points the clearance is measured to (0.13 mm sag at R 0.1 m)
 MARGIN = 0.015              # m kept beyond wheel_clearance in the plan: the platform's tracking error
 THETA_2_RINGS_DEG = (90.0, 75.0, 105.0, 60.0, 120.0, 50.0, 130.0)
+THETA_3_PLAN_DEG = (-160.0, 160.0)
+"""deg: the band a plan planned with ``turns`` must keep joint 3 in, else it is refused: the verdict's default
++/-170 deg less 10 deg for the platform's lag (measured up to 4-6 deg beyond the plan's, docs/model.md §6.7)."""
 """theta_2 of the placements tried, in order of preference [deg]."""
 _N_BEARINGS = 48            # bearings tried per sample (7.5 deg apart)
 _STEP_MAX = 1               # bearing grid steps per sample at most (7.5 deg per 20 mm)
@@ -683,14 +686,21 @@ def _dp_schedule(ranges, d, f, g, grid_x, grid_y, ok, cost, clear, anchored):
 
 def _steps(phi_a, phi_b, turns):
     """The predecessor's bearing less this one's, in grid steps, that a transition between samples of tangent
-    phi_a and phi_b may take, and whether the tangent turns sharply there: at most _STEP_MAX; with ``turns``,
-    where the tangent turns by more than _STEP_MAX grid steps (a kink, a tight arc), also those that turn the
-    placement's bearing in the world by at most _STEP_MAX, and those between (docs/model.md §6.7, the inside
-    of a sharp turn)."""
+    phi_a and phi_b may take, and where the tangent turns sharply the turn m in grid steps (else None): at most
+    _STEP_MAX; with ``turns``, where the tangent turns by more than _STEP_MAX grid steps (a kink, a tight arc),
+    also those that turn the placement's bearing in the world (by m - step) by at most _STEP_MAX, and those
+    between (docs/model.md §6.7, the inside of a sharp turn)."""
     m = int(round(_wrap(phi_b - phi_a) * _N_BEARINGS / (2.0 * math.pi)))
     if not turns or abs(m) <= _STEP_MAX:
-        return range(-_STEP_MAX, _STEP_MAX + 1), False
-    return range(min(-_STEP_MAX, m - _STEP_MAX), max(_STEP_MAX, m + _STEP_MAX) + 1), True
+        return range(-_STEP_MAX, _STEP_MAX + 1), None
+    return range(min(-_STEP_MAX, m - _STEP_MAX), max(_STEP_MAX, m + _STEP_MAX) + 1), m
+
+
+def _theta_3(gamma, theta_2, l_1, l_2):
+    """Joint 3 of the placement of bearing gamma and elbow theta_2 with the torch square to the seam, up to
+    a multiple of 2 pi: theta_3 = pi/2 + phi - phi_P - theta_1 - theta_2 (eq. 3), the heading phi_P cancelling
+    with theta_1's (:func:`joint_1`)."""
+    return -0.5 * math.pi - gamma + math.atan2(l_2 * math.sin(theta_2), l_1 + l_2 * math.cos(theta_2)) - theta_2
 
 
 def _clear_between(index, side, need, a, z, parts=4):
@@ -830,17 +840,19 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
             new, prev = node, [-1] * _N_BEARINGS
         else:
             new, prev = [inf] * _N_BEARINGS, [-1] * _N_BEARINGS
-            steps, sharp = _steps(poses[k - 1][2], c[2], turns)
+            steps, m = _steps(poses[k - 1][2], c[2], turns)
             for j in range(_N_BEARINGS):
                 if node[j] == inf:
                     continue
                 for dj in steps:
                     i = j + dj
                     if 0 <= i < _N_BEARINGS and cost[i] < inf:
-                        v = cost[i] + _W_STEP * (dj * 2.0 * math.pi / _N_BEARINGS) ** 2 + node[j]
-                        # where the tangent turns sharply, only where the straight way between the two placements
-                        # (the plan by progress's, docs/model.md §6.7) keeps the wheels off: no swing through the seam
-                        if v < new[j] and (not sharp or _clear_between(index, side, need, at[i], here[j])):
+                        # where the tangent turns sharply, the turn costs as far as it is neither with the tangent
+                        # nor held in the world, and is taken only where the straight way between the two
+                        # placements (the plan by progress's, docs/model.md §6.7) keeps the wheels off
+                        w = dj if m is None else min(abs(dj), abs(m - dj))
+                        v = cost[i] + _W_STEP * (w * 2.0 * math.pi / _N_BEARINGS) ** 2 + node[j]
+                        if v < new[j] and (m is None or _clear_between(index, side, need, at[i], here[j])):
                             new[j], prev[j] = v, i
             if all(v == inf for v in new):
                 _fail(seam, index, s_k[k], side, standoff, l_1, l_2, l_3, b,
@@ -1046,4 +1058,26 @@ def _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope
     if q is None:
         s_at, what, at = why
         _fail(s, SeamIndex(s), s_at, sign, standoff, l_1, l_2, l_3, b, what, at)
+    if turns:
+        _within_joint_3(q, s, sign, standoff, l_1, l_2, l_3, b)
     return q
+
+
+def _within_joint_3(q, seam, side, standoff, l_1, l_2, l_3, b):
+    """Refuse a plan whose joint 3 leaves THETA_3_PLAN_DEG, continuous from the nominal placement's at the
+    start: a placement held in the world while the torch turns by an angle turns joint 3 by as much
+    (docs/model.md §6.7, the inside of a sharp turn)."""
+    t3 = [_theta_3(g, math.acos(max(-1.0, min(1.0, (r * r - l_1 * l_1 - l_2 * l_2) / (2.0 * l_1 * l_2)))), l_1, l_2)
+          for g, r in zip(q.gamma, q.r)]
+    nominal = _wrap(_theta_3(nominal_bearing(standoff, side, l_1, l_2, l_3), 0.5 * math.pi, l_1, l_2))
+    shift = 2.0 * math.pi * round((nominal - t3[0]) / (2.0 * math.pi))
+    lo, hi = THETA_3_PLAN_DEG
+    for k, t in enumerate(t3):
+        deg = math.degrees(t + shift)
+        if not lo <= deg <= hi:
+            progress = isinstance(q, ProgressPlan)
+            at_s = q.law.reference(q.s[k])[3] if progress and not q.law.uniform else q.s[k]
+            heading = (q.pose(q.s[k])[2] if progress else seam.at(at_s)[2]) + q.psi[k]
+            _fail(seam, SeamIndex(seam), at_s, side, standoff, l_1, l_2, l_3, b,
+                  f"the placement that keeps the wheels off there would take joint 3 to {deg:.0f} deg, beyond "
+                  f"[{lo:g}, {hi:g}] deg", (q.points[k][0], q.points[k][1], heading))
