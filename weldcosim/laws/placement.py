@@ -15,7 +15,8 @@ heading, are at least wheel_clearance + margin off the seam on that side.  theta
 
 :func:`plan` picks, by dynamic programming over the samples, the admissible sequence nearest the
 nominal placement of docs/model.md §6.5 (theta_2 = 90 deg, the platform ``standoff`` beside the seam,
-trailing the torch) whose bearing turns by a bounded angle per sample, then smooths it.  Where no
+trailing the torch) whose bearing turns by a bounded angle per sample (or, where the seam turns sharply and
+that plan is refused, holds its world bearing: the inside of a sharp turn), then smooths it.  Where no
 admissible sequence exists, :class:`PlacementError` names the seam position, the wheel and a side
 that works (:func:`check`).  Bounded work: at most :data:`MAX_PLAN_SAMPLES` samples per seam.
 Standard library only (the FMUs carry this module).
@@ -42,7 +43,7 @@ MARGIN = 0.015              # m kept beyond wheel_clearance in the plan: the pla
 THETA_2_RINGS_DEG = (90.0, 75.0, 105.0, 60.0, 120.0, 50.0, 130.0)
 THETA_3_PLAN_DEG = (-160.0, 160.0)
 """deg: the band a plan planned with ``turns`` must keep joint 3 in, else it is refused: the verdict's default
-+/-170 deg less 10 deg for the platform's lag (measured up to 4-6 deg beyond the plan's, docs/model.md §6.7)."""
++/-170 deg less 10 deg for the platform's lag behind the plan (measured 1.6 to over 3.8 deg, docs/model.md §6.7)."""
 """theta_2 of the placements tried, in order of preference [deg]."""
 _N_BEARINGS = 48            # bearings tried per sample (7.5 deg apart)
 _STEP_MAX = 1               # bearing grid steps per sample at most (7.5 deg per 20 mm)
