@@ -15,7 +15,8 @@ heading, are at least wheel_clearance + margin off the seam on that side.  theta
 
 :func:`plan` picks, by dynamic programming over the samples, the admissible sequence nearest the
 nominal placement of docs/model.md §6.5 (theta_2 = 90 deg, the platform ``standoff`` beside the seam,
-trailing the torch) whose bearing turns by a bounded angle per sample, then smooths it.  Where no
+trailing the torch) whose bearing turns by a bounded angle per sample (or, where the seam turns sharply and
+that plan is refused, holds its world bearing: the inside of a sharp turn), then smooths it.  Where no
 admissible sequence exists, :class:`PlacementError` names the seam position, the wheel and a side
 that works (:func:`check`).  Bounded work: at most :data:`MAX_PLAN_SAMPLES` samples per seam.
 Standard library only (the FMUs carry this module).
@@ -41,6 +42,9 @@ PLAN_SPACING = 0.02         # m between plan samples
 INDEX_SPACING = 0.01        # m between the seam points the clearance is measured to (0.13 mm sag at R 0.1 m)
 MARGIN = 0.015              # m kept beyond wheel_clearance in the plan: the platform's tracking error
 THETA_2_RINGS_DEG = (90.0, 75.0, 105.0, 60.0, 120.0, 50.0, 130.0)
+THETA_3_PLAN_DEG = (-160.0, 160.0)
+"""deg: the band a plan planned with ``turns`` must keep joint 3 in, else it is refused: the verdict's default
++/-170 deg less 10 deg for the platform's lag behind the plan (measured 1.6 to over 3.8 deg, docs/model.md §6.7)."""
 """theta_2 of the placements tried, in order of preference [deg]."""
 _N_BEARINGS = 48            # bearings tried per sample (7.5 deg apart)
 _STEP_MAX = 1               # bearing grid steps per sample at most (7.5 deg per 20 mm)
@@ -822,6 +826,31 @@ def _dp_schedule(ranges, d, f, g, grid_x, grid_y, ok, cost, clear, anchored):
     return out
 
 
+def _steps(phi_a, phi_b, turns):
+    """The predecessor's bearing less this one's, in grid steps, that a transition between samples of tangent
+    phi_a and phi_b may take, and where the tangent turns sharply the turn m in grid steps (else None): at most
+    _STEP_MAX; with ``turns``, where the tangent turns by more than _STEP_MAX grid steps (a kink, a tight arc),
+    also those that turn the placement's bearing in the world (by m - step) by at most _STEP_MAX, and those
+    between (docs/model.md §6.7, the inside of a sharp turn)."""
+    m = int(round(_wrap(phi_b - phi_a) * _N_BEARINGS / (2.0 * math.pi)))
+    if not turns or abs(m) <= _STEP_MAX:
+        return range(-_STEP_MAX, _STEP_MAX + 1), None
+    return range(min(-_STEP_MAX, m - _STEP_MAX), max(_STEP_MAX, m + _STEP_MAX) + 1), m
+
+
+def _theta_3(gamma, theta_2, l_1, l_2):
+    """Joint 3 of the placement of bearing gamma and elbow theta_2 with the torch square to the seam, up to
+    a multiple of 2 pi: theta_3 = pi/2 + phi - phi_P - theta_1 - theta_2 (eq. 3), the heading phi_P cancelling
+    with theta_1's (:func:`joint_1`)."""
+    return -0.5 * math.pi - gamma + math.atan2(l_2 * math.sin(theta_2), l_1 + l_2 * math.cos(theta_2)) - theta_2
+
+
+def _clear_between(index, side, need, a, z, parts=4):
+    """Whether the points between the placements a and z, straight in the world, are ``need`` off the seam."""
+    return all(index.distance(a[0] + u * (z[0] - a[0]), a[1] + u * (z[1] - a[1]), side)[0] >= need
+               for u in (q / parts for q in range(1, parts)))
+
+
 def _place(c, l_3, gamma, r):
     """World P of bearing gamma and reach r about the wrist of the seam point c = (x, y, phi)."""
     x, y, phi = c
@@ -852,12 +881,12 @@ def _wheels(c, side, standoff, l_1, l_2, l_3, b):
 
 
 @functools.lru_cache(maxsize=32)
-def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits):
-    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
+def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns=False):
+    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns)
 
 
 def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float, l_3: float, b: float,
-         wheel_clearance: float, theta_1_limits: tuple[float, float] | None = None) -> Plan:
+         wheel_clearance: float, theta_1_limits: tuple[float, float] | None = None, turns: bool = False) -> Plan:
     """The planned placement along the whole seam (docs/model.md §6.7).
 
     Parameters
@@ -877,6 +906,11 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
     theta_1_limits : (float, float), optional
         The joint-1 range the verdict checks [rad] (default: its default, +/-170 deg); the plan keeps joint 1
         THETA_1_PLAN_MARGIN_DEG inside it (docs/model.md §6.7, joint 1).
+    turns : bool
+        Where the seam's tangent turns by more than _STEP_MAX bearing steps between two samples (a kink, a
+        fillet, a tight arc), let the placement also hold its bearing in the world, or turn by any angle
+        between, as far as the straight way between the two placements keeps the wheels off (docs/model.md
+        §6.7, the inside of a sharp turn).  :func:`check` plans with it where the plan without it is refused.
 
     Returns
     -------
@@ -890,8 +924,8 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
     lim = None if theta_1_limits is None else (float(theta_1_limits[0]), float(theta_1_limits[1]))
     if isinstance(seam, str):
         return _plan_cached(seam, float(side), float(standoff), float(l_1), float(l_2), float(l_3), float(b),
-                            float(wheel_clearance), lim)
-    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, lim)
+                            float(wheel_clearance), lim, bool(turns))
+    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, lim, turns)
 
 
 def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
@@ -913,7 +947,7 @@ def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
         f"{standoff:g} m)", s, x, y, wheel, clear[wheel])
 
 
-def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits=None):
+def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits=None, turns=False):
     index = SeamIndex(seam)
     n = max(1, min(MAX_PLAN_SAMPLES, int(math.ceil(seam.length / PLAN_SPACING))))
     s_k = [seam.length * k / n for k in range(n + 1)]
@@ -926,8 +960,9 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
     cost = None
     back = []           # per sample: the predecessor bearing index of each state
     choice = []         # per sample: the ring of each bearing (None: not admissible)
+    at = None           # the admissible world placement of each bearing at the previous sample
     for k, c in enumerate(poses):
-        ring_of, node = [], []
+        ring_of, node, here = [], [], []
         for j, g in enumerate(g_grid):
             pick = None
             for q, (t2, r) in enumerate(rings):
@@ -936,6 +971,7 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
                     pick = q
                     break
             ring_of.append(pick)
+            here.append(None if pick is None else (px, py))
             node.append(inf if pick is None else
                         _W_BEARING * (g - g0) ** 2 + _W_THETA * (rings[pick][0] - 0.5 * math.pi) ** 2)
         if all(v == inf for v in node):
@@ -946,20 +982,25 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
             new, prev = node, [-1] * _N_BEARINGS
         else:
             new, prev = [inf] * _N_BEARINGS, [-1] * _N_BEARINGS
+            steps, m = _steps(poses[k - 1][2], c[2], turns)
             for j in range(_N_BEARINGS):
                 if node[j] == inf:
                     continue
-                for dj in range(-_STEP_MAX, _STEP_MAX + 1):
+                for dj in steps:
                     i = j + dj
                     if 0 <= i < _N_BEARINGS and cost[i] < inf:
-                        v = cost[i] + _W_STEP * (dj * 2.0 * math.pi / _N_BEARINGS) ** 2 + node[j]
-                        if v < new[j]:
+                        # where the tangent turns sharply, the turn costs as far as it is neither with the tangent
+                        # nor held in the world, and is taken only where the straight way between the two
+                        # placements (the plan by progress's, docs/model.md §6.7) keeps the wheels off
+                        w = dj if m is None else min(abs(dj), abs(m - dj))
+                        v = cost[i] + _W_STEP * (w * 2.0 * math.pi / _N_BEARINGS) ** 2 + node[j]
+                        if v < new[j] and (m is None or _clear_between(index, side, need, at[i], here[j])):
                             new[j], prev[j] = v, i
             if all(v == inf for v in new):
                 _fail(seam, index, s_k[k], side, standoff, l_1, l_2, l_3, b,
                       "the admissible placements are cut off from those before: the platform would have to "
                       "cross the seam or jump")
-        cost = new
+        cost, at = new, here
         back.append(prev)
         choice.append(ring_of)
     j = min(range(_N_BEARINGS), key=cost.__getitem__)
@@ -970,13 +1011,25 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
     path.reverse()
     gam = [g_grid[j] for j in path]
     th2 = [rings[choice[k][j]][0] for k, j in enumerate(path)]
+    # where the tangent turned fast and the placement held its bearing in the world instead of turning with
+    # the tangent (a jump of gamma beyond _STEP_MAX), the jump is taken out before smoothing and put back
+    # after, so that the average mixes bearings of one frame (docs/model.md §6.7, inside of a sharp turn)
+    jumps = [0.0] * (n + 1)
+    for k in range(1, n + 1):
+        dg = gam[k] - gam[k - 1]
+        jumps[k] = jumps[k - 1] + (dg if abs(path[k] - path[k - 1]) > _STEP_MAX else 0.0)
+    held = [g - u for g, u in zip(gam, jumps)]
+    # between the samples the plan by progress runs straight between the world placements; the plan by arc
+    # length (used as it is only where the progress law is uniform) interpolates gamma and r linearly
+    chords = not progress_law(seam).uniform
     half = int(round(_SMOOTH / (seam.length / n)))
     while True:     # smooth, and keep the smoothing only as far as every placement stays admissible
-        g_s, t_s = _moving_average(gam, half), _moving_average(th2, half)
+        g_s, t_s = [g + u for g, u in zip(_moving_average(held, half), jumps)], _moving_average(th2, half)
         r_s = [_reach(t, l_1, l_2) for t in t_s]
         pts = [_place(c, l_3, g, r) for c, g, r in zip(poses, g_s, r_s)]
-        # between the samples too: Plan.at interpolates gamma and r linearly
-        mids = [_place(seam.at(0.5 * (s_k[k] + s_k[k + 1]))[:3], l_3, 0.5 * (g_s[k] + g_s[k + 1]),
+        mids = [((pts[k][0] + pts[k + 1][0]) * 0.5, (pts[k][1] + pts[k + 1][1]) * 0.5)
+                if chords and jumps[k + 1] != jumps[k] else
+                _place(seam.at(0.5 * (s_k[k] + s_k[k + 1]))[:3], l_3, 0.5 * (g_s[k] + g_s[k + 1]),
                        0.5 * (r_s[k] + r_s[k + 1])) for k in range(n)]
         least = min(index.distance(px, py, side)[0] for px, py in pts + mids)
         if least >= need - MARGIN or half == 0:
@@ -985,7 +1038,9 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
     if least < b + wheel_clearance:
         worst = min(range(2 * n + 1), key=lambda i: index.distance(*(pts + mids)[i], side)[0])
         s_worst = s_k[worst] if worst <= n else 0.5 * (s_k[worst - n - 1] + s_k[worst - n])
-        _fail(seam, index, s_worst, side, standoff, l_1, l_2, l_3, b, "the planned placement comes too near the seam")
+        wx, wy = (pts + mids)[worst]
+        _fail(seam, index, s_worst, side, standoff, l_1, l_2, l_3, b, "the planned placement comes too near the seam",
+              (wx, wy, seam.at(s_worst)[2]))
     # the heading of the planned path from the seam tangent, modulo pi, continuous
     psi, last = [], 0.0
     ds = seam.length / n
@@ -1124,8 +1179,20 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
 
 
 def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits=None):
-    """The plan by arc length, or with slope_max the plan by progress; PlacementError where there is none."""
-    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
+    """The plan by arc length, or with slope_max the plan by progress; PlacementError where there is none.
+
+    Planned first as the placement turning with the tangent; where that is refused, again with ``turns``
+    (:func:`plan`: where the tangent turns sharply the placement may hold its world bearing, the inside of
+    a sharp turn, docs/model.md §6.7), and where that is refused too, its error."""
+    try:
+        return _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
+    except PlacementError:
+        return _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits,
+                             turns=True)
+
+
+def _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits, turns=False):
+    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns)
     if slope_max is None:
         return p
     s = Seam.from_json(seam) if isinstance(seam, str) else seam
@@ -1133,4 +1200,26 @@ def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max,
     if q is None:
         s_at, what, at = why
         _fail(s, SeamIndex(s), s_at, sign, standoff, l_1, l_2, l_3, b, what, at)
+    if turns:
+        _within_joint_3(q, s, sign, standoff, l_1, l_2, l_3, b)
     return q
+
+
+def _within_joint_3(q, seam, side, standoff, l_1, l_2, l_3, b):
+    """Refuse a plan whose joint 3 leaves THETA_3_PLAN_DEG, continuous from the nominal placement's at the
+    start: a placement held in the world while the torch turns by an angle turns joint 3 by as much
+    (docs/model.md §6.7, the inside of a sharp turn)."""
+    t3 = [_theta_3(g, math.acos(max(-1.0, min(1.0, (r * r - l_1 * l_1 - l_2 * l_2) / (2.0 * l_1 * l_2)))), l_1, l_2)
+          for g, r in zip(q.gamma, q.r)]
+    nominal = _wrap(_theta_3(nominal_bearing(standoff, side, l_1, l_2, l_3), 0.5 * math.pi, l_1, l_2))
+    shift = 2.0 * math.pi * round((nominal - t3[0]) / (2.0 * math.pi))
+    lo, hi = THETA_3_PLAN_DEG
+    for k, t in enumerate(t3):
+        deg = math.degrees(t + shift)
+        if not lo <= deg <= hi:
+            progress = isinstance(q, ProgressPlan)
+            at_s = q.law.reference(q.s[k])[3] if progress and not q.law.uniform else q.s[k]
+            heading = (q.pose(q.s[k])[2] if progress else seam.at(at_s)[2]) + q.psi[k]
+            _fail(seam, SeamIndex(seam), at_s, side, standoff, l_1, l_2, l_3, b,
+                  f"the placement that keeps the wheels off there would take joint 3 to {deg:.0f} deg, beyond "
+                  f"[{lo:g}, {hi:g}] deg", (q.points[k][0], q.points[k][1], heading))
