@@ -300,6 +300,67 @@ def test_the_plan_round_a_small_left_box_starts_where_the_platform_does(seed, tm
         assert path is not None and p.points == path.points
 
 
+def test_round_a_small_right_box_too_long_for_the_speed_bound_the_refusal_names_a_v_turn_max_that_works(tmp_path):
+    """s14's box (82 x 63 mm, left turns, the platform right, outside): the plan by arc length exists, but
+    followed by progress at the speed bound (G = 2 m/m) it asked theta_2 = 39 deg (chords) and 0 deg (swung),
+    and the refusal said "no side works".  Joint 3 needs the placement to swing about 140 deg round the box
+    (theta_3 starts at -37 deg, the torch turns 360 deg): about 0.8 m of placement motion in 0.47 m of progress,
+    the bound's 0.94 m less the detours the wheels' clearance asks.  The placement searched (where no side works,
+    also where neither the chords nor the swing keep the bounds, docs/model.md §6.7) finds none at 2 m/m and one
+    at 2.5 m/m (v_turn_max = 0.025 m/s), which the refusal now names."""
+    from weldcosim import scenario
+    case = {c.name.split("_", 1)[1]: c for c in U.generate(14, ("box",))}["box"]
+    assert case.side == "right"
+    path = U.write_case(case, "seam_standoff", tmp_path)
+    with pytest.raises(scenario.ScenarioError) as info:
+        scenario.load(path)
+    msg = str(info.value)
+    assert "asks theta_2 = 39 deg" in msg and "v_turn_max = 0.025 m/s works on this side" in msg, msg
+    assert "no side works at v_turn_max = 0.02 m/s" in msg
+    # the plan with the suggestion: from the platform's start, the bound, theta_2, the wheels, joints 1 and 3
+    path.write_text(path.read_text(encoding="utf-8") + "v_turn_max = 0.025\n", encoding="utf-8")
+    seam = scenario.load(path).parameters("platform_controller")["seam"]
+    arc = placement.plan(seam, -1.0, 0.34, L1, L2, L3, B, WC)
+    s = Seam.from_json(seam)
+    for v in (0.02, 0.025):
+        args = (arc, s, L1, L2, L3, -1.0, B, WC, placement.slope_max(v))
+        assert placement._progressed(*args)[0] is None and placement._progressed(*args, swing=True)[0] is None
+        assert (placement._searched(*args) is None) == (v == 0.02)
+    g = placement.slope_max(0.025)
+    p = placement.check(seam, "right", 0.34, L1, L2, L3, B, WC, g)
+    assert isinstance(p, placement.ProgressPlan)
+    assert math.dist(p.points[0], arc.points[0]) <= placement.START_OFF_MAX
+    assert placement.slope(p) <= g + 1e-9
+    assert p.clearance >= B + WC + placement.MARGIN - 1e-9
+    th1, th2, th3 = _joints(p)
+    lo, hi = placement.THETA_2_PROGRESS_DEG
+    assert lo - 1e-9 <= min(th2) and max(th2) <= hi + 1e-9, (min(th2), max(th2))
+    lo_1, hi_1 = placement.THETA_1_PLAN_DEG
+    assert lo_1 - 1e-6 <= min(th1) and max(th1) <= hi_1 + 1e-6
+    assert -170.0 < min(th3) and max(th3) < 170.0, (min(th3), max(th3))     # the verdict's range
+    sig = [p.s[-1] * k / 2000 for k in range(2001)]      # between the samples too: what the law reads
+    r = [p.at(x)[1] for x in sig]
+    assert placement._reach(math.radians(hi), L1, L2) - 1e-6 <= min(r) <= max(r) <= placement._reach(
+        math.radians(lo), L1, L2) + 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+def test_a_small_right_box_welds_with_the_v_turn_max_its_refusal_names(scheme, fmu_dir, tmp_path):
+    """s14's box with v_turn_max = 0.025 m/s, as its refusal at the default suggests: the closed loop at 20 ms
+    passes the acceptance (theta_2 41-128 deg, the wheels 51 mm off, theta_3 to 167 deg)."""
+    from weldcosim import scenario
+    case = {c.name.split("_", 1)[1]: c for c in U.generate(14, ("box",))}["box"]
+    path = U.write_case(case, "seam_standoff", tmp_path)
+    path.write_text(path.read_text(encoding="utf-8") + "v_turn_max = 0.025\n", encoding="utf-8")
+    sc = scenario.load(path).with_overrides(U.settings(scheme, 0.02))
+    m = U.acceptance_table.measure_scenario(sc, case.name, str(fmu_dir), deviation=False)
+    assert U.judge(m, 0.02, case.corners) == []
+    assert m["completed"] and m["verdict"] == "PASS", (m["stopped"], m["failures"])
+    assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= 150.0, m["theta_2_deg"]
+    assert m["clearance"]["min_m"] >= 0.030, m["clearance"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("seed,scheme", [(3, "gauss-seidel"), (3, "jacobi"), (5, "gauss-seidel"), (7, "jacobi"),
                                          (6, "gauss-seidel"), (6, "jacobi")])

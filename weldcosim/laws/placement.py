@@ -69,6 +69,9 @@ _W_SEARCH_ROOM = 0.01       # ... at this cost per sample at the bound ((1 - roo
 START_OFF_MAX = 0.05
 """m: a plan by progress that starts farther than this from the plan by arc length's start (where the
 platform starts) is searched again from there (:func:`_searched`, docs/model.md §6.7, *The placement searched*)."""
+FASTER_SHARE = 1.25
+"""Where no plan by progress exists on either side, :func:`check` tries this side again with v_turn_max this many
+times the given one and, where a plan exists then, suggests it (docs/model.md §6.7, the speed bound)."""
 MAX_SEARCH_STATES = 400_000
 """Placements the search visits at most (else no searched plan)."""
 MAX_SCHEDULE_STATES = 2_000_000
@@ -394,7 +397,8 @@ def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: f
     (then :func:`check` with ``slope_max`` refuses the run, §6.8: no silent fallback to §6.5's law).
     Where that leaves THETA_2_COMFORT_DEG, the schedule chosen (:func:`_scheduled`); where that cannot start
     within START_OFF_MAX of ``p``'s start, the placement searched from there (:func:`_searched`), if it keeps
-    the bounds (§6.7, the placement searched).
+    the bounds (§6.7, the placement searched; :func:`check` also searches where neither the chords nor the swing
+    keep them and no side works otherwise: the speed bound, named where it binds).
 
     Parameters
     ----------
@@ -408,8 +412,10 @@ def by_progress(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: f
     return _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits)[0]
 
 
-def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits=None):
-    """:func:`by_progress`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement)."""
+def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits=None, rescue=False):
+    """:func:`by_progress`, and where it gives None, why: (s [m], what, (x, y, heading) of the placement).
+    ``rescue``: where neither the chords nor the swing keep the bounds, the placement searched from the start
+    (:func:`check` asks it only where no side works without it, docs/model.md §6.7, the speed bound)."""
     uniform = progress_law(seam).uniform
     if uniform and slope(p) <= slope_max:
         return p, None
@@ -425,11 +431,20 @@ def _by_progress(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, th
         if math.dist(q.points[0], p.points[0]) > START_OFF_MAX:
             # nor can the schedule chosen start where the plan by arc length does, where the platform starts:
             # the placement searched by progress from there instead, where one exists (§6.7, the search)
-            path = _searched(p, seam, l_1, l_2, l_3, side, b, wheel_clearance, slope_max, theta_1_limits)
-            found = None if path is None else _progressed(*args, theta_1_limits=theta_1_limits, searched=path)[0]
-            if found is not None and math.dist(found.points[0], p.points[0]) <= START_OFF_MAX:
-                q = found
+            q = _from_start(args, theta_1_limits) or q
+    elif q is None and rescue and not uniform:
+        # neither the chords nor the swing keep the bounds (round a small box the path they follow is too long
+        # for the speed bound): the placement searched from the platform's start, where one exists (§6.7)
+        q = _from_start(args, theta_1_limits)
     return (q, None) if q is not None else ((p, None) if uniform else (None, why))
+
+
+def _from_start(args, theta_1_limits):
+    """The plan by progress along the placement searched (:func:`_searched`) where it keeps the bounds and starts
+    within START_OFF_MAX of the plan by arc length's start; else None (``args``: :func:`_progressed`'s first)."""
+    path = _searched(*args, theta_1_limits)
+    found = None if path is None else _progressed(*args, theta_1_limits=theta_1_limits, searched=path)[0]
+    return found if found is not None and math.dist(found.points[0], args[0].points[0]) <= START_OFF_MAX else None
 
 
 def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
@@ -1101,7 +1116,9 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
     ------
     PlacementError
         As :func:`plan`, or where no plan by progress exists, its message ending in a suggestion: the
-        other side if a plan exists there (with a standoff the arm reaches on it), else that no side works.
+        other side if a plan exists there (with a standoff the arm reaches on it), else, with ``slope_max``, the
+        v_turn_max FASTER_SHARE times the given one if a plan exists on this side with it, else that no side works.
+        With ``slope_max``, where no side works, the plan of :func:`_by_progress` with ``rescue`` if there is one.
     """
     sign = -1.0 if side == "right" else 1.0
     try:
@@ -1119,17 +1136,44 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
                 hint = f'side = "{other}" with standoff = {d:g} works (the platform started on that side)'
             except PlacementError:
                 hint = None
+        if hint is None and slope_max is not None:
+            # no side works: the last resort, this side's placement searched where the chords and the swing
+            # fail (§6.7, the speed bound; not before, where a side works: there the searched plan's heading
+            # may turn faster than the platform follows)
+            try:
+                return _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits,
+                                rescue=True)
+            except PlacementError:
+                hint = _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
         hint = hint or ("no side works: weld this seam in parts, or with the platform moved between them")
         raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance) from None
 
 
-def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits=None):
-    """The plan by arc length, or with slope_max the plan by progress; PlacementError where there is none."""
+def _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits):
+    """Where only the speed bound keeps this side's plan by progress from existing (docs/model.md §6.7, the
+    speed bound): the hint naming the v_turn_max, FASTER_SHARE times the one given (rounded up to 5 mm/s),
+    with which it exists; else None."""
+    v = slope_max * SIGMA_RATE / PLAN_SPEED_SHARE           # the v_turn_max of slope_max (:func:`slope_max`)
+    faster = math.ceil(FASTER_SHARE * v / 0.005 - 1e-9) * 0.005
+    try:
+        # the argument hides the function slope_max: its value at v_turn_max = faster
+        _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, PLAN_SPEED_SHARE * faster / SIGMA_RATE,
+                 theta_1_limits, rescue=True)
+    except PlacementError:
+        return None
+    return (f"no side works at v_turn_max = {v:g} m/s: the placement would have to move faster than the platform's "
+            f"speed bound allows ({1e3 * PLAN_SPEED_SHARE * v:.0f} mm/s); v_turn_max = {faster:g} m/s works on this "
+            f"side")
+
+
+def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits=None, rescue=False):
+    """The plan by arc length, or with slope_max the plan by progress (``rescue``: :func:`_by_progress`'s);
+    PlacementError where there is none."""
     p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
     if slope_max is None:
         return p
     s = Seam.from_json(seam) if isinstance(seam, str) else seam
-    q, why = _by_progress(p, s, l_1, l_2, l_3, sign, b, wheel_clearance, slope_max, theta_1_limits)
+    q, why = _by_progress(p, s, l_1, l_2, l_3, sign, b, wheel_clearance, slope_max, theta_1_limits, rescue)
     if q is None:
         s_at, what, at = why
         _fail(s, SeamIndex(s), s_at, sign, standoff, l_1, l_2, l_3, b, what, at)
