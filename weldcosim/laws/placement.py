@@ -447,6 +447,34 @@ def _from_start(args, theta_1_limits):
     return found if found is not None and math.dist(found.points[0], args[0].points[0]) <= START_OFF_MAX else None
 
 
+def _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits):
+    """:func:`check`'s last resort where no side works: the plan by progress of :func:`_by_progress` with
+    ``rescue`` (the placement searched where the chords and the swing fail); PlacementError where there is none."""
+    s = Seam.from_json(seam) if isinstance(seam, str) else seam
+    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
+    q, why = _by_progress(p, s, l_1, l_2, l_3, sign, b, wheel_clearance, slope_max, theta_1_limits, rescue=True)
+    if q is None:
+        _fail(s, SeamIndex(s), why[0], sign, standoff, l_1, l_2, l_3, b, why[1], why[2])
+    return q
+
+
+def _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits):
+    """Where only the speed bound keeps this side's plan by progress from existing (docs/model.md §6.7, the
+    speed bound): the hint naming the v_turn_max, FASTER_SHARE times the one given (rounded up to 5 mm/s),
+    with which it exists; else None."""
+    v = slope_max * SIGMA_RATE / PLAN_SPEED_SHARE           # the v_turn_max of slope_max (:func:`slope_max`)
+    faster = math.ceil(FASTER_SHARE * v / 0.005 - 1e-9) * 0.005
+    try:
+        # the argument hides the function slope_max: its value at v_turn_max = faster
+        _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, PLAN_SPEED_SHARE * faster / SIGMA_RATE,
+                 theta_1_limits)
+    except PlacementError:
+        return None
+    return (f"no side works at v_turn_max = {v:g} m/s: the placement would have to move faster than the platform's "
+            f"speed bound allows ({1e3 * PLAN_SPEED_SHARE * v:.0f} mm/s); v_turn_max = {faster:g} m/s works on this "
+            f"side")
+
+
 def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
                wheel_clearance: float, slope_max: float, theta_1_limits: tuple[float, float] | None = None
                ) -> ProgressPlan | None:
@@ -1141,39 +1169,20 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
             # fail (§6.7, the speed bound; not before, where a side works: there the searched plan's heading
             # may turn faster than the platform follows)
             try:
-                return _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits,
-                                rescue=True)
+                return _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
             except PlacementError:
                 hint = _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
         hint = hint or ("no side works: weld this seam in parts, or with the platform moved between them")
         raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance) from None
 
 
-def _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits):
-    """Where only the speed bound keeps this side's plan by progress from existing (docs/model.md §6.7, the
-    speed bound): the hint naming the v_turn_max, FASTER_SHARE times the one given (rounded up to 5 mm/s),
-    with which it exists; else None."""
-    v = slope_max * SIGMA_RATE / PLAN_SPEED_SHARE           # the v_turn_max of slope_max (:func:`slope_max`)
-    faster = math.ceil(FASTER_SHARE * v / 0.005 - 1e-9) * 0.005
-    try:
-        # the argument hides the function slope_max: its value at v_turn_max = faster
-        _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, PLAN_SPEED_SHARE * faster / SIGMA_RATE,
-                 theta_1_limits, rescue=True)
-    except PlacementError:
-        return None
-    return (f"no side works at v_turn_max = {v:g} m/s: the placement would have to move faster than the platform's "
-            f"speed bound allows ({1e3 * PLAN_SPEED_SHARE * v:.0f} mm/s); v_turn_max = {faster:g} m/s works on this "
-            f"side")
-
-
-def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits=None, rescue=False):
-    """The plan by arc length, or with slope_max the plan by progress (``rescue``: :func:`_by_progress`'s);
-    PlacementError where there is none."""
+def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits=None):
+    """The plan by arc length, or with slope_max the plan by progress; PlacementError where there is none."""
     p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits)
     if slope_max is None:
         return p
     s = Seam.from_json(seam) if isinstance(seam, str) else seam
-    q, why = _by_progress(p, s, l_1, l_2, l_3, sign, b, wheel_clearance, slope_max, theta_1_limits, rescue)
+    q, why = _by_progress(p, s, l_1, l_2, l_3, sign, b, wheel_clearance, slope_max, theta_1_limits)
     if q is None:
         s_at, what, at = why
         _fail(s, SeamIndex(s), s_at, sign, standoff, l_1, l_2, l_3, b, what, at)
