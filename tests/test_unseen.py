@@ -267,6 +267,21 @@ def _joints(p):
     return th1, th2, th3
 
 
+def _assert_searched_plan_keeps_its_bounds(p, arc, slope_max, theta_3_max):
+    """A plan by progress that starts where the plan by arc length does (the platform), keeps the speed bound,
+    the wheels off, theta_2 within the plan's band, joint 1 within its plan band and |theta_3| <= theta_3_max."""
+    assert isinstance(p, placement.ProgressPlan)
+    assert math.dist(p.points[0], arc.points[0]) <= placement.START_OFF_MAX
+    assert placement.slope(p) <= slope_max + 1e-9
+    assert p.clearance >= B + WC + placement.MARGIN - 1e-9
+    th1, th2, th3 = _joints(p)
+    lo, hi = placement.THETA_2_PROGRESS_DEG
+    assert lo - 1e-9 <= min(th2) and max(th2) <= hi + 1e-9, (min(th2), max(th2))
+    lo_1, hi_1 = placement.THETA_1_PLAN_DEG
+    assert lo_1 - 1e-6 <= min(th1) and max(th1) <= hi_1 + 1e-6
+    assert -theta_3_max <= min(th3) and max(th3) <= theta_3_max, (min(th3), max(th3))
+
+
 @pytest.mark.parametrize("seed", [6, 2])
 def test_the_plan_round_a_small_left_box_starts_where_the_platform_does(seed, tmp_path):
     """s6's box (98 x 53 mm, the platform left, outside): no schedule along the plan by arc length's path
@@ -281,16 +296,7 @@ def test_the_plan_round_a_small_left_box_starts_where_the_platform_does(seed, tm
     assert case.side == "left"
     p = placement.check(seam, case.side, U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX)
     arc = placement.plan(seam, 1.0, U.LEFT_STANDOFF, L1, L2, L3, B, WC)
-    assert isinstance(p, placement.ProgressPlan)
-    assert math.dist(p.points[0], arc.points[0]) <= placement.START_OFF_MAX        # 266 mm before (s6)
-    assert placement.slope(p) <= SLOPE_MAX + 1e-9
-    assert p.clearance >= B + WC + placement.MARGIN - 1e-9
-    th1, th2, th3 = _joints(p)
-    lo, hi = placement.THETA_2_PROGRESS_DEG
-    assert lo - 1e-9 <= min(th2) and max(th2) <= hi + 1e-9, (min(th2), max(th2))
-    lo_1, hi_1 = placement.THETA_1_PLAN_DEG
-    assert lo_1 - 1e-6 <= min(th1) and max(th1) <= hi_1 + 1e-6
-    assert -150.0 <= min(th3) and max(th3) <= 150.0, (min(th3), max(th3))     # the verdict's +/-170 deg less 20
+    _assert_searched_plan_keeps_its_bounds(p, arc, SLOPE_MAX, 150.0)   # 266 mm from the start before (s6)
     path, _ = placement._progressed(arc, Seam.from_json(seam), L1, L2, L3, 1.0, B, WC, SLOPE_MAX, choose=True)
     if seed == 6:
         # the search found the plan (the schedule chosen alone starts 266 mm on)
@@ -328,16 +334,8 @@ def test_round_a_small_right_box_too_long_for_the_speed_bound_the_refusal_names_
         assert (placement._searched(*args) is None) == (v == 0.02)
     g = placement.slope_max(0.025)
     p = placement.check(seam, "right", 0.34, L1, L2, L3, B, WC, g)
-    assert isinstance(p, placement.ProgressPlan)
-    assert math.dist(p.points[0], arc.points[0]) <= placement.START_OFF_MAX
-    assert placement.slope(p) <= g + 1e-9
-    assert p.clearance >= B + WC + placement.MARGIN - 1e-9
-    th1, th2, th3 = _joints(p)
+    _assert_searched_plan_keeps_its_bounds(p, arc, g, 170.0)          # joint 3 within the verdict's range
     lo, hi = placement.THETA_2_PROGRESS_DEG
-    assert lo - 1e-9 <= min(th2) and max(th2) <= hi + 1e-9, (min(th2), max(th2))
-    lo_1, hi_1 = placement.THETA_1_PLAN_DEG
-    assert lo_1 - 1e-6 <= min(th1) and max(th1) <= hi_1 + 1e-6
-    assert -170.0 < min(th3) and max(th3) < 170.0, (min(th3), max(th3))     # the verdict's range
     sig = [p.s[-1] * k / 2000 for k in range(2001)]      # between the samples too: what the law reads
     r = [p.at(x)[1] for x in sig]
     assert placement._reach(math.radians(hi), L1, L2) - 1e-6 <= min(r) <= max(r) <= placement._reach(
