@@ -9,6 +9,7 @@ from test_placement import SHAPES
 from weldcosim import contract, monolithic, results, scenario
 from weldcosim.cli import main
 from weldcosim.laws import case2_path
+from weldcosim.laws.parameters import SIDES, check_platform_controller
 from weldcosim.paths import SCENARIO_DIR
 from weldcosim.scenario import ScenarioError
 
@@ -164,3 +165,60 @@ def test_joint_3_winding_is_predicted_and_refused():
     assert th3.min() < -170.0 and pred.clearance > 0.03
     assert math.degrees(pred.theta_3[0]) == pytest.approx(th3.min(), abs=1.0)
     assert math.degrees(pred.theta_3[1]) == pytest.approx(th3.max(), abs=1.0)
+
+
+# --- seam_standoff: the same prediction, its law following its plan (docs/model.md §6.9) -----------------
+
+# a polyline with two sharp left kinks on a platform on its left (drawn by benchmarks/unseen_seams.py,
+# seed 5): a plan exists on the left (the inside of the turns, §6.7), but its heading swings by about 130 deg
+# within 4 s and the platform, its yaw rate bounded, lags it
+S5_POLYLINE = {"points": [[-0.2838, -0.2162], [-0.27711, -0.29334], [-0.34266, -0.3213], [-0.3206, -0.38697],
+                          [-0.25234, -0.36739], [-0.18806, -0.30624], [-0.13184, -0.28144]]}
+STANDOFF_LEFT = {"seam": S5_POLYLINE, "start": {"on_seam": {"torch_in_platform": [0.1, -0.2]}},
+                 "components": {"platform_controller": {"parameters": {
+                     "mode": "seam_standoff", "side": "left", "standoff": 0.2}}}}
+
+
+def _predict_mode(s):
+    p = {**contract.ROLES["platform_controller"].defaults(), **s.parameters("platform_controller")}
+    pp = {**contract.ROLES["plant"].defaults(), **s.parameters("plant")}
+    ps = {**contract.ROLES["sensor"].defaults(), **s.parameters("sensor")}
+    derived = check_platform_controller(p) if p["mode"] == "seam_standoff" else None
+    return case2_path.predict(s.seam, ps["s_0"], ps["v_weld"], ps["omega_dwell"], ps["dwell_settle"], s.stop,
+                              (pp["x_P0"], pp["y_P0"], pp["phi_P0"], pp["theta_1_0"]), p, SIDES[p["side"]],
+                              p["mode"], derived)
+
+
+def _wheels_and_joints(s, h):
+    df = monolithic.simulate(s, h, record_interval=h)
+    side = s.parameters("platform_controller").get("side", "right")
+    least = min(results.seam_distance(w, s.seam, side=side)[0].min()
+                for w in results.wheel_contacts(df, s.robot["b"]))
+    return least, {k: np.degrees(df[f"plant.{k}"].to_numpy()) for k in ("theta_1", "theta_2", "theta_3")}
+
+
+def test_seam_standoff_whose_platform_cannot_follow_its_plan_is_refused_before_the_run():
+    """The plan keeps the wheels 150 mm off, the platform following it does not: refused (exit 2 from
+    validate and run), and the closed loop run anyway does come within 30 mm, where the prediction said."""
+    with pytest.raises(ScenarioError) as exc:
+        scenario.from_data(STANDOFF_LEFT, "s5_polyline.toml")
+    msg = str(exc.value)
+    assert 'mode = "seam_standoff": the platform following its planned placement' in msg
+    assert "the left wheel is 11 mm from the seam" in msg and "the check needs 30 mm" in msg
+    s = scenario.from_data({**STANDOFF_LEFT, "quality": {"expect": "fail"}}, "s5_polyline.toml")
+    pred = _predict_mode(s)
+    least, _ = _wheels_and_joints(s, 0.02)
+    assert least < 0.03 and least == pytest.approx(pred.clearance, abs=2e-3)
+
+
+@pytest.mark.parametrize("name", ["turn_right_standoff", "left_standoff", "corner_standoff"])
+def test_the_seam_standoff_prediction_is_the_closed_loop(name):
+    """Shipped seam_standoff scenarios load (predicted clear), and the prediction is the closed loop's
+    least wheel clearance to 3 mm and its joint ranges to 2 deg."""
+    s = scenario.load(SCENARIO_DIR / f"{name}.toml")
+    pred = _predict_mode(s)
+    least, th = _wheels_and_joints(s, 0.01)
+    assert pred.clearance == pytest.approx(least, abs=3e-3) and least > 0.03
+    for k, (lo, hi) in (("theta_1", pred.theta_1), ("theta_2", pred.theta_2), ("theta_3", pred.theta_3)):
+        assert math.degrees(lo) == pytest.approx(th[k].min(), abs=2.0), k
+        assert math.degrees(hi) == pytest.approx(th[k].max(), abs=2.0), k

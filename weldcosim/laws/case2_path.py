@@ -1,4 +1,5 @@
-"""Where the Case 2 platform goes on a given seam, predicted before the run (docs/model.md §6.9).
+"""Where the Case 2 platform (or seam_standoff's, following its plan) goes on a given seam, predicted before
+the run (docs/model.md §6.9).
 
 The Case 2 law (§6.2) holds only the distance |P J3|, not its direction, so whether its wheels
 stay off the seam depends on the whole seam and on the start.  The prediction runs the law itself
@@ -19,6 +20,7 @@ from . import arm, platform
 from .placement import SeamIndex
 from .platform_modes import MODES, PlatformInputs
 from .seam import Seam
+from .timing import sensed
 
 __all__ = ["Prediction", "predict", "MAX_STEPS", "STEP"]
 
@@ -66,8 +68,10 @@ def _unwrap(a: float, near: float) -> float:
 
 
 def predict(seam: Seam, s_0: float, v_weld: float, omega_dwell: float, dwell_settle: float, t_end: float,
-            start: tuple[float, float, float, float], p: Mapping[str, Any], side: float) -> Prediction:
-    """Run the Case 2 law against an ideal arm and measure the wheels against the whole seam.
+            start: tuple[float, float, float, float], p: Mapping[str, Any], side: float,
+            mode: str = "singularity_avoidance", derived: Mapping[str, Any] | None = None) -> Prediction:
+    """Run a platform law (by default Case 2's) against an ideal arm and measure the wheels against the
+    whole seam.
 
     Parameters
     ----------
@@ -83,12 +87,18 @@ def predict(seam: Seam, s_0: float, v_weld: float, omega_dwell: float, dwell_set
         The platform controller's parameters (SI; b, r, the link lengths and the law's gains).
     side : float
         -1: clearance measured on the seam's right, +1: on its left.
+    mode : str
+        The platform mode whose law runs (:data:`platform_modes.MODES`).
+    derived : mapping, optional
+        What ``parameters.check_platform_controller`` derived (seam_standoff's plan); default none.
 
     Returns
     -------
     Prediction
     """
-    law = MODES["singularity_avoidance"].law
+    law = MODES[mode].law
+    smooth = MODES[mode].smooth
+    derived = {} if derived is None else derived
     l1, l2, l3, b, r = p["l_1"], p["l_2"], p["l_3"], p["b"], p["r"]
     n = min(MAX_STEPS, max(1, int(math.ceil(t_end / STEP - 1e-9))))
     h = t_end / n                       # at most STEP, ending on t_end
@@ -103,7 +113,7 @@ def predict(seam: Seam, s_0: float, v_weld: float, omega_dwell: float, dwell_set
     unreachable = None
     for k in range(n + 1):
         t = k * h
-        x_R, y_R, phi_R, _, _, omega_R, _ = seam.reference(s_0, v_weld, t, omega_dwell, dwell_settle)
+        x_R, y_R, phi_R, _, _, omega_R, _, sigma_R, dsigma_R = sensed(seam, s_0, v_weld, t, omega_dwell, dwell_settle)
         c, sn = math.cos(phi), math.sin(phi)
         dx, dy = x_R - x, y_R - y
         try:
@@ -123,9 +133,11 @@ def predict(seam: Seam, s_0: float, v_weld: float, omega_dwell: float, dwell_set
                 best = (d, t, s, wheel)
         rates = ((0.0, 0.0) if th_prev is None else
                  ((th[0] - th_prev[0]) / h, (th[1] - th_prev[1]) / h))
-        u = PlatformInputs(th[0], th[1], rates[0], rates[1], twist[0], twist[1], th[2], 0.0, omega_R)
-        v, w = law(t, u, p, {})
-        v, w = platform.smooth_twist(v, w, *held, p["wheel_accel_max"] * h, b, r)
+        u = PlatformInputs(th[0], th[1], rates[0], rates[1], twist[0], twist[1], th[2], 0.0, omega_R, sigma_R,
+                           dsigma_R)
+        v, w = law(t, u, p, derived)
+        if smooth:
+            v, w = platform.smooth_twist(v, w, *held, p["wheel_accel_max"] * h, b, r)
         held = platform.wheel_speeds(v, w, b, r)
         x, y, phi = platform.unicycle_step(x, y, phi, v, w, h)
         twist, th_prev = (v, w), th

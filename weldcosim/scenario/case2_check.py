@@ -1,5 +1,6 @@
-"""The Case 2 pre-run check: refuse a singularity_avoidance run whose wheels are predicted across the
-seam, or whose joints are predicted beyond the verdict's limits (docs/model.md §6.9)."""
+"""The pre-run check of the platform's path: refuse a singularity_avoidance or seam_standoff run whose
+wheels are predicted across the seam or nearer it than the clearance asked, or whose joints are predicted
+beyond the verdict's limits (docs/model.md §6.9)."""
 from __future__ import annotations
 
 import functools
@@ -8,7 +9,7 @@ from typing import TYPE_CHECKING
 
 from .. import contract
 from ..laws import case2_path, placement
-from ..laws.parameters import SIDES
+from ..laws.parameters import SIDES, check_platform_controller
 from ..laws.seam import Seam
 from ..verdict import QUALITY_DEFAULTS
 from .errors import ScenarioError
@@ -23,11 +24,14 @@ MODE_KEY = "components.platform_controller.parameters.mode"
 
 @functools.lru_cache(maxsize=64)
 def _predicted(seam_json: str, reference: tuple[float, float, float, float], t_end: float,
-               start: tuple[float, float, float, float], params: tuple, side: float) -> case2_path.Prediction:
+               start: tuple[float, float, float, float], params: tuple, side: float,
+               mode: str = "singularity_avoidance") -> case2_path.Prediction:
     # cached by its arguments: a scenario loaded again with other run settings predicts once
     s_0, v_weld, omega_dwell, settle = reference
+    p = dict(params)
+    derived = check_platform_controller(p) if mode == "seam_standoff" else None    # its plan (cached)
     return case2_path.predict(Seam.from_json(seam_json), s_0, v_weld, omega_dwell, settle, t_end, start,
-                              dict(params), side)
+                              p, side, mode, derived)
 
 
 def _standoff_works(seam_json: str, side: str, p: dict) -> str:
@@ -46,7 +50,8 @@ def _standoff_works(seam_json: str, side: str, p: dict) -> str:
 
 
 def check_case2_path(sc: "Scenario") -> None:
-    """Refuse a ``singularity_avoidance`` scenario whose predicted run fails the verdict's wheel or joint items.
+    """Refuse a ``singularity_avoidance`` or ``seam_standoff`` scenario whose predicted run fails the verdict's
+    wheel or joint items.
 
     Skipped for a replacement platform controller and for a scenario that demonstrates a failure
     (``quality.expect = "fail"``).
@@ -65,7 +70,7 @@ def check_case2_path(sc: "Scenario") -> None:
     if comp.fmu is not None or comp.shipped != "platform_controller":
         return
     p = {**contract.ROLES["platform_controller"].defaults(), **sc.parameters("platform_controller")}
-    if p["mode"] != "singularity_avoidance":
+    if p["mode"] not in ("singularity_avoidance", "seam_standoff"):
         return
     q = sc.quality
     if (q.expect if q is not None else QUALITY_DEFAULTS["expect"]) == "fail":
@@ -80,9 +85,12 @@ def check_case2_path(sc: "Scenario") -> None:
     ps = {**contract.ROLES["sensor"].defaults(), **sc.parameters("sensor")}
     pp = {**contract.ROLES["plant"].defaults(), **sc.parameters("plant")}
     seam_json = sc.seam.to_json()
-    params = tuple(sorted((k, v) for k, v in p.items() if isinstance(v, (int, float)) and not isinstance(v, bool)))
+    # seam_standoff's law reads its plan, derived from every parameter (the strings too: side, the seam)
+    params = tuple(sorted((k, v) for k, v in p.items() if isinstance(v, (int, float, str))
+                          and (not isinstance(v, bool) or p["mode"] == "seam_standoff")))
     pred = _predicted(seam_json, (ps["s_0"], ps["v_weld"], ps["omega_dwell"], ps["dwell_settle"]), sc.stop,
-                      (pp["x_P0"], pp["y_P0"], pp["phi_P0"], pp["theta_1_0"]), params, SIDES.get(p["side"], -1.0))
+                      (pp["x_P0"], pp["y_P0"], pp["phi_P0"], pp["theta_1_0"]), params, SIDES.get(p["side"], -1.0),
+                      p["mode"])
     th1 = tuple(math.degrees(a) for a in pred.theta_1)
     th2 = tuple(math.degrees(a) for a in pred.theta_2)
     th3 = tuple(math.degrees(a) for a in pred.theta_3)
@@ -105,6 +113,20 @@ def check_case2_path(sc: "Scenario") -> None:
         what = f"theta_2 reaches {th2[0]:.0f}..{th2[1]:.0f} deg, outside {band[0]:g}..{band[1]:g} deg"
     else:
         return
+    if p["mode"] == "seam_standoff":
+        other = "left" if p["side"] == "right" else "right"
+        d = 0.34 if other == "right" else 0.20
+        try:
+            placement.check(seam_json, other, d, p["l_1"], p["l_2"], p["l_3"], p["b"], p["wheel_clearance"],
+                            placement.slope_max(p["v_turn_max"]), (p["theta_1_verdict_min"], p["theta_1_verdict_max"]))
+            hint = (f'try side = "{other}" with standoff = {d:g}, which has a plan (validate predicts it the '
+                    f'same way)')
+        except placement.PlacementError:
+            hint = f'side = "{other}" has no plan either: weld this seam in parts, or with the platform moved between them'
+        raise ScenarioError(
+            f"{sc.path}: {MODE_KEY} = \"seam_standoff\": the platform following its planned placement at its "
+            f"bounded speed and yaw rate, predicted over this seam (docs/model.md §6.9), {what}; {hint}; or set "
+            f"quality.expect = \"fail\" to run it as a demonstration of the limit")
     raise ScenarioError(
         f"{sc.path}: {MODE_KEY} = \"singularity_avoidance\": the Case 2 law keeps only the distance to the "
         f"wrist, not its direction, and predicted over this seam (docs/model.md §6.9) {what}; "
