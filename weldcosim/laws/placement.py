@@ -1207,6 +1207,14 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
     try:
         return _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
     except PlacementError as exc:
+        if slope_max is not None:
+            # this side's placement searched where the chords and the swing fail (§6.7, the speed bound); its
+            # heading may turn faster than the platform follows, which the loader's prediction of the run
+            # refuses (§6.9), suggesting the other side
+            try:
+                return _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
+            except PlacementError:
+                pass
         other = "left" if side == "right" else "right"
         r90 = math.hypot(l_1, l_2)
         # the shipped scenarios' standoff on that side (0.34 m right, 0.20 m left), within the arm's reach
@@ -1220,13 +1228,7 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
             except PlacementError:
                 hint = None
         if hint is None and slope_max is not None:
-            # no side works: the last resort, this side's placement searched where the chords and the swing
-            # fail (§6.7, the speed bound; not before, where a side works: there the searched plan's heading
-            # may turn faster than the platform follows)
-            try:
-                return _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
-            except PlacementError:
-                hint = _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
+            hint = _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
         hint = hint or ("no side works: weld this seam in parts, or with the platform moved between them")
         raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance) from None
 

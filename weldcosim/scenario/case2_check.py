@@ -98,7 +98,8 @@ def check_case2_path(sc: "Scenario") -> None:
              f"{'across' if pred.clearance < 0.0 else 'from'} the seam, nearest s = {pred.s:.3f} m "
              f"(x = {pred.x:.3f} m, y = {pred.y:.3f} m)")
     if pred.unreachable_t is not None:
-        what = f"at t = {pred.unreachable_t:.1f} s the torch is beyond the arm's reach"
+        what = (f"at t = {pred.unreachable_t:.1f} s the torch is beyond the arm's reach; the least wheel clearance "
+                f"until then: {where}")
     elif pred.clearance < need:
         what = (f"{where}; the check needs {1e3 * need:g} mm on the platform's side (quality.wheel_clearance_min_m, "
                 f"by default components.platform_controller.parameters.wheel_clearance)")
