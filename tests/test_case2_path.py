@@ -222,3 +222,17 @@ def test_the_seam_standoff_prediction_is_the_closed_loop(name):
     for k, (lo, hi) in (("theta_1", pred.theta_1), ("theta_2", pred.theta_2), ("theta_3", pred.theta_3)):
         assert math.degrees(lo) == pytest.approx(th[k].min(), abs=2.0), k
         assert math.degrees(hi) == pytest.approx(th[k].max(), abs=2.0), k
+
+
+@pytest.mark.slow
+def test_the_side_whose_searched_plan_the_platform_follows_welds():
+    """s5's polyline on the right: no plan by the chords or the swing, a searched one (§6.7) that the
+    prediction passes and the closed loop follows, wheels >= 30 mm and theta_2 in band."""
+    right = {"seam": S5_POLYLINE, "start": {"on_seam": {}}, "components": {"platform_controller": {"parameters": {
+        "mode": "seam_standoff", "side": "right", "standoff": 0.34}}}}
+    s = scenario.from_data(right, "s5_polyline.toml")
+    pred = _predict_mode(s)
+    least, th = _wheels_and_joints(s, 0.02)
+    assert least >= 0.03 and pred.clearance >= 0.03
+    assert 30.0 <= th["theta_2"].min() and th["theta_2"].max() <= 150.0
+    assert -170.0 <= th["theta_3"].min() and th["theta_3"].max() <= 170.0
