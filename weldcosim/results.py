@@ -265,6 +265,17 @@ def _seam_distance(points: np.ndarray, tree: Any, samples: np.ndarray, s_k: np.n
         foot = a + u[:, None] * ab
         d = np.hypot(*(points - foot).T)
         cross = ab[:, 0] * (points[:, 1] - a[:, 1]) - ab[:, 1] * (points[:, 0] - a[:, 0])
+        # nearest to an inner sample: its side by the mean of the chords' directions there (a sharp corner's
+        # pseudo-normal), not by one chord's line, which the point may lie beyond
+        v = np.where(u <= 0.0, lo, lo + 1)
+        vertex = ((u <= 0.0) | (u >= 1.0)) & (v > 0) & (v < n)
+        if vertex.any():
+            vi = v[vertex]
+            t_in = samples[vi] - samples[vi - 1]
+            t_out = samples[vi + 1] - samples[vi]
+            t = (t_in / np.hypot(*t_in.T)[:, None]) + (t_out / np.hypot(*t_out.T)[:, None])
+            q = points[vertex] - samples[vi]
+            cross[vertex] = t[:, 0] * q[:, 1] - t[:, 1] * q[:, 0]
         # left of the chord is negative; beyond an end no side is across the seam
         beyond = ((lo == 0) & (u <= 0.0)) | ((lo == n - 1) & (u >= 1.0))
         signed = np.where(beyond, d, (-1.0 if side == "right" else 1.0) * np.sign(cross) * d)

@@ -183,8 +183,23 @@ class SeamIndex:
         d = math.sqrt(best2)
         beyond = (k == 0 and u <= 0.0) or (k == self.n - 1 and u >= 1.0)
         cross = abx * (y - ay) - aby * (x - ax)
+        v = k if u <= 0.0 else (k + 1 if u >= 1.0 else None)
+        if not beyond and v is not None:
+            # nearest to a vertex: its side by the mean of the chords' directions there, not by one chord's
+            # line, which the point may lie beyond at a sharp corner
+            cross = _vertex_cross(self.pts, v, x, y)
         signed = d if beyond or side * cross >= 0.0 else -d
         return signed, self.s[k] + u * (self.s[k + 1] - self.s[k])
+
+
+def _vertex_cross(pts, v, x, y):
+    """The cross product of the mean unit direction of the chords meeting at seam point v with (x, y) - pts[v]:
+    positive where (x, y) is left of the seam there (a sharp corner's pseudo-normal, docs/model.md §6.8)."""
+    (ax, ay), (vx, vy), (bx, by) = pts[v - 1], pts[v], pts[v + 1]
+    la, lb = math.hypot(vx - ax, vy - ay), math.hypot(bx - vx, by - vy)
+    tx = (vx - ax) / la + (bx - vx) / lb if la > 0.0 and lb > 0.0 else bx - ax
+    ty = (vy - ay) / la + (by - vy) / lb if la > 0.0 and lb > 0.0 else by - ay
+    return tx * (y - vy) - ty * (x - vx)
 
 
 def nominal_bearing(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> float:
