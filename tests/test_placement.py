@@ -10,6 +10,7 @@ from weldcosim.cli import main
 from weldcosim.laws import avoidance, placement, standoff, timing
 from weldcosim.laws.seam import Seam
 from weldcosim.paths import SCENARIO_DIR
+from weldcosim.scenario.seams import polyline_spec
 
 L1, L2, L3, B, WC = 0.250, 0.150, 0.070, 0.105, 0.03
 R90 = math.hypot(L1, L2)
@@ -568,3 +569,30 @@ def test_inside_a_sharp_turn_the_closed_loop_welds(name, scheme, h, monolithic_r
     if h <= 0.02:
         assert np.abs(df["sensor.e_2"].to_numpy()).max() <= 0.15e-3, where
         assert np.degrees(np.abs(df["sensor.e_3"].to_numpy())).max() <= 1.0, where
+
+
+@pytest.mark.parametrize("turn_deg,radius", [(99.0, 0.001), (99.0, 0.0), (-120.0, 0.0), (60.0, 0.005)])
+def test_a_point_nearest_a_sharp_corner_is_on_the_side_the_corner_puts_it(turn_deg, radius):
+    """Round the outside of a sharp turn every point is on the platform's side of the seam, also where it lies
+    beyond one leg's line (the corner's pseudo-normal decides, docs/model.md §6.8); both measures agree."""
+    corner = {"type": "arc", "radius": radius, "angle_deg": turn_deg} if radius else None
+    segs = [{"type": "line", "length": 0.2}] + ([corner] if corner else []) + [{"type": "line", "length": 0.2}]
+    spec = {"x0": 0.0, "y0": 0.0, "phi0": 0.0, "segments": segs}
+    if not radius:         # a polyline's kink: no arc at all
+        spec = polyline_spec([[0.0, 0.0], [0.2, 0.0], [0.2 + 0.2 * math.cos(math.radians(turn_deg)),
+                                                       0.2 * math.sin(math.radians(turn_deg))]], "seam.points")
+    seam = Seam(spec)
+    x_c, y_c, _, _ = seam.at(0.2 + 0.5 * radius * abs(math.radians(turn_deg)))
+    outside = "right" if turn_deg > 0 else "left"
+    sign = -1.0 if outside == "right" else 1.0
+    # directions from the corner across the outside wedge, from leg 1's outward normal to leg 2's
+    a0 = sign * 0.5 * math.pi
+    pts = np.array([(x_c + 0.25 * math.cos(a0 + f * math.radians(turn_deg)),
+                     y_c + 0.25 * math.sin(a0 + f * math.radians(turn_deg))) for f in np.linspace(0.02, 0.98, 25)])
+    index = placement.SeamIndex(seam)
+    mine = np.array([index.distance(float(x), float(y), sign, reach=5.0)[0] for x, y in pts])
+    verdict = results.seam_distance(pts, seam, side=outside)[0]
+    assert (mine > 0.2).all() and (verdict > 0.2).all()
+    # the index's chord across a fillet (its ends are samples) sags by at most (arc length)^2 / (8 R)
+    sag = (radius * math.radians(turn_deg)) ** 2 / (8.0 * radius) if radius else 0.0
+    assert mine == pytest.approx(verdict, abs=2e-4 + sag)

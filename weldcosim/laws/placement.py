@@ -123,6 +123,14 @@ class SeamIndex:
     def __init__(self, seam: Seam, spacing: float = INDEX_SPACING) -> None:
         n = max(2, min(int(math.ceil(seam.length / spacing)), 25 * MAX_PLAN_SAMPLES))
         self.s = [seam.length * k / n for k in range(n + 1)]
+        # a chord across a sharp corner (a kink, a fillet shorter than a chord) cuts it, and a point outside
+        # the corner would be measured farther off than it is: its vertices are samples too
+        sharp = {c[0] for c in seam.corners} | {
+            z for a, z0 in zip(seam.junctions, seam.junctions[1:]) if z0 - a < spacing for z in (a, z0)}
+        sharp = {z for z in sharp if 0.0 < z < seam.length and min(abs(z - t) for t in self.s) > 1e-9}
+        if sharp:
+            self.s = sorted(set(self.s) | sharp)
+            n = len(self.s) - 1
         self.pts = [seam.at(s)[:2] for s in self.s]
         self.n = n
         self.grid: dict[tuple[int, int], list[tuple]] = {}
