@@ -64,7 +64,9 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
     _run([sys.executable, "-m", "venv", venv])
     py = venv / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
     exe = venv / ("Scripts/weldcosim.exe" if os.name == "nt" else "bin/weldcosim")
-    _run([py, "-m", "pip", "install", "--disable-pip-version-check", "-q", wheel])
+    # --no-compile: pip byte-compiles every module of the dependencies (scipy, pandas, matplotlib: ~15 s of
+    # CPU); the runs below compile the ones they import, which is what a user's first run does
+    _run([py, "-m", "pip", "install", "--disable-pip-version-check", "--no-compile", "-q", wheel])
     t_install = time.perf_counter()
 
     home, cache, empty = tmp_path / "home", tmp_path / "cache", tmp_path / "empty"
