@@ -135,9 +135,11 @@ def shipped_run(fmu_dir):
 @pytest.fixture(scope="session")
 def monolithic_run(tmp_path_factory):
     """``monolithic_run(scenario, h, **kw)``: ``weldcosim.monolithic.simulate(scenario, h, **kw)`` run once per
-    test session for tests that run the same closed loop (the same scenario tables, step, stop, recording and
-    scheme), each caller given its own copy.  Kept as .npz files (no pickle) in the temporary directory the
-    pytest-xdist workers of this session share, so a run done by one worker serves the others."""
+    test session for tests that run the same closed loop, each caller given its own copy.  The same loop: what
+    ``simulate`` reads, so scenarios written differently that come to it share the run (the seam, every role's
+    parameters with their defaults, the stop, step, recorded steps and scheme).  Kept as .npz files (no pickle)
+    in the temporary directory the pytest-xdist workers of this session share, so a run done by one worker
+    serves the others."""
     import hashlib
     import json
 
@@ -152,7 +154,9 @@ def monolithic_run(tmp_path_factory):
     cache.mkdir(exist_ok=True)
 
     def run(s, h, *, stop=None, record_interval=0.01, scheme="gauss-seidel"):
-        what = json.dumps([str(s.path), s.data, h, stop, record_interval, scheme], sort_keys=True, default=repr)
+        every = max(1, int(round(record_interval / h)))              # as simulate rounds it
+        what = json.dumps([s.seam.to_json(), {role: monolithic._params(s, role) for role in ROLES},
+                           s.stop if stop is None else stop, h, every, scheme], sort_keys=True, default=repr)
         path = cache / (hashlib.sha256(what.encode()).hexdigest()[:32] + ".npz")
         if path.is_file():
             with np.load(path, allow_pickle=False) as z:

@@ -31,8 +31,8 @@ def _predict(s):
                               (pp["x_P0"], pp["y_P0"], pp["phi_P0"], pp["theta_1_0"]), p, -1.0)
 
 
-def _closed_loop(s):
-    df = monolithic.simulate(s, 0.01, record_interval=0.01)
+def _closed_loop(s, simulate=monolithic.simulate):
+    df = simulate(s, 0.01, record_interval=0.01)
     wheels = [results.seam_distance(w, s.seam)[0] for w in results.wheel_contacts(df, s.robot["b"])]
     return (min(w.min() for w in wheels), ("right", "left")[int(np.argmin([w.min() for w in wheels]))],
             np.degrees(df["plant.theta_1"].to_numpy()))
@@ -41,13 +41,13 @@ def _closed_loop(s):
 @pytest.mark.parametrize("base,shape,tol", [("box_standoff", None, 1e-3), ("uturn_right_standoff", None, 1e-3),
                                             ("uturn_right_standoff", "uturn_left", 1e-3),
                                             ("paper_case2", None, 0.015)])
-def test_the_prediction_is_the_closed_loop_with_the_torch_on_the_seam(base, shape, tol):
+def test_the_prediction_is_the_closed_loop_with_the_torch_on_the_seam(base, shape, tol, monolithic_run):
     """The least wheel clearance, its wheel and joint 1's winding as the monolithic loop (bit-identical to
     the FMUs) measures them: to 1 mm where the torch starts on the seam; on the paper's start (e_3 = 15
     deg, tracked away in the first seconds) the prediction is 13 mm less conservative, far from 0."""
     s = _load(base, shape, **DEMO)
     pred = _predict(s)
-    least, wheel, th1 = _closed_loop(s)
+    least, wheel, th1 = _closed_loop(s, monolithic_run)       # paper_case2: tests/test_coupling.py's run too
     assert pred.clearance == pytest.approx(least, abs=tol) and pred.unreachable_t is None
     if tol < 0.01:
         assert pred.wheel == wheel

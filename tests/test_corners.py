@@ -327,13 +327,12 @@ def test_the_default_dwell_rate_turns_at_most_5_mrad_per_step_under_jacobi(tmp_p
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name,mode", [("polyline", "singularity_avoidance"), ("box_standoff", "seam_standoff")])
-def test_corners_at_50_ms_under_jacobi_keep_the_torch_angle(name, mode):
+def test_corners_at_50_ms_under_jacobi_keep_the_torch_angle(name, mode, monolithic_run):
     """Issue 16: at H = 50 ms under Jacobi the torch angle stayed 1.7-1.8 deg at the corners (0.25 rad/s);
     with the step's dwell rate (0.1 rad/s) <= 1 deg, lateral error <= 0.15 mm, the run complete."""
-    from weldcosim.monolithic import simulate
     s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
         {"components.platform_controller.parameters.mode": mode, "run.scheme": "jacobi", "run.step": 0.05})
-    df = simulate(s, 0.05, scheme="jacobi", record_interval=0.05)
+    df = monolithic_run(s, 0.05, scheme="jacobi", record_interval=0.05)      # the coupling matrix's run too
     t = df["time"].to_numpy()
     late = t > 10.0
     assert t[-1] == pytest.approx(s.stop, abs=0.05)
@@ -345,7 +344,7 @@ def test_corners_at_50_ms_under_jacobi_keep_the_torch_angle(name, mode):
 
 @pytest.mark.parametrize("name", ["corner", "zigzag_standoff", "polyline"])
 @pytest.mark.parametrize("h", [0.01, 0.05])
-def test_under_jacobi_the_torch_is_back_on_the_continuous_loop_two_samples_after_each_change(name, h):
+def test_under_jacobi_the_torch_is_back_on_the_continuous_loop_two_samples_after_each_change(name, h, monolithic_run):
     """docs/model.md §8.9: a fillet's start or end, a dwell's start, turn end and restart fall inside a step,
     and Jacobi reads them a step late.  The two samples after each change are off the exact continuous loop
     (no look-ahead); every other sample is on it to 2 um (before this: 0.05-0.43 mm, the heading lag of the
@@ -353,7 +352,7 @@ def test_under_jacobi_the_torch_is_back_on_the_continuous_loop_two_samples_after
     from weldcosim import monolithic
     s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml").with_overrides(
         {"run.scheme": "jacobi", "run.step": h, "run.output_interval": h})
-    df = monolithic.simulate(s, h, record_interval=h, scheme="jacobi")
+    df = monolithic_run(s, h, record_interval=h, scheme="jacobi")       # corner, polyline: the coupling matrix's too
     t = df["time"].to_numpy()
     ref = monolithic.continuous_torch_path(s, t)
     d = np.hypot(df["plant.x_E"].to_numpy() - ref[:, 0], df["plant.y_E"].to_numpy() - ref[:, 1])

@@ -32,8 +32,13 @@ DWELL_S = 2.0
 # kinks need) brings a wheel to 28 mm of the seam after the fillet (38 mm without it)
 CASE2_CLEARANCE = {"corner": 0.025}
 FAST = {("turn_right", 0.01)}      # the fast subset: one seam with a fillet, both schemes and modes
-# the runs test_under_jacobi_the_paper_seam_tracks_as_under_gauss_seidel repeats: done once per session
-SHARED = {("paper_case2", "singularity_avoidance", 0.01), ("paper_case2", "singularity_avoidance", 0.05)}
+# the runs other tests repeat (test_under_jacobi_the_paper_seam_tracks_as_under_gauss_seidel below, the dwell and
+# corner tests of test_placement.py and test_corners.py, test_monolithic.py's whole runs): done once per session
+SHARED = {("paper_case2", "singularity_avoidance", 0.01), ("paper_case2", "singularity_avoidance", 0.05),
+          ("box", "seam_standoff", 0.01), ("box", "seam_standoff", 0.02), ("box", "seam_standoff", 0.05),
+          ("corner", "singularity_avoidance", 0.01), ("corner", "singularity_avoidance", 0.05),
+          ("polyline", "singularity_avoidance", 0.01), ("polyline", "singularity_avoidance", 0.05),
+          ("s_curve", "singularity_avoidance", 0.01)}
 
 
 def _run(name, mode, scheme, h, simulate):

@@ -62,11 +62,11 @@ def test_cosimulation_equals_the_same_scheme_without_fmi(case, fmus):
 
 # ---------------------------------------------------------------- the exact continuous loop (docs/model.md §8.8)
 
-def _deviation(s, H, stop, **params):
+def _deviation(s, H, stop, simulate=monolithic.simulate, **params):
     """Largest distance of the torch at H from the exact continuous closed loop, sampled every step or 10 ms."""
     if params:
         s = s.with_overrides({f"components.manipulator_controller.parameters.{k}": v for k, v in params.items()})
-    df = monolithic.simulate(s, H, stop=stop, record_interval=max(H, 0.01))
+    df = simulate(s, H, stop=stop, record_interval=max(H, 0.01))
     ref = monolithic.continuous_torch_path(s, df["time"].to_numpy())
     return float(np.hypot(df["plant.x_E"].to_numpy() - ref[:, 0], df["plant.y_E"].to_numpy() - ref[:, 1]).max())
 
@@ -82,11 +82,11 @@ def test_the_continuous_path_is_the_limit_of_the_sampled_paper_law():
 
 @pytest.mark.parametrize("name", ["paper_case1", "paper_case2"])
 @pytest.mark.parametrize("H,limit_mm", [(0.01, 0.01), (0.05, 0.06)])
-def test_step_exact_law_follows_the_continuous_loop_over_the_whole_run(name, H, limit_mm):
+def test_step_exact_law_follows_the_continuous_loop_over_the_whole_run(name, H, limit_mm, monolithic_run):
     """The default law at practical steps stays within the issue's limits of the exact continuous loop over
     the whole 140 s (measured: about 1e-6 mm); the paper's rate law does not."""
     s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
-    d = _deviation(s, H, s.stop)
+    d = _deviation(s, H, s.stop, simulate=monolithic_run)       # paper_case2: tests/test_coupling.py's runs too
     assert d <= limit_mm * 1e-3 and d < 1e-6      # and below 1 um: the design, not just the limit
     assert _deviation(s, H, 10.0, step_exact=False) > limit_mm * 1e-3
 
@@ -104,14 +104,14 @@ def test_jacobi_cosimulation_equals_the_monolithic_jacobi_loop(name, fmus):
 
 @pytest.mark.parametrize("name", ["zigzag_standoff", "s_curve", "measured_standoff"])
 @pytest.mark.parametrize("H", [0.01, 0.05])
-def test_step_exact_law_follows_the_continuous_loop_through_junctions_inside_steps(name, H):
+def test_step_exact_law_follows_the_continuous_loop_through_junctions_inside_steps(name, H, monolithic_run):
     """Junctions off the sample grid (four 30 mm arcs; the S-curve's 0.06 rad/s jumps; the measured seam's
     clothoid chain, curvature changing every step): junction_start keeps the torch on the continuous loop to
     2 um at 10 and 50 ms, to the last sample: the run's last step, shortened as the master's, ends on the seam
     end.  zigzag's 0.25 rad/s jumps are ramped (docs/model.md §7.2), a change every step of a ramp, read a
     step late: v_weld·H²/(2·RAMP_TIME) more (0.94 / 9.4 um)."""
     s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
-    df = monolithic.simulate(s, H, record_interval=H)
+    df = monolithic_run(s, H, record_interval=H)      # at 10 ms tests/test_standoff.py's and test_coupling.py's too
     ref = monolithic.continuous_torch_path(s, df["time"].to_numpy())
     d = np.hypot(df["plant.x_E"].to_numpy() - ref[:, 0], df["plant.y_E"].to_numpy() - ref[:, 1])
     ramp = 0.0 if s.time_law.uniform else s.v_weld * H * H / (2.0 * RAMP_TIME)

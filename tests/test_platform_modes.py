@@ -34,15 +34,16 @@ def test_a_new_mode_is_one_row_of_the_table(monkeypatch):
 
 
 @pytest.mark.parametrize("name", ["paper_case2", "corner_standoff"])
-def test_feedback_modes_step_the_wheels_by_at_most_the_limit_over_the_whole_weld(name):
+def test_feedback_modes_step_the_wheels_by_at_most_the_limit_over_the_whole_weld(name, monolithic_run):
     """docs/model.md §6.6: at H = 10 ms no wheel command steps by more than 0.2 rad/s anywhere in the run
     (from rest at the start, curvature jumps included), while the tracking is that of the unlimited law."""
     import numpy as np
     s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
     out = {}
     for limit in (20.0, 0.0):
-        df = monolithic.simulate(s.with_overrides({"components.platform_controller.parameters.wheel_accel_max": limit}),
-                                 0.01, record_interval=0.01)
+        # the default limit (20): tests/test_coupling.py's run of paper_case2 too
+        df = monolithic_run(s.with_overrides({"components.platform_controller.parameters.wheel_accel_max": limit}),
+                            0.01, record_interval=0.01)
         w = df[["platform_controller.omega_rW", "platform_controller.omega_lW"]].to_numpy()
         steps = np.abs(np.diff(np.vstack([np.zeros((1, 2)), w]), axis=0)).max()
         d = np.hypot(df["sensor.x_R"] - df["plant.x_E"], df["sensor.y_R"] - df["plant.y_E"])[df["time"] >= 10.0]

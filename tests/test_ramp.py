@@ -126,14 +126,14 @@ def test_a_weld_speed_set_in_a_ramp_goes_on_from_where_r_is():
 
 
 @pytest.mark.parametrize("name", ["polyline", "corner"])
-def test_at_50_ms_under_jacobi_a_corner_seam_keeps_position_and_torch_angle(name):
+def test_at_50_ms_under_jacobi_a_corner_seam_keeps_position_and_torch_angle(name, monolithic_run):
     """Issue 16: at H = 50 ms under Jacobi |R-E| reached 0.69 mm at the polyline's dwells and the torch angle
     1.67 deg on corner's fillets.  With the ramp the lag of a change read late, 2·dv·H per step, is
     2·(v_weld/RAMP_TIME)·H² = 0.075 mm; the torch angle keeps the sensor's pairing of phi_R now with phi_E a
     step before (omega_R·H, 0.72 deg on a 0.25 rad/s fillet) plus 2·(omega_dwell/RAMP_TIME)·H²."""
     h = 0.05
     s = scenario.load(SCENARIO_DIR / f"{name}.toml").with_overrides({"run.scheme": "jacobi", "run.step": h})
-    df = monolithic.simulate(s, h, scheme="jacobi", record_interval=h)
+    df = monolithic_run(s, h, scheme="jacobi", record_interval=h)      # the coupling matrix's run too
     t = df["time"].to_numpy()
     late = t > 10.0
     assert t[-1] == pytest.approx(s.stop, abs=h)

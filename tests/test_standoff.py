@@ -149,8 +149,8 @@ STARTS = {
 }
 
 
-def _standoff_run(name, start, h, side="right"):
-    from weldcosim import monolithic, results, scenario
+def _standoff_run(name, start, h, simulate, side="right"):
+    from weldcosim import results, scenario
     over = {"components.platform_controller.parameters.mode": "seam_standoff",
             "components.platform_controller.parameters.side": side,
             "components.manipulator_controller.parameters.midpoint_hold": True,
@@ -159,7 +159,7 @@ def _standoff_run(name, start, h, side="right"):
         over["components.platform_controller.parameters.standoff"] = 0.20
     path = SCENARIO_DIR / f"{name}.toml"          # a seam shipped only as *_standoff (box) has no Case 2 file
     s = scenario.load(path if path.exists() else SCENARIO_DIR / f"{name}_standoff.toml").with_overrides(over)
-    df = monolithic.simulate(s, h, record_interval=h)
+    df = simulate(s, h, record_interval=h)
     t = df["time"].to_numpy()
     clearance = min(results.seam_distance(w, s.seam, side=side)[0].min()
                     for w in results.wheel_contacts(df, s.robot["b"]))
@@ -171,13 +171,14 @@ def _standoff_run(name, start, h, side="right"):
 @pytest.mark.slow
 @pytest.mark.parametrize("start", ["square", "paper_offset"])
 @pytest.mark.parametrize("name", SEAMS)
-def test_seam_standoff_acceptance_on_every_shipped_seam(name, start):
+def test_seam_standoff_acceptance_on_every_shipped_seam(name, start, monolithic_run):
     """Issue acceptance, the same laws without FMI (monolithic.py equals a Gauss-Seidel macro step):
     at H = 10 ms both wheels >= 30 mm from the seam, theta_2 in [30, 150] deg, theta_1 and theta_3
     within +/-170 deg (the platform never turns about), max |R-E| after 10 s <= 0.15 mm; at H = 50 ms
     the same run completes with the same clearance and joint bands (stable)."""
     for h in (0.01, 0.05):
-        t, clearance, theta, d, s = _standoff_run(name, start, h)
+        # square start: several are tests/test_monolithic.py's or test_placement.py's runs too
+        t, clearance, theta, d, s = _standoff_run(name, start, h, monolithic_run)
         where = f"{name}, {start} start, H = {1e3 * h:g} ms"
         assert t[-1] == pytest.approx(s.stop, abs=h), where
         assert clearance >= 0.030, f"{where}: a wheel {1e3 * clearance:.1f} mm from the seam"
@@ -189,11 +190,11 @@ def test_seam_standoff_acceptance_on_every_shipped_seam(name, start):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["straight", "circle", "measured"])
-def test_seam_standoff_on_the_left_of_the_seam(name):
+def test_seam_standoff_on_the_left_of_the_seam(name, monolithic_run):
     """side = "left" at its largest standoff, 0.20 m (the wrist is l_3 beyond the seam, so the arm
     reaches less far): the straight, the circle and the measured seam keep 30 mm.  Through the 20 mm
     fillets it does not (6-9 mm, the zig-zag crosses): docs/model.md §6.5."""
-    t, clearance, theta, d, s = _standoff_run(name, "left", 0.01, side="left")
+    t, clearance, theta, d, s = _standoff_run(name, "left", 0.01, monolithic_run, side="left")
     assert clearance >= 0.030 and 30.0 <= theta[:, 1].min() and theta[:, 1].max() <= 150.0
     assert np.abs(theta[:, [0, 2]]).max() <= 170.0
     assert d[t >= 10.0].max() <= 0.15e-3
