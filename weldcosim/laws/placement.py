@@ -123,6 +123,14 @@ class SeamIndex:
     def __init__(self, seam: Seam, spacing: float = INDEX_SPACING) -> None:
         n = max(2, min(int(math.ceil(seam.length / spacing)), 25 * MAX_PLAN_SAMPLES))
         self.s = [seam.length * k / n for k in range(n + 1)]
+        # a chord across a sharp corner (a kink, a fillet shorter than a chord) cuts it, and a point outside
+        # the corner would be measured farther off than it is: its vertices are samples too
+        sharp = {c[0] for c in seam.corners} | {
+            z for a, z0 in zip(seam.junctions, seam.junctions[1:]) if z0 - a < spacing for z in (a, z0)}
+        sharp = {z for z in sharp if 0.0 < z < seam.length and min(abs(z - t) for t in self.s) > 1e-9}
+        if sharp:
+            self.s = sorted(set(self.s) | sharp)
+            n = len(self.s) - 1
         self.pts = [seam.at(s)[:2] for s in self.s]
         self.n = n
         self.grid: dict[tuple[int, int], list[tuple]] = {}
@@ -183,8 +191,23 @@ class SeamIndex:
         d = math.sqrt(best2)
         beyond = (k == 0 and u <= 0.0) or (k == self.n - 1 and u >= 1.0)
         cross = abx * (y - ay) - aby * (x - ax)
+        v = k if u <= 0.0 else (k + 1 if u >= 1.0 else None)
+        if not beyond and v is not None:
+            # nearest to a vertex: its side by the mean of the chords' directions there, not by one chord's
+            # line, which the point may lie beyond at a sharp corner
+            cross = _vertex_cross(self.pts, v, x, y)
         signed = d if beyond or side * cross >= 0.0 else -d
         return signed, self.s[k] + u * (self.s[k + 1] - self.s[k])
+
+
+def _vertex_cross(pts, v, x, y):
+    """The cross product of the mean unit direction of the chords meeting at seam point v with (x, y) - pts[v]:
+    positive where (x, y) is left of the seam there (a sharp corner's pseudo-normal, docs/model.md §6.8)."""
+    (ax, ay), (vx, vy), (bx, by) = pts[v - 1], pts[v], pts[v + 1]
+    la, lb = math.hypot(vx - ax, vy - ay), math.hypot(bx - vx, by - vy)
+    tx = (vx - ax) / la + (bx - vx) / lb if la > 0.0 and lb > 0.0 else bx - ax
+    ty = (vy - ay) / la + (by - vy) / lb if la > 0.0 and lb > 0.0 else by - ay
+    return tx * (y - vy) - ty * (x - vx)
 
 
 def nominal_bearing(standoff: float, side: float, l_1: float, l_2: float, l_3: float) -> float:
@@ -1207,6 +1230,14 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
     try:
         return _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
     except PlacementError as exc:
+        if slope_max is not None:
+            # this side's placement searched where the chords and the swing fail (§6.7, the speed bound); its
+            # heading may turn faster than the platform follows, which the loader's prediction of the run
+            # refuses (§6.9), suggesting the other side
+            try:
+                return _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
+            except PlacementError:
+                pass
         other = "left" if side == "right" else "right"
         r90 = math.hypot(l_1, l_2)
         # the shipped scenarios' standoff on that side (0.34 m right, 0.20 m left), within the arm's reach
@@ -1220,13 +1251,7 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
             except PlacementError:
                 hint = None
         if hint is None and slope_max is not None:
-            # no side works: the last resort, this side's placement searched where the chords and the swing
-            # fail (§6.7, the speed bound; not before, where a side works: there the searched plan's heading
-            # may turn faster than the platform follows)
-            try:
-                return _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
-            except PlacementError:
-                hint = _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
+            hint = _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
         hint = hint or ("no side works: weld this seam in parts, or with the platform moved between them")
         raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance) from None
 
