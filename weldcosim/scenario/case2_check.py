@@ -111,7 +111,8 @@ def check_case2_path(sc: "Scenario") -> None:
         what = (f"joint 3 winds to {th3[0] if th3[0] < lim3[0] else th3[1]:.0f} deg, beyond the limits "
                 f"{lim3[0]:g}..{lim3[1]:g} deg (quality.theta_3_limits_deg); the least wheel clearance: {where}")
     elif not (band[0] <= th2[0] and th2[1] <= band[1]):
-        what = f"theta_2 reaches {th2[0]:.0f}..{th2[1]:.0f} deg, outside {band[0]:g}..{band[1]:g} deg"
+        what = (f"theta_2 reaches {th2[0]:.0f}..{th2[1]:.0f} deg, outside {band[0]:g}..{band[1]:g} deg "
+                f"(quality.theta_2_band_deg); the least wheel clearance: {where}")
     else:
         return
     if p["mode"] == "seam_standoff":
