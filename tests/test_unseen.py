@@ -163,15 +163,14 @@ def test_a_plan_swings_round_a_sharp_turn_where_its_chords_would_cut_the_seam():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
-def test_an_unseen_polyline_welds_on_the_side_its_check_suggests(scheme, fmu_dir, tmp_path):
-    """s1's polyline is refused on the right and the left is suggested; before, the left ran §6.5's local
-    law (no plan by progress) and passed the wheels 19 mm from the seam; now its plan swings round the
-    kinks and the run keeps the acceptance (30 mm)."""
+def test_an_unseen_polyline_once_refused_welds_on_its_own_side(scheme, fmu_dir, tmp_path):
+    """s1's polyline on the right: once refused with the left suggested (where, before that, §6.5's local law
+    passed the wheels 19 mm from the seam), it now welds on the side it was drawn with, by this side's searched
+    plan (docs/model.md §6.7, the search first since §6.9 predicts the run), keeping the acceptance (30 mm)."""
     rows = U.run_cell(CASES["polyline"], "seam_standoff", scheme, 0.02, str(tmp_path), str(fmu_dir))
-    assert rows[0]["refused"] and 'side = "left"' in rows[0]["refusal"]["message"]
-    m = [r for r in rows if r["mode"] == "seam_standoff (suggested)"]
-    assert len(m) == 1 and m[0]["side"] == "left" and m[0]["failures"] == [], m and m[0]["failures"]
-    assert m[0]["clearance"]["min_m"] >= 0.030 and m[0]["verdict"] == "PASS"
+    assert len(rows) == 1 and not rows[0]["refused"] and rows[0]["side"] == "right"
+    assert rows[0]["failures"] == [] and rows[0]["verdict"] == "PASS"
+    assert rows[0]["clearance"]["min_m"] >= 0.030
 
 
 @pytest.mark.slow
