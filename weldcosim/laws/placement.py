@@ -32,13 +32,15 @@ from .standoff import THETA_1_LIMITS, THETA_1_PLAN_MARGIN_DEG, steer_angle, thet
 from .timing import SIGMA_RATE, progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
-           "slope", "slope_max", "check", "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
+           "SUGGESTED_STANDOFF", "slope", "slope_max", "check", "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
            "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE",
            "START_OFF_MAX"]
 
 MAX_PLAN_SAMPLES = 4000
 """Samples of one seam's plan at most (the spacing grows beyond PLAN_SPACING * MAX_PLAN_SAMPLES)."""
 PLAN_SPACING = 0.02         # m between plan samples
+SUGGESTED_STANDOFF = {"right": 0.34, "left": 0.20}
+"""m: the standoff a refusal suggests on each side (the shipped scenarios'; the arm reaches less far on the left)."""
 INDEX_SPACING = 0.01        # m between the seam points the clearance is measured to (0.13 mm sag at R 0.1 m)
 MARGIN = 0.015              # m kept beyond wheel_clearance in the plan: the platform's tracking error
 THETA_2_RINGS_DEG = (90.0, 75.0, 105.0, 60.0, 120.0, 50.0, 130.0)
@@ -1242,7 +1244,7 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
         r90 = math.hypot(l_1, l_2)
         # the shipped scenarios' standoff on that side (0.34 m right, 0.20 m left), within the arm's reach
         reach = r90 + l_3 if other == "right" else r90 - l_3
-        d = round(min(0.34 if other == "right" else 0.20, 0.95 * reach), 2)
+        d = round(min(SUGGESTED_STANDOFF[other], 0.95 * reach), 2)
         hint = None
         if d >= b + wheel_clearance:
             try:

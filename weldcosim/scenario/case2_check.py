@@ -37,7 +37,7 @@ def _predicted(seam_json: str, reference: tuple[float, float, float, float], t_e
 def _standoff_works(seam_json: str, side: str, p: dict) -> str:
     """What to suggest: seam_standoff on this side or the other, if its placement check passes."""
     for s, d in ((side, p["standoff"] if side == p["side"] else None), ("left" if side == "right" else "right", None)):
-        d = d if d is not None else (0.34 if s == "right" else 0.20)
+        d = d if d is not None else placement.SUGGESTED_STANDOFF[s]
         try:
             placement.check(seam_json, s, d, p["l_1"], p["l_2"], p["l_3"], p["b"], p["wheel_clearance"],
                             placement.slope_max(p["v_turn_max"]))
@@ -117,7 +117,7 @@ def check_case2_path(sc: "Scenario") -> None:
         return
     if p["mode"] == "seam_standoff":
         other = "left" if p["side"] == "right" else "right"
-        d = 0.34 if other == "right" else 0.20
+        d = placement.SUGGESTED_STANDOFF[other]
         try:
             placement.check(seam_json, other, d, p["l_1"], p["l_2"], p["l_3"], p["b"], p["wheel_clearance"],
                             placement.slope_max(p["v_turn_max"]), (p["theta_1_verdict_min"], p["theta_1_verdict_max"]))
