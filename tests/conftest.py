@@ -11,6 +11,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from weldcosim import compiled
 from weldcosim.build import build_all, fmu_path
 from weldcosim.contract import ROLES
 from weldcosim.observers import Manipulator
@@ -37,6 +38,8 @@ def _untracked():
 def pytest_configure(config):
     # every FMU a test or a command it starts builds goes here, never into the checkout's fmus/
     os.environ[FMU_DIR_ENV] = str(_SESSION_FMUS)
+    # the compiled laws: the user's cache, also for tests that move XDG_CACHE_HOME (one compile, not one each)
+    os.environ.setdefault(compiled.CACHE_ENV, str(compiled.cache_dir()))
     os.environ.setdefault("MPLBACKEND", "Agg")
     config._weldcosim_untracked = _untracked()
 

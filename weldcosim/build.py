@@ -34,6 +34,7 @@ import pythonfmu3
 from pythonfmu.builder import FmuBuilder
 from pythonfmu3.builder import FmuBuilder as Fmu3Builder
 
+from . import compiled
 from .contract import ROLES
 from .paths import COMPONENTS_DIR, FMU_DIR_ENV, PACKAGE_DIR, default_fmu_dir
 from .safeio import ZIP_ERRORS, UnsafePathError, output_dir, refuse_symlink, temp_dir, write_bytes
@@ -242,7 +243,8 @@ def rewrite_imports(path: str | Path, package: str) -> str:
 def _hash(component_file, laws_dir, fmi=2):
     # this file is hashed too: a change in how FMUs are assembled rebuilds them
     tool = pythonfmu3.__version__ if fmi == 3 else pythonfmu.__version__
-    h = hashlib.sha256(f"{tool}|{fmi}|{Path(component_file).stem}".encode() + Path(__file__).read_bytes())
+    h = hashlib.sha256(f"{tool}|{fmi}|{Path(component_file).stem}|{compiled.tag(laws_dir)}".encode()
+                       + Path(__file__).read_bytes())
     for arc, path in _sources(component_file, laws_dir, fmi):
         h.update(arc.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()[:12]
@@ -384,6 +386,11 @@ def _build(component_file, laws_dir, dest, force, fmi=2):
         component, *shared = _sources(component_file, laws_dir, fmi)
         for arc, path in shared:
             shutil.copy2(path, pkg / arc)
+        # the compiled copy of the laws, where this machine builds one (weldcosim.compiled)
+        carried = compiled.compiled_laws(laws_dir)
+        if carried:
+            with open(pkg / "laws" / "__init__.py", "a") as init:
+                init.write(compiled.alias_code(carried[0].name, laws_dir))
         # pythonfmu's loader only handles a slave class defined in the slave module
         # itself (a re-exported class corrupts the interpreter on the second
         # instantiation), so the component module becomes the slave module, its
@@ -402,9 +409,9 @@ def _build(component_file, laws_dir, dest, force, fmi=2):
             partial = refuse_symlink(dest.parent / f".{dest.stem}.{os.getpid()}.fmu")
             if fmi == 3:           # pythonfmu3 writes <dest dir>/<model>.fmu
                 (stage / "out").mkdir()
-                shutil.copyfile(Fmu3Builder.build_FMU(script, dest=stage / "out", project_files=[pkg]), partial)
+                shutil.copyfile(Fmu3Builder.build_FMU(script, dest=stage / "out", project_files=[pkg, *carried]), partial)
             else:
-                FmuBuilder.build_FMU(script, dest=partial, project_files=[pkg])
+                FmuBuilder.build_FMU(script, dest=partial, project_files=[pkg, *carried])
             try:
                 write_bytes(dest, partial.read_bytes())      # refuses a link planted at dest
             finally:

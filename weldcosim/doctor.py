@@ -14,6 +14,8 @@ import sys
 import sysconfig
 from pathlib import Path
 
+from . import compiled
+
 __all__ = ["libpython", "host_environment", "probe"]
 
 
@@ -60,7 +62,8 @@ def probe(fmu_dir: str | Path) -> list[str]:
     Returns
     -------
     list of str
-        One line per FMU: ``"ok"`` or what failed.
+        One line per FMU: ``"ok"`` and whether its laws run compiled (:mod:`weldcosim.compiled`),
+        or what failed.
     """
     from . import scenario
     from .assembly import assemble
@@ -72,7 +75,11 @@ def probe(fmu_dir: str | Path) -> list[str]:
         res = Master(system, 0.01, record=False, log=lambda *a: None).run(0.01)
         for name, inst in system.instances.items():
             ok = res.completed or res.instance != name
-            lines.append(f"{name:24s} {inst.path.name:28s} {'ok' if ok else 'FAILED: ' + str(res.reason)}")
+            package = compiled.carried_by(inst.path)
+            laws = ("Python laws" if package is None else "compiled laws" if compiled.loaded(package)
+                    else "Python laws (its compiled copy does not load here)")
+            lines.append(f"{name:24s} {inst.path.name:28s} {'ok' if ok else 'FAILED: ' + str(res.reason)}"
+                         f"{', ' + laws if ok else ''}")
     except Exception as exc:       # what cannot be loaded is the answer here, not a traceback
         lines.append(f"FAILED: {type(exc).__name__}: {exc}")
     return lines

@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .. import paths
+from .. import compiled, paths
 from ..doctor import host_environment, probe
 from .common import fmu_help
 
@@ -47,6 +47,8 @@ def cmd_doctor(args: argparse.Namespace) -> int:
     print(f"numpy     {numpy.__version__}")
     print(f"pythonfmu {pythonfmu.__version__}")
     print(f"FMUs      {fmu_dir}")
+    why = compiled.unavailable()
+    print(f"laws      {'compiled by mypyc, ' + str(compiled.cache_dir()) if why is None else 'Python only: ' + why}")
     failed = 0
     print("in this interpreter:")
     for line in probe(fmu_dir):
