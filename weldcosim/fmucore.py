@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import json
 import math
 import os
 import sys
@@ -79,6 +80,15 @@ def guard_exit(binary: str) -> None:
         if threading.get_native_id() == os.getpid():
             release()
     atexit.register(release_on_exit)
+
+
+def _tuples(value: Any) -> Any:
+    """``value`` read from JSON with its lists as tuples, at every depth."""
+    if isinstance(value, list):
+        return tuple(_tuples(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _tuples(v) for k, v in value.items()}
+    return value
 
 
 class ComponentCore:
@@ -501,6 +511,12 @@ class ComponentCore:
         for k in ("_time", "_initialized", *self.extra_state):
             state[k] = getattr(self, k)
         return state
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict:
+        # JSON has no tuples: every sequence a state holds was one (what the laws take; compiled laws,
+        # weldcosim.compiled, check it), so its arrays come back as tuples
+        return _tuples(json.loads(state.decode("utf-8")))
 
     def _set_fmu_state(self, state):
         super()._set_fmu_state(state)
