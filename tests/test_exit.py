@@ -23,6 +23,14 @@ from fmpy import simulate_fmu
 for path in sys.argv[1:]:
     r = simulate_fmu(path, stop_time=0.05, output_interval=0.005)
     print("RESULT", path, len(r), flush=True)
+# a read of freed memory, for valgrind to report: the proof that it checks this process (the
+# loader's own false positives come and go with the environment's size)
+import ctypes
+libc = ctypes.CDLL(None)
+libc.malloc.restype = ctypes.c_void_p
+block = libc.malloc(64)
+libc.free(ctypes.c_void_p(block))
+ctypes.string_at(block, 8)
 """
 
 

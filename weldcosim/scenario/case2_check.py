@@ -86,7 +86,9 @@ def check_case2_path(sc: "Scenario") -> None:
     pp = {**contract.ROLES["plant"].defaults(), **sc.parameters("plant")}
     seam_json = sc.seam.to_json()
     # seam_standoff's law reads its plan, derived from every parameter (the strings too: side, the seam)
-    params = tuple(sorted((k, v) for k, v in p.items() if isinstance(v, (int, float, str))
+    # but not the coupling (no law it runs reads it): a scenario loaded under both schemes predicts once
+    params = tuple(sorted((k, "gauss-seidel" if k == "coupling" else v) for k, v in p.items()
+                          if isinstance(v, (int, float, str))
                           and (not isinstance(v, bool) or p["mode"] == "seam_standoff")))
     pred = _predicted(seam_json, (ps["s_0"], ps["v_weld"], ps["omega_dwell"], ps["dwell_settle"]), sc.stop,
                       (pp["x_P0"], pp["y_P0"], pp["phi_P0"], pp["theta_1_0"]), params, SIDES.get(p["side"], -1.0),
