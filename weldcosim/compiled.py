@@ -43,7 +43,7 @@ from .safeio import output_dir, refuse_symlink, write_text
 
 __all__ = ["PURE_ENV", "CACHE_ENV", "cache_dir", "carried_by", "loaded", "PURE_MODULES", "unavailable", "tag", "package_name", "compiled_laws", "alias_code"]
 
-logger = logging.getLogger("weldcosim")
+logger = logging.getLogger(__name__)
 
 PURE_ENV = "WELDCOSIM_PURE_LAWS"
 """Set to 1 to build FMUs with the Python laws only."""
