@@ -161,6 +161,65 @@ def test_a_plan_swings_round_a_sharp_turn_where_its_chords_would_cut_the_seam():
     assert placement.slope(p) <= SLOPE_MAX + 1e-9
 
 
+def _fillet(radius, angle_deg, first, x0=0.1, phi0=1.0, last=0.14):
+    """A line, a fillet turning left by angle_deg, a line: the fillet class of benchmarks/unseen_seams.py."""
+    return json.dumps({"x0": x0, "y0": 0.0, "phi0": phi0, "segments": [
+        {"type": "line", "length": first}, {"type": "arc", "radius": radius, "angle_deg": angle_deg},
+        {"type": "line", "length": last}]})
+
+
+def _assert_wheels_off(p, seam):
+    """Both wheels of the plan by progress, at every sample, b + wheel_clearance off the whole seam on the left,
+    with theta_2 in the plan's band and the placement moving within the speed bound."""
+    index = placement.SeamIndex(Seam.from_json(seam))
+    for sig, (px, py), q in zip(p.s, p.points, p.psi):
+        h = p.pose(sig)[2] + q
+        for sign in (-1.0, 1.0):
+            d = index.distance(px - sign * B * math.sin(h), py + sign * B * math.cos(h), 1.0)[0]
+            assert d >= WC, (sig, sign, d)
+    th = [math.degrees(math.acos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2))) for r in p.r]
+    lo, hi = placement.THETA_2_PROGRESS_DEG
+    assert lo - 1e-9 <= min(th) and max(th) <= hi + 1e-9
+    assert placement.slope(p) <= SLOPE_MAX + 1e-9
+
+
+@pytest.mark.parametrize("seam", [json.dumps({c.name.split("_", 1)[1]: c for c in U.generate(16)}["arc_1mm"].seam),
+                                  _fillet(0.001, 56.0, 0.12), _fillet(0.005, 90.0, 0.127, 0.0, -2.0, 0.13)],
+                         ids=["s16_arc_1mm", "1mm_56deg", "5mm_90deg"])
+def test_inside_a_sharp_fillet_the_plan_is_measured_on_the_straight_way_it_runs(seam):
+    """A fillet of 1-5 mm turning toward a platform on the left (inside): the placements either side of the turn
+    and the straight way between them are clear (the DP with turns checked it, placement._clear_between, and the
+    plan by progress runs it), but the placement swung about the wrist between them (Plan.at's linear gamma)
+    is not, and the plan was refused for that point ("the planned placement comes too near the seam": s16's
+    1 mm fillet of +53 deg, its right wheel 34 mm off).  Now measured on the straight way there, the plan is
+    given, and its plan by progress keeps the bounds (docs/model.md §6.7, the inside of a sharp turn)."""
+    s = Seam.from_json(seam)
+    turn = math.degrees(s.at(s.length)[2] - s.at(0.0)[2])
+    assert 50.0 <= (turn + 180.0) % 360.0 - 180.0 <= 91.0          # left, toward the platform
+    # the swung placement is what fails: the plan turning with the tangent (no straight way checked) is refused
+    with pytest.raises(placement.PlacementError, match="the planned placement comes too near the seam"):
+        placement.plan(seam, 1.0, U.LEFT_STANDOFF, L1, L2, L3, B, WC)
+    p = placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX)
+    assert isinstance(p, placement.ProgressPlan)
+    assert p.clearance >= B + WC
+    _assert_wheels_off(p, seam)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+def test_s16s_fillet_once_refused_welds_on_its_own_side(scheme, fmu_dir, tmp_path):
+    """s16's 1 mm fillet (+53 deg) with the platform on the left (inside): refused on its side for a point of
+    the plan the platform does not follow (above), now it welds there within the acceptance."""
+    case = {c.name.split("_", 1)[1]: c for c in U.generate(16, ("fillet",))}["arc_1mm"]
+    assert case.side == "left"
+    rows = U.run_cell(case, "seam_standoff", scheme, 0.02, str(tmp_path), str(fmu_dir))
+    assert len(rows) == 1 and not rows[0]["refused"], rows[0].get("refusal")
+    m = rows[0]
+    assert m["failures"] == [] and m["verdict"] == "PASS"
+    assert m["clearance"]["min_m"] >= 0.030
+    assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= 150.0
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
 def test_an_unseen_polyline_once_refused_welds_on_its_own_side(scheme, fmu_dir, tmp_path):

@@ -1015,6 +1015,28 @@ def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
         f"{standoff:g} m)", s, x, y, wheel, clear[wheel])
 
 
+def _smoothed(seam, index, side, poses, s_k, held, jumps, th2, l_1, l_2, l_3, need, chords, straight):
+    """The DP's placements averaged over +/- _SMOOTH, the window halved until every placement, at the samples
+    and between them, is ``need`` - MARGIN off the seam (or unaveraged): (gamma, r, world points, least signed
+    distance, half-width in samples, the points between the samples).  Between samples k and k + 1 the point is
+    the chord's midpoint where the plan is read by progress (``chords``) and the bearing jumped or
+    ``straight[k]``, else Plan.at's linear gamma and r (docs/model.md §6.7)."""
+    n = len(s_k) - 1
+    half = int(round(_SMOOTH / (seam.length / n)))
+    while True:     # smooth, and keep the smoothing only as far as every placement stays admissible
+        g_s, t_s = [g + u for g, u in zip(_moving_average(held, half), jumps)], _moving_average(th2, half)
+        r_s = [_reach(t, l_1, l_2) for t in t_s]
+        pts = [_place(c, l_3, g, r) for c, g, r in zip(poses, g_s, r_s)]
+        mids = [((pts[k][0] + pts[k + 1][0]) * 0.5, (pts[k][1] + pts[k + 1][1]) * 0.5)
+                if chords and (jumps[k + 1] != jumps[k] or straight[k]) else
+                _place(seam.at(0.5 * (s_k[k] + s_k[k + 1]))[:3], l_3, 0.5 * (g_s[k] + g_s[k + 1]),
+                       0.5 * (r_s[k] + r_s[k + 1])) for k in range(n)]
+        least = min(index.distance(px, py, side)[0] for px, py in pts + mids)
+        if least >= need - MARGIN or half == 0:
+            return g_s, r_s, pts, least, half, mids
+        half //= 2
+
+
 def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits=None, turns=False):
     index = SeamIndex(seam)
     n = max(1, min(MAX_PLAN_SAMPLES, int(math.ceil(seam.length / PLAN_SPACING))))
@@ -1090,19 +1112,18 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
     # between the samples the plan by progress runs straight between the world placements; the plan by arc
     # length (used as it is only where the progress law is uniform) interpolates gamma and r linearly
     chords = not progress_law(seam).uniform
-    half = int(round(_SMOOTH / (seam.length / n)))
-    while True:     # smooth, and keep the smoothing only as far as every placement stays admissible
-        g_s, t_s = [g + u for g, u in zip(_moving_average(held, half), jumps)], _moving_average(th2, half)
-        r_s = [_reach(t, l_1, l_2) for t in t_s]
-        pts = [_place(c, l_3, g, r) for c, g, r in zip(poses, g_s, r_s)]
-        mids = [((pts[k][0] + pts[k + 1][0]) * 0.5, (pts[k][1] + pts[k + 1][1]) * 0.5)
-                if chords and jumps[k + 1] != jumps[k] else
-                _place(seam.at(0.5 * (s_k[k] + s_k[k + 1]))[:3], l_3, 0.5 * (g_s[k] + g_s[k + 1]),
-                       0.5 * (r_s[k] + r_s[k + 1])) for k in range(n)]
-        least = min(index.distance(px, py, side)[0] for px, py in pts + mids)
-        if least >= need - MARGIN or half == 0:
-            break
-        half //= 2
+    # where the tangent turns sharply between two samples (|m| > _STEP_MAX, as _steps) the plan with turns took
+    # the transition only where its straight way is clear (_clear_between); the plan by progress runs that way
+    sharp = [turns and chords and _steps(poses[k][2], poses[k + 1][2], True)[1] is not None for k in range(n)]
+    smoothed = _smoothed(seam, index, side, poses, s_k, held, jumps, th2, l_1, l_2, l_3, need, chords, [False] * n)
+    if smoothed[3] < b + wheel_clearance and any(sharp):
+        # the placement swung about the wrist across a sharp turn (Plan.at's linear gamma) comes too near the
+        # seam, as it does inside the turn; measured on the straight way instead, the way the plan by progress
+        # runs first (docs/model.md §6.7, the inside of a sharp turn: measured between the samples)
+        chorded = _smoothed(seam, index, side, poses, s_k, held, jumps, th2, l_1, l_2, l_3, need, chords, sharp)
+        if chorded[3] >= b + wheel_clearance:
+            smoothed = chorded
+    g_s, r_s, pts, least, half, mids = smoothed
     if least < b + wheel_clearance:
         worst = min(range(2 * n + 1), key=lambda i: index.distance(*(pts + mids)[i], side)[0])
         s_worst = s_k[worst] if worst <= n else 0.5 * (s_k[worst - n - 1] + s_k[worst - n])
