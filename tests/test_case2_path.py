@@ -236,3 +236,81 @@ def test_the_side_whose_searched_plan_the_platform_follows_welds():
     assert least >= 0.03 and pred.clearance >= 0.03
     assert 30.0 <= th["theta_2"].min() and th["theta_2"].max() <= 150.0
     assert -170.0 <= th["theta_3"].min() and th["theta_3"].max() <= 170.0
+
+
+# --- what a refusal suggests is predicted first (docs/model.md §6.9, the suggestion checked) ---------------
+
+def test_a_start_moved_to_the_other_side_is_the_loaders_start_there():
+    """start_on_side: the torch where the scenario starts it, the platform as [start.on_seam] with that side's
+    torch_in_platform puts it (the start the prediction of a suggested side runs from)."""
+    from weldcosim.scenario.start import start_on_side
+    right = {"seam": S5_POLYLINE, "start": {"on_seam": {}}, "components": {"platform_controller": {"parameters": {
+        "mode": "seam_standoff", "side": "right", "standoff": 0.34}}}}
+    s = scenario.from_data(right, "s5_polyline.toml")
+    left = scenario.from_data({**STANDOFF_LEFT, "quality": {"expect": "fail"}}, "s5_polyline.toml")
+    want = (left.start["x_P"], left.start["y_P"], left.start["phi_P"], left.start["theta"][0])
+    assert start_on_side(s, "left") == pytest.approx(want, abs=1e-12)
+    assert start_on_side(s, "right") == (s.start["x_P"], s.start["y_P"], s.start["phi_P"], s.start["theta"][0])
+    back = start_on_side(left, "right")
+    assert back == pytest.approx((s.start["x_P"], s.start["y_P"], s.start["phi_P"], s.start["theta"][0]), abs=1e-12)
+
+
+def test_a_placement_refusal_suggests_a_side_only_where_its_run_is_predicted_to_pass():
+    """The spiral toward a platform on the right has no placement there; the left has a plan, and its run is
+    predicted with 64 mm: suggested by default (30 mm asked), not where the scenario asks 120 mm.  Before, the
+    placement check suggested the left either way, and the loader then refused that suggestion's run."""
+    base = scenario.load(SCENARIO_DIR / "uturn_right_standoff.toml")
+    with pytest.raises(ScenarioError) as exc:
+        base.with_overrides({"seam": SHAPES["spiral_right"]})
+    assert 'side = "left" with standoff = 0.2 works (the platform started on that side)' in str(exc.value)
+    strict = {"seam": SHAPES["spiral_right"], "quality.wheel_clearance_min_m": 0.12}
+    with pytest.raises(ScenarioError) as exc:
+        base.with_overrides(strict)
+    msg = str(exc.value)
+    assert "side = 'right': expected a placement that keeps the wheels off the seam (at s = " in msg
+    assert 'side = "left" with standoff' not in msg and "works" not in msg
+    assert "the left side (standoff 0.2 m): a plan, but its run is predicted to fail (at t = " in msg
+    assert "the right wheel is 64 mm from the seam" in msg and "no side verified" in msg
+    assert "v_turn_max = 0.025 m/s: no plan" in msg           # the faster speed bound was tried too
+    # and the side it no longer suggests is indeed refused by the loader, for the run predicted
+    left = {**strict, "start.on_seam.torch_in_platform": [0.1, -0.2],
+            "components.platform_controller.parameters.side": "left",
+            "components.platform_controller.parameters.standoff": 0.2}
+    with pytest.raises(ScenarioError, match="the right wheel is 64 mm from the seam.*the check needs 120 mm"):
+        base.with_overrides(left)
+    base.with_overrides({k: v for k, v in left.items() if k != "quality.wheel_clearance_min_m"})     # 30 mm: loads
+
+
+def test_case2_suggests_the_standoff_mode_only_where_its_run_is_predicted_to_pass():
+    """s5's polyline with a Case 2 platform on the left: seam_standoff on the left has a plan but its run is
+    predicted 11 mm from the seam (refused, above); the refusal suggested it all the same, now the right, whose
+    run is predicted clear and loads."""
+    case2 = {**STANDOFF_LEFT, "components": {"platform_controller": {"parameters": {
+        "mode": "singularity_avoidance", "side": "left", "standoff": 0.2}}}}
+    with pytest.raises(ScenarioError) as exc:
+        scenario.from_data(case2, "s5_polyline.toml")
+    msg = str(exc.value)
+    assert f'{MODE} = "singularity_avoidance": the Case 2 law' in msg
+    assert f'set {MODE} = "seam_standoff", side = "right" with standoff = 0.34 (its placement' in msg
+    assert "its run is predicted to pass" in msg
+    with pytest.raises(ScenarioError):         # what it suggested before
+        scenario.from_data(STANDOFF_LEFT, "s5_polyline.toml")
+    right = {"seam": S5_POLYLINE, "start": {"on_seam": {}}, "components": {"platform_controller": {"parameters": {
+        "mode": "seam_standoff", "side": "right", "standoff": 0.34}}}}
+    scenario.from_data(right, "s5_polyline.toml")
+
+
+def test_a_seam_standoff_refusal_suggests_the_other_side_its_prediction_passes():
+    """s5's polyline, seam_standoff on the left, refused for its predicted run: the right is suggested, having a
+    plan and a run predicted clear from a start on the right; where the scenario asks more clearance than that run
+    keeps, the refusal says so instead of suggesting it."""
+    with pytest.raises(ScenarioError) as exc:
+        scenario.from_data(STANDOFF_LEFT, "s5_polyline.toml")
+    msg = str(exc.value)
+    assert 'side = "right" with standoff = 0.34 works (its plan, and its run predicted from a start on that side)' in msg
+    with pytest.raises(ScenarioError) as exc:
+        scenario.from_data({**STANDOFF_LEFT, "quality": {"wheel_clearance_min_m": 0.2}}, "s5_polyline.toml")
+    msg = str(exc.value)
+    assert 'side = "right" with standoff' not in msg
+    assert "the right side (standoff 0.34 m): a plan, but its run is predicted to fail (at t = " in msg
+    assert "weld this seam in parts" in msg

@@ -42,6 +42,7 @@ class ParameterError(ValueError):
         shown = value if not isinstance(value, str) or len(value) < 60 else value[:57] + "..."
         super().__init__(f"parameter {name} = {shown!r}: expected {expected}")
         self.name, self.expected = name, expected
+        self.placement: placement.PlacementError | None = None      # the placement check's refusal, if that
 
 
 def _real(p, name):
@@ -245,7 +246,9 @@ def _planned(p: dict) -> dict:
         plan = placement.check(p["seam"], p["side"], p["standoff"], p["l_1"], p["l_2"], p["l_3"], p["b"],
                                p["wheel_clearance"], placement.slope_max(p["v_turn_max"]), limits)
     except placement.PlacementError as exc:
-        raise ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})") from None
+        err = ParameterError("side", p["side"], f"a placement that keeps the wheels off the seam ({exc})")
+        err.placement = exc         # its suggestion, which the loader checks by predicting the run (§6.9)
+        raise err from None
     return {"plan": plan, "theta_1_guard": theta_1_band(limits, THETA_1_GUARD_MARGIN_DEG)}
 
 

@@ -32,7 +32,7 @@ from .standoff import THETA_1_LIMITS, THETA_1_PLAN_MARGIN_DEG, steer_angle, thet
 from .timing import SIGMA_RATE, progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
-           "SUGGESTED_STANDOFF", "slope", "slope_max", "check", "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
+           "SUGGESTED_STANDOFF", "suggested_standoff", "faster_v_turn_max", "slope", "slope_max", "check", "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
            "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE",
            "START_OFF_MAX"]
 
@@ -104,11 +104,19 @@ class PlacementError(ValueError):
         ``"left"`` or ``"right"``: the wheel of the nominal placement nearest the seam there.
     clearance : float
         That wheel's signed clearance there [m] (negative: across the seam).
+    suggestion : dict, optional
+        The platform controller's parameters to change that :func:`check` found a plan with, e.g.
+        ``{"side": "right", "standoff": 0.34}`` or ``{"v_turn_max": 0.025}``; None where it found none.
+    hint : str, optional
+        The suggestion's words, the end of ``message`` (the loader replaces them where its prediction of
+        the run refuses the suggestion, docs/model.md §6.9).
     """
 
-    def __init__(self, message: str, s: float, x: float, y: float, wheel: str, clearance: float) -> None:
+    def __init__(self, message: str, s: float, x: float, y: float, wheel: str, clearance: float,
+                 suggestion: dict | None = None, hint: str | None = None) -> None:
         super().__init__(message)
         self.s, self.x, self.y, self.wheel, self.clearance = s, x, y, wheel, clearance
+        self.suggestion, self.hint = suggestion, hint
 
 
 class SeamIndex:
@@ -487,12 +495,48 @@ def _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max,
     return q
 
 
+def faster_v_turn_max(v_turn_max: float) -> float:
+    """The v_turn_max a refusal tries where the speed bound binds [m/s]: FASTER_SHARE times the given one,
+    rounded up to 5 mm/s (docs/model.md §6.7, the speed bound).
+
+    Parameters
+    ----------
+    v_turn_max : float
+        [m/s].
+
+    Returns
+    -------
+    float
+    """
+    return math.ceil(FASTER_SHARE * v_turn_max / 0.005 - 1e-9) * 0.005
+
+
+def suggested_standoff(side: str, l_1: float, l_2: float, l_3: float) -> float:
+    """The standoff a refusal suggests on ``side`` [m]: SUGGESTED_STANDOFF there, within the arm's reach
+    (0.95 of R90 + l_3 on the right, of R90 - l_3 on the left), to the cm.
+
+    Parameters
+    ----------
+    side : str
+        ``"right"`` or ``"left"``.
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    float
+    """
+    r90 = math.hypot(l_1, l_2)
+    reach = r90 + l_3 if side == "right" else r90 - l_3
+    return round(min(SUGGESTED_STANDOFF[side], 0.95 * reach), 2)
+
+
 def _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits):
     """Where only the speed bound keeps this side's plan by progress from existing (docs/model.md §6.7, the
-    speed bound): the hint naming the v_turn_max, FASTER_SHARE times the one given (rounded up to 5 mm/s),
-    with which it exists; else None."""
+    speed bound): (the hint naming the v_turn_max of :func:`faster_v_turn_max` with which it exists, that
+    v_turn_max); else None."""
     v = slope_max * SIGMA_RATE / PLAN_SPEED_SHARE           # the v_turn_max of slope_max (:func:`slope_max`)
-    faster = math.ceil(FASTER_SHARE * v / 0.005 - 1e-9) * 0.005
+    faster = faster_v_turn_max(v)
     try:
         # the argument hides the function slope_max: its value at v_turn_max = faster
         _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, PLAN_SPEED_SHARE * faster / SIGMA_RATE,
@@ -501,7 +545,7 @@ def _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, 
         return None
     return (f"no side works at v_turn_max = {v:g} m/s: the placement would have to move faster than the platform's "
             f"speed bound allows ({1e3 * PLAN_SPEED_SHARE * v:.0f} mm/s); v_turn_max = {faster:g} m/s works on this "
-            f"side")
+            f"side"), faster
 
 
 def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
@@ -1262,21 +1306,23 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
             except PlacementError:
                 pass
         other = "left" if side == "right" else "right"
-        r90 = math.hypot(l_1, l_2)
         # the shipped scenarios' standoff on that side (0.34 m right, 0.20 m left), within the arm's reach
-        reach = r90 + l_3 if other == "right" else r90 - l_3
-        d = round(min(SUGGESTED_STANDOFF[other], 0.95 * reach), 2)
-        hint = None
+        d = suggested_standoff(other, l_1, l_2, l_3)
+        hint, change = None, None
         if d >= b + wheel_clearance:
             try:
                 _tracked(seam, -sign, d, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
                 hint = f'side = "{other}" with standoff = {d:g} works (the platform started on that side)'
+                change = {"side": other, "standoff": d}
             except PlacementError:
                 hint = None
         if hint is None and slope_max is not None:
-            hint = _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
+            found = _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
+            if found is not None:
+                hint, change = found[0], {"v_turn_max": found[1]}
         hint = hint or ("no side works: weld this seam in parts, or with the platform moved between them")
-        raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance) from None
+        raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance, change,
+                             hint) from None
 
 
 def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits=None):

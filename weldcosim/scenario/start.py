@@ -14,7 +14,59 @@ from .errors import Reader, ScenarioError
 if TYPE_CHECKING:
     from .loading import Scenario
 
-__all__ = ["read_start", "check_start_in_range", "check_start_side"]
+__all__ = ["read_start", "check_start_in_range", "check_start_side", "torch_in_platform", "start_on_side",
+           "LEFT_TORCH_IN_PLATFORM"]
+
+LEFT_TORCH_IN_PLATFORM = (0.10, -0.20)
+"""m: ``start.on_seam.torch_in_platform`` that puts the platform on the seam's left (the Table 2 pose puts it
+on the right)."""
+
+
+def torch_in_platform(side: str, l_1: float, l_2: float, l_3: float) -> tuple[float, float]:
+    """The torch (x, y) in the platform frame [m] of a start on ``side`` (``"right"`` or ``"left"``) of the seam:
+    the Table 2 pose's (of the link lengths l_1, l_2, l_3 [m]) on the right, LEFT_TORCH_IN_PLATFORM on the left."""
+    if side == "left":
+        return LEFT_TORCH_IN_PLATFORM
+    x, y, _ = arm.forward(*contract.THETA_0, l_1, l_2, l_3)
+    return x, y
+
+
+def start_on_side(sc: "Scenario", side: str) -> tuple[float, float, float, float]:
+    """The start of ``sc`` moved to ``side`` of the seam, as ``[start.on_seam]`` with that side's
+    :func:`torch_in_platform` puts it: the torch where the scenario starts it, the platform heading along
+    R's tangent at s0.  The scenario's own start where ``side`` is its platform's.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    side : str
+        ``"right"`` or ``"left"``.
+
+    Returns
+    -------
+    (x_P, y_P, phi_P, theta_1) : tuple of float
+        [m], [m], [rad], [rad].
+
+    Raises
+    ------
+    arm.UnreachableError
+        Where the arm cannot hold the torch there from that side.
+    """
+    st = sc.start
+    own = {**contract.ROLES["platform_controller"].defaults(), **sc.parameters("platform_controller")}["side"]
+    if side == own:
+        return st["x_P"], st["y_P"], st["phi_P"], st["theta"][0]
+    l1, l2, l3 = sc.robot["l_1"], sc.robot["l_2"], sc.robot["l_3"]
+    th = st["theta"]
+    tx, ty, tphi = arm.forward(th[0], th[1], th[2], l1, l2, l3)
+    c, s = math.cos(st["phi_P"]), math.sin(st["phi_P"])
+    x_E, y_E, world = st["x_P"] + c * tx - s * ty, st["y_P"] + s * tx + c * ty, st["phi_P"] + tphi
+    phi_P = sc.seam.at(sc.s_0)[2]
+    tip = torch_in_platform(side, l1, l2, l3)
+    theta = arm.inverse(tip[0], tip[1], world - phi_P, l1, l2, l3)
+    c, s = math.cos(phi_P), math.sin(phi_P)
+    return x_E - (c * tip[0] - s * tip[1]), y_E - (s * tip[0] + c * tip[1]), phi_P, theta[0]
 
 
 def _numbers(val: object, n: int) -> TypeGuard[list[float]]:
@@ -193,7 +245,8 @@ def check_start_side(sc: "Scenario") -> None:
             lat = -math.sin(phi0) * (x - x0) + math.cos(phi0) * (y - y0)
             d = math.copysign(abs(d), side * lat)
         if d < 0.0:
-            hint = ('start.on_seam.torch_in_platform = [0.10, -0.20] puts the platform on the left'
+            hint = (f'start.on_seam.torch_in_platform = [{LEFT_TORCH_IN_PLATFORM[0]:.2f}, '
+                    f'{LEFT_TORCH_IN_PLATFORM[1]:.2f}] puts the platform on the left'
                     if p["side"] == "left" else 'start.on_seam (the Table 2 pose) puts it on the right')
             xs, ys = sc.seam.at(s)[:2]
             raise ScenarioError(f"{sc.path}: start: the platform (side = \"{p['side']}\") starts with its {wheel} "

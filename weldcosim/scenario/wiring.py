@@ -16,6 +16,7 @@ from .. import contract
 from ..fmitypes import check_value
 from ..laws.parameters import ParameterError
 from ..system import Instance, MasterError, System, unit_of
+from .case2_check import checked_placement_refusal
 from .errors import ScenarioError, suggestion
 
 if TYPE_CHECKING:
@@ -252,7 +253,9 @@ def _check_shipped(sc: "Scenario", role: str) -> None:
             where = f"the {role}'s parameter {exc.name} (derived from [seam], [weld], [start] or [robot])"
         else:
             where = f"components.{role}.parameters.{exc.name} (not set: its default)"
-        raise ScenarioError(f"{sc.label}: {where}: {exc}") from None
+        # a placement refusal's suggestion is kept only where the run it suggests is predicted to pass (§6.9)
+        msg = checked_placement_refusal(sc, exc) if role == "platform_controller" else str(exc)
+        raise ScenarioError(f"{sc.label}: {where}: {msg}") from None
 
 
 def build_system(sc: "Scenario", fmu_dir: str | Path | None = None) -> System:
