@@ -32,7 +32,8 @@ from .standoff import THETA_1_LIMITS, THETA_1_PLAN_MARGIN_DEG, steer_angle, thet
 from .timing import SIGMA_RATE, progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
-           "SUGGESTED_STANDOFF", "suggested_standoff", "faster_v_turn_max", "slope", "slope_max", "check", "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
+           "SUGGESTED_STANDOFF", "suggested_standoff", "faster_v_turn_max", "slope", "slope_max", "check",
+           "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
            "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE",
            "START_OFF_MAX"]
 
