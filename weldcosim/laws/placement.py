@@ -32,7 +32,8 @@ from .standoff import THETA_1_LIMITS, THETA_1_PLAN_MARGIN_DEG, steer_angle, thet
 from .timing import SIGMA_RATE, progress_law
 
 __all__ = ["PlacementError", "SeamIndex", "Plan", "ProgressPlan", "plan", "by_progress", "progressed",
-           "SUGGESTED_STANDOFF", "slope", "slope_max", "check", "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
+           "SUGGESTED_STANDOFF", "suggested_standoff", "faster_v_turn_max", "slope", "slope_max", "check",
+           "nominal_bearing", "joint_1", "plan_band", "THETA_1_PLAN_DEG",
            "MAX_PLAN_SAMPLES", "PLAN_SPACING", "MARGIN", "THETA_2_RINGS_DEG", "PROGRESS_SPACING", "PLAN_SPEED_SHARE",
            "START_OFF_MAX"]
 
@@ -104,11 +105,19 @@ class PlacementError(ValueError):
         ``"left"`` or ``"right"``: the wheel of the nominal placement nearest the seam there.
     clearance : float
         That wheel's signed clearance there [m] (negative: across the seam).
+    suggestion : dict, optional
+        The platform controller's parameters to change that :func:`check` found a plan with, e.g.
+        ``{"side": "right", "standoff": 0.34}`` or ``{"v_turn_max": 0.025}``; None where it found none.
+    hint : str, optional
+        The suggestion's words, the end of ``message`` (the loader replaces them where its prediction of
+        the run refuses the suggestion, docs/model.md §6.9).
     """
 
-    def __init__(self, message: str, s: float, x: float, y: float, wheel: str, clearance: float) -> None:
+    def __init__(self, message: str, s: float, x: float, y: float, wheel: str, clearance: float,
+                 suggestion: dict | None = None, hint: str | None = None) -> None:
         super().__init__(message)
         self.s, self.x, self.y, self.wheel, self.clearance = s, x, y, wheel, clearance
+        self.suggestion, self.hint = suggestion, hint
 
 
 class SeamIndex:
@@ -487,12 +496,48 @@ def _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max,
     return q
 
 
+def faster_v_turn_max(v_turn_max: float) -> float:
+    """The v_turn_max a refusal tries where the speed bound binds [m/s]: FASTER_SHARE times the given one,
+    rounded up to 5 mm/s (docs/model.md §6.7, the speed bound).
+
+    Parameters
+    ----------
+    v_turn_max : float
+        [m/s].
+
+    Returns
+    -------
+    float
+    """
+    return math.ceil(FASTER_SHARE * v_turn_max / 0.005 - 1e-9) * 0.005
+
+
+def suggested_standoff(side: str, l_1: float, l_2: float, l_3: float) -> float:
+    """The standoff a refusal suggests on ``side`` [m]: SUGGESTED_STANDOFF there, within the arm's reach
+    (0.95 of R90 + l_3 on the right, of R90 - l_3 on the left), to the cm.
+
+    Parameters
+    ----------
+    side : str
+        ``"right"`` or ``"left"``.
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    float
+    """
+    r90 = math.hypot(l_1, l_2)
+    reach = r90 + l_3 if side == "right" else r90 - l_3
+    return round(min(SUGGESTED_STANDOFF[side], 0.95 * reach), 2)
+
+
 def _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits):
     """Where only the speed bound keeps this side's plan by progress from existing (docs/model.md §6.7, the
-    speed bound): the hint naming the v_turn_max, FASTER_SHARE times the one given (rounded up to 5 mm/s),
-    with which it exists; else None."""
+    speed bound): (the hint naming the v_turn_max of :func:`faster_v_turn_max` with which it exists, that
+    v_turn_max); else None."""
     v = slope_max * SIGMA_RATE / PLAN_SPEED_SHARE           # the v_turn_max of slope_max (:func:`slope_max`)
-    faster = math.ceil(FASTER_SHARE * v / 0.005 - 1e-9) * 0.005
+    faster = faster_v_turn_max(v)
     try:
         # the argument hides the function slope_max: its value at v_turn_max = faster
         _rescued(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, PLAN_SPEED_SHARE * faster / SIGMA_RATE,
@@ -501,7 +546,7 @@ def _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, 
         return None
     return (f"no side works at v_turn_max = {v:g} m/s: the placement would have to move faster than the platform's "
             f"speed bound allows ({1e3 * PLAN_SPEED_SHARE * v:.0f} mm/s); v_turn_max = {faster:g} m/s works on this "
-            f"side")
+            f"side"), faster
 
 
 def progressed(p: Plan, seam: Seam, l_1: float, l_2: float, l_3: float, side: float, b: float,
@@ -1015,6 +1060,28 @@ def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
         f"{standoff:g} m)", s, x, y, wheel, clear[wheel])
 
 
+def _smoothed(seam, index, side, poses, s_k, held, jumps, th2, l_1, l_2, l_3, need, chords, straight):
+    """The DP's placements averaged over +/- _SMOOTH, the window halved until every placement, at the samples
+    and between them, is ``need`` - MARGIN off the seam (or unaveraged): (gamma, r, world points, least signed
+    distance, half-width in samples, the points between the samples).  Between samples k and k + 1 the point is
+    the chord's midpoint where the plan is read by progress (``chords``) and the bearing jumped or
+    ``straight[k]``, else Plan.at's linear gamma and r (docs/model.md §6.7)."""
+    n = len(s_k) - 1
+    half = int(round(_SMOOTH / (seam.length / n)))
+    while True:     # smooth, and keep the smoothing only as far as every placement stays admissible
+        g_s, t_s = [g + u for g, u in zip(_moving_average(held, half), jumps)], _moving_average(th2, half)
+        r_s = [_reach(t, l_1, l_2) for t in t_s]
+        pts = [_place(c, l_3, g, r) for c, g, r in zip(poses, g_s, r_s)]
+        mids = [((pts[k][0] + pts[k + 1][0]) * 0.5, (pts[k][1] + pts[k + 1][1]) * 0.5)
+                if chords and (jumps[k + 1] != jumps[k] or straight[k]) else
+                _place(seam.at(0.5 * (s_k[k] + s_k[k + 1]))[:3], l_3, 0.5 * (g_s[k] + g_s[k + 1]),
+                       0.5 * (r_s[k] + r_s[k + 1])) for k in range(n)]
+        least = min(index.distance(px, py, side)[0] for px, py in pts + mids)
+        if least >= need - MARGIN or half == 0:
+            return g_s, r_s, pts, least, half, mids
+        half //= 2
+
+
 def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits=None, turns=False):
     index = SeamIndex(seam)
     n = max(1, min(MAX_PLAN_SAMPLES, int(math.ceil(seam.length / PLAN_SPACING))))
@@ -1090,19 +1157,18 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
     # between the samples the plan by progress runs straight between the world placements; the plan by arc
     # length (used as it is only where the progress law is uniform) interpolates gamma and r linearly
     chords = not progress_law(seam).uniform
-    half = int(round(_SMOOTH / (seam.length / n)))
-    while True:     # smooth, and keep the smoothing only as far as every placement stays admissible
-        g_s, t_s = [g + u for g, u in zip(_moving_average(held, half), jumps)], _moving_average(th2, half)
-        r_s = [_reach(t, l_1, l_2) for t in t_s]
-        pts = [_place(c, l_3, g, r) for c, g, r in zip(poses, g_s, r_s)]
-        mids = [((pts[k][0] + pts[k + 1][0]) * 0.5, (pts[k][1] + pts[k + 1][1]) * 0.5)
-                if chords and jumps[k + 1] != jumps[k] else
-                _place(seam.at(0.5 * (s_k[k] + s_k[k + 1]))[:3], l_3, 0.5 * (g_s[k] + g_s[k + 1]),
-                       0.5 * (r_s[k] + r_s[k + 1])) for k in range(n)]
-        least = min(index.distance(px, py, side)[0] for px, py in pts + mids)
-        if least >= need - MARGIN or half == 0:
-            break
-        half //= 2
+    # where the tangent turns sharply between two samples (|m| > _STEP_MAX, as _steps) the plan with turns took
+    # the transition only where its straight way is clear (_clear_between); the plan by progress runs that way
+    sharp = [turns and chords and _steps(poses[k][2], poses[k + 1][2], True)[1] is not None for k in range(n)]
+    smoothed = _smoothed(seam, index, side, poses, s_k, held, jumps, th2, l_1, l_2, l_3, need, chords, [False] * n)
+    if smoothed[3] < b + wheel_clearance and any(sharp):
+        # the placement swung about the wrist across a sharp turn (Plan.at's linear gamma) comes too near the
+        # seam, as it does inside the turn; measured on the straight way instead, the way the plan by progress
+        # runs first (docs/model.md §6.7, the inside of a sharp turn: measured between the samples)
+        chorded = _smoothed(seam, index, side, poses, s_k, held, jumps, th2, l_1, l_2, l_3, need, chords, sharp)
+        if chorded[3] >= b + wheel_clearance:
+            smoothed = chorded
+    g_s, r_s, pts, least, half, mids = smoothed
     if least < b + wheel_clearance:
         worst = min(range(2 * n + 1), key=lambda i: index.distance(*(pts + mids)[i], side)[0])
         s_worst = s_k[worst] if worst <= n else 0.5 * (s_k[worst - n - 1] + s_k[worst - n])
@@ -1241,21 +1307,23 @@ def check(seam: Seam | str, side: str, standoff: float, l_1: float, l_2: float, 
             except PlacementError:
                 pass
         other = "left" if side == "right" else "right"
-        r90 = math.hypot(l_1, l_2)
         # the shipped scenarios' standoff on that side (0.34 m right, 0.20 m left), within the arm's reach
-        reach = r90 + l_3 if other == "right" else r90 - l_3
-        d = round(min(SUGGESTED_STANDOFF[other], 0.95 * reach), 2)
-        hint = None
+        d = suggested_standoff(other, l_1, l_2, l_3)
+        hint, change = None, None
         if d >= b + wheel_clearance:
             try:
                 _tracked(seam, -sign, d, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
                 hint = f'side = "{other}" with standoff = {d:g} works (the platform started on that side)'
+                change = {"side": other, "standoff": d}
             except PlacementError:
                 hint = None
         if hint is None and slope_max is not None:
-            hint = _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
+            found = _faster(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
+            if found is not None:
+                hint, change = found[0], {"v_turn_max": found[1]}
         hint = hint or ("no side works: weld this seam in parts, or with the platform moved between them")
-        raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance) from None
+        raise PlacementError(f"{exc}; {hint}", exc.s, exc.x, exc.y, exc.wheel, exc.clearance, change,
+                             hint) from None
 
 
 def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits=None):
