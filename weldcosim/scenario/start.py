@@ -23,8 +23,21 @@ on the right)."""
 
 
 def torch_in_platform(side: str, l_1: float, l_2: float, l_3: float) -> tuple[float, float]:
-    """The torch (x, y) in the platform frame [m] of a start on ``side`` (``"right"`` or ``"left"``) of the seam:
-    the Table 2 pose's (of the link lengths l_1, l_2, l_3 [m]) on the right, LEFT_TORCH_IN_PLATFORM on the left."""
+    """The torch (x, y) in the platform frame of a start on ``side`` of the seam: the Table 2 pose's on
+    the right, LEFT_TORCH_IN_PLATFORM on the left.
+
+    Parameters
+    ----------
+    side : str
+        ``"right"`` or ``"left"``.
+    l_1, l_2, l_3 : float
+        Link lengths [m].
+
+    Returns
+    -------
+    (x, y) : tuple of float
+        [m].
+    """
     if side == "left":
         return LEFT_TORCH_IN_PLATFORM
     x, y, _ = arm.forward(*contract.THETA_0, l_1, l_2, l_3)
