@@ -120,6 +120,19 @@ def test_a_failed_compile_leaves_the_python_laws_with_a_warning_naming_why(monke
     assert compiled.tag(LAWS) == "pure"           # so the FMU's hash says what it carries
 
 
+def test_a_cache_that_cannot_be_written_leaves_the_python_laws_with_a_warning(monkeypatch, tmp_path, caplog):
+    if compiled.unavailable() is not None:
+        pytest.skip("nothing is compiled here, so no cache is used")
+    (tmp_path / "file").write_text("not a directory")
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "file" / "cache"))
+    monkeypatch.setattr(compiled, "_failed", {})
+    monkeypatch.setattr(compiled, "_told", set())
+    with caplog.at_level(logging.WARNING, logger="weldcosim"):
+        assert compiled.compiled_laws(LAWS) == []          # the build goes on, with the Python laws
+    assert f"the cache {tmp_path / 'file' / 'cache'} cannot be used" in caplog.text
+    assert compiled.CACHE_ENV in caplog.text
+
+
 def test_the_environment_variable_asks_for_python_laws(monkeypatch):
     monkeypatch.setenv(compiled.PURE_ENV, "1")
     assert compiled.unavailable() == f"{compiled.PURE_ENV} is set"

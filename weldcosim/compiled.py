@@ -165,6 +165,30 @@ def _compile(laws_dir: Path, name: str, cache: Path) -> Path:
         shutil.rmtree(stage, ignore_errors=True)
 
 
+def _cached(laws_dir: Path, name: str) -> list[Path]:
+    """The compiled copy ``name`` in the cache, compiled there first where it is not."""
+    try:
+        cache = output_dir(cache_dir(), "compiled laws cache")
+        dest = refuse_symlink(cache / name)
+        # one compile at a time per cache (parallel builds, pytest-xdist workers): the others wait for it
+        fd = os.open(refuse_symlink(cache / f"{name}.lock"), os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+    except (OSError, ValueError) as err:      # ValueError: output_dir's refusal (a ScenarioError)
+        raise RuntimeError(f"the cache {cache_dir()} cannot be used: {err} (${CACHE_ENV} moves it)") from err
+    try:
+        if fcntl is not None:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        if not (dest / "BUILT").is_file():
+            shutil.rmtree(dest, ignore_errors=True)      # what a killed compile left half-written
+            logger.info("compiling the laws with mypyc into %s (once per version of the laws)", dest)
+            try:
+                _compile(laws_dir, name, cache)
+            except (OSError, RuntimeError, subprocess.SubprocessError) as err:
+                raise RuntimeError(f"the compile failed: {err}") from err
+    finally:
+        os.close(fd)
+    return [dest / name, dest / f"{name}__mypyc{sysconfig.get_config_var('EXT_SUFFIX')}"]
+
+
 def compiled_laws(laws_dir: str | Path) -> list[Path]:
     """The files an FMU carries for the compiled laws (compiling them once per digest), or none.
 
@@ -185,24 +209,10 @@ def compiled_laws(laws_dir: str | Path) -> list[Path]:
     if why is None:
         why = _failed.get(name)
     if why is None:
-        cache = output_dir(cache_dir(), "compiled laws cache")
-        dest = refuse_symlink(cache / name)
-        # one compile at a time per cache (parallel builds, pytest-xdist workers): the others wait for it
-        fd = os.open(refuse_symlink(cache / f"{name}.lock"), os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
         try:
-            if fcntl is not None:
-                fcntl.flock(fd, fcntl.LOCK_EX)
-            if not (dest / "BUILT").is_file():
-                shutil.rmtree(dest, ignore_errors=True)      # what a killed compile left half-written
-                logger.info("compiling the laws with mypyc into %s (once per version of the laws)", dest)
-                try:
-                    _compile(Path(laws_dir), name, cache)
-                except (OSError, RuntimeError, subprocess.SubprocessError) as err:
-                    _failed[name] = why = f"the compile failed: {err}"
-        finally:
-            os.close(fd)
-        if why is None:
-            return [dest / name, dest / f"{name}__mypyc{sysconfig.get_config_var('EXT_SUFFIX')}"]
+            return _cached(Path(laws_dir), name)
+        except (OSError, RuntimeError, subprocess.SubprocessError) as err:
+            _failed[name] = why = str(err)
     if why not in _told:        # once per reason and process, not once per FMU
         _told.add(why)
         # asked for (the environment variable): information; otherwise the user may want to know
