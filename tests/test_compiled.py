@@ -120,6 +120,24 @@ def test_a_failed_compile_leaves_the_python_laws_with_a_warning_naming_why(monke
     assert compiled.tag(LAWS) == "pure"           # so the FMU's hash says what it carries
 
 
+def test_a_compile_cleans_up_what_a_killed_one_left(monkeypatch, tmp_path):
+    if compiled.unavailable() is not None:
+        pytest.skip("nothing is compiled here, so no cache is used")
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setattr(compiled, "_failed", {})
+    monkeypatch.setattr(compiled, "_told", set())
+    name = compiled.package_name(LAWS)
+    stale = tmp_path / "cache" / f".{name}.99999999"            # a killed compile's staging directory
+    (stale / name).mkdir(parents=True)
+    (tmp_path / "cache" / name).mkdir()                           # and its copy, never marked BUILT
+
+    def fail(*args):
+        raise RuntimeError("stopped here")
+    monkeypatch.setattr(compiled, "_compile", fail)
+    assert compiled.compiled_laws(LAWS) == []
+    assert not stale.exists() and not (tmp_path / "cache" / name).exists()
+
+
 def test_a_cache_that_cannot_be_written_leaves_the_python_laws_with_a_warning(monkeypatch, tmp_path, caplog):
     if compiled.unavailable() is not None:
         pytest.skip("nothing is compiled here, so no cache is used")

@@ -178,7 +178,9 @@ def _cached(laws_dir: Path, name: str) -> list[Path]:
         if fcntl is not None:
             fcntl.flock(fd, fcntl.LOCK_EX)
         if not (dest / "BUILT").is_file():
-            shutil.rmtree(dest, ignore_errors=True)      # what a killed compile left half-written
+            # what a killed compile left: a half-written copy, its staging directory (none runs: the lock)
+            for stale in (dest, *cache.glob(f".{name}.*")):
+                shutil.rmtree(stale, ignore_errors=True)
             logger.info("compiling the laws with mypyc into %s (once per version of the laws)", dest)
             try:
                 _compile(laws_dir, name, cache)
