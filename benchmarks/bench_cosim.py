@@ -2,7 +2,7 @@
 """Macro steps per second of paper Case 1 at H = 1 ms, side by side with other hosts, in one run.
 
     python benchmarks/bench_cosim.py [--stops 20 140] [--memory-stop 1400] [--no-peers] [--no-c]
-                                     [--ecos-cpu N] [--baseline DIR]
+                                     [--ecos-cpu N] [--baseline DIR] [--repeat N]
 
 Rows, for each stop time: weldcosim with the in-process fast path and through
 the C interface (recording every 10 ms and every step), ecospy and
@@ -19,14 +19,18 @@ so that other load on the machine counts less.  ecospy is pinned to one CPU
 python benchmarks/bench_cosim.py`` pins it to CPU 1), so that its thread pool
 does not take a second core.  Then the ratios, with issue 15's targets, and
 the peak memory of a run of ``--memory-stop`` seconds recorded every step.
-Prints figures; asserts nothing (speed is measured here, never in
-tests).  The peers are optional: a host that is not installed is reported
-as missing (ecospy needs Debian's libtbb12).
+With ``--repeat N`` every row runs N times, in rounds one after the
+other: each host's median (and range), the ratio of the medians, and each
+round's ratio with the number of rounds that meet the target (one run of
+each is noisier than the targets on a shared machine).  Prints figures;
+asserts nothing (speed is measured here, never in tests).  The peers are
+optional: a host that is not installed is reported as missing (ecospy needs Debian's libtbb12).
 """
 import argparse
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -219,6 +223,8 @@ def main():
                     help="the CPU ecospy is pinned to (default: the first this process may use)")
     ap.add_argument("--baseline", metavar="DIR", help="a checkout of an earlier weldcosim (git worktree or "
                     "git archive): its master is measured too, as 'today'")
+    ap.add_argument("--repeat", type=int, default=1, metavar="N",
+                    help="rounds of every row (default 1): medians and each round's ratios")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -257,24 +263,49 @@ def main():
             rows[2:2] = [(base, ("baseline", stop)), (base_every, ("baseline", stop, False, H))]
             if not args.no_c:
                 rows.insert(6, (base_c, ("baseline", stop, True, 0.01)))
-        rate, main_rate = {}, {}
-        print(f"\n{stop:g} s simulated ({round(stop / H)} macro steps)")
+        # rounds: every row once per round, the rounds one after the other (seconds apart), so that
+        # the machine's drift falls on every host alike; each round's ratios, then the medians'
+        runs = {label: [] for label, _ in rows}
+        for k in range(args.repeat):
+            for label, (kind, *a) in rows:
+                r = run_child(kind, *a, env=env if kind == "baseline" else None)
+                runs[label].append(r)
+                if "error" in r:
+                    print(f"  round {k + 1}: {label}: not measured ({r['error']})")
+        rate, main_rate, each = {}, {}, {}
+        print(f"\n{stop:g} s simulated ({round(stop / H)} macro steps)"
+              + (f", {args.repeat} rounds: the median of each host, its range in brackets" if args.repeat > 1 else ""))
         print(f"  {'':42s}  CPU us/step: process   main  (steps/s)  wall steps/s")
-        for label, (kind, *a) in rows:
-            r = run_child(kind, *a, env=env if kind == "baseline" else None)
-            if "error" in r:
-                print(f"  {label:42s}: not measured ({r['error']})")
+        for label, _ in rows:
+            good = [r for r in runs[label] if "error" not in r]
+            if not good:
+                print(f"  {label:42s}: not measured ({runs[label][0]['error']})")
                 continue
-            rate[label] = r["steps"] / r["cpu_s"]
-            main_rate[label] = r["steps"] / r["thread_s"]
-            extra = f", peak RSS {r['rss_mib']:.0f} MiB" if "rss_mib" in r else ""
-            print(f"  {label:42s}: {1e6 / rate[label]:20.1f} {1e6 / main_rate[label]:6.1f}  "
-                  f"({rate[label]:7.0f})  {r['steps'] / r['loop_s']:7.0f}{extra}")
+            each[label] = [(r["steps"] / r["cpu_s"], r["steps"] / r["thread_s"]) for r in good]
+            rate[label] = r_med = statistics.median(x for x, _ in each[label])
+            main_rate[label] = statistics.median(y for _, y in each[label])
+            wall = statistics.median(r["steps"] / r["loop_s"] for r in good)
+            spread = (f"  [{1e6 / max(x for x, _ in each[label]):.1f}-{1e6 / min(x for x, _ in each[label]):.1f}]"
+                      if len(good) > 1 else "")
+            rss = [r["rss_mib"] for r in good if "rss_mib" in r]
+            extra = f", peak RSS {max(rss):.0f} MiB" if rss else ""
+            print(f"  {label:42s}: {1e6 / r_med:20.1f} {1e6 / main_rate[label]:6.1f}  "
+                  f"({r_med:7.0f})  {wall:7.0f}{spread}{extra}")
 
         def ratio(a, b, what, target=""):
-            if a in rate and b in rate:
-                print(f"  {what:50s}: {rate[a] / rate[b]:5.2f}x (main thread {main_rate[a] / main_rate[b]:5.2f}x)"
-                      f"{'  target ' + target if target else ''}")
+            if a not in rate or b not in rate:
+                return
+            line = (f"  {what:50s}: {rate[a] / rate[b]:5.2f}x (main thread {main_rate[a] / main_rate[b]:5.2f}x)"
+                    f"{'  target ' + target if target else ''}")
+            pairs = list(zip(each[a], each[b]))      # the same round's runs
+            if len(pairs) > 1:
+                per = [x / y for (x, _), (y, _) in pairs]
+                line += f"; rounds {min(per):.2f}-{max(per):.2f}x"
+                if target:
+                    op, bound = target.split()
+                    met = sum((p <= float(bound)) if op == "<=" else (p >= float(bound)) for p in per)
+                    line += f", met in {met} of {len(per)}"
+            print(line)
         ratio(mono, fast, "cost: fast path / monolithic", "<= 3")
         ratio(fast, ecos, "speed: fast path / ecospy pinned", ">= 4")
         ratio(fast, cosim, "speed: fast path / libcosimpy", ">= 10")

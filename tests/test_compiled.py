@@ -155,3 +155,23 @@ def test_the_environment_variable_asks_for_python_laws(monkeypatch):
     monkeypatch.setenv(compiled.PURE_ENV, "1")
     assert compiled.unavailable() == f"{compiled.PURE_ENV} is set"
     assert compiled.compiled_laws(LAWS) == [] and compiled.tag(LAWS) == "pure"
+
+
+@pytest.mark.parametrize("name,scheme", [("box_standoff", "jacobi"), ("paper_case2", "gauss-seidel")])
+def test_the_monolithic_loop_runs_the_compiled_laws_bit_identical_to_the_python_ones(monkeypatch, name, scheme):
+    from weldcosim import monolithic
+    _require_compiler()
+    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
+    laws, seam, derived = monolithic._laws(s, monolithic._params(s, "platform_controller"))
+    assert all(m.__name__.startswith(compiled.package_name(LAWS) + ".") for m in laws)
+    assert compiled.loaded(compiled.package_name(LAWS))
+    assert type(seam).__module__.startswith("wcs_laws_")
+    if "plan" in derived:         # the loader's plan, in the class the compiled step reads
+        assert type(derived["plan"]).__module__.startswith("wcs_laws_")
+    fast = monolithic.simulate(s, 0.01, stop=30.0, scheme=scheme)
+    monkeypatch.setenv(compiled.PURE_ENV, "1")
+    assert monolithic._laws(s, monolithic._params(s, "platform_controller"))[1] is s.seam     # the Python laws
+    python = monolithic.simulate(s, 0.01, stop=30.0, scheme=scheme)
+    assert list(fast.columns) == list(python.columns) and len(fast) == 3001
+    np.testing.assert_array_equal(fast.to_numpy(), python.to_numpy())
+

@@ -596,3 +596,14 @@ def test_a_point_nearest_a_sharp_corner_is_on_the_side_the_corner_puts_it(turn_d
     # the index's chord across a fillet (its ends are samples) sags by at most (arc length)^2 / (8 R)
     sag = (radius * math.radians(turn_deg)) ** 2 / (8.0 * radius) if radius else 0.0
     assert mine == pytest.approx(verdict, abs=2e-4 + sag)
+
+
+def test_a_plan_checked_by_its_seam_json_is_made_once_per_process():
+    s = scenario.load(scenario.SCENARIO_DIR / "box_standoff.toml")
+    p = monolithic._params(s, "platform_controller")
+    args = (s.seam.to_json(), p["side"], p["standoff"], p["l_1"], p["l_2"], p["l_3"], p["b"], p["wheel_clearance"],
+            placement.slope_max(p["v_turn_max"]))
+    first = placement.check(*args)
+    assert placement.check(*args) is first            # the cached plan
+    again = placement.check(s.seam, *args[1:])        # a Seam object: planned again, to the same plan
+    assert again is not first and again.points == first.points

@@ -32,6 +32,7 @@ import sys
 import sysconfig
 import zipfile
 from pathlib import Path
+from types import ModuleType
 
 try:
     import fcntl
@@ -41,7 +42,7 @@ except ImportError:          # Windows: no lock, a parallel compile only costs t
 from .paths import user_cache_dir
 from .safeio import output_dir, refuse_symlink, write_text
 
-__all__ = ["PURE_ENV", "CACHE_ENV", "cache_dir", "carried_by", "loaded", "PURE_MODULES", "unavailable", "tag", "package_name", "compiled_laws", "alias_code"]
+__all__ = ["PURE_ENV", "CACHE_ENV", "cache_dir", "carried_by", "loaded", "PURE_MODULES", "unavailable", "tag", "package_name", "compiled_laws", "alias_code", "laws"]
 
 logger = logging.getLogger(__name__)
 
@@ -57,7 +58,7 @@ loads, never inside an FMU, and is 40 s of a 67 s compile)."""
 
 # the C does each IEEE operation the Python does: no fused multiply-add (aarch64's gcc fuses by default)
 _CFLAGS = "-ffp-contract=off"
-# a compile of the 14 modules takes about 27 s of CPU (2-core Xeon VM); more means something hangs
+# a compile of the 15 modules takes about 30 s of CPU (2-core Xeon VM); more means something hangs
 _TIMEOUT_S = 900
 # mypyc stops on any message, notes included: one for annotated locals in unannotated functions
 _MYPY_FLAGS = ["--disable-error-code=annotation-unchecked"]
@@ -287,3 +288,44 @@ def loaded(name: str) -> bool:
     found = [m for k, m in list(sys.modules.items())
              if k.startswith(name + ".") and k.rpartition(".")[2] not in PURE_MODULES]
     return bool(found) and all(str(getattr(m, "__file__", "")).endswith(ext) for m in found)
+
+
+def laws() -> ModuleType | None:
+    """This package's laws compiled (:mod:`weldcosim.laws`'s modules, compiled once per digest), or None.
+
+    The package ``wcs_laws_<digest>`` is imported from the cache (no change to ``sys.path``); its
+    modules are imported as they are used (``importlib.import_module(name + ".tracking")``). An
+    in-process FMU built from the same laws then shares it. None where the laws cannot be compiled
+    here or the copy does not load: the caller uses the Python laws (the same results).
+
+    Returns
+    -------
+    module or None
+    """
+    laws_dir = Path(__file__).resolve().parent / "laws"
+    files = compiled_laws(laws_dir)
+    if not files:
+        return None
+    package, group = files
+    name = package.name
+    if name in sys.modules:
+        return sys.modules[name]
+    try:
+        for mod, path, where in ((group.name.split(".")[0], group, None),
+                                 (name, package / "__init__.py", [str(package)])):
+            if mod in sys.modules:
+                continue
+            spec = importlib.util.spec_from_file_location(mod, path, submodule_search_locations=where)
+            if spec is None or spec.loader is None:
+                raise ImportError(f"no loader for {path}")
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[mod] = module
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[mod]
+                raise
+    except ImportError as err:
+        logger.warning("the compiled laws in %s do not load here (%s): the Python laws run", package, err)
+        return None
+    return sys.modules[name]

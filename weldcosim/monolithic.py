@@ -10,16 +10,17 @@ small h gives the reference solution.
 """
 from __future__ import annotations
 
+import importlib
 import math
+from types import ModuleType
 from typing import TYPE_CHECKING, Any, Sequence, TypedDict
 
 import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-from . import contract
-from .laws import arm, platform, timing, tracking
-from .laws.platform_modes import MODES, PlatformInputs, undelayed
+from . import compiled, contract
+from .laws import arm, placement, platform, platform_modes, timing, tracking
 from .results import welding_rows
 
 if TYPE_CHECKING:
@@ -35,6 +36,28 @@ COLUMNS = ("plant.x_P", "plant.y_P", "plant.phi_P", "plant.theta_1", "plant.thet
 
 def _params(scenario, role):
     return {**contract.ROLES[role].defaults(), **scenario.parameters(role)}
+
+
+def _laws(scenario: Scenario, pc: dict) -> tuple[tuple[ModuleType, ...], Any, dict]:
+    """The laws the loop runs, the seam and what the platform controller's parameters derive, for them.
+
+    The compiled copy of the laws where there is one (the FMUs' own, bit-identical to the Python laws:
+    :mod:`weldcosim.compiled`), else the Python laws. The plan is the one the scenario's loader made
+    (the Python planner caches it), taken into the compiled class that the step reads."""
+    derived = contract.ROLES["platform_controller"].check(pc)
+    package = compiled.laws()
+    if package is None:
+        return (arm, platform, platform_modes, timing, tracking), scenario.seam, derived
+    laws = tuple(importlib.import_module(f"{package.__name__}.{m}")
+                 for m in ("arm", "platform", "platform_modes", "timing", "tracking", "seam", "plan"))
+    seam, plan = laws[5].Seam.from_json(scenario.seam.to_json()), derived.get("plan")
+    if isinstance(plan, placement.ProgressPlan):
+        derived = {**derived, "plan": laws[6].ProgressPlan(plan.s, plan.gamma, plan.r, plan.psi, plan.points,
+                                                           plan.clearance, seam, plan.l_3)}
+    elif isinstance(plan, placement.Plan):
+        derived = {**derived, "plan": laws[6].Plan(plan.s, plan.gamma, plan.r, plan.psi, plan.points,
+                                                   plan.clearance)}
+    return laws[:5], seam, derived
 
 
 class _Last(TypedDict):
@@ -78,10 +101,11 @@ def simulate(scenario: Scenario, h: float, stop: float | None = None,
     stop = scenario.stop if stop is None else stop
     pp, ps = _params(scenario, "plant"), _params(scenario, "sensor")
     pm, pc = _params(scenario, "manipulator_controller"), _params(scenario, "platform_controller")
+    (arm, platform, platform_modes, timing, tracking), seam, derived = _laws(scenario, pc)
     l1, l2, l3, b, r = pp["l_1"], pp["l_2"], pp["l_3"], pp["b"], pp["r"]
-    seam, v_weld, s_0, w_d, t_d = scenario.seam, ps["v_weld"], ps["s_0"], ps["omega_dwell"], ps["dwell_settle"]
-    derived = contract.ROLES["platform_controller"].check(pc)
-    mode = MODES[pc["mode"]]
+    v_weld, s_0, w_d, t_d = ps["v_weld"], ps["s_0"], ps["omega_dwell"], ps["dwell_settle"]
+    mode, PlatformInputs, undelayed = (platform_modes.MODES[pc["mode"]], platform_modes.PlatformInputs,
+                                       platform_modes.undelayed)
     x, y, phi = pp["x_P0"], pp["y_P0"], pp["phi_P0"]
     th = (pp["theta_1_0"], pp["theta_2_0"], pp["theta_3_0"])
     real = (0.0, 0.0)                       # twist realised over the last step
