@@ -7,7 +7,8 @@
 Rows, for each stop time: weldcosim with the in-process fast path and through
 the C interface (recording every 10 ms and every step), ecospy and
 libcosimpy on the same four FMUs (the default wiring, the FMUs' start
-values, which are Case 1's), the monolithic loop (the same laws, no FMI),
+values, which are Case 1's), the monolithic loop (the same laws, no FMI;
+compiled, and as Python: weldcosim.compiled),
 and four do-nothing pythonfmu FMUs in a chain (the floor of any host that
 calls pythonfmu FMUs).  Every host runs in its own process (libcosim steps
 the FMUs from threads; each process loads its own FMUs), and each figure is
@@ -243,7 +244,10 @@ def main():
     fast, every = "weldcosim fast path, record 10 ms", "weldcosim fast path, record every step"
     c, c_every = "weldcosim C interface, record 10 ms", "weldcosim C interface, record every step"
     ecos, cosim, mono = f"ecospy (same FMUs, CPU {args.ecos_cpu})", "libcosimpy (same FMUs)", \
-        "monolithic loop (no FMI)"
+        "monolithic loop (no FMI, compiled laws)"
+    mono_py = "monolithic loop (no FMI, Python laws)"
+    # the loop with the laws as Python (WELDCOSIM_PURE_LAWS: weldcosim.compiled), as before they were compiled
+    envs = {mono_py: dict(os.environ, WELDCOSIM_PURE_LAWS="1")}
     base, base_every = "baseline fast path, record 10 ms", "baseline fast path, record every step"
     base_c = "baseline C interface, record 10 ms"
     for stop in args.stops:
@@ -252,7 +256,7 @@ def main():
             rows += [(c, ("weldcosim", stop, True, 0.01)), (c_every, ("weldcosim", stop, True, H))]
         if not args.no_peers:
             rows += [(ecos, ("ecospy", stop, args.ecos_cpu)), (cosim, ("libcosim", stop))]
-        rows += [(mono, ("monolithic", stop)),
+        rows += [(mono, ("monolithic", stop)), (mono_py, ("monolithic", stop)),
                  ("4 do-nothing FMUs, fast path", ("floor", stop, False, tmp))]
         if not args.no_c:
             rows += [("4 do-nothing FMUs, C interface", ("floor", stop, True, tmp))]
@@ -268,7 +272,7 @@ def main():
         runs = {label: [] for label, _ in rows}
         for k in range(args.repeat):
             for label, (kind, *a) in rows:
-                r = run_child(kind, *a, env=env if kind == "baseline" else None)
+                r = run_child(kind, *a, env=env if kind == "baseline" else envs.get(label))
                 runs[label].append(r)
                 if "error" in r:
                     print(f"  round {k + 1}: {label}: not measured ({r['error']})")
@@ -307,6 +311,8 @@ def main():
                     line += f", met in {met} of {len(per)}"
             print(line)
         ratio(mono, fast, "cost: fast path / monolithic", "<= 3")
+        ratio(mono_py, fast, "cost: fast path / monolithic, Python laws")
+        ratio(mono_py, mono, "speed: monolithic, compiled / Python laws")
         ratio(fast, ecos, "speed: fast path / ecospy pinned", ">= 4")
         ratio(fast, cosim, "speed: fast path / libcosimpy", ">= 10")
         ratio(fast, every, "cost: fast path, record every step / every 10 ms", "<= 1.1")

@@ -162,8 +162,8 @@ def test_the_monolithic_loop_runs_the_compiled_laws_bit_identical_to_the_python_
     from weldcosim import monolithic
     _require_compiler()
     s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
-    laws, seam, derived = monolithic._laws(s, monolithic._params(s, "platform_controller"))
-    assert all(m.__name__.startswith(compiled.package_name(LAWS) + ".") for m in laws)
+    loop, seam, derived = monolithic._laws(s, monolithic._params(s, "platform_controller"))
+    assert loop.__name__ == compiled.package_name(LAWS) + ".closed_loop" and loop.__file__.endswith(".so")
     assert compiled.loaded(compiled.package_name(LAWS))
     assert type(seam).__module__.startswith("wcs_laws_")
     if "plan" in derived:         # the loader's plan, in the class the compiled step reads
