@@ -607,3 +607,20 @@ def test_a_plan_checked_by_its_seam_json_is_made_once_per_process():
     assert placement.check(*args) is first            # the cached plan
     again = placement.check(s.seam, *args[1:])        # a Seam object: planned again, to the same plan
     assert again is not first and again.points == first.points
+
+
+
+def test_a_listing_reads_the_tables_only_and_a_load_still_refuses(tmp_path):
+    """``weldcosim scenarios`` loads with ``pre_run=False``: no plan, no prediction, so the spiral toward the
+    platform (no placement, test above) reads there, while a load for a run refuses it naming the wheel."""
+    from weldcosim.commands import catalog
+    from weldcosim.scenario import ScenarioError
+    text = (SCENARIO_DIR / "spiral_standoff.toml").read_text().replace("kappa_start = 2.0, kappa_end = 10.0",
+                                                                        "kappa_start = -2.0, kappa_end = -10.0")
+    f = tmp_path / "spiral_toward.toml"
+    f.write_text(text)
+    s = scenario.load(f, pre_run=False)
+    assert s.parameters("platform_controller")["mode"] == "seam_standoff" and s.seam.at(0.9)[1] < 0.0
+    with pytest.raises(ScenarioError, match=r"wheel"):
+        scenario.load(f)
+    assert all(row[1] != "?" for row in catalog.scenario_rows())      # every shipped scenario's tables read

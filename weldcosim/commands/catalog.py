@@ -33,13 +33,14 @@ def scenario_rows() -> list[tuple[str, str, str, str]]:
     Returns
     -------
     list of tuple of str
-        A scenario that does not load says why in its description.
+        A scenario whose tables do not read says why in its description (its tables only: the
+        pre-run checks, a plan and a prediction for some, are ``weldcosim validate``'s).
     """
     from ..scenario import ScenarioError, load, shipped_names     # fmpy, pandas: 0.5 s CPU, not for --help
     rows = []
     for name in shipped_names():
         try:
-            s = load(name)
+            s = load(name, pre_run=False)
         except ScenarioError as exc:
             rows.append((name, "?", "?", f"does not load: {exc}"))
             continue

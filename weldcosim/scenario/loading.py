@@ -323,7 +323,7 @@ def shipped_or_path(text: str | Path) -> Path:
     return shipped if shipped.is_file() else path
 
 
-def load(path: str | Path) -> Scenario:
+def load(path: str | Path, pre_run: bool = True) -> Scenario:
     """Read and check a scenario file (or a shipped scenario given by name).
 
     Parameters
@@ -331,6 +331,8 @@ def load(path: str | Path) -> Scenario:
     path : str or Path
         A TOML file (format: ``docs/scenarios.md``), or the name of a shipped scenario
         (``paper_case1``) when no file of that name exists.
+    pre_run : bool
+        Also the pre-run checks (:func:`from_data`); False: its tables only (a listing).
 
     Returns
     -------
@@ -352,10 +354,11 @@ def load(path: str | Path) -> Scenario:
                             f"expected a TOML scenario") from None
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the scenario file ({exc.strerror or exc})") from None
-    return from_data(data, path)
+    return from_data(data, path, pre_run=pre_run)
 
 
-def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
+def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None = None,
+              pre_run: bool = True) -> Scenario:
     """Check the tables of a scenario (as :func:`load` reads them) and assemble it.
 
     Parameters
@@ -366,6 +369,10 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
         The file they come from (messages name it; relative files are resolved against its folder).
     overrides : mapping, optional
         The dotted keys changed from the file (named in messages).
+    pre_run : bool
+        Also the pre-run checks: every component's parameters (the seam_standoff plan among them), the
+        start, and the platform's predicted path (docs/model.md §6.8, §6.9). False: the tables read and
+        assembled only, seconds less for a scenario whose platform plans (a listing; not for a run).
 
     Returns
     -------
@@ -446,10 +453,11 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
     sc = Scenario(name, path, description, seam, v_weld, s_0, robot, start, components, connections,
                   step, stop, scheme, interval, outputs, fit, quality, events, data, overrides, omega_dwell,
                   dwell_settle)
-    check_parameters(sc)
-    check_start_in_range(sc)
-    check_start_side(sc)
-    check_case2_path(sc)
+    if pre_run:
+        check_parameters(sc)
+        check_start_in_range(sc)
+        check_start_side(sc)
+        check_case2_path(sc)
     return sc
 
 
