@@ -13,6 +13,9 @@ import pytest
 from weldcosim.contract import ROLES
 
 ROOT = Path(__file__).resolve().parent.parent     # the checkout these tests belong to
+# the shipped scenarios run from the installed wheel: a seam read from a CSV (measured, polyline), a
+# component of their own (the roller sensor, the Kanayama controller), a planned platform (box_standoff)
+RUN_FROM_WHEEL = {"measured", "polyline", "paper_case1_roller", "paper_case1_kanayama", "box_standoff"}
 COPY_IGNORE = shutil.ignore_patterns(".git", ".venv", "fmus", "runs", "build", "dist", "*.egg-info",
                                      "__pycache__", ".pytest_cache")
 
@@ -100,16 +103,21 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
         "ManipulatorController.fmu", "Plant.fmu", "PlatformController.fmu", "Sensor.fmu"]
     assert not list(venv.rglob("*.fmu")), "FMUs were built into the virtual environment"
 
-    # every shipped scenario validates and runs (seams/*.csv came along: measured.toml reads one); the
-    # installed CLI's main in one interpreter for all of them (a process each cost ~2 s of start-up)
+    # every shipped scenario validates (seams/*.csv came along: measured.toml reads one), and those that
+    # read a file or play a component of their own also run (their FMUs built from the wheel); the others'
+    # runs are the in-tree tests' (each here cost ~2 s of CPU for nothing the wheel changes); the installed
+    # CLI's main in one interpreter for all of them (a process each cost ~2 s of start-up)
+    ran = sorted(n for n in shipped if n.removesuffix(".toml") in RUN_FROM_WHEEL)
+    assert len(ran) == len(RUN_FROM_WHEEL), ran
     each = ("import sys\nfrom pathlib import Path\nfrom weldcosim.cli import main\n"
             "for f in sorted(Path(sys.argv[1]).glob('*.toml')):\n"
+            "    run = f.stem in sys.argv[2].split(',')\n"
             "    print('STATUS', f.name, main(['validate', str(f)]), main(['-q', 'run', str(f), '--stop', '1', "
-            "'--step', '0.01']), flush=True)\n")
-    out = _run([py, "-c", each, pkg / "scenarios"], cwd=empty, env=env).stdout
+            "'--step', '0.01']) if run else '-', flush=True)\n")
+    out = _run([py, "-c", each, pkg / "scenarios", ",".join(sorted(RUN_FROM_WHEEL))], cwd=empty, env=env).stdout
     statuses = {line.split()[1]: line.split()[2:] for line in out.splitlines() if line.startswith("STATUS ")}
-    assert statuses == {name: ["0", "0"] for name in shipped}, out[-3000:]
-    for name in shipped:
+    assert statuses == {name: ["0", "0" if name in ran else "-"] for name in shipped}, out[-3000:]
+    for name in ran:
         scenario_name = tomllib.loads((pkg / "scenarios" / name).read_text()).get("name", Path(name).stem)
         summary = json.loads((empty / "runs" / scenario_name / "summary.json").read_text())
         assert summary["completed"] and summary["stop_s"] == 1, (name, summary)
