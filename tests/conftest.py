@@ -62,7 +62,7 @@ def pytest_sessionfinish(session, exitstatus):
 # finishing a long test alone.  Seconds of one test measured on the 2-core VM while other
 # developers loaded it (load average 6-8, -n 2); only the order depends on them (every test runs).
 HEAVY_S = {
-    "tests/test_install.py::": 222.0,        # a wheel into a fresh virtual environment, every scenario run
+    "tests/test_install.py::": 90.0,         # a wheel into a fresh virtual environment, scenarios run from it
     "tests/test_stops.py::test_a_batch_of_runs_exits_cleanly_every_time": 99.0,
     "tests/test_exit.py::test_a_python_host_exits_without_a_use_after_free_in_pythonfmu": 96.0,     # fmpy under valgrind
     "tests/test_container.py::test_fmpy_simulate_fmu_follows_our_jacobi_on_a_seam_standoff_seam": 95.0,
@@ -77,7 +77,7 @@ HEAVY_S = {
     "tests/test_container.py::test_fmpy_simulate_fmu_matches_our_jacobi[": 20.0,
 }
 SLOW_S, FAST_S = 8.0, 0.5
-COUPLING_1MS_S = 25.0       # 12-46 s at 1 ms; the cost of a whole seam goes as 1 / H
+COUPLING_1MS_S = 12.0       # 4-27 s at 1 ms (the compiled loop); the cost of a whole seam goes as 1 / H
 
 
 def _cost(item):

@@ -175,3 +175,22 @@ def test_the_monolithic_loop_runs_the_compiled_laws_bit_identical_to_the_python_
     assert list(fast.columns) == list(python.columns) and len(fast) == 3001
     np.testing.assert_array_equal(fast.to_numpy(), python.to_numpy())
 
+
+
+@pytest.mark.parametrize("name", ["box_standoff", "paper_case2"])
+def test_the_loaders_prediction_runs_the_compiled_laws_as_the_python_ones(monkeypatch, name):
+    """The pre-run prediction (docs/model.md §6.9) through the compiled copy: the same figures, field for field."""
+    from weldcosim.scenario import case2_check
+    _require_compiler()
+    s = scenario.load(scenario.SCENARIO_DIR / f"{name}.toml")
+    p = {**ROLES["platform_controller"].defaults(), **s.parameters("platform_controller")}
+    case2_check._predicted.cache_clear()
+    fast = case2_check._prediction(s, p)
+    assert type(fast).__module__ == compiled.package_name(LAWS) + ".case2_path"
+    monkeypatch.setenv(compiled.PURE_ENV, "1")
+    case2_check._predicted.cache_clear()
+    python = case2_check._prediction(s, p)
+    case2_check._predicted.cache_clear()
+    assert type(python).__module__ == "weldcosim.laws.case2_path"
+    names = [f for f in vars(python) if not f.startswith("_")]
+    assert names and [getattr(fast, f) for f in names] == [getattr(python, f) for f in names]

@@ -624,3 +624,8 @@ def test_a_listing_reads_the_tables_only_and_a_load_still_refuses(tmp_path):
     with pytest.raises(ScenarioError, match=r"wheel"):
         scenario.load(f)
     assert all(row[1] != "?" for row in catalog.scenario_rows())      # every shipped scenario's tables read
+
+
+def test_the_seam_index_bound_is_the_plan_bound_times_25():
+    from weldcosim.laws import seam_index
+    assert seam_index.MAX_INDEX_CHORDS == 25 * placement.MAX_PLAN_SAMPLES

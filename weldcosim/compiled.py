@@ -22,6 +22,7 @@ FMUs carry the Python laws only; ``weldcosim doctor`` says which.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import importlib.metadata
 import importlib.util
 import logging
@@ -33,6 +34,7 @@ import sysconfig
 import zipfile
 from pathlib import Path
 from types import ModuleType
+from typing import Any, Mapping
 
 try:
     import fcntl
@@ -42,7 +44,7 @@ except ImportError:          # Windows: no lock, a parallel compile only costs t
 from .paths import user_cache_dir
 from .safeio import output_dir, refuse_symlink, write_text
 
-__all__ = ["PURE_ENV", "CACHE_ENV", "cache_dir", "carried_by", "loaded", "PURE_MODULES", "unavailable", "tag", "package_name", "compiled_laws", "alias_code", "laws"]
+__all__ = ["PURE_ENV", "CACHE_ENV", "cache_dir", "carried_by", "loaded", "PURE_MODULES", "unavailable", "tag", "package_name", "compiled_laws", "alias_code", "laws", "taken_in"]
 
 logger = logging.getLogger(__name__)
 
@@ -329,3 +331,32 @@ def laws() -> ModuleType | None:
         logger.warning("the compiled laws in %s do not load here (%s): the Python laws run", package, err)
         return None
     return sys.modules[name]
+
+
+def taken_in(package: ModuleType, seam_json: str, derived: Mapping[str, Any] | None) -> tuple[Any, Any]:
+    """A seam and what a platform controller's parameters derived, as the compiled copy's classes.
+
+    A compiled law takes only its own copy's classes (a ``Seam`` of the Python laws is another class).
+
+    Parameters
+    ----------
+    package : module
+        The compiled copy (:func:`laws`).
+    seam_json : str
+        The seam's JSON description.
+    derived : mapping or None
+        What ``parameters.check_platform_controller`` derived with the Python laws: its plan (the planner's,
+        cached) is taken in sample for sample.
+
+    Returns
+    -------
+    (Seam, dict or None)
+        Of the compiled copy.
+    """
+    seam = importlib.import_module(f"{package.__name__}.seam").Seam.from_json(seam_json)
+    if derived is None:
+        return seam, None
+    taken = dict(derived)
+    if taken.get("plan") is not None:
+        taken["plan"] = taken["plan"].rebuilt(importlib.import_module(f"{package.__name__}.plan"), seam)
+    return seam, taken

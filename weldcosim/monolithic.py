@@ -22,7 +22,7 @@ import pandas as pd
 from scipy.integrate import solve_ivp
 
 from . import compiled, contract
-from .laws import arm, closed_loop, placement, platform_modes, timing, tracking
+from .laws import arm, closed_loop, timing, tracking
 from .results import welding_rows
 
 if TYPE_CHECKING:
@@ -49,18 +49,11 @@ def _laws(scenario: Scenario, pc: dict) -> tuple[ModuleType, Any, dict]:
     (the Python planner caches it), taken into the compiled class the step reads."""
     derived = contract.ROLES["platform_controller"].check(pc)
     package = compiled.laws()
-    modes = None if package is None else importlib.import_module(f"{package.__name__}.platform_modes").MODES
     # a mode added to the table at run time (not in the laws' sources): the Python laws have it
-    if modes is None or platform_modes.MODES.get(pc["mode"]) is not None and pc["mode"] not in modes:
+    if package is None or pc["mode"] not in importlib.import_module(f"{package.__name__}.platform_modes").MODES:
         return closed_loop, scenario.seam, derived
-    loop, seams, plans = (importlib.import_module(f"{package.__name__}.{m}") for m in ("closed_loop", "seam", "plan"))
-    seam, plan = seams.Seam.from_json(scenario.seam.to_json()), derived.get("plan")
-    if isinstance(plan, placement.ProgressPlan):
-        derived = {**derived, "plan": plans.ProgressPlan(plan.s, plan.gamma, plan.r, plan.psi, plan.points,
-                                                         plan.clearance, seam, plan.l_3)}
-    elif isinstance(plan, placement.Plan):
-        derived = {**derived, "plan": plans.Plan(plan.s, plan.gamma, plan.r, plan.psi, plan.points, plan.clearance)}
-    return loop, seam, derived
+    seam, derived = compiled.taken_in(package, scenario.seam.to_json(), derived)
+    return importlib.import_module(f"{package.__name__}.closed_loop"), seam, derived
 
 
 def simulate(scenario: Scenario, h: float, stop: float | None = None,

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from . import arm, platform
-from .placement import SeamIndex
 from .platform_modes import MODES, PlatformInputs
 from .seam import Seam
+from .seam_index import SeamIndex
 from .timing import sensed
 
 __all__ = ["Prediction", "predict", "MAX_STEPS", "STEP"]

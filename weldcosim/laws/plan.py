@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from typing import Any
 
 from .seam import Seam
 from .timing import progress_law
@@ -41,6 +42,23 @@ class Plan:
 
     def __init__(self, s: list, gamma: list, r: list, psi: list, points: list, clearance: float) -> None:
         self.s, self.gamma, self.r, self.psi, self.points, self.clearance = s, gamma, r, psi, points, clearance
+
+    def rebuilt(self, plans: Any, seam: Any) -> Any:
+        """This plan as the same class of another copy of this module (the compiled laws, weldcosim.compiled).
+
+        Parameters
+        ----------
+        plans : module
+            That copy of this module.
+        seam : Seam
+            The seam, as that copy's laws have it.
+
+        Returns
+        -------
+        Plan
+            Of ``plans``: the same samples.
+        """
+        return plans.Plan(self.s, self.gamma, self.r, self.psi, self.points, self.clearance)
 
     def at(self, s: float) -> tuple[float, float, float, float, float, float]:
         """The plan at arc length s (linear between samples, held beyond the ends).
@@ -95,6 +113,23 @@ class ProgressPlan(Plan):
                  l_3: float) -> None:
         super().__init__(s, gamma, r, psi, points, clearance)
         self.law, self.seam, self.l_3 = progress_law(seam), seam, l_3
+
+    def rebuilt(self, plans: Any, seam: Any) -> Any:
+        """As :meth:`Plan.rebuilt`.
+
+        Parameters
+        ----------
+        plans : module
+            That copy of this module.
+        seam : Seam
+            The seam, as that copy's laws have it.
+
+        Returns
+        -------
+        ProgressPlan
+            Of ``plans``: the same samples, on ``seam``.
+        """
+        return plans.ProgressPlan(self.s, self.gamma, self.r, self.psi, self.points, self.clearance, seam, self.l_3)
 
     def pose(self, sigma: float) -> tuple[float, float, float, float, float]:
         """R's pose at progress sigma and its rates per metre of progress.

@@ -4,10 +4,11 @@ beyond the verdict's limits (docs/model.md §6.9)."""
 from __future__ import annotations
 
 import functools
+import importlib
 import math
 from typing import TYPE_CHECKING
 
-from .. import contract
+from .. import compiled, contract
 from ..laws import arm, case2_path, placement
 from ..laws.parameters import SIDES, ParameterError, check_platform_controller
 from ..laws.seam import Seam
@@ -31,8 +32,15 @@ def _predicted(seam_json: str, reference: tuple[float, float, float, float], t_e
     s_0, v_weld, omega_dwell, settle = reference
     p = dict(params)
     derived = check_platform_controller(p) if mode == "seam_standoff" else None    # its plan (cached)
-    return case2_path.predict(Seam.from_json(seam_json), s_0, v_weld, omega_dwell, settle, t_end, start,
-                              p, side, mode, derived)
+    # with the compiled laws where there are (bit-identical, the seam index ~10x faster), unless the mode
+    # was added to the table at run time
+    package = compiled.laws()
+    if package is None or mode not in importlib.import_module(f"{package.__name__}.platform_modes").MODES:
+        return case2_path.predict(Seam.from_json(seam_json), s_0, v_weld, omega_dwell, settle, t_end, start,
+                                  p, side, mode, derived)
+    seam, derived = compiled.taken_in(package, seam_json, derived)
+    return importlib.import_module(f"{package.__name__}.case2_path").predict(
+        seam, s_0, v_weld, omega_dwell, settle, t_end, start, p, side, mode, derived)
 
 
 def _prediction(sc: "Scenario", p: dict, start: tuple[float, float, float, float] | None = None
