@@ -44,9 +44,10 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
 
     The virtual environment is a real one (no ``--system-site-packages``): the wheel's
     dependencies come from the package index, so a dependency missing from
-    pyproject.toml fails here. Measured on the development machine (pip's cache warm):
-    building the wheel 2.4 s, creating the venv and installing 25 s, the runs 9 s, the
-    whole test 37 s; fast enough not to need ``--system-site-packages``.
+    pyproject.toml fails here. Measured on the development machine (pip's cache warm, the
+    machine loaded): building the wheel 3.9 s, creating the venv and installing 22.6 s, the
+    validations and runs 59.2 s, the whole test 85.6 s; fast enough not to need
+    ``--system-site-packages``.
 
     The checkout is copied first (pip builds a local directory in place, writing
     build/ and *.egg-info into it); HOME and XDG_CACHE_HOME point into tmp_path, so
