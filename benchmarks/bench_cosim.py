@@ -312,7 +312,7 @@ def main():
             print(line)
         ratio(mono, fast, "cost: fast path / monolithic", "<= 3")
         ratio(mono_py, fast, "cost: fast path / monolithic, Python laws")
-        ratio(mono_py, mono, "speed: monolithic, compiled / Python laws")
+        ratio(mono, mono_py, "speed: monolithic, compiled / Python laws")
         ratio(fast, ecos, "speed: fast path / ecospy pinned", ">= 4")
         ratio(fast, cosim, "speed: fast path / libcosimpy", ">= 10")
         ratio(fast, every, "cost: fast path, record every step / every 10 ms", "<= 1.1")
