@@ -18,7 +18,6 @@ which ``standoff.planned_twist`` feeds forward (omega_R + dpsi/dsigma dsigma_R).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import sys
 import tempfile
@@ -26,6 +25,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from weldcosim import contract, scenario  # noqa: E402
 from weldcosim.laws import placement  # noqa: E402
@@ -33,13 +33,7 @@ from weldcosim.laws.parameters import ParameterError, check_platform_controller 
 from weldcosim.laws.seam import Seam  # noqa: E402
 from weldcosim.laws.timing import SIGMA_RATE  # noqa: E402
 
-
-def _unseen():
-    spec = importlib.util.spec_from_file_location("unseen_seams", ROOT / "benchmarks" / "unseen_seams.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["unseen_seams"] = mod        # its dataclass looks its module up there
-    spec.loader.exec_module(mod)
-    return mod
+import unseen_seams  # noqa: E402  (the benchmark next to this one: the unseen seams)
 
 
 def world_heading(p: placement.Plan, seam: Seam) -> list[float]:
@@ -114,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         if p["mode"] == "seam_standoff":
             rows.append((path.stem, p["side"], p["omega_P_max"], measure(p, a.window)))
     if a.unseen:
-        U = _unseen()
+        U = unseen_seams
         with tempfile.TemporaryDirectory() as tmp:
             for seed in range(1, 10):
                 for case in U.generate(seed, U.CLASSES if seed <= 3 else ("box",)):
