@@ -3,6 +3,7 @@ Python laws, and a fallback to those where they cannot be built or loaded."""
 import logging
 import os
 import sys
+import sysconfig
 
 import numpy as np
 import pytest
@@ -194,3 +195,20 @@ def test_the_loaders_prediction_runs_the_compiled_laws_as_the_python_ones(monkey
     assert type(python).__module__ == "weldcosim.laws.case2_path"
     names = [f for f in vars(python) if not f.startswith("_")]
     assert names and [getattr(fast, f) for f in names] == [getattr(python, f) for f in names]
+
+
+def test_a_compiled_copy_that_does_not_load_leaves_the_loop_on_the_python_laws(monkeypatch, tmp_path, caplog):
+    from weldcosim import monolithic
+    name = "wcs_laws_000000000bad"
+    package = tmp_path / name / name
+    package.mkdir(parents=True)
+    (package / "__init__.py").write_text("")
+    group = tmp_path / name / f"{name}__mypyc{sysconfig.get_config_var('EXT_SUFFIX')}"
+    group.write_bytes(b"not a shared object")       # a damaged copy
+    monkeypatch.setattr(compiled, "compiled_laws", lambda laws_dir: [package, group])
+    with caplog.at_level(logging.WARNING, logger="weldcosim.compiled"):
+        assert compiled.laws() is None
+    assert f"the compiled laws in {package} do not load here" in caplog.text and name not in sys.modules
+    s = scenario.load(scenario.SCENARIO_DIR / "paper_case1.toml")
+    loop, seam, _ = monolithic._laws(s, monolithic._params(s, "platform_controller"))
+    assert loop.__name__ == "weldcosim.laws.closed_loop" and seam is s.seam
