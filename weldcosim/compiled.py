@@ -292,13 +292,19 @@ def loaded(name: str) -> bool:
     return bool(found) and all(str(getattr(m, "__file__", "")).endswith(ext) for m in found)
 
 
-def laws() -> ModuleType | None:
+def laws(mode: str | None = None) -> ModuleType | None:
     """This package's laws compiled (:mod:`weldcosim.laws`'s modules, compiled once per digest), or None.
 
     The package ``wcs_laws_<digest>`` is imported from the cache (no change to ``sys.path``); its
     modules are imported as they are used (``importlib.import_module(name + ".tracking")``). An
     in-process FMU built from the same laws then shares it. None where the laws cannot be compiled
     here or the copy does not load: the caller uses the Python laws (the same results).
+
+    Parameters
+    ----------
+    mode : str, optional
+        The platform mode the caller runs: None too where the compiled copy's ``MODES`` lacks it (a
+        row added to the Python table at run time; the copy is built from the files).
 
     Returns
     -------
@@ -310,8 +316,17 @@ def laws() -> ModuleType | None:
         return None
     package, group = files
     name = package.name
-    if name in sys.modules:
-        return sys.modules[name]
+    if name not in sys.modules and not _imported(package, group):
+        return None
+    if mode is not None and mode not in importlib.import_module(f"{name}.platform_modes").MODES:
+        return None
+    return sys.modules[name]
+
+
+def _imported(package: Path, group: Path) -> bool:
+    """Import the compiled copy (its group library, then its package) into ``sys.modules``; False where it
+    does not load (warned)."""
+    name = package.name
     try:
         for mod, path, where in ((group.name.split(".")[0], group, None),
                                  (name, package / "__init__.py", [str(package)])):
@@ -329,8 +344,8 @@ def laws() -> ModuleType | None:
                 raise
     except ImportError as err:
         logger.warning("the compiled laws in %s do not load here (%s): the Python laws run", package, err)
-        return None
-    return sys.modules[name]
+        return False
+    return True
 
 
 def taken_in(package: ModuleType, seam_json: str, derived: Mapping[str, Any] | None) -> tuple[Any, Any]:

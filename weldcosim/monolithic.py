@@ -48,9 +48,8 @@ def _laws(scenario: Scenario, pc: dict) -> tuple[ModuleType, Any, dict]:
     :mod:`weldcosim.compiled`), else the Python laws. The plan is the one the scenario's loader made
     (the Python planner caches it), taken into the compiled class the step reads."""
     derived = contract.ROLES["platform_controller"].check(pc)
-    package = compiled.laws()
-    # a mode added to the table at run time (not in the laws' sources): the Python laws have it
-    if package is None or pc["mode"] not in importlib.import_module(f"{package.__name__}.platform_modes").MODES:
+    package = compiled.laws(pc["mode"])
+    if package is None:
         return closed_loop, scenario.seam, derived
     seam, derived = compiled.taken_in(package, scenario.seam.to_json(), derived)
     return importlib.import_module(f"{package.__name__}.closed_loop"), seam, derived

@@ -32,10 +32,9 @@ def _predicted(seam_json: str, reference: tuple[float, float, float, float], t_e
     s_0, v_weld, omega_dwell, settle = reference
     p = dict(params)
     derived = check_platform_controller(p) if mode == "seam_standoff" else None    # its plan (cached)
-    # with the compiled laws where there are (bit-identical, the seam index ~10x faster), unless the mode
-    # was added to the table at run time
-    package = compiled.laws()
-    if package is None or mode not in importlib.import_module(f"{package.__name__}.platform_modes").MODES:
+    # with the compiled laws where there are (bit-identical, the seam index ~10x faster)
+    package = compiled.laws(mode)
+    if package is None:
         return case2_path.predict(Seam.from_json(seam_json), s_0, v_weld, omega_dwell, settle, t_end, start,
                                   p, side, mode, derived)
     seam, derived = compiled.taken_in(package, seam_json, derived)
