@@ -298,6 +298,30 @@ def test_the_kits_vouched_step_skips_the_input_check_only_and_returns_the_output
     assert runs[0] == runs[1]
 
 
+
+def test_the_kits_vouched_step_gives_floats_as_fmi2getreal_would_and_says_so():
+    import numpy as np
+    from components.plant import Plant
+
+    class NumpyPlant(Plant):           # a component whose outputs are numpy scalars
+        def compute_outputs(self, t):
+            super().compute_outputs(t)
+            self.x_E, self.det_J = np.float32(self.x_E), np.float64(self.det_J)
+
+    p = NumpyPlant(instance_name="p")
+    p.setup_experiment(0.0)
+    p.exit_initialization_mode()
+    cycle = p._vouched_step(["omega_rW", "omega_lW"], list(p._outputs))
+    assert cycle.floats is True              # the host keeps the tuple as it is (inprocess: cycler)
+    out = cycle([2.0, 1.0], 0.0, 0.01)
+    assert {type(v) for v in out} == {float}
+    assert out[p._outputs.index("x_E")] == float(np.float32(p.x_E))
+    q = Plant(instance_name="q")             # floats already: the very objects the component set
+    q.setup_experiment(0.0)
+    q.exit_initialization_mode()
+    out = q._vouched_step(["omega_rW", "omega_lW"], list(q._outputs))([2.0, 1.0], 0.0, 0.01)
+    assert out[q._outputs.index("x_E")] is q.x_E
+
 class _Vouched(Observer):
     def started(self, execution):
         self.vouched = {u.name: getattr(u, "_vouched", None) for u in execution.units}

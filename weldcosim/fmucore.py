@@ -279,7 +279,9 @@ class ComponentCore:
 
         ``cycle(values, t, h)`` does what :meth:`_bulk_step`'s does without the input check
         of :meth:`do_step`, and returns the tuple of outputs the step checked as finite (so
-        the host need not check them again), or None when the step was refused.  A host
+        the host need not check them again) and as floats (a numpy scalar converted with ``float``,
+        as fmi2GetReal would; an int among floats is kept: its value is exact), or None when the
+        step was refused; the function's ``floats`` attribute says so.  A host
         that cannot vouch for every value (a C-interface source, a modifier) uses
         :meth:`_bulk_step` or :meth:`do_step`, which refuse a non-finite input with a message.
         None when ``outputs`` are not every Real output in the contract's order (the ones
@@ -470,7 +472,8 @@ class ComponentCore:
                 advance(current_time, step_size)
                 compute_outputs(t_end)
                 out = read_outputs(self)
-                if not isfinite(sum(out)):
+                total = sum(out)
+                if not isfinite(total):
                     bad = next((n for n in self._outputs if not isfinite(getattr(self, n))), None)
                     if bad is not None:
                         raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
@@ -485,7 +488,12 @@ class ComponentCore:
                 return None
             self._time = t_end
             self._stale = False
+            if type(total) is not float:
+                # a numpy scalar (or another number) among the outputs: converted as fmi2GetReal would; a
+                # tuple of floats sums to a float, and an int among floats is kept (its value is exact)
+                out = tuple(map(float, out))
             return out
+        step.floats = True        # type: ignore[attr-defined]  # its outputs are floats (an in-process host keeps them)
         if not names:
             self._checked_step = step
         return step

@@ -143,8 +143,8 @@ class InProcessFMU:
         self.real_out = [v.name for v in outs if v.type == "Real"]
         self.other_out = [v for v in outs if v.type != "Real"]
         self.out_n = len(self.real_out)
-        self.out_vals: list[float] = [0.0] * self.out_n
-        self.prev_vals: list[float] = list(self.out_vals)
+        self.out_vals: Sequence[float] = [0.0] * self.out_n      # a list, or the kit's tuple (cycler)
+        self.prev_vals: Sequence[float] = list(self.out_vals)
         self.index = {name: i for i, name in enumerate(self.real_out)}
         self.read_previously = False
         self.in_n = 0
@@ -423,6 +423,7 @@ class InProcessFMU:
         if self._cycler is not None and self._cycler_of is fused:
             return self._cycler
         slow, fail, log_queue, vouched = self.cycle, self._fail, self._log_queue, self._vouched
+        floats = vouched and getattr(fused, "floats", False)      # an older kit's step: converted here
         sources, one = self._bulk_src, self._bulk_one
         src, kind, take = one if one is not None else (None, "", None)
 
@@ -444,6 +445,9 @@ class InProcessFMU:
                 self._flush_log()
             if out is None:
                 raise UnitCallError(self, "fmi2DoStep", _DISCARD)
+            if floats:        # checked and converted by the kit: its tuple as it is (no copy per step)
+                self.out_vals = out
+                return
             self.out_vals = vals = list(map(float, out))
             if not vouched and not -_INF < sum(vals) < _INF:      # as pull (else the kit checked them)
                 bad = first_non_finite(self, vals)

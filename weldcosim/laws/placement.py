@@ -46,10 +46,10 @@ SUGGESTED_STANDOFF = {"right": 0.34, "left": 0.20}
 """m: the standoff a refusal suggests on each side (the shipped scenarios'; the arm reaches less far on the left)."""
 MARGIN = 0.015              # m kept beyond wheel_clearance in the plan: the platform's tracking error
 THETA_2_RINGS_DEG = (90.0, 75.0, 105.0, 60.0, 120.0, 50.0, 130.0)
+"""theta_2 of the placements tried, in order of preference [deg]."""
 THETA_3_PLAN_DEG = (-160.0, 160.0)
 """deg: the band a plan planned with ``turns`` must keep joint 3 in, else it is refused: the verdict's default
 +/-170 deg less 10 deg for the platform's lag behind the plan (measured 1.6 to over 3.8 deg, docs/model.md §6.7)."""
-"""theta_2 of the placements tried, in order of preference [deg]."""
 _N_BEARINGS = 48            # bearings tried per sample (7.5 deg apart)
 _STEP_MAX = 1               # bearing grid steps per sample at most (7.5 deg per 20 mm)
 _W_BEARING, _W_THETA, _W_STEP = 1.0, 4.0, 2.0     # cost weights (rad^2)
