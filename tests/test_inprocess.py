@@ -327,6 +327,34 @@ class _Vouched(Observer):
         self.vouched = {u.name: getattr(u, "_vouched", None) for u in execution.units}
 
 
+class _OlderKit(Observer):
+    """Each unit's vouched step as an older kit's (``older``): without ``floats``, its outputs not converted."""
+
+    def __init__(self, older=True):
+        self.older = older
+
+    def started(self, execution):
+        self.units = list(execution.units)
+        for u in self.units:
+            step = u._fused
+            if self.older:
+                u._fused = lambda vals, t, h, step=step: step(vals, t, h)
+        self.kinds = set()
+
+    def stepped(self, execution, step, t):
+        self.kinds |= {type(u.out_vals) for u in self.units}
+
+
+def test_an_older_kits_vouched_step_is_converted_by_the_host_with_the_same_rows(fmus):
+    o = _OlderKit()
+    old = Master(_system(fmus), 0.01, log=lambda *a: None).run(0.5, observers=[o]).raise_for_status().data
+    n = _OlderKit(older=False)
+    new = Master(_system(fmus), 0.01, log=lambda *a: None).run(0.5, observers=[n]).raise_for_status().data
+    assert o.kinds == {list}                  # converted: a list of floats per step, as before
+    assert n.kinds == {tuple}                 # the kit's own tuple, no copy
+    assert old.to_numpy().tobytes() == new.to_numpy().tobytes()
+
+
 def test_in_process_units_vouch_only_for_inputs_from_in_process_units(fmus, tmp_path):
     o = _Vouched()
     assert Master(_system(fmus), 0.01, log=lambda *a: None).run(0.5, observers=[o]).completed
