@@ -126,25 +126,41 @@ def test_the_plan_keeps_joint_1_within_limits_on_a_spiral_toward_a_left_platform
 
 
 def test_no_plan_by_progress_is_refused_naming_where_the_wheel_and_what_works():
-    """s1's 5 mm arc (+119 deg, the platform left, inside): no plan keeps the wheels off with joint 3 in reach
+    """s2's 1 mm arc (+99 deg, the platform left, inside): no plan keeps the wheels off with joint 3 in reach
     (turning with the tangent it swings through the seam; held in the world inside the turn it turns joint 3
-    by the 119 deg, docs/model.md §6.7), and the check says so (before, the platform controller ran the local
-    law of §6.5 without a word: its right wheel 24-39 mm across the seam)."""
+    by the 99 deg; within the joint-3 band it is cut off from the placements before, docs/model.md §6.7), and
+    the check says so (before §6.7's plan, the platform controller ran the local law of §6.5 without a word)."""
+    case = {c.name.split("_", 1)[1]: c for c in U.generate(2, ("fillet",))}["arc_1mm"]
+    assert case.side == "left"
+    seam = json.dumps(case.seam)
     with pytest.raises(placement.PlacementError) as err:
-        _tracked("arc_5mm", "left", U.LEFT_STANDOFF)
+        placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX)
     e = err.value
-    x, y, _, _ = Seam.from_json(json.dumps(CASES["arc_5mm"].seam)).at(e.s)
+    x, y, _, _ = Seam.from_json(seam).at(e.s)
     assert (e.x, e.y) == pytest.approx((x, y)) and e.wheel in ("left", "right")
     msg = str(e)
     assert f"s = {e.s:.3f} m" in msg and f"x = {e.x:.3f} m" in msg and f"the {e.wheel} wheel" in msg
     assert "joint 3" in msg and 'side = "right" with standoff = 0.34 works' in msg
-    _tracked("arc_5mm", "right", 0.34)       # and it does
+    placement.check(seam, "right", 0.34, L1, L2, L3, B, WC, SLOPE_MAX)       # and it does
     # the platform controller's own check refuses it the same way (the loader and the FMU)
     p = {**{v.name: v.start for v in contract.ROLES["platform_controller"].by_causality("parameter")},
-         "mode": "seam_standoff", "side": "left", "standoff": U.LEFT_STANDOFF,
-         "seam": json.dumps(CASES["arc_5mm"].seam)}
+         "mode": "seam_standoff", "side": "left", "standoff": U.LEFT_STANDOFF, "seam": seam}
     with pytest.raises(ParameterError, match=r"side = 'left'.*joint 3.*side = \"right\""):
         check_platform_controller(p)
+
+
+def test_a_plan_within_the_joint_3_band_the_platform_cannot_follow_is_refused_by_the_predicted_run(tmp_path):
+    """s1's 5 mm arc (+119 deg, the platform left, inside): within the joint-3 band the plan swings the platform
+    about the wrist across the turn (0.26 m between two samples), which the check accepts (the geometry holds);
+    the loader's prediction of the run (docs/model.md §6.9) finds joint 3 winding past its limits and refuses the
+    run before the first step, suggesting the right side (before the band: the check refused it for joint 3)."""
+    from weldcosim import scenario
+    from weldcosim.scenario import ScenarioError
+    seam = json.dumps(CASES["arc_5mm"].seam)
+    placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX)
+    with pytest.raises(ScenarioError, match=r"predicted over this seam.*joint 3 winds to .* deg.*"
+                                            r"side = \"right\" with standoff = 0.34 works"):
+        scenario.load(U.write_case(CASES["arc_5mm"], "seam_standoff", tmp_path))
 
 
 def test_a_plan_swings_round_a_sharp_turn_where_its_chords_would_cut_the_seam():
@@ -216,6 +232,50 @@ def test_s16s_fillet_once_refused_welds_on_its_own_side(scheme, fmu_dir, tmp_pat
     assert len(rows) == 1 and not rows[0]["refused"], rows[0].get("refusal")
     m = rows[0]
     assert m["failures"] == [] and m["verdict"] == "PASS"
+    assert m["clearance"]["min_m"] >= 0.030
+    assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= 150.0
+
+
+S18_POLYLINE_CSV = {c.name.split("_", 1)[1]: c for c in U.generate(18, ("polyline_csv",))}["polyline_csv"]
+
+
+def _seam_json(case, tmp_path):
+    from weldcosim import scenario
+    return scenario.load(U.write_case(case, "seam_standoff", tmp_path), pre_run=False).seam.to_json()
+
+
+def test_a_plan_that_winds_joint_3_past_its_band_is_planned_again_within_one(tmp_path):
+    """s18's CSV polyline (kinks of -56, +67 and +69 deg) with the platform on the left: the plan holding its
+    placement in the world through the inside kinks takes joint 3 past THETA_3_PLAN_DEG and is refused;
+    planned again with only the placements whose joint 3 is within THETA_3_DP_DEG, it turns about the wrist
+    before the kinks, and its joint 3 stays within THETA_3_PLAN_DEG, its wheels off (docs/model.md §6.7, joint 3)."""
+    case = S18_POLYLINE_CSV
+    assert case.side == "left"
+    seam = _seam_json(case, tmp_path)
+    with pytest.raises(placement.PlacementError, match="would take joint 3 to"):
+        placement._tracked_once(seam, 1.0, U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX, None, turns=True)
+    p = placement.check(seam, "left", U.LEFT_STANDOFF, L1, L2, L3, B, WC, SLOPE_MAX)
+    # joint 3 of the torch square to the seam, continuous (eq. 3 at the plan's wrist, docs/model.md §6.7)
+    t3 = []
+    for g, r in zip(p.gamma, p.r):
+        t2 = math.acos(max(-1.0, min(1.0, (r * r - L1 * L1 - L2 * L2) / (2.0 * L1 * L2))))
+        t = -0.5 * math.pi - g + math.atan2(L2 * math.sin(t2), L1 + L2 * math.cos(t2)) - t2
+        t3.append(t + 2.0 * math.pi * round((t3[-1] - t) / (2.0 * math.pi)) if t3 else math.remainder(t, 2 * math.pi))
+    lo, hi = placement.THETA_3_PLAN_DEG
+    assert lo <= math.degrees(min(t3)) and math.degrees(max(t3)) <= hi
+    assert max(t3) - min(t3) > math.radians(60.0)          # it does turn: the kinks are taken by the arm
+    _assert_wheels_off(p, seam)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+def test_s18s_polyline_csv_once_refused_welds_on_its_own_side(scheme, fmu_dir, tmp_path):
+    """s18's CSV polyline on the left: refused on its side (the plan's joint 3, then the searched plan's
+    predicted theta_2 of 14 deg), it now welds there by the plan within the joint-3 band (above)."""
+    rows = U.run_cell(S18_POLYLINE_CSV, "seam_standoff", scheme, 0.02, str(tmp_path), str(fmu_dir))
+    assert len(rows) == 1 and not rows[0]["refused"], rows[0].get("refusal")
+    m = rows[0]
+    assert m["failures"] == [] and m["verdict"] == "PASS" and m["side"] == "left"
     assert m["clearance"]["min_m"] >= 0.030
     assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= 150.0
 

@@ -50,6 +50,9 @@ THETA_2_RINGS_DEG = (90.0, 75.0, 105.0, 60.0, 120.0, 50.0, 130.0)
 THETA_3_PLAN_DEG = (-160.0, 160.0)
 """deg: the band a plan planned with ``turns`` must keep joint 3 in, else it is refused: the verdict's default
 +/-170 deg less 10 deg for the platform's lag behind the plan (measured 1.6 to over 3.8 deg, docs/model.md §6.7)."""
+THETA_3_DP_DEG = (-155.0, 155.0)
+"""deg: where a plan with ``turns`` leaves THETA_3_PLAN_DEG, the band its placements are chosen in when planned
+again: THETA_3_PLAN_DEG less 5 deg for the smoothing of the chosen placements (docs/model.md §6.7, joint 3)."""
 _N_BEARINGS = 48            # bearings tried per sample (7.5 deg apart)
 _STEP_MAX = 1               # bearing grid steps per sample at most (7.5 deg per 20 mm)
 _W_BEARING, _W_THETA, _W_STEP = 1.0, 4.0, 2.0     # cost weights (rad^2)
@@ -756,12 +759,15 @@ def _wheels(c, side, standoff, l_1, l_2, l_3, b):
 
 
 @functools.lru_cache(maxsize=32)
-def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns=False):
-    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns)
+def _plan_cached(seam_json, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns=False,
+                 joint_3=None):
+    return _plan(Seam.from_json(seam_json), side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns,
+                 joint_3)
 
 
 def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float, l_3: float, b: float,
-         wheel_clearance: float, theta_1_limits: tuple[float, float] | None = None, turns: bool = False) -> Plan:
+         wheel_clearance: float, theta_1_limits: tuple[float, float] | None = None, turns: bool = False,
+         joint_3: tuple[float, float] | None = None) -> Plan:
     """The planned placement along the whole seam (docs/model.md §6.7).
 
     Parameters
@@ -786,6 +792,10 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
         fillet, a tight arc), let the placement also hold its bearing in the world, or turn by any angle
         between, as far as the straight way between the two placements keeps the wheels off (docs/model.md
         §6.7, the inside of a sharp turn).  :func:`check` plans with it where the plan without it is refused.
+    joint_3 : (float, float), optional
+        Only placements whose joint 3, continuous from the nominal placement's, is within this band [rad]
+        (docs/model.md §6.7, joint 3).  :func:`check` plans with it, and ``turns``, where the plan with
+        ``turns`` alone is refused.
 
     Returns
     -------
@@ -797,10 +807,11 @@ def plan(seam: Seam | str, side: float, standoff: float, l_1: float, l_2: float,
         Where no admissible placement exists, or none connects to the previous ones.
     """
     lim = None if theta_1_limits is None else (float(theta_1_limits[0]), float(theta_1_limits[1]))
+    band = None if joint_3 is None else (float(joint_3[0]), float(joint_3[1]))
     if isinstance(seam, str):
         return _plan_cached(seam, float(side), float(standoff), float(l_1), float(l_2), float(l_3), float(b),
-                            float(wheel_clearance), lim, bool(turns))
-    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, lim, turns)
+                            float(wheel_clearance), lim, bool(turns), band)
+    return _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, lim, turns, band)
 
 
 def _fail(seam, index, s, side, standoff, l_1, l_2, l_3, b, what, at=None):
@@ -844,7 +855,8 @@ def _smoothed(seam, index, side, poses, s_k, held, jumps, th2, l_1, l_2, l_3, ne
         half //= 2
 
 
-def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits=None, turns=False):
+def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits=None, turns=False,
+          joint_3=None):
     index = SeamIndex(seam)
     n = max(1, min(MAX_PLAN_SAMPLES, int(math.ceil(seam.length / PLAN_SPACING))))
     s_k = [seam.length * k / n for k in range(n + 1)]
@@ -853,6 +865,12 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
     g0 = nominal_bearing(standoff, side, l_1, l_2, l_3)
     g_grid = [g0 + 2.0 * math.pi * (j - _N_BEARINGS // 2) / _N_BEARINGS for j in range(_N_BEARINGS)]
     rings = [(math.radians(t), _reach(math.radians(t), l_1, l_2)) for t in THETA_2_RINGS_DEG]
+    # with joint_3 = (lo, hi) [rad], only the placements whose joint 3, continuous from the nominal placement's
+    # (the grid's bearings are unwrapped about g0), is in that band (docs/model.md §6.7, joint 3)
+    t3_ok = None
+    if joint_3 is not None:
+        shift = _wrap(_theta_3(g0, 0.5 * math.pi, l_1, l_2)) - _theta_3(g0, 0.5 * math.pi, l_1, l_2)
+        t3_ok = [[joint_3[0] <= _theta_3(g, t2, l_1, l_2) + shift <= joint_3[1] for t2, _ in rings] for g in g_grid]
     inf = math.inf
     cost = None
     back = []           # per sample: the predecessor bearing index of each state
@@ -863,6 +881,8 @@ def _plan(seam, side, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limit
         for j, g in enumerate(g_grid):
             pick = None
             for q, (t2, r) in enumerate(rings):
+                if t3_ok is not None and not t3_ok[j][q]:
+                    continue
                 px, py = _place(c, l_3, g, r)
                 if index.distance(px, py, side)[0] >= need:
                     pick = q
@@ -1106,12 +1126,27 @@ def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max,
     try:
         return _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
     except PlacementError:
+        pass
+    try:
         return _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits,
                              turns=True)
+    except PlacementError as exc:
+        refused = exc
+    # the placement held in the world through a sharp turn winds joint 3 by the turn: plan again with only the
+    # placements whose joint 3 is in THETA_3_DP_DEG, so that the plan turns about the wrist before the turn
+    # (docs/model.md §6.7, joint 3); where that is refused too, the error of the plan without the band.  Whether
+    # the platform can follow such a plan is for the loader's prediction of the run (§6.9), as for any plan
+    band = (math.radians(THETA_3_DP_DEG[0]), math.radians(THETA_3_DP_DEG[1]))
+    try:
+        return _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits,
+                             turns=True, joint_3=band)
+    except PlacementError:
+        raise refused from None
 
 
-def _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits, turns=False):
-    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns)
+def _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits, turns=False,
+                  joint_3=None):
+    p = plan(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, theta_1_limits, turns, joint_3)
     if slope_max is None:
         return p
     s = Seam.from_json(seam) if isinstance(seam, str) else seam
