@@ -1122,7 +1122,9 @@ def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max,
 
     Planned first as the placement turning with the tangent; where that is refused, again with ``turns``
     (:func:`plan`: where the tangent turns sharply the placement may hold its world bearing, the inside of
-    a sharp turn, docs/model.md §6.7), and where that is refused too, its error."""
+    a sharp turn, docs/model.md §6.7), where that is refused too, with ``turns`` and the placements whose joint 3
+    is within THETA_3_DP_DEG (§6.7, joint 3), and where that is refused as well, the error of the plan with
+    ``turns``."""
     try:
         return _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
     except PlacementError:
