@@ -515,14 +515,22 @@ def test_inside_a_sharp_turn_the_plan_holds_the_placement_in_the_world(name):
     assert placement.slope(tp) <= placement.slope_max(0.02) + 1e-9
 
 
-def test_inside_a_turn_too_sharp_for_joint_3_the_check_refuses_naming_it():
+def test_inside_a_turn_too_sharp_for_joint_3_held_the_plan_turns_about_the_wrist_first():
     """A placement held in the world while the torch turns by 115 deg (s13's 5 mm fillet, the platform on the left)
-    turns joint 3 by as much, from 99 deg to beyond THETA_3_PLAN_DEG: refused, naming joint 3 and the side that
-    works (welded anyway, joint 3 went beyond the verdict's 170 deg)."""
+    turns joint 3 by as much, from 99 deg to beyond THETA_3_PLAN_DEG: that plan is refused naming joint 3 (welded
+    anyway, joint 3 went beyond the verdict's 170 deg).  The check's third plan, within THETA_3_DP_DEG, turns the
+    placement about the wrist before the turn instead (docs/model.md §6.7, joint 3); whether the platform
+    follows it is the loader's prediction's (on s13: it does not, joint 3 to 175 deg, refused there)."""
     seam = Seam(_seam(_line(0.1271), _arc(0.005, 115.342), _line(0.1434)))
-    with pytest.raises(placement.PlacementError, match=r"joint 3 to 1[6-9]\d deg, beyond \[-160, 160\] deg.*"
-                                                       r"side = \"right\" with standoff = 0.34 works"):
-        placement.check(seam, "left", STANDOFF["left"], L1, L2, L3, B, WC, placement.slope_max(0.02))
+    lo, hi = placement.THETA_3_PLAN_DEG
+    with pytest.raises(placement.PlacementError, match=rf"joint 3 to 1[6-9]\d deg, beyond \[{lo:g}, {hi:g}\] deg"):
+        placement._tracked_once(seam, 1.0, STANDOFF["left"], L1, L2, L3, B, WC, placement.slope_max(0.02), None,
+                                turns=True)
+    p = placement.check(seam, "left", STANDOFF["left"], L1, L2, L3, B, WC, placement.slope_max(0.02))
+    t3 = [placement._theta_3(g, math.acos((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2)), L1, L2)
+          for g, r in zip(p.gamma, p.r)]
+    shift = 2.0 * math.pi * round((math.radians(99.0) - t3[0]) / (2.0 * math.pi))
+    assert all(lo <= math.degrees(t + shift) <= hi for t in t3)
 
 
 def test_the_planned_placement_that_comes_too_near_is_the_one_reported():

@@ -236,7 +236,8 @@ def test_s16s_fillet_once_refused_welds_on_its_own_side(scheme, fmu_dir, tmp_pat
     assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= 150.0
 
 
-S18_POLYLINE_CSV = {c.name.split("_", 1)[1]: c for c in U.generate(18, ("polyline_csv",))}["polyline_csv"]
+def _case(seed, cls, name):
+    return {c.name.split("_", 1)[1]: c for c in U.generate(seed, (cls,))}[name]
 
 
 def _seam_json(case, tmp_path):
@@ -245,11 +246,11 @@ def _seam_json(case, tmp_path):
 
 
 def test_a_plan_that_winds_joint_3_past_its_band_is_planned_again_within_one(tmp_path):
-    """s18's CSV polyline (kinks of -56, +67 and +69 deg) with the platform on the left: the plan holding its
-    placement in the world through the inside kinks takes joint 3 past THETA_3_PLAN_DEG and is refused;
-    planned again with only the placements whose joint 3 is within THETA_3_DP_DEG, it turns about the wrist
-    before the kinks, and its joint 3 stays within THETA_3_PLAN_DEG, its wheels off (docs/model.md §6.7, joint 3)."""
-    case = S18_POLYLINE_CSV
+    """s14's polyline (kinks of -46, +72 and +72 deg) with the platform on the left: the plan holding its placement
+    in the world through the inside kinks takes joint 3 past THETA_3_PLAN_DEG and is refused; planned again with
+    only the placements whose joint 3 is within THETA_3_DP_DEG, it turns about the wrist before the kinks, and its
+    joint 3 stays within THETA_3_PLAN_DEG, its wheels off (docs/model.md §6.7, joint 3)."""
+    case = _case(14, "polyline", "polyline")
     assert case.side == "left"
     seam = _seam_json(case, tmp_path)
     with pytest.raises(placement.PlacementError, match="would take joint 3 to"):
@@ -261,18 +262,27 @@ def test_a_plan_that_winds_joint_3_past_its_band_is_planned_again_within_one(tmp
         t2 = math.acos(max(-1.0, min(1.0, (r * r - L1 * L1 - L2 * L2) / (2.0 * L1 * L2))))
         t = -0.5 * math.pi - g + math.atan2(L2 * math.sin(t2), L1 + L2 * math.cos(t2)) - t2
         t3.append(t + 2.0 * math.pi * round((t3[-1] - t) / (2.0 * math.pi)) if t3 else math.remainder(t, 2 * math.pi))
-    lo, hi = placement.THETA_3_PLAN_DEG
-    assert lo <= math.degrees(min(t3)) and math.degrees(max(t3)) <= hi
+    lo, hi = placement.THETA_3_DP_DEG
+    assert lo - 5.0 <= math.degrees(min(t3)) and math.degrees(max(t3)) <= hi + 5.0     # the band, less the average
     assert max(t3) - min(t3) > math.radians(60.0)          # it does turn: the kinks are taken by the arm
     _assert_wheels_off(p, seam)
 
 
+# refused on their drawn side (the left, inside sharp turns) before the plan's joint-3 band was the verdict's
+# less 5 deg and the third plan within THETA_3_DP_DEG (docs/model.md §6.7, joint 3)
+ONCE_REFUSED = [(14, "polyline", "polyline"), (18, "polyline_csv", "polyline_csv"), (20, "fillet", "arc_1mm"),
+                (3, "measured", "measured")]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
-def test_s18s_polyline_csv_once_refused_welds_on_its_own_side(scheme, fmu_dir, tmp_path):
-    """s18's CSV polyline on the left: refused on its side (the plan's joint 3, then the searched plan's
-    predicted theta_2 of 14 deg), it now welds there by the plan within the joint-3 band (above)."""
-    rows = U.run_cell(S18_POLYLINE_CSV, "seam_standoff", scheme, 0.02, str(tmp_path), str(fmu_dir))
+@pytest.mark.parametrize("seed,cls,name", ONCE_REFUSED, ids=[f"s{s}-{n}" for s, _, n in ONCE_REFUSED])
+def test_an_unseen_inside_turn_once_refused_for_joint_3_welds_on_its_own_side(seed, cls, name, scheme, fmu_dir,
+                                                                               tmp_path):
+    """Polylines, a CSV polyline, a 1 mm fillet of +95 deg and a measured seam with the platform on the left,
+    inside their sharp turns: refused on their side for joint 3 (the plan's band, or the searched plan's
+    predicted theta_2), they now weld there within the acceptance, joint 3 within the verdict's range."""
+    rows = U.run_cell(_case(seed, cls, name), "seam_standoff", scheme, 0.02, str(tmp_path), str(fmu_dir))
     assert len(rows) == 1 and not rows[0]["refused"], rows[0].get("refusal")
     m = rows[0]
     assert m["failures"] == [] and m["verdict"] == "PASS" and m["side"] == "left"

@@ -47,10 +47,11 @@ SUGGESTED_STANDOFF = {"right": 0.34, "left": 0.20}
 MARGIN = 0.015              # m kept beyond wheel_clearance in the plan: the platform's tracking error
 THETA_2_RINGS_DEG = (90.0, 75.0, 105.0, 60.0, 120.0, 50.0, 130.0)
 """theta_2 of the placements tried, in order of preference [deg]."""
-THETA_3_PLAN_DEG = (-160.0, 160.0)
+THETA_3_PLAN_DEG = (-165.0, 165.0)
 """deg: the band a plan planned with ``turns`` must keep joint 3 in, else it is refused: the verdict's default
-+/-170 deg less 10 deg for the platform's lag behind the plan (measured 1.6 to over 3.8 deg, docs/model.md §6.7)."""
-THETA_3_DP_DEG = (-155.0, 155.0)
++/-170 deg less 5 deg for the platform's lag behind the plan (measured 1.6 to 3.8 deg); the loader's prediction of
+the run checks the joint against the verdict's range itself (docs/model.md §6.7, joint 3; §6.9)."""
+THETA_3_DP_DEG = (-160.0, 160.0)
 """deg: where a plan with ``turns`` leaves THETA_3_PLAN_DEG, the band its placements are chosen in when planned
 again: THETA_3_PLAN_DEG less 5 deg for the smoothing of the chosen placements (docs/model.md §6.7, joint 3)."""
 _N_BEARINGS = 48            # bearings tried per sample (7.5 deg apart)
