@@ -488,6 +488,40 @@ def test_a_small_right_box_welds_with_the_v_turn_max_its_refusal_names(scheme, f
     assert m["clearance"]["min_m"] >= 0.030, m["clearance"]
 
 
+@pytest.mark.parametrize("seed", [22, 28])
+def test_a_predicted_theta_2_at_the_band_edge_is_refused_naming_a_faster_platform(seed, tmp_path):
+    """s22's and s28's boxes (about 90 mm, the platform outside on the left): predicted theta_2 up to 149.8 deg,
+    welded to 150.0 deg under Gauss-Seidel and 150.1 deg under Jacobi at 20 ms (a verdict FAIL). The prediction
+    keeps THETA_2_MARGIN_DEG inside the band, so the loader refuses it before the run, naming v_turn_max = 0.025
+    m/s on this side, the other side having no plan (docs/model.md §6.9)."""
+    from weldcosim import scenario
+    from weldcosim.scenario import ScenarioError, case2_check
+    assert case2_check.THETA_2_MARGIN_DEG == 1.0
+    case = _case(seed, "box", "box")
+    assert case.side == "left"
+    with pytest.raises(ScenarioError, match=r"theta_2 reaches .*\.\.149\.\d deg, within 1 deg of 30\.\.150 deg.*"
+                                            r"v_turn_max = 0\.025 m/s works on this side"):
+        scenario.load(U.write_case(case, "seam_standoff", tmp_path))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("seed", [22, 28])
+def test_a_small_left_box_welds_with_the_v_turn_max_its_refusal_names(seed, scheme, fmu_dir, tmp_path):
+    """s22's and s28's boxes with v_turn_max = 0.025 m/s, as their refusal suggests: the closed loop at 20 ms
+    passes the acceptance, theta_2 well inside its band (at most 137 deg, against 150.1 at the default)."""
+    from weldcosim import scenario
+    case = _case(seed, "box", "box")
+    path = U.write_case(case, "seam_standoff", tmp_path)
+    path.write_text(path.read_text(encoding="utf-8") + "v_turn_max = 0.025\n", encoding="utf-8")
+    sc = scenario.load(path).with_overrides(U.settings(scheme, 0.02))
+    m = U.acceptance_table.measure_scenario(sc, case.name, str(fmu_dir), deviation=False)
+    assert U.judge(m, 0.02, case.corners) == []
+    assert m["completed"] and m["verdict"] == "PASS", (m["stopped"], m["failures"])
+    assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= 140.0, m["theta_2_deg"]
+    assert m["clearance"]["min_m"] >= 0.030, m["clearance"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("seed,scheme", [(3, "gauss-seidel"), (3, "jacobi"), (5, "gauss-seidel"), (7, "jacobi"),
                                          (6, "gauss-seidel"), (6, "jacobi")])

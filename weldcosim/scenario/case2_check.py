@@ -23,6 +23,11 @@ __all__ = ["check_case2_path", "checked_placement_refusal"]
 
 MODE_KEY = "components.platform_controller.parameters.mode"
 
+THETA_2_MARGIN_DEG = 1.0
+"""deg: the predicted theta_2 must stay this far inside the verdict's band: the prediction ran up to 0.4 deg
+short of the closed loop (unseen boxes s22, s28 under Jacobi at 20 ms: predicted 149.8 and 149.7 deg, welded
+150.1 deg; docs/model.md §6.9)."""
+
 
 @functools.lru_cache(maxsize=64)
 def _predicted(seam_json: str, reference: tuple[float, float, float, float], t_end: float,
@@ -88,9 +93,13 @@ def _failure(sc: "Scenario", p: dict, pred: case2_path.Prediction) -> str | None
         # the torch keeps its angle to the seam tangent, so joint 3 takes the turn the platform does not
         return (f"joint 3 winds to {th3[0] if th3[0] < lim3[0] else th3[1]:.0f} deg, beyond the limits "
                 f"{lim3[0]:g}..{lim3[1]:g} deg (quality.theta_3_limits_deg); the least wheel clearance: {where}")
-    if not (band[0] <= th2[0] and th2[1] <= band[1]):
-        return (f"theta_2 reaches {th2[0]:.0f}..{th2[1]:.0f} deg, outside {band[0]:g}..{band[1]:g} deg "
-                f"(quality.theta_2_band_deg); the least wheel clearance: {where}")
+    m = THETA_2_MARGIN_DEG
+    if not (band[0] + m <= th2[0] and th2[1] <= band[1] - m):
+        outside = not (band[0] <= th2[0] and th2[1] <= band[1])
+        return (f"theta_2 reaches {th2[0]:.{0 if outside else 1}f}..{th2[1]:.{0 if outside else 1}f} deg, "
+                f"{'outside' if outside else f'within {m:g} deg of'} {band[0]:g}..{band[1]:g} deg "
+                f"(quality.theta_2_band_deg{'' if outside else ', less the prediction margin'}); the least "
+                f"wheel clearance: {where}")
     return None
 
 
@@ -204,10 +213,16 @@ def check_case2_path(sc: "Scenario") -> None:
         return
     if p["mode"] == "seam_standoff":
         other = _other_side(p)
-        found, why = _alternative(sc, p, [other])
-        hint = (f'side = "{other["side"]}" with standoff = {other["standoff"]:g} works (its plan, and its run '
-                f'predicted from a start on that side)' if found is not None else
-                f"{'; '.join(why)}: weld this seam in parts, or with the platform moved between them")
+        # the other side, else this side with a faster platform (its placement lags less: docs/model.md §6.9)
+        found, why = _alternative(sc, p, [other, {"v_turn_max": placement.faster_v_turn_max(p["v_turn_max"])}])
+        if found == other:
+            hint = (f'side = "{other["side"]}" with standoff = {other["standoff"]:g} works (its plan, and its run '
+                    f'predicted from a start on that side)')
+        elif found is not None:
+            hint = (f"{'; '.join(why)}; v_turn_max = {found['v_turn_max']:g} m/s works on this side (its plan, and "
+                    f"its run predicted, docs/model.md §6.9)")
+        else:
+            hint = f"{'; '.join(why)}: weld this seam in parts, or with the platform moved between them"
         raise ScenarioError(
             f"{sc.path}: {MODE_KEY} = \"seam_standoff\": the platform following its planned placement at its "
             f"bounded speed and yaw rate, predicted over this seam (docs/model.md §6.9), {what}; {hint}; or set "
