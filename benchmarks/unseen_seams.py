@@ -67,6 +67,7 @@ class Case:
     corners: bool = False
     note: str = ""
     measured_corners: int | None = None     # the corners drawn into a measured CSV (the fit should find them)
+    platform: dict = field(default_factory=dict)   # platform controller parameters besides mode, side, standoff
 
 
 # ---------------------------------------------------------------------------------------------- seams
@@ -291,6 +292,7 @@ def scenario_text(case: Case, mode: str) -> str:
     lines += ["", "[components.platform_controller.parameters]", f'mode = "{mode}"']
     if case.side == "left":
         lines += ['side = "left"', f"standoff = {LEFT_STANDOFF}"]
+    lines += [f"{k} = {_toml(v)}" for k, v in case.platform.items()]
     return "\n".join(lines) + "\n"
 
 
@@ -324,14 +326,15 @@ def refusal(path: Path, scheme: str, h: float) -> dict:
 
 
 SUGGESTED = re.compile(r'side = "(right|left)" with standoff = ([0-9.]+)')
+FASTER = re.compile(r"v_turn_max = ([0-9.]+) m/s works on this side")
 
 
 def run_cell(case: Case, mode: str, scheme: str, h: float, out: str, fmu_dir: str | None,
              confirm: bool = False) -> list[dict]:
     """One cell: load (or see it refused), run, measure, judge; its rows.
 
-    A refused seam_standoff whose message suggests the other side is run there too (a row of its own,
-    mode ``seam_standoff (suggested)``). With ``confirm``, a refused Case 2 run is also run as a
+    A refused seam_standoff whose message suggests the other side, or a faster ``v_turn_max`` on this side,
+    is run so too (a row of its own, mode ``seam_standoff (suggested)``). With ``confirm``, a refused Case 2 run is also run as a
     demonstration (``quality.expect = "fail"``): ``confirmed`` lists what its run fails (empty: the
     check refused a run that passes).
     """
@@ -344,9 +347,11 @@ def run_cell(case: Case, mode: str, scheme: str, h: float, out: str, fmu_dir: st
         r = refusal(path, scheme, h)
         row = {**base, "refused": True, "refusal": r, "failures": judge_refusal(mode, r)}
         rows = [row]
-        hint = SUGGESTED.search(r["message"])
-        if mode == "seam_standoff" and hint:
-            other = replace(case, side=hint[1], name=f"{case.name}_{hint[1]}")
+        hint, faster = SUGGESTED.search(r["message"]), FASTER.search(r["message"])
+        if mode == "seam_standoff" and (hint or faster):
+            other = (replace(case, side=hint[1], name=f"{case.name}_{hint[1]}") if hint else
+                     replace(case, platform={**case.platform, "v_turn_max": float(faster[1])},
+                             name=f"{case.name}_v_turn_max"))
             for x in run_cell(other, mode, scheme, h, out, fmu_dir):
                 rows.append({**x, "mode": "seam_standoff (suggested)", "seam": case.name})
         elif mode == "singularity_avoidance" and confirm:

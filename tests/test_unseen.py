@@ -504,6 +504,20 @@ def test_a_predicted_theta_2_at_the_band_edge_is_refused_naming_a_faster_platfor
         scenario.load(U.write_case(case, "seam_standoff", tmp_path))
 
 
+def test_a_case2_refusal_suggests_seam_standoff_with_a_faster_platform_where_only_that_verifies(tmp_path):
+    """s26's box (128 x 83 mm, the platform outside on the left) under Case 2: joint 1 would wind to 322 deg;
+    seam_standoff at the default v_turn_max is predicted to take theta_2 to 151 deg and has no plan on the
+    right, so the refusal names seam_standoff with v_turn_max = 0.025 m/s, which its prediction passes (and
+    which welds: benchmarks/unseen_seams.py runs the suggestion, docs/model.md §6.9)."""
+    from weldcosim import scenario
+    from weldcosim.scenario import ScenarioError
+    case = _case(26, "box", "box")
+    with pytest.raises(ScenarioError, match=r'joint 1 winds to .*set components\.platform_controller\.parameters\.'
+                                            r'mode = "seam_standoff" and components\.platform_controller\.'
+                                            r'parameters\.v_turn_max = 0\.025 \(its placement'):
+        scenario.load(U.write_case(case, "singularity_avoidance", tmp_path))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
 @pytest.mark.parametrize("seed", [22, 28])

@@ -230,13 +230,17 @@ def check_case2_path(sc: "Scenario") -> None:
     # on this side the scenario's standoff where it sets one, else the one suggested there (0.34 m right, 0.20 m left)
     d = (p["standoff"] if "standoff" in sc.components["platform_controller"].parameters else
          placement.suggested_standoff(p["side"], p["l_1"], p["l_2"], p["l_3"]))
-    found, why = _alternative(sc, p, [{"standoff": d}, _other_side(p)])
+    # this side, the other side, then this side with a faster platform (as a seam_standoff refusal, above)
+    faster = {"standoff": d, "v_turn_max": placement.faster_v_turn_max(p["v_turn_max"])}
+    found, why = _alternative(sc, p, [{"standoff": d}, _other_side(p), faster])
     if found is None:
         hint = (f"no seam_standoff placement keeps the wheels off this seam either ({'; '.join(why)}): weld it in "
                 f"parts, or with the platform moved between them")
     else:
         extra = ("" if found.get("side", p["side"]) == p["side"] and found["standoff"] == p["standoff"] else
                  f', side = "{found.get("side", p["side"])}" with standoff = {found["standoff"]:g}')
+        if "v_turn_max" in found:
+            extra += f" and components.platform_controller.parameters.v_turn_max = {found['v_turn_max']:g}"
         hint = (f'set {MODE_KEY} = "seam_standoff"{extra} (its placement along the whole seam keeps the wheels off, '
                 f'and its run is predicted to pass)')
     raise ScenarioError(
