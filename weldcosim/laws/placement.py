@@ -117,6 +117,9 @@ class PlacementError(ValueError):
         the run refuses the suggestion, docs/model.md §6.9).
     """
 
+    joint_3 = False
+    """True where the plan was refused for joint 3 (docs/model.md §6.7, joint 3)."""
+
     def __init__(self, message: str, s: float, x: float, y: float, wheel: str, clearance: float,
                  suggestion: dict | None = None, hint: str | None = None) -> None:
         super().__init__(message)
@@ -1123,9 +1126,9 @@ def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max,
 
     Planned first as the placement turning with the tangent; where that is refused, again with ``turns``
     (:func:`plan`: where the tangent turns sharply the placement may hold its world bearing, the inside of
-    a sharp turn, docs/model.md §6.7), where that is refused too, with ``turns`` and the placements whose joint 3
-    is within THETA_3_DP_DEG (§6.7, joint 3), and where that is refused as well, the error of the plan with
-    ``turns``."""
+    a sharp turn, docs/model.md §6.7), where that is refused for joint 3, with ``turns`` and the placements whose
+    joint 3 is within THETA_3_DP_DEG (§6.7, joint 3), and where that is refused as well, the error of the plan
+    with ``turns``."""
     try:
         return _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits)
     except PlacementError:
@@ -1134,6 +1137,8 @@ def _tracked(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max,
         return _tracked_once(seam, sign, standoff, l_1, l_2, l_3, b, wheel_clearance, slope_max, theta_1_limits,
                              turns=True)
     except PlacementError as exc:
+        if not exc.joint_3:
+            raise
         refused = exc
     # the placement held in the world through a sharp turn winds joint 3 by the turn: plan again with only the
     # placements whose joint 3 is in THETA_3_DP_DEG, so that the plan turns about the wrist before the turn
@@ -1177,6 +1182,10 @@ def _within_joint_3(q, seam, side, standoff, l_1, l_2, l_3, b):
             progress = isinstance(q, ProgressPlan)
             at_s = q.law.reference(q.s[k])[3] if progress and not q.law.uniform else q.s[k]
             heading = (q.pose(q.s[k])[2] if progress else seam.at(at_s)[2]) + q.psi[k]
-            _fail(seam, SeamIndex(seam), at_s, side, standoff, l_1, l_2, l_3, b,
-                  f"the placement that keeps the wheels off there would take joint 3 to {deg:.0f} deg, beyond "
-                  f"[{lo:g}, {hi:g}] deg", (q.points[k][0], q.points[k][1], heading))
+            try:
+                _fail(seam, SeamIndex(seam), at_s, side, standoff, l_1, l_2, l_3, b,
+                      f"the placement that keeps the wheels off there would take joint 3 to {deg:.0f} deg, beyond "
+                      f"[{lo:g}, {hi:g}] deg", (q.points[k][0], q.points[k][1], heading))
+            except PlacementError as exc:
+                exc.joint_3 = True
+                raise

@@ -112,9 +112,7 @@ def _alternative(sc: "Scenario", p: dict, changes: list[dict]) -> tuple[dict | N
     why = []
     for change in changes:
         q = {**p, **change, "mode": "seam_standoff"}
-        try:
-            check_platform_controller(q)
-        except ParameterError:
+        if not _has_plan(q):
             why.append(f"{_described(change, p)}: no plan")
             continue
         try:
@@ -127,6 +125,15 @@ def _alternative(sc: "Scenario", p: dict, changes: list[dict]) -> tuple[dict | N
             return change, why
         why.append(f"{_described(change, p)}: a plan, but its run is predicted to fail ({failed.split('; ')[0]})")
     return None, why
+
+
+def _has_plan(q: dict) -> bool:
+    """Whether the platform controller's own check (its plan, docs/model.md §6.8) passes with parameters ``q``."""
+    try:
+        check_platform_controller(q)
+    except ParameterError:
+        return False
+    return True
 
 
 def _described(change: dict, p: dict) -> str:
@@ -230,9 +237,12 @@ def check_case2_path(sc: "Scenario") -> None:
     # on this side the scenario's standoff where it sets one, else the one suggested there (0.34 m right, 0.20 m left)
     d = (p["standoff"] if "standoff" in sc.components["platform_controller"].parameters else
          placement.suggested_standoff(p["side"], p["l_1"], p["l_2"], p["l_3"]))
-    # this side, the other side, then this side with a faster platform (as a seam_standoff refusal, above)
-    faster = {"standoff": d, "v_turn_max": placement.faster_v_turn_max(p["v_turn_max"])}
-    found, why = _alternative(sc, p, [{"standoff": d}, _other_side(p), faster])
+    # this side, the other side, then, where this side has a plan whose run is predicted to fail, this side with
+    # a faster platform (as a seam_standoff refusal, above; the plan is cached, so asking again is free)
+    found, why = _alternative(sc, p, [{"standoff": d}, _other_side(p)])
+    if found is None and _has_plan({**p, "standoff": d, "mode": "seam_standoff"}):
+        found, more = _alternative(sc, p, [{"standoff": d, "v_turn_max": placement.faster_v_turn_max(p["v_turn_max"])}])
+        why += more
     if found is None:
         hint = (f"no seam_standoff placement keeps the wheels off this seam either ({'; '.join(why)}): weld it in "
                 f"parts, or with the platform moved between them")
