@@ -6,6 +6,7 @@ The criteria are the benchmark's (:func:`unseen_seams.judge`): the verdict PASS,
 |e_3| <= 1 deg after 10 s, theta_2 in [30, 150] deg, both wheels >= 30 mm on the platform's side of the
 whole seam, and on corner seams |e_2| <= 0.15 mm after the start.
 """
+import dataclasses
 import importlib.util
 import json
 import math
@@ -473,18 +474,20 @@ def test_round_a_small_right_box_too_long_for_the_speed_bound_the_refusal_names_
 
 @pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
-def test_a_small_right_box_welds_with_the_v_turn_max_its_refusal_names(scheme, fmu_dir, tmp_path):
-    """s14's box with v_turn_max = 0.025 m/s, as its refusal at the default suggests: the closed loop at 20 ms
-    passes the acceptance (theta_2 41-128 deg, the wheels 51 mm off, theta_3 to 167 deg)."""
+@pytest.mark.parametrize("seed,theta_2_max", [(14, 150.0), (22, 140.0), (28, 140.0)])
+def test_a_small_box_welds_with_the_v_turn_max_its_refusal_names(seed, theta_2_max, scheme, fmu_dir, tmp_path):
+    """Small boxes with v_turn_max = 0.025 m/s, as their refusal at the default suggests: s14's (82 x 63 mm, the
+    platform outside on the right: theta_2 41-128 deg, the wheels 51 mm off, theta_3 to 167 deg) and s22's and
+    s28's (about 90 mm, outside on the left: theta_2 at most 137 deg, against 150.1 at the default); the closed
+    loop at 20 ms passes the acceptance."""
     from weldcosim import scenario
-    case = {c.name.split("_", 1)[1]: c for c in U.generate(14, ("box",))}["box"]
-    path = U.write_case(case, "seam_standoff", tmp_path)
-    path.write_text(path.read_text(encoding="utf-8") + "v_turn_max = 0.025\n", encoding="utf-8")
-    sc = scenario.load(path).with_overrides(U.settings(scheme, 0.02))
+    case = _case(seed, "box", "box")
+    case = dataclasses.replace(case, platform={**case.platform, "v_turn_max": 0.025})
+    sc = scenario.load(U.write_case(case, "seam_standoff", tmp_path)).with_overrides(U.settings(scheme, 0.02))
     m = U.acceptance_table.measure_scenario(sc, case.name, str(fmu_dir), deviation=False)
     assert U.judge(m, 0.02, case.corners) == []
     assert m["completed"] and m["verdict"] == "PASS", (m["stopped"], m["failures"])
-    assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= 150.0, m["theta_2_deg"]
+    assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= theta_2_max, m["theta_2_deg"]
     assert m["clearance"]["min_m"] >= 0.030, m["clearance"]
 
 
@@ -516,24 +519,6 @@ def test_a_case2_refusal_suggests_seam_standoff_with_a_faster_platform_where_onl
                                             r'mode = "seam_standoff" and components\.platform_controller\.'
                                             r'parameters\.v_turn_max = 0\.025 \(its placement'):
         scenario.load(U.write_case(case, "singularity_avoidance", tmp_path))
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
-@pytest.mark.parametrize("seed", [22, 28])
-def test_a_small_left_box_welds_with_the_v_turn_max_its_refusal_names(seed, scheme, fmu_dir, tmp_path):
-    """s22's and s28's boxes with v_turn_max = 0.025 m/s, as their refusal suggests: the closed loop at 20 ms
-    passes the acceptance, theta_2 well inside its band (at most 137 deg, against 150.1 at the default)."""
-    from weldcosim import scenario
-    case = _case(seed, "box", "box")
-    path = U.write_case(case, "seam_standoff", tmp_path)
-    path.write_text(path.read_text(encoding="utf-8") + "v_turn_max = 0.025\n", encoding="utf-8")
-    sc = scenario.load(path).with_overrides(U.settings(scheme, 0.02))
-    m = U.acceptance_table.measure_scenario(sc, case.name, str(fmu_dir), deviation=False)
-    assert U.judge(m, 0.02, case.corners) == []
-    assert m["completed"] and m["verdict"] == "PASS", (m["stopped"], m["failures"])
-    assert 30.0 <= m["theta_2_deg"][0] and m["theta_2_deg"][1] <= 140.0, m["theta_2_deg"]
-    assert m["clearance"]["min_m"] >= 0.030, m["clearance"]
 
 
 @pytest.mark.slow
