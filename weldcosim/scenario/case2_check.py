@@ -146,6 +146,11 @@ def _described(change: dict, p: dict) -> str:
     return f"this side ({p['side']}, standoff {change.get('standoff', p['standoff']):g} m)"
 
 
+def _faster(p: dict) -> dict:
+    """The change to a faster platform on this side that a refusal tries (``placement.faster_v_turn_max``)."""
+    return {"v_turn_max": placement.faster_v_turn_max(p["v_turn_max"])}
+
+
 def _other_side(p: dict) -> dict:
     other = "left" if p["side"] == "right" else "right"
     return {"side": other, "standoff": placement.suggested_standoff(other, p["l_1"], p["l_2"], p["l_3"])}
@@ -175,7 +180,7 @@ def checked_placement_refusal(sc: "Scenario", exc: ParameterError) -> str:
     p = {**contract.ROLES["platform_controller"].defaults(), **sc.parameters("platform_controller")}
     changes = [pe.suggestion]
     if "side" in pe.suggestion:
-        changes.append({"v_turn_max": placement.faster_v_turn_max(p["v_turn_max"])})
+        changes.append(_faster(p))
     found, why = _alternative(sc, p, changes)
     if found == pe.suggestion:
         return str(exc)
@@ -221,7 +226,7 @@ def check_case2_path(sc: "Scenario") -> None:
     if p["mode"] == "seam_standoff":
         other = _other_side(p)
         # the other side, else this side with a faster platform (its placement lags less: docs/model.md §6.9)
-        found, why = _alternative(sc, p, [other, {"v_turn_max": placement.faster_v_turn_max(p["v_turn_max"])}])
+        found, why = _alternative(sc, p, [other, _faster(p)])
         if found == other:
             hint = (f'side = "{other["side"]}" with standoff = {other["standoff"]:g} works (its plan, and its run '
                     f'predicted from a start on that side)')
@@ -241,7 +246,7 @@ def check_case2_path(sc: "Scenario") -> None:
     # a faster platform (as a seam_standoff refusal, above; the plan is cached, so asking again is free)
     found, why = _alternative(sc, p, [{"standoff": d}, _other_side(p)])
     if found is None and _has_plan({**p, "standoff": d, "mode": "seam_standoff"}):
-        found, more = _alternative(sc, p, [{"standoff": d, "v_turn_max": placement.faster_v_turn_max(p["v_turn_max"])}])
+        found, more = _alternative(sc, p, [{"standoff": d, **_faster(p)}])
         why += more
     if found is None:
         hint = (f"no seam_standoff placement keeps the wheels off this seam either ({'; '.join(why)}): weld it in "
