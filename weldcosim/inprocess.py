@@ -516,10 +516,26 @@ class InProcessFMU:
                 raise self._fail("getBoolean", exc) from None
             return c
 
-        def other_values() -> list:
-            slave_vars = self.slave.vars
+        n_bool = sum(v.type == "Boolean" for v in others)
+        names = [v.name for v in others]
+        read: list[Callable[[], Sequence[Any]]] = []      # how to read them, found at the first row
+
+        def reader() -> Callable[[], Sequence[Any]]:
+            bulk = getattr(self.slave, "_bulk_io", None)
+            io = bulk([], names) if callable(bulk) else None
+            if io is None:          # one by one through the getters
+                slave_vars = self.slave.vars
+                return lambda: [cast(slave_vars[vr].getter()) for vr, cast in refs]
+            get = io[1]             # what the getters give, in one call; cast as above
+            if n_bool == len(names):
+                return lambda: tuple(map(bool, get()))
+            return lambda: (*map(bool, (vals := get())[:n_bool]), *map(int, vals[n_bool:]))
+
+        def other_values() -> Sequence[Any]:
             try:
-                return [cast(slave_vars[vr].getter()) for vr, cast in refs]
+                if not read:
+                    read.append(reader())
+                return read[0]()
             except Exception as exc:
                 raise self._fail("getBoolean", exc) from None
         fill_other.values = other_values          # type: ignore[attr-defined]

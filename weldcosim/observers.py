@@ -255,7 +255,8 @@ class Recorder(Observer):
         self._values = getattr(self._fill, "values", None)
         self.__dict__.pop("stepped", None)        # a recorder used again: the last run's
         if self._values is not None:
-            self._pack = struct.Struct(f"={1 + len(cols)}d").pack_into
+            # native doubles, as numpy keeps them (its fastest path in struct: no padding between doubles)
+            self._pack = struct.Struct(f"{1 + len(cols)}d").pack_into
             self._bytes = self.records.data.cast("B")
             self._row_bytes = (1 + len(cols)) * 8
             if self.every == 1:        # every step a row: one call, what stepped and _record do bound
