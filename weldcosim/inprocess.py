@@ -522,14 +522,12 @@ class InProcessFMU:
 
         def reader() -> Callable[[], Sequence[Any]]:
             bulk = getattr(self.slave, "_bulk_io", None)
-            io = bulk([], names) if callable(bulk) else None
-            if io is None:          # one by one through the getters
+            io = bulk([], names) if callable(bulk) and n_bool == len(names) else None
+            if io is None:          # one by one through the getters (an Integer among them, not a kit unit)
                 slave_vars = self.slave.vars
                 return lambda: [cast(slave_vars[vr].getter()) for vr, cast in refs]
-            get = io[1]             # what the getters give, in one call; cast as above
-            if n_bool == len(names):
-                return lambda: tuple(map(bool, get()))
-            return lambda: (*map(bool, (vals := get())[:n_bool]), *map(int, vals[n_bool:]))
+            get = io[1]             # Booleans only: what their getters give, in one call, cast as above
+            return lambda: tuple(map(bool, get()))
 
         def other_values() -> Sequence[Any]:
             try:
