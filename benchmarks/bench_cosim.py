@@ -23,7 +23,9 @@ the peak memory of a run of ``--memory-stop`` seconds recorded every step.
 With ``--repeat N`` every row runs N times, in rounds one after the
 other: each host's median (and range), the ratio of the medians, and each
 round's ratio with the number of rounds that meet the target (one run of
-each is noisier than the targets on a shared machine).  Prints figures;
+each is noisier than the targets on a shared machine), and the ratio of each
+host's fastest run (load on the machine only adds time: the fastest run is
+the nearest to the host's cost alone).  Prints figures;
 asserts nothing (speed is measured here, never in tests).  The peers are
 optional: a host that is not installed is reported as missing (ecospy needs Debian's libtbb12).
 """
@@ -309,6 +311,10 @@ def main():
                     op, bound = target.split()
                     met = sum((p <= float(bound)) if op == "<=" else (p >= float(bound)) for p in per)
                     line += f", met in {met} of {len(per)}"
+                # each host's fastest run: other load on the machine only adds time, so its fastest run
+                # is the nearest to what it costs alone
+                best = max(x for x, _ in each[a]) / max(x for x, _ in each[b])
+                line += f"; fastest runs {best:.2f}x"
             print(line)
         ratio(mono, fast, "cost: fast path / monolithic", "<= 3")
         ratio(mono_py, fast, "cost: fast path / monolithic, Python laws")

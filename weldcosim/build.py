@@ -31,8 +31,9 @@ from typing import Callable, Iterable
 
 import pythonfmu
 import pythonfmu3
-from pythonfmu.builder import FmuBuilder
+from fmpy.validation import validate_fmu
 from pythonfmu3.builder import FmuBuilder as Fmu3Builder
+from pythonfmu.builder import FmuBuilder
 
 from . import compiled
 from .contract import ROLES
@@ -556,5 +557,4 @@ def validate(path: str | Path) -> list[str]:
     list of str
         Empty when the FMU is clean.
     """
-    from fmpy.validation import validate_fmu
     return validate_fmu(str(path))

@@ -20,12 +20,19 @@ How to write a replacement that passes: ``docs/replacing.md``.
 """
 from __future__ import annotations
 
+import ctypes
+import hashlib
 import math
+import shutil
 import sys
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import contract
+from .laws import arm
+from .paths import default_fmu_dir
+from .safeio import ZIP_ERRORS, temp_dir
 
 __all__ = ["Finding", "CheckReport", "measured_dependencies", "check_fmu"]
 
@@ -110,21 +117,20 @@ class _Live:
     the version's function names are :class:`~weldcosim.running.RunningFMU`'s)."""
 
     def __init__(self, inst, parameters=None):
-        import ctypes
 
+        # fmpy: 0.2 s CPU (benchmarks/bench_imports.py), not for `check-fmu --help`
         from fmpy import calloc, extract, free
         from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
         from .running import RunningFMU, fmpy_method
-        from .safeio import temp_dir
         self.method = fmpy_method
         self.md = inst.md
         self.unzip = extract(str(inst.path), unzipdir=temp_dir("fmu"))   # named: removed after a SIGKILL
         self.messages: list[str] = []       # the FMU's log: why a step was refused
         self.names = RunningFMU
         if inst.fmi_version == 3:
-            from .running3 import RunningFMU3, Slave3
+            from .running3 import RunningFMU3, Slave3  # fmpy: 0.2 s CPU, as above
             self.names = RunningFMU3
             self.fmu = Slave3(guid=self.md.guid, unzipDirectory=self.unzip,
                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="check")
@@ -176,7 +182,6 @@ class _Live:
         self.call("Set", "Real")([self.vr[n] for n in values], list(values.values()))
 
     def close(self):
-        import shutil
         try:
             self.fmu.terminate()
         finally:
@@ -224,7 +229,6 @@ def measured_dependencies(live: "_Live", point: dict) -> dict[str, set[str]]:
 
 def _scenario_point(scenario):
     """The torch's start pose of a scenario, as the sensor's inputs (x_E, y_E [m], phi_E [rad])."""
-    from .laws import arm
     st, rb = scenario.start, scenario.robot
     x, y, _ = arm.forward(*st["theta"], rb["l_1"], rb["l_2"], rb["l_3"])
     c, s = math.cos(st["phi_P"]), math.sin(st["phi_P"])
@@ -233,6 +237,7 @@ def _scenario_point(scenario):
 
 
 def _live_checks(report, inst, role, scenario=None):
+    # fmpy: 0.2 s CPU (benchmarks/bench_imports.py) that `check-fmu --help` (it imports this module) does not pay
     from fmpy.fmi1 import FMICallException
     spec = contract.ROLES[role]
     point = _operating_point(role)
@@ -343,7 +348,7 @@ def _initial_checks(report, inst, role):
 
 
 def _module_checks(report, path, role, fmu_dir):
-    from .build import built_module, fmu_path
+    from .build import built_module, fmu_path  # pythonfmu: 0.08 s CPU, not for `check-fmu --help`
     module = built_module(path)
     if module is None:
         report.add("ok", "modules", "not a pythonfmu FMU: no Python module to collide")
@@ -381,7 +386,6 @@ def _module_checks(report, path, role, fmu_dir):
 
 
 def _digest(source):
-    import hashlib
     return "unreadable" if source is None else hashlib.sha256(source).hexdigest()[:12]
 
 
@@ -393,8 +397,6 @@ def _held_source(module):
 
 
 def _fmu_source(path, module):
-    import zipfile
-    from .safeio import ZIP_ERRORS
     try:
         with zipfile.ZipFile(path) as z:
             return z.read(f"resources/{module}.py")
@@ -403,7 +405,9 @@ def _fmu_source(path, module):
 
 
 def _closed_loop(report, role, path, fmu_dir, stop, scenario=None):
+    # the master, the scenario package: 0.7 s CPU (benchmarks/bench_imports.py), not for `check-fmu --help`
     import numpy as np
+
     from . import scenario as sc
     from .assembly import assemble
     from .master import Master
@@ -458,8 +462,7 @@ def check_fmu(role: str, path: str | Path, fmu_dir: str | Path | None = None,
     CheckReport
         Its ``ok`` is False when any check found an error.
     """
-    from .assembly import build_shipped
-    from .paths import default_fmu_dir
+    from .assembly import build_shipped  # fmpy, the scenario package: 0.7 s CPU, not for --help
     from .scenario.wiring import contract_problems
     from .system import Instance, MasterError
     path = Path(path)

@@ -41,11 +41,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+from numpy.lib import format as npy
 
 from .limits import MAX_CHECKPOINT_BYTES
 from .master import ExecutionState
 from .observers import Observer, Recorder, interval_steps
-from .paths import CHECKPOINT_FILE
+from .paths import CHECKPOINT_FILE, user_cache_dir
+from .safeio import UnsafePathError, open_nofollow, refuse_symlink, write_bytes
+from .scenario import ScenarioError
 from .system import MasterError
 from .unit import UnitSnapshot
 
@@ -80,9 +83,6 @@ def user_key(create: bool = True) -> bytes | None:
     ScenarioError
         When the key file is a link, not ours, readable by others, or malformed.
     """
-    from .paths import user_cache_dir
-    from .safeio import open_nofollow, UnsafePathError
-    from .scenario import ScenarioError
     d = user_cache_dir()
     path = d / KEY_FILE
     try:
@@ -168,7 +168,6 @@ class Checkpointer(Observer):
             When the interval is not a multiple of the step, the file is a link, the scenario is
             not plain data, or an FMU cannot serialize its state.
         """
-        from .safeio import refuse_symlink
         try:
             self.every = self.stepped_every = interval_steps(self.every_s, execution.step)
         except ValueError as exc:
@@ -215,7 +214,6 @@ class Checkpointer(Observer):
         time : float
             Simulated time reached [s].
         """
-        from .safeio import write_bytes
         arrays: dict[str, np.ndarray] = {}
         state = execution.save_state()
         for name, saved in state.units.items():
@@ -238,7 +236,6 @@ class Checkpointer(Observer):
 
 
 def _bad(path: Path, key: str, expected: str, found: Any) -> "Exception":
-    from .scenario import ScenarioError
     text = repr(found)
     return ScenarioError(f"{path}: {key}: expected {expected}, found {text[:80]}{'...' if len(text) > 80 else ''}")
 
@@ -267,7 +264,6 @@ def load_checkpoint(path: str | Path, trust: bool = False) -> dict:
         Naming the file and the key: unreadable, too large, not a checkpoint, not verified,
         a missing key or one of the wrong type, a step past the end.
     """
-    from .scenario import ScenarioError
     path = Path(path)
     try:
         size = path.stat().st_size
@@ -313,8 +309,6 @@ def load_checkpoint(path: str | Path, trust: bool = False) -> dict:
 
 def _check_member(path: Path, z: zipfile.ZipFile, info: zipfile.ZipInfo) -> None:
     """An .npy member: no pickled objects, and no more data claimed than the member holds."""
-    from numpy.lib import format as npy
-    from .scenario import ScenarioError
     with z.open(info) as fh:
         version = npy.read_magic(fh)
         shape, _, dtype = (npy.read_array_header_1_0(fh) if version == (1, 0) else npy.read_array_header_2_0(fh))
@@ -403,7 +397,6 @@ def verify_fmus(checkpoint: dict, instances: dict) -> None:
     ScenarioError
         Naming the checkpoint, the FMU and both hashes.
     """
-    from .scenario import ScenarioError
     path = checkpoint["path"]
     if sorted(instances) != sorted(checkpoint["units"]):
         raise ScenarioError(f"{path}: meta.units: expected the run's instances {sorted(instances)}, found "

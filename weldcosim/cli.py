@@ -18,6 +18,7 @@ _IMPORTED: float | None = time.perf_counter()       # the command's wall time co
 
 import argparse
 import logging
+import os
 import sys
 from typing import Sequence
 
@@ -134,7 +135,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _stdout_gone() -> None:
     """The reader of stdout has left: later writes and the final flush go nowhere, quietly."""
-    import os
     try:
         fd = os.open(os.devnull, os.O_WRONLY)
         os.dup2(fd, sys.stdout.fileno())
@@ -150,7 +150,6 @@ def entry() -> None:
     interpreter shuts down after a run whose results are already written; ending the process
     here gives the command's exit status instead of a crash.
     """
-    import os
     status = main()
     try:
         sys.stdout.flush()

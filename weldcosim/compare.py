@@ -12,6 +12,8 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .safeio import output_dir
+
 if TYPE_CHECKING:
     import pandas as pd
 
@@ -35,7 +37,7 @@ def load_run(run_dir: str | Path) -> tuple[dict, "pd.DataFrame"]:
     ValueError
         Naming the directory and the missing file.
     """
-    from .writers import read_results
+    from .writers import read_results  # pandas: 0.6 s CPU (benchmarks/bench_imports.py), not for --help
     run_dir = Path(run_dir)
     missing = [f for f in ("summary.json", "results.csv") if not (run_dir / f).is_file()]
     if missing:
@@ -101,7 +103,9 @@ def compare_figure(runs: dict[str, "pd.DataFrame"], path: str | Path) -> Path:
     -------
     Path
     """
+    # matplotlib, numpy: 0.7 s CPU (benchmarks/bench_imports.py), not for `weldcosim compare --help`
     import numpy as np
+
     from .plots import figure, save_png
     from .results import tracking_distance
     fig = figure(figsize=(9, 12))
@@ -130,7 +134,6 @@ def compare_figure(runs: dict[str, "pd.DataFrame"], path: str | Path) -> Path:
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("weldcosim compare: " + ", ".join(runs))
     fig.tight_layout()
-    from .safeio import output_dir
     path = Path(path)
     output_dir(path.parent)
     return save_png(fig, path)
@@ -138,7 +141,7 @@ def compare_figure(runs: dict[str, "pd.DataFrame"], path: str | Path) -> Path:
 
 def _true_e_2(df):
     """e_2 of eq. (8) from the reference point and the torch pose: what a sensor should have measured."""
-    import numpy as np
+    import numpy as np  # 0.2 s CPU, not for --help
     dx = df["sensor.x_R"].to_numpy() - df["plant.x_E"].to_numpy()
     dy = df["sensor.y_R"].to_numpy() - df["plant.y_E"].to_numpy()
     phi = df["plant.phi_E"].to_numpy()

@@ -8,6 +8,7 @@ import sys
 from typing import Sequence
 
 from . import contract, paths
+from .safeio import write_text
 
 __all__ = ["DOC", "INTRO", "interfaces_markdown", "main"]
 
@@ -168,7 +169,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("error: docs/interfaces.md belongs to a source checkout; run this from one", file=sys.stderr)
         return 2
     DOC.parent.mkdir(exist_ok=True)
-    from .safeio import write_text
     write_text(DOC, interfaces_markdown())
     print(f"wrote {DOC}")
     return 0

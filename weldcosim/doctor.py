@@ -65,6 +65,7 @@ def probe(fmu_dir: str | Path) -> list[str]:
         One line per FMU: ``"ok"`` and whether its laws run compiled (:mod:`weldcosim.compiled`),
         or what failed.
     """
+    # fmpy, pandas: 0.7 s CPU (benchmarks/bench_imports.py) that `weldcosim doctor --help` does not pay
     from . import scenario
     from .assembly import assemble
     from .master import Master

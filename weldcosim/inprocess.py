@@ -21,8 +21,8 @@ side by side, as they do through the shim.
 """
 from __future__ import annotations
 
-import inspect
 import importlib
+import inspect
 import sys
 import zipfile
 from functools import partial
@@ -31,6 +31,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
+import pythonfmu
+from pythonfmu import Fmi2Slave
+
 from .extraction import extract_fmu, release_fmu
 from .running import FMI_STATUS, UnitCallError, first_non_finite, logs_shown_here
 from .safeio import ZIP_ERRORS
@@ -49,10 +52,6 @@ _DISCARD = FMI_STATUS.index("discard")
 
 
 def _pythonfmu_version() -> str | None:
-    try:
-        import pythonfmu
-    except ImportError:        # pragma: no cover - a dependency of weldcosim
-        return None
     return pythonfmu.__version__
 
 
@@ -92,7 +91,6 @@ def _take(idx: list[int]) -> Callable[[Sequence[Any]], tuple]:
 
 def _slave_class(module: Any) -> type[Any]:
     """The deepest Fmi2Slave subclass defined in ``module`` (what the shim instantiates)."""
-    from pythonfmu import Fmi2Slave
     found = [c for _, c in inspect.getmembers(module, inspect.isclass)
              if issubclass(c, Fmi2Slave) and c is not Fmi2Slave and c.__module__ == module.__name__]
     if not found:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 import select
+import shutil
 import signal
 import socket
 import sys
@@ -147,7 +148,6 @@ class StopOnSignal(Observer):
 
     def _remove_extracted(self) -> None:
         # the FMUs' extracted files (finish() would remove them; it cannot run while a step hangs)
-        import shutil
         for u in list(self._execution.units) if self._execution is not None else []:
             unzip = getattr(u, "unzip", None)
             if unzip:

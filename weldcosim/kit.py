@@ -15,6 +15,7 @@ from pathlib import Path
 
 from . import contract
 from .paths import COMPONENTS_DIR
+from .safeio import output_dir, refuse_symlink, write_new
 
 __all__ = ["new_component"]
 
@@ -81,8 +82,7 @@ def new_component(role: str, folder: str | Path, name: str | None = None) -> lis
     files = {folder / f"{module}.py": _template(role, cls),
              folder / f"test_{module}.py": _TEST.format(module=module, role=role),
              folder / "README.md": _README.format(module=module, role=role, cls=cls)}
-    from .safeio import output_dir, refuse_symlink, write_new
-    from .scenario import ScenarioError
+    from .scenario import ScenarioError  # 0.7 s CPU (benchmarks/bench_imports.py), not for --help
     try:
         for path in files:
             refuse_symlink(path)         # a dangling link would be written through

@@ -32,18 +32,19 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence, cast
 
 import matplotlib as mpl
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
-from matplotlib.figure import Figure
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.axis import XAxis, YAxis
+from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
+from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties, fontManager, get_font
 from matplotlib.lines import Line2D
 from matplotlib.path import Path as MplPath
 from matplotlib.ticker import NullLocator
-from matplotlib.transforms import IdentityTransform
+from matplotlib.transforms import Bbox, IdentityTransform
 from PIL import Image
 
+from .contract import L_1, L_2, L_3, B
 from .laws import arm
 from .results import CHUNK_ROWS, ReportContext, tracking_distance, wheel_clearances, wheel_contacts
 from .safeio import write_bytes
@@ -630,7 +631,6 @@ class Ticks(Artist):
         list of matplotlib.transforms.Bbox
             One box [px] per label and offset text.
         """
-        from matplotlib.transforms import Bbox
         descent = _ascent_descent(r, _tick_font())[1]
         return [Bbox.from_bounds(x, y - descent, w, h) for name in ("x", "y")
                 for _, x, y, w, h in self._labels(r, name, self.ticks(name))]
@@ -669,7 +669,6 @@ class Ticks(Artist):
         matplotlib.transforms.Bbox
             The union of the boxes.
         """
-        from matplotlib.transforms import Bbox
         r = renderer or self.ax.figure.canvas.get_renderer()
         return Bbox.union([self.ax.bbox, *self.label_boxes(r)])
 
@@ -1208,7 +1207,6 @@ def _make_figures(df: pd.DataFrame, out: pathlib.Path, context: ReportContext | 
                   arm_every: float | None, events: Sequence[tuple[float, str]]) -> list[pathlib.Path]:
     out.mkdir(parents=True, exist_ok=True)
     if context is None:
-        from .contract import B, L_1, L_2, L_3
         context = ReportContext(b=B, links=(L_1, L_2, L_3))
     marks = _junction_times(df, context.seam)
     ts = lambda name, caption, panels, **kw: stacked(      # noqa: E731

@@ -11,6 +11,10 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
+from scipy.spatial import cKDTree
+
+from .contract import ROLES
+from .system import unit_of
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -100,7 +104,6 @@ class ReportContext:
         -------
         ReportContext
         """
-        from .contract import ROLES
         plant = {**ROLES["plant"].defaults(), **scenario.parameters("plant")}
         limits = {f"theta_{i}": (math.degrees(plant[f"theta_{i}_min"]), math.degrees(plant[f"theta_{i}_max"]))
                   for i in (1, 2, 3) if f"theta_{i}_min" in plant and f"theta_{i}_max" in plant}
@@ -235,7 +238,6 @@ def seam_distance(points: np.ndarray, seam: Seam, spacing: float = 0.0005,
     (distance, s) : tuple of numpy.ndarray
         Each of shape (n,): the signed distance [m] and the nearest point's arc length [m].
     """
-    from scipy.spatial import cKDTree
 
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     n = max(2, int(math.ceil(seam.length / spacing)))
@@ -582,7 +584,6 @@ def column_units(instances: dict, columns: Sequence[str]) -> dict:
     dict of str to str
         Column -> unit (``""`` for none, e.g. a Boolean).
     """
-    from .system import unit_of
     units = {}
     for c in columns:
         if c == "time":
@@ -703,7 +704,6 @@ def format_summary(name: str, s: dict) -> str:
 
 def _polyline_distance(points: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance of each point to a polyline (its nearest vertex's two chords), and that vertex's index."""
-    from scipy.spatial import cKDTree
     _, idx = cKDTree(path).query(points)
     best = np.hypot(*(points - path[idx]).T)
     for lo in (np.maximum(idx - 1, 0), np.minimum(idx, len(path) - 2)):

@@ -1,23 +1,31 @@
 """Run a scenario: build what is missing, co-simulate, summarize, write files."""
 from __future__ import annotations
 
+import fcntl
 import json
 import logging
 import os
 import sys
 import time
-from pathlib import Path
-
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Sequence, TextIO
 
 import pandas as pd
 from tqdm import tqdm
 
 from .assembly import assemble
+from .checkpoint import CHECKPOINT_FILE, Checkpointer
+from .events import Events
+from .interrupts import StopOnSignal
 from .master import Execution, ExecutionState, LogFunction, Master, RunResult
-from .observers import Manipulator, Observer
+from .observers import Manipulator, Observer, interval_steps
+from .plots import FIGURE_FILES, make_figures
 from .results import ReportContext, column_units, summarize
+from .safeio import UnsafePathError, open_nofollow, output_dir, refuse_symlink, write_json
+from .scenario import ScenarioError
+from .verdict import judge
+from .writers import CSVWriter
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -152,7 +160,6 @@ def check_scale(scenario: Scenario, force: bool = False) -> None:
         steps at H = :data:`REFERENCE_STEP`, or its recorded rows more than
         1 GiB of memory, naming the step and what to do.
     """
-    from .scenario import ScenarioError
     if force:
         return
     n = scenario.stop / scenario.step
@@ -193,11 +200,8 @@ class OutputDir:
     """
 
     def __init__(self, path: str | Path, holder: str = "run") -> None:
-        import fcntl
-        from .scenario import ScenarioError
         self.path = Path(path)
         self._fd: int | None = None
-        from .safeio import UnsafePathError, open_nofollow, output_dir
         output_dir(self.path)
         lock = self.path / LOCK_FILE
         try:
@@ -225,9 +229,6 @@ class OutputDir:
         list of str
             What could not be removed, with why.
         """
-        from .plots import FIGURE_FILES
-        from .safeio import refuse_symlink
-        from .scenario import ScenarioError
         problems = []
         for name in (*RUN_FILES, *FIGURE_FILES):
             p = self.path / name
@@ -254,7 +255,6 @@ class OutputDir:
 
 
 def _write_json(path: Path, data: dict, errors: list[str]) -> None:
-    from .safeio import write_json
     try:
         write_json(path, data)
     except OSError as exc:
@@ -375,9 +375,6 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
     MasterError
         When the master refuses the run before any FMU steps.
     """
-    from .interrupts import StopOnSignal
-    from .verdict import judge
-    from .writers import CSVWriter
     interval = _interval(scenario, step)
     outputs = scenario.outputs if scenario is not None else None
     if outputs is not None:      # the summary needs these, whatever else is recorded
@@ -392,7 +389,6 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
     held = OutputDir(out_dir) if out_dir is not None else None
     writer = None
     try:
-        from .checkpoint import CHECKPOINT_FILE, Checkpointer
         watchers: list[Observer] = list(observers)
         manipulators: list[Manipulator] = []
         if checkpoint_every is not None:
@@ -403,7 +399,6 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
                                                                    "overrides": scenario.overrides}))
         events = None
         if events_of:
-            from .events import Events
             events = Events(events_of)
             manipulators.append(events)
         if held is not None:
@@ -451,7 +446,6 @@ def run_system(system: "System", step: float, stop: float, out_dir: str | Path |
         if held is not None:
             out = held.path
             if figures and df is not None and len(df) > 1:
-                from .plots import make_figures
                 for o in watchers:
                     if isinstance(o, StopOnSignal):   # a signal now quits at once: the finished run's summary
                         o.after_run = lambda name: _write_json(out / "summary.json", {
@@ -482,7 +476,6 @@ def _interval(scenario: Scenario | None, step: float) -> float:
     if scenario is not None and scenario.step == step:
         return record_interval(scenario)
     if scenario is not None and scenario.output_interval is not None:
-        from .observers import interval_steps
         try:
             interval_steps(scenario.output_interval, step)
             return scenario.output_interval

@@ -274,6 +274,8 @@ def output_dir(path: str | Path, what: str = "output directory") -> Path:
     ScenarioError
         Naming the directory: a symbolic link, not a directory, or it cannot be created.
     """
+    # the scenario package (its __init__ loads the loader): 0.7 s CPU (benchmarks/bench_imports.py) that
+    # the commands' start-up path, which imports safeio, does not pay
     from .scenario.errors import ScenarioError
     path = Path(path)
     if path.is_symlink():

@@ -20,6 +20,8 @@ from fmpy.model_description import ScalarVariable
 
 from .extraction import model_description
 from .fmitypes import check_value
+from .limits import MAX_ARCHIVE_MEMBERS, MAX_FMU_BYTES
+from .safeio import ZIP_ERRORS, ArchiveError, check_zip
 
 __all__ = ["MasterError", "Connection", "Instance", "System", "unit_of", "split_ref", "CONTRACT_TYPES"]
 
@@ -148,8 +150,6 @@ class Instance:
         self.path = Path(path)
         if not self.path.is_file():
             raise MasterError(f"instance '{name}': FMU file {self.path} not found")
-        from .limits import MAX_ARCHIVE_MEMBERS, MAX_FMU_BYTES
-        from .safeio import ZIP_ERRORS, ArchiveError, check_zip
         try:        # sizes and CRCs before anything is extracted or loaded
             members = check_zip(self.path, "FMU", MAX_FMU_BYTES, MAX_ARCHIVE_MEMBERS, test=True)
         except ArchiveError as exc:

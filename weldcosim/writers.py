@@ -26,9 +26,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
+import pandas as pd
 
 from .observers import Observer, interval_steps
-from .safeio import write_atomic
+from .safeio import open_nofollow, write_atomic
 from .system import MasterError
 
 if TYPE_CHECKING:
@@ -59,7 +60,6 @@ def read_results(path: str | Path, **kwargs: object) -> "pd.DataFrame":
     pandas.DataFrame
         Columns ``time`` and ``<instance>.<variable>``, every value bit-identical to the run's.
     """
-    import pandas as pd
     if int(pd.__version__.split(".")[0]) < 3:       # pandas 3 parses exactly by default (and deprecates this)
         kwargs.setdefault("float_precision", "round_trip")
     return pd.read_csv(path, **kwargs)
@@ -128,7 +128,6 @@ class CSVWriter(Observer):
         self._guard(self._open)
 
     def _open(self) -> None:
-        from .safeio import open_nofollow
         # a planted link at results.csv is refused, not truncated through
         self._fh = open(open_nofollow(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC), "wb", buffering=0)
         self._fh.write((",".join(self.columns) + "\n").encode())

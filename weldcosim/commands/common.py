@@ -6,6 +6,7 @@ in the functions (see :mod:`weldcosim.commands` for the cost measured).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import logging
 import sys
 import time
@@ -76,7 +77,6 @@ def out_dir_for(s: Scenario) -> Path:
     changed = sorted((k, repr(v)) for k, v in s.overrides.items() if k not in RUN_OPTIONS)
     if not changed:
         return Path.cwd() / "runs" / s.name
-    import hashlib
     return Path.cwd() / "runs" / f"{s.name}-{hashlib.sha256(repr(changed).encode()).hexdigest()[:6]}"
 
 
@@ -146,7 +146,7 @@ def step_timeout(args: argparse.Namespace) -> float | None:
     ScenarioError
         For a negative, infinite or NaN value.
     """
-    from ..interrupts import check_step_timeout     # pandas via the observers: not for --help
+    from ..interrupts import check_step_timeout  # pandas via the observers: 0.6 s CPU, not for --help
     from ..scenario import ScenarioError
     try:
         return check_step_timeout(getattr(args, "step_timeout", None))
@@ -177,7 +177,7 @@ def run_and_report(args: argparse.Namespace, name: str, out: Path,
     int
         The exit status (:data:`weldcosim.commands.EPILOG`).
     """
-    from ..interrupts import StopOnSignal        # the run's modules: pandas, fmpy, numpy (0.6 s CPU)
+    from ..interrupts import StopOnSignal  # the run's modules: pandas, fmpy, numpy (0.6 s CPU)
     from ..results import format_summary
     from ..runner import ProgressBar
     from ..verdict import format_verdict

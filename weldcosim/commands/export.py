@@ -66,7 +66,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     ScenarioError, MasterError
         For a wrong scenario, option or FMU.
     """
-    from ..export import export_system      # fmpy, numpy via the system: 0.3 s CPU, not for --help
+    from ..export import export_system  # fmpy, numpy via the system: 0.3 s CPU, not for --help
+    from ..export.container import build_container
+    from ..export.crosscheck import write_cross_check
+    from ..export.osp import write_osp
+    from ..export.ssp import write_ssp
     from ..safeio import UnsafePathError
     from ..system import MasterError
     if args.fmi != 2 and args.format not in ("fmu", "ssp"):
@@ -87,16 +91,12 @@ def cmd_export(args: argparse.Namespace) -> int:
     exported = export_system(s, args.fmu_dir, fmi=args.fmi if args.format == "ssp" else 2)
     try:
         if args.format == "ssp":
-            from ..export.ssp import write_ssp
             path = write_ssp(exported, args.out)
         elif args.format == "osp":
-            from ..export.osp import write_osp
             path = write_osp(exported, args.out)
         elif args.format == "fmu":
-            from ..export.container import build_container
             path = build_container(exported, args.out, fmi_version=args.fmi)
         else:
-            from ..export.crosscheck import write_cross_check
             folders = write_cross_check(exported, args.out, stop_given=args.stop is not None)
     except UnsafePathError:         # a planted link: its own message names it
         raise
@@ -124,6 +124,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 def _ssp_to_fmu(args: argparse.Namespace) -> int:
     """``weldcosim export system.ssp --format fmu``: an SSP archive (ours or another tool's) as
     one FMU, its parameter bindings applied (the container alone ignores them)."""
+    # fmpy, numpy via the system: 0.3 s CPU (benchmarks/bench_imports.py), not for --help
     from ..export.container import build_container
     from ..export.ssp import open_ssp
     from ..system import MasterError

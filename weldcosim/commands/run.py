@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -76,11 +77,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     ScenarioError, MasterError
         For a wrong scenario, option or FMU (:func:`weldcosim.cli.main` prints them).
     """
-    from ..runner import check_scale, run_scenario      # pandas, fmpy, numpy: 0.6 s CPU, not for --help
+    from ..runner import check_scale, run_scenario  # pandas, fmpy, numpy: 0.6 s CPU, not for --help
     step_timeout(args)
     if args.scenario.endswith(".ssp"):
         if args.fmi != 2:
-            from ..system import MasterError
+            from ..system import MasterError  # fmpy: 0.2 s CPU (benchmarks/bench_imports.py), not for --help
             raise MasterError(f"{args.scenario}: --fmi {args.fmi} chooses the built-in FMUs' version; an SSP "
                               f"archive runs the FMUs it holds (export it with --fmi 3 for FMI 3.0 ones)")
         return run_ssp(args)
@@ -120,6 +121,7 @@ def run_ssp(args: argparse.Namespace) -> int:
     MasterError
         For a wrong archive or option.
     """
+    # the run's modules: pandas, fmpy, numpy: 0.6 s CPU (benchmarks/bench_imports.py), not for --help
     from ..export.ssp import open_ssp
     from ..runner import run_system
     from ..scenario.overrides import parse_fmu
@@ -145,13 +147,12 @@ def _suffix(replaced: list) -> str:
     # as for a scenario run with --fmu: never over the unchanged archive's results
     if not replaced:
         return ""
-    import hashlib
     return "-" + hashlib.sha256(repr(sorted(replaced)).encode()).hexdigest()[:6]
 
 
 def _replace_fmu(system, key: str, path: str, archive: str) -> tuple[str, str]:
     """``--fmu ROLE=PATH`` on an archive: the instance ROLE runs PATH with the archive's parameters."""
-    from ..contract import ROLES
+    from ..contract import ROLES  # with the scenario package's: 0.7 s CPU, not for --help
     from ..scenario.wiring import contract_problems
     from ..system import Instance, MasterError
     role = key.split(".")[1]
@@ -172,7 +173,7 @@ def _replace_fmu(system, key: str, path: str, archive: str) -> tuple[str, str]:
 
 def _archive_scenario(ex) -> "tuple[Scenario | None, str | None]":
     """The scenario an archive was exported from, or None and why the run cannot be judged."""
-    from ..scenario import ScenarioError, from_data
+    from ..scenario import ScenarioError, from_data  # 0.7 s CPU (benchmarks/bench_imports.py), not for --help
     if ex.scenario is None:
         return None, ("the archive carries no weldcosim scenario (exported by another tool or an older "
                       "weldcosim): its seam and tolerances are unknown")

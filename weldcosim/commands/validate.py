@@ -44,7 +44,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     ScenarioError, MasterError
         For a wrong scenario or FMU (:func:`weldcosim.cli.main` prints them).
     """
-    from ..assembly import assemble                 # fmpy via the system: not for --help
+    from ..assembly import assemble  # fmpy via the system: 0.3 s CPU, not for --help
     from ..build import validate
     from ..scenario.wiring import contract_problems
     s = load_scenario(args.scenario, args)
@@ -73,7 +73,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def _validate_live(system, s: "Scenario") -> int:
     """Module collisions between the FMUs, then instantiate them side by side for one step."""
-    from ..build import built_module
+    from ..build import built_module  # the master: 0.7 s CPU (benchmarks/bench_imports.py), not for --help
     from ..master import Master
     modules: dict[str, str] = {}
     problems = 0

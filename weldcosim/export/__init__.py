@@ -16,6 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..assembly import assemble
+from ..master import Execution, Master
+from ..schemes import start_value
 from ..system import System
 
 if TYPE_CHECKING:
@@ -80,8 +83,6 @@ def consistent_inputs(system: System, step: float) -> dict:
     MasterError
         When an FMU cannot be initialized.
     """
-    from ..master import Execution, Master
-    from ..schemes import start_value
     ex = Execution(Master(system, step, scheme="jacobi", record=False), 0.0, step, [])
     values = {}
     try:
@@ -122,7 +123,6 @@ def export_system(scenario: "Scenario", fmu_dir: str | Path | None = None, fmi: 
     MasterError
         When an FMU cannot be initialized.
     """
-    from ..assembly import assemble
     system = assemble(scenario, fmu_dir, fmi)
     return ExportedSystem(scenario.name, system, 0.0, scenario.stop, scenario.step, scenario.scheme,
                           consistent_inputs(system, scenario.step),

@@ -27,15 +27,19 @@ import os
 import re
 import shutil
 import tempfile
+import zipfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
+from xml.etree import ElementTree as ET
+
+from fmpy import read_model_description
 
 from ..choices import JACOBI
 from ..contract import DERIVED_SOURCES
-from ..system import MasterError
+from ..system import MasterError, System
 from . import ExportedSystem
-from .ssp import format_value, parameter_values
+from .ssp import SSD, format_value, parameter_values, write_ssp
 
 __all__ = ["OUTPUTS", "TUNABLES", "LINK_PREFIX", "DEFAULT_IDENTIFIER", "COUPLING_PARAMETERS", "container_variable",
            "check_told_jacobi", "build_container", "one_component_ssp"]
@@ -313,11 +317,6 @@ def one_component_ssp(fmu: str | Path, path: str | Path, step: float, stop: floa
     MasterError
         When the FMU cannot be read.
     """
-    import zipfile
-    from xml.etree import ElementTree as ET
-    from fmpy import read_model_description
-    from ..system import System
-    from .ssp import SSD, format_value, write_ssp
     fmu, path = Path(fmu), Path(path)
     try:
         version = read_model_description(str(fmu), validate=False).fmiVersion

@@ -27,8 +27,11 @@ from typing import cast
 
 import numpy as np
 
+from .. import __version__
+from ..master import Master
 from ..system import MasterError, System
 from . import ExportedSystem
+from .container import build_container
 
 __all__ = ["MAX_CSV_BYTES", "PLATFORM", "TOOL", "SYSTEM_MODEL", "SYSTEM_COLUMNS", "model_dir", "csv_text",
            "write_cross_check"]
@@ -113,7 +116,6 @@ def _opt(start: float, stop: float, step: float, interval: float) -> str:
 
 
 def _readme(model: str, what: str, name: str, step: float, stop: float, inputs: bool) -> str:
-    from .. import __version__
     return f"""# {model}
 
 {what}, exported by weldcosim {__version__} from the scenario `{name}` as an FMI 2.0
@@ -163,9 +165,6 @@ def write_cross_check(exported: ExportedSystem, out: str | Path, stop_given: boo
         When the reference run stops early, a CSV cannot fit in 1 MB at the asked stop time,
         or a container cannot be built.
     """
-    from .. import __version__
-    from ..master import Master
-    from .container import build_container
     system, step = exported.system, exported.step
     res = Master(system, step, scheme="jacobi").run(exported.stop, exported.start)
     if not res.completed:

@@ -12,6 +12,7 @@ import shutil
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from ..safeio import output_dir, write_bytes
 from ..system import MasterError
 from . import ExportedSystem
 from .ssp import format_value, parameter_values
@@ -83,7 +84,6 @@ def write_osp(exported: ExportedSystem, out_dir: str | Path) -> Path:
     MasterError
         When two instances use different FMU files of the same name.
     """
-    from ..safeio import output_dir, write_bytes
     out = output_dir(out_dir)
     sources: dict[str, str] = {}
     files: dict[str, Path] = {}

@@ -16,6 +16,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import shutil
 import zipfile
 from contextlib import contextmanager
@@ -266,7 +267,6 @@ def open_ssp(path: str | Path, allow_external: bool = False) -> Iterator[Exporte
 
 def _source(path: Path, tmp: Path, name: str, source: str, allow_external: bool, what: str) -> Path:
     """A component's ``source`` (or a parameter set's) inside the extracted archive; outside only if allowed."""
-    import os
     target = Path(os.path.normpath(tmp / source))        # an absolute source replaces tmp here
     inside = target == tmp or tmp in target.parents
     if not inside and not allow_external:

@@ -17,6 +17,12 @@ import zipfile
 from functools import lru_cache
 from pathlib import Path
 
+import fmpy
+from lxml import etree
+
+from .osp import FILE_NAME
+from .ssp import SSD, SSV
+
 __all__ = ["SCHEMA_DIR", "schema_path", "validate_xml", "validate_ssd", "validate_ssp", "validate_osp",
            "validate_model_description", "validate_fmu"]
 
@@ -58,19 +64,16 @@ def schema_path(kind: str) -> Path:
     if kind == "osp":
         return SCHEMA_DIR / "OspSystemStructure.xsd"
     if kind in ("fmi2", "fmi3"):
-        import fmpy
         return Path(fmpy.__file__).parent / "schema" / kind / f"{kind}ModelDescription.xsd"
     raise ValueError(f"unknown schema kind {kind!r} (expected ssd, ssv, osp, fmi2 or fmi3)")
 
 
 @lru_cache(maxsize=None)
 def _schema(kind: str):
-    from lxml import etree
     return etree.XMLSchema(etree.parse(str(schema_path(kind))))
 
 
 def _parse(data: bytes, where: str):
-    from lxml import etree
     # no DTDs, no entities, no network: the file may be hostile
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False)
     try:
@@ -123,8 +126,6 @@ def validate_ssd(data: bytes, where: str = "SystemStructure.ssd") -> list[str]:
     list of str
         Empty when the SSD and every inline ``ssv:ParameterSet`` are valid.
     """
-    from lxml import etree
-    from .ssp import SSD, SSV
     root, problems = _parse(data, where)
     if root is None:
         return problems
@@ -180,7 +181,6 @@ def validate_osp(path: str | Path) -> list[str]:
     list of str
         Empty when valid.
     """
-    from .osp import FILE_NAME
     path = Path(path)
     if path.is_dir():
         path = path / FILE_NAME

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import tomllib
 from pathlib import Path
 from typing import Literal, Sequence, overload
 
@@ -33,7 +34,6 @@ def parse_toml(text: str, where: object) -> dict:
         ``WHERE: not valid TOML: …`` for a syntax error (with its line and column) and for
         arrays or tables nested deeper than the parser can follow.
     """
-    import tomllib
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

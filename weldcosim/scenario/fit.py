@@ -400,6 +400,7 @@ def fit_curve(points: np.ndarray, target_max: float, target_rms: float, knot_spa
     -------
     FittedCurve
     """
+    # scipy.interpolate and .sparse: 0.5-0.8 s CPU (benchmarks/bench_imports.py), for a measured seam only
     from scipy import sparse
     from scipy.interpolate import BSpline
     from scipy.sparse.linalg import splu
@@ -511,7 +512,7 @@ def heading_chain(curve: FittedCurve, spacing: float, samples_per_segment: int =
 def _lsq_spline(x: np.ndarray, y: np.ndarray, t: np.ndarray, k: int) -> "BSpline":
     """Least-squares B-spline by its banded normal equations (scipy's make_lsq_spline QR took
     86 s for a 10 m seam at 1 mm; this takes well under one)."""
-    from scipy import sparse
+    from scipy import sparse  # as in fit_curve: 0.5-0.8 s CPU, for a measured seam only
     from scipy.interpolate import BSpline
     from scipy.sparse.linalg import splu
     B = BSpline.design_matrix(x, t, k)

@@ -17,16 +17,17 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from .. import contract
+from ..build import shipped_components
 from ..laws.seam import Seam
 from ..laws.standoff import THETA_1_LIMITS
 from ..laws.timing import DWELL_SETTLE, OMEGA_DWELL, TimeLaw, default_omega_dwell
-from ..paths import SCENARIO_DIR
 from ..observers import interval_steps
+from ..paths import SCENARIO_DIR
 from ..schemes import SCHEMES
 from ..system import System
-from .errors import Reader, ScenarioError, parse_toml
-from .seams import read_seam
 from .case2_check import check_case2_path
+from .errors import Reader, ScenarioError, parse_toml
+from .seams import MAX_SEAM_LENGTH, MIN_SEAM_LENGTH, read_seam
 from .start import check_start_in_range, check_start_side, read_start
 from .tables import read_events, read_quality
 from .wiring import Component, build_system, check_parameters, role_parameters
@@ -463,7 +464,6 @@ def from_data(data: dict, path: str | Path, overrides: Mapping[str, Any] | None 
 
 def _check_seam_length(top: Reader, seam: Seam) -> None:
     """Refuse a seam whose length is a units typo (mm given as m, or m read as mm), naming the key."""
-    from .seams import MAX_SEAM_LENGTH, MIN_SEAM_LENGTH
     if MIN_SEAM_LENGTH <= seam.length <= MAX_SEAM_LENGTH:
         return
     table = top.table.get("seam", {})
@@ -513,7 +513,6 @@ def _degrees_to_radians(params: Reader, role: str) -> dict:
 
 
 def _shipped(c: Reader, role: str) -> str:
-    from ..build import shipped_components
     name = c.string("component")
     found = shipped_components()
     if found.get(name) != role:

@@ -400,7 +400,8 @@ def fit_measured_points(points: np.ndarray, tolerance: float = DEFAULT_TOLERANCE
 
 def _check_progress(pts: np.ndarray, seam: Seam, spacing: float, lines: list[int], err) -> None:
     """Refuse points whose nearest places on the fitted seam do not move forward (points that revisit)."""
-    from scipy.spatial import cKDTree
+    from scipy.spatial import cKDTree  # 0.3 s CPU (benchmarks/bench_imports.py): for a measured seam only
+
     # samples every spacing / k, k up to 20 but no finer than PROGRESS_SAMPLE_M: the check's
     # resolution, not the segment count, sets the work (a fine spacing asked for millions)
     k = int(min(20, max(1, round(spacing / PROGRESS_SAMPLE_M))))

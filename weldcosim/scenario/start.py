@@ -9,6 +9,7 @@ from ..laws import arm
 from ..laws.parameters import SIDES
 from ..laws.placement import SeamIndex
 from ..laws.seam import Seam
+from ..verdict import SINGULARITY_MARGIN_DEG
 from .errors import Reader, ScenarioError
 
 if TYPE_CHECKING:
@@ -185,7 +186,6 @@ def read_start(r: Reader, seam: Seam, s_0: float, robot: dict) -> dict:
         r.check_keys(["x_P", "y_P", "phi_P", "phi_P_deg", "theta", "theta_deg"])
         x_P, y_P, phi_P = r.number("x_P"), r.number("y_P"), r.angle("phi_P")
         theta = _joints(r)
-    from ..verdict import SINGULARITY_MARGIN_DEG
     margin = math.radians(SINGULARITY_MARGIN_DEG)
     if not margin < theta[1] < math.pi - margin:
         raise r.err("", f"theta_2 = {math.degrees(theta[1]):.2f} deg: the arm starts at, beyond or within "

@@ -8,13 +8,16 @@ replacement FMU against its role, and builds the connected
 """
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
 from .. import contract
+from ..build import component_info, fmu_path, validate
 from ..fmitypes import check_value
 from ..laws.parameters import ParameterError
+from ..paths import COMPONENTS_DIR
 from ..system import Instance, MasterError, System, unit_of
 from .case2_check import checked_placement_refusal
 from .errors import ScenarioError, suggestion
@@ -97,7 +100,6 @@ def contract_problems(inst: Instance, role: str) -> tuple[list[str], list[str]]:
     (errors, warnings) : tuple of list of str
         Each names the variable.
     """
-    from ..build import validate
     spec = contract.ROLES[role]
     errors, warnings = [], []
     for v in spec.variables:
@@ -220,9 +222,6 @@ def _shipped_parameters(component: str, role: str) -> tuple[dict, Callable[[dict
     params = {v.name: v for v in spec.by_causality("parameter")}
     check = spec.check
     if component != role:         # a shipped replacement: its own parameters and check (components/<name>.py)
-        import importlib
-        from ..build import component_info
-        from ..paths import COMPONENTS_DIR
         cls_name, _ = component_info(COMPONENTS_DIR / f"{component}.py")
         cls = getattr(importlib.import_module(f"weldcosim.components.{component}"), cls_name)
         params.update({v.name: v for v in cls.own_parameters if v.causality == "parameter"})
@@ -279,7 +278,6 @@ def build_system(sc: "Scenario", fmu_dir: str | Path | None = None) -> System:
         cannot be set, a connection is wrong (or closes an algebraic loop),
         or a recorded output does not exist.
     """
-    from ..build import fmu_path
     system = System()
     for role, comp in sc.components.items():
         path = comp.fmu or fmu_path(comp.shipped, fmu_dir)
