@@ -447,3 +447,26 @@ def test_a_modifier_set_between_steps_takes_the_three_calls_and_gives_the_c_inte
     plain = Master(_system(fmus), 0.01, log=lambda *a: None).run(0.3).raise_for_status().data
     assert rows[False].to_numpy().tobytes() == rows[True].to_numpy().tobytes()
     assert rows[False].iloc[:11].equals(plain.iloc[:11]) and not rows[False].iloc[12:].equals(plain.iloc[12:])
+
+
+def test_the_gatherer_and_the_kits_assigner_give_what_the_loops_they_replace_gave():
+    # the host's inputs in one generated expression, the kit's inputs set by one unpacking assignment
+    from types import SimpleNamespace
+
+    from weldcosim.fmucore import _assigner
+    from weldcosim.inprocess import _gatherer
+    a, b = SimpleNamespace(out_vals=(1.0, 2.0, 3.0)), SimpleNamespace(prev_vals=[4.0, 5.0])
+    gather = _gatherer([(a, "out_vals", [2, 0]), (b, "prev_vals", [1])])
+    assert gather() == (3.0, 1.0, 5.0)
+    a.out_vals = (7.0, 8.0, 9.0)                 # replaced after a step: read anew
+    assert gather() == (9.0, 7.0, 5.0) and _gatherer([])() == ()
+    with pytest.raises(ValueError, match="not attribute names"):
+        _gatherer([(a, "out vals", [0])])
+    obj = SimpleNamespace(x=0.0, y=0.0, z=0.0)
+    _assigner(("z", "x"))(obj, (1.5, 2.5))
+    assert (obj.x, obj.y, obj.z) == (2.5, 0.0, 1.5)
+    with pytest.raises(ValueError):
+        _assigner(("x", "y"))(obj, (1.0,))       # a short input list is refused, not half applied
+    weird = SimpleNamespace()
+    _assigner(("not-a-name", "class"))(weird, (1, 2))     # not identifiers: the dict update
+    assert vars(weird) == {"not-a-name": 1, "class": 2}

@@ -15,6 +15,7 @@ from __future__ import annotations
 import atexit
 import ctypes
 import json
+import keyword
 import math
 import os
 import sys
@@ -38,6 +39,22 @@ def _reader(names):
         return lambda obj: ()
     get = attrgetter(*names)
     return get if len(names) > 1 else (lambda obj: (get(obj),))
+
+
+def _assigner(names):
+    """A function ``assign(obj, values)`` setting these attributes of obj to values, in order.
+
+    Written as one unpacking assignment (``obj.a, obj.b = values``): 4-5x faster than
+    ``obj.__dict__.update(zip(names, values))`` for a unit's inputs, every step.  Only for
+    names that are identifiers, which the kit's variables are (else the dict update).
+    """
+    if not names:
+        return lambda obj, values: None
+    if not all(n.isidentifier() and not keyword.iskeyword(n) for n in names):
+        return lambda obj, values: obj.__dict__.update(zip(names, values))
+    scope: dict = {}
+    exec(f"def assign(obj, values):\n    {', '.join(f'obj.{n}' for n in names)}, = values\n", scope)
+    return scope["assign"]
 
 
 _GUARDED: set = set()
@@ -454,14 +471,14 @@ class ComponentCore:
     def _stepper(self, names: tuple) -> Callable[[Any, float, float], tuple | None]:
         # step(values, t, h): set the inputs ``names`` to ``values``, then the checked step. One frame
         # per step, the hooks bound once (an in-process host calls it every step: _vouched_step)
-        update = self.__dict__.update
+        assign = _assigner(names)
         read_states, read_outputs = self._read_states, self._read_outputs
         advance, compute_outputs, check_step = self.advance, self.compute_outputs, self.check_step
         isfinite = math.isfinite
 
         def step(values: Any, current_time: float, step_size: float) -> tuple | None:
             if names:
-                update(zip(names, values))
+                assign(self, values)
             before = read_states(self)
             configured = self._configured
             t_end = current_time + step_size

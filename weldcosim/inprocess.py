@@ -26,7 +26,6 @@ import inspect
 import sys
 import zipfile
 from functools import partial
-from operator import itemgetter
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
@@ -81,12 +80,24 @@ def hostable(inst: Instance) -> bool:
         return False
 
 
-def _take(idx: list[int]) -> Callable[[Sequence[Any]], tuple]:
-    """A function giving the tuple of these items of a sequence (one C call)."""
-    if len(idx) == 1:
-        i = idx[0]
-        return lambda seq: (seq[i],)
-    return itemgetter(*idx)
+def _gatherer(groups: Sequence[tuple[Any, str, list[int]]]) -> Callable[[], tuple]:
+    """A function giving the tuple of ``getattr(src, kind)[i]`` for each source's indices, in order.
+
+    Written as one expression of subscripts (``a = s0.out_vals; return (a[3], a[5], ...)``): a
+    Python frame and its subscripts, instead of a loop over the sources that builds a list.
+    ``kind`` is an attribute name of a unit (``out_vals``, ``prev_vals``, ``prev_list``).
+    """
+    if not any(idx for _, _, idx in groups):
+        return tuple
+    if not all(kind.isidentifier() for _, kind, _ in groups):
+        raise ValueError(f"not attribute names: {[kind for _, kind, _ in groups]}")
+    lines = [f"def make({', '.join(f's{j}' for j in range(len(groups)))}):", "    def gather():"]
+    lines += [f"        v{j} = s{j}.{kind}" for j, (_, kind, _) in enumerate(groups)]
+    lines += ["        return (" + ", ".join(f"v{j}[{int(i)}]" for j, (_, _, idx) in enumerate(groups) for i in idx)
+              + ",)", "    return gather"]
+    scope: dict = {}
+    exec("\n".join(lines) + "\n", scope)
+    return scope["make"](*(src for src, _, _ in groups))
 
 
 def _slave_class(module: Any) -> type[Any]:
@@ -158,8 +169,8 @@ class InProcessFMU:
         self._vouched = False                     # _fused is the kit's _vouched_step: its outputs are checked
         self._cycler: Callable[[float, float], None] | None = None       # what cycler made, and for which _fused
         self._cycler_of: Any = None
-        self._bulk_src: list[tuple[Any, str, Callable[[Sequence[Any]], tuple]]] = []
-        self._bulk_one: tuple[Any, str, Callable[[Sequence[Any]], tuple]] | None = None   # _bulk_src of one source
+        self._bulk_src: list[Any] = []            # the units the inputs come from (_bulk_setup)
+        self._gather: Callable[[], tuple] = tuple     # the inputs' values from every source (_bulk_setup)
         self._log_queue: list[Any] = []           # the slave's, bound once (_flush_log clears it in place)
         self.in_src: list[tuple[Unit, int, bool]] = []
         self.other_in: list[tuple[Any, int, str, str, bool]] = []
@@ -236,7 +247,6 @@ class InProcessFMU:
         self._vouched = False
         self._cycler = None
         self._bulk_src = []
-        self._bulk_one = None
         self._log_queue = self.slave.log_queue
         groups: dict[tuple[int, str], tuple[Any, str, list[str], list[int]]] = {}
         for name, (_, src, kind, i) in zip(self._in_names, self._wire):     # the inputs by source
@@ -249,8 +259,8 @@ class InProcessFMU:
         if io is None:
             return
         self._bulk_set, self._bulk_get = io
-        self._bulk_src = [(src, kind, _take(idx)) for src, kind, _, idx in groups.values()]
-        self._bulk_one = self._bulk_src[0] if len(self._bulk_src) == 1 else None
+        self._bulk_src = [src for src, _, _, _ in groups.values()]
+        self._gather = _gatherer([(src, kind, idx) for src, kind, _, idx in groups.values()])
         fused = getattr(self.slave, "_bulk_step", None)    # an older kit has none: cycle calls one by one
         self._fused = fused(names, self.real_out) if callable(fused) and not self.other_in else None
         # every input from an in-process unit: values this host checked are finite floats (pull, cycle; a
@@ -258,7 +268,7 @@ class InProcessFMU:
         # it returns it checked itself (a C-interface source's outputs are checked after the macro step)
         vouched = getattr(self.slave, "_vouched_step", None)
         if (self._fused is not None and callable(vouched)
-                and all(isinstance(src, InProcessFMU) for src, _, _ in self._bulk_src)):
+                and all(isinstance(src, InProcessFMU) for src in self._bulk_src)):
             step = vouched(names, self.real_out)
             if step is not None:
                 self._fused, self._vouched = step, True
@@ -349,10 +359,7 @@ class InProcessFMU:
             return
         try:
             if self._bulk_set is not None:
-                vals: list = []
-                for src, kind, take in self._bulk_src:
-                    vals += take(getattr(src, kind))
-                self._bulk_set(vals)
+                self._bulk_set(self._gather())
             else:
                 for setter, src, kind, i in self._wire:
                     setter(getattr(src, kind)[i])
@@ -422,19 +429,13 @@ class InProcessFMU:
             return self._cycler
         slow, fail, log_queue, vouched = self.cycle, self._fail, self._log_queue, self._vouched
         floats = vouched and getattr(fused, "floats", False)      # an older kit's step: converted here
-        sources, one = self._bulk_src, self._bulk_one
-        src, kind, take = one if one is not None else (None, "", None)
+        gather = self._gather
 
         def cycle(t: float, h: float) -> None:
             if self.modifiers is not None:
                 slow(t, h)
                 return
-            if take is not None:       # one source: its values as they come (a tuple), no list to build
-                vals: Sequence[Any] = take(getattr(src, kind))
-            else:
-                vals = []
-                for s, k, tk in sources:
-                    vals += tk(getattr(s, k))
+            vals = gather()
             try:
                 out = fused(vals, t, h)
             except Exception as exc:
@@ -446,9 +447,9 @@ class InProcessFMU:
             if floats:        # checked and converted by the kit: its tuple as it is (no copy per step)
                 self.out_vals = out
                 return
-            self.out_vals = vals = list(map(float, out))
-            if not vouched and not -_INF < sum(vals) < _INF:      # as pull (else the kit checked them)
-                bad = first_non_finite(self, vals)
+            self.out_vals = got = list(map(float, out))
+            if not vouched and not -_INF < sum(got) < _INF:      # as pull (else the kit checked them)
+                bad = first_non_finite(self, got)
                 if bad is not None:
                     raise bad
         self._cycler, self._cycler_of = cycle, fused
