@@ -454,14 +454,16 @@ def test_the_gatherer_and_the_kits_assigner_give_what_the_loops_they_replace_gav
     from types import SimpleNamespace
 
     from weldcosim.fmucore import _assigner
-    from weldcosim.inprocess import _gatherer
+    from weldcosim.inprocess import gatherer
     a, b = SimpleNamespace(out_vals=(1.0, 2.0, 3.0)), SimpleNamespace(prev_vals=[4.0, 5.0])
-    gather = _gatherer([(a, "out_vals", [2, 0]), (b, "prev_vals", [1])])
+    gather = gatherer([(a, "out_vals", [2, 0]), (b, "prev_vals", [1])])
     assert gather() == (3.0, 1.0, 5.0)
     a.out_vals = (7.0, 8.0, 9.0)                 # replaced after a step: read anew
-    assert gather() == (9.0, 7.0, 5.0) and _gatherer([])() == ()
+    assert gather() == (9.0, 7.0, 5.0) and gatherer([])() == ()
+    whole = gatherer([(a, "out_vals", None), (b, "prev_vals", [0])], [lambda: (True,)])   # a recorder's row
+    assert whole() == (7.0, 8.0, 9.0, 4.0, True)
     with pytest.raises(ValueError, match="not attribute names"):
-        _gatherer([(a, "out vals", [0])])
+        gatherer([(a, "out vals", [0])])
     obj = SimpleNamespace(x=0.0, y=0.0, z=0.0)
     _assigner(("z", "x"))(obj, (1.5, 2.5))
     assert (obj.x, obj.y, obj.z) == (2.5, 0.0, 1.5)

@@ -43,7 +43,7 @@ if TYPE_CHECKING:
 
 _INF = float("inf")
 
-__all__ = ["InProcessFMU", "hostable"]
+__all__ = ["InProcessFMU", "hostable", "gatherer"]
 
 _CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 _FATAL = FMI_STATUS.index("fatal")
@@ -80,24 +80,47 @@ def hostable(inst: Instance) -> bool:
         return False
 
 
-def _gatherer(groups: Sequence[tuple[Any, str, list[int]]]) -> Callable[[], tuple]:
-    """A function giving the tuple of ``getattr(src, kind)[i]`` for each source's indices, in order.
+def gatherer(groups: Sequence[tuple[Any, str, Sequence[int] | None]],
+             calls: Sequence[Callable[[], Sequence[Any]]] = ()) -> Callable[[], tuple]:
+    """A function giving, in one tuple: ``getattr(src, kind)[i]`` for each source's indices
+    (all of it where the indices are None), then what each call returns.
 
-    Written as one expression of subscripts (``a = s0.out_vals; return (a[3], a[5], ...)``): a
-    Python frame and its subscripts, instead of a loop over the sources that builds a list.
-    ``kind`` is an attribute name of a unit (``out_vals``, ``prev_vals``, ``prev_list``).
+    Written as one generated expression (``a = s0.out_vals; return (a[3], a[5], *s1.out_vals,
+    *c0())``): one Python frame, instead of a loop over the sources that builds a list.  The
+    host's inputs (:meth:`InProcessFMU.cycler`) and the recorder's rows (:meth:`weldcosim.master.
+    Execution.sampler`) are gathered so, every step.
+
+    Parameters
+    ----------
+    groups : sequence of (object, str, sequence of int or None)
+        A source, the attribute of its values (``out_vals``, ``prev_vals``, ``prev_list``) and
+        the indices wanted.
+    calls : sequence of callable
+        Functions whose sequences follow.
+
+    Returns
+    -------
+    callable() -> tuple
+
+    Raises
+    ------
+    ValueError
+        When an attribute is not a Python name.
     """
-    if not any(idx for _, _, idx in groups):
-        return tuple
     if not all(kind.isidentifier() for _, kind, _ in groups):
         raise ValueError(f"not attribute names: {[kind for _, kind, _ in groups]}")
-    lines = [f"def make({', '.join(f's{j}' for j in range(len(groups)))}):", "    def gather():"]
+    items = [f"*v{j}" if idx is None else f"v{j}[{int(i)}]"
+             for j, (_, _, idx) in enumerate(groups) for i in (idx if idx is not None else [0])]
+    items += [f"*c{k}()" for k in range(len(calls))]
+    if not items:
+        return tuple
+    args = [f"s{j}" for j in range(len(groups))] + [f"c{k}" for k in range(len(calls))]
+    lines = [f"def make({', '.join(args)}):", "    def gather():"]
     lines += [f"        v{j} = s{j}.{kind}" for j, (_, kind, _) in enumerate(groups)]
-    lines += ["        return (" + ", ".join(f"v{j}[{int(i)}]" for j, (_, _, idx) in enumerate(groups) for i in idx)
-              + ",)", "    return gather"]
+    lines += [f"        return ({', '.join(items)},)", "    return gather"]
     scope: dict = {}
     exec("\n".join(lines) + "\n", scope)
-    return scope["make"](*(src for src, _, _ in groups))
+    return scope["make"](*(src for src, _, _ in groups), *calls)
 
 
 def _slave_class(module: Any) -> type[Any]:
@@ -260,7 +283,7 @@ class InProcessFMU:
             return
         self._bulk_set, self._bulk_get = io
         self._bulk_src = [src for src, _, _, _ in groups.values()]
-        self._gather = _gatherer([(src, kind, idx) for src, kind, _, idx in groups.values()])
+        self._gather = gatherer([(src, kind, idx) for src, kind, _, idx in groups.values()])
         fused = getattr(self.slave, "_bulk_step", None)    # an older kit has none: cycle calls one by one
         self._fused = fused(names, self.real_out) if callable(fused) and not self.other_in else None
         # every input from an in-process unit: values this host checked are finite floats (pull, cycle; a
@@ -500,6 +523,7 @@ class InProcessFMU:
         if whole:     # the recorder may join several units' lists into one copy
             # the newest list: a C call (no Python frame) for every recorded row
             fill_real.values = partial(getattr, self, "out_vals")      # type: ignore[attr-defined]
+            fill_real.ref = (self, "out_vals")     # type: ignore[attr-defined]  # what values gives: for a gatherer
         others = [v for v in self.other_out if v.type in ("Boolean", "Integer")
                   and (wanted is None or f"{self.name}.{v.name}" in wanted)]
         others = [v for kind in ("Boolean", "Integer") for v in others if v.type == kind]

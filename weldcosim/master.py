@@ -37,7 +37,7 @@ import pandas as pd
 from fmpy.fmi1 import FMICallException
 
 from .observers import Manipulator, Observer, Recorder, StopRequest, interval_steps
-from .inprocess import InProcessFMU, hostable
+from .inprocess import InProcessFMU, gatherer, hostable
 from .running import FMI_STATUS, NonFiniteOutput, OutputBlock, RunningFMU, UnitCallError
 from .running3 import RunningFMU3
 from .schemes import SCHEMES, GaussSeidel, Jacobi, Scheme, scheme as make_scheme
@@ -386,11 +386,14 @@ class Execution:
             # in-process units: one copy of their joined output lists (a conversion per row, not per unit)
             lists, end = [f.values for f in fills], 1 + len(cols) + len(other_cols)
 
-            def values() -> list:
+            def joined() -> list:
                 vals: list = []
                 for get in lists:
                     vals += get()
                 return vals
+            values: Callable[[], Sequence[Any]] = joined
+            if all(hasattr(f, "ref") for f in real):       # the units' output sequences, one expression
+                values = gatherer([(*f.ref, None) for f in real], [f.values for f in other])
 
             def fill_joined(row: np.ndarray) -> None:
                 row[1:end] = values()
