@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import keyword
 import sys
 import zipfile
 from functools import partial
@@ -107,7 +108,7 @@ def gatherer(groups: Sequence[tuple[Any, str, Sequence[int] | None]],
     ValueError
         When an attribute is not a Python name.
     """
-    if not all(kind.isidentifier() for _, kind, _ in groups):
+    if not all(kind.isidentifier() and not keyword.iskeyword(kind) for _, kind, _ in groups):
         raise ValueError(f"not attribute names: {[kind for _, kind, _ in groups]}")
     items = [f"*v{j}" if idx is None else f"v{j}[{int(i)}]"
              for j, (_, _, idx) in enumerate(groups) for i in (idx if idx is not None else [0])]
