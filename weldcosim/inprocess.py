@@ -26,7 +26,6 @@ import inspect
 import keyword
 import sys
 import zipfile
-from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
@@ -51,8 +50,6 @@ _FATAL = FMI_STATUS.index("fatal")
 _DISCARD = FMI_STATUS.index("discard")
 
 
-def _pythonfmu_version() -> str | None:
-    return pythonfmu.__version__
 
 
 def hostable(inst: Instance) -> bool:
@@ -71,8 +68,7 @@ def hostable(inst: Instance) -> bool:
     -------
     bool
     """
-    version = _pythonfmu_version()
-    if version is None or (inst.md.generationTool or "") != f"PythonFMU {version}":
+    if (inst.md.generationTool or "") != f"PythonFMU {pythonfmu.__version__}":
         return False
     try:
         with zipfile.ZipFile(inst.path) as z:
@@ -193,7 +189,6 @@ class InProcessFMU:
         self._vouched = False                     # _fused is the kit's _vouched_step: its outputs are checked
         self._cycler: Callable[[float, float], None] | None = None       # what cycler made, and for which _fused
         self._cycler_of: Any = None
-        self._bulk_src: list[Any] = []            # the units the inputs come from (_bulk_setup)
         self._gather: Callable[[], tuple] = tuple     # the inputs' values from every source (_bulk_setup)
         self._log_queue: list[Any] = []           # the slave's, bound once (_flush_log clears it in place)
         self.in_src: list[tuple[Unit, int, bool]] = []
@@ -270,7 +265,6 @@ class InProcessFMU:
         self._bulk_set = self._bulk_get = self._fused = None
         self._vouched = False
         self._cycler = None
-        self._bulk_src = []
         self._log_queue = self.slave.log_queue
         groups: dict[tuple[int, str], tuple[Any, str, list[str], list[int]]] = {}
         for name, (_, src, kind, i) in zip(self._in_names, self._wire):     # the inputs by source
@@ -283,7 +277,6 @@ class InProcessFMU:
         if io is None:
             return
         self._bulk_set, self._bulk_get = io
-        self._bulk_src = [src for src, _, _, _ in groups.values()]
         self._gather = gatherer([(src, kind, idx) for src, kind, _, idx in groups.values()])
         fused = getattr(self.slave, "_bulk_step", None)    # an older kit has none: cycle calls one by one
         self._fused = fused(names, self.real_out) if callable(fused) and not self.other_in else None
@@ -292,7 +285,7 @@ class InProcessFMU:
         # it returns it checked itself (a C-interface source's outputs are checked after the macro step)
         vouched = getattr(self.slave, "_vouched_step", None)
         if (self._fused is not None and callable(vouched)
-                and all(isinstance(src, InProcessFMU) for src in self._bulk_src)):
+                and all(isinstance(src, InProcessFMU) for src, _, _, _ in groups.values())):
             step = vouched(names, self.real_out)
             if step is not None:
                 self._fused, self._vouched = step, True
@@ -521,10 +514,8 @@ class InProcessFMU:
             vals = self.out_vals
             row[c:c + n] = vals if whole else [vals[i] for i in idx]
             return c + n
-        if whole:     # the recorder may join several units' lists into one copy
-            # the newest list: a C call (no Python frame) for every recorded row
-            fill_real.values = partial(getattr, self, "out_vals")      # type: ignore[attr-defined]
-            fill_real.ref = (self, "out_vals")     # type: ignore[attr-defined]  # what values gives: for a gatherer
+        if whole:     # the recorder may join several units' sequences into one row (master.Execution.sampler)
+            fill_real.ref = (self, "out_vals")     # type: ignore[attr-defined]  # replaced each step, never changed
         others = [v for v in self.other_out if v.type in ("Boolean", "Integer")
                   and (wanted is None or f"{self.name}.{v.name}" in wanted)]
         others = [v for kind in ("Boolean", "Integer") for v in others if v.type == kind]

@@ -382,18 +382,11 @@ class Execution:
             if other_names:
                 other.append(fill_other)
         fills = real + other
-        if real and all(hasattr(f, "values") for f in fills):
-            # in-process units: one copy of their joined output lists (a conversion per row, not per unit)
-            lists, end = [f.values for f in fills], 1 + len(cols) + len(other_cols)
-
-            def joined() -> list:
-                vals: list = []
-                for get in lists:
-                    vals += get()
-                return vals
-            values: Callable[[], Sequence[Any]] = joined
-            if all(hasattr(f, "ref") for f in real):       # the units' output sequences, one expression
-                values = gatherer([(*f.ref, None) for f in real], [f.values for f in other])
+        if real and all(hasattr(f, "ref") for f in real) and all(hasattr(f, "values") for f in other):
+            # in-process units: the row is one expression over their output sequences (a conversion per
+            # row, not per unit)
+            values = gatherer([(*f.ref, None) for f in real], [f.values for f in other])
+            end = 1 + len(cols) + len(other_cols)
 
             def fill_joined(row: np.ndarray) -> None:
                 row[1:end] = values()
