@@ -33,12 +33,30 @@ EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 """The value of a variable without a start value, by contract type."""
 
 
+def _plain(names):
+    """Whether every name can be written as ``obj.name`` in generated code (else the generic form)."""
+    return all(n.isidentifier() and not keyword.iskeyword(n) for n in names)
+
+
+def _generated(source, name):
+    scope: dict = {}
+    exec(source, scope)
+    return scope[name]
+
+
 def _reader(names):
-    """A function of the object giving the tuple of these attributes (one C call per step)."""
+    """A function of the object giving the tuple of these attributes.
+
+    Generated as ``return (obj.a, obj.b, ...)``: twice as fast as ``attrgetter(*names)``
+    (0.12 against 0.24 us for the plant's 12 outputs), every step.  ``attrgetter`` where a
+    name is not an identifier.
+    """
     if not names:
         return lambda obj: ()
-    get = attrgetter(*names)
-    return get if len(names) > 1 else (lambda obj: (get(obj),))
+    if not _plain(names):
+        get = attrgetter(*names)
+        return get if len(names) > 1 else (lambda obj: (get(obj),))
+    return _generated(f"def read(obj):\n    return ({', '.join(f'obj.{n}' for n in names)},)\n", "read")
 
 
 def _assigner(names):
@@ -50,11 +68,47 @@ def _assigner(names):
     """
     if not names:
         return lambda obj, values: None
-    if not all(n.isidentifier() and not keyword.iskeyword(n) for n in names):
+    if not _plain(names):
         return lambda obj, values: obj.__dict__.update(zip(names, values))
-    scope: dict = {}
-    exec(f"def assign(obj, values):\n    {', '.join(f'obj.{n}' for n in names)}, = values\n", scope)
-    return scope["assign"]
+    return _generated(f"def assign(obj, values):\n    {', '.join(f'obj.{n}' for n in names)}, = values\n", "assign")
+
+
+def _attrs(names, reader):
+    """The tuple of these attributes of ``self`` as an expression: written out, else through ``reader``."""
+    return f"({', '.join(f'self.{n}' for n in names)},)" if names and _plain(names) else f"{reader}(self)"
+
+
+# ComponentCore._stepper's step, with a unit's inputs, states and outputs written out: the attribute
+# reads cost half of attrgetter's, and no call is made for them (0.4 us a step for the plant)
+_STEP = """
+def make(self, advance, compute_outputs, check_step, isfinite, refused, assign, read_states, read_outputs):
+    def step(values, current_time, step_size):
+        {assign}
+        before = {states}
+        configured = self._configured
+        t_end = current_time + step_size
+        try:
+            if not configured:
+                self.configure()
+                self._configured = True
+            advance(current_time, step_size)
+            compute_outputs(t_end)
+            out = {outputs}
+            total = sum(out)
+            if not isfinite(total):
+                self._non_finite()
+            check_step(t_end)
+        except (ValueError, ArithmeticError) as exc:
+            return refused(exc, before, configured, t_end)
+        self._time = t_end
+        self._stale = False
+        if type(total) is not float:
+            # a numpy scalar (or another number) among the outputs: converted as fmi2GetReal would; a
+            # tuple of floats sums to a float, and an int among floats is kept (its value is exact)
+            out = tuple(map(float, out))
+        return out
+    return step
+"""
 
 
 _GUARDED: set = set()
@@ -470,50 +524,35 @@ class ComponentCore:
 
     def _stepper(self, names: tuple) -> Callable[[Any, float, float], tuple | None]:
         # step(values, t, h): set the inputs ``names`` to ``values``, then the checked step. One frame
-        # per step, the hooks bound once (an in-process host calls it every step: _vouched_step)
-        assign = _assigner(names)
-        read_states, read_outputs = self._read_states, self._read_outputs
-        advance, compute_outputs, check_step = self.advance, self.compute_outputs, self.check_step
-        isfinite = math.isfinite
-
-        def step(values: Any, current_time: float, step_size: float) -> tuple | None:
-            if names:
-                assign(self, values)
-            before = read_states(self)
-            configured = self._configured
-            t_end = current_time + step_size
-            try:
-                if not configured:
-                    self.configure()
-                    self._configured = True
-                advance(current_time, step_size)
-                compute_outputs(t_end)
-                out = read_outputs(self)
-                total = sum(out)
-                if not isfinite(total):
-                    bad = next((n for n in self._outputs if not isfinite(getattr(self, n))), None)
-                    if bad is not None:
-                        raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
-                check_step(t_end)
-            except (ValueError, ArithmeticError) as exc:
-                # a refused step leaves the FMU where it was
-                for n, v in zip(self.states, before):
-                    setattr(self, n, v)
-                self._configured = configured        # a retune in it is undone with the states
-                self._stale = True
-                self._say(f"t = {t_end:g} s: {exc}", self._STATUS["discard"])
-                return None
-            self._time = t_end
-            self._stale = False
-            if type(total) is not float:
-                # a numpy scalar (or another number) among the outputs: converted as fmi2GetReal would; a
-                # tuple of floats sums to a float, and an int among floats is kept (its value is exact)
-                out = tuple(map(float, out))
-            return out
-        step.floats = True        # type: ignore[attr-defined]  # its outputs are floats (an in-process host keeps them)
+        # per step, generated with the unit's names written out (_STEP), the hooks bound once (an
+        # in-process host calls it every step: _vouched_step)
+        helpers = {"advance": self.advance, "compute_outputs": self.compute_outputs,
+                   "check_step": self.check_step, "isfinite": math.isfinite, "refused": self._refused,
+                   "assign": _assigner(names), "read_states": self._read_states,
+                   "read_outputs": self._read_outputs}
+        source = _STEP.format(
+            assign=(f"{', '.join(f'self.{n}' for n in names)}, = values" if _plain(names) else "assign(self, values)")
+            if names else "pass",
+            states=_attrs(self.states, "read_states"), outputs=_attrs(self._outputs, "read_outputs"))
+        step = _generated(source, "make")(self, **helpers)
+        step.floats = True        # its outputs are floats (an in-process host keeps them)
         if not names:
             self._checked_step = step
         return step
+
+    def _refused(self, exc: Exception, before: tuple, configured: bool, t_end: float) -> None:
+        # a refused step leaves the FMU where it was
+        for n, v in zip(self.states, before):
+            setattr(self, n, v)
+        self._configured = configured        # a retune in it is undone with the states
+        self._stale = True
+        self._say(f"t = {t_end:g} s: {exc}", self._STATUS["discard"])
+
+    def _non_finite(self) -> None:
+        # the output that is not finite (none: a finite sum overflowed)
+        bad = next((n for n in self._outputs if not math.isfinite(getattr(self, n))), None)
+        if bad is not None:
+            raise ArithmeticError(f"output {bad} became {getattr(self, bad)}")
 
     def stop(self, message: str) -> None:
         """Refuse the step with a message (the law detected an unrecoverable condition).
