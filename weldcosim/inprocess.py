@@ -24,6 +24,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import keyword
+import operator
 import sys
 import zipfile
 from pathlib import Path
@@ -118,6 +119,18 @@ def gatherer(groups: Sequence[tuple[Any, str, Sequence[int] | None]],
     scope: dict = {}
     exec("\n".join(lines) + "\n", scope)
     return scope["make"](*(src for src, _, _ in groups), *calls)
+
+
+def _truths(get: Callable[[], Sequence[Any]], n: int) -> Callable[[], tuple]:
+    # ``tuple(map(bool, get()))`` generated as ``a0, a1 = get(); return (truth(a0), truth(a1))``: 66
+    # against 198 ns for the sensor's one Boolean, every recorded row
+    if not n:
+        return tuple
+    names = [f"a{i}" for i in range(n)]
+    scope: dict = {"get": get, "truth": operator.truth}
+    exec(f"def truths():\n    {', '.join(names)}, = get()\n    return ({', '.join(f'truth({a})' for a in names)},)\n",
+         scope)
+    return scope["truths"]
 
 
 def _slave_class(module: Any) -> type[Any]:
@@ -541,8 +554,7 @@ class InProcessFMU:
             if io is None:          # one by one through the getters (an Integer among them, not a kit unit)
                 slave_vars = self.slave.vars
                 return lambda: [cast(slave_vars[vr].getter()) for vr, cast in refs]
-            get = io[1]             # Booleans only: what their getters give, in one call, cast as above
-            return lambda: tuple(map(bool, get()))
+            return _truths(io[1], len(names))   # Booleans only: their getters' values in one call, cast as above
 
         def other_values() -> Sequence[Any]:
             try:
