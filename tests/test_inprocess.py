@@ -462,6 +462,8 @@ def test_the_gatherer_and_the_kits_assigner_give_what_the_loops_they_replace_gav
     assert gather() == (9.0, 7.0, 5.0) and gatherer([])() == ()
     whole = gatherer([(a, "out_vals", None), (b, "prev_vals", [0])], [lambda: (True,)])   # a recorder's row
     assert whole() == (7.0, 8.0, 9.0, 4.0, True)
+    passed = gatherer([(a, "out_vals", None), (b, "prev_vals", [0])], [lambda: (True,)], into=lambda *v: v)
+    assert passed("buf", 3) == ("buf", 3, 7.0, 8.0, 9.0, 4.0, True)     # a recorder's row, packed at once
     with pytest.raises(ValueError, match="not attribute names"):
         gatherer([(a, "out vals", [0])])
     obj = SimpleNamespace(x=0.0, y=0.0, z=0.0)

@@ -79,9 +79,10 @@ def hostable(inst: Instance) -> bool:
 
 
 def gatherer(groups: Sequence[tuple[Any, str, Sequence[int] | None]],
-             calls: Sequence[Callable[[], Sequence[Any]]] = ()) -> Callable[[], tuple]:
+             calls: Sequence[Callable[[], Sequence[Any]]] = (),
+             into: Callable[..., Any] | None = None) -> Callable[..., Any]:
     """A function giving, in one tuple: ``getattr(src, kind)[i]`` for each source's indices
-    (all of it where the indices are None), then what each call returns.
+    (all of it where the indices are None), then what each call returns; or passing them on.
 
     Written as one generated expression (``a = s0.out_vals; return (a[3], a[5], *s1.out_vals,
     *c0())``): one Python frame, instead of a loop over the sources that builds a list.  The
@@ -95,10 +96,14 @@ def gatherer(groups: Sequence[tuple[Any, str, Sequence[int] | None]],
         the indices wanted.
     calls : sequence of callable
         Functions whose sequences follow.
+    into : callable, optional
+        Where the values go instead of a tuple: the function then takes arguments and returns
+        ``into(*args, *values)``, without the tuple in between (the recorder packs a row so:
+        0.47 against 0.59 us for Case 1's 33 values).
 
     Returns
     -------
-    callable() -> tuple
+    callable() -> tuple, or callable(*args) -> what ``into`` returns
 
     Raises
     ------
@@ -111,14 +116,15 @@ def gatherer(groups: Sequence[tuple[Any, str, Sequence[int] | None]],
              for j, (_, _, idx) in enumerate(groups) for i in (idx if idx is not None else [0])]
     items += [f"*c{k}()" for k in range(len(calls))]
     if not items:
-        return tuple
-    args = [f"s{j}" for j in range(len(groups))] + [f"c{k}" for k in range(len(calls))]
-    lines = [f"def make({', '.join(args)}):", "    def gather():"]
+        return tuple if into is None else into
+    args = [f"s{j}" for j in range(len(groups))] + [f"c{k}" for k in range(len(calls))] + ["into"]
+    lines = [f"def make({', '.join(args)}):", "    def gather():" if into is None else "    def gather(*args):"]
     lines += [f"        v{j} = s{j}.{kind}" for j, (_, kind, _) in enumerate(groups)]
-    lines += [f"        return ({', '.join(items)},)", "    return gather"]
+    lines += [f"        return ({', '.join(items)},)" if into is None else f"        return into(*args, {', '.join(items)})",
+              "    return gather"]
     scope: dict = {}
     exec("\n".join(lines) + "\n", scope)
-    return scope["make"](*(src for src, _, _ in groups), *calls)
+    return scope["make"](*(src for src, _, _ in groups), *calls, into)
 
 
 def _truths(get: Callable[[], Sequence[Any]], n: int) -> Callable[[], tuple]:

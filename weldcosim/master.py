@@ -385,12 +385,14 @@ class Execution:
         if real and all(hasattr(f, "ref") for f in real) and all(hasattr(f, "values") for f in other):
             # in-process units: the row is one expression over their output sequences (a conversion per
             # row, not per unit)
-            values = gatherer([(*f.ref, None) for f in real], [f.values for f in other])
+            groups, calls = [(*f.ref, None) for f in real], [f.values for f in other]
+            values = gatherer(groups, calls)
             end = 1 + len(cols) + len(other_cols)
 
             def fill_joined(row: np.ndarray) -> None:
                 row[1:end] = values()
-            fill_joined.values = values      # type: ignore[attr-defined]  # the row as a list (the recorder packs it)
+            # the row's values passed on to a call (the recorder packs them: gatherer's into)
+            fill_joined.into = lambda into: gatherer(groups, calls, into)     # type: ignore[attr-defined]
             return cols + other_cols, fill_joined
 
         def fill(row: np.ndarray) -> None:

@@ -218,7 +218,7 @@ class Recorder(Observer):
         self.every = 1
         self.n_steps = 0
         self._fill: Callable[[np.ndarray], None] = lambda row: None
-        self._values: Callable[[], list[Any]] | None = None
+        self._row: Callable[[Any, int, float], None] | None = None
 
     def prepare(self, execution: "Execution") -> None:
         """Check the interval and allocate every row the run will record.
@@ -250,31 +250,32 @@ class Recorder(Observer):
         self.records = np.full((n_rec, 1 + len(cols)), np.nan)
         self.columns = ["time", *cols]
         self.rows = 0
-        # a sampler that gives the row as a list (in-process units): packed into the array in one C call,
+        # a sampler that passes the row's values on (in-process units): packed into the array in one C call,
         # as numpy would convert each value (C doubles), without numpy's per-assignment overhead
-        self._values = getattr(self._fill, "values", None)
+        into = getattr(self._fill, "into", None)
         self.__dict__.pop("stepped", None)        # a recorder used again: the last run's
-        if self._values is not None:
+        self._row = None
+        if into is not None:
             # native doubles, as numpy keeps them (its fastest path in struct: no padding between doubles)
-            self._pack = struct.Struct(f"{1 + len(cols)}d").pack_into
+            self._row = into(struct.Struct(f"{1 + len(cols)}d").pack_into)   # row(buffer, offset, time)
             self._bytes = self.records.data.cast("B")
             self._row_bytes = (1 + len(cols)) * 8
             if self.every == 1:        # every step a row: one call, what stepped and _record do bound
                 self.stepped = self._every_step()       # type: ignore[method-assign, assignment]
 
     def _every_step(self) -> Callable[["Execution", int, float], None]:
-        pack, buf, size, values = self._pack, self._bytes, self._row_bytes, self._values
-        assert values is not None
+        row, buf, size = self._row, self._bytes, self._row_bytes
+        assert row is not None
 
         def stepped(execution: "Execution", step: int, time: float) -> None:
-            pack(buf, self.rows * size, time, *values())
+            row(buf, self.rows * size, time)
             self.rows += 1
         return stepped
 
     def _record(self, time: float) -> None:
         assert self.records is not None          # allocated in prepare
-        if self._values is not None:
-            self._pack(self._bytes, self.rows * self._row_bytes, time, *self._values())
+        if self._row is not None:
+            self._row(self._bytes, self.rows * self._row_bytes, time)
         else:
             row = self.records[self.rows]
             row[0] = time
