@@ -453,7 +453,7 @@ def test_the_gatherer_and_the_kits_assigner_give_what_the_loops_they_replace_gav
     # the host's inputs in one generated expression, the kit's inputs set by one unpacking assignment
     from types import SimpleNamespace
 
-    from weldcosim.fmucore import _assigner
+    from weldcosim.fmucore import _assigner, _attrs, _reader
     from weldcosim.inprocess import gatherer
     a, b = SimpleNamespace(out_vals=(1.0, 2.0, 3.0)), SimpleNamespace(prev_vals=[4.0, 5.0])
     gather = gatherer([(a, "out_vals", [2, 0]), (b, "prev_vals", [1])])
@@ -474,3 +474,8 @@ def test_the_gatherer_and_the_kits_assigner_give_what_the_loops_they_replace_gav
     weird = SimpleNamespace()
     _assigner(("not-a-name", "class"))(weird, (1, 2))     # not identifiers: the dict update
     assert vars(weird) == {"not-a-name": 1, "class": 2}
+    # the kit's reads: generated for identifiers, attrgetter otherwise; the same tuples
+    assert _reader(("z", "x"))(obj) == (1.5, 2.5) and _reader(("y",))(obj) == (0.0,) and _reader(())(obj) == ()
+    assert _reader(("class", "not-a-name"))(weird) == (2, 1) and _reader(("class",))(weird) == (2,)
+    assert (_attrs(("x", "y"), "read"), _attrs((), "read"), _attrs(("x", "not-a-name"), "read")) == (
+        "(self.x, self.y,)", "()", "read(self)")                 # the checked step's reads, written out

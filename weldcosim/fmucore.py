@@ -75,7 +75,9 @@ def _assigner(names):
 
 def _attrs(names, reader):
     """The tuple of these attributes of ``self`` as an expression: written out, else through ``reader``."""
-    return f"({', '.join(f'self.{n}' for n in names)},)" if names and _plain(names) else f"{reader}(self)"
+    if not names:
+        return "()"
+    return f"({', '.join(f'self.{n}' for n in names)},)" if _plain(names) else f"{reader}(self)"
 
 
 # ComponentCore._stepper's step, with a unit's inputs, states and outputs written out: the attribute
