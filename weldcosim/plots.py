@@ -1144,7 +1144,7 @@ def _across(df: pd.DataFrame, context: ReportContext) -> np.ndarray | None:
         part = rows[a:a + CHUNK_ROWS]
         wheels = wheel_clearances(df.iloc[part[0]:part[-1] + 1:stride], context)
         assert wheels is not None
-        for wheel, (_, c, _) in wheels.items():
+        for wheel, (c, _) in wheels.items():
             flags[wheel].append(c < 0.0)
     hits = {w: rows[np.concatenate(f)] for w, f in flags.items()}
     total = sum(len(h) for h in hits.values())

@@ -309,9 +309,12 @@ def seam_clearance(points: np.ndarray, seam: Seam, spacing: float = 0.0005) -> n
 
 
 def wheel_clearances(df: pd.DataFrame, context: ReportContext) -> dict | None:
-    """Each wheel's contact points and signed clearance to the seam, on the context's side.
+    """Each wheel's signed clearance to the seam, on the context's side, and its nearest seam point.
 
-    The one place the summary, the verdict and the path figure measure the wheels.
+    The one place the summary, the verdict and the path figure measure the wheels.  Measured
+    :data:`CHUNK_ROWS` rows at a time (each row's figures depend on it alone): what it holds besides
+    its result does not grow with the run (the wheels' contact points, 17 MiB for 280 s recorded
+    every step, are never held whole).
 
     Parameters
     ----------
@@ -323,15 +326,16 @@ def wheel_clearances(df: pd.DataFrame, context: ReportContext) -> dict | None:
     Returns
     -------
     dict or None
-        ``{"right": (points, clearance, s_near), "left": (...)}`` (shapes (n, 2), (n,), (n,); [m]);
-        None without a seam, a half track or the platform's pose.
+        ``{"right": (clearance, s_near), "left": (...)}`` (each of shape (n,); [m]); None without
+        a seam, a half track or the platform's pose.
     """
     if context.seam is None or context.b is None or not {"plant.x_P", "plant.y_P", "plant.phi_P"} <= set(df.columns):
         return None
-    out = {}
-    for wheel, pts in zip(("right", "left"), wheel_contacts(df, context.b)):
-        c, s_near = seam_distance(pts, context.seam, side=context.side)
-        out[wheel] = (pts, c, s_near)
+    n = len(df)
+    out = {wheel: (np.empty(n), np.empty(n)) for wheel in ("right", "left")}
+    for i in range(0, n, CHUNK_ROWS):
+        for (clearance, s_near), pts in zip(out.values(), wheel_contacts(df.iloc[i:i + CHUNK_ROWS], context.b)):
+            clearance[i:i + CHUNK_ROWS], s_near[i:i + CHUNK_ROWS] = seam_distance(pts, context.seam, side=context.side)
     return out
 
 
@@ -370,6 +374,37 @@ def crossings(t: np.ndarray, clearance: np.ndarray, s_near: np.ndarray,
     return out
 
 
+def _distance_summary(df: pd.DataFrame, t: np.ndarray) -> dict[str, Any]:
+    # summarize's |R - E| entries
+    d = tracking_distance(df)
+    late = _late(t)
+    return {"distance_R_E_m": {f"{ts:g}s": value_at(df, d, ts) for ts in (0.0, *SAMPLE_TIMES)},
+            "distance_R_E_after_10s_m": ({"max": float(d[late].max()), "rms": float(np.sqrt(np.mean(d[late] ** 2)))}
+                                         if late is not None else None),
+            "distance_R_E_settled": settled(t, d)}
+
+
+def _joint_summary(df: pd.DataFrame, joint_limits: dict) -> dict[str, Any]:
+    # summarize's theta_2 and joint ranges
+    out: dict[str, Any] = {}
+    if "plant.theta_2" in df:
+        th2 = np.degrees(df["plant.theta_2"].to_numpy())
+        out["theta_2_deg"] = {"min": float(th2.min()), "max": float(th2.max())}
+    joints: dict[str, dict[str, float]] = {}
+    for i in (1, 2, 3):
+        col = f"plant.theta_{i}"
+        if col in df:
+            th = np.degrees(df[col].to_numpy())
+            joints[f"theta_{i}"] = {"min": float(th.min()), "max": float(th.max())}
+            if f"theta_{i}" in joint_limits and all(map(math.isfinite, joint_limits[f"theta_{i}"])):
+                lo, hi = joint_limits[f"theta_{i}"]
+                joints[f"theta_{i}"].update(limit_min=lo, limit_max=hi,
+                                            margin=float(min(th.min() - lo, hi - th.max())))
+    if joints:
+        out["joint_range_deg"] = joints
+    return out
+
+
 def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time: float | None = None,
               steps: int | None = None) -> dict:
     """The run's key figures as a JSON-ready dict (lengths in m, angles in deg).
@@ -400,32 +435,15 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
     out: dict[str, Any] = {}
     t = df["time"].to_numpy()
     out["duration_s"] = float(t[-1] - t[0])
+    # the measures of full-length columns in functions of their own: their columns are freed when they
+    # return, so the summary holds a few columns of the run at a time (its peak memory)
     if {"sensor.x_R", "plant.x_E"} <= set(df.columns):
-        d = tracking_distance(df)
-        out["distance_R_E_m"] = {f"{ts:g}s": value_at(df, d, ts) for ts in (0.0, *SAMPLE_TIMES)}
-        late = _late(t)
-        out["distance_R_E_after_10s_m"] = ({"max": float(d[late].max()), "rms": float(np.sqrt(np.mean(d[late] ** 2)))}
-                                           if late is not None else None)
-        out["distance_R_E_settled"] = settled(t, d)
+        out.update(_distance_summary(df, t))
     if "sensor.e_3" in df:
         late = _late(t)
         out["torch_angle_error_after_10s_deg"] = ({"max": float(np.degrees(np.abs(df["sensor.e_3"].to_numpy()[late])
                                                                            .max()))} if late is not None else None)
-    if "plant.theta_2" in df:
-        th2 = np.degrees(df["plant.theta_2"].to_numpy())
-        out["theta_2_deg"] = {"min": float(th2.min()), "max": float(th2.max())}
-    joints: dict[str, dict[str, float]] = {}
-    for i in (1, 2, 3):
-        col = f"plant.theta_{i}"
-        if col in df:
-            th = np.degrees(df[col].to_numpy())
-            joints[f"theta_{i}"] = {"min": float(th.min()), "max": float(th.max())}
-            if f"theta_{i}" in joint_limits and all(map(math.isfinite, joint_limits[f"theta_{i}"])):
-                lo, hi = joint_limits[f"theta_{i}"]
-                joints[f"theta_{i}"].update(limit_min=lo, limit_max=hi,
-                                            margin=float(min(th.min() - lo, hi - th.max())))
-    if joints:
-        out["joint_range_deg"] = joints
+    out.update(_joint_summary(df, joint_limits))
     if "plant.det_J" in df:
         out["det_J_min_abs_m2"] = float(np.abs(df["plant.det_J"].to_numpy()).min())
     wheels: dict[str, dict[str, float]] = {}
@@ -449,7 +467,7 @@ def summarize(df: pd.DataFrame, context: ReportContext | None = None, wall_time:
         clear: dict[str, dict[str, float]] = {}
         cross: list[dict[str, Any]] = []
         s_R = df["sensor.s_R"].to_numpy() if "sensor.s_R" in df else None
-        for wheel, (_, c, s_near) in wheels_c.items():
+        for wheel, (c, s_near) in wheels_c.items():
             i = int(np.argmin(c))
             clear[wheel] = {"min_m": float(c[i]), "time_s": float(t[i])}
             cross += [{"wheel": wheel, **x} for x in crossings(t, c, s_near, s_R)]

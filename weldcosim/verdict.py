@@ -130,7 +130,6 @@ def judge(df: "pd.DataFrame", quality: Quality, context: ReportContext | None = 
     """
     ctx = context or ReportContext(quality=quality)
     t = df["time"].to_numpy()
-    since = t - t[0]
     early = t < quality.settle_s
     rate = min(ctx.gains)
     items = []
@@ -139,7 +138,10 @@ def judge(df: "pd.DataFrame", quality: Quality, context: ReportContext | None = 
         items.append({"name": name, "limit": limit, "worst": worst, "time_s": when, "unit": unit, "ok": bool(ok),
                       **extra})
 
+    # each measure in a function of its own: its full-length temporaries are freed when it returns, so the
+    # verdict holds a few columns of the run at a time (its peak memory, 280 s recorded every step)
     def tracking(name: str, values: np.ndarray, limit: float, unit: str) -> None:
+        since = t - t[0]
         allowed = limit + np.where(early, settling_allowance(since, values[0], rate), 0.0)
         excess = values - allowed
         w, when = _worst(t, excess, values)
@@ -156,14 +158,33 @@ def judge(df: "pd.DataFrame", quality: Quality, context: ReportContext | None = 
                  quality.torch_angle_error_max_deg, "deg")
     limits = ctx.joint_limits_deg() if ctx.quality is quality else ReportContext(
         quality=quality, plant_limits_deg=ctx.plant_limits_deg).joint_limits_deg()
+
+    def joint(j: int) -> None:
+        th = np.degrees(df[f"plant.theta_{j}"].to_numpy())
+        lo, hi = limits[f"theta_{j}"]
+        excess = np.maximum(lo - th, th - hi)
+        w, when = _worst(t, excess, th)
+        add(f"theta_{j}_deg", [lo, hi], w, when, "deg", np.isfinite(th).all() and excess.max() <= 0)
+
+    def wheel_speed(wheels: list[str], limit: float) -> None:
+        w_abs = np.abs(df[wheels[0]].to_numpy())
+        for c in wheels[1:]:          # the larger of the two, without a stacked copy of both
+            w_abs = np.maximum(w_abs, np.abs(df[c].to_numpy()))
+        w, when = _worst(t, w_abs, w_abs)
+        add("wheel_speed_rad_s", limit, w, when, "rad/s", np.isfinite(w_abs).all() and w <= limit)
+
+    def wheel_clearance() -> None:
+        wheels_c = wheel_clearances(df, ctx)
+        if wheels_c is None:
+            return
+        clear = np.minimum(wheels_c["right"][0], wheels_c["left"][0])
+        del wheels_c          # four columns of the run, freed before _worst's temporaries
+        w, when = _worst(t, -clear, clear)
+        add("wheel_clearance_m", quality.wheel_clearance_min_m, w, when, "m", w >= quality.wheel_clearance_min_m)
+
     for j in (1, 2, 3):
-        col = f"plant.theta_{j}"
-        if col in df:
-            th = np.degrees(df[col].to_numpy())
-            lo, hi = limits[f"theta_{j}"]
-            excess = np.maximum(lo - th, th - hi)
-            w, when = _worst(t, excess, th)
-            add(f"theta_{j}_deg", [lo, hi], w, when, "deg", np.isfinite(th).all() and excess.max() <= 0)
+        if f"plant.theta_{j}" in df:
+            joint(j)
     if "plant.theta_2" in df:
         th2 = df["plant.theta_2"].to_numpy()
         flip = np.flatnonzero(np.sign(th2) != np.sign(th2[0]))
@@ -171,14 +192,8 @@ def judge(df: "pd.DataFrame", quality: Quality, context: ReportContext | None = 
             float(np.degrees(th2[0])), float(t[flip[0]]) if flip.size else float(t[0]), "deg", flip.size == 0)
     wheels = [c for c in ("platform_controller.omega_rW", "platform_controller.omega_lW") if c in df]
     if wheels and ctx.omega_W_max is not None:
-        w_abs = np.max(np.abs(np.column_stack([df[c].to_numpy() for c in wheels])), axis=1)
-        w, when = _worst(t, w_abs, w_abs)
-        add("wheel_speed_rad_s", ctx.omega_W_max, w, when, "rad/s", np.isfinite(w_abs).all() and w <= ctx.omega_W_max)
-    wheels_c = wheel_clearances(df, ctx)
-    if wheels_c is not None:
-        clear = np.minimum(wheels_c["right"][1], wheels_c["left"][1])
-        w, when = _worst(t, -clear, clear)
-        add("wheel_clearance_m", quality.wheel_clearance_min_m, w, when, "m", w >= quality.wheel_clearance_min_m)
+        wheel_speed(wheels, ctx.omega_W_max)
+    wheel_clearance()
     add("run_completed", "reaches its stop time", float(t[-1]), float(t[-1]), "s", completed)
     if ctx.seam is not None and "sensor.s_R" in df and not ctx.short:
         s_end = float(df["sensor.s_R"].iloc[-1])

@@ -18,7 +18,6 @@ re-exported here for the callers that import it from this module).
 """
 from __future__ import annotations
 
-import io
 import os
 import threading
 import time
@@ -98,6 +97,7 @@ class CSVWriter(Observer):
         self.error: str | None = None
         self._fh: Any = None              # the open results.csv (binary, unbuffered) or None
         self._buf = np.empty((0, 0))           # allocated in prepare
+        self._line = ""                       # one row's format (prepare)
         self._n = 0
         self._last = 0.0
         self._lock = threading.Lock()      # the watchdog thread may flush while the run is stuck in an FMU
@@ -124,6 +124,7 @@ class CSVWriter(Observer):
         cols, self._fill = execution.sampler(self.outputs)
         self.columns = ["time", *cols]
         self._buf = np.full((self.chunk_rows, len(self.columns)), np.nan)
+        self._line = ",".join([FLOAT_FORMAT] * len(self.columns)) + "\n"
         self._n = self.rows = 0
         self._guard(self._open)
 
@@ -192,12 +193,13 @@ class CSVWriter(Observer):
         """
         if self._fh is None or self._n == 0:
             return
-        text = io.StringIO()
-        np.savetxt(text, self._buf[:self._n], fmt=FLOAT_FORMAT, delimiter=",")
-        # whole lines in one write: a kill between chunks leaves only complete rows; a SIGKILL during
-        # the write can shorten it (Linux stops a write to a file at a page on a fatal signal), cutting
-        # its last line, which a reader sees as one torn last row
-        data = text.getvalue().encode()
+        # each row as np.savetxt writes it (``fmt % tuple(row)``), without it: savetxt makes a class per call,
+        # whose reference cycle keeps the chunk's StringIO alive until a full collection (134 of them, 18.8 MiB,
+        # at the end of 280 s recorded every step). Whole lines in one write: a kill between chunks leaves only
+        # complete rows; a SIGKILL during the write can shorten it (Linux stops a write to a file at a page on
+        # a fatal signal), cutting its last line, which a reader sees as one torn last row
+        line = self._line
+        data = "".join([line % tuple(row) for row in self._buf[:self._n]]).encode()
         fd = self._fh.fileno()
         while data:
             data = data[os.write(fd, data):]
