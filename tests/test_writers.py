@@ -103,3 +103,40 @@ def test_results_csv_in_the_way_keeps_the_rest_and_exits_1(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"] is True and "results.csv" in summary["write_errors"][0]
     assert (out / "path.png").stat().st_size > 5000      # the figures are kept
+
+
+def test_a_chunk_is_written_as_np_savetxt_would_and_leaves_nothing_for_the_cycle_collector(tmp_path):
+    # np.savetxt made a class per call, whose reference cycle kept each chunk's text alive until a full
+    # collection (18.8 MiB at the end of 280 s recorded every step): the writer formats the rows itself
+    import gc
+    import io
+
+    from weldcosim.writers import FLOAT_FORMAT
+    vals = [[1.0, -0.0, 1e-300], [np.nan, np.inf, -np.inf], [0.1, 2.5e17, -3.0]]
+
+    class Execution:
+        step, n_steps, resumed_rows, start_time = 1.0, 2, None, 0.0
+
+        def sampler(self, outputs):
+            rows = iter(vals)
+
+            def fill(row):
+                row[1:] = next(rows)
+            return ["a", "b", "c"], fill
+    w = CSVWriter(tmp_path / "r.csv", interval=1.0, chunk_rows=2)
+    ex = Execution()
+    w.prepare(ex)
+    gc.collect()
+    gc.disable()
+    try:
+        w.started(ex)
+        w.stepped(ex, 1, 1.0)         # a full chunk of two rows: written
+        w.stepped(ex, 2, 2.0)
+        w.finished(ex, None)
+        garbage = gc.collect()
+    finally:
+        gc.enable()
+    expected = io.StringIO()
+    np.savetxt(expected, np.column_stack([[0.0, 1.0, 2.0], vals]), fmt=FLOAT_FORMAT, delimiter=",")
+    assert (tmp_path / "r.csv").read_text() == "time,a,b,c\n" + expected.getvalue()
+    assert w.rows == 3 and garbage == 0
