@@ -38,6 +38,11 @@ def _plain(names):
     return all(n.isidentifier() and not keyword.iskeyword(n) for n in names)
 
 
+def _fields(names, obj):
+    """``obj.a, obj.b, ...``: the attributes as generated code writes them (names checked by :func:`_plain`)."""
+    return ", ".join(f"{obj}.{n}" for n in names)
+
+
 def _generated(source, name):
     scope: dict = {}
     exec(source, scope)
@@ -56,7 +61,7 @@ def _reader(names):
     if not _plain(names):
         get = attrgetter(*names)
         return get if len(names) > 1 else (lambda obj: (get(obj),))
-    return _generated(f"def read(obj):\n    return ({', '.join(f'obj.{n}' for n in names)},)\n", "read")
+    return _generated(f"def read(obj):\n    return ({_fields(names, 'obj')},)\n", "read")
 
 
 def _assigner(names):
@@ -70,14 +75,14 @@ def _assigner(names):
         return lambda obj, values: None
     if not _plain(names):
         return lambda obj, values: obj.__dict__.update(zip(names, values))
-    return _generated(f"def assign(obj, values):\n    {', '.join(f'obj.{n}' for n in names)}, = values\n", "assign")
+    return _generated(f"def assign(obj, values):\n    {_fields(names, 'obj')}, = values\n", "assign")
 
 
 def _attrs(names, reader):
     """The tuple of these attributes of ``self`` as an expression: written out, else through ``reader``."""
     if not names:
         return "()"
-    return f"({', '.join(f'self.{n}' for n in names)},)" if _plain(names) else f"{reader}(self)"
+    return f"({_fields(names, 'self')},)" if _plain(names) else f"{reader}(self)"
 
 
 # ComponentCore._stepper's step, with a unit's inputs, states and outputs written out: the attribute
@@ -533,7 +538,7 @@ class ComponentCore:
                    "assign": _assigner(names), "read_states": self._read_states,
                    "read_outputs": self._read_outputs}
         source = _STEP.format(
-            assign=(f"{', '.join(f'self.{n}' for n in names)}, = values" if _plain(names) else "assign(self, values)")
+            assign=(f"{_fields(names, 'self')}, = values" if _plain(names) else "assign(self, values)")
             if names else "pass",
             states=_attrs(self.states, "read_states"), outputs=_attrs(self._outputs, "read_outputs"))
         step = _generated(source, "make")(self, **helpers)

@@ -122,9 +122,14 @@ def gatherer(groups: Sequence[tuple[Any, str, Sequence[int] | None]],
     lines += [f"        v{j} = s{j}.{kind}" for j, (_, kind, _) in enumerate(groups)]
     lines += [f"        return ({', '.join(items)},)" if into is None else f"        return into(*args, {', '.join(items)})",
               "    return gather"]
-    scope: dict = {}
-    exec("\n".join(lines) + "\n", scope)
-    return scope["make"](*(src for src, _, _ in groups), *calls, into)
+    return _generated("\n".join(lines) + "\n", "make")(*(src for src, _, _ in groups), *calls, into)
+
+
+def _generated(source: str, name: str, scope: dict | None = None) -> Any:
+    # the function ``name`` that ``source`` defines (in ``scope``): this module's code generation
+    scope = dict(scope or {})
+    exec(source, scope)
+    return scope[name]
 
 
 def _truths(get: Callable[[], Sequence[Any]], n: int) -> Callable[[], tuple]:
@@ -133,10 +138,8 @@ def _truths(get: Callable[[], Sequence[Any]], n: int) -> Callable[[], tuple]:
     if not n:
         return tuple
     names = [f"a{i}" for i in range(n)]
-    scope: dict = {"get": get, "truth": operator.truth}
-    exec(f"def truths():\n    {', '.join(names)}, = get()\n    return ({', '.join(f'truth({a})' for a in names)},)\n",
-         scope)
-    return scope["truths"]
+    return _generated(f"def truths():\n    {', '.join(names)}, = get()\n    return ({', '.join(f'truth({a})' for a in names)},)\n",
+                      "truths", {"get": get, "truth": operator.truth})
 
 
 def _slave_class(module: Any) -> type[Any]:
